@@ -1,0 +1,78 @@
+"""The `kroco` command line: one subcommand a module in this package.
+
+Each subcommand module defines `add_arguments(parser)` and `run(args) -> int`. They are
+imported only when used, so `kroco --help` is fast and lists every one of them.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module in kroco_ros.cli, one-line help). Order is the order in `kroco --help`.
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    'demo': ('launch', 'run the live graph with the simulated teacher; print each '
+                       'recognised skill beside the truth and the accuracy at the end'),
+    'launch': ('launch', 'start driver, segmenter and classifier as separate processes'),
+    'watch': ('watch', 'print skill labels (and annotations, if any) from a running graph'),
+    'correct': ('correct', "publish the teacher's correction of a window's skill"),
+    'simulate': ('simulate', 'simulate kinesthetic teaching; write a KROCO-layout dataset '
+                             '(and optionally a bag)'),
+    'plot': ('plot', 'plot force, torque and position of demonstrations with contact shaded'),
+    'train': ('train', 'train a skill model on a KROCO-layout dataset'),
+    'evaluate': ('evaluate', 'cross-validate a model on a KROCO-layout dataset'),
+    'bag': ('bag', 'record, play and inspect rosbag2 recordings of the graph'),
+    'label': ('label', 'segment and label a recording offline, without a ROS graph'),
+}
+
+
+class CliError(Exception):
+    """A problem with what the user asked for: printed as one line, exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='kroco',
+        description='kroco_ros: recognise force-based robot skills while a person teaches '
+                    'a robot by hand.')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    for name, (module, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module, _name=name)
+        mod = _load(module)
+        if mod is not None:
+            mod.add_arguments(p) if name != 'demo' else mod.add_demo_arguments(p)
+    return parser
+
+
+def _load(module: str):
+    try:
+        return importlib.import_module(f'{__name__}.{module}')
+    except ModuleNotFoundError as e:
+        if e.name == f'{__name__}.{module}':
+            return None   # subcommand not written yet
+        raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, 'command', None):
+        parser.print_help()
+        return 0
+    mod = _load(args._module)
+    if mod is None:
+        print(f'kroco {args._name}: not available in this version', file=sys.stderr)
+        return 2
+    runner = mod.run_demo if args._name == 'demo' else mod.run
+    try:
+        return int(runner(args) or 0)
+    except CliError as e:
+        print(f'kroco {args._name}: error: {e}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Datasets in the KROCO HDF5 layout (CONTRACT.md "Data files").
+
+`/data/<i>`: one N x 15 float array per labelled interaction at 50 Hz (columns as
+`samples.KROCO_COLUMNS`), with attributes `label` (class id), `label_string` (KROCO's
+name, e.g. "press and slide", "hand-over"), `tool`, `environment`, `hash`; `/labels`:
+the class id of every entry in order. The published KROCO file and this project's own
+simulated datasets are read by the same `read_dataset`.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .samples import KROCO_RATE_HZ, Samples
+from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
+
+
+class DatasetError(Exception):
+    """A dataset that cannot be read as KROCO layout; the message says what and where."""
+
+
+@dataclass
+class Interaction:
+    """One labelled interaction (a demonstration) of a dataset."""
+
+    key: str                 # its name under /data
+    skill: str               # skill id
+    samples: Samples
+    tool: str = ''
+    environment: str = ''
+    attrs: dict = field(default_factory=dict)   # any further attributes, kept as read
+
+
+@dataclass
+class Dataset:
+    interactions: list[Interaction]
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (key, why) not read
+    path: str = ''
+
+    def __len__(self) -> int:
+        return len(self.interactions)
+
+
+def _sort_key(name: str):
+    return (0, int(name)) if name.isdigit() else (1, name)
+
+
+def read_dataset(path: str | os.PathLike, rate_hz: float = KROCO_RATE_HZ,
+                 strict: bool = False) -> Dataset:
+    """Read a KROCO-layout file. Entries that cannot be used are listed in `skipped`
+    (never silently lost); with `strict`, the first one raises DatasetError instead."""
+    import h5py
+
+    path = Path(path)
+    if not path.exists():
+        raise DatasetError(f'{path}: no such file')
+    try:
+        f = h5py.File(path, 'r')
+    except OSError as e:
+        raise DatasetError(f'{path}: not an HDF5 file ({e})') from None
+    out = Dataset([], [], str(path))
+    with f:
+        if 'data' not in f or not isinstance(f['data'], h5py.Group):
+            raise DatasetError(f'{path}: no /data group, so not in the KROCO layout')
+        for key in sorted(f['data'].keys(), key=_sort_key):
+            node = f['data'][key]
+            try:
+                out.interactions.append(_read_interaction(key, node, rate_hz))
+            except (DatasetError, UnknownSkillError) as e:
+                if strict:
+                    raise DatasetError(f'{path}: /data/{key}: {e}') from None
+                out.skipped.append((key, str(e)))
+    return out
+
+
+def _read_interaction(key: str, node, rate_hz: float) -> Interaction:
+    import h5py
+
+    if not isinstance(node, h5py.Dataset):
+        raise DatasetError('is a group, not an N x 15 array')
+    rows = np.asarray(node[()], dtype=np.float64)
+    if rows.ndim != 2 or rows.shape[1] != 15:
+        raise DatasetError(f'has shape {rows.shape}, expected N x 15')
+    attrs = {k: _attr(v) for k, v in node.attrs.items()}
+    if 'label_string' in attrs and str(attrs['label_string']).strip():
+        skill = skill_id(str(attrs['label_string']))
+    elif 'label' in attrs:
+        skill = skill_id(int(attrs['label']))
+    else:
+        raise DatasetError('has neither a label nor a label_string attribute')
+    if 'label' in attrs and int(attrs['label']) != SKILLS.index(skill):
+        raise DatasetError(f'label {attrs["label"]} disagrees with label_string '
+                           f'{attrs.get("label_string")!r}')
+    if not np.isfinite(rows).all():
+        bad = int((~np.isfinite(rows)).any(axis=1).sum())
+        raise DatasetError(f'has {bad} rows with NaN or infinite values')
+    return Interaction(key, skill, Samples.from_kroco(rows, rate_hz),
+                       str(attrs.get('tool', '')), str(attrs.get('environment', '')), attrs)
+
+
+def _attr(v):
+    if isinstance(v, bytes):
+        return v.decode('utf-8', 'replace')
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def interaction_hash(rows: np.ndarray) -> str:
+    return hashlib.sha1(np.ascontiguousarray(rows, dtype=np.float64).tobytes()).hexdigest()
+
+
+def write_dataset(path: str | os.PathLike, interactions: list[Interaction],
+                  attrs: dict | None = None) -> None:
+    """Write interactions in the KROCO layout, atomically: the file at `path` is either
+    the old one or the complete new one, never half-written."""
+    import h5py
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + '.', suffix='.tmp', dir=path.parent)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, 'w') as f:
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = v
+            g = f.create_group('data')
+            labels = []
+            for i, it in enumerate(interactions):
+                rows = it.samples.to_kroco()
+                d = g.create_dataset(str(i), data=rows, compression='gzip', compression_opts=4,
+                                     shuffle=True)
+                label = SKILLS.index(it.skill)
+                labels.append(label)
+                for k, v in it.attrs.items():
+                    if k not in ('label', 'label_string', 'tool', 'environment', 'hash'):
+                        d.attrs[k] = v
+                d.attrs['label'] = label
+                d.attrs['label_string'] = KROCO_LABEL_STRINGS[it.skill]
+                d.attrs['tool'] = it.tool
+                d.attrs['environment'] = it.environment
+                d.attrs['hash'] = interaction_hash(rows)
+            f.create_dataset('labels', data=np.asarray(labels, dtype=np.int64))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

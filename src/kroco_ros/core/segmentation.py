@@ -1,0 +1,150 @@
+"""Contact-state segmentation (paper Sec. IV-B), offline on arrays and online per sample.
+
+A sample is in contact when ||f|| > delta_f or ||m|| > delta_m; a contact segment starts
+where either norm crosses its threshold upwards (the paper's criterion) and ends at the
+last sample in contact. Free-motion gaps shorter than `gap_s` (250 ms in the paper)
+between two segments are removed, merging them. The gap is measured between the last
+sample in contact and the next one, so the result does not depend on the sample rate.
+Segments shorter than `min_duration_s` or with fewer than `min_samples` samples are
+noise, not contacts, and are dropped.
+
+Both forms give the same windows on the same stream: the online one closes a segment as
+soon as `gap_s` has passed without contact, which is exactly when the offline rule can
+no longer merge it with anything that follows.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .samples import Samples
+
+
+@dataclass(frozen=True)
+class SegmentationParams:
+    force_threshold: float = 2.0     # delta_f [N]
+    torque_threshold: float = 0.3    # delta_m [Nm]
+    gap_s: float = 0.25              # free-motion gaps shorter than this are merged
+    min_duration_s: float = 0.05     # shorter segments are dropped as noise
+    min_samples: int = 3
+
+    def __post_init__(self) -> None:
+        if not (self.force_threshold > 0 and self.torque_threshold > 0):
+            raise ValueError('segmentation thresholds must be positive')
+        if not self.gap_s >= 0:
+            raise ValueError('gap_s must be >= 0')
+
+
+def in_contact(force: np.ndarray, torque: np.ndarray, params: SegmentationParams) -> np.ndarray:
+    """Per-sample contact state: ||f|| > delta_f or ||m|| > delta_m."""
+    return ((np.linalg.norm(force, axis=-1) > params.force_threshold)
+            | (np.linalg.norm(torque, axis=-1) > params.torque_threshold))
+
+
+def segment_indices(t: np.ndarray, force: np.ndarray, torque: np.ndarray,
+                    params: SegmentationParams = SegmentationParams()) -> list[tuple[int, int]]:
+    """Offline segmentation: [start, stop) sample index ranges of the contact segments."""
+    contact = in_contact(np.asarray(force), np.asarray(torque), params)
+    idx = np.flatnonzero(contact)
+    if idx.size == 0:
+        return []
+    t = np.asarray(t, dtype=np.float64)
+    # Split runs of contact samples wherever the time between two consecutive contact
+    # samples (with free samples between them) reaches the gap.
+    breaks = np.flatnonzero((np.diff(idx) > 1) & (np.diff(t[idx]) >= params.gap_s))
+    starts = np.concatenate(([idx[0]], idx[breaks + 1]))
+    lasts = np.concatenate((idx[breaks], [idx[-1]]))
+    return [(int(a), int(b) + 1) for a, b in zip(starts, lasts)
+            if _long_enough(t[a], t[b], b + 1 - a, params)]
+
+
+def segment(samples: Samples, params: SegmentationParams = SegmentationParams()) -> list[Samples]:
+    """Offline segmentation of a stream into contact windows."""
+    return [samples.slice(a, b)
+            for a, b in segment_indices(samples.t, samples.force, samples.torque, params)]
+
+
+def _long_enough(t_first: float, t_last: float, n: int, params: SegmentationParams) -> bool:
+    return n >= params.min_samples and (t_last - t_first) >= params.min_duration_s
+
+
+# Column layout of the online buffer: t, p(3), o(4), f(3), m(3), g, h.
+_NCOL = 16
+
+
+class OnlineSegmenter:
+    """The same segmentation, one sample at a time, for a live stream.
+
+    `push` returns the contact window that the sample closed, or None. Samples must
+    arrive with strictly increasing, finite times; the caller checks that (see
+    `kroco_ros.core.stream`), this class only segments.
+    """
+
+    def __init__(self, params: SegmentationParams = SegmentationParams(),
+                 max_window_s: float = 120.0):
+        self.params = params
+        self.max_window_s = max_window_s
+        self._buf = np.empty((1024, _NCOL))
+        self._n = 0                  # samples buffered since the segment started
+        self._last_contact = -1      # buffer index of the last sample in contact
+        self.truncated = 0           # windows cut at max_window_s
+
+    @property
+    def in_segment(self) -> bool:
+        return self._last_contact >= 0
+
+    def push(self, t: float, position, orientation, force, torque,
+             gripper_width: float, grasp_status: int) -> Samples | None:
+        p = self.params
+        contact = (_norm3(force) > p.force_threshold) or (_norm3(torque) > p.torque_threshold)
+        if not self.in_segment:
+            if not contact:
+                return None
+            self._n = 0
+        elif not contact and t - self._buf[self._last_contact, 0] >= p.gap_s:
+            return self._close()
+        self._append(t, position, orientation, force, torque, gripper_width, grasp_status)
+        if contact:
+            self._last_contact = self._n - 1
+            if t - self._buf[0, 0] >= self.max_window_s:
+                # A contact held for minutes is no skill demonstration; cut it so memory stays bounded.
+                self.truncated += 1
+                return self._close()
+        return None
+
+    def flush(self) -> Samples | None:
+        """Close the open segment, if any (end of stream)."""
+        return self._close() if self.in_segment else None
+
+    def reset(self) -> None:
+        self._n = 0
+        self._last_contact = -1
+
+    def _append(self, t, position, orientation, force, torque, width, status) -> None:
+        if self._n == len(self._buf):
+            self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:4] = position
+        row[4:8] = orientation
+        row[8:11] = force
+        row[11:14] = torque
+        row[14] = width
+        row[15] = status
+        self._n += 1
+
+    def _close(self) -> Samples | None:
+        n = self._last_contact + 1
+        b = self._buf[:n]
+        self.reset()
+        if not _long_enough(b[0, 0], b[n - 1, 0], n, self.params):
+            return None
+        b = b.copy()
+        return Samples(b[:, 0], b[:, 1:4], b[:, 4:8], b[:, 8:11], b[:, 11:14], b[:, 14],
+                       b[:, 15].astype(np.int8))
+
+
+def _norm3(v) -> float:
+    x, y, z = v
+    return (x * x + y * y + z * z) ** 0.5

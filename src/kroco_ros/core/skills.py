@@ -1,0 +1,51 @@
+"""The eight contact skills of the paper (its Sec. III-A), in KROCO class order."""
+from __future__ import annotations
+
+#: Skill ids; the index is the KROCO class id (CONTRACT.md, "Skills").
+SKILLS: tuple[str, ...] = (
+    'touch', 'press', 'press_and_slide', 'contour', 'insert', 'hand_over', 'turn', 'push',
+)
+
+#: KROCO's label_string for each skill id (they contain spaces and a hyphen).
+KROCO_LABEL_STRINGS: dict[str, str] = {
+    'touch': 'touch',
+    'press': 'press',
+    'press_and_slide': 'press and slide',
+    'contour': 'contour',
+    'insert': 'insert',
+    'hand_over': 'hand-over',
+    'turn': 'turn',
+    'push': 'push',
+}
+
+_FROM_LABEL_STRING = {v: k for k, v in KROCO_LABEL_STRINGS.items()}
+
+
+class UnknownSkillError(ValueError):
+    """A skill name that is not one of the eight."""
+
+    def __init__(self, name: object):
+        super().__init__(f'unknown skill {name!r}; valid skills: {", ".join(SKILLS)}')
+        self.name = name
+
+
+def skill_id(name: str) -> str:
+    """Normalise a skill given as id, KROCO label string or class index to its id."""
+    if isinstance(name, (int,)) and not isinstance(name, bool):
+        if 0 <= name < len(SKILLS):
+            return SKILLS[name]
+        raise UnknownSkillError(name)
+    text = str(name).strip()
+    if text in SKILLS:
+        return text
+    if text in _FROM_LABEL_STRING:
+        return _FROM_LABEL_STRING[text]
+    lowered = text.lower().replace('-', '_').replace(' ', '_')
+    if lowered in SKILLS:
+        return lowered
+    raise UnknownSkillError(name)
+
+
+def class_index(name: str) -> int:
+    """KROCO class id of a skill."""
+    return SKILLS.index(skill_id(name))
