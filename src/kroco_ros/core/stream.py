@@ -1,0 +1,117 @@
+"""From three sensor topics to contact windows: joining samples by stamp, checking them,
+and segmenting them online. The segmenter node and the offline labeller both use this,
+so a live run, a replayed bag and `kroco label` cut the same windows.
+
+The driver publishes wrench, pose and gripper with the same header stamp for sample k
+(CONTRACT.md). A sample is complete once all three parts with one stamp have arrived, in
+any order across topics (each topic itself arrives in order, as a reliable DDS topic
+does, so once a newer sample is complete every older one is complete or lost). Bad input is dropped with a warning, never passed on: non-finite values,
+stamps that go backwards or repeat, samples that stay incomplete while `reorder_s` of
+newer samples arrive (a part was lost).
+"""
+from __future__ import annotations
+
+import math
+
+from .samples import Samples
+from .segmentation import OnlineSegmenter, SegmentationParams
+
+_PARTS = ('wrench', 'pose', 'gripper')
+
+
+class StreamSegmenter:
+    """Join wrench/pose/gripper parts by stamp and segment the complete samples online."""
+
+    def __init__(self, params: SegmentationParams = SegmentationParams(),
+                 reorder_s: float = 0.1, max_pending: int = 2000):
+        self.segmenter = OnlineSegmenter(params)
+        self.max_pending = max_pending
+        self._reorder_ns = int(reorder_s * 1e9)
+        self._newest_ns = -1
+        self._pending: dict[int, dict[str, tuple]] = {}
+        self._last_ns: int | None = None       # stamp of the newest complete sample
+        self._warnings: list[str] = []
+        self.samples = 0                        # complete samples segmented
+        self.dropped = 0                        # parts or samples dropped as bad
+
+    # One method per topic; each returns the windows the new sample closed.
+    def add_wrench(self, stamp_ns: int, force, torque) -> list[Samples]:
+        return self._add('wrench', stamp_ns, (tuple(force), tuple(torque)))
+
+    def add_pose(self, stamp_ns: int, position, orientation) -> list[Samples]:
+        return self._add('pose', stamp_ns, (tuple(position), tuple(orientation)))
+
+    def add_gripper(self, stamp_ns: int, width: float, grasp_status: int) -> list[Samples]:
+        return self._add('gripper', stamp_ns, (float(width), int(grasp_status)))
+
+    def flush(self) -> list[Samples]:
+        """End of stream: segment what is complete, give up the rest, close the open window."""
+        self._newest_ns += self._reorder_ns + 1
+        out = self._emit_ready()
+        w = self.segmenter.flush()
+        return out + ([w] if w is not None else [])
+
+    def warnings(self) -> list[str]:
+        """Problems found since the last call."""
+        out, self._warnings = self._warnings, []
+        return out
+
+    def _warn(self, text: str) -> None:
+        self.dropped += 1
+        self._warnings.append(text)
+
+    def _add(self, part: str, stamp_ns: int, values: tuple) -> list[Samples]:
+        stamp_ns = int(stamp_ns)
+        if not _finite(values):
+            self._warn(f'{part} sample at {stamp_ns * 1e-9:.6f} s has NaN or infinite values; dropped')
+            return []
+        if self._last_ns is not None and stamp_ns <= self._last_ns:
+            what = 'repeats' if stamp_ns == self._last_ns else 'is older than'
+            self._warn(f'{part} stamp {stamp_ns * 1e-9:.6f} s {what} the last complete sample '
+                       f'({self._last_ns * 1e-9:.6f} s); dropped')
+            return []
+        entry = self._pending.setdefault(stamp_ns, {})
+        if part in entry:
+            self._warn(f'second {part} message with stamp {stamp_ns * 1e-9:.6f} s; dropped')
+            return []
+        entry[part] = values
+        if stamp_ns > self._newest_ns:
+            self._newest_ns = stamp_ns
+        return self._emit_ready()
+
+    def _emit_ready(self) -> list[Samples]:
+        """Segment complete samples in stamp order. An incomplete sample holds back the
+        newer ones until `reorder_s` of newer stamps have arrived; then it is given up."""
+        out = []
+        while self._pending:
+            oldest = min(self._pending)
+            entry = self._pending[oldest]
+            if len(entry) < len(_PARTS):
+                if (self._newest_ns - oldest > self._reorder_ns
+                        or len(self._pending) > self.max_pending):
+                    missing = [p for p in _PARTS if p not in entry]
+                    del self._pending[oldest]
+                    self._warn(f'sample at {oldest * 1e-9:.6f} s never got its '
+                               f'{", ".join(missing)}; dropped')
+                    continue
+                break
+            del self._pending[oldest]
+            self._last_ns = oldest
+            self.samples += 1
+            (force, torque), (position, orientation), (width, status) = (
+                entry['wrench'], entry['pose'], entry['gripper'])
+            w = self.segmenter.push(oldest * 1e-9, position, orientation, force, torque,
+                                    width, status)
+            if w is not None:
+                out.append(w)
+        return out
+
+
+def _finite(values) -> bool:
+    for v in values:
+        if isinstance(v, tuple):
+            if not all(math.isfinite(x) for x in v):
+                return False
+        elif not math.isfinite(v):
+            return False
+    return True
