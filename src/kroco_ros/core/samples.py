@@ -88,3 +88,46 @@ class Samples:
 
 
 _FIELDS = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status')
+
+
+def resample(samples: Samples, rate_hz: float) -> Samples:
+    """The samples on a uniform grid at `rate_hz` starting at the first sample.
+
+    Each grid point is the mean of the samples within half a period of it (a box filter,
+    so downsampling a 1 kHz stream to 50 Hz also averages its noise away); grid points
+    with no sample nearby are interpolated linearly. Quaternions are averaged
+    component-wise after aligning their signs, then renormalised; the grasp status is
+    taken from the nearest sample. Used wherever data of one rate must look like data
+    of another (KROCO files are 50 Hz; the live driver runs up to 1 kHz).
+    """
+    n = len(samples)
+    if n == 0:
+        return samples
+    t = samples.t
+    period = 1.0 / rate_hz
+    m = int(np.floor((t[-1] - t[0]) / period + 1e-9)) + 1
+    grid = t[0] + np.arange(m) * period
+    q = samples.orientation.copy()
+    flip = np.einsum('ij,j->i', q, q[0]) < 0      # q and -q are the same rotation
+    q[flip] *= -1
+    cont = np.column_stack([samples.position, q, samples.force, samples.torque,
+                            samples.gripper_width])
+    # Bin i collects the samples with |t - grid_i| < period / 2.
+    b = np.rint((t - t[0]) / period).astype(np.int64)
+    b = np.clip(b, 0, m - 1)
+    sums = np.zeros((m, cont.shape[1]))
+    np.add.at(sums, b, cont)
+    counts = np.bincount(b, minlength=m).astype(np.float64)
+    filled = counts > 0
+    out = np.empty_like(sums)
+    out[filled] = sums[filled] / counts[filled, None]
+    if not filled.all():
+        for j in range(cont.shape[1]):
+            out[~filled, j] = np.interp(grid[~filled], t, cont[:, j])
+    quat = out[:, 3:7]
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    nearest = np.clip(np.searchsorted(t, grid), 0, n - 1)
+    left = np.clip(nearest - 1, 0, n - 1)
+    nearest = np.where(np.abs(t[left] - grid) <= np.abs(t[nearest] - grid), left, nearest)
+    return Samples(grid, out[:, 0:3], quat, out[:, 7:10], out[:, 10:13], out[:, 13],
+                   samples.grasp_status[nearest].astype(np.int8))
