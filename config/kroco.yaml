@@ -1,0 +1,29 @@
+# Parameters of the three kroco_ros nodes (ROS 2 parameter YAML).
+kroco_driver:
+  ros__parameters:
+    rate_hz: 250.0              # sample rate of wrench, pose and gripper (50..1000)
+    joint_state_rate_hz: 50.0
+    skills: [touch, press, press_and_slide]
+    seed: 0
+    repeat: true                # keep demonstrating the sequence
+    frame_id: base
+    realtime: true
+    start_delay_s: 1.0
+    exit_when_done: false
+
+kroco_segmenter:
+  ros__parameters:
+    force_threshold: 2.0        # delta_f [N]
+    torque_threshold: 0.3       # delta_m [Nm]
+    gap_s: 0.25                 # free-motion gaps shorter than this are merged (paper: 250 ms)
+    min_duration_s: 0.05
+    min_samples: 3
+    frame_id: base
+
+kroco_classifier:
+  ros__parameters:
+    model_path: ''              # empty: the shipped default model
+    retrain_on_corrections: true
+    corrections_path: ''        # empty: $XDG_DATA_HOME/kroco_ros/corrections.h5
+    retrained_model_path: ''    # empty: retrained models are not written to disk
+    window_cache_size: 200

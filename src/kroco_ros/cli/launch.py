@@ -1,0 +1,141 @@
+"""`kroco launch` and `kroco demo`: the three nodes as separate processes."""
+from __future__ import annotations
+
+import argparse
+import os
+import threading
+import time
+from pathlib import Path
+
+from kroco_ros.cli import CliError
+
+
+def _default_params() -> str:
+    here = Path(__file__).resolve().parents[3] / 'config' / 'kroco.yaml'
+    if here.exists():
+        return str(here)
+    from ament_index_python.packages import get_package_share_directory
+    return str(Path(get_package_share_directory('kroco_ros')) / 'config' / 'kroco.yaml')
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--params-file', help='ROS 2 parameter YAML for the nodes '
+                                         '(default: config/kroco.yaml)')
+    p.add_argument('--skills', nargs='+', metavar='SKILL',
+                   help="override the driver's sequence of skills to demonstrate")
+    p.add_argument('--rate', type=float, metavar='HZ', help="override the driver's sample rate")
+    p.add_argument('--seed', type=int, help="override the driver's random seed")
+    p.add_argument('--model', help='override the classifier\'s model file')
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    _common(p)
+    p.add_argument('--watch', action='store_true',
+                   help='also print each recognised skill beside the truth')
+    p.add_argument('--no-driver', action='store_true',
+                   help='start only segmenter and classifier (e.g. to replay a bag into them)')
+
+
+def add_demo_arguments(p: argparse.ArgumentParser) -> None:
+    _common(p)
+
+
+def _overrides(args) -> dict[str, list[str]]:
+    from kroco_ros.core.skills import UnknownSkillError, skill_id
+    driver, classifier = [], []
+    if args.skills:
+        try:
+            skills = [skill_id(s) for s in args.skills]
+        except UnknownSkillError as e:
+            raise CliError(str(e)) from None
+        driver += ['-p', 'skills:=[' + ','.join(skills) + ']']
+    if args.rate is not None:
+        if not 1.0 <= args.rate <= 1000.0:
+            raise CliError(f'--rate {args.rate:g}: the driver runs at 1 to 1000 Hz')
+        driver += ['-p', f'rate_hz:={float(args.rate)}']
+    if args.seed is not None:
+        driver += ['-p', f'seed:={args.seed}']
+    if args.model:
+        if not Path(args.model).exists():
+            raise CliError(f'--model {args.model}: no such file')
+        classifier += ['-p', f'model_path:={Path(args.model).resolve()}']
+    return {'driver': driver, 'classifier': classifier}
+
+
+def _params(args) -> str:
+    path = args.params_file or _default_params()
+    if not Path(path).is_file():
+        raise CliError(f'--params-file {path}: no such file')
+    return str(Path(path).resolve())
+
+
+def run(args) -> int:
+    return _run_graph(args, demo=False)
+
+
+def run_demo(args) -> int:
+    if not args.params_file:
+        demo = Path(_default_params()).with_name('demo.yaml')
+        args.params_file = str(demo) if demo.exists() else None
+    return _run_graph(args, demo=True)
+
+
+def _run_graph(args, demo: bool) -> int:
+    from kroco_ros.launch import Launcher, StopOnSignal, graph_specs
+
+    params = _params(args)
+    extra = _overrides(args)
+    if demo:
+        extra['driver'] += ['-p', 'exit_when_done:=true', '-p', 'repeat:=false']
+    nodes = ('segmenter', 'classifier') if getattr(args, 'no_driver', False) else (
+        'driver', 'segmenter', 'classifier')
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    launcher = Launcher(graph_specs(params, extra, nodes))
+    watch = demo or getattr(args, 'watch', False)
+    with StopOnSignal() as stop:
+        watcher = _start_watcher(launcher.say) if watch else None
+        launcher.start()
+        launcher.say(f'[kroco] started {", ".join(nodes)} with {params}; Ctrl-C stops them')
+        code = 0
+        try:
+            done = launcher.wait_any(stop.event)
+            if done and not stop.event.is_set():
+                clean = demo and done.get('driver') == 0 and len(done) == 1
+                if clean:
+                    # The teacher is done: give the last window its 250 ms gap and label.
+                    stop.event.wait(2.0)
+                else:
+                    launcher.say(f'[kroco] {", ".join(f"{n} exited with {c}" for n, c in done.items())}; '
+                                 'stopping the rest')
+                    code = 1
+        finally:
+            codes = launcher.stop()
+            if watcher is not None:
+                node, executor, thread, ctx = watcher
+                result = node.finish()
+                launcher.say(f'[kroco] {result.summary()}')
+                executor.shutdown()
+                node.destroy_node()
+                ctx.try_shutdown()
+            bad = {n: c for n, c in codes.items() if c not in (0, -2, -15, 130, 143)}
+            if bad and code == 0 and not stop.event.is_set():
+                code = 1
+    return code
+
+
+def _start_watcher(say):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from kroco_ros.watch import Watcher
+
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = Watcher(say=say, context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    time.sleep(0.2)
+    return node, executor, thread, ctx

@@ -1,0 +1,34 @@
+"""`kroco watch`: print skill labels beside the truth from a running graph."""
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--duration', type=float, metavar='S',
+                   help='stop after S seconds (default: until Ctrl-C)')
+
+
+def run(args) -> int:
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from kroco_ros.launch import StopOnSignal
+    from kroco_ros.watch import Watcher
+
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = Watcher(context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    with StopOnSignal() as stop:
+        stop.event.wait(args.duration)
+    print(node.finish().summary())
+    executor.shutdown()
+    node.destroy_node()
+    ctx.try_shutdown()
+    return 0

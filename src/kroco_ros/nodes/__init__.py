@@ -1,0 +1,1 @@
+"""The ROS 2 nodes: thin wrappers that turn messages into core arrays and back."""

@@ -1,0 +1,152 @@
+"""kroco-driver: the simulated robot under kinesthetic teaching.
+
+Steps the PyBullet teaching session (kroco_ros.sim) in real time and publishes what a
+real wrist-sensed, torque-controlled arm would: `wrench`, `pose` and `gripper` with one
+shared stamp per sample, `joint_states`, and one `annotations` message per demonstrated
+skill (the scripted teacher's ground truth).
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import rclpy
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from kroco_msgs.msg import GripperState, SkillAnnotation
+from kroco_ros.nodes.convert import ns_to_time
+
+
+class Driver(Node):
+    def __init__(self, **kwargs):
+        super().__init__('kroco_driver', **kwargs)
+        p = self.declare_parameter
+        self.rate_hz = float(p('rate_hz', 250.0).value)
+        self.joint_state_rate_hz = float(p('joint_state_rate_hz', 50.0).value)
+        skills = list(p('skills', ['touch', 'press', 'press_and_slide']).value)
+        seed = int(p('seed', 0).value)
+        repeat = bool(p('repeat', False).value)
+        self.frame_id = str(p('frame_id', 'base').value)
+        self.realtime = bool(p('realtime', True).value)
+        self.start_delay_s = float(p('start_delay_s', 1.0).value)
+        self.exit_when_done = bool(p('exit_when_done', False).value)
+
+        from kroco_ros.sim import TeachingSession   # PyBullet import is slow: only here
+        self.session = TeachingSession(skills=skills, rate_hz=self.rate_hz, seed=seed,
+                                       repeat=repeat)
+        self.pub_wrench = self.create_publisher(WrenchStamped, 'wrench', 100)
+        self.pub_pose = self.create_publisher(PoseStamped, 'pose', 100)
+        self.pub_gripper = self.create_publisher(GripperState, 'gripper', 100)
+        self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
+        self.pub_annotation = self.create_publisher(SkillAnnotation, 'annotations', 10)
+        self.done = threading.Event()
+        self.published = 0
+        self.late_steps = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='teaching', daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f'teaching {", ".join(skills)} at {self.rate_hz:g} Hz (seed {seed}'
+            f'{", repeating" if repeat else ""})')
+
+    def _run(self) -> None:
+        try:
+            self._teach()
+        except Exception as e:   # a crashed simulation must not leave a silent, live node
+            self.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
+        finally:
+            self.done.set()
+
+    def _teach(self) -> None:
+        time.sleep(self.start_delay_s)   # let subscribers discover us before sample 0
+        dt = 1.0 / self.rate_hz
+        js_every = max(1, round(self.rate_hz / max(self.joint_state_rate_hz, 1e-9)))
+        t0_ns = self.get_clock().now().nanoseconds
+        wall0 = time.perf_counter()
+        wrench, pose, grip, js = WrenchStamped(), PoseStamped(), GripperState(), JointState()
+        for m in (wrench, pose, grip, js):
+            m.header.frame_id = self.frame_id
+        js.name = list(self.session.joint_names)
+        k = 0
+        while not self._stop.is_set() and not self.session.done:
+            sample, annotation = self.session.step()
+            stamp = ns_to_time(t0_ns + round(sample.t * 1e9))
+            f, m = sample.force, sample.torque
+            wrench.header.stamp = stamp
+            w = wrench.wrench
+            w.force.x, w.force.y, w.force.z = float(f[0]), float(f[1]), float(f[2])
+            w.torque.x, w.torque.y, w.torque.z = float(m[0]), float(m[1]), float(m[2])
+            pose.header.stamp = stamp
+            pp, po = pose.pose.position, pose.pose.orientation
+            x, o = sample.position, sample.orientation
+            pp.x, pp.y, pp.z = float(x[0]), float(x[1]), float(x[2])
+            po.x, po.y, po.z, po.w = float(o[0]), float(o[1]), float(o[2]), float(o[3])
+            grip.header.stamp = stamp
+            grip.width = float(sample.gripper_width)
+            grip.grasp_status = int(sample.grasp_status)
+            self.pub_wrench.publish(wrench)
+            self.pub_pose.publish(pose)
+            self.pub_gripper.publish(grip)
+            if k % js_every == 0:
+                js.header.stamp = stamp
+                js.position = [float(v) for v in sample.joint_position]
+                js.velocity = [float(v) for v in sample.joint_velocity]
+                js.effort = [float(v) for v in sample.joint_effort]
+                self.pub_joints.publish(js)
+            if annotation is not None:
+                self._annotate(annotation, t0_ns)
+            k += 1
+            self.published = k
+            if self.realtime:
+                lag = (wall0 + k * dt) - time.perf_counter()
+                if lag > 0:
+                    time.sleep(lag)
+                elif lag < -dt:
+                    self.late_steps += 1
+        self.get_logger().info(
+            f'teaching finished: {k} samples, {self.late_steps} steps later than one period')
+
+    def _annotate(self, a, t0_ns: int) -> None:
+        msg = SkillAnnotation()
+        msg.header.stamp = ns_to_time(t0_ns + round(a.end * 1e9))
+        msg.header.frame_id = self.frame_id
+        msg.demo_id = int(a.demo_id)
+        msg.skill = a.skill
+        msg.start = ns_to_time(t0_ns + round(a.start * 1e9))
+        msg.end = ns_to_time(t0_ns + round(a.end * 1e9))
+        msg.tool = a.tool
+        msg.environment = a.environment
+        self.pub_annotation.publish(msg)
+        self.get_logger().info(f'demonstrated {a.skill} (demo {a.demo_id}, {a.tool} on '
+                               f'{a.environment}, {a.end - a.start:.2f} s of contact)')
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self.session.close()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = Driver()
+        while rclpy.ok() and not (node.exit_when_done and node.done.is_set()):
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if node.exit_when_done:
+            time.sleep(0.5)   # let the last messages leave before the process ends
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    main()

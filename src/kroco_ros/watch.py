@@ -1,0 +1,73 @@
+"""A console view of the graph: each recognised skill beside the teacher's truth.
+
+Subscribes to `skill_labels` and `annotations`; prints one line per demonstration once
+its label is in (or once it is clearly missed), and scores the session at the end with
+core.scoring, the same matching the offline labeller and the benchmarks use.
+"""
+from __future__ import annotations
+
+import time
+
+from rclpy.node import Node
+
+from kroco_msgs.msg import SkillAnnotation, SkillLabel
+from kroco_ros.core.scoring import Interval, Score, match, overlap, score
+from kroco_ros.nodes.convert import time_to_ns
+
+
+def _s(t) -> float:
+    return time_to_ns(t) * 1e-9
+
+
+class Watcher(Node):
+    def __init__(self, say=print, wait_label_s: float = 3.0, **kwargs):
+        super().__init__('kroco_watch', **kwargs)
+        self.say = say
+        self.wait_label_s = wait_label_s
+        self.truth: list[Interval] = []
+        self.labels: list[Interval] = []
+        self._pending: list[tuple[float, Interval]] = []   # (received at, truth)
+        self._shown: set[int] = set()                      # window ids already printed
+        self.t0: float | None = None
+        self.create_subscription(SkillLabel, 'skill_labels', self._on_label, 50)
+        self.create_subscription(SkillAnnotation, 'annotations', self._on_annotation, 50)
+        self.create_timer(0.1, self._report)
+
+    def _rel(self, t: float) -> float:
+        if self.t0 is None:
+            self.t0 = t
+        return t - self.t0
+
+    def _on_label(self, m: SkillLabel) -> None:
+        self.labels.append(Interval(m.window_id, m.skill, _s(m.start), _s(m.end), m.confidence))
+
+    def _on_annotation(self, m: SkillAnnotation) -> None:
+        tr = Interval(m.demo_id, m.skill, _s(m.start), _s(m.end))
+        self.truth.append(tr)
+        self._pending.append((time.monotonic(), tr))
+
+    def _report(self, final: bool = False) -> None:
+        now = time.monotonic()
+        keep = []
+        for received, tr in self._pending:
+            lb = max((lb for lb in self.labels if lb.key not in self._shown and overlap(tr, lb) > 0),
+                     key=lambda lb: overlap(tr, lb), default=None)
+            if lb is not None:
+                self._shown.add(lb.key)
+                mark = 'ok' if lb.skill == tr.skill else 'WRONG'
+                self.say(f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
+                         f'recognised {lb.skill:16s} {lb.confidence:4.2f}  {mark}')
+            elif final or now - received > self.wait_label_s:
+                self.say(f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
+                         f'no contact window recognised  MISSED')
+            else:
+                keep.append((received, tr))
+        self._pending = keep
+
+    def finish(self) -> Score:
+        self._report(final=True)
+        pairs, spurious = match(self.truth, self.labels)
+        for lb in spurious:
+            self.say(f'window {lb.key} at {self._rel(lb.start):7.2f} s recognised {lb.skill} '
+                     'outside any demonstration')
+        return score(pairs, spurious)
