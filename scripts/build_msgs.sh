@@ -5,6 +5,7 @@ set -euo pipefail
 venv=$(cd "${1:-.venv}" && pwd)
 top=$(cd "$(dirname "$0")/.." && pwd)
 build=${KROCO_MSGS_BUILD_DIR:-$top/build/kroco_msgs}
+mkdir -p "$build"
 export AMENT_PREFIX_PATH=$venv CMAKE_PREFIX_PATH=$venv PATH=$venv/bin:$PATH
 generator=()
 command -v ninja >/dev/null && generator=(-G Ninja)
