@@ -1,0 +1,327 @@
+"""The 30 contact features of the paper's Table I (Sec. IV-C), computed on one contact window.
+
+Every window is first resampled onto a fixed 50 Hz time grid (`RESAMPLE_HZ`) by averaging
+the samples that fall in each 20 ms bin. That makes the features independent of the sensor
+rate (a model trained on 50 Hz KROCO-layout data labels live 1 kHz windows), low-passes the
+sensor noise before anything is differentiated, and bounds the cost of a long 1 kHz window.
+All times and durations are in seconds, never in samples.
+
+Every feature is built from norms, dot products, traces and geodesic angles of vectors in
+the base frame, so rotating and translating the base frame changes none of them. Where
+Table I is ambiguous or wrong as printed, the physically meaningful reading is used; each
+such choice is marked "Table I:" at the line that implements it and listed in
+docs/recognition.md.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .samples import Samples
+
+#: Rate of the grid every window is resampled onto before the features are computed [Hz].
+RESAMPLE_HZ = 50.0
+#: Version of the feature definitions; a saved model records it and is refused on a mismatch.
+FEATURES_VERSION = 1
+
+#: Feature names, numbered 0-29 in the order of Table I.
+FEATURE_NAMES: tuple[str, ...] = (
+    'duration',                       # 0
+    'path_length_p',                  # 1
+    'path_length_o',                  # 2
+    'path_length_ratio_p',            # 3
+    'path_length_ratio_o',            # 4
+    'distance_p',                     # 5
+    'distance_o',                     # 6
+    'time_to_max_v',                  # 7   linear velocity p-dot
+    'time_to_max_w',                  # 8   angular velocity o-dot
+    'time_to_max_f',                  # 9
+    'time_to_max_m',                  # 10
+    'mean_abs_v',                     # 11
+    'mean_abs_w',                     # 12
+    'mean_abs_f',                     # 13
+    'mean_abs_m',                     # 14
+    'normalized_sum_f',               # 15
+    'normalized_sum_m',               # 16
+    'work_linear',                    # 17  (p-dot, f)
+    'work_angular',                   # 18  (o-dot, m)
+    'mean_power_linear',              # 19
+    'mean_power_angular',             # 20
+    'zero_power_crossings',           # 21
+    'regression_r2_linear',           # 22  f as a linear function of p-dot
+    'regression_r2_angular',          # 23  m as a linear function of o-dot
+    'position_linearity',             # 24
+    'position_planarity',             # 25
+    'relative_spatial_variance_p',    # 26
+    'relative_spatial_variance_o',    # 27
+    'relative_wrench_variance_f',     # 28
+    'relative_wrench_variance_m',     # 29
+)
+N_FEATURES = len(FEATURE_NAMES)
+
+# Powers below this are "zero" for the zero-power-crossing count (ID 21): 0.01 W is 1 N
+# at 1 cm/s, well above what sensor noise on a still tool produces after resampling, so
+# a press held still does not count noise flicker as energy-flow reversals.
+ZERO_POWER_W = 0.01
+# Lengths below these count as no motion at all (ratios and relative variances).
+_EPS_LEN_M = 1e-6
+_EPS_ANGLE_RAD = 1e-6
+
+
+def resample(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.ndarray, ...]:
+    """Bin-average a window onto a grid of `rate_hz` starting at its first sample.
+
+    Bin k is centred at t0 + k/rate_hz; a 50 Hz window maps one sample to one bin. Bins
+    that no sample falls into (dropouts) are filled by linear interpolation between
+    their neighbours. Quaternions are sign-aligned along the window first (q and -q are
+    the same orientation) and renormalised after averaging.
+    Returns (position (K,3), orientation (K,4), force (K,3), torque (K,3)).
+    """
+    t = np.asarray(window.t, dtype=np.float64)
+    n = len(t)
+    if n < 2:
+        raise ValueError(f'a contact window needs at least 2 samples to measure, got {n}')
+    duration = t[-1] - t[0]
+    if not np.isfinite(duration) or duration <= 0:
+        raise ValueError(f'a contact window needs a positive duration, got {duration!r} s')
+    dt = 1.0 / rate_hz
+    k = int(np.floor(duration / dt + 0.5)) + 1
+    if k < 2:
+        raise ValueError(f'a contact window of {duration * 1e3:.1f} ms is too short to measure '
+                         f'(needs at least {dt * 500:.0f} ms)')
+    q = np.asarray(window.orientation, dtype=np.float64)
+    fields = [np.asarray(window.position, dtype=np.float64), q,
+              np.asarray(window.force, dtype=np.float64),
+              np.asarray(window.torque, dtype=np.float64)]
+    if n == k and abs(duration - (k - 1) * dt) < 1e-3 * dt:
+        out = fields                             # already on the grid (a 50 Hz window)
+    else:
+        # Bin k holds the samples with t - t0 in [(k - 1/2) dt, (k + 1/2) dt); t is sorted,
+        # so the bins are runs found by bisection: O(K log N), not O(N).
+        starts = np.searchsorted(t, t[0] + (np.arange(k) - 0.5) * dt)
+        starts[0] = 0
+        counts = np.diff(np.append(starts, n))
+        full = counts > 0
+        if not full.all():
+            starts = starts[full]
+        out = [np.add.reduceat(x, starts, axis=0) / counts[full][:, None] for x in fields]
+        # A bin whose quaternions straddle q / -q (same orientation) averages to a short
+        # vector: sign-align those samples first, then average again.
+        if (np.einsum('ij,ij->i', out[1], out[1]) < 0.8).any():
+            out[1] = np.add.reduceat(_aligned(q), starts, axis=0) / counts[full][:, None]
+        if not full.all():                       # dropouts: interpolate the empty bins
+            grid, filled = np.arange(k), np.flatnonzero(full)
+            out = [np.column_stack([np.interp(grid, filled, x[:, j]) for j in range(x.shape[1])])
+                   for x in out]
+    out[1] = _aligned(out[1])
+    out[1] = out[1] / np.sqrt(np.einsum('ij,ij->i', out[1], out[1]))[:, None]
+    return tuple(out)
+
+
+def _aligned(q: np.ndarray) -> np.ndarray:
+    """Quaternions made sign-continuous (q and -q are one orientation): each row is flipped
+    whenever it jumps to the antipode of the previous one."""
+    neg = np.einsum('ij,ij->i', q[1:], q[:-1]) < 0
+    if not neg.any():
+        return q
+    flips = np.cumprod(np.where(neg, -1.0, 1.0))
+    return q * np.concatenate(([1.0], flips))[:, None]
+
+
+def _quat_angles_between(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """Geodesic rotation angle [rad] between unit quaternions, row by row."""
+    d = np.abs(np.einsum('ij,ij->i', qa, qb))
+    return 2.0 * np.arccos(np.minimum(d, 1.0))
+
+
+def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
+    """Base-frame angular velocity [rad/s] between consecutive quaternions (K-1, 3).
+
+    Table I's o-dot taken literally is the derivative of the quaternion's components,
+    which is not a physical rate; the rotation vector of q_{k+1} q_k^-1 over dt is, and it
+    rotates with the base frame, so its norm and its dot product with m are invariant.
+    """
+    x1, y1, z1, w1 = q[1:].T
+    x0, y0, z0, w0 = -q[:-1, 0], -q[:-1, 1], -q[:-1, 2], q[:-1, 3]   # conjugate of q_k
+    # Hamilton product q_{k+1} * conj(q_k): the rotation from one sample to the next.
+    w = w1 * w0 - x1 * x0 - y1 * y0 - z1 * z0
+    x = w1 * x0 + x1 * w0 + y1 * z0 - z1 * y0
+    y = w1 * y0 - x1 * z0 + y1 * w0 + z1 * x0
+    z = w1 * z0 + x1 * y0 - y1 * x0 + z1 * w0
+    v = np.column_stack((x, y, z))
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, np.abs(w))       # shortest rotation
+    # rotation vector = axis * angle, axis = v / |v| on the w >= 0 hemisphere.
+    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-300), 2.0) * np.where(w < 0, -1.0, 1.0)
+    return v * (scale / dt)[:, None]
+
+
+def _time_to_max(x_norm: np.ndarray) -> float:
+    """Table I IDs 7-10: argmax as a fraction 0..1 of the window, not a sample index, so
+    neither the rate nor the duration (already feature 0) leaks into it."""
+    return float(np.argmax(x_norm)) / (len(x_norm) - 1)
+
+
+def _zero_power_crossings(power: np.ndarray) -> int:
+    """Table I ID 21: sign changes of the power among samples with |P| > ZERO_POWER_W.
+
+    Counting every sign change of f.v would count sensor noise on a still tool; with a
+    dead band, only real reversals of the energy flow between robot and environment count.
+    """
+    s = np.sign(power[np.abs(power) > ZERO_POWER_W])
+    return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def _r2(y: np.ndarray, x: np.ndarray) -> float:
+    """Table I IDs 22-23: coefficient of determination of y ~ A x + b (multivariate).
+
+    A full 3x3 map A (not one scalar per axis) keeps R^2 invariant to rotating the base
+    frame. Solved by the normal equations on centred data (the intercept b drops out);
+    with fewer than 2 samples per parameter the fit is meaningless: 0.
+    """
+    n = len(y)
+    if n < 8:
+        return 0.0
+    c = np.hstack((x, y))
+    c -= c.sum(axis=0) / n
+    g = c.T @ c
+    gxx, gxy, ss_tot = g[:3, :3], g[:3, 3:], float(np.trace(g[3:, 3:]))
+    if ss_tot <= 1e-12 or np.trace(gxx) <= 1e-18:
+        return 0.0
+    coef = np.linalg.lstsq(gxx, gxy, rcond=1e-10)[0]   # 3x3: tolerates no motion on an axis
+    return float(min(max(np.einsum('ij,ij->', gxy, coef) / ss_tot, 0.0), 1.0))
+
+
+def _norms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum('ij,ij->i', x, x))
+
+
+def extract(window: Samples) -> np.ndarray:
+    """The 30 features (Table I) of one contact window, in FEATURE_NAMES order.
+
+    Raises ValueError for a window too short to measure (< 2 samples, zero duration) or
+    with non-finite values.
+    """
+    p, q, f, m = resample(window)
+    if not np.isfinite(p.sum() + q.sum() + f.sum() + m.sum()):
+        raise ValueError('a contact window with NaN or infinite values cannot be measured')
+    dt = 1.0 / RESAMPLE_HZ
+    k = len(p)
+    inv_k, inv_k1 = 1.0 / k, 1.0 / (k - 1)
+    z = np.empty(N_FEATURES)
+
+    # 0 Duration. Table I: N samples is rate dependent; seconds are not.
+    z[0] = float(window.t[-1] - window.t[0])
+
+    # Velocities live between grid points; forces are averaged onto the same midpoints,
+    # so power f.v and work sum(f.v dt) = sum(f.dp) are consistent line integrals.
+    v = np.diff(p, axis=0) / dt
+    w = _angular_velocity(q, dt)
+    f_mid = 0.5 * (f[1:] + f[:-1])
+    m_mid = 0.5 * (m[1:] + m[:-1])
+    v_n, w_n, f_n, m_n = _norms(v), _norms(w), _norms(f), _norms(m)
+
+    # 1-2 Path length: sum |x-dot| dt (Table I omits dt); for o the total rotation angle.
+    d_p = float(v_n.sum() * dt)
+    d_o = float(w_n.sum() * dt)
+    z[1], z[2] = d_p, d_o
+    # 5-6 Distance. Table I: ||o_N - o_1|| of quaternion components is no distance;
+    # the geodesic angle between first and last orientation is.
+    dp_end = p[-1] - p[0]
+    z[5] = float(np.sqrt(dp_end @ dp_end))
+    z[6] = 2.0 * float(np.arccos(min(abs(float(q[0] @ q[-1])), 1.0)))
+    # 3-4 Path length ratio (straightness, 0..1); 0 when there was no motion.
+    z[3] = min(z[5] / d_p, 1.0) if d_p > _EPS_LEN_M else 0.0
+    z[4] = min(z[6] / d_o, 1.0) if d_o > _EPS_ANGLE_RAD else 0.0
+
+    # 7-10 Time to maximum of |v|, |w|, |f|, |m| (fraction of the window).
+    z[7] = _time_to_max(v_n)
+    z[8] = _time_to_max(w_n)
+    z[9] = _time_to_max(f_n)
+    z[10] = _time_to_max(m_n)
+
+    # 11-14 Mean absolute value: time average of the norm.
+    z[11], z[12] = v_n.sum() * inv_k1, w_n.sum() * inv_k1
+    z[13], z[14] = f_n.sum() * inv_k, m_n.sum() * inv_k
+    # 15-16 Normalised sum: norm of the time-averaged vector (1/N ||sum x_t||).
+    f_mean, m_mean = f.sum(axis=0) * inv_k, m.sum(axis=0) * inv_k
+    z[15] = float(np.sqrt(f_mean @ f_mean))
+    z[16] = float(np.sqrt(m_mean @ m_mean))
+
+    # 17-20 Work and mean power. Table I sums f.p-dot without dt (rate dependent); work
+    # is the integral: W = sum f.v dt [J]; mean power = W / duration [W]. Signed: the
+    # wrench is what the environment applies to the robot, so friction gives W < 0.
+    power = np.einsum('ij,ij->i', f_mid, v)
+    z[17] = float(power.sum() * dt)
+    z[18] = float(np.einsum('ij,ij->', m_mid, w) * dt)
+    z[19] = z[17] * inv_k1 / dt
+    z[20] = z[18] * inv_k1 / dt
+    # 21 Zero-power crossings.
+    z[21] = _zero_power_crossings(power)
+    # 22-23 Linear regression R^2 of f on v and m on w.
+    z[22] = _r2(f_mid, v)
+    z[23] = _r2(m_mid, w)
+
+    # 24-25 Position linearity / planarity: explained-variance ratio of the first one / two
+    # principal components. Table I prints (tr V - V11)/tr V, which is 1 - linearity, and
+    # (tr V - V11 + V22)/tr V, which is no variance ratio; the PCA definitions in the text
+    # are used. No motion at all: isotropic (1/3, 2/3).
+    pc = p - p.sum(axis=0) * inv_k
+    lam = np.linalg.eigvalsh(pc.T @ pc * inv_k)          # ascending
+    tr = float(lam.sum())
+    if tr > _EPS_LEN_M ** 2:
+        z[24] = lam[2] / tr
+        z[25] = (lam[2] + lam[1]) / tr
+    else:
+        z[24], z[25] = 1.0 / 3.0, 2.0 / 3.0
+
+    # 26-27 Relative spatial variance. Table I: ||var(x)|| / d_x uses per-axis variances
+    # (not rotation invariant) of squared units; here the RMS spread sqrt(trace cov) over
+    # the path length, dimensionless. For o the spread is the RMS geodesic angle from the
+    # mean orientation (quaternion components have no variance in a physical sense).
+    z[26] = np.sqrt(tr) / d_p if d_p > _EPS_LEN_M else 0.0
+    if d_o > _EPS_ANGLE_RAD:
+        q_mean = q.sum(axis=0)
+        ang = 2.0 * np.arccos(np.minimum(np.abs(q @ (q_mean / np.sqrt(q_mean @ q_mean))), 1.0))
+        z[27] = float(np.sqrt((ang @ ang) * inv_k)) / d_o
+    else:
+        z[27] = 0.0
+
+    # 28-29 Relative wrench variance: RMS spread of f (m) over its peak norm, for the same
+    # reasons dimensionless and rotation invariant.
+    f_max, m_max = f_n.max(), m_n.max()
+    f_var = float(np.einsum('ij,ij->', f, f)) * inv_k - float(f_mean @ f_mean)
+    m_var = float(np.einsum('ij,ij->', m, m)) * inv_k - float(m_mean @ m_mean)
+    z[28] = np.sqrt(max(f_var, 0.0)) / f_max if f_max > 0 else 0.0
+    z[29] = np.sqrt(max(m_var, 0.0)) / m_max if m_max > 0 else 0.0
+    return z
+
+
+def extract_many(windows: list[Samples]) -> np.ndarray:
+    """Feature matrix (n, 30) of several windows."""
+    return np.array([extract(w) for w in windows], dtype=np.float64).reshape(-1, N_FEATURES)
+
+
+class FeatureExtractor:
+    """Table I features as a scikit-learn transformer: windows in, (n, 30) matrix out.
+
+    Stateless, so `fit` learns nothing; it lets a Pipeline start from raw windows
+    (cross-validation and grid search over windows). A 2-D float array passes through
+    unchanged, so the same Pipeline also works on precomputed features.
+    """
+
+    def fit(self, X, y=None) -> 'FeatureExtractor':
+        return self
+
+    def transform(self, X) -> np.ndarray:
+        if isinstance(X, np.ndarray) and X.ndim == 2 and X.dtype.kind == 'f':
+            return X
+        return extract_many(list(X))
+
+    def fit_transform(self, X, y=None) -> np.ndarray:
+        return self.transform(X)
+
+    def get_params(self, deep: bool = True) -> dict:
+        return {}
+
+    def set_params(self, **params) -> 'FeatureExtractor':
+        return self

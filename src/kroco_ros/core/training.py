@@ -1,0 +1,209 @@
+"""Training windows from a KROCO-layout dataset, and the evaluation of the skill model.
+
+Windows (paper Sec. V-B): every /data entry is one labelled demonstration; it is segmented
+with the core segmenter (Sec. IV-B) and its contact window is the labelled one. An entry
+with several windows keeps the longest; entries without a usable window are skipped.
+Nothing is lost silently: every skipped entry is listed with its reason, and entries with
+several windows are counted.
+
+Evaluation: stratified 5-fold accuracy with per-skill precision and recall and the
+confusion matrix (Fig. 9c), leave-one-group-out accuracy (environment, tool), the mutual
+information score of each feature (Fig. 5), accuracy over the k best features (Fig. 6),
+training time and per-window feature + prediction latency.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .dataset import Dataset
+from .features import FEATURE_NAMES, N_FEATURES, extract
+from .model import RANDOM_STATE, SkillModel, _quiet, make_pipeline
+from .samples import Samples
+from .segmentation import SegmentationParams, segment
+from .skills import SKILLS
+
+
+@dataclass
+class TrainingWindows:
+    """The labelled contact windows of a dataset, with what was left out and why."""
+
+    windows: list[Samples]
+    features: np.ndarray                  # (n, 30)
+    skills: list[str]
+    keys: list[str]                       # /data entry of each window
+    tools: list[str]
+    environments: list[str]
+    skipped: list[tuple[str, str]] = field(default_factory=list)   # (entry, reason)
+    several: list[tuple[str, int]] = field(default_factory=list)   # (entry, n windows)
+    n_entries: int = 0
+    source: str = ''
+
+    def __len__(self) -> int:
+        return len(self.skills)
+
+    def summary(self) -> str:
+        s = f'{len(self)} windows from {self.n_entries} entries of {self.source or "the dataset"}'
+        if self.several:
+            s += f'; {len(self.several)} entries had several contact windows (longest kept)'
+        if self.skipped:
+            s += f'; {len(self.skipped)} entries skipped'
+        return s
+
+
+def windows_from_dataset(dataset: Dataset,
+                         params: SegmentationParams = SegmentationParams()) -> TrainingWindows:
+    """Segment every entry of `dataset` and take its contact window (the longest if several).
+
+    Entries the dataset reader already refused (unknown labels, NaN rows, bad shapes) are
+    carried over into `skipped`; so are entries with no contact window and windows whose
+    features cannot be computed (too short to measure)."""
+    out = TrainingWindows([], np.empty((0, N_FEATURES)), [], [], [], [],
+                          skipped=[(k, why) for k, why in dataset.skipped],
+                          n_entries=len(dataset) + len(dataset.skipped), source=dataset.path)
+    rows = []
+    for it in dataset.interactions:
+        wins = segment(it.samples, params)
+        if not wins:
+            peak = float(np.linalg.norm(it.samples.force, axis=1).max()) if len(it.samples) else 0.0
+            out.skipped.append((it.key, f'no contact window (peak force {peak:.2f} N, '
+                                        f'threshold {params.force_threshold} N)'))
+            continue
+        if len(wins) > 1:
+            out.several.append((it.key, len(wins)))
+        w = max(wins, key=lambda s: s.duration)
+        try:
+            z = extract(w)
+        except ValueError as e:
+            out.skipped.append((it.key, f'contact window too short: {e}'))
+            continue
+        rows.append(z)
+        out.windows.append(w)
+        out.skills.append(it.skill)
+        out.keys.append(it.key)
+        out.tools.append(it.tool)
+        out.environments.append(it.environment)
+    if rows:
+        out.features = np.vstack(rows)
+    return out
+
+
+def labels(skills: list[str]) -> np.ndarray:
+    """Class ids (KROCO order) of skill ids."""
+    return np.array([SKILLS.index(s) for s in skills], dtype=np.int64)
+
+
+def _cv(y: np.ndarray, folds: int):
+    from sklearn.model_selection import StratifiedKFold
+    k = int(min(folds, np.unique(y, return_counts=True)[1].min()))
+    if k < 2:
+        raise ValueError('cross-validation needs at least 2 windows of every skill')
+    return StratifiedKFold(n_splits=k, shuffle=True, random_state=RANDOM_STATE)
+
+
+def _predict(pipe, Z: np.ndarray) -> np.ndarray:
+    """Labels by the model's rule: the most probable class."""
+    return pipe.classes_[np.argmax(pipe.predict_proba(Z), axis=1)]
+
+
+def cross_validate(Z: np.ndarray, y: np.ndarray, C: float, folds: int = 5) -> dict:
+    """Stratified k-fold: accuracy per fold, out-of-fold predictions, confusion matrix,
+    per-skill precision and recall."""
+    from sklearn.metrics import confusion_matrix, precision_recall_fscore_support
+    cv = _cv(y, folds)
+    pred = np.empty_like(y)
+    acc = []
+    with _quiet():
+        for tr, te in cv.split(Z, y):
+            pipe = make_pipeline(C).fit(Z[tr], y[tr])
+            pred[te] = _predict(pipe, Z[te])
+            acc.append(float((pred[te] == y[te]).mean()))
+    classes = np.unique(y)
+    prec, rec, _, support = precision_recall_fscore_support(y, pred, labels=classes,
+                                                            zero_division=0)
+    return {
+        'folds': len(acc), 'accuracy': float(np.mean(acc)), 'accuracy_std': float(np.std(acc)),
+        'fold_accuracy': acc, 'skills': [SKILLS[c] for c in classes],
+        'confusion': confusion_matrix(y, pred, labels=classes).tolist(),
+        'precision': {SKILLS[c]: float(p) for c, p in zip(classes, prec)},
+        'recall': {SKILLS[c]: float(r) for c, r in zip(classes, rec)},
+        'support': {SKILLS[c]: int(s) for c, s in zip(classes, support)},
+        'predictions': pred,
+    }
+
+
+def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: float) -> dict:
+    """Train on all groups but one, test on that one, for every group (environment, tool).
+    A group whose skills are missing from the other groups cannot be recognised; that is
+    reported per group, not hidden."""
+    g = np.asarray(groups)
+    names = sorted(set(groups))
+    per = {}
+    correct = 0
+    with _quiet():
+        for name in names:
+            te, tr = g == name, g != name
+            if len(np.unique(y[tr])) < 2:
+                per[name] = {'n': int(te.sum()), 'accuracy': None,
+                             'note': 'the other groups hold fewer than 2 skills'}
+                continue
+            pipe = make_pipeline(C).fit(Z[tr], y[tr])
+            ok = _predict(pipe, Z[te]) == y[te]
+            correct += int(ok.sum())
+            unseen = sorted({SKILLS[c] for c in y[te]} - {SKILLS[c] for c in y[tr]})
+            per[name] = {'n': int(te.sum()), 'accuracy': float(ok.mean()),
+                         **({'skills_unseen_in_training': unseen} if unseen else {})}
+    tested = sum(v['n'] for v in per.values() if v['accuracy'] is not None)
+    accs = [v['accuracy'] for v in per.values() if v['accuracy'] is not None]
+    return {'groups': per, 'n_groups': len(names),
+            'accuracy': correct / tested if tested else None,      # over all held-out windows
+            'mean_group_accuracy': float(np.mean(accs)) if accs else None}
+
+
+def mutual_information(Z: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """MI score of each feature with the skill (Fig. 5), on the [0, 1]-scaled features."""
+    from sklearn.feature_selection import mutual_info_classif
+    from sklearn.preprocessing import MinMaxScaler
+    return mutual_info_classif(MinMaxScaler().fit_transform(Z), y, random_state=RANDOM_STATE)
+
+
+def k_best_curve(Z: np.ndarray, y: np.ndarray, mi: np.ndarray, C: float,
+                 folds: int = 5) -> list[dict]:
+    """5-fold accuracy using the k best features by MI, k = 1..30 (Fig. 6)."""
+    from sklearn.model_selection import cross_val_score
+    order = np.argsort(-mi, kind='stable')
+    cv = _cv(y, folds)
+    out = []
+    with _quiet():
+        for k in range(1, Z.shape[1] + 1):
+            cols = order[:k]
+            # The SVM's own decisions (no Platt fit) keep 30 x 5 fits fast.
+            acc = cross_val_score(make_pipeline(C, probability=False), Z[:, cols], y, cv=cv)
+            out.append({'k': k, 'added': FEATURE_NAMES[cols[-1]], 'accuracy': float(acc.mean())})
+    return out
+
+
+def training_time(Z: np.ndarray, skills: list[str], C: float, repeats: int = 5) -> dict:
+    """Seconds to fit the final model (scaler + probability SVM) on all windows: best and
+    median of `repeats` (the paper's 1.39 s on 400 windows)."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        SkillModel(Z, skills, C=C)
+        times.append(time.perf_counter() - t0)
+    return {'n_windows': len(Z), 'best_s': min(times), 'median_s': float(np.median(times))}
+
+
+def latency(model: SkillModel, windows: list[Samples], repeats: int = 3) -> dict:
+    """Per-window seconds of feature extraction + prediction (p50, p99, max)."""
+    times = []
+    for _ in range(repeats):
+        for w in windows:
+            t0 = time.perf_counter()
+            model.predict(w)
+            times.append(time.perf_counter() - t0)
+    t = np.asarray(times)
+    return {'n': len(t), 'p50_s': float(np.percentile(t, 50)), 'p99_s': float(np.percentile(t, 99)),
+            'max_s': float(t.max())}
