@@ -176,6 +176,9 @@ def main(args=None) -> None:
         pass
     finally:
         if node is not None:
+            print(f'[kroco_classifier] labelled {node.labelled} windows, took '
+                  f'{node.corrections} corrections, model version {node.model.model_version}',
+                  flush=True)
             node.stop()
             node.destroy_node()
         if rclpy.ok():

@@ -33,6 +33,7 @@ class Driver(Node):
         self.realtime = bool(p('realtime', True).value)
         self.start_delay_s = float(p('start_delay_s', 1.0).value)
         self.exit_when_done = bool(p('exit_when_done', False).value)
+        self.max_duration_s = float(p('max_duration_s', 0.0).value)   # 0: no limit
 
         from kroco_ros.sim import TeachingSession   # PyBullet import is slow: only here
         self.session = TeachingSession(skills=skills, rate_hz=self.rate_hz, seed=seed,
@@ -71,8 +72,11 @@ class Driver(Node):
             m.header.frame_id = self.frame_id
         js.name = list(self.session.joint_names)
         k = 0
+        limit = self.max_duration_s if self.max_duration_s > 0 else float('inf')
         while not self._stop.is_set() and not self.session.done:
             sample, annotation = self.session.step()
+            if sample.t > limit:
+                break
             stamp = ns_to_time(t0_ns + round(sample.t * 1e9))
             f, m = sample.force, sample.torque
             wrench.header.stamp = stamp
@@ -107,7 +111,8 @@ class Driver(Node):
                 elif lag < -dt:
                     self.late_steps += 1
         self.get_logger().info(
-            f'teaching finished: {k} samples, {self.late_steps} steps later than one period')
+            f'teaching finished: published {k} samples on wrench, pose and gripper; '
+            f'{self.late_steps} steps later than one period')
 
     def _annotate(self, a, t0_ns: int) -> None:
         msg = SkillAnnotation()

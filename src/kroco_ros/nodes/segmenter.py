@@ -86,6 +86,12 @@ class Segmenter(Node):
         for window in self.stream.flush():
             self._publish(window)
 
+    def report(self) -> str:
+        r = self.received
+        return (f'received wrench={r["wrench"]} pose={r["pose"]} gripper={r["gripper"]}; '
+                f'segmented {self.stream.samples} samples, dropped {self.stream.dropped}, '
+                f'published {self.windows} windows')
+
 
 def main(args=None) -> None:
     rclpy.init(args=args)
@@ -97,6 +103,7 @@ def main(args=None) -> None:
         pass
     finally:
         if node is not None:
+            print(f'[kroco_segmenter] {node.report()}', flush=True)
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""The live graph at 1 kHz: is anything lost, what does each node cost, how late are labels?
+
+Runs kroco-driver (at --rate Hz, real time, for --duration s of simulated time),
+kroco-segmenter and kroco-classifier as separate processes, as `kroco launch` does, and
+listens to `skill_labels` itself. Prints, per sensor topic, the samples the driver
+published and the segmenter received; each node's CPU share (CPU seconds over wall
+seconds, from psutil); and the latency from a window's last sample to its label (the
+label's computation stamp minus the window's end stamp), whose floor is the 250 ms gap
+the segmenter must wait to know a contact has ended. Asserts nothing about time.
+
+    .venv/bin/python bench/bench_graph.py [--rate 1000] [--duration 60]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+import threading
+import time
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('ROS_DOMAIN_ID', '88')
+
+import numpy as np  # noqa: E402
+import psutil  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--rate', type=float, default=1000.0)
+    ap.add_argument('--duration', type=float, default=60.0, help='simulated seconds')
+    ap.add_argument('--skills', nargs='+', default=None)
+    args = ap.parse_args()
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from kroco_msgs.msg import SkillLabel
+    from kroco_ros.core.skills import SKILLS
+    from kroco_ros.launch import Launcher, graph_specs
+    from kroco_ros.nodes.convert import time_to_ns
+
+    skills = args.skills or list(SKILLS)
+    lines: list[str] = []
+    lock = threading.Lock()
+
+    class Capture:
+        def write(self, s):
+            with lock:
+                lines.append(s)
+
+        def flush(self):
+            pass
+
+    out = Capture()
+    extra = {'driver': ['-p', f'rate_hz:={args.rate}', '-p', f'max_duration_s:={args.duration}',
+                        '-p', 'skills:=[' + ','.join(skills) + ']', '-p', 'repeat:=true',
+                        '-p', 'exit_when_done:=true', '-p', 'start_delay_s:=3.0']}
+    config = os.path.join(os.path.dirname(__file__), '..', 'config', 'kroco.yaml')
+    launcher = Launcher(graph_specs(os.path.abspath(config), extra), out=out)
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('bench_graph', context=ctx)
+    latencies, labels = [], []
+
+    def on_label(m: SkillLabel):
+        latencies.append((time_to_ns(m.header.stamp) - time_to_ns(m.end)) * 1e-9)
+        labels.append(m.skill)
+
+    node.create_subscription(SkillLabel, 'skill_labels', on_label, 100)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    threading.Thread(target=ex.spin, daemon=True).start()
+
+    launcher.start()
+    procs = {n: psutil.Process(p.pid) for n, p in launcher.procs.items()}
+    cpu0 = {n: sum(p.cpu_times()[:2]) for n, p in procs.items()}
+    wall0 = time.monotonic()
+    cpu_last = dict(cpu0)
+    stop = threading.Event()
+    while not stop.is_set():
+        done = launcher.exited()
+        for n, p in procs.items():
+            try:
+                cpu_last[n] = sum(p.cpu_times()[:2])
+            except psutil.NoSuchProcess:
+                pass
+        if done:
+            break
+        time.sleep(0.2)
+    wall = time.monotonic() - wall0
+    time.sleep(1.5)     # the last window's gap and label
+    launcher.stop()
+    ex.shutdown()
+    node.destroy_node()
+    ctx.try_shutdown()
+
+    text = ''.join(lines)
+    pub = re.search(r'published (\d+) samples', text)
+    rec = re.search(r'received wrench=(\d+) pose=(\d+) gripper=(\d+)', text)
+    late = re.search(r'(\d+) steps later than one period', text)
+    published = int(pub.group(1)) if pub else -1
+    print(f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
+          f'{os.cpu_count()} cores, {wall:.1f} s wall (incl. start-up)')
+    print(f'  {"topic":10s} {"published":>10s} {"received":>10s} {"lost":>6s}')
+    if rec:
+        for i, topic in enumerate(('wrench', 'pose', 'gripper')):
+            got = int(rec.group(i + 1))
+            print(f'  {topic:10s} {published:10d} {got:10d} {published - got:6d}')
+    else:
+        print('  (segmenter report missing)')
+    print(f'  driver steps later than one period: {late.group(1) if late else "?"}')
+    print('  CPU share (CPU s / wall s):')
+    for n in procs:
+        print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')
+    if latencies:
+        lat = np.asarray(latencies) * 1e3
+        print(f'  labels: {len(lat)}; latency last sample -> label: p50 {np.percentile(lat, 50):.1f} ms, '
+              f'p99 {np.percentile(lat, 99):.1f} ms, max {lat.max():.1f} ms '
+              f'(on top of the 250 ms gap: p50 {np.percentile(lat, 50) - 250:.1f} ms, '
+              f'p99 {np.percentile(lat, 99) - 250:.1f} ms)')
+    else:
+        print('  no labels received')
+    errors = [ln for ln in text.splitlines() if 'ERROR' in ln or 'Traceback' in ln]
+    for ln in errors[:10]:
+        print('  ' + ln)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

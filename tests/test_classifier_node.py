@@ -1,0 +1,140 @@
+"""The classifier node in-process: labels, corrections that retrain, and bad input survived."""
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillLabel  # noqa: E402
+from kroco_msgs.srv import GetModelInfo  # noqa: E402
+from kroco_ros.core.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.model import train_on_windows  # noqa: E402
+from kroco_ros.core.samples import Samples  # noqa: E402
+from kroco_ros.nodes.classifier import Classifier  # noqa: E402
+from kroco_ros.nodes.convert import window_to_msg  # noqa: E402
+from rosutil import spin_until, wait_for_subscribers  # noqa: E402
+
+T0 = 1_765_000_000.0
+
+
+def _window(kind: str, rng, t0=T0, rate=200.0):
+    """A press (force, no motion) or a slide (force and friction while moving)."""
+    dur = rng.uniform(1.0, 2.0)
+    t = np.arange(0, dur, 1 / rate)
+    n = len(t)
+    fn = rng.uniform(5, 15) * np.sin(np.pi * t / dur) ** 0.3
+    pos = np.zeros((n, 3))
+    force = np.zeros((n, 3))
+    force[:, 2] = fn + rng.normal(0, 0.05, n)
+    if kind == 'press_and_slide':
+        v = rng.uniform(0.03, 0.08)
+        pos[:, 0] = v * t
+        force[:, 0] = -0.4 * fn
+    pos += rng.normal(0, 1e-5, (n, 3))
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    return Samples(t0 + t, pos, q, force, rng.normal(0, 0.01, (n, 3)), np.zeros(n),
+                   np.full(n, -1, np.int8))
+
+
+@pytest.fixture(scope='module')
+def model_file(tmp_path_factory):
+    rng = np.random.default_rng(0)
+    kinds = ['press', 'press_and_slide'] * 20
+    model = train_on_windows([_window(k, rng) for k in kinds], kinds, trained_on='test windows', C=100)
+    path = tmp_path_factory.mktemp('model') / 'model.npz'
+    model.save(path)
+    return path
+
+
+@pytest.fixture
+def graph(ros_context, model_file, tmp_path):
+    import rclpy
+    node = Classifier(context=ros_context, parameter_overrides=[
+        Parameter('model_path', value=str(model_file)),
+        Parameter('corrections_path', value=str(tmp_path / 'corrections.h5')),
+    ])
+    node.limiter.period_s = 0.0
+    warnings = []
+    node.limiter.logger = type('L', (), {'warning': lambda self, t: warnings.append(t)})()
+    peer = rclpy.create_node('peer', context=ros_context)
+    labels = []
+    peer.create_subscription(SkillLabel, 'skill_labels', labels.append, 10)
+    pub = peer.create_publisher(ContactWindow, 'contact_windows', 10)
+    corr = peer.create_publisher(SkillCorrection, 'skill_corrections', 10)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    ex.add_node(peer)
+    assert wait_for_subscribers(ex, [pub, corr])
+    assert spin_until(ex, lambda: peer.count_publishers('skill_labels') > 0)
+    yield node, peer, pub, corr, labels, warnings, ex, tmp_path
+    node.stop()
+    ex.shutdown()
+    node.destroy_node()
+    peer.destroy_node()
+
+
+def test_labels_windows_and_retrains_on_corrections(graph):
+    node, peer, pub, corr, labels, warnings, ex, tmp_path = graph
+    rng = np.random.default_rng(1)
+    truth = ['press', 'press_and_slide', 'press', 'press_and_slide']
+    for i, kind in enumerate(truth):
+        pub.publish(window_to_msg(_window(kind, rng, t0=T0 + 10 * i), 100 + i, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 4)
+    assert [m.skill for m in labels] == truth
+    for m in labels:
+        assert list(m.skills) == ['press', 'press_and_slide']
+        assert abs(sum(m.probabilities) - 1) < 1e-5
+        assert m.confidence == pytest.approx(max(m.probabilities))
+        assert m.model_version == 1
+    assert labels[1].window_id == 101 and labels[1].start.sec == int(T0 + 10)
+
+    # The teacher says window 102 was a slide after all, and accepts window 101.
+    corr.publish(SkillCorrection(window_id=102, skill='press_and_slide'))
+    corr.publish(SkillCorrection(window_id=101, skill='press_and_slide'))
+    assert spin_until(ex, lambda: node.model.model_version >= 2 and node.corrections == 2, 15)
+    stored = read_dataset(tmp_path / 'corrections.h5')
+    assert [it.skill for it in stored.interactions] == ['press_and_slide', 'press_and_slide']
+    assert stored.interactions[0].attrs['window_id'] == 102
+    assert stored.interactions[0].attrs['predicted'] == 'press'
+    assert spin_until(ex, lambda: node.model.n_training_windows == 42, 15)
+
+    pub.publish(window_to_msg(_window('press', rng, t0=T0 + 100), 200, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 5)
+    assert labels[-1].model_version >= 2
+
+    client = peer.create_client(GetModelInfo, '/kroco_classifier/get_model_info')
+    assert client.wait_for_service(timeout_sec=5)
+    future = client.call_async(GetModelInfo.Request())
+    assert spin_until(ex, future.done)
+    info = future.result()
+    assert info.model_version == node.model.model_version and len(info.feature_names) == 30
+    assert '2 corrections' in info.trained_on
+    assert not warnings
+
+
+def test_bad_windows_and_corrections_are_dropped_with_a_warning(graph):
+    node, peer, pub, corr, labels, warnings, ex, tmp_path = graph
+    rng = np.random.default_rng(2)
+    empty = ContactWindow(id=1)
+    one = window_to_msg(_window('press', rng).slice(0, 1), 2, 'base')
+    nan_w = _window('press', rng)
+    nan_w.force[5, 2] = np.nan
+    ragged = window_to_msg(_window('press', rng), 4, 'base')
+    ragged.torque = ragged.torque[:-2]
+    for m in (empty, one, window_to_msg(nan_w, 3, 'base'), ragged):
+        pub.publish(m)
+    corr.publish(SkillCorrection(window_id=999, skill='press'))       # never labelled
+    corr.publish(SkillCorrection(window_id=1, skill='juggle'))        # no such skill
+    assert spin_until(ex, lambda: len(warnings) >= 6)
+    text = '\n'.join(warnings)
+    for expected in ('window 1 dropped', 'window 2 dropped', 'window 3 dropped: NaN',
+                     'window 4 dropped', 'unknown window 999', "unknown skill 'juggle'"):
+        assert expected in text, expected
+    assert not labels and node.corrections == 0
+    assert not (tmp_path / 'corrections.h5').exists()
+    # Still working:
+    pub.publish(window_to_msg(_window('press_and_slide', rng), 5, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 1)
+    assert labels[0].skill == 'press_and_slide'
