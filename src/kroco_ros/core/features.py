@@ -67,8 +67,12 @@ _EPS_LEN_M = 1e-6
 _EPS_ANGLE_RAD = 1e-6
 
 
-def resample(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.ndarray, ...]:
+def resample_grid(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.ndarray, ...]:
     """Bin-average a window onto a grid of `rate_hz` starting at its first sample.
+
+    The same box filter as `samples.resample`, specialised for the latency budget of one
+    label (< 1 ms for a 10 s window at 1 kHz): bins found by bisection and summed with
+    `reduceat` instead of `np.add.at` over every column, and only p, o, f, m returned.
 
     Bin k is centred at t0 + k/rate_hz; a 50 Hz window maps one sample to one bin. Bins
     that no sample falls into (dropouts) are filled by linear interpolation between
@@ -201,7 +205,7 @@ def extract(window: Samples) -> np.ndarray:
     Raises ValueError for a window too short to measure (< 2 samples, zero duration) or
     with non-finite values.
     """
-    p, q, f, m = resample(window)
+    p, q, f, m = resample_grid(window)
     if not np.isfinite(p.sum() + q.sum() + f.sum() + m.sum()):
         raise ValueError('a contact window with NaN or infinite values cannot be measured')
     dt = 1.0 / RESAMPLE_HZ

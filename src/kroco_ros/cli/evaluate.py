@@ -1,0 +1,190 @@
+"""`kroco evaluate DATASET`: how well the paper's pipeline recognises the skills of a dataset.
+
+Stratified 5-fold accuracy with per-skill precision and recall (Fig. 9c), leave-one-
+environment-out and leave-one-tool-out accuracy, training time, feature + prediction
+latency per window, MI feature scores (Fig. 5) and accuracy over the k best features
+(Fig. 6). `--model` evaluates with that model's hyper-parameters and also scores the model
+itself on the dataset; `--json` prints the same figures machine-readable; `--figures DIR`
+draws them.
+"""
+from __future__ import annotations
+
+import argparse
+
+from . import CliError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('dataset', help='KROCO-layout HDF5 file')
+    parser.add_argument('--model', help='a saved model: use its C, and score it on the dataset')
+    parser.add_argument('--json', action='store_true', help='print the figures as JSON')
+    parser.add_argument('--figures', metavar='DIR',
+                        help='write confusion.png, mutual_information.png, k_best.png to DIR')
+    parser.add_argument('--folds', type=int, default=5)
+    parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
+    parser.add_argument('--skip-bad', action='store_true',
+                        help='skip unusable entries (listed with their reason) instead of refusing')
+    parser.add_argument('--no-k-best', action='store_true',
+                        help='skip the k-best-features curve (30 cross-validations)')
+
+
+def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = True) -> dict:
+    """All figures of one evaluation as a JSON-ready dict."""
+    import numpy as np
+
+    from ..core import training as T
+    from ..core.features import FEATURE_NAMES
+    from ..core.model import SkillModel, choose_c
+
+    Z, y = tw.features, T.labels(tw.skills)
+    res: dict = {'dataset': tw.source, 'n_entries': tw.n_entries, 'n_windows': len(tw),
+                 'skipped': [{'entry': k, 'reason': r} for k, r in tw.skipped],
+                 'entries_with_several_windows': len(tw.several)}
+    if C is None:
+        C, scores = choose_c(Z, y, folds=folds)
+        res['c_search'] = {f'{c:g}': a for c, a in scores.items()}
+    res['C'] = C
+    cv = T.cross_validate(Z, y, C, folds)
+    cv.pop('predictions')
+    res['cross_validation'] = cv
+    res['leave_one_environment_out'] = T.leave_one_group_out(Z, y, tw.environments, C)
+    res['leave_one_tool_out'] = T.leave_one_group_out(Z, y, tw.tools, C)
+    res['training_time'] = T.training_time(Z, tw.skills, C)
+    final = SkillModel(Z, tw.skills, C=C)
+    if model is not None:
+        pred = model.predict_many(Z)
+        res['given_model'] = {'trained_on': model.trained_on, 'model_version': model.model_version,
+                              'n_training_windows': model.n_training_windows, 'C': model.C,
+                              'accuracy_on_dataset': float(np.mean(np.array(pred) == np.array(tw.skills)))}
+    lat = T.latency(model or final, tw.windows)
+    res['latency_per_window'] = lat
+    mi = T.mutual_information(Z, y)
+    res['mutual_information'] = {n: float(v) for n, v in zip(FEATURE_NAMES, mi)}
+    if k_best:
+        res['k_best'] = T.k_best_curve(Z, y, mi, C, folds)
+    return res
+
+
+def report_text(r: dict) -> str:
+    cv = r['cross_validation']
+    lines = [f"{r['dataset']}: {r['n_windows']} windows from {r['n_entries']} entries"
+             + (f", {len(r['skipped'])} skipped" if r['skipped'] else '')
+             + (f", {r['entries_with_several_windows']} with several windows (longest kept)"
+                if r['entries_with_several_windows'] else ''),
+             f"C = {r['C']:g}" + (' (5-fold CV: ' + ', '.join(f'{c}: {a:.4f}' for c, a in r['c_search'].items()) + ')'
+                                  if r.get('c_search') else ''),
+             f"{cv['folds']}-fold accuracy: {100 * cv['accuracy']:.2f} % (std {100 * cv['accuracy_std']:.2f})",
+             f"{'skill':16s} {'precision':>9s} {'recall':>7s} {'n':>4s}"]
+    for s in cv['skills']:
+        lines.append(f"{s:16s} {cv['precision'][s]:9.3f} {cv['recall'][s]:7.3f} {cv['support'][s]:4d}")
+    lines.append('confusion (rows: true, columns: predicted, ' + ' '.join(s[:5] for s in cv['skills']) + ')')
+    lines += ['  ' + ' '.join(f'{v:5d}' for v in row) for row in cv['confusion']]
+    for key, what in (('leave_one_environment_out', 'environment'), ('leave_one_tool_out', 'tool')):
+        g = r[key]
+        acc = g['accuracy']
+        lines.append(f"leave-one-{what}-out accuracy: "
+                     + (f'{100 * acc:.2f} %' if acc is not None else 'n/a')
+                     + ' (' + ', '.join(f"{n}: " + (f"{100 * v['accuracy']:.1f} %" if v['accuracy'] is not None else 'n/a')
+                                        + f" of {v['n']}" for n, v in g['groups'].items()) + ')')
+    t = r['training_time']
+    lines.append(f"training on {t['n_windows']} windows: {t['best_s']:.3f} s (median {t['median_s']:.3f} s)")
+    lat = r['latency_per_window']
+    lines.append(f"features + prediction per window: p50 {1e3 * lat['p50_s']:.3f} ms, "
+                 f"p99 {1e3 * lat['p99_s']:.3f} ms (n = {lat['n']})")
+    if 'given_model' in r:
+        gm = r['given_model']
+        lines.append(f"model {gm['trained_on']} v{gm['model_version']} on this dataset: "
+                     f"{100 * gm['accuracy_on_dataset']:.2f} % correct")
+    mi = sorted(r['mutual_information'].items(), key=lambda kv: -kv[1])
+    lines.append('best features by MI: ' + ', '.join(f'{n} {v:.2f}' for n, v in mi[:8]))
+    if 'k_best' in r:
+        kb = r['k_best']
+        best = max(kb, key=lambda d: d['accuracy'])
+        lines.append(f"k best features: k=1 {100 * kb[0]['accuracy']:.1f} %, k=5 "
+                     f"{100 * kb[min(4, len(kb) - 1)]['accuracy']:.1f} %, k=10 "
+                     f"{100 * kb[min(9, len(kb) - 1)]['accuracy']:.1f} %, best k={best['k']} "
+                     f"{100 * best['accuracy']:.1f} %, all {100 * kb[-1]['accuracy']:.1f} %")
+    return '\n'.join(lines)
+
+
+def figures(r: dict, out_dir) -> list:
+    """Confusion matrix (Fig. 9c), MI scores (Fig. 5), k-best accuracy (Fig. 6) as PNG."""
+    from pathlib import Path
+
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    cv = r['cross_validation']
+    cm = np.array(cv['confusion'], dtype=float)
+    norm = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    ax.imshow(norm, cmap='Blues', vmin=0, vmax=1)
+    for i in range(len(cm)):
+        for j in range(len(cm)):
+            ax.text(j, i, f'{norm[i, j]:.2f}', ha='center', va='center', fontsize=8,
+                    color='white' if norm[i, j] > 0.6 else 'black')
+    ax.set_xticks(range(len(cm)), cv['skills'], rotation=45, ha='right')
+    ax.set_yticks(range(len(cm)), cv['skills'])
+    ax.set_xlabel('predicted')
+    ax.set_ylabel('true')
+    ax.set_title(f"{cv['folds']}-fold CV, accuracy {100 * cv['accuracy']:.2f} %")
+    fig.tight_layout()
+    written.append(out / 'confusion.png')
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+
+    names = list(r['mutual_information'])
+    vals = np.array(list(r['mutual_information'].values()))
+    fig, ax = plt.subplots(figsize=(9, 3.8))
+    ax.bar(range(len(vals)), vals, color='tab:blue')
+    ax.set_xticks(range(len(vals)), [f'{i} {n}' for i, n in enumerate(names)], rotation=90, fontsize=7)
+    ax.set_ylabel('mutual information score')
+    ax.set_title('Feature scores (Table I ids)')
+    fig.tight_layout()
+    written.append(out / 'mutual_information.png')
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+
+    if 'k_best' in r:
+        kb = r['k_best']
+        fig, ax = plt.subplots(figsize=(6.4, 3.8))
+        ax.plot([d['k'] for d in kb], [100 * d['accuracy'] for d in kb], 'o-')
+        ax.set_xlabel('k best features by mutual information')
+        ax.set_ylabel(f"{cv['folds']}-fold accuracy [%]")
+        ax.grid(alpha=0.3)
+        ax.set_title('Accuracy over the k best features')
+        fig.tight_layout()
+        written.append(out / 'k_best.png')
+        fig.savefig(written[-1], dpi=110)
+        plt.close(fig)
+    return written
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+
+    from ..core.model import ModelError, SkillModel
+    from .train import load_windows
+
+    if args.folds < 2:
+        raise CliError(f'--folds must be at least 2, got {args.folds}')
+    model = None
+    if args.model:
+        try:
+            model = SkillModel.load(args.model)
+        except ModelError as e:
+            raise CliError(str(e)) from None
+    tw = load_windows(args.dataset, args.rate, args.skip_bad, quiet=args.json)
+    try:
+        r = evaluate(tw, model.C if model else None, model, args.folds, not args.no_k_best)
+    except ValueError as e:
+        raise CliError(f'{args.dataset}: {e}') from None
+    if args.figures:
+        r['figures'] = [str(p) for p in figures(r, args.figures)]
+    print(json.dumps(r, indent=1) if args.json else report_text(r))
+    return 0

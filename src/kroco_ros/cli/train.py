@@ -1,0 +1,76 @@
+"""`kroco train DATASET -o MODEL`: train the skill model on a KROCO-layout dataset.
+
+Every entry is segmented, its contact window measured (Table I) and the SVM's C chosen
+by 5-fold cross-validation (paper Sec. IV-D), unless `--C` fixes it.
+"""
+from __future__ import annotations
+
+import argparse
+
+from . import CliError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('dataset', help='KROCO-layout HDF5 file (/data/<i> N x 15 at 50 Hz)')
+    parser.add_argument('-o', '--output', required=True, help='model file to write (.npz)')
+    parser.add_argument('--C', type=float, default=None, dest='c',
+                        help='SVM regularisation; default: chosen by 5-fold CV over 1, 10, 100, 1000')
+    parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
+    parser.add_argument('--skip-bad', action='store_true',
+                        help='skip unusable entries (listed with their reason) instead of refusing')
+    parser.add_argument('--quiet', action='store_true', help='print only errors')
+
+
+def load_windows(path: str, rate: float, skip_bad: bool, quiet: bool = False):
+    """Training windows of a dataset, or CliError naming the first unusable entry."""
+    from ..core.dataset import DatasetError, read_dataset
+    from ..core.training import windows_from_dataset
+
+    try:
+        ds = read_dataset(path, rate_hz=rate)
+    except DatasetError as e:
+        raise CliError(str(e)) from None
+    tw = windows_from_dataset(ds)
+    if tw.skipped:
+        key, why = tw.skipped[0]
+        if not skip_bad:
+            raise CliError(f'{path}: /data/{key}: {why} ({len(tw.skipped)} of {tw.n_entries} '
+                           f'entries unusable; --skip-bad uses the rest)')
+        if not quiet:
+            for key, why in tw.skipped:
+                print(f'skipped {path}: /data/{key}: {why}')
+    if len(tw) == 0:
+        raise CliError(f'{path}: no usable contact windows in {tw.n_entries} entries')
+    if len(set(tw.skills)) < 2:
+        raise CliError(f'{path}: only one skill ({tw.skills[0]}) among its windows; '
+                       f'a classifier needs at least two')
+    return tw
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from ..core.model import SkillModel
+
+    tw = load_windows(args.dataset, args.rate, args.skip_bad, args.quiet)
+    t0 = time.perf_counter()
+    model = SkillModel.train(tw.features, tw.skills, trained_on=Path(args.dataset).name, C=args.c,
+                             extra_metadata={'dataset_entries': tw.n_entries,
+                                             'entries_skipped': len(tw.skipped),
+                                             'entries_with_several_windows': len(tw.several)})
+    elapsed = time.perf_counter() - t0
+    try:
+        model.save(args.output)
+    except OSError as e:
+        raise CliError(f'{args.output}: cannot write the model ({e.strerror or e})') from None
+    if not args.quiet:
+        print(tw.summary())
+        search = model.extra_metadata.get('c_search')
+        if search:
+            scores = ', '.join(f'C={float(c):g}: {a:.4f}' for c, a in search['cv_accuracy'].items())
+            print(f'C = {model.C:g} by 5-fold CV ({scores})')
+        print(f'trained on {model.n_training_windows} windows, {len(model.skills)} skills '
+              f'({", ".join(model.skills)}) in {elapsed:.2f} s (incl. C search)')
+        print(f'wrote {args.output}')
+    return 0
