@@ -299,6 +299,9 @@ class SkillModel:
                 f.write(buf.getvalue())
                 f.flush()
                 os.fsync(f.fileno())
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes it 0600; a model is shared
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
