@@ -1,0 +1,135 @@
+"""Motion building blocks of the scripted teacher: poses, minimum-jerk moves, phases.
+
+A plan is a list of phases (approach in free motion, the contact interaction, retreat);
+each phase maps its local time to a `Target` for the compliant robot, in the world
+(table) frame. The robot converts targets into its base frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Callable
+
+import numpy as np
+import pybullet as pb
+
+from .robot import Target, quat_conj, quat_mul
+
+APPROACH, CONTACT, RETREAT = 'approach', 'contact', 'retreat'
+
+
+def hand_down(yaw: float, tilt_axis: float = 0.0, tilt: float = 0.0) -> np.ndarray:
+    """World orientation of the hand pointing down (its z axis along -z of the table),
+    turned by `yaw` about the vertical and tilted by `tilt` about a horizontal axis at
+    angle `tilt_axis`."""
+    down = np.array(pb.getQuaternionFromEuler((np.pi, 0.0, 0.0)))
+    turn = np.array(pb.getQuaternionFromEuler((0.0, 0.0, yaw)))
+    axis = np.array([np.cos(tilt_axis), np.sin(tilt_axis), 0.0])
+    tq = np.concatenate([axis * np.sin(tilt / 2), [np.cos(tilt / 2)]])
+    return quat_mul(tq, quat_mul(turn, down))
+
+
+def axis_angle(axis, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    return np.concatenate([axis * np.sin(angle / 2), [np.cos(angle / 2)]])
+
+
+def minjerk(tau: float) -> tuple[float, float]:
+    """Minimum-jerk profile s(tau) in [0, 1] and ds/dtau, for tau in [0, 1]."""
+    tau = min(max(tau, 0.0), 1.0)
+    s = tau ** 3 * (10 - 15 * tau + 6 * tau * tau)
+    ds = 30 * tau * tau * (1 - tau) ** 2
+    return s, ds
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    d = float(np.dot(q0, q1))
+    if d < 0:
+        q1, d = -q1, -d
+    if d > 0.9995:
+        q = q0 + s * (q1 - q0)
+        return q / np.linalg.norm(q)
+    th = np.arccos(d)
+    return (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)
+
+
+def rotvec_between(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    d = quat_mul(q1, quat_conj(q0))
+    if d[3] < 0:
+        d = -d
+    s = np.linalg.norm(d[:3])
+    return np.zeros(3) if s < 1e-12 else 2 * np.arctan2(s, d[3]) * d[:3] / s
+
+
+@dataclass
+class Key:
+    """A keyframe of the teacher's hand (world frame)."""
+
+    position: np.ndarray
+    orientation: np.ndarray
+    push_dir: np.ndarray | None = None
+    push_force: float = 0.0
+    opening: float | None = None
+    feedforward: np.ndarray | None = None
+
+    def but(self, **kw) -> 'Key':
+        return replace(self, **kw)
+
+
+@dataclass
+class Phase:
+    kind: str                                  # APPROACH, CONTACT or RETREAT
+    duration: float
+    target: Callable[[float], Target]          # phase-local time -> target (world)
+
+
+def move(kind: str, a: Key, b: Key, duration: float, linear: bool = False) -> Phase:
+    """From keyframe a to b: minimum-jerk (or constant-speed) position, orientation and
+    force; push direction, opening and feedforward of b."""
+    dp = b.position - a.position
+    rv = rotvec_between(a.orientation, b.orientation)
+    T = float(duration)
+
+    def target(t: float) -> Target:
+        tau = t / T if T > 0 else 1.0
+        if linear:
+            s, ds = min(max(tau, 0.0), 1.0), (1.0 if tau < 1.0 else 0.0)
+        else:
+            s, ds = minjerk(tau)
+        rate = ds / T if T > 0 else 0.0
+        return Target(a.position + s * dp, slerp(a.orientation, b.orientation, s),
+                      dp * rate, rv * rate, b.push_dir,
+                      a.push_force + s * (b.push_force - a.push_force),
+                      b.feedforward, b.opening)
+    return Phase(kind, T, target)
+
+
+def hold(kind: str, k: Key, duration: float) -> Phase:
+    return move(kind, k, k, duration)
+
+
+@dataclass
+class Plan:
+    """A whole demonstration: phases in order, plus forces applied by script."""
+
+    phases: list[Phase]
+    # time -> [(force (world), point (world) or None for the tool centre point)]
+    external: Callable[[float], list[tuple[np.ndarray, np.ndarray | None]]] | None = None
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.ends = np.cumsum([p.duration for p in self.phases])
+
+    @property
+    def duration(self) -> float:
+        return float(self.ends[-1])
+
+    def phase_at(self, t: float) -> tuple[int, float]:
+        i = int(np.searchsorted(self.ends, t, side='right'))
+        i = min(i, len(self.phases) - 1)
+        start = self.ends[i - 1] if i > 0 else 0.0
+        return i, t - start
+
+    def target(self, t: float) -> Target:
+        i, tl = self.phase_at(t)
+        return self.phases[i].target(min(tl, self.phases[i].duration))

@@ -1,0 +1,332 @@
+"""The simulated Panda under kinesthetic teaching: torque control, Cartesian impedance
+with force control along a surface normal, and a wrist force/torque sensor.
+
+Everything the controller and the sensor hand out is in the robot's BASE frame (the
+frame KROCO records in, paper Sec. IV-A). PyBullet's `calculateJacobian` is already in
+the base frame (SIM_NOTES "Other PyBullet traps"); link states come in the world frame
+and are rotated into the base frame here, so a base at any yaw stays stable.
+
+The wrench is the sum of the contact forces the environment applies to the hand, the
+fingers and the grasped tool (plus any force applied by script, e.g. a person's hand),
+with moments about the wrist sensor point. That is what a wrist F/T sensor measures
+after tool-weight compensation; PyBullet's joint F/T sensor mis-measures finger loads
+(SIM_NOTES "Wrist force/torque").
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import pybullet_data
+
+from .tools import Tool
+
+ARM_JOINTS = tuple(range(7))
+FINGER_JOINTS = (9, 10)
+HAND_LINK = 8
+TOOL_LINK = 12               # the tool, when the tool is part of the robot's model
+FINGER_MAX_OPENING = 0.08    # [m] both fingers together
+FINGER_SPEED = 0.05          # [m/s] per finger; closing in 20 ms gave 25-30 N spikes (SIM_NOTES)
+FINGER_FORCE = 20.0          # [N] per finger
+SENSOR_OFFSET = 0.0          # [m] along the hand's z axis: the sensor sits at the flange
+
+JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
+    'panda_finger_joint1', 'panda_finger_joint2')
+
+# A comfortable posture above the table, gripper pointing down: the null-space target.
+Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Cartesian impedance gains (SIM_NOTES "Robot": stable at 1 kHz 1500/70, 40/1)."""
+
+    k_lin: float = 1500.0     # [N/m]
+    d_lin: float = 70.0       # [Ns/m]
+    k_rot: float = 40.0       # [Nm/rad]
+    d_rot: float = 1.0        # [Nms/rad]
+    k_null: float = 4.0       # [Nm/rad] posture in the null space
+    d_null: float = 0.4       # [Nms/rad]
+
+    @staticmethod
+    def for_rate(physics_hz: float) -> 'Gains':
+        if physics_hz >= 900:
+            return Gains()
+        # Measured stable at 240 Hz (SIM_NOTES); the wrist inertia is tiny, so the
+        # rotational damping must shrink with the time step.
+        return Gains(800.0, 40.0, 20.0, 0.3, 2.0, 0.2)
+
+
+@dataclass
+class Target:
+    """What the teacher's hand asks of the tool centre point, in the base frame.
+
+    With `push_dir` set, the motion along that unit direction is force-limited: the
+    impedance spring pushes at most `push_force` newtons along it (force control along
+    the surface normal); across it the pose is tracked stiffly.
+    """
+
+    position: np.ndarray
+    orientation: np.ndarray                  # x y z w
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    push_dir: np.ndarray | None = None
+    push_force: float = 0.0
+    feedforward: np.ndarray | None = None    # extra force [N] (base frame)
+    opening: float | None = None             # finger distance [m]; None keeps it
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz])
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    return np.array([-q[0], -q[1], -q[2], q[3]])
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def rotation_error(q_target: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Rotation vector taking orientation q to q_target (both x y z w)."""
+    d = quat_mul(q_target, quat_conj(q))
+    if d[3] < 0:
+        d = -d
+    s = np.linalg.norm(d[:3])
+    if s < 1e-12:
+        return 2.0 * d[:3]
+    return 2.0 * np.arctan2(s, d[3]) * d[:3] / s
+
+
+@functools.lru_cache(maxsize=None)
+def robot_urdf(tool: Tool) -> str:
+    """Path of a Panda URDF with `tool` fixed to the hand as one more link.
+
+    A grasped tool rigidly held is part of the robot's model: the controller's gravity
+    compensation then includes it exactly, and its contacts are the robot's contacts.
+    """
+    src = Path(pybullet_data.getDataPath()) / 'franka_panda' / 'panda.urdf'
+    text = src.read_text()
+    text = text.replace('package://meshes/', str(src.parent / 'meshes') + '/')
+    if tool.shape != 'none':
+        text = text.replace('</robot>', tool.urdf_link('panda_hand') + '\n</robot>')
+    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+    out = Path(tempfile.gettempdir()) / f'kroco_sim_panda_{tool.name}_{digest}.urdf'
+    if not out.exists():
+        tmp = out.with_suffix(f'.{id(text)}.tmp')
+        tmp.write_text(text)
+        tmp.replace(out)
+    return str(out)
+
+
+class Panda:
+    """One Panda in one PyBullet client, torque-controlled, with its wrist sensor."""
+
+    def __init__(self, client, tool: Tool, base_yaw: float, q_start: np.ndarray,
+                 physics_hz: float, opening: float | None = None):
+        self.c = client
+        self.tool = tool
+        self.gains = Gains.for_rate(physics_hz)
+        self.base_yaw = float(base_yaw)
+        self.base_orn = np.array(pb.getQuaternionFromEuler((0.0, 0.0, self.base_yaw)))
+        self.R_base = quat_to_matrix(self.base_orn)   # world <- base
+        self.id = client.loadURDF(robot_urdf(tool), [0, 0, 0], self.base_orn.tolist(),
+                                  useFixedBase=True)
+        n = client.getNumJoints(self.id)
+        self.has_tool_link = n > TOOL_LINK
+        self.sensed_links = {HAND_LINK, *FINGER_JOINTS} | ({TOOL_LINK} if self.has_tool_link else set())
+        for j in range(-1, n):
+            # Zero link damping: gravity compensation is then exact (SIM_NOTES).
+            client.changeDynamics(self.id, j, linearDamping=0.0, angularDamping=0.0)
+        for j in (*FINGER_JOINTS, *(((TOOL_LINK,) if self.has_tool_link else ()))):
+            client.changeDynamics(self.id, j, lateralFriction=1.0, contactStiffness=3.0e4,
+                                  contactDamping=300.0)
+        self.movable = ARM_JOINTS + FINGER_JOINTS
+        for i, q in zip(ARM_JOINTS, q_start):
+            client.resetJointState(self.id, i, float(q))
+        self.opening_cmd = tool.grip_opening if opening is None else opening
+        for i in FINGER_JOINTS:
+            client.resetJointState(self.id, i, self.opening_cmd / 2)
+        # Torque control: the default velocity motors must be switched off first.
+        client.setJointMotorControlArray(self.id, ARM_JOINTS, pb.VELOCITY_CONTROL,
+                                         forces=[0.0] * 7)
+        self._set_fingers(self.opening_cmd)
+        # The tool centre point in the hand's centre-of-mass frame (calculateJacobian's frame).
+        ls = client.getLinkState(self.id, HAND_LINK)
+        inv_pos, inv_orn = pb.invertTransform(ls[2], ls[3])
+        self.tcp_in_com = np.array(pb.multiplyTransforms(inv_pos, inv_orn,
+                                                         [0, 0, tool.tcp_offset],
+                                                         [0, 0, 0, 1])[0])
+        self.zeros9 = [0.0] * len(self.movable)
+        self.torque = np.zeros(len(self.movable))
+        self.q = np.zeros(len(self.movable))
+        self.qd = np.zeros(len(self.movable))
+        self.update_state()
+
+    # ------------------------------------------------------------------ state
+    def to_base(self, p_world) -> np.ndarray:
+        return self.R_base.T @ np.asarray(p_world)
+
+    def to_world(self, p_base) -> np.ndarray:
+        return self.R_base @ np.asarray(p_base)
+
+    def orn_to_base(self, q_world) -> np.ndarray:
+        return quat_mul(quat_conj(self.base_orn), np.asarray(q_world))
+
+    def orn_to_world(self, q_base) -> np.ndarray:
+        return quat_mul(self.base_orn, np.asarray(q_base))
+
+    def update_state(self) -> None:
+        c = self.c
+        js = c.getJointStates(self.id, self.movable)
+        self.q = np.array([s[0] for s in js])
+        self.qd = np.array([s[1] for s in js])
+        ls = c.getLinkState(self.id, HAND_LINK)
+        self.hand_pos_w = np.array(ls[4])
+        self.hand_orn_w = np.array(ls[5])
+        R = quat_to_matrix(self.hand_orn_w)
+        self.hand_R_w = R
+        self.tcp_pos_w = self.hand_pos_w + R[:, 2] * self.tool.tcp_offset
+        self.tcp_pos = self.to_base(self.tcp_pos_w)
+        self.tcp_orn = self.orn_to_base(self.hand_orn_w)
+        q, qd = self.q.tolist(), self.qd.tolist()
+        jl, ja = c.calculateJacobian(self.id, HAND_LINK, self.tcp_in_com.tolist(), q, qd,
+                                     self.zeros9)
+        self.J = np.vstack([np.asarray(jl)[:, :7], np.asarray(ja)[:, :7]])   # base frame
+        v = self.J @ self.qd[:7]
+        self.tcp_vel, self.tcp_omega = v[:3], v[3:]
+        self._q_list, self._qd_list = q, qd
+
+    @property
+    def sensor_pos_w(self) -> np.ndarray:
+        return self.hand_pos_w + self.hand_R_w[:, 2] * SENSOR_OFFSET
+
+    @property
+    def opening(self) -> float:
+        return float(self.q[7] + self.q[8])
+
+    @property
+    def finger_speed(self) -> float:
+        return float(abs(self.qd[7]) + abs(self.qd[8]))
+
+    def target_to_base(self, t: Target) -> Target:
+        """A target given in the world (table) frame, in the base frame."""
+        RT = self.R_base.T
+        return Target(RT @ t.position, self.orn_to_base(t.orientation), RT @ t.velocity,
+                      RT @ t.angular_velocity,
+                      None if t.push_dir is None else RT @ t.push_dir, t.push_force,
+                      None if t.feedforward is None else RT @ t.feedforward, t.opening)
+
+    def reset_pose(self, tcp_pos_w, orn_w) -> None:
+        """Put the arm at rest with its tool centre point at a world pose (by IK)."""
+        c = self.c
+        R = quat_to_matrix(orn_w)
+        hand = np.asarray(tcp_pos_w) - R[:, 2] * self.tool.tcp_offset
+        lo = [-2.9, -1.76, -2.9, -3.0, -2.9, 0.0, -2.9]
+        hi = [2.9, 1.76, 2.9, -0.1, 2.9, 3.7, 2.9]
+        q = list(Q_REST)
+        for _ in range(4):
+            sol = c.calculateInverseKinematics(
+                self.id, HAND_LINK, hand.tolist(), list(orn_w), lowerLimits=lo + [0, 0],
+                upperLimits=hi + [0.04, 0.04], jointRanges=[h - l for l, h in zip(lo, hi)] + [0.04] * 2,
+                restPoses=q + [self.opening_cmd / 2] * 2, maxNumIterations=200,
+                residualThreshold=1e-6)
+            q = list(sol[:7])
+            for i, v in zip(ARM_JOINTS, q):
+                c.resetJointState(self.id, i, v)
+        self.update_state()
+
+    # ---------------------------------------------------------------- control
+    def control(self, target: Target) -> None:
+        """One torque-control step toward `target` (call after `update_state`)."""
+        g = self.gains
+        e = target.position - self.tcp_pos
+        dv = target.velocity - self.tcp_vel
+        if target.push_dir is not None:
+            n = target.push_dir
+            en = float(e @ n)
+            # No velocity feedforward along n: it would add to the pushing force.
+            dv = dv - float(target.velocity @ n) * n
+            # Force control along n: the spring may push with at most push_force.
+            f_lin = g.k_lin * (e - en * n) + min(target.push_force, g.k_lin * en) * n
+        else:
+            f_lin = g.k_lin * e
+        f_lin = f_lin + g.d_lin * dv
+        if target.feedforward is not None:
+            f_lin = f_lin + target.feedforward
+        f_rot = (g.k_rot * rotation_error(target.orientation, self.tcp_orn)
+                 + g.d_rot * (target.angular_velocity - self.tcp_omega))
+        J = self.J
+        tau = J.T @ np.concatenate([f_lin, f_rot])
+        # Posture in the null space of the task (keeps the redundant elbow in place).
+        Jpinv = np.linalg.pinv(J)
+        qe = Q_REST - self.q[:7]
+        tau_null = g.k_null * qe - g.d_null * self.qd[:7]
+        tau = tau + (np.eye(7) - J.T @ Jpinv.T) @ tau_null
+        # Gravity and Coriolis of the arm with its tool, from the simulator's own model.
+        comp = self.c.calculateInverseDynamics(self.id, self._q_list, self._qd_list, self.zeros9)
+        tau = tau + np.asarray(comp[:7])
+        self.torque[:7] = tau
+        self.c.setJointMotorControlArray(self.id, ARM_JOINTS, pb.TORQUE_CONTROL,
+                                         forces=tau.tolist())
+        if target.opening is not None and target.opening != self.opening_cmd:
+            self.opening_cmd = target.opening
+            self._set_fingers(target.opening)
+
+    def _set_fingers(self, opening: float) -> None:
+        w = float(np.clip(opening, 0.0, FINGER_MAX_OPENING)) / 2
+        # Speed-limited position control of both fingers (the mimic tag is ignored).
+        for j in FINGER_JOINTS:
+            self.c.setJointMotorControl2(self.id, j, pb.POSITION_CONTROL, targetPosition=w,
+                                         force=FINGER_FORCE, maxVelocity=FINGER_SPEED)
+
+    def joint_efforts(self) -> np.ndarray:
+        out = self.torque.copy()
+        js = self.c.getJointStates(self.id, FINGER_JOINTS)
+        out[7:] = [s[3] for s in js]
+        return out
+
+    # ----------------------------------------------------------------- sensing
+    def contact_wrench(self, extra: list[tuple[np.ndarray, np.ndarray]] = ()
+                       ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """External wrench on hand, fingers and tool: (force, moment about the sensor
+        point, both in the base frame, and whether any contact exists).
+
+        `extra` are (force, point) pairs in the world frame applied by script
+        (applyExternalForce), which contact sums cannot see.
+        """
+        f = np.zeros(3)
+        m = np.zeros(3)
+        origin = self.sensor_pos_w
+        touching = False
+        for cp in self.c.getContactPoints(bodyA=self.id):
+            if cp[3] not in self.sensed_links or cp[2] == self.id:
+                continue
+            # The normal force acts on A (this robot) along contactNormalOnB. The two
+            # friction forces are reported as acting on whichever body was created first
+            # (SIM_NOTES): the robot always is, so they act on A as reported.
+            fc = (cp[9] * np.asarray(cp[7]) + cp[10] * np.asarray(cp[11])
+                  + cp[12] * np.asarray(cp[13]))
+            if cp[9] > 0.0:
+                touching = True
+            f += fc
+            m += np.cross(np.asarray(cp[5]) - origin, fc)
+        for fe, pe in extra:
+            f += fe
+            m += np.cross(np.asarray(pe) - origin, fe)
+        return self.to_base(f), self.to_base(m), touching

@@ -1,0 +1,232 @@
+"""Simulated kinesthetic teaching, one sample at a time: the API the live driver uses.
+
+A `Demonstration` is one skill demonstrated once, in a fresh PyBullet client, fully
+determined by its seed. A `TeachingSession` chains demonstrations into one stream on one
+simulated clock and hands out an `Annotation` (the teacher's ground truth) right after
+each demonstration's retreat ends.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.skills import SKILLS, skill_id
+from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, TOOL_LINK, Panda, Target
+from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
+from .teacher import PLANNERS
+from .tools import load_tools
+
+PHYSICS_HZ = 1000.0
+FINGER_MOVING_SPEED = 0.004     # [m/s] both fingers: faster than this is "gripper moving"
+
+
+@dataclass
+class Sample:
+    t: float                       # simulated seconds since the session started
+    position: np.ndarray           # (3,) tool centre point, base frame
+    orientation: np.ndarray        # (4,) x y z w, base frame
+    force: np.ndarray              # (3,) external force on the robot, base frame [N]
+    torque: np.ndarray             # (3,) external moment about the wrist sensor [Nm]
+    gripper_width: float           # 0 open .. 1 closed
+    grasp_status: int              # -1 no object, 0 moving, 1 holding
+    joint_position: np.ndarray
+    joint_velocity: np.ndarray
+    joint_effort: np.ndarray
+
+
+@dataclass(frozen=True)
+class Annotation:
+    demo_id: int
+    skill: str
+    start: float                   # when the contact interaction began [sim s]
+    end: float                     # when it ended [sim s]
+    tool: str
+    environment: str
+
+
+def physics_rate(rate_hz: float, physics_hz: float = PHYSICS_HZ) -> tuple[float, int]:
+    """The physics rate actually used and physics steps per sample: at least
+    `physics_hz`, an integer multiple of the sample rate."""
+    n = max(1, math.ceil(physics_hz / rate_hz - 1e-9))
+    return rate_hz * n, n
+
+
+class Demonstration:
+    """One demonstration of `skill`, reproducible from `seed` (any numpy seed)."""
+
+    def __init__(self, skill: str, seed, rate_hz: float = 50.0,
+                 physics_hz: float = PHYSICS_HZ, tool: str | None = None,
+                 environment: str | None = None, t0: float = 0.0, demo_id: int = 0):
+        self.skill = skill_id(skill)
+        self.demo_id = demo_id
+        self.rate_hz = float(rate_hz)
+        self.physics_hz, self.substeps = physics_rate(self.rate_hz, physics_hz)
+        rng = np.random.default_rng(seed)
+        cfg = load_scenes()
+        choice = cfg['skills'][self.skill]
+        self.tool_name = tool or str(rng.choice(choice['tools']))
+        self.env_name = environment or str(rng.choice(choice['environments']))
+        self.tool = load_tools()[self.tool_name]
+        world = cfg['world']
+        yaw = draw(rng, world['base_yaw'])
+        reach, lateral = draw(rng, world['reach']), draw(rng, world['lateral'])
+        centre = np.array([reach * math.cos(yaw) - lateral * math.sin(yaw),
+                           reach * math.sin(yaw) + lateral * math.cos(yaw), 0.0])
+        self.client = c = new_client(self.physics_hz)
+        opening0 = self.tool.grip_opening if self.skill not in _OPEN_START else FINGER_MAX_OPENING
+        robot, env = build(c, lambda: Panda(c, self.tool, yaw, _q_rest(), self.physics_hz,
+                                            opening0),
+                           self.env_name, rng, centre)
+        if env.kind == 'hole':
+            make_hole(c, env, self.tool.grip_opening / 2)
+        self.robot = robot
+        self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw)
+        self.plan = PLANNERS[self.skill](self.scene, rng)
+        first = self.plan.target(0.0)
+        robot.reset_pose(first.position, first.orientation)
+        s = cfg['sensor']
+        self.force_bias = rng.normal(0.0, s['force_bias'], 3)
+        self.torque_bias = rng.normal(0.0, s['torque_bias'], 3)
+        self.force_noise, self.torque_noise = float(s['force_noise']), float(s['torque_noise'])
+        self.noise = np.random.default_rng(rng.integers(2**63))
+        self.t0 = float(t0)
+        self.k = 0                       # samples taken
+        self.n_samples = int(math.ceil(self.plan.duration * self.rate_hz))
+        self.contact_start: float | None = None
+        self.contact_end: float | None = None
+        self._target: Target | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.k >= self.n_samples
+
+    def annotation(self) -> Annotation:
+        start = self.contact_start if self.contact_start is not None else self.t0
+        end = self.contact_end if self.contact_end is not None else start
+        return Annotation(self.demo_id, self.skill, start, end, self.tool_name, self.env_name)
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    def _external(self, t: float) -> list[tuple[np.ndarray, np.ndarray]]:
+        if self.plan.external is None:
+            return []
+        r = self.robot
+        return [(f, r.tcp_pos_w if p is None else p) for f, p in self.plan.external(t)]
+
+    def step(self) -> Sample:
+        """Advance one sample period and return the sample at its end."""
+        r, c = self.robot, self.client
+        dt = 1.0 / self.physics_hz
+        base = self.k * self.substeps
+        link = TOOL_LINK if r.has_tool_link else HAND_LINK
+        for i in range(self.substeps):
+            t = (base + i) * dt
+            r.control(r.target_to_base(self.plan.target(t)))
+            for f, p in self._external(t):
+                c.applyExternalForce(r.id, link, f.tolist(), p.tolist(), 1)   # WORLD_FRAME
+            c.stepSimulation()
+            r.update_state()
+        self.k += 1
+        t_local = self.k / self.rate_hz
+        t = self.t0 + t_local
+        ext = self._external(min(t_local, self.plan.duration))
+        f, m, touching = r.contact_wrench(ext)
+        if touching or any(np.linalg.norm(e[0]) > 0 for e in ext):
+            if self.contact_start is None:
+                self.contact_start = t
+            self.contact_end = t
+        f = f + self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
+        m = m + self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
+        opening = r.opening
+        if r.finger_speed > FINGER_MOVING_SPEED:
+            status = 0
+        elif self.tool.held or r.opening_cmd < opening - 0.002:
+            status = 1               # holding a tool, or the fingers are stopped by an object
+        else:
+            status = -1
+        return Sample(t, r.tcp_pos.copy(), r.tcp_orn.copy(), f, m,
+                      float(min(max(1.0 - opening / FINGER_MAX_OPENING, 0.0), 1.0)), status,
+                      r.q.copy(), r.qd.copy(), r.joint_efforts())
+
+
+# Skills demonstrated with the gripper open from the start.
+_OPEN_START = {'push', 'turn'}
+
+
+def _q_rest() -> np.ndarray:
+    from .robot import Q_REST
+    return Q_REST
+
+
+class TeachingSession:
+    """Scripted kinesthetic teaching of `skills`, streamed sample by sample.
+
+    Demonstration k shows skills[k % len(skills)]; with `repeat` the list starts over
+    forever, otherwise the session is `done` after `per_skill` rounds.
+    """
+
+    def __init__(self, skills=('touch', 'press', 'press_and_slide'), rate_hz: float = 250.0,
+                 seed: int = 0, repeat: bool = False, per_skill: int = 1,
+                 physics_hz: float = PHYSICS_HZ):
+        self.skills = [skill_id(s) for s in skills]
+        for s in self.skills:
+            if s not in PLANNERS:
+                raise NotImplementedError(f'the scripted teacher cannot demonstrate {s!r} yet')
+        if not self.skills:
+            raise ValueError('a teaching session needs at least one skill')
+        if not 50.0 <= rate_hz <= 1000.0:
+            raise ValueError(f'rate_hz must be within 50 and 1000 Hz, got {rate_hz}')
+        self.rate_hz = float(rate_hz)
+        self.physics_hz = physics_hz
+        self.seed = int(seed)
+        self.repeat = bool(repeat)
+        self.per_skill = int(per_skill)
+        self.joint_names = list(JOINT_NAMES)
+        self.n_demos = None if self.repeat else self.per_skill * len(self.skills)
+        self._k = 0                       # samples taken in the session
+        self._demo_id = 0
+        self._demo: Demonstration | None = None
+        self.done = False
+        self._start_demo()
+
+    def _start_demo(self) -> None:
+        skill = self.skills[self._demo_id % len(self.skills)]
+        self._demo = Demonstration(skill, (self.seed, self._demo_id), self.rate_hz,
+                                   self.physics_hz, t0=self._k / self.rate_hz,
+                                   demo_id=self._demo_id)
+
+    def step(self) -> tuple[Sample, Annotation | None]:
+        if self.done:
+            raise RuntimeError('the teaching session is done')
+        d = self._demo
+        sample = d.step()
+        self._k += 1
+        sample.t = self._k / self.rate_hz
+        annotation = None
+        if d.finished:
+            annotation = d.annotation()
+            d.close()
+            self._demo_id += 1
+            if self.n_demos is not None and self._demo_id >= self.n_demos:
+                self.done = True
+                self._demo = None
+            else:
+                self._start_demo()
+        return sample, annotation
+
+    def close(self) -> None:
+        if self._demo is not None:
+            self._demo.close()
+            self._demo = None
+        self.done = True
+
+    def __enter__(self) -> 'TeachingSession':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
