@@ -98,12 +98,20 @@ class OnlineSegmenter:
              gripper_width: float, grasp_status: int) -> Samples | None:
         p = self.params
         contact = (_norm3(force) > p.force_threshold) or (_norm3(torque) > p.torque_threshold)
+        closed = None
         if not self.in_segment:
             if not contact:
                 return None
             self._n = 0
-        elif not contact and t - self._buf[self._last_contact, 0] >= p.gap_s:
-            return self._close()
+        elif t - self._buf[self._last_contact, 0] >= p.gap_s:
+            if not contact:
+                return self._close()
+            if self._n - 1 > self._last_contact:
+                # Free samples came between, but none of them was `gap_s` past the last
+                # contact (low rate or dropouts): only this contact sample shows that the
+                # gap was long enough. The offline rule splits here too; start anew.
+                closed = self._close()
+                self._n = 0
         self._append(t, position, orientation, force, torque, gripper_width, grasp_status)
         if contact:
             self._last_contact = self._n - 1
@@ -111,7 +119,7 @@ class OnlineSegmenter:
                 # A contact held for minutes is no skill demonstration; cut it so memory stays bounded.
                 self.truncated += 1
                 return self._close()
-        return None
+        return closed
 
     def flush(self) -> Samples | None:
         """Close the open segment, if any (end of stream)."""
