@@ -62,6 +62,10 @@ N_FEATURES = len(FEATURE_NAMES)
 # at 1 cm/s, well above what sensor noise on a still tool produces after resampling, so
 # a press held still does not count noise flicker as energy-flow reversals.
 ZERO_POWER_W = 0.01
+# Peaks of |v| [m/s], |w| [rad/s], |f| [N], |m| [Nm] at or below these are sensor noise, no
+# peak (time to max, IDs 7-10): a few times the noise of a strain-gauge wrist sensor and of
+# velocities differentiated from 50 Hz poses.
+PEAK_FLOORS = (0.005, 0.05, 1.0, 0.05)
 # Lengths below these count as no motion at all (ratios and relative variances).
 _EPS_LEN_M = 1e-6
 _EPS_ANGLE_RAD = 1e-6
@@ -132,9 +136,14 @@ def _aligned(q: np.ndarray) -> np.ndarray:
 
 
 def _quat_angles_between(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """Geodesic rotation angle [rad] between unit quaternions, row by row."""
-    d = np.abs(np.einsum('ij,ij->i', qa, qb))
-    return 2.0 * np.arccos(np.minimum(d, 1.0))
+    """Geodesic rotation angle [rad] between unit quaternions, row by row.
+
+    4 atan2(|a - b|, |a + b|) on the same hemisphere: exact to rounding also for tiny
+    angles, where 2 arccos(a.b) loses half the digits.
+    """
+    sign = np.where(np.einsum('ij,ij->i', qa, qb) < 0, -1.0, 1.0)[:, None]
+    b = qb * sign
+    return 4.0 * np.arctan2(_norms(qa - b), _norms(qa + b))
 
 
 def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
@@ -159,10 +168,20 @@ def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
     return v * (scale / dt)[:, None]
 
 
-def _time_to_max(x_norm: np.ndarray) -> float:
-    """Table I IDs 7-10: argmax as a fraction 0..1 of the window, not a sample index, so
-    neither the rate nor the duration (already feature 0) leaks into it."""
-    return float(np.argmax(x_norm)) / (len(x_norm) - 1)
+def _time_to_max(x_norm: np.ndarray, floor: float, span: int, offset: float) -> float:
+    """Table I IDs 7-10, time to the maximum, as a fraction 0..1 of the window.
+
+    Table I's argmax is a sample index (rate dependent) and, on a plateau such as a held
+    press, lands on whichever sample the noise made largest. Here: the first time the
+    norm reaches 90 % of its maximum (the end of the rise, stable under noise), as a
+    fraction of the window so neither the rate nor the duration (feature 0) leaks in. A
+    signal that never rises above `floor` (sensor noise) has no peak: 0. `offset` is 0.5 for
+    velocities, which live between grid points; `span` is the window in grid steps.
+    """
+    peak = x_norm.max()
+    if peak <= floor:
+        return 0.0
+    return (float(np.argmax(x_norm >= 0.9 * peak)) + offset) / span
 
 
 def _zero_power_crossings(power: np.ndarray) -> int:
@@ -232,16 +251,16 @@ def extract(window: Samples) -> np.ndarray:
     # the geodesic angle between first and last orientation is.
     dp_end = p[-1] - p[0]
     z[5] = float(np.sqrt(dp_end @ dp_end))
-    z[6] = 2.0 * float(np.arccos(min(abs(float(q[0] @ q[-1])), 1.0)))
+    z[6] = float(_quat_angles_between(q[:1], q[-1:])[0])
     # 3-4 Path length ratio (straightness, 0..1); 0 when there was no motion.
     z[3] = min(z[5] / d_p, 1.0) if d_p > _EPS_LEN_M else 0.0
     z[4] = min(z[6] / d_o, 1.0) if d_o > _EPS_ANGLE_RAD else 0.0
 
     # 7-10 Time to maximum of |v|, |w|, |f|, |m| (fraction of the window).
-    z[7] = _time_to_max(v_n)
-    z[8] = _time_to_max(w_n)
-    z[9] = _time_to_max(f_n)
-    z[10] = _time_to_max(m_n)
+    z[7] = _time_to_max(v_n, PEAK_FLOORS[0], k - 1, 0.5)
+    z[8] = _time_to_max(w_n, PEAK_FLOORS[1], k - 1, 0.5)
+    z[9] = _time_to_max(f_n, PEAK_FLOORS[2], k - 1, 0.0)
+    z[10] = _time_to_max(m_n, PEAK_FLOORS[3], k - 1, 0.0)
 
     # 11-14 Mean absolute value: time average of the norm.
     z[11], z[12] = v_n.sum() * inv_k1, w_n.sum() * inv_k1
@@ -285,7 +304,7 @@ def extract(window: Samples) -> np.ndarray:
     z[26] = np.sqrt(tr) / d_p if d_p > _EPS_LEN_M else 0.0
     if d_o > _EPS_ANGLE_RAD:
         q_mean = q.sum(axis=0)
-        ang = 2.0 * np.arccos(np.minimum(np.abs(q @ (q_mean / np.sqrt(q_mean @ q_mean))), 1.0))
+        ang = _quat_angles_between(q, np.broadcast_to(q_mean / np.sqrt(q_mean @ q_mean), q.shape))
         z[27] = float(np.sqrt((ang @ ang) * inv_k)) / d_o
     else:
         z[27] = 0.0
