@@ -1,0 +1,233 @@
+"""The skill model: API the classifier node uses, files, retraining, refusals."""
+from __future__ import annotations
+
+import json
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
+
+from synthetic_skills import make_interactions, random_demo  # noqa: E402
+
+from kroco_ros.core.features import FEATURE_NAMES, extract_many  # noqa: E402
+from kroco_ros.core.model import (ModelError, SkillModel, default_model_path,  # noqa: E402
+                                  train_on_windows)
+from kroco_ros.core.samples import Samples  # noqa: E402
+from kroco_ros.core.segmentation import segment  # noqa: E402
+from kroco_ros.core.skills import SKILLS  # noqa: E402
+
+
+def _longest(s: Samples) -> Samples:
+    return max(segment(s), key=lambda w: w.duration)
+
+
+@pytest.fixture(scope='module')
+def data():
+    its = make_interactions(8, seed=21)
+    wins = [_longest(it.samples) for it in its]
+    return extract_many(wins), [it.skill for it in its], wins
+
+
+@pytest.fixture(scope='module')
+def model(data):
+    Z, skills, _ = data
+    return SkillModel.train(Z, skills, trained_on='synthetic test set')
+
+
+def test_api_fields(model, data):
+    Z, skills, _ = data
+    assert model.skills == list(SKILLS)              # all eight, in KROCO order
+    assert model.feature_names == list(FEATURE_NAMES)
+    assert model.model_version == 1
+    assert model.trained_on == 'synthetic test set'
+    assert model.n_training_windows == len(Z)
+    assert model.C in (1.0, 10.0, 100.0, 1000.0)
+    assert 'c_search' in model.metadata()
+
+
+def test_predict_gives_a_skill_and_probabilities(model, data):
+    _, skills, wins = data
+    right = 0
+    for w, truth in zip(wins, skills):
+        skill, probs = model.predict(w)
+        assert skill in model.skills
+        assert probs.shape == (len(model.skills),)
+        assert probs.sum() == pytest.approx(1.0) and (probs >= 0).all()
+        assert skill == model.skills[int(np.argmax(probs))]
+        right += skill == truth
+    assert right / len(wins) > 0.9
+
+
+def test_new_demonstrations_are_recognised(model):
+    rng = np.random.default_rng(99)
+    right = n = 0
+    for _ in range(3):
+        for skill in SKILLS:
+            got, _ = model.predict(_longest(random_demo(skill, rng).sample(1000.0, rng)))
+            right += got == skill
+            n += 1
+    assert right / n >= 0.85
+
+
+def test_fast_path_matches_the_pipeline(model, data):
+    Z, _, _ = data
+    assert model._fast is not None
+    ref = model.predict_proba(Z)
+    fast = np.array([model.predict_features(z)[1] for z in Z])
+    np.testing.assert_allclose(fast, ref, atol=2e-2)
+    assert (np.argmax(fast, axis=1) == np.argmax(ref, axis=1)).mean() > 0.97
+
+
+def test_two_skill_model(data):
+    Z, skills, wins = data
+    keep = [i for i, s in enumerate(skills) if s in ('press', 'turn')]
+    m = SkillModel(Z[keep], [skills[i] for i in keep], C=100)
+    assert m.skills == ['press', 'turn'] and m._fast is not None
+    np.testing.assert_allclose([m.predict_features(z)[1] for z in Z[keep]],
+                               m.predict_proba(Z[keep]), atol=2e-2)
+    assert all(m.predict(wins[i])[0] == skills[i] for i in keep)
+
+
+def test_one_skill_model_always_says_it(data):
+    Z, skills, wins = data
+    keep = [i for i, s in enumerate(skills) if s == 'touch']
+    m = SkillModel(Z[keep], ['touch'] * len(keep))
+    skill, probs = m.predict(wins[0])
+    assert skill == 'touch' and probs.tolist() == [1.0]
+
+
+def test_features_of_a_too_short_window_raise(model):
+    w = Samples(np.array([0.0]), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]), np.ones((1, 3)),
+                np.zeros((1, 3)), np.zeros(1), np.zeros(1, np.int8))
+    with pytest.raises(ValueError):
+        model.features(w)
+    with pytest.raises(ValueError):
+        model.predict(w)
+
+
+def test_save_load_roundtrip_is_exact(model, data, tmp_path):
+    Z, _, wins = data
+    path = model.save(tmp_path / 'm.npz')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['m.npz']     # no temp file left
+    m2 = SkillModel.load(path)
+    assert (m2.skills, m2.feature_names, m2.model_version, m2.trained_on, m2.n_training_windows,
+            m2.C) == (model.skills, model.feature_names, model.model_version, model.trained_on,
+                      model.n_training_windows, model.C)
+    np.testing.assert_array_equal(m2.predict_proba(Z), model.predict_proba(Z))
+    for w in wins[:8]:
+        assert m2.predict(w)[0] == model.predict(w)[0]
+    with np.load(path, allow_pickle=False) as npz:                   # no pickles inside
+        meta = json.loads(str(npz['metadata']))
+    for key in ('format_version', 'kroco_ros_version', 'skills', 'feature_names', 'trained_on',
+                'n_training_windows', 'model_version', 'hyperparameters'):
+        assert key in meta
+
+
+def test_save_replaces_atomically(model, tmp_path, monkeypatch):
+    path = tmp_path / 'm.npz'
+    model.save(path)
+    before = path.read_bytes()
+
+    def boom(*a, **k):
+        raise OSError('disk full')
+    monkeypatch.setattr('os.replace', boom)
+    with pytest.raises(OSError):
+        model.retrained(np.zeros((0, 30)), []).save(path)
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['m.npz']
+
+
+def test_retrained_adds_windows_and_a_new_skill(data):
+    Z, skills, wins = data
+    keep = [i for i, s in enumerate(skills) if s != 'push']
+    base = SkillModel(Z[keep], [skills[i] for i in keep], C=100, trained_on='base.h5')
+    assert 'push' not in base.skills
+    pushes = [i for i, s in enumerate(skills) if s == 'push']
+    m2 = base.retrained(Z[pushes], ['push'] * len(pushes))
+    assert m2.model_version == base.model_version + 1
+    assert m2.n_training_windows == base.n_training_windows + len(pushes)
+    assert m2.skills == list(SKILLS)                   # push slotted in KROCO order
+    assert base.n_training_windows == len(keep) and 'push' not in base.skills   # unchanged
+    assert sum(m2.predict(wins[i])[0] == 'push' for i in pushes) >= len(pushes) - 1
+    m3 = m2.retrained(Z[:1], [skills[0]])
+    assert m3.model_version == 3 and 'base.h5' in m3.trained_on
+    with pytest.raises(ValueError):
+        base.retrained(Z[:2], ['push'])
+    with pytest.raises(ValueError):
+        base.retrained(Z[:1], ['no_such_skill'])
+
+
+def test_train_on_windows(data):
+    _, skills, wins = data
+    m = train_on_windows(wins[:16], skills[:16], trained_on='w', C=10)
+    assert m.C == 10 and m.n_training_windows == 16
+
+
+def _write_npz(path: Path, **arrays) -> None:
+    np.savez(path, **arrays)
+
+
+@pytest.mark.parametrize('case', ['missing', 'directory', 'garbage', 'truncated', 'no_metadata',
+                                  'not_ours', 'format_version', 'features_version', 'nan',
+                                  'shape', 'unknown_skill', 'count'])
+def test_bad_model_files_are_refused_in_one_line(case, model, tmp_path):
+    path = tmp_path / 'bad.npz'
+    good = tmp_path / 'good.npz'
+    model.save(good)
+    with np.load(good) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    meta = json.loads(str(arrays['metadata']))
+    if case == 'missing':
+        pass
+    elif case == 'directory':
+        path.mkdir()
+    elif case == 'garbage':
+        path.write_bytes(b'this is not a model')
+    elif case == 'truncated':
+        path.write_bytes(good.read_bytes()[:200])
+    elif case == 'no_metadata':
+        _write_npz(path, features=arrays['features'], skills=arrays['skills'])
+    else:
+        if case == 'not_ours':
+            meta['format'] = 'something else'
+        elif case == 'format_version':
+            meta['format_version'] = 99
+        elif case == 'features_version':
+            meta['feature_names'] = meta['feature_names'][::-1]
+        elif case == 'nan':
+            arrays['features'] = arrays['features'].copy()
+            arrays['features'][0, 0] = np.nan
+        elif case == 'shape':
+            arrays['features'] = arrays['features'][:, :29]
+        elif case == 'unknown_skill':
+            arrays['skills'] = arrays['skills'].copy()
+            arrays['skills'][0] = 'juggle'
+        elif case == 'count':
+            meta['n_training_windows'] = 3
+        arrays['metadata'] = np.array(json.dumps(meta))
+        _write_npz(path, **arrays)
+    with pytest.raises(ModelError) as e:
+        SkillModel.load(path)
+    msg = str(e.value)
+    assert str(path) in msg and '\n' not in msg
+
+
+def test_shipped_default_model_loads_and_labels():
+    path = default_model_path()
+    assert path.parent.name == 'data' and path.suffix == '.npz'
+    m = SkillModel.load(path)
+    assert set(m.skills) <= set(SKILLS) and len(m.skills) == 8
+    assert m.n_training_windows >= 100
+    rng = np.random.default_rng(0)
+    skill, probs = m.predict(_longest(random_demo('press', rng).sample(1000.0, rng)))
+    assert skill in m.skills and probs.sum() == pytest.approx(1.0)
+
+
+def test_file_is_an_npz_zip_without_pickles(model, tmp_path):
+    path = model.save(tmp_path / 'm.npz')
+    with zipfile.ZipFile(path) as z:
+        assert sorted(z.namelist()) == ['features.npy', 'metadata.npy', 'skills.npy']
