@@ -102,7 +102,7 @@ def main() -> int:
     text = ''.join(lines)
     pub = re.search(r'published (\d+) samples', text)
     rec = re.search(r'received wrench=(\d+) pose=(\d+) gripper=(\d+)', text)
-    late = re.search(r'(\d+) steps later than one period', text)
+    late = re.search(r'fell behind real time (\d+) times, at most by (\d+) ms', text)
     published = int(pub.group(1)) if pub else -1
     print(f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
           f'{os.cpu_count()} cores, {wall:.1f} s wall (incl. start-up)')
@@ -113,7 +113,8 @@ def main() -> int:
             print(f'  {topic:10s} {published:10d} {got:10d} {published - got:6d}')
     else:
         print('  (segmenter report missing)')
-    print(f'  driver steps later than one period: {late.group(1) if late else "?"}')
+    print('  driver fell behind real time: ' + (f'{late.group(1)} times, at most {late.group(2)} ms'
+                                                 if late else '?'))
     print('  CPU share (CPU s / wall s):')
     for n in procs:
         print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')

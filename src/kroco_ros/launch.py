@@ -47,9 +47,13 @@ def find_executable(name: str) -> str:
 
 
 def _die_with_parent() -> None:
-    # PR_SET_PDEATHSIG = 1: the child gets SIGTERM when the launcher dies, even by SIGKILL.
+    # PR_SET_PDEATHSIG = 1: the child is killed when the launcher dies, even by SIGKILL.
+    # SIGKILL, not SIGTERM: a node that is still starting up can miss a SIGTERM (rclpy's
+    # handler shuts a context that is not spinning yet), and an orphan is worse than a
+    # node that skips its clean-up after its launcher was killed outright. The ordinary
+    # stop (Ctrl-C, SIGTERM to the launcher) is graceful: see Launcher.stop().
     try:
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGKILL)
     except OSError:
         pass
 

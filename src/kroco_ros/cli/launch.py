@@ -114,7 +114,8 @@ def _run_graph(args, demo: bool) -> int:
                 node, executor, thread, ctx = watcher
                 result = node.finish()
                 launcher.say(f'[kroco] {result.summary()}')
-                executor.shutdown()
+                executor.shutdown(timeout_sec=2.0)
+                thread.join(timeout=2.0)
                 node.destroy_node()
                 ctx.try_shutdown()
             bad = {n: c for n, c in codes.items() if c not in (0, -2, -15, 130, 143)}

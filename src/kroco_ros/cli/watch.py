@@ -24,11 +24,13 @@ def run(args) -> int:
     node = Watcher(context=ctx)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
     with StopOnSignal() as stop:
         stop.event.wait(args.duration)
     print(node.finish().summary())
-    executor.shutdown()
+    executor.shutdown(timeout_sec=2.0)
+    thread.join(timeout=2.0)
     node.destroy_node()
     ctx.try_shutdown()
     return 0

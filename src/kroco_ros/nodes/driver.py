@@ -45,7 +45,8 @@ class Driver(Node):
         self.pub_annotation = self.create_publisher(SkillAnnotation, 'annotations', 10)
         self.done = threading.Event()
         self.published = 0
-        self.late_steps = 0
+        self.stalls = 0          # times the simulation fell more than one period behind
+        self.max_lag_s = 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='teaching', daemon=True)
         self._thread.start()
@@ -72,6 +73,7 @@ class Driver(Node):
             m.header.frame_id = self.frame_id
         js.name = list(self.session.joint_names)
         k = 0
+        behind = False
         limit = self.max_duration_s if self.max_duration_s > 0 else float('inf')
         while not self._stop.is_set() and not self.session.done:
             sample, annotation = self.session.step()
@@ -105,14 +107,19 @@ class Driver(Node):
             k += 1
             self.published = k
             if self.realtime:
-                lag = (wall0 + k * dt) - time.perf_counter()
-                if lag > 0:
-                    time.sleep(lag)
-                elif lag < -dt:
-                    self.late_steps += 1
+                # Behind after a stall (e.g. a scene rebuilt between demonstrations): catch
+                # up without sleeping, so stamps stay on the wall clock.
+                ahead = (wall0 + k * dt) - time.perf_counter()
+                if ahead > 0:
+                    time.sleep(ahead)
+                    behind = False
+                elif ahead < -dt:
+                    self.stalls += not behind
+                    behind = True
+                    self.max_lag_s = max(self.max_lag_s, -ahead)
         self.get_logger().info(
             f'teaching finished: published {k} samples on wrench, pose and gripper; '
-            f'{self.late_steps} steps later than one period')
+            f'fell behind real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms')
 
     def _annotate(self, a, t0_ns: int) -> None:
         msg = SkillAnnotation()

@@ -1,0 +1,120 @@
+"""The real executables as separate processes: labels arrive, and stopping leaves nothing behind."""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+pytest.importorskip('rclpy')
+
+from conftest import ros_env  # noqa: E402
+from rosutil import spin_until  # noqa: E402
+
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
+KROCO = str(Path(sys.executable).parent / 'kroco')
+
+
+def _start(tmp_path, *extra):
+    env = ros_env(XDG_DATA_HOME=str(tmp_path / 'xdg'))
+    proc = subprocess.Popen([KROCO, 'launch', '--rate', '100', *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=env)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True).start()
+    return proc, lines
+
+
+def _children(proc, n=3, timeout=15.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        kids = psutil.Process(proc.pid).children(recursive=True)
+        if len(kids) >= n:
+            return kids
+        time.sleep(0.1)
+    raise AssertionError(f'expected {n} node processes')
+
+
+def _gone(procs, timeout=10.0):
+    _, alive = psutil.wait_procs(procs, timeout=timeout)
+    return not alive
+
+
+def test_graph_labels_a_scripted_demonstration_and_stops_on_sigterm(ros_context, tmp_path):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from kroco_msgs.msg import SkillAnnotation, SkillLabel
+
+    node = rclpy.create_node('observer', context=ros_context)
+    labels, annotations = [], []
+    node.create_subscription(SkillLabel, 'skill_labels', labels.append, 10)
+    node.create_subscription(SkillAnnotation, 'annotations', annotations.append, 10)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    proc, lines = _start(tmp_path, '--skills', 'press', 'touch', '--seed', '3')
+    try:
+        kids = _children(proc)
+        assert spin_until(ex, lambda: len(labels) >= 2 and len(annotations) >= 2, 120), \
+            ''.join(lines[-30:])
+        assert {a.skill for a in annotations[:2]} == {'press', 'touch'}
+        for m in labels:
+            assert m.skill in m.skills and 0 < m.confidence <= 1
+            assert abs(sum(m.probabilities) - 1) < 1e-4
+        # Each label's window lies within a demonstration (it is a contact, not free motion).
+        spans = [(a.start.sec + a.start.nanosec * 1e-9, a.end.sec + a.end.nanosec * 1e-9)
+                 for a in annotations]
+        for m in labels[:2]:
+            mid = (m.start.sec + m.start.nanosec * 1e-9 + m.end.sec + m.end.nanosec * 1e-9) / 2
+            assert any(a - 0.5 <= mid <= b + 0.5 for a, b in spans)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 0
+        assert _gone(kids), 'node processes left behind'
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        ex.shutdown()
+        node.destroy_node()
+    out = ''.join(lines)
+    for name in ('driver', 'segmenter', 'classifier'):
+        assert f'[{name}]' in out, f'no log lines prefixed with {name}'
+    assert 'Traceback' not in out, out
+
+
+@pytest.mark.parametrize('how', ['sigint', 'sigkill'])
+def test_no_orphans_when_the_launcher_is_interrupted_or_killed(tmp_path, how):
+    proc, lines = _start(tmp_path, '--skills', 'touch')
+    try:
+        kids = _children(proc)
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT if how == 'sigint' else signal.SIGKILL)
+        rc = proc.wait(timeout=30)
+        if how == 'sigint':
+            assert rc == 0, ''.join(lines[-20:])
+        assert _gone(kids), 'node processes outlived the launcher'
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_bad_arguments_give_one_readable_line():
+    for args, expected in ((['launch', '--skills', 'juggle'], "unknown skill 'juggle'"),
+                           (['launch', '--params-file', '/nonexistent.yaml'], 'no such file'),
+                           (['launch', '--rate', '5000'], '1 to 1000 Hz')):
+        r = subprocess.run([KROCO, *args], capture_output=True, text=True, env=ros_env(), timeout=60)
+        assert r.returncode == 2
+        err = r.stderr.strip().splitlines()
+        assert len(err) == 1 and expected in err[0], r.stderr
+
+
+def test_help_describes_every_subcommand():
+    from kroco_ros.cli import SUBCOMMANDS
+    r = subprocess.run([KROCO, '--help'], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0
+    for name in SUBCOMMANDS:
+        assert name in r.stdout
+        sub = subprocess.run([KROCO, name, '--help'], capture_output=True, text=True, timeout=60)
+        assert sub.returncode == 0 and 'usage: kroco ' + name in sub.stdout, name
