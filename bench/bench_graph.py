@@ -5,9 +5,9 @@ Runs kroco-driver (at --rate Hz, real time, for --duration s of simulated time),
 kroco-segmenter and kroco-classifier as separate processes, as `kroco launch` does, and
 listens to `skill_labels` itself. Prints, per sensor topic, the samples the driver
 published and the segmenter received; each node's CPU share (CPU seconds over wall
-seconds, from psutil); and the latency from a window's last sample to its label (the
-label's computation stamp minus the window's end stamp), whose floor is the 250 ms gap
-the segmenter must wait to know a contact has ended. Asserts nothing about time.
+seconds, from psutil); and the latency from the arrival of a window's last sample to
+its label, whose floor is the 250 ms gap the segmenter must wait to know a contact has
+ended, and what comes on top of that gap. Asserts nothing about time.
 
     .venv/bin/python bench/bench_graph.py [--rate 1000] [--duration 60]
 """
@@ -41,7 +41,9 @@ def main() -> int:
     from kroco_msgs.msg import SkillLabel
     from kroco_ros.core.skills import SKILLS
     from kroco_ros.launch import Launcher, graph_specs
-    from kroco_ros.nodes.convert import time_to_ns
+    from geometry_msgs.msg import WrenchStamped
+
+    from kroco_ros.nodes.convert import decode_wrench, time_to_ns
 
     skills = args.skills or list(SKILLS)
     lines: list[str] = []
@@ -65,13 +67,18 @@ def main() -> int:
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('bench_graph', context=ctx)
-    latencies, labels = [], []
+    labels = []          # (label computed [ns], window end stamp [ns])
+    arrivals = {}        # wrench stamp [ns] -> when it reached this process [ns]
+    clock = node.get_clock()
 
     def on_label(m: SkillLabel):
-        latencies.append((time_to_ns(m.header.stamp) - time_to_ns(m.end)) * 1e-9)
-        labels.append(m.skill)
+        labels.append((time_to_ns(m.header.stamp), time_to_ns(m.end)))
+
+    def on_wrench(buf: bytes):
+        arrivals[decode_wrench(buf)[0]] = clock.now().nanoseconds
 
     node.create_subscription(SkillLabel, 'skill_labels', on_label, 100)
+    node.create_subscription(WrenchStamped, 'wrench', on_wrench, 1000, raw=True)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     threading.Thread(target=ex.spin, daemon=True).start()
@@ -118,14 +125,27 @@ def main() -> int:
     print('  CPU share (CPU s / wall s):')
     for n in procs:
         print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')
-    if latencies:
-        lat = np.asarray(latencies) * 1e3
-        print(f'  labels: {len(lat)}; latency last sample -> label: p50 {np.percentile(lat, 50):.1f} ms, '
-              f'p99 {np.percentile(lat, 99):.1f} ms, max {lat.max():.1f} ms '
-              f'(on top of the 250 ms gap: p50 {np.percentile(lat, 50) - 250:.1f} ms, '
-              f'p99 {np.percentile(lat, 99) - 250:.1f} ms)')
+    # A label's latency counts from when its window's last sample was published (seen
+    # arriving here, like at the segmenter), so a driver behind real time does not
+    # inflate it. On top of the gap: from the arrival of the first sample at least
+    # gap_s after the last one, which is what lets the segmenter close the window.
+    stamps = np.array(sorted(arrivals))
+    total, extra = [], []
+    for done_ns, end_ns in labels:
+        if end_ns in arrivals:
+            total.append(done_ns - arrivals[end_ns])
+        i = np.searchsorted(stamps, end_ns + 250_000_000)
+        if i < len(stamps):
+            extra.append(done_ns - arrivals[int(stamps[i])])
+    if labels and total and extra:
+        tot, ext = np.asarray(total) * 1e-6, np.asarray(extra) * 1e-6
+        print(f'  labels: {len(labels)}; last sample -> label: p50 {np.percentile(tot, 50):.1f} ms, '
+              f'p99 {np.percentile(tot, 99):.1f} ms; on top of the 250 ms gap: '
+              f'p50 {np.percentile(ext, 50):.1f} ms, p99 {np.percentile(ext, 99):.1f} ms, '
+              f'max {ext.max():.1f} ms')
+        print(f'  this process received {len(arrivals)} wrench samples')
     else:
-        print('  no labels received')
+        print(f'  labels: {len(labels)} (no latency figures)')
     errors = [ln for ln in text.splitlines() if 'ERROR' in ln or 'Traceback' in ln]
     for ln in errors[:10]:
         print('  ' + ln)

@@ -23,7 +23,11 @@ class StreamSegmenter:
     """Join wrench/pose/gripper parts by stamp and segment the complete samples online."""
 
     def __init__(self, params: SegmentationParams = SegmentationParams(),
-                 reorder_s: float = 0.1, max_pending: int = 2000):
+                 reorder_s: float = 0.1, max_pending: int = 2000, epoch_ns: int | None = 0):
+        # Window times are seconds since `epoch_ns`. The default 0 gives absolute times,
+        # which float64 holds to about 0.2 us today; None takes the first stamp seen,
+        # which keeps them exact to the nanosecond (what the segmenter node publishes).
+        self.epoch_ns = epoch_ns
         self.segmenter = OnlineSegmenter(params)
         self.max_pending = max_pending
         self._reorder_ns = int(reorder_s * 1e9)
@@ -75,6 +79,8 @@ class StreamSegmenter:
             self._warn(f'second {part} message with stamp {stamp_ns * 1e-9:.6f} s; dropped')
             return []
         entry[part] = values
+        if self.epoch_ns is None:
+            self.epoch_ns = stamp_ns
         if stamp_ns > self._newest_ns:
             self._newest_ns = stamp_ns
         return self._emit_ready()
@@ -100,8 +106,8 @@ class StreamSegmenter:
             self.samples += 1
             (force, torque), (position, orientation), (width, status) = (
                 entry['wrench'], entry['pose'], entry['gripper'])
-            w = self.segmenter.push(oldest * 1e-9, position, orientation, force, torque,
-                                    width, status)
+            w = self.segmenter.push((oldest - self.epoch_ns) * 1e-9, position, orientation,
+                                    force, torque, width, status)
             if w is not None:
                 out.append(w)
         return out

@@ -97,19 +97,19 @@ def _doubles(a: np.ndarray) -> array.array:
     return out
 
 
-def window_to_msg(window: Samples, window_id: int, frame_id: str):
-    """A core window (absolute times in s) -> kroco_msgs/ContactWindow."""
+def window_to_msg(window: Samples, window_id: int, frame_id: str, epoch_ns: int = 0):
+    """A core window (times in s since `epoch_ns`) -> kroco_msgs/ContactWindow."""
     from kroco_msgs.msg import ContactWindow
 
-    start_ns = int(round(window.t[0] * 1e9))
-    end_ns = int(round(window.t[-1] * 1e9))
+    start_ns = epoch_ns + int(round(window.t[0] * 1e9))
+    end_ns = epoch_ns + int(round(window.t[-1] * 1e9))
     m = ContactWindow()
     m.header.stamp = ns_to_time(end_ns)
     m.header.frame_id = frame_id
     m.id = int(window_id)
     m.start = ns_to_time(start_ns)
     m.end = ns_to_time(end_ns)
-    m.t = _doubles(window.t - start_ns * 1e-9)
+    m.t = _doubles(window.t - window.t[0])
     m.position = _doubles(window.position.ravel())
     m.orientation = _doubles(window.orientation.ravel())
     m.force = _doubles(window.force.ravel())

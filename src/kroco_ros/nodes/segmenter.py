@@ -39,7 +39,7 @@ class Segmenter(Node):
             min_samples=int(p('min_samples', 3).value),
         )
         self.frame_id = str(p('frame_id', 'base').value)
-        self.stream = StreamSegmenter(self.params)
+        self.stream = StreamSegmenter(self.params, epoch_ns=None)
         self.next_id = _first_window_id()
         self.windows = 0
         self.received = {'wrench': 0, 'pose': 0, 'gripper': 0}
@@ -76,7 +76,7 @@ class Segmenter(Node):
             self.limiter.warn(text.split(' ', 1)[0], text)
 
     def _publish(self, window) -> None:
-        self.pub.publish(window_to_msg(window, self.next_id, self.frame_id))
+        self.pub.publish(window_to_msg(window, self.next_id, self.frame_id, self.stream.epoch_ns))
         self.windows += 1
         self.get_logger().info(
             f'window {self.next_id}: {window.duration:.2f} s, {len(window)} samples')
