@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_path
 from .samples import KROCO_RATE_HZ, Samples
 from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
 
@@ -121,32 +121,23 @@ def write_dataset(path: str | os.PathLike, interactions: list[Interaction],
     the old one or the complete new one, never half-written."""
     import h5py
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + '.', suffix='.tmp', dir=path.parent)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, 'w') as f:
-            for k, v in (attrs or {}).items():
-                f.attrs[k] = v
-            g = f.create_group('data')
-            labels = []
-            for i, it in enumerate(interactions):
-                rows = it.samples.to_kroco()
-                d = g.create_dataset(str(i), data=rows, compression='gzip', compression_opts=4,
-                                     shuffle=True)
-                label = SKILLS.index(it.skill)
-                labels.append(label)
-                for k, v in it.attrs.items():
-                    if k not in ('label', 'label_string', 'tool', 'environment', 'hash'):
-                        d.attrs[k] = v
-                d.attrs['label'] = label
-                d.attrs['label_string'] = KROCO_LABEL_STRINGS[it.skill]
-                d.attrs['tool'] = it.tool
-                d.attrs['environment'] = it.environment
-                d.attrs['hash'] = interaction_hash(rows)
-            f.create_dataset('labels', data=np.asarray(labels, dtype=np.int64))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, h5py.File(tmp, 'w') as f:
+        for k, v in (attrs or {}).items():
+            f.attrs[k] = v
+        g = f.create_group('data')
+        labels = []
+        for i, it in enumerate(interactions):
+            rows = it.samples.to_kroco()
+            d = g.create_dataset(str(i), data=rows, compression='gzip', compression_opts=4,
+                                 shuffle=True)
+            label = SKILLS.index(it.skill)
+            labels.append(label)
+            for k, v in it.attrs.items():
+                if k not in ('label', 'label_string', 'tool', 'environment', 'hash'):
+                    d.attrs[k] = v
+            d.attrs['label'] = label
+            d.attrs['label_string'] = KROCO_LABEL_STRINGS[it.skill]
+            d.attrs['tool'] = it.tool
+            d.attrs['environment'] = it.environment
+            d.attrs['hash'] = interaction_hash(rows)
+        f.create_dataset('labels', data=np.asarray(labels, dtype=np.int64))
