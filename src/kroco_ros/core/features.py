@@ -14,6 +14,8 @@ docs/recognition.md.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .samples import Samples
@@ -135,15 +137,21 @@ def _aligned(q: np.ndarray) -> np.ndarray:
     return q * np.concatenate(([1.0], flips))[:, None]
 
 
-def _quat_angles_between(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """Geodesic rotation angle [rad] between unit quaternions, row by row.
+def _angle_between(qa: np.ndarray, qb: np.ndarray) -> float:
+    """Geodesic rotation angle [rad] between two unit quaternions.
 
     4 atan2(|a - b|, |a + b|) on the same hemisphere: exact to rounding also for tiny
     angles, where 2 arccos(a.b) loses half the digits.
     """
-    sign = np.where(np.einsum('ij,ij->i', qa, qb) < 0, -1.0, 1.0)[:, None]
-    b = qb * sign
-    return 4.0 * np.arctan2(_norms(qa - b), _norms(qa + b))
+    a, b = qa.tolist(), qb.tolist()
+    if sum(x * y for x, y in zip(a, b)) < 0:
+        b = [-x for x in b]
+    dm = math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
+    dp = math.sqrt(sum((x + y) ** 2 for x, y in zip(a, b)))
+    return 4.0 * math.atan2(dm, dp)
+
+
+_YZX, _ZXY = [1, 2, 0], [2, 0, 1]
 
 
 def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
@@ -153,18 +161,17 @@ def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
     which is not a physical rate; the rotation vector of q_{k+1} q_k^-1 over dt is, and it
     rotates with the base frame, so its norm and its dot product with m are invariant.
     """
-    x1, y1, z1, w1 = q[1:].T
-    x0, y0, z0, w0 = -q[:-1, 0], -q[:-1, 1], -q[:-1, 2], q[:-1, 3]   # conjugate of q_k
-    # Hamilton product q_{k+1} * conj(q_k): the rotation from one sample to the next.
-    w = w1 * w0 - x1 * x0 - y1 * y0 - z1 * z0
-    x = w1 * x0 + x1 * w0 + y1 * z0 - z1 * y0
-    y = w1 * y0 - x1 * z0 + y1 * w0 + z1 * x0
-    z = w1 * z0 + x1 * y0 - y1 * x0 + z1 * w0
-    v = np.column_stack((x, y, z))
-    s = np.linalg.norm(v, axis=1)
-    angle = 2.0 * np.arctan2(s, np.abs(w))       # shortest rotation
-    # rotation vector = axis * angle, axis = v / |v| on the w >= 0 hemisphere.
-    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-300), 2.0) * np.where(w < 0, -1.0, 1.0)
+    v0, w0, v1, w1 = q[:-1, :3], q[:-1, 3], q[1:, :3], q[1:, 3]
+    # Hamilton product q_{k+1} * conj(q_k), the rotation from one sample to the next:
+    # scalar w1 w0 + v1.v0, vector w0 v1 - w1 v0 - v1 x v0.
+    w = w1 * w0 + np.einsum('ij,ij->i', v1, v0)
+    cross = v1[:, _YZX] * v0[:, _ZXY] - v1[:, _ZXY] * v0[:, _YZX]   # v1 x v0 (np.cross is slow)
+    v = w0[:, None] * v1 - w1[:, None] * v0 - cross
+    s = np.sqrt(np.einsum('ij,ij->i', v, v))
+    # rotation vector = axis * angle, shortest rotation (w >= 0 hemisphere).
+    scale = 2.0 * np.arctan2(s, np.abs(w)) / np.maximum(s, 1e-300)
+    scale[s <= 1e-12] = 2.0
+    scale[w < 0] *= -1.0
     return v * (scale / dt)[:, None]
 
 
@@ -194,24 +201,30 @@ def _zero_power_crossings(power: np.ndarray) -> int:
     return int(np.count_nonzero(s[1:] != s[:-1]))
 
 
-def _r2(y: np.ndarray, x: np.ndarray) -> float:
-    """Table I IDs 22-23: coefficient of determination of y ~ A x + b (multivariate).
+def _r2_pair(v: np.ndarray, f: np.ndarray, w: np.ndarray, m: np.ndarray) -> tuple[float, float]:
+    """Table I IDs 22-23: coefficient of determination of f ~ A v + b and of m ~ B w + c.
 
-    A full 3x3 map A (not one scalar per axis) keeps R^2 invariant to rotating the base
-    frame. Solved by the normal equations on centred data (the intercept b drops out);
-    with fewer than 2 samples per parameter the fit is meaningless: 0.
+    A full 3x3 map (not one scalar per axis) keeps R^2 invariant to rotating the base
+    frame. Normal equations on centred data (the intercept drops out), both fits from one
+    Gram matrix; a tiny ridge keeps an axis without motion solvable. With fewer than 2
+    samples per parameter a fit is meaningless: 0.
     """
-    n = len(y)
+    n = len(v)
     if n < 8:
-        return 0.0
-    c = np.hstack((x, y))
+        return 0.0, 0.0
+    c = np.hstack((v, f, w, m))
     c -= c.sum(axis=0) / n
     g = c.T @ c
-    gxx, gxy, ss_tot = g[:3, :3], g[:3, 3:], float(np.trace(g[3:, 3:]))
-    if ss_tot <= 1e-12 or np.trace(gxx) <= 1e-18:
-        return 0.0
-    coef = np.linalg.lstsq(gxx, gxy, rcond=1e-10)[0]   # 3x3: tolerates no motion on an axis
-    return float(min(max(np.einsum('ij,ij->', gxy, coef) / ss_tot, 0.0), 1.0))
+    gxx = np.stack((g[0:3, 0:3], g[6:9, 6:9]))
+    gxy = np.stack((g[0:3, 3:6], g[6:9, 9:12]))
+    ss_tot = np.array((np.trace(g[3:6, 3:6]), np.trace(g[9:12, 9:12])))
+    ridge = 1e-9 * np.trace(gxx, axis1=1, axis2=2) + 1e-30
+    coef = np.linalg.solve(gxx + ridge[:, None, None] * np.eye(3), gxy)
+    explained = np.einsum('kij,kij->k', gxy, coef)
+    out = np.where((ss_tot > 1e-12) & (np.trace(gxx, axis1=1, axis2=2) > 1e-18),
+                   explained / np.maximum(ss_tot, 1e-300), 0.0)
+    r = np.clip(out, 0.0, 1.0)
+    return float(r[0]), float(r[1])
 
 
 def _norms(x: np.ndarray) -> np.ndarray:
@@ -251,7 +264,7 @@ def extract(window: Samples) -> np.ndarray:
     # the geodesic angle between first and last orientation is.
     dp_end = p[-1] - p[0]
     z[5] = float(np.sqrt(dp_end @ dp_end))
-    z[6] = float(_quat_angles_between(q[:1], q[-1:])[0])
+    z[6] = _angle_between(q[0], q[-1])
     # 3-4 Path length ratio (straightness, 0..1); 0 when there was no motion.
     z[3] = min(z[5] / d_p, 1.0) if d_p > _EPS_LEN_M else 0.0
     z[4] = min(z[6] / d_o, 1.0) if d_o > _EPS_ANGLE_RAD else 0.0
@@ -281,8 +294,7 @@ def extract(window: Samples) -> np.ndarray:
     # 21 Zero-power crossings.
     z[21] = _zero_power_crossings(power)
     # 22-23 Linear regression R^2 of f on v and m on w.
-    z[22] = _r2(f_mid, v)
-    z[23] = _r2(m_mid, w)
+    z[22], z[23] = _r2_pair(v, f_mid, w, m_mid)
 
     # 24-25 Position linearity / planarity: explained-variance ratio of the first one / two
     # principal components. Table I prints (tr V - V11)/tr V, which is 1 - linearity, and
@@ -304,7 +316,9 @@ def extract(window: Samples) -> np.ndarray:
     z[26] = np.sqrt(tr) / d_p if d_p > _EPS_LEN_M else 0.0
     if d_o > _EPS_ANGLE_RAD:
         q_mean = q.sum(axis=0)
-        ang = _quat_angles_between(q, np.broadcast_to(q_mean / np.sqrt(q_mean @ q_mean), q.shape))
+        # 2 arccos |q.q_mean|: precise to ~1e-8 rad, plenty for a spread.
+        d = np.abs(q @ (q_mean / np.sqrt(q_mean @ q_mean)))
+        ang = 2.0 * np.arccos(np.minimum(d, 1.0))
         z[27] = float(np.sqrt((ang @ ang) * inv_k)) / d_o
     else:
         z[27] = 0.0
