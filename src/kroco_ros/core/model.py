@@ -17,7 +17,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import tempfile
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -288,24 +287,14 @@ class SkillModel:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model atomically: `path` holds the old file or the complete new one."""
+        from .atomic import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         np.savez_compressed(buf, metadata=np.array(json.dumps(self.metadata(), indent=1)),
                             features=self._Z, skills=np.array(self._labels, dtype='U32'))
-        fd, tmp = tempfile.mkstemp(prefix=path.name + '.', suffix='.tmp', dir=path.parent)
-        try:
-            with os.fdopen(fd, 'wb') as f:
-                f.write(buf.getvalue())
-                f.flush()
-                os.fsync(f.fileno())
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes it 0600; a model is shared
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(buf.getvalue())
         return path
 
     @classmethod
