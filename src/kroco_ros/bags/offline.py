@@ -1,0 +1,173 @@
+"""Segment and label a recording without a ROS graph (`kroco label`).
+
+The same code as the live graph, in the same order: the sensor messages' CDR bytes are
+decoded by the segmenter node's own decoders (kroco_ros.nodes.convert, struct-based, no
+rclpy), fed in log-time order to `core.stream.StreamSegmenter` (the segmenter node's core)
+and every closed window goes to `SkillModel.predict` (the classifier node's core). So a
+live run, a replay of its recording and this give the same windows and labels.
+
+Windows are numbered 1, 2, ... in order here; the live segmenter's ids come from a clock,
+so live and offline windows are matched by their times, not ids.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from kroco_ros.core.samples import Samples
+from kroco_ros.core.segmentation import SegmentationParams
+from kroco_ros.core.stream import StreamSegmenter
+
+from .reader import BagReader
+from .typestore import SENSOR_TOPICS, normalise_topic
+
+
+@dataclass
+class LabelledWindow:
+    id: int                  # 1, 2, ... in order (offline numbering)
+    start: float             # [s] absolute (header stamps of the first/last sample)
+    end: float
+    samples: int
+    skill: str = ''
+    confidence: float = float('nan')
+    truth: str = ''          # annotated skill overlapping the window most ('' if none)
+    live_id: int | None = None     # the recorded contact_windows/skill_labels match, if any
+    live_skill: str = ''
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Annotation:
+    demo_id: int
+    skill: str
+    start: float
+    end: float
+    tool: str = ''
+    environment: str = ''
+
+
+@dataclass
+class OfflineResult:
+    windows: list[LabelledWindow]
+    segments: list[Samples]          # the windows' samples, same order
+    annotations: list[Annotation]
+    warnings: list[str]
+    samples: int                     # complete sensor samples segmented
+    recorded_windows: list[tuple[int, float, float]]     # (id, start, end) live, if in bag
+    recorded_labels: dict[int, tuple[str, float]]        # live window id -> (skill, conf)
+
+
+def _topic(ns: str, name: str) -> str:
+    ns = ns.strip('/')
+    return f'/{ns}/{name}' if ns else f'/{name}'
+
+
+def segment_bag(reader: BagReader, params: SegmentationParams = SegmentationParams(),
+                namespace: str = '') -> tuple[list[Samples], list[str], int]:
+    """Contact windows of a recording's sensor stream, exactly as the segmenter node cuts
+    them: (windows, warnings, complete samples)."""
+    from kroco_ros.nodes.convert import decode_gripper, decode_pose, decode_wrench
+
+    seg = StreamSegmenter(params)
+    names = {_topic(namespace, t): t for t in SENSOR_TOPICS}
+    add = {'wrench': (seg.add_wrench, decode_wrench), 'pose': (seg.add_pose, decode_pose),
+           'gripper': (seg.add_gripper, decode_gripper)}
+    windows: list[Samples] = []
+    warnings: list[str] = []
+    for topic, _t, data in reader.messages(names):
+        fn, decode = add[names[topic]]
+        try:
+            fields = decode(data)
+        except Exception as e:  # noqa: BLE001 - as the node: drop an undecodable sample
+            warnings.append(f'undecodable {names[topic]} message dropped: {e}')
+            continue
+        windows.extend(fn(*fields))
+    windows.extend(seg.flush())
+    warnings.extend(seg.warnings())
+    return windows, warnings, seg.samples
+
+
+def read_annotations(reader: BagReader, namespace: str = '') -> list[Annotation]:
+    out = []
+    for _topic_, _t, data in reader.messages([_topic(namespace, 'annotations')]):
+        m = reader.deserialize(data, 'kroco_msgs/msg/SkillAnnotation')
+        out.append(Annotation(int(m.demo_id), m.skill, _sec(m.start), _sec(m.end),
+                              m.tool, m.environment))
+    return out
+
+
+def read_recorded(reader: BagReader, namespace: str = ''
+                  ) -> tuple[list[tuple[int, float, float]], dict[int, tuple[str, float]]]:
+    """The live graph's own windows and labels, if the recording has them."""
+    windows = []
+    for _tp, _t, data in reader.messages([_topic(namespace, 'contact_windows')]):
+        m = reader.deserialize(data, 'kroco_msgs/msg/ContactWindow')
+        windows.append((int(m.id), _sec(m.start), _sec(m.end)))
+    labels = {}
+    for _tp, _t, data in reader.messages([_topic(namespace, 'skill_labels')]):
+        m = reader.deserialize(data, 'kroco_msgs/msg/SkillLabel')
+        labels[int(m.window_id)] = (m.skill, float(m.confidence))
+    return windows, labels
+
+
+def label_bag(path: Path | str, model=None, params: SegmentationParams = SegmentationParams(),
+              namespace: str = '', reader: BagReader | None = None) -> OfflineResult:
+    """Segment a recording and label every window with `model` (a SkillModel; None:
+    segment only). Raises BagError subclasses for a bag that cannot be used."""
+    reader = reader or BagReader(path)
+    reader.check_contract(required=[_topic(namespace, t) for t in SENSOR_TOPICS])
+    segments, warnings, n = segment_bag(reader, params, namespace)
+    annotations = read_annotations(reader, namespace)
+    rec_windows, rec_labels = read_recorded(reader, namespace)
+    out = []
+    for k, w in enumerate(segments, start=1):
+        lw = LabelledWindow(k, float(w.t[0]), float(w.t[-1]), len(w))
+        if model is not None:
+            skill, probs = model.predict(w)
+            lw.skill = skill
+            lw.confidence = float(probs[list(model.skills).index(skill)])
+        lw.truth = _best_overlap(lw.start, lw.end, [(a.start, a.end, a.skill) for a in annotations])
+        live = _match_window(lw.start, lw.end, rec_windows)
+        if live is not None:
+            lw.live_id = live
+            lw.live_skill = rec_labels.get(live, ('', 0.0))[0]
+        out.append(lw)
+    return OfflineResult(out, segments, annotations, warnings, n, rec_windows, rec_labels)
+
+
+def _sec(t) -> float:
+    return int(t.sec) + int(t.nanosec) * 1e-9
+
+
+def _best_overlap(start: float, end: float, spans: list[tuple[float, float, str]]) -> str:
+    best, best_overlap = '', 0.0
+    for a, b, skill in spans:
+        overlap = min(end, b) - max(start, a)
+        if overlap > best_overlap:
+            best, best_overlap = skill, overlap
+    return best
+
+
+def _match_window(start: float, end: float, windows: list[tuple[int, float, float]]
+                  ) -> int | None:
+    """Id of the recorded window that overlaps [start, end] most."""
+    best, best_overlap = None, 0.0
+    for wid, a, b in windows:
+        overlap = min(end, b) - max(start, a)
+        if overlap > best_overlap or (overlap == best_overlap == 0 and a == start):
+            best, best_overlap = wid, overlap
+    return best
+
+
+def same_windows(a: list[tuple[float, float]], b: list[tuple[float, float]],
+                 tolerance_s: float) -> tuple[bool, str]:
+    """Whether two window lists agree: same count, each boundary within `tolerance_s`
+    (one sample period). Returns (ok, why not)."""
+    if len(a) != len(b):
+        return False, f'{len(a)} windows against {len(b)}'
+    for k, ((s1, e1), (s2, e2)) in enumerate(zip(a, b), start=1):
+        if abs(s1 - s2) > tolerance_s or abs(e1 - e2) > tolerance_s:
+            return False, (f'window {k}: {s1:.4f}-{e1:.4f} s against {s2:.4f}-{e2:.4f} s')
+    return True, ''

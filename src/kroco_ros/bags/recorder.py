@@ -1,0 +1,68 @@
+"""Record topics of a running graph into a rosbag2 directory, as raw CDR bytes.
+
+Subscriptions are raw (rclpy hands over the serialized bytes, ROS_WHEELS), so no Python
+message object is built on the hot path: bytes go from DDS to the MCAP chunk as they
+are. A topic is added to the bag when its first message arrives, with the QoS its
+publishers offer (as rosbag2 records them). A timer flushes the open chunk at least every
+`flush_interval_s`, so a recorder killed with SIGKILL loses at most that much.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from rclpy.node import Node
+
+from .ros import BAG_QOS, msg_class, offered_qos
+from .typestore import CONTRACT_TOPICS, normalise_topic
+from .writer import BagWriter
+
+
+class Recorder:
+    """Subscribe `topics` (contract names, relative: a namespace moves them) on `node`
+    and write everything to `writer`."""
+
+    def __init__(self, node: Node, writer: BagWriter, topics: list[str],
+                 on_flush: Callable[[int], None] | None = None) -> None:
+        self.node = node
+        self.writer = writer
+        self.on_flush = on_flush
+        self.counts: dict[str, int] = {}
+        self._cids: dict[str, int] = {}
+        self._subs = []
+        for name in topics:
+            name = normalise_topic(name)
+            msgtype = CONTRACT_TOPICS[name]
+            sub = node.create_subscription(msg_class(msgtype), name,
+                                           self._callback(name, msgtype), BAG_QOS, raw=True)
+            self._subs.append(sub)
+        if writer.storage == 'mcap':
+            node.create_timer(writer.flush_interval_s, self.flush)
+
+    def _callback(self, name: str, msgtype: str):
+        resolved = self.node.resolve_topic_name(name)
+        write = self.writer.write
+        clock = time.time_ns
+
+        def on_message(data: bytes) -> None:
+            # Receive time as the log time, like rosbag2; stamps stay in the CDR bytes.
+            t = clock()
+            cid = self._cids.get(resolved)
+            if cid is None:
+                cid = self.writer.add_topic(resolved, msgtype, offered_qos(self.node, resolved))
+                self._cids[resolved] = cid
+            write(cid, t, data)
+            self.counts[resolved] = self.counts.get(resolved, 0) + 1
+        return on_message
+
+    def flush(self) -> None:
+        before = self.writer.flushed_messages
+        self.writer.flush()
+        if self.on_flush is not None and self.writer.flushed_messages != before:
+            self.on_flush(self.writer.flushed_messages)
+
+    def close(self) -> None:
+        for sub in self._subs:
+            self.node.destroy_subscription(sub)
+        self._subs = []
+        self.writer.close()

@@ -1,0 +1,224 @@
+"""Write rosbag2 directories: MCAP (default) or sqlite3, from serialized CDR bytes.
+
+MCAP is written with the `mcap` library in the layout rosbag2's own MCAP plugin uses
+(profile `ros2`, one `ros2msg` schema per type holding the full definition with its
+dependencies, channel metadata `offered_qos_profiles`, zstd-compressed chunks), plus
+rosbag2's metadata.yaml at close. Any rosbag2 reader then decodes every message without
+kroco_msgs installed.
+
+Why not rosbags' own MCAP writer: it closes a chunk only every 1 MiB of data, which at
+this project's rates is tens of seconds a recorder killed by SIGKILL would lose. Here a
+chunk is closed and flushed to the file at least every `flush_interval_s`, so a killed
+recorder leaves every message up to the last flush readable (see reader.py, "unfinished").
+sqlite3 bags go through rosbags' writer, messages zstd-compressed one by one as
+rosbag2's `--compression-mode message` does.
+"""
+from __future__ import annotations
+
+import time
+from io import StringIO
+from pathlib import Path
+from typing import Sequence
+
+from rosbags.interfaces import Qos
+from rosbags.rosbag2.metadata import dump_qos_v9
+from ruamel.yaml import YAML
+
+from .errors import BagWriteError
+from .typestore import kroco_typestore, msgdef_and_hash
+
+STORAGES = ('mcap', 'sqlite3')
+ROSBAG2_VERSION = 9
+#: Marks bags this project wrote (rosbag2's metadata.yaml field `ros_distro`).
+ROS_DISTRO = 'jazzy'
+
+
+def _dump_yaml(obj) -> str:
+    yaml = YAML(typ='safe')
+    yaml.default_flow_style = False
+    out = StringIO()
+    yaml.dump(obj, out)
+    return out.getvalue()
+
+
+class BagWriter:
+    """One rosbag2 recording: `add_topic`, then `write` CDR bytes, then `close`.
+
+    A context manager; on an exception the bag is left as written so far (an MCAP bag
+    then reads back up to its last flushed chunk, like one whose recorder was killed).
+    """
+
+    def __init__(self, path: Path | str, storage: str = 'mcap', *, compress: bool = True,
+                 chunk_bytes: int = 512 * 1024, flush_interval_s: float = 1.0) -> None:
+        self.path = Path(path)
+        if storage not in STORAGES:
+            raise BagWriteError(f'unknown storage {storage!r}; choose one of {", ".join(STORAGES)}')
+        if self.path.exists():
+            raise BagWriteError(f'{self.path} exists already; a recording never overwrites, '
+                                'choose a new path')
+        self.storage = storage
+        self.compress = compress
+        self.flush_interval_s = flush_interval_s
+        self._topics: list[dict] = []          # per connection: name, type, hash, qos, count
+        self._start_ns = 2**63 - 1
+        self._end_ns = 0
+        self._last_flush = time.monotonic()
+        self.flushed_messages = 0               # messages safely in the file (MCAP)
+        self._count = 0
+        self._closed = False
+        try:
+            self.path.mkdir(parents=True)
+        except OSError as e:
+            raise BagWriteError(f'cannot create {self.path}: {e.strerror}') from None
+        if storage == 'mcap':
+            self._open_mcap(chunk_bytes)
+        else:
+            self._open_sqlite3()
+
+    # -- public ---------------------------------------------------------------------
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> int:
+        """Register a topic (absolute name) with its type; returns its connection id."""
+        if not topic.startswith('/'):
+            topic = '/' + topic
+        if any(t['name'] == topic for t in self._topics):
+            raise BagWriteError(f'topic {topic} added twice to {self.path}')
+        store = kroco_typestore()
+        try:
+            msgdef, rihs01 = msgdef_and_hash(msgtype, store)
+        except Exception as e:  # noqa: BLE001 - rosbags raises its own TypesysError
+            raise BagWriteError(f'unknown message type {msgtype} for {topic}: {e}') from None
+        if self.storage == 'mcap':
+            schema_id = self._schemas.get(msgtype)
+            if schema_id is None:
+                schema_id = self._mcap.register_schema(msgtype, 'ros2msg', msgdef.encode())
+                self._schemas[msgtype] = schema_id
+            cid = self._mcap.register_channel(
+                topic, 'cdr', schema_id,
+                {'offered_qos_profiles': _dump_yaml(dump_qos_v9(list(qos))).strip()
+                 if qos else ''})
+        else:
+            conn = self._rb.add_connection(topic, msgtype, msgdef=msgdef, rihs01=rihs01,
+                                           offered_qos_profiles=list(qos))
+            cid = conn.id
+            self._conns[cid] = conn
+        self._topics.append({'id': cid, 'name': topic, 'type': msgtype, 'hash': rihs01,
+                             'qos': list(qos), 'count': 0})
+        return cid
+
+    def write(self, cid: int, timestamp_ns: int, data: bytes) -> None:
+        """Append one serialized message received at `timestamp_ns` (rosbag2's log time)."""
+        if self.storage == 'mcap':
+            self._mcap.add_message(cid, timestamp_ns, data, timestamp_ns)
+        else:
+            self._rb.write(self._conns[cid], timestamp_ns, data)
+        self._topic_by_id(cid)['count'] += 1
+        self._count += 1
+        if timestamp_ns < self._start_ns:
+            self._start_ns = timestamp_ns
+        if timestamp_ns > self._end_ns:
+            self._end_ns = timestamp_ns
+        if self.storage == 'mcap' and time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Close the open chunk and push it to the file (MCAP); a no-op for sqlite3."""
+        if self.storage == 'mcap' and not self._closed:
+            self._mcap.flush()
+            self._file.flush()
+            self.flushed_messages = self._count
+        self._last_flush = time.monotonic()
+
+    @property
+    def message_count(self) -> int:
+        return self._count
+
+    def close(self) -> None:
+        """Finish the storage file (MCAP summary and footer) and write metadata.yaml."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.storage == 'mcap':
+            meta = self._metadata()
+            self._mcap.add_metadata('rosbag2', {
+                'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])})
+            self._mcap.finish()
+            self._file.close()
+            self.flushed_messages = self._count
+            # metadata.yaml last and atomically: its presence says "this bag was closed".
+            tmp = self.path / 'metadata.yaml.tmp'
+            tmp.write_text(_dump_yaml(meta))
+            tmp.replace(self.path / 'metadata.yaml')
+        else:
+            self._rb.close()
+
+    def __enter__(self) -> 'BagWriter':
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is None:
+            self.close()
+        elif self.storage == 'mcap' and not self._closed:
+            self.flush()   # keep what was written, as after a kill: no footer, no metadata
+            self._closed = True
+            self._file.close()
+        return False
+
+    # -- storage back ends -----------------------------------------------------------
+    def _open_mcap(self, chunk_bytes: int) -> None:
+        from mcap.writer import CompressionType, Writer
+        self._file_name = f'{self.path.name}.mcap'
+        self._file = (self.path / self._file_name).open('xb')
+        self._mcap = Writer(self._file, chunk_size=chunk_bytes,
+                            compression=CompressionType.ZSTD if self.compress
+                            else CompressionType.NONE)
+        self._mcap.start(profile='ros2', library='kroco_ros')
+        self._schemas: dict[str, int] = {}
+
+    def _open_sqlite3(self) -> None:
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+        # rosbags refuses an existing directory; ours was created to claim the path first.
+        self.path.rmdir()
+        self._rb = Writer(self.path, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.SQLITE3)
+        if self.compress:
+            self._rb.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+        self._rb.open()
+        self._conns: dict[int, object] = {}
+        self._file_name = f'{self.path.name}.db3'
+
+    def _topic_by_id(self, cid: int) -> dict:
+        # Connection ids are small and dense; a list scan beats a dict for 8 topics.
+        for t in self._topics:
+            if t['id'] == cid:
+                return t
+        raise BagWriteError(f'unknown connection id {cid} in {self.path}')
+
+    def _metadata(self) -> dict:
+        count = self._count
+        start = self._start_ns if count else 0
+        duration = (self._end_ns - self._start_ns) if count else 0
+        return {'rosbag2_bagfile_information': {
+            'version': ROSBAG2_VERSION,
+            'storage_identifier': self.storage,
+            'relative_file_paths': [self._file_name],
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': count,
+            'topics_with_message_count': [{
+                'topic_metadata': {
+                    'name': t['name'], 'type': t['type'], 'serialization_format': 'cdr',
+                    'offered_qos_profiles': dump_qos_v9(t['qos']),
+                    'type_description_hash': t['hash'],
+                },
+                'message_count': t['count'],
+            } for t in self._topics],
+            # MCAP compresses whole chunks inside the file (rosbag2's storage-level
+            # compression), which rosbag2 does not report here.
+            'compression_format': '',
+            'compression_mode': '',
+            'files': [{'path': self._file_name,
+                       'starting_time': {'nanoseconds_since_epoch': start},
+                       'duration': {'nanoseconds': duration},
+                       'message_count': count}],
+            'custom_data': {'writer': 'kroco_ros'},
+            'ros_distro': ROS_DISTRO,
+        }}
