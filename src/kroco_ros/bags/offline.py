@@ -19,7 +19,7 @@ from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import StreamSegmenter
 
 from .reader import BagReader
-from .typestore import SENSOR_TOPICS, normalise_topic
+from .typestore import SENSOR_TOPICS
 
 
 @dataclass

@@ -1,0 +1,106 @@
+"""`kroco label BAG`: segment and label a recording offline, without a ROS graph.
+
+The same core code as the live segmenter and classifier (kroco_ros.bags.offline), so the
+answer is the live graph's. Prints one line per contact window; `--json` writes them all.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from kroco_ros.cli import CliError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory (MCAP or sqlite3)')
+    parser.add_argument('--model', metavar='PATH',
+                        help='skill model (.npz; default: the shipped default model)')
+    parser.add_argument('--json', metavar='FILE',
+                        help="also write the windows as JSON ('-' for standard output)")
+    parser.add_argument('--namespace', default='', metavar='NS',
+                        help='namespace the graph ran in (topics /NS/wrench ...)')
+    parser.add_argument('--segment-only', action='store_true',
+                        help='cut windows only, do not load a model')
+    parser.add_argument('--force-threshold', type=float, default=2.0, metavar='N')
+    parser.add_argument('--torque-threshold', type=float, default=0.3, metavar='NM')
+    parser.add_argument('--gap', type=float, default=0.25, metavar='S',
+                        help='free-motion gaps shorter than S seconds are merged (default 0.25)')
+
+
+def run(args: argparse.Namespace) -> int:
+    from kroco_ros.bags.errors import BagError
+    from kroco_ros.bags.offline import label_bag
+    from kroco_ros.core.segmentation import SegmentationParams
+    try:
+        params = SegmentationParams(force_threshold=args.force_threshold,
+                                    torque_threshold=args.torque_threshold, gap_s=args.gap)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    model = None
+    if not args.segment_only:
+        from kroco_ros.core.model import ModelError, SkillModel, default_model_path
+        try:
+            model = SkillModel.load(args.model or default_model_path())
+        except (ModelError, OSError) as e:
+            raise CliError(f'cannot load the model: {e}') from None
+    try:
+        result = label_bag(args.bag, model, params, namespace=args.namespace)
+    except BagError as e:
+        raise CliError(str(e)) from None
+    to_stdout = args.json == '-'
+    out = sys.stderr if to_stdout else sys.stdout
+    _print_table(result, out, model is not None)
+    for w in result.warnings[:20]:
+        print(f'warning: {w}', file=sys.stderr)
+    if len(result.warnings) > 20:
+        print(f'warning: ... {len(result.warnings) - 20} more', file=sys.stderr)
+    if args.json:
+        doc = {'bag': str(args.bag), 'numbering': 'offline, in order from 1',
+               'samples': result.samples,
+               'windows': [_jsonable(w.as_dict()) for w in result.windows]}
+        text = json.dumps(doc, indent=2)
+        if to_stdout:
+            print(text)
+        else:
+            with open(args.json, 'w') as f:
+                f.write(text + '\n')
+    return 0
+
+
+def _print_table(result, out, labelled: bool) -> None:
+    has_truth = bool(result.annotations)
+    has_live = bool(result.recorded_labels)
+    print(f'{len(result.windows)} contact windows in {result.samples} samples '
+          '(ids: offline numbering, in order)', file=out)
+    head = f'{"id":>4} {"start [s]":>14} {"end [s]":>14} {"dur":>6} {"n":>5}'
+    if labelled:
+        head += f'  {"skill":<16}{"conf":>5}'
+    if has_truth:
+        head += f'  {"truth":<16}'
+    if has_live:
+        head += f'  {"live":<16}'
+    print(head, file=out)
+    hits = 0
+    for w in result.windows:
+        line = (f'{w.id:>4} {w.start:>14.3f} {w.end:>14.3f} {w.end - w.start:>6.2f} '
+                f'{w.samples:>5}')
+        if labelled:
+            line += f'  {w.skill:<16}{w.confidence:>5.2f}'
+        if has_truth:
+            mark = '' if not labelled or not w.truth else (' ok' if w.truth == w.skill else ' x')
+            line += f'  {(w.truth or "-") + mark:<16}'
+            hits += labelled and w.truth == w.skill
+        if has_live:
+            line += f'  {w.live_skill or "-":<16}'
+        print(line.rstrip(), file=out)
+    if labelled and has_truth:
+        n = sum(1 for w in result.windows if w.truth)
+        if n:
+            print(f'accuracy against annotations: {hits}/{n} = {hits / n:.1%}', file=out)
+
+
+def _jsonable(d: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in d.items()}
