@@ -146,8 +146,7 @@ class BagReader:
 
     # -- MCAP -----------------------------------------------------------------------
     def _read_mcap(self, file: Path, claims_complete: bool, storage_dir: Path) -> None:
-        from mcap.exceptions import EndOfFile, McapError
-        from mcap.records import Channel, Chunk, DataEnd, Footer, Message as McapMessage, Schema
+        from mcap.records import Channel, Chunk, Footer, Message as McapMessage, Schema
         from mcap.stream_reader import StreamReader
 
         schemas: dict[int, Schema] = {}
@@ -155,7 +154,7 @@ class BagReader:
         messages: list[Message] = []
         compressions: set[str] = set()
         finished = False
-        good_offset = 0
+        good_offset = 8          # end of the last complete record read (after the magic)
         size = file.stat().st_size
         with file.open('rb') as f:
             # emit_chunks: a chunk's messages are used only once the whole chunk has been
@@ -165,29 +164,24 @@ class BagReader:
                 for rec in reader.records:
                     if isinstance(rec, Chunk):
                         compressions.add(rec.compression or 'none')
-                        inner = _break_chunk(rec)
-                        for r in inner:
+                        for r in _break_chunk(rec):
                             self._mcap_record(r, schemas, channels, messages)
                     elif isinstance(rec, (Schema, Channel, McapMessage)):
                         self._mcap_record(rec, schemas, channels, messages)
-                    elif isinstance(rec, DataEnd):
-                        good_offset = f.tell()
                     elif isinstance(rec, Footer):
                         finished = True
-                    if not finished and isinstance(rec, Chunk):
+                    if not finished:
                         good_offset = f.tell()
-            except EndOfFile:
+            except Exception as e:  # noqa: BLE001 - mcap, struct, zstd and lz4 errors alike
+                if _is_damage(e) or not _cut_short(file, good_offset, size):
+                    # CRC mismatch, bad magic, undecompressable chunk, garbage record...
+                    raise BagCorruptError(f'{file}: corrupt MCAP ({type(e).__name__}: {e})'
+                                          .replace('\n', ' ')) from None
                 if claims_complete:
                     raise BagCorruptError(f'{file}: truncated (the file ends before its MCAP '
                                           'footer although metadata.yaml says the bag was '
                                           'closed)') from None
-            except (McapError, ValueError, KeyError, RuntimeError, OSError) as e:
-                # CRC mismatch, bad magic, undecompressable chunk, garbage record...
-                raise BagCorruptError(f'{file}: corrupt MCAP ({type(e).__name__}: {e})'
-                                      .replace('\n', ' ')) from None
-            except Exception as e:  # noqa: BLE001 - zstd/lz4 raise their own error types
-                raise BagCorruptError(f'{file}: corrupt MCAP ({type(e).__name__}: {e})'
-                                      .replace('\n', ' ')) from None
+                # else: unfinished recording, keep what was complete
         topics: dict[int, TopicInfo] = {}
         for cid, ch in channels.items():
             sch = schemas.get(ch.schema_id)
@@ -242,8 +236,8 @@ class BagReader:
                 for con, t_ns, data in r.messages():
                     topics[con.topic].count += 1
                     out.append((con.topic, t_ns, bytes(data)))
-                comp = r.readers[0].metadata.get('compression_format') or 'none'
-                mode = r.readers[0].metadata.get('compression_mode') or ''
+                comp = getattr(r.readers[0], 'compression_format', None) or 'none'
+                mode = getattr(r.readers[0], 'compression_mode', None) or ''
         except ReaderError as e:
             raise BagCorruptError(f'{self.path}: {e}'.replace('\n', ' ')) from None
         except Exception as e:  # noqa: BLE001 - sqlite3.DatabaseError, zstd errors...
@@ -256,6 +250,25 @@ class BagReader:
             path=self.path, storage='sqlite3', topics=list(topics.values()),
             start_ns=out[0][1] if out else 0, end_ns=out[-1][1] if out else 0,
             size_bytes=size, compression=f'{comp} ({mode})' if mode else comp)
+
+
+def _cut_short(file: Path, offset: int, size: int) -> bool:
+    """Whether the file ends inside the record starting at `offset` (a cut, not damage)."""
+    import struct
+    with file.open('rb') as f:
+        f.seek(offset)
+        head = f.read(9)
+    if len(head) < 9:
+        return True
+    (length,) = struct.unpack_from('<Q', head, 1)
+    return offset + 9 + length > size
+
+
+def _is_damage(e: Exception) -> bool:
+    """Errors that a cut file cannot cause: wrong checksums or magic are damage."""
+    from mcap.exceptions import InvalidMagic
+    from mcap.stream_reader import CRCValidationError
+    return isinstance(e, (CRCValidationError, InvalidMagic))
 
 
 def _break_chunk(chunk) -> list:
