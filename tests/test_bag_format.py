@@ -299,8 +299,12 @@ def test_truncated_bag_is_refused(tmp_path):
 def test_corrupt_chunk_is_refused(tmp_path):
     write_bag(tmp_path / 'b', chunk_bytes=4096)
     mcap = tmp_path / 'b' / 'b.mcap'
+    from mcap.reader import make_reader
+    with open(mcap, 'rb') as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) > 2
     data = bytearray(mcap.read_bytes())
-    mid = len(data) // 3
+    mid = chunks[-2].chunk_start_offset + chunks[-2].chunk_length // 2   # a later chunk
     data[mid:mid + 64] = bytes(64)
     mcap.write_bytes(bytes(data))
     for cmd in (['label', '--segment-only'], ['bag', 'play']):

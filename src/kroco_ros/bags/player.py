@@ -30,7 +30,8 @@ _ACK_TIMEOUT = Duration(seconds=5)
 class PlayStats:
     published: int = 0
     late_max_s: float = 0.0      # worst lag behind the scheduled time
-    wall_s: float = 0.0
+    wall_s: float = 0.0          # first to last publish
+    drain_s: float = 0.0         # then until every subscriber acknowledged everything
     loops: int = 0
 
 
@@ -93,9 +94,10 @@ class Player:
             stats.loops += 1
             if not loop:
                 break
+        stats.wall_s = time.monotonic() - wall0
         for p in pubs.values():
             p.wait_for_all_acked(_ACK_TIMEOUT)
-        stats.wall_s = time.monotonic() - wall0
+        stats.drain_s = time.monotonic() - wall0 - stats.wall_s
         return stats
 
     def _publish_clock(self, t_ns: int) -> None:

@@ -29,6 +29,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     rec.add_argument('--flush-interval', type=float, default=1.0, metavar='S',
                      help='close and flush an MCAP chunk at least every S seconds; a killed '
                           'recorder loses at most that much (default 1)')
+    rec.add_argument('--stop-after', nargs=2, metavar=('TOPIC', 'N'),
+                     help='stop once N messages arrived on TOPIC (plus --linger), e.g. '
+                          '`--stop-after annotations 8` for a scripted session')
+    rec.add_argument('--linger', type=float, default=3.0, metavar='S',
+                     help='with --stop-after: keep recording S more seconds (default 3), '
+                          'for the windows and labels that follow')
     rec.add_argument('-v', '--verbose', action='store_true',
                      help='print a line whenever a chunk is flushed')
 
@@ -43,8 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     play.add_argument('--loop', action='store_true', help='start again at the end')
     play.add_argument('--clock', nargs='?', type=float, const=100.0, default=0.0, metavar='HZ',
                       help='publish /clock with the recording time (default 100 Hz)')
-    play.add_argument('--wait', type=float, default=2.0, metavar='S',
-                      help='wait up to S s for every topic to have a subscriber (default 2)')
+    play.add_argument('--wait', type=float, default=5.0, metavar='S',
+                      help='wait up to S s for every topic to have a subscriber (default 5; '
+                           'discovery of a new process can take a few seconds)')
     play.add_argument('-q', '--quiet', action='store_true')
 
     info = sub.add_parser('info', help='topics, types, counts, duration and storage of a bag')
@@ -104,6 +111,14 @@ def _record(args) -> int:
                        f'{", ".join(CONTRACT_TOPICS)})')
     if args.flush_interval <= 0:
         raise CliError('--flush-interval must be positive')
+    stop_n = 0
+    if args.stop_after:
+        if normalise_topic(args.stop_after[0]) not in topics:
+            raise CliError(f'--stop-after: {args.stop_after[0]} is not recorded')
+        try:
+            stop_n = int(args.stop_after[1])
+        except ValueError:
+            raise CliError(f'--stop-after: {args.stop_after[1]!r} is not a count') from None
     writer = BagWriter(args.out, args.storage, compress=not args.no_compression,
                        flush_interval_s=args.flush_interval)
     flag = _StopFlag()
@@ -119,9 +134,14 @@ def _record(args) -> int:
     print(f'recording {len(topics)} topics to {args.out} ({args.storage}); Ctrl-C stops',
           flush=True)
     t_end = time.monotonic() + args.duration if args.duration else None
+    stop_topic = (node.resolve_topic_name(normalise_topic(args.stop_after[0]))
+                  if args.stop_after else None)
     try:
         while not flag.stop and (t_end is None or time.monotonic() < t_end):
             executor.spin_once(timeout_sec=0.1)
+            if stop_topic and recorder.counts.get(stop_topic, 0) >= stop_n:
+                stop_topic = None
+                t_end = min(t_end or float('inf'), time.monotonic() + args.linger)
     finally:
         recorder.close()
         executor.shutdown()
@@ -171,5 +191,6 @@ def _play(args) -> int:
         rclpy.shutdown()
     if not args.quiet:
         print(f'published {stats.published} messages in {stats.wall_s:.2f} s '
-              f'(worst lag {stats.late_max_s * 1e3:.1f} ms)', flush=True)
+              f'(worst lag {stats.late_max_s * 1e3:.1f} ms; all acknowledged '
+              f'{stats.drain_s:.2f} s later)', flush=True)
     return 0

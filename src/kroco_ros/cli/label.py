@@ -72,19 +72,21 @@ def run(args: argparse.Namespace) -> int:
 def _print_table(result, out, labelled: bool) -> None:
     has_truth = bool(result.annotations)
     has_live = bool(result.recorded_labels)
-    print(f'{len(result.windows)} contact windows in {result.samples} samples '
-          '(ids: offline numbering, in order)', file=out)
-    head = f'{"id":>4} {"start [s]":>14} {"end [s]":>14} {"dur":>6} {"n":>5}'
+    t0 = result.windows[0].start if result.windows else 0.0
+    print(f'{len(result.windows)} contact windows in {result.samples} samples; ids: offline '
+          f'numbering in order; times: s after {t0:.3f} (the first window\'s header stamp)',
+          file=out)
+    head = f'{"id":>4} {"start":>9} {"end":>9} {"dur":>6} {"n":>5}'
     if labelled:
         head += f'  {"skill":<16}{"conf":>5}'
     if has_truth:
         head += f'  {"truth":<16}'
     if has_live:
         head += f'  {"live":<16}'
-    print(head, file=out)
+    print(head.rstrip(), file=out)
     hits = 0
     for w in result.windows:
-        line = (f'{w.id:>4} {w.start:>14.3f} {w.end:>14.3f} {w.end - w.start:>6.2f} '
+        line = (f'{w.id:>4} {w.start - t0:>9.3f} {w.end - t0:>9.3f} {w.end - w.start:>6.2f} '
                 f'{w.samples:>5}')
         if labelled:
             line += f'  {w.skill:<16}{w.confidence:>5.2f}'

@@ -1,0 +1,234 @@
+"""Recording and replaying a running graph: `kroco bag record` and `kroco bag play` as
+processes, a small rclpy publisher as the graph. Nothing timed: the assertions are on
+what arrives, in what order, and what a stopped recorder leaves behind."""
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from conftest import ros_env  # noqa: E402
+from rosutil import spin_until  # noqa: E402
+
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
+KROCO = str(Path(sys.executable).parent / 'kroco')
+SENSORS = ('wrench', 'pose', 'gripper')
+
+# Publishes wrench, pose and gripper with shared stamps k * 5 ms, sample k carrying k
+# in its values, once every topic has a subscriber; N < 0 publishes until killed.
+PUBLISHER = r'''
+import sys, time
+import rclpy
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from kroco_msgs.msg import GripperState
+rate, n = float(sys.argv[1]), int(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node('bag_test_publisher')
+pubs = [node.create_publisher(c, t, 100) for c, t in
+        ((WrenchStamped, 'wrench'), (PoseStamped, 'pose'), (GripperState, 'gripper'))]
+while min(p.get_subscription_count() for p in pubs) == 0:
+    time.sleep(0.01)
+time.sleep(0.3)     # matched both ways before the first sample
+t0 = time.monotonic()
+k = 0
+while n < 0 or k < n:
+    ns = 1_000_000_000 + k * 5_000_000
+    w, p, g = WrenchStamped(), PoseStamped(), GripperState()
+    for m in (w, p, g):
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        m.header.frame_id = 'base'
+    w.wrench.force.z = float(k)
+    p.pose.position.x = float(k)
+    p.pose.orientation.w = 1.0
+    g.width = 0.5
+    for pub, m in zip(pubs, (w, p, g)):
+        pub.publish(m)
+    k += 1
+    time.sleep(max(0.0, t0 + k / rate - time.monotonic()))
+for p in pubs:
+    p.wait_for_all_acked()
+print('published', k, flush=True)
+'''
+
+
+class Proc:
+    """A child process whose output lines are collected as they come."""
+
+    def __init__(self, args, **kw):
+        self.p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                  text=True, env=ros_env(), **kw)
+        self.lines = []
+        self._t = threading.Thread(target=lambda: self.lines.extend(self.p.stdout), daemon=True)
+        self._t.start()
+
+    def wait_line(self, prefix, count=1, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            hits = [x for x in self.lines if x.startswith(prefix)]
+            if len(hits) >= count:
+                return hits[-1]
+            if self.p.poll() is not None:
+                break
+            time.sleep(0.02)
+        raise AssertionError(f'no {count}x {prefix!r} in {self.lines}')
+
+    def finish(self, timeout=30.0):
+        rc = self.p.wait(timeout=timeout)
+        self._t.join(timeout=5)
+        return rc
+
+    def kill(self):
+        if self.p.poll() is None:
+            self.p.kill()
+            self.p.wait()
+
+
+@pytest.fixture
+def procs():
+    started = []
+
+    def start(args):
+        started.append(Proc(args))
+        return started[-1]
+    yield start
+    for p in started:
+        p.kill()
+
+
+def _publisher(procs, tmp_path, rate=200, n=300):
+    script = tmp_path / 'publisher.py'
+    script.write_text(PUBLISHER)
+    return procs([sys.executable, str(script), str(rate), str(n)])
+
+
+def _record(procs, path, *extra):
+    rec = procs([KROCO, 'bag', 'record', str(path), '--topics', *SENSORS, *extra])
+    rec.wait_line('recording')
+    return rec
+
+
+def _values(bag_path):
+    """Per sensor topic: the k carried by each message, in order."""
+    from kroco_ros.bags.reader import BagReader
+    r = BagReader(bag_path)
+    out = {t: [] for t in SENSORS}
+    for topic, _, data in r.messages():
+        m = r.deserialize(data, r.info.topic(topic).msgtype)
+        name = topic.lstrip('/')
+        out[name].append(int(m.wrench.force.z) if name == 'wrench' else
+                         int(m.pose.position.x) if name == 'pose' else
+                         m.header.stamp.sec * 200 + m.header.stamp.nanosec // 5_000_000 - 200)
+    return r, out
+
+
+def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
+        procs, tmp_path, ros_context):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+
+    from kroco_ros.bags.reader import BagReader
+
+    # 1. A live publisher recorded: every message, in order, raw bytes.
+    rec = _record(procs, tmp_path / 'a')
+    pub = _publisher(procs, tmp_path, n=300)
+    assert pub.finish() == 0
+    rec.p.send_signal(signal.SIGINT)
+    assert rec.finish() == 0
+    assert rec.wait_line('recorded').startswith('recorded 900 messages')
+    a, values = _values(tmp_path / 'a')
+    assert not a.info.unfinished
+    assert values == {t: list(range(300)) for t in SENSORS}
+
+    # 2. Played at 4x into a second recorder, /clock watched here.
+    node = rclpy.create_node('clock_watcher', context=ros_context)
+    clock = []
+    node.create_subscription(Clock, '/clock', clock.append, 100)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    rec2 = _record(procs, tmp_path / 'b')
+    play = procs([KROCO, 'bag', 'play', str(tmp_path / 'a'), '--rate', '4', '--clock', '200',
+                  '--wait', '20'])
+    while play.p.poll() is None:
+        ex.spin_once(timeout_sec=0.01)
+    spin_until(ex, lambda: False, 0.3)
+    assert play.finish() == 0, play.lines
+    rec2.p.send_signal(signal.SIGINT)
+    assert rec2.finish() == 0
+    b = BagReader(tmp_path / 'b')
+    for t in SENSORS:      # the stored CDR bytes, unchanged, in the recorded order
+        assert [d for _, _, d in b.messages([t])] == [d for _, _, d in a.messages([t])]
+    # Recording time on /clock: within the recording, never going back.
+    assert len(clock) > 10
+    times = [c.clock.sec * 10**9 + c.clock.nanosec for c in clock]
+    assert times == sorted(times)
+    assert a.info.start_ns <= times[0] and times[-1] <= a.info.end_ns
+    ex.shutdown()
+    node.destroy_node()
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL])
+def test_a_stopped_recorder_leaves_a_bag_that_reads_back_to_its_last_chunk(
+        procs, tmp_path, sig):
+    from rosbags.highlevel import AnyReader
+    rec = _record(procs, tmp_path / 'bag', '--flush-interval', '0.2', '-v')
+    pub = _publisher(procs, tmp_path, n=-1)
+    flushed = int(rec.wait_line('flushed', count=3).split()[1])
+    rec.p.send_signal(sig)
+    rec.finish()
+    last = max(int(x.split()[1]) for x in rec.lines if x.startswith('flushed'))
+    assert last >= flushed
+    pub.kill()
+    r, values = _values(tmp_path / 'bag')
+    n = r.info.message_count
+    assert n >= last > 0
+    # What was read is a gap-free prefix of what was published, on every topic.
+    for t in SENSORS:
+        assert values[t] == list(range(len(values[t])))
+        assert len(values[t]) >= last // 3 - 1
+    if sig == signal.SIGINT:
+        assert not r.info.unfinished
+        assert rec.wait_line('recorded').startswith(f'recorded {n} messages')
+        with AnyReader([tmp_path / 'bag']) as any_reader:   # a complete rosbag2 bag
+            assert any_reader.message_count == n
+    else:
+        assert r.info.unfinished and not (tmp_path / 'bag' / 'metadata.yaml').exists()
+
+
+def test_playing_a_bad_bag_publishes_nothing(procs, tmp_path, ros_context):
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
+
+    from test_bag_format import write_bag
+
+    write_bag(tmp_path / 'b')
+    mcap = tmp_path / 'b' / 'b.mcap'
+    from mcap.reader import make_reader
+    with open(mcap, 'rb') as f:
+        chunk = make_reader(f).get_summary().chunk_indexes[-1]
+    data = bytearray(mcap.read_bytes())
+    mid = chunk.chunk_start_offset + chunk.chunk_length // 2     # damage inside the data
+    data[mid:mid + 32] = bytes(32)
+    mcap.write_bytes(bytes(data))
+    node = rclpy.create_node('bad_bag_watcher', context=ros_context)
+    got = []
+    node.create_subscription(WrenchStamped, '/wrench', got.append, 100)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    play = procs([KROCO, 'bag', 'play', str(tmp_path / 'b'), '--wait', '0'])
+    seen_publisher = False
+    while play.p.poll() is None:
+        ex.spin_once(timeout_sec=0.01)
+        seen_publisher |= node.count_publishers('/wrench') > 0
+    assert play.finish() != 0
+    assert len(play.lines) == 1 and 'corrupt' in play.lines[0]
+    spin_until(ex, lambda: bool(got), 0.5)
+    assert got == [] and not seen_publisher
+    ex.shutdown()
+    node.destroy_node()
