@@ -144,12 +144,16 @@ class Driver(Node):
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = Driver()
         while rclpy.ok() and not (node.exit_when_done and node.done.is_set()):
             rclpy.spin_once(node, timeout_sec=0.1)
         if node.exit_when_done:
             time.sleep(0.5)   # let the last messages leave before the process ends
+    except ValueError as e:          # a bad parameter, e.g. an unknown skill
+        print(f'kroco-driver: error: {e}', flush=True)
+        code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -158,6 +162,7 @@ def main(args=None) -> None:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    raise SystemExit(code)
 
 
 if __name__ == '__main__':
