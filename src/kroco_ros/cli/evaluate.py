@@ -82,8 +82,11 @@ def report_text(r: dict) -> str:
     for key, what in (('leave_one_environment_out', 'environment'), ('leave_one_tool_out', 'tool')):
         g = r[key]
         acc = g['accuracy']
+        seen = g.get('accuracy_seen_skills')
         lines.append(f"leave-one-{what}-out accuracy: "
                      + (f'{100 * acc:.2f} %' if acc is not None else 'n/a')
+                     + (f"; {100 * seen:.2f} % over the {g['n_seen_skills']} windows whose skill "
+                        f"is demonstrated in another {what} too" if seen is not None else '')
                      + ' (' + ', '.join(f"{n}: " + (f"{100 * v['accuracy']:.1f} %" if v['accuracy'] is not None else 'n/a')
                                         + f" of {v['n']}" for n, v in g['groups'].items()) + ')')
     t = r['training_time']

@@ -141,7 +141,7 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
     g = np.asarray(groups)
     names = sorted(set(groups))
     per = {}
-    correct = 0
+    correct = correct_seen = n_seen = 0
     with _quiet():
         for name in names:
             te, tr = g == name, g != name
@@ -151,7 +151,10 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
                 continue
             pipe = make_pipeline(C).fit(Z[tr], y[tr])
             ok = _predict(pipe, Z[te]) == y[te]
+            seen = np.isin(y[te], y[tr])
             correct += int(ok.sum())
+            correct_seen += int(ok[seen].sum())
+            n_seen += int(seen.sum())
             unseen = sorted({SKILLS[c] for c in y[te]} - {SKILLS[c] for c in y[tr]})
             per[name] = {'n': int(te.sum()), 'accuracy': float(ok.mean()),
                          **({'skills_unseen_in_training': unseen} if unseen else {})}
@@ -159,7 +162,11 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
     accs = [v['accuracy'] for v in per.values() if v['accuracy'] is not None]
     return {'groups': per, 'n_groups': len(names),
             'accuracy': correct / tested if tested else None,      # over all held-out windows
-            'mean_group_accuracy': float(np.mean(accs)) if accs else None}
+            'mean_group_accuracy': float(np.mean(accs)) if accs else None,
+            # A skill demonstrated only in the held-out group cannot be recognised by any
+            # classifier; this is the accuracy over the windows whose skill was trained.
+            'accuracy_seen_skills': correct_seen / n_seen if n_seen else None,
+            'n_seen_skills': n_seen}
 
 
 def mutual_information(Z: np.ndarray, y: np.ndarray) -> np.ndarray:
