@@ -229,8 +229,9 @@ def test_offline_windows_are_the_offline_rule_on_the_same_stream(mcap_bag):
         np.array([m.width for m in g]), np.array([m.grasp_status for m in g], dtype=np.int8))
     expected = segment(s)
     assert len(expected) == 2
-    assert [(x.start, x.end, x.samples) for x in res.windows] == [
-        (e.t[0], e.t[-1], len(e)) for e in expected]
+    assert [x.samples for x in res.windows] == [len(e) for e in expected]
+    assert np.allclose([(x.start, x.end) for x in res.windows],
+                       [(e.t[0], e.t[-1]) for e in expected], rtol=0, atol=1e-6)
     assert [x.truth for x in res.windows] == ['press', '']   # the annotation spans second 0..1
     for a, b in zip(res.segments, expected):
         assert np.array_equal(a.force, b.force) and np.array_equal(a.grasp_status, b.grasp_status)

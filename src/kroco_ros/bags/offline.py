@@ -2,9 +2,10 @@
 
 The same code as the live graph, in the same order: the sensor messages' CDR bytes are
 decoded by the segmenter node's own decoders (kroco_ros.nodes.convert, struct-based, no
-rclpy), fed in log-time order to `core.stream.StreamSegmenter` (the segmenter node's core)
-and every closed window goes to `SkillModel.predict` (the classifier node's core). So a
-live run, a replay of its recording and this give the same windows and labels.
+rclpy), fed in log-time order to `core.stream.StreamSegmenter` (the segmenter node's core),
+every closed window goes through the ContactWindow conversion both ways (as between the
+nodes) and then to `SkillModel.predict` (the classifier node's core). So a live run, a
+replay of its recording and this give the same windows, labels and confidences.
 
 Windows are numbered 1, 2, ... in order here; the live segmenter's ids come from a clock,
 so live and offline windows are matched by their times, not ids.
@@ -66,11 +67,13 @@ def _topic(ns: str, name: str) -> str:
 
 def segment_bag(reader: BagReader, params: SegmentationParams = SegmentationParams(),
                 namespace: str = '') -> tuple[list[Samples], list[str], int]:
-    """Contact windows of a recording's sensor stream, exactly as the segmenter node cuts
-    them: (windows, warnings, complete samples)."""
-    from kroco_ros.nodes.convert import decode_gripper, decode_pose, decode_wrench
+    """Contact windows of a recording's sensor stream, exactly as the classifier node gets
+    them from the segmenter node: (windows with absolute times [s], warnings, samples)."""
+    from kroco_ros.nodes.convert import (decode_gripper, decode_pose, decode_wrench,
+                                         msg_to_window, window_to_msg)
 
-    seg = StreamSegmenter(params)
+    # As the node: times counted from the first stamp seen (float64 keeps them exact).
+    seg = StreamSegmenter(params, epoch_ns=None)
     names = {_topic(namespace, t): t for t in SENSOR_TOPICS}
     add = {'wrench': (seg.add_wrench, decode_wrench), 'pose': (seg.add_pose, decode_pose),
            'gripper': (seg.add_gripper, decode_gripper)}
@@ -86,6 +89,10 @@ def segment_bag(reader: BagReader, params: SegmentationParams = SegmentationPara
         windows.extend(fn(*fields))
     windows.extend(seg.flush())
     warnings.extend(seg.warnings())
+    # Through the ContactWindow message and back, as the classifier reads it: the same
+    # float64 rounding of sample times, so the same features and probabilities.
+    windows = [msg_to_window(window_to_msg(w, k, 'base', seg.epoch_ns))
+               for k, w in enumerate(windows)]
     return windows, warnings, seg.samples
 
 

@@ -1,0 +1,118 @@
+"""The shipped teaching session, labelled three ways: as recorded live, replayed through
+the segmenter and classifier processes, and by `kroco label` without a graph. All three
+give the same contact windows (boundaries within one sample) and the same labels."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from kroco_ros.bags.offline import label_bag
+from kroco_ros.bags.reader import BagReader
+from kroco_ros.core.skills import SKILLS
+
+ROOT = Path(__file__).resolve().parents[1]
+BAG = ROOT / 'bags' / 'teaching_session'
+MODEL = ROOT / 'bags' / 'teaching_session_model.npz'
+KROCO = str(Path(sys.executable).parent / 'kroco')
+
+pytestmark = pytest.mark.skipif(not BAG.exists(), reason='bags/teaching_session not shipped')
+
+
+@pytest.fixture(scope='module')
+def offline():
+    from kroco_ros.core.model import SkillModel
+    reader = BagReader(BAG)
+    return reader, label_bag(BAG, SkillModel.load(MODEL), reader=reader)
+
+
+def _sample_period(reader):
+    t = reader.info.topic('wrench')
+    return reader.info.duration_s / (t.count - 1)
+
+
+def test_the_session_demonstrates_all_eight_skills_and_each_gets_a_window(offline):
+    reader, res = offline
+    assert sorted(a.skill for a in res.annotations) == sorted(SKILLS)
+    assert sorted(w.truth for w in res.windows) == sorted(SKILLS)
+    assert reader.info.size_bytes < 8 * 2**20
+
+
+def test_offline_windows_and_labels_are_the_recorded_live_ones(offline):
+    reader, res = offline
+    live_windows = res.recorded_windows
+    assert len(live_windows) == len(res.windows) == 8
+    period = _sample_period(reader)
+    for w, (wid, start, end) in zip(res.windows, live_windows):
+        assert abs(w.start - start) <= period and abs(w.end - end) <= period
+        assert w.live_id == wid
+        skill, confidence = res.recorded_labels[wid]
+        assert w.skill == skill
+        assert w.confidence == pytest.approx(confidence, abs=1e-5)
+
+
+def test_kroco_label_prints_one_line_per_window_and_writes_json(tmp_path, offline):
+    _, res = offline
+    out = subprocess.run([KROCO, 'label', str(BAG), '--model', str(MODEL), '--json',
+                          str(tmp_path / 'l.json')], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    rows = [line.split() for line in out.stdout.splitlines() if line.strip()[:1].isdigit()
+            and not line.startswith('8 contact')]
+    assert [int(r[0]) for r in rows] == list(range(1, 9))
+    assert [r[5] for r in rows] == [w.skill for w in res.windows]
+    assert 'accuracy against annotations' in out.stdout
+    doc = json.loads((tmp_path / 'l.json').read_text())
+    assert [w['skill'] for w in doc['windows']] == [w.skill for w in res.windows]
+    assert [w['truth'] for w in doc['windows']] == [w.truth for w in res.windows]
+
+
+@pytest.mark.processes
+@pytest.mark.slow
+def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, tmp_path,
+                                                                       ros_context):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from conftest import ros_env
+    from kroco_msgs.msg import ContactWindow, SkillLabel
+    from kroco_ros.nodes.convert import time_to_ns
+
+    reader, res = offline
+    node = rclpy.create_node('replay_watcher', context=ros_context)
+    windows, labels = [], []
+    node.create_subscription(ContactWindow, 'contact_windows', windows.append, 100)
+    node.create_subscription(SkillLabel, 'skill_labels', labels.append, 100)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    env = ros_env(XDG_DATA_HOME=str(tmp_path / 'xdg'))
+    graph = subprocess.Popen([KROCO, 'launch', '--no-driver', '--model', str(MODEL)],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env)
+    try:
+        play = subprocess.Popen([KROCO, 'bag', 'play', str(BAG), '--rate', '4', '--topics',
+                                 'wrench', 'pose', 'gripper', '--wait', '30'],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                env=env)
+        while play.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        out = play.stdout.read()
+        assert play.returncode == 0, out
+        assert 'no subscriber' not in out
+        # The last window closes 250 ms after its contact ends, then it is labelled.
+        from rosutil import spin_until
+        spin_until(ex, lambda: len(labels) >= len(res.windows), 20.0)
+    finally:
+        graph.send_signal(2)
+        graph.wait(timeout=30)
+        ex.shutdown()
+        node.destroy_node()
+    period = _sample_period(reader)
+    assert len(windows) == len(res.windows)
+    for m, w in zip(windows, res.windows):
+        assert abs(time_to_ns(m.start) * 1e-9 - w.start) <= period
+        assert abs(time_to_ns(m.end) * 1e-9 - w.end) <= period
+        assert len(m.t) == w.samples
+    by_id = {lab.window_id: lab for lab in labels}
+    assert [by_id[m.id].skill for m in windows] == [w.skill for w in res.windows]
+    assert [by_id[m.id].confidence for m in windows] == pytest.approx(
+        [w.confidence for w in res.windows], abs=1e-5)
