@@ -30,13 +30,15 @@ environments:
     radius: [0.07, 0.11]
     width: 0.2
     friction: 0.3
-  box_edges:                          # contour over a box's top edges
+  box_edges:                          # contour along a box's sides, round a corner
     kind: box_edges
+    tools: [bar, cylinder]            # the bare gripper's soft fingers catch on the corner
     size: [[0.1, 0.16], [0.2, 0.26], [0.06, 0.12]]
+    corner_radius: [0.015, 0.03]      # its vertical edges are rounded
     friction: 0.3
   peg_hole:                           # a square hole in a fixed block, for a grasped peg
     kind: hole
-    clearance: 0.0015                 # per side
+    clearance: 0.001                  # per side
     depth: [0.03, 0.05]
     friction: 0.3
   valve:                              # a tap handle on a vertical revolute joint
@@ -53,8 +55,8 @@ environments:
   loose_box:                          # a loose box pushed over the table
     kind: loose_box
     size: [[0.08, 0.14], [0.08, 0.14], [0.06, 0.1]]
-    mass: [0.8, 2.0]
-    friction: [0.35, 0.6]
+    mass: [1.0, 2.0]
+    friction: [0.4, 0.6]
 
 # Tools and environments each skill is demonstrated with.
 skills:
@@ -66,5 +68,5 @@ skills:
   contour: {tools: [bar, cylinder, gripper], environments: [wooden_form, box_edges]}
   insert: {tools: [cylinder, bar], environments: [peg_hole]}
   hand_over: {tools: [bar, cylinder, gripper], environments: [person]}
-  turn: {tools: [gripper], environments: [valve, lever]}
+  turn: {tools: [gripper], environments: [valve]}
   push: {tools: [gripper], environments: [loose_box]}

@@ -146,10 +146,25 @@ def _form(c, env, spec, rng):
 
 
 def _box_edges(c, env, spec, rng):
+    # A box with rounded vertical edges, one convex hull: a tool pressed on a side can
+    # follow it round the corner to the next side. (A compound of boxes and cylinders
+    # has internal edges at the seams that catch a sliding tool.)
     size = draw(rng, spec['size'])
+    r = draw(rng, spec['corner_radius'])
     mu = float(spec['friction'])
-    env.bodies['box'] = _box(c, size / 2, env.centre + [0, 0, size[2] / 2], friction=mu)
-    env.params.update(size=size, top=float(size[2]), friction=mu)
+    sx, sy, sz = size
+    verts = []
+    for i, j, a0 in ((1, 1, 0.0), (-1, 1, np.pi / 2), (-1, -1, np.pi), (1, -1, 1.5 * np.pi)):
+        for a in np.linspace(a0, a0 + np.pi / 2, 16):
+            x, y = i * (sx / 2 - r) + r * np.cos(a), j * (sy / 2 - r) + r * np.sin(a)
+            verts += [[x, y, -sz / 2], [x, y, sz / 2]]
+    col = c.createCollisionShape(pb.GEOM_MESH, vertices=verts)
+    vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2],
+                              rgbaColor=[0.6, 0.45, 0.3, 1])
+    b = c.createMultiBody(0, col, vis, list(env.centre + [0, 0, sz / 2]))
+    c.changeDynamics(b, -1, lateralFriction=mu)
+    env.bodies['box'] = b
+    env.params.update(size=size, top=float(sz), friction=mu, corner_radius=r)
 
 
 def _hole(c, env, spec, rng):
@@ -180,7 +195,7 @@ def make_hole(c, env: Environment, peg_half_width: float) -> None:
                                       collisionFramePositions=[list(p) for p in poss])
     vis = c.createVisualShapeArray([pb.GEOM_BOX] * 5, halfExtents=[list(h) for h in halves],
                                    visualFramePositions=[list(p) for p in poss],
-                                   rgbaColorArray=[[0.5, 0.5, 0.55, 1]] * 5)
+                                   )
     b = c.createMultiBody(0, col, vis, list(env.centre))
     c.changeDynamics(b, -1, lateralFriction=env.params['friction'])
     env.bodies['hole'] = b
@@ -229,8 +244,7 @@ def _lever(c, env, spec, rng):
         collisionFramePositions=[[length / 2, 0, 0], [length, 0, 0.025]])
     arm_vis = c.createVisualShapeArray(
         [pb.GEOM_BOX, pb.GEOM_BOX], halfExtents=[arm_half, [0.012, 0.012, 0.025]],
-        visualFramePositions=[[length / 2, 0, 0], [length, 0, 0.025]],
-        rgbaColorArray=[[0.8, 0.1, 0.1, 1], [0.2, 0.2, 0.2, 1]])
+        visualFramePositions=[[length / 2, 0, 0], [length, 0, 0.025]])
     pivot = [0, -0.035, h / 2]
     b = c.createMultiBody(0, post, post_vis, list(env.centre + [0, 0, h / 2]),
                           linkMasses=[0.15], linkCollisionShapeIndices=[arm],

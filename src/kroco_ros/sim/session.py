@@ -66,8 +66,12 @@ class Demonstration:
         rng = np.random.default_rng(seed)
         cfg = load_scenes()
         choice = cfg['skills'][self.skill]
-        self.tool_name = tool or str(rng.choice(choice['tools']))
         self.env_name = environment or str(rng.choice(choice['environments']))
+        # An environment may accept only some tools (e.g. the bare gripper's soft fingers
+        # catch on a box's corner).
+        allowed = cfg['environments'][self.env_name].get('tools')
+        tools = [t for t in choice['tools'] if allowed is None or t in allowed]
+        self.tool_name = tool or str(rng.choice(tools))
         self.tool = load_tools()[self.tool_name]
         world = cfg['world']
         yaw = draw(rng, world['base_yaw'])

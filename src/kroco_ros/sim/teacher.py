@@ -109,3 +109,330 @@ PLANNERS = {
     'press': plan_press,
     'press_and_slide': plan_press_and_slide,
 }
+
+
+# --------------------------------------------------------------------------- contour
+def _path_phase(points: np.ndarray, normals: np.ndarray, orn, force: float, speed: float,
+                inside: float = INSIDE):
+    """Follow a contour (points on the surface with outward normals) pressing with
+    `force` along the normal (paper Sec. III-A, contour): force control along the normal,
+    position control along the path, minimum-jerk along the arc length."""
+    from .robot import Target
+    from .motion import Phase, minjerk
+
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s_cum = np.concatenate([[0.0], np.cumsum(seg)])
+    length = float(s_cum[-1])
+    T = length / speed
+
+    def at(s: float):
+        i = int(np.clip(np.searchsorted(s_cum, s, side='right') - 1, 0, len(seg) - 1))
+        w = 0.0 if seg[i] == 0 else (s - s_cum[i]) / seg[i]
+        p = points[i] + w * (points[i + 1] - points[i])
+        n = normals[i] + w * (normals[i + 1] - normals[i])
+        n = n / np.linalg.norm(n)
+        tangent = (points[i + 1] - points[i]) / max(seg[i], 1e-12)
+        return p, n, tangent
+
+    def target(t: float) -> Target:
+        sn, ds = minjerk(t / T)
+        p, n, tangent = at(sn * length)
+        return Target(p - inside * n, orn, tangent * ds * length / T, np.zeros(3), -n, force)
+    return Phase(CONTACT, T, target), at
+
+
+def _contour_plan(scene, rng, points, normals, orn, pre_h=None) -> Plan:
+    force = _u(rng, 3.5, 10.0)
+    speed = _u(rng, 0.02, 0.05)
+    n0, n1 = normals[0], normals[-1]
+    pre_h = _u(rng, 0.015, 0.03) if pre_h is None else pre_h
+    first = min(force, _u(rng, 2.8, 4.0))
+    reach = 1.5 * first / scene.robot.gains.k_lin + 0.002
+    pre = Key(points[0] + pre_h * n0, orn)
+    above = pre.position + [0, 0, max(0.0, 0.05 - pre_h * n0[2])]
+    start = _start_key(rng, above, orn)
+    touchdown = Key(points[0] - reach * n0, orn, push_dir=-n0, push_force=first)
+    inside0 = Key(points[0] - INSIDE * n0, orn, push_dir=-n0, push_force=force)
+    path, _ = _path_phase(points, normals, orn, force, speed)
+    end_in = Key(points[-1] - INSIDE * n1, orn, push_dir=-n1, push_force=force)
+    off = Key(points[-1] + pre_h * n1, orn, push_dir=-n1, push_force=0.0)
+    end = Key(off.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
+                                       _u(rng, 0.07, 0.12)]), orn)
+    phases = [
+        move(APPROACH, start, Key(above, orn), _u(rng, 0.9, 1.5)),
+        move(APPROACH, Key(above, orn), pre, _u(rng, 0.3, 0.6)),
+        move(APPROACH, pre.but(push_dir=-n0, push_force=first), touchdown,
+             (pre_h + reach) / _u(rng, 0.01, 0.025), linear=True),
+        move(CONTACT, touchdown, inside0, _u(rng, 0.2, 0.4)),
+        path,
+        move(RETREAT, end_in, off, _u(rng, 0.3, 0.5)),
+        move(RETREAT, off.but(push_dir=None), Key(off.position + [0, 0, 0.04], orn), 0.4),
+        move(RETREAT, Key(off.position + [0, 0, 0.04], orn), end, _u(rng, 0.6, 1.0)),
+    ]
+    return Plan(phases, info={'force': force, 'path': points})
+
+
+def plan_contour(scene, rng) -> Plan:
+    env = scene.env
+    if env.kind == 'form':
+        return _contour_form(scene, rng)
+    return _contour_box_edges(scene, rng)
+
+
+def _contour_form(scene, rng) -> Plan:
+    # Over the curved top of a half cylinder lying along y: an arc in the x-z plane
+    # (the slide stays along a table axis, x).
+    env = scene.env
+    R = env.params['radius']
+    a = _u(rng, 0.5, 0.9)
+    th = np.linspace(-a, a, 60) * (1 if rng.random() < 0.5 else -1)
+    y = _u(rng, -0.04, 0.04)
+    normals = np.column_stack([np.sin(th), np.zeros_like(th), np.cos(th)])
+    points = env.centre + np.column_stack([R * np.sin(th), np.full_like(th, y), R * np.cos(th)])
+    orn = hand_down(_hand_yaw(scene, rng), _u(rng, 0, 2 * np.pi), _u(rng, 0, 0.15))
+    return _contour_plan(scene, rng, points, normals, orn)
+
+
+def _contour_box_edges(scene, rng) -> Plan:
+    # Along two side faces of a box and round the vertical corner between them, pressing
+    # sideways below the top edge (slides along the table's axes, SIM_NOTES).
+    env = scene.env
+    sx, sy, sz = env.params['size']
+    tool = scene.tool
+    # The tool centre point runs h outside the faces (h: the tool's half width or
+    # radius) and round the rounded corner (radius R) on the offset curve: for a round
+    # tool an arc of radius R + h about the corner's axis; a square tool (kept parallel
+    # to the faces) rides on its own corner, an arc of radius R shifted by h.
+    R = env.params['corner_radius']
+    if tool.shape == 'box':
+        h, rc = tool.size[0] / 2, R
+    else:
+        h, rc = tool.radius, R + tool.radius
+    cx, cy = int(rng.choice([-1, 1])), int(rng.choice([-1, 1]))
+    corner = env.centre[:2] + [cx * sx / 2, cy * sy / 2]
+    z = sz - _u(rng, 0.015, 0.03)
+    d1, d2 = _u(rng, 0.04, 0.08), _u(rng, 0.04, 0.08)
+    # Face A has outward normal nA, face B nB; the corner is where they meet.
+    nA, nB = np.array([cx, 0.0]), np.array([0.0, cy])
+    arc_centre = corner + (h - rc) * (nA + nB)     # on the faces' offset lines at rc
+    pts, nrm = [], []
+    for s in np.linspace(d1, -(h - rc), 20):         # along A toward the corner
+        pts.append(corner + nA * h - nB * s)
+        nrm.append(nA)
+    for phi in np.linspace(0, np.pi / 2, 20)[1:]:     # round the corner
+        n = np.cos(phi) * nA + np.sin(phi) * nB
+        pts.append(arc_centre + rc * n)
+        nrm.append(n)
+    for s in np.linspace(-(h - rc), d2, 20)[1:]:     # along B away from the corner
+        pts.append(corner + nB * h - nA * s)
+        nrm.append(nB)
+    pts, nrm = np.array(pts), np.array(nrm)
+    if rng.random() < 0.5:
+        pts, nrm = pts[::-1], nrm[::-1]
+    points = np.column_stack([pts, np.full(len(pts), z)])
+    normals = np.column_stack([nrm, np.zeros(len(nrm))])
+    orn = hand_down(_square_yaw(scene, rng))
+    return _contour_plan(scene, rng, points, normals, orn, pre_h=_u(rng, 0.025, 0.04))
+
+
+# ---------------------------------------------------------------------------- insert
+def plan_insert(scene, rng) -> Plan:
+    # A grasped peg: land beside the hole, slide into it, push to the bottom against
+    # one wall, hold, pull out (paper Sec. III-A, insertion).
+    env = scene.env
+    top, bottom = env.params['top'], env.params['bottom']
+    depth = top - bottom
+    yaw = _square_yaw(scene, rng)
+    orn = hand_down(yaw)
+    centre = env.centre + [0, 0, top]
+    u = _table_axis(rng)
+    # The first touch lands on the rim on the -u side; the teacher slides the peg along
+    # +u until it drops in and leans it on the +u wall (so the wall takes over the
+    # contact as the rim lets go), with about f_wall: aiming beyond the wall by
+    # f_wall / k makes the lateral spring press with that force.
+    miss = -u * _u(rng, 0.007, 0.012)
+    f_wall = _u(rng, 3.0, 5.0)
+    k_lin = scene.robot.gains.k_lin
+    lean = u * (env.params['clearance'] + f_wall / k_lin)
+    f_search = _u(rng, 3.0, 4.5)
+    f_insert = _u(rng, 6.0, 14.0)
+    reach = 1.5 * f_search / k_lin + 0.002
+    pre_h = _u(rng, 0.015, 0.03)
+    above = centre + miss + [0, 0, pre_h]
+    start = _start_key(rng, above, orn)
+    land = Key(centre + miss - [0, 0, reach], orn, push_dir=DOWN, push_force=f_search)
+    # Into the hole: leaning on a wall once the peg has dropped in.
+    drop = Key(centre + lean - [0, 0, reach], orn, push_dir=DOWN, push_force=f_search)
+    down = Key(centre + lean - [0, 0, depth + INSIDE], orn, push_dir=DOWN, push_force=f_insert)
+    near_bottom = down.but(position=centre + lean - [0, 0, depth - 0.006],
+                           push_force=f_search + 0.5 * (f_insert - f_search))
+    hold_k = down
+    out = Key(centre + lean + [0, 0, 0.01], orn)
+    clear = Key(centre + [0, 0, pre_h + 0.02], orn)
+    end = Key(clear.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
+                                         _u(rng, 0.05, 0.1)]), orn)
+    phases = [
+        move(APPROACH, start, Key(above, orn), _u(rng, 1.0, 1.6)),
+        move(APPROACH, Key(above, orn, push_dir=DOWN, push_force=f_search), land,
+             (pre_h + reach) / _u(rng, 0.01, 0.02), linear=True),
+        move(CONTACT, land, drop, np.linalg.norm(miss - lean) / _u(rng, 0.01, 0.015)),
+        move(CONTACT, drop, near_bottom, (depth - 0.006) / _u(rng, 0.02, 0.04), linear=True),
+        # Slow near the bottom: the impact spike grows with the speed (SIM_NOTES).
+        move(CONTACT, near_bottom, down, (0.006 + INSIDE) / _u(rng, 0.01, 0.02), linear=True),
+        hold(CONTACT, hold_k, _u(rng, 0.5, 1.2)),
+        move(CONTACT, hold_k.but(push_dir=None, push_force=0.0,
+                                 position=centre + lean - [0, 0, depth]),
+             out, (depth + 0.01) / _u(rng, 0.02, 0.04)),
+        move(RETREAT, out, clear, _u(rng, 0.3, 0.5)),
+        move(RETREAT, clear, end, _u(rng, 0.7, 1.2)),
+    ]
+    return Plan(phases, info={'force': f_insert, 'depth': depth,
+                              'bottom_z': bottom, 'top_z': top})
+
+
+def _square_yaw(scene, rng) -> float:
+    """A hand yaw that keeps a square tool aligned with the table's axes, near the
+    comfortable yaw."""
+    y = scene.base_yaw
+    return float(np.round(y / (np.pi / 2)) * (np.pi / 2))
+
+
+# ------------------------------------------------------------------------- hand-over
+def plan_hand_over(scene, rng) -> Plan:
+    # A person takes hold of the tool (or the gripper) and pulls; the teacher yields a
+    # little, then the person lets go (paper Sec. V-A: touching the end-effector,
+    # including small position displacements).
+    env = scene.env
+    orn = hand_down(_hand_yaw(scene, rng), _u(rng, 0, 2 * np.pi), _u(rng, 0, 0.3))
+    meet = env.centre + [_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.22, 0.38)]
+    start = _start_key(rng, meet - [0, 0, 0.1], orn)
+    az, el = _u(rng, 0, 2 * np.pi), _u(rng, -0.3, 0.6)
+    pull_dir = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
+    force = _u(rng, 5.0, 15.0)
+    t_app = _u(rng, 1.2, 2.0)
+    t_wait = _u(rng, 0.2, 0.5)
+    t_up, t_hold, t_down = _u(rng, 0.2, 0.5), _u(rng, 0.6, 1.8), _u(rng, 0.15, 0.4)
+    yield_by = pull_dir * _u(rng, 0.005, 0.03)
+    t_on = t_app + t_wait
+    k0 = Key(meet, orn)
+    k1 = Key(meet + yield_by, orn)
+    end = Key(meet + yield_by + np.array([_u(rng, -0.08, 0.08), _u(rng, -0.08, 0.08),
+                                          _u(rng, -0.05, 0.1)]), orn)
+    phases = [
+        move(APPROACH, start, k0, t_app),
+        hold(APPROACH, k0, t_wait),
+        move(CONTACT, k0, k1, t_up + t_hold),
+        hold(CONTACT, k1, t_down),
+        hold(RETREAT, k1, _u(rng, 0.2, 0.4)),
+        move(RETREAT, k1, end, _u(rng, 0.8, 1.4)),
+    ]
+
+    def external(t: float):
+        tt = t - t_on
+        if tt <= 0 or tt >= t_up + t_hold + t_down:
+            return []
+        if tt < t_up:
+            s = tt / t_up
+        elif tt < t_up + t_hold:
+            s = 1.0
+        else:
+            s = 1.0 - (tt - t_up - t_hold) / t_down
+        return [(pull_dir * force * s, None)]
+    return Plan(phases, external=external, info={'force': force, 'pull_dir': pull_dir,
+                                                 'pull_start': t_on,
+                                                 'pull_hold': (t_on + t_up, t_on + t_up + t_hold)})
+
+
+# ------------------------------------------------------------------------------ push
+def plan_push(scene, rng) -> Plan:
+    # Shift a loose box over the table with the open gripper (non-prehensile, paper
+    # Sec. III-A): the fingers' sides push the box's face along a table axis.
+    env = scene.env
+    sx, sy, sz = env.params['size']
+    u = _table_axis(rng)
+    half = sx / 2 if u[0] else sy / 2
+    yaw_u = np.arctan2(u[1], u[0])
+    # The hand's x axis along the push (either sign), nearest the comfortable yaw.
+    yaw = min((yaw_u + k * np.pi for k in range(-3, 4)),
+              key=lambda y: abs(y - scene.base_yaw))
+    orn = hand_down(yaw)
+    h = _u(rng, 0.012, min(0.022, sz * 0.5))
+    finger_half = 0.01                   # half the fingers' thickness along the hand's x
+    face = env.centre - u * half + [0, 0, h]
+    lateral = np.cross(UP, u) * _u(rng, -0.015, 0.015)
+    pre = Key(face - u * (finger_half + _u(rng, 0.03, 0.05)) + lateral, orn,
+              opening=FINGER_MAX_OPENING)
+    above = pre.but(position=pre.position + [0, 0, 0.08])
+    start = _start_key(rng, above.position, orn, FINGER_MAX_OPENING)
+    dist = _u(rng, 0.08, 0.18)
+    pushed = pre.but(position=face - u * finger_half + u * dist + lateral)
+    back = pushed.but(position=pushed.position - u * _u(rng, 0.03, 0.05))
+    up = back.but(position=back.position + [0, 0, _u(rng, 0.08, 0.12)])
+    end = up.but(position=up.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
+                                                  _u(rng, 0.0, 0.05)]))
+    speed = _u(rng, 0.03, 0.07)
+    phases = [
+        move(APPROACH, start, above, _u(rng, 0.9, 1.4)),
+        move(APPROACH, above, pre, _u(rng, 0.6, 0.9)),
+        move(CONTACT, pre, pushed, (dist + np.linalg.norm(pushed.position - pre.position)) / 2
+             / speed),
+        move(RETREAT, pushed, back, _u(rng, 0.3, 0.5)),
+        move(RETREAT, back, up, _u(rng, 0.5, 0.8)),
+        move(RETREAT, up, end, _u(rng, 0.4, 0.7)),
+    ]
+    return Plan(phases, info={'push_dir': u, 'distance': dist})
+
+
+# ------------------------------------------------------------------------------ turn
+def plan_turn(scene, rng) -> Plan:
+    if scene.env.kind == 'valve':
+        return _turn_valve(scene, rng)
+    return _turn_lever(scene, rng)
+
+
+def _turn_valve(scene, rng) -> Plan:
+    # Grasp a tap handle and turn it about its vertical spindle (paper Sec. III-A: turn,
+    # valve turning); the spindle's friction is the moment the wrist feels.
+    env = scene.env
+    c = scene.client
+    yaw = _hand_yaw(scene, rng, 0.3)
+    # The handle starts aligned with the hand: its long side along the hand's x axis.
+    c.resetJointState(env.bodies['valve'], 0, yaw)
+    grasp_z = env.params['knob_centre_z'] - 0.006
+    axis_pt = env.centre + [0, 0, grasp_z]
+    angle = _u(rng, 0.5, 1.4) * (1 if rng.random() < 0.5 else -1)
+    orn = hand_down(yaw)
+    orn_end = quat_mul(axis_angle(UP, angle), orn)
+    above = Key(axis_pt + [0, 0, _u(rng, 0.04, 0.06)], orn, opening=FINGER_MAX_OPENING)
+    start = _start_key(rng, above.position, orn, FINGER_MAX_OPENING)
+    at = Key(axis_pt, orn, opening=FINGER_MAX_OPENING)
+    closed = at.but(opening=0.0)
+    turned = Key(axis_pt, orn_end, opening=0.0)
+    opened = turned.but(opening=FINGER_MAX_OPENING)
+    lift = opened.but(position=axis_pt + [0, 0, _u(rng, 0.05, 0.08)])
+    end = lift.but(position=lift.position + np.array([_u(rng, -0.05, 0.05),
+                                                      _u(rng, -0.05, 0.05),
+                                                      _u(rng, 0.02, 0.06)]))
+    phases = [
+        move(APPROACH, start, above, _u(rng, 1.0, 1.5)),
+        move(APPROACH, above, at, _u(rng, 0.6, 0.9)),
+        hold(CONTACT, closed, _u(rng, 0.45, 0.6)),       # closing on the handle
+        move(CONTACT, closed, turned, abs(angle) / _u(rng, 0.5, 1.2)),
+        hold(CONTACT, opened, _u(rng, 0.4, 0.55)),       # letting go
+        move(RETREAT, opened, lift, _u(rng, 0.4, 0.7)),
+        move(RETREAT, lift, end, _u(rng, 0.5, 0.9)),
+    ]
+    return Plan(phases, info={'angle': angle, 'friction': env.params['friction_torque']})
+
+
+def _turn_lever(scene, rng) -> Plan:
+    raise NotImplementedError('lever')
+
+
+PLANNERS.update({
+    'contour': plan_contour,
+    'insert': plan_insert,
+    'hand_over': plan_hand_over,
+    'push': plan_push,
+    'turn': plan_turn,
+})
