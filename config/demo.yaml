@@ -4,7 +4,7 @@ kroco_driver:
   ros__parameters:
     rate_hz: 250.0
     joint_state_rate_hz: 50.0
-    skills: [touch, press, press_and_slide, touch, press, press_and_slide]
+    skills: [touch, press, press_and_slide, contour, insert, hand_over, turn, push]
     seed: 1
     repeat: false
     frame_id: base

@@ -3,7 +3,7 @@ kroco_driver:
   ros__parameters:
     rate_hz: 250.0              # sample rate of wrench, pose and gripper (50..1000)
     joint_state_rate_hz: 50.0
-    skills: [touch, press, press_and_slide]
+    skills: [touch, press, press_and_slide, contour, insert, hand_over, turn, push]
     seed: 0
     repeat: true                # keep demonstrating the sequence
     frame_id: base

@@ -17,6 +17,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kroco_msgs.msg import GripperState, SkillAnnotation
+from kroco_ros.core.skills import SKILLS
 from kroco_ros.nodes.convert import ns_to_time
 
 
@@ -26,7 +27,7 @@ class Driver(Node):
         p = self.declare_parameter
         self.rate_hz = float(p('rate_hz', 250.0).value)
         self.joint_state_rate_hz = float(p('joint_state_rate_hz', 50.0).value)
-        skills = list(p('skills', ['touch', 'press', 'press_and_slide']).value)
+        skills = list(p('skills', list(SKILLS)).value)
         seed = int(p('seed', 0).value)
         repeat = bool(p('repeat', False).value)
         self.frame_id = str(p('frame_id', 'base').value)
