@@ -71,9 +71,20 @@ def bench_paper(tw, y, folds) -> dict:
     SkillModel(extract_many(tw.windows), tw.skills, C=C)
     raw = time.perf_counter() - t0
     model = SkillModel(Z, tw.skills, C=C)
+    # The live worst case: 10 s contact windows sampled at 1 kHz (the driver's top rate).
+    from synthetic_skills import random_demo
+    from kroco_ros.core.segmentation import segment
+    rng = np.random.default_rng(1)
+    long_1khz = []
+    for skill in ('press_and_slide', 'contour', 'turn', 'hand_over'):
+        d = random_demo(skill, rng)
+        d.t_contact = 10.0
+        long_1khz.append(max(segment(d.sample(1000.0, rng)), key=lambda s: s.duration))
+    lat_long = _latency(model.predict, long_1khz, 50)
     return {'name': f'paper: Table I + MinMax + RBF SVM (C={C:g})', 'accuracy': correct / len(y),
             'train_s': min(fit), 'train_from_windows_s': raw,
-            **_latency(model.predict, tw.windows, 5)}
+            **_latency(model.predict, tw.windows, 5),
+            'long_1khz_window': {'n_samples': [len(w) for w in long_1khz], **lat_long}}
 
 
 def bench_peer(name, make, tw, y, folds, latency_windows) -> dict:
@@ -139,6 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f'{path.name}: {len(y)} windows, {len(set(tw.skills))} skills, same 5 folds for all; '
           f'machine: {os.cpu_count()} cores (shared)')
     print(table(rows, len(y)))
+    lw = rows[0]['long_1khz_window']
+    print(f"paper pipeline on 10 s windows at 1 kHz ({lw['n_samples'][0]} samples): "
+          f"p50 {lw['p50_s'] * 1e3:.3f} ms, p99 {lw['p99_s'] * 1e3:.3f} ms per window")
     if a.json:
         Path(a.json).write_text(json.dumps({'dataset': str(path), 'note': note, 'n_windows': len(y),
                                             'paper': PAPER, 'rows': rows}, indent=1))

@@ -151,44 +151,53 @@ def _angle_between(qa: np.ndarray, qb: np.ndarray) -> float:
     return 4.0 * math.atan2(dm, dp)
 
 
-_YZX, _ZXY = [1, 2, 0], [2, 0, 1]
+_I3 = np.eye(3)
 
 
-def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
-    """Base-frame angular velocity [rad/s] between consecutive quaternions (K-1, 3).
+def _angular_velocity_cf(Q: np.ndarray, dt: float) -> np.ndarray:
+    """Base-frame angular velocity [rad/s] between consecutive quaternions, channels
+    first: Q (4, K) x y z w -> (3, K-1).
 
     Table I's o-dot taken literally is the derivative of the quaternion's components,
     which is not a physical rate; the rotation vector of q_{k+1} q_k^-1 over dt is, and it
     rotates with the base frame, so its norm and its dot product with m are invariant.
     """
-    v0, w0, v1, w1 = q[:-1, :3], q[:-1, 3], q[1:, :3], q[1:, 3]
+    x0, y0, z0, w0 = Q[:, :-1]
+    x1, y1, z1, w1 = Q[:, 1:]
     # Hamilton product q_{k+1} * conj(q_k), the rotation from one sample to the next:
     # scalar w1 w0 + v1.v0, vector w0 v1 - w1 v0 - v1 x v0.
-    w = w1 * w0 + np.einsum('ij,ij->i', v1, v0)
-    cross = v1[:, _YZX] * v0[:, _ZXY] - v1[:, _ZXY] * v0[:, _YZX]   # v1 x v0 (np.cross is slow)
-    v = w0[:, None] * v1 - w1[:, None] * v0 - cross
-    s = np.sqrt(np.einsum('ij,ij->i', v, v))
+    w = w1 * w0 + x1 * x0 + y1 * y0 + z1 * z0
+    v = np.stack((w0 * x1 - w1 * x0 - (y1 * z0 - z1 * y0),
+                  w0 * y1 - w1 * y0 - (z1 * x0 - x1 * z0),
+                  w0 * z1 - w1 * z0 - (x1 * y0 - y1 * x0)))
+    s = np.sqrt((v * v).sum(axis=0))
     # rotation vector = axis * angle, shortest rotation (w >= 0 hemisphere).
     scale = 2.0 * np.arctan2(s, np.abs(w)) / np.maximum(s, 1e-300)
     scale[s <= 1e-12] = 2.0
     scale[w < 0] *= -1.0
-    return v * (scale / dt)[:, None]
+    return v * (scale / dt)
 
 
-def _time_to_max(x_norm: np.ndarray, floor: float, span: int, offset: float) -> float:
-    """Table I IDs 7-10, time to the maximum, as a fraction 0..1 of the window.
+def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
+    """The same for q (K, 4): (K-1, 3)."""
+    return _angular_velocity_cf(np.ascontiguousarray(q.T), dt).T
+
+
+def _times_to_max(norms: np.ndarray, floors, span: int, offset: float) -> list[float]:
+    """Table I IDs 7-10, time to the maximum, as a fraction 0..1 of the window, for each
+    row of `norms` (signals side by side).
 
     Table I's argmax is a sample index (rate dependent) and, on a plateau such as a held
     press, lands on whichever sample the noise made largest. Here: the first time the
     norm reaches 90 % of its maximum (the end of the rise, stable under noise), as a
     fraction of the window so neither the rate nor the duration (feature 0) leaks in. A
-    signal that never rises above `floor` (sensor noise) has no peak: 0. `offset` is 0.5 for
-    velocities, which live between grid points; `span` is the window in grid steps.
+    signal that never rises above its floor (sensor noise) has no peak: 0. `offset` is
+    0.5 for velocities, which live between grid points; `span` is the window in grid steps.
     """
-    peak = x_norm.max()
-    if peak <= floor:
-        return 0.0
-    return (float(np.argmax(x_norm >= 0.9 * peak)) + offset) / span
+    peak = norms.max(axis=1)
+    first = np.argmax(norms >= 0.9 * peak[:, None], axis=1).tolist()
+    return [(i + offset) / span if pk > fl else 0.0
+            for i, pk, fl in zip(first, peak.tolist(), floors)]
 
 
 def _zero_power_crossings(power: np.ndarray) -> int:
@@ -201,48 +210,48 @@ def _zero_power_crossings(power: np.ndarray) -> int:
     return int(np.count_nonzero(s[1:] != s[:-1]))
 
 
-def _r2_pair(v: np.ndarray, f: np.ndarray, w: np.ndarray, m: np.ndarray) -> tuple[float, float]:
-    """Table I IDs 22-23: coefficient of determination of f ~ A v + b and of m ~ B w + c.
+def _r2_pair(vw: np.ndarray, fm: np.ndarray) -> tuple[float, float]:
+    """Table I IDs 22-23: coefficient of determination of f ~ A v + b and of m ~ B w + c,
+    from vw = [v; w] and fm = [f; m] (6, n) on the same (midpoint) samples.
 
     A full 3x3 map (not one scalar per axis) keeps R^2 invariant to rotating the base
     frame. Normal equations on centred data (the intercept drops out), both fits from one
     Gram matrix; a tiny ridge keeps an axis without motion solvable. With fewer than 2
     samples per parameter a fit is meaningless: 0.
     """
-    n = len(v)
+    n = vw.shape[1]
     if n < 8:
         return 0.0, 0.0
-    c = np.hstack((v, f, w, m))
-    c -= c.sum(axis=0) / n
-    g = c.T @ c
-    gxx = np.stack((g[0:3, 0:3], g[6:9, 6:9]))
-    gxy = np.stack((g[0:3, 3:6], g[6:9, 9:12]))
-    ss_tot = np.array((np.trace(g[3:6, 3:6]), np.trace(g[9:12, 9:12])))
-    ridge = 1e-9 * np.trace(gxx, axis1=1, axis2=2) + 1e-30
-    coef = np.linalg.solve(gxx + ridge[:, None, None] * np.eye(3), gxy)
-    explained = np.einsum('kij,kij->k', gxy, coef)
-    out = np.where((ss_tot > 1e-12) & (np.trace(gxx, axis1=1, axis2=2) > 1e-18),
-                   explained / np.maximum(ss_tot, 1e-300), 0.0)
-    r = np.clip(out, 0.0, 1.0)
-    return float(r[0]), float(r[1])
-
-
-def _norms(x: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.einsum('ij,ij->i', x, x))
+    c = np.vstack((vw, fm))                   # rows v 0:3, w 3:6, f 6:9, m 9:12
+    c -= c.sum(axis=1, keepdims=True) / n
+    g = c @ c.T
+    d = np.diagonal(g).tolist()
+    out = []
+    for x, y in ((0, 6), (3, 9)):
+        tr_x, ss_tot = d[x] + d[x + 1] + d[x + 2], d[y] + d[y + 1] + d[y + 2]
+        if ss_tot <= 1e-12 or tr_x <= 1e-18:
+            out.append(0.0)
+            continue
+        gxx = g[x:x + 3, x:x + 3] + (1e-9 * tr_x + 1e-30) * _I3
+        gxy = g[x:x + 3, y:y + 3]
+        explained = float((gxy * np.linalg.solve(gxx, gxy)).sum())
+        out.append(min(max(explained / ss_tot, 0.0), 1.0))
+    return out[0], out[1]
 
 
 def extract(window: Samples) -> np.ndarray:
     """The 30 features (Table I) of one contact window, in FEATURE_NAMES order.
 
     Raises ValueError for a window too short to measure (< 2 samples, zero duration) or
-    with non-finite values.
+    with non-finite values. The grid is laid out channels first, (13, K), and linear and
+    angular quantities side by side, because numpy reductions along the short axis of a
+    (K, 3) array cost ten times more than along the long one: a label's budget is spent
+    on per-call overhead, not on arithmetic.
     """
-    p, q, f, m = resample_grid(window)
-    if not np.isfinite(p.sum() + q.sum() + f.sum() + m.sum()):
-        raise ValueError('a contact window with NaN or infinite values cannot be measured')
+    X = np.vstack([a.T for a in resample_grid(window)])     # rows p 0:3, q 3:7, f 7:10, m 10:13
+    P, Q, FM = X[0:3], X[3:7], X[7:13]
     dt = 1.0 / RESAMPLE_HZ
-    k = len(p)
-    inv_k, inv_k1 = 1.0 / k, 1.0 / (k - 1)
+    k = X.shape[1]
     z = np.empty(N_FEATURES)
 
     # 0 Duration. Table I: N samples is rate dependent; seconds are not.
@@ -250,59 +259,56 @@ def extract(window: Samples) -> np.ndarray:
 
     # Velocities live between grid points; forces are averaged onto the same midpoints,
     # so power f.v and work sum(f.v dt) = sum(f.dp) are consistent line integrals.
-    v = np.diff(p, axis=0) / dt
-    w = _angular_velocity(q, dt)
-    f_mid = 0.5 * (f[1:] + f[:-1])
-    m_mid = 0.5 * (m[1:] + m[:-1])
-    v_n, w_n, f_n, m_n = _norms(v), _norms(w), _norms(f), _norms(m)
+    VW = np.vstack((np.diff(P, axis=1) / dt, _angular_velocity_cf(Q, dt)))   # [v; w] (6, K-1)
+    FM_mid = 0.5 * (FM[:, 1:] + FM[:, :-1])
+    n_vw = np.sqrt((VW * VW).reshape(2, 3, -1).sum(axis=1))    # |v|, |w|  (2, K-1)
+    n_fm = np.sqrt((FM * FM).reshape(2, 3, -1).sum(axis=1))    # |f|, |m|  (2, K)
+    (s_v, s_w), (s_f, s_m) = n_vw.sum(axis=1).tolist(), n_fm.sum(axis=1).tolist()
 
     # 1-2 Path length: sum |x-dot| dt (Table I omits dt); for o the total rotation angle.
-    d_p = float(v_n.sum() * dt)
-    d_o = float(w_n.sum() * dt)
+    d_p, d_o = s_v * dt, s_w * dt
     z[1], z[2] = d_p, d_o
     # 5-6 Distance. Table I: ||o_N - o_1|| of quaternion components is no distance;
     # the geodesic angle between first and last orientation is.
-    dp_end = p[-1] - p[0]
-    z[5] = float(np.sqrt(dp_end @ dp_end))
-    z[6] = _angle_between(q[0], q[-1])
+    z[5] = math.dist(P[:, 0].tolist(), P[:, -1].tolist())
+    z[6] = _angle_between(Q[:, 0], Q[:, -1])
     # 3-4 Path length ratio (straightness, 0..1); 0 when there was no motion.
     z[3] = min(z[5] / d_p, 1.0) if d_p > _EPS_LEN_M else 0.0
     z[4] = min(z[6] / d_o, 1.0) if d_o > _EPS_ANGLE_RAD else 0.0
 
     # 7-10 Time to maximum of |v|, |w|, |f|, |m| (fraction of the window).
-    z[7] = _time_to_max(v_n, PEAK_FLOORS[0], k - 1, 0.5)
-    z[8] = _time_to_max(w_n, PEAK_FLOORS[1], k - 1, 0.5)
-    z[9] = _time_to_max(f_n, PEAK_FLOORS[2], k - 1, 0.0)
-    z[10] = _time_to_max(m_n, PEAK_FLOORS[3], k - 1, 0.0)
+    z[7:9] = _times_to_max(n_vw, PEAK_FLOORS[0:2], k - 1, 0.5)
+    z[9:11] = _times_to_max(n_fm, PEAK_FLOORS[2:4], k - 1, 0.0)
 
     # 11-14 Mean absolute value: time average of the norm.
-    z[11], z[12] = v_n.sum() * inv_k1, w_n.sum() * inv_k1
-    z[13], z[14] = f_n.sum() * inv_k, m_n.sum() * inv_k
+    z[11], z[12] = s_v / (k - 1), s_w / (k - 1)
+    z[13], z[14] = s_f / k, s_m / k
     # 15-16 Normalised sum: norm of the time-averaged vector (1/N ||sum x_t||).
-    f_mean, m_mean = f.sum(axis=0) * inv_k, m.sum(axis=0) * inv_k
-    z[15] = float(np.sqrt(f_mean @ f_mean))
-    z[16] = float(np.sqrt(m_mean @ m_mean))
+    fm_mean = (FM.sum(axis=1) / k).tolist()
+    f_mean, m_mean = fm_mean[:3], fm_mean[3:]
+    z[15] = math.hypot(*f_mean)
+    z[16] = math.hypot(*m_mean)
 
     # 17-20 Work and mean power. Table I sums f.p-dot without dt (rate dependent); work
     # is the integral: W = sum f.v dt [J]; mean power = W / duration [W]. Signed: the
     # wrench is what the environment applies to the robot, so friction gives W < 0.
-    power = np.einsum('ij,ij->i', f_mid, v)
-    z[17] = float(power.sum() * dt)
-    z[18] = float(np.einsum('ij,ij->', m_mid, w) * dt)
-    z[19] = z[17] * inv_k1 / dt
-    z[20] = z[18] * inv_k1 / dt
+    power = (FM_mid * VW).reshape(2, 3, -1).sum(axis=1)        # f.v, m.w  (2, K-1)
+    work_p, work_o = (power.sum(axis=1) * dt).tolist()
+    z[17], z[18] = work_p, work_o
+    z[19] = work_p / ((k - 1) * dt)
+    z[20] = work_o / ((k - 1) * dt)
     # 21 Zero-power crossings.
-    z[21] = _zero_power_crossings(power)
+    z[21] = _zero_power_crossings(power[0])
     # 22-23 Linear regression R^2 of f on v and m on w.
-    z[22], z[23] = _r2_pair(v, f_mid, w, m_mid)
+    z[22], z[23] = _r2_pair(VW, FM_mid)
 
     # 24-25 Position linearity / planarity: explained-variance ratio of the first one / two
     # principal components. Table I prints (tr V - V11)/tr V, which is 1 - linearity, and
     # (tr V - V11 + V22)/tr V, which is no variance ratio; the PCA definitions in the text
     # are used. No motion at all: isotropic (1/3, 2/3).
-    pc = p - p.sum(axis=0) * inv_k
-    lam = np.linalg.eigvalsh(pc.T @ pc * inv_k)          # ascending
-    tr = float(lam.sum())
+    pc = P - P.sum(axis=1, keepdims=True) / k
+    lam = np.linalg.eigvalsh(pc @ pc.T / k).tolist()           # ascending
+    tr = lam[0] + lam[1] + lam[2]
     if tr > _EPS_LEN_M ** 2:
         z[24] = lam[2] / tr
         z[25] = (lam[2] + lam[1]) / tr
@@ -313,23 +319,26 @@ def extract(window: Samples) -> np.ndarray:
     # (not rotation invariant) of squared units; here the RMS spread sqrt(trace cov) over
     # the path length, dimensionless. For o the spread is the RMS geodesic angle from the
     # mean orientation (quaternion components have no variance in a physical sense).
-    z[26] = np.sqrt(tr) / d_p if d_p > _EPS_LEN_M else 0.0
+    z[26] = math.sqrt(max(tr, 0.0)) / d_p if d_p > _EPS_LEN_M else 0.0
     if d_o > _EPS_ANGLE_RAD:
-        q_mean = q.sum(axis=0)
+        q_mean = Q.sum(axis=1)
         # 2 arccos |q.q_mean|: precise to ~1e-8 rad, plenty for a spread.
-        d = np.abs(q @ (q_mean / np.sqrt(q_mean @ q_mean)))
+        d = np.abs((q_mean / math.sqrt(q_mean @ q_mean)) @ Q)
         ang = 2.0 * np.arccos(np.minimum(d, 1.0))
-        z[27] = float(np.sqrt((ang @ ang) * inv_k)) / d_o
+        z[27] = math.sqrt((ang @ ang) / k) / d_o
     else:
         z[27] = 0.0
 
     # 28-29 Relative wrench variance: RMS spread of f (m) over its peak norm, for the same
     # reasons dimensionless and rotation invariant.
-    f_max, m_max = f_n.max(), m_n.max()
-    f_var = float(np.einsum('ij,ij->', f, f)) * inv_k - float(f_mean @ f_mean)
-    m_var = float(np.einsum('ij,ij->', m, m)) * inv_k - float(m_mean @ m_mean)
-    z[28] = np.sqrt(max(f_var, 0.0)) / f_max if f_max > 0 else 0.0
-    z[29] = np.sqrt(max(m_var, 0.0)) / m_max if m_max > 0 else 0.0
+    sq = (FM * FM).sum(axis=1).tolist()
+    f_max, m_max = n_fm.max(axis=1).tolist()
+    f_var = (sq[0] + sq[1] + sq[2]) / k - (f_mean[0] ** 2 + f_mean[1] ** 2 + f_mean[2] ** 2)
+    m_var = (sq[3] + sq[4] + sq[5]) / k - (m_mean[0] ** 2 + m_mean[1] ** 2 + m_mean[2] ** 2)
+    z[28] = math.sqrt(max(f_var, 0.0)) / f_max if f_max > 0 else 0.0
+    z[29] = math.sqrt(max(m_var, 0.0)) / m_max if m_max > 0 else 0.0
+    if not np.isfinite(z).all():   # a NaN or inf anywhere in the window reaches some feature
+        raise ValueError('a contact window with NaN or infinite values cannot be measured')
     return z
 
 
