@@ -77,24 +77,33 @@ def make_pipeline(C: float = DEFAULT_C, gamma: str | float = 'scale', probabilit
 
 def choose_c(Z: np.ndarray, y: np.ndarray, grid: Sequence[float] = C_GRID,
              folds: int = 5) -> tuple[float, dict[float, float]]:
-    """C by stratified k-fold cross-validation over `grid` (Sec. IV-D); ties go to the
-    smaller C. Returns (C, {C: mean accuracy}). Too few windows per skill for k folds: the
-    paper's C = 100 and no scores."""
-    from sklearn.model_selection import StratifiedKFold, cross_val_score
+    """C by stratified k-fold cross-validation over `grid` (Sec. IV-D). Returns
+    (C, {C: mean accuracy}); ties go to the C closest to the paper's 100. Too few windows
+    per skill for k folds: the paper's C = 100 and no scores.
+
+    Accuracy is scored by the model's own labelling rule, the most probable class of the
+    Platt-scaled SVM: on small training sets its probabilities can disagree badly with the
+    SVM's votes at small C (24 windows, C = 1: 21 % against 92 %), so a search on votes alone
+    would pick a C the labels then suffer from.
+    """
+    from sklearn.model_selection import StratifiedKFold
 
     counts = np.unique(y, return_counts=True)[1]
     k = int(min(folds, counts.min())) if len(counts) > 1 else 0
     if k < 2:
         return DEFAULT_C, {}
-    cv = StratifiedKFold(n_splits=k, shuffle=True, random_state=RANDOM_STATE)
+    cv = list(StratifiedKFold(n_splits=k, shuffle=True, random_state=RANDOM_STATE).split(Z, y))
     scores = {}
     with _quiet():
         for c in grid:
-            # The search ranks C by the SVM's own decisions (no Platt fit): 5x faster.
-            scores[float(c)] = float(cross_val_score(
-                make_pipeline(c, probability=False), Z, y, cv=cv).mean())
+            right = 0
+            for tr, te in cv:
+                pipe = make_pipeline(c).fit(Z[tr], y[tr])
+                right += int((pipe.classes_[np.argmax(pipe.predict_proba(Z[te]), 1)] == y[te]).sum())
+            scores[float(c)] = right / len(y)
     best = max(scores.values())
-    return min(c for c, s in scores.items() if s >= best - 1e-12), scores
+    return min((c for c, s in scores.items() if s >= best - 1e-12),
+               key=lambda c: abs(np.log10(c / DEFAULT_C))), scores
 
 
 class _FastSvm:
