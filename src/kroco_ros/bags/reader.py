@@ -130,9 +130,10 @@ class BagReader:
                  else {normalise_topic(t.name) for t in info.topics})
         for name in sorted(names):
             t = info.topic(name)
-            if t is None or name not in CONTRACT_TOPICS:
+            base = name.rsplit('/', 1)[-1]     # a namespace moves a contract topic
+            if t is None or base not in CONTRACT_TOPICS:
                 continue
-            expected = CONTRACT_TOPICS[name]
+            expected = CONTRACT_TOPICS[base]
             if t.msgtype != expected:
                 raise BagContentError(f'{self.path}: topic {t.name} has type {t.msgtype}, '
                                       f'the contract says {expected}')
