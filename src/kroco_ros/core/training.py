@@ -179,16 +179,17 @@ def mutual_information(Z: np.ndarray, y: np.ndarray) -> np.ndarray:
 def k_best_curve(Z: np.ndarray, y: np.ndarray, mi: np.ndarray, C: float,
                  folds: int = 5) -> list[dict]:
     """5-fold accuracy using the k best features by MI, k = 1..30 (Fig. 6)."""
-    from sklearn.model_selection import cross_val_score
     order = np.argsort(-mi, kind='stable')
-    cv = _cv(y, folds)
+    splits = list(_cv(y, folds).split(Z, y))
     out = []
     with _quiet():
         for k in range(1, Z.shape[1] + 1):
             cols = order[:k]
-            # The SVM's own decisions (no Platt fit) keep 30 x 5 fits fast.
-            acc = cross_val_score(make_pipeline(C, probability=False), Z[:, cols], y, cv=cv)
-            out.append({'k': k, 'added': FEATURE_NAMES[cols[-1]], 'accuracy': float(acc.mean())})
+            right = 0
+            for tr, te in splits:
+                pipe = make_pipeline(C).fit(Z[tr][:, cols], y[tr])
+                right += int((_predict(pipe, Z[te][:, cols]) == y[te]).sum())
+            out.append({'k': k, 'added': FEATURE_NAMES[cols[-1]], 'accuracy': right / len(y)})
     return out
 
 
