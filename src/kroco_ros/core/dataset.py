@@ -116,9 +116,13 @@ def interaction_hash(rows: np.ndarray) -> str:
 
 
 def write_dataset(path: str | os.PathLike, interactions: list[Interaction],
-                  attrs: dict | None = None) -> None:
+                  attrs: dict | None = None, dtype=np.float64) -> None:
     """Write interactions in the KROCO layout, atomically: the file at `path` is either
-    the old one or the complete new one, never half-written."""
+    the old one or the complete new one, never half-written.
+
+    `dtype=np.float32` halves the file (the reader converts back to float64); the hash
+    is then of the values as stored.
+    """
     import h5py
 
     with atomic_path(path) as tmp, h5py.File(tmp, 'w') as f:
@@ -127,9 +131,9 @@ def write_dataset(path: str | os.PathLike, interactions: list[Interaction],
         g = f.create_group('data')
         labels = []
         for i, it in enumerate(interactions):
-            rows = it.samples.to_kroco()
-            d = g.create_dataset(str(i), data=rows, compression='gzip', compression_opts=4,
-                                 shuffle=True)
+            rows = it.samples.to_kroco().astype(dtype).astype(np.float64)
+            d = g.create_dataset(str(i), data=rows.astype(dtype), compression='gzip',
+                                 compression_opts=4, shuffle=True)
             label = SKILLS.index(it.skill)
             labels.append(label)
             for k, v in it.attrs.items():

@@ -32,7 +32,7 @@ HAND_LINK = 8
 TOOL_LINK = 12               # the tool, when the tool is part of the robot's model
 FINGER_MAX_OPENING = 0.08    # [m] both fingers together
 FINGER_SPEED = 0.05          # [m/s] per finger; closing in 20 ms gave 25-30 N spikes (SIM_NOTES)
-FINGER_FORCE = 20.0          # [N] per finger
+FINGER_FORCE = 60.0          # [N] per finger (the Panda grasps with up to 70 N)
 SENSOR_OFFSET = 0.0          # [m] along the hand's z axis: the sensor sits at the flange
 
 JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
@@ -172,7 +172,17 @@ class Panda:
         self.tcp_in_com = np.array(pb.multiplyTransforms(inv_pos, inv_orn,
                                                          [0, 0, tool.tcp_offset],
                                                          [0, 0, 0, 1])[0])
+        self._tcp_in_com = self.tcp_in_com.tolist()
         self.zeros9 = [0.0] * len(self.movable)
+        # The per-step calls bound to this client once (the client wrapper's attribute
+        # lookup costs more than some of the calls themselves).
+        cid = client._client
+        self._joint_states = functools.partial(pb.getJointStates, physicsClientId=cid)
+        self._link_state = functools.partial(pb.getLinkState, physicsClientId=cid)
+        self._jacobian = functools.partial(pb.calculateJacobian, physicsClientId=cid)
+        self._inverse_dynamics = functools.partial(pb.calculateInverseDynamics,
+                                                   physicsClientId=cid)
+        self._set_torques = functools.partial(pb.setJointMotorControlArray, physicsClientId=cid)
         self.torque = np.zeros(len(self.movable))
         self.q = np.zeros(len(self.movable))
         self.qd = np.zeros(len(self.movable))
@@ -192,11 +202,10 @@ class Panda:
         return quat_mul(self.base_orn, np.asarray(q_base))
 
     def update_state(self) -> None:
-        c = self.c
-        js = c.getJointStates(self.id, self.movable)
+        js = self._joint_states(self.id, self.movable)
         self.q = np.array([s[0] for s in js])
         self.qd = np.array([s[1] for s in js])
-        ls = c.getLinkState(self.id, HAND_LINK)
+        ls = self._link_state(self.id, HAND_LINK)
         self.hand_pos_w = np.array(ls[4])
         self.hand_orn_w = np.array(ls[5])
         R = quat_to_matrix(self.hand_orn_w)
@@ -205,8 +214,7 @@ class Panda:
         self.tcp_pos = self.to_base(self.tcp_pos_w)
         self.tcp_orn = self.orn_to_base(self.hand_orn_w)
         q, qd = self.q.tolist(), self.qd.tolist()
-        jl, ja = c.calculateJacobian(self.id, HAND_LINK, self.tcp_in_com.tolist(), q, qd,
-                                     self.zeros9)
+        jl, ja = self._jacobian(self.id, HAND_LINK, self._tcp_in_com, q, qd, self.zeros9)
         self.J = np.vstack([np.asarray(jl)[:, :7], np.asarray(ja)[:, :7]])   # base frame
         v = self.J @ self.qd[:7]
         self.tcp_vel, self.tcp_omega = v[:3], v[3:]
@@ -273,17 +281,17 @@ class Panda:
                  + g.d_rot * (target.angular_velocity - self.tcp_omega))
         J = self.J
         tau = J.T @ np.concatenate([f_lin, f_rot])
-        # Posture in the null space of the task (keeps the redundant elbow in place).
-        Jpinv = np.linalg.pinv(J)
-        qe = Q_REST - self.q[:7]
-        tau_null = g.k_null * qe - g.d_null * self.qd[:7]
-        tau = tau + (np.eye(7) - J.T @ Jpinv.T) @ tau_null
+        # Posture in the null space of the task (keeps the redundant elbow in place):
+        # (I - J^T (J J^T)^-1 J) tau_null, damped a little near singularities.
+        tau_null = g.k_null * (Q_REST - self.q[:7]) - g.d_null * self.qd[:7]
+        JJt = J @ J.T
+        JJt[np.diag_indices(6)] += 1e-6
+        tau = tau + tau_null - J.T @ np.linalg.solve(JJt, J @ tau_null)
         # Gravity and Coriolis of the arm with its tool, from the simulator's own model.
-        comp = self.c.calculateInverseDynamics(self.id, self._q_list, self._qd_list, self.zeros9)
+        comp = self._inverse_dynamics(self.id, self._q_list, self._qd_list, self.zeros9)
         tau = tau + np.asarray(comp[:7])
         self.torque[:7] = tau
-        self.c.setJointMotorControlArray(self.id, ARM_JOINTS, pb.TORQUE_CONTROL,
-                                         forces=tau.tolist())
+        self._set_torques(self.id, ARM_JOINTS, pb.TORQUE_CONTROL, forces=tau.tolist())
         if target.opening is not None and target.opening != self.opening_cmd:
             self.opening_cmd = target.opening
             self._set_fingers(target.opening)

@@ -1,0 +1,118 @@
+"""Simulated datasets in the KROCO layout (paper Sec. V-A): one labelled demonstration per
+entry, logged at 50 Hz, approach - contact - retreat, trimmed to a little free motion
+around the contact.
+
+Demonstration k of a skill depends only on (seed, skill, k): the same entry comes out
+whatever the other skills asked for, the number of worker processes or their order.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+from dataclasses import dataclass
+from typing import Callable, Iterable
+
+import numpy as np
+
+from ..core.dataset import Interaction
+from ..core.samples import KROCO_RATE_HZ, Samples, resample
+from ..core.skills import SKILLS, skill_id
+from .session import PHYSICS_HZ, Demonstration
+
+DEFAULT_PER_SKILL = 50
+#: Free motion kept before and after the contact [s], drawn per demonstration.
+MARGIN_S = (0.5, 1.0)
+
+
+@dataclass(frozen=True)
+class DemoSpec:
+    index: int                 # position in the dataset
+    skill: str
+    k: int                     # the k-th demonstration of this skill
+    seed: int
+
+    @property
+    def demo_seed(self) -> tuple[int, int, int]:
+        return (self.seed, SKILLS.index(self.skill), self.k)
+
+
+def demo_specs(skills: Iterable[str], per_skill: int, seed: int) -> list[DemoSpec]:
+    """Skills interleaved (touch, press, ..., touch, press, ...)."""
+    skills = [skill_id(s) for s in skills]
+    out = []
+    for k in range(per_skill):
+        for s in skills:
+            out.append(DemoSpec(len(out), s, k, seed))
+    return out
+
+
+def simulate_one(spec: DemoSpec, physics_hz: float = PHYSICS_HZ,
+                 rate_hz: float = KROCO_RATE_HZ) -> Interaction:
+    """One demonstration, sensed at `rate_hz`, trimmed around its contact and brought to
+    KROCO's 50 Hz (box-filtered when sensed faster)."""
+    d = Demonstration(spec.skill, spec.demo_seed, rate_hz=rate_hz, physics_hz=physics_hz,
+                      demo_id=spec.index)
+    try:
+        samples = [d.step() for _ in range(d.n_samples)]
+        ann = d.annotation()
+        info = {'base_yaw': d.scene.base_yaw, **_env_attrs(d)}
+    finally:
+        d.close()
+    t = np.array([s.t for s in samples])
+    rng = np.random.default_rng((*spec.demo_seed, 1))
+    lo = ann.start - rng.uniform(*MARGIN_S)
+    hi = ann.end + rng.uniform(*MARGIN_S)
+    keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+    idx = np.flatnonzero(keep)
+    sel = [samples[i] for i in idx]
+    t0 = sel[0].t
+    out = Samples(
+        np.array([s.t - t0 for s in sel]),
+        np.array([s.position for s in sel]), np.array([s.orientation for s in sel]),
+        np.array([s.force for s in sel]), np.array([s.torque for s in sel]),
+        np.array([s.gripper_width for s in sel]),
+        np.array([s.grasp_status for s in sel], dtype=np.int8))
+    if rate_hz != KROCO_RATE_HZ:
+        out = resample(out, KROCO_RATE_HZ)
+    attrs = {'seed': spec.seed, 'demo': spec.k, 'contact_start': ann.start - t0,
+             'contact_end': ann.end - t0, 'physics_hz': d.physics_hz, **info}
+    return Interaction(str(spec.index), spec.skill, out, ann.tool, ann.environment, attrs)
+
+
+def _env_attrs(d: Demonstration) -> dict:
+    out = {}
+    for k in ('friction', 'friction_torque', 'mass'):
+        if k in d.scene.env.params:
+            out[k] = float(d.scene.env.params[k])
+    if 'force' in d.plan.info:
+        out['target_force'] = float(d.plan.info['force'])
+    return out
+
+
+def _worker(args: tuple[DemoSpec, float, float]) -> Interaction:
+    return simulate_one(*args)
+
+
+def generate(skills: Iterable[str] = SKILLS, per_skill: int = DEFAULT_PER_SKILL,
+             seed: int = 0, jobs: int | None = None, physics_hz: float = PHYSICS_HZ,
+             progress: Callable[[int], None] | None = None,
+             rate_hz: float = KROCO_RATE_HZ) -> list[Interaction]:
+    """All demonstrations, in dataset order. `progress(n)` is called as each finishes."""
+    specs = demo_specs(skills, per_skill, seed)
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
+    work = [(s, physics_hz, rate_hz) for s in specs]
+    if jobs == 1:
+        out = []
+        for w in work:
+            out.append(_worker(w))
+            if progress:
+                progress(1)
+        return out
+    # Each worker process makes its own PyBullet clients; imap keeps the order.
+    with multiprocessing.get_context('fork').Pool(jobs) as pool:
+        out = []
+        for it in pool.imap(_worker, work, chunksize=1):
+            out.append(it)
+            if progress:
+                progress(1)
+    return out
