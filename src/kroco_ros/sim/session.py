@@ -13,13 +13,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.skills import SKILLS, skill_id
-from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, TOOL_LINK, Panda, Target
+from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, TOOL_LINK, Panda
 from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
 from .teacher import PLANNERS
 from .tools import load_tools
 
 PHYSICS_HZ = 1000.0
-FINGER_MOVING_SPEED = 0.004     # [m/s] both fingers: faster than this is "gripper moving"
+FINGER_MOVING_SPEED = 0.005     # [m/s] both fingers: slower means they have stopped
 
 
 @dataclass
@@ -100,7 +100,8 @@ class Demonstration:
         self.n_samples = int(math.ceil(self.plan.duration * self.rate_hz))
         self.contact_start: float | None = None
         self.contact_end: float | None = None
-        self._target: Target | None = None
+        self._grip_cmd = robot.opening_cmd
+        self._grip_status = 1 if self.tool.held else -1
 
     @property
     def finished(self) -> bool:
@@ -147,15 +148,22 @@ class Demonstration:
         f = f + self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
         m = m + self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
         opening = r.opening
-        if r.finger_speed > FINGER_MOVING_SPEED:
-            status = 0
-        elif self.tool.held or r.opening_cmd < opening - 0.002:
-            status = 1               # holding a tool, or the fingers are stopped by an object
-        else:
-            status = -1
         return Sample(t, r.tcp_pos.copy(), r.tcp_orn.copy(), f, m,
-                      float(min(max(1.0 - opening / FINGER_MAX_OPENING, 0.0), 1.0)), status,
-                      r.q.copy(), r.qd.copy(), r.joint_efforts())
+                      float(min(max(1.0 - opening / FINGER_MAX_OPENING, 0.0), 1.0)),
+                      self._grasp_status(), r.q.copy(), r.qd.copy(), r.joint_efforts())
+
+    def _grasp_status(self) -> int:
+        """Like a real gripper's: moving (0) from a new finger command until the fingers
+        stop, then holding (1) if an object stopped them short of the command (or a tool
+        is held), else no object (-1); unchanged until the next command."""
+        r = self.robot
+        if r.opening_cmd != self._grip_cmd:
+            self._grip_cmd = r.opening_cmd
+            self._grip_status = 0
+        if self._grip_status == 0 and r.finger_speed < FINGER_MOVING_SPEED:
+            blocked = r.opening > r.opening_cmd + 0.002
+            self._grip_status = 1 if (self.tool.held or blocked) else -1
+        return self._grip_status
 
 
 # Skills demonstrated with the gripper open from the start.

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .motion import APPROACH, CONTACT, RETREAT, Key, Plan, axis_angle, hand_down, hold, move
-from .robot import FINGER_MAX_OPENING, quat_mul
+from .robot import FINGER_MAX_OPENING, FINGER_SPEED, quat_mul
 
 UP = np.array([0.0, 0.0, 1.0])
 DOWN = -UP
@@ -413,12 +413,14 @@ def _turn_valve(scene, rng) -> Plan:
     end = lift.but(position=lift.position + np.array([_u(rng, -0.05, 0.05),
                                                       _u(rng, -0.05, 0.05),
                                                       _u(rng, 0.02, 0.06)]))
+    # The fingers are speed limited: closing on the handle takes this long.
+    closing = (FINGER_MAX_OPENING - env.params['knob'][1]) / (2 * FINGER_SPEED)
     phases = [
         move(APPROACH, start, above, _u(rng, 1.0, 1.5)),
         move(APPROACH, above, at, _u(rng, 0.6, 0.9)),
-        hold(CONTACT, closed, _u(rng, 0.45, 0.6)),       # closing on the handle
+        hold(CONTACT, closed, closing + _u(rng, 0.05, 0.2)),     # closing on the handle
         move(CONTACT, closed, turned, abs(angle) / _u(rng, 0.5, 1.2)),
-        hold(CONTACT, opened, _u(rng, 0.4, 0.55)),       # letting go
+        hold(CONTACT, opened, _u(rng, 0.2, 0.4)),       # letting go
         move(RETREAT, opened, lift, _u(rng, 0.4, 0.7)),
         move(RETREAT, lift, end, _u(rng, 0.5, 0.9)),
     ]

@@ -1,0 +1,166 @@
+"""Physical plausibility of the simulated teaching (issue 3, item 9), on short runs.
+
+The sensor's bias and noise are switched off here, so each check sees the contact
+physics itself; segmentation is checked with them on.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip('pybullet')
+
+from kroco_ros.core.segmentation import segment_indices  # noqa: E402
+from kroco_ros.core.skills import SKILLS  # noqa: E402
+from kroco_ros.sim import Demonstration  # noqa: E402
+from kroco_ros.sim.motion import CONTACT  # noqa: E402
+
+RATE = 100.0
+
+
+def run(skill, seed, clean=True, **kw):
+    """Samples of one demonstration, with the plan phase of each, and the demonstration."""
+    d = Demonstration(skill, seed, rate_hz=RATE, **kw)
+    if clean:
+        d.force_bias[:] = 0.0
+        d.torque_bias[:] = 0.0
+        d.force_noise = d.torque_noise = 0.0
+    samples, phases, extra = [], [], []
+    try:
+        while not d.finished:
+            samples.append(d.step())
+            phases.append(d.plan.phase_at(d.k / RATE)[0])
+            extra.append(_probe(d))
+    finally:
+        d.close()
+    x = {f: np.array([getattr(s, f) for s in samples])
+         for f in ('t', 'position', 'force', 'torque', 'gripper_width', 'grasp_status')}
+    x['phase'] = np.array(phases)
+    x['probe'] = extra
+    return d, x
+
+
+def _probe(d):
+    """State of the environment's loose parts (box position, valve angle)."""
+    env = d.scene.env
+    c = d.client
+    if 'box' in env.bodies and env.kind == 'loose_box':
+        return np.array(c.getBasePositionAndOrientation(env.bodies['box'])[0])
+    if 'valve' in env.bodies:
+        return c.getJointState(env.bodies['valve'], 0)[:2]
+    return None
+
+
+def _phase_kinds(d):
+    return [p.kind for p in d.plan.phases]
+
+
+def test_press_holds_its_target_force():
+    d, x = run('press', 11, tool='bar', environment='table')
+    target = d.plan.info['force']
+    hold = x['phase'] == 3                       # approach, descend, ramp, hold
+    assert _phase_kinds(d)[3] == CONTACT and hold.sum() > 50
+    fz = x['force'][hold, 2]
+    # The table pushes the robot up with the force the teacher presses down with.
+    assert np.all(np.abs(fz - target) < 0.05 * target), (fz.min(), fz.max(), target)
+    assert np.all(np.abs(x['force'][hold, :2]) < 0.5)
+
+
+@pytest.mark.parametrize('env', ['surface_ptfe', 'surface_wood', 'surface_rubber'])
+def test_sliding_friction_matches_the_surface(env):
+    d, x = run('press_and_slide', 5, tool='cylinder', environment=env)
+    mu = d.scene.env.params['friction']
+    v = np.gradient(x['position'], axis=0) * RATE
+    sliding = (np.linalg.norm(v[:, :2], axis=1) > 0.02) & (x['force'][:, 2] > 2.0)
+    assert sliding.sum() > 20
+    f = x['force'][sliding]
+    ratio = np.linalg.norm(f[:, :2], axis=1) / f[:, 2]
+    assert abs(np.median(ratio) - mu) < 0.05 * max(mu, 0.3), (np.median(ratio), mu)
+    # Friction on the robot opposes its motion (the sign trap of getContactPoints).
+    vs = v[sliding, :2]
+    cos = np.sum(f[:, :2] * vs, axis=1) / np.linalg.norm(f[:, :2], axis=1) / np.linalg.norm(vs, axis=1)
+    assert np.median(cos) < -0.95
+
+
+def test_touch_stays_light():
+    for seed in (1, 2, 3):
+        d, x = run('touch', seed, clean=False)
+        fn = np.linalg.norm(x['force'], axis=1)
+        windows = segment_indices(x['t'], x['force'], x['torque'])
+        assert len(windows) == 1
+        a, b = windows[0]
+        assert 2.5 < np.median(fn[a:b]) < 6.0
+        assert fn.max() < 12.0
+        assert x['t'][b - 1] - x['t'][a] < 1.5
+
+
+def test_valve_moment_plateau_matches_its_friction():
+    d, x = run('turn', 4, environment='valve')
+    friction = d.scene.env.params['friction_torque']
+    turning = x['phase'] == 3                  # approach, descend, close, turn
+    mz = x['torque'][turning, 2]
+    plateau = np.abs(mz[len(mz) // 3: 2 * len(mz) // 3])
+    assert abs(np.median(plateau) - friction) < 0.1 * friction, (np.median(plateau), friction)
+    # The valve did turn, by about what the teacher asked.
+    angles = [p[0] for p in x['probe']]
+    turned = abs(angles[-1] - angles[0])
+    assert turned > 0.6 * abs(d.plan.info['angle'])
+    assert set(x['grasp_status'][turning]) == {1}
+
+
+def test_peg_reaches_the_bottom_of_the_hole():
+    for tool in ('cylinder', 'bar'):
+        d, x = run('insert', 2, tool=tool)
+        bottom = d.scene.env.params['bottom']
+        assert abs(x['position'][:, 2].min() - bottom) < 0.002, tool
+        assert set(x['grasp_status']) == {1}
+
+
+def test_pushed_box_moves_while_the_gripper_is_open():
+    d, x = run('push', 6)
+    boxes = np.array(x['probe'])
+    moved = boxes[-1] - boxes[0]
+    u = d.plan.info['push_dir']
+    assert moved @ u > 0.5 * d.plan.info['distance'], (moved, u)
+    assert np.linalg.norm(moved - (moved @ u) * u) < 0.4 * (moved @ u)   # mostly along u
+    pushing = np.linalg.norm(x['force'], axis=1) > 2.0
+    assert pushing.sum() > 20
+    assert np.all(x['gripper_width'][pushing] < 0.05)    # open
+    assert set(x['grasp_status']) == {-1}
+
+
+def test_hand_over_shows_the_pull_while_the_tool_is_held():
+    d, x = run('hand_over', 8, tool='bar')
+    t0, t1 = d.plan.info['pull_hold']
+    t = x['t']
+    held = (t > t0 + 0.05) & (t < t1 - 0.05)
+    assert held.sum() > 20
+    expected = d.plan.info['force'] * d.robot.to_base(d.plan.info['pull_dir'])
+    assert np.allclose(x['force'][held], expected, atol=0.05)
+    assert set(x['grasp_status'][held]) == {1}
+    assert np.abs(x['torque'][held]).max() > 0.3      # pulled 25 cm below the wrist
+
+
+def test_same_seed_same_data():
+    _, a = run('press_and_slide', 9, clean=False)
+    _, b = run('press_and_slide', 9, clean=False)
+    for f in ('position', 'force', 'torque', 'gripper_width', 'grasp_status'):
+        assert np.array_equal(a[f], b[f]), f
+    _, c = run('press_and_slide', 10, clean=False)
+    assert len(c['t']) != len(a['t']) or not np.array_equal(a['force'], c['force'])
+
+
+@pytest.mark.parametrize('skill', SKILLS)
+def test_each_skill_segments_into_one_contact_window(skill):
+    d, x = run(skill, 21, clean=False)
+    windows = segment_indices(x['t'], x['force'], x['torque'])
+    assert len(windows) == 1, [(x['t'][a], x['t'][b - 1]) for a, b in windows]
+    a, b = windows[0]
+    ann = d.annotation()
+    # The window is the contact interaction: it lies within the teacher's ground truth
+    # and covers most of it; free motion stays below both thresholds.
+    assert ann.start - 0.02 <= x['t'][a] and x['t'][b - 1] <= ann.end + 0.02
+    assert (x['t'][b - 1] - x['t'][a]) > 0.6 * (ann.end - ann.start)
+    free = (x['t'] < ann.start) | (x['t'] > ann.end)
+    assert np.linalg.norm(x['force'][free], axis=1).max() < 1.5
+    assert np.linalg.norm(x['torque'][free], axis=1).max() < 0.1
