@@ -172,6 +172,29 @@ def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
     node.destroy_node()
 
 
+def test_sqlite3_recording_and_playing_only_some_topics(procs, tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    from kroco_ros.bags.reader import BagReader
+    rec = _record(procs, tmp_path / 'a', '--storage', 'sqlite3')
+    assert _publisher(procs, tmp_path, n=200).finish() == 0
+    rec.p.send_signal(signal.SIGTERM)            # SIGTERM closes the bag as SIGINT does
+    assert rec.finish() == 0
+    a, values = _values(tmp_path / 'a')
+    assert a.info.storage == 'sqlite3' and values == {t: list(range(200)) for t in SENSORS}
+    with AnyReader([tmp_path / 'a']) as r:
+        assert r.message_count == 600
+    rec2 = _record(procs, tmp_path / 'b')
+    play = procs([KROCO, 'bag', 'play', str(tmp_path / 'a'), '--topics', 'wrench', '--rate', '5',
+                  '--wait', '20'])
+    assert play.finish() == 0, play.lines
+    rec2.p.send_signal(signal.SIGINT)
+    assert rec2.finish() == 0
+    b = BagReader(tmp_path / 'b')
+    assert [t.name for t in b.info.topics] == ['/wrench']
+    assert [d for _, _, d in b.messages()] == [d for _, _, d in a.messages(['wrench'])]
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL])
 def test_a_stopped_recorder_leaves_a_bag_that_reads_back_to_its_last_chunk(
         procs, tmp_path, sig):

@@ -27,9 +27,10 @@ def offline():
     return reader, label_bag(BAG, SkillModel.load(MODEL), reader=reader)
 
 
-def _sample_period(reader):
-    t = reader.info.topic('wrench')
-    return reader.info.duration_s / (t.count - 1)
+def _sample_period(res):
+    """One sample, from the header stamps (log times can run slower than the stamps)."""
+    import numpy as np
+    return float(np.median(np.concatenate([np.diff(w.t) for w in res.segments])))
 
 
 def test_the_session_demonstrates_all_eight_skills_and_each_gets_a_window(offline):
@@ -43,7 +44,7 @@ def test_offline_windows_and_labels_are_the_recorded_live_ones(offline):
     reader, res = offline
     live_windows = res.recorded_windows
     assert len(live_windows) == len(res.windows) == 8
-    period = _sample_period(reader)
+    period = _sample_period(res)
     for w, (wid, start, end) in zip(res.windows, live_windows):
         assert abs(w.start - start) <= period and abs(w.end - end) <= period
         assert w.live_id == wid
@@ -106,7 +107,7 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, 
         graph.wait(timeout=30)
         ex.shutdown()
         node.destroy_node()
-    period = _sample_period(reader)
+    period = _sample_period(res)
     assert len(windows) == len(res.windows)
     for m, w in zip(windows, res.windows):
         assert abs(time_to_ns(m.start) * 1e-9 - w.start) <= period

@@ -71,7 +71,7 @@ class BagReader:
             raise BagNotFoundError(f'{self.path}: no such file or directory')
         if self.path.is_file():
             if self.path.suffix == '.mcap':
-                self._read_mcap(self.path, claims_complete=False, storage_dir=self.path.parent)
+                self._read_mcap(self.path, claims_complete=False, storage_dir=self.path)
             elif self.path.suffix == '.db3':
                 raise BagNotFoundError(f'{self.path}: give the bag directory, not its .db3 file')
             else:
@@ -201,7 +201,7 @@ class BagReader:
         self._messages = out
         comp = ', '.join(sorted(c for c in compressions)) or 'none'
         self.info = BagInfo(
-            path=storage_dir if file.parent == storage_dir and storage_dir != file else file,
+            path=self.path,
             storage='mcap', topics=list(topics.values()),
             start_ns=out[0][1] if out else 0, end_ns=out[-1][1] if out else 0,
             size_bytes=size, compression=f'{comp} (chunks)',
