@@ -195,6 +195,25 @@ def test_sqlite3_recording_and_playing_only_some_topics(procs, tmp_path):
     assert [d for _, _, d in b.messages()] == [d for _, _, d in a.messages(['wrench'])]
 
 
+def test_loop_starts_the_recording_again(procs, tmp_path):
+    from kroco_ros.bags.reader import BagReader
+    rec = _record(procs, tmp_path / 'a')
+    assert _publisher(procs, tmp_path, n=100).finish() == 0
+    rec.p.send_signal(signal.SIGINT)
+    assert rec.finish() == 0
+    # The second recorder stops itself after 250 wrench messages: 2.5 passes of the loop.
+    rec2 = _record(procs, tmp_path / 'b', '--stop-after', 'wrench', '250', '--linger', '0')
+    play = procs([KROCO, 'bag', 'play', str(tmp_path / 'a'), '--loop', '--rate', '5',
+                  '--topics', 'wrench', '--wait', '20'])
+    assert rec2.finish(timeout=60) == 0
+    play.p.send_signal(signal.SIGINT)
+    assert play.finish() == 0
+    once = [d for _, _, d in BagReader(tmp_path / 'a').messages(['wrench'])]
+    got = [d for _, _, d in BagReader(tmp_path / 'b').messages(['wrench'])]
+    assert len(once) == 100 and len(got) >= 250
+    assert got[:250] == (once * 3)[:250]
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL])
 def test_a_stopped_recorder_leaves_a_bag_that_reads_back_to_its_last_chunk(
         procs, tmp_path, sig):
