@@ -360,8 +360,6 @@ def test_type_other_than_the_contract_is_refused(tmp_path):
                     '=' * 80 + '\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n')
     _assert_refused(['bag', 'play', tmp_path / 'old'], 'differs from the contract')
     # Another type on a contract topic.
-    write_bag(tmp_path / 'w', messages=[])
-    from kroco_ros.bags.typestore import kroco_typestore  # noqa: F401
     w = BagWriter(tmp_path / 'x')
     w.add_topic('/gripper', 'geometry_msgs/msg/PoseStamped')
     w.close()

@@ -63,7 +63,8 @@ def test_press_holds_its_target_force():
     fz = x['force'][hold, 2]
     # The table pushes the robot up with the force the teacher presses down with.
     assert np.all(np.abs(fz - target) < 0.05 * target), (fz.min(), fz.max(), target)
-    assert np.all(np.abs(x['force'][hold, :2]) < 0.5)
+    # Sideways only what static friction takes up of the hand's unsteadiness.
+    assert np.all(np.linalg.norm(x['force'][hold, :2], axis=1) < 0.2 * target)
 
 
 @pytest.mark.parametrize('env', ['surface_ptfe', 'surface_wood', 'surface_rubber'])

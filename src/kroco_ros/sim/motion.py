@@ -108,6 +108,21 @@ def hold(kind: str, k: Key, duration: float) -> Phase:
     return move(kind, k, k, duration)
 
 
+class Tremor:
+    """The small, smooth unsteadiness of a person's hand guiding the robot: a few
+    sinusoids per axis (0.7-3 Hz) adding up to a few tenths of a millimetre."""
+
+    def __init__(self, rng: np.random.Generator, amplitude=(0.0002, 0.0006), n: int = 3):
+        self.freq = 2 * np.pi * rng.uniform(0.7, 3.0, n)
+        self.amp = rng.uniform(*amplitude, (n, 3)) / np.sqrt(n)
+        self.phase = rng.uniform(0, 2 * np.pi, (n, 3))
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        arg = self.freq[:, None] * t + self.phase
+        return ((self.amp * np.sin(arg)).sum(axis=0),
+                (self.amp * self.freq[:, None] * np.cos(arg)).sum(axis=0))
+
+
 @dataclass
 class Plan:
     """A whole demonstration: phases in order, plus forces applied by script."""
@@ -116,6 +131,7 @@ class Plan:
     # time -> [(force (world), point (world) or None for the tool centre point)]
     external: Callable[[float], list[tuple[np.ndarray, np.ndarray | None]]] | None = None
     info: dict = field(default_factory=dict)
+    tremor: Tremor | None = None
 
     def __post_init__(self) -> None:
         self.ends = np.cumsum([p.duration for p in self.phases])
@@ -132,4 +148,9 @@ class Plan:
 
     def target(self, t: float) -> Target:
         i, tl = self.phase_at(t)
-        return self.phases[i].target(min(tl, self.phases[i].duration))
+        target = self.phases[i].target(min(tl, self.phases[i].duration))
+        if self.tremor is not None:
+            dp, dv = self.tremor(t)
+            target.position = target.position + dp
+            target.velocity = target.velocity + dv
+        return target

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.skills import SKILLS, skill_id
 from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, TOOL_LINK, Panda
+from .motion import Tremor
 from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
 from .teacher import PLANNERS
 from .tools import load_tools
@@ -88,6 +89,7 @@ class Demonstration:
         self.robot = robot
         self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw)
         self.plan = PLANNERS[self.skill](self.scene, rng)
+        self.plan.tremor = Tremor(rng)
         first = self.plan.target(0.0)
         robot.reset_pose(first.position, first.orientation)
         s = cfg['sensor']

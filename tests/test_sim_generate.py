@@ -1,0 +1,53 @@
+"""`kroco simulate` and the shipped simulated dataset (issue 3, items 6 and 7)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip('pybullet')
+
+from kroco_ros.cli import main  # noqa: E402
+from kroco_ros.core.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.segmentation import segment  # noqa: E402
+from kroco_ros.core.skills import SKILLS  # noqa: E402
+
+SHIPPED = Path(__file__).resolve().parents[1] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
+
+
+def test_same_file_whatever_the_number_of_jobs(tmp_path):
+    a, b = tmp_path / 'a.h5', tmp_path / 'b.h5'
+    args = ['simulate', '--skills', 'touch', 'push', '--per-skill', '1', '--seed', '4', '--quiet']
+    assert main(args + ['-o', str(a), '--jobs', '1']) == 0
+    assert main(args + ['-o', str(b), '--jobs', '2']) == 0
+    da, db = read_dataset(a, strict=True), read_dataset(b, strict=True)
+    assert [i.skill for i in da.interactions] == ['touch', 'push']
+    for x, y in zip(da.interactions, db.interactions):
+        assert x.attrs['hash'] == y.attrs['hash']
+        assert np.array_equal(x.samples.to_kroco(), y.samples.to_kroco())
+        assert (x.tool, x.environment) == (y.tool, y.environment)
+        # approach - contact - retreat, trimmed to 0.5-1 s of free motion around the contact
+        assert 0.5 - 0.03 <= x.attrs['contact_start'] <= 1.0 + 0.03
+        assert 0.5 - 0.03 <= x.samples.duration - x.attrs['contact_end'] <= 1.0 + 0.03
+        assert len(segment(x.samples)) == 1
+
+
+def test_bad_arguments_are_one_readable_line(tmp_path, capsys):
+    assert main(['simulate', '-o', str(tmp_path / 'x.h5'), '--skills', 'juggle']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'juggle' in err[0] and 'press_and_slide' in err[0]
+    assert main(['simulate', '-o', str(tmp_path / 'x.h5'), '--rate', '5']) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+@pytest.mark.skipif(not SHIPPED.exists(), reason='the shipped dataset is not built yet')
+def test_shipped_dataset():
+    ds = read_dataset(SHIPPED, strict=True)
+    assert SHIPPED.stat().st_size < 10 * 2**20
+    counts = {s: 0 for s in SKILLS}
+    for it in ds.interactions:
+        counts[it.skill] += 1
+    assert min(counts.values()) >= 50 and len(ds) >= 400
+    several = [it.key for it in ds.interactions if len(segment(it.samples)) != 1]
+    assert not several, several
