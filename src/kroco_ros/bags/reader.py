@@ -289,7 +289,6 @@ def _storage_from_metadata(meta: Path) -> str:
 def _definition_hash(msgtype: str, msgdef: str) -> str:
     """RIHS01 hash of a type as the bag defines it, computed from the stored text alone."""
     from rosbags.typesys import Stores, get_typestore
-    from rosbags.typesys.msg import get_types_from_msg
     store = get_typestore(Stores.EMPTY)
     try:
         store.register(parse_msgdef(msgtype, msgdef))
