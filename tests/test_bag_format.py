@@ -263,6 +263,15 @@ def test_unfinished_mcap_reads_back_everything_up_to_the_last_flushed_chunk(tmp_
     out = subprocess.run([KROCO, 'bag', 'info', str(tmp_path / 'b')], capture_output=True,
                          text=True)
     assert out.returncode == 0 and 'UNFINISHED' in out.stdout and 'messages:     600' in out.stdout
+    # kroco bag repair makes it a complete bag that any rosbag2 reader opens.
+    from rosbags.highlevel import AnyReader
+    out = subprocess.run([KROCO, 'bag', 'repair', str(tmp_path / 'b'), str(tmp_path / 'fixed')],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert 'wrote 600 messages' in out.stdout
+    with AnyReader([tmp_path / 'fixed']) as any_reader:
+        assert [(c.topic, t, bytes(d)) for c, t, d in any_reader.messages()] == \
+            [(t, s, d) for t, s, d in r.messages()]
 
 
 # -- bad input: one readable line, non-zero exit ------------------------------------------

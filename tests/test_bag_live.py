@@ -240,6 +240,10 @@ def test_a_stopped_recorder_leaves_a_bag_that_reads_back_to_its_last_chunk(
             assert any_reader.message_count == n
     else:
         assert r.info.unfinished and not (tmp_path / 'bag' / 'metadata.yaml').exists()
+        from kroco_ros.bags.repair import repair_bag
+        repair_bag(tmp_path / 'bag', tmp_path / 'fixed')
+        with AnyReader([tmp_path / 'fixed']) as any_reader:
+            assert any_reader.message_count == n
 
 
 def test_playing_a_bad_bag_publishes_nothing(procs, tmp_path, ros_context):

@@ -90,7 +90,9 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, 
     graph = subprocess.Popen([KROCO, 'launch', '--no-driver', '--model', str(MODEL)],
                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env)
     try:
-        play = subprocess.Popen([KROCO, 'bag', 'play', str(BAG), '--rate', '4', '--topics',
+        # 2x: well inside what the segmenter takes even on a busy machine (7x measured
+        # on an idle one, bench/bench_replay.py), so the test checks sameness, not speed.
+        play = subprocess.Popen([KROCO, 'bag', 'play', str(BAG), '--rate', '2', '--topics',
                                  'wrench', 'pose', 'gripper', '--wait', '30'],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 env=env)

@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Iterable
 
 from .errors import BagContentError, BagCorruptError, BagNotFoundError
-from .typestore import CONTRACT_TOPICS, kroco_typestore, msgdef_and_hash, normalise_topic
+from .typestore import (CONTRACT_TOPICS, definition_hash, kroco_typestore, msgdef_and_hash,
+                        normalise_topic)
 
 
 @dataclass
@@ -31,6 +32,7 @@ class TopicInfo:
     count: int = 0
     msgdef: str = ''          # stored ros2msg definition ('' if the bag has none)
     encoding: str = 'ros2msg'
+    qos: list = field(default_factory=list)   # offered QoS profiles (rosbags Qos), if stored
 
 
 @dataclass
@@ -140,7 +142,7 @@ class BagReader:
             if not t.msgdef.strip():
                 raise BagContentError(f'{self.path}: topic {t.name} ({t.msgtype}) has no message '
                                       'definition stored; record it again with `kroco bag record`')
-            if _definition_hash(t.msgtype, t.msgdef) != msgdef_and_hash(t.msgtype)[1]:
+            if definition_hash(t.msgtype, t.msgdef) != msgdef_and_hash(t.msgtype)[1]:
                 raise BagContentError(f'{self.path}: topic {t.name} stores a {t.msgtype} '
                                       'definition that differs from the contract\'s (an old or '
                                       'foreign kroco_msgs?)')
@@ -188,7 +190,8 @@ class BagReader:
             sch = schemas.get(ch.schema_id)
             topics[cid] = TopicInfo(ch.topic, sch.name if sch else '',
                                     msgdef=sch.data.decode('utf-8', 'replace') if sch else '',
-                                    encoding=sch.encoding if sch else '')
+                                    encoding=sch.encoding if sch else '',
+                                    qos=_qos(ch.metadata.get('offered_qos_profiles', '')))
         by_id = {cid: t.name for cid, t in topics.items()}
         out: list[Message] = []
         for cid, t_ns, data in messages:
@@ -232,7 +235,8 @@ class BagReader:
                 for c in r.connections:
                     topics.setdefault(c.topic, TopicInfo(
                         c.topic, c.msgtype, msgdef=c.msgdef.data,
-                        encoding='ros2msg' if c.msgdef.format.name == 'MSG' else 'ros2idl'))
+                        encoding='ros2msg' if c.msgdef.format.name == 'MSG' else 'ros2idl',
+                        qos=list(getattr(c.ext, 'offered_qos_profiles', []) or [])))
                 out = []
                 for con, t_ns, data in r.messages():
                     topics[con.topic].count += 1
@@ -286,31 +290,13 @@ def _storage_from_metadata(meta: Path) -> str:
         raise BagCorruptError(f'{meta}: unreadable rosbag2 metadata ({type(e).__name__})') from None
 
 
-def _definition_hash(msgtype: str, msgdef: str) -> str:
-    """RIHS01 hash of a type as the bag defines it, computed from the stored text alone."""
-    from rosbags.typesys import Stores, get_typestore
-    store = get_typestore(Stores.EMPTY)
+def _qos(text: str) -> list:
+    """Offered QoS profiles from an MCAP channel's metadata ([] if none or unreadable:
+    QoS is advice for a player, never a reason to refuse a bag)."""
+    if not text:
+        return []
+    from rosbags.rosbag2.metadata import parse_qos
     try:
-        store.register(parse_msgdef(msgtype, msgdef))
-        return store.hash_rihs01(msgtype)
-    except Exception as e:  # noqa: BLE001
-        raise BagContentError(f'stored definition of {msgtype} cannot be parsed: {e}'
-                              .replace('\n', ' ')) from None
-
-
-def parse_msgdef(msgtype: str, msgdef: str) -> dict:
-    """All types of a rosbag2 ros2msg definition: the type first, then each dependency
-    after a line of '=' and a 'MSG: pkg/Name' line."""
-    from rosbags.typesys.msg import get_types_from_msg
-    types: dict = {}
-    name = msgtype
-    for part in msgdef.split('=' * 80 + '\n'):
-        text = part
-        if part.startswith('MSG: '):
-            head, _, text = part.partition('\n')
-            name = head[5:].strip()
-            if '/msg/' not in name:
-                pkg, _, short = name.partition('/')
-                name = f'{pkg}/msg/{short}'
-        types.update(get_types_from_msg(text, name))
-    return types
+        return parse_qos(text)
+    except Exception:  # noqa: BLE001
+        return []

@@ -15,7 +15,7 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from .errors import BagError
+from .errors import BagContentError, BagError
 
 KROCO_PACKAGE = 'kroco_msgs'
 
@@ -80,3 +80,34 @@ def msgdef_and_hash(msgtype: str, store: Typestore | None = None) -> tuple[str, 
 def normalise_topic(topic: str) -> str:
     """'/wrench' and 'wrench' name the same contract topic; bags store absolute names."""
     return topic.lstrip('/')
+
+
+def definition_hash(msgtype: str, msgdef: str) -> str:
+    """RIHS01 hash of a type as a bag defines it, computed from the stored text alone (raises
+    BagContentError if the text does not parse)."""
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.EMPTY)
+    try:
+        store.register(parse_msgdef(msgtype, msgdef))
+        return store.hash_rihs01(msgtype)
+    except Exception as e:  # noqa: BLE001
+        raise BagContentError(f'stored definition of {msgtype} cannot be parsed: {e}'
+                              .replace('\n', ' ')) from None
+
+
+def parse_msgdef(msgtype: str, msgdef: str) -> dict:
+    """All types of a rosbag2 ros2msg definition: the type first, then each dependency
+    after a line of '=' and a 'MSG: pkg/Name' line."""
+    from rosbags.typesys.msg import get_types_from_msg
+    types: dict = {}
+    name = msgtype
+    for part in msgdef.split('=' * 80 + '\n'):
+        text = part
+        if part.startswith('MSG: '):
+            head, _, text = part.partition('\n')
+            name = head[5:].strip()
+            if '/msg/' not in name:
+                pkg, _, short = name.partition('/')
+                name = f'{pkg}/msg/{short}'
+        types.update(get_types_from_msg(text, name))
+    return types

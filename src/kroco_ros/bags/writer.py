@@ -25,7 +25,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from ruamel.yaml import YAML
 
 from .errors import BagWriteError
-from .typestore import kroco_typestore, msgdef_and_hash
+from .typestore import definition_hash, kroco_typestore, msgdef_and_hash
 
 STORAGES = ('mcap', 'sqlite3')
 ROSBAG2_VERSION = 9
@@ -76,15 +76,20 @@ class BagWriter:
             self._open_sqlite3()
 
     # -- public ---------------------------------------------------------------------
-    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> int:
-        """Register a topic (absolute name) with its type; returns its connection id."""
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = (),
+                  msgdef: str | None = None) -> int:
+        """Register a topic (absolute name) with its type; returns its connection id.
+        The definition stored is the installed one, or `msgdef` (ros2msg text, e.g. copied
+        from another bag) if given."""
         if not topic.startswith('/'):
             topic = '/' + topic
         if any(t['name'] == topic for t in self._topics):
             raise BagWriteError(f'topic {topic} added twice to {self.path}')
-        store = kroco_typestore()
         try:
-            msgdef, rihs01 = msgdef_and_hash(msgtype, store)
+            if msgdef:
+                rihs01 = definition_hash(msgtype, msgdef)
+            else:
+                msgdef, rihs01 = msgdef_and_hash(msgtype, kroco_typestore())
         except Exception as e:  # noqa: BLE001 - rosbags raises its own TypesysError
             raise BagWriteError(f'unknown message type {msgtype} for {topic}: {e}') from None
         if self.storage == 'mcap':

@@ -56,6 +56,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     info = sub.add_parser('info', help='topics, types, counts, duration and storage of a bag')
     info.add_argument('bag', metavar='BAG')
+
+    rep = sub.add_parser('repair', help='copy a bag into a new, complete one (an unfinished '
+                                        'recording: up to its last complete chunk)')
+    rep.add_argument('bag', metavar='BAG')
+    rep.add_argument('out', metavar='OUT', help='new bag directory (must not exist)')
+    rep.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     parser.set_defaults(_bag_parser=parser)
 
 
@@ -66,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
         args._bag_parser.print_help()
         return 2
     try:
-        return {'record': _record, 'play': _play, 'info': _info}[action](args)
+        return {'record': _record, 'play': _play, 'info': _info,
+                'repair': _repair}[action](args)
     except BagError as e:
         raise CliError(str(e)) from None
 
@@ -78,6 +85,16 @@ def _info(args) -> int:
     print(format_info(reader.info))
     for w in reader.info.warnings:
         print(f'warning: {w}', file=sys.stderr)
+    return 0
+
+
+def _repair(args) -> int:
+    from kroco_ros.bags.repair import repair_bag
+    reader = repair_bag(args.bag, args.out, args.storage)
+    for w in reader.info.warnings:
+        print(f'warning: {w}', file=sys.stderr)
+    print(f'wrote {reader.info.message_count} messages of {len(reader.info.topics)} topics '
+          f'to {args.out}')
     return 0
 
 
