@@ -47,6 +47,15 @@ def load_windows(path: str, rate: float, skip_bad: bool, quiet: bool = False):
     return tw
 
 
+def _sha1(path: str) -> str:
+    import hashlib
+    h = hashlib.sha1()
+    with open(path, 'rb') as f:
+        for block in iter(lambda: f.read(1 << 20), b''):
+            h.update(block)
+    return h.hexdigest()
+
+
 def run(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
@@ -56,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     tw = load_windows(args.dataset, args.rate, args.skip_bad, args.quiet)
     t0 = time.perf_counter()
     model = SkillModel.train(tw.features, tw.skills, trained_on=Path(args.dataset).name, C=args.c,
-                             extra_metadata={'dataset_entries': tw.n_entries,
+                             extra_metadata={'dataset_sha1': _sha1(args.dataset),
+                                             'dataset_entries': tw.n_entries,
                                              'entries_skipped': len(tw.skipped),
                                              'entries_with_several_windows': len(tw.several)})
     elapsed = time.perf_counter() - t0
