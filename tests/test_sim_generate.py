@@ -51,3 +51,26 @@ def test_shipped_dataset():
     assert min(counts.values()) >= 50 and len(ds) >= 400
     several = [it.key for it in ds.interactions if len(segment(it.samples)) != 1]
     assert not several, several
+
+
+def test_bag_of_the_whole_stream(tmp_path):
+    bag = tmp_path / 'bag'
+    assert main(['simulate', '-o', str(tmp_path / 'x.h5'), '--skills', 'touch', 'press',
+                 '--per-skill', '1', '--rate', '100', '--bag', str(bag), '--quiet']) == 0
+    from kroco_ros.bags.typestore import kroco_typestore
+    from rosbags.highlevel import AnyReader
+
+    store = kroco_typestore()
+    with AnyReader([bag], default_typestore=store) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        anns = [r.deserialize(raw, c.msgtype) for c, _, raw in
+                r.messages(connections=[c for c in r.connections if c.topic == '/annotations'])]
+        stamps = [r.deserialize(raw, c.msgtype).header.stamp for c, _, raw in
+                  r.messages(connections=[c for c in r.connections if c.topic == '/wrench'])]
+    assert counts['/wrench'] == counts['/pose'] == counts['/gripper'] > 500
+    assert [a.skill for a in anns] == ['touch', 'press']
+    t = np.array([s.sec + s.nanosec * 1e-9 for s in stamps])
+    assert np.allclose(np.diff(t), 0.01, atol=1e-6)     # one clock, back to back
+    # A bag that exists already is never overwritten.
+    assert main(['simulate', '-o', str(tmp_path / 'y.h5'), '--per-skill', '1',
+                 '--bag', str(bag)]) == 2

@@ -26,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'higher rates are box-filtered down to 50 Hz)')
     parser.add_argument('--physics-hz', type=float, default=None, metavar='HZ',
                         help='physics rate (default: 1000; 500 is cheaper and stable too)')
+    parser.add_argument('--bag', metavar='DIR', default=None,
+                        help='also write the whole stream (every demonstration, back to back, '
+                             'at --rate) with the annotations as a rosbag2 (MCAP) to DIR')
     parser.add_argument('--float64', action='store_true',
                         help='store float64 (default: float32, half the size)')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
@@ -46,6 +49,10 @@ def _check(args: argparse.Namespace) -> list[str]:
         raise CliError(f'--rate must be within 50 and 1000 Hz, got {args.rate:g}')
     if args.physics_hz is not None and not 200.0 <= args.physics_hz <= 4000.0:
         raise CliError(f'--physics-hz must be within 200 and 4000 Hz, got {args.physics_hz:g}')
+    if args.bag is not None:
+        from pathlib import Path
+        if Path(args.bag).exists():
+            raise CliError(f'--bag {args.bag} exists already; a recording never overwrites')
     return skills
 
 
@@ -64,9 +71,15 @@ def run(args: argparse.Namespace) -> int:
     physics_hz = args.physics_hz or PHYSICS_HZ
     n = len(skills) * args.per_skill
     t0 = time.perf_counter()
-    with tqdm(total=n, unit='demo', disable=args.quiet, desc='simulating') as bar:
-        interactions = generate(skills, args.per_skill, args.seed, args.jobs, physics_hz,
-                                progress=bar.update, rate_hz=args.rate)
+    bag = _bag(args) if args.bag else None
+    try:
+        with tqdm(total=n, unit='demo', disable=args.quiet, desc='simulating') as bar:
+            interactions = generate(skills, args.per_skill, args.seed, args.jobs, physics_hz,
+                                    progress=bar.update, rate_hz=args.rate,
+                                    on_stream=bag.add if bag else None)
+    finally:
+        if bag:
+            bag.close()
     attrs = {'generator': 'kroco simulate', 'seed': args.seed, 'per_skill': args.per_skill,
              'skills': ' '.join(skills), 'physics_hz': physics_hz, 'sensor_rate_hz': args.rate}
     try:
@@ -78,3 +91,39 @@ def run(args: argparse.Namespace) -> int:
         print(f'wrote {args.output}: {len(interactions)} demonstrations of {len(skills)} skills '
               f'in {time.perf_counter() - t0:.0f} s')
     return 0
+
+
+class _BagStream:
+    """Demonstrations written back to back into one bag, on one simulated clock."""
+
+    def __init__(self, path: str, rate_hz: float):
+        from ..sim.bag import StreamBag
+        from ..sim.robot import JOINT_NAMES
+
+        self.bag = StreamBag(path, rate_hz, list(JOINT_NAMES))
+        self.t0 = 0.0
+        self.dt = 1.0 / rate_hz
+
+    def add(self, interaction, s: dict) -> None:
+        t = self.t0 + s['t']
+        for k in range(len(t)):
+            self.bag.write_sample(t[k], s['position'][k], s['orientation'][k], s['force'][k],
+                                  s['torque'][k], s['gripper_width'][k], s['grasp_status'][k],
+                                  s['joint_position'][k], s['joint_velocity'][k],
+                                  s['joint_effort'][k])
+        a = s['annotation']
+        self.bag.write_annotation(int(interaction.key), a.skill, self.t0 + a.start,
+                                  self.t0 + a.end, a.tool, a.environment, stamp=t[-1])
+        self.t0 = t[-1]
+
+    def close(self) -> None:
+        self.bag.close()
+
+
+def _bag(args: argparse.Namespace) -> _BagStream:
+    from ..bags.errors import BagError
+
+    try:
+        return _BagStream(args.bag, args.rate)
+    except BagError as e:
+        raise CliError(str(e)) from None

@@ -47,9 +47,10 @@ def demo_specs(skills: Iterable[str], per_skill: int, seed: int) -> list[DemoSpe
 
 
 def simulate_one(spec: DemoSpec, physics_hz: float = PHYSICS_HZ,
-                 rate_hz: float = KROCO_RATE_HZ) -> Interaction:
+                 rate_hz: float = KROCO_RATE_HZ, stream: bool = False):
     """One demonstration, sensed at `rate_hz`, trimmed around its contact and brought to
-    KROCO's 50 Hz (box-filtered when sensed faster)."""
+    KROCO's 50 Hz (box-filtered when sensed faster). With `stream`, also the whole
+    untrimmed stream at `rate_hz` (a dict of arrays) and its annotation."""
     d = Demonstration(spec.skill, spec.demo_seed, rate_hz=rate_hz, physics_hz=physics_hz,
                       demo_id=spec.index)
     try:
@@ -59,6 +60,12 @@ def simulate_one(spec: DemoSpec, physics_hz: float = PHYSICS_HZ,
     finally:
         d.close()
     t = np.array([s.t for s in samples])
+    full = None
+    if stream:
+        full = {f: np.array([getattr(s, f) for s in samples]) for f in (
+            't', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status',
+            'joint_position', 'joint_velocity', 'joint_effort')}
+        full['annotation'] = ann
     rng = np.random.default_rng((*spec.demo_seed, 1))
     lo = ann.start - rng.uniform(*MARGIN_S)
     hi = ann.end + rng.uniform(*MARGIN_S)
@@ -76,7 +83,8 @@ def simulate_one(spec: DemoSpec, physics_hz: float = PHYSICS_HZ,
         out = resample(out, KROCO_RATE_HZ)
     attrs = {'seed': spec.seed, 'demo': spec.k, 'contact_start': ann.start - t0,
              'contact_end': ann.end - t0, 'physics_hz': d.physics_hz, **info}
-    return Interaction(str(spec.index), spec.skill, out, ann.tool, ann.environment, attrs)
+    it = Interaction(str(spec.index), spec.skill, out, ann.tool, ann.environment, attrs)
+    return (it, full) if stream else it
 
 
 def _env_attrs(d: Demonstration) -> dict:
@@ -89,30 +97,36 @@ def _env_attrs(d: Demonstration) -> dict:
     return out
 
 
-def _worker(args: tuple[DemoSpec, float, float]) -> Interaction:
+def _worker(args: tuple[DemoSpec, float, float, bool]):
     return simulate_one(*args)
 
 
 def generate(skills: Iterable[str] = SKILLS, per_skill: int = DEFAULT_PER_SKILL,
              seed: int = 0, jobs: int | None = None, physics_hz: float = PHYSICS_HZ,
              progress: Callable[[int], None] | None = None,
-             rate_hz: float = KROCO_RATE_HZ) -> list[Interaction]:
-    """All demonstrations, in dataset order. `progress(n)` is called as each finishes."""
+             rate_hz: float = KROCO_RATE_HZ,
+             on_stream: Callable[[Interaction, dict], None] | None = None) -> list[Interaction]:
+    """All demonstrations, in dataset order. `progress(n)` is called as each finishes;
+    `on_stream(interaction, stream)`, if given, gets each one's whole stream, in order."""
     specs = demo_specs(skills, per_skill, seed)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
-    work = [(s, physics_hz, rate_hz) for s in specs]
+    work = [(s, physics_hz, rate_hz, on_stream is not None) for s in specs]
+    out = []
+
+    def take(result) -> None:
+        it, full = result if on_stream is not None else (result, None)
+        out.append(it)
+        if on_stream is not None:
+            on_stream(it, full)
+        if progress:
+            progress(1)
+
     if jobs == 1:
-        out = []
         for w in work:
-            out.append(_worker(w))
-            if progress:
-                progress(1)
+            take(_worker(w))
         return out
     # Each worker process makes its own PyBullet clients; imap keeps the order.
     with multiprocessing.get_context('fork').Pool(jobs) as pool:
-        out = []
-        for it in pool.imap(_worker, work, chunksize=1):
-            out.append(it)
-            if progress:
-                progress(1)
+        for result in pool.imap(_worker, work, chunksize=1):
+            take(result)
     return out

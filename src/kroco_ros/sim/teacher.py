@@ -371,11 +371,14 @@ def plan_push(scene, rng) -> Plan:
     end = up.but(position=up.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
                                                   _u(rng, 0.0, 0.05)]))
     speed = _u(rng, 0.03, 0.07)
+    # Up to the box slowly (the impact grows with the speed, SIM_NOTES), then push.
+    touch = pre.but(position=face - u * (finger_half - 0.003) + lateral)
     phases = [
         move(APPROACH, start, above, _u(rng, 0.9, 1.4)),
         move(APPROACH, above, pre, _u(rng, 0.6, 0.9)),
-        move(CONTACT, pre, pushed, (dist + np.linalg.norm(pushed.position - pre.position)) / 2
-             / speed),
+        move(APPROACH, pre, touch, np.linalg.norm(touch.position - pre.position)
+             / _u(rng, 0.01, 0.02), linear=True),
+        move(CONTACT, touch, pushed, 1.875 * dist / speed),   # peak speed of min-jerk: 1.875 x mean
         move(RETREAT, pushed, back, _u(rng, 0.3, 0.5)),
         move(RETREAT, back, up, _u(rng, 0.5, 0.8)),
         move(RETREAT, up, end, _u(rng, 0.4, 0.7)),
