@@ -44,14 +44,18 @@ def _folds(y: np.ndarray):
 
 
 def _latency(predict_one, windows, repeats: int) -> dict:
-    t = []
+    """Wall-clock and CPU-time percentiles of one label (the wall-clock tail on a shared
+    machine is mostly waiting for a core)."""
+    t, c = [], []
     for _ in range(repeats):
         for w in windows:
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             predict_one(w)
             t.append(time.perf_counter() - t0)
-    t = np.asarray(t)
-    return {'p50_s': float(np.percentile(t, 50)), 'p99_s': float(np.percentile(t, 99))}
+            c.append(time.process_time() - c0)
+    t, c = np.asarray(t), np.asarray(c)
+    return {'p50_s': float(np.percentile(t, 50)), 'p99_s': float(np.percentile(t, 99)),
+            'cpu_p50_s': float(np.percentile(c, 50)), 'cpu_p99_s': float(np.percentile(c, 99))}
 
 
 def bench_paper(tw, y, folds) -> dict:
@@ -102,16 +106,18 @@ def bench_peer(name, make, tw, y, folds, latency_windows) -> dict:
 
 
 def table(rows: list[dict], n: int) -> str:
-    out = ['| method | 5-fold accuracy | training, all windows | prediction per window p50 / p99 |',
-           '|---|---|---|---|',
+    out = ['| method | 5-fold accuracy | training, all windows | prediction per window p50 / p99 '
+           '(wall clock) | CPU time p50 / p99 |',
+           '|---|---|---|---|---|',
            f"| paper (KROCO, 400 windows, its machine) | {100 * PAPER['accuracy']:.2f} % | "
-           f"{PAPER['train_s']:.2f} s | {PAPER['predict_s'] * 1e3:.2f} ms (overall) |"]
+           f"{PAPER['train_s']:.2f} s | {PAPER['predict_s'] * 1e3:.2f} ms (overall) | - |"]
     for r in rows:
         train = f"{r['train_s']:.3f} s"
         if abs(r['train_from_windows_s'] - r['train_s']) > 1e-9:
             train += f" (from raw windows {r['train_from_windows_s']:.3f} s)"
         out.append(f"| {r['name']} | {100 * r['accuracy']:.2f} % | {train} | "
-                   f"{r['p50_s'] * 1e3:.3f} / {r['p99_s'] * 1e3:.3f} ms |")
+                   f"{r['p50_s'] * 1e3:.3f} / {r['p99_s'] * 1e3:.3f} ms | "
+                   f"{r['cpu_p50_s'] * 1e3:.3f} / {r['cpu_p99_s'] * 1e3:.3f} ms |")
     return '\n'.join(out)
 
 
@@ -152,7 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     print(table(rows, len(y)))
     lw = rows[0]['long_1khz_window']
     print(f"paper pipeline on 10 s windows at 1 kHz ({lw['n_samples'][0]} samples): "
-          f"p50 {lw['p50_s'] * 1e3:.3f} ms, p99 {lw['p99_s'] * 1e3:.3f} ms per window")
+          f"p50 {lw['p50_s'] * 1e3:.3f} ms, p99 {lw['p99_s'] * 1e3:.3f} ms per window wall clock; "
+          f"CPU time p50 {lw['cpu_p50_s'] * 1e3:.3f} ms, p99 {lw['cpu_p99_s'] * 1e3:.3f} ms")
     if a.json:
         Path(a.json).write_text(json.dumps({'dataset': str(path), 'note': note, 'n_windows': len(y),
                                             'paper': PAPER, 'rows': rows}, indent=1))

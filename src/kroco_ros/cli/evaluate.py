@@ -93,7 +93,8 @@ def report_text(r: dict) -> str:
     lines.append(f"training on {t['n_windows']} windows: {t['best_s']:.3f} s (median {t['median_s']:.3f} s)")
     lat = r['latency_per_window']
     lines.append(f"features + prediction per window: p50 {1e3 * lat['p50_s']:.3f} ms, "
-                 f"p99 {1e3 * lat['p99_s']:.3f} ms (n = {lat['n']})")
+                 f"p99 {1e3 * lat['p99_s']:.3f} ms wall clock; CPU time p50 "
+                 f"{1e3 * lat['cpu_p50_s']:.3f} ms, p99 {1e3 * lat['cpu_p99_s']:.3f} ms (n = {lat['n']})")
     if 'given_model' in r:
         gm = r['given_model']
         lines.append(f"model {gm['trained_on']} v{gm['model_version']} on this dataset: "

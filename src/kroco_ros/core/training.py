@@ -205,13 +205,17 @@ def training_time(Z: np.ndarray, skills: list[str], C: float, repeats: int = 5) 
 
 
 def latency(model: SkillModel, windows: list[Samples], repeats: int = 3) -> dict:
-    """Per-window seconds of feature extraction + prediction (p50, p99, max)."""
-    times = []
+    """Per-window seconds of feature extraction + prediction: wall clock (p50, p99, max) and
+    this process's CPU time (p50, p99). On a shared machine the wall-clock tail is mostly
+    time spent waiting for a core; the CPU time is the work a label costs."""
+    wall, cpu = [], []
     for _ in range(repeats):
         for w in windows:
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             model.predict(w)
-            times.append(time.perf_counter() - t0)
-    t = np.asarray(times)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+    t, c = np.asarray(wall), np.asarray(cpu)
     return {'n': len(t), 'p50_s': float(np.percentile(t, 50)), 'p99_s': float(np.percentile(t, 99)),
-            'max_s': float(t.max())}
+            'max_s': float(t.max()), 'cpu_p50_s': float(np.percentile(c, 50)),
+            'cpu_p99_s': float(np.percentile(c, 99))}
