@@ -38,6 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_demo_arguments(p: argparse.ArgumentParser) -> None:
     _common(p)
+    p.add_argument('--verbose', action='store_true',
+                   help="also show the nodes' informational log lines (default: warnings only)")
 
 
 def _overrides(args) -> dict[str, list[str]]:
@@ -59,7 +61,7 @@ def _overrides(args) -> dict[str, list[str]]:
         if not Path(args.model).exists():
             raise CliError(f'--model {args.model}: no such file')
         classifier += ['-p', f'model_path:={Path(args.model).resolve()}']
-    return {'driver': driver, 'classifier': classifier}
+    return {'driver': driver, 'segmenter': [], 'classifier': classifier}
 
 
 def _params(args) -> str:
@@ -87,6 +89,9 @@ def _run_graph(args, demo: bool) -> int:
     extra = _overrides(args)
     if demo:
         extra['driver'] += ['-p', 'exit_when_done:=true', '-p', 'repeat:=false']
+        if not args.verbose:
+            for name in extra:
+                extra[name] += ['--log-level', 'warn']
     nodes = ('segmenter', 'classifier') if getattr(args, 'no_driver', False) else (
         'driver', 'segmenter', 'classifier')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
