@@ -146,7 +146,10 @@ def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
     assert values == {t: list(range(300)) for t in SENSORS}
 
     # 2. Played at 4x into a second recorder, /clock watched here.
-    node = rclpy.create_node('clock_watcher', context=ros_context)
+    from rclpy.parameter import Parameter
+    # A node on simulated time, as the graph's nodes would run against a replay.
+    node = rclpy.create_node('clock_watcher', context=ros_context,
+                             parameter_overrides=[Parameter('use_sim_time', value=True)])
     clock = []
     node.create_subscription(Clock, '/clock', clock.append, 100)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -168,6 +171,7 @@ def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
     times = [c.clock.sec * 10**9 + c.clock.nanosec for c in clock]
     assert times == sorted(times)
     assert a.info.start_ns <= times[0] and times[-1] <= a.info.end_ns
+    assert a.info.start_ns <= node.get_clock().now().nanoseconds <= a.info.end_ns
     ex.shutdown()
     node.destroy_node()
 
