@@ -78,9 +78,10 @@ class Player:
                 while True:
                     now = time.monotonic()
                     if clock and now >= next_clock:
-                        # The recording's time now, on the clock's own beat.
-                        self._publish_clock(t_first + int(min(now - start, (t_ns - t_first) * 1e-9 / rate)
-                                                         * rate * 1e9))
+                        # The recording's time now, on the clock's own beat (never past
+                        # the message about to go out).
+                        elapsed = min(now - start, (t_ns - t_first) * 1e-9 / rate)
+                        self._publish_clock(t_first + int(elapsed * rate * 1e9))
                         next_clock = now + period
                     if now >= due:
                         break
