@@ -65,24 +65,13 @@ class Child:
                 self.p.wait()
 
 
-# Experiment only: the segmenter node with another StreamSegmenter reorder window
-# (stamp seconds a sample may wait for its missing parts), to show what limits replay.
-_PATCHED_SEGMENTER = (
-    'import sys, functools; import kroco_ros.core.stream as s; '
-    's.StreamSegmenter.__init__ = functools.partialmethod(s.StreamSegmenter.__init__, '
-    'reorder_s=float(sys.argv.pop(1))); from kroco_ros.nodes.segmenter import main; main()')
-
-
-def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str,
-             reorder_s: float | None = None) -> dict:
+def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
     from kroco_ros.nodes.convert import time_to_ns
     windows, labels = [], []
     subs = [node.create_subscription(_types()[0], 'contact_windows', windows.append, 1000),
             node.create_subscription(_types()[1], 'skill_labels', labels.append, 1000)]
     env = dict(os.environ, PYTHONUNBUFFERED='1', XDG_DATA_HOME=xdg)
-    seg_cmd = ([str(BIN / 'kroco-segmenter')] if reorder_s is None else
-               [sys.executable, '-c', _PATCHED_SEGMENTER, str(reorder_s)])
-    seg = Child([*seg_cmd, '--ros-args', '--params-file', str(ROOT / 'config' / 'kroco.yaml')],
+    seg = Child([str(BIN / 'kroco-segmenter'), '--ros-args', '--params-file', str(ROOT / 'config' / 'kroco.yaml')],
                 env)
     cls = Child([str(BIN / 'kroco-classifier'), '--ros-args', '-p', f'model_path:={model}',
                  '-p', 'retrain_on_corrections:=false'], env)
@@ -159,9 +148,6 @@ def main() -> int:
     ap.add_argument('bag', nargs='?', default=str(ROOT / 'bags' / 'teaching_session'))
     ap.add_argument('--model', default=str(ROOT / 'bags' / 'teaching_session_model.npz'))
     ap.add_argument('--rates', nargs='+', type=float, default=[1, 2, 5, 7, 10, 15, 20])
-    ap.add_argument('--reorder-s', type=float, default=None,
-                    help='experiment: run the segmenter with this StreamSegmenter reorder '
-                         'window instead of its default 0.1 s')
     args = ap.parse_args()
 
     import rclpy
@@ -189,8 +175,7 @@ def main() -> int:
     failures = 0
     with tempfile.TemporaryDirectory() as xdg:
         for rate in args.rates:
-            r = run_rate(bag, Path(args.model), rate, node, ex, xdg,
-                         None if rate == args.rates[0] else args.reorder_s)
+            r = run_rate(bag, Path(args.model), rate, node, ex, xdg)
             if ref is None:
                 ref = r
                 off = {'windows': [(w.start, w.end, w.samples) for w in offline.windows],

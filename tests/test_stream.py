@@ -23,13 +23,7 @@ def _profile(seconds=4.0):
 def _feed(seg, events, fz, mz):
     out = []
     for part, k in events:
-        ns = T0 + round(k * 1e9 / RATE)
-        if part == 'w':
-            out += seg.add_wrench(ns, (0.0, 0.0, fz[k]), (0.0, 0.0, mz[k]))
-        elif part == 'p':
-            out += seg.add_pose(ns, (k * 1e-4, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
-        else:
-            out += seg.add_gripper(ns, 0.0, -1)
+        out += _feed_one(seg, part, k, fz, mz)
     return out + seg.flush()
 
 
@@ -88,3 +82,43 @@ def test_warnings_are_rate_limited():
     lim.period_s = 0.0
     lim.warn('nan', 'bad sample 100')
     assert logged[-1] == 'bad sample 100 (and 99 more like it)'
+
+
+def test_a_topic_lagging_seconds_behind_loses_nothing():
+    # A replay at high rate can deliver one topic in bursts far behind the others; as long
+    # as nothing is lost, every sample must still be joined (no time-out on stamps).
+    t, fz, mz = _profile()
+    n = len(t)
+    lag = 1000          # samples: the gripper topic arrives 2 s of stamps late
+    events = []
+    for k in range(n + lag):
+        if k < n:
+            events += [('w', k), ('p', k)]
+        if k >= lag:
+            events.append(('g', k - lag))
+    seg = StreamSegmenter()
+    windows = _feed(seg, events, fz, mz)
+    assert seg.warnings() == [] and seg.samples == n
+    assert len(windows) == 3
+
+
+def test_a_lost_part_is_given_up_as_soon_as_its_topic_moves_on():
+    t, fz, mz = _profile(1.0)
+    events = [(p, k) for k in range(len(t)) for p in 'wpg' if (p, k) != ('p', 100)]
+    seg = StreamSegmenter()
+    out = []
+    for part, k in events:
+        out += _feed_one(seg, part, k, fz, mz)
+        if (part, k) == ('p', 101):
+            # the pose topic is past 100: sample 100 is given up, 101 can go on
+            assert 'never got its pose' in ' '.join(seg.warnings())
+    assert seg.samples == len(t) - 1
+
+
+def _feed_one(seg, part, k, fz, mz):
+    ns = T0 + round(k * 1e9 / RATE)
+    if part == 'w':
+        return seg.add_wrench(ns, (0.0, 0.0, fz[k]), (0.0, 0.0, mz[k]))
+    if part == 'p':
+        return seg.add_pose(ns, (k * 1e-4, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    return seg.add_gripper(ns, 0.0, -1)

@@ -4,13 +4,18 @@ so a live run, a replayed bag and `kroco label` cut the same windows.
 
 The driver publishes wrench, pose and gripper with the same header stamp for sample k
 (CONTRACT.md). A sample is complete once all three parts with one stamp have arrived, in
-any order across topics (each topic itself arrives in order, as a reliable DDS topic
-does, so once a newer sample is complete every older one is complete or lost). Bad input is dropped with a warning, never passed on: non-finite values,
-stamps that go backwards or repeat, samples that stay incomplete while `reorder_s` of
-newer samples arrive (a part was lost).
+any order across topics. Each topic itself arrives in order, as a reliable DDS topic
+does, so a sample still missing a part is given up exactly when every topic it lacks
+has already delivered a newer stamp: that part was lost. No time-out is involved, so
+the result does not depend on how far apart the topics run (a bag replayed at 20x
+bunches them much more than a live graph does). Bad input is dropped with a warning,
+never passed on: non-finite values, stamps that go backwards or repeat, samples one of
+whose parts was lost, and, should a topic stop altogether, the oldest of more than
+`max_pending` waiting samples.
 """
 from __future__ import annotations
 
+import heapq
 import math
 
 from .samples import Samples
@@ -23,18 +28,19 @@ class StreamSegmenter:
     """Join wrench/pose/gripper parts by stamp and segment the complete samples online."""
 
     def __init__(self, params: SegmentationParams = SegmentationParams(),
-                 reorder_s: float = 0.1, max_pending: int = 2000, epoch_ns: int | None = 0):
+                 max_pending: int = 5000, epoch_ns: int | None = 0):
         # Window times are seconds since `epoch_ns`. The default 0 gives absolute times,
         # which float64 holds to about 0.2 us today; None takes the first stamp seen,
         # which keeps them exact to the nanosecond (what the segmenter node publishes).
         self.epoch_ns = epoch_ns
         self.segmenter = OnlineSegmenter(params)
         self.max_pending = max_pending
-        self._reorder_ns = int(reorder_s * 1e9)
-        self._newest_ns = -1
+        self._newest = {p: -1 for p in _PARTS}   # newest stamp each topic has delivered
         self._pending: dict[int, dict[str, tuple]] = {}
+        self._order: list[int] = []              # heap of the pending stamps
         self._last_ns: int | None = None       # stamp of the newest complete sample
         self._warnings: list[str] = []
+        self._ending = False
         self.samples = 0                        # complete samples segmented
         self.dropped = 0                        # parts or samples dropped as bad
 
@@ -50,8 +56,9 @@ class StreamSegmenter:
 
     def flush(self) -> list[Samples]:
         """End of stream: segment what is complete, give up the rest, close the open window."""
-        self._newest_ns += self._reorder_ns + 1
+        self._ending = True
         out = self._emit_ready()
+        self._ending = False
         w = self.segmenter.flush()
         return out + ([w] if w is not None else [])
 
@@ -74,33 +81,38 @@ class StreamSegmenter:
             self._warn(f'{part} stamp {stamp_ns * 1e-9:.6f} s {what} the last complete sample '
                        f'({self._last_ns * 1e-9:.6f} s); dropped')
             return []
-        entry = self._pending.setdefault(stamp_ns, {})
+        entry = self._pending.get(stamp_ns)
+        if entry is None:
+            entry = self._pending[stamp_ns] = {}
+            heapq.heappush(self._order, stamp_ns)
         if part in entry:
             self._warn(f'second {part} message with stamp {stamp_ns * 1e-9:.6f} s; dropped')
             return []
         entry[part] = values
         if self.epoch_ns is None:
             self.epoch_ns = stamp_ns
-        if stamp_ns > self._newest_ns:
-            self._newest_ns = stamp_ns
+        if stamp_ns > self._newest[part]:
+            self._newest[part] = stamp_ns
         return self._emit_ready()
 
     def _emit_ready(self) -> list[Samples]:
         """Segment complete samples in stamp order. An incomplete sample holds back the
-        newer ones until `reorder_s` of newer stamps have arrived; then it is given up."""
+        newer ones until each topic it lacks has moved past it; then it is given up."""
         out = []
-        while self._pending:
-            oldest = min(self._pending)
+        while self._order:
+            oldest = self._order[0]
             entry = self._pending[oldest]
             if len(entry) < len(_PARTS):
-                if (self._newest_ns - oldest > self._reorder_ns
-                        or len(self._pending) > self.max_pending):
+                lost = all(self._newest[p] > oldest for p in _PARTS if p not in entry)
+                if lost or self._ending or len(self._pending) > self.max_pending:
                     missing = [p for p in _PARTS if p not in entry]
+                    heapq.heappop(self._order)
                     del self._pending[oldest]
                     self._warn(f'sample at {oldest * 1e-9:.6f} s never got its '
                                f'{", ".join(missing)}; dropped')
                     continue
                 break
+            heapq.heappop(self._order)
             del self._pending[oldest]
             self._last_ns = oldest
             self.samples += 1

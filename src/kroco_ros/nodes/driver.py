@@ -39,9 +39,9 @@ class Driver(Node):
         from kroco_ros.sim import TeachingSession   # PyBullet import is slow: only here
         self.session = TeachingSession(skills=skills, rate_hz=self.rate_hz, seed=seed,
                                        repeat=repeat)
-        self.pub_wrench = self.create_publisher(WrenchStamped, 'wrench', 100)
-        self.pub_pose = self.create_publisher(PoseStamped, 'pose', 100)
-        self.pub_gripper = self.create_publisher(GripperState, 'gripper', 100)
+        self.pub_wrench = self.create_publisher(WrenchStamped, 'wrench', 1000)
+        self.pub_pose = self.create_publisher(PoseStamped, 'pose', 1000)
+        self.pub_gripper = self.create_publisher(GripperState, 'gripper', 1000)
         self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
         self.pub_annotation = self.create_publisher(SkillAnnotation, 'annotations', 10)
         self.done = threading.Event()
