@@ -60,9 +60,12 @@ def realtime_1khz(skills=SKILLS) -> dict:
     wall = last - t_start
     steps = np.array(steps)
     n = len(steps)
-    # A driver paced at 1 kHz: how far behind real time does it ever fall?
-    behind = np.cumsum(steps) - np.arange(1, n + 1) * 1e-3
-    worst_lag = float(np.max(np.maximum.accumulate(np.maximum(behind, 0.0))))
+    # A driver paced at 1 kHz (sleeps when ahead, runs on when late): how far behind
+    # real time does it ever fall?
+    lag = worst_lag = 0.0
+    for dt in steps:
+        lag = max(0.0, lag + dt - 1e-3)
+        worst_lag = max(worst_lag, lag)
     return {'samples': n, 'sim_s': n / 1000.0, 'wall_s': wall,
             'factor': n / 1000.0 / wall,
             'step_ms_median': 1e3 * float(np.median(steps)),
@@ -95,8 +98,8 @@ def main() -> int:
     print(f'TeachingSession at 1 kHz (all eight skills, sensing every sample): '
           f'{rt["factor"]:.2f} x real time over {rt["sim_s"]:.0f} simulated s; step median '
           f'{rt["step_ms_median"]:.2f} ms, p99 {rt["step_ms_p99"]:.2f} ms; scene rebuild between '
-          f'demonstrations up to {rt["rebuild_ms_max"]:.0f} ms; a 1 kHz driver falls behind by at '
-          f'most {rt["worst_lag_ms"]:.0f} ms and catches up')
+          f'demonstrations up to {rt["rebuild_ms_max"]:.0f} ms; a paced 1 kHz driver falls behind by '
+          f'at most {rt["worst_lag_ms"]:.0f} ms there and catches up')
     if args.full:
         t0 = time.perf_counter()
         its = generate(SKILLS, DEFAULT_PER_SKILL, seed=0, jobs=cores)

@@ -46,11 +46,6 @@ environments:
     friction_torque: [0.6, 1.6]
     knob: [0.05, 0.024, 0.03]         # x (grasped across y) y z
     height: 0.12
-  lever:                              # a lever on a horizontal axis, turned at its end
-    kind: lever
-    friction_torque: [0.8, 2.0]
-    length: 0.1
-    height: 0.14
   person: {kind: person}              # a person's hand pulls on the tool (hand-over)
   loose_box:                          # a loose box pushed over the table
     kind: loose_box

@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='sensor sample rate, 50-1000 Hz (default: 50, the dataset\'s own; '
                              'higher rates are box-filtered down to 50 Hz)')
     parser.add_argument('--physics-hz', type=float, default=None, metavar='HZ',
-                        help='physics rate (default: 1000; 500 is cheaper and stable too)')
+                        help='physics rate (default: 1000, where the teacher is tuned and tested; '
+                             'lower is cheaper but less checked)')
     parser.add_argument('--bag', metavar='DIR', default=None,
                         help='also write the whole stream (every demonstration, back to back, '
                              'at --rate) with the annotations as a rosbag2 (MCAP) to DIR')

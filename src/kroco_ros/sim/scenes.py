@@ -229,46 +229,14 @@ def _valve(c, env, spec, rng):
                       knob_centre_z=h + kz / 2)
 
 
-def _lever(c, env, spec, rng):
-    # A lever on a horizontal axis (along the table's y) on a post; the handle at its end
-    # is a vertical peg pushed around the axis by the gripper.
-    length = float(spec['length'])
-    h = float(spec['height'])
-    friction = draw(rng, spec['friction_torque'])
-    post = c.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.02, 0.02, h / 2])
-    post_vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=[0.02, 0.02, h / 2],
-                                   rgbaColor=[0.5, 0.5, 0.55, 1])
-    arm_half = [length / 2, 0.01, 0.01]
-    arm = c.createCollisionShapeArray(
-        [pb.GEOM_BOX, pb.GEOM_BOX], halfExtents=[arm_half, [0.012, 0.012, 0.025]],
-        collisionFramePositions=[[length / 2, 0, 0], [length, 0, 0.025]])
-    arm_vis = c.createVisualShapeArray(
-        [pb.GEOM_BOX, pb.GEOM_BOX], halfExtents=[arm_half, [0.012, 0.012, 0.025]],
-        visualFramePositions=[[length / 2, 0, 0], [length, 0, 0.025]])
-    pivot = [0, -0.035, h / 2]
-    b = c.createMultiBody(0, post, post_vis, list(env.centre + [0, 0, h / 2]),
-                          linkMasses=[0.15], linkCollisionShapeIndices=[arm],
-                          linkVisualShapeIndices=[arm_vis],
-                          linkPositions=[pivot], linkOrientations=[[0, 0, 0, 1]],
-                          linkInertialFramePositions=[[length / 2, 0, 0]],
-                          linkInertialFrameOrientations=[[0, 0, 0, 1]],
-                          linkParentIndices=[0], linkJointTypes=[pb.JOINT_REVOLUTE],
-                          linkJointAxis=[[0, 1, 0]])
-    c.changeDynamics(b, 0, lateralFriction=1.0, linearDamping=0, angularDamping=0)
-    c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
-    env.bodies['lever'] = b
-    env.params.update(friction_torque=friction, length=length,
-                      pivot=env.centre + [0, -0.035, h])
-
-
 def _loose_box(c, env, spec, rng):
     size = draw(rng, spec['size'])
     mass = draw(rng, spec['mass'])
     mu = draw(rng, spec['friction'])
     b = _box(c, size / 2, env.centre + [0, 0, size[2] / 2], mass=mass, friction=mu,
              color=(0.8, 0.7, 0.4, 1))
-    # Bullet multiplies the two bodies' coefficients; the table's is set to 1 under it
-    # is not possible per pair, so scale the box's to get mu against the table.
+    # Bullet multiplies the two bodies' friction coefficients: scale the box's so that
+    # box on table gives mu.
     table_mu = float(load_scenes()['world']['table_friction'])
     c.changeDynamics(b, -1, lateralFriction=mu / table_mu, linearDamping=0, angularDamping=0)
     env.bodies['box'] = b
@@ -277,5 +245,5 @@ def _loose_box(c, env, spec, rng):
 
 _BUILDERS = {
     'block': _block, 'surface': _surface, 'form': _form, 'box_edges': _box_edges,
-    'hole': _hole, 'valve': _valve, 'lever': _lever, 'loose_box': _loose_box,
+    'hole': _hole, 'valve': _valve, 'loose_box': _loose_box,
 }

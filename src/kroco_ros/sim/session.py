@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.skills import SKILLS, skill_id
-from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, TOOL_LINK, Panda
+from ..core.skills import skill_id
 from .motion import Tremor
+from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
 from .teacher import PLANNERS
 from .tools import load_tools
@@ -81,7 +81,7 @@ class Demonstration:
                            reach * math.sin(yaw) + lateral * math.cos(yaw), 0.0])
         self.client = c = new_client(self.physics_hz)
         opening0 = self.tool.grip_opening if self.skill not in _OPEN_START else FINGER_MAX_OPENING
-        robot, env = build(c, lambda: Panda(c, self.tool, yaw, _q_rest(), self.physics_hz,
+        robot, env = build(c, lambda: Panda(c, self.tool, yaw, Q_REST, self.physics_hz,
                                             opening0),
                            self.env_name, rng, centre)
         if env.kind == 'hole':
@@ -172,11 +172,6 @@ class Demonstration:
 _OPEN_START = {'push', 'turn'}
 
 
-def _q_rest() -> np.ndarray:
-    from .robot import Q_REST
-    return Q_REST
-
-
 class TeachingSession:
     """Scripted kinesthetic teaching of `skills`, streamed sample by sample.
 
@@ -187,10 +182,7 @@ class TeachingSession:
     def __init__(self, skills=('touch', 'press', 'press_and_slide'), rate_hz: float = 250.0,
                  seed: int = 0, repeat: bool = False, per_skill: int = 1,
                  physics_hz: float = PHYSICS_HZ):
-        self.skills = [skill_id(s) for s in skills]
-        for s in self.skills:
-            if s not in PLANNERS:
-                raise NotImplementedError(f'the scripted teacher cannot demonstrate {s!r} yet')
+        self.skills = [skill_id(s) for s in skills]     # UnknownSkillError names the valid ones
         if not self.skills:
             raise ValueError('a teaching session needs at least one skill')
         if not 50.0 <= rate_hz <= 1000.0:

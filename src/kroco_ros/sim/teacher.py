@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .motion import APPROACH, CONTACT, RETREAT, Key, Plan, axis_angle, hand_down, hold, move
-from .robot import FINGER_MAX_OPENING, FINGER_SPEED, quat_mul
+from .motion import (APPROACH, CONTACT, RETREAT, Key, Phase, Plan, axis_angle, hand_down, hold,
+                     minjerk, move)
+from .robot import FINGER_MAX_OPENING, FINGER_SPEED, Target, quat_mul
 
 UP = np.array([0.0, 0.0, 1.0])
 DOWN = -UP
@@ -117,9 +118,6 @@ def _path_phase(points: np.ndarray, normals: np.ndarray, orn, force: float, spee
     """Follow a contour (points on the surface with outward normals) pressing with
     `force` along the normal (paper Sec. III-A, contour): force control along the normal,
     position control along the path, minimum-jerk along the arc length."""
-    from .robot import Target
-    from .motion import Phase, minjerk
-
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     s_cum = np.concatenate([[0.0], np.cumsum(seg)])
     length = float(s_cum[-1])
@@ -388,12 +386,6 @@ def plan_push(scene, rng) -> Plan:
 
 # ------------------------------------------------------------------------------ turn
 def plan_turn(scene, rng) -> Plan:
-    if scene.env.kind == 'valve':
-        return _turn_valve(scene, rng)
-    return _turn_lever(scene, rng)
-
-
-def _turn_valve(scene, rng) -> Plan:
     # Grasp a tap handle and turn it about its vertical spindle (paper Sec. III-A: turn,
     # valve turning); the spindle's friction is the moment the wrist feels.
     env = scene.env
@@ -428,10 +420,6 @@ def _turn_valve(scene, rng) -> Plan:
         move(RETREAT, lift, end, _u(rng, 0.5, 0.9)),
     ]
     return Plan(phases, info={'angle': angle, 'friction': env.params['friction_torque']})
-
-
-def _turn_lever(scene, rng) -> Plan:
-    raise NotImplementedError('lever')
 
 
 PLANNERS.update({
