@@ -161,6 +161,15 @@ def test_retrained_adds_windows_and_a_new_skill(data):
         base.retrained(Z[:1], ['no_such_skill'])
 
 
+def test_pipeline_on_raw_windows(data):
+    """The Table I extractor as the first Pipeline step: fit and predict on windows."""
+    from kroco_ros.core.model import make_pipeline
+    _, skills, wins = data
+    y = np.array([SKILLS.index(s) for s in skills])
+    pipe = make_pipeline(100.0, with_features=True).fit(wins, y)
+    assert (pipe.predict(wins) == y).mean() > 0.9
+
+
 def test_train_on_windows(data):
     _, skills, wins = data
     m = train_on_windows(wins[:16], skills[:16], trained_on='w', C=10)
