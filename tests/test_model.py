@@ -163,10 +163,11 @@ def test_retrained_adds_windows_and_a_new_skill(data):
 
 def test_pipeline_on_raw_windows(data):
     """The Table I extractor as the first Pipeline step: fit and predict on windows."""
-    from kroco_ros.core.model import make_pipeline
+    from kroco_ros.core.model import _quiet, make_pipeline
     _, skills, wins = data
     y = np.array([SKILLS.index(s) for s in skills])
-    pipe = make_pipeline(100.0, with_features=True).fit(wins, y)
+    with _quiet():      # scikit-learn 1.9 deprecates SVC(probability=True), see docs
+        pipe = make_pipeline(100.0, with_features=True).fit(wins, y)
     assert (pipe.predict(wins) == y).mean() > 0.9
 
 
