@@ -105,13 +105,6 @@ def plan_press_and_slide(scene, rng) -> Plan:
                              slide=strokes, tilt_max=0.15)
 
 
-PLANNERS = {
-    'touch': plan_touch,
-    'press': plan_press,
-    'press_and_slide': plan_press_and_slide,
-}
-
-
 # --------------------------------------------------------------------------- contour
 def _path_phase(points: np.ndarray, normals: np.ndarray, orn, force: float, speed: float,
                 inside: float = INSIDE):
@@ -136,7 +129,7 @@ def _path_phase(points: np.ndarray, normals: np.ndarray, orn, force: float, spee
         sn, ds = minjerk(t / T)
         p, n, tangent = at(sn * length)
         return Target(p - inside * n, orn, tangent * ds * length / T, np.zeros(3), -n, force)
-    return Phase(CONTACT, T, target), at
+    return Phase(CONTACT, T, target)
 
 
 def _contour_plan(scene, rng, points, normals, orn, pre_h=None) -> Plan:
@@ -151,7 +144,7 @@ def _contour_plan(scene, rng, points, normals, orn, pre_h=None) -> Plan:
     start = _start_key(rng, above, orn)
     touchdown = Key(points[0] - reach * n0, orn, push_dir=-n0, push_force=first)
     inside0 = Key(points[0] - INSIDE * n0, orn, push_dir=-n0, push_force=force)
-    path, _ = _path_phase(points, normals, orn, force, speed)
+    path = _path_phase(points, normals, orn, force, speed)
     end_in = Key(points[-1] - INSIDE * n1, orn, push_dir=-n1, push_force=force)
     off = Key(points[-1] + pre_h * n1, orn, push_dir=-n1, push_force=0.0)
     end = Key(off.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
@@ -422,10 +415,14 @@ def plan_turn(scene, rng) -> Plan:
     return Plan(phases, info={'angle': angle, 'friction': env.params['friction_torque']})
 
 
-PLANNERS.update({
+#: skill id -> planner(scene, rng) -> Plan
+PLANNERS = {
+    'touch': plan_touch,
+    'press': plan_press,
+    'press_and_slide': plan_press_and_slide,
     'contour': plan_contour,
     'insert': plan_insert,
     'hand_over': plan_hand_over,
     'push': plan_push,
     'turn': plan_turn,
-})
+}
