@@ -82,8 +82,9 @@ def resample_grid(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.nda
 
     Bin k is centred at t0 + k/rate_hz; a 50 Hz window maps one sample to one bin. Bins
     that no sample falls into (dropouts) are filled by linear interpolation between
-    their neighbours. Quaternions are sign-aligned along the window first (q and -q are
-    the same orientation) and renormalised after averaging.
+    their neighbours. Quaternions are averaged component-wise and renormalised; a bin
+    whose samples straddle q and -q (the same orientation) is averaged again after
+    sign-aligning the window, and the grid itself is made sign-continuous.
     Returns (position (K,3), orientation (K,4), force (K,3), torque (K,3)).
     """
     t = np.asarray(window.t, dtype=np.float64)
