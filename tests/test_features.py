@@ -34,10 +34,8 @@ def _const_window(t, p, f, m=None, rotvec=None) -> Samples:
 @pytest.fixture(scope='module')
 def feature_range():
     """Spread of each feature over a small synthetic training set, to judge differences."""
-    rng = np.random.default_rng(7)
     Z = extract_many([max(segment(it.samples), key=lambda s: s.duration)
                       for it in make_interactions(6, seed=11)])
-    del rng
     return np.maximum(Z.max(axis=0) - Z.min(axis=0), 1e-9)
 
 
@@ -88,14 +86,13 @@ def test_zero_power_crossings_count_reversals_not_noise():
     t = np.arange(0, 4.0, 0.02)
     n = len(t)
     rng = np.random.default_rng(0)
-    # Back and forth along x (2 full periods) against friction: power changes sign 4 times...
+    # Back and forth along x (2 full periods) against friction, which always opposes the
+    # motion: the power is negative throughout, the energy flow never reverses: 0.
     x = 0.02 * np.sin(2 * np.pi * 0.5 * t)
     v = np.gradient(x, t)
     f = np.column_stack((-4.0 * np.sign(v), np.zeros(n), np.full(n, 10.0)))
-    # ...with a sign flip of the friction sample-aligned with the reversal, so the power is
-    # negative throughout: 0 crossings. Flip the force to push along: power +, still 0.
     assert extract(_const_window(t, np.column_stack((x, 0 * t, 0 * t)), f))[21] == 0
-    # A person pushing and letting the robot push back: force constant, motion reverses.
+    # A constant push while the motion reverses 4 times: the power changes sign 4 times.
     f2 = np.tile([4.0, 0.0, 0.0], (n, 1))
     z = extract(_const_window(t, np.column_stack((x, 0 * t, 0 * t)), f2))
     assert z[21] == 4
