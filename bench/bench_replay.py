@@ -119,6 +119,7 @@ def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
         'cpu_cls': (cls1 - cls0) / span,
         'received': tuple(int(x) for x in m.groups()[:3]) if m else None,
         'segmented': int(m.group(4)) if m else None, 'dropped': int(m.group(5)) if m else None,
+        'warnings': [x.strip() for x in seg.lines if 'WARN' in x][:3],
         'windows': [(time_to_ns(w.start) * 1e-9, time_to_ns(w.end) * 1e-9, len(w.t))
                     for w in windows],
         'labels': [by_id[w.id].skill if w.id in by_id else '?' for w in windows],
@@ -191,6 +192,8 @@ def main() -> int:
                   f"received {rec[0] if rec else '?'}/{wrench.count} "
                   f"segmented {r['segmented']} dropped {r['dropped']}  "
                   f"windows {len(r['windows'])}: {r['verdict']}  [{r['played']}]", flush=True)
+            for w in r['warnings']:
+                print(f'          segmenter: {w}', flush=True)
             failures = failures + 1 if r['verdict'] not in ('same',) and ref is not r else 0
             if failures >= 2:
                 break
