@@ -9,7 +9,9 @@ PIP    := $(PY) -m pip --disable-pip-version-check -q
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: setup run test bench clean dataset model figures
+.PHONY: setup run test bench clean data dataset model figures sample-bag
+DATA   := src/kroco_ros/data
+KROCO  := $(VENV)/bin/kroco
 setup: $(VENV)/.kroco-installed
 
 $(VENV)/.deps-installed: requirements.txt requirements-build.txt
@@ -31,8 +33,30 @@ run: setup
 test: setup
 	$(PY) -m pytest
 
+# The shipped data, each reproducible by one command (see docs/simulation.md,
+# docs/recognition.md, docs/bags.md). `make data` remakes dataset and model together.
+data: dataset model
+
+dataset: setup
+	$(KROCO) simulate -o $(DATA)/kroco_sim.h5 --seed 0
+
+model: setup
+	$(KROCO) train $(DATA)/kroco_sim.h5 -o $(DATA)/default_model.npz
+
+figures: setup
+	$(KROCO) plot $(DATA)/kroco_sim.h5 -o docs/images/sim
+	$(KROCO) evaluate $(DATA)/kroco_sim.h5 --figures docs/images
+
+sample-bag: setup
+	rm -rf bags/teaching_session bags/teaching_session_model.npz
+	scripts/record_sample_bag.sh
+
+# Benchmarks print figures (they assert nothing about time); the README quotes them.
 bench: setup
-	$(PY) bench/bench_graph.py
+	$(PY) bench/bench_graph.py --rate 1000 --duration 60
+	$(PY) bench/bench_sim.py
+	$(PY) bench/bench_recognition.py
+	$(PY) bench/bench_replay.py
 
 clean:
 	rm -rf build $(VENV) .pytest_cache
