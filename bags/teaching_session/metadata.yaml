@@ -4,23 +4,23 @@ rosbag2_bagfile_information:
   custom_data:
     writer: kroco_ros
   duration:
-    nanoseconds: 56955897744
+    nanoseconds: 61641198798
   files:
   - duration:
-      nanoseconds: 56955897744
-    message_count: 37035
+      nanoseconds: 61641198798
+    message_count: 40089
     path: teaching_session.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797066940665443780
-  message_count: 37035
+      nanoseconds_since_epoch: 1797068406444122810
+  message_count: 40089
   relative_file_paths:
   - teaching_session.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1797066940665443780
+    nanoseconds_since_epoch: 1797068406444122810
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 11388
+  - message_count: 12328
     topic_metadata:
       name: /wrench
       offered_qos_profiles:
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 11388
+  - message_count: 12327
     topic_metadata:
       name: /pose
       offered_qos_profiles:
@@ -66,7 +66,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 11388
+  - message_count: 12328
     topic_metadata:
       name: /gripper
       offered_qos_profiles:
@@ -89,7 +89,7 @@ rosbag2_bagfile_information:
       type: kroco_msgs/msg/GripperState
       type_description_hash: 
         RIHS01_5ff9fa49825b99e10b96a8f978bbe7d8a7db28a24933257bb632c285c7e33b5d
-  - message_count: 2847
+  - message_count: 3082
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:

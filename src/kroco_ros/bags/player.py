@@ -50,10 +50,14 @@ class Player:
             self.clock_pub = node.create_publisher(Clock, '/clock', CLOCK_QOS)
 
     def wait_for_subscribers(self, timeout_s: float) -> list[str]:
-        """Wait until every topic has a subscriber (or the timeout); returns those without."""
+        """Wait until every topic, /clock included when it is published, has a subscriber
+        (or the timeout); returns those without."""
         deadline = time.monotonic() + timeout_s
+        pubs = dict(self.pubs)
+        if self.clock_pub is not None:
+            pubs['/clock'] = self.clock_pub
         while True:
-            missing = [n for n, p in self.pubs.items() if p.get_subscription_count() == 0]
+            missing = [n for n, p in pubs.items() if p.get_subscription_count() == 0]
             if not missing or time.monotonic() >= deadline:
                 return missing
             time.sleep(0.02)
