@@ -43,7 +43,8 @@ def main() -> int:
     from kroco_ros.launch import Launcher, graph_specs
     from geometry_msgs.msg import WrenchStamped
 
-    from kroco_ros.nodes.convert import decode_wrench, time_to_ns
+    from kroco_msgs.msg import ContactWindow
+    from kroco_ros.nodes.convert import decode_stamp, decode_wrench, time_to_ns
 
     skills = args.skills or list(SKILLS)
     lines: list[str] = []
@@ -77,8 +78,15 @@ def main() -> int:
     def on_wrench(buf: bytes):
         arrivals[decode_wrench(buf)[0]] = clock.now().nanoseconds
 
+    windows = {}         # window end stamp [ns] -> when it reached this process [ns]
+
+    def on_window(buf: bytes):
+        # The header stamp (= the window's last sample) is the first field of the CDR.
+        windows[decode_stamp(buf)] = clock.now().nanoseconds
+
     node.create_subscription(SkillLabel, 'skill_labels', on_label, 100)
     node.create_subscription(WrenchStamped, 'wrench', on_wrench, 1000, raw=True)
+    node.create_subscription(ContactWindow, 'contact_windows', on_window, 10, raw=True)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     threading.Thread(target=ex.spin, daemon=True).start()
@@ -130,19 +138,28 @@ def main() -> int:
     # inflate it. On top of the gap: from the arrival of the first sample at least
     # gap_s after the last one, which is what lets the segmenter close the window.
     stamps = np.array(sorted(arrivals))
-    total, extra = [], []
+    total, extra, seg_stage, cls_stage = [], [], [], []
     for done_ns, end_ns in labels:
         if end_ns in arrivals:
             total.append(done_ns - arrivals[end_ns])
         i = np.searchsorted(stamps, end_ns + 250_000_000)
         if i < len(stamps):
-            extra.append(done_ns - arrivals[int(stamps[i])])
+            closed = arrivals[int(stamps[i])]
+            extra.append(done_ns - closed)
+            if end_ns in windows:
+                seg_stage.append(windows[end_ns] - closed)
+                cls_stage.append(done_ns - windows[end_ns])
     if labels and total and extra:
         tot, ext = np.asarray(total) * 1e-6, np.asarray(extra) * 1e-6
         print(f'  labels: {len(labels)}; last sample -> label: p50 {np.percentile(tot, 50):.1f} ms, '
               f'p99 {np.percentile(tot, 99):.1f} ms; on top of the 250 ms gap: '
               f'p50 {np.percentile(ext, 50):.1f} ms, p99 {np.percentile(ext, 99):.1f} ms, '
               f'max {ext.max():.1f} ms')
+        if seg_stage:
+            a, b = np.asarray(seg_stage) * 1e-6, np.asarray(cls_stage) * 1e-6
+            print(f'  of which: closing sample -> window here p50 {np.percentile(a, 50):.1f} / '
+                  f'max {a.max():.1f} ms; window here -> label computed p50 '
+                  f'{np.percentile(b, 50):.1f} / max {b.max():.1f} ms')
         print(f'  this process received {len(arrivals)} wrench samples')
     else:
         print(f'  labels: {len(labels)} (no latency figures)')

@@ -23,7 +23,8 @@ from kroco_msgs.srv import GetModelInfo
 from kroco_ros.core.corrections import CorrectionStore
 from kroco_ros.core.model import ModelError, SkillModel, default_model_path
 from kroco_ros.core.skills import UnknownSkillError, skill_id
-from kroco_ros.nodes.convert import WindowFormatError, msg_to_window
+from kroco_ros.nodes.convert import (WindowFormatError, msg_to_window, still_window,
+                                     warm_up_serialization)
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -58,6 +59,8 @@ class Classifier(Node):
         self.corrections = 0
 
         self.pub = self.create_publisher(SkillLabel, 'skill_labels', 10)
+        self.model.predict(still_window())          # first-call costs before the first window
+        warm_up_serialization(SkillLabel(skills=list(self.model.skills)))
         self.create_subscription(ContactWindow, 'contact_windows', self._on_window, 10)
         self.create_subscription(SkillCorrection, 'skill_corrections', self._on_correction, 10)
         self.create_service(GetModelInfo, '~/get_model_info', self._on_model_info)

@@ -37,6 +37,13 @@ def _header(buf: bytes) -> tuple[int, int]:
     return sec * 1_000_000_000 + nsec, 12 + n
 
 
+def decode_stamp(buf: bytes) -> int:
+    """The header stamp [ns] of any CDR message that starts with a std_msgs/Header."""
+    if not _little_endian(buf):
+        raise ValueError('not a little-endian CDR message')
+    return _header(buf)[0]
+
+
 def _little_endian(buf: bytes) -> bool:
     return len(buf) >= 16 and buf[0] == 0 and buf[1] == 1
 
@@ -148,3 +155,19 @@ def msg_to_window(m) -> Samples:
         raise WindowFormatError(f'gripper arrays have {width.size}/{status.size} values for {n} samples')
     return Samples(t + time_to_ns(m.start) * 1e-9, out['position'], out['orientation'],
                    out['force'], out['torque'], width, status)
+
+
+def still_window(n: int = 100, rate_hz: float = 1000.0) -> Samples:
+    """A window of a tool held still: for warming up a node's first-call costs."""
+    t = np.arange(n) / rate_hz
+    zeros = np.zeros((n, 3))
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    return Samples(t, zeros, q, zeros + [0.0, 0.0, 5.0], zeros, np.zeros(n),
+                   np.full(n, -1, np.int8))
+
+
+def warm_up_serialization(msg) -> None:
+    """Serialise once: rclpy loads a type's support code on first use, which would
+    otherwise add tens of milliseconds to the first real message."""
+    from rclpy.serialization import serialize_message
+    serialize_message(msg)

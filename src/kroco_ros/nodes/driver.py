@@ -75,6 +75,7 @@ class Driver(Node):
         js.name = list(self.session.joint_names)
         k = 0
         behind = False
+        last_step = wall0
         limit = self.max_duration_s if self.max_duration_s > 0 else float('inf')
         while not self._stop.is_set() and not self.session.done:
             sample, annotation = self.session.step()
@@ -108,16 +109,23 @@ class Driver(Node):
             k += 1
             self.published = k
             if self.realtime:
-                # Behind after a stall (e.g. a scene rebuilt between demonstrations): catch
-                # up without sleeping, so stamps stay on the wall clock.
-                ahead = (wall0 + k * dt) - time.perf_counter()
+                # Behind after a stall (a scene rebuilt between demonstrations, a busy
+                # core): catch up so stamps stay on the wall clock, but at most at twice
+                # the rate, so the subscribers get no burst they cannot take.
+                now = time.perf_counter()
+                ahead = (wall0 + k * dt) - now
                 if ahead > 0:
                     time.sleep(ahead)
                     behind = False
-                elif ahead < -dt:
-                    self.stalls += not behind
-                    behind = True
-                    self.max_lag_s = max(self.max_lag_s, -ahead)
+                else:
+                    if ahead < -dt:
+                        self.stalls += not behind
+                        behind = True
+                        self.max_lag_s = max(self.max_lag_s, -ahead)
+                    pause = last_step + dt / 2 - now
+                    if pause > 0:
+                        time.sleep(pause)
+                last_step = time.perf_counter()
         self.get_logger().info(
             f'teaching finished: published {k} samples on wrench, pose and gripper; '
             f'fell behind real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms')

@@ -17,7 +17,8 @@ from rclpy.node import Node
 from kroco_msgs.msg import ContactWindow, GripperState
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import StreamSegmenter
-from kroco_ros.nodes.convert import decode_gripper, decode_pose, decode_wrench, window_to_msg
+from kroco_ros.nodes.convert import (decode_gripper, decode_pose, decode_wrench, still_window,
+                                     warm_up_serialization, window_to_msg)
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -45,6 +46,7 @@ class Segmenter(Node):
         self.received = {'wrench': 0, 'pose': 0, 'gripper': 0}
         self.limiter = WarningLimiter(self.get_logger())
         self.pub = self.create_publisher(ContactWindow, 'contact_windows', 10)
+        warm_up_serialization(window_to_msg(still_window(), 0, self.frame_id))
         self.create_subscription(WrenchStamped, 'wrench', self._on_wrench, 1000, raw=True)
         self.create_subscription(PoseStamped, 'pose', self._on_pose, 1000, raw=True)
         self.create_subscription(GripperState, 'gripper', self._on_gripper, 1000, raw=True)
