@@ -69,7 +69,7 @@ def graph(ros_context, model_file, tmp_path):
     assert wait_for_subscribers(ex, [pub, corr])
     assert spin_until(ex, lambda: peer.count_publishers('skill_labels') > 0)
     yield node, peer, pub, corr, labels, warnings, ex, tmp_path
-    node.stop()
+    node.close()
     ex.shutdown()
     node.destroy_node()
     peer.destroy_node()

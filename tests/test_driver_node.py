@@ -39,7 +39,7 @@ def test_sensor_topics_share_stamps_and_the_teacher_annotates(ros_context):
         assert spin_until(ex, driver.done.is_set, 30)
         spin_until(ex, lambda: False, 0.5)
     finally:
-        driver.stop()
+        driver.close()
         ex.shutdown()
         driver.destroy_node()
         peer.destroy_node()

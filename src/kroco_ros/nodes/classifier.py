@@ -14,8 +14,6 @@ import os
 import threading
 from pathlib import Path
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillLabel
@@ -25,6 +23,7 @@ from kroco_ros.core.model import ModelError, SkillModel, default_model_path
 from kroco_ros.core.skills import UnknownSkillError, skill_id
 from kroco_ros.nodes.convert import (WindowFormatError, msg_to_window, still_window,
                                      warm_up_serialization)
+from kroco_ros.nodes.runner import run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -160,33 +159,15 @@ class Classifier(Node):
         response.trained_on = str(m.trained_on)
         return response
 
-    def stop(self) -> None:
+    def close(self) -> None:
         self._stopping.set()
         self._worker.join(timeout=10.0)
+        print(f'[kroco_classifier] labelled {self.labelled} windows, took {self.corrections} '
+              f'corrections, model version {self.model.model_version}', flush=True)
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Classifier()
-        rclpy.spin(node)
-    except ModelError as e:
-        print(f'kroco-classifier: error: {e}', flush=True)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print(f'[kroco_classifier] labelled {node.labelled} windows, took '
-                  f'{node.corrections} corrections, model version {node.model.model_version}',
-                  flush=True)
-            node.stop()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    raise SystemExit(code)
+    run_node('kroco-classifier', Classifier, args=args, startup_errors=(ModelError, ValueError))
 
 
 if __name__ == '__main__':

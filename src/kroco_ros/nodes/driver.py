@@ -12,13 +12,13 @@ import time
 
 import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kroco_msgs.msg import GripperState, SkillAnnotation
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.nodes.convert import ns_to_time
+from kroco_ros.nodes.runner import run_node
 
 
 class Driver(Node):
@@ -144,34 +144,21 @@ class Driver(Node):
         self.get_logger().info(f'demonstrated {a.skill} (demo {a.demo_id}, {a.tool} on '
                                f'{a.environment}, {a.end - a.start:.2f} s of contact)')
 
-    def stop(self) -> None:
+    def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5.0)
         self.session.close()
 
 
+def _spin(node: Driver) -> None:
+    while rclpy.ok() and not (node.exit_when_done and node.done.is_set()):
+        rclpy.spin_once(node, timeout_sec=0.1)
+    if node.exit_when_done:
+        time.sleep(0.5)   # let the last messages leave before the process ends
+
+
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Driver()
-        while rclpy.ok() and not (node.exit_when_done and node.done.is_set()):
-            rclpy.spin_once(node, timeout_sec=0.1)
-        if node.exit_when_done:
-            time.sleep(0.5)   # let the last messages leave before the process ends
-    except ValueError as e:          # a bad parameter, e.g. an unknown skill
-        print(f'kroco-driver: error: {e}', flush=True)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    raise SystemExit(code)
+    run_node('kroco-driver', Driver, args=args, spin=_spin)   # ValueError: e.g. an unknown skill
 
 
 if __name__ == '__main__':

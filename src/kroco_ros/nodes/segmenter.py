@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import time
 
-import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from kroco_msgs.msg import ContactWindow, GripperState
@@ -19,6 +17,7 @@ from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import StreamSegmenter
 from kroco_ros.nodes.convert import (decode_gripper, decode_pose, decode_wrench, still_window,
                                      warm_up_serialization, window_to_msg)
+from kroco_ros.nodes.runner import run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -84,31 +83,15 @@ class Segmenter(Node):
             f'window {self.next_id}: {window.duration:.2f} s, {len(window)} samples')
         self.next_id = (self.next_id + 1) & 0xFFFFFFFF
 
-    def flush(self) -> None:
-        for window in self.stream.flush():
-            self._publish(window)
-
-    def report(self) -> str:
+    def close(self) -> None:
         r = self.received
-        return (f'received wrench={r["wrench"]} pose={r["pose"]} gripper={r["gripper"]}; '
-                f'segmented {self.stream.samples} samples, dropped {self.stream.dropped}, '
-                f'published {self.windows} windows')
+        print(f'[kroco_segmenter] received wrench={r["wrench"]} pose={r["pose"]} '
+              f'gripper={r["gripper"]}; segmented {self.stream.samples} samples, dropped '
+              f'{self.stream.dropped}, published {self.windows} windows', flush=True)
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = Segmenter()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print(f'[kroco_segmenter] {node.report()}', flush=True)
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    run_node('kroco-segmenter', Segmenter, args=args)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,38 @@
+"""The one `main` every node shares: init, spin, stop cleanly, report, exit code.
+
+Ctrl-C and SIGTERM (rclpy turns both into a shutdown) are a normal end, exit 0. A bad
+start-up setting (an unknown skill, a model that does not load) is one readable line
+and exit 2, not a traceback.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+
+def run_node(prog: str, make_node: Callable[[], Node], *, args=None,
+             spin: Callable[[Node], None] = rclpy.spin,
+             startup_errors: tuple[type[Exception], ...] = (ValueError,)) -> None:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        spin(node)
+    except startup_errors as e:
+        print(f'{prog}: error: {e}', flush=True)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()          # the node's own clean-up and closing report
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    raise SystemExit(code)
