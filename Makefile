@@ -14,9 +14,9 @@ DATA   := src/kroco_ros/data
 KROCO  := $(VENV)/bin/kroco
 setup: $(VENV)/.kroco-installed
 
-$(VENV)/.deps-installed: requirements.txt requirements-build.txt
+$(VENV)/.deps-installed: requirements.txt requirements-build.txt constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PIP) install -r requirements.txt -r requirements-build.txt
+	$(PIP) install -r requirements.txt -r requirements-build.txt -c constraints.txt
 	touch $@
 
 $(VENV)/.msgs-built: $(VENV)/.deps-installed $(wildcard msg_defs/*.xml msg_defs/*.txt msg_defs/msg/*.msg msg_defs/srv/*.srv)
