@@ -9,7 +9,8 @@ kroco_driver:
     repeat: false
     frame_id: base
     realtime: true
-    start_delay_s: 2.0
+    start_delay_s: 1.0
+    wait_for_graph_s: 30.0      # first wait for segmenter and classifier to subscribe
     exit_when_done: true
 
 kroco_segmenter:

@@ -9,6 +9,7 @@ kroco_driver:
     frame_id: base
     realtime: true
     start_delay_s: 1.0
+    wait_for_graph_s: 30.0      # first wait for segmenter and classifier to subscribe
     exit_when_done: false
 
 kroco_segmenter:

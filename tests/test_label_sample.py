@@ -90,6 +90,10 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, 
     graph = subprocess.Popen([KROCO, 'launch', '--no-driver', '--model', str(MODEL)],
                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env)
     try:
+        # Segmenter and classifier both listening before the first sample is played.
+        from rosutil import spin_until
+        assert spin_until(ex, lambda: node.count_subscribers('contact_windows') >= 2
+                          and node.count_subscribers('wrench') >= 1, 60.0)
         # 2x: well inside what the segmenter takes even on a busy machine (7x measured
         # on an idle one, bench/bench_replay.py), so the test checks sameness, not speed.
         play = subprocess.Popen([KROCO, 'bag', 'play', str(BAG), '--rate', '2', '--topics',
@@ -102,7 +106,6 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, 
         assert play.returncode == 0, out
         assert 'no subscriber' not in out
         # The last window closes 250 ms after its contact ends, then it is labelled.
-        from rosutil import spin_until
         spin_until(ex, lambda: len(labels) >= len(res.windows), 20.0)
     finally:
         graph.send_signal(2)

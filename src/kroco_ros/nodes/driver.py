@@ -33,6 +33,10 @@ class Driver(Node):
         self.frame_id = str(p('frame_id', 'base').value)
         self.realtime = bool(p('realtime', True).value)
         self.start_delay_s = float(p('start_delay_s', 1.0).value)
+        # Wait (up to wait_for_graph_s) until the segmenter listens to the sensor topics and
+        # the classifier to the windows, so the first demonstration is not lost to a node
+        # that is still starting. 0: start at once.
+        self.wait_for_graph_s = float(p('wait_for_graph_s', 0.0).value)
         self.exit_when_done = bool(p('exit_when_done', False).value)
         self.max_duration_s = float(p('max_duration_s', 0.0).value)   # 0: no limit
 
@@ -63,7 +67,21 @@ class Driver(Node):
         finally:
             self.done.set()
 
+    def _wait_for_graph(self) -> None:
+        deadline = time.monotonic() + self.wait_for_graph_s
+        topics = ('wrench', 'pose', 'gripper', 'contact_windows')
+        while time.monotonic() < deadline and not self._stop.is_set():
+            missing = [t for t in topics if self.count_subscribers(t) == 0]
+            if not missing:
+                return
+            time.sleep(0.05)
+        if self.wait_for_graph_s > 0:
+            self.get_logger().warning(
+                f'nobody subscribes to {", ".join(missing)} after {self.wait_for_graph_s:g} s; '
+                'teaching anyway')
+
     def _teach(self) -> None:
+        self._wait_for_graph()
         time.sleep(self.start_delay_s)   # let subscribers discover us before sample 0
         dt = 1.0 / self.rate_hz
         js_every = max(1, round(self.rate_hz / max(self.joint_state_rate_hz, 1e-9)))
