@@ -133,11 +133,11 @@ def _types():
 
 
 def compare(ref: dict, got: dict, period: float) -> str:
-    if len(ref['windows']) != len(got['windows']):
-        return f"{len(got['windows'])} windows, not {len(ref['windows'])}"
-    for k, (a, b) in enumerate(zip(ref['windows'], got['windows']), start=1):
-        if abs(a[0] - b[0]) > period or abs(a[1] - b[1]) > period:
-            return f'window {k} moved: {a[0]:.3f}-{a[1]:.3f} vs {b[0]:.3f}-{b[1]:.3f}'
+    from kroco_ros.bags.offline import same_windows
+    ok, why = same_windows([w[:2] for w in ref['windows']], [w[:2] for w in got['windows']],
+                           period)
+    if not ok:
+        return why
     if ref['labels'] != got['labels']:
         bad = [k + 1 for k, (a, b) in enumerate(zip(ref['labels'], got['labels'])) if a != b]
         return f'labels differ at windows {bad}'

@@ -72,20 +72,16 @@ def test_kroco_label_prints_one_line_per_window_and_writes_json(tmp_path, offlin
 @pytest.mark.slow
 def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, tmp_path,
                                                                        ros_context):
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from conftest import ros_env
     from kroco_msgs.msg import ContactWindow, SkillLabel
     from kroco_ros.nodes.convert import time_to_ns
+    from rosutil import Listener
 
     reader, res = offline
-    node = rclpy.create_node('replay_watcher', context=ros_context)
-    windows, labels = [], []
-    node.create_subscription(ContactWindow, 'contact_windows', windows.append, 100)
-    node.create_subscription(SkillLabel, 'skill_labels', labels.append, 100)
-    ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(node)
+    listener = Listener(ros_context, 'replay_watcher',
+                        {'contact_windows': ContactWindow, 'skill_labels': SkillLabel})
+    node, ex = listener.node, listener.executor
+    windows, labels = listener.got['contact_windows'], listener.got['skill_labels']
     env = ros_env(XDG_DATA_HOME=str(tmp_path / 'xdg'))
     graph = subprocess.Popen([KROCO, 'launch', '--no-driver', '--model', str(MODEL)],
                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env)
@@ -110,8 +106,7 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, 
     finally:
         graph.send_signal(2)
         graph.wait(timeout=30)
-        ex.shutdown()
-        node.destroy_node()
+        listener.close()
     period = _sample_period(res)
     assert len(windows) == len(res.windows)
     for m, w in zip(windows, res.windows):

@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from conftest import ros_env  # noqa: E402
-from rosutil import spin_until  # noqa: E402
+from rosutil import Listener, spin_until  # noqa: E402
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]
 KROCO = str(Path(sys.executable).parent / 'kroco')
@@ -44,17 +44,12 @@ def _gone(procs, timeout=10.0):
 
 
 def test_graph_labels_a_scripted_demonstration_and_stops_on_sigterm(ros_context, tmp_path):
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from kroco_msgs.msg import SkillAnnotation, SkillLabel
 
-    node = rclpy.create_node('observer', context=ros_context)
-    labels, annotations = [], []
-    node.create_subscription(SkillLabel, 'skill_labels', labels.append, 10)
-    node.create_subscription(SkillAnnotation, 'annotations', annotations.append, 10)
-    ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(node)
+    listener = Listener(ros_context, 'observer',
+                        {'skill_labels': SkillLabel, 'annotations': SkillAnnotation})
+    ex = listener.executor
+    labels, annotations = listener.got['skill_labels'], listener.got['annotations']
     proc, lines = _start(tmp_path, '--skills', 'press', 'touch', '--seed', '3')
     try:
         kids = _children(proc)
@@ -76,8 +71,7 @@ def test_graph_labels_a_scripted_demonstration_and_stops_on_sigterm(ros_context,
     finally:
         if proc.poll() is None:
             proc.kill()
-        ex.shutdown()
-        node.destroy_node()
+        listener.close()
     out = ''.join(lines)
     for name in ('driver', 'segmenter', 'classifier'):
         assert f'[{name}]' in out, f'no log lines prefixed with {name}'

@@ -53,10 +53,6 @@ class Samples:
         """Samples [start, stop)."""
         return Samples(*(getattr(self, f)[start:stop] for f in _FIELDS))
 
-    def shifted(self, dt: float) -> 'Samples':
-        """The same samples with `dt` added to every time."""
-        return Samples(self.t + dt, *(getattr(self, f) for f in _FIELDS[1:]))
-
     @classmethod
     def from_kroco(cls, rows: np.ndarray, rate_hz: float = KROCO_RATE_HZ,
                    t0: float = 0.0) -> 'Samples':

@@ -45,7 +45,3 @@ def skill_id(name: str) -> str:
         return lowered
     raise UnknownSkillError(name)
 
-
-def class_index(name: str) -> int:
-    """KROCO class id of a skill."""
-    return SKILLS.index(skill_id(name))

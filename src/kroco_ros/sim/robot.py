@@ -192,14 +192,8 @@ class Panda:
     def to_base(self, p_world) -> np.ndarray:
         return self.R_base.T @ np.asarray(p_world)
 
-    def to_world(self, p_base) -> np.ndarray:
-        return self.R_base @ np.asarray(p_base)
-
     def orn_to_base(self, q_world) -> np.ndarray:
         return quat_mul(quat_conj(self.base_orn), np.asarray(q_world))
-
-    def orn_to_world(self, q_base) -> np.ndarray:
-        return quat_mul(self.base_orn, np.asarray(q_base))
 
     def update_state(self) -> None:
         js = self._joint_states(self.id, self.movable)
