@@ -1,4 +1,5 @@
 """ament_python packaging of kroco_ros (installed by `make setup` with `pip install -e .`)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup

@@ -11,6 +11,7 @@ ended, and what comes on top of that gap. Asserts nothing about time.
 
     .venv/bin/python bench/bench_graph.py [--rate 1000] [--duration 60]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,8 +24,8 @@ import time
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', '88')
 
-import numpy as np  # noqa: E402
-import psutil  # noqa: E402
+import numpy as np
+import psutil
 
 
 def main() -> int:
@@ -35,15 +36,13 @@ def main() -> int:
     args = ap.parse_args()
 
     import rclpy
+    from geometry_msgs.msg import WrenchStamped
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from kroco_msgs.msg import SkillLabel
+    from kroco_msgs.msg import ContactWindow, SkillLabel
     from kroco_ros.core.skills import SKILLS
     from kroco_ros.launch import Launcher, graph_specs
-    from geometry_msgs.msg import WrenchStamped
-
-    from kroco_msgs.msg import ContactWindow
     from kroco_ros.nodes.convert import decode_stamp, decode_wrench, time_to_ns
 
     skills = args.skills or list(SKILLS)
@@ -59,17 +58,30 @@ def main() -> int:
             pass
 
     out = Capture()
-    extra = {'driver': ['-p', f'rate_hz:={args.rate}', '-p', f'max_duration_s:={args.duration}',
-                        '-p', 'skills:=[' + ','.join(skills) + ']', '-p', 'repeat:=true',
-                        '-p', 'exit_when_done:=true', '-p', 'start_delay_s:=3.0']}
+    extra = {
+        'driver': [
+            '-p',
+            f'rate_hz:={args.rate}',
+            '-p',
+            f'max_duration_s:={args.duration}',
+            '-p',
+            'skills:=[' + ','.join(skills) + ']',
+            '-p',
+            'repeat:=true',
+            '-p',
+            'exit_when_done:=true',
+            '-p',
+            'start_delay_s:=3.0',
+        ]
+    }
     config = os.path.join(os.path.dirname(__file__), '..', 'config', 'kroco.yaml')
     launcher = Launcher(graph_specs(os.path.abspath(config), extra), out=out)
 
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('bench_graph', context=ctx)
-    labels = []          # (label computed [ns], window end stamp [ns])
-    arrivals = {}        # wrench stamp [ns] -> when it reached this process [ns]
+    labels = []  # (label computed [ns], window end stamp [ns])
+    arrivals = {}  # wrench stamp [ns] -> when it reached this process [ns]
     clock = node.get_clock()
 
     def on_label(m: SkillLabel):
@@ -78,7 +90,7 @@ def main() -> int:
     def on_wrench(buf: bytes):
         arrivals[decode_wrench(buf)[0]] = clock.now().nanoseconds
 
-    windows = {}         # window end stamp [ns] -> when it reached this process [ns]
+    windows = {}  # window end stamp [ns] -> when it reached this process [ns]
 
     def on_window(buf: bytes):
         # The header stamp (= the window's last sample) is the first field of the CDR.
@@ -108,7 +120,7 @@ def main() -> int:
             break
         time.sleep(0.2)
     wall = time.monotonic() - wall0
-    time.sleep(1.5)     # the last window's gap and label
+    time.sleep(1.5)  # the last window's gap and label
     launcher.stop()
     ex.shutdown()
     node.destroy_node()
@@ -119,8 +131,10 @@ def main() -> int:
     rec = re.search(r'received wrench=(\d+) pose=(\d+) gripper=(\d+)', text)
     late = re.search(r'fell behind real time (\d+) times, at most by (\d+) ms', text)
     published = int(pub.group(1)) if pub else -1
-    print(f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
-          f'{os.cpu_count()} cores, {wall:.1f} s wall (incl. start-up)')
+    print(
+        f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
+        f'{os.cpu_count()} cores, {wall:.1f} s wall (incl. start-up)'
+    )
     print(f'  {"topic":10s} {"published":>10s} {"received":>10s} {"lost":>6s}')
     if rec:
         for i, topic in enumerate(('wrench', 'pose', 'gripper')):
@@ -128,8 +142,10 @@ def main() -> int:
             print(f'  {topic:10s} {published:10d} {got:10d} {published - got:6d}')
     else:
         print('  (segmenter report missing)')
-    print('  driver fell behind real time: ' + (f'{late.group(1)} times, at most {late.group(2)} ms'
-                                                 if late else '?'))
+    print(
+        '  driver fell behind real time: '
+        + (f'{late.group(1)} times, at most {late.group(2)} ms' if late else '?')
+    )
     print('  CPU share (CPU s / wall s):')
     for n in procs:
         print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')
@@ -151,15 +167,19 @@ def main() -> int:
                 cls_stage.append(done_ns - windows[end_ns])
     if labels and total and extra:
         tot, ext = np.asarray(total) * 1e-6, np.asarray(extra) * 1e-6
-        print(f'  labels: {len(labels)}; last sample -> label: p50 {np.percentile(tot, 50):.1f} ms, '
-              f'p99 {np.percentile(tot, 99):.1f} ms; on top of the 250 ms gap: '
-              f'p50 {np.percentile(ext, 50):.1f} ms, p99 {np.percentile(ext, 99):.1f} ms, '
-              f'max {ext.max():.1f} ms')
+        print(
+            f'  labels: {len(labels)}; last sample -> label: p50 {np.percentile(tot, 50):.1f} ms, '
+            f'p99 {np.percentile(tot, 99):.1f} ms; on top of the 250 ms gap: '
+            f'p50 {np.percentile(ext, 50):.1f} ms, p99 {np.percentile(ext, 99):.1f} ms, '
+            f'max {ext.max():.1f} ms'
+        )
         if seg_stage:
             a, b = np.asarray(seg_stage) * 1e-6, np.asarray(cls_stage) * 1e-6
-            print(f'  of which: closing sample -> window here p50 {np.percentile(a, 50):.1f} / '
-                  f'max {a.max():.1f} ms; window here -> label computed p50 '
-                  f'{np.percentile(b, 50):.1f} / max {b.max():.1f} ms')
+            print(
+                f'  of which: closing sample -> window here p50 {np.percentile(a, 50):.1f} / '
+                f'max {a.max():.1f} ms; window here -> label computed p50 '
+                f'{np.percentile(b, 50):.1f} / max {b.max():.1f} ms'
+            )
         print(f'  this process received {len(arrivals)} wrench samples')
     else:
         print(f'  labels: {len(labels)} (no latency figures)')

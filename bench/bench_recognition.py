@@ -12,6 +12,7 @@ Reported: 5-fold accuracy, training time on all windows (from raw windows, and f
 paper also from precomputed features, the figure the paper's 1.39 s compares to), and
 per-window prediction latency from a raw window (p50 / p99).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,8 +25,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / 'src'), str(ROOT / 'bench')]
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # no ROS here, but
-os.environ.setdefault('ROS_DOMAIN_ID', '77')                          # keep the house rule
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')  # no ROS here, but
+os.environ.setdefault('ROS_DOMAIN_ID', '77')  # keep the house rule
 
 import numpy as np  # noqa: E402
 
@@ -40,6 +41,7 @@ PAPER = {'accuracy': 0.9618, 'train_s': 1.39, 'predict_s': 3e-4}
 
 def _folds(y: np.ndarray):
     from sklearn.model_selection import StratifiedKFold
+
     return list(StratifiedKFold(5, shuffle=True, random_state=0).split(np.zeros(len(y)), y))
 
 
@@ -54,8 +56,12 @@ def _latency(predict_one, windows, repeats: int) -> dict:
             t.append(time.perf_counter() - t0)
             c.append(time.process_time() - c0)
     t, c = np.asarray(t), np.asarray(c)
-    return {'p50_s': float(np.percentile(t, 50)), 'p99_s': float(np.percentile(t, 99)),
-            'cpu_p50_s': float(np.percentile(c, 50)), 'cpu_p99_s': float(np.percentile(c, 99))}
+    return {
+        'p50_s': float(np.percentile(t, 50)),
+        'p99_s': float(np.percentile(t, 99)),
+        'cpu_p50_s': float(np.percentile(c, 50)),
+        'cpu_p99_s': float(np.percentile(c, 99)),
+    }
 
 
 def bench_paper(tw, y, folds) -> dict:
@@ -77,7 +83,9 @@ def bench_paper(tw, y, folds) -> dict:
     model = SkillModel(Z, tw.skills, C=C)
     # The live worst case: 10 s contact windows sampled at 1 kHz (the driver's top rate).
     from synthetic_skills import random_demo
+
     from kroco_ros.core.segmentation import segment
+
     rng = np.random.default_rng(1)
     long_1khz = []
     for skill in ('press_and_slide', 'contour', 'turn', 'hand_over'):
@@ -85,10 +93,14 @@ def bench_paper(tw, y, folds) -> dict:
         d.t_contact = 10.0
         long_1khz.append(max(segment(d.sample(1000.0, rng)), key=lambda s: s.duration))
     lat_long = _latency(model.predict, long_1khz, 50)
-    return {'name': f'paper: Table I + MinMax + RBF SVM (C={C:g})', 'accuracy': correct / len(y),
-            'train_s': min(fit), 'train_from_windows_s': raw,
-            **_latency(model.predict, tw.windows, 5),
-            'long_1khz_window': {'n_samples': [len(w) for w in long_1khz], **lat_long}}
+    return {
+        'name': f'paper: Table I + MinMax + RBF SVM (C={C:g})',
+        'accuracy': correct / len(y),
+        'train_s': min(fit),
+        'train_from_windows_s': raw,
+        **_latency(model.predict, tw.windows, 5),
+        'long_1khz_window': {'n_samples': [len(w) for w in long_1khz], **lat_long},
+    }
 
 
 def bench_peer(name, make, tw, y, folds, latency_windows) -> dict:
@@ -100,24 +112,32 @@ def bench_peer(name, make, tw, y, folds, latency_windows) -> dict:
     t0 = time.perf_counter()
     clf = make().fit(wins, y)
     train = time.perf_counter() - t0
-    return {'name': name, 'accuracy': correct / len(y), 'train_s': train,
-            'train_from_windows_s': train,
-            **_latency(lambda w: clf.predict([w]), latency_windows, 1)}
+    return {
+        'name': name,
+        'accuracy': correct / len(y),
+        'train_s': train,
+        'train_from_windows_s': train,
+        **_latency(lambda w: clf.predict([w]), latency_windows, 1),
+    }
 
 
 def table(rows: list[dict], n: int) -> str:
-    out = ['| method | 5-fold accuracy | training, all windows | prediction per window p50 / p99 '
-           '(wall clock) | CPU time p50 / p99 |',
-           '|---|---|---|---|---|',
-           f"| paper (KROCO, 400 windows, its machine) | {100 * PAPER['accuracy']:.2f} % | "
-           f"{PAPER['train_s']:.2f} s | {PAPER['predict_s'] * 1e3:.2f} ms (overall) | - |"]
+    out = [
+        '| method | 5-fold accuracy | training, all windows | prediction per window p50 / p99 '
+        '(wall clock) | CPU time p50 / p99 |',
+        '|---|---|---|---|---|',
+        f'| paper (KROCO, 400 windows, its machine) | {100 * PAPER["accuracy"]:.2f} % | '
+        f'{PAPER["train_s"]:.2f} s | {PAPER["predict_s"] * 1e3:.2f} ms (overall) | - |',
+    ]
     for r in rows:
-        train = f"{r['train_s']:.3f} s"
+        train = f'{r["train_s"]:.3f} s'
         if abs(r['train_from_windows_s'] - r['train_s']) > 1e-9:
-            train += f" (from raw windows {r['train_from_windows_s']:.3f} s)"
-        out.append(f"| {r['name']} | {100 * r['accuracy']:.2f} % | {train} | "
-                   f"{r['p50_s'] * 1e3:.3f} / {r['p99_s'] * 1e3:.3f} ms | "
-                   f"{r['cpu_p50_s'] * 1e3:.3f} / {r['cpu_p99_s'] * 1e3:.3f} ms |")
+            train += f' (from raw windows {r["train_from_windows_s"]:.3f} s)'
+        out.append(
+            f'| {r["name"]} | {100 * r["accuracy"]:.2f} % | {train} | '
+            f'{r["p50_s"] * 1e3:.3f} / {r["p99_s"] * 1e3:.3f} ms | '
+            f'{r["cpu_p50_s"] * 1e3:.3f} / {r["cpu_p99_s"] * 1e3:.3f} ms |'
+        )
     return '\n'.join(out)
 
 
@@ -131,11 +151,15 @@ def main(argv: list[str] | None = None) -> int:
     note = ''
     if not path.exists() and path == SHIPPED:
         from synthetic_skills import make_interactions
+
         from kroco_ros.core.dataset import write_dataset
+
         path = Path(tempfile.mkdtemp()) / 'synthetic.h5'
         write_dataset(path, make_interactions(50, seed=0))
-        note = (f'NOTE: {SHIPPED.name} is not there; this run used 400 SYNTHETIC windows from '
-                f'bench/synthetic_skills.py')
+        note = (
+            f'NOTE: {SHIPPED.name} is not there; this run used 400 SYNTHETIC windows from '
+            f'bench/synthetic_skills.py'
+        )
         print(note)
     tw = windows_from_dataset(read_dataset(path))
     print(tw.summary())
@@ -145,24 +169,43 @@ def main(argv: list[str] | None = None) -> int:
     print(table(rows, len(y)), flush=True)
     from peers.dtw import DtwNearestNeighbour
     from peers.minirocket import MiniRocketClassifier
+
     lat_windows = tw.windows[:: max(1, len(tw.windows) // 80)]
     if 'minirocket' not in a.skip:
-        rows.append(bench_peer('MiniRocket-style kernels + ridge', MiniRocketClassifier, tw, y,
-                               folds, lat_windows))
+        rows.append(
+            bench_peer(
+                'MiniRocket-style kernels + ridge', MiniRocketClassifier, tw, y, folds, lat_windows
+            )
+        )
     if 'dtw' not in a.skip:
-        rows.append(bench_peer('1-NN multivariate DTW', DtwNearestNeighbour, tw, y, folds,
-                               lat_windows))
+        rows.append(
+            bench_peer('1-NN multivariate DTW', DtwNearestNeighbour, tw, y, folds, lat_windows)
+        )
     print()
-    print(f'{path.name}: {len(y)} windows, {len(set(tw.skills))} skills, same 5 folds for all; '
-          f'machine: {os.cpu_count()} cores (shared)')
+    print(
+        f'{path.name}: {len(y)} windows, {len(set(tw.skills))} skills, same 5 folds for all; '
+        f'machine: {os.cpu_count()} cores (shared)'
+    )
     print(table(rows, len(y)))
     lw = rows[0]['long_1khz_window']
-    print(f"paper pipeline on 10 s windows at 1 kHz ({lw['n_samples'][0]} samples): "
-          f"p50 {lw['p50_s'] * 1e3:.3f} ms, p99 {lw['p99_s'] * 1e3:.3f} ms per window wall clock; "
-          f"CPU time p50 {lw['cpu_p50_s'] * 1e3:.3f} ms, p99 {lw['cpu_p99_s'] * 1e3:.3f} ms")
+    print(
+        f'paper pipeline on 10 s windows at 1 kHz ({lw["n_samples"][0]} samples): '
+        f'p50 {lw["p50_s"] * 1e3:.3f} ms, p99 {lw["p99_s"] * 1e3:.3f} ms per window wall clock; '
+        f'CPU time p50 {lw["cpu_p50_s"] * 1e3:.3f} ms, p99 {lw["cpu_p99_s"] * 1e3:.3f} ms'
+    )
     if a.json:
-        Path(a.json).write_text(json.dumps({'dataset': str(path), 'note': note, 'n_windows': len(y),
-                                            'paper': PAPER, 'rows': rows}, indent=1))
+        Path(a.json).write_text(
+            json.dumps(
+                {
+                    'dataset': str(path),
+                    'note': note,
+                    'n_windows': len(y),
+                    'paper': PAPER,
+                    'rows': rows,
+                },
+                indent=1,
+            )
+        )
     return 0
 
 

@@ -13,6 +13,7 @@ received against those in the bag, and samples it dropped.
 
 Default BAG: bags/teaching_session with bags/teaching_session_model.npz. Asserts nothing.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,8 @@ from pathlib import Path
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', '89')
 
-import numpy as np  # noqa: E402
-import psutil  # noqa: E402
+import numpy as np
+import psutil
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -40,8 +41,9 @@ class Child:
     """A process whose output is collected and whose CPU time is sampled while it runs."""
 
     def __init__(self, args: list[str], env: dict[str, str]):
-        self.p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                  text=True, env=env)
+        self.p = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
+        )
         self.ps = psutil.Process(self.p.pid)
         self.lines: list[str] = []
         self.cpu = 0.0
@@ -67,26 +69,61 @@ class Child:
 
 def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
     from kroco_ros.nodes.convert import time_to_ns
+
     windows, labels = [], []
-    subs = [node.create_subscription(_types()[0], 'contact_windows', windows.append, 1000),
-            node.create_subscription(_types()[1], 'skill_labels', labels.append, 1000)]
+    subs = [
+        node.create_subscription(_types()[0], 'contact_windows', windows.append, 1000),
+        node.create_subscription(_types()[1], 'skill_labels', labels.append, 1000),
+    ]
     env = dict(os.environ, PYTHONUNBUFFERED='1', XDG_DATA_HOME=xdg)
-    seg = Child([str(BIN / 'kroco-segmenter'), '--ros-args', '--params-file', str(ROOT / 'config' / 'kroco.yaml')],
-                env)
-    cls = Child([str(BIN / 'kroco-classifier'), '--ros-args', '-p', f'model_path:={model}',
-                 '-p', 'retrain_on_corrections:=false'], env)
+    seg = Child(
+        [
+            str(BIN / 'kroco-segmenter'),
+            '--ros-args',
+            '--params-file',
+            str(ROOT / 'config' / 'kroco.yaml'),
+        ],
+        env,
+    )
+    cls = Child(
+        [
+            str(BIN / 'kroco-classifier'),
+            '--ros-args',
+            '-p',
+            f'model_path:={model}',
+            '-p',
+            'retrain_on_corrections:=false',
+        ],
+        env,
+    )
     try:
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and not (
-                node.count_publishers('contact_windows') >= 1
-                and node.count_subscribers('contact_windows') >= 2
-                and node.count_publishers('skill_labels') >= 1):
+            node.count_publishers('contact_windows') >= 1
+            and node.count_subscribers('contact_windows') >= 2
+            and node.count_publishers('skill_labels') >= 1
+        ):
             ex.spin_once(timeout_sec=0.05)
         time.sleep(0.5)
         seg0, cls0 = seg.sample_cpu(), cls.sample_cpu()
         t0 = time.monotonic()
-        play = Child([str(BIN / 'kroco'), 'bag', 'play', str(bag), '--rate', str(rate),
-                      '--topics', 'wrench', 'pose', 'gripper', '--wait', '30'], env)
+        play = Child(
+            [
+                str(BIN / 'kroco'),
+                'bag',
+                'play',
+                str(bag),
+                '--rate',
+                str(rate),
+                '--topics',
+                'wrench',
+                'pose',
+                'gripper',
+                '--wait',
+                '30',
+            ],
+            env,
+        )
         while play.p.poll() is None:
             ex.spin_once(timeout_sec=0.01)
             play.sample_cpu()
@@ -105,23 +142,32 @@ def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
         for s in subs:
             node.destroy_subscription(s)
     report = next((x for x in seg.lines if 'received wrench=' in x), '')
-    m = re.search(r'received wrench=(\d+) pose=(\d+) gripper=(\d+); segmented (\d+) samples, '
-                  r'dropped (\d+)', report)
+    m = re.search(
+        r'received wrench=(\d+) pose=(\d+) gripper=(\d+); segmented (\d+) samples, '
+        r'dropped (\d+)',
+        report,
+    )
     played = next((x for x in play.lines if x.startswith('published')), '').strip()
     # CPU shares over the span the player was publishing (its own start-up excluded).
     pm = re.search(r'published (\d+) messages in ([\d.]+) s', played)
     span = float(pm.group(2)) if pm else wall
     by_id = {lab.window_id: lab for lab in labels}
     return {
-        'rate': rate, 'wall': wall, 'played': played, 'span': span,
+        'rate': rate,
+        'wall': wall,
+        'played': played,
+        'span': span,
         'msg_rate': int(pm.group(1)) / span if pm else 0.0,
-        'cpu_player': play.cpu, 'cpu_seg': (seg1 - seg0) / span,
+        'cpu_player': play.cpu,
+        'cpu_seg': (seg1 - seg0) / span,
         'cpu_cls': (cls1 - cls0) / span,
         'received': tuple(int(x) for x in m.groups()[:3]) if m else None,
-        'segmented': int(m.group(4)) if m else None, 'dropped': int(m.group(5)) if m else None,
+        'segmented': int(m.group(4)) if m else None,
+        'dropped': int(m.group(5)) if m else None,
         'warnings': [x.strip() for x in seg.lines if 'WARN' in x][:3],
-        'windows': [(time_to_ns(w.start) * 1e-9, time_to_ns(w.end) * 1e-9, len(w.t))
-                    for w in windows],
+        'windows': [
+            (time_to_ns(w.start) * 1e-9, time_to_ns(w.end) * 1e-9, len(w.t)) for w in windows
+        ],
         'labels': [by_id[w.id].skill if w.id in by_id else '?' for w in windows],
         'play_rc': play.p.returncode,
     }
@@ -129,13 +175,14 @@ def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
 
 def _types():
     from kroco_msgs.msg import ContactWindow, SkillLabel
+
     return ContactWindow, SkillLabel
 
 
 def compare(ref: dict, got: dict, period: float) -> str:
     from kroco_ros.bags.offline import same_windows
-    ok, why = same_windows([w[:2] for w in ref['windows']], [w[:2] for w in got['windows']],
-                           period)
+
+    ok, why = same_windows([w[:2] for w in ref['windows']], [w[:2] for w in got['windows']], period)
     if not ok:
         return why
     if ref['labels'] != got['labels']:
@@ -164,8 +211,11 @@ def main() -> int:
     offline = label_bag(bag, SkillModel.load(args.model), reader=reader)
     # One sample, from the header stamps (a driver behind real time logs them slower).
     period = float(np.median(np.concatenate([np.diff(w.t) for w in offline.segments])))
-    print(f'{bag}: {reader.info.duration_s:.1f} s recorded, {wrench.count} samples at '
-          f'{1 / period:.0f} Hz (stamps), {len(offline.windows)} windows offline', flush=True)
+    print(
+        f'{bag}: {reader.info.duration_s:.1f} s recorded, {wrench.count} samples at '
+        f'{1 / period:.0f} Hz (stamps), {len(offline.windows)} windows offline',
+        flush=True,
+    )
 
     rclpy.init()
     node = rclpy.create_node('bench_replay')
@@ -179,19 +229,24 @@ def main() -> int:
             r = run_rate(bag, Path(args.model), rate, node, ex, xdg)
             if ref is None:
                 ref = r
-                off = {'windows': [(w.start, w.end, w.samples) for w in offline.windows],
-                       'labels': [w.skill for w in offline.windows]}
+                off = {
+                    'windows': [(w.start, w.end, w.samples) for w in offline.windows],
+                    'labels': [w.skill for w in offline.windows],
+                }
                 r['verdict'] = 'reference; offline: ' + compare(off, r, period)
             else:
                 r['verdict'] = compare(ref, r, period)
             rows.append(r)
             rec = r['received']
-            print(f"{rate:6g}x  {r['span']:6.2f} s at {r['msg_rate']:6.0f} msg/s  CPU: segmenter "
-                  f"{r['cpu_seg']:4.0%} classifier {r['cpu_cls']:4.0%} player "
-                  f"{r['cpu_player']:4.1f} s  "
-                  f"received {rec[0] if rec else '?'}/{wrench.count} "
-                  f"segmented {r['segmented']} dropped {r['dropped']}  "
-                  f"windows {len(r['windows'])}: {r['verdict']}  [{r['played']}]", flush=True)
+            print(
+                f'{rate:6g}x  {r["span"]:6.2f} s at {r["msg_rate"]:6.0f} msg/s  CPU: segmenter '
+                f'{r["cpu_seg"]:4.0%} classifier {r["cpu_cls"]:4.0%} player '
+                f'{r["cpu_player"]:4.1f} s  '
+                f'received {rec[0] if rec else "?"}/{wrench.count} '
+                f'segmented {r["segmented"]} dropped {r["dropped"]}  '
+                f'windows {len(r["windows"])}: {r["verdict"]}  [{r["played"]}]',
+                flush=True,
+            )
             for w in r['warnings']:
                 print(f'          segmenter: {w}', flush=True)
             failures = failures + 1 if r['verdict'] not in ('same',) and ref is not r else 0

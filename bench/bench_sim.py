@@ -10,6 +10,7 @@
 
     .venv/bin/python bench/bench_sim.py [--full] [--repeats N]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,9 +23,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
 
-from kroco_ros.core.skills import SKILLS  # noqa: E402
-from kroco_ros.sim import Demonstration, TeachingSession  # noqa: E402
-from kroco_ros.sim.generate import DEFAULT_PER_SKILL, demo_specs, generate  # noqa: E402
+from kroco_ros.core.skills import SKILLS
+from kroco_ros.sim import Demonstration, TeachingSession
+from kroco_ros.sim.generate import DEFAULT_PER_SKILL, demo_specs, generate
 
 
 def per_core(physics_hz: float, repeats: int) -> dict:
@@ -43,8 +44,13 @@ def per_core(physics_hz: float, repeats: int) -> dict:
         sim += d.plan.duration
         s, w = per_skill.get(spec.skill, (0.0, 0.0))
         per_skill[spec.skill] = (s + d.plan.duration, w + t2 - t0)
-    return {'sim_s': sim, 'wall_s': wall, 'setup_s': setup, 'n': repeats * len(SKILLS),
-            'per_skill': {k: s / w for k, (s, w) in per_skill.items()}}
+    return {
+        'sim_s': sim,
+        'wall_s': wall,
+        'setup_s': setup,
+        'n': repeats * len(SKILLS),
+        'per_skill': {k: s / w for k, (s, w) in per_skill.items()},
+    }
 
 
 def realtime_1khz(skills=SKILLS) -> dict:
@@ -66,13 +72,17 @@ def realtime_1khz(skills=SKILLS) -> dict:
     for dt in steps:
         lag = max(0.0, lag + dt - 1e-3)
         worst_lag = max(worst_lag, lag)
-    return {'samples': n, 'sim_s': n / 1000.0, 'wall_s': wall,
-            'factor': n / 1000.0 / wall,
-            'step_ms_median': 1e3 * float(np.median(steps)),
-            'step_ms_p99': 1e3 * float(np.percentile(steps, 99)),
-            'rebuild_ms_max': 1e3 * float(steps.max()),
-            'late_frac': float(np.mean(steps > 1e-3)),
-            'worst_lag_ms': 1e3 * worst_lag}
+    return {
+        'samples': n,
+        'sim_s': n / 1000.0,
+        'wall_s': wall,
+        'factor': n / 1000.0 / wall,
+        'step_ms_median': 1e3 * float(np.median(steps)),
+        'step_ms_p99': 1e3 * float(np.percentile(steps, 99)),
+        'rebuild_ms_max': 1e3 * float(steps.max()),
+        'late_frac': float(np.mean(steps > 1e-3)),
+        'worst_lag_ms': 1e3 * worst_lag,
+    }
 
 
 def main() -> int:
@@ -84,28 +94,36 @@ def main() -> int:
     print(f'machine: {cores} cores, load average {os.getloadavg()[0]:.2f} at start')
     for hz in (1000.0, 500.0):
         r = per_core(hz, args.repeats)
-        print(f'physics {hz:.0f} Hz, sensing 50 Hz, 1 core: {r["sim_s"] / r["wall_s"]:.2f} simulated s '
-              f'per wall s ({r["n"]} demonstrations, {r["sim_s"]:.0f} simulated s; scene set-up '
-              f'{1e3 * r["setup_s"] / r["n"]:.0f} ms each)')
+        print(
+            f'physics {hz:.0f} Hz, sensing 50 Hz, 1 core: {r["sim_s"] / r["wall_s"]:.2f} simulated s '
+            f'per wall s ({r["n"]} demonstrations, {r["sim_s"]:.0f} simulated s; scene set-up '
+            f'{1e3 * r["setup_s"] / r["n"]:.0f} ms each)'
+        )
         print('  per skill: ' + ', '.join(f'{k} {v:.1f}' for k, v in r['per_skill'].items()))
         if hz == 1000.0:
             mean_demo = r['wall_s'] / r['n']
             # Demonstrations are trimmed after simulation, so the whole plan is simulated.
             est = mean_demo * DEFAULT_PER_SKILL * len(SKILLS) / cores
-            print(f'  estimated default dataset ({DEFAULT_PER_SKILL} per skill, {cores} cores): '
-                  f'{est / 60:.1f} min')
+            print(
+                f'  estimated default dataset ({DEFAULT_PER_SKILL} per skill, {cores} cores): '
+                f'{est / 60:.1f} min'
+            )
     rt = realtime_1khz()
-    print(f'TeachingSession at 1 kHz (all eight skills, sensing every sample): '
-          f'{rt["factor"]:.2f} x real time over {rt["sim_s"]:.0f} simulated s; step median '
-          f'{rt["step_ms_median"]:.2f} ms, p99 {rt["step_ms_p99"]:.2f} ms; scene rebuild between '
-          f'demonstrations up to {rt["rebuild_ms_max"]:.0f} ms; a paced 1 kHz driver falls behind by '
-          f'at most {rt["worst_lag_ms"]:.0f} ms there and catches up')
+    print(
+        f'TeachingSession at 1 kHz (all eight skills, sensing every sample): '
+        f'{rt["factor"]:.2f} x real time over {rt["sim_s"]:.0f} simulated s; step median '
+        f'{rt["step_ms_median"]:.2f} ms, p99 {rt["step_ms_p99"]:.2f} ms; scene rebuild between '
+        f'demonstrations up to {rt["rebuild_ms_max"]:.0f} ms; a paced 1 kHz driver falls behind by '
+        f'at most {rt["worst_lag_ms"]:.0f} ms there and catches up'
+    )
     if args.full:
         t0 = time.perf_counter()
         its = generate(SKILLS, DEFAULT_PER_SKILL, seed=0, jobs=cores)
         el = time.perf_counter() - t0
-        print(f'default dataset generated: {len(its)} demonstrations in {el / 60:.1f} min on '
-              f'{cores} cores')
+        print(
+            f'default dataset generated: {len(its)} demonstrations in {el / 60:.1f} min on '
+            f'{cores} cores'
+        )
     return 0
 
 

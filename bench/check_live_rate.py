@@ -6,6 +6,7 @@ Simulates new demonstrations (seeds outside the shipped dataset's) with the proj
 simulator sampled at `--rate`, segments each with the core segmenter and labels its
 longest contact window with the shipped default model, as the classifier node does live.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -43,13 +44,29 @@ def main(argv: list[str] | None = None) -> int:
                 while not demo.finished:
                     s = demo.step()
                     t.append(s.t)
-                    rows.append(np.concatenate([s.position, s.orientation, s.force, s.torque,
-                                                [s.gripper_width, s.grasp_status]]))
+                    rows.append(
+                        np.concatenate(
+                            [
+                                s.position,
+                                s.orientation,
+                                s.force,
+                                s.torque,
+                                [s.gripper_width, s.grasp_status],
+                            ]
+                        )
+                    )
             finally:
                 demo.close()
             r = np.array(rows)
-            stream = Samples(np.array(t), r[:, 0:3], r[:, 3:7], r[:, 7:10], r[:, 10:13], r[:, 13],
-                             r[:, 14].astype(np.int8))
+            stream = Samples(
+                np.array(t),
+                r[:, 0:3],
+                r[:, 3:7],
+                r[:, 7:10],
+                r[:, 10:13],
+                r[:, 13],
+                r[:, 14].astype(np.int8),
+            )
             windows = segment(stream)
             total += 1
             if not windows:
@@ -58,9 +75,14 @@ def main(argv: list[str] | None = None) -> int:
             w = max(windows, key=lambda x: x.duration)
             label, probs = model.predict(w)
             right += label == skill
-            print(f'{skill:16s} -> {label:16s} confidence {probs.max():.2f}, {len(w)} samples', flush=True)
-    print(f'{a.rate:g} Hz: {right}/{total} right with {default_model_path().name} '
-          f'(trained on {model.trained_on}, 50 Hz)')
+            print(
+                f'{skill:16s} -> {label:16s} confidence {probs.max():.2f}, {len(w)} samples',
+                flush=True,
+            )
+    print(
+        f'{a.rate:g} Hz: {right}/{total} right with {default_model_path().name} '
+        f'(trained on {model.trained_on}, 50 Hz)'
+    )
     return 0
 
 

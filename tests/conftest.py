@@ -3,6 +3,7 @@
 Both variables are set before anything imports rclpy, and every child process a test
 starts inherits them (use `ros_env()` for its environment).
 """
+
 from __future__ import annotations
 
 import os
@@ -13,14 +14,17 @@ if 'KROCO_TEST_DOMAIN_ID' not in os.environ:
     os.environ['KROCO_TEST_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 os.environ['ROS_DOMAIN_ID'] = os.environ['KROCO_TEST_DOMAIN_ID']
 
-import pytest  # noqa: E402
+import pytest
 
 
 def ros_env(**extra: str) -> dict[str, str]:
     """Environment for a child process: isolated discovery, unbuffered output."""
     env = dict(os.environ)
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ['ROS_DOMAIN_ID'], PYTHONUNBUFFERED='1')
+    env.update(
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        ROS_DOMAIN_ID=os.environ['ROS_DOMAIN_ID'],
+        PYTHONUNBUFFERED='1',
+    )
     env.update(extra)
     return env
 

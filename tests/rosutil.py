@@ -1,4 +1,5 @@
 """Helpers for in-process ROS tests: spin an executor until a condition holds."""
+
 from __future__ import annotations
 
 import time
@@ -14,8 +15,9 @@ def spin_until(executor, cond, timeout_s: float = 10.0) -> bool:
 
 
 def wait_for_subscribers(executor, publishers, timeout_s: float = 5.0) -> bool:
-    return spin_until(executor, lambda: all(p.get_subscription_count() > 0 for p in publishers),
-                      timeout_s)
+    return spin_until(
+        executor, lambda: all(p.get_subscription_count() > 0 for p in publishers), timeout_s
+    )
 
 
 class Listener:

@@ -1,5 +1,6 @@
 """Bags on disk, no ROS graph: what the writer stores is readable by other readers, and
 bad bags are refused in one line before anything is used."""
+
 import subprocess
 import sys
 from pathlib import Path
@@ -33,8 +34,14 @@ def contract_messages(n=300):
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from sensor_msgs.msg import JointState
 
-    from kroco_msgs.msg import (ContactWindow, GripperState, SkillAnnotation, SkillCorrection,
-                                SkillLabel)
+    from kroco_msgs.msg import (
+        ContactWindow,
+        GripperState,
+        SkillAnnotation,
+        SkillCorrection,
+        SkillLabel,
+    )
+
     out = []
     for k in range(n):
         ns = T0_NS + int(k * 1e9 / RATE)
@@ -59,8 +66,12 @@ def contract_messages(n=300):
         j.velocity = [0.0] * 7
         j.effort = [0.5] * 7
         log = ns + 200_000
-        out += [('/wrench', log, w), ('/pose', log + 1, p), ('/gripper', log + 2, g),
-                ('/joint_states', log + 3, j)]
+        out += [
+            ('/wrench', log, w),
+            ('/pose', log + 1, p),
+            ('/gripper', log + 2, g),
+            ('/joint_states', log + 3, j),
+        ]
     cw = ContactWindow()
     _stamp(cw.header, T0_NS + 10**9)
     cw.id = 7
@@ -72,20 +83,31 @@ def contract_messages(n=300):
     cw.torque = [0.1] * 9
     cw.gripper_width = [0.5] * 3
     cw.grasp_status = [1, 0, -1]
-    lab = SkillLabel(window_id=7, skill='press', confidence=0.75, skills=['touch', 'press'],
-                     probabilities=[0.25, 0.75], model_version=3)
+    lab = SkillLabel(
+        window_id=7,
+        skill='press',
+        confidence=0.75,
+        skills=['touch', 'press'],
+        probabilities=[0.25, 0.75],
+        model_version=3,
+    )
     cor = SkillCorrection(window_id=7, skill='touch')
     ann = SkillAnnotation(demo_id=1, skill='press', tool='peg', environment='table')
     ann.start.sec, ann.end.sec = T0_NS // 10**9, T0_NS // 10**9 + 1
     t = T0_NS + 2 * 10**9
-    out += [('/contact_windows', t, cw), ('/skill_labels', t + 1, lab),
-            ('/skill_corrections', t + 2, cor), ('/annotations', t + 3, ann)]
+    out += [
+        ('/contact_windows', t, cw),
+        ('/skill_labels', t + 1, lab),
+        ('/skill_corrections', t + 2, cor),
+        ('/annotations', t + 3, ann),
+    ]
     out.sort(key=lambda m: m[1])
     return out
 
 
 def write_bag(path, storage='mcap', messages=None, **kw):
     from rclpy.serialization import serialize_message
+
     messages = contract_messages() if messages is None else messages
     written = []
     with BagWriter(path, storage, **kw) as w:
@@ -115,8 +137,11 @@ def _same_fields(decoded, original, name=''):
         if hasattr(b, 'get_fields_and_field_types'):
             _same_fields(a, b, f'{name}.{field}')
         elif isinstance(a, np.ndarray) or not isinstance(b, (str, int, float, bool)):
-            assert np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float)) \
-                if len(b) and not isinstance(b[0], str) else list(a) == list(b), f'{name}.{field}'
+            assert (
+                np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+                if len(b) and not isinstance(b[0], str)
+                else list(a) == list(b)
+            ), f'{name}.{field}'
         else:
             assert a == pytest.approx(b) if isinstance(b, float) else a == b, f'{name}.{field}'
 
@@ -124,12 +149,14 @@ def _same_fields(decoded, original, name=''):
 def test_anyreader_decodes_every_message_from_the_stored_definitions_alone(mcap_bag):
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
+
     path, messages = mcap_bag
-    store = get_typestore(Stores.ROS2_JAZZY)        # knows nothing of kroco_msgs
+    store = get_typestore(Stores.ROS2_JAZZY)  # knows nothing of kroco_msgs
     assert 'kroco_msgs/msg/ContactWindow' not in store.types
     with AnyReader([path], default_typestore=store) as r:
         assert {c.topic: c.msgtype for c in r.connections} == {
-            '/' + k: v for k, v in CONTRACT_TOPICS.items()}
+            '/' + k: v for k, v in CONTRACT_TOPICS.items()
+        }
         got = [(c.topic, t, r.deserialize(raw, c.msgtype)) for c, t, raw in r.messages()]
     assert [(t, s) for t, s, _ in got] == [(t, s) for t, s, _ in messages]
     kroco = 0
@@ -142,6 +169,7 @@ def test_anyreader_decodes_every_message_from_the_stored_definitions_alone(mcap_
 def test_mcap_library_reads_it_and_its_schemas_decode_every_kroco_message(mcap_bag):
     from mcap.reader import make_reader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
     path, messages = mcap_bag
     with open(path / f'{path.name}.mcap', 'rb') as f:
         reader = make_reader(f)
@@ -154,8 +182,9 @@ def test_mcap_library_reads_it_and_its_schemas_decode_every_kroco_message(mcap_b
         for schema, channel, message in reader.iter_messages():
             assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr'
             if schema.id in stores:
-                decoded.append((channel.topic,
-                                stores[schema.id].deserialize_cdr(message.data, schema.name)))
+                decoded.append(
+                    (channel.topic, stores[schema.id].deserialize_cdr(message.data, schema.name))
+                )
                 continue
             # A type store built from nothing but this file's schema text.
             store = stores[schema.id] = get_typestore(Stores.EMPTY)
@@ -164,8 +193,11 @@ def test_mcap_library_reads_it_and_its_schemas_decode_every_kroco_message(mcap_b
             for part in text.split('=' * 80 + '\n'):
                 if part.startswith('MSG: '):
                     head, _, part = part.partition('\n')
-                    name = head[5:].strip().replace('/', '/msg/', 1) \
-                        if '/msg/' not in head else head[5:].strip()
+                    name = (
+                        head[5:].strip().replace('/', '/msg/', 1)
+                        if '/msg/' not in head
+                        else head[5:].strip()
+                    )
                 types.update(get_types_from_msg(part, name))
             store.register(types)
             decoded.append((channel.topic, store.deserialize_cdr(message.data, schema.name)))
@@ -184,13 +216,15 @@ def test_our_reader_gives_back_the_exact_bytes_in_time_order(tmp_path, storage):
     r = BagReader(tmp_path / 'b')
     assert r.info.storage == storage and not r.info.unfinished
     assert [(t, s, d) for t, s, d in r.messages()] == [
-        (t, s, d) for (t, s, _), d in zip(messages, data)]
+        (t, s, d) for (t, s, _), d in zip(messages, data)
+    ]
     assert r.info.topic('wrench').count == 300 and r.info.topic('/annotations').count == 1
     r.check_contract(required=['wrench', 'pose', 'gripper'])
 
 
 def test_sqlite3_bag_is_compressed_and_read_by_anyreader(tmp_path):
     from rosbags.highlevel import AnyReader
+
     write_bag(tmp_path / 'b', 'sqlite3')
     with AnyReader([tmp_path / 'b']) as r:
         assert r.message_count == 4 * 300 + 4
@@ -215,6 +249,7 @@ def test_offline_windows_are_the_offline_rule_on_the_same_stream(mcap_bag):
     from kroco_ros.bags.offline import label_bag
     from kroco_ros.core.samples import Samples
     from kroco_ros.core.segmentation import segment
+
     path, messages = mcap_bag
     res = label_bag(path, model=None)
     w = [m for t, _, m in messages if t == '/wrench']
@@ -226,21 +261,29 @@ def test_offline_windows_are_the_offline_rule_on_the_same_stream(mcap_bag):
         np.array([[0, 0, 0, 1.0] for _ in p]),
         np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for m in w]),
         np.array([[m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z] for m in w]),
-        np.array([m.width for m in g]), np.array([m.grasp_status for m in g], dtype=np.int8))
+        np.array([m.width for m in g]),
+        np.array([m.grasp_status for m in g], dtype=np.int8),
+    )
     expected = segment(s)
     assert len(expected) == 2
     assert [x.samples for x in res.windows] == [len(e) for e in expected]
-    assert np.allclose([(x.start, x.end) for x in res.windows],
-                       [(e.t[0], e.t[-1]) for e in expected], rtol=0, atol=1e-6)
-    assert [x.truth for x in res.windows] == ['press', '']   # the annotation spans second 0..1
+    assert np.allclose(
+        [(x.start, x.end) for x in res.windows],
+        [(e.t[0], e.t[-1]) for e in expected],
+        rtol=0,
+        atol=1e-6,
+    )
+    assert [x.truth for x in res.windows] == ['press', '']  # the annotation spans second 0..1
     for a, b in zip(res.segments, expected):
         assert np.array_equal(a.force, b.force) and np.array_equal(a.grasp_status, b.grasp_status)
 
 
 # -- unfinished bags (recorder killed) -------------------------------------------------
 
+
 def test_unfinished_mcap_reads_back_everything_up_to_the_last_flushed_chunk(tmp_path, mcap_bag):
     from rclpy.serialization import serialize_message
+
     _, messages = mcap_bag
     w = BagWriter(tmp_path / 'b', flush_interval_s=1e9)
     cids = {}
@@ -251,7 +294,7 @@ def test_unfinished_mcap_reads_back_everything_up_to_the_last_flushed_chunk(tmp_
         if k == 599:
             w.flush()
             first = (tmp_path / 'b' / 'b.mcap').stat().st_size
-    w.flush()      # a second chunk reaches the file, then the kill cuts it in the middle
+    w.flush()  # a second chunk reaches the file, then the kill cuts it in the middle
     mcap = tmp_path / 'b' / 'b.mcap'
     second = mcap.stat().st_size
     del w
@@ -260,21 +303,28 @@ def test_unfinished_mcap_reads_back_everything_up_to_the_last_flushed_chunk(tmp_
     r = BagReader(tmp_path / 'b')
     assert r.info.unfinished and r.info.lost_bytes > 0 and 'unfinished' in r.info.warnings[0]
     assert [(t, s) for t, s, _ in r.messages()] == [(t, s) for t, s, _ in messages[:600]]
-    out = subprocess.run([KROCO, 'bag', 'info', str(tmp_path / 'b')], capture_output=True,
-                         text=True)
+    out = subprocess.run(
+        [KROCO, 'bag', 'info', str(tmp_path / 'b')], capture_output=True, text=True
+    )
     assert out.returncode == 0 and 'UNFINISHED' in out.stdout and 'messages:     600' in out.stdout
     # kroco bag repair makes it a complete bag that any rosbag2 reader opens.
     from rosbags.highlevel import AnyReader
-    out = subprocess.run([KROCO, 'bag', 'repair', str(tmp_path / 'b'), str(tmp_path / 'fixed')],
-                         capture_output=True, text=True)
+
+    out = subprocess.run(
+        [KROCO, 'bag', 'repair', str(tmp_path / 'b'), str(tmp_path / 'fixed')],
+        capture_output=True,
+        text=True,
+    )
     assert out.returncode == 0, out.stderr
     assert 'wrote 600 messages' in out.stdout
     with AnyReader([tmp_path / 'fixed']) as any_reader:
-        assert [(c.topic, t, bytes(d)) for c, t, d in any_reader.messages()] == \
-            [(t, s, d) for t, s, d in r.messages()]
+        assert [(c.topic, t, bytes(d)) for c, t, d in any_reader.messages()] == [
+            (t, s, d) for t, s, d in r.messages()
+        ]
 
 
 # -- bad input: one readable line, non-zero exit ------------------------------------------
+
 
 def _cli(*args):
     out = subprocess.run([KROCO, *map(str, args)], capture_output=True, text=True, timeout=60)
@@ -299,7 +349,7 @@ def test_truncated_bag_is_refused(tmp_path):
     write_bag(tmp_path / 'b')
     mcap = tmp_path / 'b' / 'b.mcap'
     data = mcap.read_bytes()
-    mcap.write_bytes(data[:len(data) // 2])
+    mcap.write_bytes(data[: len(data) // 2])
     for cmd in (['label', '--segment-only'], ['bag', 'info'], ['bag', 'play']):
         _assert_refused([*cmd, tmp_path / 'b'], 'truncated')
     with pytest.raises(BagCorruptError):
@@ -310,12 +360,13 @@ def test_corrupt_chunk_is_refused(tmp_path):
     write_bag(tmp_path / 'b', chunk_bytes=4096)
     mcap = tmp_path / 'b' / 'b.mcap'
     from mcap.reader import make_reader
+
     with open(mcap, 'rb') as f:
         chunks = make_reader(f).get_summary().chunk_indexes
     assert len(chunks) > 2
     data = bytearray(mcap.read_bytes())
-    mid = chunks[-2].chunk_start_offset + chunks[-2].chunk_length // 2   # a later chunk
-    data[mid:mid + 64] = bytes(64)
+    mid = chunks[-2].chunk_start_offset + chunks[-2].chunk_length // 2  # a later chunk
+    data[mid : mid + 64] = bytes(64)
     mcap.write_bytes(bytes(data))
     for cmd in (['label', '--segment-only'], ['bag', 'play']):
         _assert_refused([*cmd, tmp_path / 'b'], 'corrupt')
@@ -332,7 +383,7 @@ def test_bag_without_sensor_topics_is_refused_by_label(tmp_path):
     write_bag(tmp_path / 'b', messages=[m for m in contract_messages(20) if m[0] != '/pose'])
     _assert_refused(['label', '--segment-only', tmp_path / 'b'], 'no topic /pose')
     rc, _, _ = _cli('bag', 'info', tmp_path / 'b')
-    assert rc == 0      # info shows what is there
+    assert rc == 0  # info shows what is there
 
 
 def _write_raw_mcap(path, schema_name, schema_text, topic='/gripper'):
@@ -341,6 +392,7 @@ def _write_raw_mcap(path, schema_name, schema_text, topic='/gripper'):
     from rclpy.serialization import serialize_message
 
     from kroco_msgs.msg import GripperState
+
     path.mkdir()
     with open(path / f'{path.name}.mcap', 'wb') as f:
         w = Writer(f)
@@ -363,10 +415,15 @@ def test_bag_without_type_definitions_is_refused(tmp_path):
 
 def test_type_other_than_the_contract_is_refused(tmp_path):
     # Same type name, another definition (an old kroco_msgs): the hash differs.
-    _write_raw_mcap(tmp_path / 'old', 'kroco_msgs/msg/GripperState',
-                    'std_msgs/Header header\nfloat64 width\n' + '=' * 80 +
-                    '\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n' +
-                    '=' * 80 + '\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n')
+    _write_raw_mcap(
+        tmp_path / 'old',
+        'kroco_msgs/msg/GripperState',
+        'std_msgs/Header header\nfloat64 width\n'
+        + '=' * 80
+        + '\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n'
+        + '=' * 80
+        + '\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n',
+    )
     _assert_refused(['bag', 'play', tmp_path / 'old'], 'differs from the contract')
     # Another type on a contract topic.
     w = BagWriter(tmp_path / 'x')
@@ -379,6 +436,7 @@ def test_type_other_than_the_contract_is_refused(tmp_path):
 
 def test_writer_never_overwrites(tmp_path):
     from kroco_ros.bags.errors import BagWriteError
+
     (tmp_path / 'b').mkdir()
     with pytest.raises(BagWriteError, match='exists already'):
         BagWriter(tmp_path / 'b')

@@ -1,6 +1,7 @@
 """Recording and replaying a running graph: `kroco bag record` and `kroco bag play` as
 processes, a small rclpy publisher as the graph. Nothing timed: the assertions are on
 what arrives, in what order, and what a stopped recorder leaves behind."""
+
 import signal
 import subprocess
 import sys
@@ -12,8 +13,8 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from conftest import ros_env  # noqa: E402
-from rosutil import spin_until  # noqa: E402
+from conftest import ros_env
+from rosutil import spin_until
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]
 KROCO = str(Path(sys.executable).parent / 'kroco')
@@ -21,7 +22,7 @@ SENSORS = ('wrench', 'pose', 'gripper')
 
 # Publishes wrench, pose and gripper with shared stamps k * 5 ms, sample k carrying k
 # in its values, once every topic has a subscriber; N < 0 publishes until killed.
-PUBLISHER = r'''
+PUBLISHER = r"""
 import sys, time
 import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -53,15 +54,16 @@ while n < 0 or k < n:
 for p in pubs:
     p.wait_for_all_acked()
 print('published', k, flush=True)
-'''
+"""
 
 
 class Proc:
     """A child process whose output lines are collected as they come."""
 
     def __init__(self, args, **kw):
-        self.p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                  text=True, env=ros_env(), **kw)
+        self.p = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=ros_env(), **kw
+        )
         self.lines = []
         self._t = threading.Thread(target=lambda: self.lines.extend(self.p.stdout), daemon=True)
         self._t.start()
@@ -95,6 +97,7 @@ def procs():
     def start(args):
         started.append(Proc(args))
         return started[-1]
+
     yield start
     for p in started:
         p.kill()
@@ -115,19 +118,25 @@ def _record(procs, path, *extra):
 def _values(bag_path):
     """Per sensor topic: the k carried by each message, in order."""
     from kroco_ros.bags.reader import BagReader
+
     r = BagReader(bag_path)
     out = {t: [] for t in SENSORS}
     for topic, _, data in r.messages():
         m = r.deserialize(data, r.info.topic(topic).msgtype)
         name = topic.lstrip('/')
-        out[name].append(int(m.wrench.force.z) if name == 'wrench' else
-                         int(m.pose.position.x) if name == 'pose' else
-                         m.header.stamp.sec * 200 + m.header.stamp.nanosec // 5_000_000 - 200)
+        out[name].append(
+            int(m.wrench.force.z)
+            if name == 'wrench'
+            else int(m.pose.position.x)
+            if name == 'pose'
+            else m.header.stamp.sec * 200 + m.header.stamp.nanosec // 5_000_000 - 200
+        )
     return r, out
 
 
 def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
-        procs, tmp_path, ros_context):
+    procs, tmp_path, ros_context
+):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
@@ -147,16 +156,21 @@ def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
 
     # 2. Played at 4x into a second recorder, /clock watched here.
     from rclpy.parameter import Parameter
+
     # A node on simulated time, as the graph's nodes would run against a replay.
-    node = rclpy.create_node('clock_watcher', context=ros_context,
-                             parameter_overrides=[Parameter('use_sim_time', value=True)])
+    node = rclpy.create_node(
+        'clock_watcher',
+        context=ros_context,
+        parameter_overrides=[Parameter('use_sim_time', value=True)],
+    )
     clock = []
     node.create_subscription(Clock, '/clock', clock.append, 100)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
     rec2 = _record(procs, tmp_path / 'b')
-    play = procs([KROCO, 'bag', 'play', str(tmp_path / 'a'), '--rate', '4', '--clock', '200',
-                  '--wait', '20'])
+    play = procs(
+        [KROCO, 'bag', 'play', str(tmp_path / 'a'), '--rate', '4', '--clock', '200', '--wait', '20']
+    )
     while play.p.poll() is None:
         ex.spin_once(timeout_sec=0.01)
     spin_until(ex, lambda: False, 0.3)
@@ -164,7 +178,7 @@ def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
     rec2.p.send_signal(signal.SIGINT)
     assert rec2.finish() == 0
     b = BagReader(tmp_path / 'b')
-    for t in SENSORS:      # the stored CDR bytes, unchanged, in the recorded order
+    for t in SENSORS:  # the stored CDR bytes, unchanged, in the recorded order
         assert [d for _, _, d in b.messages([t])] == [d for _, _, d in a.messages([t])]
     # Recording time on /clock: within the recording, never going back.
     assert len(clock) > 10
@@ -180,17 +194,30 @@ def test_sqlite3_recording_and_playing_only_some_topics(procs, tmp_path):
     from rosbags.highlevel import AnyReader
 
     from kroco_ros.bags.reader import BagReader
+
     rec = _record(procs, tmp_path / 'a', '--storage', 'sqlite3')
     assert _publisher(procs, tmp_path, n=200).finish() == 0
-    rec.p.send_signal(signal.SIGTERM)            # SIGTERM closes the bag as SIGINT does
+    rec.p.send_signal(signal.SIGTERM)  # SIGTERM closes the bag as SIGINT does
     assert rec.finish() == 0
     a, values = _values(tmp_path / 'a')
     assert a.info.storage == 'sqlite3' and values == {t: list(range(200)) for t in SENSORS}
     with AnyReader([tmp_path / 'a']) as r:
         assert r.message_count == 600
     rec2 = _record(procs, tmp_path / 'b')
-    play = procs([KROCO, 'bag', 'play', str(tmp_path / 'a'), '--topics', 'wrench', '--rate', '5',
-                  '--wait', '20'])
+    play = procs(
+        [
+            KROCO,
+            'bag',
+            'play',
+            str(tmp_path / 'a'),
+            '--topics',
+            'wrench',
+            '--rate',
+            '5',
+            '--wait',
+            '20',
+        ]
+    )
     assert play.finish() == 0, play.lines
     rec2.p.send_signal(signal.SIGINT)
     assert rec2.finish() == 0
@@ -201,14 +228,28 @@ def test_sqlite3_recording_and_playing_only_some_topics(procs, tmp_path):
 
 def test_loop_starts_the_recording_again(procs, tmp_path):
     from kroco_ros.bags.reader import BagReader
+
     rec = _record(procs, tmp_path / 'a')
     assert _publisher(procs, tmp_path, n=100).finish() == 0
     rec.p.send_signal(signal.SIGINT)
     assert rec.finish() == 0
     # The second recorder stops itself after 250 wrench messages: 2.5 passes of the loop.
     rec2 = _record(procs, tmp_path / 'b', '--stop-after', 'wrench', '250', '--linger', '0')
-    play = procs([KROCO, 'bag', 'play', str(tmp_path / 'a'), '--loop', '--rate', '5',
-                  '--topics', 'wrench', '--wait', '20'])
+    play = procs(
+        [
+            KROCO,
+            'bag',
+            'play',
+            str(tmp_path / 'a'),
+            '--loop',
+            '--rate',
+            '5',
+            '--topics',
+            'wrench',
+            '--wait',
+            '20',
+        ]
+    )
     assert rec2.finish(timeout=60) == 0
     play.p.send_signal(signal.SIGINT)
     assert play.finish() == 0
@@ -219,9 +260,9 @@ def test_loop_starts_the_recording_again(procs, tmp_path):
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL])
-def test_a_stopped_recorder_leaves_a_bag_that_reads_back_to_its_last_chunk(
-        procs, tmp_path, sig):
+def test_a_stopped_recorder_leaves_a_bag_that_reads_back_to_its_last_chunk(procs, tmp_path, sig):
     from rosbags.highlevel import AnyReader
+
     rec = _record(procs, tmp_path / 'bag', '--flush-interval', '0.2', '-v')
     pub = _publisher(procs, tmp_path, n=-1)
     flushed = int(rec.wait_line('flushed', count=3).split()[1])
@@ -240,11 +281,12 @@ def test_a_stopped_recorder_leaves_a_bag_that_reads_back_to_its_last_chunk(
     if sig == signal.SIGINT:
         assert not r.info.unfinished
         assert rec.wait_line('recorded').startswith(f'recorded {n} messages')
-        with AnyReader([tmp_path / 'bag']) as any_reader:   # a complete rosbag2 bag
+        with AnyReader([tmp_path / 'bag']) as any_reader:  # a complete rosbag2 bag
             assert any_reader.message_count == n
     else:
         assert r.info.unfinished and not (tmp_path / 'bag' / 'metadata.yaml').exists()
         from kroco_ros.bags.repair import repair_bag
+
         repair_bag(tmp_path / 'bag', tmp_path / 'fixed')
         with AnyReader([tmp_path / 'fixed']) as any_reader:
             assert any_reader.message_count == n
@@ -254,17 +296,17 @@ def test_playing_a_bad_bag_publishes_nothing(procs, tmp_path, ros_context):
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from rclpy.executors import SingleThreadedExecutor
-
     from test_bag_format import write_bag
 
     write_bag(tmp_path / 'b')
     mcap = tmp_path / 'b' / 'b.mcap'
     from mcap.reader import make_reader
+
     with open(mcap, 'rb') as f:
         chunk = make_reader(f).get_summary().chunk_indexes[-1]
     data = bytearray(mcap.read_bytes())
-    mid = chunk.chunk_start_offset + chunk.chunk_length // 2     # damage inside the data
-    data[mid:mid + 32] = bytes(32)
+    mid = chunk.chunk_start_offset + chunk.chunk_length // 2  # damage inside the data
+    data[mid : mid + 32] = bytes(32)
     mcap.write_bytes(bytes(data))
     node = rclpy.create_node('bad_bag_watcher', context=ros_context)
     got = []

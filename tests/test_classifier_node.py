@@ -1,20 +1,21 @@
 """The classifier node in-process: labels, corrections that retrain, and bad input survived."""
+
 import numpy as np
 import pytest
 
 pytest.importorskip('rclpy')
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosutil import spin_until, wait_for_subscribers
 
-from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillLabel  # noqa: E402
-from kroco_msgs.srv import GetModelInfo  # noqa: E402
-from kroco_ros.core.dataset import read_dataset  # noqa: E402
-from kroco_ros.core.model import train_on_windows  # noqa: E402
-from kroco_ros.core.samples import Samples  # noqa: E402
-from kroco_ros.nodes.classifier import Classifier  # noqa: E402
-from kroco_ros.nodes.convert import window_to_msg  # noqa: E402
-from rosutil import spin_until, wait_for_subscribers  # noqa: E402
+from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillLabel
+from kroco_msgs.srv import GetModelInfo
+from kroco_ros.core.dataset import read_dataset
+from kroco_ros.core.model import train_on_windows
+from kroco_ros.core.samples import Samples
+from kroco_ros.nodes.classifier import Classifier
+from kroco_ros.nodes.convert import window_to_msg
 
 T0 = 1_765_000_000.0
 
@@ -34,15 +35,18 @@ def _window(kind: str, rng, t0=T0, rate=200.0):
         force[:, 0] = -0.4 * fn
     pos += rng.normal(0, 1e-5, (n, 3))
     q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-    return Samples(t0 + t, pos, q, force, rng.normal(0, 0.01, (n, 3)), np.zeros(n),
-                   np.full(n, -1, np.int8))
+    return Samples(
+        t0 + t, pos, q, force, rng.normal(0, 0.01, (n, 3)), np.zeros(n), np.full(n, -1, np.int8)
+    )
 
 
 @pytest.fixture(scope='module')
 def model_file(tmp_path_factory):
     rng = np.random.default_rng(0)
     kinds = ['press', 'press_and_slide'] * 20
-    model = train_on_windows([_window(k, rng) for k in kinds], kinds, trained_on='test windows', C=100)
+    model = train_on_windows(
+        [_window(k, rng) for k in kinds], kinds, trained_on='test windows', C=100
+    )
     path = tmp_path_factory.mktemp('model') / 'model.npz'
     model.save(path)
     return path
@@ -51,10 +55,14 @@ def model_file(tmp_path_factory):
 @pytest.fixture
 def graph(ros_context, model_file, tmp_path):
     import rclpy
-    node = Classifier(context=ros_context, parameter_overrides=[
-        Parameter('model_path', value=str(model_file)),
-        Parameter('corrections_path', value=str(tmp_path / 'corrections.h5')),
-    ])
+
+    node = Classifier(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter('model_path', value=str(model_file)),
+            Parameter('corrections_path', value=str(tmp_path / 'corrections.h5')),
+        ],
+    )
     node.limiter.period_s = 0.0
     warnings = []
     node.limiter.logger = type('L', (), {'warning': lambda self, t: warnings.append(t)})()
@@ -125,12 +133,18 @@ def test_bad_windows_and_corrections_are_dropped_with_a_warning(graph):
     ragged.torque = ragged.torque[:-2]
     for m in (empty, one, window_to_msg(nan_w, 3, 'base'), ragged):
         pub.publish(m)
-    corr.publish(SkillCorrection(window_id=999, skill='press'))       # never labelled
-    corr.publish(SkillCorrection(window_id=1, skill='juggle'))        # no such skill
+    corr.publish(SkillCorrection(window_id=999, skill='press'))  # never labelled
+    corr.publish(SkillCorrection(window_id=1, skill='juggle'))  # no such skill
     assert spin_until(ex, lambda: len(warnings) >= 6)
     text = '\n'.join(warnings)
-    for expected in ('window 1 dropped', 'window 2 dropped', 'window 3 dropped: NaN',
-                     'window 4 dropped', 'unknown window 999', "unknown skill 'juggle'"):
+    for expected in (
+        'window 1 dropped',
+        'window 2 dropped',
+        'window 3 dropped: NaN',
+        'window 4 dropped',
+        'unknown window 999',
+        "unknown skill 'juggle'",
+    ):
         assert expected in text, expected
     assert not labels and node.corrections == 0
     assert not (tmp_path / 'corrections.h5').exists()

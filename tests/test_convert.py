@@ -1,16 +1,23 @@
 """The segmenter's fast CDR reading agrees with rclpy's own deserialiser."""
+
 import numpy as np
 import pytest
 
 pytest.importorskip('rclpy')
 
-from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.serialization import deserialize_message, serialize_message
 
-from kroco_msgs.msg import ContactWindow, GripperState  # noqa: E402
-from kroco_ros.core.samples import Samples  # noqa: E402
-from kroco_ros.nodes.convert import (WindowFormatError, decode_gripper, decode_pose,  # noqa: E402
-                                     decode_wrench, msg_to_window, window_to_msg)
+from kroco_msgs.msg import ContactWindow, GripperState
+from kroco_ros.core.samples import Samples
+from kroco_ros.nodes.convert import (
+    WindowFormatError,
+    decode_gripper,
+    decode_pose,
+    decode_wrench,
+    msg_to_window,
+    window_to_msg,
+)
 
 
 @pytest.mark.parametrize('frame_id', ['', 'b', 'base', 'base_link', 'a' * 17])
@@ -20,8 +27,14 @@ def test_fast_decoders_match_rclpy(frame_id):
     w.header.frame_id = frame_id
     w.header.stamp.sec, w.header.stamp.nanosec = 1_765_000_000, 123_456_789
     v = rng.normal(size=6)
-    (w.wrench.force.x, w.wrench.force.y, w.wrench.force.z,
-     w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z) = map(float, v)
+    (
+        w.wrench.force.x,
+        w.wrench.force.y,
+        w.wrench.force.z,
+        w.wrench.torque.x,
+        w.wrench.torque.y,
+        w.wrench.torque.z,
+    ) = map(float, v)
     ns, f, m = decode_wrench(serialize_message(w))
     assert ns == 1_765_000_000_123_456_789
     assert np.allclose(f + m, v, rtol=0, atol=0)
@@ -29,8 +42,15 @@ def test_fast_decoders_match_rclpy(frame_id):
     p = PoseStamped()
     p.header = w.header
     q = rng.normal(size=7)
-    (p.pose.position.x, p.pose.position.y, p.pose.position.z, p.pose.orientation.x,
-     p.pose.orientation.y, p.pose.orientation.z, p.pose.orientation.w) = map(float, q)
+    (
+        p.pose.position.x,
+        p.pose.position.y,
+        p.pose.position.z,
+        p.pose.orientation.x,
+        p.pose.orientation.y,
+        p.pose.orientation.z,
+        p.pose.orientation.w,
+    ) = map(float, q)
     ns, pos, ori = decode_pose(serialize_message(p))
     assert ns == 1_765_000_000_123_456_789 and np.array_equal(pos + ori, q)
 
@@ -44,9 +64,15 @@ def test_fast_decoders_match_rclpy(frame_id):
 def _window(n=20, t0=1_765_000_000.5):
     rng = np.random.default_rng(n)
     q = rng.normal(size=(n, 4))
-    return Samples(t0 + np.arange(n) * 0.004, rng.normal(size=(n, 3)),
-                   q / np.linalg.norm(q, axis=1, keepdims=True), rng.normal(size=(n, 3)),
-                   rng.normal(size=(n, 3)), rng.random(n), rng.integers(-1, 2, n).astype(np.int8))
+    return Samples(
+        t0 + np.arange(n) * 0.004,
+        rng.normal(size=(n, 3)),
+        q / np.linalg.norm(q, axis=1, keepdims=True),
+        rng.normal(size=(n, 3)),
+        rng.normal(size=(n, 3)),
+        rng.random(n),
+        rng.integers(-1, 2, n).astype(np.int8),
+    )
 
 
 def test_window_round_trip_through_cdr():
@@ -54,7 +80,7 @@ def test_window_round_trip_through_cdr():
     m = window_to_msg(w, 42, 'base')
     back = msg_to_window(deserialize_message(serialize_message(m), ContactWindow))
     assert m.id == 42 and m.header.frame_id == 'base'
-    assert np.abs(back.t - w.t).max() < 1e-6          # stamps are integer nanoseconds
+    assert np.abs(back.t - w.t).max() < 1e-6  # stamps are integer nanoseconds
     for f in ('position', 'orientation', 'force', 'torque', 'grasp_status'):
         assert np.array_equal(getattr(back, f), getattr(w, f)), f
     assert np.allclose(back.gripper_width, w.gripper_width, atol=1e-7)

@@ -1,4 +1,5 @@
 """Table I features: names and order, physical meaning, frame invariance, rate independence."""
+
 from __future__ import annotations
 
 import sys
@@ -9,13 +10,18 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
-from synthetic_skills import _quat, _quat_mul, _rot, make_interactions, random_demo  # noqa: E402
+from synthetic_skills import _quat, _quat_mul, _rot, make_interactions, random_demo
 
-from kroco_ros.core.features import (FEATURE_NAMES, N_FEATURES, FeatureExtractor,  # noqa: E402
-                                     extract, extract_many)
-from kroco_ros.core.samples import Samples  # noqa: E402
-from kroco_ros.core.segmentation import segment  # noqa: E402
-from kroco_ros.core.skills import SKILLS  # noqa: E402
+from kroco_ros.core.features import (
+    FEATURE_NAMES,
+    N_FEATURES,
+    FeatureExtractor,
+    extract,
+    extract_many,
+)
+from kroco_ros.core.samples import Samples
+from kroco_ros.core.segmentation import segment
+from kroco_ros.core.skills import SKILLS
 
 IDX = {n: i for i, n in enumerate(FEATURE_NAMES)}
 
@@ -27,15 +33,17 @@ def _window(demo, rate, rng, noise=True) -> Samples:
 def _const_window(t, p, f, m=None, rotvec=None) -> Samples:
     n = len(t)
     q = _quat(np.zeros((n, 3)) if rotvec is None else rotvec)
-    return Samples(t, p, q, f, np.zeros((n, 3)) if m is None else m, np.zeros(n),
-                   np.zeros(n, np.int8))
+    return Samples(
+        t, p, q, f, np.zeros((n, 3)) if m is None else m, np.zeros(n), np.zeros(n, np.int8)
+    )
 
 
 @pytest.fixture(scope='module')
 def feature_range():
     """Spread of each feature over a small synthetic training set, to judge differences."""
-    Z = extract_many([max(segment(it.samples), key=lambda s: s.duration)
-                      for it in make_interactions(6, seed=11)])
+    Z = extract_many(
+        [max(segment(it.samples), key=lambda s: s.duration) for it in make_interactions(6, seed=11)]
+    )
     return np.maximum(Z.max(axis=0) - Z.min(axis=0), 1e-9)
 
 
@@ -69,7 +77,7 @@ def test_press_slide_turn_have_their_physics():
     assert slide[IDX['distance_p']] == pytest.approx(d, rel=1e-9)
     assert slide[IDX['path_length_ratio_p']] == pytest.approx(1.0)
     assert slide[IDX['mean_abs_v']] == pytest.approx(0.05, rel=1e-9)
-    assert slide[IDX['work_linear']] == pytest.approx(-3.0 * d, rel=1e-9)   # friction takes energy
+    assert slide[IDX['work_linear']] == pytest.approx(-3.0 * d, rel=1e-9)  # friction takes energy
     assert slide[IDX['mean_power_linear']] == pytest.approx(-3.0 * 0.05, rel=1e-9)
     assert slide[IDX['position_linearity']] == pytest.approx(1.0)
     # A turn of 1 rad about z at constant rate against a 0.5 Nm moment.
@@ -105,8 +113,15 @@ def test_zero_power_crossings_count_reversals_not_noise():
 def _rotate_shift(w: Samples, rotvec: np.ndarray, shift: np.ndarray) -> Samples:
     R = _rot(rotvec[None, :])[0]
     q = _quat_mul(_quat(rotvec[None, :]), w.orientation)
-    return Samples(w.t, w.position @ R.T + shift, q, w.force @ R.T, w.torque @ R.T,
-                   w.gripper_width, w.grasp_status)
+    return Samples(
+        w.t,
+        w.position @ R.T + shift,
+        q,
+        w.force @ R.T,
+        w.torque @ R.T,
+        w.gripper_width,
+        w.grasp_status,
+    )
 
 
 @pytest.mark.parametrize('skill', SKILLS)
@@ -123,8 +138,9 @@ def test_quaternion_sign_does_not_matter():
     rng = np.random.default_rng(3)
     w = _window(random_demo('turn', rng), 1000.0, rng)
     flip = np.where(rng.uniform(size=len(w)) < 0.3, -1.0, 1.0)[:, None]
-    w2 = Samples(w.t, w.position, w.orientation * flip, w.force, w.torque, w.gripper_width,
-                 w.grasp_status)
+    w2 = Samples(
+        w.t, w.position, w.orientation * flip, w.force, w.torque, w.gripper_width, w.grasp_status
+    )
     np.testing.assert_allclose(extract(w2), extract(w), rtol=1e-9, atol=1e-12)
 
 
@@ -137,12 +153,23 @@ def test_same_motion_at_50hz_and_1khz_gives_near_equal_features(skill, feature_r
         z1k = extract(_window(demo, 1000.0, rng, noise=False))
         diff = np.abs(z50 - z1k) / feature_range
         worst = int(np.argmax(diff))
-        assert diff.max() < 0.15, f'{FEATURE_NAMES[worst]}: {z50[worst]} at 50 Hz, {z1k[worst]} at 1 kHz'
+        assert diff.max() < 0.15, (
+            f'{FEATURE_NAMES[worst]}: {z50[worst]} at 50 Hz, {z1k[worst]} at 1 kHz'
+        )
         # With sensor noise the noise-driven details differ, the motion's measures do not.
         n50 = extract(_window(demo, 50.0, rng))
         n1k = extract(_window(demo, 1000.0, rng))
-        for name in ('duration', 'path_length_p', 'path_length_o', 'distance_p', 'distance_o',
-                     'mean_abs_f', 'mean_abs_m', 'work_linear', 'work_angular'):
+        for name in (
+            'duration',
+            'path_length_p',
+            'path_length_o',
+            'distance_p',
+            'distance_o',
+            'mean_abs_f',
+            'mean_abs_m',
+            'work_linear',
+            'work_angular',
+        ):
             i = IDX[name]
             assert abs(n50[i] - n1k[i]) / feature_range[i] < 0.05, name
 
@@ -151,11 +178,23 @@ def test_dropouts_inside_a_1khz_window():
     rng = np.random.default_rng(5)
     w = _window(random_demo('press_and_slide', rng), 1000.0, rng)
     keep = np.ones(len(w), bool)
-    keep[len(w) // 3: len(w) // 3 + 80] = False          # 80 ms of lost samples
-    keep[rng.uniform(size=len(w)) < 0.2] = False          # and 20 % lost at random
+    keep[len(w) // 3 : len(w) // 3 + 80] = False  # 80 ms of lost samples
+    keep[rng.uniform(size=len(w)) < 0.2] = False  # and 20 % lost at random
     keep[[0, -1]] = True
-    w2 = Samples(*(getattr(w, f)[keep] for f in ('t', 'position', 'orientation', 'force',
-                                                 'torque', 'gripper_width', 'grasp_status')))
+    w2 = Samples(
+        *(
+            getattr(w, f)[keep]
+            for f in (
+                't',
+                'position',
+                'orientation',
+                'force',
+                'torque',
+                'gripper_width',
+                'grasp_status',
+            )
+        )
+    )
     z, z2 = extract(w), extract(w2)
     for name in ('path_length_p', 'distance_p', 'mean_abs_f', 'work_linear', 'mean_abs_v'):
         assert z2[IDX[name]] == pytest.approx(z[IDX[name]], rel=0.03), name
@@ -169,7 +208,7 @@ def test_windows_too_short_or_broken_raise_value_error():
     same_t = _const_window(np.array([1.0, 1.0]), np.zeros((2, 3)), np.ones((2, 3)))
     with pytest.raises(ValueError, match='positive duration'):
         extract(same_t)
-    t = np.arange(0, 0.005, 0.001)        # 4 ms at 1 kHz: shorter than one 20 ms bin
+    t = np.arange(0, 0.005, 0.001)  # 4 ms at 1 kHz: shorter than one 20 ms bin
     with pytest.raises(ValueError, match='too short'):
         extract(_const_window(t, np.zeros((len(t), 3)), np.ones((len(t), 3))))
     t = np.arange(0, 1, 0.02)
@@ -180,23 +219,27 @@ def test_windows_too_short_or_broken_raise_value_error():
 
 
 def test_two_samples_are_enough():
-    z = extract(_const_window(np.array([0.0, 0.02]), np.array([[0, 0, 0], [0.001, 0, 0]]),
-                              np.ones((2, 3))))
+    z = extract(
+        _const_window(np.array([0.0, 0.02]), np.array([[0, 0, 0], [0.001, 0, 0]]), np.ones((2, 3)))
+    )
     assert z.shape == (30,) and np.isfinite(z).all()
 
 
 def test_every_feature_finite_on_every_skill():
-    Z = extract_many([max(segment(it.samples), key=lambda s: s.duration)
-                      for it in make_interactions(2, seed=3)])
+    Z = extract_many(
+        [max(segment(it.samples), key=lambda s: s.duration) for it in make_interactions(2, seed=3)]
+    )
     assert Z.shape == (16, 30) and np.isfinite(Z).all()
 
 
 def test_feature_extractor_is_a_pipeline_step():
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import MinMaxScaler
+
     its = make_interactions(2, seed=4)
     wins = [max(segment(it.samples), key=lambda s: s.duration) for it in its]
     Z = Pipeline([('f', FeatureExtractor()), ('s', MinMaxScaler())]).fit_transform(wins)
     assert Z.shape == (len(wins), 30) and Z.min() >= -1e-12 and Z.max() <= 1 + 1e-12
-    np.testing.assert_array_equal(FeatureExtractor().transform(extract_many(wins)),
-                                  extract_many(wins))
+    np.testing.assert_array_equal(
+        FeatureExtractor().transform(extract_many(wins)), extract_many(wins)
+    )

@@ -1,6 +1,7 @@
 """The shipped teaching session, labelled three ways: as recorded live, replayed through
 the segmenter and classifier processes, and by `kroco label` without a graph. All three
 give the same contact windows (boundaries within one sample) and the same labels."""
+
 import json
 import subprocess
 import sys
@@ -23,6 +24,7 @@ pytestmark = pytest.mark.skipif(not BAG.exists(), reason='bags/teaching_session 
 @pytest.fixture(scope='module')
 def offline():
     from kroco_ros.core.model import SkillModel
+
     reader = BagReader(BAG)
     return reader, label_bag(BAG, SkillModel.load(MODEL), reader=reader)
 
@@ -30,6 +32,7 @@ def offline():
 def _sample_period(res):
     """One sample, from the header stamps (log times can run slower than the stamps)."""
     import numpy as np
+
     return float(np.median(np.concatenate([np.diff(w.t) for w in res.segments])))
 
 
@@ -55,11 +58,18 @@ def test_offline_windows_and_labels_are_the_recorded_live_ones(offline):
 
 def test_kroco_label_prints_one_line_per_window_and_writes_json(tmp_path, offline):
     _, res = offline
-    out = subprocess.run([KROCO, 'label', str(BAG), '--model', str(MODEL), '--json',
-                          str(tmp_path / 'l.json')], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [KROCO, 'label', str(BAG), '--model', str(MODEL), '--json', str(tmp_path / 'l.json')],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
-    rows = [line.split() for line in out.stdout.splitlines() if line.strip()[:1].isdigit()
-            and not line.startswith('8 contact')]
+    rows = [
+        line.split()
+        for line in out.stdout.splitlines()
+        if line.strip()[:1].isdigit() and not line.startswith('8 contact')
+    ]
     assert [int(r[0]) for r in rows] == list(range(1, 9))
     assert [r[5] for r in rows] == [w.skill for w in res.windows]
     assert 'accuracy against annotations' in out.stdout
@@ -70,32 +80,64 @@ def test_kroco_label_prints_one_line_per_window_and_writes_json(tmp_path, offlin
 
 @pytest.mark.processes
 @pytest.mark.slow
-def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, tmp_path,
-                                                                       ros_context):
+def test_replay_through_segmenter_and_classifier_gives_the_same_answer(
+    offline, tmp_path, ros_context
+):
     from conftest import ros_env
-    from kroco_msgs.msg import ContactWindow, SkillLabel
-    from kroco_ros.nodes.convert import time_to_ns
     from rosutil import Listener
 
+    from kroco_msgs.msg import ContactWindow, SkillLabel
+    from kroco_ros.nodes.convert import time_to_ns
+
     reader, res = offline
-    listener = Listener(ros_context, 'replay_watcher',
-                        {'contact_windows': ContactWindow, 'skill_labels': SkillLabel})
+    listener = Listener(
+        ros_context,
+        'replay_watcher',
+        {'contact_windows': ContactWindow, 'skill_labels': SkillLabel},
+    )
     node, ex = listener.node, listener.executor
     windows, labels = listener.got['contact_windows'], listener.got['skill_labels']
     env = ros_env(XDG_DATA_HOME=str(tmp_path / 'xdg'))
-    graph = subprocess.Popen([KROCO, 'launch', '--no-driver', '--model', str(MODEL)],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env)
+    graph = subprocess.Popen(
+        [KROCO, 'launch', '--no-driver', '--model', str(MODEL)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.STDOUT,
+        env=env,
+    )
     try:
         # Segmenter and classifier both listening before the first sample is played.
         from rosutil import spin_until
-        assert spin_until(ex, lambda: node.count_subscribers('contact_windows') >= 2
-                          and node.count_subscribers('wrench') >= 1, 60.0)
+
+        assert spin_until(
+            ex,
+            lambda: (
+                node.count_subscribers('contact_windows') >= 2
+                and node.count_subscribers('wrench') >= 1
+            ),
+            60.0,
+        )
         # 2x: well inside what the segmenter takes even on a busy machine (7x measured
         # on an idle one, bench/bench_replay.py), so the test checks sameness, not speed.
-        play = subprocess.Popen([KROCO, 'bag', 'play', str(BAG), '--rate', '2', '--topics',
-                                 'wrench', 'pose', 'gripper', '--wait', '30'],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                env=env)
+        play = subprocess.Popen(
+            [
+                KROCO,
+                'bag',
+                'play',
+                str(BAG),
+                '--rate',
+                '2',
+                '--topics',
+                'wrench',
+                'pose',
+                'gripper',
+                '--wait',
+                '30',
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+        )
         while play.poll() is None:
             ex.spin_once(timeout_sec=0.01)
         out = play.stdout.read()
@@ -116,4 +158,5 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(offline, 
     by_id = {lab.window_id: lab for lab in labels}
     assert [by_id[m.id].skill for m in windows] == [w.skill for w in res.windows]
     assert [by_id[m.id].confidence for m in windows] == pytest.approx(
-        [w.confidence for w in res.windows], abs=1e-5)
+        [w.confidence for w in res.windows], abs=1e-5
+    )

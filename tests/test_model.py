@@ -1,4 +1,5 @@
 """The skill model: API the classifier node uses, files, retraining, refusals."""
+
 from __future__ import annotations
 
 import json
@@ -11,14 +12,18 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
-from synthetic_skills import make_interactions, random_demo  # noqa: E402
+from synthetic_skills import make_interactions, random_demo
 
-from kroco_ros.core.features import FEATURE_NAMES, extract_many  # noqa: E402
-from kroco_ros.core.model import (ModelError, SkillModel, default_model_path,  # noqa: E402
-                                  train_on_windows)
-from kroco_ros.core.samples import Samples  # noqa: E402
-from kroco_ros.core.segmentation import segment  # noqa: E402
-from kroco_ros.core.skills import SKILLS  # noqa: E402
+from kroco_ros.core.features import FEATURE_NAMES, extract_many
+from kroco_ros.core.model import (
+    ModelError,
+    SkillModel,
+    default_model_path,
+    train_on_windows,
+)
+from kroco_ros.core.samples import Samples
+from kroco_ros.core.segmentation import segment
+from kroco_ros.core.skills import SKILLS
 
 
 def _longest(s: Samples) -> Samples:
@@ -40,7 +45,7 @@ def model(data):
 
 def test_api_fields(model, data):
     Z, skills, _ = data
-    assert model.skills == list(SKILLS)              # all eight, in KROCO order
+    assert model.skills == list(SKILLS)  # all eight, in KROCO order
     assert model.feature_names == list(FEATURE_NAMES)
     assert model.model_version == 1
     assert model.trained_on == 'synthetic test set'
@@ -87,8 +92,9 @@ def test_two_skill_model(data):
     keep = [i for i, s in enumerate(skills) if s in ('press', 'turn')]
     m = SkillModel(Z[keep], [skills[i] for i in keep], C=100)
     assert m.skills == ['press', 'turn'] and m._fast is not None
-    np.testing.assert_allclose([m.predict_features(z)[1] for z in Z[keep]],
-                               m.predict_proba(Z[keep]), atol=2e-2)
+    np.testing.assert_allclose(
+        [m.predict_features(z)[1] for z in Z[keep]], m.predict_proba(Z[keep]), atol=2e-2
+    )
     assert all(m.predict(wins[i])[0] == skills[i] for i in keep)
 
 
@@ -101,8 +107,15 @@ def test_one_skill_model_always_says_it(data):
 
 
 def test_features_of_a_too_short_window_raise(model):
-    w = Samples(np.array([0.0]), np.zeros((1, 3)), np.array([[0, 0, 0, 1.0]]), np.ones((1, 3)),
-                np.zeros((1, 3)), np.zeros(1), np.zeros(1, np.int8))
+    w = Samples(
+        np.array([0.0]),
+        np.zeros((1, 3)),
+        np.array([[0, 0, 0, 1.0]]),
+        np.ones((1, 3)),
+        np.zeros((1, 3)),
+        np.zeros(1),
+        np.zeros(1, np.int8),
+    )
     with pytest.raises(ValueError):
         model.features(w)
     with pytest.raises(ValueError):
@@ -112,18 +125,38 @@ def test_features_of_a_too_short_window_raise(model):
 def test_save_load_roundtrip_is_exact(model, data, tmp_path):
     Z, _, wins = data
     path = model.save(tmp_path / 'm.npz')
-    assert sorted(p.name for p in tmp_path.iterdir()) == ['m.npz']     # no temp file left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['m.npz']  # no temp file left
     m2 = SkillModel.load(path)
-    assert (m2.skills, m2.feature_names, m2.model_version, m2.trained_on, m2.n_training_windows,
-            m2.C) == (model.skills, model.feature_names, model.model_version, model.trained_on,
-                      model.n_training_windows, model.C)
+    assert (
+        m2.skills,
+        m2.feature_names,
+        m2.model_version,
+        m2.trained_on,
+        m2.n_training_windows,
+        m2.C,
+    ) == (
+        model.skills,
+        model.feature_names,
+        model.model_version,
+        model.trained_on,
+        model.n_training_windows,
+        model.C,
+    )
     np.testing.assert_array_equal(m2.predict_proba(Z), model.predict_proba(Z))
     for w in wins[:8]:
         assert m2.predict(w)[0] == model.predict(w)[0]
-    with np.load(path, allow_pickle=False) as npz:                   # no pickles inside
+    with np.load(path, allow_pickle=False) as npz:  # no pickles inside
         meta = json.loads(str(npz['metadata']))
-    for key in ('format_version', 'kroco_ros_version', 'skills', 'feature_names', 'trained_on',
-                'n_training_windows', 'model_version', 'hyperparameters'):
+    for key in (
+        'format_version',
+        'kroco_ros_version',
+        'skills',
+        'feature_names',
+        'trained_on',
+        'n_training_windows',
+        'model_version',
+        'hyperparameters',
+    ):
         assert key in meta
 
 
@@ -134,6 +167,7 @@ def test_save_replaces_atomically(model, tmp_path, monkeypatch):
 
     def boom(*a, **k):
         raise OSError('disk full')
+
     monkeypatch.setattr('os.replace', boom)
     with pytest.raises(OSError):
         model.retrained(np.zeros((0, 30)), []).save(path)
@@ -150,8 +184,8 @@ def test_retrained_adds_windows_and_a_new_skill(data):
     m2 = base.retrained(Z[pushes], ['push'] * len(pushes))
     assert m2.model_version == base.model_version + 1
     assert m2.n_training_windows == base.n_training_windows + len(pushes)
-    assert m2.skills == list(SKILLS)                   # push slotted in KROCO order
-    assert base.n_training_windows == len(keep) and 'push' not in base.skills   # unchanged
+    assert m2.skills == list(SKILLS)  # push slotted in KROCO order
+    assert base.n_training_windows == len(keep) and 'push' not in base.skills  # unchanged
     assert sum(m2.predict(wins[i])[0] == 'push' for i in pushes) >= len(pushes) - 1
     m3 = m2.retrained(Z[:1], [skills[0]])
     assert m3.model_version == 3 and 'base.h5' in m3.trained_on
@@ -164,9 +198,10 @@ def test_retrained_adds_windows_and_a_new_skill(data):
 def test_pipeline_on_raw_windows(data):
     """The Table I extractor as the first Pipeline step: fit and predict on windows."""
     from kroco_ros.core.model import _quiet, make_pipeline
+
     _, skills, wins = data
     y = np.array([SKILLS.index(s) for s in skills])
-    with _quiet():      # scikit-learn 1.9 deprecates SVC(probability=True), see docs
+    with _quiet():  # scikit-learn 1.9 deprecates SVC(probability=True), see docs
         pipe = make_pipeline(100.0, with_features=True).fit(wins, y)
     assert (pipe.predict(wins) == y).mean() > 0.9
 
@@ -181,9 +216,23 @@ def _write_npz(path: Path, **arrays) -> None:
     np.savez(path, **arrays)
 
 
-@pytest.mark.parametrize('case', ['missing', 'directory', 'garbage', 'truncated', 'no_metadata',
-                                  'not_ours', 'format_version', 'features_version', 'nan',
-                                  'shape', 'unknown_skill', 'count'])
+@pytest.mark.parametrize(
+    'case',
+    [
+        'missing',
+        'directory',
+        'garbage',
+        'truncated',
+        'no_metadata',
+        'not_ours',
+        'format_version',
+        'features_version',
+        'nan',
+        'shape',
+        'unknown_skill',
+        'count',
+    ],
+)
 def test_bad_model_files_are_refused_in_one_line(case, model, tmp_path):
     path = tmp_path / 'bad.npz'
     good = tmp_path / 'good.npz'

@@ -1,5 +1,5 @@
 """The real executables as separate processes: labels arrive, and stopping leaves nothing behind."""
-import os
+
 import signal
 import subprocess
 import sys
@@ -12,8 +12,8 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from conftest import ros_env  # noqa: E402
-from rosutil import Listener, spin_until  # noqa: E402
+from conftest import ros_env
+from rosutil import Listener, spin_until
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]
 KROCO = str(Path(sys.executable).parent / 'kroco')
@@ -21,8 +21,13 @@ KROCO = str(Path(sys.executable).parent / 'kroco')
 
 def _start(tmp_path, *extra):
     env = ros_env(XDG_DATA_HOME=str(tmp_path / 'xdg'))
-    proc = subprocess.Popen([KROCO, 'launch', '--rate', '100', *extra], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=env)
+    proc = subprocess.Popen(
+        [KROCO, 'launch', '--rate', '100', *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+    )
     lines = []
     threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True).start()
     return proc, lines
@@ -46,22 +51,26 @@ def _gone(procs, timeout=10.0):
 def test_graph_labels_a_scripted_demonstration_and_stops_on_sigterm(ros_context, tmp_path):
     from kroco_msgs.msg import SkillAnnotation, SkillLabel
 
-    listener = Listener(ros_context, 'observer',
-                        {'skill_labels': SkillLabel, 'annotations': SkillAnnotation})
+    listener = Listener(
+        ros_context, 'observer', {'skill_labels': SkillLabel, 'annotations': SkillAnnotation}
+    )
     ex = listener.executor
     labels, annotations = listener.got['skill_labels'], listener.got['annotations']
     proc, lines = _start(tmp_path, '--skills', 'press', 'touch', '--seed', '3')
     try:
         kids = _children(proc)
-        assert spin_until(ex, lambda: len(labels) >= 2 and len(annotations) >= 2, 120), \
-            ''.join(lines[-30:])
+        assert spin_until(ex, lambda: len(labels) >= 2 and len(annotations) >= 2, 120), ''.join(
+            lines[-30:]
+        )
         assert {a.skill for a in annotations[:2]} == {'press', 'touch'}
         for m in labels:
             assert m.skill in m.skills and 0 < m.confidence <= 1
             assert abs(sum(m.probabilities) - 1) < 1e-4
         # Each label's window lies within a demonstration (it is a contact, not free motion).
-        spans = [(a.start.sec + a.start.nanosec * 1e-9, a.end.sec + a.end.nanosec * 1e-9)
-                 for a in annotations]
+        spans = [
+            (a.start.sec + a.start.nanosec * 1e-9, a.end.sec + a.end.nanosec * 1e-9)
+            for a in annotations
+        ]
         for m in labels[:2]:
             mid = (m.start.sec + m.start.nanosec * 1e-9 + m.end.sec + m.end.nanosec * 1e-9) / 2
             assert any(a - 0.5 <= mid <= b + 0.5 for a, b in spans)
@@ -95,10 +104,14 @@ def test_no_orphans_when_the_launcher_is_interrupted_or_killed(tmp_path, how):
 
 
 def test_bad_arguments_give_one_readable_line():
-    for args, expected in ((['launch', '--skills', 'juggle'], "unknown skill 'juggle'"),
-                           (['launch', '--params-file', '/nonexistent.yaml'], 'no such file'),
-                           (['launch', '--rate', '5000'], '1 to 1000 Hz')):
-        r = subprocess.run([KROCO, *args], capture_output=True, text=True, env=ros_env(), timeout=60)
+    for args, expected in (
+        (['launch', '--skills', 'juggle'], "unknown skill 'juggle'"),
+        (['launch', '--params-file', '/nonexistent.yaml'], 'no such file'),
+        (['launch', '--rate', '5000'], '1 to 1000 Hz'),
+    ):
+        r = subprocess.run(
+            [KROCO, *args], capture_output=True, text=True, env=ros_env(), timeout=60
+        )
         assert r.returncode == 2
         err = r.stderr.strip().splitlines()
         assert len(err) == 1 and expected in err[0], r.stderr
@@ -106,6 +119,7 @@ def test_bad_arguments_give_one_readable_line():
 
 def test_help_describes_every_subcommand():
     from kroco_ros.cli import SUBCOMMANDS
+
     r = subprocess.run([KROCO, '--help'], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0
     for name in SUBCOMMANDS:

@@ -1,17 +1,24 @@
 """The online segmenter cuts exactly the windows the offline one cuts, on the same stream."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from kroco_ros.core.samples import Samples
-from kroco_ros.core.segmentation import OnlineSegmenter, SegmentationParams, segment, segment_indices
+from kroco_ros.core.segmentation import (
+    OnlineSegmenter,
+    SegmentationParams,
+    segment,
+    segment_indices,
+)
 
 P = SegmentationParams()
 
 
-def _stream(t: np.ndarray, force_norm: np.ndarray, torque_norm: np.ndarray,
-            rng: np.random.Generator) -> Samples:
+def _stream(
+    t: np.ndarray, force_norm: np.ndarray, torque_norm: np.ndarray, rng: np.random.Generator
+) -> Samples:
     n = len(t)
     d_f = rng.normal(size=(n, 3))
     d_f /= np.linalg.norm(d_f, axis=1, keepdims=True)
@@ -19,17 +26,30 @@ def _stream(t: np.ndarray, force_norm: np.ndarray, torque_norm: np.ndarray,
     d_m /= np.linalg.norm(d_m, axis=1, keepdims=True)
     q = rng.normal(size=(n, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
-    return Samples(t, rng.normal(size=(n, 3)), q, d_f * force_norm[:, None],
-                   d_m * torque_norm[:, None], rng.uniform(0, 1, n),
-                   rng.integers(-1, 2, n).astype(np.int8))
+    return Samples(
+        t,
+        rng.normal(size=(n, 3)),
+        q,
+        d_f * force_norm[:, None],
+        d_m * torque_norm[:, None],
+        rng.uniform(0, 1, n),
+        rng.integers(-1, 2, n).astype(np.int8),
+    )
 
 
 def _online(s: Samples, params: SegmentationParams = P) -> list[Samples]:
     seg = OnlineSegmenter(params)
     out = []
     for i in range(len(s)):
-        w = seg.push(s.t[i], s.position[i], s.orientation[i], s.force[i], s.torque[i],
-                     s.gripper_width[i], s.grasp_status[i])
+        w = seg.push(
+            s.t[i],
+            s.position[i],
+            s.orientation[i],
+            s.force[i],
+            s.torque[i],
+            s.gripper_width[i],
+            s.grasp_status[i],
+        )
         if w is not None:
             out.append(w)
     w = seg.flush()
@@ -41,9 +61,11 @@ def _online(s: Samples, params: SegmentationParams = P) -> list[Samples]:
 def _assert_same(s: Samples, params: SegmentationParams = P) -> int:
     off = segment(s, params)
     on = _online(s, params)
-    assert len(on) == len(off), (f'online {len(on)} windows, offline {len(off)}: '
-                                 f'{[(w.t[0], w.t[-1]) for w in on]} vs '
-                                 f'{[(w.t[0], w.t[-1]) for w in off]}')
+    assert len(on) == len(off), (
+        f'online {len(on)} windows, offline {len(off)}: '
+        f'{[(w.t[0], w.t[-1]) for w in on]} vs '
+        f'{[(w.t[0], w.t[-1]) for w in off]}'
+    )
     for a, b in zip(on, off):
         np.testing.assert_array_equal(a.t, b.t)
         for f in ('position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status'):
@@ -73,7 +95,7 @@ def test_random_streams_online_equals_offline(seed):
         edges.append((x, x + dur))
         x += dur + rng.choice([rng.uniform(0.2, 0.3), rng.uniform(0.0, 1.0)])
     contact = _runs(t, edges)
-    kind = rng.integers(0, 3, len(t))      # force only, torque only, both
+    kind = rng.integers(0, 3, len(t))  # force only, torque only, both
     fn = np.where(contact & (kind != 1), rng.uniform(2.1, 20, len(t)), rng.uniform(0, 1.9, len(t)))
     mn = np.where(contact & (kind != 0), rng.uniform(0.31, 2, len(t)), rng.uniform(0, 0.29, len(t)))
     fn[contact & (kind == 1)] = rng.uniform(0, 1.9, int((contact & (kind == 1)).sum()))
@@ -123,7 +145,7 @@ def test_torque_only_contact():
     contact = (t >= 1.0) & (t <= 2.0)
     s = _stream(t, np.full(len(t), 1.0), np.where(contact, 0.8, 0.1), rng)
     assert _assert_same(s) == 1
-    (a, b), = segment_indices(s.t, s.force, s.torque, P)
+    ((a, b),) = segment_indices(s.t, s.force, s.torque, P)
     assert s.t[a] == pytest.approx(1.0, abs=2e-3) and s.t[b - 1] == pytest.approx(2.0, abs=2e-3)
 
 

@@ -1,4 +1,5 @@
 """The segmenter node in-process: windows from a synthetic stream, and bad input survived."""
+
 import math
 
 import numpy as np
@@ -6,13 +7,13 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+from rosutil import spin_until, wait_for_subscribers
 
-from kroco_msgs.msg import ContactWindow, GripperState  # noqa: E402
-from kroco_ros.nodes.convert import msg_to_window, ns_to_time  # noqa: E402
-from kroco_ros.nodes.segmenter import Segmenter  # noqa: E402
-from rosutil import spin_until, wait_for_subscribers  # noqa: E402
+from kroco_msgs.msg import ContactWindow, GripperState
+from kroco_ros.nodes.convert import msg_to_window, ns_to_time
+from kroco_ros.nodes.segmenter import Segmenter
 
 T0 = 1_765_000_000 * 10**9
 RATE = 200.0
@@ -21,6 +22,7 @@ RATE = 200.0
 class Feeder:
     def __init__(self, ctx):
         import rclpy
+
         self.node = rclpy.create_node('feeder', context=ctx)
         self.wrench = self.node.create_publisher(WrenchStamped, 'wrench', 1000)
         self.pose = self.node.create_publisher(PoseStamped, 'pose', 1000)
@@ -97,15 +99,15 @@ def test_bad_samples_are_dropped_and_the_node_keeps_working(graph):
     for k in range(400):
         fz = 6.0 if 100 <= k < 200 else 0.0
         if k == 120:
-            feeder.sample(ns[k], math.nan)                       # NaN force
+            feeder.sample(ns[k], math.nan)  # NaN force
             feeder.sample(ns[k], 6.0, parts=('pose', 'gripper'))
             continue
         if k == 130:
             feeder.sample(ns[k], float('inf'), parts=('wrench',))  # infinite, then a good one
         feeder.sample(ns[k], fz)
         if k == 150:
-            feeder.sample(ns[k - 10], fz)                         # out of order
-            feeder.sample(ns[k], fz)                              # duplicate stamp
+            feeder.sample(ns[k - 10], fz)  # out of order
+            feeder.sample(ns[k], fz)  # duplicate stamp
         if k % 20 == 0:
             ex.spin_once(timeout_sec=0)
     assert spin_until(ex, lambda: len(feeder.windows) >= 1, 10.0)
@@ -116,5 +118,7 @@ def test_bad_samples_are_dropped_and_the_node_keeps_working(graph):
     assert 'NaN or infinite' in text and 'older than' in text
     assert ('repeats' in text) or ('second wrench' in text)
     # ... and it still segments what comes next.
-    _stream(feeder, ex, np.r_[np.zeros(10), np.full(40, 5.0), np.zeros(80)], start_ns=ns[-1] + 10**7)
+    _stream(
+        feeder, ex, np.r_[np.zeros(10), np.full(40, 5.0), np.zeros(80)], start_ns=ns[-1] + 10**7
+    )
     assert spin_until(ex, lambda: len(feeder.windows) >= 2, 10.0)

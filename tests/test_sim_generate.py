@@ -1,4 +1,5 @@
 """`kroco simulate` and the shipped simulated dataset (issue 3, items 6 and 7)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,10 +9,10 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from kroco_ros.cli import main  # noqa: E402
-from kroco_ros.core.dataset import read_dataset  # noqa: E402
-from kroco_ros.core.segmentation import segment  # noqa: E402
-from kroco_ros.core.skills import SKILLS  # noqa: E402
+from kroco_ros.cli import main
+from kroco_ros.core.dataset import read_dataset
+from kroco_ros.core.segmentation import segment
+from kroco_ros.core.skills import SKILLS
 
 SHIPPED = Path(__file__).resolve().parents[1] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 
@@ -55,22 +56,50 @@ def test_shipped_dataset():
 
 def test_bag_of_the_whole_stream(tmp_path):
     bag = tmp_path / 'bag'
-    assert main(['simulate', '-o', str(tmp_path / 'x.h5'), '--skills', 'touch', 'press',
-                 '--per-skill', '1', '--rate', '100', '--bag', str(bag), '--quiet']) == 0
-    from kroco_ros.bags.typestore import kroco_typestore
+    assert (
+        main(
+            [
+                'simulate',
+                '-o',
+                str(tmp_path / 'x.h5'),
+                '--skills',
+                'touch',
+                'press',
+                '--per-skill',
+                '1',
+                '--rate',
+                '100',
+                '--bag',
+                str(bag),
+                '--quiet',
+            ]
+        )
+        == 0
+    )
     from rosbags.highlevel import AnyReader
+
+    from kroco_ros.bags.typestore import kroco_typestore
 
     store = kroco_typestore()
     with AnyReader([bag], default_typestore=store) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
-        anns = [r.deserialize(raw, c.msgtype) for c, _, raw in
-                r.messages(connections=[c for c in r.connections if c.topic == '/annotations'])]
-        stamps = [r.deserialize(raw, c.msgtype).header.stamp for c, _, raw in
-                  r.messages(connections=[c for c in r.connections if c.topic == '/wrench'])]
+        anns = [
+            r.deserialize(raw, c.msgtype)
+            for c, _, raw in r.messages(
+                connections=[c for c in r.connections if c.topic == '/annotations']
+            )
+        ]
+        stamps = [
+            r.deserialize(raw, c.msgtype).header.stamp
+            for c, _, raw in r.messages(
+                connections=[c for c in r.connections if c.topic == '/wrench']
+            )
+        ]
     assert counts['/wrench'] == counts['/pose'] == counts['/gripper'] > 500
     assert [a.skill for a in anns] == ['touch', 'press']
     t = np.array([s.sec + s.nanosec * 1e-9 for s in stamps])
-    assert np.allclose(np.diff(t), 0.01, atol=1e-6)     # one clock, back to back
+    assert np.allclose(np.diff(t), 0.01, atol=1e-6)  # one clock, back to back
     # A bag that exists already is never overwritten.
-    assert main(['simulate', '-o', str(tmp_path / 'y.h5'), '--per-skill', '1',
-                 '--bag', str(bag)]) == 2
+    assert (
+        main(['simulate', '-o', str(tmp_path / 'y.h5'), '--per-skill', '1', '--bag', str(bag)]) == 2
+    )

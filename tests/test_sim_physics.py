@@ -3,6 +3,7 @@
 The sensor's bias and noise are switched off here, so each check sees the contact
 physics itself; segmentation is checked with them on.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -10,10 +11,10 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from kroco_ros.core.segmentation import segment_indices  # noqa: E402
-from kroco_ros.core.skills import SKILLS  # noqa: E402
-from kroco_ros.sim import Demonstration  # noqa: E402
-from kroco_ros.sim.motion import CONTACT  # noqa: E402
+from kroco_ros.core.segmentation import segment_indices
+from kroco_ros.core.skills import SKILLS
+from kroco_ros.sim import Demonstration
+from kroco_ros.sim.motion import CONTACT
 
 RATE = 100.0
 
@@ -33,8 +34,10 @@ def run(skill, seed, clean=True, **kw):
             extra.append(_probe(d))
     finally:
         d.close()
-    x = {f: np.array([getattr(s, f) for s in samples])
-         for f in ('t', 'position', 'force', 'torque', 'gripper_width', 'grasp_status')}
+    x = {
+        f: np.array([getattr(s, f) for s in samples])
+        for f in ('t', 'position', 'force', 'torque', 'gripper_width', 'grasp_status')
+    }
     x['phase'] = np.array(phases)
     x['probe'] = extra
     return d, x
@@ -58,7 +61,7 @@ def _phase_kinds(d):
 def test_press_holds_its_target_force():
     d, x = run('press', 11, tool='bar', environment='table')
     target = d.plan.info['force']
-    hold = x['phase'] == 3                       # approach, descend, ramp, hold
+    hold = x['phase'] == 3  # approach, descend, ramp, hold
     assert _phase_kinds(d)[3] == CONTACT and hold.sum() > 50
     fz = x['force'][hold, 2]
     # The table pushes the robot up with the force the teacher presses down with.
@@ -79,7 +82,11 @@ def test_sliding_friction_matches_the_surface(env):
     assert abs(np.median(ratio) - mu) < 0.05 * max(mu, 0.3), (np.median(ratio), mu)
     # Friction on the robot opposes its motion (the sign trap of getContactPoints).
     vs = v[sliding, :2]
-    cos = np.sum(f[:, :2] * vs, axis=1) / np.linalg.norm(f[:, :2], axis=1) / np.linalg.norm(vs, axis=1)
+    cos = (
+        np.sum(f[:, :2] * vs, axis=1)
+        / np.linalg.norm(f[:, :2], axis=1)
+        / np.linalg.norm(vs, axis=1)
+    )
     assert np.median(cos) < -0.95
 
 
@@ -98,9 +105,9 @@ def test_touch_stays_light():
 def test_valve_moment_plateau_matches_its_friction():
     d, x = run('turn', 4, environment='valve')
     friction = d.scene.env.params['friction_torque']
-    turning = x['phase'] == 3                  # approach, descend, close, turn
+    turning = x['phase'] == 3  # approach, descend, close, turn
     mz = x['torque'][turning, 2]
-    plateau = np.abs(mz[len(mz) // 3: 2 * len(mz) // 3])
+    plateau = np.abs(mz[len(mz) // 3 : 2 * len(mz) // 3])
     assert abs(np.median(plateau) - friction) < 0.1 * friction, (np.median(plateau), friction)
     # The valve did turn, by about what the teacher asked.
     angles = [p[0] for p in x['probe']]
@@ -123,10 +130,10 @@ def test_pushed_box_moves_while_the_gripper_is_open():
     moved = boxes[-1] - boxes[0]
     u = d.plan.info['push_dir']
     assert moved @ u > 0.5 * d.plan.info['distance'], (moved, u)
-    assert np.linalg.norm(moved - (moved @ u) * u) < 0.4 * (moved @ u)   # mostly along u
+    assert np.linalg.norm(moved - (moved @ u) * u) < 0.4 * (moved @ u)  # mostly along u
     pushing = np.linalg.norm(x['force'], axis=1) > 2.0
     assert pushing.sum() > 20
-    assert np.all(x['gripper_width'][pushing] < 0.05)    # open
+    assert np.all(x['gripper_width'][pushing] < 0.05)  # open
     assert set(x['grasp_status']) == {-1}
 
 
@@ -139,7 +146,7 @@ def test_hand_over_shows_the_pull_while_the_tool_is_held():
     expected = d.plan.info['force'] * d.robot.to_base(d.plan.info['pull_dir'])
     assert np.allclose(x['force'][held], expected, atol=0.05)
     assert set(x['grasp_status'][held]) == {1}
-    assert np.abs(x['torque'][held]).max() > 0.3      # pulled 25 cm below the wrist
+    assert np.abs(x['torque'][held]).max() > 0.3  # pulled 25 cm below the wrist
 
 
 def test_same_seed_same_data():

@@ -1,4 +1,5 @@
 """The TeachingSession API the live driver is written against (issue 3, item 5)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -6,8 +7,8 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from kroco_ros.core.skills import UnknownSkillError  # noqa: E402
-from kroco_ros.sim import TeachingSession  # noqa: E402
+from kroco_ros.core.skills import UnknownSkillError
+from kroco_ros.sim import TeachingSession
 
 
 def _run(session, max_steps=100_000):

@@ -1,4 +1,5 @@
 """core.stream: joining the three sensor topics by stamp, in any interleaving, and bad input."""
+
 import math
 
 import numpy as np
@@ -16,7 +17,7 @@ def _profile(seconds=4.0):
     fz = np.zeros_like(t)
     for a, b in ((0.5, 1.2), (1.3, 1.6), (2.5, 3.1)):
         fz[(t >= a) & (t < b)] = 4.0
-    mz = np.where((t >= 3.5) & (t < 3.8), 0.5, 0.0)       # a torque-only contact
+    mz = np.where((t >= 3.5) & (t < 3.8), 0.5, 0.0)  # a torque-only contact
     return t, fz, mz
 
 
@@ -38,11 +39,11 @@ def test_any_interleaving_of_ordered_topics_gives_the_offline_windows():
     for trial in range(5):
         # Each topic in order, the three merged with random lags of up to 40 ms.
         lags = {p: rng.uniform(0, 0.04, n) for p in 'wpg'}
-        events = sorted(((k / RATE + lags[p][k], p, k) for p in 'wpg' for k in range(n)))
+        events = sorted((k / RATE + lags[p][k], p, k) for p in 'wpg' for k in range(n))
         per_topic = {p: [k for _, q, k in events if q == p] for p in 'wpg'}
         events = [(p, k) for _, p, k in events]
         ordered = [sorted(v) == v for v in per_topic.values()]
-        if not all(ordered):   # jitter reordered a topic: put each topic back in order
+        if not all(ordered):  # jitter reordered a topic: put each topic back in order
             its = {p: iter(sorted(per_topic[p])) for p in 'wpg'}
             events = [(p, next(its[p])) for p, _ in events]
         seg = StreamSegmenter()
@@ -57,15 +58,15 @@ def test_bad_parts_are_dropped_with_a_reason():
     fz = fz.copy()
     fz[300] = math.nan
     events = [(p, k) for k in range(len(t)) for p in 'wpg']
-    events.insert(3 * 320, ('w', 250))                 # a stamp from the past
-    events = [e for e in events if e != ('g', 200)]    # a lost gripper message
+    events.insert(3 * 320, ('w', 250))  # a stamp from the past
+    events = [e for e in events if e != ('g', 200)]  # a lost gripper message
     seg = StreamSegmenter()
     windows = _feed(seg, events, fz, mz)
     text = '\n'.join(seg.warnings())
     assert 'NaN or infinite' in text
     assert 'is older than the last complete sample' in text
     assert 'never got its gripper' in text
-    assert 'never got its wrench' in text              # the NaN sample's other parts
+    assert 'never got its wrench' in text  # the NaN sample's other parts
     assert seg.samples == len(t) - 2 and seg.dropped == 4
     assert all(np.isfinite(w.force).all() for w in windows)
 
@@ -89,7 +90,7 @@ def test_a_topic_lagging_seconds_behind_loses_nothing():
     # as nothing is lost, every sample must still be joined (no time-out on stamps).
     t, fz, mz = _profile()
     n = len(t)
-    lag = 1000          # samples: the gripper topic arrives 2 s of stamps late
+    lag = 1000  # samples: the gripper topic arrives 2 s of stamps late
     events = []
     for k in range(n + lag):
         if k < n:

@@ -1,4 +1,5 @@
 """Training windows from a dataset, `kroco train`, `kroco evaluate`, and their refusals."""
+
 from __future__ import annotations
 
 import json
@@ -11,14 +12,14 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
-from synthetic_skills import make_interactions  # noqa: E402
+from synthetic_skills import make_interactions
 
-from kroco_ros.cli import main  # noqa: E402
-from kroco_ros.core.dataset import Interaction, read_dataset, write_dataset  # noqa: E402
-from kroco_ros.core.model import SkillModel  # noqa: E402
-from kroco_ros.core.samples import Samples  # noqa: E402
-from kroco_ros.core.skills import SKILLS  # noqa: E402
-from kroco_ros.core.training import windows_from_dataset  # noqa: E402
+from kroco_ros.cli import main
+from kroco_ros.core.dataset import Interaction, read_dataset, write_dataset
+from kroco_ros.core.model import SkillModel
+from kroco_ros.core.samples import Samples
+from kroco_ros.core.skills import SKILLS
+from kroco_ros.core.training import windows_from_dataset
 
 SHIPPED = Path(__file__).resolve().parents[1] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 
@@ -32,8 +33,15 @@ def dataset(tmp_path_factory) -> Path:
 
 def _free_motion(n: int = 100) -> Samples:
     t = np.arange(n) / 50.0
-    return Samples(t, np.zeros((n, 3)), np.tile([0, 0, 0, 1.0], (n, 1)),
-                   np.full((n, 3), 0.1), np.zeros((n, 3)), np.zeros(n), -np.ones(n, np.int8))
+    return Samples(
+        t,
+        np.zeros((n, 3)),
+        np.tile([0, 0, 0, 1.0], (n, 1)),
+        np.full((n, 3), 0.1),
+        np.zeros((n, 3)),
+        np.zeros(n),
+        -np.ones(n, np.int8),
+    )
 
 
 def _with_extra(tmp_path: Path, extra: Interaction | None = None, raw=None) -> Path:
@@ -52,7 +60,7 @@ def test_windows_from_dataset_counts_what_it_leaves_out(tmp_path):
     path = _with_extra(tmp_path, Interaction('x', 'press', _free_motion(), 'bar', 'wood_board'))
     tw = windows_from_dataset(read_dataset(path))
     assert len(tw) == 24 and tw.n_entries == 25
-    (key, why), = tw.skipped
+    ((key, why),) = tw.skipped
     assert key == '24' and 'no contact window' in why
     assert tw.features.shape == (24, 30)
     assert len(tw.tools) == len(tw.environments) == 24
@@ -66,8 +74,15 @@ def test_several_windows_keep_the_longest(tmp_path):
     t2 = s.t[-1] + 0.02 + np.arange(50) / 50.0
     f2 = np.zeros((50, 3))
     f2[25:35, 2] = 5.0
-    bump = Samples(t2, np.zeros((50, 3)), np.tile([0, 0, 0, 1.0], (50, 1)), f2, np.zeros((50, 3)),
-                   np.zeros(50), -np.ones(50, np.int8))
+    bump = Samples(
+        t2,
+        np.zeros((50, 3)),
+        np.tile([0, 0, 0, 1.0], (50, 1)),
+        f2,
+        np.zeros((50, 3)),
+        np.zeros(50),
+        -np.ones(50, np.int8),
+    )
     path = tmp_path / 'two.h5'
     write_dataset(path, [Interaction('0', 'press', Samples.concatenate([s, bump]))])
     tw = windows_from_dataset(read_dataset(path))
@@ -84,8 +99,10 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     assert m.skills == list(SKILLS) and m.n_training_windows == 48 and m.trained_on == 'small.h5'
 
     figs = tmp_path / 'figs'
-    assert main(['evaluate', str(dataset), '--model', str(model), '--json',
-                 '--figures', str(figs)]) == 0
+    assert (
+        main(['evaluate', str(dataset), '--model', str(model), '--json', '--figures', str(figs)])
+        == 0
+    )
     r = json.loads(capsys.readouterr().out)
     cv = r['cross_validation']
     assert cv['folds'] == 5 and 0.0 <= cv['accuracy'] <= 1.0
@@ -135,8 +152,9 @@ def test_bad_inputs_are_refused_in_one_line(dataset, tmp_path, capsys):
 
     rows = make_interactions(1, seed=9, skills=('press',))[0].samples.to_kroco()
     (tmp_path / 'u').mkdir()
-    unknown = _with_extra(tmp_path / 'u', raw=(rows, {'label_string': 'juggle', 'tool': 'bar',
-                                                      'environment': 'x'}))
+    unknown = _with_extra(
+        tmp_path / 'u', raw=(rows, {'label_string': 'juggle', 'tool': 'bar', 'environment': 'x'})
+    )
     _refused(['train', str(unknown), '-o', out], capsys, '/data/24', 'juggle', '--skip-bad')
 
     nan_rows = rows.copy()
@@ -158,10 +176,13 @@ def test_bad_inputs_are_refused_in_one_line(dataset, tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not SHIPPED.exists(), reason=f'the shipped dataset {SHIPPED.name} is not there yet')
+@pytest.mark.skipif(
+    not SHIPPED.exists(), reason=f'the shipped dataset {SHIPPED.name} is not there yet'
+)
 def test_shipped_dataset_trains_a_good_model(tmp_path):
     tw = windows_from_dataset(read_dataset(SHIPPED))
     assert len(tw) >= 400 and set(tw.skills) == set(SKILLS)
     from kroco_ros.core.training import cross_validate, labels
+
     cv = cross_validate(tw.features, labels(tw.skills), C=100)
     assert cv['accuracy'] >= 0.9

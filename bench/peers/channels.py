@@ -5,6 +5,7 @@ features use), then turned into channels that do not depend on the base frame:
 |v|, |w|, |f|, |m|, power f.v, rotational power m.w, f along the motion. A general
 classifier fed raw x/y/z columns would have to learn the frame's rotation from data.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,16 +26,24 @@ def window_channels(w: Samples, rate_hz: float = RESAMPLE_HZ) -> np.ndarray:
     vn = np.linalg.norm(v, axis=1)
     power = np.einsum('ij,ij->i', fm, v)
     along = power / np.maximum(vn, 1e-3)
-    return np.column_stack((vn, np.linalg.norm(om, axis=1), np.linalg.norm(fm, axis=1),
-                            np.linalg.norm(mm, axis=1), power, np.einsum('ij,ij->i', mm, om),
-                            along))
+    return np.column_stack(
+        (
+            vn,
+            np.linalg.norm(om, axis=1),
+            np.linalg.norm(fm, axis=1),
+            np.linalg.norm(mm, axis=1),
+            power,
+            np.einsum('ij,ij->i', mm, om),
+            along,
+        )
+    )
 
 
 class ChannelScaler:
     """Per-channel standardisation with training-set statistics (keeps magnitudes comparable
     across windows, unlike per-series z-normalisation, which would erase force levels)."""
 
-    def fit(self, series: list[np.ndarray]) -> 'ChannelScaler':
+    def fit(self, series: list[np.ndarray]) -> ChannelScaler:
         allv = np.vstack(series)
         self.mean_ = allv.mean(axis=0)
         self.std_ = allv.std(axis=0) + 1e-9

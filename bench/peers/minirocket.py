@@ -8,15 +8,16 @@ in MiniRocket's multivariate form: each kernel sums the convolutions of a random
 of channels. Windows of any length: PPV is a proportion, so each window is convolved at
 its own length (zero padding of 4 d at both ends).
 """
+
 from __future__ import annotations
 
 from itertools import combinations
 
 import numpy as np
 
-from .channels import ChannelScaler, N_CHANNELS, window_channels
+from .channels import N_CHANNELS, ChannelScaler, window_channels
 
-_COMBOS = np.array(list(combinations(range(9), 3)))           # (84, 3) positions of the 2s
+_COMBOS = np.array(list(combinations(range(9), 3)))  # (84, 3) positions of the 2s
 DILATIONS = (1, 2, 4, 8, 16, 32)
 N_BIASES = 4
 
@@ -25,7 +26,7 @@ def _convolutions(x: np.ndarray, d: int) -> np.ndarray:
     """All 84 kernels at dilation d on a (C, L) series: (84, C, L)."""
     c, n = x.shape
     xp = np.pad(x, ((0, 0), (4 * d, 4 * d)))
-    shifts = np.stack([xp[:, j * d: j * d + n] for j in range(9)])   # (9, C, L)
+    shifts = np.stack([xp[:, j * d : j * d + n] for j in range(9)])  # (9, C, L)
     # w . x = -sum(x) + 3 sum(x at the three 2-positions)
     return 3.0 * shifts[_COMBOS].sum(axis=1) - shifts.sum(axis=0)
 
@@ -37,7 +38,7 @@ class MiniRocketClassifier:
     def _series(self, windows) -> list[np.ndarray]:
         return [window_channels(w) for w in windows]
 
-    def fit(self, windows, y) -> 'MiniRocketClassifier':
+    def fit(self, windows, y) -> MiniRocketClassifier:
         from sklearn.linear_model import RidgeClassifierCV
         from sklearn.pipeline import make_pipeline
         from sklearn.preprocessing import StandardScaler
@@ -56,18 +57,21 @@ class MiniRocketClassifier:
             self.masks_[d] = mask
             ex = xs[rng.integers(len(xs))]
             conv = np.einsum('kcl,kc->kl', _convolutions(ex, d), mask)
-            qs = (np.arange(N_BIASES)[None, :] / N_BIASES
-                  + (np.arange(len(_COMBOS))[:, None] * 0.6180339887)) % 1.0
+            qs = (
+                np.arange(N_BIASES)[None, :] / N_BIASES
+                + (np.arange(len(_COMBOS))[:, None] * 0.6180339887)
+            ) % 1.0
             self.biases_[d] = np.stack([np.quantile(conv[k], qs[k]) for k in range(len(_COMBOS))])
         F = np.array([self._features(x) for x in xs])
-        self.clf_ = make_pipeline(StandardScaler(),
-                                  RidgeClassifierCV(alphas=np.logspace(-3, 3, 10))).fit(F, y)
+        self.clf_ = make_pipeline(
+            StandardScaler(), RidgeClassifierCV(alphas=np.logspace(-3, 3, 10))
+        ).fit(F, y)
         return self
 
     def _features(self, x: np.ndarray) -> np.ndarray:
         out = []
         for d in DILATIONS:
-            conv = np.einsum('kcl,kc->kl', _convolutions(x, d), self.masks_[d])   # (84, L)
+            conv = np.einsum('kcl,kc->kl', _convolutions(x, d), self.masks_[d])  # (84, L)
             out.append((conv[:, None, :] > self.biases_[d][:, :, None]).mean(axis=2).ravel())
         return np.concatenate(out)
 

@@ -8,4 +8,5 @@ Layout:
     bags/    recording, replaying and offline labelling of rosbag2 files
     cli/     the `kroco` command line
 """
+
 __version__ = '0.1.0'

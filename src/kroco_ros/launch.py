@@ -7,6 +7,7 @@ any node the rest are stopped in order (SIGINT, then SIGTERM, then SIGKILL), so 
 process is left behind. The children also die with the launcher if it is killed
 outright (Linux parent-death signal).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -29,7 +30,7 @@ NODE_EXECUTABLES = {
 
 @dataclass
 class NodeSpec:
-    name: str                       # short name used as the log prefix
+    name: str  # short name used as the log prefix
     executable: str
     ros_args: list[str] = field(default_factory=list)
 
@@ -41,8 +42,10 @@ def find_executable(name: str) -> str:
         return str(here)
     found = shutil.which(name)
     if not found:
-        raise FileNotFoundError(f'{name} not found next to {sys.executable} nor on PATH; '
-                                'is kroco_ros installed (make setup)?')
+        raise FileNotFoundError(
+            f'{name} not found next to {sys.executable} nor on PATH; '
+            'is kroco_ros installed (make setup)?'
+        )
     return found
 
 
@@ -86,8 +89,15 @@ class Launcher:
             if spec.ros_args:
                 cmd += ['--ros-args', *spec.ros_args]
             proc = subprocess.Popen(
-                cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                env=self.env, preexec_fn=_die_with_parent, text=True, bufsize=1)
+                cmd,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                env=self.env,
+                preexec_fn=_die_with_parent,
+                text=True,
+                bufsize=1,
+            )
             self.procs[spec.name] = proc
             t = threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True)
             t.start()
@@ -135,8 +145,11 @@ class Launcher:
         return {n: p.returncode for n, p in self.procs.items()}
 
 
-def graph_specs(params_file: str | None, extra: dict[str, list[str]] | None = None,
-                nodes: tuple[str, ...] = ('driver', 'segmenter', 'classifier')) -> list[NodeSpec]:
+def graph_specs(
+    params_file: str | None,
+    extra: dict[str, list[str]] | None = None,
+    nodes: tuple[str, ...] = ('driver', 'segmenter', 'classifier'),
+) -> list[NodeSpec]:
     specs = []
     for name in nodes:
         args = ['--params-file', params_file] if params_file else []

@@ -4,6 +4,7 @@ Subscribes to `skill_labels` and `annotations`; prints one line per demonstratio
 its label is in (or once it is clearly missed), and scores the session at the end with
 core.scoring, the same matching the offline labeller and the benchmarks use.
 """
+
 from __future__ import annotations
 
 import time
@@ -26,8 +27,8 @@ class Watcher(Node):
         self.wait_label_s = wait_label_s
         self.truth: list[Interval] = []
         self.labels: list[Interval] = []
-        self._pending: list[tuple[float, Interval]] = []   # (received at, truth)
-        self._shown: set[int] = set()                      # window ids already printed
+        self._pending: list[tuple[float, Interval]] = []  # (received at, truth)
+        self._shown: set[int] = set()  # window ids already printed
         self.t0: float | None = None
         self.create_subscription(SkillLabel, 'skill_labels', self._on_label, 50)
         self.create_subscription(SkillAnnotation, 'annotations', self._on_annotation, 50)
@@ -50,16 +51,23 @@ class Watcher(Node):
         now = time.monotonic()
         keep = []
         for received, tr in self._pending:
-            lb = max((lb for lb in self.labels if lb.key not in self._shown and overlap(tr, lb) > 0),
-                     key=lambda lb: overlap(tr, lb), default=None)
+            lb = max(
+                (lb for lb in self.labels if lb.key not in self._shown and overlap(tr, lb) > 0),
+                key=lambda lb: overlap(tr, lb),
+                default=None,
+            )
             if lb is not None:
                 self._shown.add(lb.key)
                 mark = 'ok' if lb.skill == tr.skill else 'WRONG'
-                self.say(f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
-                         f'recognised {lb.skill:16s} {lb.confidence:4.2f}  {mark}')
+                self.say(
+                    f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
+                    f'recognised {lb.skill:16s} {lb.confidence:4.2f}  {mark}'
+                )
             elif final or now - received > self.wait_label_s:
-                self.say(f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
-                         f'no contact window recognised  MISSED')
+                self.say(
+                    f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
+                    f'no contact window recognised  MISSED'
+                )
             else:
                 keep.append((received, tr))
         self._pending = keep
@@ -68,6 +76,8 @@ class Watcher(Node):
         self._report(final=True)
         pairs, spurious = match(self.truth, self.labels)
         for lb in spurious:
-            self.say(f'window {lb.key} at {self._rel(lb.start):7.2f} s recognised {lb.skill} '
-                     'outside any demonstration')
+            self.say(
+                f'window {lb.key} at {self._rel(lb.start):7.2f} s recognised {lb.skill} '
+                'outside any demonstration'
+            )
         return score(pairs, spurious)

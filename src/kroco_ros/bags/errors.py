@@ -2,6 +2,7 @@
 
 The CLI prints `str(error)` as it is, so the message names the path and what to do.
 """
+
 from __future__ import annotations
 
 

@@ -10,6 +10,7 @@ replay of its recording and this give the same windows, labels and confidences.
 Windows are numbered 1, 2, ... in order here; the live segmenter's ids come from a clock,
 so live and offline windows are matched by their times, not ids.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -25,14 +26,14 @@ from .typestore import SENSOR_TOPICS
 
 @dataclass
 class LabelledWindow:
-    id: int                  # 1, 2, ... in order (offline numbering)
-    start: float             # [s] absolute (header stamps of the first/last sample)
+    id: int  # 1, 2, ... in order (offline numbering)
+    start: float  # [s] absolute (header stamps of the first/last sample)
     end: float
     samples: int
     skill: str = ''
     confidence: float = float('nan')
-    truth: str = ''          # annotated skill overlapping the window most ('' if none)
-    live_id: int | None = None     # the recorded contact_windows/skill_labels match, if any
+    truth: str = ''  # annotated skill overlapping the window most ('' if none)
+    live_id: int | None = None  # the recorded contact_windows/skill_labels match, if any
     live_skill: str = ''
 
     def as_dict(self) -> dict:
@@ -52,12 +53,12 @@ class Annotation:
 @dataclass
 class OfflineResult:
     windows: list[LabelledWindow]
-    segments: list[Samples]          # the windows' samples, same order
+    segments: list[Samples]  # the windows' samples, same order
     annotations: list[Annotation]
     warnings: list[str]
-    samples: int                     # complete sensor samples segmented
-    recorded_windows: list[tuple[int, float, float]]     # (id, start, end) live, if in bag
-    recorded_labels: dict[int, tuple[str, float]]        # live window id -> (skill, conf)
+    samples: int  # complete sensor samples segmented
+    recorded_windows: list[tuple[int, float, float]]  # (id, start, end) live, if in bag
+    recorded_labels: dict[int, tuple[str, float]]  # live window id -> (skill, conf)
 
 
 def _topic(ns: str, name: str) -> str:
@@ -65,25 +66,34 @@ def _topic(ns: str, name: str) -> str:
     return f'/{ns}/{name}' if ns else f'/{name}'
 
 
-def segment_bag(reader: BagReader, params: SegmentationParams = SegmentationParams(),
-                namespace: str = '') -> tuple[list[Samples], list[str], int]:
+def segment_bag(
+    reader: BagReader, params: SegmentationParams = SegmentationParams(), namespace: str = ''
+) -> tuple[list[Samples], list[str], int]:
     """Contact windows of a recording's sensor stream, exactly as the classifier node gets
     them from the segmenter node: (windows with absolute times [s], warnings, samples)."""
-    from kroco_ros.nodes.convert import (decode_gripper, decode_pose, decode_wrench,
-                                         msg_to_window, window_to_msg)
+    from kroco_ros.nodes.convert import (
+        decode_gripper,
+        decode_pose,
+        decode_wrench,
+        msg_to_window,
+        window_to_msg,
+    )
 
     # As the node: times counted from the first stamp seen (float64 keeps them exact).
     seg = StreamSegmenter(params, epoch_ns=None)
     names = {_topic(namespace, t): t for t in SENSOR_TOPICS}
-    add = {'wrench': (seg.add_wrench, decode_wrench), 'pose': (seg.add_pose, decode_pose),
-           'gripper': (seg.add_gripper, decode_gripper)}
+    add = {
+        'wrench': (seg.add_wrench, decode_wrench),
+        'pose': (seg.add_pose, decode_pose),
+        'gripper': (seg.add_gripper, decode_gripper),
+    }
     windows: list[Samples] = []
     warnings: list[str] = []
     for topic, _t, data in reader.messages(names):
         fn, decode = add[names[topic]]
         try:
             fields = decode(data)
-        except Exception as e:  # noqa: BLE001 - as the node: drop an undecodable sample
+        except Exception as e:
             warnings.append(f'undecodable {names[topic]} message dropped: {e}')
             continue
         windows.extend(fn(*fields))
@@ -91,8 +101,9 @@ def segment_bag(reader: BagReader, params: SegmentationParams = SegmentationPara
     warnings.extend(seg.warnings())
     # Through the ContactWindow message and back, as the classifier reads it: the same
     # float64 rounding of sample times, so the same features and probabilities.
-    windows = [msg_to_window(window_to_msg(w, k, 'base', seg.epoch_ns))
-               for k, w in enumerate(windows)]
+    windows = [
+        msg_to_window(window_to_msg(w, k, 'base', seg.epoch_ns)) for k, w in enumerate(windows)
+    ]
     return windows, warnings, seg.samples
 
 
@@ -100,13 +111,15 @@ def read_annotations(reader: BagReader, namespace: str = '') -> list[Annotation]
     out = []
     for _topic_, _t, data in reader.messages([_topic(namespace, 'annotations')]):
         m = reader.deserialize(data, 'kroco_msgs/msg/SkillAnnotation')
-        out.append(Annotation(int(m.demo_id), m.skill, _sec(m.start), _sec(m.end),
-                              m.tool, m.environment))
+        out.append(
+            Annotation(int(m.demo_id), m.skill, _sec(m.start), _sec(m.end), m.tool, m.environment)
+        )
     return out
 
 
-def read_recorded(reader: BagReader, namespace: str = ''
-                  ) -> tuple[list[tuple[int, float, float]], dict[int, tuple[str, float]]]:
+def read_recorded(
+    reader: BagReader, namespace: str = ''
+) -> tuple[list[tuple[int, float, float]], dict[int, tuple[str, float]]]:
     """The live graph's own windows and labels, if the recording has them."""
     windows = []
     for _tp, _t, data in reader.messages([_topic(namespace, 'contact_windows')]):
@@ -119,8 +132,13 @@ def read_recorded(reader: BagReader, namespace: str = ''
     return windows, labels
 
 
-def label_bag(path: Path | str, model=None, params: SegmentationParams = SegmentationParams(),
-              namespace: str = '', reader: BagReader | None = None) -> OfflineResult:
+def label_bag(
+    path: Path | str,
+    model=None,
+    params: SegmentationParams = SegmentationParams(),
+    namespace: str = '',
+    reader: BagReader | None = None,
+) -> OfflineResult:
     """Segment a recording and label every window with `model` (a SkillModel; None:
     segment only). Raises BagError subclasses for a bag that cannot be used."""
     reader = reader or BagReader(path)
@@ -157,8 +175,7 @@ def _best_overlap(start: float, end: float, spans: list[tuple[float, float, str]
     return best
 
 
-def _match_window(start: float, end: float, windows: list[tuple[int, float, float]]
-                  ) -> int | None:
+def _match_window(start: float, end: float, windows: list[tuple[int, float, float]]) -> int | None:
     """Id of the recorded window that overlaps [start, end] most."""
     best, best_overlap = None, 0.0
     for wid, a, b in windows:
@@ -168,8 +185,9 @@ def _match_window(start: float, end: float, windows: list[tuple[int, float, floa
     return best
 
 
-def same_windows(a: list[tuple[float, float]], b: list[tuple[float, float]],
-                 tolerance_s: float) -> tuple[bool, str]:
+def same_windows(
+    a: list[tuple[float, float]], b: list[tuple[float, float]], tolerance_s: float
+) -> tuple[bool, str]:
     """Whether two window lists agree: same count, each boundary within `tolerance_s`
     (one sample period). Returns (ok, why not)."""
     if len(a) != len(b):

@@ -6,6 +6,7 @@ recording's time is published on /clock (rosgraph_msgs/Clock) so nodes running w
 use_sim_time follow it. Everything is read and checked before the first publish
 (reader.py), so a bad bag publishes nothing.
 """
+
 from __future__ import annotations
 
 import time
@@ -18,9 +19,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .reader import Message
 from .ros import BAG_QOS, msg_class
 
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 # Reliable delivery of the last messages before the player exits, but never forever.
 _ACK_TIMEOUT = Duration(seconds=5)
@@ -29,9 +33,9 @@ _ACK_TIMEOUT = Duration(seconds=5)
 @dataclass
 class PlayStats:
     published: int = 0
-    late_max_s: float = 0.0      # worst lag behind the scheduled time
-    wall_s: float = 0.0          # first to last publish
-    drain_s: float = 0.0         # then until every subscriber acknowledged everything
+    late_max_s: float = 0.0  # worst lag behind the scheduled time
+    wall_s: float = 0.0  # first to last publish
+    drain_s: float = 0.0  # then until every subscriber acknowledged everything
     loops: int = 0
 
 
@@ -40,12 +44,14 @@ class Player:
 
     def __init__(self, node: Node, topics: dict[str, str], clock_hz: float = 0.0) -> None:
         self.node = node
-        self.pubs = {name: node.create_publisher(msg_class(t), name, BAG_QOS)
-                     for name, t in topics.items()}
+        self.pubs = {
+            name: node.create_publisher(msg_class(t), name, BAG_QOS) for name, t in topics.items()
+        }
         self.clock_hz = clock_hz
         self.clock_pub = None
         if clock_hz > 0:
             from rosgraph_msgs.msg import Clock
+
             self._clock_cls = Clock
             self.clock_pub = node.create_publisher(Clock, '/clock', CLOCK_QOS)
 
@@ -62,8 +68,13 @@ class Player:
                 return missing
             time.sleep(0.02)
 
-    def play(self, messages: list[Message], rate: float = 1.0, loop: bool = False,
-             should_stop=lambda: False) -> PlayStats:
+    def play(
+        self,
+        messages: list[Message],
+        rate: float = 1.0,
+        loop: bool = False,
+        should_stop=lambda: False,
+    ) -> PlayStats:
         """Publish `messages` (log-time order) at `rate` times their recorded pace. With
         `loop`, start again at the end; /clock then jumps back, as rosbag2's does."""
         stats = PlayStats()

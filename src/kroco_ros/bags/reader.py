@@ -14,38 +14,44 @@ it closes a bag, as rosbag2 does. So
   says so; a partial last chunk is all that is lost.
 sqlite3 bags are read through rosbags' AnyReader.
 """
+
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
 
 from .errors import BagContentError, BagCorruptError, BagNotFoundError
-from .typestore import (CONTRACT_TOPICS, definition_hash, kroco_typestore, msgdef_and_hash,
-                        normalise_topic)
+from .typestore import (
+    CONTRACT_TOPICS,
+    definition_hash,
+    kroco_typestore,
+    msgdef_and_hash,
+    normalise_topic,
+)
 
 
 @dataclass
 class TopicInfo:
-    name: str                 # as stored, absolute ('/wrench')
-    msgtype: str              # 'geometry_msgs/msg/WrenchStamped'
+    name: str  # as stored, absolute ('/wrench')
+    msgtype: str  # 'geometry_msgs/msg/WrenchStamped'
     count: int = 0
-    msgdef: str = ''          # stored ros2msg definition ('' if the bag has none)
+    msgdef: str = ''  # stored ros2msg definition ('' if the bag has none)
     encoding: str = 'ros2msg'
-    qos: list = field(default_factory=list)   # offered QoS profiles (rosbags Qos), if stored
+    qos: list = field(default_factory=list)  # offered QoS profiles (rosbags Qos), if stored
 
 
 @dataclass
 class BagInfo:
     path: Path
-    storage: str              # 'mcap' or 'sqlite3'
+    storage: str  # 'mcap' or 'sqlite3'
     topics: list[TopicInfo]
     start_ns: int
     end_ns: int
     size_bytes: int
-    compression: str          # e.g. 'zstd (chunks)' or 'zstd (message)' or 'none'
+    compression: str  # e.g. 'zstd (chunks)' or 'zstd (message)' or 'none'
     unfinished: bool = False  # recorder stopped without closing; read to the last chunk
-    lost_bytes: int = 0       # unreadable tail of an unfinished bag
+    lost_bytes: int = 0  # unreadable tail of an unfinished bag
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -61,7 +67,7 @@ class BagInfo:
         return next((t for t in self.topics if t.name == want), None)
 
 
-Message = tuple[str, int, bytes]   # (topic as stored, log time [ns], CDR bytes)
+Message = tuple[str, int, bytes]  # (topic as stored, log time [ns], CDR bytes)
 
 
 class BagReader:
@@ -87,24 +93,30 @@ class BagReader:
         elif mcaps:
             storage = 'mcap'
         elif db3s:
-            raise BagCorruptError(f'{self.path}: sqlite3 bag without metadata.yaml (its '
-                                  'recorder did not finish); it cannot be read')
+            raise BagCorruptError(
+                f'{self.path}: sqlite3 bag without metadata.yaml (its '
+                'recorder did not finish); it cannot be read'
+            )
         else:
-            raise BagNotFoundError(f'{self.path} is not a rosbag2 bag (no metadata.yaml, '
-                                   'no .mcap file)')
+            raise BagNotFoundError(
+                f'{self.path} is not a rosbag2 bag (no metadata.yaml, no .mcap file)'
+            )
         if storage == 'mcap':
             if not mcaps:
-                raise BagCorruptError(f'{self.path}: metadata.yaml names MCAP storage but '
-                                      'there is no .mcap file')
+                raise BagCorruptError(
+                    f'{self.path}: metadata.yaml names MCAP storage but there is no .mcap file'
+                )
             if len(mcaps) > 1:
-                raise BagContentError(f'{self.path}: split bags ({len(mcaps)} .mcap files) '
-                                      'are not supported')
+                raise BagContentError(
+                    f'{self.path}: split bags ({len(mcaps)} .mcap files) are not supported'
+                )
             self._read_mcap(mcaps[0], claims_complete=meta.exists(), storage_dir=self.path)
         elif storage == 'sqlite3':
             self._read_sqlite3()
         else:
-            raise BagContentError(f'{self.path}: storage {storage!r} is not supported '
-                                  '(mcap or sqlite3)')
+            raise BagContentError(
+                f'{self.path}: storage {storage!r} is not supported (mcap or sqlite3)'
+            )
 
     # -- public ---------------------------------------------------------------------
     def messages(self, topics: Iterable[str] | None = None) -> list[Message]:
@@ -118,38 +130,50 @@ class BagReader:
         """A rosbags message object (pure Python, no rclpy) from CDR bytes."""
         return kroco_typestore().deserialize_cdr(data, msgtype)
 
-    def check_contract(self, required: Iterable[str] = (), wanted: Iterable[str] | None = None
-                       ) -> None:
+    def check_contract(
+        self, required: Iterable[str] = (), wanted: Iterable[str] | None = None
+    ) -> None:
         """Raise BagContentError unless every `required` topic is there and every contract
         topic present (or in `wanted`) has the contract's type and definition."""
         info = self.info
         for name in required:
             if info.topic(name) is None:
                 have = ', '.join(t.name for t in info.topics) or 'none'
-                raise BagContentError(f'{self.path} has no topic /{normalise_topic(name)} '
-                                      f'(topics: {have})')
-        names = ({normalise_topic(t) for t in wanted} if wanted is not None
-                 else {normalise_topic(t.name) for t in info.topics})
+                raise BagContentError(
+                    f'{self.path} has no topic /{normalise_topic(name)} (topics: {have})'
+                )
+        names = (
+            {normalise_topic(t) for t in wanted}
+            if wanted is not None
+            else {normalise_topic(t.name) for t in info.topics}
+        )
         for name in sorted(names):
             t = info.topic(name)
-            base = name.rsplit('/', 1)[-1]     # a namespace moves a contract topic
+            base = name.rsplit('/', 1)[-1]  # a namespace moves a contract topic
             if t is None or base not in CONTRACT_TOPICS:
                 continue
             expected = CONTRACT_TOPICS[base]
             if t.msgtype != expected:
-                raise BagContentError(f'{self.path}: topic {t.name} has type {t.msgtype}, '
-                                      f'the contract says {expected}')
+                raise BagContentError(
+                    f'{self.path}: topic {t.name} has type {t.msgtype}, '
+                    f'the contract says {expected}'
+                )
             if not t.msgdef.strip():
-                raise BagContentError(f'{self.path}: topic {t.name} ({t.msgtype}) has no message '
-                                      'definition stored; record it again with `kroco bag record`')
+                raise BagContentError(
+                    f'{self.path}: topic {t.name} ({t.msgtype}) has no message '
+                    'definition stored; record it again with `kroco bag record`'
+                )
             if definition_hash(t.msgtype, t.msgdef) != msgdef_and_hash(t.msgtype)[1]:
-                raise BagContentError(f'{self.path}: topic {t.name} stores a {t.msgtype} '
-                                      'definition that differs from the contract\'s (an old or '
-                                      'foreign kroco_msgs?)')
+                raise BagContentError(
+                    f'{self.path}: topic {t.name} stores a {t.msgtype} '
+                    "definition that differs from the contract's (an old or "
+                    'foreign kroco_msgs?)'
+                )
 
     # -- MCAP -----------------------------------------------------------------------
     def _read_mcap(self, file: Path, claims_complete: bool, storage_dir: Path) -> None:
-        from mcap.records import Channel, Chunk, Footer, Message as McapMessage, Schema
+        from mcap.records import Channel, Chunk, Footer, Schema
+        from mcap.records import Message as McapMessage
         from mcap.stream_reader import StreamReader
 
         schemas: dict[int, Schema] = {}
@@ -157,7 +181,7 @@ class BagReader:
         messages: list[Message] = []
         compressions: set[str] = set()
         finished = False
-        good_offset = 8          # end of the last complete record read (after the magic)
+        good_offset = 8  # end of the last complete record read (after the magic)
         size = file.stat().st_size
         with file.open('rb') as f:
             # emit_chunks: a chunk's messages are used only once the whole chunk has been
@@ -175,23 +199,29 @@ class BagReader:
                         finished = True
                     if not finished:
                         good_offset = f.tell()
-            except Exception as e:  # noqa: BLE001 - mcap, struct, zstd and lz4 errors alike
+            except Exception as e:
                 if _is_damage(e) or not _cut_short(file, good_offset, size):
                     # CRC mismatch, bad magic, undecompressable chunk, garbage record...
-                    raise BagCorruptError(f'{file}: corrupt MCAP ({type(e).__name__}: {e})'
-                                          .replace('\n', ' ')) from None
+                    raise BagCorruptError(
+                        f'{file}: corrupt MCAP ({type(e).__name__}: {e})'.replace('\n', ' ')
+                    ) from None
                 if claims_complete:
-                    raise BagCorruptError(f'{file}: truncated (the file ends before its MCAP '
-                                          'footer although metadata.yaml says the bag was '
-                                          'closed)') from None
+                    raise BagCorruptError(
+                        f'{file}: truncated (the file ends before its MCAP '
+                        'footer although metadata.yaml says the bag was '
+                        'closed)'
+                    ) from None
                 # else: unfinished recording, keep what was complete
         topics: dict[int, TopicInfo] = {}
         for cid, ch in channels.items():
             sch = schemas.get(ch.schema_id)
-            topics[cid] = TopicInfo(ch.topic, sch.name if sch else '',
-                                    msgdef=sch.data.decode('utf-8', 'replace') if sch else '',
-                                    encoding=sch.encoding if sch else '',
-                                    qos=_qos(ch.metadata.get('offered_qos_profiles', '')))
+            topics[cid] = TopicInfo(
+                ch.topic,
+                sch.name if sch else '',
+                msgdef=sch.data.decode('utf-8', 'replace') if sch else '',
+                encoding=sch.encoding if sch else '',
+                qos=_qos(ch.metadata.get('offered_qos_profiles', '')),
+            )
         by_id = {cid: t.name for cid, t in topics.items()}
         out: list[Message] = []
         for cid, t_ns, data in messages:
@@ -200,24 +230,32 @@ class BagReader:
                 raise BagCorruptError(f'{file}: a message refers to unknown channel {cid}')
             topics[cid].count += 1
             out.append((name, t_ns, data))
-        out.sort(key=lambda m: m[1])   # stable: keeps arrival order for equal times
+        out.sort(key=lambda m: m[1])  # stable: keeps arrival order for equal times
         self._messages = out
         comp = ', '.join(sorted(c for c in compressions)) or 'none'
         self.info = BagInfo(
             path=self.path,
-            storage='mcap', topics=list(topics.values()),
-            start_ns=out[0][1] if out else 0, end_ns=out[-1][1] if out else 0,
-            size_bytes=size, compression=f'{comp} (chunks)',
-            unfinished=not finished, lost_bytes=0 if finished else size - good_offset)
+            storage='mcap',
+            topics=list(topics.values()),
+            start_ns=out[0][1] if out else 0,
+            end_ns=out[-1][1] if out else 0,
+            size_bytes=size,
+            compression=f'{comp} (chunks)',
+            unfinished=not finished,
+            lost_bytes=0 if finished else size - good_offset,
+        )
         if not finished:
             self.info.warnings.append(
                 f'{storage_dir}: unfinished bag (its recorder was stopped without closing it): '
                 f'read {len(out)} messages up to the last complete chunk, '
-                f'{self.info.lost_bytes} bytes after it are lost')
+                f'{self.info.lost_bytes} bytes after it are lost'
+            )
 
     @staticmethod
     def _mcap_record(rec, schemas, channels, messages) -> None:
-        from mcap.records import Channel, Message as McapMessage, Schema
+        from mcap.records import Channel, Schema
+        from mcap.records import Message as McapMessage
+
         if isinstance(rec, McapMessage):
             messages.append((rec.channel_id, rec.log_time, rec.data))
         elif isinstance(rec, Schema):
@@ -229,14 +267,21 @@ class BagReader:
     def _read_sqlite3(self) -> None:
         from rosbags.highlevel import AnyReader
         from rosbags.rosbag2 import ReaderError
+
         try:
             with AnyReader([self.path], default_typestore=kroco_typestore()) as r:
                 topics = {}
                 for c in r.connections:
-                    topics.setdefault(c.topic, TopicInfo(
-                        c.topic, c.msgtype, msgdef=c.msgdef.data,
-                        encoding='ros2msg' if c.msgdef.format.name == 'MSG' else 'ros2idl',
-                        qos=list(getattr(c.ext, 'offered_qos_profiles', []) or [])))
+                    topics.setdefault(
+                        c.topic,
+                        TopicInfo(
+                            c.topic,
+                            c.msgtype,
+                            msgdef=c.msgdef.data,
+                            encoding='ros2msg' if c.msgdef.format.name == 'MSG' else 'ros2idl',
+                            qos=list(getattr(c.ext, 'offered_qos_profiles', []) or []),
+                        ),
+                    )
                 out = []
                 for con, t_ns, data in r.messages():
                     topics[con.topic].count += 1
@@ -245,21 +290,28 @@ class BagReader:
                 mode = getattr(r.readers[0], 'compression_mode', None) or ''
         except ReaderError as e:
             raise BagCorruptError(f'{self.path}: {e}'.replace('\n', ' ')) from None
-        except Exception as e:  # noqa: BLE001 - sqlite3.DatabaseError, zstd errors...
-            raise BagCorruptError(f'{self.path}: corrupt sqlite3 bag ({type(e).__name__}: {e})'
-                                  .replace('\n', ' ')) from None
+        except Exception as e:
+            raise BagCorruptError(
+                f'{self.path}: corrupt sqlite3 bag ({type(e).__name__}: {e})'.replace('\n', ' ')
+            ) from None
         out.sort(key=lambda m: m[1])
         self._messages = out
         size = sum(p.stat().st_size for p in self.path.iterdir() if p.is_file())
         self.info = BagInfo(
-            path=self.path, storage='sqlite3', topics=list(topics.values()),
-            start_ns=out[0][1] if out else 0, end_ns=out[-1][1] if out else 0,
-            size_bytes=size, compression=f'{comp} ({mode})' if mode else comp)
+            path=self.path,
+            storage='sqlite3',
+            topics=list(topics.values()),
+            start_ns=out[0][1] if out else 0,
+            end_ns=out[-1][1] if out else 0,
+            size_bytes=size,
+            compression=f'{comp} ({mode})' if mode else comp,
+        )
 
 
 def _cut_short(file: Path, offset: int, size: int) -> bool:
     """Whether the file ends inside the record starting at `offset` (a cut, not damage)."""
     import struct
+
     with file.open('rb') as f:
         f.seek(offset)
         head = f.read(9)
@@ -273,16 +325,19 @@ def _is_damage(e: Exception) -> bool:
     """Errors that a cut file cannot cause: wrong checksums or magic are damage."""
     from mcap.exceptions import InvalidMagic
     from mcap.stream_reader import CRCValidationError
+
     return isinstance(e, (CRCValidationError, InvalidMagic))
 
 
 def _break_chunk(chunk) -> list:
     from mcap.stream_reader import breakup_chunk
+
     return list(breakup_chunk(chunk, validate_crc=True))
 
 
 def _storage_from_metadata(meta: Path) -> str:
     from ruamel.yaml import YAML, YAMLError
+
     try:
         doc = YAML(typ='safe').load(meta.read_text())
         return str(doc['rosbag2_bagfile_information']['storage_identifier'])
@@ -296,7 +351,8 @@ def _qos(text: str) -> list:
     if not text:
         return []
     from rosbags.rosbag2.metadata import parse_qos
+
     try:
         return parse_qos(text)
-    except Exception:  # noqa: BLE001
+    except Exception:
         return []

@@ -6,10 +6,11 @@ are. A topic is added to the bag when its first message arrives, with the QoS it
 publishers offer (as rosbag2 records them). A timer flushes the open chunk at least every
 `flush_interval_s`, so a recorder killed with SIGKILL loses at most that much.
 """
+
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from rclpy.node import Node
 
@@ -22,8 +23,13 @@ class Recorder:
     """Subscribe `topics` (contract names, relative: a namespace moves them) on `node`
     and write everything to `writer`."""
 
-    def __init__(self, node: Node, writer: BagWriter, topics: list[str],
-                 on_flush: Callable[[int], None] | None = None) -> None:
+    def __init__(
+        self,
+        node: Node,
+        writer: BagWriter,
+        topics: list[str],
+        on_flush: Callable[[int], None] | None = None,
+    ) -> None:
         self.node = node
         self.writer = writer
         self.on_flush = on_flush
@@ -33,8 +39,9 @@ class Recorder:
         for name in topics:
             name = normalise_topic(name)
             msgtype = CONTRACT_TOPICS[name]
-            sub = node.create_subscription(msg_class(msgtype), name,
-                                           self._callback(name, msgtype), BAG_QOS, raw=True)
+            sub = node.create_subscription(
+                msg_class(msgtype), name, self._callback(name, msgtype), BAG_QOS, raw=True
+            )
             self._subs.append(sub)
         if writer.storage == 'mcap':
             node.create_timer(writer.flush_interval_s, self.flush)
@@ -53,6 +60,7 @@ class Recorder:
                 self._cids[resolved] = cid
             write(cid, t, data)
             self.counts[resolved] = self.counts.get(resolved, 0) + 1
+
         return on_message
 
     def flush(self) -> None:

@@ -1,4 +1,5 @@
 """rclpy helpers the recorder and the player share (the only bag modules using rclpy)."""
+
 from __future__ import annotations
 
 import importlib
@@ -9,9 +10,12 @@ from .errors import BagContentError
 
 #: Contract publishers are reliable and volatile (CONTRACT.md "Topics"); a deep queue
 #: lets a recorder or a fast replay absorb bursts instead of dropping.
-BAG_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
+BAG_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 
 def msg_class(msgtype: str):
@@ -21,14 +25,23 @@ def msg_class(msgtype: str):
     try:
         return getattr(importlib.import_module(f'{pkg}.msg'), name)
     except (ImportError, AttributeError):
-        raise BagContentError(f'message type {msgtype} is not installed (no Python module '
-                              f'{pkg}.msg.{name}); it cannot be published') from None
+        raise BagContentError(
+            f'message type {msgtype} is not installed (no Python module '
+            f'{pkg}.msg.{name}); it cannot be published'
+        ) from None
 
 
 def offered_qos(node, topic: str) -> list:
     """The publishers' offered QoS on `topic`, as rosbags Qos (what rosbag2 stores)."""
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
     out = []
     for info in node.get_publishers_info_by_topic(topic):
         q = info.qos_profile
@@ -36,8 +49,18 @@ def offered_qos(node, topic: str) -> list:
         def t(d):
             ns = d.nanoseconds
             return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
-        out.append(Qos(QosHistory(int(q.history)), int(q.depth),
-                       QosReliability(int(q.reliability)), QosDurability(int(q.durability)),
-                       t(q.deadline), t(q.lifespan), QosLiveliness(int(q.liveliness)),
-                       t(q.liveliness_lease_duration), bool(q.avoid_ros_namespace_conventions)))
+
+        out.append(
+            Qos(
+                QosHistory(int(q.history)),
+                int(q.depth),
+                QosReliability(int(q.reliability)),
+                QosDurability(int(q.durability)),
+                t(q.deadline),
+                t(q.lifespan),
+                QosLiveliness(int(q.liveliness)),
+                t(q.liveliness_lease_duration),
+                bool(q.avoid_ros_namespace_conventions),
+            )
+        )
     return out

@@ -5,6 +5,7 @@ kroco_msgs is registered from the same .msg text rosidl built the installed pack
 definitions stored in a bag match what the live nodes use. From a source checkout without
 an install the repository's msg_defs/msg is used instead. rclpy is not needed here.
 """
+
 from __future__ import annotations
 
 import os
@@ -42,8 +43,9 @@ def kroco_msg_dir() -> Path:
     candidates: list[Path] = []
     try:
         from ament_index_python.packages import get_package_share_directory
+
         candidates.append(Path(get_package_share_directory(KROCO_PACKAGE)) / 'msg')
-    except Exception:   # noqa: BLE001 - no AMENT_PREFIX_PATH or not installed: try the rest
+    except Exception:
         pass
     # The venv's prefix is where the wheels and kroco_msgs are installed, even when
     # AMENT_PREFIX_PATH is not set (scripts run through .venv/bin/python).
@@ -55,8 +57,10 @@ def kroco_msg_dir() -> Path:
     for d in candidates:
         if d.is_dir() and any(d.glob('*.msg')):
             return d
-    raise BagError(f'cannot find the {KROCO_PACKAGE} .msg files (looked in '
-                   f'{", ".join(str(c) for c in candidates)})')
+    raise BagError(
+        f'cannot find the {KROCO_PACKAGE} .msg files (looked in '
+        f'{", ".join(str(c) for c in candidates)})'
+    )
 
 
 @lru_cache(maxsize=1)
@@ -86,19 +90,22 @@ def definition_hash(msgtype: str, msgdef: str) -> str:
     """RIHS01 hash of a type as a bag defines it, computed from the stored text alone (raises
     BagContentError if the text does not parse)."""
     from rosbags.typesys import Stores, get_typestore
+
     store = get_typestore(Stores.EMPTY)
     try:
         store.register(parse_msgdef(msgtype, msgdef))
         return store.hash_rihs01(msgtype)
-    except Exception as e:  # noqa: BLE001
-        raise BagContentError(f'stored definition of {msgtype} cannot be parsed: {e}'
-                              .replace('\n', ' ')) from None
+    except Exception as e:
+        raise BagContentError(
+            f'stored definition of {msgtype} cannot be parsed: {e}'.replace('\n', ' ')
+        ) from None
 
 
 def parse_msgdef(msgtype: str, msgdef: str) -> dict:
     """All types of a rosbag2 ros2msg definition: the type first, then each dependency
     after a line of '=' and a 'MSG: pkg/Name' line."""
     from rosbags.typesys.msg import get_types_from_msg
+
     types: dict = {}
     name = msgtype
     for part in msgdef.split('=' * 80 + '\n'):

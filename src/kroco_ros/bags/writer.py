@@ -13,12 +13,13 @@ recorder leaves every message up to the last flush readable (see reader.py, "unf
 sqlite3 bags go through rosbags' writer, messages zstd-compressed one by one as
 rosbag2's `--compression-mode message` does.
 """
+
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from io import StringIO
 from pathlib import Path
-from typing import Sequence
 
 from rosbags.interfaces import Qos
 from rosbags.rosbag2.metadata import dump_qos_v9
@@ -48,22 +49,30 @@ class BagWriter:
     then reads back up to its last flushed chunk, like one whose recorder was killed).
     """
 
-    def __init__(self, path: Path | str, storage: str = 'mcap', *, compress: bool = True,
-                 chunk_bytes: int = 512 * 1024, flush_interval_s: float = 1.0) -> None:
+    def __init__(
+        self,
+        path: Path | str,
+        storage: str = 'mcap',
+        *,
+        compress: bool = True,
+        chunk_bytes: int = 512 * 1024,
+        flush_interval_s: float = 1.0,
+    ) -> None:
         self.path = Path(path)
         if storage not in STORAGES:
             raise BagWriteError(f'unknown storage {storage!r}; choose one of {", ".join(STORAGES)}')
         if self.path.exists():
-            raise BagWriteError(f'{self.path} exists already; a recording never overwrites, '
-                                'choose a new path')
+            raise BagWriteError(
+                f'{self.path} exists already; a recording never overwrites, choose a new path'
+            )
         self.storage = storage
         self.compress = compress
         self.flush_interval_s = flush_interval_s
-        self._topics: list[dict] = []          # per connection: name, type, hash, qos, count
+        self._topics: list[dict] = []  # per connection: name, type, hash, qos, count
         self._start_ns = 2**63 - 1
         self._end_ns = 0
         self._last_flush = time.monotonic()
-        self.flushed_messages = 0               # messages safely in the file (MCAP)
+        self.flushed_messages = 0  # messages safely in the file (MCAP)
         self._count = 0
         self._closed = False
         try:
@@ -76,8 +85,9 @@ class BagWriter:
             self._open_sqlite3()
 
     # -- public ---------------------------------------------------------------------
-    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = (),
-                  msgdef: str | None = None) -> int:
+    def add_topic(
+        self, topic: str, msgtype: str, qos: Sequence[Qos] = (), msgdef: str | None = None
+    ) -> int:
         """Register a topic (absolute name) with its type; returns its connection id.
         The definition stored is the installed one, or `msgdef` (ros2msg text, e.g. copied
         from another bag) if given."""
@@ -90,7 +100,7 @@ class BagWriter:
                 rihs01 = definition_hash(msgtype, msgdef)
             else:
                 msgdef, rihs01 = msgdef_and_hash(msgtype, kroco_typestore())
-        except Exception as e:  # noqa: BLE001 - rosbags raises its own TypesysError
+        except Exception as e:
             raise BagWriteError(f'unknown message type {msgtype} for {topic}: {e}') from None
         if self.storage == 'mcap':
             schema_id = self._schemas.get(msgtype)
@@ -98,16 +108,27 @@ class BagWriter:
                 schema_id = self._mcap.register_schema(msgtype, 'ros2msg', msgdef.encode())
                 self._schemas[msgtype] = schema_id
             cid = self._mcap.register_channel(
-                topic, 'cdr', schema_id,
-                {'offered_qos_profiles': _dump_yaml(dump_qos_v9(list(qos))).strip()
-                 if qos else ''})
+                topic,
+                'cdr',
+                schema_id,
+                {'offered_qos_profiles': _dump_yaml(dump_qos_v9(list(qos))).strip() if qos else ''},
+            )
         else:
-            conn = self._rb.add_connection(topic, msgtype, msgdef=msgdef, rihs01=rihs01,
-                                           offered_qos_profiles=list(qos))
+            conn = self._rb.add_connection(
+                topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=list(qos)
+            )
             cid = conn.id
             self._conns[cid] = conn
-        self._topics.append({'id': cid, 'name': topic, 'type': msgtype, 'hash': rihs01,
-                             'qos': list(qos), 'count': 0})
+        self._topics.append(
+            {
+                'id': cid,
+                'name': topic,
+                'type': msgtype,
+                'hash': rihs01,
+                'qos': list(qos),
+                'count': 0,
+            }
+        )
         return cid
 
     def write(self, cid: int, timestamp_ns: int, data: bytes) -> None:
@@ -144,8 +165,9 @@ class BagWriter:
         self._closed = True
         if self.storage == 'mcap':
             meta = self._metadata()
-            self._mcap.add_metadata('rosbag2', {
-                'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])})
+            self._mcap.add_metadata(
+                'rosbag2', {'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])}
+            )
             self._mcap.finish()
             self._file.close()
             self.flushed_messages = self._count
@@ -156,14 +178,14 @@ class BagWriter:
         else:
             self._rb.close()
 
-    def __enter__(self) -> 'BagWriter':
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> bool:
         if exc_type is None:
             self.close()
         elif self.storage == 'mcap' and not self._closed:
-            self.flush()   # keep what was written, as after a kill: no footer, no metadata
+            self.flush()  # keep what was written, as after a kill: no footer, no metadata
             self._closed = True
             self._file.close()
         return False
@@ -171,16 +193,20 @@ class BagWriter:
     # -- storage back ends -----------------------------------------------------------
     def _open_mcap(self, chunk_bytes: int) -> None:
         from mcap.writer import CompressionType, Writer
+
         self._file_name = f'{self.path.name}.mcap'
         self._file = (self.path / self._file_name).open('xb')
-        self._mcap = Writer(self._file, chunk_size=chunk_bytes,
-                            compression=CompressionType.ZSTD if self.compress
-                            else CompressionType.NONE)
+        self._mcap = Writer(
+            self._file,
+            chunk_size=chunk_bytes,
+            compression=CompressionType.ZSTD if self.compress else CompressionType.NONE,
+        )
         self._mcap.start(profile='ros2', library='kroco_ros')
         self._schemas: dict[str, int] = {}
 
     def _open_sqlite3(self) -> None:
         from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+
         # rosbags refuses an existing directory; ours was created to claim the path first.
         self.path.rmdir()
         self._rb = Writer(self.path, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.SQLITE3)
@@ -201,29 +227,40 @@ class BagWriter:
         count = self._count
         start = self._start_ns if count else 0
         duration = (self._end_ns - self._start_ns) if count else 0
-        return {'rosbag2_bagfile_information': {
-            'version': ROSBAG2_VERSION,
-            'storage_identifier': self.storage,
-            'relative_file_paths': [self._file_name],
-            'duration': {'nanoseconds': duration},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': count,
-            'topics_with_message_count': [{
-                'topic_metadata': {
-                    'name': t['name'], 'type': t['type'], 'serialization_format': 'cdr',
-                    'offered_qos_profiles': dump_qos_v9(t['qos']),
-                    'type_description_hash': t['hash'],
-                },
-                'message_count': t['count'],
-            } for t in self._topics],
-            # MCAP compresses whole chunks inside the file (rosbag2's storage-level
-            # compression), which rosbag2 does not report here.
-            'compression_format': '',
-            'compression_mode': '',
-            'files': [{'path': self._file_name,
-                       'starting_time': {'nanoseconds_since_epoch': start},
-                       'duration': {'nanoseconds': duration},
-                       'message_count': count}],
-            'custom_data': {'writer': 'kroco_ros'},
-            'ros_distro': ROS_DISTRO,
-        }}
+        return {
+            'rosbag2_bagfile_information': {
+                'version': ROSBAG2_VERSION,
+                'storage_identifier': self.storage,
+                'relative_file_paths': [self._file_name],
+                'duration': {'nanoseconds': duration},
+                'starting_time': {'nanoseconds_since_epoch': start},
+                'message_count': count,
+                'topics_with_message_count': [
+                    {
+                        'topic_metadata': {
+                            'name': t['name'],
+                            'type': t['type'],
+                            'serialization_format': 'cdr',
+                            'offered_qos_profiles': dump_qos_v9(t['qos']),
+                            'type_description_hash': t['hash'],
+                        },
+                        'message_count': t['count'],
+                    }
+                    for t in self._topics
+                ],
+                # MCAP compresses whole chunks inside the file (rosbag2's storage-level
+                # compression), which rosbag2 does not report here.
+                'compression_format': '',
+                'compression_mode': '',
+                'files': [
+                    {
+                        'path': self._file_name,
+                        'starting_time': {'nanoseconds_since_epoch': start},
+                        'duration': {'nanoseconds': duration},
+                        'message_count': count,
+                    }
+                ],
+                'custom_data': {'writer': 'kroco_ros'},
+                'ros_distro': ROS_DISTRO,
+            }
+        }

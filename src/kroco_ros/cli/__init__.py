@@ -3,6 +3,7 @@
 Each subcommand module defines `add_arguments(parser)` and `run(args) -> int`. They are
 imported only when used, so `kroco --help` is fast and lists every one of them.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -11,13 +12,18 @@ import sys
 
 # name -> (module in kroco_ros.cli, one-line help). Order is the order in `kroco --help`.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    'demo': ('launch', 'run the live graph with the simulated teacher; print each '
-                       'recognised skill beside the truth and the accuracy at the end'),
+    'demo': (
+        'launch',
+        'run the live graph with the simulated teacher; print each '
+        'recognised skill beside the truth and the accuracy at the end',
+    ),
     'launch': ('launch', 'start driver, segmenter and classifier as separate processes'),
     'watch': ('watch', 'print skill labels (and annotations, if any) from a running graph'),
     'correct': ('correct', "publish the teacher's correction of a window's skill"),
-    'simulate': ('simulate', 'simulate kinesthetic teaching; write a KROCO-layout dataset '
-                             '(and optionally a bag)'),
+    'simulate': (
+        'simulate',
+        'simulate kinesthetic teaching; write a KROCO-layout dataset (and optionally a bag)',
+    ),
     'plot': ('plot', 'plot force, torque and position of demonstrations with contact shaded'),
     'train': ('train', 'train a skill model on a KROCO-layout dataset'),
     'evaluate': ('evaluate', 'cross-validate a model on a KROCO-layout dataset'),
@@ -34,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='kroco',
         description='kroco_ros: recognise force-based robot skills while a person teaches '
-                    'a robot by hand.')
+        'a robot by hand.',
+    )
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
     for name, (module, help_text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -50,7 +57,7 @@ def _load(module: str):
         return importlib.import_module(f'{__name__}.{module}')
     except ModuleNotFoundError as e:
         if e.name == f'{__name__}.{module}':
-            return None   # subcommand not written yet
+            return None  # subcommand not written yet
         raise
 
 
@@ -75,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         # `kroco ... | head`: the reader left; say nothing more (the Python docs' recipe).
         import os
+
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1

@@ -1,4 +1,5 @@
 """`kroco correct WINDOW_ID SKILL`: the teacher's verdict on a window's label."""
+
 from __future__ import annotations
 
 import argparse
@@ -9,8 +10,13 @@ from kroco_ros.cli import CliError
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('window_id', type=int, help='the window, as in its skill label')
     p.add_argument('skill', help='the skill it really is (the same as the label accepts it)')
-    p.add_argument('--wait', type=float, default=3.0, metavar='S',
-                   help='how long to wait for the classifier to subscribe (default 3 s)')
+    p.add_argument(
+        '--wait',
+        type=float,
+        default=3.0,
+        metavar='S',
+        help='how long to wait for the classifier to subscribe (default 3 s)',
+    )
 
 
 def run(args) -> int:
@@ -37,12 +43,14 @@ def run(args) -> int:
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             time.sleep(0.05)
         if pub.get_subscription_count() == 0:
-            raise CliError(f'nobody subscribes to skill_corrections after {args.wait:g} s; '
-                           'is the classifier running (on this ROS_DOMAIN_ID)?')
+            raise CliError(
+                f'nobody subscribes to skill_corrections after {args.wait:g} s; '
+                'is the classifier running (on this ROS_DOMAIN_ID)?'
+            )
         msg = SkillCorrection(window_id=args.window_id, skill=skill)
         msg.header.stamp = node.get_clock().now().to_msg()
         pub.publish(msg)
-        time.sleep(0.3)   # reliable delivery needs the writer alive a moment
+        time.sleep(0.3)  # reliable delivery needs the writer alive a moment
         print(f'window {args.window_id}: {skill} sent')
         node.destroy_node()
     finally:

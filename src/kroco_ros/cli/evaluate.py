@@ -7,6 +7,7 @@ latency per window, MI feature scores (Fig. 5) and accuracy over the k best feat
 itself on the dataset; `--json` prints the same figures machine-readable; `--figures DIR`
 draws them.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -18,14 +19,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('dataset', help='KROCO-layout HDF5 file')
     parser.add_argument('--model', help='a saved model: use its C, and score it on the dataset')
     parser.add_argument('--json', action='store_true', help='print the figures as JSON')
-    parser.add_argument('--figures', metavar='DIR',
-                        help='write confusion.png, mutual_information.png, k_best.png to DIR')
+    parser.add_argument(
+        '--figures',
+        metavar='DIR',
+        help='write confusion.png, mutual_information.png, k_best.png to DIR',
+    )
     parser.add_argument('--folds', type=int, default=5)
     parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
-    parser.add_argument('--skip-bad', action='store_true',
-                        help='skip unusable entries (listed with their reason) instead of refusing')
-    parser.add_argument('--no-k-best', action='store_true',
-                        help='skip the k-best-features curve (30 cross-validations)')
+    parser.add_argument(
+        '--skip-bad',
+        action='store_true',
+        help='skip unusable entries (listed with their reason) instead of refusing',
+    )
+    parser.add_argument(
+        '--no-k-best',
+        action='store_true',
+        help='skip the k-best-features curve (30 cross-validations)',
+    )
 
 
 def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = True) -> dict:
@@ -37,9 +47,13 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
     from ..core.model import SkillModel, choose_c
 
     Z, y = tw.features, T.labels(tw.skills)
-    res: dict = {'dataset': tw.source, 'n_entries': tw.n_entries, 'n_windows': len(tw),
-                 'skipped': [{'entry': k, 'reason': r} for k, r in tw.skipped],
-                 'entries_with_several_windows': len(tw.several)}
+    res: dict = {
+        'dataset': tw.source,
+        'n_entries': tw.n_entries,
+        'n_windows': len(tw),
+        'skipped': [{'entry': k, 'reason': r} for k, r in tw.skipped],
+        'entries_with_several_windows': len(tw.several),
+    }
     if C is None:
         C, scores = choose_c(Z, y, folds=folds)
         res['c_search'] = {f'{c:g}': a for c, a in scores.items()}
@@ -53,9 +67,13 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
     final = SkillModel(Z, tw.skills, C=C)
     if model is not None:
         pred = model.predict_many(Z)
-        res['given_model'] = {'trained_on': model.trained_on, 'model_version': model.model_version,
-                              'n_training_windows': model.n_training_windows, 'C': model.C,
-                              'accuracy_on_dataset': float(np.mean(np.array(pred) == np.array(tw.skills)))}
+        res['given_model'] = {
+            'trained_on': model.trained_on,
+            'model_version': model.model_version,
+            'n_training_windows': model.n_training_windows,
+            'C': model.C,
+            'accuracy_on_dataset': float(np.mean(np.array(pred) == np.array(tw.skills))),
+        }
     lat = T.latency(model or final, tw.windows)
     res['latency_per_window'] = lat
     mi = T.mutual_information(Z, y)
@@ -67,47 +85,80 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
 
 def report_text(r: dict) -> str:
     cv = r['cross_validation']
-    lines = [f"{r['dataset']}: {r['n_windows']} windows from {r['n_entries']} entries"
-             + (f", {len(r['skipped'])} skipped" if r['skipped'] else '')
-             + (f", {r['entries_with_several_windows']} with several windows (longest kept)"
-                if r['entries_with_several_windows'] else ''),
-             f"C = {r['C']:g}" + (' (5-fold CV: ' + ', '.join(f'{c}: {a:.4f}' for c, a in r['c_search'].items()) + ')'
-                                  if r.get('c_search') else ''),
-             f"{cv['folds']}-fold accuracy: {100 * cv['accuracy']:.2f} % (std {100 * cv['accuracy_std']:.2f})",
-             f"{'skill':16s} {'precision':>9s} {'recall':>7s} {'n':>4s}"]
+    lines = [
+        f'{r["dataset"]}: {r["n_windows"]} windows from {r["n_entries"]} entries'
+        + (f', {len(r["skipped"])} skipped' if r['skipped'] else '')
+        + (
+            f', {r["entries_with_several_windows"]} with several windows (longest kept)'
+            if r['entries_with_several_windows']
+            else ''
+        ),
+        f'C = {r["C"]:g}'
+        + (
+            ' (5-fold CV: ' + ', '.join(f'{c}: {a:.4f}' for c, a in r['c_search'].items()) + ')'
+            if r.get('c_search')
+            else ''
+        ),
+        f'{cv["folds"]}-fold accuracy: {100 * cv["accuracy"]:.2f} % (std {100 * cv["accuracy_std"]:.2f})',
+        f'{"skill":16s} {"precision":>9s} {"recall":>7s} {"n":>4s}',
+    ]
     for s in cv['skills']:
-        lines.append(f"{s:16s} {cv['precision'][s]:9.3f} {cv['recall'][s]:7.3f} {cv['support'][s]:4d}")
-    lines.append('confusion (rows: true, columns: predicted, ' + ' '.join(s[:5] for s in cv['skills']) + ')')
+        lines.append(
+            f'{s:16s} {cv["precision"][s]:9.3f} {cv["recall"][s]:7.3f} {cv["support"][s]:4d}'
+        )
+    lines.append(
+        'confusion (rows: true, columns: predicted, ' + ' '.join(s[:5] for s in cv['skills']) + ')'
+    )
     lines += ['  ' + ' '.join(f'{v:5d}' for v in row) for row in cv['confusion']]
     for key, what in (('leave_one_environment_out', 'environment'), ('leave_one_tool_out', 'tool')):
         g = r[key]
         acc = g['accuracy']
         seen = g.get('accuracy_seen_skills')
-        lines.append(f"leave-one-{what}-out accuracy: "
-                     + (f'{100 * acc:.2f} %' if acc is not None else 'n/a')
-                     + (f"; {100 * seen:.2f} % over the {g['n_seen_skills']} windows whose skill "
-                        f"is demonstrated in another {what} too" if seen is not None else '')
-                     + ' (' + ', '.join(f"{n}: " + (f"{100 * v['accuracy']:.1f} %" if v['accuracy'] is not None else 'n/a')
-                                        + f" of {v['n']}" for n, v in g['groups'].items()) + ')')
+        lines.append(
+            f'leave-one-{what}-out accuracy: '
+            + (f'{100 * acc:.2f} %' if acc is not None else 'n/a')
+            + (
+                f'; {100 * seen:.2f} % over the {g["n_seen_skills"]} windows whose skill '
+                f'is demonstrated in another {what} too'
+                if seen is not None
+                else ''
+            )
+            + ' ('
+            + ', '.join(
+                f'{n}: '
+                + (f'{100 * v["accuracy"]:.1f} %' if v['accuracy'] is not None else 'n/a')
+                + f' of {v["n"]}'
+                for n, v in g['groups'].items()
+            )
+            + ')'
+        )
     t = r['training_time']
-    lines.append(f"training on {t['n_windows']} windows: {t['best_s']:.3f} s (median {t['median_s']:.3f} s)")
+    lines.append(
+        f'training on {t["n_windows"]} windows: {t["best_s"]:.3f} s (median {t["median_s"]:.3f} s)'
+    )
     lat = r['latency_per_window']
-    lines.append(f"features + prediction per window: p50 {1e3 * lat['p50_s']:.3f} ms, "
-                 f"p99 {1e3 * lat['p99_s']:.3f} ms wall clock; CPU time p50 "
-                 f"{1e3 * lat['cpu_p50_s']:.3f} ms, p99 {1e3 * lat['cpu_p99_s']:.3f} ms (n = {lat['n']})")
+    lines.append(
+        f'features + prediction per window: p50 {1e3 * lat["p50_s"]:.3f} ms, '
+        f'p99 {1e3 * lat["p99_s"]:.3f} ms wall clock; CPU time p50 '
+        f'{1e3 * lat["cpu_p50_s"]:.3f} ms, p99 {1e3 * lat["cpu_p99_s"]:.3f} ms (n = {lat["n"]})'
+    )
     if 'given_model' in r:
         gm = r['given_model']
-        lines.append(f"model {gm['trained_on']} v{gm['model_version']} on this dataset: "
-                     f"{100 * gm['accuracy_on_dataset']:.2f} % correct")
+        lines.append(
+            f'model {gm["trained_on"]} v{gm["model_version"]} on this dataset: '
+            f'{100 * gm["accuracy_on_dataset"]:.2f} % correct'
+        )
     mi = sorted(r['mutual_information'].items(), key=lambda kv: -kv[1])
     lines.append('best features by MI: ' + ', '.join(f'{n} {v:.2f}' for n, v in mi[:8]))
     if 'k_best' in r:
         kb = r['k_best']
         best = max(kb, key=lambda d: d['accuracy'])
-        lines.append(f"k best features: k=1 {100 * kb[0]['accuracy']:.1f} %, k=5 "
-                     f"{100 * kb[min(4, len(kb) - 1)]['accuracy']:.1f} %, k=10 "
-                     f"{100 * kb[min(9, len(kb) - 1)]['accuracy']:.1f} %, best k={best['k']} "
-                     f"{100 * best['accuracy']:.1f} %, all {100 * kb[-1]['accuracy']:.1f} %")
+        lines.append(
+            f'k best features: k=1 {100 * kb[0]["accuracy"]:.1f} %, k=5 '
+            f'{100 * kb[min(4, len(kb) - 1)]["accuracy"]:.1f} %, k=10 '
+            f'{100 * kb[min(9, len(kb) - 1)]["accuracy"]:.1f} %, best k={best["k"]} '
+            f'{100 * best["accuracy"]:.1f} %, all {100 * kb[-1]["accuracy"]:.1f} %'
+        )
     return '\n'.join(lines)
 
 
@@ -116,6 +167,7 @@ def figures(r: dict, out_dir) -> list:
     from pathlib import Path
 
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     import numpy as np
@@ -130,13 +182,20 @@ def figures(r: dict, out_dir) -> list:
     ax.imshow(norm, cmap='Blues', vmin=0, vmax=1)
     for i in range(len(cm)):
         for j in range(len(cm)):
-            ax.text(j, i, f'{norm[i, j]:.2f}', ha='center', va='center', fontsize=8,
-                    color='white' if norm[i, j] > 0.6 else 'black')
+            ax.text(
+                j,
+                i,
+                f'{norm[i, j]:.2f}',
+                ha='center',
+                va='center',
+                fontsize=8,
+                color='white' if norm[i, j] > 0.6 else 'black',
+            )
     ax.set_xticks(range(len(cm)), cv['skills'], rotation=45, ha='right')
     ax.set_yticks(range(len(cm)), cv['skills'])
     ax.set_xlabel('predicted')
     ax.set_ylabel('true')
-    ax.set_title(f"{cv['folds']}-fold CV, accuracy {100 * cv['accuracy']:.2f} %")
+    ax.set_title(f'{cv["folds"]}-fold CV, accuracy {100 * cv["accuracy"]:.2f} %')
     fig.tight_layout()
     written.append(out / 'confusion.png')
     fig.savefig(written[-1], dpi=110)
@@ -146,7 +205,9 @@ def figures(r: dict, out_dir) -> list:
     vals = np.array(list(r['mutual_information'].values()))
     fig, ax = plt.subplots(figsize=(9, 3.8))
     ax.bar(range(len(vals)), vals, color='tab:blue')
-    ax.set_xticks(range(len(vals)), [f'{i} {n}' for i, n in enumerate(names)], rotation=90, fontsize=7)
+    ax.set_xticks(
+        range(len(vals)), [f'{i} {n}' for i, n in enumerate(names)], rotation=90, fontsize=7
+    )
     ax.set_ylabel('mutual information score')
     ax.set_title('Feature scores (Table I ids)')
     fig.tight_layout()
@@ -159,7 +220,7 @@ def figures(r: dict, out_dir) -> list:
         fig, ax = plt.subplots(figsize=(6.4, 3.8))
         ax.plot([d['k'] for d in kb], [100 * d['accuracy'] for d in kb], 'o-')
         ax.set_xlabel('k best features by mutual information')
-        ax.set_ylabel(f"{cv['folds']}-fold accuracy [%]")
+        ax.set_ylabel(f'{cv["folds"]}-fold accuracy [%]')
         ax.grid(alpha=0.3)
         ax.set_title('Accuracy over the k best features')
         fig.tight_layout()

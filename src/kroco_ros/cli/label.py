@@ -3,6 +3,7 @@
 The same core code as the live segmenter and classifier (kroco_ros.bags.offline), so the
 answer is the live graph's. Prints one line per contact window; `--json` writes them all.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -15,32 +16,49 @@ from kroco_ros.cli import CliError
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bag', metavar='BAG', help='rosbag2 directory (MCAP or sqlite3)')
-    parser.add_argument('--model', metavar='PATH',
-                        help='skill model (.npz; default: the shipped default model)')
-    parser.add_argument('--json', metavar='FILE',
-                        help="also write the windows as JSON ('-' for standard output)")
-    parser.add_argument('--namespace', default='', metavar='NS',
-                        help='namespace the graph ran in (topics /NS/wrench ...)')
-    parser.add_argument('--segment-only', action='store_true',
-                        help='cut windows only, do not load a model')
+    parser.add_argument(
+        '--model', metavar='PATH', help='skill model (.npz; default: the shipped default model)'
+    )
+    parser.add_argument(
+        '--json', metavar='FILE', help="also write the windows as JSON ('-' for standard output)"
+    )
+    parser.add_argument(
+        '--namespace',
+        default='',
+        metavar='NS',
+        help='namespace the graph ran in (topics /NS/wrench ...)',
+    )
+    parser.add_argument(
+        '--segment-only', action='store_true', help='cut windows only, do not load a model'
+    )
     parser.add_argument('--force-threshold', type=float, default=2.0, metavar='N')
     parser.add_argument('--torque-threshold', type=float, default=0.3, metavar='NM')
-    parser.add_argument('--gap', type=float, default=0.25, metavar='S',
-                        help='free-motion gaps shorter than S seconds are merged (default 0.25)')
+    parser.add_argument(
+        '--gap',
+        type=float,
+        default=0.25,
+        metavar='S',
+        help='free-motion gaps shorter than S seconds are merged (default 0.25)',
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from kroco_ros.bags.errors import BagError
     from kroco_ros.bags.offline import label_bag
     from kroco_ros.core.segmentation import SegmentationParams
+
     try:
-        params = SegmentationParams(force_threshold=args.force_threshold,
-                                    torque_threshold=args.torque_threshold, gap_s=args.gap)
+        params = SegmentationParams(
+            force_threshold=args.force_threshold,
+            torque_threshold=args.torque_threshold,
+            gap_s=args.gap,
+        )
     except ValueError as e:
         raise CliError(str(e)) from None
     model = None
     if not args.segment_only:
         from kroco_ros.core.model import ModelError, SkillModel, default_model_path
+
         try:
             model = SkillModel.load(args.model or default_model_path())
         except (ModelError, OSError) as e:
@@ -57,9 +75,12 @@ def run(args: argparse.Namespace) -> int:
     if len(result.warnings) > 20:
         print(f'warning: ... {len(result.warnings) - 20} more', file=sys.stderr)
     if args.json:
-        doc = {'bag': str(args.bag), 'numbering': 'offline, in order from 1',
-               'samples': result.samples,
-               'windows': [_jsonable(w.as_dict()) for w in result.windows]}
+        doc = {
+            'bag': str(args.bag),
+            'numbering': 'offline, in order from 1',
+            'samples': result.samples,
+            'windows': [_jsonable(w.as_dict()) for w in result.windows],
+        }
         text = json.dumps(doc, indent=2)
         if to_stdout:
             print(text)
@@ -73,9 +94,11 @@ def _print_table(result, out, labelled: bool) -> None:
     has_truth = bool(result.annotations)
     has_live = bool(result.recorded_labels)
     t0 = result.windows[0].start if result.windows else 0.0
-    print(f'{len(result.windows)} contact windows in {result.samples} samples; ids: offline '
-          f'numbering in order; times: s after {t0:.3f} (the first window\'s header stamp)',
-          file=out)
+    print(
+        f'{len(result.windows)} contact windows in {result.samples} samples; ids: offline '
+        f"numbering in order; times: s after {t0:.3f} (the first window's header stamp)",
+        file=out,
+    )
     head = f'{"id":>4} {"start":>9} {"end":>9} {"dur":>6} {"n":>5}'
     if labelled:
         head += f'  {"skill":<16}{"conf":>5}'
@@ -86,8 +109,10 @@ def _print_table(result, out, labelled: bool) -> None:
     print(head.rstrip(), file=out)
     hits = 0
     for w in result.windows:
-        line = (f'{w.id:>4} {w.start - t0:>9.3f} {w.end - t0:>9.3f} {w.end - w.start:>6.2f} '
-                f'{w.samples:>5}')
+        line = (
+            f'{w.id:>4} {w.start - t0:>9.3f} {w.end - t0:>9.3f} {w.end - w.start:>6.2f} '
+            f'{w.samples:>5}'
+        )
         if labelled:
             line += f'  {w.skill:<16}{w.confidence:>5.2f}'
         if has_truth:
@@ -104,5 +129,4 @@ def _print_table(result, out, labelled: bool) -> None:
 
 
 def _jsonable(d: dict) -> dict:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in d.items()}
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}

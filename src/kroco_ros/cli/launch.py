@@ -1,4 +1,5 @@
 """`kroco launch` and `kroco demo`: the three nodes as separate processes."""
+
 from __future__ import annotations
 
 import argparse
@@ -15,35 +16,49 @@ def _default_params() -> str:
     if here.exists():
         return str(here)
     from ament_index_python.packages import get_package_share_directory
+
     return str(Path(get_package_share_directory('kroco_ros')) / 'config' / 'kroco.yaml')
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--params-file', help='ROS 2 parameter YAML for the nodes '
-                                         '(default: config/kroco.yaml)')
-    p.add_argument('--skills', nargs='+', metavar='SKILL',
-                   help="override the driver's sequence of skills to demonstrate")
+    p.add_argument(
+        '--params-file', help='ROS 2 parameter YAML for the nodes (default: config/kroco.yaml)'
+    )
+    p.add_argument(
+        '--skills',
+        nargs='+',
+        metavar='SKILL',
+        help="override the driver's sequence of skills to demonstrate",
+    )
     p.add_argument('--rate', type=float, metavar='HZ', help="override the driver's sample rate")
     p.add_argument('--seed', type=int, help="override the driver's random seed")
-    p.add_argument('--model', help='override the classifier\'s model file')
+    p.add_argument('--model', help="override the classifier's model file")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     _common(p)
-    p.add_argument('--watch', action='store_true',
-                   help='also print each recognised skill beside the truth')
-    p.add_argument('--no-driver', action='store_true',
-                   help='start only segmenter and classifier (e.g. to replay a bag into them)')
+    p.add_argument(
+        '--watch', action='store_true', help='also print each recognised skill beside the truth'
+    )
+    p.add_argument(
+        '--no-driver',
+        action='store_true',
+        help='start only segmenter and classifier (e.g. to replay a bag into them)',
+    )
 
 
 def add_demo_arguments(p: argparse.ArgumentParser) -> None:
     _common(p)
-    p.add_argument('--verbose', action='store_true',
-                   help="also show the nodes' informational log lines (default: warnings only)")
+    p.add_argument(
+        '--verbose',
+        action='store_true',
+        help="also show the nodes' informational log lines (default: warnings only)",
+    )
 
 
 def _overrides(args) -> dict[str, list[str]]:
     from kroco_ros.core.skills import UnknownSkillError, skill_id
+
     driver, classifier = [], []
     if args.skills:
         try:
@@ -92,8 +107,11 @@ def _run_graph(args, demo: bool) -> int:
         if not args.verbose:
             for name in extra:
                 extra[name] += ['--log-level', 'warn']
-    nodes = ('segmenter', 'classifier') if getattr(args, 'no_driver', False) else (
-        'driver', 'segmenter', 'classifier')
+    nodes = (
+        ('segmenter', 'classifier')
+        if getattr(args, 'no_driver', False)
+        else ('driver', 'segmenter', 'classifier')
+    )
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     launcher = Launcher(graph_specs(params, extra, nodes))
     watch = demo or getattr(args, 'watch', False)
@@ -110,8 +128,10 @@ def _run_graph(args, demo: bool) -> int:
                     # The teacher is done: give the last window its 250 ms gap and label.
                     stop.event.wait(2.0)
                 else:
-                    launcher.say(f'[kroco] {", ".join(f"{n} exited with {c}" for n, c in done.items())}; '
-                                 'stopping the rest')
+                    launcher.say(
+                        f'[kroco] {", ".join(f"{n} exited with {c}" for n, c in done.items())}; '
+                        'stopping the rest'
+                    )
                     code = 1
         finally:
             codes = launcher.stop()

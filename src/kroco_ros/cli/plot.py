@@ -4,6 +4,7 @@ One PNG per skill (the first demonstrations of it), like the paper's Fig. 4: the
 windows the segmenter cuts are shaded grey; where the dataset records the teacher's
 ground truth (simulated data), its start and end are dashed lines.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -13,12 +14,28 @@ from . import CliError
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('dataset', help='KROCO-layout HDF5 file')
-    parser.add_argument('-o', '--output', required=True, metavar='DIR',
-                        help='directory for the PNG files (made if missing)')
-    parser.add_argument('--skills', nargs='+', default=None, metavar='SKILL',
-                        help='skills to plot (default: every skill in the dataset)')
-    parser.add_argument('-n', '--per-skill', type=int, default=3, metavar='N',
-                        help='demonstrations per skill, one column each (default: 3)')
+    parser.add_argument(
+        '-o',
+        '--output',
+        required=True,
+        metavar='DIR',
+        help='directory for the PNG files (made if missing)',
+    )
+    parser.add_argument(
+        '--skills',
+        nargs='+',
+        default=None,
+        metavar='SKILL',
+        help='skills to plot (default: every skill in the dataset)',
+    )
+    parser.add_argument(
+        '-n',
+        '--per-skill',
+        type=int,
+        default=3,
+        metavar='N',
+        help='demonstrations per skill, one column each (default: 3)',
+    )
     parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
 
 
@@ -49,13 +66,14 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for s in skills:
         path = out / f'{s}.png'
-        plot_skill(s, by_skill[s][:args.per_skill], path)
+        plot_skill(s, by_skill[s][: args.per_skill], path)
         print(f'wrote {path}')
     return 0
 
 
 def plot_skill(skill: str, interactions: list, path) -> None:
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     import numpy as np
@@ -71,9 +89,11 @@ def plot_skill(skill: str, interactions: list, path) -> None:
         x = it.samples
         t = x.t - x.t[0]
         p = x.position - x.position[0]
-        rows = ((x.force, 'force [N]', ('fx', 'fy', 'fz'), params.force_threshold),
-                (x.torque, 'torque [Nm]', ('mx', 'my', 'mz'), params.torque_threshold),
-                (p * 100.0, 'position - start [cm]', ('x', 'y', 'z'), None))
+        rows = (
+            (x.force, 'force [N]', ('fx', 'fy', 'fz'), params.force_threshold),
+            (x.torque, 'torque [Nm]', ('mx', 'my', 'mz'), params.torque_threshold),
+            (p * 100.0, 'position - start [cm]', ('x', 'y', 'z'), None),
+        )
         windows = segment_indices(x.t, x.force, x.torque, params)
         for i, (v, label, names, thr) in enumerate(rows):
             ax = axes[i, j]
@@ -94,8 +114,11 @@ def plot_skill(skill: str, interactions: list, path) -> None:
                 ax.legend(loc='upper right', fontsize=7, ncol=2)
         axes[0, j].set_title(f'/data/{it.key}: {it.tool} on {it.environment}', fontsize=9)
         axes[2, j].set_xlabel('time [s]')
-    fig.suptitle(f'{KROCO_LABEL_STRINGS[skill]}: contact windows shaded (segmenter), '
-                 f'ground truth dashed, thresholds dotted', fontsize=11)
+    fig.suptitle(
+        f'{KROCO_LABEL_STRINGS[skill]}: contact windows shaded (segmenter), '
+        f'ground truth dashed, thresholds dotted',
+        fontsize=11,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -3,6 +3,7 @@
 Every entry is segmented, its contact window measured (Table I) and the SVM's C chosen
 by 5-fold cross-validation (paper Sec. IV-D), unless `--C` fixes it.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -13,11 +14,19 @@ from . import CliError
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('dataset', help='KROCO-layout HDF5 file (/data/<i> N x 15 at 50 Hz)')
     parser.add_argument('-o', '--output', required=True, help='model file to write (.npz)')
-    parser.add_argument('--C', type=float, default=None, dest='c',
-                        help='SVM regularisation; default: chosen by 5-fold CV over 1, 10, 100, 1000')
+    parser.add_argument(
+        '--C',
+        type=float,
+        default=None,
+        dest='c',
+        help='SVM regularisation; default: chosen by 5-fold CV over 1, 10, 100, 1000',
+    )
     parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
-    parser.add_argument('--skip-bad', action='store_true',
-                        help='skip unusable entries (listed with their reason) instead of refusing')
+    parser.add_argument(
+        '--skip-bad',
+        action='store_true',
+        help='skip unusable entries (listed with their reason) instead of refusing',
+    )
     parser.add_argument('--quiet', action='store_true', help='print only errors')
 
 
@@ -34,21 +43,26 @@ def load_windows(path: str, rate: float, skip_bad: bool, quiet: bool = False):
     if tw.skipped:
         key, why = tw.skipped[0]
         if not skip_bad:
-            raise CliError(f'{path}: /data/{key}: {why} ({len(tw.skipped)} of {tw.n_entries} '
-                           f'entries unusable; --skip-bad uses the rest)')
+            raise CliError(
+                f'{path}: /data/{key}: {why} ({len(tw.skipped)} of {tw.n_entries} '
+                f'entries unusable; --skip-bad uses the rest)'
+            )
         if not quiet:
             for key, why in tw.skipped:
                 print(f'skipped {path}: /data/{key}: {why}')
     if len(tw) == 0:
         raise CliError(f'{path}: no usable contact windows in {tw.n_entries} entries')
     if len(set(tw.skills)) < 2:
-        raise CliError(f'{path}: only one skill ({tw.skills[0]}) among its windows; '
-                       f'a classifier needs at least two')
+        raise CliError(
+            f'{path}: only one skill ({tw.skills[0]}) among its windows; '
+            f'a classifier needs at least two'
+        )
     return tw
 
 
 def _sha1(path: str) -> str:
     import hashlib
+
     h = hashlib.sha1()
     with open(path, 'rb') as f:
         for block in iter(lambda: f.read(1 << 20), b''):
@@ -64,11 +78,18 @@ def run(args: argparse.Namespace) -> int:
 
     tw = load_windows(args.dataset, args.rate, args.skip_bad, args.quiet)
     t0 = time.perf_counter()
-    model = SkillModel.train(tw.features, tw.skills, trained_on=Path(args.dataset).name, C=args.c,
-                             extra_metadata={'dataset_sha1': _sha1(args.dataset),
-                                             'dataset_entries': tw.n_entries,
-                                             'entries_skipped': len(tw.skipped),
-                                             'entries_with_several_windows': len(tw.several)})
+    model = SkillModel.train(
+        tw.features,
+        tw.skills,
+        trained_on=Path(args.dataset).name,
+        C=args.c,
+        extra_metadata={
+            'dataset_sha1': _sha1(args.dataset),
+            'dataset_entries': tw.n_entries,
+            'entries_skipped': len(tw.skipped),
+            'entries_with_several_windows': len(tw.several),
+        },
+    )
     elapsed = time.perf_counter() - t0
     try:
         model.save(args.output)
@@ -80,7 +101,9 @@ def run(args: argparse.Namespace) -> int:
         if search:
             scores = ', '.join(f'C={float(c):g}: {a:.4f}' for c, a in search['cv_accuracy'].items())
             print(f'C = {model.C:g} by 5-fold CV ({scores})')
-        print(f'trained on {model.n_training_windows} windows, {len(model.skills)} skills '
-              f'({", ".join(model.skills)}) in {elapsed:.2f} s (incl. C search)')
+        print(
+            f'trained on {model.n_training_windows} windows, {len(model.skills)} skills '
+            f'({", ".join(model.skills)}) in {elapsed:.2f} s (incl. C search)'
+        )
         print(f'wrote {args.output}')
     return 0

@@ -1,12 +1,14 @@
 """`kroco watch`: print skill labels beside the truth from a running graph."""
+
 from __future__ import annotations
 
 import argparse
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--duration', type=float, metavar='S',
-                   help='stop after S seconds (default: until Ctrl-C)')
+    p.add_argument(
+        '--duration', type=float, metavar='S', help='stop after S seconds (default: until Ctrl-C)'
+    )
 
 
 def run(args) -> int:

@@ -3,13 +3,14 @@
 What the user gave the system (a model, a dataset, a correction) must survive a crash
 or a kill mid-write: write beside the target, fsync, then rename over it.
 """
+
 from __future__ import annotations
 
 import contextlib
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 
 @contextlib.contextmanager
@@ -26,7 +27,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.fsync(f.fileno())
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)      # mkstemp makes files 0600; these are shared
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes files 0600; these are shared
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

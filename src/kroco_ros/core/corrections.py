@@ -4,6 +4,7 @@ Every correction is written to disk before anything else happens with it, atomic
 (core.dataset.write_dataset), so a crash never loses one or leaves a half-written file.
 Windows are stored at KROCO's 50 Hz (core.samples.resample) like any dataset entry.
 """
+
 from __future__ import annotations
 
 import threading
@@ -34,10 +35,14 @@ class CorrectionStore:
 
     def add(self, window: Samples, skill: str, **attrs) -> None:
         rows = resample(window, KROCO_RATE_HZ)
-        item = Interaction(key=str(len(self._items)), skill=skill_id(skill),
-                           samples=rows, tool='', environment='',
-                           attrs={'source': 'correction', **{k: v for k, v in attrs.items()
-                                                             if v is not None}})
+        item = Interaction(
+            key=str(len(self._items)),
+            skill=skill_id(skill),
+            samples=rows,
+            tool='',
+            environment='',
+            attrs={'source': 'correction', **{k: v for k, v in attrs.items() if v is not None}},
+        )
         with self._lock:
             items = self._items + [item]
             write_dataset(self.path, items, attrs={'kind': 'kroco_ros corrections'})

@@ -6,6 +6,7 @@ name, e.g. "press and slide", "hand-over"), `tool`, `environment`, `hash`; `/lab
 the class id of every entry in order. The published KROCO file and this project's own
 simulated datasets are read by the same `read_dataset`.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -28,12 +29,12 @@ class DatasetError(Exception):
 class Interaction:
     """One labelled interaction (a demonstration) of a dataset."""
 
-    key: str                 # its name under /data
-    skill: str               # skill id
+    key: str  # its name under /data
+    skill: str  # skill id
     samples: Samples
     tool: str = ''
     environment: str = ''
-    attrs: dict = field(default_factory=dict)   # any further attributes, kept as read
+    attrs: dict = field(default_factory=dict)  # any further attributes, kept as read
 
 
 @dataclass
@@ -50,8 +51,9 @@ def _sort_key(name: str):
     return (0, int(name)) if name.isdigit() else (1, name)
 
 
-def read_dataset(path: str | os.PathLike, rate_hz: float = KROCO_RATE_HZ,
-                 strict: bool = False) -> Dataset:
+def read_dataset(
+    path: str | os.PathLike, rate_hz: float = KROCO_RATE_HZ, strict: bool = False
+) -> Dataset:
     """Read a KROCO-layout file. Entries that cannot be used are listed in `skipped`
     (never silently lost); with `strict`, the first one raises DatasetError instead."""
     import h5py
@@ -94,13 +96,20 @@ def _read_interaction(key: str, node, rate_hz: float) -> Interaction:
     else:
         raise DatasetError('has neither a label nor a label_string attribute')
     if 'label' in attrs and int(attrs['label']) != SKILLS.index(skill):
-        raise DatasetError(f'label {attrs["label"]} disagrees with label_string '
-                           f'{attrs.get("label_string")!r}')
+        raise DatasetError(
+            f'label {attrs["label"]} disagrees with label_string {attrs.get("label_string")!r}'
+        )
     if not np.isfinite(rows).all():
         bad = int((~np.isfinite(rows)).any(axis=1).sum())
         raise DatasetError(f'has {bad} rows with NaN or infinite values')
-    return Interaction(key, skill, Samples.from_kroco(rows, rate_hz),
-                       str(attrs.get('tool', '')), str(attrs.get('environment', '')), attrs)
+    return Interaction(
+        key,
+        skill,
+        Samples.from_kroco(rows, rate_hz),
+        str(attrs.get('tool', '')),
+        str(attrs.get('environment', '')),
+        attrs,
+    )
 
 
 def _attr(v):
@@ -115,8 +124,12 @@ def interaction_hash(rows: np.ndarray) -> str:
     return hashlib.sha1(np.ascontiguousarray(rows, dtype=np.float64).tobytes()).hexdigest()
 
 
-def write_dataset(path: str | os.PathLike, interactions: list[Interaction],
-                  attrs: dict | None = None, dtype=np.float64) -> None:
+def write_dataset(
+    path: str | os.PathLike,
+    interactions: list[Interaction],
+    attrs: dict | None = None,
+    dtype=np.float64,
+) -> None:
     """Write interactions in the KROCO layout, atomically: the file at `path` is either
     the old one or the complete new one, never half-written.
 
@@ -132,8 +145,13 @@ def write_dataset(path: str | os.PathLike, interactions: list[Interaction],
         labels = []
         for i, it in enumerate(interactions):
             rows = it.samples.to_kroco().astype(dtype).astype(np.float64)
-            d = g.create_dataset(str(i), data=rows.astype(dtype), compression='gzip',
-                                 compression_opts=4, shuffle=True)
+            d = g.create_dataset(
+                str(i),
+                data=rows.astype(dtype),
+                compression='gzip',
+                compression_opts=4,
+                shuffle=True,
+            )
             label = SKILLS.index(it.skill)
             labels.append(label)
             for k, v in it.attrs.items():

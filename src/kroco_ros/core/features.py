@@ -12,6 +12,7 @@ Table I is ambiguous or wrong as printed, the physically meaningful reading is u
 such choice is marked "Table I:" at the line that implements it and listed in
 docs/recognition.md.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,36 +28,36 @@ FEATURES_VERSION = 1
 
 #: Feature names, numbered 0-29 in the order of Table I.
 FEATURE_NAMES: tuple[str, ...] = (
-    'duration',                       # 0
-    'path_length_p',                  # 1
-    'path_length_o',                  # 2
-    'path_length_ratio_p',            # 3
-    'path_length_ratio_o',            # 4
-    'distance_p',                     # 5
-    'distance_o',                     # 6
-    'time_to_max_v',                  # 7   linear velocity p-dot
-    'time_to_max_w',                  # 8   angular velocity o-dot
-    'time_to_max_f',                  # 9
-    'time_to_max_m',                  # 10
-    'mean_abs_v',                     # 11
-    'mean_abs_w',                     # 12
-    'mean_abs_f',                     # 13
-    'mean_abs_m',                     # 14
-    'normalized_sum_f',               # 15
-    'normalized_sum_m',               # 16
-    'work_linear',                    # 17  (p-dot, f)
-    'work_angular',                   # 18  (o-dot, m)
-    'mean_power_linear',              # 19
-    'mean_power_angular',             # 20
-    'zero_power_crossings',           # 21
-    'regression_r2_linear',           # 22  f as a linear function of p-dot
-    'regression_r2_angular',          # 23  m as a linear function of o-dot
-    'position_linearity',             # 24
-    'position_planarity',             # 25
-    'relative_spatial_variance_p',    # 26
-    'relative_spatial_variance_o',    # 27
-    'relative_wrench_variance_f',     # 28
-    'relative_wrench_variance_m',     # 29
+    'duration',  # 0
+    'path_length_p',  # 1
+    'path_length_o',  # 2
+    'path_length_ratio_p',  # 3
+    'path_length_ratio_o',  # 4
+    'distance_p',  # 5
+    'distance_o',  # 6
+    'time_to_max_v',  # 7   linear velocity p-dot
+    'time_to_max_w',  # 8   angular velocity o-dot
+    'time_to_max_f',  # 9
+    'time_to_max_m',  # 10
+    'mean_abs_v',  # 11
+    'mean_abs_w',  # 12
+    'mean_abs_f',  # 13
+    'mean_abs_m',  # 14
+    'normalized_sum_f',  # 15
+    'normalized_sum_m',  # 16
+    'work_linear',  # 17  (p-dot, f)
+    'work_angular',  # 18  (o-dot, m)
+    'mean_power_linear',  # 19
+    'mean_power_angular',  # 20
+    'zero_power_crossings',  # 21
+    'regression_r2_linear',  # 22  f as a linear function of p-dot
+    'regression_r2_angular',  # 23  m as a linear function of o-dot
+    'position_linearity',  # 24
+    'position_planarity',  # 25
+    'relative_spatial_variance_p',  # 26
+    'relative_spatial_variance_o',  # 27
+    'relative_wrench_variance_f',  # 28
+    'relative_wrench_variance_m',  # 29
 )
 N_FEATURES = len(FEATURE_NAMES)
 
@@ -97,14 +98,19 @@ def resample_grid(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.nda
     dt = 1.0 / rate_hz
     k = int(np.floor(duration / dt + 0.5)) + 1
     if k < 2:
-        raise ValueError(f'a contact window of {duration * 1e3:.1f} ms is too short to measure '
-                         f'(needs at least {dt * 500:.0f} ms)')
+        raise ValueError(
+            f'a contact window of {duration * 1e3:.1f} ms is too short to measure '
+            f'(needs at least {dt * 500:.0f} ms)'
+        )
     q = np.asarray(window.orientation, dtype=np.float64)
-    fields = [np.asarray(window.position, dtype=np.float64), q,
-              np.asarray(window.force, dtype=np.float64),
-              np.asarray(window.torque, dtype=np.float64)]
+    fields = [
+        np.asarray(window.position, dtype=np.float64),
+        q,
+        np.asarray(window.force, dtype=np.float64),
+        np.asarray(window.torque, dtype=np.float64),
+    ]
     if n == k and abs(duration - (k - 1) * dt) < 1e-3 * dt:
-        out = fields                             # already on the grid (a 50 Hz window)
+        out = fields  # already on the grid (a 50 Hz window)
     else:
         # Bin k holds the samples with t - t0 in [(k - 1/2) dt, (k + 1/2) dt); t is sorted,
         # so the bins are runs found by bisection: O(K log N), not O(N).
@@ -119,10 +125,12 @@ def resample_grid(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.nda
         # vector: sign-align those samples first, then average again.
         if (np.einsum('ij,ij->i', out[1], out[1]) < 0.8).any():
             out[1] = np.add.reduceat(_aligned(q), starts, axis=0) / counts[full][:, None]
-        if not full.all():                       # dropouts: interpolate the empty bins
+        if not full.all():  # dropouts: interpolate the empty bins
             grid, filled = np.arange(k), np.flatnonzero(full)
-            out = [np.column_stack([np.interp(grid, filled, x[:, j]) for j in range(x.shape[1])])
-                   for x in out]
+            out = [
+                np.column_stack([np.interp(grid, filled, x[:, j]) for j in range(x.shape[1])])
+                for x in out
+            ]
     out[1] = _aligned(out[1])
     out[1] = out[1] / np.sqrt(np.einsum('ij,ij->i', out[1], out[1]))[:, None]
     return tuple(out)
@@ -168,9 +176,13 @@ def _angular_velocity_cf(Q: np.ndarray, dt: float) -> np.ndarray:
     # Hamilton product q_{k+1} * conj(q_k), the rotation from one sample to the next:
     # scalar w1 w0 + v1.v0, vector w0 v1 - w1 v0 - v1 x v0.
     w = w1 * w0 + x1 * x0 + y1 * y0 + z1 * z0
-    v = np.stack((w0 * x1 - w1 * x0 - (y1 * z0 - z1 * y0),
-                  w0 * y1 - w1 * y0 - (z1 * x0 - x1 * z0),
-                  w0 * z1 - w1 * z0 - (x1 * y0 - y1 * x0)))
+    v = np.stack(
+        (
+            w0 * x1 - w1 * x0 - (y1 * z0 - z1 * y0),
+            w0 * y1 - w1 * y0 - (z1 * x0 - x1 * z0),
+            w0 * z1 - w1 * z0 - (x1 * y0 - y1 * x0),
+        )
+    )
     s = np.sqrt((v * v).sum(axis=0))
     # rotation vector = axis * angle, shortest rotation (w >= 0 hemisphere).
     scale = 2.0 * np.arctan2(s, np.abs(w)) / np.maximum(s, 1e-300)
@@ -197,8 +209,9 @@ def _times_to_max(norms: np.ndarray, floors, span: int, offset: float) -> list[f
     """
     peak = norms.max(axis=1)
     first = np.argmax(norms >= 0.9 * peak[:, None], axis=1).tolist()
-    return [(i + offset) / span if pk > fl else 0.0
-            for i, pk, fl in zip(first, peak.tolist(), floors)]
+    return [
+        (i + offset) / span if pk > fl else 0.0 for i, pk, fl in zip(first, peak.tolist(), floors)
+    ]
 
 
 def _zero_power_crossings(power: np.ndarray) -> int:
@@ -223,7 +236,7 @@ def _r2_pair(vw: np.ndarray, fm: np.ndarray) -> tuple[float, float]:
     n = vw.shape[1]
     if n < 8:
         return 0.0, 0.0
-    c = np.vstack((vw, fm))                   # rows v 0:3, w 3:6, f 6:9, m 9:12
+    c = np.vstack((vw, fm))  # rows v 0:3, w 3:6, f 6:9, m 9:12
     c -= c.sum(axis=1, keepdims=True) / n
     g = c @ c.T
     d = np.diagonal(g).tolist()
@@ -233,8 +246,8 @@ def _r2_pair(vw: np.ndarray, fm: np.ndarray) -> tuple[float, float]:
         if ss_tot <= 1e-12 or tr_x <= 1e-18:
             out.append(0.0)
             continue
-        gxx = g[x:x + 3, x:x + 3] + (1e-9 * tr_x + 1e-30) * _I3
-        gxy = g[x:x + 3, y:y + 3]
+        gxx = g[x : x + 3, x : x + 3] + (1e-9 * tr_x + 1e-30) * _I3
+        gxy = g[x : x + 3, y : y + 3]
         explained = float((gxy * np.linalg.solve(gxx, gxy)).sum())
         out.append(min(max(explained / ss_tot, 0.0), 1.0))
     return out[0], out[1]
@@ -249,7 +262,7 @@ def extract(window: Samples) -> np.ndarray:
     (K, 3) array cost ten times more than along the long one: a label's budget is spent
     on per-call overhead, not on arithmetic.
     """
-    X = np.vstack([a.T for a in resample_grid(window)])     # rows p 0:3, q 3:7, f 7:10, m 10:13
+    X = np.vstack([a.T for a in resample_grid(window)])  # rows p 0:3, q 3:7, f 7:10, m 10:13
     P, Q, FM = X[0:3], X[3:7], X[7:13]
     dt = 1.0 / RESAMPLE_HZ
     k = X.shape[1]
@@ -260,10 +273,10 @@ def extract(window: Samples) -> np.ndarray:
 
     # Velocities live between grid points; forces are averaged onto the same midpoints,
     # so power f.v and work sum(f.v dt) = sum(f.dp) are consistent line integrals.
-    VW = np.vstack((np.diff(P, axis=1) / dt, _angular_velocity_cf(Q, dt)))   # [v; w] (6, K-1)
+    VW = np.vstack((np.diff(P, axis=1) / dt, _angular_velocity_cf(Q, dt)))  # [v; w] (6, K-1)
     FM_mid = 0.5 * (FM[:, 1:] + FM[:, :-1])
-    n_vw = np.sqrt((VW * VW).reshape(2, 3, -1).sum(axis=1))    # |v|, |w|  (2, K-1)
-    n_fm = np.sqrt((FM * FM).reshape(2, 3, -1).sum(axis=1))    # |f|, |m|  (2, K)
+    n_vw = np.sqrt((VW * VW).reshape(2, 3, -1).sum(axis=1))  # |v|, |w|  (2, K-1)
+    n_fm = np.sqrt((FM * FM).reshape(2, 3, -1).sum(axis=1))  # |f|, |m|  (2, K)
     (s_v, s_w), (s_f, s_m) = n_vw.sum(axis=1).tolist(), n_fm.sum(axis=1).tolist()
 
     # 1-2 Path length: sum |x-dot| dt (Table I omits dt); for o the total rotation angle.
@@ -293,7 +306,7 @@ def extract(window: Samples) -> np.ndarray:
     # 17-20 Work and mean power. Table I sums f.p-dot without dt (rate dependent); work
     # is the integral: W = sum f.v dt [J]; mean power = W / duration [W]. Signed: the
     # wrench is what the environment applies to the robot, so friction gives W < 0.
-    power = (FM_mid * VW).reshape(2, 3, -1).sum(axis=1)        # f.v, m.w  (2, K-1)
+    power = (FM_mid * VW).reshape(2, 3, -1).sum(axis=1)  # f.v, m.w  (2, K-1)
     work_p, work_o = (power.sum(axis=1) * dt).tolist()
     z[17], z[18] = work_p, work_o
     z[19] = work_p / ((k - 1) * dt)
@@ -308,9 +321,9 @@ def extract(window: Samples) -> np.ndarray:
     # (tr V - V11 + V22)/tr V, which is no variance ratio; the PCA definitions in the text
     # are used. No motion at all: isotropic (1/3, 2/3).
     pc = P - P.sum(axis=1, keepdims=True) / k
-    lam = np.linalg.eigvalsh(pc @ pc.T / k).tolist()           # ascending
+    lam = np.linalg.eigvalsh(pc @ pc.T / k).tolist()  # ascending
     tr = lam[0] + lam[1] + lam[2]
-    if tr > _EPS_LEN_M ** 2:
+    if tr > _EPS_LEN_M**2:
         z[24] = lam[2] / tr
         z[25] = (lam[2] + lam[1]) / tr
     else:
@@ -338,7 +351,7 @@ def extract(window: Samples) -> np.ndarray:
     m_var = (sq[3] + sq[4] + sq[5]) / k - (m_mean[0] ** 2 + m_mean[1] ** 2 + m_mean[2] ** 2)
     z[28] = math.sqrt(max(f_var, 0.0)) / f_max if f_max > 0 else 0.0
     z[29] = math.sqrt(max(m_var, 0.0)) / m_max if m_max > 0 else 0.0
-    if not np.isfinite(z).all():   # a NaN or inf anywhere in the window reaches some feature
+    if not np.isfinite(z).all():  # a NaN or inf anywhere in the window reaches some feature
         raise ValueError('a contact window with NaN or infinite values cannot be measured')
     return z
 
@@ -356,7 +369,7 @@ class FeatureExtractor:
     unchanged, so the same Pipeline also works on precomputed features.
     """
 
-    def fit(self, X, y=None) -> 'FeatureExtractor':
+    def fit(self, X, y=None) -> FeatureExtractor:
         return self
 
     def transform(self, X) -> np.ndarray:
@@ -370,5 +383,5 @@ class FeatureExtractor:
     def get_params(self, deep: bool = True) -> dict:
         return {}
 
-    def set_params(self, **params) -> 'FeatureExtractor':
+    def set_params(self, **params) -> FeatureExtractor:
         return self

@@ -12,15 +12,16 @@ one-vs-one decision values, Platt sigmoids, pairwise coupling) so that a label c
 of microseconds rather than scikit-learn's per-call overhead; it is checked against the
 Pipeline's own `predict_proba` at fit time and the Pipeline is used if they disagree.
 """
+
 from __future__ import annotations
 
 import io
 import json
 import os
 import warnings
+from collections.abc import Iterable, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -50,13 +51,18 @@ def _quiet():
     # scikit-learn 1.9 deprecates SVC(probability=True) in favour of CalibratedClassifierCV;
     # the paper's (and libsvm's) pairwise-coupled Platt probabilities are what we want.
     with warnings.catch_warnings():
-        warnings.filterwarnings('ignore', category=FutureWarning,
-                                message='.*(probability|probA_|probB_).*')
+        warnings.filterwarnings(
+            'ignore', category=FutureWarning, message='.*(probability|probA_|probB_).*'
+        )
         yield
 
 
-def make_pipeline(C: float = DEFAULT_C, gamma: str | float = 'scale', probability: bool = True,
-                  with_features: bool = False):
+def make_pipeline(
+    C: float = DEFAULT_C,
+    gamma: str | float = 'scale',
+    probability: bool = True,
+    with_features: bool = False,
+):
     """MinMaxScaler to [0, 1] -> SVC(kernel='rbf', probability=True), as a Pipeline.
 
     With `with_features`, the Table I extractor is the first step, so the Pipeline takes raw
@@ -66,17 +72,23 @@ def make_pipeline(C: float = DEFAULT_C, gamma: str | float = 'scale', probabilit
     from sklearn.preprocessing import MinMaxScaler
     from sklearn.svm import SVC
 
-    steps = [('scale', MinMaxScaler(feature_range=(0.0, 1.0))),
-             ('svm', SVC(kernel='rbf', C=C, gamma=gamma, probability=probability,
-                         random_state=RANDOM_STATE))]
+    steps = [
+        ('scale', MinMaxScaler(feature_range=(0.0, 1.0))),
+        (
+            'svm',
+            SVC(kernel='rbf', C=C, gamma=gamma, probability=probability, random_state=RANDOM_STATE),
+        ),
+    ]
     if with_features:
         from .features import FeatureExtractor
+
         steps.insert(0, ('features', FeatureExtractor()))
     return Pipeline(steps)
 
 
-def choose_c(Z: np.ndarray, y: np.ndarray, grid: Sequence[float] = C_GRID,
-             folds: int = 5) -> tuple[float, dict[float, float]]:
+def choose_c(
+    Z: np.ndarray, y: np.ndarray, grid: Sequence[float] = C_GRID, folds: int = 5
+) -> tuple[float, dict[float, float]]:
     """C by stratified k-fold cross-validation over `grid` (Sec. IV-D). Returns
     (C, {C: mean accuracy}); ties go to the C closest to the paper's 100. Too few windows
     per skill for k folds: the paper's C = 100 and no scores.
@@ -99,11 +111,15 @@ def choose_c(Z: np.ndarray, y: np.ndarray, grid: Sequence[float] = C_GRID,
             right = 0
             for tr, te in cv:
                 pipe = make_pipeline(c).fit(Z[tr], y[tr])
-                right += int((pipe.classes_[np.argmax(pipe.predict_proba(Z[te]), 1)] == y[te]).sum())
+                right += int(
+                    (pipe.classes_[np.argmax(pipe.predict_proba(Z[te]), 1)] == y[te]).sum()
+                )
             scores[float(c)] = right / len(y)
     best = max(scores.values())
-    return min((c for c, s in scores.items() if s >= best - 1e-12),
-               key=lambda c: abs(np.log10(c / DEFAULT_C))), scores
+    return min(
+        (c for c, s in scores.items() if s >= best - 1e-12),
+        key=lambda c: abs(np.log10(c / DEFAULT_C)),
+    ), scores
 
 
 class _FastSvm:
@@ -126,10 +142,10 @@ class _FastSvm:
         pairs = [(i, j) for i in range(k) for j in range(i + 1, k)]
         self.w = np.zeros((len(pairs), len(self.sv)))
         for p, (i, j) in enumerate(pairs):
-            self.w[p, bounds[i]:bounds[i + 1]] = svm.dual_coef_[j - 1, bounds[i]:bounds[i + 1]]
-            self.w[p, bounds[j]:bounds[j + 1]] = svm.dual_coef_[i, bounds[j]:bounds[j + 1]]
+            self.w[p, bounds[i] : bounds[i + 1]] = svm.dual_coef_[j - 1, bounds[i] : bounds[i + 1]]
+            self.w[p, bounds[j] : bounds[j + 1]] = svm.dual_coef_[i, bounds[j] : bounds[j + 1]]
         self.b = svm.intercept_.copy()
-        if k == 2:           # scikit-learn flips the binary signs relative to libsvm
+        if k == 2:  # scikit-learn flips the binary signs relative to libsvm
             self.w, self.b = -self.w, -self.b
         self.A, self.B = svm.probA_.copy(), svm.probB_.copy()
         self.ii = np.array([i for i, _ in pairs])
@@ -142,17 +158,17 @@ class _FastSvm:
         dec = self.w @ kern + self.b
         r = np.clip(1.0 / (1.0 + np.exp(self.A * dec + self.B)), 1e-7, 1.0 - 1e-7)
         R = np.zeros((self.k, self.k))
-        R[self.ii, self.jj] = r          # R[i, j]: P(i | i or j)
+        R[self.ii, self.jj] = r  # R[i, j]: P(i | i or j)
         R[self.jj, self.ii] = 1.0 - r
         # Q[t, t] = sum_{j != t} R[j, t]^2, Q[t, j] = -R[j, t] R[t, j].
         Q = -R.T * R
         np.fill_diagonal(Q, (R * R).sum(axis=0))
         M = np.ones((self.k + 1, self.k + 1))
-        M[:self.k, :self.k] = Q
+        M[: self.k, : self.k] = Q
         M[self.k, self.k] = 0.0
         rhs = np.zeros(self.k + 1)
         rhs[self.k] = 1.0
-        p = np.linalg.solve(M, rhs)[:self.k]
+        p = np.linalg.solve(M, rhs)[: self.k]
         p = np.clip(p, 0.0, None)
         return p / p.sum()
 
@@ -160,9 +176,17 @@ class _FastSvm:
 class SkillModel:
     """A trained skill classifier: what the classifier node, training and bag labelling use."""
 
-    def __init__(self, features: np.ndarray, window_skills: Sequence[str], *, C: float = DEFAULT_C,
-                 gamma: str | float = 'scale', trained_on: str = '', model_version: int = 1,
-                 extra_metadata: dict | None = None):
+    def __init__(
+        self,
+        features: np.ndarray,
+        window_skills: Sequence[str],
+        *,
+        C: float = DEFAULT_C,
+        gamma: str | float = 'scale',
+        trained_on: str = '',
+        model_version: int = 1,
+        extra_metadata: dict | None = None,
+    ):
         Z = np.asarray(features, dtype=np.float64)
         if Z.ndim != 2 or Z.shape[1] != N_FEATURES:
             raise ValueError(f'training features must be (n, {N_FEATURES}), got {Z.shape}')
@@ -181,7 +205,7 @@ class SkillModel:
         self.trained_on = str(trained_on)
         self.model_version = int(model_version)
         self.extra_metadata = dict(extra_metadata or {})
-        classes = np.unique(self._y)             # sorted class ids = SKILLS order
+        classes = np.unique(self._y)  # sorted class ids = SKILLS order
         self.skills: list[str] = [SKILLS[i] for i in classes]
         self.feature_names: list[str] = list(FEATURE_NAMES)
         self.pipeline = None
@@ -194,33 +218,52 @@ class SkillModel:
 
     # -- construction -------------------------------------------------------------------
     @classmethod
-    def train(cls, features: np.ndarray, window_skills: Sequence[str], trained_on: str = '',
-              C: float | None = None, extra_metadata: dict | None = None) -> 'SkillModel':
+    def train(
+        cls,
+        features: np.ndarray,
+        window_skills: Sequence[str],
+        trained_on: str = '',
+        C: float | None = None,
+        extra_metadata: dict | None = None,
+    ) -> SkillModel:
         """Train a new model; C by 5-fold cross-validation over C_GRID unless given."""
         meta = dict(extra_metadata or {})
         if C is None:
             y = np.array([SKILLS.index(skill_id(s)) for s in window_skills])
             C, scores = choose_c(np.asarray(features, dtype=np.float64), y)
-            meta['c_search'] = {'grid': list(C_GRID), 'cv_accuracy': {str(k): v for k, v in scores.items()}}
+            meta['c_search'] = {
+                'grid': list(C_GRID),
+                'cv_accuracy': {str(k): v for k, v in scores.items()},
+            }
         return cls(features, window_skills, C=C, trained_on=trained_on, extra_metadata=meta)
 
-    def retrained(self, extra_windows_features: np.ndarray,
-                  extra_skills: Sequence[str]) -> 'SkillModel':
+    def retrained(
+        self, extra_windows_features: np.ndarray, extra_skills: Sequence[str]
+    ) -> SkillModel:
         """A new model trained on this model's training set plus k extra (k, 30) feature rows
         with their skills (the teacher's corrections); model_version + 1. A skill the model
         did not know yet becomes a new class. The same C is kept (no new search), so a
         retraining costs one fit."""
-        extra = np.asarray(extra_windows_features, dtype=np.float64).reshape(-1, N_FEATURES) \
-            if np.size(extra_windows_features) else np.empty((0, N_FEATURES))
+        extra = (
+            np.asarray(extra_windows_features, dtype=np.float64).reshape(-1, N_FEATURES)
+            if np.size(extra_windows_features)
+            else np.empty((0, N_FEATURES))
+        )
         extra_skills = list(extra_skills)
         if len(extra) != len(extra_skills):
             raise ValueError(f'{len(extra)} extra feature rows but {len(extra_skills)} skills')
         n_extra = len(extra) + int(self.extra_metadata.get('n_corrections', 0))
         meta = dict(self.extra_metadata, n_corrections=n_extra)
         base = self.trained_on.split(' + ')[0]
-        return SkillModel(np.vstack([self._Z, extra]), self._labels + extra_skills, C=self.C,
-                          gamma=self.gamma, model_version=self.model_version + 1,
-                          trained_on=f'{base} + {n_extra} corrections', extra_metadata=meta)
+        return SkillModel(
+            np.vstack([self._Z, extra]),
+            self._labels + extra_skills,
+            C=self.C,
+            gamma=self.gamma,
+            model_version=self.model_version + 1,
+            trained_on=f'{base} + {n_extra} corrections',
+            extra_metadata=meta,
+        )
 
     # -- use ----------------------------------------------------------------------------
     @property
@@ -251,8 +294,11 @@ class SkillModel:
             raise ValueError(f'a feature vector has shape ({N_FEATURES},), got {z.shape}')
         if self.pipeline is None:
             return self.skills[0], np.ones(1)
-        probs = self._fast.predict_proba(z) if self._fast is not None \
+        probs = (
+            self._fast.predict_proba(z)
+            if self._fast is not None
             else self.predict_proba(z[None, :])[0]
+        )
         return self.skills[int(np.argmax(probs))], probs
 
     def predict_proba(self, Z: np.ndarray) -> np.ndarray:
@@ -273,23 +319,33 @@ class SkillModel:
             rows = self._Z[:: max(1, len(self._Z) // 16)][:16]
             ref = self.predict_proba(rows)
             got = np.array([fast.predict_proba(r) for r in rows])
-        except Exception:                       # an SVC without the attributes we read
+        except Exception:  # an SVC without the attributes we read
             return None
         return fast if np.allclose(got, ref, atol=2e-2) else None
 
     # -- files --------------------------------------------------------------------------
     def metadata(self) -> dict:
         from .. import __version__
+
         return {
-            'format': FORMAT, 'format_version': FORMAT_VERSION,
+            'format': FORMAT,
+            'format_version': FORMAT_VERSION,
             'kroco_ros_version': __version__,
-            'features_version': FEATURES_VERSION, 'resample_hz': RESAMPLE_HZ,
-            'feature_names': self.feature_names, 'skills': self.skills,
-            'trained_on': self.trained_on, 'n_training_windows': self.n_training_windows,
+            'features_version': FEATURES_VERSION,
+            'resample_hz': RESAMPLE_HZ,
+            'feature_names': self.feature_names,
+            'skills': self.skills,
+            'trained_on': self.trained_on,
+            'n_training_windows': self.n_training_windows,
             'model_version': self.model_version,
-            'hyperparameters': {'scaler': 'MinMaxScaler(0, 1)', 'kernel': 'rbf', 'C': self.C,
-                                'gamma': self.gamma, 'probability': True,
-                                'random_state': RANDOM_STATE},
+            'hyperparameters': {
+                'scaler': 'MinMaxScaler(0, 1)',
+                'kernel': 'rbf',
+                'C': self.C,
+                'gamma': self.gamma,
+                'probability': True,
+                'random_state': RANDOM_STATE,
+            },
             'sklearn_version': _sklearn_version(),
             **{k: v for k, v in self.extra_metadata.items() if k not in _RESERVED},
         }
@@ -300,14 +356,18 @@ class SkillModel:
 
         path = Path(path)
         buf = io.BytesIO()
-        np.savez_compressed(buf, metadata=np.array(json.dumps(self.metadata(), indent=1)),
-                            features=self._Z, skills=np.array(self._labels, dtype='U32'))
+        np.savez_compressed(
+            buf,
+            metadata=np.array(json.dumps(self.metadata(), indent=1)),
+            features=self._Z,
+            skills=np.array(self._labels, dtype='U32'),
+        )
         with atomic_path(path) as tmp:
             tmp.write_bytes(buf.getvalue())
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> 'SkillModel':
+    def load(cls, path: str | os.PathLike) -> SkillModel:
         """Read and re-fit a saved model; ModelError (one line) if missing/corrupt/incompatible."""
         path = Path(path)
         if not path.exists():
@@ -317,12 +377,15 @@ class SkillModel:
         try:
             with np.load(path, allow_pickle=False) as npz:
                 arrays = {k: npz[k] for k in ('metadata', 'features', 'skills') if k in npz.files}
-        except Exception as e:   # zipfile.BadZipFile, ValueError, OSError, EOFError, ...
-            raise ModelError(f'{path}: not a kroco_ros model file or corrupt '
-                             f'({type(e).__name__}: {e})') from None
+        except Exception as e:  # zipfile.BadZipFile, ValueError, OSError, EOFError, ...
+            raise ModelError(
+                f'{path}: not a kroco_ros model file or corrupt ({type(e).__name__}: {e})'
+            ) from None
         missing = {'metadata', 'features', 'skills'} - set(arrays)
         if missing:
-            raise ModelError(f'{path}: not a kroco_ros model file (missing {", ".join(sorted(missing))})')
+            raise ModelError(
+                f'{path}: not a kroco_ros model file (missing {", ".join(sorted(missing))})'
+            )
         try:
             meta = json.loads(str(arrays['metadata']))
         except (ValueError, TypeError) as e:
@@ -330,59 +393,93 @@ class SkillModel:
         _check_compatible(path, meta)
         Z, labels = arrays['features'], [str(s) for s in arrays['skills'].tolist()]
         if Z.ndim != 2 or Z.shape[1] != N_FEATURES or len(Z) != len(labels) or len(Z) == 0:
-            raise ModelError(f'{path}: corrupt: features of shape {Z.shape} for '
-                             f'{len(labels)} skills')
+            raise ModelError(
+                f'{path}: corrupt: features of shape {Z.shape} for {len(labels)} skills'
+            )
         if int(meta.get('n_training_windows', len(Z))) != len(Z):
-            raise ModelError(f'{path}: corrupt: metadata says {meta["n_training_windows"]} '
-                             f'training windows, file holds {len(Z)}')
+            raise ModelError(
+                f'{path}: corrupt: metadata says {meta["n_training_windows"]} '
+                f'training windows, file holds {len(Z)}'
+            )
         if not np.isfinite(Z).all():
             raise ModelError(f'{path}: corrupt: training features contain NaN or infinite values')
         hp = meta.get('hyperparameters', {})
         try:
-            model = cls(Z, labels, C=float(hp.get('C', DEFAULT_C)), gamma=hp.get('gamma', 'scale'),
-                        trained_on=str(meta.get('trained_on', '')),
-                        model_version=int(meta.get('model_version', 1)),
-                        extra_metadata={k: v for k, v in meta.items() if k not in _RESERVED})
+            model = cls(
+                Z,
+                labels,
+                C=float(hp.get('C', DEFAULT_C)),
+                gamma=hp.get('gamma', 'scale'),
+                trained_on=str(meta.get('trained_on', '')),
+                model_version=int(meta.get('model_version', 1)),
+                extra_metadata={k: v for k, v in meta.items() if k not in _RESERVED},
+            )
         except UnknownSkillError as e:
             raise ModelError(f'{path}: incompatible: {e}') from None
         except ValueError as e:
             raise ModelError(f'{path}: corrupt: {e}') from None
         if 'skills' in meta and list(meta['skills']) != model.skills:
-            raise ModelError(f'{path}: corrupt: metadata skills {meta["skills"]} do not match '
-                             f'the training windows {model.skills}')
+            raise ModelError(
+                f'{path}: corrupt: metadata skills {meta["skills"]} do not match '
+                f'the training windows {model.skills}'
+            )
         return model
 
 
-_RESERVED = {'format', 'format_version', 'kroco_ros_version', 'features_version', 'resample_hz',
-             'feature_names', 'skills', 'trained_on', 'n_training_windows', 'model_version',
-             'hyperparameters', 'sklearn_version'}
+_RESERVED = {
+    'format',
+    'format_version',
+    'kroco_ros_version',
+    'features_version',
+    'resample_hz',
+    'feature_names',
+    'skills',
+    'trained_on',
+    'n_training_windows',
+    'model_version',
+    'hyperparameters',
+    'sklearn_version',
+}
 
 
 def _check_compatible(path: Path, meta: dict) -> None:
     if not isinstance(meta, dict) or meta.get('format') != FORMAT:
-        raise ModelError(f'{path}: not a kroco_ros model file (format {meta.get("format")!r})'
-                         if isinstance(meta, dict) else f'{path}: corrupt metadata')
+        raise ModelError(
+            f'{path}: not a kroco_ros model file (format {meta.get("format")!r})'
+            if isinstance(meta, dict)
+            else f'{path}: corrupt metadata'
+        )
     fv = meta.get('format_version')
     if fv != FORMAT_VERSION:
-        raise ModelError(f'{path}: incompatible model format version {fv} (this kroco_ros reads '
-                         f'{FORMAT_VERSION}); retrain it with `kroco train`')
-    if meta.get('features_version') != FEATURES_VERSION or \
-            list(meta.get('feature_names', [])) != list(FEATURE_NAMES):
-        raise ModelError(f'{path}: incompatible: trained on features version '
-                         f'{meta.get("features_version")} (this kroco_ros computes version '
-                         f'{FEATURES_VERSION}); retrain it with `kroco train`')
+        raise ModelError(
+            f'{path}: incompatible model format version {fv} (this kroco_ros reads '
+            f'{FORMAT_VERSION}); retrain it with `kroco train`'
+        )
+    if meta.get('features_version') != FEATURES_VERSION or list(
+        meta.get('feature_names', [])
+    ) != list(FEATURE_NAMES):
+        raise ModelError(
+            f'{path}: incompatible: trained on features version '
+            f'{meta.get("features_version")} (this kroco_ros computes version '
+            f'{FEATURES_VERSION}); retrain it with `kroco train`'
+        )
     if float(meta.get('resample_hz', RESAMPLE_HZ)) != RESAMPLE_HZ:
-        raise ModelError(f'{path}: incompatible: features resampled at {meta["resample_hz"]} Hz '
-                         f'(this kroco_ros uses {RESAMPLE_HZ} Hz); retrain it with `kroco train`')
+        raise ModelError(
+            f'{path}: incompatible: features resampled at {meta["resample_hz"]} Hz '
+            f'(this kroco_ros uses {RESAMPLE_HZ} Hz); retrain it with `kroco train`'
+        )
 
 
 def _sklearn_version() -> str:
     import sklearn
+
     return sklearn.__version__
 
 
-def train_on_windows(windows: Iterable[Samples], skills: Sequence[str], trained_on: str = '',
-                     C: float | None = None) -> SkillModel:
+def train_on_windows(
+    windows: Iterable[Samples], skills: Sequence[str], trained_on: str = '', C: float | None = None
+) -> SkillModel:
     """Convenience: extract features of raw windows and train."""
     from .features import extract_many
+
     return SkillModel.train(extract_many(list(windows)), skills, trained_on=trained_on, C=C)

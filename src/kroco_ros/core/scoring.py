@@ -3,6 +3,7 @@
 A label belongs to the demonstration whose annotated contact interval it overlaps most.
 Used by `kroco demo`, the offline labeller and the benchmarks alike.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -10,10 +11,10 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Interval:
-    key: int          # demo_id for truth, window_id for labels
+    key: int  # demo_id for truth, window_id for labels
     skill: str
-    start: float      # s
-    end: float        # s
+    start: float  # s
+    end: float  # s
     confidence: float = 1.0
 
 
@@ -21,8 +22,9 @@ def overlap(a: Interval, b: Interval) -> float:
     return max(0.0, min(a.end, b.end) - max(a.start, b.start))
 
 
-def match(truth: list[Interval], labels: list[Interval]) -> tuple[
-        list[tuple[Interval, Interval | None]], list[Interval]]:
+def match(
+    truth: list[Interval], labels: list[Interval]
+) -> tuple[list[tuple[Interval, Interval | None]], list[Interval]]:
     """Pairs (truth, label or None) in truth order, and the labels that overlap no truth.
     Each truth takes the label overlapping it most; each label serves one truth."""
     used: set[int] = set()
@@ -54,9 +56,11 @@ class Score:
         return self.correct / self.demonstrations if self.demonstrations else 0.0
 
     def summary(self) -> str:
-        return (f'accuracy {self.accuracy * 100:.1f} % ({self.correct} of {self.demonstrations} '
-                f'demonstrations recognised; {self.demonstrations - self.labelled} without a '
-                f'window, {self.spurious} windows outside any demonstration)')
+        return (
+            f'accuracy {self.accuracy * 100:.1f} % ({self.correct} of {self.demonstrations} '
+            f'demonstrations recognised; {self.demonstrations - self.labelled} without a '
+            f'window, {self.spurious} windows outside any demonstration)'
+        )
 
 
 def score(pairs: list[tuple[Interval, Interval | None]], spurious: list[Interval]) -> Score:

@@ -12,6 +12,7 @@ Both forms give the same windows on the same stream: the online one closes a seg
 soon as `gap_s` has passed without contact, which is exactly when the offline rule can
 no longer merge it with anything that follows.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -23,10 +24,10 @@ from .samples import Samples
 
 @dataclass(frozen=True)
 class SegmentationParams:
-    force_threshold: float = 2.0     # delta_f [N]
-    torque_threshold: float = 0.3    # delta_m [Nm]
-    gap_s: float = 0.25              # free-motion gaps shorter than this are merged
-    min_duration_s: float = 0.05     # shorter segments are dropped as noise
+    force_threshold: float = 2.0  # delta_f [N]
+    torque_threshold: float = 0.3  # delta_m [Nm]
+    gap_s: float = 0.25  # free-motion gaps shorter than this are merged
+    min_duration_s: float = 0.05  # shorter segments are dropped as noise
     min_samples: int = 3
 
     def __post_init__(self) -> None:
@@ -38,12 +39,17 @@ class SegmentationParams:
 
 def in_contact(force: np.ndarray, torque: np.ndarray, params: SegmentationParams) -> np.ndarray:
     """Per-sample contact state: ||f|| > delta_f or ||m|| > delta_m."""
-    return ((np.linalg.norm(force, axis=-1) > params.force_threshold)
-            | (np.linalg.norm(torque, axis=-1) > params.torque_threshold))
+    return (np.linalg.norm(force, axis=-1) > params.force_threshold) | (
+        np.linalg.norm(torque, axis=-1) > params.torque_threshold
+    )
 
 
-def segment_indices(t: np.ndarray, force: np.ndarray, torque: np.ndarray,
-                    params: SegmentationParams = SegmentationParams()) -> list[tuple[int, int]]:
+def segment_indices(
+    t: np.ndarray,
+    force: np.ndarray,
+    torque: np.ndarray,
+    params: SegmentationParams = SegmentationParams(),
+) -> list[tuple[int, int]]:
     """Offline segmentation: [start, stop) sample index ranges of the contact segments."""
     contact = in_contact(np.asarray(force), np.asarray(torque), params)
     idx = np.flatnonzero(contact)
@@ -55,14 +61,19 @@ def segment_indices(t: np.ndarray, force: np.ndarray, torque: np.ndarray,
     breaks = np.flatnonzero((np.diff(idx) > 1) & (np.diff(t[idx]) >= params.gap_s))
     starts = np.concatenate(([idx[0]], idx[breaks + 1]))
     lasts = np.concatenate((idx[breaks], [idx[-1]]))
-    return [(int(a), int(b) + 1) for a, b in zip(starts, lasts)
-            if _long_enough(t[a], t[b], b + 1 - a, params)]
+    return [
+        (int(a), int(b) + 1)
+        for a, b in zip(starts, lasts)
+        if _long_enough(t[a], t[b], b + 1 - a, params)
+    ]
 
 
 def segment(samples: Samples, params: SegmentationParams = SegmentationParams()) -> list[Samples]:
     """Offline segmentation of a stream into contact windows."""
-    return [samples.slice(a, b)
-            for a, b in segment_indices(samples.t, samples.force, samples.torque, params)]
+    return [
+        samples.slice(a, b)
+        for a, b in segment_indices(samples.t, samples.force, samples.torque, params)
+    ]
 
 
 def _long_enough(t_first: float, t_last: float, n: int, params: SegmentationParams) -> bool:
@@ -81,21 +92,30 @@ class OnlineSegmenter:
     `kroco_ros.core.stream`), this class only segments.
     """
 
-    def __init__(self, params: SegmentationParams = SegmentationParams(),
-                 max_window_s: float = 120.0):
+    def __init__(
+        self, params: SegmentationParams = SegmentationParams(), max_window_s: float = 120.0
+    ):
         self.params = params
         self.max_window_s = max_window_s
         self._buf = np.empty((1024, _NCOL))
-        self._n = 0                  # samples buffered since the segment started
-        self._last_contact = -1      # buffer index of the last sample in contact
-        self.truncated = 0           # windows cut at max_window_s
+        self._n = 0  # samples buffered since the segment started
+        self._last_contact = -1  # buffer index of the last sample in contact
+        self.truncated = 0  # windows cut at max_window_s
 
     @property
     def in_segment(self) -> bool:
         return self._last_contact >= 0
 
-    def push(self, t: float, position, orientation, force, torque,
-             gripper_width: float, grasp_status: int) -> Samples | None:
+    def push(
+        self,
+        t: float,
+        position,
+        orientation,
+        force,
+        torque,
+        gripper_width: float,
+        grasp_status: int,
+    ) -> Samples | None:
         p = self.params
         contact = (_norm3(force) > p.force_threshold) or (_norm3(torque) > p.torque_threshold)
         closed = None
@@ -149,8 +169,15 @@ class OnlineSegmenter:
         if not _long_enough(b[0, 0], b[n - 1, 0], n, self.params):
             return None
         b = b.copy()
-        return Samples(b[:, 0], b[:, 1:4], b[:, 4:8], b[:, 8:11], b[:, 11:14], b[:, 14],
-                       b[:, 15].astype(np.int8))
+        return Samples(
+            b[:, 0],
+            b[:, 1:4],
+            b[:, 4:8],
+            b[:, 8:11],
+            b[:, 11:14],
+            b[:, 14],
+            b[:, 15].astype(np.int8),
+        )
 
 
 def _norm3(v) -> float:

@@ -1,9 +1,17 @@
 """The eight contact skills of the paper (its Sec. III-A), in KROCO class order."""
+
 from __future__ import annotations
 
 #: Skill ids; the index is the KROCO class id (CONTRACT.md, "Skills").
 SKILLS: tuple[str, ...] = (
-    'touch', 'press', 'press_and_slide', 'contour', 'insert', 'hand_over', 'turn', 'push',
+    'touch',
+    'press',
+    'press_and_slide',
+    'contour',
+    'insert',
+    'hand_over',
+    'turn',
+    'push',
 )
 
 #: KROCO's label_string for each skill id (they contain spaces and a hyphen).
@@ -44,4 +52,3 @@ def skill_id(name: str) -> str:
     if lowered in SKILLS:
         return lowered
     raise UnknownSkillError(name)
-

@@ -13,6 +13,7 @@ never passed on: non-finite values, stamps that go backwards or repeat, samples 
 whose parts was lost, and, should a topic stop altogether, the oldest of more than
 `max_pending` waiting samples.
 """
+
 from __future__ import annotations
 
 import heapq
@@ -27,22 +28,26 @@ _PARTS = ('wrench', 'pose', 'gripper')
 class StreamSegmenter:
     """Join wrench/pose/gripper parts by stamp and segment the complete samples online."""
 
-    def __init__(self, params: SegmentationParams = SegmentationParams(),
-                 max_pending: int = 5000, epoch_ns: int | None = 0):
+    def __init__(
+        self,
+        params: SegmentationParams = SegmentationParams(),
+        max_pending: int = 5000,
+        epoch_ns: int | None = 0,
+    ):
         # Window times are seconds since `epoch_ns`. The default 0 gives absolute times,
         # which float64 holds to about 0.2 us today; None takes the first stamp seen,
         # which keeps them exact to the nanosecond (what the segmenter node publishes).
         self.epoch_ns = epoch_ns
         self.segmenter = OnlineSegmenter(params)
         self.max_pending = max_pending
-        self._newest = {p: -1 for p in _PARTS}   # newest stamp each topic has delivered
+        self._newest = {p: -1 for p in _PARTS}  # newest stamp each topic has delivered
         self._pending: dict[int, dict[str, tuple]] = {}
-        self._order: list[int] = []              # heap of the pending stamps
-        self._last_ns: int | None = None       # stamp of the newest complete sample
+        self._order: list[int] = []  # heap of the pending stamps
+        self._last_ns: int | None = None  # stamp of the newest complete sample
         self._warnings: list[str] = []
         self._ending = False
-        self.samples = 0                        # complete samples segmented
-        self.dropped = 0                        # parts or samples dropped as bad
+        self.samples = 0  # complete samples segmented
+        self.dropped = 0  # parts or samples dropped as bad
 
     # One method per topic; each returns the windows the new sample closed.
     def add_wrench(self, stamp_ns: int, force, torque) -> list[Samples]:
@@ -74,12 +79,16 @@ class StreamSegmenter:
     def _add(self, part: str, stamp_ns: int, values: tuple) -> list[Samples]:
         stamp_ns = int(stamp_ns)
         if not _finite(values):
-            self._warn(f'{part} sample at {stamp_ns * 1e-9:.6f} s has NaN or infinite values; dropped')
+            self._warn(
+                f'{part} sample at {stamp_ns * 1e-9:.6f} s has NaN or infinite values; dropped'
+            )
             return []
         if self._last_ns is not None and stamp_ns <= self._last_ns:
             what = 'repeats' if stamp_ns == self._last_ns else 'is older than'
-            self._warn(f'{part} stamp {stamp_ns * 1e-9:.6f} s {what} the last complete sample '
-                       f'({self._last_ns * 1e-9:.6f} s); dropped')
+            self._warn(
+                f'{part} stamp {stamp_ns * 1e-9:.6f} s {what} the last complete sample '
+                f'({self._last_ns * 1e-9:.6f} s); dropped'
+            )
             return []
         entry = self._pending.get(stamp_ns)
         if entry is None:
@@ -108,8 +117,10 @@ class StreamSegmenter:
                     missing = [p for p in _PARTS if p not in entry]
                     heapq.heappop(self._order)
                     del self._pending[oldest]
-                    self._warn(f'sample at {oldest * 1e-9:.6f} s never got its '
-                               f'{", ".join(missing)}; dropped')
+                    self._warn(
+                        f'sample at {oldest * 1e-9:.6f} s never got its '
+                        f'{", ".join(missing)}; dropped'
+                    )
                     continue
                 break
             heapq.heappop(self._order)
@@ -117,9 +128,13 @@ class StreamSegmenter:
             self._last_ns = oldest
             self.samples += 1
             (force, torque), (position, orientation), (width, status) = (
-                entry['wrench'], entry['pose'], entry['gripper'])
-            w = self.segmenter.push((oldest - self.epoch_ns) * 1e-9, position, orientation,
-                                    force, torque, width, status)
+                entry['wrench'],
+                entry['pose'],
+                entry['gripper'],
+            )
+            w = self.segmenter.push(
+                (oldest - self.epoch_ns) * 1e-9, position, orientation, force, torque, width, status
+            )
             if w is not None:
                 out.append(w)
         return out

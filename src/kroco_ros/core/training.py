@@ -11,6 +11,7 @@ confusion matrix (Fig. 9c), leave-one-group-out accuracy (environment, tool), th
 information score of each feature (Fig. 5), accuracy over the k best features (Fig. 6),
 training time and per-window feature + prediction latency.
 """
+
 from __future__ import annotations
 
 import time
@@ -31,13 +32,13 @@ class TrainingWindows:
     """The labelled contact windows of a dataset, with what was left out and why."""
 
     windows: list[Samples]
-    features: np.ndarray                  # (n, 30)
+    features: np.ndarray  # (n, 30)
     skills: list[str]
-    keys: list[str]                       # /data entry of each window
+    keys: list[str]  # /data entry of each window
     tools: list[str]
     environments: list[str]
-    skipped: list[tuple[str, str]] = field(default_factory=list)   # (entry, reason)
-    several: list[tuple[str, int]] = field(default_factory=list)   # (entry, n windows)
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (entry, reason)
+    several: list[tuple[str, int]] = field(default_factory=list)  # (entry, n windows)
     n_entries: int = 0
     source: str = ''
 
@@ -53,23 +54,37 @@ class TrainingWindows:
         return s
 
 
-def windows_from_dataset(dataset: Dataset,
-                         params: SegmentationParams = SegmentationParams()) -> TrainingWindows:
+def windows_from_dataset(
+    dataset: Dataset, params: SegmentationParams = SegmentationParams()
+) -> TrainingWindows:
     """Segment every entry of `dataset` and take its contact window (the longest if several).
 
     Entries the dataset reader already refused (unknown labels, NaN rows, bad shapes) are
     carried over into `skipped`; so are entries with no contact window and windows whose
     features cannot be computed (too short to measure)."""
-    out = TrainingWindows([], np.empty((0, N_FEATURES)), [], [], [], [],
-                          skipped=[(k, why) for k, why in dataset.skipped],
-                          n_entries=len(dataset) + len(dataset.skipped), source=dataset.path)
+    out = TrainingWindows(
+        [],
+        np.empty((0, N_FEATURES)),
+        [],
+        [],
+        [],
+        [],
+        skipped=[(k, why) for k, why in dataset.skipped],
+        n_entries=len(dataset) + len(dataset.skipped),
+        source=dataset.path,
+    )
     rows = []
     for it in dataset.interactions:
         wins = segment(it.samples, params)
         if not wins:
             peak = float(np.linalg.norm(it.samples.force, axis=1).max()) if len(it.samples) else 0.0
-            out.skipped.append((it.key, f'no contact window (peak force {peak:.2f} N, '
-                                        f'threshold {params.force_threshold} N)'))
+            out.skipped.append(
+                (
+                    it.key,
+                    f'no contact window (peak force {peak:.2f} N, '
+                    f'threshold {params.force_threshold} N)',
+                )
+            )
             continue
         if len(wins) > 1:
             out.several.append((it.key, len(wins)))
@@ -97,6 +112,7 @@ def labels(skills: list[str]) -> np.ndarray:
 
 def _cv(y: np.ndarray, folds: int):
     from sklearn.model_selection import StratifiedKFold
+
     k = int(min(folds, np.unique(y, return_counts=True)[1].min()))
     if k < 2:
         raise ValueError('cross-validation needs at least 2 windows of every skill')
@@ -112,6 +128,7 @@ def cross_validate(Z: np.ndarray, y: np.ndarray, C: float, folds: int = 5) -> di
     """Stratified k-fold: accuracy per fold, out-of-fold predictions, confusion matrix,
     per-skill precision and recall."""
     from sklearn.metrics import confusion_matrix, precision_recall_fscore_support
+
     cv = _cv(y, folds)
     pred = np.empty_like(y)
     acc = []
@@ -121,11 +138,15 @@ def cross_validate(Z: np.ndarray, y: np.ndarray, C: float, folds: int = 5) -> di
             pred[te] = _predict(pipe, Z[te])
             acc.append(float((pred[te] == y[te]).mean()))
     classes = np.unique(y)
-    prec, rec, _, support = precision_recall_fscore_support(y, pred, labels=classes,
-                                                            zero_division=0)
+    prec, rec, _, support = precision_recall_fscore_support(
+        y, pred, labels=classes, zero_division=0
+    )
     return {
-        'folds': len(acc), 'accuracy': float(np.mean(acc)), 'accuracy_std': float(np.std(acc)),
-        'fold_accuracy': acc, 'skills': [SKILLS[c] for c in classes],
+        'folds': len(acc),
+        'accuracy': float(np.mean(acc)),
+        'accuracy_std': float(np.std(acc)),
+        'fold_accuracy': acc,
+        'skills': [SKILLS[c] for c in classes],
         'confusion': confusion_matrix(y, pred, labels=classes).tolist(),
         'precision': {SKILLS[c]: float(p) for c, p in zip(classes, prec)},
         'recall': {SKILLS[c]: float(r) for c, r in zip(classes, rec)},
@@ -146,8 +167,11 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
         for name in names:
             te, tr = g == name, g != name
             if len(np.unique(y[tr])) < 2:
-                per[name] = {'n': int(te.sum()), 'accuracy': None,
-                             'note': 'the other groups hold fewer than 2 skills'}
+                per[name] = {
+                    'n': int(te.sum()),
+                    'accuracy': None,
+                    'note': 'the other groups hold fewer than 2 skills',
+                }
                 continue
             pipe = make_pipeline(C).fit(Z[tr], y[tr])
             ok = _predict(pipe, Z[te]) == y[te]
@@ -156,28 +180,36 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
             correct_seen += int(ok[seen].sum())
             n_seen += int(seen.sum())
             unseen = sorted({SKILLS[c] for c in y[te]} - {SKILLS[c] for c in y[tr]})
-            per[name] = {'n': int(te.sum()), 'accuracy': float(ok.mean()),
-                         **({'skills_unseen_in_training': unseen} if unseen else {})}
+            per[name] = {
+                'n': int(te.sum()),
+                'accuracy': float(ok.mean()),
+                **({'skills_unseen_in_training': unseen} if unseen else {}),
+            }
     tested = sum(v['n'] for v in per.values() if v['accuracy'] is not None)
     accs = [v['accuracy'] for v in per.values() if v['accuracy'] is not None]
-    return {'groups': per, 'n_groups': len(names),
-            'accuracy': correct / tested if tested else None,      # over all held-out windows
-            'mean_group_accuracy': float(np.mean(accs)) if accs else None,
-            # A skill demonstrated only in the held-out group cannot be recognised by any
-            # classifier; this is the accuracy over the windows whose skill was trained.
-            'accuracy_seen_skills': correct_seen / n_seen if n_seen else None,
-            'n_seen_skills': n_seen}
+    return {
+        'groups': per,
+        'n_groups': len(names),
+        'accuracy': correct / tested if tested else None,  # over all held-out windows
+        'mean_group_accuracy': float(np.mean(accs)) if accs else None,
+        # A skill demonstrated only in the held-out group cannot be recognised by any
+        # classifier; this is the accuracy over the windows whose skill was trained.
+        'accuracy_seen_skills': correct_seen / n_seen if n_seen else None,
+        'n_seen_skills': n_seen,
+    }
 
 
 def mutual_information(Z: np.ndarray, y: np.ndarray) -> np.ndarray:
     """MI score of each feature with the skill (Fig. 5), on the [0, 1]-scaled features."""
     from sklearn.feature_selection import mutual_info_classif
     from sklearn.preprocessing import MinMaxScaler
+
     return mutual_info_classif(MinMaxScaler().fit_transform(Z), y, random_state=RANDOM_STATE)
 
 
-def k_best_curve(Z: np.ndarray, y: np.ndarray, mi: np.ndarray, C: float,
-                 folds: int = 5) -> list[dict]:
+def k_best_curve(
+    Z: np.ndarray, y: np.ndarray, mi: np.ndarray, C: float, folds: int = 5
+) -> list[dict]:
     """5-fold accuracy using the k best features by MI, k = 1..30 (Fig. 6)."""
     order = np.argsort(-mi, kind='stable')
     splits = list(_cv(y, folds).split(Z, y))
@@ -216,6 +248,11 @@ def latency(model: SkillModel, windows: list[Samples], repeats: int = 3) -> dict
             wall.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
     t, c = np.asarray(wall), np.asarray(cpu)
-    return {'n': len(t), 'p50_s': float(np.percentile(t, 50)), 'p99_s': float(np.percentile(t, 99)),
-            'max_s': float(t.max()), 'cpu_p50_s': float(np.percentile(c, 50)),
-            'cpu_p99_s': float(np.percentile(c, 99))}
+    return {
+        'n': len(t),
+        'p50_s': float(np.percentile(t, 50)),
+        'p99_s': float(np.percentile(t, 99)),
+        'max_s': float(t.max()),
+        'cpu_p50_s': float(np.percentile(c, 50)),
+        'cpu_p99_s': float(np.percentile(c, 99)),
+    }

@@ -7,6 +7,7 @@ dataset (KROCO layout, written atomically), then the model is retrained in the
 background on its training set plus every correction, and the new model, with a higher
 `model_version`, takes over (paper Sec. IV, Fig. 3: the user's label feeds back).
 """
+
 from __future__ import annotations
 
 import collections
@@ -21,8 +22,12 @@ from kroco_msgs.srv import GetModelInfo
 from kroco_ros.core.corrections import CorrectionStore
 from kroco_ros.core.model import ModelError, SkillModel, default_model_path
 from kroco_ros.core.skills import UnknownSkillError, skill_id
-from kroco_ros.nodes.convert import (WindowFormatError, msg_to_window, still_window,
-                                     warm_up_serialization)
+from kroco_ros.nodes.convert import (
+    WindowFormatError,
+    msg_to_window,
+    still_window,
+    warm_up_serialization,
+)
 from kroco_ros.nodes.runner import run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -43,10 +48,11 @@ class Classifier(Node):
         self.cache_size = int(p('window_cache_size', 200).value)
         self.limiter = WarningLimiter(self.get_logger())
 
-        self.model = SkillModel.load(model_path)   # ModelError ends the process with one line
+        self.model = SkillModel.load(model_path)  # ModelError ends the process with one line
         self.get_logger().info(
             f'model {model_path}: {len(self.model.skills)} skills, version '
-            f'{self.model.model_version}, trained on {self.model.n_training_windows} windows')
+            f'{self.model.model_version}, trained on {self.model.n_training_windows} windows'
+        )
         self.store = CorrectionStore(corrections)
         if self.store.warning:
             self.get_logger().warning(f'corrections file: {self.store.warning}')
@@ -58,7 +64,7 @@ class Classifier(Node):
         self.corrections = 0
 
         self.pub = self.create_publisher(SkillLabel, 'skill_labels', 10)
-        self.model.predict(still_window())          # first-call costs before the first window
+        self.model.predict(still_window())  # first-call costs before the first window
         warm_up_serialization(SkillLabel(skills=list(self.model.skills)))
         self.create_subscription(ContactWindow, 'contact_windows', self._on_window, 10)
         self.create_subscription(SkillCorrection, 'skill_corrections', self._on_correction, 10)
@@ -77,8 +83,9 @@ class Classifier(Node):
             self.limiter.warn('format', f'window {msg.id} dropped: {e}')
             return
         if len(window) < 2 or window.duration <= 0:
-            self.limiter.warn('short', f'window {msg.id} dropped: {len(window)} sample(s), '
-                                       'too short to measure')
+            self.limiter.warn(
+                'short', f'window {msg.id} dropped: {len(window)} sample(s), too short to measure'
+            )
             return
         if not window.finite_mask().all():
             self.limiter.warn('nan', f'window {msg.id} dropped: NaN or infinite values')
@@ -117,13 +124,21 @@ class Classifier(Node):
         with self._lock:
             entry = self._windows.get(msg.window_id)
         if entry is None:
-            self.limiter.warn('unknown', f'correction for unknown window {msg.window_id} ignored '
-                                         f'(the last {self.cache_size} labelled windows are kept)')
+            self.limiter.warn(
+                'unknown',
+                f'correction for unknown window {msg.window_id} ignored '
+                f'(the last {self.cache_size} labelled windows are kept)',
+            )
             return
         window, predicted = entry
         # Saved first: a correction is never lost, whatever happens to retraining.
-        self.store.add(window, skill, window_id=msg.window_id, predicted=predicted,
-                       model_version=self.model.model_version)
+        self.store.add(
+            window,
+            skill,
+            window_id=msg.window_id,
+            predicted=predicted,
+            model_version=self.model.model_version,
+        )
         self.corrections += 1
         verdict = 'accepted' if skill == predicted else f'corrected from {predicted}'
         self.get_logger().info(f'window {msg.window_id}: {skill} {verdict}')
@@ -145,8 +160,9 @@ class Classifier(Node):
                 self.limiter.warn('retrain', f'retraining failed, the current model stays: {e}')
                 continue
             self.model = new
-            self.get_logger().info(f'retrained on {len(skills)} corrections: model version '
-                                   f'{new.model_version}')
+            self.get_logger().info(
+                f'retrained on {len(skills)} corrections: model version {new.model_version}'
+            )
             if self.retrained_model_path:
                 new.save(self.retrained_model_path)
 
@@ -162,8 +178,11 @@ class Classifier(Node):
     def close(self) -> None:
         self._stopping.set()
         self._worker.join(timeout=10.0)
-        print(f'[kroco_classifier] labelled {self.labelled} windows, took {self.corrections} '
-              f'corrections, model version {self.model.model_version}', flush=True)
+        print(
+            f'[kroco_classifier] labelled {self.labelled} windows, took {self.corrections} '
+            f'corrections, model version {self.model.model_version}',
+            flush=True,
+        )
 
 
 def main(args=None) -> None:

@@ -6,6 +6,7 @@ instead of building Python message objects (ROS_WHEELS: about 3,400 deserialised
 5,000 raw messages/s per subscriber here). The layouts are those of XCDR1 little
 endian, which Fast DDS sends; anything else goes through rclpy's deserialiser.
 """
+
 from __future__ import annotations
 
 import array
@@ -16,7 +17,7 @@ from builtin_interfaces.msg import Time
 
 from kroco_ros.core.samples import Samples
 
-_HDR = struct.Struct('<iII')     # stamp.sec, stamp.nanosec, frame_id length
+_HDR = struct.Struct('<iII')  # stamp.sec, stamp.nanosec, frame_id length
 _D6 = struct.Struct('<6d')
 _D7 = struct.Struct('<7d')
 _GRIP = struct.Struct('<fb')
@@ -78,6 +79,7 @@ def decode_gripper(buf: bytes) -> tuple[int, float, int]:
 def _slow_wrench(buf):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import deserialize_message
+
     m = deserialize_message(buf, WrenchStamped)
     f, q = m.wrench.force, m.wrench.torque
     return time_to_ns(m.header.stamp), (f.x, f.y, f.z), (q.x, q.y, q.z)
@@ -86,14 +88,17 @@ def _slow_wrench(buf):
 def _slow_pose(buf):
     from geometry_msgs.msg import PoseStamped
     from rclpy.serialization import deserialize_message
+
     m = deserialize_message(buf, PoseStamped)
     p, o = m.pose.position, m.pose.orientation
     return time_to_ns(m.header.stamp), (p.x, p.y, p.z), (o.x, o.y, o.z, o.w)
 
 
 def _slow_gripper(buf):
-    from kroco_msgs.msg import GripperState
     from rclpy.serialization import deserialize_message
+
+    from kroco_msgs.msg import GripperState
+
     m = deserialize_message(buf, GripperState)
     return time_to_ns(m.header.stamp), m.width, m.grasp_status
 
@@ -140,21 +145,34 @@ def msg_to_window(m) -> Samples:
     t = np.frombuffer(m.t, dtype=np.float64) if len(m.t) else np.zeros(0)
     n = len(t)
     arrays = {
-        'position': (m.position, 3), 'orientation': (m.orientation, 4),
-        'force': (m.force, 3), 'torque': (m.torque, 3),
+        'position': (m.position, 3),
+        'orientation': (m.orientation, 4),
+        'force': (m.force, 3),
+        'torque': (m.torque, 3),
     }
     out = {}
     for name, (data, k) in arrays.items():
         a = np.frombuffer(data, dtype=np.float64) if len(data) else np.zeros(0)
         if a.size != k * n:
-            raise WindowFormatError(f'{name} has {a.size} values for {n} samples (expected {k * n})')
+            raise WindowFormatError(
+                f'{name} has {a.size} values for {n} samples (expected {k * n})'
+            )
         out[name] = a.reshape(n, k)
     width = np.asarray(m.gripper_width, dtype=np.float64)
     status = np.asarray(m.grasp_status, dtype=np.int8)
     if width.size != n or status.size != n:
-        raise WindowFormatError(f'gripper arrays have {width.size}/{status.size} values for {n} samples')
-    return Samples(t + time_to_ns(m.start) * 1e-9, out['position'], out['orientation'],
-                   out['force'], out['torque'], width, status)
+        raise WindowFormatError(
+            f'gripper arrays have {width.size}/{status.size} values for {n} samples'
+        )
+    return Samples(
+        t + time_to_ns(m.start) * 1e-9,
+        out['position'],
+        out['orientation'],
+        out['force'],
+        out['torque'],
+        width,
+        status,
+    )
 
 
 def still_window(n: int = 100, rate_hz: float = 1000.0) -> Samples:
@@ -162,12 +180,14 @@ def still_window(n: int = 100, rate_hz: float = 1000.0) -> Samples:
     t = np.arange(n) / rate_hz
     zeros = np.zeros((n, 3))
     q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-    return Samples(t, zeros, q, zeros + [0.0, 0.0, 5.0], zeros, np.zeros(n),
-                   np.full(n, -1, np.int8))
+    return Samples(
+        t, zeros, q, zeros + [0.0, 0.0, 5.0], zeros, np.zeros(n), np.full(n, -1, np.int8)
+    )
 
 
 def warm_up_serialization(msg) -> None:
     """Serialise once: rclpy loads a type's support code on first use, which would
     otherwise add tens of milliseconds to the first real message."""
     from rclpy.serialization import serialize_message
+
     serialize_message(msg)

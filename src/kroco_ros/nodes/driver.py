@@ -5,6 +5,7 @@ real wrist-sensed, torque-controlled arm would: `wrench`, `pose` and `gripper` w
 shared stamp per sample, `joint_states`, and one `annotations` message per demonstrated
 skill (the scripted teacher's ground truth).
 """
+
 from __future__ import annotations
 
 import threading
@@ -38,11 +39,13 @@ class Driver(Node):
         # that is still starting. 0: start at once.
         self.wait_for_graph_s = float(p('wait_for_graph_s', 0.0).value)
         self.exit_when_done = bool(p('exit_when_done', False).value)
-        self.max_duration_s = float(p('max_duration_s', 0.0).value)   # 0: no limit
+        self.max_duration_s = float(p('max_duration_s', 0.0).value)  # 0: no limit
 
-        from kroco_ros.sim import TeachingSession   # PyBullet import is slow: only here
-        self.session = TeachingSession(skills=skills, rate_hz=self.rate_hz, seed=seed,
-                                       repeat=repeat)
+        from kroco_ros.sim import TeachingSession  # PyBullet import is slow: only here
+
+        self.session = TeachingSession(
+            skills=skills, rate_hz=self.rate_hz, seed=seed, repeat=repeat
+        )
         self.pub_wrench = self.create_publisher(WrenchStamped, 'wrench', 1000)
         self.pub_pose = self.create_publisher(PoseStamped, 'pose', 1000)
         self.pub_gripper = self.create_publisher(GripperState, 'gripper', 1000)
@@ -50,19 +53,20 @@ class Driver(Node):
         self.pub_annotation = self.create_publisher(SkillAnnotation, 'annotations', 10)
         self.done = threading.Event()
         self.published = 0
-        self.stalls = 0          # times the simulation fell more than one period behind
+        self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='teaching', daemon=True)
         self._thread.start()
         self.get_logger().info(
             f'teaching {", ".join(skills)} at {self.rate_hz:g} Hz (seed {seed}'
-            f'{", repeating" if repeat else ""})')
+            f'{", repeating" if repeat else ""})'
+        )
 
     def _run(self) -> None:
         try:
             self._teach()
-        except Exception as e:   # a crashed simulation must not leave a silent, live node
+        except Exception as e:  # a crashed simulation must not leave a silent, live node
             self.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
         finally:
             self.done.set()
@@ -78,11 +82,12 @@ class Driver(Node):
         if self.wait_for_graph_s > 0:
             self.get_logger().warning(
                 f'nobody subscribes to {", ".join(missing)} after {self.wait_for_graph_s:g} s; '
-                'teaching anyway')
+                'teaching anyway'
+            )
 
     def _teach(self) -> None:
         self._wait_for_graph()
-        time.sleep(self.start_delay_s)   # let subscribers discover us before sample 0
+        time.sleep(self.start_delay_s)  # let subscribers discover us before sample 0
         dt = 1.0 / self.rate_hz
         js_every = max(1, round(self.rate_hz / max(self.joint_state_rate_hz, 1e-9)))
         t0_ns = self.get_clock().now().nanoseconds
@@ -146,7 +151,8 @@ class Driver(Node):
                 last_step = time.perf_counter()
         self.get_logger().info(
             f'teaching finished: published {k} samples on wrench, pose and gripper; '
-            f'fell behind real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms')
+            f'fell behind real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms'
+        )
 
     def _annotate(self, a, t0_ns: int) -> None:
         msg = SkillAnnotation()
@@ -159,8 +165,10 @@ class Driver(Node):
         msg.tool = a.tool
         msg.environment = a.environment
         self.pub_annotation.publish(msg)
-        self.get_logger().info(f'demonstrated {a.skill} (demo {a.demo_id}, {a.tool} on '
-                               f'{a.environment}, {a.end - a.start:.2f} s of contact)')
+        self.get_logger().info(
+            f'demonstrated {a.skill} (demo {a.demo_id}, {a.tool} on '
+            f'{a.environment}, {a.end - a.start:.2f} s of contact)'
+        )
 
     def close(self) -> None:
         self._stop.set()
@@ -172,11 +180,11 @@ def _spin(node: Driver) -> None:
     while rclpy.ok() and not (node.exit_when_done and node.done.is_set()):
         rclpy.spin_once(node, timeout_sec=0.1)
     if node.exit_when_done:
-        time.sleep(0.5)   # let the last messages leave before the process ends
+        time.sleep(0.5)  # let the last messages leave before the process ends
 
 
 def main(args=None) -> None:
-    run_node('kroco-driver', Driver, args=args, spin=_spin)   # ValueError: e.g. an unknown skill
+    run_node('kroco-driver', Driver, args=args, spin=_spin)  # ValueError: e.g. an unknown skill
 
 
 if __name__ == '__main__':

@@ -4,18 +4,24 @@ Ctrl-C and SIGTERM (rclpy turns both into a shutdown) are a normal end, exit 0. 
 start-up setting (an unknown skill, a model that does not load) is one readable line
 and exit 2, not a traceback.
 """
+
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 
-def run_node(prog: str, make_node: Callable[[], Node], *, args=None,
-             spin: Callable[[Node], None] = rclpy.spin,
-             startup_errors: tuple[type[Exception], ...] = (ValueError,)) -> None:
+def run_node(
+    prog: str,
+    make_node: Callable[[], Node],
+    *,
+    args=None,
+    spin: Callable[[Node], None] = rclpy.spin,
+    startup_errors: tuple[type[Exception], ...] = (ValueError,),
+) -> None:
     rclpy.init(args=args)
     node = None
     code = 0
@@ -31,7 +37,7 @@ def run_node(prog: str, make_node: Callable[[], Node], *, args=None,
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:
-                close()          # the node's own clean-up and closing report
+                close()  # the node's own clean-up and closing report
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -5,6 +5,7 @@ stamp, and segments them online with the paper's threshold criterion and 250 ms 
 merging (kroco_ros.core.stream / core.segmentation). Publishes one `contact_windows`
 message per closed segment.
 """
+
 from __future__ import annotations
 
 import time
@@ -15,8 +16,14 @@ from rclpy.node import Node
 from kroco_msgs.msg import ContactWindow, GripperState
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import StreamSegmenter
-from kroco_ros.nodes.convert import (decode_gripper, decode_pose, decode_wrench, still_window,
-                                     warm_up_serialization, window_to_msg)
+from kroco_ros.nodes.convert import (
+    decode_gripper,
+    decode_pose,
+    decode_wrench,
+    still_window,
+    warm_up_serialization,
+    window_to_msg,
+)
 from kroco_ros.nodes.runner import run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -51,7 +58,8 @@ class Segmenter(Node):
         self.create_subscription(GripperState, 'gripper', self._on_gripper, 1000, raw=True)
         self.get_logger().info(
             f'segmenting with |f| > {self.params.force_threshold:g} N or |m| > '
-            f'{self.params.torque_threshold:g} Nm, gaps under {self.params.gap_s * 1e3:g} ms merged')
+            f'{self.params.torque_threshold:g} Nm, gaps under {self.params.gap_s * 1e3:g} ms merged'
+        )
 
     def _on_wrench(self, buf: bytes) -> None:
         self.received['wrench'] += 1
@@ -80,14 +88,18 @@ class Segmenter(Node):
         self.pub.publish(window_to_msg(window, self.next_id, self.frame_id, self.stream.epoch_ns))
         self.windows += 1
         self.get_logger().info(
-            f'window {self.next_id}: {window.duration:.2f} s, {len(window)} samples')
+            f'window {self.next_id}: {window.duration:.2f} s, {len(window)} samples'
+        )
         self.next_id = (self.next_id + 1) & 0xFFFFFFFF
 
     def close(self) -> None:
         r = self.received
-        print(f'[kroco_segmenter] received wrench={r["wrench"]} pose={r["pose"]} '
-              f'gripper={r["gripper"]}; segmented {self.stream.samples} samples, dropped '
-              f'{self.stream.dropped}, published {self.windows} windows', flush=True)
+        print(
+            f'[kroco_segmenter] received wrench={r["wrench"]} pose={r["pose"]} '
+            f'gripper={r["gripper"]}; segmented {self.stream.samples} samples, dropped '
+            f'{self.stream.dropped}, published {self.windows} windows',
+            flush=True,
+        )
 
 
 def main(args=None) -> None:

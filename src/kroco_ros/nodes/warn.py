@@ -1,4 +1,5 @@
 """Rate-limited warnings: a flood of bad samples must not flood the log."""
+
 from __future__ import annotations
 
 import time

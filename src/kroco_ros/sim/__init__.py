@@ -5,6 +5,7 @@ skills.
 `TeachingSession` streams samples for the live driver; `generate` writes KROCO-layout
 datasets. Importing this package imports PyBullet (slow): import it only where needed.
 """
+
 from .session import Annotation, Demonstration, Sample, TeachingSession
 
 __all__ = ['Annotation', 'Demonstration', 'Sample', 'TeachingSession']

@@ -5,6 +5,7 @@ Stamps are simulated time since the first demonstration began; `wrench`, `pose` 
 `gripper` of one sample share a stamp (CONTRACT.md); `joint_states` is thinned to
 `joint_state_rate_hz`, like the driver's.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,9 +25,15 @@ TOPICS = {
 class StreamBag:
     """Write a stream of simulated samples (and annotations) to a new bag at `path`."""
 
-    def __init__(self, path: str | Path, rate_hz: float, joint_names: list[str],
-                 frame_id: str = 'base', joint_state_rate_hz: float = 50.0,
-                 storage: str = 'mcap'):
+    def __init__(
+        self,
+        path: str | Path,
+        rate_hz: float,
+        joint_names: list[str],
+        frame_id: str = 'base',
+        joint_state_rate_hz: float = 50.0,
+        storage: str = 'mcap',
+    ):
         self.store = kroco_typestore()
         self.writer = BagWriter(path, storage)
         self.cid = {name: self.writer.add_topic(name, t) for name, t in TOPICS.items()}
@@ -51,48 +58,88 @@ class StreamBag:
         data = self.store.serialize_cdr(msg, TOPICS[topic])
         self.writer.write(self.cid[topic], int(round(t * 1e9)), bytes(data))
 
-    def write_sample(self, t: float, position, orientation, force, torque, width: float,
-                     status: int, joint_position=None, joint_velocity=None,
-                     joint_effort=None) -> None:
+    def write_sample(
+        self,
+        t: float,
+        position,
+        orientation,
+        force,
+        torque,
+        width: float,
+        status: int,
+        joint_position=None,
+        joint_velocity=None,
+        joint_effort=None,
+    ) -> None:
         import numpy as np
 
         T, V = self._T, self._Vector3
         h = self._header(t)
         wrench = T['geometry_msgs/msg/Wrench'](
             force=V(x=float(force[0]), y=float(force[1]), z=float(force[2])),
-            torque=V(x=float(torque[0]), y=float(torque[1]), z=float(torque[2])))
+            torque=V(x=float(torque[0]), y=float(torque[1]), z=float(torque[2])),
+        )
         self._put('wrench', t, T['geometry_msgs/msg/WrenchStamped'](header=h, wrench=wrench))
         pose = T['geometry_msgs/msg/Pose'](
-            position=T['geometry_msgs/msg/Point'](x=float(position[0]), y=float(position[1]),
-                                                  z=float(position[2])),
+            position=T['geometry_msgs/msg/Point'](
+                x=float(position[0]), y=float(position[1]), z=float(position[2])
+            ),
             orientation=T['geometry_msgs/msg/Quaternion'](
-                x=float(orientation[0]), y=float(orientation[1]), z=float(orientation[2]),
-                w=float(orientation[3])))
+                x=float(orientation[0]),
+                y=float(orientation[1]),
+                z=float(orientation[2]),
+                w=float(orientation[3]),
+            ),
+        )
         self._put('pose', t, T['geometry_msgs/msg/PoseStamped'](header=h, pose=pose))
-        self._put('gripper', t, T['kroco_msgs/msg/GripperState'](
-            header=h, width=float(width), grasp_status=int(status)))
+        self._put(
+            'gripper',
+            t,
+            T['kroco_msgs/msg/GripperState'](
+                header=h, width=float(width), grasp_status=int(status)
+            ),
+        )
         if joint_position is not None and self.k % self.js_every == 0:
-            self._put('joint_states', t, T['sensor_msgs/msg/JointState'](
-                header=h, name=self.joint_names,
-                position=np.asarray(joint_position, dtype=np.float64),
-                velocity=np.asarray(joint_velocity, dtype=np.float64),
-                effort=np.asarray(joint_effort, dtype=np.float64)))
+            self._put(
+                'joint_states',
+                t,
+                T['sensor_msgs/msg/JointState'](
+                    header=h,
+                    name=self.joint_names,
+                    position=np.asarray(joint_position, dtype=np.float64),
+                    velocity=np.asarray(joint_velocity, dtype=np.float64),
+                    effort=np.asarray(joint_effort, dtype=np.float64),
+                ),
+            )
         self.k += 1
 
-    def write_annotation(self, demo_id: int, skill: str, start: float, end: float,
-                         tool: str, environment: str, stamp: float) -> None:
+    def write_annotation(
+        self,
+        demo_id: int,
+        skill: str,
+        start: float,
+        end: float,
+        tool: str,
+        environment: str,
+        stamp: float,
+    ) -> None:
         ns = int(round(stamp * 1e9))
         msg = self._T['kroco_msgs/msg/SkillAnnotation'](
             header=self._Header(stamp=self._time(int(round(end * 1e9))), frame_id=self.frame_id),
-            demo_id=int(demo_id), skill=skill, start=self._time(int(round(start * 1e9))),
-            end=self._time(int(round(end * 1e9))), tool=tool, environment=environment)
+            demo_id=int(demo_id),
+            skill=skill,
+            start=self._time(int(round(start * 1e9))),
+            end=self._time(int(round(end * 1e9))),
+            tool=tool,
+            environment=environment,
+        )
         data = self.store.serialize_cdr(msg, TOPICS['annotations'])
         self.writer.write(self.cid['annotations'], ns, bytes(data))
 
     def close(self) -> None:
         self.writer.close()
 
-    def __enter__(self) -> 'StreamBag':
+    def __enter__(self) -> StreamBag:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -5,12 +5,13 @@ around the contact.
 Demonstration k of a skill depends only on (seed, skill, k): the same entry comes out
 whatever the other skills asked for, the number of worker processes or their order.
 """
+
 from __future__ import annotations
 
 import multiprocessing
 import os
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Callable, Iterable
 
 import numpy as np
 
@@ -26,9 +27,9 @@ MARGIN_S = (0.5, 1.0)
 
 @dataclass(frozen=True)
 class DemoSpec:
-    index: int                 # position in the dataset
+    index: int  # position in the dataset
     skill: str
-    k: int                     # the k-th demonstration of this skill
+    k: int  # the k-th demonstration of this skill
     seed: int
 
     @property
@@ -46,13 +47,18 @@ def demo_specs(skills: Iterable[str], per_skill: int, seed: int) -> list[DemoSpe
     return out
 
 
-def simulate_one(spec: DemoSpec, physics_hz: float = PHYSICS_HZ,
-                 rate_hz: float = KROCO_RATE_HZ, stream: bool = False):
+def simulate_one(
+    spec: DemoSpec,
+    physics_hz: float = PHYSICS_HZ,
+    rate_hz: float = KROCO_RATE_HZ,
+    stream: bool = False,
+):
     """One demonstration, sensed at `rate_hz`, trimmed around its contact and brought to
     KROCO's 50 Hz (box-filtered when sensed faster). With `stream`, also the whole
     untrimmed stream at `rate_hz` (a dict of arrays) and its annotation."""
-    d = Demonstration(spec.skill, spec.demo_seed, rate_hz=rate_hz, physics_hz=physics_hz,
-                      demo_id=spec.index)
+    d = Demonstration(
+        spec.skill, spec.demo_seed, rate_hz=rate_hz, physics_hz=physics_hz, demo_id=spec.index
+    )
     try:
         samples = [d.step() for _ in range(d.n_samples)]
         ann = d.annotation()
@@ -62,9 +68,21 @@ def simulate_one(spec: DemoSpec, physics_hz: float = PHYSICS_HZ,
     t = np.array([s.t for s in samples])
     full = None
     if stream:
-        full = {f: np.array([getattr(s, f) for s in samples]) for f in (
-            't', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status',
-            'joint_position', 'joint_velocity', 'joint_effort')}
+        full = {
+            f: np.array([getattr(s, f) for s in samples])
+            for f in (
+                't',
+                'position',
+                'orientation',
+                'force',
+                'torque',
+                'gripper_width',
+                'grasp_status',
+                'joint_position',
+                'joint_velocity',
+                'joint_effort',
+            )
+        }
         full['annotation'] = ann
     rng = np.random.default_rng((*spec.demo_seed, 1))
     lo = ann.start - rng.uniform(*MARGIN_S)
@@ -75,14 +93,23 @@ def simulate_one(spec: DemoSpec, physics_hz: float = PHYSICS_HZ,
     t0 = sel[0].t
     out = Samples(
         np.array([s.t - t0 for s in sel]),
-        np.array([s.position for s in sel]), np.array([s.orientation for s in sel]),
-        np.array([s.force for s in sel]), np.array([s.torque for s in sel]),
+        np.array([s.position for s in sel]),
+        np.array([s.orientation for s in sel]),
+        np.array([s.force for s in sel]),
+        np.array([s.torque for s in sel]),
         np.array([s.gripper_width for s in sel]),
-        np.array([s.grasp_status for s in sel], dtype=np.int8))
+        np.array([s.grasp_status for s in sel], dtype=np.int8),
+    )
     if rate_hz != KROCO_RATE_HZ:
         out = resample(out, KROCO_RATE_HZ)
-    attrs = {'seed': spec.seed, 'demo': spec.k, 'contact_start': ann.start - t0,
-             'contact_end': ann.end - t0, 'physics_hz': d.physics_hz, **info}
+    attrs = {
+        'seed': spec.seed,
+        'demo': spec.k,
+        'contact_start': ann.start - t0,
+        'contact_end': ann.end - t0,
+        'physics_hz': d.physics_hz,
+        **info,
+    }
     it = Interaction(str(spec.index), spec.skill, out, ann.tool, ann.environment, attrs)
     return (it, full) if stream else it
 
@@ -101,11 +128,16 @@ def _worker(args: tuple[DemoSpec, float, float, bool]):
     return simulate_one(*args)
 
 
-def generate(skills: Iterable[str] = SKILLS, per_skill: int = DEFAULT_PER_SKILL,
-             seed: int = 0, jobs: int | None = None, physics_hz: float = PHYSICS_HZ,
-             progress: Callable[[int], None] | None = None,
-             rate_hz: float = KROCO_RATE_HZ,
-             on_stream: Callable[[Interaction, dict], None] | None = None) -> list[Interaction]:
+def generate(
+    skills: Iterable[str] = SKILLS,
+    per_skill: int = DEFAULT_PER_SKILL,
+    seed: int = 0,
+    jobs: int | None = None,
+    physics_hz: float = PHYSICS_HZ,
+    progress: Callable[[int], None] | None = None,
+    rate_hz: float = KROCO_RATE_HZ,
+    on_stream: Callable[[Interaction, dict], None] | None = None,
+) -> list[Interaction]:
     """All demonstrations, in dataset order. `progress(n)` is called as each finishes;
     `on_stream(interaction, stream)`, if given, gets each one's whole stream, in order."""
     specs = demo_specs(skills, per_skill, seed)

@@ -4,10 +4,11 @@ A plan is a list of phases (approach in free motion, the contact interaction, re
 each phase maps its local time to a `Target` for the compliant robot, in the world
 (table) frame. The robot converts targets into its base frame.
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
 import pybullet as pb
@@ -37,7 +38,7 @@ def axis_angle(axis, angle: float) -> np.ndarray:
 def minjerk(tau: float) -> tuple[float, float]:
     """Minimum-jerk profile s(tau) in [0, 1] and ds/dtau, for tau in [0, 1]."""
     tau = min(max(tau, 0.0), 1.0)
-    s = tau ** 3 * (10 - 15 * tau + 6 * tau * tau)
+    s = tau**3 * (10 - 15 * tau + 6 * tau * tau)
     ds = 30 * tau * tau * (1 - tau) ** 2
     return s, ds
 
@@ -72,15 +73,15 @@ class Key:
     opening: float | None = None
     feedforward: np.ndarray | None = None
 
-    def but(self, **kw) -> 'Key':
+    def but(self, **kw) -> Key:
         return replace(self, **kw)
 
 
 @dataclass
 class Phase:
-    kind: str                                  # APPROACH, CONTACT or RETREAT
+    kind: str  # APPROACH, CONTACT or RETREAT
     duration: float
-    target: Callable[[float], Target]          # phase-local time -> target (world)
+    target: Callable[[float], Target]  # phase-local time -> target (world)
 
 
 def move(kind: str, a: Key, b: Key, duration: float, linear: bool = False) -> Phase:
@@ -97,10 +98,17 @@ def move(kind: str, a: Key, b: Key, duration: float, linear: bool = False) -> Ph
         else:
             s, ds = minjerk(tau)
         rate = ds / T if T > 0 else 0.0
-        return Target(a.position + s * dp, slerp(a.orientation, b.orientation, s),
-                      dp * rate, rv * rate, b.push_dir,
-                      a.push_force + s * (b.push_force - a.push_force),
-                      b.feedforward, b.opening)
+        return Target(
+            a.position + s * dp,
+            slerp(a.orientation, b.orientation, s),
+            dp * rate,
+            rv * rate,
+            b.push_dir,
+            a.push_force + s * (b.push_force - a.push_force),
+            b.feedforward,
+            b.opening,
+        )
+
     return Phase(kind, T, target)
 
 
@@ -119,8 +127,10 @@ class Tremor:
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         arg = self.freq[:, None] * t + self.phase
-        return ((self.amp * np.sin(arg)).sum(axis=0),
-                (self.amp * self.freq[:, None] * np.cos(arg)).sum(axis=0))
+        return (
+            (self.amp * np.sin(arg)).sum(axis=0),
+            (self.amp * self.freq[:, None] * np.cos(arg)).sum(axis=0),
+        )
 
 
 @dataclass

@@ -12,6 +12,7 @@ with moments about the wrist sensor point. That is what a wrist F/T sensor measu
 after tool-weight compensation; PyBullet's joint F/T sensor mis-measures finger loads
 (SIM_NOTES "Wrist force/torque").
 """
+
 from __future__ import annotations
 
 import functools
@@ -29,14 +30,16 @@ from .tools import Tool
 ARM_JOINTS = tuple(range(7))
 FINGER_JOINTS = (9, 10)
 HAND_LINK = 8
-TOOL_LINK = 12               # the tool, when the tool is part of the robot's model
-FINGER_MAX_OPENING = 0.08    # [m] both fingers together
-FINGER_SPEED = 0.05          # [m/s] per finger; closing in 20 ms gave 25-30 N spikes (SIM_NOTES)
-FINGER_FORCE = 60.0          # [N] per finger (the Panda grasps with up to 70 N)
-SENSOR_OFFSET = 0.0          # [m] along the hand's z axis: the sensor sits at the flange
+TOOL_LINK = 12  # the tool, when the tool is part of the robot's model
+FINGER_MAX_OPENING = 0.08  # [m] both fingers together
+FINGER_SPEED = 0.05  # [m/s] per finger; closing in 20 ms gave 25-30 N spikes (SIM_NOTES)
+FINGER_FORCE = 60.0  # [N] per finger (the Panda grasps with up to 70 N)
+SENSOR_OFFSET = 0.0  # [m] along the hand's z axis: the sensor sits at the flange
 
 JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
-    'panda_finger_joint1', 'panda_finger_joint2')
+    'panda_finger_joint1',
+    'panda_finger_joint2',
+)
 
 # A comfortable posture above the table, gripper pointing down: the null-space target.
 Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
@@ -46,15 +49,15 @@ Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
 class Gains:
     """Cartesian impedance gains (SIM_NOTES "Robot": stable at 1 kHz 1500/70, 40/1)."""
 
-    k_lin: float = 1500.0     # [N/m]
-    d_lin: float = 70.0       # [Ns/m]
-    k_rot: float = 40.0       # [Nm/rad]
-    d_rot: float = 1.0        # [Nms/rad]
-    k_null: float = 4.0       # [Nm/rad] posture in the null space
-    d_null: float = 0.4       # [Nms/rad]
+    k_lin: float = 1500.0  # [N/m]
+    d_lin: float = 70.0  # [Ns/m]
+    k_rot: float = 40.0  # [Nm/rad]
+    d_rot: float = 1.0  # [Nms/rad]
+    k_null: float = 4.0  # [Nm/rad] posture in the null space
+    d_null: float = 0.4  # [Nms/rad]
 
     @staticmethod
-    def for_rate(physics_hz: float) -> 'Gains':
+    def for_rate(physics_hz: float) -> Gains:
         if physics_hz >= 900:
             return Gains()
         # Measured stable at 240 Hz (SIM_NOTES); the wrist inertia is tiny, so the
@@ -72,22 +75,26 @@ class Target:
     """
 
     position: np.ndarray
-    orientation: np.ndarray                  # x y z w
+    orientation: np.ndarray  # x y z w
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     push_dir: np.ndarray | None = None
     push_force: float = 0.0
-    feedforward: np.ndarray | None = None    # extra force [N] (base frame)
-    opening: float | None = None             # finger distance [m]; None keeps it
+    feedforward: np.ndarray | None = None  # extra force [N] (base frame)
+    opening: float | None = None  # finger distance [m]; None keeps it
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ax, ay, az, aw = a
     bx, by, bz, bw = b
-    return np.array([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz])
+    return np.array(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ]
+    )
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:
@@ -96,10 +103,13 @@ def quat_conj(q: np.ndarray) -> np.ndarray:
 
 def quat_to_matrix(q) -> np.ndarray:
     x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def rotation_error(q_target: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -113,7 +123,7 @@ def rotation_error(q_target: np.ndarray, q: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(s, d[3]) * d[:3] / s
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def robot_urdf(tool: Tool) -> str:
     """Path of a Panda URDF with `tool` fixed to the hand as one more link.
 
@@ -137,25 +147,36 @@ def robot_urdf(tool: Tool) -> str:
 class Panda:
     """One Panda in one PyBullet client, torque-controlled, with its wrist sensor."""
 
-    def __init__(self, client, tool: Tool, base_yaw: float, q_start: np.ndarray,
-                 physics_hz: float, opening: float | None = None):
+    def __init__(
+        self,
+        client,
+        tool: Tool,
+        base_yaw: float,
+        q_start: np.ndarray,
+        physics_hz: float,
+        opening: float | None = None,
+    ):
         self.c = client
         self.tool = tool
         self.gains = Gains.for_rate(physics_hz)
         self.base_yaw = float(base_yaw)
         self.base_orn = np.array(pb.getQuaternionFromEuler((0.0, 0.0, self.base_yaw)))
-        self.R_base = quat_to_matrix(self.base_orn)   # world <- base
-        self.id = client.loadURDF(robot_urdf(tool), [0, 0, 0], self.base_orn.tolist(),
-                                  useFixedBase=True)
+        self.R_base = quat_to_matrix(self.base_orn)  # world <- base
+        self.id = client.loadURDF(
+            robot_urdf(tool), [0, 0, 0], self.base_orn.tolist(), useFixedBase=True
+        )
         n = client.getNumJoints(self.id)
         self.has_tool_link = n > TOOL_LINK
-        self.sensed_links = {HAND_LINK, *FINGER_JOINTS} | ({TOOL_LINK} if self.has_tool_link else set())
+        self.sensed_links = {HAND_LINK, *FINGER_JOINTS} | (
+            {TOOL_LINK} if self.has_tool_link else set()
+        )
         for j in range(-1, n):
             # Zero link damping: gravity compensation is then exact (SIM_NOTES).
             client.changeDynamics(self.id, j, linearDamping=0.0, angularDamping=0.0)
-        for j in (*FINGER_JOINTS, *(((TOOL_LINK,) if self.has_tool_link else ()))):
-            client.changeDynamics(self.id, j, lateralFriction=1.0, contactStiffness=3.0e4,
-                                  contactDamping=300.0)
+        for j in (*FINGER_JOINTS, *((TOOL_LINK,) if self.has_tool_link else ())):
+            client.changeDynamics(
+                self.id, j, lateralFriction=1.0, contactStiffness=3.0e4, contactDamping=300.0
+            )
         self.movable = ARM_JOINTS + FINGER_JOINTS
         for i, q in zip(ARM_JOINTS, q_start):
             client.resetJointState(self.id, i, float(q))
@@ -163,15 +184,14 @@ class Panda:
         for i in FINGER_JOINTS:
             client.resetJointState(self.id, i, self.opening_cmd / 2)
         # Torque control: the default velocity motors must be switched off first.
-        client.setJointMotorControlArray(self.id, ARM_JOINTS, pb.VELOCITY_CONTROL,
-                                         forces=[0.0] * 7)
+        client.setJointMotorControlArray(self.id, ARM_JOINTS, pb.VELOCITY_CONTROL, forces=[0.0] * 7)
         self._set_fingers(self.opening_cmd)
         # The tool centre point in the hand's centre-of-mass frame (calculateJacobian's frame).
         ls = client.getLinkState(self.id, HAND_LINK)
         inv_pos, inv_orn = pb.invertTransform(ls[2], ls[3])
-        self.tcp_in_com = np.array(pb.multiplyTransforms(inv_pos, inv_orn,
-                                                         [0, 0, tool.tcp_offset],
-                                                         [0, 0, 0, 1])[0])
+        self.tcp_in_com = np.array(
+            pb.multiplyTransforms(inv_pos, inv_orn, [0, 0, tool.tcp_offset], [0, 0, 0, 1])[0]
+        )
         self._tcp_in_com = self.tcp_in_com.tolist()
         self.zeros9 = [0.0] * len(self.movable)
         # The per-step calls bound to this client once (the client wrapper's attribute
@@ -180,8 +200,7 @@ class Panda:
         self._joint_states = functools.partial(pb.getJointStates, physicsClientId=cid)
         self._link_state = functools.partial(pb.getLinkState, physicsClientId=cid)
         self._jacobian = functools.partial(pb.calculateJacobian, physicsClientId=cid)
-        self._inverse_dynamics = functools.partial(pb.calculateInverseDynamics,
-                                                   physicsClientId=cid)
+        self._inverse_dynamics = functools.partial(pb.calculateInverseDynamics, physicsClientId=cid)
         self._set_torques = functools.partial(pb.setJointMotorControlArray, physicsClientId=cid)
         self.torque = np.zeros(len(self.movable))
         self.q = np.zeros(len(self.movable))
@@ -209,7 +228,7 @@ class Panda:
         self.tcp_orn = self.orn_to_base(self.hand_orn_w)
         q, qd = self.q.tolist(), self.qd.tolist()
         jl, ja = self._jacobian(self.id, HAND_LINK, self._tcp_in_com, q, qd, self.zeros9)
-        self.J = np.vstack([np.asarray(jl)[:, :7], np.asarray(ja)[:, :7]])   # base frame
+        self.J = np.vstack([np.asarray(jl)[:, :7], np.asarray(ja)[:, :7]])  # base frame
         v = self.J @ self.qd[:7]
         self.tcp_vel, self.tcp_omega = v[:3], v[3:]
         self._q_list, self._qd_list = q, qd
@@ -229,10 +248,16 @@ class Panda:
     def target_to_base(self, t: Target) -> Target:
         """A target given in the world (table) frame, in the base frame."""
         RT = self.R_base.T
-        return Target(RT @ t.position, self.orn_to_base(t.orientation), RT @ t.velocity,
-                      RT @ t.angular_velocity,
-                      None if t.push_dir is None else RT @ t.push_dir, t.push_force,
-                      None if t.feedforward is None else RT @ t.feedforward, t.opening)
+        return Target(
+            RT @ t.position,
+            self.orn_to_base(t.orientation),
+            RT @ t.velocity,
+            RT @ t.angular_velocity,
+            None if t.push_dir is None else RT @ t.push_dir,
+            t.push_force,
+            None if t.feedforward is None else RT @ t.feedforward,
+            t.opening,
+        )
 
     def reset_pose(self, tcp_pos_w, orn_w) -> None:
         """Put the arm at rest with its tool centre point at a world pose (by IK)."""
@@ -244,10 +269,17 @@ class Panda:
         q = list(Q_REST)
         for _ in range(4):
             sol = c.calculateInverseKinematics(
-                self.id, HAND_LINK, hand.tolist(), list(orn_w), lowerLimits=lo + [0, 0],
-                upperLimits=hi + [0.04, 0.04], jointRanges=[h - l for l, h in zip(lo, hi)] + [0.04] * 2,
-                restPoses=q + [self.opening_cmd / 2] * 2, maxNumIterations=200,
-                residualThreshold=1e-6)
+                self.id,
+                HAND_LINK,
+                hand.tolist(),
+                list(orn_w),
+                lowerLimits=lo + [0, 0],
+                upperLimits=hi + [0.04, 0.04],
+                jointRanges=[h - l for l, h in zip(lo, hi)] + [0.04] * 2,
+                restPoses=q + [self.opening_cmd / 2] * 2,
+                maxNumIterations=200,
+                residualThreshold=1e-6,
+            )
             q = list(sol[:7])
             for i, v in zip(ARM_JOINTS, q):
                 c.resetJointState(self.id, i, v)
@@ -271,8 +303,9 @@ class Panda:
         f_lin = f_lin + g.d_lin * dv
         if target.feedforward is not None:
             f_lin = f_lin + target.feedforward
-        f_rot = (g.k_rot * rotation_error(target.orientation, self.tcp_orn)
-                 + g.d_rot * (target.angular_velocity - self.tcp_omega))
+        f_rot = g.k_rot * rotation_error(target.orientation, self.tcp_orn) + g.d_rot * (
+            target.angular_velocity - self.tcp_omega
+        )
         J = self.J
         tau = J.T @ np.concatenate([f_lin, f_rot])
         # Posture in the null space of the task (keeps the redundant elbow in place):
@@ -294,8 +327,14 @@ class Panda:
         w = float(np.clip(opening, 0.0, FINGER_MAX_OPENING)) / 2
         # Speed-limited position control of both fingers (the mimic tag is ignored).
         for j in FINGER_JOINTS:
-            self.c.setJointMotorControl2(self.id, j, pb.POSITION_CONTROL, targetPosition=w,
-                                         force=FINGER_FORCE, maxVelocity=FINGER_SPEED)
+            self.c.setJointMotorControl2(
+                self.id,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=w,
+                force=FINGER_FORCE,
+                maxVelocity=FINGER_SPEED,
+            )
 
     def joint_efforts(self) -> np.ndarray:
         out = self.torque.copy()
@@ -304,8 +343,9 @@ class Panda:
         return out
 
     # ----------------------------------------------------------------- sensing
-    def contact_wrench(self, extra: list[tuple[np.ndarray, np.ndarray]] = ()
-                       ) -> tuple[np.ndarray, np.ndarray, bool]:
+    def contact_wrench(
+        self, extra: list[tuple[np.ndarray, np.ndarray]] = ()
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
         """External wrench on hand, fingers and tool: (force, moment about the sensor
         point, both in the base frame, and whether any contact exists).
 
@@ -322,8 +362,11 @@ class Panda:
             # The normal force acts on A (this robot) along contactNormalOnB. The two
             # friction forces are reported as acting on whichever body was created first
             # (SIM_NOTES): the robot always is, so they act on A as reported.
-            fc = (cp[9] * np.asarray(cp[7]) + cp[10] * np.asarray(cp[11])
-                  + cp[12] * np.asarray(cp[13]))
+            fc = (
+                cp[9] * np.asarray(cp[7])
+                + cp[10] * np.asarray(cp[11])
+                + cp[12] * np.asarray(cp[13])
+            )
             if cp[9] > 0.0:
                 touching = True
             f += fc

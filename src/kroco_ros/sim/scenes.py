@@ -8,6 +8,7 @@ axes keep Bullet's cone friction right: SIM_NOTES "Friction").
 The robot is created before any other body: `getContactPoints` reports friction as
 acting on whichever body was created first, so the sensor's sum needs that order.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -27,7 +28,7 @@ from .tools import Tool, sim_dir
 GRAVITY = 9.81
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_scenes() -> dict:
     return yaml.safe_load((sim_dir() / 'scenes.yaml').read_text())
 
@@ -48,7 +49,7 @@ class Environment:
 
     name: str
     kind: str
-    centre: np.ndarray                   # work point on the table
+    centre: np.ndarray  # work point on the table
     bodies: dict[str, int] = field(default_factory=dict)
     params: dict = field(default_factory=dict)
 
@@ -64,12 +65,13 @@ class Scene:
 
 
 def new_client(physics_hz: float) -> bullet_client.BulletClient:
-    with _quiet_stdout():      # PyBullet's C code prints a banner line on connect
+    with _quiet_stdout():  # PyBullet's C code prints a banner line on connect
         c = bullet_client.BulletClient(connection_mode=pb.DIRECT)
     c.setGravity(0, 0, -GRAVITY)
     # Same seed, fresh client, deterministic pairs: bit-identical runs (SIM_NOTES).
-    c.setPhysicsEngineParameter(fixedTimeStep=1.0 / physics_hz, numSubSteps=0,
-                                deterministicOverlappingPairs=1)
+    c.setPhysicsEngineParameter(
+        fixedTimeStep=1.0 / physics_hz, numSubSteps=0, deterministicOverlappingPairs=1
+    )
     return c
 
 
@@ -100,8 +102,13 @@ def _box(c, half, pos, mass=0.0, friction=0.5, color=(0.6, 0.45, 0.3, 1), orn=(0
     return b
 
 
-def build(c: bullet_client.BulletClient, robot_factory, env_name: str,
-          rng: np.random.Generator, centre: np.ndarray) -> tuple[Panda, Environment]:
+def build(
+    c: bullet_client.BulletClient,
+    robot_factory,
+    env_name: str,
+    rng: np.random.Generator,
+    centre: np.ndarray,
+) -> tuple[Panda, Environment]:
     """Create the robot first, then the table and the environment `env_name` at `centre`."""
     cfg = load_scenes()
     spec = cfg['environments'][env_name]
@@ -118,8 +125,9 @@ def build(c: bullet_client.BulletClient, robot_factory, env_name: str,
 def _block(c, env, spec, rng):
     size = draw(rng, spec['size'])
     env.params.update(size=size, top=float(size[2]), friction=float(spec['friction']))
-    env.bodies['block'] = _box(c, size / 2, env.centre + [0, 0, size[2] / 2],
-                               friction=float(spec['friction']))
+    env.bodies['block'] = _box(
+        c, size / 2, env.centre + [0, 0, size[2] / 2], friction=float(spec['friction'])
+    )
 
 
 def _surface(c, env, spec, rng):
@@ -127,8 +135,9 @@ def _surface(c, env, spec, rng):
     mu = float(spec['friction'])
     env.params.update(top=thick, friction=mu)
     color = (0.3 + 0.5 * mu, 0.4, 0.7 - 0.4 * mu, 1)
-    env.bodies['surface'] = _box(c, (0.25, 0.25, thick / 2), env.centre + [0, 0, thick / 2],
-                                 friction=mu, color=color)
+    env.bodies['surface'] = _box(
+        c, (0.25, 0.25, thick / 2), env.centre + [0, 0, thick / 2], friction=mu, color=color
+    )
 
 
 def _form(c, env, spec, rng):
@@ -159,8 +168,9 @@ def _box_edges(c, env, spec, rng):
             x, y = i * (sx / 2 - r) + r * np.cos(a), j * (sy / 2 - r) + r * np.sin(a)
             verts += [[x, y, -sz / 2], [x, y, sz / 2]]
     col = c.createCollisionShape(pb.GEOM_MESH, vertices=verts)
-    vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2],
-                              rgbaColor=[0.6, 0.45, 0.3, 1])
+    vis = c.createVisualShape(
+        pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2], rgbaColor=[0.6, 0.45, 0.3, 1]
+    )
     b = c.createMultiBody(0, col, vis, list(env.centre + [0, 0, sz / 2]))
     c.changeDynamics(b, -1, lateralFriction=mu)
     env.bodies['box'] = b
@@ -172,18 +182,19 @@ def _hole(c, env, spec, rng):
     depth = draw(rng, spec['depth'])
     mu = float(spec['friction'])
     env.params.update(depth=depth, clearance=float(spec['clearance']), friction=mu)
-    env.params['pending'] = True      # the hole's width depends on the peg: see make_hole
+    env.params['pending'] = True  # the hole's width depends on the peg: see make_hole
 
 
 def make_hole(c, env: Environment, peg_half_width: float) -> None:
     depth = env.params['depth']
-    a = peg_half_width + env.params['clearance']     # half width of the square hole
+    a = peg_half_width + env.params['clearance']  # half width of the square hole
     wall = 0.04
     outer = a + wall
     floor = 0.01
     top = floor + depth
     halves, poss = [], []
-    halves.append((outer, outer, floor / 2)); poss.append((0, 0, floor / 2))
+    halves.append((outer, outer, floor / 2))
+    poss.append((0, 0, floor / 2))
     for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
         if sx:
             halves.append((wall / 2, outer, depth / 2))
@@ -191,11 +202,16 @@ def make_hole(c, env: Environment, peg_half_width: float) -> None:
         else:
             halves.append((a, wall / 2, depth / 2))
             poss.append((0, sy * (a + wall / 2), floor + depth / 2))
-    col = c.createCollisionShapeArray([pb.GEOM_BOX] * 5, halfExtents=[list(h) for h in halves],
-                                      collisionFramePositions=[list(p) for p in poss])
-    vis = c.createVisualShapeArray([pb.GEOM_BOX] * 5, halfExtents=[list(h) for h in halves],
-                                   visualFramePositions=[list(p) for p in poss],
-                                   )
+    col = c.createCollisionShapeArray(
+        [pb.GEOM_BOX] * 5,
+        halfExtents=[list(h) for h in halves],
+        collisionFramePositions=[list(p) for p in poss],
+    )
+    vis = c.createVisualShapeArray(
+        [pb.GEOM_BOX] * 5,
+        halfExtents=[list(h) for h in halves],
+        visualFramePositions=[list(p) for p in poss],
+    )
     b = c.createMultiBody(0, col, vis, list(env.centre))
     c.changeDynamics(b, -1, lateralFriction=env.params['friction'])
     env.bodies['hole'] = b
@@ -208,33 +224,50 @@ def _valve(c, env, spec, rng):
     h = float(spec['height'])
     friction = draw(rng, spec['friction_torque'])
     post = c.createCollisionShape(pb.GEOM_CYLINDER, radius=0.02, height=h)
-    post_vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=0.02, length=h,
-                                   rgbaColor=[0.5, 0.5, 0.55, 1])
+    post_vis = c.createVisualShape(
+        pb.GEOM_CYLINDER, radius=0.02, length=h, rgbaColor=[0.5, 0.5, 0.55, 1]
+    )
     knob = c.createCollisionShape(pb.GEOM_BOX, halfExtents=[kx / 2, ky / 2, kz / 2])
-    knob_vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=[kx / 2, ky / 2, kz / 2],
-                                   rgbaColor=[0.8, 0.1, 0.1, 1])
-    b = c.createMultiBody(0, post, post_vis, list(env.centre + [0, 0, h / 2]),
-                          linkMasses=[0.2], linkCollisionShapeIndices=[knob],
-                          linkVisualShapeIndices=[knob_vis],
-                          linkPositions=[[0, 0, h / 2 + kz / 2]], linkOrientations=[[0, 0, 0, 1]],
-                          linkInertialFramePositions=[[0, 0, 0]],
-                          linkInertialFrameOrientations=[[0, 0, 0, 1]],
-                          linkParentIndices=[0], linkJointTypes=[pb.JOINT_REVOLUTE],
-                          linkJointAxis=[[0, 0, 1]])
+    knob_vis = c.createVisualShape(
+        pb.GEOM_BOX, halfExtents=[kx / 2, ky / 2, kz / 2], rgbaColor=[0.8, 0.1, 0.1, 1]
+    )
+    b = c.createMultiBody(
+        0,
+        post,
+        post_vis,
+        list(env.centre + [0, 0, h / 2]),
+        linkMasses=[0.2],
+        linkCollisionShapeIndices=[knob],
+        linkVisualShapeIndices=[knob_vis],
+        linkPositions=[[0, 0, h / 2 + kz / 2]],
+        linkOrientations=[[0, 0, 0, 1]],
+        linkInertialFramePositions=[[0, 0, 0]],
+        linkInertialFrameOrientations=[[0, 0, 0, 1]],
+        linkParentIndices=[0],
+        linkJointTypes=[pb.JOINT_REVOLUTE],
+        linkJointAxis=[[0, 0, 1]],
+    )
     c.changeDynamics(b, 0, lateralFriction=1.0, linearDamping=0, angularDamping=0)
     # Coulomb friction of the spindle: a velocity motor held at zero with a torque limit.
     c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
     env.bodies['valve'] = b
-    env.params.update(friction_torque=friction, knob=(kx, ky, kz), top=h + kz,
-                      knob_centre_z=h + kz / 2)
+    env.params.update(
+        friction_torque=friction, knob=(kx, ky, kz), top=h + kz, knob_centre_z=h + kz / 2
+    )
 
 
 def _loose_box(c, env, spec, rng):
     size = draw(rng, spec['size'])
     mass = draw(rng, spec['mass'])
     mu = draw(rng, spec['friction'])
-    b = _box(c, size / 2, env.centre + [0, 0, size[2] / 2], mass=mass, friction=mu,
-             color=(0.8, 0.7, 0.4, 1))
+    b = _box(
+        c,
+        size / 2,
+        env.centre + [0, 0, size[2] / 2],
+        mass=mass,
+        friction=mu,
+        color=(0.8, 0.7, 0.4, 1),
+    )
     # Bullet multiplies the two bodies' friction coefficients: scale the box's so that
     # box on table gives mu.
     table_mu = float(load_scenes()['world']['table_friction'])
@@ -244,6 +277,11 @@ def _loose_box(c, env, spec, rng):
 
 
 _BUILDERS = {
-    'block': _block, 'surface': _surface, 'form': _form, 'box_edges': _box_edges,
-    'hole': _hole, 'valve': _valve, 'loose_box': _loose_box,
+    'block': _block,
+    'surface': _surface,
+    'form': _form,
+    'box_edges': _box_edges,
+    'hole': _hole,
+    'valve': _valve,
+    'loose_box': _loose_box,
 }

@@ -5,6 +5,7 @@ determined by its seed. A `TeachingSession` chains demonstrations into one strea
 simulated clock and hands out an `Annotation` (the teacher's ground truth) right after
 each demonstration's retreat ends.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,18 +21,18 @@ from .teacher import PLANNERS
 from .tools import load_tools
 
 PHYSICS_HZ = 1000.0
-FINGER_MOVING_SPEED = 0.005     # [m/s] both fingers: slower means they have stopped
+FINGER_MOVING_SPEED = 0.005  # [m/s] both fingers: slower means they have stopped
 
 
 @dataclass
 class Sample:
-    t: float                       # simulated seconds since the session started
-    position: np.ndarray           # (3,) tool centre point, base frame
-    orientation: np.ndarray        # (4,) x y z w, base frame
-    force: np.ndarray              # (3,) external force on the robot, base frame [N]
-    torque: np.ndarray             # (3,) external moment about the wrist sensor [Nm]
-    gripper_width: float           # 0 open .. 1 closed
-    grasp_status: int              # -1 no object, 0 moving, 1 holding
+    t: float  # simulated seconds since the session started
+    position: np.ndarray  # (3,) tool centre point, base frame
+    orientation: np.ndarray  # (4,) x y z w, base frame
+    force: np.ndarray  # (3,) external force on the robot, base frame [N]
+    torque: np.ndarray  # (3,) external moment about the wrist sensor [Nm]
+    gripper_width: float  # 0 open .. 1 closed
+    grasp_status: int  # -1 no object, 0 moving, 1 holding
     joint_position: np.ndarray
     joint_velocity: np.ndarray
     joint_effort: np.ndarray
@@ -41,8 +42,8 @@ class Sample:
 class Annotation:
     demo_id: int
     skill: str
-    start: float                   # when the contact interaction began [sim s]
-    end: float                     # when it ended [sim s]
+    start: float  # when the contact interaction began [sim s]
+    end: float  # when it ended [sim s]
     tool: str
     environment: str
 
@@ -57,9 +58,17 @@ def physics_rate(rate_hz: float, physics_hz: float = PHYSICS_HZ) -> tuple[float,
 class Demonstration:
     """One demonstration of `skill`, reproducible from `seed` (any numpy seed)."""
 
-    def __init__(self, skill: str, seed, rate_hz: float = 50.0,
-                 physics_hz: float = PHYSICS_HZ, tool: str | None = None,
-                 environment: str | None = None, t0: float = 0.0, demo_id: int = 0):
+    def __init__(
+        self,
+        skill: str,
+        seed,
+        rate_hz: float = 50.0,
+        physics_hz: float = PHYSICS_HZ,
+        tool: str | None = None,
+        environment: str | None = None,
+        t0: float = 0.0,
+        demo_id: int = 0,
+    ):
         self.skill = skill_id(skill)
         self.demo_id = demo_id
         self.rate_hz = float(rate_hz)
@@ -77,13 +86,22 @@ class Demonstration:
         world = cfg['world']
         yaw = draw(rng, world['base_yaw'])
         reach, lateral = draw(rng, world['reach']), draw(rng, world['lateral'])
-        centre = np.array([reach * math.cos(yaw) - lateral * math.sin(yaw),
-                           reach * math.sin(yaw) + lateral * math.cos(yaw), 0.0])
+        centre = np.array(
+            [
+                reach * math.cos(yaw) - lateral * math.sin(yaw),
+                reach * math.sin(yaw) + lateral * math.cos(yaw),
+                0.0,
+            ]
+        )
         self.client = c = new_client(self.physics_hz)
         opening0 = self.tool.grip_opening if self.skill not in _OPEN_START else FINGER_MAX_OPENING
-        robot, env = build(c, lambda: Panda(c, self.tool, yaw, Q_REST, self.physics_hz,
-                                            opening0),
-                           self.env_name, rng, centre)
+        robot, env = build(
+            c,
+            lambda: Panda(c, self.tool, yaw, Q_REST, self.physics_hz, opening0),
+            self.env_name,
+            rng,
+            centre,
+        )
         if env.kind == 'hole':
             make_hole(c, env, self.tool.grip_opening / 2)
         self.robot = robot
@@ -98,7 +116,7 @@ class Demonstration:
         self.force_noise, self.torque_noise = float(s['force_noise']), float(s['torque_noise'])
         self.noise = np.random.default_rng(rng.integers(2**63))
         self.t0 = float(t0)
-        self.k = 0                       # samples taken
+        self.k = 0  # samples taken
         self.n_samples = int(math.ceil(self.plan.duration * self.rate_hz))
         self.contact_start: float | None = None
         self.contact_end: float | None = None
@@ -135,7 +153,7 @@ class Demonstration:
             t = (base + i) * dt
             r.control(r.target_to_base(self.plan.target(t)))
             for f, p in self._external(t):
-                c.applyExternalForce(r.id, link, f.tolist(), p.tolist(), 1)   # WORLD_FRAME
+                c.applyExternalForce(r.id, link, f.tolist(), p.tolist(), 1)  # WORLD_FRAME
             c.stepSimulation()
             r.update_state()
         self.k += 1
@@ -150,9 +168,18 @@ class Demonstration:
         f = f + self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
         m = m + self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
         opening = r.opening
-        return Sample(t, r.tcp_pos.copy(), r.tcp_orn.copy(), f, m,
-                      float(min(max(1.0 - opening / FINGER_MAX_OPENING, 0.0), 1.0)),
-                      self._grasp_status(), r.q.copy(), r.qd.copy(), r.joint_efforts())
+        return Sample(
+            t,
+            r.tcp_pos.copy(),
+            r.tcp_orn.copy(),
+            f,
+            m,
+            float(min(max(1.0 - opening / FINGER_MAX_OPENING, 0.0), 1.0)),
+            self._grasp_status(),
+            r.q.copy(),
+            r.qd.copy(),
+            r.joint_efforts(),
+        )
 
     def _grasp_status(self) -> int:
         """Like a real gripper's: moving (0) from a new finger command until the fingers
@@ -179,10 +206,16 @@ class TeachingSession:
     forever, otherwise the session is `done` after `per_skill` rounds.
     """
 
-    def __init__(self, skills=('touch', 'press', 'press_and_slide'), rate_hz: float = 250.0,
-                 seed: int = 0, repeat: bool = False, per_skill: int = 1,
-                 physics_hz: float = PHYSICS_HZ):
-        self.skills = [skill_id(s) for s in skills]     # UnknownSkillError names the valid ones
+    def __init__(
+        self,
+        skills=('touch', 'press', 'press_and_slide'),
+        rate_hz: float = 250.0,
+        seed: int = 0,
+        repeat: bool = False,
+        per_skill: int = 1,
+        physics_hz: float = PHYSICS_HZ,
+    ):
+        self.skills = [skill_id(s) for s in skills]  # UnknownSkillError names the valid ones
         if not self.skills:
             raise ValueError('a teaching session needs at least one skill')
         if not 50.0 <= rate_hz <= 1000.0:
@@ -194,7 +227,7 @@ class TeachingSession:
         self.per_skill = int(per_skill)
         self.joint_names = list(JOINT_NAMES)
         self.n_demos = None if self.repeat else self.per_skill * len(self.skills)
-        self._k = 0                       # samples taken in the session
+        self._k = 0  # samples taken in the session
         self._demo_id = 0
         self._demo: Demonstration | None = None
         self.done = False
@@ -202,9 +235,14 @@ class TeachingSession:
 
     def _start_demo(self) -> None:
         skill = self.skills[self._demo_id % len(self.skills)]
-        self._demo = Demonstration(skill, (self.seed, self._demo_id), self.rate_hz,
-                                   self.physics_hz, t0=self._k / self.rate_hz,
-                                   demo_id=self._demo_id)
+        self._demo = Demonstration(
+            skill,
+            (self.seed, self._demo_id),
+            self.rate_hz,
+            self.physics_hz,
+            t0=self._k / self.rate_hz,
+            demo_id=self._demo_id,
+        )
 
     def step(self) -> tuple[Sample, Annotation | None]:
         if self.done:
@@ -231,7 +269,7 @@ class TeachingSession:
             self._demo = None
         self.done = True
 
-    def __enter__(self) -> 'TeachingSession':
+    def __enter__(self) -> TeachingSession:
         return self
 
     def __exit__(self, *exc) -> None:

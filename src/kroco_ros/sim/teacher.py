@@ -5,17 +5,29 @@ hand guides the compliant robot through impedance targets; along a surface norma
 limits the pushing force (force control), the way a person presses with a chosen force.
 All positions are in the world (table) frame; `scene.env` says where things are.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from .motion import (APPROACH, CONTACT, RETREAT, Key, Phase, Plan, axis_angle, hand_down, hold,
-                     minjerk, move)
+from .motion import (
+    APPROACH,
+    CONTACT,
+    RETREAT,
+    Key,
+    Phase,
+    Plan,
+    axis_angle,
+    hand_down,
+    hold,
+    minjerk,
+    move,
+)
 from .robot import FINGER_MAX_OPENING, FINGER_SPEED, Target, quat_mul
 
 UP = np.array([0.0, 0.0, 1.0])
 DOWN = -UP
-INSIDE = 0.02      # how far beyond a surface the teacher aims when pressing [m]
+INSIDE = 0.02  # how far beyond a surface the teacher aims when pressing [m]
 
 
 def _u(rng, lo, hi) -> float:
@@ -38,8 +50,9 @@ def _table_axis(rng) -> np.ndarray:
     return np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]][k], dtype=float)
 
 
-def _press_on_surface(scene, rng, force, ramp, hold_s, approach_speed, slide=None,
-                      tilt_max=0.35, inside=INSIDE) -> Plan:
+def _press_on_surface(
+    scene, rng, force, ramp, hold_s, approach_speed, slide=None, tilt_max=0.35, inside=INSIDE
+) -> Plan:
     """Touch, press or press-and-slide on a horizontal surface (paper Sec. III-A).
 
     slide: None or a list of displacement vectors (along the table's axes) to slide
@@ -56,15 +69,20 @@ def _press_on_surface(scene, rng, force, ramp, hold_s, approach_speed, slide=Non
     pre_h = _u(rng, 0.015, 0.03)
     start = _start_key(rng, point, orn)
     pre = Key(point + pre_h * UP, orn)
-    first = min(force, _u(rng, 2.8, 4.0))      # the force the first contact settles at
+    first = min(force, _u(rng, 2.8, 4.0))  # the force the first contact settles at
     # Descend slowly until just past the surface (the spring then pushes with `first`),
     # then aim deeper while the force is built up.
     reach = 1.5 * first / scene.robot.gains.k_lin + 0.002
     touchdown = Key(point + reach * DOWN, orn, push_dir=DOWN, push_force=first)
     phases = [
         move(APPROACH, start, pre, _u(rng, 1.0, 1.8)),
-        move(APPROACH, pre.but(push_dir=DOWN, push_force=first), touchdown,
-             (pre_h + reach) / approach_speed, linear=True),
+        move(
+            APPROACH,
+            pre.but(push_dir=DOWN, push_force=first),
+            touchdown,
+            (pre_h + reach) / approach_speed,
+            linear=True,
+        ),
     ]
     k = touchdown.but(position=point + max(inside, reach) * DOWN, push_force=force)
     phases.append(move(CONTACT, touchdown, k, ramp))
@@ -76,23 +94,37 @@ def _press_on_surface(scene, rng, force, ramp, hold_s, approach_speed, slide=Non
         phases.append(hold(CONTACT, k, _u(rng, 0.05, 0.3)))
     lift = k.but(position=point + pre_h * UP, push_force=0.0)
     phases.append(move(RETREAT, k, lift, _u(rng, 0.3, 0.6)))
-    end = Key(lift.position + np.array([_u(rng, -0.06, 0.06), _u(rng, -0.06, 0.06),
-                                        _u(rng, 0.06, 0.12)]), orn)
+    end = Key(
+        lift.position + np.array([_u(rng, -0.06, 0.06), _u(rng, -0.06, 0.06), _u(rng, 0.06, 0.12)]),
+        orn,
+    )
     phases.append(move(RETREAT, lift.but(push_dir=None), end, _u(rng, 0.8, 1.4)))
     return Plan(phases, info={'contact_point': point, 'force': force})
 
 
 def plan_touch(scene, rng) -> Plan:
     # A slight contact: the force stays low and is released almost at once.
-    return _press_on_surface(scene, rng, force=_u(rng, 3.0, 5.0), ramp=_u(rng, 0.05, 0.15),
-                             hold_s=_u(rng, 0.05, 0.35), approach_speed=_u(rng, 0.01, 0.02),
-                             inside=0.006)
+    return _press_on_surface(
+        scene,
+        rng,
+        force=_u(rng, 3.0, 5.0),
+        ramp=_u(rng, 0.05, 0.15),
+        hold_s=_u(rng, 0.05, 0.35),
+        approach_speed=_u(rng, 0.01, 0.02),
+        inside=0.006,
+    )
 
 
 def plan_press(scene, rng) -> Plan:
     # A desired force level, built up, held and released.
-    return _press_on_surface(scene, rng, force=_u(rng, 8.0, 25.0), ramp=_u(rng, 0.3, 0.8),
-                             hold_s=_u(rng, 0.8, 2.5), approach_speed=_u(rng, 0.01, 0.025))
+    return _press_on_surface(
+        scene,
+        rng,
+        force=_u(rng, 8.0, 25.0),
+        ramp=_u(rng, 0.3, 0.8),
+        hold_s=_u(rng, 0.8, 2.5),
+        approach_speed=_u(rng, 0.01, 0.025),
+    )
 
 
 def plan_press_and_slide(scene, rng) -> Plan:
@@ -100,14 +132,22 @@ def plan_press_and_slide(scene, rng) -> Plan:
     u = _table_axis(rng)
     length = _u(rng, 0.08, 0.18)
     strokes = [u * length] if rng.random() < 0.6 else [u * length, -u * length * _u(rng, 0.6, 1.0)]
-    return _press_on_surface(scene, rng, force=_u(rng, 5.0, 15.0), ramp=_u(rng, 0.2, 0.5),
-                             hold_s=_u(rng, 0.1, 0.4), approach_speed=_u(rng, 0.01, 0.025),
-                             slide=strokes, tilt_max=0.15)
+    return _press_on_surface(
+        scene,
+        rng,
+        force=_u(rng, 5.0, 15.0),
+        ramp=_u(rng, 0.2, 0.5),
+        hold_s=_u(rng, 0.1, 0.4),
+        approach_speed=_u(rng, 0.01, 0.025),
+        slide=strokes,
+        tilt_max=0.15,
+    )
 
 
 # --------------------------------------------------------------------------- contour
-def _path_phase(points: np.ndarray, normals: np.ndarray, orn, force: float, speed: float,
-                inside: float = INSIDE):
+def _path_phase(
+    points: np.ndarray, normals: np.ndarray, orn, force: float, speed: float, inside: float = INSIDE
+):
     """Follow a contour (points on the surface with outward normals) pressing with
     `force` along the normal (paper Sec. III-A, contour): force control along the normal,
     position control along the path, minimum-jerk along the arc length."""
@@ -129,6 +169,7 @@ def _path_phase(points: np.ndarray, normals: np.ndarray, orn, force: float, spee
         sn, ds = minjerk(t / T)
         p, n, tangent = at(sn * length)
         return Target(p - inside * n, orn, tangent * ds * length / T, np.zeros(3), -n, force)
+
     return Phase(CONTACT, T, target)
 
 
@@ -147,13 +188,20 @@ def _contour_plan(scene, rng, points, normals, orn, pre_h=None) -> Plan:
     path = _path_phase(points, normals, orn, force, speed)
     end_in = Key(points[-1] - INSIDE * n1, orn, push_dir=-n1, push_force=force)
     off = Key(points[-1] + pre_h * n1, orn, push_dir=-n1, push_force=0.0)
-    end = Key(off.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
-                                       _u(rng, 0.07, 0.12)]), orn)
+    end = Key(
+        off.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.07, 0.12)]),
+        orn,
+    )
     phases = [
         move(APPROACH, start, Key(above, orn), _u(rng, 0.9, 1.5)),
         move(APPROACH, Key(above, orn), pre, _u(rng, 0.3, 0.6)),
-        move(APPROACH, pre.but(push_dir=-n0, push_force=first), touchdown,
-             (pre_h + reach) / _u(rng, 0.01, 0.025), linear=True),
+        move(
+            APPROACH,
+            pre.but(push_dir=-n0, push_force=first),
+            touchdown,
+            (pre_h + reach) / _u(rng, 0.01, 0.025),
+            linear=True,
+        ),
         move(CONTACT, touchdown, inside0, _u(rng, 0.2, 0.4)),
         path,
         move(RETREAT, end_in, off, _u(rng, 0.3, 0.5)),
@@ -205,16 +253,16 @@ def _contour_box_edges(scene, rng) -> Plan:
     d1, d2 = _u(rng, 0.04, 0.08), _u(rng, 0.04, 0.08)
     # Face A has outward normal nA, face B nB; the corner is where they meet.
     nA, nB = np.array([cx, 0.0]), np.array([0.0, cy])
-    arc_centre = corner + (h - rc) * (nA + nB)     # on the faces' offset lines at rc
+    arc_centre = corner + (h - rc) * (nA + nB)  # on the faces' offset lines at rc
     pts, nrm = [], []
-    for s in np.linspace(d1, -(h - rc), 20):         # along A toward the corner
+    for s in np.linspace(d1, -(h - rc), 20):  # along A toward the corner
         pts.append(corner + nA * h - nB * s)
         nrm.append(nA)
-    for phi in np.linspace(0, np.pi / 2, 20)[1:]:     # round the corner
+    for phi in np.linspace(0, np.pi / 2, 20)[1:]:  # round the corner
         n = np.cos(phi) * nA + np.sin(phi) * nB
         pts.append(arc_centre + rc * n)
         nrm.append(n)
-    for s in np.linspace(-(h - rc), d2, 20)[1:]:     # along B away from the corner
+    for s in np.linspace(-(h - rc), d2, 20)[1:]:  # along B away from the corner
         pts.append(corner + nB * h - nA * s)
         nrm.append(nB)
     pts, nrm = np.array(pts), np.array(nrm)
@@ -255,30 +303,41 @@ def plan_insert(scene, rng) -> Plan:
     # Into the hole: leaning on a wall once the peg has dropped in.
     drop = Key(centre + lean - [0, 0, reach], orn, push_dir=DOWN, push_force=f_search)
     down = Key(centre + lean - [0, 0, depth + INSIDE], orn, push_dir=DOWN, push_force=f_insert)
-    near_bottom = down.but(position=centre + lean - [0, 0, depth - 0.006],
-                           push_force=f_search + 0.5 * (f_insert - f_search))
+    near_bottom = down.but(
+        position=centre + lean - [0, 0, depth - 0.006],
+        push_force=f_search + 0.5 * (f_insert - f_search),
+    )
     hold_k = down
     out = Key(centre + lean + [0, 0, 0.01], orn)
     clear = Key(centre + [0, 0, pre_h + 0.02], orn)
-    end = Key(clear.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
-                                         _u(rng, 0.05, 0.1)]), orn)
+    end = Key(
+        clear.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.05, 0.1)]),
+        orn,
+    )
     phases = [
         move(APPROACH, start, Key(above, orn), _u(rng, 1.0, 1.6)),
-        move(APPROACH, Key(above, orn, push_dir=DOWN, push_force=f_search), land,
-             (pre_h + reach) / _u(rng, 0.01, 0.02), linear=True),
+        move(
+            APPROACH,
+            Key(above, orn, push_dir=DOWN, push_force=f_search),
+            land,
+            (pre_h + reach) / _u(rng, 0.01, 0.02),
+            linear=True,
+        ),
         move(CONTACT, land, drop, np.linalg.norm(miss - lean) / _u(rng, 0.01, 0.015)),
         move(CONTACT, drop, near_bottom, (depth - 0.006) / _u(rng, 0.02, 0.04), linear=True),
         # Slow near the bottom: the impact spike grows with the speed (SIM_NOTES).
         move(CONTACT, near_bottom, down, (0.006 + INSIDE) / _u(rng, 0.01, 0.02), linear=True),
         hold(CONTACT, hold_k, _u(rng, 0.5, 1.2)),
-        move(CONTACT, hold_k.but(push_dir=None, push_force=0.0,
-                                 position=centre + lean - [0, 0, depth]),
-             out, (depth + 0.01) / _u(rng, 0.02, 0.04)),
+        move(
+            CONTACT,
+            hold_k.but(push_dir=None, push_force=0.0, position=centre + lean - [0, 0, depth]),
+            out,
+            (depth + 0.01) / _u(rng, 0.02, 0.04),
+        ),
         move(RETREAT, out, clear, _u(rng, 0.3, 0.5)),
         move(RETREAT, clear, end, _u(rng, 0.7, 1.2)),
     ]
-    return Plan(phases, info={'force': f_insert, 'depth': depth,
-                              'bottom_z': bottom, 'top_z': top})
+    return Plan(phases, info={'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top})
 
 
 def _square_yaw(scene, rng) -> float:
@@ -307,8 +366,12 @@ def plan_hand_over(scene, rng) -> Plan:
     t_on = t_app + t_wait
     k0 = Key(meet, orn)
     k1 = Key(meet + yield_by, orn)
-    end = Key(meet + yield_by + np.array([_u(rng, -0.08, 0.08), _u(rng, -0.08, 0.08),
-                                          _u(rng, -0.05, 0.1)]), orn)
+    end = Key(
+        meet
+        + yield_by
+        + np.array([_u(rng, -0.08, 0.08), _u(rng, -0.08, 0.08), _u(rng, -0.05, 0.1)]),
+        orn,
+    )
     phases = [
         move(APPROACH, start, k0, t_app),
         hold(APPROACH, k0, t_wait),
@@ -329,9 +392,17 @@ def plan_hand_over(scene, rng) -> Plan:
         else:
             s = 1.0 - (tt - t_up - t_hold) / t_down
         return [(pull_dir * force * s, None)]
-    return Plan(phases, external=external, info={'force': force, 'pull_dir': pull_dir,
-                                                 'pull_start': t_on,
-                                                 'pull_hold': (t_on + t_up, t_on + t_up + t_hold)})
+
+    return Plan(
+        phases,
+        external=external,
+        info={
+            'force': force,
+            'pull_dir': pull_dir,
+            'pull_start': t_on,
+            'pull_hold': (t_on + t_up, t_on + t_up + t_hold),
+        },
+    )
 
 
 # ------------------------------------------------------------------------------ push
@@ -344,32 +415,39 @@ def plan_push(scene, rng) -> Plan:
     half = sx / 2 if u[0] else sy / 2
     yaw_u = np.arctan2(u[1], u[0])
     # The hand's x axis along the push (either sign), nearest the comfortable yaw.
-    yaw = min((yaw_u + k * np.pi for k in range(-3, 4)),
-              key=lambda y: abs(y - scene.base_yaw))
+    yaw = min((yaw_u + k * np.pi for k in range(-3, 4)), key=lambda y: abs(y - scene.base_yaw))
     orn = hand_down(yaw)
     h = _u(rng, 0.012, min(0.022, sz * 0.5))
-    finger_half = 0.01                   # half the fingers' thickness along the hand's x
+    finger_half = 0.01  # half the fingers' thickness along the hand's x
     face = env.centre - u * half + [0, 0, h]
     lateral = np.cross(UP, u) * _u(rng, -0.015, 0.015)
-    pre = Key(face - u * (finger_half + _u(rng, 0.03, 0.05)) + lateral, orn,
-              opening=FINGER_MAX_OPENING)
+    pre = Key(
+        face - u * (finger_half + _u(rng, 0.03, 0.05)) + lateral, orn, opening=FINGER_MAX_OPENING
+    )
     above = pre.but(position=pre.position + [0, 0, 0.08])
     start = _start_key(rng, above.position, orn, FINGER_MAX_OPENING)
     dist = _u(rng, 0.08, 0.18)
     pushed = pre.but(position=face - u * finger_half + u * dist + lateral)
     back = pushed.but(position=pushed.position - u * _u(rng, 0.03, 0.05))
     up = back.but(position=back.position + [0, 0, _u(rng, 0.08, 0.12)])
-    end = up.but(position=up.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05),
-                                                  _u(rng, 0.0, 0.05)]))
+    end = up.but(
+        position=up.position
+        + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.0, 0.05)])
+    )
     speed = _u(rng, 0.03, 0.07)
     # Up to the box slowly (the impact grows with the speed, SIM_NOTES), then push.
     touch = pre.but(position=face - u * (finger_half - 0.003) + lateral)
     phases = [
         move(APPROACH, start, above, _u(rng, 0.9, 1.4)),
         move(APPROACH, above, pre, _u(rng, 0.6, 0.9)),
-        move(APPROACH, pre, touch, np.linalg.norm(touch.position - pre.position)
-             / _u(rng, 0.01, 0.02), linear=True),
-        move(CONTACT, touch, pushed, 1.875 * dist / speed),   # peak speed of min-jerk: 1.875 x mean
+        move(
+            APPROACH,
+            pre,
+            touch,
+            np.linalg.norm(touch.position - pre.position) / _u(rng, 0.01, 0.02),
+            linear=True,
+        ),
+        move(CONTACT, touch, pushed, 1.875 * dist / speed),  # peak speed of min-jerk: 1.875 x mean
         move(RETREAT, pushed, back, _u(rng, 0.3, 0.5)),
         move(RETREAT, back, up, _u(rng, 0.5, 0.8)),
         move(RETREAT, up, end, _u(rng, 0.4, 0.7)),
@@ -398,17 +476,18 @@ def plan_turn(scene, rng) -> Plan:
     turned = Key(axis_pt, orn_end, opening=0.0)
     opened = turned.but(opening=FINGER_MAX_OPENING)
     lift = opened.but(position=axis_pt + [0, 0, _u(rng, 0.05, 0.08)])
-    end = lift.but(position=lift.position + np.array([_u(rng, -0.05, 0.05),
-                                                      _u(rng, -0.05, 0.05),
-                                                      _u(rng, 0.02, 0.06)]))
+    end = lift.but(
+        position=lift.position
+        + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.02, 0.06)])
+    )
     # The fingers are speed limited: closing on the handle takes this long.
     closing = (FINGER_MAX_OPENING - env.params['knob'][1]) / (2 * FINGER_SPEED)
     phases = [
         move(APPROACH, start, above, _u(rng, 1.0, 1.5)),
         move(APPROACH, above, at, _u(rng, 0.6, 0.9)),
-        hold(CONTACT, closed, closing + _u(rng, 0.05, 0.2)),     # closing on the handle
+        hold(CONTACT, closed, closing + _u(rng, 0.05, 0.2)),  # closing on the handle
         move(CONTACT, closed, turned, abs(angle) / _u(rng, 0.5, 1.2)),
-        hold(CONTACT, opened, _u(rng, 0.2, 0.4)),       # letting go
+        hold(CONTACT, opened, _u(rng, 0.2, 0.4)),  # letting go
         move(RETREAT, opened, lift, _u(rng, 0.4, 0.7)),
         move(RETREAT, lift, end, _u(rng, 0.5, 0.9)),
     ]

@@ -1,4 +1,5 @@
 """Tools the simulated teacher works with (paper Fig. 7), described in sim/tools.yaml."""
+
 from __future__ import annotations
 
 import functools
@@ -20,14 +21,14 @@ def sim_dir() -> Path:
 @dataclass(frozen=True)
 class Tool:
     name: str
-    shape: str                         # 'none' (bare gripper), 'box' or 'cylinder'
-    grip_opening: float                # finger distance while holding it [m]
-    tcp_offset: float                  # tool centre point along the hand's z axis [m]
-    size: tuple[float, float, float] = (0.0, 0.0, 0.0)   # box
-    radius: float = 0.0                # cylinder
+    shape: str  # 'none' (bare gripper), 'box' or 'cylinder'
+    grip_opening: float  # finger distance while holding it [m]
+    tcp_offset: float  # tool centre point along the hand's z axis [m]
+    size: tuple[float, float, float] = (0.0, 0.0, 0.0)  # box
+    radius: float = 0.0  # cylinder
     length: float = 0.0
     mass: float = 0.0
-    top: float = 0.0                   # where the tool starts along the hand's z axis
+    top: float = 0.0  # where the tool starts along the hand's z axis
 
     @property
     def held(self) -> bool:
@@ -58,7 +59,7 @@ class Tool:
   </joint>'''
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_tools() -> dict[str, Tool]:
     raw = yaml.safe_load((sim_dir() / 'tools.yaml').read_text())
     tools = {}
@@ -72,6 +73,15 @@ def load_tools() -> dict[str, Tool]:
             length = float(d.get('length', 0.0))
         top = float(d.get('top', 0.0))
         tcp = float(d['tcp_offset']) if 'tcp_offset' in d else top + length
-        tools[name] = Tool(name, shape, float(d['grip_opening']), tcp, size,
-                           float(d.get('radius', 0.0)), length, float(d.get('mass', 0.0)), top)
+        tools[name] = Tool(
+            name,
+            shape,
+            float(d['grip_opening']),
+            tcp,
+            size,
+            float(d.get('radius', 0.0)),
+            length,
+            float(d.get('mass', 0.0)),
+            top,
+        )
     return tools
