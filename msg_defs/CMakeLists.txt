@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ContactWindow.msg"
   "msg/SkillLabel.msg"
   "msg/SkillCorrection.msg"
+  "msg/SkillCorrectionReceipt.msg"
   "msg/SkillAnnotation.msg"
   "srv/GetModelInfo.srv"
   DEPENDENCIES builtin_interfaces std_msgs

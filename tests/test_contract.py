@@ -18,6 +18,7 @@ _TYPES = {
     'int8': 'int8',
     'uint32': 'uint32',
     'string': 'string',
+    'bool': 'boolean',
 }
 
 
@@ -38,12 +39,13 @@ def _contract_messages():
     return out
 
 
-def test_contract_lists_the_five_messages():
+def test_contract_lists_the_six_messages():
     assert set(_contract_messages()) == {
         'GripperState',
         'ContactWindow',
         'SkillLabel',
         'SkillCorrection',
+        'SkillCorrectionReceipt',
         'SkillAnnotation',
     }
 
@@ -60,6 +62,7 @@ def test_gripper_constants():
     from kroco_msgs.msg import GripperState
 
     assert (GripperState.NO_OBJECT, GripperState.MOVING, GripperState.HOLDING) == (-1, 0, 1)
+    assert GripperState.UNKNOWN == -2
 
 
 def test_skill_ids_are_the_contracts():

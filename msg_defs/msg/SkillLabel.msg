@@ -8,3 +8,5 @@ float32 confidence       # 0..1
 string[] skills          # all classes the model knows, in its order
 float32[] probabilities  # same length as skills, sums to 1
 uint32 model_version     # increases with every retraining
+bool unfamiliar          # the window is unlike the model's training windows: ask the teacher, do not trust the skill
+float32 novelty          # how unlike: 0 typical of training, unfamiliar above 1 (definition in docs/recognition.md)
