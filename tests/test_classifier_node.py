@@ -152,3 +152,29 @@ def test_bad_windows_and_corrections_are_dropped_with_a_warning(graph):
     pub.publish(window_to_msg(_window('press_and_slide', rng), 5, 'base'))
     assert spin_until(ex, lambda: len(labels) == 1)
     assert labels[0].skill == 'press_and_slide'
+
+
+def _turn(rng, t0=T0, rate=200.0):
+    """A window like no training window of the fixture model: the tool turns 90 degrees
+    against 1 Nm while pressing (a turn, which the press/slide model never saw)."""
+    w = _window('press', rng, t0=t0, rate=rate)
+    n = len(w)
+    a = np.linspace(0.0, np.pi / 2, n)
+    q = np.column_stack([np.zeros(n), np.zeros(n), np.sin(a / 2), np.cos(a / 2)])
+    torque = np.zeros((n, 3))
+    torque[:, 2] = -1.0
+    return Samples(w.t, w.position, q, w.force, torque, w.gripper_width, w.grasp_status)
+
+
+def test_labels_say_how_unfamiliar_a_window_is(graph):
+    _, _, pub, _, labels, _, ex, _ = graph
+    rng = np.random.default_rng(7)
+    wins = [_window('press', rng, t0=T0), _window('press_and_slide', rng, t0=T0 + 10)]
+    wins.append(_turn(rng, t0=T0 + 20))
+    for i, w in enumerate(wins):
+        pub.publish(window_to_msg(w, 200 + i, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 3)
+    assert [m.unfamiliar for m in labels] == [False, False, True]
+    assert labels[2].novelty > 1.0 >= max(labels[0].novelty, labels[1].novelty) >= 0.0
+    # The confidence stays the calibrated probability of the label (docs/recognition.md).
+    assert labels[2].confidence == pytest.approx(max(labels[2].probabilities))

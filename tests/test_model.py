@@ -79,12 +79,59 @@ def test_new_demonstrations_are_recognised(model):
 
 
 def test_fast_path_matches_the_pipeline(model, data):
+    """The single-window numpy path computes the Pipeline's own numbers (to rounding), on
+    the training windows and on windows the model never saw."""
     Z, _, _ = data
     assert model._fast is not None
-    ref = model.predict_proba(Z)
-    fast = np.array([model.predict_features(z)[1] for z in Z])
-    np.testing.assert_allclose(fast, ref, atol=2e-2)
-    assert (np.argmax(fast, axis=1) == np.argmax(ref, axis=1)).mean() > 0.97
+    rng = np.random.default_rng(5)
+    new = extract_many(
+        [_longest(random_demo(s, rng).sample(200.0, rng)) for s in SKILLS for _ in range(2)]
+    )
+    for rows in (Z, new):
+        ref = model.predict_proba(rows)
+        fast = np.array([model.predict_features(z)[1] for z in rows])
+        np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
+
+
+def test_platt_fit_gives_what_libsvm_gave(data):
+    """The own Platt calibration replaces SVC(probability=True) (deprecated in
+    scikit-learn 1.9): while that still exists, the two must tell the same story (libsvm
+    draws its own CV folds, so the numbers differ a little)."""
+    import warnings
+
+    from sklearn.preprocessing import MinMaxScaler
+    from sklearn.svm import SVC
+
+    Z, skills, _ = data
+    y = np.array([SKILLS.index(s) for s in skills])
+    X = MinMaxScaler().fit_transform(Z)
+    ours = SkillModel(Z, skills, C=100).predict_proba(Z)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        try:
+            libsvm = SVC(C=100, probability=True, random_state=0).fit(X, y).predict_proba(X)
+        except (TypeError, ValueError):
+            pytest.skip('this scikit-learn has no SVC(probability=True) any more')
+    assert np.abs(ours - libsvm).max(axis=1).mean() < 0.05
+    assert (np.argmax(ours, axis=1) == np.argmax(libsvm, axis=1)).mean() > 0.95
+
+
+def test_format_version_1_files_still_load(model, data, tmp_path):
+    """A version 1 file (libsvm's probabilities) holds the same arrays: it loads, re-fitted
+    with this version's calibration and novelty."""
+    Z, _, _ = data
+    path = model.save(tmp_path / 'v2.npz')
+    with np.load(path) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    meta = json.loads(str(arrays['metadata']))
+    meta['format_version'] = 1
+    for k in ('novelty',):
+        meta.pop(k)
+    arrays['metadata'] = np.array(json.dumps(meta))
+    np.savez(tmp_path / 'v1.npz', **arrays)
+    old = SkillModel.load(tmp_path / 'v1.npz')
+    np.testing.assert_array_equal(old.predict_proba(Z), model.predict_proba(Z))
+    np.testing.assert_array_equal(old.novelty(Z), model.novelty(Z))
 
 
 def test_two_skill_model(data):
@@ -201,7 +248,7 @@ def test_pipeline_on_raw_windows(data):
 
     _, skills, wins = data
     y = np.array([SKILLS.index(s) for s in skills])
-    with _quiet():  # scikit-learn 1.9 deprecates SVC(probability=True), see docs
+    with _quiet():
         pipe = make_pipeline(100.0, with_features=True).fit(wins, y)
     assert (pipe.predict(wins) == y).mean() > 0.9
 
@@ -290,3 +337,62 @@ def test_file_is_an_npz_zip_without_pickles(model, tmp_path):
     path = model.save(tmp_path / 'm.npz')
     with zipfile.ZipFile(path) as z:
         assert sorted(z.namelist()) == ['features.npy', 'metadata.npy', 'skills.npy']
+
+
+# -- novelty ------------------------------------------------------------------------
+
+
+@pytest.fixture(scope='module')
+def shipped_windows():
+    from kroco_ros.core.dataset import read_dataset
+    from kroco_ros.core.training import windows_from_dataset
+
+    path = default_model_path().parent / 'kroco_sim.h5'
+    tw = windows_from_dataset(read_dataset(path))
+    return tw.features, np.array(tw.skills)
+
+
+# Measured on the shipped dataset (400 windows, seed 0 of the simulator), the rate of
+# windows flagged unfamiliar when their skill was held out of training, and (in
+# parentheses) of held-out windows of the trained skills: turn 1.00 (0.012),
+# press_and_slide 0.94 (0.024), insert 0.94 (0.012), hand_over 0.80 (0.000). Touch, press,
+# contour and push reach only 0.24-0.54: each lies next to a trained skill that shares
+# most of its features (docs/recognition.md). The bounds leave a margin.
+@pytest.mark.parametrize(
+    ('held_out', 'at_least'),
+    [('turn', 0.9), ('press_and_slide', 0.8), ('insert', 0.8), ('hand_over', 0.65)],
+)
+def test_windows_of_a_skill_held_out_of_training_are_unfamiliar(
+    shipped_windows, held_out, at_least
+):
+    Z, skills = shipped_windows
+    test = np.random.default_rng(0).random(len(skills)) < 0.25
+    train = (skills != held_out) & ~test
+    m = SkillModel(Z[train], list(skills[train]), C=100)
+    assert held_out not in m.skills
+    novel = m.novelty(Z[skills == held_out])
+    familiar = m.novelty(Z[(skills != held_out) & test])
+    assert (novel > 1).mean() >= at_least
+    assert (familiar > 1).mean() <= 0.05
+    assert (familiar >= 0).all() and np.median(familiar) < 0.5
+    # Through the single-window path as the classifier node calls it.
+    z = Z[skills == held_out][0]
+    v = m.label_features(z)
+    assert v.novelty == pytest.approx(float(m.novelty(z[None])[0])) and v.unfamiliar == (
+        v.novelty > 1
+    )
+    assert v.confidence == pytest.approx(float(v.probabilities.max()))
+
+
+def test_novelty_of_small_and_one_skill_models(data):
+    Z, skills, _ = data
+    touch = [i for i, s in enumerate(skills) if s == 'touch']
+    one = SkillModel(Z[touch], ['touch'] * len(touch))
+    assert one.novelty(Z[touch]).max() <= 1.0 and one.novelty(Z).max() > 1.0
+    # A skill added by a single correction: measured against that one window.
+    m = SkillModel(Z[touch], ['touch'] * len(touch)).retrained(Z[-1:], [skills[-1]])
+    assert np.isfinite(m.novelty(Z)).all() and m.novelty(Z[-1:])[0] <= 1.0
+    single = SkillModel(Z[:1], skills[:1])
+    assert single.novelty(Z).tolist() == [0.0] * len(Z)
+    with pytest.raises(ValueError, match='NaN'):
+        m.novelty(np.full((1, 30), np.nan))

@@ -32,6 +32,8 @@ class LabelledWindow:
     samples: int
     skill: str = ''
     confidence: float = float('nan')
+    novelty: float = float('nan')  # SkillModel.novelty: above 1 unfamiliar
+    unfamiliar: bool = False
     truth: str = ''  # annotated skill overlapping the window most ('' if none)
     live_id: int | None = None  # the recorded contact_windows/skill_labels match, if any
     live_skill: str = ''
@@ -150,9 +152,9 @@ def label_bag(
     for k, w in enumerate(segments, start=1):
         lw = LabelledWindow(k, float(w.t[0]), float(w.t[-1]), len(w))
         if model is not None:
-            skill, probs = model.predict(w)
-            lw.skill = skill
-            lw.confidence = float(probs[list(model.skills).index(skill)])
+            v = model.label(w)
+            lw.skill, lw.confidence = v.skill, v.confidence
+            lw.novelty, lw.unfamiliar = v.novelty, v.unfamiliar
         lw.truth = _best_overlap(lw.start, lw.end, [(a.start, a.end, a.skill) for a in annotations])
         live = _match_window(lw.start, lw.end, rec_windows)
         if live is not None:

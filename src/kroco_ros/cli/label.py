@@ -101,7 +101,7 @@ def _print_table(result, out, labelled: bool) -> None:
     )
     head = f'{"id":>4} {"start":>9} {"end":>9} {"dur":>6} {"n":>5}'
     if labelled:
-        head += f'  {"skill":<16}{"conf":>5}'
+        head += f'  {"skill":<16}{"conf":>5}{"novel":>6}'
     if has_truth:
         head += f'  {"truth":<16}'
     if has_live:
@@ -114,7 +114,8 @@ def _print_table(result, out, labelled: bool) -> None:
             f'{w.samples:>5}'
         )
         if labelled:
-            line += f'  {w.skill:<16}{w.confidence:>5.2f}'
+            line += f'  {w.skill:<16}{w.confidence:>5.2f}{w.novelty:>6.2f}'
+            line += ' ?' if w.unfamiliar else '  '  # unfamiliar: ask the teacher
         if has_truth:
             mark = '' if not labelled or not w.truth else (' ok' if w.truth == w.skill else ' x')
             line += f'  {(w.truth or "-") + mark:<16}'

@@ -3,9 +3,13 @@
 A model file is an .npz archive without pickles: the training feature matrix, the skill of
 every training window and a JSON metadata record (skills, feature names, format version,
 hyper-parameters, what it was trained on, model_version). Loading re-fits the Pipeline on
-those arrays, deterministically (fixed random_state of the Platt scaling), in well under a
+those arrays, deterministically (fixed folds of the Platt calibration), in well under a
 second for a few hundred windows. So a file does not depend on scikit-learn's pickle
 format, and retraining on the teacher's corrections is just re-fitting on more rows.
+
+Probabilities: Platt sigmoids fitted here (`PlattSVC`), not SVC(probability=True), which
+scikit-learn 1.9 deprecates. Novelty: distance to the nearest training windows against
+their own spread (`Novelty`); a window above 1 is unfamiliar.
 
 Prediction of one window goes through a numpy evaluation of the fitted SVM (RBF kernel,
 one-vs-one decision values, Platt sigmoids, pairwise coupling) so that a label costs tens
@@ -21,20 +25,28 @@ import os
 import warnings
 from collections.abc import Iterable, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
 
 from .features import FEATURE_NAMES, FEATURES_VERSION, N_FEATURES, RESAMPLE_HZ, extract
 from .samples import Samples
 from .skills import SKILLS, UnknownSkillError, skill_id
 
 FORMAT = 'kroco_ros skill model'
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Older format versions this kroco_ros still reads. A file holds the training features and
+#: skills, and loading re-fits the model on them, so a version 1 file (probabilities from
+#: libsvm's internal Platt scaling) loads and gets this version's calibration and novelty.
+READS_FORMAT_VERSIONS = (1, 2)
 #: C values tried by 5-fold cross-validation; the paper found C = 100.
 C_GRID: tuple[float, ...] = (1.0, 10.0, 100.0, 1000.0)
 DEFAULT_C = 100.0
 RANDOM_STATE = 0
+#: Folds of the cross-validation whose out-of-fold decision values calibrate the SVM.
+CALIBRATION_FOLDS = 5
 
 
 class ModelError(Exception):
@@ -48,36 +60,223 @@ def default_model_path() -> Path:
 
 @contextmanager
 def _quiet():
-    # scikit-learn 1.9 deprecates SVC(probability=True) in favour of CalibratedClassifierCV;
-    # the paper's (and libsvm's) pairwise-coupled Platt probabilities are what we want.
+    # A fold of the calibration CV may hold fewer windows of a skill than folds (a skill
+    # the teacher just added with one correction); that is handled, not an error.
     with warnings.catch_warnings():
-        warnings.filterwarnings(
-            'ignore', category=FutureWarning, message='.*(probability|probA_|probB_).*'
-        )
+        warnings.filterwarnings('ignore', category=UserWarning, message='.*least populated.*')
         yield
+
+
+def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Class index pairs (i, j), i < j, in libsvm's one-vs-one order."""
+    ii, jj = np.triu_indices(k, 1)
+    return ii, jj
+
+
+def _ovo_decision(svm, X: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """One-vs-one decision values (n, k(k-1)/2) over all `classes`, positive for the first
+    class of each pair, from an SVC trained on some of them (a calibration fold may lack a
+    skill). A pair the fold could not train gets libsvm's convention: +1 if only its first
+    class was present, -1 if only the second, 0 if neither."""
+    k = len(classes)
+    ii, jj = _pairs(k)
+    out = np.zeros((len(X), len(ii)))
+    known = {int(c): n for n, c in enumerate(svm.classes_)}
+    if len(known) >= 2:
+        d = svm.decision_function(X)
+        if len(known) == 2:  # scikit-learn's binary decision is positive for classes_[1]
+            d = -d[:, None]
+        fi, fj = _pairs(len(known))
+        col = {(int(a), int(b)): n for n, (a, b) in enumerate(zip(fi, fj))}
+    for p, (i, j) in enumerate(zip(ii.tolist(), jj.tolist())):
+        a, b = known.get(int(classes[i])), known.get(int(classes[j]))
+        if a is not None and b is not None and len(known) >= 2:
+            out[:, p] = d[:, col[(a, b)]]
+        else:
+            out[:, p] = 1.0 if a is not None else (-1.0 if b is not None else 0.0)
+    return out
+
+
+def _platt_fit(dec: np.ndarray, positive: np.ndarray) -> tuple[float, float]:
+    """Platt's sigmoid P(positive | d) = 1 / (1 + exp(A d + B)) fitted to out-of-fold
+    decision values: the regularised targets and the Newton method with backtracking of
+    Lin, Lin and Weng (2007), "A note on Platt's probabilistic outputs for support vector
+    machines", Algorithm 1 (libsvm's sigmoid_train, which SVC(probability=True) ran)."""
+    prior1 = float(positive.sum())
+    prior0 = float(len(positive) - prior1)
+    t = np.where(positive, (prior1 + 1.0) / (prior1 + 2.0), 1.0 / (prior0 + 2.0))
+    A, B = 0.0, float(np.log((prior0 + 1.0) / (prior1 + 1.0)))
+
+    def loss(A, B):
+        f = dec * A + B
+        return float(
+            np.sum(
+                np.where(f >= 0, t * f + np.log1p(np.exp(-f)), (t - 1.0) * f + np.log1p(np.exp(f)))
+            )
+        )
+
+    fval = loss(A, B)
+    for _ in range(100):
+        f = dec * A + B
+        e = np.exp(-np.abs(f))
+        p = np.where(f >= 0, e / (1.0 + e), 1.0 / (1.0 + e))  # 1 / (1 + exp(f))
+        q = 1.0 - p
+        d2 = p * q
+        h11 = 1e-12 + float(dec * dec @ d2)
+        h22 = 1e-12 + float(d2.sum())
+        h21 = float(dec @ d2)
+        d1 = t - p
+        g1, g2 = float(dec @ d1), float(d1.sum())
+        if abs(g1) < 1e-5 and abs(g2) < 1e-5:
+            break
+        det = h11 * h22 - h21 * h21
+        dA = -(h22 * g1 - h21 * g2) / det
+        dB = -(-h21 * g1 + h11 * g2) / det
+        gd = g1 * dA + g2 * dB
+        step = 1.0
+        while step >= 1e-10:
+            nA, nB = A + step * dA, B + step * dB
+            nf = loss(nA, nB)
+            if nf < fval + 1e-4 * step * gd:
+                A, B, fval = nA, nB, nf
+                break
+            step /= 2.0
+        else:
+            break  # line search failed: keep the last good sigmoid
+    return A, B
+
+
+def _couple(r: np.ndarray, k: int) -> np.ndarray:
+    """Class probabilities (n, k) from pairwise ones r (n, pairs), r[:, p] = P(i | i or j):
+    Wu, Lin and Weng (2004), method 2, min p'Qp subject to sum p = 1, solved exactly as
+    its (k+1) x (k+1) linear system (libsvm iterates towards the same optimum)."""
+    ii, jj = _pairs(k)
+    n = len(r)
+    R = np.zeros((n, k, k))
+    R[:, ii, jj] = r  # R[i, j]: P(i | i or j)
+    R[:, jj, ii] = 1.0 - r
+    # Q[t, t] = sum_{j != t} R[j, t]^2, Q[t, j] = -R[j, t] R[t, j].
+    M = np.ones((n, k + 1, k + 1))
+    M[:, :k, :k] = -np.transpose(R, (0, 2, 1)) * R
+    d = np.arange(k)
+    M[:, d, d] = (R * R).sum(axis=1)
+    M[:, k, k] = 0.0
+    rhs = np.zeros((n, k + 1, 1))
+    rhs[:, k, 0] = 1.0
+    p = np.clip(np.linalg.solve(M, rhs)[:, :k, 0], 0.0, None)
+    return p / p.sum(axis=1, keepdims=True)
+
+
+def _sigmoid(dec: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    return np.clip(1.0 / (1.0 + np.exp(A * dec + B)), 1e-7, 1.0 - 1e-7)
+
+
+def _calibration_folds(y: np.ndarray, folds: int = CALIBRATION_FOLDS) -> list:
+    from sklearn.model_selection import KFold, StratifiedKFold
+
+    n = min(folds, len(y))
+    try:
+        with _quiet():
+            return list(StratifiedKFold(n, shuffle=True, random_state=RANDOM_STATE).split(y, y))
+    except ValueError:  # fewer windows of every skill than folds
+        return list(KFold(n, shuffle=True, random_state=RANDOM_STATE).split(y))
+
+
+def _svc(C: float, gamma):
+    from sklearn.svm import SVC
+
+    return SVC(kernel='rbf', C=C, gamma=gamma, decision_function_shape='ovo')
+
+
+def out_of_fold_decision(
+    X: np.ndarray, y: np.ndarray, C: float, gamma='scale', folds: list | None = None
+) -> np.ndarray:
+    """Decision values (n, pairs) of every row from an SVM that did not see it: the data
+    Platt's sigmoids are fitted to (libsvm fits them the same way, on 5-fold CV)."""
+    classes = np.unique(y)
+    out = np.zeros((len(y), len(classes) * (len(classes) - 1) // 2))
+    for tr, te in folds if folds is not None else _calibration_folds(y):
+        if len(np.unique(y[tr])) >= 2:
+            svm = _svc(C, gamma).fit(X[tr], y[tr])
+            out[te] = _ovo_decision(svm, X[te], classes)
+        else:  # one skill left in this fold's training rows: libsvm's +-1 convention
+            only = np.flatnonzero(classes == y[tr][0])[0] if len(tr) else -1
+            ii, jj = _pairs(len(classes))
+            out[te] = np.where(ii == only, 1.0, np.where(jj == only, -1.0, 0.0))
+    return out
+
+
+def platt_sigmoids(dec: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Platt (A, B) of every one-vs-one pair, on the rows of its two skills."""
+    classes = np.unique(y)
+    ii, jj = _pairs(len(classes))
+    A, B = np.zeros(len(ii)), np.zeros(len(ii))
+    for p, (i, j) in enumerate(zip(ii.tolist(), jj.tolist())):
+        rows = (y == classes[i]) | (y == classes[j])
+        A[p], B[p] = _platt_fit(dec[rows, p], y[rows] == classes[i])
+    return A, B
+
+
+class PlattSVC(ClassifierMixin, BaseEstimator):
+    """RBF SVM with Platt-scaled, pairwise-coupled probabilities: what SVC(probability=True)
+    computed inside libsvm, fitted here in the open because scikit-learn 1.9 deprecates that
+    option (a later release removes it).
+
+    fit: one-vs-one decision values of every training window from 5-fold CV (stratified,
+    fixed seed), one Platt sigmoid per pair of skills on them (Lin, Lin and Weng 2007), and
+    the SVM itself on all windows. predict_proba: the SVM's one-vs-one decision values, the
+    sigmoids, and pairwise coupling (Wu, Lin and Weng 2004). Deterministic: the same rows
+    give the same model. A scikit-learn classifier (fit, predict, predict_proba,
+    decision_function, classes_, get_params), so it sits in a Pipeline.
+    """
+
+    def __init__(self, C: float = DEFAULT_C, gamma: str | float = 'scale'):
+        self.C = C
+        self.gamma = gamma
+
+    def fit(self, X, y, oof_decision: np.ndarray | None = None) -> PlattSVC:
+        X, y = np.asarray(X, dtype=np.float64), np.asarray(y)
+        self.classes_ = np.unique(y)
+        if len(self.classes_) < 2:
+            raise ValueError('a classifier needs windows of at least 2 skills')
+        dec = (
+            oof_decision
+            if oof_decision is not None
+            else out_of_fold_decision(X, y, self.C, self.gamma)
+        )
+        self.A_, self.B_ = platt_sigmoids(dec, y)
+        self.svm_ = _svc(self.C, self.gamma).fit(X, y)
+        return self
+
+    def decision_function(self, X) -> np.ndarray:
+        """One-vs-one decision values (n, pairs), positive for the first skill of a pair."""
+        return _ovo_decision(self.svm_, np.asarray(X, dtype=np.float64), self.classes_)
+
+    def predict_proba(self, X) -> np.ndarray:
+        r = _sigmoid(self.decision_function(X), self.A_, self.B_)
+        return _couple(r, len(self.classes_))
+
+    def predict(self, X) -> np.ndarray:
+        """The most probable skill: the label always agrees with the probabilities."""
+        return self.classes_[np.argmax(self.predict_proba(X), axis=1)]
 
 
 def make_pipeline(
     C: float = DEFAULT_C,
     gamma: str | float = 'scale',
-    probability: bool = True,
     with_features: bool = False,
 ):
-    """MinMaxScaler to [0, 1] -> SVC(kernel='rbf', probability=True), as a Pipeline.
+    """MinMaxScaler to [0, 1] -> PlattSVC (RBF SVM with calibrated probabilities).
 
     With `with_features`, the Table I extractor is the first step, so the Pipeline takes raw
     windows (for cross-validating on windows directly).
     """
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import MinMaxScaler
-    from sklearn.svm import SVC
 
     steps = [
         ('scale', MinMaxScaler(feature_range=(0.0, 1.0))),
-        (
-            'svm',
-            SVC(kernel='rbf', C=C, gamma=gamma, probability=probability, random_state=RANDOM_STATE),
-        ),
+        ('svm', PlattSVC(C=C, gamma=gamma)),
     ]
     if with_features:
         from .features import FeatureExtractor
@@ -93,84 +292,185 @@ def choose_c(
     (C, {C: mean accuracy}); ties go to the C closest to the paper's 100. Too few windows
     per skill for k folds: the paper's C = 100 and no scores.
 
-    Accuracy is scored by the model's own labelling rule, the most probable class of the
-    Platt-scaled SVM: on small training sets its probabilities can disagree badly with the
-    SVM's votes at small C (24 windows, C = 1: 21 % against 92 %), so a search on votes alone
-    would pick a C the labels then suffer from.
+    Accuracy is scored by the model's own labelling rule, the most probable class after
+    Platt scaling: on small training sets the probabilities can disagree badly with the
+    SVM's votes at small C, so a search on votes alone would pick a C the labels then
+    suffer from. One CV per C serves twice: its out-of-fold decision values are what the
+    Platt sigmoids are fitted to, and the coupled probabilities of those same values are
+    scored (the sigmoids, two numbers per pair of skills, saw the scored values; the SVMs
+    did not). The features are min-max scaled over all rows first, as in the final model.
     """
-    from sklearn.model_selection import StratifiedKFold
+    C, scores, _ = _c_search(Z, y, grid, folds)
+    return C, scores
+
+
+def _c_search(Z, y, grid, folds):
+    """choose_c, also returning the chosen C's out-of-fold decision values when its folds
+    are the calibration folds, so the final model reuses them instead of a 5-fold refit
+    (the same numbers a re-fit computes: same scaling, same folds)."""
+    from sklearn.preprocessing import MinMaxScaler
 
     counts = np.unique(y, return_counts=True)[1]
     k = int(min(folds, counts.min())) if len(counts) > 1 else 0
     if k < 2:
-        return DEFAULT_C, {}
-    cv = list(StratifiedKFold(n_splits=k, shuffle=True, random_state=RANDOM_STATE).split(Z, y))
-    scores = {}
-    with _quiet():
-        for c in grid:
-            right = 0
-            for tr, te in cv:
-                pipe = make_pipeline(c).fit(Z[tr], y[tr])
-                right += int(
-                    (pipe.classes_[np.argmax(pipe.predict_proba(Z[te]), 1)] == y[te]).sum()
-                )
-            scores[float(c)] = right / len(y)
+        return DEFAULT_C, {}, None
+    X = MinMaxScaler().fit_transform(Z)
+    cv = _calibration_folds(y, k)
+    classes = np.unique(y)
+    scores, decs = {}, {}
+    for c in grid:
+        dec = out_of_fold_decision(X, y, c, folds=cv)
+        A, B = platt_sigmoids(dec, y)
+        pred = classes[np.argmax(_couple(_sigmoid(dec, A, B), len(classes)), axis=1)]
+        scores[float(c)], decs[float(c)] = float((pred == y).mean()), dec
     best = max(scores.values())
-    return min(
+    C = min(
         (c for c, s in scores.items() if s >= best - 1e-12),
         key=lambda c: abs(np.log10(c / DEFAULT_C)),
-    ), scores
+    )
+    return C, scores, decs[C] if k == CALIBRATION_FOLDS else None
 
 
 class _FastSvm:
-    """numpy evaluation of a fitted MinMaxScaler + probability SVC for one feature vector.
-
-    libsvm's probability estimate: one-vs-one decision values d_ij, Platt sigmoids
-    r_ij = 1 / (1 + exp(A_ij d_ij + B_ij)) clipped to [1e-7, 1 - 1e-7], and pairwise
-    coupling (Wu, Lin and Weng 2004, method 2): min p'Qp subject to sum p = 1, which is a
-    (k+1) x (k+1) linear system. libsvm iterates to that optimum; solving it is exact.
-    """
+    """numpy evaluation of a fitted MinMaxScaler + PlattSVC for one feature vector: RBF
+    kernel against the support vectors, one-vs-one decision values, the Platt sigmoids and
+    the same pairwise coupling, without scikit-learn's per-call overhead (tens of us
+    instead of hundreds). It computes the same numbers as the Pipeline; SkillModel checks
+    that at every fit, and tests/test_model.py on training and new windows."""
 
     def __init__(self, pipeline):
-        scaler, svm = pipeline.named_steps['scale'], pipeline.named_steps['svm']
+        scaler, model = pipeline.named_steps['scale'], pipeline.named_steps['svm']
+        svm = model.svm_
         self.scale, self.offset = scaler.scale_.copy(), scaler.min_.copy()
         self.sv = svm.support_vectors_.copy()
         self.sv_sq = np.einsum('ij,ij->i', self.sv, self.sv)
         self.gamma = float(svm._gamma)
         k = len(svm.classes_)
         bounds = np.concatenate(([0], np.cumsum(svm.n_support_)))
-        pairs = [(i, j) for i in range(k) for j in range(i + 1, k)]
-        self.w = np.zeros((len(pairs), len(self.sv)))
-        for p, (i, j) in enumerate(pairs):
+        ii, jj = _pairs(k)
+        self.w = np.zeros((len(ii), len(self.sv)))
+        for p, (i, j) in enumerate(zip(ii.tolist(), jj.tolist())):
             self.w[p, bounds[i] : bounds[i + 1]] = svm.dual_coef_[j - 1, bounds[i] : bounds[i + 1]]
             self.w[p, bounds[j] : bounds[j + 1]] = svm.dual_coef_[i, bounds[j] : bounds[j + 1]]
         self.b = svm.intercept_.copy()
         if k == 2:  # scikit-learn flips the binary signs relative to libsvm
             self.w, self.b = -self.w, -self.b
-        self.A, self.B = svm.probA_.copy(), svm.probB_.copy()
-        self.ii = np.array([i for i, _ in pairs])
-        self.jj = np.array([j for _, j in pairs])
+        self.A, self.B = model.A_.copy(), model.B_.copy()
         self.k = k
 
-    def predict_proba(self, z: np.ndarray) -> np.ndarray:
-        x = z * self.scale + self.offset
+    def scaled(self, z: np.ndarray) -> np.ndarray:
+        return z * self.scale + self.offset
+
+    def predict_proba_scaled(self, x: np.ndarray) -> np.ndarray:
         kern = np.exp(-self.gamma * np.maximum(self.sv_sq - 2.0 * (self.sv @ x) + x @ x, 0.0))
         dec = self.w @ kern + self.b
-        r = np.clip(1.0 / (1.0 + np.exp(self.A * dec + self.B)), 1e-7, 1.0 - 1e-7)
-        R = np.zeros((self.k, self.k))
-        R[self.ii, self.jj] = r  # R[i, j]: P(i | i or j)
-        R[self.jj, self.ii] = 1.0 - r
-        # Q[t, t] = sum_{j != t} R[j, t]^2, Q[t, j] = -R[j, t] R[t, j].
-        Q = -R.T * R
-        np.fill_diagonal(Q, (R * R).sum(axis=0))
-        M = np.ones((self.k + 1, self.k + 1))
-        M[: self.k, : self.k] = Q
-        M[self.k, self.k] = 0.0
-        rhs = np.zeros(self.k + 1)
-        rhs[self.k] = 1.0
-        p = np.linalg.solve(M, rhs)[: self.k]
-        p = np.clip(p, 0.0, None)
-        return p / p.sum()
+        return _couple(_sigmoid(dec, self.A, self.B)[None, :], self.k)[0]
+
+    def predict_proba(self, z: np.ndarray) -> np.ndarray:
+        return self.predict_proba_scaled(self.scaled(z))
+
+
+#: A window whose novelty is above this is unfamiliar (SkillLabel.unfamiliar).
+UNFAMILIAR_ABOVE = 1.0
+#: Nearest training windows a window's novelty is measured against.
+NOVELTY_K = 5
+#: The quantile of the training windows' own (leave-one-out) distances at novelty 1.
+NOVELTY_QUANTILE = 0.99
+
+
+class Novelty:
+    """How unlike the training windows a window is, in the model's scaled feature space
+    (every feature min-max scaled to [0, 1] over the training windows, as the SVM sees it).
+
+    For each known skill c: m_c(x) is the mean Euclidean distance from x to its k = 5
+    nearest training windows of skill c. The same measure of every training window of c
+    against the others of c (leave-one-out) gives the spread of that skill: its median
+    d50_c and its 99th percentile d99_c. Then
+
+        novelty(x) = min over skills c of max(0, (m_c(x) - d50_c) / (d99_c - d50_c)):
+
+    0 for a window as close to some skill's windows as that skill's typical window, 1 as
+    isolated as that skill's 1 % most isolated windows, above 1 unlike every known skill.
+    Per skill, because the skills' spreads differ several-fold (a press is held still, a
+    hand-over wanders): one pooled spread would let a new skill hide next to a tight one.
+    A skill with one training window (just added by a correction) is measured against
+    that window with the median spread of the others. No skill with 2 windows: 0.
+    """
+
+    def __init__(
+        self,
+        X: np.ndarray,
+        y: np.ndarray,
+        names: Sequence[str],
+        k: int = NOVELTY_K,
+        quantile: float = NOVELTY_QUANTILE,
+    ):
+        X = np.asarray(X, dtype=np.float64)
+        y = np.asarray(y)
+        self.quantile, self.names = float(quantile), list(names)
+        self.refs = []  # per skill: (windows, their squared norms, k, d50, d99)
+        for c in np.unique(y):
+            Xc = np.ascontiguousarray(X[y == c])
+            sq = np.einsum('ij,ij->i', Xc, Xc)
+            kc = int(min(k, len(Xc) - 1))
+            if kc >= 1:
+                d2 = sq[:, None] - 2.0 * (Xc @ Xc.T) + sq[None, :]
+                np.fill_diagonal(d2, np.inf)  # leave-one-out: not its own neighbour
+                loo = self._mean_nearest(d2, kc)
+                self.refs.append(
+                    [Xc, sq, kc, float(np.median(loo)), float(np.quantile(loo, quantile))]
+                )
+            else:
+                self.refs.append([Xc, sq, 1, None, None])
+        spread = [(r[3], r[4]) for r in self.refs if r[3] is not None]
+        if spread:
+            d50, dq = np.median(np.array(spread), axis=0).tolist()
+            for r in self.refs:
+                if r[3] is None:
+                    r[3], r[4] = d50, dq
+        else:
+            self.refs = []
+
+    @staticmethod
+    def _mean_nearest(d2: np.ndarray, k: int) -> np.ndarray:
+        near = np.partition(d2, k - 1, axis=1)[:, :k] if d2.shape[1] > k else d2
+        return np.sqrt(np.maximum(near, 0.0)).mean(axis=1)
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, dtype=np.float64)
+        if not self.refs:
+            return np.zeros(len(X))
+        xx = np.einsum('ij,ij->i', X, X)[:, None]
+        out = np.full(len(X), np.inf)
+        for Xc, sq, kc, d50, dq in self.refs:
+            m = self._mean_nearest(sq[None, :] - 2.0 * (X @ Xc.T) + xx, kc)
+            out = np.minimum(out, np.maximum(m - d50, 0.0) / max(dq - d50, 1e-12))
+        return out
+
+    def describe(self) -> dict:
+        return {
+            'space': 'features min-max scaled over the training windows',
+            'k': NOVELTY_K,
+            'quantile': self.quantile,
+            'unfamiliar_above': UNFAMILIAR_ABOVE,
+            'per_skill_loo_median_and_quantile': {
+                n: [r[3], r[4]] for n, r in zip(self.names, self.refs)
+            },
+        }
+
+
+@dataclass(frozen=True)
+class WindowLabel:
+    """The model's verdict on one window. `confidence` is the calibrated probability of
+    `skill` among the skills the model knows; it is not lowered for an unfamiliar window
+    (the probabilities answer "which known skill is it most like", `unfamiliar` answers
+    "is it like any of them"; docs/recognition.md)."""
+
+    skill: str
+    probabilities: np.ndarray
+    confidence: float
+    novelty: float
+    unfamiliar: bool
 
 
 class SkillModel:
@@ -186,6 +486,7 @@ class SkillModel:
         trained_on: str = '',
         model_version: int = 1,
         extra_metadata: dict | None = None,
+        _oof_decision: np.ndarray | None = None,
     ):
         Z = np.asarray(features, dtype=np.float64)
         if Z.ndim != 2 or Z.shape[1] != N_FEATURES:
@@ -213,8 +514,15 @@ class SkillModel:
         if len(classes) > 1:
             self.pipeline = make_pipeline(self.C, gamma)
             with _quiet():
-                self.pipeline.fit(Z, self._y)
+                self.pipeline.fit(Z, self._y, svm__oof_decision=_oof_decision)
             self._fast = self._checked_fast_path()
+            scaler = self.pipeline.named_steps['scale']
+        else:
+            from sklearn.preprocessing import MinMaxScaler
+
+            scaler = MinMaxScaler().fit(Z)
+        self._novelty = Novelty(Z * scaler.scale_ + scaler.min_, self._y, self.skills)
+        self._scale, self._offset = scaler.scale_.copy(), scaler.min_.copy()
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -228,14 +536,22 @@ class SkillModel:
     ) -> SkillModel:
         """Train a new model; C by 5-fold cross-validation over C_GRID unless given."""
         meta = dict(extra_metadata or {})
+        dec = None
         if C is None:
             y = np.array([SKILLS.index(skill_id(s)) for s in window_skills])
-            C, scores = choose_c(np.asarray(features, dtype=np.float64), y)
+            C, scores, dec = _c_search(np.asarray(features, dtype=np.float64), y, C_GRID, 5)
             meta['c_search'] = {
                 'grid': list(C_GRID),
                 'cv_accuracy': {str(k): v for k, v in scores.items()},
             }
-        return cls(features, window_skills, C=C, trained_on=trained_on, extra_metadata=meta)
+        return cls(
+            features,
+            window_skills,
+            C=C,
+            trained_on=trained_on,
+            extra_metadata=meta,
+            _oof_decision=dec,
+        )
 
     def retrained(
         self, extra_windows_features: np.ndarray, extra_skills: Sequence[str]
@@ -286,6 +602,18 @@ class SkillModel:
         """(skill, probabilities over `skills`) of one contact window."""
         return self.predict_features(extract(window))
 
+    def label(self, window: Samples) -> WindowLabel:
+        """Everything a SkillLabel says about one contact window: skill, probabilities,
+        confidence (the skill's probability), novelty and the unfamiliar flag."""
+        return self.label_features(extract(window))
+
+    def label_features(self, z: np.ndarray) -> WindowLabel:
+        skill, probs = self.predict_features(z)
+        nov = float(self.novelty(z)[0])
+        return WindowLabel(
+            skill, probs, float(probs[self.skills.index(skill)]), nov, nov > UNFAMILIAR_ABOVE
+        )
+
     def predict_features(self, z: np.ndarray) -> tuple[str, np.ndarray]:
         """(skill, probabilities over `skills`) of one feature vector. The skill is the most
         probable one, so it always agrees with the confidence reported beside it."""
@@ -300,6 +628,16 @@ class SkillModel:
             else self.predict_proba(z[None, :])[0]
         )
         return self.skills[int(np.argmax(probs))], probs
+
+    def novelty(self, Z: np.ndarray) -> np.ndarray:
+        """How unlike the training windows each feature row of Z (n, 30) is: (n,), >= 0;
+        0 for a window as close to its nearest training windows as the typical training
+        window is to its own, 1 at the spread's limit (`Novelty`). A window with novelty
+        above 1 (`UNFAMILIAR_ABOVE`) is unfamiliar: ask the teacher."""
+        Z = np.asarray(Z, dtype=np.float64).reshape(-1, N_FEATURES)
+        if not np.isfinite(Z).all():
+            raise ValueError('feature rows with NaN or infinite values have no novelty')
+        return self._novelty(Z * self._scale + self._offset)
 
     def predict_proba(self, Z: np.ndarray) -> np.ndarray:
         """Probabilities (n, len(skills)) for a feature matrix, through the Pipeline."""
@@ -321,7 +659,8 @@ class SkillModel:
             got = np.array([fast.predict_proba(r) for r in rows])
         except Exception:  # an SVC without the attributes we read
             return None
-        return fast if np.allclose(got, ref, atol=2e-2) else None
+        # The same arithmetic in another order: equal to rounding, or not used at all.
+        return fast if np.allclose(got, ref, rtol=0.0, atol=1e-9) else None
 
     # -- files --------------------------------------------------------------------------
     def metadata(self) -> dict:
@@ -343,9 +682,14 @@ class SkillModel:
                 'kernel': 'rbf',
                 'C': self.C,
                 'gamma': self.gamma,
-                'probability': True,
+                'probability': (
+                    f'Platt sigmoids per pair of skills on {CALIBRATION_FOLDS}-fold '
+                    'out-of-fold decision values (Lin, Lin and Weng 2007), pairwise coupling '
+                    '(Wu, Lin and Weng 2004)'
+                ),
                 'random_state': RANDOM_STATE,
             },
+            'novelty': self._novelty.describe(),
             'sklearn_version': _sklearn_version(),
             **{k: v for k, v in self.extra_metadata.items() if k not in _RESERVED},
         }
@@ -439,6 +783,7 @@ _RESERVED = {
     'model_version',
     'hyperparameters',
     'sklearn_version',
+    'novelty',
 }
 
 
@@ -450,10 +795,10 @@ def _check_compatible(path: Path, meta: dict) -> None:
             else f'{path}: corrupt metadata'
         )
     fv = meta.get('format_version')
-    if fv != FORMAT_VERSION:
+    if fv not in READS_FORMAT_VERSIONS:
         raise ModelError(
             f'{path}: incompatible model format version {fv} (this kroco_ros reads '
-            f'{FORMAT_VERSION}); retrain it with `kroco train`'
+            f'{", ".join(map(str, READS_FORMAT_VERSIONS))}); retrain it with `kroco train`'
         )
     if meta.get('features_version') != FEATURES_VERSION or list(
         meta.get('feature_names', [])

@@ -92,7 +92,7 @@ class Classifier(Node):
             return
         model = self.model
         try:
-            skill, probs = model.predict(window)
+            verdict = model.label(window)
         except ValueError as e:
             self.limiter.warn('predict', f'window {msg.id} dropped: {e}')
             return
@@ -101,10 +101,11 @@ class Classifier(Node):
         out.header.frame_id = msg.header.frame_id
         out.window_id = msg.id
         out.start, out.end = msg.start, msg.end
-        out.skill = skill
+        skill = out.skill = verdict.skill
         out.skills = list(model.skills)
-        out.probabilities = [float(v) for v in probs]
-        out.confidence = float(probs[list(model.skills).index(skill)])
+        out.probabilities = [float(v) for v in verdict.probabilities]
+        out.confidence = verdict.confidence
+        out.unfamiliar, out.novelty = verdict.unfamiliar, verdict.novelty
         out.model_version = int(model.model_version)
         self.pub.publish(out)
         self.labelled += 1
@@ -112,7 +113,14 @@ class Classifier(Node):
             self._windows[msg.id] = (window, skill)
             while len(self._windows) > self.cache_size:
                 self._windows.popitem(last=False)
-        self.get_logger().info(f'window {msg.id}: {skill} ({out.confidence:.2f})')
+        self.get_logger().info(
+            f'window {msg.id}: {skill} ({out.confidence:.2f})'
+            + (
+                f', unfamiliar (novelty {out.novelty:.1f}): ask the teacher'
+                if out.unfamiliar
+                else ''
+            )
+        )
 
     # -- corrections -----------------------------------------------------------------
     def _on_correction(self, msg: SkillCorrection) -> None:
