@@ -112,6 +112,11 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     assert r['C'] == m.C
     for key in ('leave_one_environment_out', 'leave_one_tool_out'):
         assert r[key]['n_groups'] >= 2 and r[key]['accuracy'] is not None
+        assert np.array(r[key]['confusion']).sum() == 48  # every window held out once
+    style = r['leave_one_style_out']
+    assert style['speed']['measure'] == 'median TCP speed [m/s]'  # no speed attribute
+    for key in ('speed', 'duration_longest', 'duration_shortest'):
+        assert style[key]['n'] == 16 and 0.0 <= style[key]['accuracy'] <= 1.0  # 2 of 6 a skill
     assert r['training_time']['n_windows'] == 48 and r['training_time']['best_s'] > 0
     lat = r['latency_per_window']
     assert 0 < lat['p50_s'] <= lat['p99_s']
@@ -124,6 +129,33 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     assert main(['evaluate', str(dataset), '--no-k-best']) == 0
     text = capsys.readouterr().out
     assert '5-fold accuracy' in text and 'leave-one-environment-out' in text and 'p99' in text
+    assert 'leave-one-style-out, the fastest third' in text
+
+
+def test_leave_one_style_out_holds_out_the_fastest_third_of_each_skill(tmp_path):
+    """With the entries' `speed` attribute, the fastest third of every skill is tested on a
+    model trained on the slower two thirds."""
+    from kroco_ros.core import training as T
+    from kroco_ros.core.model import SkillModel
+
+    its = make_interactions(6, seed=8)
+    seen: dict[str, int] = {}
+    for it in its:
+        seen[it.skill] = seen.get(it.skill, -1) + 1
+        it.attrs['speed'] = 0.5 + seen[it.skill] * 0.3  # 0.5 ... 2.0 within each skill
+    write_dataset(tmp_path / 's.h5', its)
+    tw = windows_from_dataset(read_dataset(tmp_path / 's.h5'))
+    speeds, source = T.window_speeds(tw)
+    assert source == 'entry attribute speed' and len(speeds) == 48
+    r = T.leave_one_style_out(tw.features, T.labels(tw.skills), speeds, C=100.0)
+    assert r['n'] == 16 and set(r['threshold'].values()) == {0.5 + 4 * 0.3}
+    assert sum(map(sum, r['confusion'])) == 16
+    # The same split by hand: train on the slower two thirds, test the fastest.
+    fast = speeds >= 0.5 + 4 * 0.3 - 1e-9
+    m = SkillModel(tw.features[~fast], [s for s, f in zip(tw.skills, fast) if not f], C=100.0)
+    truth = [s for s, f in zip(tw.skills, fast) if f]
+    right = np.mean(np.array(m.predict_many(tw.features[fast])) == np.array(truth))
+    assert r['accuracy'] == pytest.approx(right)
 
 
 def _refused(argv, capsys, *needles):

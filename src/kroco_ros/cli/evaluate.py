@@ -1,8 +1,11 @@
 """`kroco evaluate DATASET`: how well the paper's pipeline recognises the skills of a dataset.
 
-Stratified 5-fold accuracy with per-skill precision and recall (Fig. 9c), leave-one-
-environment-out and leave-one-tool-out accuracy, training time, feature + prediction
-latency per window, MI feature scores (Fig. 5) and accuracy over the k best features
+Stratified 5-fold accuracy with per-skill precision and recall (Fig. 9c); generalisation:
+leave-one-environment-out and leave-one-tool-out over all windows, leave-one-style-out
+(within each skill the fastest third of the teachers held out, by the entries' `speed`
+attribute or else the measured median TCP speed; the same for the longest and the shortest
+third of contact durations), each with the confusion of the skills that fall short of 90 %;
+training time, feature + prediction latency per window, MI feature scores (Fig. 5) and accuracy over the k best features
 (Fig. 6). `--model` evaluates with that model's hyper-parameters and also scores the model
 itself on the dataset; `--json` prints the same figures machine-readable; `--figures DIR`
 draws them.
@@ -63,6 +66,19 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
     res['cross_validation'] = cv
     res['leave_one_environment_out'] = T.leave_one_group_out(Z, y, tw.environments, C)
     res['leave_one_tool_out'] = T.leave_one_group_out(Z, y, tw.tools, C)
+    speeds, source = T.window_speeds(tw)
+    durations = Z[:, FEATURE_NAMES.index('duration')]
+    res['leave_one_style_out'] = {
+        'speed': {'measure': source, **T.leave_one_style_out(Z, y, speeds, C, 'highest')},
+        'duration_longest': {
+            'measure': 'contact duration [s]',
+            **T.leave_one_style_out(Z, y, durations, C, 'highest'),
+        },
+        'duration_shortest': {
+            'measure': 'contact duration [s]',
+            **T.leave_one_style_out(Z, y, durations, C, 'lowest'),
+        },
+    }
     res['training_time'] = T.training_time(Z, tw.skills, C)
     final = SkillModel(Z, tw.skills, C=C)
     if model is not None:
@@ -132,6 +148,20 @@ def report_text(r: dict) -> str:
             )
             + ')'
         )
+        lines += _short_skills(g)
+    for key, what in (
+        ('speed', 'the fastest third'),
+        ('duration_longest', 'the longest third'),
+        ('duration_shortest', 'the shortest third'),
+    ):
+        g = r['leave_one_style_out'][key]
+        acc = g['accuracy']
+        lines.append(
+            f'leave-one-style-out, {what} of each skill by {g["measure"]} held out: '
+            + (f'{100 * acc:.2f} % of {g["n"]}' if acc is not None else f'n/a ({g["note"]})')
+        )
+        if acc is not None:
+            lines += _short_skills(g)
     t = r['training_time']
     lines.append(
         f'training on {t["n_windows"]} windows: {t["best_s"]:.3f} s (median {t["median_s"]:.3f} s)'
@@ -160,6 +190,26 @@ def report_text(r: dict) -> str:
             f'{100 * best["accuracy"]:.1f} %, all {100 * kb[-1]["accuracy"]:.1f} %'
         )
     return '\n'.join(lines)
+
+
+def _short_skills(g: dict, goal: float = 0.9) -> list[str]:
+    """One line per skill recognised below `goal` in a generalisation split: its recall and
+    what its windows were taken for (its row of the confusion matrix)."""
+    out = []
+    skills = g.get('skills', [])
+    for i, s in enumerate(skills):
+        rec = g.get('recall', {}).get(s)
+        if rec is None or rec >= goal:
+            continue
+        row = g['confusion'][i]
+        taken = sorted(
+            ((n, skills[j]) for j, n in enumerate(row) if j != i and n), key=lambda t: -t[0]
+        )
+        out.append(
+            f'  {s} {100 * rec:.1f} % of {sum(row)}: taken for '
+            + (', '.join(f'{o} {n}' for n, o in taken) or 'nothing else')
+        )
+    return out
 
 
 def figures(r: dict, out_dir) -> list:

@@ -357,14 +357,29 @@ class _FastSvm:
             self.w, self.b = -self.w, -self.b
         self.A, self.B = model.A_.copy(), model.B_.copy()
         self.k = k
+        self.ii, self.jj = ii, jj
+        self.diag = np.arange(k)
+        self.M = np.ones((k + 1, k + 1))
+        self.M[k, k] = 0.0
+        self.rhs = np.zeros(k + 1)
+        self.rhs[k] = 1.0
 
     def scaled(self, z: np.ndarray) -> np.ndarray:
         return z * self.scale + self.offset
 
     def predict_proba_scaled(self, x: np.ndarray) -> np.ndarray:
         kern = np.exp(-self.gamma * np.maximum(self.sv_sq - 2.0 * (self.sv @ x) + x @ x, 0.0))
-        dec = self.w @ kern + self.b
-        return _couple(_sigmoid(dec, self.A, self.B)[None, :], self.k)[0]
+        r = _sigmoid(self.w @ kern + self.b, self.A, self.B)
+        # _couple for one row, written out 2-D: the batched form costs more than the math.
+        k = self.k
+        R = np.zeros((k, k))
+        R[self.ii, self.jj] = r
+        R[self.jj, self.ii] = 1.0 - r
+        M = self.M.copy()
+        M[:k, :k] = -R.T * R
+        M[self.diag, self.diag] = (R * R).sum(axis=0)
+        p = np.clip(np.linalg.solve(M, self.rhs)[:k], 0.0, None)
+        return p / p.sum()
 
     def predict_proba(self, z: np.ndarray) -> np.ndarray:
         return self.predict_proba_scaled(self.scaled(z))
@@ -430,6 +445,20 @@ class Novelty:
                     r[3], r[4] = d50, dq
         else:
             self.refs = []
+            return
+        # One padded block of all skills' windows (padding at infinite distance), so a
+        # query costs one matrix product and one partition, not a loop over the skills.
+        width = max(len(r[0]) for r in self.refs)
+        self.kmax = max(r[2] for r in self.refs)
+        width = max(width, self.kmax)
+        self.P = np.zeros((len(self.refs), width, X.shape[1]))
+        self.Psq = np.full((len(self.refs), width), np.inf)
+        for c, r in enumerate(self.refs):
+            self.P[c, : len(r[0])], self.Psq[c, : len(r[0])] = r[0], r[1]
+        ks = np.array([r[2] for r in self.refs])
+        self.kmask = (np.arange(self.kmax)[None, :] < ks[:, None]) / ks[:, None]  # mean over k_c
+        self.d50s = np.array([r[3] for r in self.refs])
+        self.spans = np.maximum(np.array([r[4] for r in self.refs]) - self.d50s, 1e-12)
 
     @staticmethod
     def _mean_nearest(d2: np.ndarray, k: int) -> np.ndarray:
@@ -440,12 +469,13 @@ class Novelty:
         X = np.asarray(X, dtype=np.float64)
         if not self.refs:
             return np.zeros(len(X))
-        xx = np.einsum('ij,ij->i', X, X)[:, None]
-        out = np.full(len(X), np.inf)
-        for Xc, sq, kc, d50, dq in self.refs:
-            m = self._mean_nearest(sq[None, :] - 2.0 * (X @ Xc.T) + xx, kc)
-            out = np.minimum(out, np.maximum(m - d50, 0.0) / max(dq - d50, 1e-12))
-        return out
+        xx = np.einsum('ij,ij->i', X, X)[:, None, None]
+        d2 = self.Psq[None] - 2.0 * np.einsum('cwf,nf->ncw', self.P, X) + xx  # (n, skills, w)
+        if d2.shape[2] > self.kmax:
+            d2 = np.partition(d2, self.kmax - 1, axis=2)[:, :, : self.kmax]
+        near = np.sqrt(np.maximum(np.sort(d2, axis=2), 0.0))
+        m = (np.where(self.kmask > 0, near, 0.0) * self.kmask).sum(axis=2)  # (n, skills)
+        return (np.maximum(m - self.d50s, 0.0) / self.spans).min(axis=1)
 
     def describe(self) -> dict:
         return {

@@ -37,6 +37,9 @@ class TrainingWindows:
     keys: list[str]  # /data entry of each window
     tools: list[str]
     environments: list[str]
+    # The teacher's pace per window: the entry's `speed` attribute (1 nominal, 2 twice as
+    # fast) where the dataset has one, else NaN; see `window_speeds`.
+    speeds: list[float] = field(default_factory=list)
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (entry, reason)
     several: list[tuple[str, int]] = field(default_factory=list)  # (entry, n windows)
     n_entries: int = 0
@@ -100,6 +103,10 @@ def windows_from_dataset(
         out.keys.append(it.key)
         out.tools.append(it.tool)
         out.environments.append(it.environment)
+        try:
+            out.speeds.append(float(it.attrs['speed']))
+        except (KeyError, TypeError, ValueError):
+            out.speeds.append(float('nan'))
     if rows:
         out.features = np.vstack(rows)
     return out
@@ -156,13 +163,18 @@ def cross_validate(Z: np.ndarray, y: np.ndarray, C: float, folds: int = 5) -> di
 
 
 def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: float) -> dict:
-    """Train on all groups but one, test on that one, for every group (environment, tool).
-    A group whose skills are missing from the other groups cannot be recognised; that is
-    reported per group, not hidden."""
+    """Train on all groups but one, test on that one, for every group (environment, tool):
+    every window of the held-out group, whatever its skill, is tested together. A group
+    whose skills are missing from the other groups cannot be recognised; that is reported
+    per group, not hidden. The out-of-group predictions of all windows give a confusion
+    matrix over the skills."""
+    from sklearn.metrics import confusion_matrix
+
     g = np.asarray(groups)
     names = sorted(set(groups))
     per = {}
     correct = correct_seen = n_seen = 0
+    pred_all = np.full(len(y), -1)
     with _quiet():
         for name in names:
             te, tr = g == name, g != name
@@ -174,7 +186,8 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
                 }
                 continue
             pipe = make_pipeline(C).fit(Z[tr], y[tr])
-            ok = _predict(pipe, Z[te]) == y[te]
+            pred_all[te] = _predict(pipe, Z[te])
+            ok = pred_all[te] == y[te]
             seen = np.isin(y[te], y[tr])
             correct += int(ok.sum())
             correct_seen += int(ok[seen].sum())
@@ -186,6 +199,8 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
                 **({'skills_unseen_in_training': unseen} if unseen else {}),
             }
     tested = sum(v['n'] for v in per.values() if v['accuracy'] is not None)
+    classes = np.unique(y)
+    done = pred_all >= 0
     accs = [v['accuracy'] for v in per.values() if v['accuracy'] is not None]
     return {
         'groups': per,
@@ -196,6 +211,67 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
         # classifier; this is the accuracy over the windows whose skill was trained.
         'accuracy_seen_skills': correct_seen / n_seen if n_seen else None,
         'n_seen_skills': n_seen,
+        'skills': [SKILLS[c] for c in classes],
+        'recall': {
+            SKILLS[c]: float((pred_all[done & (y == c)] == c).mean())
+            for c in classes
+            if (done & (y == c)).any()
+        },
+        'confusion': confusion_matrix(y[done], pred_all[done], labels=classes).tolist(),
+    }
+
+
+def median_tcp_speed(window: Samples) -> float:
+    """Median TCP speed [m/s] of a window on the features' 50 Hz grid: how fast the teacher
+    moved, measured, for datasets without a `speed` attribute."""
+    from .features import RESAMPLE_HZ, resample_grid
+
+    p = resample_grid(window)[0]
+    return float(np.median(np.linalg.norm(np.diff(p, axis=0), axis=1)) * RESAMPLE_HZ)
+
+
+def window_speeds(tw: TrainingWindows) -> tuple[np.ndarray, str]:
+    """The pace of every window and where it came from: the entries' `speed` attribute if
+    every entry has one, else the measured median TCP speed."""
+    s = np.asarray(tw.speeds, dtype=np.float64)
+    if len(s) == len(tw) and len(s) and np.isfinite(s).all():
+        return s, 'entry attribute speed'
+    return np.array([median_tcp_speed(w) for w in tw.windows]), 'median TCP speed [m/s]'
+
+
+def leave_one_style_out(
+    Z: np.ndarray, y: np.ndarray, measure: np.ndarray, C: float, held_out: str = 'highest'
+) -> dict:
+    """Within each skill, hold out the third of its windows with the highest (or lowest)
+    `measure` (the teacher's speed, the contact duration) and train on the other two
+    thirds of every skill: does the model carry over to a style it was not shown?
+    Accuracy, per-skill recall and the confusion over the held-out windows."""
+    from sklearn.metrics import confusion_matrix
+
+    m = np.asarray(measure, dtype=np.float64)
+    test = np.zeros(len(y), dtype=bool)
+    for c in np.unique(y):
+        idx = np.flatnonzero(y == c)
+        order = idx[np.argsort(m[idx] if held_out == 'highest' else -m[idx], kind='stable')]
+        n_test = len(idx) // 3
+        if n_test:
+            test[order[len(idx) - n_test :]] = True
+    train = ~test
+    if len(np.unique(y[train])) < 2 or not test.any():
+        return {'accuracy': None, 'n': int(test.sum()), 'note': 'too few windows per skill'}
+    with _quiet():
+        pred = _predict(make_pipeline(C).fit(Z[train], y[train]), Z[test])
+    classes = np.unique(y)
+    yt = y[test]
+    edge = np.min if held_out == 'highest' else np.max  # the held-out third starts here
+    return {
+        'held_out': f'the third of each skill with the {held_out} value',
+        'n': int(test.sum()),
+        'accuracy': float((pred == yt).mean()),
+        'recall': {SKILLS[c]: float((pred[yt == c] == c).mean()) for c in np.unique(yt)},
+        'threshold': {SKILLS[c]: float(edge(m[test & (y == c)])) for c in np.unique(yt)},
+        'skills': [SKILLS[c] for c in classes],
+        'confusion': confusion_matrix(yt, pred, labels=classes).tolist(),
     }
 
 
@@ -237,14 +313,14 @@ def training_time(Z: np.ndarray, skills: list[str], C: float, repeats: int = 5) 
 
 
 def latency(model: SkillModel, windows: list[Samples], repeats: int = 3) -> dict:
-    """Per-window seconds of feature extraction + prediction: wall clock (p50, p99, max) and
+    """Per-window seconds of feature extraction + prediction + novelty: wall clock (p50, p99, max) and
     this process's CPU time (p50, p99). On a shared machine the wall-clock tail is mostly
     time spent waiting for a core; the CPU time is the work a label costs."""
     wall, cpu = [], []
     for _ in range(repeats):
         for w in windows:
             c0, t0 = time.process_time(), time.perf_counter()
-            model.predict(w)
+            model.label(w)  # what the classifier node calls: features, skill, novelty
             wall.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
     t, c = np.asarray(wall), np.asarray(cpu)
