@@ -243,3 +243,21 @@ def test_feature_extractor_is_a_pipeline_step():
     np.testing.assert_array_equal(
         FeatureExtractor().transform(extract_many(wins)), extract_many(wins)
     )
+
+
+def test_orientation_noise_does_not_add_up_with_the_duration():
+    """Features version 2: a tool that does not turn has no angular path, however long the
+    contact and however noisy the orientation (below 3 deg/s); the orientation ratios stay
+    0. Summed raw, the noise made path_length_o grow with the duration (IDs 2, 4, 27)."""
+    rng = np.random.default_rng(4)
+    out = []
+    for dur in (1.0, 4.0):
+        t = np.arange(0, dur, 0.02)
+        n = len(t)
+        rv = np.cumsum(rng.normal(0, 3e-4, (n, 3)), axis=0) * 0.2 + rng.normal(0, 2e-4, (n, 3))
+        f = np.tile([0, 0, 15.0], (n, 1))
+        out.append(extract(_const_window(t, np.zeros((n, 3)), f, rotvec=rv)))
+    for z in out:
+        assert z[IDX['mean_abs_w']] > 0.005  # the noise is there
+        assert z[IDX['path_length_o']] < 0.01
+        assert z[IDX['path_length_ratio_o']] == 0.0 == z[IDX['relative_spatial_variance_o']]

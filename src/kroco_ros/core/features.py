@@ -24,7 +24,7 @@ from .samples import Samples
 #: Rate of the grid every window is resampled onto before the features are computed [Hz].
 RESAMPLE_HZ = 50.0
 #: Version of the feature definitions; a saved model records it and is refused on a mismatch.
-FEATURES_VERSION = 1
+FEATURES_VERSION = 2  # 2: angular path length with a noise dead band (IDs 2, 4, 27)
 
 #: Feature names, numbered 0-29 in the order of Table I.
 FEATURE_NAMES: tuple[str, ...] = (
@@ -71,7 +71,12 @@ ZERO_POWER_W = 0.01
 PEAK_FLOORS = (0.005, 0.05, 1.0, 0.05)
 # Lengths below these count as no motion at all (ratios and relative variances).
 _EPS_LEN_M = 1e-6
-_EPS_ANGLE_RAD = 1e-6
+# Angular speeds up to this [rad/s] are orientation noise and jitter, not rotation, for the
+# angular path length (ID 2): the same floor as the time-to-max peak (PEAK_FLOORS[1]).
+W_NOISE_RAD_S = PEAK_FLOORS[1]
+# A rotation smaller than this [rad] (3 degrees) along the path has no shape to measure:
+# the orientation ratios (IDs 4, 27) are 0 below it.
+MIN_ROTATION_RAD = 0.05
 
 
 def resample_grid(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.ndarray, ...]:
@@ -279,8 +284,17 @@ def extract(window: Samples) -> np.ndarray:
     n_fm = np.sqrt((FM * FM).reshape(2, 3, -1).sum(axis=1))  # |f|, |m|  (2, K)
     (s_v, s_w), (s_f, s_m) = n_vw.sum(axis=1).tolist(), n_fm.sum(axis=1).tolist()
 
-    # 1-2 Path length: sum |x-dot| dt (Table I omits dt); for o the total rotation angle.
-    d_p, d_o = s_v * dt, s_w * dt
+    # 1-2 Path length: sum |x-dot| dt (Table I omits dt); for o the total rotation angle,
+    # counting only angular speed above the noise floor. Summed raw, the orientation noise
+    # of a tool that does not turn (0.015-0.03 rad/s in every non-turning skill of the
+    # simulated data) adds up with the contact's duration: d_o grew from 0.015 rad (touch,
+    # 0.9 s) to 0.12 rad (insert, 6 s) without any rotation, and so did the ratios 4 and
+    # 27 divided by it, making them a duration times sensor-noise measure instead of a
+    # rotation one. A dead band, as for the zero-power crossings: a deliberate rotation
+    # (faster than 3 deg/s) keeps its exact length.
+    d_p = s_v * dt
+    w_n = n_vw[1]
+    d_o = float(w_n[w_n > W_NOISE_RAD_S].sum()) * dt
     z[1], z[2] = d_p, d_o
     # 5-6 Distance. Table I: ||o_N - o_1|| of quaternion components is no distance;
     # the geodesic angle between first and last orientation is.
@@ -288,7 +302,7 @@ def extract(window: Samples) -> np.ndarray:
     z[6] = _angle_between(Q[:, 0], Q[:, -1])
     # 3-4 Path length ratio (straightness, 0..1); 0 when there was no motion.
     z[3] = min(z[5] / d_p, 1.0) if d_p > _EPS_LEN_M else 0.0
-    z[4] = min(z[6] / d_o, 1.0) if d_o > _EPS_ANGLE_RAD else 0.0
+    z[4] = min(z[6] / d_o, 1.0) if d_o > MIN_ROTATION_RAD else 0.0
 
     # 7-10 Time to maximum of |v|, |w|, |f|, |m| (fraction of the window).
     z[7:9] = _times_to_max(n_vw, PEAK_FLOORS[0:2], k - 1, 0.5)
@@ -334,7 +348,7 @@ def extract(window: Samples) -> np.ndarray:
     # the path length, dimensionless. For o the spread is the RMS geodesic angle from the
     # mean orientation (quaternion components have no variance in a physical sense).
     z[26] = math.sqrt(max(tr, 0.0)) / d_p if d_p > _EPS_LEN_M else 0.0
-    if d_o > _EPS_ANGLE_RAD:
+    if d_o > MIN_ROTATION_RAD:
         q_mean = Q.sum(axis=1)
         # 2 arccos |q.q_mean|: precise to ~1e-8 rad, plenty for a spread.
         d = np.abs((q_mean / math.sqrt(q_mean @ q_mean)) @ Q)
