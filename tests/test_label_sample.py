@@ -54,6 +54,14 @@ def test_offline_windows_and_labels_are_the_recorded_live_ones(offline):
         skill, confidence = res.recorded_labels[wid]
         assert w.skill == skill
         assert w.confidence == pytest.approx(confidence, abs=1e-5)
+    # The unfamiliar flag and novelty, live and offline alike.
+    live = {}
+    for _tp, _t, data in reader.messages(['/skill_labels']):
+        m = reader.deserialize(data, 'kroco_msgs/msg/SkillLabel')
+        live[int(m.window_id)] = m
+    for w in res.windows:
+        assert w.novelty == pytest.approx(live[w.live_id].novelty, abs=1e-5)
+        assert w.unfamiliar == live[w.live_id].unfamiliar
 
 
 def test_kroco_label_prints_one_line_per_window_and_writes_json(tmp_path, offline):
