@@ -168,7 +168,7 @@ def report_text(r: dict) -> str:
     )
     lat = r['latency_per_window']
     lines.append(
-        f'features + prediction per window: p50 {1e3 * lat["p50_s"]:.3f} ms, '
+        f'features + prediction + novelty per window: p50 {1e3 * lat["p50_s"]:.3f} ms, '
         f'p99 {1e3 * lat["p99_s"]:.3f} ms wall clock; CPU time p50 '
         f'{1e3 * lat["cpu_p50_s"]:.3f} ms, p99 {1e3 * lat["cpu_p99_s"]:.3f} ms (n = {lat["n"]})'
     )
