@@ -25,6 +25,6 @@ kroco_classifier:
   ros__parameters:
     model_path: ''              # empty: the shipped default model
     retrain_on_corrections: true
-    corrections_path: ''        # empty: $XDG_DATA_HOME/kroco_ros/corrections.h5
-    retrained_model_path: ''    # empty: retrained models are not written to disk
+    corrections_path: ''        # empty: $XDG_DATA_HOME/kroco_ros/corrections.sqlite
+    retrained_model_path: ''    # empty: model.npz beside the corrections store
     window_cache_size: 200

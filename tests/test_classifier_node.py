@@ -9,12 +9,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosutil import spin_until, wait_for_subscribers
 
-from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillLabel
+from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
-from kroco_ros.core.dataset import read_dataset
 from kroco_ros.core.model import train_on_windows
 from kroco_ros.core.samples import Samples
-from kroco_ros.nodes.classifier import Classifier
+from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
 from kroco_ros.nodes.convert import window_to_msg
 
 T0 = 1_765_000_000.0
@@ -60,7 +59,7 @@ def graph(ros_context, model_file, tmp_path):
         context=ros_context,
         parameter_overrides=[
             Parameter('model_path', value=str(model_file)),
-            Parameter('corrections_path', value=str(tmp_path / 'corrections.h5')),
+            Parameter('corrections_path', value=str(tmp_path / 'corrections.sqlite')),
         ],
     )
     node.limiter.period_s = 0.0
@@ -69,14 +68,21 @@ def graph(ros_context, model_file, tmp_path):
     peer = rclpy.create_node('peer', context=ros_context)
     labels = []
     peer.create_subscription(SkillLabel, 'skill_labels', labels.append, 10)
+    receipts = []
+    peer.create_subscription(
+        SkillCorrectionReceipt, 'skill_correction_receipts', receipts.append, ALL_KEPT
+    )
+    peer.receipts = receipts
     pub = peer.create_publisher(ContactWindow, 'contact_windows', 10)
-    corr = peer.create_publisher(SkillCorrection, 'skill_corrections', 10)
+    # A sender whose queue holds everything it sends (a burst must all arrive).
+    corr = peer.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
     ex.add_node(peer)
     assert wait_for_subscribers(ex, [pub, corr])
     assert spin_until(ex, lambda: peer.count_publishers('skill_labels') > 0)
-    yield node, peer, pub, corr, labels, warnings, ex, tmp_path
+    assert spin_until(ex, lambda: peer.count_publishers('skill_correction_receipts') > 0)
+    yield node, peer, pub, corr, labels, warnings, ex
     node.close()
     ex.shutdown()
     node.destroy_node()
@@ -84,7 +90,7 @@ def graph(ros_context, model_file, tmp_path):
 
 
 def test_labels_windows_and_retrains_on_corrections(graph):
-    node, peer, pub, corr, labels, warnings, ex, tmp_path = graph
+    node, peer, pub, corr, labels, warnings, ex = graph
     rng = np.random.default_rng(1)
     truth = ['press', 'press_and_slide', 'press', 'press_and_slide']
     for i, kind in enumerate(truth):
@@ -101,11 +107,14 @@ def test_labels_windows_and_retrains_on_corrections(graph):
     # The teacher says window 102 was a slide after all, and accepts window 101.
     corr.publish(SkillCorrection(window_id=102, skill='press_and_slide'))
     corr.publish(SkillCorrection(window_id=101, skill='press_and_slide'))
-    assert spin_until(ex, lambda: node.model.model_version >= 2 and node.corrections == 2, 15)
-    stored = read_dataset(tmp_path / 'corrections.h5')
-    assert [it.skill for it in stored.interactions] == ['press_and_slide', 'press_and_slide']
-    assert stored.interactions[0].attrs['window_id'] == 102
-    assert stored.interactions[0].attrs['predicted'] == 'press'
+    assert spin_until(ex, lambda: len(peer.receipts) == 2, 15)
+    r = {m.window_id: m for m in peer.receipts}
+    assert r[102].stored and not r[102].confirmed and r[102].model_version == 2
+    assert r[101].stored and r[101].confirmed and r[101].reason == ''
+    assert spin_until(ex, lambda: node.model.model_version >= 2 and node.core.stored == 2, 15)
+    stored = list(node.store.corrections())
+    assert [c.skill for c in stored] == ['press_and_slide', 'press_and_slide']
+    assert stored[0].window_id == 102 and stored[0].predicted == 'press'
     assert spin_until(ex, lambda: node.model.n_training_windows == 42, 15)
 
     pub.publish(window_to_msg(_window('press', rng, t0=T0 + 100), 200, 'base'))
@@ -123,7 +132,7 @@ def test_labels_windows_and_retrains_on_corrections(graph):
 
 
 def test_bad_windows_and_corrections_are_dropped_with_a_warning(graph):
-    node, peer, pub, corr, labels, warnings, ex, tmp_path = graph
+    node, peer, pub, corr, labels, warnings, ex = graph
     rng = np.random.default_rng(2)
     empty = ContactWindow(id=1)
     one = window_to_msg(_window('press', rng).slice(0, 1), 2, 'base')
@@ -146,9 +155,30 @@ def test_bad_windows_and_corrections_are_dropped_with_a_warning(graph):
         "unknown skill 'juggle'",
     ):
         assert expected in text, expected
-    assert not labels and node.corrections == 0
-    assert not (tmp_path / 'corrections.h5').exists()
+    assert spin_until(ex, lambda: len(peer.receipts) == 2)
+    reasons = sorted(m.reason for m in peer.receipts)
+    assert 'unknown skill' in reasons[0] and 'unknown window 999' in reasons[1]
+    assert not any(m.stored for m in peer.receipts)
+    assert not labels and node.core.stored == 0 and len(node.store) == 0
     # Still working:
     pub.publish(window_to_msg(_window('press_and_slide', rng), 5, 'base'))
     assert spin_until(ex, lambda: len(labels) == 1)
     assert labels[0].skill == 'press_and_slide'
+
+
+def test_a_thousand_corrections_in_a_second_all_get_a_receipt(graph):
+    node, peer, pub, corr, labels, _warnings, ex = graph
+    rng = np.random.default_rng(3)
+    node.core.cache_size = 2000
+    n_windows = 20
+    for i in range(n_windows):  # contact_windows keeps 10: one at a time
+        pub.publish(window_to_msg(_window('press', rng, t0=T0 + 10 * i), 1000 + i, 'base'))
+        assert spin_until(ex, lambda n=i + 1: len(labels) == n, 30)
+    for k in range(1000):
+        m = SkillCorrection(window_id=1000 + k % n_windows, skill='press')
+        m.header.stamp.sec, m.header.stamp.nanosec = 1, k
+        corr.publish(m)
+    assert spin_until(ex, lambda: len(peer.receipts) == 1000, 120)
+    assert sorted(m.correction_stamp.nanosec for m in peer.receipts) == list(range(1000))
+    assert all(m.stored and m.confirmed for m in peer.receipts)
+    assert len(node.store) == 1000

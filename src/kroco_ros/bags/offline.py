@@ -4,7 +4,7 @@ The same code as the live graph, in the same order: the sensor messages' CDR byt
 decoded by the segmenter node's own decoders (kroco_ros.nodes.convert, struct-based, no
 rclpy), fed in log-time order to `core.stream.StreamSegmenter` (the segmenter node's core),
 every closed window goes through the ContactWindow conversion both ways (as between the
-nodes) and then to `SkillModel.predict` (the classifier node's core). So a live run, a
+nodes) and then to `core.classifier.SkillClassifier.label` (the classifier node's core). So a live run, a
 replay of its recording and this give the same windows, labels and confidences.
 
 Windows are numbered 1, 2, ... in order here; the live segmenter's ids come from a clock,
@@ -146,13 +146,15 @@ def label_bag(
     segments, warnings, n = segment_bag(reader, params, namespace)
     annotations = read_annotations(reader, namespace)
     rec_windows, rec_labels = read_recorded(reader, namespace)
+    from kroco_ros.core.classifier import SkillClassifier
+
+    classifier = SkillClassifier(model) if model is not None else None
     out = []
     for k, w in enumerate(segments, start=1):
         lw = LabelledWindow(k, float(w.t[0]), float(w.t[-1]), len(w))
-        if model is not None:
-            skill, probs = model.predict(w)
-            lw.skill = skill
-            lw.confidence = float(probs[list(model.skills).index(skill)])
+        if classifier is not None:
+            label = classifier.label(w, k)
+            lw.skill, lw.confidence = label.skill, label.confidence
         lw.truth = _best_overlap(lw.start, lw.end, [(a.start, a.end, a.skill) for a in annotations])
         live = _match_window(lw.start, lw.end, rec_windows)
         if live is not None:

@@ -19,7 +19,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     ),
     'launch': ('launch', 'start driver, segmenter and classifier as separate processes'),
     'watch': ('watch', 'print skill labels (and annotations, if any) from a running graph'),
-    'correct': ('correct', "publish the teacher's correction of a window's skill"),
+    'correct': (
+        'correct',
+        "send the teacher's correction of a window's skill and wait for its receipt",
+    ),
+    'corrections': ('corrections', "export or inspect the teacher's stored corrections"),
     'simulate': (
         'simulate',
         'simulate kinesthetic teaching; write a KROCO-layout dataset (and optionally a bag)',

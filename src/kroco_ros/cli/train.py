@@ -27,6 +27,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help='skip unusable entries (listed with their reason) instead of refusing',
     )
+    parser.add_argument(
+        '--corrections',
+        metavar='STORE',
+        default=None,
+        help="also train on the teacher's corrections in this store (corrections.sqlite; "
+        'the latest verdict on each window, with its features as labelled)',
+    )
     parser.add_argument('--quiet', action='store_true', help='print only errors')
 
 
@@ -74,14 +81,30 @@ def run(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
+    import numpy as np
+
     from ..core.model import SkillModel
 
     tw = load_windows(args.dataset, args.rate, args.skip_bad, args.quiet)
+    Z, skills, trained_on = tw.features, list(tw.skills), Path(args.dataset).name
+    if args.corrections:
+        from ..core.corrections import CorrectionStore, StoreError
+
+        try:
+            store = CorrectionStore(args.corrections, readonly=True)
+        except StoreError as e:
+            raise CliError(str(e)) from None
+        Zc, sc = store.training_set()
+        store.close()
+        Z, skills = np.vstack([Z, Zc]), skills + sc
+        trained_on += f' + {len(sc)} corrections'
+        if not args.quiet:
+            print(f'{len(sc)} corrections from {args.corrections}')
     t0 = time.perf_counter()
     model = SkillModel.train(
-        tw.features,
-        tw.skills,
-        trained_on=Path(args.dataset).name,
+        Z,
+        skills,
+        trained_on=trained_on,
         C=args.c,
         extra_metadata={
             'dataset_sha1': _sha1(args.dataset),

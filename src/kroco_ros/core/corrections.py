@@ -1,53 +1,382 @@
-"""The teacher's corrections, kept as a KROCO-layout dataset so they are training data.
+"""The teacher's corrections: an append-only store, durable before the receipt is sent.
 
-Every correction is written to disk before anything else happens with it, atomically
-(core.dataset.write_dataset), so a crash never loses one or leaves a half-written file.
-Windows are stored at KROCO's 50 Hz (core.samples.resample) like any dataset entry.
+One SQLite database (the standard library's sqlite3) in WAL mode with synchronous=FULL:
+adding a correction appends one row and fsyncs the log, so it costs the same with 10 or
+10,000 stored, and a kill at any moment leaves every committed row readable (SQLite's
+own recovery replays or drops the log tail). Each row keeps the window as it was
+labelled (its samples at their own rate, so nothing the teacher judged is lost and an
+export can resample it) and its Table I features as labelled (so retraining does not
+featurise every stored window again, and retrains on exactly the vector the teacher saw
+labelled).
+
+A store that cannot be read is moved aside under a new, unique name and a new one is
+started (`warning` says where it went); it is never overwritten. A classifier holds an
+exclusive lock on the store for as long as it is open, so a second one pointed at the
+same store is refused with `StoreBusyError` instead of interleaving writes. A
+`corrections.h5` of the earlier format (a KROCO-layout dataset) found beside the store is
+imported once (its entries keep their 50 Hz rows; the file itself is left in place).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import fcntl
+import io
+import json
+import os
+import sqlite3
 import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
-from .dataset import DatasetError, Interaction, read_dataset, write_dataset
+import numpy as np
+
 from .samples import KROCO_RATE_HZ, Samples, resample
 from .skills import skill_id
 
+SCHEMA_VERSION = 1
+
+
+def default_data_dir() -> Path:
+    """Where the classifier keeps what it learns: $XDG_DATA_HOME/kroco_ros
+    (~/.local/share/kroco_ros)."""
+    base = os.environ.get('XDG_DATA_HOME') or os.path.expanduser('~/.local/share')
+    return Path(base) / 'kroco_ros'
+
+
+def default_store_path() -> Path:
+    return default_data_dir() / 'corrections.sqlite'
+
+
+class StoreError(Exception):
+    """The corrections store cannot be used (one clear line)."""
+
+
+class StoreBusyError(StoreError):
+    """Another process holds the store."""
+
+
+@dataclass(frozen=True)
+class StoredCorrection:
+    id: int  # row id: the order corrections were stored in
+    window_id: int
+    stamp_ns: int  # the correction's header stamp
+    skill: str
+    predicted: str  # the label the teacher judged
+    confirmed: bool  # the same skill as the label
+    model_version: int  # the model version that labelled the window
+    received: float  # wall clock [s] when stored
+    features: np.ndarray  # (30,) as labelled
+    window: Samples | None  # None when only features were asked for
+
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS corrections (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    window_id INTEGER NOT NULL,
+    window_start_ns INTEGER NOT NULL,
+    stamp_ns INTEGER NOT NULL,
+    skill TEXT NOT NULL,
+    predicted TEXT NOT NULL,
+    confirmed INTEGER NOT NULL,
+    model_version INTEGER NOT NULL,
+    received REAL NOT NULL,
+    features BLOB NOT NULL,
+    samples BLOB NOT NULL
+);
+"""
+
+
+def _pack(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
+    return buf.getvalue()
+
+
+def _unpack(b: bytes) -> np.ndarray:
+    return np.load(io.BytesIO(b), allow_pickle=False)
+
+
+def _window_to_array(w: Samples) -> np.ndarray:
+    return np.column_stack([w.t, w.to_kroco()])
+
+
+def _array_to_window(a: np.ndarray) -> Samples:
+    return dataclasses.replace(Samples.from_kroco(a[:, 1:]), t=a[:, 0].copy())
+
 
 class CorrectionStore:
-    def __init__(self, path: str | Path):
+    """The corrections of one classifier. Thread-safe; every method is a short transaction."""
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        legacy_h5: str | os.PathLike | None = None,
+        readonly: bool = False,
+    ):
         self.path = Path(path)
-        self._lock = threading.Lock()
-        self._items: list[Interaction] = []
         self.warning = ''
-        if self.path.exists():
+        self.imported = 0
+        self._lock = threading.Lock()
+        self._lock_fd = None
+        if readonly:  # a reader beside a running classifier (WAL: readers never block it)
+            if not self.path.is_file():
+                raise StoreError(f'{self.path}: no such corrections store')
             try:
-                self._items = read_dataset(self.path).interactions
-            except DatasetError as e:
-                # Never overwrite what we cannot read: keep it aside, start a new file.
-                aside = self.path.with_suffix(self.path.suffix + '.unreadable')
-                self.path.rename(aside)
-                self.warning = f'{e}; moved aside to {aside}'
+                self._db = sqlite3.connect(
+                    f'file:{self.path}?mode=ro', uri=True, check_same_thread=False
+                )
+                self._db.execute('SELECT id, features, samples FROM corrections LIMIT 1')
+            except sqlite3.DatabaseError as e:
+                raise StoreError(f'{self.path}: not a readable corrections store ({e})') from None
+            return
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._lock_fd = os.open(str(self.path) + '.lock', os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            raise StoreError(f'{self.path}: cannot open the corrections store ({e})') from None
+        try:
+            fcntl.flock(self._lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self._lock_fd)
+            raise StoreBusyError(
+                f'{self.path}: the corrections store is in use by another classifier; '
+                'give this one its own corrections_path'
+            ) from None
+        try:
+            self._db = self._open()
+        except sqlite3.DatabaseError as e:
+            aside = self._move_aside()
+            self.warning = f'{self.path} could not be read ({e}); kept aside as {aside}'
+            self._db = self._open()
+        legacy = Path(legacy_h5) if legacy_h5 else self.path.with_name('corrections.h5')
+        if legacy.exists():
+            self._import_legacy(legacy)
 
-    def __len__(self) -> int:
-        return len(self._items)
+    # -- opening ----------------------------------------------------------------------
+    def _open(self) -> sqlite3.Connection:
+        db = sqlite3.connect(str(self.path), check_same_thread=False, isolation_level=None)
+        try:
+            db.execute('PRAGMA journal_mode=WAL')
+            db.execute('PRAGMA synchronous=FULL')  # fsync the log at every commit
+            ok = db.execute('PRAGMA quick_check').fetchone()[0]
+            if ok != 'ok':
+                raise sqlite3.DatabaseError(f'integrity check: {ok}')
+            db.executescript(_SCHEMA)
+            version = db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
+            if version is None:
+                db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+            elif int(version[0]) != SCHEMA_VERSION:
+                raise sqlite3.DatabaseError(f'schema version {version[0]}, not {SCHEMA_VERSION}')
+            db.execute('SELECT id, features, samples FROM corrections LIMIT 1').fetchall()
+        except (sqlite3.DatabaseError, ValueError):
+            db.close()
+            raise
+        return db
 
-    def add(self, window: Samples, skill: str, **attrs) -> None:
-        rows = resample(window, KROCO_RATE_HZ)
-        item = Interaction(
-            key=str(len(self._items)),
-            skill=skill_id(skill),
-            samples=rows,
-            tool='',
-            environment='',
-            attrs={'source': 'correction', **{k: v for k, v in attrs.items() if v is not None}},
+    def _move_aside(self) -> Path:
+        stamp = time.strftime('%Y%m%dT%H%M%S')
+        n = 0
+        while True:
+            aside = self.path.with_name(
+                f'{self.path.name}.unreadable-{stamp}' + (f'-{n}' if n else '')
+            )
+            if not aside.exists():
+                break
+            n += 1
+        os.rename(self.path, aside)  # the same directory: atomic, nothing copied
+        for ext in ('-wal', '-shm'):
+            side = Path(str(self.path) + ext)
+            if side.exists():
+                os.rename(side, str(aside) + ext)
+        return aside
+
+    def _import_legacy(self, legacy: Path) -> None:
+        from .dataset import DatasetError, read_dataset
+        from .features import extract
+
+        st = legacy.stat()
+        key = f'imported:{legacy.name}:{st.st_size}:{int(st.st_mtime)}'
+        if self.meta(key) is not None:
+            return
+        try:
+            items = read_dataset(legacy).interactions
+        except DatasetError as e:
+            self.warning = (self.warning + '; ' if self.warning else '') + (
+                f'{legacy} (earlier format) could not be read, not imported: {e}'
+            )
+            return
+        rows = []
+        for it in items:
+            w = it.samples
+            try:
+                z = extract(w)
+            except ValueError:
+                continue
+            a = it.attrs
+            rows.append(
+                (
+                    int(a.get('window_id', 0)),
+                    int(round(float(w.t[0]) * 1e9)),
+                    0,
+                    it.skill,
+                    str(a.get('predicted', '')),
+                    int(str(a.get('predicted', '')) == it.skill),
+                    int(a.get('model_version', 0)),
+                    st.st_mtime,
+                    _pack(z),
+                    _pack(_window_to_array(w)),
+                )
+            )
+        with self._lock:
+            self._db.execute('BEGIN IMMEDIATE')
+            self._db.executemany(_INSERT, rows)
+            self._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, str(len(rows))))
+            self._db.execute('COMMIT')
+        self.imported = len(rows)
+
+    # -- writing ----------------------------------------------------------------------
+    def add(
+        self,
+        window: Samples,
+        features: np.ndarray,
+        skill: str,
+        *,
+        window_id: int,
+        stamp_ns: int = 0,
+        predicted: str = '',
+        model_version: int = 0,
+        meta: dict[str, str] | None = None,
+    ) -> int:
+        """Append one correction and make it durable (committed and fsynced) before
+        returning its row id. `meta` entries are written in the same transaction.
+        Raises OSError / sqlite3.Error when the disk refuses; nothing is half-written."""
+        skill = skill_id(skill)
+        row = (
+            int(window_id),
+            int(round(float(window.t[0]) * 1e9)),
+            int(stamp_ns),
+            skill,
+            predicted,
+            int(skill == predicted),
+            int(model_version),
+            time.time(),
+            _pack(np.asarray(features, dtype=np.float64)),
+            _pack(_window_to_array(window)),
         )
         with self._lock:
-            items = self._items + [item]
-            write_dataset(self.path, items, attrs={'kind': 'kroco_ros corrections'})
-            self._items = items
+            try:
+                self._db.execute('BEGIN IMMEDIATE')
+                cur = self._db.execute(_INSERT, row)
+                for k, v in (meta or {}).items():
+                    self._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (k, str(v)))
+                self._db.execute('COMMIT')
+            except BaseException:
+                if self._db.in_transaction:
+                    self._db.execute('ROLLBACK')
+                raise
+            return int(cur.lastrowid)
 
-    def windows(self) -> tuple[list[Samples], list[str]]:
+    def set_meta(self, key: str, value) -> None:
         with self._lock:
-            return [it.samples for it in self._items], [it.skill for it in self._items]
+            self._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, str(value)))
+
+    def meta(self, key: str) -> str | None:
+        with self._lock:
+            row = self._db.execute('SELECT value FROM meta WHERE key=?', (key,)).fetchone()
+        return None if row is None else row[0]
+
+    # -- reading ----------------------------------------------------------------------
+    def __len__(self) -> int:
+        with self._lock:
+            return int(self._db.execute('SELECT COUNT(*) FROM corrections').fetchone()[0])
+
+    def last_id(self) -> int:
+        with self._lock:
+            return int(
+                self._db.execute('SELECT COALESCE(MAX(id), 0) FROM corrections').fetchone()[0]
+            )
+
+    def training_set(self, up_to_id: int | None = None) -> tuple[np.ndarray, list[str]]:
+        """(features (n, 30), skills) to retrain on: the latest verdict on each window (a
+        window corrected twice counts once, as the teacher last said), rows <= up_to_id."""
+        limit = up_to_id if up_to_id is not None else 2**62
+        with self._lock:
+            rows = self._db.execute(
+                'SELECT features, skill FROM corrections WHERE id IN ('
+                ' SELECT MAX(id) FROM corrections WHERE id <= ?'
+                ' GROUP BY window_id, window_start_ns) ORDER BY id',
+                (limit,),
+            ).fetchall()
+        if not rows:
+            return np.empty((0, 30)), []
+        return np.array([_unpack(f) for f, _ in rows]), [s for _, s in rows]
+
+    def corrections(self, with_windows: bool = True) -> Iterator[StoredCorrection]:
+        cols = 'id, window_id, stamp_ns, skill, predicted, confirmed, model_version, received'
+        with self._lock:
+            rows = self._db.execute(
+                f'SELECT {cols}, features, {"samples" if with_windows else "NULL"} '
+                'FROM corrections ORDER BY id'
+            ).fetchall()
+        for r in rows:
+            yield StoredCorrection(
+                int(r[0]),
+                int(r[1]),
+                int(r[2]),
+                r[3],
+                r[4],
+                bool(r[5]),
+                int(r[6]),
+                float(r[7]),
+                _unpack(r[8]),
+                _array_to_window(_unpack(r[9])) if r[9] is not None else None,
+            )
+
+    def export(self, path: str | os.PathLike) -> int:
+        """Write every correction as a KROCO-layout dataset (50 Hz rows, through the one
+        resampler), atomically. Returns the number of entries."""
+        from .dataset import Interaction, write_dataset
+
+        items = []
+        for c in self.corrections():
+            items.append(
+                Interaction(
+                    key=str(len(items)),
+                    skill=c.skill,
+                    samples=resample(c.window, KROCO_RATE_HZ),
+                    tool='',
+                    environment='',
+                    attrs={
+                        'source': 'correction',
+                        'window_id': c.window_id,
+                        'predicted': c.predicted,
+                        'confirmed': int(c.confirmed),
+                        'model_version': c.model_version,
+                        'correction_stamp_ns': c.stamp_ns,
+                        'duration': float(c.window.duration),
+                        'features': json.dumps(c.features.tolist()),
+                    },
+                )
+            )
+        write_dataset(path, items, attrs={'kind': 'kroco_ros corrections'})
+        return len(items)
+
+    def close(self) -> None:
+        with self._lock:
+            if self._db is not None:
+                self._db.close()
+                self._db = None
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # releases the flock
+            self._lock_fd = None
+
+
+_INSERT = (
+    'INSERT INTO corrections (window_id, window_start_ns, stamp_ns, skill, predicted, '
+    'confirmed, model_version, received, features, samples) VALUES (?,?,?,?,?,?,?,?,?,?)'
+)

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .samples import Samples
+from .samples import Samples, resample_arrays
 
 #: Rate of the grid every window is resampled onto before the features are computed [Hz].
 RESAMPLE_HZ = 50.0
@@ -75,75 +75,10 @@ _EPS_ANGLE_RAD = 1e-6
 
 
 def resample_grid(window: Samples, rate_hz: float = RESAMPLE_HZ) -> tuple[np.ndarray, ...]:
-    """Bin-average a window onto a grid of `rate_hz` starting at its first sample.
-
-    The same box filter as `samples.resample`, specialised for the latency budget of one
-    label (< 1 ms for a 10 s window at 1 kHz): bins found by bisection and summed with
-    `reduceat` instead of `np.add.at` over every column, and only p, o, f, m returned.
-
-    Bin k is centred at t0 + k/rate_hz; a 50 Hz window maps one sample to one bin. Bins
-    that no sample falls into (dropouts) are filled by linear interpolation between
-    their neighbours. Quaternions are averaged component-wise and renormalised; a bin
-    whose samples straddle q and -q (the same orientation) is averaged again after
-    sign-aligning the window, and the grid itself is made sign-continuous.
-    Returns (position (K,3), orientation (K,4), force (K,3), torque (K,3)).
-    """
-    t = np.asarray(window.t, dtype=np.float64)
-    n = len(t)
-    if n < 2:
-        raise ValueError(f'a contact window needs at least 2 samples to measure, got {n}')
-    duration = t[-1] - t[0]
-    if not np.isfinite(duration) or duration <= 0:
-        raise ValueError(f'a contact window needs a positive duration, got {duration!r} s')
-    dt = 1.0 / rate_hz
-    k = int(np.floor(duration / dt + 0.5)) + 1
-    if k < 2:
-        raise ValueError(
-            f'a contact window of {duration * 1e3:.1f} ms is too short to measure '
-            f'(needs at least {dt * 500:.0f} ms)'
-        )
-    q = np.asarray(window.orientation, dtype=np.float64)
-    fields = [
-        np.asarray(window.position, dtype=np.float64),
-        q,
-        np.asarray(window.force, dtype=np.float64),
-        np.asarray(window.torque, dtype=np.float64),
-    ]
-    if n == k and abs(duration - (k - 1) * dt) < 1e-3 * dt:
-        out = fields  # already on the grid (a 50 Hz window)
-    else:
-        # Bin k holds the samples with t - t0 in [(k - 1/2) dt, (k + 1/2) dt); t is sorted,
-        # so the bins are runs found by bisection: O(K log N), not O(N).
-        starts = np.searchsorted(t, t[0] + (np.arange(k) - 0.5) * dt)
-        starts[0] = 0
-        counts = np.diff(np.append(starts, n))
-        full = counts > 0
-        if not full.all():
-            starts = starts[full]
-        out = [np.add.reduceat(x, starts, axis=0) / counts[full][:, None] for x in fields]
-        # A bin whose quaternions straddle q / -q (same orientation) averages to a short
-        # vector: sign-align those samples first, then average again.
-        if (np.einsum('ij,ij->i', out[1], out[1]) < 0.8).any():
-            out[1] = np.add.reduceat(_aligned(q), starts, axis=0) / counts[full][:, None]
-        if not full.all():  # dropouts: interpolate the empty bins
-            grid, filled = np.arange(k), np.flatnonzero(full)
-            out = [
-                np.column_stack([np.interp(grid, filled, x[:, j]) for j in range(x.shape[1])])
-                for x in out
-            ]
-    out[1] = _aligned(out[1])
-    out[1] = out[1] / np.sqrt(np.einsum('ij,ij->i', out[1], out[1]))[:, None]
-    return tuple(out)
-
-
-def _aligned(q: np.ndarray) -> np.ndarray:
-    """Quaternions made sign-continuous (q and -q are one orientation): each row is flipped
-    whenever it jumps to the antipode of the previous one."""
-    neg = np.einsum('ij,ij->i', q[1:], q[:-1]) < 0
-    if not neg.any():
-        return q
-    flips = np.cumprod(np.where(neg, -1.0, 1.0))
-    return q * np.concatenate(([1.0], flips))[:, None]
+    """The window on the features' grid: (position (K,3), orientation (K,4), force (K,3),
+    torque (K,3)) from the one resampler, `samples.resample_arrays` (ValueError for a
+    window too short to measure)."""
+    return resample_arrays(window, rate_hz)
 
 
 def _angle_between(qa: np.ndarray, qb: np.ndarray) -> float:

@@ -118,52 +118,116 @@ class Samples:
 _FIELDS = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status')
 
 
-def resample(samples: Samples, rate_hz: float) -> Samples:
-    """The samples on a uniform grid at `rate_hz` starting at the first sample.
+def resample_arrays(
+    window: Samples, rate_hz: float, with_gripper: bool = False
+) -> tuple[np.ndarray, ...]:
+    """The one resampler: bin-average a window onto a grid of `rate_hz` starting at its
+    first sample. Live labelling (features), stored corrections and datasets all go
+    through it, so a window resampled once and again lies on the same grid with the same
+    values (resampling is idempotent: a window already on the grid is returned as is).
 
-    Each grid point is the mean of the samples within half a period of it (a box filter,
-    so downsampling a 1 kHz stream to 50 Hz also averages its noise away); grid points
-    with no sample nearby are interpolated linearly. Quaternions are averaged
-    component-wise after aligning their signs, then renormalised; the grasp status is
-    taken from the nearest sample. Used wherever data of one rate must look like data
-    of another (KROCO files are 50 Hz; the live driver runs up to 1 kHz).
+    Bin k is centred at t0 + k/rate_hz and holds the samples with t - t0 in
+    [(k - 1/2) dt, (k + 1/2) dt); the grid has round(duration / dt) + 1 points and the last
+    bin also takes the samples after its end. It is a box filter, so downsampling a 1 kHz
+    stream to 50 Hz averages its noise away. t is sorted, so the bins are runs found by
+    bisection and summed with `reduceat`: O(K log N) and inside the < 1 ms budget of one
+    label for a 10 s window at 1 kHz. Bins no sample falls into (dropouts) are filled by
+    linear interpolation between their neighbours. Quaternions are averaged component-wise
+    and renormalised; a bin whose samples straddle q and -q (the same orientation) is
+    averaged again after sign-aligning the window, and the grid itself is made
+    sign-continuous.
+
+    Returns (position (K,3), orientation (K,4), force (K,3), torque (K,3)) and, with
+    `with_gripper`, also gripper width (K,) (bin mean) and grasp status (K,) (the sample
+    nearest each grid point). ValueError for fewer than 2 samples, a non-positive
+    duration, or a window shorter than half a period (fewer than 2 grid points).
+    """
+    t = np.asarray(window.t, dtype=np.float64)
+    n = len(t)
+    if n < 2:
+        raise ValueError(f'a contact window needs at least 2 samples to measure, got {n}')
+    duration = t[-1] - t[0]
+    if not np.isfinite(duration) or duration <= 0:
+        raise ValueError(f'a contact window needs a positive duration, got {duration!r} s')
+    dt = 1.0 / rate_hz
+    k = int(np.floor(duration / dt + 0.5)) + 1
+    if k < 2:
+        raise ValueError(
+            f'a contact window of {duration * 1e3:.1f} ms is too short to measure '
+            f'(needs at least {dt * 500:.0f} ms)'
+        )
+    q = np.asarray(window.orientation, dtype=np.float64)
+    fields = [
+        np.asarray(window.position, dtype=np.float64),
+        q,
+        np.asarray(window.force, dtype=np.float64),
+        np.asarray(window.torque, dtype=np.float64),
+    ]
+    if with_gripper:
+        fields.append(np.asarray(window.gripper_width, dtype=np.float64)[:, None])
+    starts = None
+    if n == k and abs(duration - (k - 1) * dt) < 1e-3 * dt:
+        out = fields  # already on the grid (a 50 Hz window)
+    else:
+        starts = np.searchsorted(t, t[0] + (np.arange(k) - 0.5) * dt)
+        starts[0] = 0
+        counts = np.diff(np.append(starts, n))
+        full = counts > 0
+        if not full.all():
+            starts = starts[full]
+        out = [np.add.reduceat(x, starts, axis=0) / counts[full][:, None] for x in fields]
+        # A bin whose quaternions straddle q / -q (same orientation) averages to a short
+        # vector: sign-align those samples first, then average again.
+        if (np.einsum('ij,ij->i', out[1], out[1]) < 0.8).any():
+            out[1] = np.add.reduceat(_aligned(q), starts, axis=0) / counts[full][:, None]
+        if not full.all():  # dropouts: interpolate the empty bins
+            grid, filled = np.arange(k), np.flatnonzero(full)
+            out = [
+                np.column_stack([np.interp(grid, filled, x[:, j]) for j in range(x.shape[1])])
+                for x in out
+            ]
+    out[1] = _aligned(out[1])
+    norm = np.sqrt(np.einsum('ij,ij->i', out[1], out[1]))
+    # Rows already of unit length to rounding stay as they are: dividing by 1 +- 1 ulp
+    # would move them by an ulp, and resampling must be idempotent to the bit.
+    norm[np.abs(norm - 1.0) < 1e-15] = 1.0
+    out[1] = out[1] / norm[:, None]
+    if not with_gripper:
+        return tuple(out)
+    if starts is None:
+        status = np.asarray(window.grasp_status)
+    else:
+        grid_t = t[0] + np.arange(k) * dt
+        nearest = np.clip(np.searchsorted(t, grid_t), 0, n - 1)
+        left = np.clip(nearest - 1, 0, n - 1)
+        nearest = np.where(np.abs(t[left] - grid_t) <= np.abs(t[nearest] - grid_t), left, nearest)
+        status = np.asarray(window.grasp_status)[nearest]
+    return (*out[:4], out[4][:, 0], status.astype(np.int8))
+
+
+def _aligned(q: np.ndarray) -> np.ndarray:
+    """Quaternions made sign-continuous (q and -q are one orientation): each row is flipped
+    whenever it jumps to the antipode of the previous one."""
+    neg = np.einsum('ij,ij->i', q[1:], q[:-1]) < 0
+    if not neg.any():
+        return q
+    flips = np.cumprod(np.where(neg, -1.0, 1.0))
+    return q * np.concatenate(([1.0], flips))[:, None]
+
+
+def resample(samples: Samples, rate_hz: float) -> Samples:
+    """The samples on the uniform grid of `resample_arrays` (the one resampler) at
+    `rate_hz`, all columns, with grid times t0 + k / rate_hz. Used wherever data of one
+    rate must look like data of another (KROCO files are 50 Hz; the live driver runs up
+    to 1 kHz). A recording too short for two grid points (fewer than 2 samples, or
+    shorter than half a period) becomes its first sample alone.
     """
     n = len(samples)
     if n == 0:
         return samples
-    t = samples.t
+    t = np.asarray(samples.t, dtype=np.float64)
     period = 1.0 / rate_hz
-    m = int(np.floor((t[-1] - t[0]) / period + 1e-9)) + 1
-    grid = t[0] + np.arange(m) * period
-    q = samples.orientation.copy()
-    flip = np.einsum('ij,j->i', q, q[0]) < 0  # q and -q are the same rotation
-    q[flip] *= -1
-    cont = np.column_stack(
-        [samples.position, q, samples.force, samples.torque, samples.gripper_width]
-    )
-    # Bin i collects the samples with |t - grid_i| < period / 2.
-    b = np.rint((t - t[0]) / period).astype(np.int64)
-    b = np.clip(b, 0, m - 1)
-    sums = np.zeros((m, cont.shape[1]))
-    np.add.at(sums, b, cont)
-    counts = np.bincount(b, minlength=m).astype(np.float64)
-    filled = counts > 0
-    out = np.empty_like(sums)
-    out[filled] = sums[filled] / counts[filled, None]
-    if not filled.all():
-        for j in range(cont.shape[1]):
-            out[~filled, j] = np.interp(grid[~filled], t, cont[:, j])
-    quat = out[:, 3:7]
-    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
-    nearest = np.clip(np.searchsorted(t, grid), 0, n - 1)
-    left = np.clip(nearest - 1, 0, n - 1)
-    nearest = np.where(np.abs(t[left] - grid) <= np.abs(t[nearest] - grid), left, nearest)
-    return Samples(
-        grid,
-        out[:, 0:3],
-        quat,
-        out[:, 7:10],
-        out[:, 10:13],
-        out[:, 13],
-        samples.grasp_status[nearest].astype(np.int8),
-    )
+    if n < 2 or not t[-1] - t[0] >= period / 2:
+        return samples.slice(0, 1)
+    p, o, f, m, g, h = resample_arrays(samples, rate_hz, with_gripper=True)
+    return Samples(t[0] + np.arange(len(p)) * period, p, o, f, m, g, h)

@@ -1,0 +1,313 @@
+"""The classifier without ROS: labels contact windows and learns from the teacher.
+
+What the `kroco-classifier` node and the offline labeller (`kroco label`) both are, minus
+the messages (paper Sec. IV, Fig. 3: the robot suggests a skill, the teacher accepts or
+corrects it, the correction retrains the classifier):
+
+- `label(window, window_id)`: the skill, its confidence, the probabilities over the
+  model's skills and the model version; the window and its Table I features are kept
+  (the last `cache_size`) so the teacher can still judge it.
+- `submit(window_id, skill, stamp_ns, reply)`: returns at once; a worker thread checks
+  the correction, appends it durably to the store (core.corrections) and only then calls
+  `reply(Receipt)`; refusals (empty or unknown skill, unknown window, a disk that refuses)
+  get a receipt too, with the reason.
+- retraining on a second worker: a burst of corrections is coalesced into one retraining
+  on the base model's training set plus the latest verdict on every stored window; the new
+  model replaces the old one in one assignment (labels never wait for it), then is saved
+  atomically beside the store. `model_version` grows by one per retraining and never goes
+  back: its high-water mark is kept in the store, so also not across restarts or when the
+  model file changes.
+"""
+
+from __future__ import annotations
+
+import collections
+import queue
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .corrections import CorrectionStore
+from .features import extract
+from .model import ModelError, SkillModel
+from .samples import Samples
+from .skills import SKILLS, UnknownSkillError, skill_id
+
+#: A window is unfamiliar when its novelty is above this (contract 0.2, SkillLabel).
+UNFAMILIAR_ABOVE = 1.0
+_VERSION_KEY = 'model_version'
+
+
+def novelty_of(model: SkillModel, z: np.ndarray) -> float:
+    """How unlike the model's training windows the feature vector z is (0 typical, > 1
+    unfamiliar). The one place the classifier asks: 0.0 until `SkillModel.novelty(Z)`
+    (branch h8b) is merged, then `float(model.novelty(z[None, :])[0])`."""
+    return 0.0
+
+
+class BadWindow(ValueError):
+    """A window that cannot be labelled; `kind` names the problem for rate-limited logs."""
+
+    def __init__(self, kind: str, text: str):
+        super().__init__(text)
+        self.kind = kind
+
+
+@dataclass(frozen=True)
+class Label:
+    window_id: int
+    skill: str
+    confidence: float
+    skills: tuple[str, ...]
+    probabilities: np.ndarray
+    model_version: int
+    novelty: float
+    unfamiliar: bool
+
+    def candidates(self, n: int = 3) -> list[tuple[str, float]]:
+        """The n most probable skills with their probabilities, best first."""
+        order = np.argsort(-self.probabilities)[:n]
+        return [(self.skills[i], float(self.probabilities[i])) for i in order]
+
+
+@dataclass(frozen=True)
+class Receipt:
+    """The answer to one correction (kroco_msgs/SkillCorrectionReceipt)."""
+
+    window_id: int
+    stamp_ns: int  # the correction's stamp
+    skill: str  # as the correction named it
+    stored: bool  # durably stored before this receipt exists
+    confirmed: bool  # the same skill as the label: a confirmed example
+    reason: str  # why refused; '' when stored
+    model_version: int  # first model version that includes it (0 when refused or no retraining)
+
+
+@dataclass(frozen=True)
+class _Remembered:
+    window: Samples
+    features: np.ndarray
+    skill: str
+    model_version: int
+
+
+class SkillClassifier:
+    def __init__(
+        self,
+        model: SkillModel,
+        store: CorrectionStore | None = None,
+        *,
+        retrain: bool = True,
+        cache_size: int = 200,
+        retrained_model_path: str | Path | None = None,
+        warn: Callable[[str, str], None] = lambda kind, text: None,
+        info: Callable[[str], None] = lambda text: None,
+    ):
+        self.base = model
+        self.store = store
+        self.retrain_enabled = bool(retrain and store is not None)
+        self.cache_size = int(cache_size)
+        self.retrained_model_path = (
+            Path(retrained_model_path)
+            if retrained_model_path
+            else (store.path.with_name('model.npz') if store is not None else None)
+        )
+        self._warn, self._info = warn, info
+        self._windows: collections.OrderedDict[int, _Remembered] = collections.OrderedDict()
+        self._lock = threading.Lock()
+        self._idle = threading.Condition(self._lock)
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._pending = 0  # corrections submitted, not yet answered
+        self._retrain_wanted = False
+        self._retraining_version = 0  # the version a running retraining will produce
+        self._stopping = False
+        self.labelled = 0
+        self.stored = 0
+        self.refused = 0
+        self.retrainings = 0
+        high = int(store.meta(_VERSION_KEY) or 0) if store is not None else 0
+        model.model_version = max(model.model_version, high)
+        self.model = model  # replaced in one assignment by each retraining
+        self._threads = []
+        if store is not None:
+            self._threads.append(threading.Thread(target=self._correction_loop, daemon=True))
+        if self.retrain_enabled:
+            self._threads.append(threading.Thread(target=self._retrain_loop, daemon=True))
+            self._retrain_wanted = len(store) > 0
+        for t in self._threads:
+            t.start()
+
+    # -- labelling ----------------------------------------------------------------------
+    def label(self, window: Samples, window_id: int) -> Label:
+        """Label one window and remember it; BadWindow if it cannot be measured."""
+        if len(window) < 2 or window.duration <= 0:
+            raise BadWindow('short', f'{len(window)} sample(s), too short to measure')
+        if not window.finite_mask().all():
+            raise BadWindow('nan', 'NaN or infinite values')
+        try:
+            z = extract(window)
+        except ValueError as e:
+            raise BadWindow('measure', str(e)) from None
+        model = self.model  # one model for the whole label, whatever a retraining does
+        skill, probs = model.predict_features(z)
+        i = model.skills.index(skill)
+        novelty = novelty_of(model, z)
+        with self._lock:
+            self._windows[int(window_id)] = _Remembered(window, z, skill, model.model_version)
+            self._windows.move_to_end(int(window_id))
+            while len(self._windows) > self.cache_size:
+                self._windows.popitem(last=False)
+        self.labelled += 1
+        return Label(
+            int(window_id),
+            skill,
+            float(probs[i]),
+            tuple(model.skills),
+            probs,
+            int(model.model_version),
+            novelty,
+            novelty > UNFAMILIAR_ABOVE,
+        )
+
+    # -- corrections --------------------------------------------------------------------
+    def submit(
+        self, window_id: int, skill: str, stamp_ns: int, reply: Callable[[Receipt], None]
+    ) -> None:
+        """Queue a correction (never blocks); `reply(receipt)` is called from the worker."""
+        with self._lock:
+            self._pending += 1
+        self._queue.put((int(window_id), str(skill), int(stamp_ns), reply))
+
+    def correct(self, window_id: int, skill: str, stamp_ns: int = 0) -> Receipt:
+        """Check and store one correction now (blocking: it waits for the disk)."""
+        try:
+            name = skill_id(skill) if skill.strip() else ''
+        except UnknownSkillError:
+            return self._refuse(
+                window_id, skill, stamp_ns, f'unknown skill {skill!r} (one of {", ".join(SKILLS)})'
+            )
+        if not name:
+            return self._refuse(window_id, skill, stamp_ns, 'empty skill')
+        if self.store is None:
+            return self._refuse(window_id, skill, stamp_ns, 'this classifier keeps no corrections')
+        with self._lock:
+            seen = self._windows.get(window_id)
+        if seen is None:
+            return self._refuse(
+                window_id,
+                skill,
+                stamp_ns,
+                f'unknown window {window_id} (the last {self.cache_size} labelled windows '
+                'can be corrected)',
+            )
+        try:
+            self.store.add(
+                seen.window,
+                seen.features,
+                name,
+                window_id=window_id,
+                stamp_ns=stamp_ns,
+                predicted=seen.skill,
+                model_version=seen.model_version,
+            )
+        except Exception as e:  # OSError, sqlite3.Error: a full disk, a read-only store
+            self._warn('store', f'correction of window {window_id} could not be stored: {e}')
+            return self._refuse(window_id, skill, stamp_ns, f'could not be stored: {e}')
+        with self._lock:
+            self.stored += 1
+            if self.retrain_enabled:
+                running = self._retraining_version
+                first = (running or self.model.model_version) + 1
+                self._retrain_wanted = True
+                self._idle.notify_all()
+            else:
+                first = 0
+        confirmed = name == seen.skill
+        verdict = 'accepted' if confirmed else f'corrected from {seen.skill}'
+        self._info(f'window {window_id}: {name} {verdict}')
+        return Receipt(window_id, stamp_ns, name, True, confirmed, '', first)
+
+    def _refuse(self, window_id: int, skill: str, stamp_ns: int, reason: str) -> Receipt:
+        self.refused += 1
+        if not reason.startswith('could not be stored'):
+            self._warn('refused', f'correction for window {window_id} refused: {reason}')
+        return Receipt(window_id, stamp_ns, skill, False, False, reason, 0)
+
+    def _correction_loop(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            window_id, skill, stamp_ns, reply = item
+            receipt = self.correct(window_id, skill, stamp_ns)
+            try:
+                reply(receipt)
+            finally:
+                with self._lock:
+                    self._pending -= 1
+                    self._idle.notify_all()
+
+    # -- retraining ---------------------------------------------------------------------
+    def _retrain_loop(self) -> None:
+        while True:
+            with self._lock:
+                while not (self._retrain_wanted or self._stopping):
+                    self._idle.wait()
+                if self._stopping:
+                    return
+                self._retrain_wanted = False
+                up_to = self.store.last_id()  # everything stored so far, coalesced
+                version = self.model.model_version + 1
+                self._retraining_version = version
+            try:
+                self._retrain(up_to, version)
+            finally:
+                with self._lock:
+                    self._retraining_version = 0
+                    self._idle.notify_all()
+
+    def _retrain(self, up_to: int, version: int) -> None:
+        try:
+            Z, skills = self.store.training_set(up_to)
+            new = self.base.retrained(Z, skills)
+        except (ValueError, ModelError) as e:
+            self._warn('retrain', f'retraining failed, the current model stays: {e}')
+            return
+        new.model_version = version
+        try:
+            self.store.set_meta(_VERSION_KEY, version)  # before anyone sees the version
+        except Exception as e:
+            self._warn('version', f'model version {version} could not be recorded: {e}')
+        self.model = new
+        self.retrainings += 1
+        self._info(f'retrained on {len(skills)} corrections: model version {version}')
+        if self.retrained_model_path is not None:
+            try:
+                new.save(self.retrained_model_path)
+            except OSError as e:
+                self._warn('save', f'retrained model not saved to {self.retrained_model_path}: {e}')
+
+    # -- control ------------------------------------------------------------------------
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Wait until every submitted correction is answered and no retraining is wanted
+        or running. True when idle."""
+        with self._lock:
+            return self._idle.wait_for(
+                lambda: (
+                    self._pending == 0 and not self._retrain_wanted and not self._retraining_version
+                ),
+                timeout,
+            )
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Answer the corrections already submitted, let a running retraining finish, stop."""
+        if self.store is not None:
+            self._queue.put(None)
+        with self._lock:
+            self._stopping = True
+            self._idle.notify_all()
+        for t in self._threads:
+            t.join(timeout)

@@ -1,0 +1,265 @@
+"""The classifier without ROS: labels, receipts, the corrections store, retraining, versions,
+and the one resampler (a stored correction featurises to the vector that was labelled)."""
+
+from __future__ import annotations
+
+import os
+import sqlite3
+import threading
+
+import numpy as np
+import pytest
+
+from kroco_ros.core.classifier import BadWindow, SkillClassifier
+from kroco_ros.core.corrections import CorrectionStore, StoreBusyError
+from kroco_ros.core.dataset import Interaction, read_dataset, write_dataset
+from kroco_ros.core.features import extract, resample_grid
+from kroco_ros.core.model import SkillModel, train_on_windows
+from kroco_ros.core.samples import KROCO_RATE_HZ, Samples, resample
+
+T0 = 1_765_000_000.0
+
+
+def _window(kind: str, rng, t0=T0, rate=200.0, dur=None):
+    """A press (force, no motion) or a slide (force and friction while moving)."""
+    dur = dur if dur is not None else rng.uniform(1.0, 2.0)
+    t = np.arange(0, dur, 1 / rate)
+    n = len(t)
+    fn = rng.uniform(5, 15) * np.sin(np.pi * t / dur) ** 0.3
+    pos = np.zeros((n, 3))
+    force = np.zeros((n, 3))
+    force[:, 2] = fn + rng.normal(0, 0.05, n)
+    if kind in ('press_and_slide', 'contour'):
+        v = rng.uniform(0.03, 0.08)
+        pos[:, 0] = v * t
+        force[:, 0] = -0.4 * fn
+    if kind == 'contour':
+        pos[:, 1] = 0.05 * np.sin(2 * np.pi * t / dur)
+    pos += rng.normal(0, 1e-5, (n, 3))
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    grip = np.linspace(0, 1, n)
+    return Samples(
+        t0 + t, pos, q, force, rng.normal(0, 0.01, (n, 3)), grip, np.full(n, -1, np.int8)
+    )
+
+
+@pytest.fixture(scope='module')
+def base_model():
+    rng = np.random.default_rng(0)
+    kinds = ['press', 'press_and_slide'] * 10
+    return train_on_windows([_window(k, rng) for k in kinds], kinds, trained_on='test', C=100)
+
+
+def _fresh(base_model):
+    return SkillModel(
+        base_model.training_features, base_model.training_skills, C=100, trained_on='test'
+    )
+
+
+def _classifier(base_model, tmp_path, **kw):
+    store = CorrectionStore(tmp_path / 'corrections.sqlite')
+    warnings = []
+    c = SkillClassifier(_fresh(base_model), store, warn=lambda k, t: warnings.append(t), **kw)
+    return c, store, warnings
+
+
+def _receipts(c, items):
+    got, done = [], threading.Event()
+
+    def reply(r):
+        got.append(r)
+        if len(got) == len(items):
+            done.set()
+
+    for wid, skill, stamp in items:
+        c.submit(wid, skill, stamp, reply)
+    assert done.wait(30)
+    return got
+
+
+# -- the one resampler --------------------------------------------------------------------
+def test_one_grid_for_live_windows_stored_corrections_and_datasets():
+    rng = np.random.default_rng(3)
+    # The issue's case: a 1.013 s window at 1 kHz (52 points live, 51 stored before).
+    w = _window('press_and_slide', rng, rate=1000.0, dur=1.0135)
+    live = resample_grid(w)
+    stored = resample(w, KROCO_RATE_HZ)
+    assert len(stored) == len(live[0]) == 52
+    # The stored (dataset) rows lie on the live grid, with the same values to the bit,
+    # and resampling them again changes nothing.
+    for a, b in zip(live, (stored.position, stored.orientation, stored.force, stored.torque)):
+        assert np.array_equal(a, b)
+    again = resample_grid(Samples.from_kroco(stored.to_kroco()))
+    for a, b in zip(live, again):
+        assert np.array_equal(a, b)
+    # So a 50 Hz export featurises like the live window, all but the duration (feature 0),
+    # which a 50 Hz file can only give to the grid's 20 ms.
+    z_live, z_rows = extract(w), extract(Samples.from_kroco(stored.to_kroco()))
+    assert np.array_equal(z_live[1:], z_rows[1:])
+    assert abs(z_live[0] - z_rows[0]) <= 0.5 / KROCO_RATE_HZ
+
+
+def test_resample_keeps_gripper_and_grasp_status_on_the_grid():
+    rng = np.random.default_rng(4)
+    w = _window('press', rng, rate=1000.0, dur=1.0)
+    r = resample(w, 50.0)
+    assert np.allclose(r.t - r.t[0], np.arange(len(r)) / 50.0)
+    assert r.gripper_width[0] < 0.02 and r.gripper_width[-1] > 0.98
+    assert (r.grasp_status == -1).all() and r.grasp_status.dtype == np.int8
+    assert len(resample(w.slice(0, 1), 50.0)) == 1
+
+
+# -- labels and corrections --------------------------------------------------------------
+def test_label_remembers_and_a_stored_correction_featurises_to_the_labelled_vector(
+    base_model, tmp_path
+):
+    rng = np.random.default_rng(1)
+    c, store, warnings = _classifier(base_model, tmp_path)
+    w = _window('press', rng, rate=1000.0, dur=1.0135)
+    label = c.label(w, 7)
+    other = 'press' if label.skill == 'press_and_slide' else 'press_and_slide'
+    assert label.model_version == 1
+    assert label.confidence == pytest.approx(label.probabilities.max())
+    assert label.novelty == 0.0 and label.unfamiliar is False
+    assert label.candidates(2)[0] == (label.skill, label.confidence)
+    (r,) = _receipts(c, [(7, other, 123)])
+    assert r.stored and not r.confirmed and r.reason == '' and r.model_version == 2
+    assert r.window_id == 7 and r.stamp_ns == 123
+    (stored,) = list(store.corrections())
+    assert np.array_equal(stored.features, extract(w))
+    assert np.array_equal(extract(stored.window), extract(w))  # the same window, to the bit
+    assert np.array_equal(stored.window.t, w.t)
+    assert stored.predicted == label.skill and stored.skill == other
+    assert c.wait_idle(60)
+    assert c.model.model_version == 2 and c.model.n_training_windows == 21
+    assert (tmp_path / 'model.npz').exists()
+    assert SkillModel.load(tmp_path / 'model.npz').model_version == 2
+    c.close()
+    store.close()
+    assert not warnings
+
+
+def test_refusals_each_get_a_receipt_with_the_reason(base_model, tmp_path):
+    rng = np.random.default_rng(2)
+    c, store, warnings = _classifier(base_model, tmp_path)
+    c.label(_window('press', rng), 1)
+    got = _receipts(c, [(999, 'press', 1), (1, 'juggle', 2), (1, '  ', 3), (1, 'press', 4)])
+    by = {r.stamp_ns: r for r in got}
+    assert not by[1].stored and 'unknown window 999' in by[1].reason
+    assert not by[2].stored and "unknown skill 'juggle'" in by[2].reason
+    assert not by[3].stored and by[3].reason == 'empty skill'
+    assert by[4].stored and by[4].confirmed and by[4].model_version == 2  # an acceptance
+    assert all(r.model_version == 0 for r in got if not r.stored)
+    assert len(store) == 1 and len(warnings) == 3
+    with pytest.raises(BadWindow):
+        c.label(_window('press', rng).slice(0, 1), 2)
+    c.close()
+    store.close()
+
+
+def test_a_burst_is_coalesced_and_a_new_skill_becomes_a_class(base_model, tmp_path):
+    rng = np.random.default_rng(5)
+    c, store, _ = _classifier(base_model, tmp_path, cache_size=2000)
+    for i in range(300):
+        c.label(_window('contour' if i % 3 == 0 else 'press', rng), i)
+    items = [(i, 'contour' if i % 3 == 0 else 'press', i) for i in range(300)]
+    got = _receipts(c, items)
+    assert len(got) == 300 and all(r.stored for r in got)
+    assert c.wait_idle(120)
+    assert len(store) == 300
+    assert 'contour' in c.model.skills
+    # Far fewer retrainings than corrections, each +1, and the last includes them all.
+    assert 1 <= c.retrainings < 300
+    assert c.model.model_version == 1 + c.retrainings
+    assert max(r.model_version for r in got) <= c.model.model_version
+    assert c.model.n_training_windows == 20 + 300
+    c.close()
+    store.close()
+
+
+def test_model_version_never_goes_back_across_restarts_and_model_files(base_model, tmp_path):
+    rng = np.random.default_rng(6)
+    c, store, _ = _classifier(base_model, tmp_path)
+    c.label(_window('press', rng), 1)
+    _receipts(c, [(1, 'press_and_slide', 1)])
+    assert c.wait_idle(60)
+    v = c.model.model_version
+    c.close()
+    store.close()
+    # A restart with the same (version 1) model file: retrains on the stored correction.
+    c, store, _ = _classifier(base_model, tmp_path)
+    assert c.wait_idle(60) and c.model.model_version == v + 1
+    assert c.model.n_training_windows == 21
+    c.close()
+    store.close()
+    # A different model file (version 1 too) on the same store: never below what was seen.
+    os.remove(tmp_path / 'model.npz')
+    c, store, _ = _classifier(base_model, tmp_path, retrain=False)
+    assert c.model.model_version >= v + 1
+    c.close()
+    store.close()
+
+
+def test_two_classifiers_on_one_store_the_second_is_refused(tmp_path):
+    store = CorrectionStore(tmp_path / 'c.sqlite')
+    with pytest.raises(StoreBusyError, match='in use by another classifier'):
+        CorrectionStore(tmp_path / 'c.sqlite')
+    store.close()
+    CorrectionStore(tmp_path / 'c.sqlite').close()  # free again once closed
+
+
+def test_an_unreadable_store_is_kept_aside_never_overwritten(tmp_path):
+    path = tmp_path / 'c.sqlite'
+    for n in range(2):
+        path.write_bytes(b'not a database %d ' % n * 100)
+        store = CorrectionStore(path)
+        assert 'kept aside' in store.warning and len(store) == 0
+        store.close()
+        os.remove(path)
+    asides = sorted(tmp_path.glob('c.sqlite.unreadable-*'))
+    assert len(asides) == 2  # the second did not overwrite the first
+    assert {a.read_bytes()[:16] for a in asides} == {b'not a database 0', b'not a database 1'}
+
+
+def test_a_full_disk_refuses_with_a_receipt_and_the_next_correction_is_stored(base_model, tmp_path):
+    rng = np.random.default_rng(7)
+    c, store, warnings = _classifier(base_model, tmp_path)
+    c.label(_window('press', rng), 1)
+    c.label(_window('press', rng), 2)
+    real_add = store.add
+
+    def full(*a, **k):
+        raise sqlite3.OperationalError('database or disk is full')
+
+    store.add = full
+    (r,) = _receipts(c, [(1, 'press_and_slide', 1)])
+    assert not r.stored and 'disk is full' in r.reason and warnings
+    store.add = real_add
+    (r,) = _receipts(c, [(2, 'press_and_slide', 2)])
+    assert r.stored
+    assert c.wait_idle(60) and c.model.model_version == 2
+    c.close()
+    store.close()
+
+
+def test_the_earlier_corrections_h5_is_imported_once_and_exported(base_model, tmp_path):
+    rng = np.random.default_rng(8)
+    rows = [resample(_window('press_and_slide', rng), KROCO_RATE_HZ) for _ in range(3)]
+    items = [
+        Interaction(
+            str(i), 'press_and_slide', r, '', '', {'window_id': 10 + i, 'predicted': 'press'}
+        )
+        for i, r in enumerate(rows)
+    ]
+    write_dataset(tmp_path / 'corrections.h5', items, attrs={'kind': 'kroco_ros corrections'})
+    store = CorrectionStore(tmp_path / 'corrections.sqlite')
+    assert store.imported == 3 and len(store) == 3
+    store.close()
+    store = CorrectionStore(tmp_path / 'corrections.sqlite')
+    assert store.imported == 0 and len(store) == 3  # once only
+    n = store.export(tmp_path / 'out.h5')
+    store.close()
+    ds = read_dataset(tmp_path / 'out.h5')
+    assert n == 3 and [it.skill for it in ds.interactions] == ['press_and_slide'] * 3
+    assert ds.interactions[0].attrs['window_id'] == 10
+    assert np.allclose(ds.interactions[0].samples.to_kroco(), rows[0].to_kroco())
