@@ -263,3 +263,23 @@ def test_the_earlier_corrections_h5_is_imported_once_and_exported(base_model, tm
     assert n == 3 and [it.skill for it in ds.interactions] == ['press_and_slide'] * 3
     assert ds.interactions[0].attrs['window_id'] == 10
     assert np.allclose(ds.interactions[0].samples.to_kroco(), rows[0].to_kroco())
+
+
+def test_a_window_labelled_before_a_restart_can_still_be_corrected(base_model, tmp_path):
+    rng = np.random.default_rng(9)
+    c, store, _ = _classifier(base_model, tmp_path, cache_size=3)
+    windows = {i: _window('press', rng) for i in range(5)}
+    labels = {i: c.label(w, i) for i, w in windows.items()}
+    c.close()
+    store.close()
+    c, store, _ = _classifier(base_model, tmp_path, cache_size=3)
+    got = _receipts(c, [(0, 'press_and_slide', 1), (4, 'press_and_slide', 2)])
+    by = {r.window_id: r for r in got}
+    assert not by[0].stored and 'unknown window 0' in by[0].reason  # beyond the last 3
+    assert by[4].stored
+    (stored,) = list(store.corrections())
+    assert np.array_equal(stored.features, extract(windows[4]))
+    assert np.array_equal(stored.window.force, windows[4].force)
+    assert stored.predicted == labels[4].skill
+    c.close()
+    store.close()

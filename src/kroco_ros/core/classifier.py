@@ -128,6 +128,17 @@ class SkillClassifier:
         self.stored = 0
         self.refused = 0
         self.retrainings = 0
+        if store is not None:
+            # Windows labelled before a restart can still be corrected.
+            for wid, w, z, skill, version in store.remembered_windows(self.cache_size):
+                self._windows[wid] = _Remembered(w, z, skill, version)
+            if self.retrained_model_path is not None:
+                # Left by a kill in the middle of a save (atomic_path could not clean up);
+                # the store's lock makes this classifier the only writer here.
+                for tmp in self.retrained_model_path.parent.glob(
+                    self.retrained_model_path.name + '.*.tmp'
+                ):
+                    tmp.unlink(missing_ok=True)
         high = int(store.meta(_VERSION_KEY) or 0) if store is not None else 0
         model.model_version = max(model.model_version, high)
         self.model = model  # replaced in one assignment by each retraining
@@ -155,11 +166,14 @@ class SkillClassifier:
         skill, probs = model.predict_features(z)
         i = model.skills.index(skill)
         novelty = novelty_of(model, z)
+        seen = _Remembered(window, z, skill, model.model_version)
         with self._lock:
-            self._windows[int(window_id)] = _Remembered(window, z, skill, model.model_version)
+            self._windows[int(window_id)] = seen
             self._windows.move_to_end(int(window_id))
             while len(self._windows) > self.cache_size:
                 self._windows.popitem(last=False)
+        if self.store is not None:
+            self._queue.put((int(window_id), seen))  # kept on disk by the worker
         self.labelled += 1
         return Label(
             int(window_id),
@@ -241,6 +255,9 @@ class SkillClassifier:
             item = self._queue.get()
             if item is None:
                 return
+            if len(item) == 2:
+                self._keep_window(*item)
+                continue
             window_id, skill, stamp_ns, reply = item
             receipt = self.correct(window_id, skill, stamp_ns)
             try:
@@ -249,6 +266,19 @@ class SkillClassifier:
                 with self._lock:
                     self._pending -= 1
                     self._idle.notify_all()
+
+    def _keep_window(self, window_id: int, seen: _Remembered) -> None:
+        try:
+            self.store.remember_window(
+                window_id,
+                seen.window,
+                seen.features,
+                seen.skill,
+                seen.model_version,
+                keep=self.cache_size,
+            )
+        except Exception as e:  # a full disk: the window stays correctable until a restart
+            self._warn('keep', f'window {window_id} not kept for after a restart: {e}')
 
     # -- retraining ---------------------------------------------------------------------
     def _retrain_loop(self) -> None:

@@ -87,6 +87,14 @@ CREATE TABLE IF NOT EXISTS corrections (
     features BLOB NOT NULL,
     samples BLOB NOT NULL
 );
+CREATE TABLE IF NOT EXISTS windows (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT,
+    window_id INTEGER NOT NULL UNIQUE,
+    skill TEXT NOT NULL,
+    model_version INTEGER NOT NULL,
+    features BLOB NOT NULL,
+    samples BLOB NOT NULL
+);
 """
 
 
@@ -280,6 +288,62 @@ class CorrectionStore:
                     self._db.execute('ROLLBACK')
                 raise
             return int(cur.lastrowid)
+
+    def remember_window(
+        self,
+        window_id: int,
+        window: Samples,
+        features: np.ndarray,
+        skill: str,
+        model_version: int,
+        keep: int,
+    ) -> None:
+        """Keep a labelled window (and only the last `keep`), so it can still be corrected
+        after a restart. Committed without the fsync of a correction (WAL with
+        synchronous=NORMAL survives a killed process, not a power cut): a window is not
+        yet something the teacher gave."""
+        row = (
+            int(window_id),
+            skill,
+            int(model_version),
+            _pack(np.asarray(features, dtype=np.float64)),
+            _pack(_window_to_array(window)),
+        )
+        with self._lock:
+            self._db.execute('PRAGMA synchronous=NORMAL')
+            try:
+                self._db.execute('BEGIN IMMEDIATE')
+                self._db.execute(
+                    'INSERT OR REPLACE INTO windows (window_id, skill, model_version, features, samples) '
+                    'VALUES (?,?,?,?,?)',
+                    row,
+                )
+                self._db.execute(
+                    'DELETE FROM windows WHERE seq NOT IN '
+                    '(SELECT seq FROM windows ORDER BY seq DESC LIMIT ?)',
+                    (int(keep),),
+                )
+                self._db.execute('COMMIT')
+            except BaseException:
+                if self._db.in_transaction:
+                    self._db.execute('ROLLBACK')
+                raise
+            finally:
+                self._db.execute('PRAGMA synchronous=FULL')
+
+    def remembered_windows(self, last: int) -> list[tuple[int, Samples, np.ndarray, str, int]]:
+        """The last `last` windows kept by remember_window, oldest first:
+        (window_id, window, features, skill, model_version)."""
+        with self._lock:
+            rows = self._db.execute(
+                'SELECT window_id, samples, features, skill, model_version FROM windows '
+                'ORDER BY seq DESC LIMIT ?',
+                (int(last),),
+            ).fetchall()
+        return [
+            (int(r[0]), _array_to_window(_unpack(r[1])), _unpack(r[2]), r[3], int(r[4]))
+            for r in reversed(rows)
+        ]
 
     def set_meta(self, key: str, value) -> None:
         with self._lock:
