@@ -1,0 +1,110 @@
+"""Label latency of one contact window, from raw samples to skill and probabilities.
+
+    .venv/bin/python bench/bench_label.py [--repeat N]
+
+What the classifier does per window on its hot path (resample onto the 50 Hz grid, Table
+I features, SVM probabilities), for the shipped dataset's 50 Hz windows and for 1 kHz
+windows of 1 s and 10 s (synthetic demonstrations, bench/synthetic_skills.py). Prints the
+median and p99 in microseconds. Runs against whatever kroco_ros is on sys.path: with
+`PYTHONPATH=OTHER_TREE/src` it measures another tree (before/after a change); it uses
+`core.classifier.SkillClassifier.label` where that exists, else `SkillModel.predict`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.append(str(ROOT / 'bench'))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+import numpy as np  # noqa: E402
+
+import kroco_ros  # noqa: E402
+from kroco_ros.core.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.model import SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.segmentation import segment  # noqa: E402
+from kroco_ros.core.skills import SKILLS  # noqa: E402
+
+
+def _labeller(model):
+    try:
+        from kroco_ros.core.classifier import SkillClassifier
+    except ImportError:  # before the core classifier: what the node did per window
+
+        def label(w, i):
+            if not w.finite_mask().all():
+                raise ValueError('NaN')
+            return model.predict(w)
+
+        return 'finite check + SkillModel.predict', label
+    c = SkillClassifier(model)
+    return 'SkillClassifier.label', c.label
+
+
+def _times(fn, windows, repeat):
+    out = []
+    for r in range(repeat):
+        for i, w in enumerate(windows):
+            t0 = time.perf_counter_ns()
+            fn(w, r * len(windows) + i)
+            out.append(time.perf_counter_ns() - t0)
+    return np.array(out) / 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--repeat', type=int, default=20)
+    args = ap.parse_args()
+    from synthetic_skills import random_demo
+
+    model = SkillModel.load(default_model_path())
+    name, fn = _labeller(model)
+    ds = read_dataset(ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5')
+    w50 = [max(segment(it.samples), key=lambda s: s.duration) for it in ds.interactions]
+    w50 = [w for w in w50 if len(w) > 2]
+    rng = np.random.default_rng(0)
+    w1k = []
+    for s in SKILLS:
+        ws = segment(random_demo(s, rng).sample(1000.0, rng))
+        if ws:
+            w1k.append(max(ws, key=lambda s: s.duration))
+    long = []
+    for w in w1k:  # a 10 s window at 1 kHz: the same skill, held ten times longer
+        k = int(10.0 * 1000) // len(w) + 1
+        parts = [w.slice(0, len(w))] * k
+        from kroco_ros.core.samples import Samples
+
+        cat = Samples.concatenate(parts)
+        cat = Samples(
+            np.arange(len(cat)) / 1000.0,
+            cat.position,
+            cat.orientation,
+            cat.force,
+            cat.torque,
+            cat.gripper_width,
+            cat.grasp_status,
+        ).slice(0, 10_000)
+        long.append(cat)
+    fn(w50[0], -1)  # first-call costs
+    print(f'kroco_ros {kroco_ros.__file__}; {name}; {platform.processor() or platform.machine()}')
+    print(f'{os.cpu_count()} cores (2-core shared Xeon, other jobs running)')
+    for label, ws in (
+        ('dataset windows, 50 Hz', w50),
+        ('1 kHz windows (~1-3 s)', w1k),
+        ('10 s windows at 1 kHz', long),
+    ):
+        us = _times(fn, ws, args.repeat if len(ws) < 100 else max(1, args.repeat // 10))
+        print(
+            f'{label:26s} n={len(us):5d}  median {np.median(us):7.0f} us  '
+            f'p99 {np.percentile(us, 99):7.0f} us'
+        )
+
+
+if __name__ == '__main__':
+    main()
