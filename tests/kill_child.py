@@ -14,11 +14,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from test_classifier_core import _window  # noqa: E402
+from test_classifier_core import _window
 
-from kroco_ros.core.classifier import SkillClassifier  # noqa: E402
-from kroco_ros.core.corrections import CorrectionStore  # noqa: E402
-from kroco_ros.core.model import SkillModel  # noqa: E402
+from kroco_ros.core.classifier import SkillClassifier
+from kroco_ros.core.corrections import CorrectionStore
+from kroco_ros.core.model import SkillModel
 
 
 def main() -> None:
