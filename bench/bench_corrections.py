@@ -1,0 +1,164 @@
+"""Cost of the teacher's corrections: storing one, retraining, labelling while retraining.
+
+    .venv/bin/python bench/bench_corrections.py [--window-s 2] [--rate 250]
+
+- storing one correction (SQLite WAL, fsynced commit; core.corrections.CorrectionStore.add)
+  with 10 and with 10,000 already stored, for a window of `--window-s` seconds at `--rate`
+  Hz (the driver's default rate): median and p99 of 50 adds each;
+- retraining (`SkillModel.retrained`, one SVM fit, C kept) on the shipped default model's
+  training set plus 0, 100 and 1,000 stored corrections (their features as labelled);
+- label latency (SkillClassifier.label on the shipped dataset's windows) with no
+  retraining running and while retrainings run back to back on the other thread.
+
+The store lives in a temporary directory on the same disk as /tmp.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+import numpy as np  # noqa: E402
+
+from kroco_ros.core import corrections as corr  # noqa: E402
+from kroco_ros.core.classifier import SkillClassifier  # noqa: E402
+from kroco_ros.core.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.features import extract  # noqa: E402
+from kroco_ros.core.model import SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.samples import Samples  # noqa: E402
+from kroco_ros.core.segmentation import segment  # noqa: E402
+
+
+def _window(rng, seconds: float, rate: float) -> Samples:
+    n = int(seconds * rate)
+    t = 1.7e9 + np.arange(n) / rate
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    return Samples(
+        t,
+        rng.normal(0, 1e-3, (n, 3)),
+        q,
+        rng.normal(0, 5, (n, 3)),
+        rng.normal(0, 0.1, (n, 3)),
+        np.zeros(n),
+        np.full(n, -1, np.int8),
+    )
+
+
+def _ms(a) -> str:
+    a = np.asarray(a) * 1e3
+    return f'median {np.median(a):7.2f} ms  p99 {np.percentile(a, 99):7.2f} ms'
+
+
+def bench_store(tmp: Path, seconds: float, rate: float) -> None:
+    rng = np.random.default_rng(0)
+    w = _window(rng, seconds, rate)
+    z = extract(w)
+    store = corr.CorrectionStore(tmp / 'corrections.sqlite')
+    filled = 0
+    for target in (10, 10_000):
+        # Fill up to `target` in one transaction (a bench shortcut, not the add path).
+        row = (
+            0,
+            0,
+            0,
+            'press',
+            'touch',
+            0,
+            1,
+            0.0,
+            corr._pack(z),
+            corr._pack(corr._window_to_array(w)),
+        )
+        store._db.execute('BEGIN')
+        store._db.executemany(corr._INSERT, [row] * (target - filled))
+        store._db.execute('COMMIT')
+        filled = target
+        times = []
+        for k in range(50):
+            t0 = time.perf_counter()
+            store.add(w, z, 'press', window_id=k, stamp_ns=k, predicted='touch', model_version=1)
+            times.append(time.perf_counter() - t0)
+        filled += 50
+        size = (tmp / 'corrections.sqlite').stat().st_size / 1e6
+        print(f'store one correction, {target:6d} stored ({size:7.1f} MB): {_ms(times)}')
+    store.close()
+
+
+def bench_retrain(model: SkillModel, windows: list[Samples]) -> None:
+    Z = np.array([extract(w) for w in windows])
+    rng = np.random.default_rng(1)
+    skills = model.training_skills
+    for n in (0, 100, 1000):
+        idx = rng.integers(len(Z), size=n)
+        extra = Z[idx] + rng.normal(0, 1e-3, (n, Z.shape[1])) * np.abs(Z[idx])
+        extra_skills = [skills[i % len(skills)] for i in idx]
+        times = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            model.retrained(extra, extra_skills)
+            times.append(time.perf_counter() - t0)
+        print(
+            f'retrain on {model.n_training_windows} + {n:4d} corrections: '
+            f'median {np.median(times) * 1e3:6.0f} ms  (min {min(times) * 1e3:.0f} ms)'
+        )
+
+
+def bench_label_while_retraining(model: SkillModel, windows: list[Samples]) -> None:
+    c = SkillClassifier(model)
+    c.label(windows[0], 0)
+    quiet = []
+    for i, w in enumerate(windows):
+        t0 = time.perf_counter()
+        c.label(w, i)
+        quiet.append(time.perf_counter() - t0)
+    stop = threading.Event()
+    count = [0]
+
+    def retrain_forever():
+        Z = model.training_features[:100]
+        while not stop.is_set():
+            c.model = model.retrained(Z, model.training_skills[:100])  # as the worker swaps
+            count[0] += 1
+
+    th = threading.Thread(target=retrain_forever)
+    th.start()
+    busy = []
+    for _ in range(3):
+        for i, w in enumerate(windows):
+            t0 = time.perf_counter()
+            c.label(w, i)
+            busy.append(time.perf_counter() - t0)
+    stop.set()
+    th.join()
+    print(f'label, no retraining running:     {_ms(quiet)}  (n={len(quiet)})')
+    print(f'label, while retrainings run:     {_ms(busy)}  (n={len(busy)}, {count[0]} retrainings)')
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--window-s', type=float, default=2.0)
+    ap.add_argument('--rate', type=float, default=250.0)
+    args = ap.parse_args()
+    print(
+        f'{os.cpu_count()} cores (2-core shared Xeon, other jobs running); python {sys.version.split()[0]}'
+    )
+    with tempfile.TemporaryDirectory(dir='/tmp') as tmp:
+        bench_store(Path(tmp), args.window_s, args.rate)
+    model = SkillModel.load(default_model_path())
+    ds = read_dataset(ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5')
+    windows = [max(segment(it.samples), key=lambda s: s.duration) for it in ds.interactions]
+    windows = [w for w in windows if len(w) > 2]
+    bench_retrain(model, windows)
+    bench_label_while_retraining(model, windows)
+
+
+if __name__ == '__main__':
+    main()
