@@ -23,6 +23,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         'correct',
         "send the teacher's correction of a window's skill and wait for its receipt",
     ),
+    'console': (
+        'console',
+        'the teaching console: see each label as it arrives, accept or correct it with one key',
+    ),
     'corrections': ('corrections', "export or inspect the teacher's stored corrections"),
     'simulate': (
         'simulate',

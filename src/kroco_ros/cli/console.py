@@ -1,0 +1,33 @@
+"""`kroco console`: the teaching console (see kroco_ros.console)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        '--low',
+        type=float,
+        default=None,
+        metavar='P',
+        help='mark labels below this confidence (default 0.6)',
+    )
+    p.add_argument('--namespace', default='', help='ROS namespace of the graph')
+
+
+def run(args) -> int:
+    from kroco_ros.console import LOW_CONFIDENCE, ConsoleApp, RosBridge
+
+    bridges = []
+    app = ConsoleApp(
+        send=lambda w, s: bridges[0].send(w, s),
+        low_confidence=LOW_CONFIDENCE if args.low is None else args.low,
+        on_ready=lambda a: bridges.append(RosBridge(a, namespace=args.namespace)),
+    )
+    try:
+        app.run()
+    finally:
+        for b in bridges:
+            b.close()
+    return 0

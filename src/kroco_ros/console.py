@@ -1,0 +1,293 @@
+"""`kroco console`: the teaching console, a terminal screen for the person at the robot.
+
+Every skill label appears as a row as it arrives (time, window, skill, confidence, the
+next two candidates, the truth when annotations are published, the receipt); a label the
+model is unsure of is marked. The teacher moves with the arrow keys and answers with one
+key: `a` (or Enter) accepts the label, `1`..`8` pick the right skill (in the contract's
+order, shown on screen). Each answer is a SkillCorrection; the classifier's receipt
+(stored, refused and why, the first model version that includes it) shows in the row and
+in the log, and the header shows the model version of the latest label.
+
+`ConsoleApp` knows nothing of ROS: it takes rows through `add_label`, `add_annotation` and
+`add_receipt` and sends through the `send(window_id, skill) -> stamp_ns` it is given.
+`RosBridge` connects it to a running graph (its own context and executor thread).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar
+
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.widgets import DataTable, Footer, Header, RichLog, Static
+
+from .core.skills import SKILLS
+
+#: Labels below this confidence are marked for the teacher's attention.
+LOW_CONFIDENCE = 0.6
+
+
+@dataclass
+class LabelRow:
+    window_id: int
+    start: float  # [s] window start (header time of its first sample)
+    end: float
+    skill: str
+    confidence: float
+    candidates: list[tuple[str, float]]  # best first, the label's skill included
+    model_version: int
+    unfamiliar: bool = False
+
+
+@dataclass
+class ReceiptRow:
+    window_id: int
+    stamp_ns: int
+    skill: str
+    stored: bool
+    confirmed: bool
+    reason: str
+    model_version: int
+
+
+_COLUMNS = ('time', 'window', 'skill', 'conf', 'next candidates', 'truth', 'receipt')
+
+
+class ConsoleApp(App):
+    TITLE = 'kroco console'
+    CSS = """
+    DataTable { height: 1fr; }
+    #keys { height: 1; color: $text-muted; }
+    RichLog { height: 7; border-top: solid $primary; }
+    """
+    BINDINGS: ClassVar[list[Binding]] = [
+        Binding('a', 'accept', 'accept'),
+        Binding('enter', 'accept', 'accept', show=False),
+        *[
+            Binding(str(i + 1), f'pick({i})', s, show=False, key_display=str(i + 1))
+            for i, s in enumerate(SKILLS)
+        ],
+        Binding('q', 'quit', 'quit'),
+    ]
+
+    def __init__(
+        self,
+        send: Callable[[int, str], int],
+        low_confidence: float = LOW_CONFIDENCE,
+        on_ready: Callable[[ConsoleApp], None] | None = None,
+        clock: Callable[[float], str] = lambda t: time.strftime('%H:%M:%S', time.localtime(t)),
+    ):
+        super().__init__()
+        self.send = send
+        self.on_ready = on_ready
+        self.low_confidence = low_confidence
+        self.clock = clock
+        self.labels: dict[int, LabelRow] = {}
+        self.receipts: list[ReceiptRow] = []
+        self.annotations: list[tuple[float, float, str]] = []
+        self.model_version = 0
+        self.follow = True  # the cursor stays on the newest label until the teacher moves
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield Static(
+            'a/Enter accept   ' + '  '.join(f'{i + 1} {s}' for i, s in enumerate(SKILLS)),
+            id='keys',
+        )
+        table = DataTable(cursor_type='row', zebra_stripes=True)
+        yield table
+        yield RichLog(markup=True, wrap=True)
+        yield Footer()
+
+    def on_mount(self) -> None:
+        table = self.query_one(DataTable)
+        for c in _COLUMNS:
+            table.add_column(c, key=c)
+        self._title()
+        if self.on_ready is not None:
+            self.on_ready(self)  # e.g. connect to the graph once rows can be shown
+
+    # -- what arrives -------------------------------------------------------------------
+    def add_label(self, row: LabelRow) -> None:
+        table = self.query_one(DataTable)
+        self.labels[row.window_id] = row
+        self.model_version = max(self.model_version, row.model_version)
+        low = row.confidence < self.low_confidence or row.unfamiliar
+        conf = f'{row.confidence:.2f}' + (' ?' if low else '')
+        nxt = ', '.join(f'{s} {p:.2f}' for s, p in row.candidates[1:3])
+        key = str(row.window_id)
+        cells = (
+            self.clock(row.start),
+            key,
+            f'[b red]{row.skill}[/]' if low else row.skill,
+            f'[red]{conf}[/]' if low else conf,
+            nxt,
+            self._truth(row),
+            '',
+        )
+        if key in table.rows:
+            for c, v in zip(_COLUMNS, cells):
+                table.update_cell(key, c, v)
+        else:
+            table.add_row(*cells, key=key)
+        if self.follow:
+            table.move_cursor(row=table.row_count - 1)
+        self._title()
+
+    def add_annotation(self, start: float, end: float, skill: str) -> None:
+        self.annotations.append((start, end, skill))
+        table = self.query_one(DataTable)
+        for wid, row in self.labels.items():
+            if min(end, row.end) - max(start, row.start) > 0:
+                table.update_cell(str(wid), 'truth', self._truth(row))
+
+    def add_receipt(self, r: ReceiptRow) -> None:
+        self.receipts.append(r)
+        log = self.query_one(RichLog)
+        if r.stored:
+            what = 'accepted' if r.confirmed else f'corrected to {r.skill}'
+            when = f', in model version {r.model_version}' if r.model_version else ''
+            text = f'stored{when}'
+            log.write(f'window {r.window_id}: {what}: [green]stored[/]{when}')
+        else:
+            text = f'refused: {r.reason}'
+            log.write(f'window {r.window_id}: {r.skill}: [b red]refused[/]: {r.reason}')
+        key = str(r.window_id)
+        table = self.query_one(DataTable)
+        if key in table.rows:
+            table.update_cell(
+                key, 'receipt', f'[green]{text}[/]' if r.stored else f'[red]{text}[/]'
+            )
+
+    # -- what the teacher does ----------------------------------------------------------
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        table = self.query_one(DataTable)
+        self.follow = event.cursor_row >= table.row_count - 1
+
+    def _selected(self) -> LabelRow | None:
+        table = self.query_one(DataTable)
+        if table.row_count == 0:
+            return None
+        key = table.coordinate_to_cell_key((table.cursor_row, 0)).row_key.value
+        return self.labels.get(int(key))
+
+    def action_accept(self) -> None:
+        row = self._selected()
+        if row is not None:
+            self._answer(row, row.skill)
+
+    def action_pick(self, i: int) -> None:
+        row = self._selected()
+        if row is not None:
+            self._answer(row, SKILLS[i])
+
+    def _answer(self, row: LabelRow, skill: str) -> None:
+        self.send(row.window_id, skill)
+        self.query_one(DataTable).update_cell(str(row.window_id), 'receipt', f'{skill}: sent')
+
+    # -- helpers ------------------------------------------------------------------------
+    def _truth(self, row: LabelRow) -> str:
+        best, overlap = '', 0.0
+        for a, b, skill in self.annotations:
+            o = min(b, row.end) - max(a, row.start)
+            if o > overlap:
+                best, overlap = skill, o
+        if not best:
+            return ''
+        return best if best == row.skill else f'[yellow]{best}[/]'
+
+    def _title(self) -> None:
+        self.sub_title = f'model version {self.model_version}   {len(self.labels)} labels'
+
+
+class RosBridge:
+    """The console's link to a running graph: skill labels, annotations and receipts in,
+    corrections out. Its own rclpy context and executor thread; callbacks hand every
+    message to the app through `call_from_thread`."""
+
+    def __init__(self, app: ConsoleApp, namespace: str = '', args=None):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        from kroco_msgs.msg import (
+            SkillAnnotation,
+            SkillCorrection,
+            SkillCorrectionReceipt,
+            SkillLabel,
+        )
+
+        from .nodes.classifier import ALL_KEPT
+
+        self.app = app
+        self.ctx = Context()
+        rclpy.init(args=args, context=self.ctx)
+        self.node = rclpy.create_node('kroco_console', namespace=namespace, context=self.ctx)
+        self._SkillCorrection = SkillCorrection
+        self.pub = self.node.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
+        self.node.create_subscription(SkillLabel, 'skill_labels', self._on_label, 100)
+        self.node.create_subscription(SkillAnnotation, 'annotations', self._on_annotation, 100)
+        self.node.create_subscription(
+            SkillCorrectionReceipt, 'skill_correction_receipts', self._on_receipt, ALL_KEPT
+        )
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        with contextlib.suppress(ExternalShutdownException):  # the context shut down
+            self.executor.spin()
+
+    def send(self, window_id: int, skill: str) -> int:
+        msg = self._SkillCorrection(window_id=int(window_id), skill=skill)
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(msg)
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    def _on_label(self, m) -> None:
+        probs = list(m.probabilities)
+        order = sorted(range(len(probs)), key=lambda i: -probs[i])
+        row = LabelRow(
+            int(m.window_id),
+            _sec(m.start),
+            _sec(m.end),
+            m.skill,
+            float(m.confidence),
+            [(m.skills[i], float(probs[i])) for i in order],
+            int(m.model_version),
+            bool(m.unfamiliar),
+        )
+        self.app.call_from_thread(self.app.add_label, row)
+
+    def _on_annotation(self, m) -> None:
+        self.app.call_from_thread(self.app.add_annotation, _sec(m.start), _sec(m.end), m.skill)
+
+    def _on_receipt(self, m) -> None:
+        r = ReceiptRow(
+            int(m.window_id),
+            m.correction_stamp.sec * 1_000_000_000 + m.correction_stamp.nanosec,
+            m.skill,
+            bool(m.stored),
+            bool(m.confirmed),
+            m.reason,
+            int(m.model_version),
+        )
+        self.app.call_from_thread(self.app.add_receipt, r)
+
+    def close(self) -> None:
+        self.ctx.try_shutdown()
+        self._thread.join(timeout=5)
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _sec(t) -> float:
+    return int(t.sec) + int(t.nanosec) * 1e-9
