@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from textual.widgets import RichLog
 
 from kroco_ros.console import ConsoleApp, LabelRow, ReceiptRow
 from kroco_ros.core.skills import SKILLS
@@ -57,7 +58,9 @@ def test_the_teacher_accepts_and_corrects_with_single_keys():
             app.add_receipt(ReceiptRow(11, 2, 'press', False, False, 'unknown window 11', 0))
             app.add_label(_row(13, 'press', 0.9, version=2, start=110.0))
             await pilot.pause()
-            assert 'stored, in model version 2' in _cell(app, 12, 'receipt')
+            assert 'press_and_slide: stored v2' in _cell(app, 12, 'receipt')
+            log = ' '.join(line.text for line in app.query_one(RichLog).lines)
+            assert 'corrected to press_and_slide: stored, in model version 2' in log
             assert 'refused: unknown window 11' in _cell(app, 11, 'receipt')
             assert 'model version 2' in app.sub_title
             # Having moved up, the cursor stays where the teacher put it.

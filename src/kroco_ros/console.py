@@ -26,6 +26,7 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable, Footer, Header, RichLog, Static
 
+from .bags.offline import _best_overlap as best_overlap
 from .core.skills import SKILLS
 
 #: Labels below this confidence are marked for the teacher's attention.
@@ -55,7 +56,18 @@ class ReceiptRow:
     model_version: int
 
 
-_COLUMNS = ('time', 'window', 'skill', 'conf', 'next candidates', 'truth', 'receipt')
+# Fixed widths: rows arrive one by one and must not reflow the table (a refusal's whole
+# reason is in the log below the table).
+_WIDTHS = {
+    'time': 8,
+    'window': 10,
+    'skill': 16,
+    'conf': 6,
+    'next candidates': 34,
+    'truth': 16,
+    'receipt': 32,
+}
+_COLUMNS = tuple(_WIDTHS)
 
 
 class ConsoleApp(App):
@@ -107,7 +119,7 @@ class ConsoleApp(App):
     def on_mount(self) -> None:
         table = self.query_one(DataTable)
         for c in _COLUMNS:
-            table.add_column(c, key=c)
+            table.add_column(c, key=c, width=_WIDTHS[c])
         self._title()
         if self.on_ready is not None:
             self.on_ready(self)  # e.g. connect to the graph once rows can be shown
@@ -152,7 +164,9 @@ class ConsoleApp(App):
         if r.stored:
             what = 'accepted' if r.confirmed else f'corrected to {r.skill}'
             when = f', in model version {r.model_version}' if r.model_version else ''
-            text = f'stored{when}'
+            text = f'{"accepted" if r.confirmed else r.skill}: stored' + (
+                f' v{r.model_version}' if r.model_version else ''
+            )
             log.write(f'window {r.window_id}: {what}: [green]stored[/]{when}')
         else:
             text = f'refused: {r.reason}'
@@ -192,11 +206,7 @@ class ConsoleApp(App):
 
     # -- helpers ------------------------------------------------------------------------
     def _truth(self, row: LabelRow) -> str:
-        best, overlap = '', 0.0
-        for a, b, skill in self.annotations:
-            o = min(b, row.end) - max(a, row.start)
-            if o > overlap:
-                best, overlap = skill, o
+        best = best_overlap(row.start, row.end, self.annotations)
         if not best:
             return ''
         return best if best == row.skill else f'[yellow]{best}[/]'
