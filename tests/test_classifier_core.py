@@ -283,3 +283,23 @@ def test_a_window_labelled_before_a_restart_can_still_be_corrected(base_model, t
     assert stored.predicted == labels[4].skill
     c.close()
     store.close()
+
+
+def test_the_latest_verdict_on_a_window_is_what_retraining_uses(base_model, tmp_path):
+    rng = np.random.default_rng(10)
+    c, store, _ = _classifier(base_model, tmp_path)
+    c.label(_window('press', rng), 1)
+    c.label(_window('press', rng), 2)
+    got = _receipts(
+        c,
+        [(1, 'press', 1), (1, 'press_and_slide', 2), (2, 'press', 3), (2, 'press', 4)],
+    )
+    assert all(r.stored for r in got) and len(store) == 4  # every verdict is kept
+    Z, skills = store.training_set()
+    assert skills == ['press_and_slide', 'press'] and Z.shape == (
+        2,
+        30,
+    )  # window 1 as last said, window 2 once
+    assert c.wait_idle(60) and c.model.n_training_windows == 22
+    c.close()
+    store.close()

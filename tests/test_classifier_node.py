@@ -182,3 +182,39 @@ def test_a_thousand_corrections_in_a_second_all_get_a_receipt(graph):
     assert sorted(m.correction_stamp.nanosec for m in peer.receipts) == list(range(1000))
     assert all(m.stored and m.confirmed for m in peer.receipts)
     assert len(node.store) == 1000
+
+
+def test_kroco_correct_waits_for_the_receipt_and_says_what_happened(graph):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    node, _peer, pub, _corr, labels, _warnings, ex = graph
+    kroco = str(Path(sys.executable).parent / 'kroco')
+    pub.publish(window_to_msg(_window('press', np.random.default_rng(4)), 300, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 1)
+
+    def run(*args, env=None):
+        p = subprocess.Popen(
+            [kroco, 'correct', *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+        )
+        assert spin_until(ex, lambda: p.poll() is not None, 60)
+        return p.returncode, p.stdout.read()
+
+    code, out = run('300', 'press_and_slide')
+    assert code == 0 and 'press_and_slide stored, in model version 2' in out, out
+    code, out = run('301', 'press')
+    assert code == 1 and 'refused: unknown window 301' in out, out
+    code, out = run('300', 'juggle')
+    assert code == 1 and "unknown skill 'juggle'" in out, out
+    other = dict(
+        os.environ, ROS_DOMAIN_ID=str((int(os.environ.get('ROS_DOMAIN_ID', '0')) + 101) % 232)
+    )
+    code, out = run('300', 'press', '--wait', '1', env=other)
+    assert code == 2 and 'is the classifier running' in out, out
+    assert len(node.store) == 1
