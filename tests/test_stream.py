@@ -123,3 +123,18 @@ def _feed_one(seg, part, k, fz, mz):
     if part == 'p':
         return seg.add_pose(ns, (k * 1e-4, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     return seg.add_gripper(ns, 0.0, -1)
+
+
+def test_a_conditioner_sees_every_joined_sample_before_segmentation():
+    t, fz, mz = _profile(1.5)
+    events = [(p, k) for k in range(len(t)) for p in 'wpg']
+    seen = []
+
+    def halve(t_ns, force, torque, orientation):
+        seen.append((t_ns, orientation.shape))
+        return force * 0.25, torque  # 4 N -> 1 N: under the 2 N threshold
+
+    seg = StreamSegmenter(conditioner=halve)
+    assert _feed(seg, events, fz, mz) == []
+    assert len(seen) == len(t) and seen[0] == (T0, (4,))
+    assert len(_feed(StreamSegmenter(), events, fz, mz)) == 2

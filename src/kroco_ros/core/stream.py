@@ -12,17 +12,28 @@ bunches them much more than a live graph does). Bad input is dropped with a warn
 never passed on: non-finite values, stamps that go backwards or repeat, samples one of
 whose parts was lost, and, should a topic stop altogether, the oldest of more than
 `max_pending` waiting samples.
+
+Signal conditioning (filtering, payload compensation, bias) plugs in as `conditioner`:
+any callable `conditioner(t_ns, force, torque, orientation_xyzw) -> (force, torque)`
+(numpy arrays of 3, 3 and 4 floats), applied to every joined sample once its wrench is in
+the base frame at the TCP, before segmentation. None leaves the wrench as it is.
 """
 
 from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Callable
+
+import numpy as np
 
 from .samples import Samples
 from .segmentation import OnlineSegmenter, SegmentationParams
 
 _PARTS = ('wrench', 'pose', 'gripper')
+
+#: conditioner(t_ns, force(3), torque(3), orientation_xyzw(4)) -> (force, torque)
+Conditioner = Callable[[int, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 class StreamSegmenter:
@@ -33,12 +44,14 @@ class StreamSegmenter:
         params: SegmentationParams = SegmentationParams(),
         max_pending: int = 5000,
         epoch_ns: int | None = 0,
+        conditioner: Conditioner | None = None,
     ):
         # Window times are seconds since `epoch_ns`. The default 0 gives absolute times,
         # which float64 holds to about 0.2 us today; None takes the first stamp seen,
         # which keeps them exact to the nanosecond (what the segmenter node publishes).
         self.epoch_ns = epoch_ns
         self.segmenter = OnlineSegmenter(params)
+        self.conditioner = conditioner
         self.max_pending = max_pending
         self._newest = {p: -1 for p in _PARTS}  # newest stamp each topic has delivered
         self._pending: dict[int, dict[str, tuple]] = {}
@@ -132,6 +145,10 @@ class StreamSegmenter:
                 entry['pose'],
                 entry['gripper'],
             )
+            if self.conditioner is not None:
+                force, torque = self.conditioner(
+                    oldest, np.array(force), np.array(torque), np.array(orientation)
+                )
             w = self.segmenter.push(
                 (oldest - self.epoch_ns) * 1e-9, position, orientation, force, torque, width, status
             )
