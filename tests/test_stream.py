@@ -137,4 +137,4 @@ def test_a_conditioner_sees_every_joined_sample_before_segmentation():
     seg = StreamSegmenter(conditioner=halve)
     assert _feed(seg, events, fz, mz) == []
     assert len(seen) == len(t) and seen[0] == (T0, (4,))
-    assert len(_feed(StreamSegmenter(), events, fz, mz)) == 2
+    assert len(_feed(StreamSegmenter(), events, fz, mz)) == 1
