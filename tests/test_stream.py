@@ -3,9 +3,10 @@
 import math
 
 import numpy as np
+import pytest
 
 from kroco_ros.core.segmentation import SegmentationParams, segment_indices
-from kroco_ros.core.stream import StreamSegmenter
+from kroco_ros.core.stream import JoinParams, StreamSegmenter, sensor_to_base
 from kroco_ros.nodes.warn import WarningLimiter
 
 RATE = 500.0
@@ -59,15 +60,13 @@ def test_bad_parts_are_dropped_with_a_reason():
     fz[300] = math.nan
     events = [(p, k) for k in range(len(t)) for p in 'wpg']
     events.insert(3 * 320, ('w', 250))  # a stamp from the past
-    events = [e for e in events if e != ('g', 200)]  # a lost gripper message
+    events = [e for e in events if e != ('g', 200)]  # a lost gripper message: held
     seg = StreamSegmenter()
     windows = _feed(seg, events, fz, mz)
     text = '\n'.join(seg.warnings())
     assert 'NaN or infinite' in text
-    assert 'is older than the last complete sample' in text
-    assert 'never got its gripper' in text
-    assert 'never got its wrench' in text  # the NaN sample's other parts
-    assert seg.samples == len(t) - 2 and seg.dropped == 4
+    assert 'is older than the last segmented sample' in text
+    assert seg.samples == len(t) - 1 and seg.dropped == 2
     assert all(np.isfinite(w.force).all() for w in windows)
 
 
@@ -85,35 +84,32 @@ def test_warnings_are_rate_limited():
     assert logged[-1] == 'bad sample 100 (and 99 more like it)'
 
 
-def test_a_topic_lagging_seconds_behind_loses_nothing():
+def test_a_pose_lagging_seconds_behind_loses_nothing():
     # A replay at high rate can deliver one topic in bursts far behind the others; as long
     # as nothing is lost, every sample must still be joined (no time-out on stamps).
     t, fz, mz = _profile()
     n = len(t)
-    lag = 1000  # samples: the gripper topic arrives 2 s of stamps late
+    lag = 1000  # samples: the pose topic arrives 2 s of stamps late
     events = []
     for k in range(n + lag):
         if k < n:
-            events += [('w', k), ('p', k)]
+            events += [('w', k), ('g', k)]
         if k >= lag:
-            events.append(('g', k - lag))
+            events.append(('p', k - lag))
     seg = StreamSegmenter()
     windows = _feed(seg, events, fz, mz)
     assert seg.warnings() == [] and seg.samples == n
     assert len(windows) == 3
 
 
-def test_a_lost_part_is_given_up_as_soon_as_its_topic_moves_on():
+def test_a_lost_pose_is_interpolated_across():
     t, fz, mz = _profile(1.0)
     events = [(p, k) for k in range(len(t)) for p in 'wpg' if (p, k) != ('p', 100)]
     seg = StreamSegmenter()
     out = []
     for part, k in events:
         out += _feed_one(seg, part, k, fz, mz)
-        if (part, k) == ('p', 101):
-            # the pose topic is past 100: sample 100 is given up, 101 can go on
-            assert 'never got its pose' in ' '.join(seg.warnings())
-    assert seg.samples == len(t) - 1
+    assert seg.samples == len(t) and seg.warnings() == []
 
 
 def _feed_one(seg, part, k, fz, mz):
@@ -138,3 +134,216 @@ def test_a_conditioner_sees_every_joined_sample_before_segmentation():
     assert _feed(seg, events, fz, mz) == []
     assert len(seen) == len(t) and seen[0] == (T0, (4,))
     assert len(_feed(StreamSegmenter(), events, fz, mz)) == 1
+
+
+# Real-arm timing (issue 13): the wrench drives the clock, the pose runs at its own rate
+# and stamps, the gripper comes rarely or not at all.
+
+
+def _yaw(a):
+    return (0.0, 0.0, math.sin(a / 2), math.cos(a / 2))
+
+
+def _real_arm_events(n, pose_every=2, pose_offset_ns=700_000, grip_every=25, lag=3):
+    """(arrival order) events of a stream whose pose runs at 1/pose_every of the wrench
+    rate with stamps offset by pose_offset_ns, and whose gripper runs at 1/grip_every;
+    each pose arrives `lag` wrench samples late."""
+    events = []
+    for k in range(n + lag + pose_every):
+        if k < n:
+            events.append(('w', k, T0 + round(k * 1e9 / RATE)))
+            if k % grip_every == 0:
+                events.append(('g', k, T0 + round(k * 1e9 / RATE) - 300_000))
+        j = k - lag
+        if j >= 0 and j % pose_every == 0 and j < n + pose_every:
+            events.append(('p', j, T0 + round(j * 1e9 / RATE) + pose_offset_ns))
+    return events
+
+
+def _feed_real(seg, events, fz, mz, speed=0.05):
+    out = []
+    for part, _k, ns in events:
+        s = (ns - T0) * 1e-9
+        if part == 'w':
+            k = round(s * RATE)
+            out += seg.add_wrench(ns, (0.0, 0.0, fz[k]), (0.0, 0.0, mz[k]))
+        elif part == 'p':
+            out += seg.add_pose(ns, (speed * s, 0.0, 0.0), _yaw(0.5 * s))
+        else:
+            out += seg.add_gripper(ns, 0.25, 1)
+    return out + seg.flush()
+
+
+def test_real_timing_gives_the_windows_of_the_exact_stamp_stream():
+    t, fz, mz = _profile()
+    n = len(t)
+    exact = _feed(StreamSegmenter(), [(p, k) for k in range(n) for p in 'wpg'], fz, mz)
+    seg = StreamSegmenter()
+    real = _feed_real(seg, _real_arm_events(n), fz, mz)
+    assert seg.warnings() == [] and seg.samples == n
+    assert [(w.t[0], len(w)) for w in real] == [(w.t[0], len(w)) for w in exact]
+    for w in real:
+        s = w.t - T0 * 1e-9
+        # linear motion and constant-rate yaw: interpolation gives them exactly
+        np.testing.assert_allclose(w.position[:, 0], 0.05 * s, atol=1e-7)
+        yaw = 2 * np.arctan2(w.orientation[:, 2], w.orientation[:, 3])
+        np.testing.assert_allclose(yaw, 0.5 * s, atol=1e-6)
+        assert (w.grasp_status == 1).all() and (w.gripper_width == np.float32(0.25)).all()
+
+
+def test_slerp_interpolates_the_rotation_angle_linearly():
+    from kroco_ros.core.stream import slerp
+
+    q = slerp(_yaw(0.2), _yaw(1.4), 0.25)
+    assert q == pytest.approx(_yaw(0.5))
+    # q and -q are one rotation: the short way round
+    q = slerp(_yaw(0.2), tuple(-x for x in _yaw(0.6)), 0.5)
+    assert abs(q[3]) == pytest.approx(math.cos(0.2), abs=1e-12)
+
+
+def test_the_gripper_is_held_from_its_newest_message_at_or_before_each_sample():
+    seg = StreamSegmenter(SegmentationParams(min_samples=1, min_duration_s=0.0))
+    ns = [T0 + k * 2_000_000 for k in range(200)]
+    seg.add_gripper(ns[0], 0.0, -1)
+    seg.add_gripper(ns[50] + 1, 0.5, 0)  # just after sample 50
+    seg.add_gripper(ns[120], 0.8, 1)
+    for k in range(200):
+        seg.add_pose(ns[k], (0, 0, 0), (0, 0, 0, 1))
+        seg.add_wrench(ns[k], (0, 0, 5.0), (0, 0, 0))
+    (w,) = seg.flush()
+    assert (w.grasp_status[:51] == -1).all() and (w.grasp_status[51:120] == 0).all()
+    assert (w.grasp_status[120:] == 1).all()
+
+
+def test_without_a_gripper_source_the_grasp_is_unknown():
+    t, fz, mz = _profile()
+    n = len(t)
+    seg = StreamSegmenter(join=JoinParams(gripper=False))
+    events = [(p, k) for k in range(n) for p in 'wp']
+    windows = _feed(seg, events, fz, mz)
+    assert len(windows) == 3 and seg.warnings() == []
+    for w in windows:
+        assert np.isnan(w.gripper_width).all() and (w.grasp_status == -2).all()
+
+
+def test_sensor_frame_wrench_is_rotated_and_its_moment_moved_to_the_tcp():
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q_pose = Rotation.random(random_state=rng).as_quat()
+        q_sensor = Rotation.random(random_state=rng).as_quat()
+        p_sensor = rng.normal(size=3) * 0.1
+        f, m = rng.normal(size=3) * 5, rng.normal(size=3)
+        join = JoinParams(
+            wrench_frame='sensor',
+            sensor_position=tuple(p_sensor),
+            sensor_orientation=tuple(q_sensor),
+        )
+        got_f, got_m = sensor_to_base(f, m, q_pose, join)
+        R = (Rotation.from_quat(q_pose) * Rotation.from_quat(q_sensor)).as_matrix()
+        r = Rotation.from_quat(q_pose).apply(p_sensor)
+        np.testing.assert_allclose(got_f, R @ f, atol=1e-12)
+        np.testing.assert_allclose(got_m, R @ m + np.cross(r, R @ f), atol=1e-12)
+    flipped, _ = sensor_to_base(f, m, q_pose, JoinParams(wrench_sign=-1.0))
+    np.testing.assert_allclose(flipped, -f)
+
+
+def test_a_sensor_frame_stream_segments_as_the_base_frame_one():
+    # The tool turns while in contact: a base-frame threshold seen through the sensor.
+    t, fz, mz = _profile()
+    n = len(t)
+    base = _feed(StreamSegmenter(), [(p, k) for k in range(n) for p in 'wpg'], fz, mz)
+    join = JoinParams(wrench_frame='sensor')
+    seg = StreamSegmenter(join=join)
+    out = []
+    for k in range(n):
+        ns = T0 + round(k * 1e9 / RATE)
+        q = _yaw(0.5 * t[k])
+        qi = (-q[0], -q[1], -q[2], q[3])
+        from kroco_ros.core.stream import rotate
+
+        out += seg.add_pose(ns, (0, 0, 0), q)
+        out += seg.add_wrench(ns, rotate(qi, (fz[k], 0, 0)), rotate(qi, (0, 0, mz[k])))
+        out += seg.add_gripper(ns, 0.0, -1)
+    out += seg.flush()
+    assert [(w.t[0], len(w)) for w in out] == [(w.t[0], len(w)) for w in base]
+    np.testing.assert_allclose(out[0].force[:, 0], base[0].force[:, 2], atol=1e-9)
+
+
+# Bad input to the join (issue 13 item 7): one warning kind each, bounded memory, and
+# labelling resumes when good input returns.
+
+
+def _stream(seg, n, skip=lambda part, k: False, frame=lambda k: 'base', offset=0):
+    out = []
+    for k in range(offset, offset + n):
+        ns = T0 + round(k * 1e9 / RATE)
+        fz = 4.0 if (k // 250) % 2 else 0.0  # 0.5 s on, 0.5 s off
+        if not skip('w', k):
+            out += seg.add_wrench(ns, (0, 0, fz), (0, 0, 0), frame_id=frame(k))
+        if not skip('p', k):
+            out += seg.add_pose(ns, (0, 0, 0), (0, 0, 0, 1))
+        if not skip('g', k):
+            out += seg.add_gripper(ns, 0.0, -1)
+    return out
+
+
+def test_a_pose_that_stops_keeps_memory_bounded_and_labelling_resumes():
+    seg = StreamSegmenter(max_pending=400)
+    out = _stream(seg, 5000, skip=lambda part, k: part == 'p' and 1000 <= k < 4000)
+    assert len(seg._wrench) <= 400 and len(seg._pose_t) <= 400
+    out += seg.flush()
+    kinds = [k for k, _ in seg.keyed_warnings()]
+    assert kinds == ['pose']
+    late = [w for w in out if w.t[0] > (T0 + 4000 * 2_000_000) * 1e-9]
+    assert len(late) == 2  # the contacts at samples 4250-4500 and 4750-5000: resumed
+    assert 5000 - 3000 <= seg.samples < 5000 - 3000 + 400
+
+
+def test_a_gripper_that_never_publishes_warns_once_and_labels_go_on():
+    seg = StreamSegmenter()
+    out = _stream(seg, 3000, skip=lambda part, k: part == 'g')
+    out += seg.flush()
+    warnings = seg.keyed_warnings()
+    assert [k for k, _ in warnings] == ['gripper']
+    assert 'grasp UNKNOWN' in warnings[0][1]
+    assert len(out) == 6 and all((w.grasp_status == -2).all() for w in out)
+
+
+def test_a_gripper_that_stops_and_returns():
+    seg = StreamSegmenter()
+    out = _stream(seg, 3000, skip=lambda part, k: part == 'g' and 600 <= k < 1800)
+    out += seg.flush()
+    assert [k for k, _ in seg.keyed_warnings()] == ['gripper']
+    assert (out[-1].grasp_status == -1).all()  # back once it returned
+
+
+def test_a_wrench_frame_that_changes_mid_stream_warns_once():
+    seg = StreamSegmenter()
+    out = _stream(seg, 3000, frame=lambda k: 'base' if k < 1500 else 'tool0')
+    out += seg.flush()
+    warnings = seg.keyed_warnings()
+    assert [k for k, _ in warnings] == ['frame']
+    assert "'base' to 'tool0'" in warnings[0][1]
+    assert len(out) == 6
+
+
+def test_messages_out_of_order_within_the_tolerance_are_reordered():
+    t, fz, mz = _profile()
+    n = len(t)
+    exact = _feed(StreamSegmenter(), [(p, k) for k in range(n) for p in 'wpg'], fz, mz)
+    events = _real_arm_events(n, pose_every=4, lag=6)
+    # swap neighbouring messages of each topic now and then
+    rng = np.random.default_rng(1)
+    for i in rng.choice(len(events) - 8, 150, replace=False):
+        j = next(j for j in range(i + 1, len(events)) if events[j][0] == events[i][0])
+        events[i], events[j] = events[j], events[i]
+    seg = StreamSegmenter()
+    real = _feed_real(seg, events, fz, mz)
+    kinds = {k for k, _ in seg.keyed_warnings()}
+    assert 'reorder' in kinds and kinds <= {'reorder', 'order'}
+    assert seg.samples >= n - 5
+    assert [round((w.t[0] - T0 * 1e-9) * RATE) for w in real] == [
+        round((w.t[0] - T0 * 1e-9) * RATE) for w in exact
+    ]

@@ -1,17 +1,38 @@
-"""From three sensor topics to contact windows: joining samples by stamp, checking them,
-and segmenting them online. The segmenter node and the offline labeller both use this,
-so a live run, a replayed bag and `kroco label` cut the same windows.
+"""From three sensor topics to contact windows: joining them with real timing, checking
+them, and segmenting them online. The segmenter node and the offline labeller both use
+this, so a live run, a replayed bag and `kroco label` cut the same windows.
 
-The driver publishes wrench, pose and gripper with the same header stamp for sample k
-(CONTRACT.md). A sample is complete once all three parts with one stamp have arrived, in
-any order across topics. Each topic itself arrives in order, as a reliable DDS topic
-does, so a sample still missing a part is given up exactly when every topic it lacks
-has already delivered a newer stamp: that part was lost. No time-out is involved, so
-the result does not depend on how far apart the topics run (a bag replayed at 20x
-bunches them much more than a live graph does). Bad input is dropped with a warning,
-never passed on: non-finite values, stamps that go backwards or repeat, samples one of
-whose parts was lost, and, should a topic stop altogether, the oldest of more than
-`max_pending` waiting samples.
+The wrench drives the sample clock: every wrench message becomes one sample, at its
+stamp. Real arms publish the pose from another broadcaster, at another rate and with its
+own stamps, so the pose is interpolated to each wrench stamp from the poses around it
+(linear for the position, slerp for the orientation) when they lie within
+`pose_tolerance_s` of it; a pose with the wrench's very stamp (our own driver) is taken
+as it is. The gripper comes from a separate node at 10-50 Hz or not at all: its state is
+held from the newest message stamped at or before the wrench (sample-and-hold) for at
+most `gripper_max_age_s`, then, like a missing source, it is UNKNOWN (-2, width NaN).
+
+A wrench sample waits only until a pose stamped at or after it has arrived. No time-out
+is involved, so the result does not depend on how far apart the topics run (a bag
+replayed at 20x bunches them much more than a live graph does): a pose that arrives late
+still finds its samples waiting. Each topic is expected in stamp order, as a reliable DDS
+topic delivers it; a message that comes out of order is put back in its place while that
+still changes nothing already segmented (a wrench before the pose past it, any pose or
+gripper message within the tolerance), and dropped otherwise.
+
+Bad input is dropped with a warning, never passed on: non-finite values, wrench stamps
+that go backwards or repeat, samples with no pose within the tolerance (a pose stream
+that stopped and resumed) and, should the pose stop altogether, the oldest of more than
+`max_pending` waiting samples, so memory stays bounded. Labelling resumes by itself when
+good input returns. Warnings come with a key (one per kind of problem) for a caller's
+rate limiter.
+
+Frames (there is no tf2 wheel: the pose and parameters are the frame source): the
+wrench is in the base frame already, or, with `wrench_frame='sensor'`, in the sensor's
+frame, fixed on the tool at `sensor_position`/`sensor_orientation` in the TCP frame the
+pose describes. It is then rotated into the base frame and its moment moved to the TCP:
+f' = R f, m' = R m + r x R f, with R = R_pose R_sensor and r = R_pose p_sensor, the
+lever from the TCP to the sensor origin. `wrench_sign` -1 flips drivers that report the
+wrench the robot exerts instead of the one it feels (the contract's convention).
 
 Signal conditioning (filtering, payload compensation, bias) plugs in as `conditioner`:
 any callable `conditioner(t_ns, force, torque, orientation_xyzw) -> (force, torque)`
@@ -21,30 +42,62 @@ the base frame at the TCP, before segmentation. None leaves the wrench as it is.
 
 from __future__ import annotations
 
-import heapq
+import bisect
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from .samples import Samples
 from .segmentation import OnlineSegmenter, SegmentationParams
 
-_PARTS = ('wrench', 'pose', 'gripper')
-
 #: conditioner(t_ns, force(3), torque(3), orientation_xyzw(4)) -> (force, torque)
 Conditioner = Callable[[int, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
+#: GripperState.UNKNOWN: no gripper source, or one too old to tell.
+GRASP_UNKNOWN = -2
+
+
+@dataclass(frozen=True)
+class JoinParams:
+    """How the three sensor topics are joined (docs/real_arms.md)."""
+
+    pose_tolerance_s: float = 0.1  # poses farther than this from a wrench stamp are not used
+    gripper: bool = True  # False: no gripper source, every sample UNKNOWN
+    gripper_max_age_s: float = 0.5  # a held gripper state older than this is UNKNOWN
+    wrench_frame: str = 'base'  # 'base' or 'sensor'
+    sensor_position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in the TCP frame [m]
+    sensor_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # xyzw
+    wrench_sign: float = 1.0  # -1 flips force and moment
+    max_pending: int = 5000  # wrench samples waiting for a pose, at most
+
+    def __post_init__(self) -> None:
+        if self.wrench_frame not in ('base', 'sensor'):
+            raise ValueError(f"wrench_frame must be 'base' or 'sensor', not {self.wrench_frame!r}")
+        if self.wrench_sign not in (1.0, -1.0):
+            raise ValueError(f'wrench_sign must be 1 or -1, not {self.wrench_sign:g}')
+        if not self.pose_tolerance_s >= 0 or not self.gripper_max_age_s >= 0:
+            raise ValueError('pose_tolerance_s and gripper_max_age_s must be >= 0')
+        q = self.sensor_orientation
+        if len(q) != 4 or not abs(math.sqrt(sum(x * x for x in q)) - 1.0) < 1e-3:
+            raise ValueError('sensor_orientation must be a unit quaternion x y z w')
+        if len(self.sensor_position) != 3:
+            raise ValueError('sensor_position must be x y z')
+        if self.max_pending < 1:
+            raise ValueError('max_pending must be >= 1')
+
 
 class StreamSegmenter:
-    """Join wrench/pose/gripper parts by stamp and segment the complete samples online."""
+    """Join wrench, pose and gripper with real timing and segment the samples online."""
 
     def __init__(
         self,
         params: SegmentationParams = SegmentationParams(),
-        max_pending: int = 5000,
+        max_pending: int | None = None,
         epoch_ns: int | None = 0,
         conditioner: Conditioner | None = None,
+        join: JoinParams = JoinParams(),
     ):
         # Window times are seconds since `epoch_ns`. The default 0 gives absolute times,
         # which float64 holds to about 0.2 us today; None takes the first stamp seen,
@@ -52,116 +105,327 @@ class StreamSegmenter:
         self.epoch_ns = epoch_ns
         self.segmenter = OnlineSegmenter(params)
         self.conditioner = conditioner
-        self.max_pending = max_pending
-        self._newest = {p: -1 for p in _PARTS}  # newest stamp each topic has delivered
-        self._pending: dict[int, dict[str, tuple]] = {}
-        self._order: list[int] = []  # heap of the pending stamps
-        self._last_ns: int | None = None  # stamp of the newest complete sample
-        self._warnings: list[str] = []
-        self._ending = False
-        self.samples = 0  # complete samples segmented
-        self.dropped = 0  # parts or samples dropped as bad
+        self.join = join
+        self.max_pending = join.max_pending if max_pending is None else max_pending
+        self._tol_ns = round(join.pose_tolerance_s * 1e9)
+        self._grip_age_ns = round(join.gripper_max_age_s * 1e9)
+        self._sensor = join.wrench_frame == 'sensor'
+        self._sign = join.wrench_sign
+        self._wrench: list[tuple] = []  # waiting for a pose: (stamp, force, torque), sorted
+        self._pose_t: list[int] = []  # recent poses, sorted by stamp
+        self._pose_v: list[tuple] = []  # (position, orientation) of each
+        self._grip_t: list[int] = []
+        self._grip_v: list[tuple] = []
+        self._last_ns: int | None = None  # stamp of the newest segmented sample
+        self._first_ns: int | None = None  # stamp of the first segmented sample
+        self._frames: dict[str, str] = {}  # the frame_id each topic has shown
+        self._warnings: list[tuple[str, str]] = []
+        self._grip_state = 'fresh'  # or 'stale': warn once when it goes stale
+        self._pose_missing = False  # warned that samples go without a pose
+        self.samples = 0  # samples segmented
+        self.dropped = 0  # messages or samples dropped as bad
 
-    # One method per topic; each returns the windows the new sample closed.
-    def add_wrench(self, stamp_ns: int, force, torque) -> list[Samples]:
-        return self._add('wrench', stamp_ns, (tuple(force), tuple(torque)))
+    # One method per topic; each returns the windows the new message closed.
+    def add_wrench(
+        self, stamp_ns: int, force, torque, frame_id: str | None = None
+    ) -> list[Samples]:
+        stamp_ns = int(stamp_ns)
+        force, torque = tuple(force), tuple(torque)
+        if not _finite(force + torque):
+            return self._drop(
+                'nan', f'wrench at {stamp_ns * 1e-9:.6f} s has NaN or infinite values'
+            )
+        if frame_id is not None:
+            self._check_frame('wrench', frame_id)
+        if self._last_ns is not None and stamp_ns <= self._last_ns:
+            what = 'repeats' if stamp_ns == self._last_ns else 'is older than'
+            return self._drop(
+                'order',
+                f'wrench stamp {stamp_ns * 1e-9:.6f} s {what} the last segmented sample '
+                f'({self._last_ns * 1e-9:.6f} s)',
+            )
+        if self.epoch_ns is None:
+            self.epoch_ns = stamp_ns
+        w = self._wrench
+        if w and stamp_ns <= w[-1][0]:
+            k = bisect.bisect_left(w, stamp_ns, key=_stamp)
+            if k < len(w) and w[k][0] == stamp_ns:
+                return self._drop('order', f'second wrench with stamp {stamp_ns * 1e-9:.6f} s')
+            w.insert(k, (stamp_ns, force, torque))
+            self._warn('reorder', 'wrench messages arrive out of stamp order; reordered')
+        else:
+            w.append((stamp_ns, force, torque))
+        return self._emit_ready()
 
-    def add_pose(self, stamp_ns: int, position, orientation) -> list[Samples]:
-        return self._add('pose', stamp_ns, (tuple(position), tuple(orientation)))
+    def add_pose(
+        self, stamp_ns: int, position, orientation, frame_id: str | None = None
+    ) -> list[Samples]:
+        stamp_ns = int(stamp_ns)
+        position, orientation = tuple(position), tuple(orientation)
+        if not _finite(position + orientation):
+            return self._drop('nan', f'pose at {stamp_ns * 1e-9:.6f} s has NaN or infinite values')
+        n2 = sum(x * x for x in orientation)
+        if not 0.5 < n2 < 1.5:
+            return self._drop('nan', f'pose at {stamp_ns * 1e-9:.6f} s is no unit quaternion')
+        if frame_id is not None:
+            self._check_frame('pose', frame_id)
+        if not self._insert('pose', self._pose_t, self._pose_v, stamp_ns, (position, orientation)):
+            return []
+        if len(self._pose_t) > self.max_pending:  # the wrench stopped: bounded memory
+            del self._pose_t[0], self._pose_v[0]
+        return self._emit_ready()
 
     def add_gripper(self, stamp_ns: int, width: float, grasp_status: int) -> list[Samples]:
-        return self._add('gripper', stamp_ns, (float(width), int(grasp_status)))
+        stamp_ns = int(stamp_ns)
+        width, status = float(width), int(grasp_status)
+        if math.isinf(width) or (math.isnan(width) and status != GRASP_UNKNOWN):
+            return self._drop(
+                'nan', f'gripper at {stamp_ns * 1e-9:.6f} s has a NaN width with a known grasp'
+            )
+        if self._insert('gripper', self._grip_t, self._grip_v, stamp_ns, (width, status)):
+            if len(self._grip_t) > self.max_pending:
+                del self._grip_t[0], self._grip_v[0]
+        return []
 
     def flush(self) -> list[Samples]:
-        """End of stream: segment what is complete, give up the rest, close the open window."""
-        self._ending = True
+        """End of stream: segment what can be, give up the rest, close the open window."""
         out = self._emit_ready()
-        self._ending = False
+        if self._wrench:
+            n = len(self._wrench)
+            self._wrench.clear()
+            self._drop('pose', f'{n} wrench samples at the end never got a pose after them')
         w = self.segmenter.flush()
         return out + ([w] if w is not None else [])
 
     def warnings(self) -> list[str]:
         """Problems found since the last call."""
+        return [text for _, text in self.keyed_warnings()]
+
+    def keyed_warnings(self) -> list[tuple[str, str]]:
+        """Problems found since the last call, as (kind, text): kinds for rate limiting."""
         out, self._warnings = self._warnings, []
         return out
 
-    def _warn(self, text: str) -> None:
-        self.dropped += 1
-        self._warnings.append(text)
+    def _warn(self, key: str, text: str) -> None:
+        self._warnings.append((key, text))
 
-    def _add(self, part: str, stamp_ns: int, values: tuple) -> list[Samples]:
-        stamp_ns = int(stamp_ns)
-        if not _finite(values):
+    def _drop(self, key: str, text: str) -> list[Samples]:
+        self.dropped += 1
+        self._warn(key, text + '; dropped')
+        return []
+
+    def _check_frame(self, topic: str, frame_id: str) -> None:
+        seen = self._frames.setdefault(topic, frame_id)
+        if seen != frame_id:
+            self._frames[topic] = frame_id
             self._warn(
-                f'{part} sample at {stamp_ns * 1e-9:.6f} s has NaN or infinite values; dropped'
+                'frame',
+                f'{topic} frame_id changed from {seen!r} to {frame_id!r} mid-stream; the '
+                f'wrench is still taken as in the {self.join.wrench_frame} frame (parameter '
+                'wrench_frame)',
             )
-            return []
-        if self._last_ns is not None and stamp_ns <= self._last_ns:
-            what = 'repeats' if stamp_ns == self._last_ns else 'is older than'
-            self._warn(
-                f'{part} stamp {stamp_ns * 1e-9:.6f} s {what} the last complete sample '
-                f'({self._last_ns * 1e-9:.6f} s); dropped'
+
+    def _insert(self, topic: str, ts: list, vs: list, stamp_ns: int, value) -> bool:
+        if not ts or stamp_ns > ts[-1]:
+            ts.append(stamp_ns)
+            vs.append(value)
+            return True
+        k = bisect.bisect_left(ts, stamp_ns)
+        if k < len(ts) and ts[k] == stamp_ns:
+            self._drop('order', f'second {topic} message with stamp {stamp_ns * 1e-9:.6f} s')
+            return False
+        if ts[-1] - stamp_ns > self._tol_ns:
+            self._drop(
+                'order',
+                f'{topic} stamp {stamp_ns * 1e-9:.6f} s is more than the tolerance older than '
+                f'the newest ({ts[-1] * 1e-9:.6f} s)',
             )
-            return []
-        entry = self._pending.get(stamp_ns)
-        if entry is None:
-            entry = self._pending[stamp_ns] = {}
-            heapq.heappush(self._order, stamp_ns)
-        if part in entry:
-            self._warn(f'second {part} message with stamp {stamp_ns * 1e-9:.6f} s; dropped')
-            return []
-        entry[part] = values
-        if self.epoch_ns is None:
-            self.epoch_ns = stamp_ns
-        if stamp_ns > self._newest[part]:
-            self._newest[part] = stamp_ns
-        return self._emit_ready()
+            return False
+        ts.insert(k, stamp_ns)
+        vs.insert(k, value)
+        self._warn('reorder', f'{topic} messages arrive out of stamp order; reordered')
+        return True
 
     def _emit_ready(self) -> list[Samples]:
-        """Segment complete samples in stamp order. An incomplete sample holds back the
-        newer ones until each topic it lacks has moved past it; then it is given up."""
+        """Segment, in stamp order, the wrench samples that have a pose at or after them."""
         out = []
-        while self._order:
-            oldest = self._order[0]
-            entry = self._pending[oldest]
-            if len(entry) < len(_PARTS):
-                lost = all(self._newest[p] > oldest for p in _PARTS if p not in entry)
-                if lost or self._ending or len(self._pending) > self.max_pending:
-                    missing = [p for p in _PARTS if p not in entry]
-                    heapq.heappop(self._order)
-                    del self._pending[oldest]
-                    self._warn(
-                        f'sample at {oldest * 1e-9:.6f} s never got its '
-                        f'{", ".join(missing)}; dropped'
-                    )
-                    continue
-                break
-            heapq.heappop(self._order)
-            del self._pending[oldest]
-            self._last_ns = oldest
-            self.samples += 1
-            (force, torque), (position, orientation), (width, status) = (
-                entry['wrench'],
-                entry['pose'],
-                entry['gripper'],
-            )
-            if self.conditioner is not None:
-                force, torque = self.conditioner(
-                    oldest, np.array(force), np.array(torque), np.array(orientation)
+        w = self._wrench
+        newest_pose = self._pose_t[-1] if self._pose_t else None
+        k = 0
+        while k < len(w) and newest_pose is not None and w[k][0] <= newest_pose:
+            stamp, force, torque = w[k]
+            k += 1
+            pose = self._pose_at(stamp)
+            if pose is None:
+                self.dropped += 1
+                self._pose_lost(
+                    f'no pose within the tolerance of the wrench at {stamp * 1e-9:.6f} s'
                 )
-            w = self.segmenter.push(
-                (oldest - self.epoch_ns) * 1e-9, position, orientation, force, torque, width, status
+                continue
+            self._pose_missing = False
+            window = self._segment(stamp, force, torque, *pose)
+            if window is not None:
+                out.append(window)
+        if k:
+            del w[:k]
+            self._prune()
+        over = len(w) - self.max_pending
+        if over > 0:
+            # The pose stopped: keep memory bounded, give up the oldest.
+            del w[:over]
+            self.dropped += over
+            self._pose_lost(
+                f'no pose after {w[0][0] * 1e-9:.6f} s: more than {self.max_pending} wrench '
+                'samples waiting'
             )
-            if w is not None:
-                out.append(w)
         return out
 
+    def _pose_lost(self, text: str) -> None:
+        # One warning until a sample has a pose again; the count is in `dropped`.
+        if not self._pose_missing:
+            self._pose_missing = True
+            self._warn('pose', text + '; samples dropped until the pose returns')
 
-def _finite(values) -> bool:
-    for v in values:
-        if isinstance(v, tuple):
-            if not all(math.isfinite(x) for x in v):
-                return False
-        elif not math.isfinite(v):
-            return False
-    return True
+    def _prune(self) -> None:
+        # Keep the messages a later wrench sample can still use: from the last one at or
+        # before the newest segmented sample on (within the tolerance, a late wrench
+        # sample is older than that, but then it is dropped anyway).
+        last = self._last_ns
+        for ts, vs in ((self._pose_t, self._pose_v), (self._grip_t, self._grip_v)):
+            k = bisect.bisect_right(ts, last) - 2
+            if k > 0:
+                del ts[:k], vs[:k]
+
+    def _pose_at(self, stamp: int):
+        ts = self._pose_t
+        k = bisect.bisect_left(ts, stamp)  # ts[k] >= stamp (exists: caller checked)
+        t1 = ts[k]
+        if t1 == stamp:
+            return self._pose_v[k]
+        if k == 0:  # before the first pose kept: only the one after, if close enough
+            return self._pose_v[0] if t1 - stamp <= self._tol_ns else None
+        t0 = ts[k - 1]
+        if t1 - stamp > self._tol_ns or stamp - t0 > self._tol_ns:
+            near = k if t1 - stamp <= stamp - t0 else k - 1
+            return self._pose_v[near] if abs(ts[near] - stamp) <= self._tol_ns else None
+        (p0, q0), (p1, q1) = self._pose_v[k - 1], self._pose_v[k]
+        a = (stamp - t0) / (t1 - t0)
+        return (
+            (p0[0] + a * (p1[0] - p0[0]), p0[1] + a * (p1[1] - p0[1]), p0[2] + a * (p1[2] - p0[2])),
+            slerp(q0, q1, a),
+        )
+
+    def _gripper_at(self, stamp: int) -> tuple[float, int]:
+        ts = self._grip_t
+        if not self.join.gripper:
+            return math.nan, GRASP_UNKNOWN
+        k = bisect.bisect_right(ts, stamp) - 1  # newest at or before the stamp
+        if k < 0 and ts and ts[0] - stamp <= self._grip_age_ns:
+            k = 0  # none before it yet (start of stream): the first one, if close
+        if k >= 0 and abs(stamp - ts[k]) <= self._grip_age_ns:
+            if self._grip_state == 'stale':
+                self._grip_state = 'fresh'
+            return self._grip_v[k]
+        since = ts[-1] if ts and ts[-1] < stamp else self._first_ns
+        if self._grip_state == 'fresh' and stamp - since > self._grip_age_ns:
+            # Not at the start of a stream, where the first gripper message may still come.
+            self._grip_state = 'stale'
+            last = f'the last at {ts[-1] * 1e-9:.6f} s' if ts else 'none yet'
+            self._warn(
+                'gripper',
+                f'no gripper state within {self.join.gripper_max_age_s:g} s of '
+                f'{stamp * 1e-9:.6f} s ({last}); grasp UNKNOWN until it returns',
+            )
+        return math.nan, GRASP_UNKNOWN
+
+    def _segment(self, stamp, force, torque, position, orientation) -> Samples | None:
+        if self._sensor or self._sign != 1.0:
+            force, torque = self._to_base(force, torque, position, orientation)
+        if self.conditioner is not None:
+            force, torque = self.conditioner(
+                stamp, np.array(force), np.array(torque), np.array(orientation)
+            )
+        if self._first_ns is None:
+            self._first_ns = stamp
+        width, status = self._gripper_at(stamp)
+        self._last_ns = stamp
+        self.samples += 1
+        return self.segmenter.push(
+            (stamp - self.epoch_ns) * 1e-9, position, orientation, force, torque, width, status
+        )
+
+    def _to_base(self, force, torque, position, orientation):
+        s = self._sign
+        f = (s * force[0], s * force[1], s * force[2])
+        m = (s * torque[0], s * torque[1], s * torque[2])
+        if not self._sensor:
+            return f, m
+        j = self.join
+        q = quat_mul(orientation, j.sensor_orientation)
+        f = rotate(q, f)
+        m = rotate(q, m)
+        r = rotate(orientation, j.sensor_position)  # TCP -> sensor origin, base frame
+        return f, (
+            m[0] + r[1] * f[2] - r[2] * f[1],
+            m[1] + r[2] * f[0] - r[0] * f[2],
+            m[2] + r[0] * f[1] - r[1] * f[0],
+        )
+
+
+def sensor_to_base(force, torque, orientation, join: JoinParams) -> tuple[np.ndarray, np.ndarray]:
+    """A sensor-frame wrench in the base frame at the TCP, as the join does (for tests and
+    tools; `orientation` is the TCP's, x y z w)."""
+    seg = StreamSegmenter(join=join)
+    f, m = seg._to_base(tuple(force), tuple(torque), (0.0, 0.0, 0.0), tuple(orientation))
+    return np.array(f), np.array(m)
+
+
+def quat_mul(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product a * b of x y z w quaternions."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def rotate(q, v) -> tuple[float, float, float]:
+    """v rotated by the unit quaternion q (x y z w)."""
+    x, y, z, w = q
+    vx, vy, vz = v
+    # t = 2 q_vec x v; v' = v + w t + q_vec x t
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + y * tz - z * ty,
+        vy + w * ty + z * tx - x * tz,
+        vz + w * tz + x * ty - y * tx,
+    )
+
+
+def slerp(q0, q1, a: float) -> tuple[float, float, float, float]:
+    """Spherical linear interpolation of unit quaternions, the short way round."""
+    d = q0[0] * q1[0] + q0[1] * q1[1] + q0[2] * q1[2] + q0[3] * q1[3]
+    if d < 0.0:
+        q1, d = (-q1[0], -q1[1], -q1[2], -q1[3]), -d
+    if d > 0.9995:  # nearly the same: linear, renormalised (slerp's limit)
+        q = [q0[i] + a * (q1[i] - q0[i]) for i in range(4)]
+    else:
+        th = math.acos(d)
+        s = math.sin(th)
+        w0, w1 = math.sin((1.0 - a) * th) / s, math.sin(a * th) / s
+        q = [w0 * q0[i] + w1 * q1[i] for i in range(4)]
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def _stamp(entry: tuple) -> int:
+    return entry[0]
+
+
+def _finite(values: tuple) -> bool:
+    return all(math.isfinite(x) for x in values)
