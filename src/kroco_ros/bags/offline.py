@@ -13,15 +13,15 @@ so live and offline windows are matched by their times, not ids.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.segmentation import SegmentationParams
-from kroco_ros.core.stream import StreamSegmenter
+from kroco_ros.nodes.sensors import SensorConfig, SensorInput
 
+from .errors import BagContentError
 from .reader import BagReader
-from .typestore import SENSOR_TOPICS
 
 
 @dataclass
@@ -66,50 +66,66 @@ def _topic(ns: str, name: str) -> str:
     return f'/{ns}/{name}' if ns else f'/{name}'
 
 
+def resolve_topic(ns: str, name: str) -> str:
+    """A topic name as a node in namespace `ns` resolves it (absolute names stay)."""
+    return name if name.startswith('/') else _topic(ns, name)
+
+
+def sensor_topics(config: SensorConfig, namespace: str = '') -> dict[str, str]:
+    """Bag topic -> sensor part ('wrench', 'pose', 'gripper') for this configuration."""
+    return {resolve_topic(namespace, t): part for part, t in config.topics.items()}
+
+
 def segment_bag(
-    reader: BagReader, params: SegmentationParams = SegmentationParams(), namespace: str = ''
+    reader: BagReader,
+    params: SegmentationParams | None = None,
+    namespace: str = '',
+    config: SensorConfig | None = None,
 ) -> tuple[list[Samples], list[str], int]:
     """Contact windows of a recording's sensor stream, exactly as the classifier node gets
-    them from the segmenter node: (windows with absolute times [s], warnings, samples)."""
-    from kroco_ros.nodes.convert import (
-        decode_gripper,
-        decode_pose,
-        decode_wrench,
-        msg_to_window,
-        window_to_msg,
-    )
+    them from the segmenter node: (windows with absolute times [s], warnings, samples).
+    `config` is the segmenter's sensor configuration (default: our driver's topics);
+    `params`, if given, replaces its segmentation parameters."""
+    from kroco_ros.nodes.convert import msg_to_window, window_to_msg
 
+    config = _config(config, params)
+    names = sensor_topics(config, namespace)
+    for topic, part in names.items():
+        t = reader.info.topic(topic)
+        if t is not None and t.msgtype != config.msgtype(part):
+            raise BagContentError(
+                f'{reader.path}: {part} topic {topic} has type {t.msgtype}, the profile '
+                f'expects {config.msgtype(part)} (gripper_source {config.gripper_source})'
+            )
     # As the node: times counted from the first stamp seen (float64 keeps them exact).
-    seg = StreamSegmenter(params, epoch_ns=None)
-    names = {_topic(namespace, t): t for t in SENSOR_TOPICS}
-    add = {
-        'wrench': (seg.add_wrench, decode_wrench),
-        'pose': (seg.add_pose, decode_pose),
-        'gripper': (seg.add_gripper, decode_gripper),
-    }
+    sensors = SensorInput(config, epoch_ns=None)
+    seg = sensors.stream
     windows: list[Samples] = []
     warnings: list[str] = []
     for topic, _t, data in reader.messages(names):
-        fn, decode = add[names[topic]]
         try:
-            fields = decode(data)
-        except Exception as e:
-            warnings.append(f'undecodable {names[topic]} message dropped: {e}')
-            continue
-        windows.extend(fn(*fields))
+            windows.extend(sensors.handle(names[topic], data))
+        except Exception as e:  # as the node: one message dropped, the rest goes on
+            warnings.append(f'{names[topic]} message on {topic} dropped: {e}')
     windows.extend(seg.flush())
     warnings.extend(seg.warnings())
     # Through the ContactWindow message and back, as the classifier reads it: the same
     # float64 rounding of sample times, so the same features and probabilities.
     windows = [
-        msg_to_window(window_to_msg(w, k, 'base', seg.epoch_ns)) for k, w in enumerate(windows)
+        msg_to_window(window_to_msg(w, k, config.frame_id, seg.epoch_ns))
+        for k, w in enumerate(windows)
     ]
     return windows, warnings, seg.samples
 
 
+def _config(config: SensorConfig | None, params: SegmentationParams | None) -> SensorConfig:
+    config = config or SensorConfig.from_parameters({})
+    return config if params is None else replace(config, segmentation=params)
+
+
 def read_annotations(reader: BagReader, namespace: str = '') -> list[Annotation]:
     out = []
-    for _topic_, _t, data in reader.messages([_topic(namespace, 'annotations')]):
+    for _tp, _t, data in reader.messages([_topic(namespace, 'annotations')]):
         m = reader.deserialize(data, 'kroco_msgs/msg/SkillAnnotation')
         out.append(
             Annotation(int(m.demo_id), m.skill, _sec(m.start), _sec(m.end), m.tool, m.environment)
@@ -135,15 +151,19 @@ def read_recorded(
 def label_bag(
     path: Path | str,
     model=None,
-    params: SegmentationParams = SegmentationParams(),
+    params: SegmentationParams | None = None,
     namespace: str = '',
     reader: BagReader | None = None,
+    config: SensorConfig | None = None,
 ) -> OfflineResult:
     """Segment a recording and label every window with `model` (a SkillModel; None:
-    segment only). Raises BagError subclasses for a bag that cannot be used."""
+    segment only). `config`: the segmenter's sensor configuration (a profile); `params`
+    replaces its segmentation parameters. Raises BagError subclasses for a bag that
+    cannot be used."""
     reader = reader or BagReader(path)
-    reader.check_contract(required=[_topic(namespace, t) for t in SENSOR_TOPICS])
-    segments, warnings, n = segment_bag(reader, params, namespace)
+    config = _config(config, params)
+    reader.check_contract(required=list(sensor_topics(config, namespace)))
+    segments, warnings, n = segment_bag(reader, None, namespace, config)
     annotations = read_annotations(reader, namespace)
     rec_windows, rec_labels = read_recorded(reader, namespace)
     out = []

@@ -122,6 +122,7 @@ class StreamSegmenter:
         self._warnings: list[tuple[str, str]] = []
         self._grip_state = 'fresh'  # or 'stale': warn once when it goes stale
         self._pose_missing = False  # warned that samples go without a pose
+        self._pose_ready: int | None = None  # newest pose stamp before this message
         self.samples = 0  # samples segmented
         self.dropped = 0  # messages or samples dropped as bad
 
@@ -155,7 +156,7 @@ class StreamSegmenter:
             self._warn('reorder', 'wrench messages arrive out of stamp order; reordered')
         else:
             w.append((stamp_ns, force, torque))
-        return self._emit_ready()
+        return self._step()
 
     def add_pose(
         self, stamp_ns: int, position, orientation, frame_id: str | None = None
@@ -173,7 +174,7 @@ class StreamSegmenter:
             return []
         if len(self._pose_t) > self.max_pending:  # the wrench stopped: bounded memory
             del self._pose_t[0], self._pose_v[0]
-        return self._emit_ready()
+        return self._step()
 
     def add_gripper(self, stamp_ns: int, width: float, grasp_status: int) -> list[Samples]:
         stamp_ns = int(stamp_ns)
@@ -182,14 +183,16 @@ class StreamSegmenter:
             return self._drop(
                 'nan', f'gripper at {stamp_ns * 1e-9:.6f} s has a NaN width with a known grasp'
             )
-        if self._insert('gripper', self._grip_t, self._grip_v, stamp_ns, (width, status)):
-            if len(self._grip_t) > self.max_pending:
-                del self._grip_t[0], self._grip_v[0]
-        return []
+        kept = self._insert('gripper', self._grip_t, self._grip_v, stamp_ns, (width, status))
+        if kept and len(self._grip_t) > self.max_pending:
+            del self._grip_t[0], self._grip_v[0]
+        return self._step()
 
     def flush(self) -> list[Samples]:
         """End of stream: segment what can be, give up the rest, close the open window."""
-        out = self._emit_ready()
+        # No pose after the last samples will come: those within the tolerance of the
+        # last pose keep it.
+        out = self._emit_ready(self._last_ns_bound() if self._pose_t else None)
         if self._wrench:
             n = len(self._wrench)
             self._wrench.clear()
@@ -246,11 +249,21 @@ class StreamSegmenter:
         self._warn('reorder', f'{topic} messages arrive out of stamp order; reordered')
         return True
 
-    def _emit_ready(self) -> list[Samples]:
+    def _last_ns_bound(self) -> int:
+        return max(self._pose_t[-1], self._wrench[-1][0]) if self._wrench else self._pose_t[-1]
+
+    def _step(self) -> list[Samples]:
+        # A pose releases the samples before it one message later: the messages of one
+        # stamp often come wrench, pose, gripper, and so the gripper of the sample's own
+        # stamp is held when it is segmented (the same gripper state as an exact join).
+        out = self._emit_ready(self._pose_ready)
+        self._pose_ready = self._pose_t[-1] if self._pose_t else None
+        return out
+
+    def _emit_ready(self, newest_pose: int | None) -> list[Samples]:
         """Segment, in stamp order, the wrench samples that have a pose at or after them."""
         out = []
         w = self._wrench
-        newest_pose = self._pose_t[-1] if self._pose_t else None
         k = 0
         while k < len(w) and newest_pose is not None and w[k][0] <= newest_pose:
             stamp, force, torque = w[k]
@@ -298,7 +311,9 @@ class StreamSegmenter:
 
     def _pose_at(self, stamp: int):
         ts = self._pose_t
-        k = bisect.bisect_left(ts, stamp)  # ts[k] >= stamp (exists: caller checked)
+        k = bisect.bisect_left(ts, stamp)
+        if k == len(ts):  # after the last pose (end of stream): hold it, if close enough
+            return self._pose_v[-1] if stamp - ts[-1] <= self._tol_ns else None
         t1 = ts[k]
         if t1 == stamp:
             return self._pose_v[k]

@@ -51,11 +51,17 @@ def _little_endian(buf: bytes) -> bool:
 
 def decode_wrench(buf: bytes) -> tuple[int, tuple, tuple]:
     """geometry_msgs/WrenchStamped CDR -> (stamp_ns, force, torque)."""
+    return decode_wrench_frame(buf)[:3]
+
+
+def decode_wrench_frame(buf: bytes) -> tuple[int, tuple, tuple, str]:
+    """geometry_msgs/WrenchStamped CDR -> (stamp_ns, force, torque, frame_id)."""
     if not _little_endian(buf):
         return _slow_wrench(buf)
     ns, off = _header(buf)
     v = _D6.unpack_from(buf, 4 + ((off + 7) & ~7))
-    return ns, v[0:3], v[3:6]
+    # frame_id: its bytes after the length, without the terminating NUL
+    return ns, v[0:3], v[3:6], buf[16 : 4 + off - 1].decode('utf-8', 'replace')
 
 
 def decode_pose(buf: bytes) -> tuple[int, tuple, tuple]:
@@ -76,13 +82,23 @@ def decode_gripper(buf: bytes) -> tuple[int, float, int]:
     return ns, width, status
 
 
+def decode_joint_state(buf: bytes) -> tuple[int, list, list, list]:
+    """sensor_msgs/JointState CDR -> (stamp_ns, names, positions, efforts). A gripper's
+    joint states come at 10-50 Hz: rclpy's deserialiser is fast enough there."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    m = deserialize_message(buf, JointState)
+    return time_to_ns(m.header.stamp), list(m.name), list(m.position), list(m.effort)
+
+
 def _slow_wrench(buf):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import deserialize_message
 
     m = deserialize_message(buf, WrenchStamped)
     f, q = m.wrench.force, m.wrench.torque
-    return time_to_ns(m.header.stamp), (f.x, f.y, f.z), (q.x, q.y, q.z)
+    return time_to_ns(m.header.stamp), (f.x, f.y, f.z), (q.x, q.y, q.z), m.header.frame_id
 
 
 def _slow_pose(buf):

@@ -1,31 +1,40 @@
 """kroco-segmenter: cuts contact windows out of the live sensor stream.
 
-Subscribes to `wrench`, `pose` and `gripper` as raw CDR (see convert.py), joins them by
-stamp, and segments them online with the paper's threshold criterion and 250 ms gap
-merging (kroco_ros.core.stream / core.segmentation). Publishes one `contact_windows`
-message per closed segment.
+Subscribes to the wrench, pose and gripper topics as raw CDR (see convert.py), joins them
+with real timing (the wrench drives the clock, the pose is interpolated to it, the
+gripper held), and segments them online with the paper's threshold criterion and 250 ms
+gap merging (kroco_ros.core.stream / core.segmentation). Topics, gripper source, wrench
+frame and QoS are parameters (nodes/sensors.py, config/profiles/, docs/real_arms.md).
+Publishes one `contact_windows` message per closed segment.
 """
 
 from __future__ import annotations
 
 import time
 
-from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from kroco_msgs.msg import ContactWindow, GripperState
-from kroco_ros.core.segmentation import SegmentationParams
-from kroco_ros.core.stream import StreamSegmenter
-from kroco_ros.nodes.convert import (
-    decode_gripper,
-    decode_pose,
-    decode_wrench,
-    still_window,
-    warm_up_serialization,
-    window_to_msg,
-)
+from kroco_msgs.msg import ContactWindow
+from kroco_ros.bags.ros import msg_class
+from kroco_ros.nodes.convert import still_window, warm_up_serialization, window_to_msg
 from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.sensors import PARAMETERS, SensorConfig, SensorInput
 from kroco_ros.nodes.warn import WarningLimiter
+
+
+def sensor_qos(choice: str) -> QoSProfile:
+    """Deep queues absorb bursts; best effort matches sensors that publish best effort,
+    which a reliable subscriber never does."""
+    reliability = (
+        ReliabilityPolicy.BEST_EFFORT if choice == 'best_effort' else ReliabilityPolicy.RELIABLE
+    )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1000,
+        reliability=reliability,
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 def _first_window_id() -> int:
@@ -37,52 +46,53 @@ def _first_window_id() -> int:
 class Segmenter(Node):
     def __init__(self, **kwargs):
         super().__init__('kroco_segmenter', **kwargs)
-        p = self.declare_parameter
-        self.params = SegmentationParams(
-            force_threshold=float(p('force_threshold', 2.0).value),
-            torque_threshold=float(p('torque_threshold', 0.3).value),
-            gap_s=float(p('gap_s', 0.25).value),
-            min_duration_s=float(p('min_duration_s', 0.05).value),
-            min_samples=int(p('min_samples', 3).value),
-        )
-        self.frame_id = str(p('frame_id', 'base').value)
-        self.stream = StreamSegmenter(self.params, epoch_ns=None)
+        values = {name: self.declare_parameter(name, d).value for name, d in PARAMETERS.items()}
+        self.config = SensorConfig.from_parameters(values)  # ProfileError: run_node exits 2
+        self.params = self.config.segmentation
+        self.frame_id = self.config.frame_id
+        self.sensors = SensorInput(self.config, epoch_ns=None)
+        self.stream = self.sensors.stream
         self.next_id = _first_window_id()
         self.windows = 0
-        self.received = {'wrench': 0, 'pose': 0, 'gripper': 0}
+        self.received = dict.fromkeys(self.config.topics, 0)
         self.limiter = WarningLimiter(self.get_logger())
         self.pub = self.create_publisher(ContactWindow, 'contact_windows', 10)
         warm_up_serialization(window_to_msg(still_window(), 0, self.frame_id))
-        self.create_subscription(WrenchStamped, 'wrench', self._on_wrench, 1000, raw=True)
-        self.create_subscription(PoseStamped, 'pose', self._on_pose, 1000, raw=True)
-        self.create_subscription(GripperState, 'gripper', self._on_gripper, 1000, raw=True)
+        qos = sensor_qos(self.config.qos)
+        # The gripper first: when messages of one stamp are ready together, the executor
+        # takes them in this order, so a sample finds its own gripper state already held.
+        for part in ('gripper', 'wrench', 'pose'):
+            if part in self.config.topics:
+                self.create_subscription(
+                    msg_class(self.config.msgtype(part)),
+                    self.config.topics[part],
+                    self._callback(part),
+                    qos,
+                    raw=True,
+                )
+        c = self.config
         self.get_logger().info(
             f'segmenting with |f| > {self.params.force_threshold:g} N or |m| > '
-            f'{self.params.torque_threshold:g} Nm, gaps under {self.params.gap_s * 1e3:g} ms merged'
+            f'{self.params.torque_threshold:g} Nm, gaps under {self.params.gap_s * 1e3:g} ms '
+            f'merged; wrench {c.topics["wrench"]} ({c.join.wrench_frame} frame), pose '
+            f'{c.topics["pose"]}, gripper {c.topics.get("gripper", "none")} '
+            f'({c.gripper_source}), {c.qos}'
         )
 
-    def _on_wrench(self, buf: bytes) -> None:
-        self.received['wrench'] += 1
-        self._handle(self.stream.add_wrench, decode_wrench, buf)
+    def _callback(self, part: str):
+        def on_message(buf: bytes) -> None:
+            self.received[part] += 1
+            try:
+                windows = self.sensors.handle(part, buf)
+            except Exception as e:  # undecodable, or a JointState without the fingers
+                self.limiter.warn(f'decode {part}', f'{part} message dropped: {e}')
+                return
+            for window in windows:
+                self._publish(window)
+            for kind, text in self.stream.keyed_warnings():
+                self.limiter.warn(kind, text)
 
-    def _on_pose(self, buf: bytes) -> None:
-        self.received['pose'] += 1
-        self._handle(self.stream.add_pose, decode_pose, buf)
-
-    def _on_gripper(self, buf: bytes) -> None:
-        self.received['gripper'] += 1
-        self._handle(self.stream.add_gripper, decode_gripper, buf)
-
-    def _handle(self, add, decode, buf: bytes) -> None:
-        try:
-            fields = decode(buf)
-        except Exception as e:
-            self.limiter.warn('decode', f'undecodable sample dropped: {e}')
-            return
-        for window in add(*fields):
-            self._publish(window)
-        for text in self.stream.warnings():
-            self.limiter.warn(text.split(' ', 1)[0], text)
+        return on_message
 
     def _publish(self, window) -> None:
         self.pub.publish(window_to_msg(window, self.next_id, self.frame_id, self.stream.epoch_ns))
@@ -93,10 +103,9 @@ class Segmenter(Node):
         self.next_id = (self.next_id + 1) & 0xFFFFFFFF
 
     def close(self) -> None:
-        r = self.received
+        r = ' '.join(f'{k}={v}' for k, v in self.received.items())
         print(
-            f'[kroco_segmenter] received wrench={r["wrench"]} pose={r["pose"]} '
-            f'gripper={r["gripper"]}; segmented {self.stream.samples} samples, dropped '
+            f'[kroco_segmenter] received {r}; segmented {self.stream.samples} samples, dropped '
             f'{self.stream.dropped}, published {self.windows} windows',
             flush=True,
         )
