@@ -87,3 +87,33 @@ def test_sensor_input_decodes_what_real_drivers_publish():
     (win,) = windows
     assert len(win) == 40 and (win.grasp_status == HOLDING).all()
     assert math.isclose(win.gripper_width[0], 1 - 0.03 / 0.08, rel_tol=1e-6)
+
+
+def test_an_unknown_grasp_with_nan_width_is_legal_through_windows_and_datasets(tmp_path):
+    pytest.importorskip('rclpy')
+    import numpy as np
+
+    from kroco_ros.core.corrections import CorrectionStore
+    from kroco_ros.core.dataset import read_dataset
+    from kroco_ros.core.stream import JoinParams, StreamSegmenter
+    from kroco_ros.nodes.convert import msg_to_window, window_to_msg
+
+    seg = StreamSegmenter(join=JoinParams(gripper=False), epoch_ns=None)
+    windows = []
+    for k in range(300):
+        ns = 2_000_000_000 + k * 4_000_000
+        windows += seg.add_pose(ns, (0.001 * k, 0, 0), (0, 0, 0, 1))
+        windows += seg.add_wrench(ns, (0, 0, 5.0 if 50 <= k < 200 else 0.0), (0, 0, 0))
+    windows += seg.flush()
+    (w,) = windows
+    w = msg_to_window(window_to_msg(w, 1, 'base', seg.epoch_ns))
+    assert np.isnan(w.gripper_width).all() and (w.grasp_status == -2).all()
+    assert w.finite_mask().all()  # the classifier takes it
+    store = CorrectionStore(tmp_path / 'c.h5')
+    store.add(w, 'press')
+    (it,) = read_dataset(tmp_path / 'c.h5').interactions
+    assert (it.samples.grasp_status == -2).all() and np.isnan(it.samples.gripper_width).all()
+    # a NaN width with a known grasp is still refused
+    assert not w.__class__(*(getattr(w, f) for f in (
+        't', 'position', 'orientation', 'force', 'torque', 'gripper_width'
+    )), np.full(len(w), -1, np.int8)).finite_mask().any()  # fmt: skip

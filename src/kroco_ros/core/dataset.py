@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
-from .samples import KROCO_RATE_HZ, Samples
+from .samples import GRASP_UNKNOWN, KROCO_RATE_HZ, Samples
 from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
 
 
@@ -99,8 +99,10 @@ def _read_interaction(key: str, node, rate_hz: float) -> Interaction:
         raise DatasetError(
             f'label {attrs["label"]} disagrees with label_string {attrs.get("label_string")!r}'
         )
-    if not np.isfinite(rows).all():
-        bad = int((~np.isfinite(rows)).any(axis=1).sum())
+    finite = np.isfinite(rows)
+    finite[:, 13] |= rows[:, 14] == GRASP_UNKNOWN  # no gripper source: width NaN (contract)
+    if not finite.all():
+        bad = int((~finite).any(axis=1).sum())
         raise DatasetError(f'has {bad} rows with NaN or infinite values')
     return Interaction(
         key,

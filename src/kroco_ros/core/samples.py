@@ -31,6 +31,8 @@ KROCO_COLUMNS: tuple[str, ...] = (
     'grasp_status',
 )
 KROCO_RATE_HZ = 50.0
+#: GripperState.UNKNOWN: no gripper source, or one that cannot tell; the width is then NaN.
+GRASP_UNKNOWN = -2
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,8 @@ class Samples:
         ok = np.isfinite(self.t)
         for f in ('position', 'orientation', 'force', 'torque'):
             ok &= np.isfinite(getattr(self, f)).all(axis=1)
-        return ok & np.isfinite(self.gripper_width)
+        # A NaN width is legal where the grasp is UNKNOWN (no gripper source).
+        return ok & (np.isfinite(self.gripper_width) | (self.grasp_status == GRASP_UNKNOWN))
 
 
 _FIELDS = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status')

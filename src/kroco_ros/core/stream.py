@@ -49,14 +49,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .samples import Samples
+from .samples import GRASP_UNKNOWN, Samples
 from .segmentation import OnlineSegmenter, SegmentationParams
 
 #: conditioner(t_ns, force(3), torque(3), orientation_xyzw(4)) -> (force, torque)
 Conditioner = Callable[[int, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-
-#: GripperState.UNKNOWN: no gripper source, or one too old to tell.
-GRASP_UNKNOWN = -2
 
 
 @dataclass(frozen=True)
