@@ -29,18 +29,22 @@ class Recorder:
         writer: BagWriter,
         topics: list[str],
         on_flush: Callable[[int], None] | None = None,
+        extra: dict[str, tuple[str, object]] | None = None,
     ) -> None:
+        """`extra`: more topics, name -> (msgtype, QoS), e.g. a profile's sensor topics."""
         self.node = node
         self.writer = writer
         self.on_flush = on_flush
         self.counts: dict[str, int] = {}
         self._cids: dict[str, int] = {}
         self._subs = []
-        for name in topics:
-            name = normalise_topic(name)
-            msgtype = CONTRACT_TOPICS[name]
+        wanted = {
+            normalise_topic(n): (CONTRACT_TOPICS[normalise_topic(n)], BAG_QOS) for n in topics
+        }
+        wanted.update(extra or {})
+        for name, (msgtype, qos) in wanted.items():
             sub = node.create_subscription(
-                msg_class(msgtype), name, self._callback(name, msgtype), BAG_QOS, raw=True
+                msg_class(msgtype), name, self._callback(name, msgtype), qos, raw=True
             )
             self._subs.append(sub)
         if writer.storage == 'mcap':

@@ -38,6 +38,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=list(_CONTRACT_TOPICS),
         help='contract topics to record (default: all of them)',
     )
+    rec.add_argument(
+        '--profile',
+        metavar='NAME',
+        help="also record the sensor topics of a profile (a real arm's wrench, pose and "
+        'gripper: config/profiles/NAME.yaml or a path), with its QoS',
+    )
+    rec.add_argument(
+        '--namespace',
+        default='',
+        metavar='NS',
+        help='record the topics in namespace NS (as `kroco launch --namespace`)',
+    )
     rec.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     rec.add_argument(
         '--no-compression',
@@ -206,6 +218,16 @@ def _record(args) -> int:
             stop_n = int(args.stop_after[1])
         except ValueError:
             raise CliError(f'--stop-after: {args.stop_after[1]!r} is not a count') from None
+    extra = {}
+    if args.profile:
+        from kroco_ros.cli.label import sensor_config
+        from kroco_ros.nodes.segmenter import sensor_qos
+
+        config = sensor_config(args.profile)
+        qos = sensor_qos(config.qos)
+        for part, name in config.topics.items():
+            if normalise_topic(name) not in topics:
+                extra[name] = (config.msgtype(part), qos)
     writer = BagWriter(
         args.out,
         args.storage,
@@ -218,13 +240,15 @@ def _record(args) -> int:
 
     from kroco_ros.bags.recorder import Recorder
 
-    node = rclpy.create_node('kroco_bag_recorder')
+    ns = '/' + args.namespace.strip('/')
+    node = rclpy.create_node('kroco_bag_recorder', namespace=ns)
     on_flush = (lambda n: print(f'flushed {n} messages', flush=True)) if args.verbose else None
-    recorder = Recorder(node, writer, topics, on_flush=on_flush)
+    recorder = Recorder(node, writer, topics, on_flush=on_flush, extra=extra)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print(
-        f'recording {len(topics)} topics to {args.out} ({args.storage}); Ctrl-C stops', flush=True
+        f'recording {len(topics) + len(extra)} topics to {args.out} ({args.storage}); Ctrl-C stops',
+        flush=True,
     )
     t_end = time.monotonic() + args.duration if args.duration else None
     stop_topic = (

@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+from dataclasses import replace
 
 from kroco_ros.cli import CliError
 
@@ -31,30 +32,45 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--segment-only', action='store_true', help='cut windows only, do not load a model'
     )
-    parser.add_argument('--force-threshold', type=float, default=2.0, metavar='N')
-    parser.add_argument('--torque-threshold', type=float, default=0.3, metavar='NM')
+    parser.add_argument(
+        '--profile',
+        metavar='NAME',
+        help="the segmenter's sensor profile the recording was made with (topics, gripper "
+        'source, wrench frame, thresholds: config/profiles/NAME.yaml or a path; default: '
+        "the simulated driver's topics)",
+    )
+    parser.add_argument(
+        '--force-threshold', type=float, metavar='N', help='default 2, or the profile'
+    )
+    parser.add_argument(
+        '--torque-threshold', type=float, metavar='NM', help='default 0.3, or the profile'
+    )
     parser.add_argument(
         '--gap',
         type=float,
-        default=0.25,
         metavar='S',
-        help='free-motion gaps shorter than S seconds are merged (default 0.25)',
+        help='free-motion gaps shorter than S seconds are merged (default 0.25, or the profile)',
     )
 
 
 def run(args: argparse.Namespace) -> int:
     from kroco_ros.bags.errors import BagError
     from kroco_ros.bags.offline import label_bag
-    from kroco_ros.core.segmentation import SegmentationParams
 
+    config = sensor_config(args.profile)
+    overrides = {
+        'force_threshold': args.force_threshold,
+        'torque_threshold': args.torque_threshold,
+        'gap_s': args.gap,
+    }
     try:
-        params = SegmentationParams(
-            force_threshold=args.force_threshold,
-            torque_threshold=args.torque_threshold,
-            gap_s=args.gap,
+        params = replace(
+            config.segmentation, **{k: v for k, v in overrides.items() if v is not None}
         )
     except ValueError as e:
         raise CliError(str(e)) from None
+    if config.warning:
+        print(f'warning: !! {config.warning}', file=sys.stderr)
     model = None
     if not args.segment_only:
         from kroco_ros.core.model import ModelError, SkillModel, default_model_path
@@ -64,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         except (ModelError, OSError) as e:
             raise CliError(f'cannot load the model: {e}') from None
     try:
-        result = label_bag(args.bag, model, params, namespace=args.namespace)
+        result = label_bag(args.bag, model, params, namespace=args.namespace, config=config)
     except BagError as e:
         raise CliError(str(e)) from None
     to_stdout = args.json == '-'
@@ -88,6 +104,16 @@ def run(args: argparse.Namespace) -> int:
             with open(args.json, 'w') as f:
                 f.write(text + '\n')
     return 0
+
+
+def sensor_config(profile: str | None):
+    """The segmenter's sensor configuration of a profile (None: the defaults)."""
+    from kroco_ros.nodes.sensors import ProfileError, SensorConfig, load_profile, profile_path
+
+    try:
+        return SensorConfig.from_parameters(load_profile(profile_path(profile)) if profile else {})
+    except ProfileError as e:
+        raise CliError(str(e)) from None
 
 
 def _print_table(result, out, labelled: bool) -> None:

@@ -33,6 +33,16 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument('--rate', type=float, metavar='HZ', help="override the driver's sample rate")
     p.add_argument('--seed', type=int, help="override the driver's random seed")
     p.add_argument('--model', help="override the classifier's model file")
+    p.add_argument(
+        '--profile',
+        metavar='NAME',
+        help='sensor profile of a real arm or the simulator (config/profiles/NAME.yaml: '
+        'franka, franka_ft, ur, sim; or a path); a profile without a kroco_driver section '
+        'starts no simulated driver (docs/real_arms.md)',
+    )
+    p.add_argument(
+        '--namespace', default='', metavar='NS', help='run the nodes in namespace NS (e.g. left)'
+    )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -97,6 +107,21 @@ def run_demo(args) -> int:
     return _run_graph(args, demo=True)
 
 
+def _profile(name: str) -> tuple[str, bool]:
+    """The profile's file, checked, and whether it configures a (simulated) driver."""
+    from kroco_ros.nodes.sensors import ProfileError, SensorConfig, load_profile, profile_path
+
+    try:
+        path = profile_path(name)
+        SensorConfig.from_parameters(load_profile(path))
+        import yaml
+
+        has_driver = 'kroco_driver' in (yaml.safe_load(path.read_text()) or {})
+    except ProfileError as e:
+        raise CliError(str(e)) from None
+    return str(path.resolve()), has_driver
+
+
 def _run_graph(args, demo: bool) -> int:
     from kroco_ros.launch import Launcher, StopOnSignal, graph_specs
 
@@ -107,16 +132,21 @@ def _run_graph(args, demo: bool) -> int:
         if not args.verbose:
             for name in extra:
                 extra[name] += ['--log-level', 'warn']
-    nodes = (
-        ('segmenter', 'classifier')
-        if getattr(args, 'no_driver', False)
-        else ('driver', 'segmenter', 'classifier')
-    )
+    no_driver = getattr(args, 'no_driver', False)
+    if args.profile:
+        profile, has_driver = _profile(args.profile)
+        for name in extra:  # after the defaults: the profile's values win
+            extra[name] += ['--params-file', profile]
+        no_driver = no_driver or not has_driver
+    if args.namespace.strip('/'):
+        for name in extra:
+            extra[name] += ['-r', f'__ns:=/{args.namespace.strip("/")}']
+    nodes = ('segmenter', 'classifier') if no_driver else ('driver', 'segmenter', 'classifier')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     launcher = Launcher(graph_specs(params, extra, nodes))
     watch = demo or getattr(args, 'watch', False)
     with StopOnSignal() as stop:
-        watcher = _start_watcher(launcher.say) if watch else None
+        watcher = _start_watcher(launcher.say, args.namespace) if watch else None
         launcher.start()
         launcher.say(f'[kroco] started {", ".join(nodes)} with {params}; Ctrl-C stops them')
         code = 0
@@ -149,7 +179,7 @@ def _run_graph(args, demo: bool) -> int:
     return code
 
 
-def _start_watcher(say):
+def _start_watcher(say, namespace: str = ''):
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -158,7 +188,7 @@ def _start_watcher(say):
 
     ctx = Context()
     rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    node = Watcher(say=say, context=ctx)
+    node = Watcher(say=say, context=ctx, namespace='/' + namespace.strip('/'))
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     thread = threading.Thread(target=executor.spin, daemon=True)

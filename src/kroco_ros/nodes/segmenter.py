@@ -78,6 +78,8 @@ class Segmenter(Node):
             f'{c.topics["pose"]}, gripper {c.topics.get("gripper", "none")} '
             f'({c.gripper_source}), {c.qos}'
         )
+        if c.warning:
+            self.get_logger().warning(f'!! {c.warning}')
 
     def _callback(self, part: str):
         def on_message(buf: bytes) -> None:

@@ -50,6 +50,7 @@ PARAMETERS: dict[str, object] = {
     'wrench_sign': 1.0,
     'sensor_qos': 'reliable',
     'max_pending': 5000,
+    'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
 }
 
 _TYPES = {
@@ -73,6 +74,7 @@ class SensorConfig:
     gripper_source: str
     qos: str
     frame_id: str
+    warning: str = ''  # the profile's caveat about its wrench source ('' none)
 
     @classmethod
     def from_parameters(cls, values: dict) -> SensorConfig:
@@ -120,7 +122,14 @@ class SensorConfig:
         if source != 'none':
             topics['gripper'] = str(v['gripper_topic'])
         return cls(
-            segmentation, join, fingers, topics, source, str(v['sensor_qos']), str(v['frame_id'])
+            segmentation,
+            join,
+            fingers,
+            topics,
+            source,
+            str(v['sensor_qos']),
+            str(v['frame_id']),
+            ' '.join(str(v['wrench_source_warning']).split()),
         )
 
     def msgtype(self, part: str) -> str:

@@ -1,0 +1,35 @@
+# Franka FR3 / Panda under franka_ros2, wrench from the arm's own estimate
+# (`kroco launch --profile franka`, `kroco bag record --profile franka`,
+# `kroco label --profile franka`). docs/real_arms.md explains every line.
+#
+# !! The wrench here is NOT measured: franka_robot_state_broadcaster's
+# !! external_wrench_in_base_frame is libfranka's O_F_ext_hat_K, estimated from the joint
+# !! torques. It therefore also contains the teacher's guiding hand, model errors and
+# !! friction: during kinesthetic teaching the hand that moves the arm IS an external
+# !! wrench. Recognition sees the hand as contact. Use a wrist F/T sensor on the flange
+# !! (profile franka_ft) for recognition you can trust; use this one to try things out.
+kroco_segmenter:
+  ros__parameters:
+    wrench_topic: franka_robot_state_broadcaster/external_wrench_in_base_frame
+    pose_topic: franka_robot_state_broadcaster/current_pose   # PoseStamped, frame 'base'
+    gripper_topic: franka_gripper/joint_states                # JointState, no effort
+    gripper_source: joint_states
+    gripper_joints: [fr3_finger_joint1, fr3_finger_joint2]    # Panda: panda_finger_joint1/2
+    gripper_open_width: 0.08      # sum of the two finger positions, fully open [m]
+    gripper_closed_width: 0.002
+    gripper_max_age_s: 0.5        # franka_gripper publishes its joint states at about 30 Hz
+    pose_tolerance_s: 0.1
+    wrench_frame: base            # already in the base frame, at the stiffness frame K (= TCP)
+    # libfranka: "forces applied by the robot to the environment are positive"; the
+    # contract wants the wrench the environment applies to the robot: flip it.
+    wrench_sign: -1.0
+    # The estimate sits 1-2 N / 0.4 Nm away from zero while the arm moves or holds
+    # something: thresholds well above that (`kroco calibrate` measures your arm's).
+    force_threshold: 5.0
+    torque_threshold: 1.0
+    sensor_qos: reliable          # the broadcasters publish reliable
+    frame_id: base
+    wrench_source_warning: >-
+      the wrench is franka's estimate from joint torques (external_wrench_in_base_frame):
+      it contains the teacher's guiding hand, which recognition takes for contact; a wrist
+      F/T sensor (profile franka_ft) is what the paper uses
