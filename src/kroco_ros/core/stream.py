@@ -392,6 +392,21 @@ def sensor_to_base(force, torque, orientation, join: JoinParams) -> tuple[np.nda
     return np.array(f), np.array(m)
 
 
+def base_to_sensor(force, torque, orientation, join: JoinParams) -> tuple[tuple, tuple]:
+    """The inverse of `sensor_to_base`: what a sensor mounted as `join` says measures
+    when the base-frame wrench at the TCP is (force, torque) (for simulating one)."""
+    r = rotate(orientation, join.sensor_position)
+    m = tuple(
+        torque[i] - (r[(i + 1) % 3] * force[(i + 2) % 3] - r[(i + 2) % 3] * force[(i + 1) % 3])
+        for i in range(3)
+    )
+    q = quat_mul(orientation, join.sensor_orientation)
+    qi = (-q[0], -q[1], -q[2], q[3])
+    s = join.wrench_sign
+    f_s, m_s = rotate(qi, force), rotate(qi, m)
+    return tuple(s * x for x in f_s), tuple(s * x for x in m_s)
+
+
 def quat_mul(a, b) -> tuple[float, float, float, float]:
     """Hamilton product a * b of x y z w quaternions."""
     ax, ay, az, aw = a

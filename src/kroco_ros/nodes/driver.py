@@ -40,6 +40,13 @@ class Driver(Node):
         self.wait_for_graph_s = float(p('wait_for_graph_s', 0.0).value)
         self.exit_when_done = bool(p('exit_when_done', False).value)
         self.max_duration_s = float(p('max_duration_s', 0.0).value)  # 0: no limit
+        # 'real_arm': publish as real drivers do (sim/real_arm.py, profile sim).
+        style = str(p('sensor_style', 'kroco').value)
+        if style not in ('kroco', 'real_arm'):
+            raise ValueError(f"sensor_style {style!r}: choose 'kroco' or 'real_arm'")
+        from kroco_ros.sim.real_arm import RealArmStyle
+
+        self.style = RealArmStyle(seed=seed) if style == 'real_arm' else None
 
         from kroco_ros.sim import TeachingSession  # PyBullet import is slow: only here
 
@@ -51,6 +58,8 @@ class Driver(Node):
         self.pub_gripper = self.create_publisher(GripperState, 'gripper', 1000)
         self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
         self.pub_annotation = self.create_publisher(SkillAnnotation, 'annotations', 10)
+        if self.style is not None:
+            self.pub_fingers = self.create_publisher(JointState, 'finger_joint_states', 100)
         self.done = threading.Event()
         self.published = 0
         self.stalls = 0  # times the simulation fell more than one period behind
@@ -73,7 +82,8 @@ class Driver(Node):
 
     def _wait_for_graph(self) -> None:
         deadline = time.monotonic() + self.wait_for_graph_s
-        topics = ('wrench', 'pose', 'gripper', 'contact_windows')
+        gripper = 'gripper' if self.style is None else 'finger_joint_states'
+        topics = ('wrench', 'pose', gripper, 'contact_windows')
         while time.monotonic() < deadline and not self._stop.is_set():
             missing = [t for t in topics if self.count_subscribers(t) == 0]
             if not missing:
@@ -118,9 +128,12 @@ class Driver(Node):
             grip.header.stamp = stamp
             grip.width = float(sample.gripper_width)
             grip.grasp_status = int(sample.grasp_status)
-            self.pub_wrench.publish(wrench)
-            self.pub_pose.publish(pose)
-            self.pub_gripper.publish(grip)
+            if self.style is None:
+                self.pub_wrench.publish(wrench)
+                self.pub_gripper.publish(grip)
+                self.pub_pose.publish(pose)
+            else:
+                self._publish_like_real_arm(k, t0_ns + round(sample.t * 1e9), sample, wrench, pose)
             if k % js_every == 0:
                 js.header.stamp = stamp
                 js.position = [float(v) for v in sample.joint_position]
@@ -153,6 +166,25 @@ class Driver(Node):
             f'teaching finished: published {k} samples on wrench, pose and gripper; '
             f'fell behind real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms'
         )
+
+    def _publish_like_real_arm(self, k, stamp_ns, sample, wrench, pose) -> None:
+        style = self.style
+        f, m = style.wrench(sample.force, sample.torque, sample.orientation)
+        w = wrench.wrench
+        w.force.x, w.force.y, w.force.z = (float(v) for v in f)
+        w.torque.x, w.torque.y, w.torque.z = (float(v) for v in m)
+        wrench.header.frame_id = 'ft_sensor'
+        self.pub_wrench.publish(wrench)
+        if style.gripper_due(stamp_ns, getattr(self, '_fingers_ns', None)):
+            self._fingers_ns = stamp_ns
+            js = JointState()
+            js.header.stamp = ns_to_time(stamp_ns)
+            js.name = list(style.joints)
+            js.position = style.finger_positions(sample.gripper_width)
+            self.pub_fingers.publish(js)
+        if style.pose_due(k):
+            pose.header.stamp = ns_to_time(style.pose_stamp(stamp_ns))
+            self.pub_pose.publish(pose)
 
     def _annotate(self, a, t0_ns: int) -> None:
         msg = SkillAnnotation()

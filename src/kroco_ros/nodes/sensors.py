@@ -154,7 +154,7 @@ def load_profile(path: Path | str, node: str = 'kroco_segmenter') -> dict:
 def profile_path(name_or_path: str) -> Path:
     """`franka`, `ur`, `sim` ... -> config/profiles/<name>.yaml; a path stays a path."""
     p = Path(name_or_path)
-    if p.suffix in ('.yaml', '.yml') or p.exists():
+    if p.suffix in ('.yaml', '.yml') or '/' in name_or_path:
         if not p.is_file():
             raise ProfileError(f'profile {name_or_path}: no such file')
         return p
