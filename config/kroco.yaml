@@ -20,6 +20,16 @@ kroco_segmenter:
     min_duration_s: 0.05
     min_samples: 3
     frame_id: base
+    # Sensor inputs (docs/real_arms.md; a profile in config/profiles/ sets them for an arm).
+    wrench_topic: wrench
+    pose_topic: pose
+    gripper_topic: gripper
+    gripper_source: gripper_state   # gripper_state | joint_states | none
+    pose_tolerance_s: 0.1           # poses farther than this from a wrench stamp are not used
+    gripper_max_age_s: 0.5          # an older gripper state is UNKNOWN
+    wrench_frame: base              # base | sensor (then sensor_position/_orientation)
+    wrench_sign: 1.0
+    sensor_qos: reliable            # reliable | best_effort
 
 kroco_classifier:
   ros__parameters:
