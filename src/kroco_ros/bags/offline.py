@@ -1,8 +1,8 @@
 """Segment and label a recording without a ROS graph (`kroco label`).
 
-The same code as the live graph, in the same order: the sensor messages' CDR bytes are
-decoded by the segmenter node's own decoders (kroco_ros.nodes.convert, struct-based, no
-rclpy), fed in log-time order to `core.stream.StreamSegmenter` (the segmenter node's core),
+The same code as the live graph, in the same order: the sensor messages' CDR bytes go in
+log-time order through the segmenter node's own sensor inputs (kroco_ros.nodes.sensors:
+the same profile, decoders and `core.stream.StreamSegmenter` join as the node),
 every closed window goes through the ContactWindow conversion both ways (as between the
 nodes) and then to `SkillModel.predict` (the classifier node's core). So a live run, a
 replay of its recording and this give the same windows, labels and confidences.
