@@ -223,9 +223,20 @@ def test_launch_profile_subscribes_to_the_drivers_topics_with_their_qos(
         assert spin_until(
             ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 60
         )
+
+        def subscribers(t):
+            return node.get_subscriptions_info_by_topic('/' + t)
+
+        # The node's name reaches the graph a little after its endpoints: wait for it.
+        assert spin_until(
+            ex,
+            lambda: all(
+                [i.node_name for i in subscribers(t)] == ['kroco_segmenter'] for t in topics
+            ),
+            30,
+        )
         for t in topics:
-            (info,) = [i for i in node.get_subscriptions_info_by_topic('/' + t)]
-            assert info.node_name == 'kroco_segmenter'
+            (info,) = subscribers(t)
             assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
         t0 = node.get_clock().now().nanoseconds
         for k in range(600):  # 500 Hz wrench; pose at 250 Hz with its own stamps; 25 Hz fingers

@@ -122,3 +122,25 @@ def test_bad_samples_are_dropped_and_the_node_keeps_working(graph):
         feeder, ex, np.r_[np.zeros(10), np.full(40, 5.0), np.zeros(80)], start_ns=ns[-1] + 10**7
     )
     assert spin_until(ex, lambda: len(feeder.windows) >= 2, 10.0)
+
+
+def test_a_gripper_that_never_publishes_and_a_frame_that_changes_warn_once_each(graph):
+    # Bad input to the join (issue 13 item 7), through the node's rate-limited log.
+    seg, feeder, ex = graph
+    warnings = []
+    seg.limiter.logger = type('L', (), {'warning': lambda self, t: warnings.append(t)})()
+    for k in range(900):
+        ns = T0 + int(k * 1e9 / RATE)
+        w = WrenchStamped()
+        w.header.stamp = ns_to_time(ns)
+        w.header.frame_id = 'base' if k < 450 else 'tool0'
+        w.wrench.force.z = 6.0 if (k // 150) % 2 else 0.0
+        feeder.wrench.publish(w)
+        feeder.sample(ns, 0.0, parts=('pose',))  # no gripper at all
+        if k % 20 == 0:
+            ex.spin_once(timeout_sec=0)
+    assert spin_until(ex, lambda: len(feeder.windows) >= 2, 10.0)
+    for m in feeder.windows:
+        assert set(m.grasp_status) == {-2} and all(math.isnan(x) for x in m.gripper_width)
+    assert sum('no gripper state' in t for t in warnings) == 1
+    assert sum("frame_id changed from 'base' to 'tool0'" in t for t in warnings) == 1
