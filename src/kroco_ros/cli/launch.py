@@ -148,7 +148,10 @@ def _run_graph(args, demo: bool) -> int:
     with StopOnSignal() as stop:
         watcher = _start_watcher(launcher.say, args.namespace) if watch else None
         launcher.start()
-        launcher.say(f'[kroco] started {", ".join(nodes)} with {params}; Ctrl-C stops them')
+        with_profile = f' and profile {args.profile}' if args.profile else ''
+        launcher.say(
+            f'[kroco] started {", ".join(nodes)} with {params}{with_profile}; Ctrl-C stops them'
+        )
         code = 0
         try:
             done = launcher.wait_any(stop.event)
