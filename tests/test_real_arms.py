@@ -303,3 +303,39 @@ def test_best_effort_sensors_are_matched_by_the_best_effort_option(ros_context, 
         ex.remove_node(seg)
         seg.destroy_node()
     feeder.destroy_node()
+
+
+def _recorded_label_skills(reader):
+    """window id -> skill of the recorded skill_labels, read from the CDR bytes (the
+    shipped session predates contract 0.2's SkillLabel fields, which come after these)."""
+    import struct
+
+    out = {}
+    for _tp, _t, buf in reader.messages(['/skill_labels']):
+        n = struct.unpack_from('<I', buf, 12)[0]  # header frame_id length
+        off = 4 + ((12 + n + 3) & ~3)
+        window_id = struct.unpack_from('<I', buf, off)[0]
+        ln = struct.unpack_from('<I', buf, off + 20)[0]  # after start and end
+        out[window_id] = buf[off + 24 : off + 24 + ln - 1].decode()
+    return out
+
+
+def test_the_exact_stamp_recording_gives_the_live_windows_and_labels(recordings):
+    # Our driver's shared stamps through the real-timing join: the recorded live graph's
+    # windows, sample for sample, and its labels.
+    from kroco_ros.nodes.convert import msg_to_window
+
+    _, clean, clean_skills, _ = recordings
+    reader = BagReader(BAG)
+    msgs = [
+        reader.deserialize(d, 'kroco_msgs/msg/ContactWindow')
+        for _tp, _t, d in reader.messages(['/contact_windows'])
+    ]
+    live = [msg_to_window(m) for m in msgs]
+    assert len(live) == len(clean) == 8
+    for a, b in zip(live, clean):
+        for f in ('t', 'position', 'orientation', 'force', 'torque', 'grasp_status'):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+        np.testing.assert_allclose(a.gripper_width, b.gripper_width, atol=1e-6)
+    labels = _recorded_label_skills(reader)
+    assert [labels[int(m.id)] for m in msgs] == clean_skills
