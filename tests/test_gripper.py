@@ -95,6 +95,7 @@ def test_an_unknown_grasp_with_nan_width_is_legal_through_windows_and_datasets(t
 
     from kroco_ros.core.corrections import CorrectionStore
     from kroco_ros.core.dataset import read_dataset
+    from kroco_ros.core.features import extract
     from kroco_ros.core.stream import JoinParams, StreamSegmenter
     from kroco_ros.nodes.convert import msg_to_window, window_to_msg
 
@@ -109,8 +110,10 @@ def test_an_unknown_grasp_with_nan_width_is_legal_through_windows_and_datasets(t
     w = msg_to_window(window_to_msg(w, 1, 'base', seg.epoch_ns))
     assert np.isnan(w.gripper_width).all() and (w.grasp_status == -2).all()
     assert w.finite_mask().all()  # the classifier takes it
-    store = CorrectionStore(tmp_path / 'c.h5')
-    store.add(w, 'press')
+    store = CorrectionStore(tmp_path / 'corrections.sqlite')
+    store.add(w, extract(w), 'press', window_id=1)
+    store.export(tmp_path / 'c.h5')  # a correction leaves as a KROCO-layout dataset
+    store.close()
     (it,) = read_dataset(tmp_path / 'c.h5').interactions
     assert (it.samples.grasp_status == -2).all() and np.isnan(it.samples.gripper_width).all()
     # a NaN width with a known grasp is still refused
