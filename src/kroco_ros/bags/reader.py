@@ -184,6 +184,17 @@ class BagReader:
         good_offset = 8  # end of the last complete record read (after the magic)
         size = file.stat().st_size
         with file.open('rb') as f:
+            head = f.read(len(_MCAP_MAGIC))
+            f.seek(0)
+        if head != _MCAP_MAGIC:
+            # Only a file that starts like MCAP and stops is cut short; anything else never
+            # was an MCAP file (a renamed text file, another format).
+            if not _MCAP_MAGIC.startswith(head):
+                raise BagCorruptError(f'{file}: not an MCAP file (it does not start as MCAP does)')
+            raise BagCorruptError(
+                f'{file}: empty MCAP file ({size} bytes, its recorder wrote nothing)'
+            )
+        with file.open('rb') as f:
             # emit_chunks: a chunk's messages are used only once the whole chunk has been
             # read and its CRC checked, so a partly written chunk adds nothing.
             reader = StreamReader(f, emit_chunks=True, validate_crcs=True)
@@ -306,6 +317,9 @@ class BagReader:
             size_bytes=size,
             compression=f'{comp} ({mode})' if mode else comp,
         )
+
+
+_MCAP_MAGIC = b'\x89MCAP0\r\n'
 
 
 def _cut_short(file: Path, offset: int, size: int) -> bool:

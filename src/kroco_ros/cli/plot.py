@@ -8,6 +8,7 @@ ground truth (simulated data), its start and end are dashed lines.
 from __future__ import annotations
 
 import argparse
+import sys
 
 from . import CliError
 
@@ -55,6 +56,11 @@ def run(args: argparse.Namespace) -> int:
         ds = read_dataset(args.dataset, rate_hz=args.rate)
     except DatasetError as e:
         raise CliError(str(e)) from None
+    if not ds.interactions:
+        why = f'/data/{ds.skipped[0][0]}: {ds.skipped[0][1]}' if ds.skipped else 'no entries'
+        raise CliError(f'{args.dataset}: nothing to plot ({why})')
+    for key, why in ds.skipped:
+        print(f'skipped {args.dataset}: /data/{key}: {why}', file=sys.stderr)
     by_skill: dict[str, list] = {}
     for it in ds.interactions:
         by_skill.setdefault(it.skill, []).append(it)

@@ -19,6 +19,7 @@ import numpy as np
 from .atomic import atomic_path
 from .samples import KROCO_RATE_HZ, Samples
 from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
+from .validation import DATASET_ENTRY_FIELDS, FieldError, check_record
 
 
 class DatasetError(Exception):
@@ -61,41 +62,61 @@ def read_dataset(
     path = Path(path)
     if not path.exists():
         raise DatasetError(f'{path}: no such file')
+    if path.is_dir():
+        raise DatasetError(f'{path}: is a directory, not a KROCO-layout HDF5 file')
+    if not h5py.is_hdf5(path):
+        raise DatasetError(f'{path}: not an HDF5 file, so not a KROCO-layout dataset')
     try:
         f = h5py.File(path, 'r')
     except OSError as e:
-        raise DatasetError(f'{path}: not an HDF5 file ({e})') from None
+        # HDF5's own text is a stack of library internals: name only its first line.
+        raise DatasetError(f'{path}: unreadable HDF5 file ({_first_line(e)})') from None
     out = Dataset([], [], str(path))
     with f:
-        if 'data' not in f or not isinstance(f['data'], h5py.Group):
-            raise DatasetError(f'{path}: no /data group, so not in the KROCO layout')
-        for key in sorted(f['data'].keys(), key=_sort_key):
-            node = f['data'][key]
+        try:
+            if 'data' not in f or not isinstance(f['data'], h5py.Group):
+                raise DatasetError(f'{path}: no /data group, so not in the KROCO layout')
+            keys = sorted(f['data'].keys(), key=_sort_key)
+        except (OSError, RuntimeError, KeyError, ValueError) as e:
+            raise DatasetError(f'{path}: corrupt HDF5 file ({_first_line(e)})') from None
+        for key in keys:
             try:
-                out.interactions.append(_read_interaction(key, node, rate_hz))
-            except (DatasetError, UnknownSkillError) as e:
+                out.interactions.append(_read_interaction(key, f['data'], rate_hz))
+            except (DatasetError, UnknownSkillError, FieldError) as e:
                 if strict:
                     raise DatasetError(f'{path}: /data/{key}: {e}') from None
                 out.skipped.append((key, str(e)))
     return out
 
 
-def _read_interaction(key: str, node, rate_hz: float) -> Interaction:
+def _first_line(e: Exception) -> str:
+    lines = str(e).strip().splitlines()
+    return f'{type(e).__name__}: {lines[0][:200]}' if lines else type(e).__name__
+
+
+def _read_interaction(key: str, group, rate_hz: float) -> Interaction:
     import h5py
 
-    if not isinstance(node, h5py.Dataset):
-        raise DatasetError('is a group, not an N x 15 array')
-    rows = np.asarray(node[()], dtype=np.float64)
-    if rows.ndim != 2 or rows.shape[1] != 15:
-        raise DatasetError(f'has shape {rows.shape}, expected N x 15')
-    attrs = {k: _attr(v) for k, v in node.attrs.items()}
+    try:
+        node = group[key]
+        if not isinstance(node, h5py.Dataset):
+            raise DatasetError('is a group, not an N x 15 array')
+        if node.dtype.kind not in 'fiu':
+            raise DatasetError(f'holds values of type {node.dtype}, expected numbers')
+        if node.ndim != 2 or node.shape[1] != 15:
+            raise DatasetError(f'has shape {node.shape}, expected N x 15')
+        rows = np.asarray(node[()], dtype=np.float64)
+        attrs = {k: _attr(v) for k, v in node.attrs.items()}
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as e:
+        raise DatasetError(f'unreadable ({_first_line(e)})') from None
+    attrs = check_record(attrs, DATASET_ENTRY_FIELDS)
     if 'label_string' in attrs and str(attrs['label_string']).strip():
         skill = skill_id(str(attrs['label_string']))
     elif 'label' in attrs:
-        skill = skill_id(int(attrs['label']))
+        skill = skill_id(attrs['label'])
     else:
         raise DatasetError('has neither a label nor a label_string attribute')
-    if 'label' in attrs and int(attrs['label']) != SKILLS.index(skill):
+    if 'label' in attrs and attrs['label'] != SKILLS.index(skill):
         raise DatasetError(
             f'label {attrs["label"]} disagrees with label_string {attrs.get("label_string")!r}'
         )

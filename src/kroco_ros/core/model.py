@@ -390,8 +390,14 @@ class SkillModel:
             meta = json.loads(str(arrays['metadata']))
         except (ValueError, TypeError) as e:
             raise ModelError(f'{path}: corrupt metadata ({e})') from None
-        _check_compatible(path, meta)
-        Z, labels = arrays['features'], [str(s) for s in arrays['skills'].tolist()]
+        meta = _check_compatible(path, meta)
+        Z, labels = arrays['features'], arrays['skills']
+        if Z.dtype.kind not in 'fiu' or labels.dtype.kind not in 'US' or labels.ndim != 1:
+            raise ModelError(
+                f'{path}: corrupt: features of type {Z.dtype} and skills of type '
+                f'{labels.dtype} {labels.shape} (expected numbers and a list of names)'
+            )
+        labels = [str(s) for s in labels.tolist()]
         if Z.ndim != 2 or Z.shape[1] != N_FEATURES or len(Z) != len(labels) or len(Z) == 0:
             raise ModelError(
                 f'{path}: corrupt: features of shape {Z.shape} for {len(labels)} skills'
@@ -442,32 +448,16 @@ _RESERVED = {
 }
 
 
-def _check_compatible(path: Path, meta: dict) -> None:
-    if not isinstance(meta, dict) or meta.get('format') != FORMAT:
-        raise ModelError(
-            f'{path}: not a kroco_ros model file (format {meta.get("format")!r})'
-            if isinstance(meta, dict)
-            else f'{path}: corrupt metadata'
-        )
-    fv = meta.get('format_version')
-    if fv != FORMAT_VERSION:
-        raise ModelError(
-            f'{path}: incompatible model format version {fv} (this kroco_ros reads '
-            f'{FORMAT_VERSION}); retrain it with `kroco train`'
-        )
-    if meta.get('features_version') != FEATURES_VERSION or list(
-        meta.get('feature_names', [])
-    ) != list(FEATURE_NAMES):
-        raise ModelError(
-            f'{path}: incompatible: trained on features version '
-            f'{meta.get("features_version")} (this kroco_ros computes version '
-            f'{FEATURES_VERSION}); retrain it with `kroco train`'
-        )
-    if float(meta.get('resample_hz', RESAMPLE_HZ)) != RESAMPLE_HZ:
-        raise ModelError(
-            f'{path}: incompatible: features resampled at {meta["resample_hz"]} Hz '
-            f'(this kroco_ros uses {RESAMPLE_HZ} Hz); retrain it with `kroco train`'
-        )
+def _check_compatible(path: Path, meta: dict) -> dict:
+    """The metadata record with every field checked by its table (core/validation.py)."""
+    from .validation import FieldError, check_record, model_metadata_fields
+
+    if not isinstance(meta, dict):
+        raise ModelError(f'{path}: corrupt metadata (not a JSON record)')
+    try:
+        return check_record(meta, model_metadata_fields())
+    except FieldError as e:
+        raise ModelError(f'{path}: metadata {e}') from None
 
 
 def _sklearn_version() -> str:

@@ -1,0 +1,289 @@
+"""Checks of the fields a user can hand us in a file: one table per file kind.
+
+A model file's metadata record and a dataset entry's attributes are checked here, field by
+field, against the expected type and range before anything uses them, so a hand-edited or
+damaged file ends in one line that names the field and what is wrong with it
+(`FieldError`), never in a traceback from deep inside numpy or scikit-learn. A new field is
+one row of a table: `Field(name, checker)`, where a checker returns the value as it is to
+be used or raises `FieldError` saying what is wrong.
+
+Fields that a table does not name are kept as they are (a newer kroco_ros may have added
+them); only the named ones are checked.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import cache
+
+from .features import FEATURE_NAMES, FEATURES_VERSION, RESAMPLE_HZ
+from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
+
+_MISSING = object()
+
+
+class FieldError(ValueError):
+    """A field of a file record with the wrong type or out of range: `field` names it
+    (dotted for nested records), `str()` says 'field NAME: what is wrong'."""
+
+    def __init__(self, what: str, field: str = ''):
+        self.what = what
+        self.field = field
+        super().__init__(f'field {field}: {what}' if field else what)
+
+    def inside(self, name: str) -> FieldError:
+        return FieldError(self.what, f'{name}.{self.field}' if self.field else name)
+
+
+Checker = Callable[[object], object]
+
+
+@dataclass(frozen=True)
+class Field:
+    name: str
+    check: Checker
+    required: bool = False
+
+
+def _show(v: object) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + '...'
+
+
+def _kind(v: object) -> str:
+    return {bool: 'a boolean', int: 'an integer', float: 'a number', str: 'a string'}.get(
+        type(v), f'a {type(v).__name__}'
+    )
+
+
+def integer(lo: int | None = None, hi: int | None = None) -> Checker:
+    def check(v):
+        # bool is an int to Python, never to a user; a float that is whole is accepted
+        # (JSON writers differ on 3 vs 3.0).
+        if isinstance(v, float) and math.isfinite(v) and v.is_integer():
+            v = int(v)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise FieldError(f'expected an integer, got {_kind(v)} {_show(v)}')
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise FieldError(f'{v} is out of range [{lo}, {"inf" if hi is None else hi}]')
+        return v
+
+    return check
+
+
+def number(lo: float | None = None, hi: float | None = None, above: float | None = None) -> Checker:
+    """A finite number in [lo, hi] (and > `above`)."""
+
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise FieldError(f'expected a number, got {_kind(v)} {_show(v)}')
+        v = float(v)
+        if not math.isfinite(v):
+            raise FieldError(f'expected a finite number, got {v}')
+        if above is not None and not v > above:
+            raise FieldError(f'{v:g} must be greater than {above:g}')
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise FieldError(f'{v:g} is out of range [{lo}, {"inf" if hi is None else hi}]')
+        return v
+
+    return check
+
+
+def text(choices: Sequence[str] | None = None, max_len: int = 10_000) -> Checker:
+    def check(v):
+        if not isinstance(v, str):
+            raise FieldError(f'expected a string, got {_kind(v)} {_show(v)}')
+        if len(v) > max_len:
+            raise FieldError(f'a string of {len(v)} characters, at most {max_len} expected')
+        if choices is not None and v not in choices:
+            raise FieldError(f'{_show(v)} is not one of {", ".join(map(repr, choices))}')
+        return v
+
+    return check
+
+
+def boolean(v):
+    if not isinstance(v, bool):
+        raise FieldError(f'expected true or false, got {_kind(v)} {_show(v)}')
+    return v
+
+
+def either(what: str, *checkers: Checker) -> Checker:
+    """The first checker that accepts the value; else 'expected <what>'."""
+
+    def check(v):
+        for c in checkers:
+            try:
+                return c(v)
+            except FieldError:
+                pass
+        raise FieldError(f'expected {what}, got {_kind(v)} {_show(v)}')
+
+    return check
+
+
+def list_of(item: Checker, length: int | None = None, max_len: int = 100_000) -> Checker:
+    def check(v):
+        if not isinstance(v, list):
+            raise FieldError(f'expected a list, got {_kind(v)} {_show(v)}')
+        if length is not None and len(v) != length:
+            raise FieldError(f'a list of {len(v)} items, expected {length}')
+        if len(v) > max_len:
+            raise FieldError(f'a list of {len(v)} items, at most {max_len} expected')
+        out = []
+        for i, x in enumerate(v):
+            try:
+                out.append(item(x))
+            except FieldError as e:
+                raise FieldError(f'item {i}: {e.what}') from None
+        return out
+
+    return check
+
+
+def record(fields: Sequence[Field]) -> Checker:
+    """A nested record (a JSON object) checked by its own table."""
+
+    def check(v):
+        if not isinstance(v, dict):
+            raise FieldError(f'expected a record ({{...}}), got {_kind(v)} {_show(v)}')
+        return check_record(v, fields)
+
+    return check
+
+
+def check_record(rec: dict, fields: Sequence[Field]) -> dict:
+    """`rec` with every field of the table checked (and converted); FieldError naming the
+    first bad field. Fields the table does not name are passed through unchanged."""
+    out = dict(rec)
+    for f in fields:
+        v = rec.get(f.name, _MISSING)
+        if v is _MISSING:
+            if f.required:
+                raise FieldError('missing', f.name)
+            continue
+        try:
+            out[f.name] = f.check(v)
+        except FieldError as e:
+            raise e.inside(f.name) if e.field else FieldError(e.what, f.name) from None
+    return out
+
+
+# -- the skill model file (core/model.py) ---------------------------------------------------
+
+
+def skill_name(v):
+    if not isinstance(v, str):
+        raise FieldError(f'expected a skill name, got {_kind(v)} {_show(v)}')
+    try:
+        return skill_id(v)
+    except UnknownSkillError as e:
+        raise FieldError(str(e)) from None
+
+
+def _same_features(v):
+    names = list_of(text(max_len=200))(v)
+    if names != list(FEATURE_NAMES):
+        if sorted(names) == sorted(FEATURE_NAMES):
+            i = next(i for i, (a, b) in enumerate(zip(names, FEATURE_NAMES)) if a != b)
+            why = (
+                f'the same {len(names)} features in another order (item {i} is {names[i]!r}, '
+                f'this kroco_ros has {FEATURE_NAMES[i]!r} there)'
+            )
+        else:
+            extra = sorted(set(names) - set(FEATURE_NAMES))
+            lacking = sorted(set(FEATURE_NAMES) - set(names))
+            why = (
+                f'{len(names)} features that differ from the {len(FEATURE_NAMES)} Table I '
+                f'features this kroco_ros computes (unknown: {_show(extra)}, '
+                f'lacking: {_show(lacking)})'
+            )
+        raise FieldError(f'{why}; retrain it with `kroco train`')
+    return names
+
+
+def _same(value, what: str, base: Checker) -> Checker:
+    def check(v):
+        v = base(v)
+        if v != value:
+            raise FieldError(
+                f'{_show(v)}, but this kroco_ros {what} {value!r}; retrain it with `kroco train`'
+            )
+        return v
+
+    return check
+
+
+def _format_is(name: str) -> Checker:
+    def check(v):
+        if v != name:
+            raise FieldError(f'{_show(v)}, so not a kroco_ros model file (expected {name!r})')
+        return v
+
+    return check
+
+
+#: Hyper-parameters of the SVM pipeline (model.make_pipeline).
+MODEL_HYPERPARAMETERS: tuple[Field, ...] = (
+    Field('C', number(above=0.0, hi=1e12)),
+    Field(
+        'gamma',
+        either("'scale', 'auto' or a number > 0", text(('scale', 'auto')), number(above=0.0)),
+    ),
+    Field('kernel', text(('rbf',))),
+    Field('scaler', text(max_len=200)),
+    Field('probability', boolean),
+    Field('random_state', integer(0)),
+)
+
+
+@cache
+def model_metadata_fields() -> tuple[Field, ...]:
+    """The table of a model file's metadata record (model.SkillModel.metadata)."""
+    from .model import FORMAT, FORMAT_VERSION  # model.py calls us: import at first use
+
+    return (
+        Field('format', _format_is(FORMAT), required=True),
+        Field('format_version', _same(FORMAT_VERSION, 'reads format version', integer())),
+        Field('kroco_ros_version', text(max_len=200)),
+        Field('features_version', _same(FEATURES_VERSION, 'computes version', integer())),
+        Field('resample_hz', _same(RESAMPLE_HZ, 'resamples at', number(above=0.0))),
+        Field('feature_names', _same_features),
+        Field('skills', list_of(skill_name, max_len=len(SKILLS))),
+        Field('trained_on', text()),
+        Field('n_training_windows', integer(1)),
+        Field('model_version', integer(0)),
+        Field('hyperparameters', record(MODEL_HYPERPARAMETERS)),
+        Field('sklearn_version', text(max_len=200)),
+        Field('n_corrections', integer(0)),
+        Field('c_search', record((Field('grid', list_of(number(above=0.0))),))),
+    )
+
+
+# -- a dataset entry's attributes (core/dataset.py) ----------------------------------------
+
+
+def label_string(v):
+    v = text(max_len=200)(v)
+    if v.strip():
+        try:
+            skill_id(v)
+        except UnknownSkillError:
+            raise FieldError(
+                f'{_show(v)} is not a KROCO label string '
+                f'({", ".join(map(repr, KROCO_LABEL_STRINGS.values()))})'
+            ) from None
+    return v
+
+
+#: Attributes of one /data/<i> entry. `speed` is the teacher's pace factor (1 = nominal).
+DATASET_ENTRY_FIELDS: tuple[Field, ...] = (
+    Field('label', integer(0, len(SKILLS) - 1)),
+    Field('label_string', label_string),
+    Field('tool', text(max_len=1000)),
+    Field('environment', text(max_len=1000)),
+    Field('hash', text(max_len=200)),
+    Field('speed', number(above=0.0, hi=100.0)),
+)
