@@ -1,15 +1,32 @@
-"""Starting the graph's nodes as separate processes and stopping them all again.
+"""Starting the graph's nodes as separate processes, keeping them up, stopping them all.
 
 There is no `ros2 launch` in the pip wheels, so this is the project's own small
 supervisor: each node is its own process (its own executable, `--ros-args` as usual),
 every line it prints is prefixed with its name, and on Ctrl-C, SIGTERM or the end of
-any node the rest are stopped in order (SIGINT, then SIGTERM, then SIGKILL), so no
-process is left behind. The children also die with the launcher if it is killed
-outright (Linux parent-death signal).
+the graph the rest are stopped in order (SIGTERM, then SIGKILL), so no process is left
+behind. The children also die with the launcher if it is killed outright (Linux
+parent-death signal), and run in their own process group, so a Ctrl-C in the terminal
+reaches only the launcher, which then stops them in order.
+
+Supervision (`RestartPolicy`): a node that dies with a failure (a non-zero exit other
+than 2, or a signal) is started again after a back-off that doubles from
+`backoff_s` up to `max_backoff_s`, at most `max_restarts` times in a row (a node that
+then stays up for `stable_s` starts a fresh count); each restart and the giving up are
+said on the console. Not restarted: a node that ends with 0 (the simulated driver that
+has taught all its skills) and one that exits with 2 (it refused its start-up setting,
+e.g. a model file that does not load: restarting cannot help).
+
+Hangs (`Heartbeat`): every rclpy node answers its standard parameter services
+(rcl_interfaces ListParameters) from its own executor, so a node whose executor is stuck
+(a callback that never returns, a stopped process) stops answering while its DDS
+participant stays alive. The launcher asks each node once a second; a node that has
+answered once and then stays silent for `hang_timeout_s` is killed and counts as a
+failure. No contract change: the services exist on every node.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import shutil
@@ -28,11 +45,33 @@ NODE_EXECUTABLES = {
 }
 
 
+#: The ROS node name of each executable (its parameter services are the heartbeat).
+NODE_NAMES = {
+    'driver': 'kroco_driver',
+    'segmenter': 'kroco_segmenter',
+    'classifier': 'kroco_classifier',
+}
+#: Exit code of a node that refused its start-up setting (nodes/runner.py): not restarted.
+EXIT_BAD_SETTING = 2
+
+
 @dataclass
 class NodeSpec:
     name: str  # short name used as the log prefix
     executable: str
     ros_args: list[str] = field(default_factory=list)
+    node_name: str = ''  # ROS node name, for the heartbeat ('' = no heartbeat)
+
+
+@dataclass
+class RestartPolicy:
+    max_restarts: int = 5  # in a row, per node; 0 = never restart
+    backoff_s: float = 0.5  # first delay, doubled after each restart
+    max_backoff_s: float = 8.0
+    stable_s: float = 60.0  # up this long: the count starts afresh
+
+    def delay(self, restarts_so_far: int) -> float:
+        return min(self.max_backoff_s, self.backoff_s * 2.0**restarts_so_far)
 
 
 def find_executable(name: str) -> str:
@@ -55,10 +94,8 @@ def _die_with_parent() -> None:
     # handler shuts a context that is not spinning yet), and an orphan is worse than a
     # node that skips its clean-up after its launcher was killed outright. The ordinary
     # stop (Ctrl-C, SIGTERM to the launcher) is graceful: see Launcher.stop().
-    try:
+    with contextlib.suppress(OSError):
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGKILL)
-    except OSError:
-        pass
 
 
 def node_env() -> dict[str, str]:
@@ -71,23 +108,49 @@ def node_env() -> dict[str, str]:
 
 
 class Launcher:
-    """Runs NodeSpecs as child processes; `stop()` ends them all."""
+    """Runs NodeSpecs as child processes; `supervise()` keeps them up, `stop()` ends them."""
 
-    def __init__(self, specs: list[NodeSpec], out=None, env: dict[str, str] | None = None):
+    def __init__(
+        self,
+        specs: list[NodeSpec],
+        out=None,
+        env: dict[str, str] | None = None,
+        policy: RestartPolicy | None = None,
+        hang_timeout_s: float = 0.0,
+    ):
         self.specs = specs
         self.out = out or sys.stdout
         self.env = env or node_env()
+        self.policy = policy or RestartPolicy(max_restarts=0)
+        self.hang_timeout_s = hang_timeout_s
         self.procs: dict[str, subprocess.Popen] = {}
+        self.restarts: dict[str, int] = {}  # total restarts per node, for the report
+        self._in_row: dict[str, int] = {}
+        self._started_at: dict[str, float] = {}
         self._threads: list[threading.Thread] = []
         self._print_lock = threading.Lock()
+        self._spawn_lock = threading.Lock()
+        self._stopping = False
+        self._heartbeat: Heartbeat | None = None
         width = max(len(s.name) for s in specs) if specs else 0
         self._prefix = {s.name: f'[{s.name}]'.ljust(width + 2) + ' ' for s in specs}
 
-    def start(self) -> None:
+    def start(self, stop: threading.Event | None = None) -> None:
+        """Start every node (none after `stop` is set: a Ctrl-C during start-up)."""
         for spec in self.specs:
-            cmd = [find_executable(spec.executable)]
-            if spec.ros_args:
-                cmd += ['--ros-args', *spec.ros_args]
+            if stop is not None and stop.is_set():
+                return
+            self._spawn(spec)
+        if self.hang_timeout_s > 0 and not (stop is not None and stop.is_set()):
+            self._heartbeat = Heartbeat(self, self.hang_timeout_s)
+
+    def _spawn(self, spec: NodeSpec) -> None:
+        cmd = [find_executable(spec.executable)]
+        if spec.ros_args:
+            cmd += ['--ros-args', *spec.ros_args]
+        with self._spawn_lock:
+            if self._stopping:
+                return
             proc = subprocess.Popen(
                 cmd,
                 stdout=subprocess.PIPE,
@@ -95,13 +158,15 @@ class Launcher:
                 stdin=subprocess.DEVNULL,
                 env=self.env,
                 preexec_fn=_die_with_parent,
+                process_group=0,  # the terminal's Ctrl-C is the launcher's to pass on
                 text=True,
                 bufsize=1,
             )
             self.procs[spec.name] = proc
-            t = threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True)
-            t.start()
-            self._threads.append(t)
+            self._started_at[spec.name] = time.monotonic()
+        t = threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True)
+        t.start()
+        self._threads.append(t)
 
     def say(self, line: str) -> None:
         with self._print_lock:
@@ -123,26 +188,163 @@ class Launcher:
             time.sleep(poll_s)
         return {}
 
+    def supervise(self, stop: threading.Event, poll_s: float = 0.1) -> dict[str, int]:
+        """Keep the graph up until `stop` is set or a node ends for good (exit 0 or 2, or
+        restarts exhausted); returns those nodes with their exit codes ({} on `stop`)."""
+        pending: dict[str, float] = {}  # node -> when to start it again
+        by_name = {s.name: s for s in self.specs}
+        while not stop.is_set():
+            now = time.monotonic()
+            for name, at in list(pending.items()):
+                if now >= at:
+                    del pending[name]
+                    self._spawn(by_name[name])
+            for name, code in self.exited().items():
+                if name in pending:
+                    continue
+                if code in (0, EXIT_BAD_SETTING) or self.policy.max_restarts <= 0:
+                    return {name: code}
+                if now - self._started_at.get(name, now) >= self.policy.stable_s:
+                    self._in_row[name] = 0
+                n = self._in_row.get(name, 0)
+                if n >= self.policy.max_restarts:
+                    self.say(
+                        f'[kroco] {name} exited with {code} after {n} restarts in a row; giving up'
+                    )
+                    return {name: code}
+                delay = self.policy.delay(n)
+                self._in_row[name] = n + 1
+                self.restarts[name] = self.restarts.get(name, 0) + 1
+                self.say(
+                    f'[kroco] {name} exited with {code}; restarting it in {delay:g} s '
+                    f'(restart {n + 1} of at most {self.policy.max_restarts} in a row)'
+                )
+                if self._heartbeat is not None:
+                    self._heartbeat.forget(name)
+                pending[name] = now + delay
+            stop.wait(poll_s)
+        return {}
+
+    def kill_hung(self, name: str, silent_s: float) -> None:
+        proc = self.procs.get(name)
+        if proc is None or proc.poll() is not None:
+            return
+        self.say(
+            f'[kroco] {name} has not answered its heartbeat (parameter service) for '
+            f'{silent_s:.0f} s: it hangs; killing it'
+        )
+        with contextlib.suppress(ProcessLookupError):
+            proc.kill()
+
     def stop(self, timeout_s: float = 8.0) -> dict[str, int]:
-        """Stop every child still running; returns all exit codes."""
-        for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        """Stop every child still running; returns all exit codes.
+
+        SIGTERM first: rclpy turns it into a clean shutdown once the node is up, and a node
+        still importing ends at once without a traceback (a SIGINT there would print a
+        KeyboardInterrupt); SIGKILL for any that does not end in time."""
+        with self._spawn_lock:
+            self._stopping = True
+        if self._heartbeat is not None:
+            self._heartbeat.close()
+        for sig, wait in ((signal.SIGTERM, timeout_s), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:
                 break
             for p in alive:
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     p.send_signal(sig)
-                except ProcessLookupError:
-                    pass
             deadline = time.monotonic() + wait
             for p in alive:
-                try:
+                with contextlib.suppress(subprocess.TimeoutExpired):
                     p.wait(timeout=max(0.0, deadline - time.monotonic()))
-                except subprocess.TimeoutExpired:
-                    pass
         for t in self._threads:
             t.join(timeout=2.0)
         return {n: p.returncode for n, p in self.procs.items()}
+
+
+class Heartbeat:
+    """Asks every node's ListParameters service once a second, in a thread with its own
+    rclpy context; tells the launcher about a node silent for `timeout_s` (see the module
+    doc). A node is watched only once it has answered, so a slow start-up is no hang."""
+
+    def __init__(self, launcher: Launcher, timeout_s: float, period_s: float = 1.0):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        self.launcher = launcher
+        self.timeout_s = timeout_s
+        self._ctx = Context()
+        rclpy.init(context=self._ctx, signal_handler_options=SignalHandlerOptions.NO)
+        self._node = rclpy.create_node(f'kroco_launch_{os.getpid()}', context=self._ctx)
+        self._clients = {}
+        self._last: dict[str, float] = {}  # node -> last answer (monotonic)
+        self._pending: dict[str, object] = {}  # node -> future of the request in flight
+        self._lock = threading.Lock()
+        self._node.create_timer(period_s, self._tick)
+        self._executor = SingleThreadedExecutor(context=self._ctx)
+        self._executor.add_node(self._node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        with contextlib.suppress(ExternalShutdownException, RuntimeError):
+            self._executor.spin()
+
+    def forget(self, name: str) -> None:
+        """A restarted node is watched afresh once it answers again."""
+        with self._lock:
+            self._last.pop(name, None)
+            fut = self._pending.pop(name, None)
+        if fut is not None:
+            fut.cancel()
+
+    def _tick(self) -> None:
+        from rcl_interfaces.srv import ListParameters
+
+        now = time.monotonic()
+        for spec in self.launcher.specs:
+            name = spec.name
+            proc = self.launcher.procs.get(name)
+            if not spec.node_name or proc is None or proc.poll() is not None:
+                continue
+            client = self._clients.get(name)
+            if client is None:
+                client = self._node.create_client(
+                    ListParameters, f'/{spec.node_name}/list_parameters'
+                )
+                self._clients[name] = client
+            with self._lock:
+                last = self._last.get(name)
+                busy = name in self._pending
+            if last is not None and now - last > self.timeout_s:
+                self.forget(name)
+                self.launcher.kill_hung(name, now - last)
+                continue
+            if busy or not client.service_is_ready():
+                continue
+            fut = client.call_async(ListParameters.Request(prefixes=['kroco_heartbeat'], depth=1))
+            with self._lock:
+                self._pending[name] = fut
+            fut.add_done_callback(lambda f, n=name: self._answered(n, f))
+
+    def _answered(self, name: str, fut) -> None:
+        with self._lock:
+            if self._pending.get(name) is fut:
+                del self._pending[name]
+                if not fut.cancelled():
+                    self._last[name] = time.monotonic()
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self._executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=2.0)
+        with contextlib.suppress(Exception):
+            self._node.destroy_node()
+        self._ctx.try_shutdown()
 
 
 def graph_specs(
@@ -154,7 +356,7 @@ def graph_specs(
     for name in nodes:
         args = ['--params-file', params_file] if params_file else []
         args += (extra or {}).get(name, [])
-        specs.append(NodeSpec(name, NODE_EXECUTABLES[name], args))
+        specs.append(NodeSpec(name, NODE_EXECUTABLES[name], args, NODE_NAMES[name]))
     return specs
 
 

@@ -16,6 +16,8 @@ rosbag2's `--compression-mode message` does.
 
 from __future__ import annotations
 
+import contextlib
+import sqlite3
 import time
 from collections.abc import Sequence
 from io import StringIO
@@ -29,6 +31,8 @@ from .errors import BagWriteError
 from .typestore import definition_hash, kroco_typestore, msgdef_and_hash
 
 STORAGES = ('mcap', 'sqlite3')
+#: What a storage raises when it cannot grow: OSError (ENOSPC, EFBIG), sqlite3's "disk full".
+_STORAGE_ERRORS: tuple[type[Exception], ...] = (OSError, sqlite3.Error)
 ROSBAG2_VERSION = 9
 #: Marks bags this project wrote (rosbag2's metadata.yaml field `ros_distro`).
 ROS_DISTRO = 'jazzy'
@@ -75,6 +79,9 @@ class BagWriter:
         self.flushed_messages = 0  # messages safely in the file (MCAP)
         self._count = 0
         self._closed = False
+        #: Why the storage stopped taking messages (a full disk, a file size limit), or None.
+        self.write_error: str | None = None
+        self.lost_messages = 0  # messages handed to write() after that
         try:
             self.path.mkdir(parents=True)
         except OSError as e:
@@ -132,11 +139,24 @@ class BagWriter:
         return cid
 
     def write(self, cid: int, timestamp_ns: int, data: bytes) -> None:
-        """Append one serialized message received at `timestamp_ns` (rosbag2's log time)."""
-        if self.storage == 'mcap':
-            self._mcap.add_message(cid, timestamp_ns, data, timestamp_ns)
-        else:
-            self._rb.write(self._conns[cid], timestamp_ns, data)
+        """Append one serialized message received at `timestamp_ns` (rosbag2's log time).
+
+        When the storage refuses to grow (ENOSPC, EFBIG under a file size limit), the
+        error is kept in `write_error` and every later message is counted in
+        `lost_messages` instead of written: the file is left as it is, which reads back up
+        to its last complete chunk like the bag of a killed recorder."""
+        if self.write_error is not None:
+            self.lost_messages += 1
+            return
+        try:
+            if self.storage == 'mcap':
+                self._mcap.add_message(cid, timestamp_ns, data, timestamp_ns)
+            else:
+                self._rb.write(self._conns[cid], timestamp_ns, data)
+        except _STORAGE_ERRORS as e:
+            self._fail(e)
+            self.lost_messages += 1
+            return
         self._topic_by_id(cid)['count'] += 1
         self._count += 1
         if timestamp_ns < self._start_ns:
@@ -148,11 +168,23 @@ class BagWriter:
 
     def flush(self) -> None:
         """Close the open chunk and push it to the file (MCAP); a no-op for sqlite3."""
-        if self.storage == 'mcap' and not self._closed:
-            self._mcap.flush()
-            self._file.flush()
-            self.flushed_messages = self._count
+        if self.storage == 'mcap' and not self._closed and self.write_error is None:
+            try:
+                self._mcap.flush()
+                self._file.flush()
+            except _STORAGE_ERRORS as e:
+                self._fail(e)
+            else:
+                self.flushed_messages = self._count
         self._last_flush = time.monotonic()
+
+    def _fail(self, e: Exception) -> None:
+        why = getattr(e, 'strerror', None) or str(e)
+        self.write_error = (
+            f'{self.path}: the storage takes no more messages ({why}; a full disk or a file '
+            f'size limit?): recording stopped; the {self.flushed_messages} messages up to the '
+            'last flushed chunk stay readable'
+        )
 
     @property
     def message_count(self) -> int:
@@ -164,19 +196,36 @@ class BagWriter:
             return
         self._closed = True
         if self.storage == 'mcap':
-            meta = self._metadata()
-            self._mcap.add_metadata(
-                'rosbag2', {'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])}
-            )
-            self._mcap.finish()
-            self._file.close()
-            self.flushed_messages = self._count
-            # metadata.yaml last and atomically: its presence says "this bag was closed".
-            tmp = self.path / 'metadata.yaml.tmp'
-            tmp.write_text(_dump_yaml(meta))
-            tmp.replace(self.path / 'metadata.yaml')
+            if self.write_error is None:
+                try:
+                    meta = self._metadata()
+                    self._mcap.add_metadata(
+                        'rosbag2',
+                        {'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])},
+                    )
+                    self._mcap.finish()
+                    self._file.close()
+                    self.flushed_messages = self._count
+                    # metadata.yaml last and atomically: its presence says "this bag was
+                    # closed".
+                    tmp = self.path / 'metadata.yaml.tmp'
+                    try:
+                        tmp.write_text(_dump_yaml(meta))
+                        tmp.replace(self.path / 'metadata.yaml')
+                    finally:
+                        tmp.unlink(missing_ok=True)
+                except _STORAGE_ERRORS as e:
+                    self._fail(e)
+            if self.write_error is not None:
+                # Without metadata.yaml the reader takes the file as unfinished and reads it
+                # up to its last complete chunk; closing may fail to flush the buffer again.
+                with contextlib.suppress(OSError):
+                    self._file.close()
         else:
-            self._rb.close()
+            try:
+                self._rb.close()
+            except _STORAGE_ERRORS as e:
+                self._fail(e)
 
     def __enter__(self) -> BagWriter:
         return self

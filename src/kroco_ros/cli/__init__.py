@@ -62,8 +62,13 @@ def _load(module: str):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else argv
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        # Ctrl-C while the graph is being started is a normal stop (see cli/launch.py).
+        return 0 if words[:1] in (['launch'], ['demo']) else 130
     if not getattr(args, 'command', None):
         parser.print_help()
         return 0
@@ -78,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'kroco {args._name}: error: {e}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        return 130
+        return 0 if args._name in ('launch', 'demo') else 130
     except BrokenPipeError:
         # `kroco ... | head`: the reader left; say nothing more (the Python docs' recipe).
         import os

@@ -233,6 +233,8 @@ def _record(args) -> int:
     try:
         while not flag.stop and (t_end is None or time.monotonic() < t_end):
             executor.spin_once(timeout_sec=0.1)
+            if writer.write_error is not None:
+                break  # nothing more can be written: keep what is there and say so
             if stop_topic and recorder.counts.get(stop_topic, 0) >= stop_n:
                 stop_topic = None
                 t_end = min(t_end or float('inf'), time.monotonic() + args.linger)
@@ -241,6 +243,14 @@ def _record(args) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
+    if writer.write_error is not None:
+        print(f'warning: {writer.write_error}', file=sys.stderr, flush=True)
+        print(
+            f'recorded {writer.flushed_messages} readable messages to {args.out} before '
+            f'its storage filled up ({writer.lost_messages} later ones not recorded)',
+            flush=True,
+        )
+        return 1
     counts = ', '.join(f'{k} {v}' for k, v in sorted(recorder.counts.items())) or 'nothing'
     print(f'recorded {writer.message_count} messages to {args.out}: {counts}', flush=True)
     return 0

@@ -33,6 +33,20 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument('--rate', type=float, metavar='HZ', help="override the driver's sample rate")
     p.add_argument('--seed', type=int, help="override the driver's random seed")
     p.add_argument('--model', help="override the classifier's model file")
+    p.add_argument(
+        '--max-restarts',
+        type=int,
+        default=5,
+        metavar='N',
+        help='restart a node that fails up to N times in a row, with back-off (0: never)',
+    )
+    p.add_argument(
+        '--hang-timeout',
+        type=float,
+        default=30.0,
+        metavar='S',
+        help='kill (and restart) a node that stops answering for S seconds (0: off)',
+    )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -73,8 +87,12 @@ def _overrides(args) -> dict[str, list[str]]:
     if args.seed is not None:
         driver += ['-p', f'seed:={args.seed}']
     if args.model:
-        if not Path(args.model).exists():
-            raise CliError(f'--model {args.model}: no such file')
+        from kroco_ros.core.model import ModelError, SkillModel
+
+        try:  # the one line here, not a classifier that fails after the graph is up
+            SkillModel.load(args.model)
+        except ModelError as e:
+            raise CliError(f'--model {e}') from None
         classifier += ['-p', f'model_path:={Path(args.model).resolve()}']
     return {'driver': driver, 'segmenter': [], 'classifier': classifier}
 
@@ -98,8 +116,18 @@ def run_demo(args) -> int:
 
 
 def _run_graph(args, demo: bool) -> int:
-    from kroco_ros.launch import Launcher, StopOnSignal, graph_specs
+    from kroco_ros.launch import StopOnSignal
 
+    # Ctrl-C from here on, also during start-up, is a normal stop (exit 0).
+    with StopOnSignal() as stop:
+        return _supervised(args, demo, stop)
+
+
+def _supervised(args, demo: bool, stop) -> int:
+    from kroco_ros.launch import Launcher, RestartPolicy, graph_specs
+
+    if args.max_restarts < 0 or not args.hang_timeout >= 0:
+        raise CliError('--max-restarts and --hang-timeout must not be negative')
     params = _params(args)
     extra = _overrides(args)
     if demo:
@@ -113,39 +141,49 @@ def _run_graph(args, demo: bool) -> int:
         else ('driver', 'segmenter', 'classifier')
     )
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    launcher = Launcher(graph_specs(params, extra, nodes))
+    launcher = Launcher(
+        graph_specs(params, extra, nodes),
+        policy=RestartPolicy(max_restarts=args.max_restarts),
+        hang_timeout_s=args.hang_timeout,
+    )
     watch = demo or getattr(args, 'watch', False)
-    with StopOnSignal() as stop:
+    watcher = None
+    code = 0
+    try:
         watcher = _start_watcher(launcher.say) if watch else None
-        launcher.start()
-        launcher.say(f'[kroco] started {", ".join(nodes)} with {params}; Ctrl-C stops them')
-        code = 0
-        try:
-            done = launcher.wait_any(stop.event)
-            if done and not stop.event.is_set():
-                clean = demo and done.get('driver') == 0 and len(done) == 1
-                if clean:
-                    # The teacher is done: give the last window its 250 ms gap and label.
-                    stop.event.wait(2.0)
-                else:
-                    launcher.say(
-                        f'[kroco] {", ".join(f"{n} exited with {c}" for n, c in done.items())}; '
-                        'stopping the rest'
-                    )
-                    code = 1
-        finally:
-            codes = launcher.stop()
-            if watcher is not None:
-                node, executor, thread, ctx = watcher
-                result = node.finish()
-                launcher.say(f'[kroco] {result.summary()}')
-                executor.shutdown(timeout_sec=2.0)
-                thread.join(timeout=2.0)
-                node.destroy_node()
-                ctx.try_shutdown()
-            bad = {n: c for n, c in codes.items() if c not in (0, -2, -15, 130, 143)}
-            if bad and code == 0 and not stop.event.is_set():
+        launcher.start(stop.event)
+        if not stop.event.is_set():
+            launcher.say(f'[kroco] started {", ".join(nodes)} with {params}; Ctrl-C stops them')
+        done = launcher.supervise(stop.event)
+        if done and not stop.event.is_set():
+            clean = demo and done.get('driver') == 0 and len(done) == 1
+            if clean:
+                # The teacher is done: give the last window its 250 ms gap and label.
+                stop.event.wait(2.0)
+            else:
+                launcher.say(
+                    f'[kroco] {", ".join(f"{n} exited with {c}" for n, c in done.items())}; '
+                    'stopping the rest'
+                )
                 code = 1
+    finally:
+        codes = launcher.stop()
+        if watcher is not None:
+            node, executor, thread, ctx = watcher
+            result = node.finish()
+            launcher.say(f'[kroco] {result.summary()}')
+            executor.shutdown(timeout_sec=2.0)
+            thread.join(timeout=2.0)
+            node.destroy_node()
+            ctx.try_shutdown()
+        if launcher.restarts:
+            launcher.say(
+                '[kroco] restarts: '
+                + ', '.join(f'{n} {k}' for n, k in sorted(launcher.restarts.items()))
+            )
+        bad = {n: c for n, c in codes.items() if c not in (0, -2, -15, 130, 143)}
+        if bad and code == 0 and not stop.event.is_set():
+            code = 1
     return code
 
 

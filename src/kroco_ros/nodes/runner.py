@@ -33,6 +33,11 @@ def run_node(
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # A SIGTERM or Ctrl-C while the node was being made shut its context under it
+        # (RCLError "context is invalid"): a normal stop during start-up, not a failure.
     finally:
         if node is not None:
             close = getattr(node, 'close', None)
