@@ -225,8 +225,8 @@ def test_random_bytes_as_a_dataset(tmp_path, data, hdf5_signature):
 ATTR = (
     st.integers(-(2**62), 2**62)
     | st.floats()
-    | st.text(max_size=30)
-    | st.binary(max_size=10)
+    | st.text(st.characters(exclude_characters='\x00'), max_size=30)  # HDF5 cannot store NUL
+    | st.binary(max_size=10).filter(lambda b: b'\x00' not in b)
     | st.booleans()
     | st.lists(st.integers(-5, 5), min_size=1, max_size=3).map(np.array)
 )
@@ -263,14 +263,27 @@ def good_bag(tmp_path_factory):
 
 
 @FILES
-@given(data=st.binary(max_size=2000), with_metadata=st.booleans(), magic=st.booleans())
-def test_random_bytes_as_a_bag(tmp_path, data, with_metadata, magic):
+@given(
+    data=st.binary(max_size=2000),
+    with_metadata=st.booleans(),
+    magic=st.booleans(),
+    storage=st.sampled_from(['mcap', 'sqlite3']),
+)
+def test_random_bytes_as_a_bag(tmp_path, data, with_metadata, magic, storage):
     bag = tmp_path / 'b'
     shutil.rmtree(bag, ignore_errors=True)
     bag.mkdir()
-    (bag / 'b.mcap').write_bytes((b'\x89MCAP0\r\n' if magic else b'') + data)
+    if storage == 'mcap':
+        (bag / 'b.mcap').write_bytes((b'\x89MCAP0\r\n' if magic else b'') + data)
+    else:
+        (bag / 'b.db3').write_bytes((b'SQLite format 3\x00' if magic else b'') + data)
     if with_metadata:
         (bag / 'metadata.yaml').write_bytes(data[:200])
+    elif storage == 'sqlite3':
+        (bag / 'metadata.yaml').write_text(
+            'rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: sqlite3\n'
+            '  relative_file_paths: [b.db3]\n'
+        )
     _must_refuse_cleanly(BagError, lambda: BagReader(bag), bag)
 
 
@@ -291,3 +304,32 @@ def test_damaged_bag_is_read_or_refused(tmp_path, good_bag, cut, flips):
         out, err = io.StringIO(), io.StringIO()
         with redirect_stdout(out), redirect_stderr(err):
             _must_refuse_cleanly(BagError, lambda: label_bag(bag, None, SegmentationParams()), bag)
+
+
+@FILES
+@given(
+    payloads=st.lists(
+        st.tuples(st.sampled_from(['/wrench', '/pose', '/gripper']), st.binary(max_size=120)),
+        min_size=1,
+        max_size=30,
+    )
+)
+def test_random_message_bytes_in_a_well_formed_bag(tmp_path, payloads):
+    """A bag whose records are sound but whose CDR payloads are random: the offline
+    labeller reads it or refuses it in one line, never a traceback."""
+    from kroco_ros.bags.offline import label_bag
+    from kroco_ros.bags.typestore import CONTRACT_TOPICS
+    from kroco_ros.bags.writer import BagWriter
+    from kroco_ros.core.segmentation import SegmentationParams
+
+    bag = tmp_path / 'b'
+    shutil.rmtree(bag, ignore_errors=True)
+    with BagWriter(bag) as w:
+        cids = {}
+        for i, (topic, data) in enumerate(payloads):
+            if topic not in cids:
+                cids[topic] = w.add_topic(topic, CONTRACT_TOPICS[topic[1:]])
+            w.write(cids[topic], 10**18 + i * 10**7, data)
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        _must_refuse_cleanly(BagError, lambda: label_bag(bag, None, SegmentationParams()), bag)

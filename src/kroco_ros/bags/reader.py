@@ -190,7 +190,9 @@ class BagReader:
             # Only a file that starts like MCAP and stops is cut short; anything else never
             # was an MCAP file (a renamed text file, another format).
             if not _MCAP_MAGIC.startswith(head):
-                raise BagCorruptError(f'{file}: not an MCAP file (it does not start as MCAP does)')
+                raise BagCorruptError(
+                    f'{file}: not an MCAP file, or corrupt (it does not start as MCAP does)'
+                )
             raise BagCorruptError(
                 f'{file}: empty MCAP file ({size} bytes, its recorder wrote nothing)'
             )
