@@ -153,7 +153,7 @@ def test_crashed_classifier_and_hung_segmenter_are_restarted(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_at_random_moments_exits_0_without_tracebacks(tmp_path):
     rng = random.Random(int(os.environ.get('KROCO_CTRL_C_SEED', '10')))
-    for delay in [rng.uniform(0.0, 1.0), rng.uniform(1.0, 4.0), rng.uniform(4.0, 10.0)]:
+    for delay in [rng.uniform(lo, hi) for lo, hi in ((0, 1), (1, 3), (3, 6), (6, 10))]:
         proc, lines = _launch(tmp_path)
         try:
             time.sleep(delay)

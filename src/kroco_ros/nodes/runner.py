@@ -7,6 +7,7 @@ and exit 2, not a traceback.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 
 import rclpy
@@ -23,6 +24,7 @@ def run_node(
     startup_errors: tuple[type[Exception], ...] = (ValueError,),
 ) -> None:
     rclpy.init(args=args)
+    sys.unraisablehook = _quiet_after_shutdown(sys.unraisablehook)
     node = None
     code = 0
     try:
@@ -47,3 +49,16 @@ def run_node(
         if rclpy.ok():
             rclpy.shutdown()
     raise SystemExit(code)
+
+
+def _quiet_after_shutdown(default):
+    """An unraisable-exception hook that stays silent once rclpy is shut down: a SIGTERM
+    that lands while `rclpy.spin` builds its executor leaves a half-made executor whose
+    `__del__` complains (AttributeError `_sigint_gc`, rclpy 7.1); that is the normal stop
+    during start-up, not something to print as a traceback."""
+
+    def hook(unraisable):
+        if rclpy.ok():
+            default(unraisable)
+
+    return hook
