@@ -324,3 +324,40 @@ def test_playing_a_bad_bag_publishes_nothing(procs, tmp_path, ros_context):
     assert got == [] and not seen_publisher
     ex.shutdown()
     node.destroy_node()
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 256 KiB tmpfs: a disk that fills up (needs root and mount; skipped otherwise)."""
+    mnt = tmp_path / 'disk'
+    mnt.mkdir()
+    r = subprocess.run(
+        ['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mnt)],
+        capture_output=True,
+        text=True,
+    )
+    if r.returncode != 0:
+        pytest.skip(f'cannot mount a small tmpfs here: {r.stderr.strip()}')
+    try:
+        yield mnt
+    finally:
+        subprocess.run(['umount', '-l', str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_under_the_recorder_is_one_warning_and_the_bag_stays_readable(
+    procs, tmp_path, small_disk
+):
+    bag = small_disk / 'bag'
+    rec = _record(procs, bag, '--flush-interval', '0.2', '--no-compression')
+    pub = _publisher(procs, tmp_path, rate=1000, n=-1)
+    rc = rec.finish(timeout=120)  # ends by itself once the disk is full
+    pub.kill()
+    out = ''.join(rec.lines)
+    assert rc == 1, out
+    assert 'Traceback' not in out, out
+    warnings = [x for x in rec.lines if x.startswith('warning:')]
+    assert len(warnings) == 1 and 'No space left on device' in warnings[0], out
+    r, values = _values(bag)  # readable: every message up to the last complete chunk
+    assert r.info.unfinished and r.info.message_count > 0
+    for t in SENSORS:
+        assert values[t] == list(range(len(values[t])))
