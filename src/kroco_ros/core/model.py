@@ -388,7 +388,7 @@ class SkillModel:
             )
         try:
             meta = json.loads(str(arrays['metadata']))
-        except (ValueError, TypeError) as e:
+        except (ValueError, TypeError, RecursionError) as e:  # RecursionError: [[[[...
             raise ModelError(f'{path}: corrupt metadata ({e})') from None
         meta = _check_compatible(path, meta)
         Z, labels = arrays['features'], arrays['skills']
