@@ -25,7 +25,7 @@ from kroco_ros.core.model import ModelError, SkillModel, default_model_path
 
 KROCO = str(Path(sys.executable).parent / 'kroco')
 FILES = settings(
-    max_examples=40,
+    max_examples=100,
     deadline=None,
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
