@@ -225,6 +225,19 @@ def _format_is(name: str) -> Checker:
     return check
 
 
+def _one_of(values: Sequence[int], what: str) -> Checker:
+    def check(v):
+        v = integer()(v)
+        if v not in values:
+            raise FieldError(
+                f'{v}, but this kroco_ros {what} {", ".join(map(str, values))}; '
+                'retrain it with `kroco train`'
+            )
+        return v
+
+    return check
+
+
 #: Hyper-parameters of the SVM pipeline (model.make_pipeline).
 MODEL_HYPERPARAMETERS: tuple[Field, ...] = (
     Field('C', number(above=0.0, hi=1e12)),
@@ -234,7 +247,8 @@ MODEL_HYPERPARAMETERS: tuple[Field, ...] = (
     ),
     Field('kernel', text(('rbf',))),
     Field('scaler', text(max_len=200)),
-    Field('probability', boolean),
+    # true in format 1 (libsvm's Platt scaling), a description of the calibration in 2
+    Field('probability', either('true or a description', boolean, text(max_len=1000))),
     Field('random_state', integer(0)),
 )
 
@@ -242,11 +256,11 @@ MODEL_HYPERPARAMETERS: tuple[Field, ...] = (
 @cache
 def model_metadata_fields() -> tuple[Field, ...]:
     """The table of a model file's metadata record (model.SkillModel.metadata)."""
-    from .model import FORMAT, FORMAT_VERSION  # model.py calls us: import at first use
+    from .model import FORMAT, READS_FORMAT_VERSIONS  # model.py calls us: import at first use
 
     return (
         Field('format', _format_is(FORMAT), required=True),
-        Field('format_version', _same(FORMAT_VERSION, 'reads format version', integer())),
+        Field('format_version', _one_of(READS_FORMAT_VERSIONS, 'reads format versions')),
         Field('kroco_ros_version', text(max_len=200)),
         Field('features_version', _same(FEATURES_VERSION, 'computes version', integer())),
         Field('resample_hz', _same(RESAMPLE_HZ, 'resamples at', number(above=0.0))),
@@ -259,6 +273,7 @@ def model_metadata_fields() -> tuple[Field, ...]:
         Field('sklearn_version', text(max_len=200)),
         Field('n_corrections', integer(0)),
         Field('c_search', record((Field('grid', list_of(number(above=0.0))),))),
+        Field('novelty', record(())),  # what the novelty was fitted with; refitted on load
     )
 
 
