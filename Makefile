@@ -38,7 +38,7 @@ test: setup
 data: dataset model
 
 dataset: setup
-	$(KROCO) simulate -o $(DATA)/kroco_sim.h5 --seed 0
+	$(KROCO) simulate -o $(DATA)/kroco_sim.h5 --seed 0 --per-skill 100
 
 model: setup
 	$(KROCO) train $(DATA)/kroco_sim.h5 -o $(DATA)/default_model.npz

@@ -9,6 +9,36 @@ world:
   reach: [0.45, 0.58]                 # work point distance in front of the base
   lateral: [-0.12, 0.12]              # and sideways from its forward axis
 
+mounting:                             # drawn per demonstration (docs/simulation.md)
+  base_height: [-0.08, 0.12]          # robot base above the table top (pedestal) [m]
+  sensor_offset: [-0.05, 0.0]         # moment reference point below (+) the flange [m]:
+                                      # an adapter plate or the sensor's own height
+  grasp_shift: [-0.012, 0.012]        # a held tool sits this much deeper in the fingers
+
+# Teaching styles (sim/style.py), drawn per demonstration.
+styles:
+  speed: [0.5, 2.0]                   # pace factor, log-uniform: 1 nominal, 2 twice as fast
+  guarded_speed_exponent: 0.35        # moves into contact go speed**0.35 as fast: people
+                                      # slow down before they touch
+  max_acceleration: 2.0               # [m/s^2] free moves are hurried at most up to this
+  force_floor: 2.8                    # [N] a style never presses lighter than this
+  tremor: [0.5, 2.5]                  # the hand's tremor amplitude, times the nominal
+  hesitation:
+    probability: 0.5                  # of one hesitation per demonstration
+    pause: [0.15, 0.6]                # [s] standing still
+    slow: [0.25, 0.6]                 # the pace in a slowed stretch, times the style's
+    slow_for: [0.4, 1.2]              # [s] of planned time the stretch spans
+  skills:                             # how hard (force) and how long (dwell) per skill
+    touch: {force: [0.85, 1.3], dwell: [0.6, 1.5], hesitate_in_contact: []}
+    press: {force: [0.7, 1.5], dwell: [0.6, 2.0]}
+    press_and_slide: {force: [0.7, 1.4], dwell: [0.6, 1.8]}
+    contour: {force: [0.75, 1.4], dwell: [0.6, 1.8]}
+    insert: {force: [0.75, 1.3], dwell: [0.6, 1.8]}
+    hand_over: {force: [0.7, 1.4], dwell: [0.6, 1.8]}
+    turn: {force: [1.0, 1.0], dwell: [0.6, 1.8]}
+    push: {force: [1.0, 1.0], dwell: [0.6, 1.8], hesitate_in_contact: [slow]}
+                                      # a pushed box stops when the hand does
+
 sensor:                               # wrist strain-gauge F/T sensor (SIM_NOTES)
   force_bias: 0.3                     # std of the per-demonstration bias, per axis
   torque_bias: 0.01
@@ -21,6 +51,11 @@ environments:
     kind: block
     size: [[0.12, 0.2], [0.12, 0.2], [0.04, 0.15]]
     friction: 0.5
+  foam_pad:                           # a compliant pad (foam, rubber mat) on the table
+    kind: pad
+    size: [[0.25, 0.35], [0.25, 0.35], [0.02, 0.04]]
+    stiffness: [8000, 20000]          # contact stiffness [N/m]
+    friction: 0.8
   surface_wood: {kind: surface, friction: 0.45}
   surface_rubber: {kind: surface, friction: 0.9}
   surface_steel: {kind: surface, friction: 0.25}
@@ -35,6 +70,12 @@ environments:
     tools: [bar, cylinder]            # the bare gripper's soft fingers catch on the corner
     size: [[0.1, 0.16], [0.2, 0.26], [0.06, 0.12]]
     corner_radius: [0.015, 0.03]      # its vertical edges are rounded
+    friction: 0.3
+  round_post:                         # contour round a fixed upright cylinder's side
+    kind: post
+    tools: [bar, cylinder]
+    radius: [0.04, 0.08]
+    height: [0.08, 0.14]
     friction: 0.3
   peg_hole:                           # a square hole in a fixed block, for a grasped peg
     kind: hole
@@ -55,12 +96,14 @@ environments:
 
 # Tools and environments each skill is demonstrated with.
 skills:
-  touch: {tools: [gripper, bar, cylinder], environments: [table, block]}
-  press: {tools: [gripper, bar, cylinder], environments: [table, block]}
+  touch: {tools: [gripper, bar, cylinder], environments: [table, block, foam_pad]}
+  press: {tools: [gripper, bar, cylinder], environments: [table, block, foam_pad]}
   press_and_slide:
     tools: [gripper, bar, cylinder]
     environments: [surface_wood, surface_rubber, surface_steel, surface_ptfe]
-  contour: {tools: [bar, cylinder, gripper], environments: [wooden_form, box_edges]}
+  contour:
+    tools: [bar, cylinder, gripper]
+    environments: [wooden_form, box_edges, round_post]
   insert: {tools: [cylinder, bar], environments: [peg_hole]}
   hand_over: {tools: [bar, cylinder, gripper], environments: [person]}
   turn: {tools: [gripper], environments: [valve]}

@@ -25,9 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--per-skill',
         type=int,
-        default=50,
+        default=None,
         metavar='N',
-        help='demonstrations per skill (default: 50)',
+        help="demonstrations per skill (default: the shipped dataset's, 100)",
     )
     parser.add_argument('--seed', type=int, default=0, help='random seed (default: 0)')
     parser.add_argument(
@@ -73,7 +73,7 @@ def _check(args: argparse.Namespace) -> list[str]:
         skills = list(dict.fromkeys(skill_id(s) for s in args.skills))
     except UnknownSkillError as e:
         raise CliError(str(e)) from None
-    if args.per_skill < 1:
+    if args.per_skill is not None and args.per_skill < 1:
         raise CliError(f'--per-skill must be at least 1, got {args.per_skill}')
     if args.jobs is not None and args.jobs < 1:
         raise CliError(f'--jobs must be at least 1, got {args.jobs}')
@@ -98,18 +98,19 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ..core.dataset import write_dataset
-    from ..sim.generate import generate
+    from ..sim.generate import DEFAULT_PER_SKILL, generate
     from ..sim.session import PHYSICS_HZ
 
     physics_hz = args.physics_hz or PHYSICS_HZ
-    n = len(skills) * args.per_skill
+    per_skill = args.per_skill or DEFAULT_PER_SKILL
+    n = len(skills) * per_skill
     t0 = time.perf_counter()
     bag = _bag(args) if args.bag else None
     try:
         with tqdm(total=n, unit='demo', disable=args.quiet, desc='simulating') as bar:
             interactions = generate(
                 skills,
-                args.per_skill,
+                per_skill,
                 args.seed,
                 args.jobs,
                 physics_hz,
@@ -123,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     attrs = {
         'generator': 'kroco simulate',
         'seed': args.seed,
-        'per_skill': args.per_skill,
+        'per_skill': per_skill,
         'skills': ' '.join(skills),
         'physics_hz': physics_hz,
         'sensor_rate_hz': args.rate,

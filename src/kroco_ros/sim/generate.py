@@ -20,9 +20,12 @@ from ..core.samples import KROCO_RATE_HZ, Samples, resample
 from ..core.skills import SKILLS, skill_id
 from .session import PHYSICS_HZ, Demonstration
 
-DEFAULT_PER_SKILL = 50
+DEFAULT_PER_SKILL = 100  # issue 8: at least 100 demonstrations per skill
 #: Free motion kept before and after the contact [s], drawn per demonstration.
 MARGIN_S = (0.5, 1.0)
+#: Free motion simulated beyond the stored margin: the arm starts at the teacher's pose
+#: and velocity, this leaves it time to settle into tracking [s].
+SETTLE_S = 0.4
 
 
 @dataclass(frozen=True)
@@ -55,17 +58,20 @@ def simulate_one(
 ):
     """One demonstration, sensed at `rate_hz`, trimmed around its contact and brought to
     KROCO's 50 Hz (box-filtered when sensed faster). With `stream`, also the whole
-    untrimmed stream at `rate_hz` (a dict of arrays) and its annotation."""
-    d = Demonstration(
-        spec.skill, spec.demo_seed, rate_hz=rate_hz, physics_hz=physics_hz, demo_id=spec.index
-    )
-    try:
-        samples = [d.step() for _ in range(d.n_samples)]
-        ann = d.annotation()
-        info = {'base_yaw': d.scene.base_yaw, **_env_attrs(d)}
-    finally:
-        d.close()
+    untrimmed stream at `rate_hz` (a dict of arrays) and its annotation.
+
+    Only what is stored is simulated (plus SETTLE_S): the free motion long before and
+    after the contact is skipped, unless `stream` asks for all of it. A demonstration
+    that touched earlier than its plan said is simulated again from its beginning."""
+    rng = np.random.default_rng((*spec.demo_seed, 1))
+    margin = rng.uniform(*MARGIN_S, 2)
+    samples, ann, info = _run(spec, physics_hz, rate_hz, None if stream else margin)
     t = np.array([s.t for s in samples])
+    if not stream and (t[0] > ann.start - margin[0] - 1e-9 or t[-1] < ann.end + margin[1] - 1e-9):
+        # The contact began earlier (or ended later) than the plan's phases said: the
+        # whole demonstration, then (as deterministic as the short one).
+        samples, ann, info = _run(spec, physics_hz, rate_hz, None)
+        t = np.array([s.t for s in samples])
     full = None
     if stream:
         full = {
@@ -84,9 +90,8 @@ def simulate_one(
             )
         }
         full['annotation'] = ann
-    rng = np.random.default_rng((*spec.demo_seed, 1))
-    lo = ann.start - rng.uniform(*MARGIN_S)
-    hi = ann.end + rng.uniform(*MARGIN_S)
+    lo = ann.start - margin[0]
+    hi = ann.end + margin[1]
     keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     idx = np.flatnonzero(keep)
     sel = [samples[i] for i in idx]
@@ -107,20 +112,54 @@ def simulate_one(
         'demo': spec.k,
         'contact_start': ann.start - t0,
         'contact_end': ann.end - t0,
-        'physics_hz': d.physics_hz,
         **info,
     }
     it = Interaction(str(spec.index), spec.skill, out, ann.tool, ann.environment, attrs)
     return (it, full) if stream else it
 
 
+def _run(spec: DemoSpec, physics_hz: float, rate_hz: float, margin):
+    """Samples, annotation and attributes of one demonstration; with `margin` (before,
+    after) simulated only from a little before the last approach phase to a little after
+    the last contact."""
+    lead = tail = None
+    if margin is not None:
+        lead, tail = margin[0] + SETTLE_S, margin[1] + 0.05
+    d = Demonstration(
+        spec.skill,
+        spec.demo_seed,
+        rate_hz=rate_hz,
+        physics_hz=physics_hz,
+        demo_id=spec.index,
+        lead=lead,
+        tail=tail,
+    )
+    try:
+        samples = []
+        while not d.finished:
+            samples.append(d.step())
+        ann = d.annotation()
+        info = {'base_yaw': d.scene.base_yaw, 'physics_hz': d.physics_hz, **_env_attrs(d)}
+    finally:
+        d.close()
+    return samples, ann, info
+
+
 def _env_attrs(d: Demonstration) -> dict:
     out = {}
-    for k in ('friction', 'friction_torque', 'mass'):
+    for k in ('friction', 'friction_torque', 'mass', 'stiffness', 'radius'):
         if k in d.scene.env.params:
             out[k] = float(d.scene.env.params[k])
     if 'force' in d.plan.info:
         out['target_force'] = float(d.plan.info['force'])
+    if 'path_shape' in d.plan.info:
+        out['path'] = str(d.plan.info['path_shape'])
+    # The teaching style and the mounting (docs/simulation.md).
+    out.update(d.style.attrs())
+    m = d.mounting
+    out.update(
+        base_height=m['base_height'], sensor_offset=m['sensor_offset'], tcp_offset=m['tcp_offset']
+    )
     return out
 
 

@@ -82,11 +82,17 @@ class Phase:
     kind: str  # APPROACH, CONTACT or RETREAT
     duration: float
     target: Callable[[float], Target]  # phase-local time -> target (world)
+    # A guarded move (constant speed into or along a contact): its speed sets the impact.
+    guarded: bool = False
+    still: bool = False  # the hand holds its pose (a dwell)
 
 
-def move(kind: str, a: Key, b: Key, duration: float, linear: bool = False) -> Phase:
+def move(
+    kind: str, a: Key, b: Key, duration: float, linear: bool = False, guarded: bool | None = None
+) -> Phase:
     """From keyframe a to b: minimum-jerk (or constant-speed) position, orientation and
-    force; push direction, opening and feedforward of b."""
+    force; push direction, opening and feedforward of b. A guarded move (by default the
+    constant-speed ones) is one a hurried teacher still makes carefully (sim/style.py)."""
     dp = b.position - a.position
     rv = rotvec_between(a.orientation, b.orientation)
     T = float(duration)
@@ -109,7 +115,8 @@ def move(kind: str, a: Key, b: Key, duration: float, linear: bool = False) -> Ph
             b.opening,
         )
 
-    return Phase(kind, T, target)
+    still = not dp.any() and not rv.any() and a.push_force == b.push_force
+    return Phase(kind, T, target, guarded=linear if guarded is None else guarded, still=still)
 
 
 def hold(kind: str, k: Key, duration: float) -> Phase:
@@ -120,9 +127,9 @@ class Tremor:
     """The small, smooth unsteadiness of a person's hand guiding the robot: a few
     sinusoids per axis (0.7-3 Hz) adding up to a few tenths of a millimetre."""
 
-    def __init__(self, rng: np.random.Generator, amplitude=(0.0002, 0.0006), n: int = 3):
+    def __init__(self, rng: np.random.Generator, amplitude=(0.0002, 0.0006), n: int = 3, scale=1.0):
         self.freq = 2 * np.pi * rng.uniform(0.7, 3.0, n)
-        self.amp = rng.uniform(*amplitude, (n, 3)) / np.sqrt(n)
+        self.amp = scale * rng.uniform(*amplitude, (n, 3)) / np.sqrt(n)
         self.phase = rng.uniform(0, 2 * np.pi, (n, 3))
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -142,25 +149,87 @@ class Plan:
     external: Callable[[float], list[tuple[np.ndarray, np.ndarray | None]]] | None = None
     info: dict = field(default_factory=dict)
     tremor: Tremor | None = None
+    # The teacher's style (sim/style.py): real time -> plan time, and how hard.
+    warp: TimeWarp | None = None
+    force: Callable[[float], float] | None = None  # planned force [N] -> force pressed
 
     def __post_init__(self) -> None:
         self.ends = np.cumsum([p.duration for p in self.phases])
 
     @property
     def duration(self) -> float:
-        return float(self.ends[-1])
+        """Real (demonstration) time from the first to the last target [s]."""
+        return self.warp.duration if self.warp is not None else float(self.ends[-1])
 
-    def phase_at(self, t: float) -> tuple[int, float]:
-        i = int(np.searchsorted(self.ends, t, side='right'))
+    def plan_time(self, t: float) -> tuple[float, float]:
+        """The plan's own time at real time t, and its rate d(plan time)/dt."""
+        return (t, 1.0) if self.warp is None else self.warp(t)
+
+    def real_time(self, tau: float) -> float:
+        """The real time at which the plan reaches its own time tau."""
+        return tau if self.warp is None else self.warp.real_time(tau)
+
+    def phase_start(self, i: int) -> float:
+        """Real time at which phase i begins."""
+        return self.real_time(float(self.ends[i - 1]) if i > 0 else 0.0)
+
+    def _phase_at(self, tau: float) -> tuple[int, float]:
+        i = int(np.searchsorted(self.ends, tau, side='right'))
         i = min(i, len(self.phases) - 1)
         start = self.ends[i - 1] if i > 0 else 0.0
-        return i, t - start
+        return i, tau - start
+
+    def phase_at(self, t: float) -> tuple[int, float]:
+        """The phase at real time t, and the plan time spent in it."""
+        return self._phase_at(self.plan_time(t)[0])
 
     def target(self, t: float) -> Target:
-        i, tl = self.phase_at(t)
+        tau, rate = self.plan_time(t)
+        i, tl = self._phase_at(tau)
         target = self.phases[i].target(min(tl, self.phases[i].duration))
+        if rate != 1.0:
+            target.velocity = target.velocity * rate
+            target.angular_velocity = target.angular_velocity * rate
+        if self.force is not None and target.push_force > 0.0:
+            target.push_force = self.force(target.push_force)
         if self.tremor is not None:
             dp, dv = self.tremor(t)
             target.position = target.position + dp
             target.velocity = target.velocity + dv
         return target
+
+    def external_at(self, t: float) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """Forces applied by script at real time t (the person's hand)."""
+        if self.external is None:
+            return []
+        out = self.external(self.plan_time(t)[0])
+        if self.force is None:
+            return out
+        return [(f * self._force_ratio(f), p) for f, p in out]
+
+    def _force_ratio(self, f: np.ndarray) -> float:
+        n = float(np.linalg.norm(f))
+        return 1.0 if n == 0.0 else self.force(n) / n
+
+
+class TimeWarp:
+    """A monotone map from real time to plan time, tabulated: dtau/dt is the teacher's
+    pace in each phase, dipping where they hesitate (a slowed stretch, or a pause)."""
+
+    def __init__(self, t: np.ndarray, tau: np.ndarray, rate: np.ndarray):
+        self.t, self.tau, self.rate = t, tau, rate
+        self.duration = float(t[-1])
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        return float(np.interp(t, self.t, self.tau)), float(np.interp(t, self.t, self.rate))
+
+    def real_time(self, tau: float) -> float:
+        # The first real time the plan reaches tau (a pause holds tau constant).
+        i = int(np.searchsorted(self.tau, tau, side='left'))
+        if i <= 0:
+            return float(self.t[0])
+        if i >= len(self.tau):
+            return self.duration
+        a, b = self.tau[i - 1], self.tau[i]
+        w = 0.0 if b == a else (tau - a) / (b - a)
+        return float(self.t[i - 1] + w * (self.t[i] - self.t[i - 1]))

@@ -34,7 +34,7 @@ TOOL_LINK = 12  # the tool, when the tool is part of the robot's model
 FINGER_MAX_OPENING = 0.08  # [m] both fingers together
 FINGER_SPEED = 0.05  # [m/s] per finger; closing in 20 ms gave 25-30 N spikes (SIM_NOTES)
 FINGER_FORCE = 60.0  # [N] per finger (the Panda grasps with up to 70 N)
-SENSOR_OFFSET = 0.0  # [m] along the hand's z axis: the sensor sits at the flange
+SENSOR_OFFSET = 0.0  # [m] along the hand's z axis: by default the sensor sits at the flange
 
 JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
     'panda_finger_joint1',
@@ -155,6 +155,8 @@ class Panda:
         q_start: np.ndarray,
         physics_hz: float,
         opening: float | None = None,
+        base_height: float = 0.0,
+        sensor_offset: float = SENSOR_OFFSET,
     ):
         self.c = client
         self.tool = tool
@@ -162,8 +164,13 @@ class Panda:
         self.base_yaw = float(base_yaw)
         self.base_orn = np.array(pb.getQuaternionFromEuler((0.0, 0.0, self.base_yaw)))
         self.R_base = quat_to_matrix(self.base_orn)  # world <- base
+        # The base stands on a pedestal above (or below) the table top.
+        self.base_pos = np.array([0.0, 0.0, float(base_height)])
+        # Where the moments are measured about, along the hand's z axis from the flange
+        # (negative: an adapter or the sensor's own height between flange and hand).
+        self.sensor_offset = float(sensor_offset)
         self.id = client.loadURDF(
-            robot_urdf(tool), [0, 0, 0], self.base_orn.tolist(), useFixedBase=True
+            robot_urdf(tool), self.base_pos.tolist(), self.base_orn.tolist(), useFixedBase=True
         )
         n = client.getNumJoints(self.id)
         self.has_tool_link = n > TOOL_LINK
@@ -208,8 +215,12 @@ class Panda:
         self.update_state()
 
     # ------------------------------------------------------------------ state
-    def to_base(self, p_world) -> np.ndarray:
-        return self.R_base.T @ np.asarray(p_world)
+    def to_base(self, v_world) -> np.ndarray:
+        """A vector (force, moment, direction) in the base frame."""
+        return self.R_base.T @ np.asarray(v_world)
+
+    def point_to_base(self, p_world) -> np.ndarray:
+        return self.R_base.T @ (np.asarray(p_world) - self.base_pos)
 
     def orn_to_base(self, q_world) -> np.ndarray:
         return quat_mul(quat_conj(self.base_orn), np.asarray(q_world))
@@ -224,7 +235,7 @@ class Panda:
         R = quat_to_matrix(self.hand_orn_w)
         self.hand_R_w = R
         self.tcp_pos_w = self.hand_pos_w + R[:, 2] * self.tool.tcp_offset
-        self.tcp_pos = self.to_base(self.tcp_pos_w)
+        self.tcp_pos = self.point_to_base(self.tcp_pos_w)
         self.tcp_orn = self.orn_to_base(self.hand_orn_w)
         q, qd = self.q.tolist(), self.qd.tolist()
         jl, ja = self._jacobian(self.id, HAND_LINK, self._tcp_in_com, q, qd, self.zeros9)
@@ -235,7 +246,7 @@ class Panda:
 
     @property
     def sensor_pos_w(self) -> np.ndarray:
-        return self.hand_pos_w + self.hand_R_w[:, 2] * SENSOR_OFFSET
+        return self.hand_pos_w + self.hand_R_w[:, 2] * self.sensor_offset
 
     @property
     def opening(self) -> float:
@@ -249,7 +260,7 @@ class Panda:
         """A target given in the world (table) frame, in the base frame."""
         RT = self.R_base.T
         return Target(
-            RT @ t.position,
+            RT @ (t.position - self.base_pos),
             self.orn_to_base(t.orientation),
             RT @ t.velocity,
             RT @ t.angular_velocity,
@@ -259,8 +270,9 @@ class Panda:
             t.opening,
         )
 
-    def reset_pose(self, tcp_pos_w, orn_w) -> None:
-        """Put the arm at rest with its tool centre point at a world pose (by IK)."""
+    def reset_pose(self, tcp_pos_w, orn_w, velocity_w=None, omega_w=None) -> None:
+        """Put the arm with its tool centre point at a world pose (by IK), at rest or
+        moving with the given world velocities."""
         c = self.c
         R = quat_to_matrix(orn_w)
         hand = np.asarray(tcp_pos_w) - R[:, 2] * self.tool.tcp_offset
@@ -284,6 +296,12 @@ class Panda:
             for i, v in zip(ARM_JOINTS, q):
                 c.resetJointState(self.id, i, v)
         self.update_state()
+        if velocity_w is not None:
+            twist = np.concatenate([self.to_base(velocity_w), self.to_base(omega_w)])
+            qd = np.linalg.pinv(self.J) @ twist
+            for i, v, w in zip(ARM_JOINTS, q, qd):
+                c.resetJointState(self.id, i, v, float(w))
+            self.update_state()
 
     # ---------------------------------------------------------------- control
     def control(self, target: Target) -> None:

@@ -130,6 +130,30 @@ def _block(c, env, spec, rng):
     )
 
 
+def _pad(c, env, spec, rng):
+    # A compliant pad: Bullet's contact stiffness and damping make it give under a press
+    # (in series with the tool's own contact stiffness).
+    size = draw(rng, spec['size'])
+    k = draw(rng, spec['stiffness'])
+    mu = float(spec['friction'])
+    b = _box(c, size / 2, env.centre + [0, 0, size[2] / 2], friction=mu, color=(0.2, 0.3, 0.8, 1))
+    c.changeDynamics(b, -1, contactStiffness=k, contactDamping=0.02 * k)
+    env.bodies['pad'] = b
+    env.params.update(size=size, top=float(size[2]), friction=mu, stiffness=k)
+
+
+def _post(c, env, spec, rng):
+    # An upright cylinder fixed on the table: a contour round its side.
+    r, h = draw(rng, spec['radius']), draw(rng, spec['height'])
+    mu = float(spec['friction'])
+    col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=h)
+    vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=r, length=h, rgbaColor=[0.5, 0.4, 0.3, 1])
+    b = c.createMultiBody(0, col, vis, list(env.centre + [0, 0, h / 2]))
+    c.changeDynamics(b, -1, lateralFriction=mu)
+    env.bodies['post'] = b
+    env.params.update(radius=r, height=h, top=h, friction=mu)
+
+
 def _surface(c, env, spec, rng):
     thick = 0.01
     mu = float(spec['friction'])
@@ -278,6 +302,8 @@ def _loose_box(c, env, spec, rng):
 
 _BUILDERS = {
     'block': _block,
+    'pad': _pad,
+    'post': _post,
     'surface': _surface,
     'form': _form,
     'box_edges': _box_edges,

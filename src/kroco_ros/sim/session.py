@@ -9,19 +9,23 @@ each demonstration's retreat ends.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..core.skills import skill_id
-from .motion import Tremor
+from .motion import APPROACH, CONTACT, RETREAT, Tremor
 from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
+from .style import Style, apply_style, draw_style
 from .teacher import PLANNERS
 from .tools import load_tools
 
 PHYSICS_HZ = 1000.0
 FINGER_MOVING_SPEED = 0.005  # [m/s] both fingers: slower means they have stopped
+# How long before its first contact phase a plan may touch: a guarded approach reaches
+# the surface before its end [s].
+EARLY_S = 1.0
 
 
 @dataclass
@@ -30,7 +34,7 @@ class Sample:
     position: np.ndarray  # (3,) tool centre point, base frame
     orientation: np.ndarray  # (4,) x y z w, base frame
     force: np.ndarray  # (3,) external force on the robot, base frame [N]
-    torque: np.ndarray  # (3,) external moment about the wrist sensor [Nm]
+    torque: np.ndarray  # (3,) external moment about the wrist sensor point [Nm]
     gripper_width: float  # 0 open .. 1 closed
     grasp_status: int  # -1 no object, 0 moving, 1 holding
     joint_position: np.ndarray
@@ -56,7 +60,13 @@ def physics_rate(rate_hz: float, physics_hz: float = PHYSICS_HZ) -> tuple[float,
 
 
 class Demonstration:
-    """One demonstration of `skill`, reproducible from `seed` (any numpy seed)."""
+    """One demonstration of `skill`, reproducible from `seed` (any numpy seed).
+
+    `style` overrides the drawn teaching style (`Style.nominal()`: the plain scripted
+    teacher). For datasets, `lead` starts the simulation that many seconds before the
+    earliest the plan can touch (the free motion before is not stored) and `tail` ends
+    it that long after the last contact, once the retreat has begun.
+    """
 
     def __init__(
         self,
@@ -68,6 +78,9 @@ class Demonstration:
         environment: str | None = None,
         t0: float = 0.0,
         demo_id: int = 0,
+        style: Style | None = None,
+        lead: float | None = None,
+        tail: float | None = None,
     ):
         self.skill = skill_id(skill)
         self.demo_id = demo_id
@@ -82,10 +95,13 @@ class Demonstration:
         allowed = cfg['environments'][self.env_name].get('tools')
         tools = [t for t in choice['tools'] if allowed is None or t in allowed]
         self.tool_name = tool or str(rng.choice(tools))
-        self.tool = load_tools()[self.tool_name]
         world = cfg['world']
         yaw = draw(rng, world['base_yaw'])
         reach, lateral = draw(rng, world['reach']), draw(rng, world['lateral'])
+        # Style and mounting draw from their own stream: the planners' draws stay put.
+        extra = np.random.default_rng(rng.integers(2**63))
+        self.mounting = _mounting(extra, cfg['mounting'], load_tools()[self.tool_name])
+        self.tool = self.mounting.pop('tool')
         centre = np.array(
             [
                 reach * math.cos(yaw) - lateral * math.sin(yaw),
@@ -97,7 +113,16 @@ class Demonstration:
         opening0 = self.tool.grip_opening if self.skill not in _OPEN_START else FINGER_MAX_OPENING
         robot, env = build(
             c,
-            lambda: Panda(c, self.tool, yaw, Q_REST, self.physics_hz, opening0),
+            lambda: Panda(
+                c,
+                self.tool,
+                yaw,
+                Q_REST,
+                self.physics_hz,
+                opening0,
+                self.mounting['base_height'],
+                self.mounting['sensor_offset'],
+            ),
             self.env_name,
             rng,
             centre,
@@ -107,9 +132,23 @@ class Demonstration:
         self.robot = robot
         self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw)
         self.plan = PLANNERS[self.skill](self.scene, rng)
-        self.plan.tremor = Tremor(rng)
-        first = self.plan.target(0.0)
-        robot.reset_pose(first.position, first.orientation)
+        self.style = draw_style(extra, self.skill, self.plan) if style is None else style
+        apply_style(self.plan, self.style)
+        self.plan.tremor = Tremor(rng, scale=self.style.tremor)
+        # Start late (datasets): `lead` s before the plan can first touch, which is in its
+        # last approach phase, at most EARLY_S before its first contact phase.
+        self.t_start = 0.0
+        if lead is not None:
+            kinds = [p.kind for p in self.plan.phases]
+            last = max((i for i, k in enumerate(kinds) if k == APPROACH), default=0)
+            contact = kinds.index(CONTACT) if CONTACT in kinds else last
+            earliest = max(self.plan.phase_start(last), self.plan.phase_start(contact) - EARLY_S)
+            # Before its start (and after its end) the plan holds its first (last) pose:
+            # a fast teacher's short approach still gets its free motion.
+            self.t_start = earliest - float(lead)
+        self.tail = tail
+        first = self.plan.target(self.t_start)
+        robot.reset_pose(first.position, first.orientation, first.velocity, first.angular_velocity)
         s = cfg['sensor']
         self.force_bias = rng.normal(0.0, s['force_bias'], 3)
         self.torque_bias = rng.normal(0.0, s['torque_bias'], 3)
@@ -117,7 +156,9 @@ class Demonstration:
         self.noise = np.random.default_rng(rng.integers(2**63))
         self.t0 = float(t0)
         self.k = 0  # samples taken
-        self.n_samples = int(math.ceil(self.plan.duration * self.rate_hz))
+        self.n_samples = int(
+            math.ceil((self.plan.duration - self.t_start + (tail or 0.0)) * self.rate_hz)
+        )
         self.contact_start: float | None = None
         self.contact_end: float | None = None
         self._grip_cmd = robot.opening_cmd
@@ -125,7 +166,14 @@ class Demonstration:
 
     @property
     def finished(self) -> bool:
-        return self.k >= self.n_samples
+        if self.k >= self.n_samples:
+            return True
+        if self.tail is None or self.contact_end is None:
+            return False
+        t = self.t_start + self.k / self.rate_hz
+        if t - (self.contact_end - self.t0) < self.tail:
+            return False
+        return self.plan.phases[self.plan.phase_at(t)[0]].kind == RETREAT
 
     def annotation(self) -> Annotation:
         start = self.contact_start if self.contact_start is not None else self.t0
@@ -138,10 +186,8 @@ class Demonstration:
             self.client = None
 
     def _external(self, t: float) -> list[tuple[np.ndarray, np.ndarray]]:
-        if self.plan.external is None:
-            return []
         r = self.robot
-        return [(f, r.tcp_pos_w if p is None else p) for f, p in self.plan.external(t)]
+        return [(f, r.tcp_pos_w if p is None else p) for f, p in self.plan.external_at(t)]
 
     def step(self) -> Sample:
         """Advance one sample period and return the sample at its end."""
@@ -150,14 +196,14 @@ class Demonstration:
         base = self.k * self.substeps
         link = TOOL_LINK if r.has_tool_link else HAND_LINK
         for i in range(self.substeps):
-            t = (base + i) * dt
+            t = self.t_start + (base + i) * dt
             r.control(r.target_to_base(self.plan.target(t)))
             for f, p in self._external(t):
                 c.applyExternalForce(r.id, link, f.tolist(), p.tolist(), 1)  # WORLD_FRAME
             c.stepSimulation()
             r.update_state()
         self.k += 1
-        t_local = self.k / self.rate_hz
+        t_local = self.t_start + self.k / self.rate_hz
         t = self.t0 + t_local
         ext = self._external(min(t_local, self.plan.duration))
         f, m, touching = r.contact_wrench(ext)
@@ -193,6 +239,23 @@ class Demonstration:
             blocked = r.opening > r.opening_cmd + 0.002
             self._grip_status = 1 if (self.tool.held or blocked) else -1
         return self._grip_status
+
+
+def _mounting(rng: np.random.Generator, spec: dict, tool) -> dict:
+    """The robot's base height, the sensor's mounting and where the tool is grasped."""
+    out = {
+        'base_height': draw(rng, spec['base_height']),
+        'sensor_offset': draw(rng, spec['sensor_offset']),
+        'tool': tool,
+    }
+    if tool.held:
+        # The teacher puts the tool in the fingers a little higher or lower: the tool
+        # centre point (and every moment's lever arm) moves with it. Whole millimetres,
+        # so few robot models are built.
+        shift = round(draw(rng, spec['grasp_shift']), 3)
+        out['tool'] = replace(tool, top=tool.top + shift, tcp_offset=tool.tcp_offset + shift)
+    out['tcp_offset'] = out['tool'].tcp_offset
+    return out
 
 
 # Skills demonstrated with the gripper open from the start.

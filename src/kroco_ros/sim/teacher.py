@@ -40,7 +40,9 @@ def _hand_yaw(scene, rng, spread=0.4) -> float:
 
 
 def _start_key(rng, above: np.ndarray, orn, opening=None) -> Key:
-    off = np.array([_u(rng, -0.08, 0.08), _u(rng, -0.08, 0.08), _u(rng, 0.08, 0.16)])
+    # The teacher comes from any side, steeply or from up to 12 cm away.
+    az, r = _u(rng, 0, 2 * np.pi), _u(rng, 0.0, 0.12)
+    off = np.array([r * np.cos(az), r * np.sin(az), _u(rng, 0.08, 0.16)])
     return Key(above + off, orn, opening=opening)
 
 
@@ -60,6 +62,8 @@ def _press_on_surface(
     """
     env = scene.env
     top = float(env.params.get('top', 0.0))
+    # A compliant pad gives under the tool: aim deeper by what it yields.
+    give = 1.0 / env.params['stiffness'] if 'stiffness' in env.params else 0.0
     jitter = np.array([_u(rng, -0.03, 0.03), _u(rng, -0.03, 0.03), 0.0])
     if slide:
         # Start the slide so that its middle lies over the surface's centre.
@@ -72,7 +76,7 @@ def _press_on_surface(
     first = min(force, _u(rng, 2.8, 4.0))  # the force the first contact settles at
     # Descend slowly until just past the surface (the spring then pushes with `first`),
     # then aim deeper while the force is built up.
-    reach = 1.5 * first / scene.robot.gains.k_lin + 0.002
+    reach = 1.5 * first / scene.robot.gains.k_lin + 0.002 + first * give
     touchdown = Key(point + reach * DOWN, orn, push_dir=DOWN, push_force=first)
     phases = [
         move(APPROACH, start, pre, _u(rng, 1.0, 1.8)),
@@ -84,6 +88,9 @@ def _press_on_surface(
             linear=True,
         ),
     ]
+    # Force control along the normal: the spring pushes with at most k e_n, so aim deep
+    # enough for the full force (with the tool's own 1.3 x for styles that press harder).
+    inside = inside + 1.3 * force * give
     k = touchdown.but(position=point + max(inside, reach) * DOWN, push_force=force)
     phases.append(move(CONTACT, touchdown, k, ramp))
     phases.append(hold(CONTACT, k, hold_s))
@@ -102,6 +109,12 @@ def _press_on_surface(
     return Plan(phases, info={'contact_point': point, 'force': force})
 
 
+def _tilt_max(scene) -> float:
+    # Different tool frames (paper Sec. V-A): a held tool may lean up to 30 deg; the bare
+    # gripper 20 deg (further, the hand's edge meets the surface before the fingertips).
+    return 0.35 if scene.tool.shape == 'none' else 0.52
+
+
 def plan_touch(scene, rng) -> Plan:
     # A slight contact: the force stays low and is released almost at once.
     return _press_on_surface(
@@ -112,6 +125,7 @@ def plan_touch(scene, rng) -> Plan:
         hold_s=_u(rng, 0.05, 0.35),
         approach_speed=_u(rng, 0.01, 0.02),
         inside=0.006,
+        tilt_max=_tilt_max(scene),
     )
 
 
@@ -124,15 +138,37 @@ def plan_press(scene, rng) -> Plan:
         ramp=_u(rng, 0.3, 0.8),
         hold_s=_u(rng, 0.8, 2.5),
         approach_speed=_u(rng, 0.01, 0.025),
+        tilt_max=_tilt_max(scene),
     )
 
 
-def plan_press_and_slide(scene, rng) -> Plan:
-    # A normal force kept while sliding along the surface (polishing): one or two strokes.
+PATH_SHAPES = ('stroke', 'back_and_forth', 'corner', 'zigzag')
+
+
+def _slide_path(rng, shape: str) -> list[np.ndarray]:
+    """The legs of a slide (displacements along the table's axes, SIM_NOTES)."""
     u = _table_axis(rng)
+    v = np.cross(UP, u) * (1 if rng.random() < 0.5 else -1)
     length = _u(rng, 0.08, 0.18)
-    strokes = [u * length] if rng.random() < 0.6 else [u * length, -u * length * _u(rng, 0.6, 1.0)]
-    return _press_on_surface(
+    if shape == 'stroke':
+        return [u * length]
+    if shape == 'back_and_forth':
+        return [u * length, -u * length * _u(rng, 0.6, 1.0)]
+    if shape == 'corner':  # along one axis, then round a corner along the other
+        return [u * _u(rng, 0.06, 0.12), v * _u(rng, 0.06, 0.12)]
+    # zigzag: strokes along u, stepping sideways in between (wiping a strip)
+    legs, step = [], _u(rng, 0.02, 0.035)
+    for k in range(int(rng.integers(3, 5))):
+        legs.append(u * _u(rng, 0.06, 0.1) * (1 if k % 2 == 0 else -1))
+        legs.append(v * step)
+    return legs[:-1]
+
+
+def plan_press_and_slide(scene, rng) -> Plan:
+    # A normal force kept while sliding along the surface (polishing, wiping).
+    shape = PATH_SHAPES[int(rng.integers(len(PATH_SHAPES)))]
+    strokes = _slide_path(rng, shape)
+    plan = _press_on_surface(
         scene,
         rng,
         force=_u(rng, 5.0, 15.0),
@@ -142,6 +178,8 @@ def plan_press_and_slide(scene, rng) -> Plan:
         slide=strokes,
         tilt_max=0.15,
     )
+    plan.info['path_shape'] = shape
+    return plan
 
 
 # --------------------------------------------------------------------------- contour
@@ -215,7 +253,27 @@ def plan_contour(scene, rng) -> Plan:
     env = scene.env
     if env.kind == 'form':
         return _contour_form(scene, rng)
+    if env.kind == 'post':
+        return _contour_post(scene, rng)
     return _contour_box_edges(scene, rng)
+
+
+def _contour_post(scene, rng) -> Plan:
+    # Round the side of an upright cylinder, pressing toward its axis just below the top
+    # edge: the tool centre point runs on a circle of the post's radius plus the tool's.
+    env = scene.env
+    tool = scene.tool
+    h = tool.size[0] / 2 if tool.shape == 'box' else tool.radius
+    r = env.params['radius'] + h
+    z = env.params['height'] - _u(rng, 0.015, 0.03)
+    a0 = _u(rng, 0, 2 * np.pi)
+    th = a0 + np.linspace(0.0, _u(rng, 1.0, 2.2), 60) * (1 if rng.random() < 0.5 else -1)
+    normals = np.column_stack([np.cos(th), np.sin(th), np.zeros_like(th)])
+    points = env.centre + np.column_stack(
+        [r * normals[:, 0], r * normals[:, 1], np.full_like(th, z)]
+    )
+    orn = hand_down(_square_yaw(scene, rng))
+    return _contour_plan(scene, rng, points, normals, orn, pre_h=_u(rng, 0.025, 0.04))
 
 
 def _contour_form(scene, rng) -> Plan:
@@ -323,7 +381,8 @@ def plan_insert(scene, rng) -> Plan:
             (pre_h + reach) / _u(rng, 0.01, 0.02),
             linear=True,
         ),
-        move(CONTACT, land, drop, np.linalg.norm(miss - lean) / _u(rng, 0.01, 0.015)),
+        # Feeling for the hole: slow, however fast the teacher moves otherwise.
+        move(CONTACT, land, drop, np.linalg.norm(miss - lean) / _u(rng, 0.01, 0.015), guarded=True),
         move(CONTACT, drop, near_bottom, (depth - 0.006) / _u(rng, 0.02, 0.04), linear=True),
         # Slow near the bottom: the impact spike grows with the speed (SIM_NOTES).
         move(CONTACT, near_bottom, down, (0.006 + INSIDE) / _u(rng, 0.01, 0.02), linear=True),
