@@ -92,7 +92,7 @@ def test_sliding_friction_matches_the_surface(env):
 
 def test_touch_stays_light():
     for seed in (1, 2, 3):
-        d, x = run('touch', seed, clean=False)
+        _, x = run('touch', seed, clean=False)
         fn = np.linalg.norm(x['force'], axis=1)
         windows = segment_indices(x['t'], x['force'], x['torque'])
         assert len(windows) == 1

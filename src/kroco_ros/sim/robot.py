@@ -287,7 +287,7 @@ class Panda:
                 list(orn_w),
                 lowerLimits=lo + [0, 0],
                 upperLimits=hi + [0.04, 0.04],
-                jointRanges=[h - l for l, h in zip(lo, hi)] + [0.04] * 2,
+                jointRanges=[b - a for a, b in zip(lo, hi)] + [0.04] * 2,
                 restPoses=q + [self.opening_cmd / 2] * 2,
                 maxNumIterations=200,
                 residualThreshold=1e-6,
