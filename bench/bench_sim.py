@@ -6,7 +6,8 @@
   real-time factor, per-step wall time, and the pause when the next demonstration's
   scene is built;
 - the time to generate the default dataset (`--full`: really generate it, on all cores;
-  otherwise an estimate from the per-core figures).
+  otherwise an estimate from the wall and CPU time of dataset demonstrations, which
+  simulate only what is stored).
 
     .venv/bin/python bench/bench_sim.py [--full] [--repeats N]
 """
@@ -25,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
 
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.sim import Demonstration, TeachingSession
-from kroco_ros.sim.generate import DEFAULT_PER_SKILL, demo_specs, generate
+from kroco_ros.sim.generate import DEFAULT_PER_SKILL, demo_specs, generate, simulate_one
 
 
 def per_core(physics_hz: float, repeats: int) -> dict:
@@ -51,6 +52,18 @@ def per_core(physics_hz: float, repeats: int) -> dict:
         'n': repeats * len(SKILLS),
         'per_skill': {k: s / w for k, (s, w) in per_skill.items()},
     }
+
+
+def dataset_cost(repeats: int) -> dict:
+    """Wall and CPU seconds per dataset demonstration (trimmed, as `kroco simulate`)."""
+    wall = cpu = 0.0
+    specs = demo_specs(SKILLS, repeats, seed=123)
+    for spec in specs:
+        t0, c0 = time.perf_counter(), time.process_time()
+        simulate_one(spec)
+        wall += time.perf_counter() - t0
+        cpu += time.process_time() - c0
+    return {'n': len(specs), 'wall_s': wall / len(specs), 'cpu_s': cpu / len(specs)}
 
 
 def realtime_1khz(skills=SKILLS) -> dict:
@@ -100,14 +113,13 @@ def main() -> int:
             f'{1e3 * r["setup_s"] / r["n"]:.0f} ms each)'
         )
         print('  per skill: ' + ', '.join(f'{k} {v:.1f}' for k, v in r['per_skill'].items()))
-        if hz == 1000.0:
-            mean_demo = r['wall_s'] / r['n']
-            # Demonstrations are trimmed after simulation, so the whole plan is simulated.
-            est = mean_demo * DEFAULT_PER_SKILL * len(SKILLS) / cores
-            print(
-                f'  estimated default dataset ({DEFAULT_PER_SKILL} per skill, {cores} cores): '
-                f'{est / 60:.1f} min'
-            )
+    c = dataset_cost(args.repeats)
+    n = DEFAULT_PER_SKILL * len(SKILLS)
+    print(
+        f'dataset demonstration (only what is stored is simulated): {c["wall_s"]:.2f} s wall, '
+        f'{c["cpu_s"]:.2f} s CPU each ({c["n"]} demonstrations); default dataset ({n}) on '
+        f'{cores} otherwise idle cores: about {c["cpu_s"] * n / cores / 60:.1f} min'
+    )
     rt = realtime_1khz()
     print(
         f'TeachingSession at 1 kHz (all eight skills, sensing every sample): '
