@@ -269,7 +269,7 @@ class StillnessParams:
     pose: moving at constant orientation and speed changes no weight or bias either."""
 
     block_s: float = 0.5
-    max_angle_deg: float = 1.0
+    max_angle_deg: float = 2.0
     max_force_std: float = 0.5  # [N]
     max_torque_std: float = 0.05  # [Nm]
 
@@ -340,7 +340,7 @@ def still_blocks(t, force, torque, orientation, params: StillnessParams = Stilln
     return out
 
 
-def merge_still_blocks(blocks: list[StillBlock], max_angle_deg: float = 1.0) -> list[StillBlock]:
+def merge_still_blocks(blocks: list[StillBlock], max_angle_deg: float = 2.0) -> list[StillBlock]:
     """Consecutive still blocks in one orientation as one pose (sample-weighted means)."""
     out: list[StillBlock] = []
     cos_half = math.cos(math.radians(max_angle_deg) / 2)

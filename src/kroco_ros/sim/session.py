@@ -17,6 +17,7 @@ from ..core.skills import skill_id
 from .motion import Tremor
 from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
+from .sensor import WristLoad
 from .teacher import PLANNERS
 from .tools import load_tools
 
@@ -68,6 +69,7 @@ class Demonstration:
         environment: str | None = None,
         t0: float = 0.0,
         demo_id: int = 0,
+        load: WristLoad | None = None,
     ):
         self.skill = skill_id(skill)
         self.demo_id = demo_id
@@ -115,6 +117,9 @@ class Demonstration:
         self.torque_bias = rng.normal(0.0, s['torque_bias'], 3)
         self.force_noise, self.torque_noise = float(s['force_noise']), float(s['torque_noise'])
         self.noise = np.random.default_rng(rng.integers(2**63))
+        # What a real sensor feels besides contacts (sim/sensor.py); None: contacts only.
+        self.load = load
+        self._load_rng = None if load is None else load.rng(demo_id)
         self.t0 = float(t0)
         self.k = 0  # samples taken
         self.n_samples = int(math.ceil(self.plan.duration * self.rate_hz))
@@ -167,6 +172,9 @@ class Demonstration:
             self.contact_end = t
         f = f + self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
         m = m + self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
+        if self.load is not None:
+            lf, lm = self.load.wrench(r, self._load_rng)
+            f, m = f + lf, m + lm
         opening = r.opening
         return Sample(
             t,
@@ -214,6 +222,7 @@ class TeachingSession:
         repeat: bool = False,
         per_skill: int = 1,
         physics_hz: float = PHYSICS_HZ,
+        load: WristLoad | None = None,
     ):
         self.skills = [skill_id(s) for s in skills]  # UnknownSkillError names the valid ones
         if not self.skills:
@@ -222,6 +231,7 @@ class TeachingSession:
             raise ValueError(f'rate_hz must be within 50 and 1000 Hz, got {rate_hz}')
         self.rate_hz = float(rate_hz)
         self.physics_hz = physics_hz
+        self.load = load  # what the wrist sensor feels besides contacts; None: contacts only
         self.seed = int(seed)
         self.repeat = bool(repeat)
         self.per_skill = int(per_skill)
@@ -242,6 +252,7 @@ class TeachingSession:
             self.physics_hz,
             t0=self._k / self.rate_hz,
             demo_id=self._demo_id,
+            load=self.load,
         )
 
     def step(self) -> tuple[Sample, Annotation | None]:
