@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from kroco_ros.core.conditioning import Conditioner, ConditioningParams
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import StreamSegmenter
@@ -67,7 +68,10 @@ def _topic(ns: str, name: str) -> str:
 
 
 def segment_bag(
-    reader: BagReader, params: SegmentationParams = SegmentationParams(), namespace: str = ''
+    reader: BagReader,
+    params: SegmentationParams = SegmentationParams(),
+    namespace: str = '',
+    conditioning: ConditioningParams | None = None,
 ) -> tuple[list[Samples], list[str], int]:
     """Contact windows of a recording's sensor stream, exactly as the classifier node gets
     them from the segmenter node: (windows with absolute times [s], warnings, samples)."""
@@ -80,7 +84,8 @@ def segment_bag(
     )
 
     # As the node: times counted from the first stamp seen (float64 keeps them exact).
-    seg = StreamSegmenter(params, epoch_ns=None)
+    cond = Conditioner(conditioning) if conditioning is not None and conditioning.active else None
+    seg = StreamSegmenter(params, epoch_ns=None, conditioner=cond)
     names = {_topic(namespace, t): t for t in SENSOR_TOPICS}
     add = {
         'wrench': (seg.add_wrench, decode_wrench),
@@ -99,6 +104,8 @@ def segment_bag(
         windows.extend(fn(*fields))
     windows.extend(seg.flush())
     warnings.extend(seg.warnings())
+    if cond is not None:
+        warnings.extend(cond.warnings())
     # Through the ContactWindow message and back, as the classifier reads it: the same
     # float64 rounding of sample times, so the same features and probabilities.
     windows = [
@@ -138,12 +145,13 @@ def label_bag(
     params: SegmentationParams = SegmentationParams(),
     namespace: str = '',
     reader: BagReader | None = None,
+    conditioning: ConditioningParams | None = None,
 ) -> OfflineResult:
     """Segment a recording and label every window with `model` (a SkillModel; None:
     segment only). Raises BagError subclasses for a bag that cannot be used."""
     reader = reader or BagReader(path)
     reader.check_contract(required=[_topic(namespace, t) for t in SENSOR_TOPICS])
-    segments, warnings, n = segment_bag(reader, params, namespace)
+    segments, warnings, n = segment_bag(reader, params, namespace, conditioning)
     annotations = read_annotations(reader, namespace)
     rec_windows, rec_labels = read_recorded(reader, namespace)
     out = []

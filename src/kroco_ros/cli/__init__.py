@@ -29,6 +29,14 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'evaluate': ('evaluate', 'cross-validate a model on a KROCO-layout dataset'),
     'bag': ('bag', 'record, play and inspect rosbag2 recordings of the graph'),
     'label': ('label', 'segment and label a recording offline, without a ROS graph'),
+    'calibrate-payload': (
+        'calibrate_payload',
+        "identify a held tool's mass, centre of mass and the sensor bias from still poses",
+    ),
+    'calibrate': (
+        'calibrate',
+        'measure the noise floor of free motion and propose contact thresholds',
+    ),
 }
 
 

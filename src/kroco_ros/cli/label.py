@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar='S',
         help='free-motion gaps shorter than S seconds are merged (default 0.25)',
     )
+    from kroco_ros.cli.calibrate import add_conditioning_arguments
+
+    add_conditioning_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
         )
     except ValueError as e:
         raise CliError(str(e)) from None
+    from kroco_ros.cli.calibrate import conditioning_from_args
+
+    conditioning = conditioning_from_args(args)
     model = None
     if not args.segment_only:
         from kroco_ros.core.model import ModelError, SkillModel, default_model_path
@@ -64,7 +70,9 @@ def run(args: argparse.Namespace) -> int:
         except (ModelError, OSError) as e:
             raise CliError(f'cannot load the model: {e}') from None
     try:
-        result = label_bag(args.bag, model, params, namespace=args.namespace)
+        result = label_bag(
+            args.bag, model, params, namespace=args.namespace, conditioning=conditioning
+        )
     except BagError as e:
         raise CliError(str(e)) from None
     to_stdout = args.json == '-'

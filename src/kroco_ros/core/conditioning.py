@@ -588,3 +588,37 @@ class Conditioner:
             return f, m
         y = self.filter.filter(np.concatenate([f, m], axis=1), t_ns.astype(np.int64) * 1e-9)
         return y[:, :3], y[:, 3:]
+
+
+#: The nodes' and commands' parameters of conditioning, with their defaults (all off).
+PARAMETERS = {
+    'filter_cutoff_hz': 0.0,  # low-pass cutoff [Hz]; 0 = no filter
+    'filter_rate_hz': 0.0,  # the wrench's sample rate [Hz] the filter is designed for
+    'filter_order': 2,
+    'compensate_payload': False,  # subtract the payload of `payload_file`
+    'payload_file': '',  # from `kroco calibrate-payload`
+    'driver_subtracts_payload': False,  # the driver already subtracts its configured payload
+    'rezero_when_still': False,  # re-zero the bias whenever the tool is still and free
+}
+
+
+def conditioning_params(**values) -> ConditioningParams:
+    """ConditioningParams from the flat parameters of `PARAMETERS` (unknown names are an
+    error); raises ValueError or PayloadError with one readable line."""
+    unknown = sorted(set(values) - set(PARAMETERS))
+    if unknown:
+        raise ValueError(f'unknown conditioning parameter(s): {", ".join(unknown)}')
+    v = {**PARAMETERS, **values}
+    payload = None
+    if v['compensate_payload']:
+        if not v['payload_file']:
+            raise PayloadError('compensate_payload is set but payload_file is empty')
+        payload = Payload.load(v['payload_file'])
+    return ConditioningParams(
+        cutoff_hz=float(v['filter_cutoff_hz']),
+        rate_hz=float(v['filter_rate_hz']),
+        order=int(v['filter_order']),
+        payload=payload,
+        rezero=RezeroParams(enabled=bool(v['rezero_when_still'])),
+        driver_subtracts_payload=bool(v['driver_subtracts_payload']),
+    )

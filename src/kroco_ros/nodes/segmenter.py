@@ -14,6 +14,8 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 
 from kroco_msgs.msg import ContactWindow, GripperState
+from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
+from kroco_ros.core.conditioning import Conditioner, conditioning_params
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import StreamSegmenter
 from kroco_ros.nodes.convert import (
@@ -46,7 +48,10 @@ class Segmenter(Node):
             min_samples=int(p('min_samples', 3).value),
         )
         self.frame_id = str(p('frame_id', 'base').value)
-        self.stream = StreamSegmenter(self.params, epoch_ns=None)
+        # Signal conditioning (docs/conditioning.md), all off by default.
+        cp = conditioning_params(**{k: p(k, d).value for k, d in CONDITIONING.items()})
+        self.conditioner = Conditioner(cp) if cp.active else None
+        self.stream = StreamSegmenter(self.params, epoch_ns=None, conditioner=self.conditioner)
         self.next_id = _first_window_id()
         self.windows = 0
         self.received = {'wrench': 0, 'pose': 0, 'gripper': 0}
@@ -83,6 +88,9 @@ class Segmenter(Node):
             self._publish(window)
         for text in self.stream.warnings():
             self.limiter.warn(text.split(' ', 1)[0], text)
+        if self.conditioner is not None:
+            for text in self.conditioner.warnings():
+                self.limiter.warn('conditioning', text)
 
     def _publish(self, window) -> None:
         self.pub.publish(window_to_msg(window, self.next_id, self.frame_id, self.stream.epoch_ns))
