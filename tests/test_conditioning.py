@@ -185,5 +185,5 @@ def test_still_blocks_find_the_still_poses_and_merge_them():
     blocks = merge_still_blocks(still_blocks(t_ns * 1e-9, f, m, q))
     # Still before and after the turn; the turn (0.6 rad/s) itself is never still.
     assert len(blocks) == 2
-    # (within max_angle_deg = 1 degree of the turn: 29 ms at 0.6 rad/s)
-    assert blocks[0].end <= 2.03 and blocks[1].start >= 3.97
+    # (within max_angle_deg = 2 degrees of the turn: 58 ms at 0.6 rad/s)
+    assert blocks[0].end <= 2.06 and blocks[1].start >= 3.94
