@@ -7,6 +7,7 @@ joins it) or a KROCO-layout dataset.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -22,33 +23,55 @@ FLOOR_PERCENTILE = 99.9
 
 # ----------------------------------------------------------------- shared arguments
 def add_conditioning_arguments(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group('signal conditioning (docs/conditioning.md; all off by default)')
-    g.add_argument('--filter-cutoff', type=float, default=0.0, metavar='HZ')
-    g.add_argument(
-        '--filter-rate', type=float, default=0.0, metavar='HZ', help="the wrench's sample rate"
+    """The conditioning flags; each one given overrides the profile's parameter."""
+    g = parser.add_argument_group(
+        'signal conditioning (docs/conditioning.md; off by default, or as the profile says)'
     )
-    g.add_argument('--payload', default='', metavar='FILE', help='subtract this payload')
+    g.add_argument('--filter-cutoff', type=float, metavar='HZ', help='low-pass cutoff; 0 = off')
+    g.add_argument('--filter-rate', type=float, metavar='HZ', help="the wrench's sample rate")
+    g.add_argument('--payload', metavar='FILE', help="subtract this payload ('' = none)")
     g.add_argument(
         '--driver-subtracts-payload',
-        action='store_true',
+        action=argparse.BooleanOptionalAction,
         help='the driver already subtracts the payload configured on the robot',
     )
-    g.add_argument('--rezero', action='store_true', help='re-zero the bias when still and free')
+    g.add_argument(
+        '--rezero',
+        action=argparse.BooleanOptionalAction,
+        help='re-zero the bias whenever the tool is still and free',
+    )
 
 
 def conditioning_from_args(args):
-    from kroco_ros.core.conditioning import PayloadError, conditioning_params
+    """ConditioningParams of the profile (`args.profile`, if any) and the flags."""
+    from kroco_ros.core.conditioning import PARAMETERS, PayloadError, conditioning_params
+
+    values = {k: v for k, v in _profile_values(args).items() if k in PARAMETERS}
+    flags = {
+        'filter_cutoff_hz': args.filter_cutoff,
+        'filter_rate_hz': args.filter_rate,
+        'driver_subtracts_payload': args.driver_subtracts_payload,
+        'rezero_when_still': args.rezero,
+    }
+    values.update({k: v for k, v in flags.items() if v is not None})
+    if args.payload is not None:
+        values['payload_file'] = args.payload
+        values['compensate_payload'] = bool(args.payload)
+    try:
+        return conditioning_params(**values)
+    except (ValueError, PayloadError) as e:
+        raise CliError(str(e)) from None
+
+
+def _profile_values(args) -> dict:
+    """The segmenter parameters of `args.profile` ({} without one)."""
+    if not getattr(args, 'profile', None):
+        return {}
+    from kroco_ros.nodes.sensors import ProfileError, load_profile, profile_path
 
     try:
-        return conditioning_params(
-            filter_cutoff_hz=args.filter_cutoff,
-            filter_rate_hz=args.filter_rate,
-            compensate_payload=bool(args.payload),
-            payload_file=args.payload,
-            driver_subtracts_payload=args.driver_subtracts_payload,
-            rezero_when_still=args.rezero,
-        )
-    except (ValueError, PayloadError) as e:
+        return load_profile(profile_path(args.profile))
+    except ProfileError as e:
         raise CliError(str(e)) from None
 
 
@@ -67,54 +90,116 @@ class _Capture:
         return force, torque
 
 
-def _streams(source: str, namespace: str, conditioning=None, params=None):
-    """[(t [s], force, torque, orientation, free spans [(a, b)] or None)] per stream."""
+def _streams(args, conditioning=None, params=None):
+    """[(t [s], force, torque, orientation, contact spans [(a, b)] or None)] per stream:
+    the joined samples exactly as the segmenter sees them (the profile's topics, frames
+    and sign), after `conditioning` if given."""
+    from kroco_ros.cli.label import sensor_config
     from kroco_ros.core.conditioning import Conditioner
-    from kroco_ros.core.segmentation import SegmentationParams
 
-    params = params or SegmentationParams()
     inner = Conditioner(conditioning) if conditioning is not None and conditioning.active else None
-    path = Path(source)
+    config = sensor_config(getattr(args, 'profile', None))
+    if params is not None:
+        from dataclasses import replace
+
+        config = replace(config, segmentation=params)
+    if getattr(args, 'live', False):
+        return [_live_stream(config, args.namespace, args.duration, inner)]
+    path = Path(args.source or '')
     if path.is_dir():
-        return [_bag_stream(path, namespace, inner, params)]
-    if path.suffix in ('.h5', '.hdf5'):
+        return [_bag_stream(path, args.namespace, config, inner)]
+    if path.suffix in ('.h5', '.hdf5') and path.is_file():
         return _dataset_streams(path, inner)
-    raise CliError(f'{source}: neither a rosbag2 directory nor a .h5 dataset')
+    raise CliError(f'{args.source}: neither a rosbag2 directory nor a .h5 dataset')
 
 
-def _bag_stream(path, namespace, inner, params):
-    from kroco_ros.bags.errors import BagError
-    from kroco_ros.bags.offline import _topic, read_annotations
-    from kroco_ros.bags.reader import BagReader
-    from kroco_ros.bags.typestore import SENSOR_TOPICS
-    from kroco_ros.core.stream import StreamSegmenter
-    from kroco_ros.nodes.convert import decode_gripper, decode_pose, decode_wrench
-
-    try:
-        reader = BagReader(path)
-        cap = _Capture(inner)
-        seg = StreamSegmenter(params, epoch_ns=0, conditioner=cap)
-        add = {
-            'wrench': (seg.add_wrench, decode_wrench),
-            'pose': (seg.add_pose, decode_pose),
-            'gripper': (seg.add_gripper, decode_gripper),
-        }
-        names = {_topic(namespace, t): t for t in SENSOR_TOPICS}
-        for topic, _t, data in reader.messages(names):
-            fn, decode = add[names[topic]]
-            try:
-                fn(*decode(data))
-            except Exception:
-                continue  # an undecodable message: the segmenter drops it too
-        seg.flush()
-        spans = [(a.start, a.end) for a in read_annotations(reader, namespace)]
-    except BagError as e:
-        raise CliError(str(e)) from None
+def _arrays(cap: _Capture, spans, where: str):
     if not cap.rows:
-        raise CliError(f'{path}: no complete wrench/pose/gripper samples')
+        raise CliError(f'{where}: no complete sensor samples')
     t = np.array([r[0] for r in cap.rows]) * 1e-9
     arrays = [np.array([r[k] for r in cap.rows]) for k in (1, 2, 3)]
     return (t, *arrays, spans or None)
+
+
+def _bag_stream(path, namespace, config, inner):
+    from kroco_ros.bags.errors import BagError
+    from kroco_ros.bags.offline import read_annotations, sensor_topics
+    from kroco_ros.bags.reader import BagReader
+    from kroco_ros.nodes.sensors import SensorInput
+
+    cap = _Capture(inner)
+    try:
+        reader = BagReader(path)
+        names = sensor_topics(config, namespace)
+        reader.check_contract(required=list(names))
+        sensors = SensorInput(config, epoch_ns=0, conditioner=cap)
+        for topic, _t, data in reader.messages(names):
+            try:
+                sensors.handle(names[topic], data)
+            except Exception:
+                continue  # an undecodable message: the segmenter drops it too
+        sensors.stream.flush()
+        spans = [(a.start, a.end) for a in read_annotations(reader, namespace)]
+    except BagError as e:
+        raise CliError(str(e)) from None
+    return _arrays(cap, spans, str(path))
+
+
+def _live_stream(config, namespace, duration, inner):
+    """The sensor topics of a running driver for `duration` seconds (or until Ctrl-C)."""
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from kroco_ros.bags.ros import msg_class
+    from kroco_ros.launch import StopOnSignal
+    from kroco_ros.nodes.segmenter import sensor_qos
+    from kroco_ros.nodes.sensors import SensorInput
+
+    cap = _Capture(inner)
+    sensors = SensorInput(config, epoch_ns=0, conditioner=cap)
+    lock = threading.Lock()
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = Node('kroco_calibrate', namespace=namespace or None, context=ctx)
+
+    def callback(part):
+        def on_message(buf: bytes) -> None:
+            # An undecodable message: the segmenter drops it too.
+            with lock, contextlib.suppress(Exception):
+                sensors.handle(part, buf)
+
+        return on_message
+
+    for part, topic in config.topics.items():
+        node.create_subscription(
+            msg_class(config.msgtype(part)),
+            topic,
+            callback(part),
+            sensor_qos(config.qos),
+            raw=True,
+        )
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    print(
+        f'listening to {", ".join(config.topics.values())} for {duration:g} s: hold the tool '
+        'still in several orientations, a few seconds each',
+        file=sys.stderr,
+    )
+    with StopOnSignal() as stop:
+        stop.event.wait(duration)
+    executor.shutdown(timeout_sec=2.0)
+    thread.join(timeout=2.0)
+    node.destroy_node()
+    ctx.try_shutdown()
+    with lock:
+        sensors.stream.flush()
+    return _arrays(cap, None, 'the live topics')
 
 
 def _dataset_streams(path, inner):
@@ -144,14 +229,23 @@ def _dataset_streams(path, inner):
 # ------------------------------------------------------------------ calibrate-payload
 def add_payload_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        'source', metavar='SOURCE', help='rosbag2 directory or .h5 dataset of still poses'
+        'source',
+        metavar='SOURCE',
+        nargs='?',
+        help='rosbag2 directory or .h5 dataset of still poses (or --live)',
     )
     parser.add_argument('-o', '--output', default='payload.yaml', metavar='FILE')
-    parser.add_argument('--namespace', default='', help='topic namespace in the bag')
+    _add_stream_arguments(parser)
+    parser.add_argument(
+        '--live', action='store_true', help="read the running driver's sensor topics instead"
+    )
+    parser.add_argument(
+        '--duration', type=float, default=30.0, metavar='S', help='with --live (default 30)'
+    )
     parser.add_argument(
         '--driver-subtracts-payload',
-        action='store_true',
-        help='the recording comes from a driver that subtracts its configured payload',
+        action=argparse.BooleanOptionalAction,
+        help='the driver subtracts its configured payload (default: as the profile says)',
     )
     parser.add_argument(
         '--gravity',
@@ -163,6 +257,15 @@ def add_payload_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_stream_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--namespace', default='', metavar='NS', help='topic namespace')
+    parser.add_argument(
+        '--profile',
+        metavar='NAME',
+        help="the segmenter's sensor profile (config/profiles/NAME.yaml or a path)",
+    )
+
+
 def run_payload(args) -> int:
     from kroco_ros.core.conditioning import (
         PayloadError,
@@ -171,8 +274,13 @@ def run_payload(args) -> int:
         still_blocks,
     )
 
+    if not args.live and not args.source:
+        raise CliError('give a recording (bag or .h5 dataset) or --live')
+    driver = args.driver_subtracts_payload
+    if driver is None:  # as the profile says
+        driver = bool(_profile_values(args).get('driver_subtracts_payload', False))
     blocks = []
-    for t, f, m, q, _spans in _streams(args.source, args.namespace):
+    for t, f, m, q, _spans in _streams(args):
         blocks += merge_still_blocks(still_blocks(t, f, m, q))
     try:
         p = identify_payload(
@@ -180,13 +288,22 @@ def run_payload(args) -> int:
             [b.force for b in blocks],
             [b.torque for b in blocks],
             gravity=args.gravity,
-            driver_subtracts_payload=args.driver_subtracts_payload,
+            driver_subtracts_payload=driver,
         )
     except PayloadError as e:
         raise CliError(str(e)) from None
     from dataclasses import replace
 
-    p = replace(p, note=f'identified by kroco calibrate-payload from {args.source}')
+    p = replace(
+        p,
+        note=f'identified by kroco calibrate-payload from {args.source or "the live topics"}',
+    )
+    if p.residual_force > 0.5 or p.residual_torque > 0.05:
+        print(
+            f'warning: the still poses fit one payload badly (residual {p.residual_force:.2f} N '
+            f'/ {p.residual_torque:.3f} Nm): was the tool touching something or held by hand?',
+            file=sys.stderr,
+        )
     p.save(args.output)
     print(
         f'{p.poses} still poses: mass {p.mass:.3f} kg, centre of mass '
@@ -201,7 +318,7 @@ def run_payload(args) -> int:
 # ------------------------------------------------------------------------ calibrate
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('source', metavar='SOURCE', help='rosbag2 directory or .h5 dataset')
-    parser.add_argument('--namespace', default='', help='topic namespace in the bag')
+    _add_stream_arguments(parser)
     parser.add_argument(
         '--margin',
         type=float,
@@ -214,8 +331,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='the whole recording is free motion (else: outside annotations, or outside '
         "the windows today's thresholds cut)",
     )
-    parser.add_argument('--force-threshold', type=float, default=2.0, metavar='N')
-    parser.add_argument('--torque-threshold', type=float, default=0.3, metavar='NM')
+    parser.add_argument(
+        '--force-threshold',
+        type=float,
+        metavar='N',
+        help="today's threshold, to tell contacts from free motion (default: the profile's)",
+    )
+    parser.add_argument('--torque-threshold', type=float, metavar='NM')
     parser.add_argument('-o', '--output', default='', metavar='FILE', help='write a params file')
     add_conditioning_arguments(parser)
 
@@ -239,10 +361,20 @@ def run(args) -> int:
 
     if not args.margin >= 1.0:
         raise CliError('--margin must be at least 1')
-    params = SegmentationParams(args.force_threshold, args.torque_threshold)
+    from dataclasses import replace
+
+    from kroco_ros.cli.label import sensor_config
+
+    params = sensor_config(args.profile).segmentation
+    given = {'force_threshold': args.force_threshold, 'torque_threshold': args.torque_threshold}
+    try:
+        params = replace(params, **{k: v for k, v in given.items() if v is not None})
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    paper = SegmentationParams()  # what the shipped model was trained with
     conditioning = conditioning_from_args(args)
     fn, mn, total = [], [], 0
-    for t, f, m, _q, spans in _streams(args.source, args.namespace, conditioning, params):
+    for t, f, m, _q, spans in _streams(args, conditioning, params):
         free = _free_mask(t, f, m, spans, params, args.all_free)
         total += len(t)
         fn.append(np.linalg.norm(f[free], axis=1))
@@ -255,8 +387,8 @@ def run(args) -> int:
         )
     floor_f = float(np.percentile(fn, FLOOR_PERCENTILE))
     floor_m = float(np.percentile(mn, FLOOR_PERCENTILE))
-    prop_f = max(args.margin * floor_f, args.force_threshold)
-    prop_m = max(args.margin * floor_m, args.torque_threshold)
+    prop_f = max(args.margin * floor_f, paper.force_threshold)
+    prop_m = max(args.margin * floor_m, paper.torque_threshold)
     print(
         f'free motion: {len(fn)} of {total} samples; noise floor (p{FLOOR_PERCENTILE:g}) '
         f'|f| {floor_f:.3f} N, |m| {floor_m:.4f} Nm (median {np.median(fn):.3f} N, '
@@ -264,8 +396,8 @@ def run(args) -> int:
     )
     print(
         f'proposed: force_threshold {prop_f:.3g} N, torque_threshold {prop_m:.3g} Nm '
-        f'({args.margin:g} x the floor, never below {args.force_threshold:g} N / '
-        f'{args.torque_threshold:g} Nm, the thresholds the model was trained with)'
+        f'({args.margin:g} x the floor, never below {paper.force_threshold:g} N / '
+        f'{paper.torque_threshold:g} Nm, the thresholds the shipped model was trained with)'
     )
     if args.output:
         from kroco_ros.core.atomic import atomic_path

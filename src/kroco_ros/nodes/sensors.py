@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.gripper import FingerGripper, FingerParams
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import Conditioner, JoinParams, StreamSegmenter
@@ -50,6 +51,7 @@ PARAMETERS: dict[str, object] = {
     'wrench_sign': 1.0,
     'sensor_qos': 'reliable',
     'max_pending': 5000,
+    'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
 }
 
 _TYPES = {
@@ -73,11 +75,13 @@ class SensorConfig:
     gripper_source: str
     qos: str
     frame_id: str
+    warning: str = ''  # the profile's caveat about its wrench source ('' none)
 
     @classmethod
     def from_parameters(cls, values: dict) -> SensorConfig:
         """From parameter values (missing ones take the defaults); ProfileError if bad."""
-        unknown = sorted(set(values) - set(PARAMETERS))
+        # The signal conditioning's parameters live beside these (core/conditioning.py).
+        unknown = sorted(set(values) - set(PARAMETERS) - set(CONDITIONING))
         if unknown:
             raise ProfileError(f'unknown segmenter parameter {", ".join(unknown)}')
         v = {**PARAMETERS, **values}
@@ -120,7 +124,14 @@ class SensorConfig:
         if source != 'none':
             topics['gripper'] = str(v['gripper_topic'])
         return cls(
-            segmentation, join, fingers, topics, source, str(v['sensor_qos']), str(v['frame_id'])
+            segmentation,
+            join,
+            fingers,
+            topics,
+            source,
+            str(v['sensor_qos']),
+            str(v['frame_id']),
+            ' '.join(str(v['wrench_source_warning']).split()),
         )
 
     def msgtype(self, part: str) -> str:
