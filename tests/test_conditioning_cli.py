@@ -122,3 +122,63 @@ def test_a_payload_from_another_compensation_mode_is_refused(bags, capsys, tmp_p
     code = main(['label', str(bags / 'clean'), '--payload', str(p), '--segment-only'])
     err = capsys.readouterr().err
     assert code == 2 and 'identify it again' in err and len(err.strip().splitlines()) == 1
+
+
+def test_calibrate_payload_live_reads_the_running_drivers_topics(ros_context, tmp_path, capsys):
+    """A publisher with the driver's topics; the command listens until Ctrl-C (sent once
+    everything is published, so a busy machine only makes it slower)."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import rclpy
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+
+    from kroco_msgs.msg import GripperState
+    from kroco_ros.nodes.convert import ns_to_time
+
+    s = still_poses(load_tools()['bar'], LOAD, rate_hz=100.0)
+    node = rclpy.create_node('fake_driver', context=ros_context)
+    pubs = [
+        node.create_publisher(WrenchStamped, 'wrench', 1000),
+        node.create_publisher(PoseStamped, 'pose', 1000),
+        node.create_publisher(GripperState, 'gripper', 1000),
+    ]
+    published = threading.Event()
+
+    def publish():
+        deadline = time.monotonic() + 60.0
+        while not all(p.get_subscription_count() for p in pubs):
+            if time.monotonic() > deadline:
+                os.kill(os.getpid(), signal.SIGINT)  # never subscribed: stop it, fail below
+                return
+            time.sleep(0.05)
+        for k in range(len(s['t'])):
+            stamp = ns_to_time(int(round(s['t'][k] * 1e9)))
+            w, p, g = WrenchStamped(), PoseStamped(), GripperState()
+            w.header.stamp = p.header.stamp = g.header.stamp = stamp
+            f, m, q = s['force'][k], s['torque'][k], s['orientation'][k]
+            w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = map(float, f)
+            w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = map(float, m)
+            o = p.pose.orientation
+            o.x, o.y, o.z, o.w = map(float, q)
+            g.grasp_status = GripperState.HOLDING
+            for pub, msg in zip(pubs, (w, p, g)):
+                pub.publish(msg)
+            time.sleep(0.001)  # no burst a subscriber's queue could drop
+        published.set()
+        time.sleep(1.0)  # the last messages on their way
+        os.kill(os.getpid(), signal.SIGINT)
+
+    thread = threading.Thread(target=publish, daemon=True)
+    thread.start()
+    out = tmp_path / 'live.yaml'
+    try:
+        assert main(['calibrate-payload', '--live', '--duration', '300', '-o', str(out)]) == 0
+    finally:
+        thread.join(timeout=30.0)
+        node.destroy_node()
+    assert published.is_set(), 'the command never subscribed, or the duration ran out first'
+    p = Payload.load(out)
+    assert 1.8 < p.mass < 2.1 and p.poses >= 4
