@@ -20,6 +20,14 @@ kroco_segmenter:
     min_duration_s: 0.05
     min_samples: 3
     frame_id: base
+    # Signal conditioning (docs/conditioning.md), all off: the wrench as the driver sends it.
+    filter_cutoff_hz: 0.0       # causal Butterworth low-pass cutoff [Hz]; 0 = off
+    filter_rate_hz: 0.0         # the wrench's sample rate the filter is designed for [Hz]
+    filter_order: 2
+    compensate_payload: false   # subtract the weight and bias of payload_file
+    payload_file: ''            # written by `kroco calibrate-payload`
+    driver_subtracts_payload: false  # the driver already subtracts its configured payload
+    rezero_when_still: false    # re-zero the bias whenever the tool is still and free
 
 kroco_classifier:
   ros__parameters:

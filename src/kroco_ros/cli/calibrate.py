@@ -373,10 +373,11 @@ def run(args) -> int:
         raise CliError(str(e)) from None
     paper = SegmentationParams()  # what the shipped model was trained with
     conditioning = conditioning_from_args(args)
-    fn, mn, total = [], [], 0
+    fn, mn, total, dts = [], [], 0, []
     for t, f, m, _q, spans in _streams(args, conditioning, params):
         free = _free_mask(t, f, m, spans, params, args.all_free)
         total += len(t)
+        dts.append(np.diff(t))
         fn.append(np.linalg.norm(f[free], axis=1))
         mn.append(np.linalg.norm(m[free], axis=1))
     fn, mn = np.concatenate(fn), np.concatenate(mn)
@@ -394,6 +395,9 @@ def run(args) -> int:
         f'|f| {floor_f:.3f} N, |m| {floor_m:.4f} Nm (median {np.median(fn):.3f} N, '
         f'{np.median(mn):.4f} Nm)'
     )
+    dt = np.concatenate(dts)
+    if len(dt) and np.median(dt) > 0:
+        print(f'wrench sample rate: {1.0 / np.median(dt):.4g} Hz (median; filter_rate_hz)')
     print(
         f'proposed: force_threshold {prop_f:.3g} N, torque_threshold {prop_m:.3g} Nm '
         f'({args.margin:g} x the floor, never below {paper.force_threshold:g} N / '
