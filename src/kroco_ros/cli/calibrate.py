@@ -203,6 +203,7 @@ def _live_stream(config, namespace, duration, inner):
 
 
 def _dataset_streams(path, inner):
+    from kroco_ros.core.conditioning import Conditioner
     from kroco_ros.core.dataset import DatasetError, read_dataset
 
     try:
@@ -214,9 +215,8 @@ def _dataset_streams(path, inner):
         s = it.samples
         t_ns = np.round(s.t * 1e9).astype(np.int64)
         f, m = s.force, s.torque
-        if inner is not None:
-            inner.__init__(inner.params)  # a fresh state per entry
-            f, m = inner.condition(t_ns, f, m, s.orientation)
+        if inner is not None:  # each entry is a stream of its own: a fresh state
+            f, m = Conditioner(inner.params).condition(t_ns, f, m, s.orientation)
         spans = None
         if 'contact_start' in it.attrs and 'contact_end' in it.attrs:
             spans = [(float(it.attrs['contact_start']), float(it.attrs['contact_end']))]
@@ -280,8 +280,13 @@ def run_payload(args) -> int:
     if driver is None:  # as the profile says
         driver = bool(_profile_values(args).get('driver_subtracts_payload', False))
     blocks = []
-    for t, f, m, q, _spans in _streams(args):
-        blocks += merge_still_blocks(still_blocks(t, f, m, q))
+    for t, f, m, q, spans in _streams(args):
+        found = still_blocks(t, f, m, q)
+        # Annotated demonstrations are contact: a press held still is no free pose.
+        found = [
+            b for b in found if not any(b.end > a - 1 and b.start < e + 1 for a, e in spans or ())
+        ]
+        blocks += merge_still_blocks(found)
     try:
         p = identify_payload(
             [b.orientation for b in blocks],
