@@ -1,11 +1,16 @@
 #!/usr/bin/env python3
-"""What signal conditioning costs per wrench sample, in the segmenter's core.
+"""What signal conditioning costs per wrench sample, and what the low-pass filter does
+for recognition under noisier sensors.
 
 Times the conditioner alone (payload compensation, low-pass filter, both, and both with
 re-zeroing) sample by sample on a 1 kHz stream of a turning tool, and prints the median
-and the 99th percentile per sample. Asserts nothing about time.
+and the 99th percentile per sample. Asserts nothing about time. With --noise, also
+simulates one demonstration of each skill at 250 Hz, adds white noise of 0.3, 0.5 and
+1 N per axis (0.03, 0.05, 0.1 Nm: a Franka's estimated wrench is 0.3-1 N, SIM_NOTES),
+and counts the skills whose windows and labels stay those of the clean stream without a
+filter and with 20 Hz and 10 Hz cutoffs (about a minute of simulation).
 
-    .venv/bin/python bench/bench_conditioning.py [--samples 20000]
+    .venv/bin/python bench/bench_conditioning.py [--samples 20000] [--noise]
 """
 
 from __future__ import annotations
@@ -17,8 +22,8 @@ import time
 import numpy as np
 
 from kroco_ros.core.conditioning import (
-    ConditioningParams,
     Conditioner,
+    ConditioningParams,
     Payload,
     RezeroParams,
 )
@@ -27,6 +32,7 @@ from kroco_ros.core.conditioning import (
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--samples', type=int, default=20000)
+    ap.add_argument('--noise', action='store_true', help='also recognition under noise')
     args = ap.parse_args()
     n = args.samples
     rng = np.random.default_rng(0)
@@ -55,7 +61,58 @@ def main() -> int:
             dt[k] = time.perf_counter() - a
         p50, p99 = np.percentile(dt, [50, 99]) * 1e6
         print(f'  {name:<34} p50 {p50:6.1f} us   p99 {p99:6.1f} us')
+    if args.noise:
+        recognition_under_noise()
     return 0
+
+
+def _windows(samples, force, torque, conditioner=None):
+    from kroco_ros.core.stream import StreamSegmenter
+
+    seg = StreamSegmenter(conditioner=conditioner)
+    out = []
+    for k, s in enumerate(samples):
+        ns = int(round(s.t * 1e9))
+        out += seg.add_pose(ns, s.position, s.orientation)
+        out += seg.add_gripper(ns, s.gripper_width, s.grasp_status)
+        out += seg.add_wrench(ns, force[k], torque[k])
+    return out + seg.flush()
+
+
+def recognition_under_noise(rate: float = 250.0) -> None:
+    from kroco_ros.core.model import SkillModel, default_model_path
+    from kroco_ros.core.skills import SKILLS
+    from kroco_ros.sim.session import Demonstration
+
+    model = SkillModel.load(default_model_path())
+    rng = np.random.default_rng(0)
+    levels, cutoffs = ((0.3, 0.03), (0.5, 0.05), (1.0, 0.1)), (0.0, 20.0, 10.0)
+    same = {(lv, c): [] for lv in levels for c in cutoffs}
+    for i, skill in enumerate(SKILLS):
+        d = Demonstration(skill, (7, i), rate_hz=rate)
+        try:
+            clean = [d.step() for _ in range(d.n_samples)]
+        finally:
+            d.close()
+        f0 = np.array([s.force for s in clean])
+        m0 = np.array([s.torque for s in clean])
+        ref = _windows(clean, f0, m0)
+        labels = [model.predict(w)[0] for w in ref]
+        for lv in levels:
+            f = f0 + rng.normal(0, lv[0], f0.shape)
+            m = m0 + rng.normal(0, lv[1], m0.shape)
+            for c in cutoffs:
+                cond = Conditioner(ConditioningParams(cutoff_hz=c, rate_hz=rate)) if c else None
+                got = _windows(clean, f, m, cond)
+                ok = len(got) == len(ref) and labels == [model.predict(w)[0] for w in got]
+                same[(lv, c)].append(ok)
+    print(f'recognition under white noise, one demonstration per skill at {rate:g} Hz:')
+    for (lv, c), oks in same.items():
+        what = f'low-pass {c:g} Hz' if c else 'no filter'
+        print(
+            f'  noise {lv[0]:g} N / {lv[1]:g} Nm per axis, {what:<15} '
+            f'windows and labels as clean: {sum(oks)}/{len(oks)}'
+        )
 
 
 if __name__ == '__main__':

@@ -495,7 +495,7 @@ class ConditioningParams:
 
     def __post_init__(self) -> None:
         if self.cutoff_hz > 0 and not self.rate_hz > 0:
-            raise ValueError('a low-pass cutoff needs the wrench sample rate (rate_hz)')
+            raise ValueError('a low-pass cutoff needs the wrench sample rate (filter_rate_hz)')
         p = self.payload
         if p is not None and p.driver_subtracts_payload != self.driver_subtracts_payload:
             said = 'subtracted' if p.driver_subtracts_payload else 'did not subtract'
