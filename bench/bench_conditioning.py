@@ -88,6 +88,8 @@ def recognition_under_noise(rate: float = 250.0) -> None:
     rng = np.random.default_rng(0)
     levels, cutoffs = ((0.3, 0.03), (0.5, 0.05), (1.0, 0.1)), (0.0, 20.0, 10.0)
     same = {(lv, c): [] for lv in levels for c in cutoffs}
+    counts = {(lv, c): 0 for lv in levels for c in cutoffs}
+    n_clean = 0
     for i, skill in enumerate(SKILLS):
         d = Demonstration(skill, (7, i), rate_hz=rate)
         try:
@@ -98,6 +100,7 @@ def recognition_under_noise(rate: float = 250.0) -> None:
         m0 = np.array([s.torque for s in clean])
         ref = _windows(clean, f0, m0)
         labels = [model.predict(w)[0] for w in ref]
+        n_clean += len(ref)
         for lv in levels:
             f = f0 + rng.normal(0, lv[0], f0.shape)
             m = m0 + rng.normal(0, lv[1], m0.shape)
@@ -106,12 +109,14 @@ def recognition_under_noise(rate: float = 250.0) -> None:
                 got = _windows(clean, f, m, cond)
                 ok = len(got) == len(ref) and labels == [model.predict(w)[0] for w in got]
                 same[(lv, c)].append(ok)
+                counts[(lv, c)] += len(got)
     print(f'recognition under white noise, one demonstration per skill at {rate:g} Hz:')
     for (lv, c), oks in same.items():
         what = f'low-pass {c:g} Hz' if c else 'no filter'
         print(
             f'  noise {lv[0]:g} N / {lv[1]:g} Nm per axis, {what:<15} '
-            f'windows and labels as clean: {sum(oks)}/{len(oks)}'
+            f'windows and labels as clean: {sum(oks)}/{len(oks)} '
+            f'({counts[(lv, c)]} windows, clean {n_clean})'
         )
 
 
