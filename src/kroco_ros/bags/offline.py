@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+from kroco_ros.core.conditioning import Conditioner, ConditioningParams
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.nodes.sensors import SensorConfig, SensorInput
@@ -83,11 +84,13 @@ def segment_bag(
     params: SegmentationParams | None = None,
     namespace: str = '',
     config: SensorConfig | None = None,
+    conditioning: ConditioningParams | None = None,
 ) -> tuple[list[Samples], list[str], int]:
     """Contact windows of a recording's sensor stream, exactly as the classifier node gets
     them from the segmenter node: (windows with absolute times [s], warnings, samples).
     `config` is the segmenter's sensor configuration (default: our driver's topics);
-    `params`, if given, replaces its segmentation parameters."""
+    `params`, if given, replaces its segmentation parameters; `conditioning`, the
+    segmenter's signal conditioning (None: none, as by default)."""
     from kroco_ros.nodes.convert import msg_to_window, window_to_msg
 
     config = _config(config, params)
@@ -100,7 +103,8 @@ def segment_bag(
                 f'expects {config.msgtype(part)} (gripper_source {config.gripper_source})'
             )
     # As the node: times counted from the first stamp seen (float64 keeps them exact).
-    sensors = SensorInput(config, epoch_ns=None)
+    cond = Conditioner(conditioning) if conditioning is not None and conditioning.active else None
+    sensors = SensorInput(config, epoch_ns=None, conditioner=cond)
     seg = sensors.stream
     windows: list[Samples] = []
     warnings: list[str] = []
@@ -111,6 +115,8 @@ def segment_bag(
             warnings.append(f'{names[topic]} message on {topic} dropped: {e}')
     windows.extend(seg.flush())
     warnings.extend(seg.warnings())
+    if cond is not None:
+        warnings.extend(cond.warnings())
     # Through the ContactWindow message and back, as the classifier reads it: the same
     # float64 rounding of sample times, so the same features and probabilities.
     windows = [
@@ -157,6 +163,7 @@ def label_bag(
     namespace: str = '',
     reader: BagReader | None = None,
     config: SensorConfig | None = None,
+    conditioning: ConditioningParams | None = None,
 ) -> OfflineResult:
     """Segment a recording and label every window with `model` (a SkillModel; None:
     segment only). `config`: the segmenter's sensor configuration (a profile); `params`
@@ -165,7 +172,7 @@ def label_bag(
     reader = reader or BagReader(path)
     config = _config(config, params)
     reader.check_contract(required=list(sensor_topics(config, namespace)))
-    segments, warnings, n = segment_bag(reader, None, namespace, config)
+    segments, warnings, n = segment_bag(reader, None, namespace, config, conditioning)
     annotations = read_annotations(reader, namespace)
     rec_windows, rec_labels = read_recorded(reader, namespace)
     from kroco_ros.core.classifier import SkillClassifier

@@ -17,6 +17,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from kroco_msgs.msg import ContactWindow
 from kroco_ros.bags.ros import msg_class
+from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
+from kroco_ros.core.conditioning import Conditioner, conditioning_params
 from kroco_ros.nodes.convert import still_window, warm_up_serialization, window_to_msg
 from kroco_ros.nodes.runner import run_node
 from kroco_ros.nodes.sensors import PARAMETERS, SensorConfig, SensorInput
@@ -50,7 +52,11 @@ class Segmenter(Node):
         self.config = SensorConfig.from_parameters(values)  # ProfileError: run_node exits 2
         self.params = self.config.segmentation
         self.frame_id = self.config.frame_id
-        self.sensors = SensorInput(self.config, epoch_ns=None)
+        # Signal conditioning (core/conditioning.py, docs/conditioning.md), off by default.
+        cond = {k: self.declare_parameter(k, d).value for k, d in CONDITIONING.items()}
+        cp = conditioning_params(**cond)  # ValueError, PayloadError: run_node exits 2
+        self.conditioner = Conditioner(cp) if cp.active else None
+        self.sensors = SensorInput(self.config, epoch_ns=None, conditioner=self.conditioner)
         self.stream = self.sensors.stream
         self.next_id = _first_window_id()
         self.windows = 0
@@ -93,6 +99,9 @@ class Segmenter(Node):
                 self._publish(window)
             for kind, text in self.stream.keyed_warnings():
                 self.limiter.warn(kind, text)
+            if self.conditioner is not None:
+                for text in self.conditioner.warnings():
+                    self.limiter.warn('conditioning', text)
 
         return on_message
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.gripper import FingerGripper, FingerParams
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import Conditioner, JoinParams, StreamSegmenter
@@ -79,7 +80,8 @@ class SensorConfig:
     @classmethod
     def from_parameters(cls, values: dict) -> SensorConfig:
         """From parameter values (missing ones take the defaults); ProfileError if bad."""
-        unknown = sorted(set(values) - set(PARAMETERS))
+        # The signal conditioning's parameters live beside these (core/conditioning.py).
+        unknown = sorted(set(values) - set(PARAMETERS) - set(CONDITIONING))
         if unknown:
             raise ProfileError(f'unknown segmenter parameter {", ".join(unknown)}')
         v = {**PARAMETERS, **values}
