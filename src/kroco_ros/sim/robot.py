@@ -130,13 +130,19 @@ def robot_urdf(tool: Tool) -> str:
     A grasped tool rigidly held is part of the robot's model: the controller's gravity
     compensation then includes it exactly, and its contacts are the robot's contacts.
     """
+    return panda_urdf(tool.urdf_link('panda_hand') if tool.shape != 'none' else '', tool.name)
+
+
+@functools.cache
+def panda_urdf(extra: str, name: str) -> str:
+    """Path of the Panda URDF with the URDF text `extra` (links, joints) added to it."""
     src = Path(pybullet_data.getDataPath()) / 'franka_panda' / 'panda.urdf'
     text = src.read_text()
     text = text.replace('package://meshes/', str(src.parent / 'meshes') + '/')
-    if tool.shape != 'none':
-        text = text.replace('</robot>', tool.urdf_link('panda_hand') + '\n</robot>')
+    if extra:
+        text = text.replace('</robot>', extra + '\n</robot>')
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
-    out = Path(tempfile.gettempdir()) / f'kroco_sim_panda_{tool.name}_{digest}.urdf'
+    out = Path(tempfile.gettempdir()) / f'kroco_sim_panda_{name}_{digest}.urdf'
     if not out.exists():
         tmp = out.with_suffix(f'.{id(text)}.tmp')
         tmp.write_text(text)

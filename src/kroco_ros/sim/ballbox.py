@@ -1,0 +1,533 @@
+"""The ball-in-box scene of the force-domain LfD paper (its Fig. 2), in PyBullet.
+
+The Panda holds a closed box with a hole in its +x wall, next to the +y wall; a steel
+ball rolls inside. The arm is position-controlled and executes joint velocity commands
+(what a ros2_control velocity controller does on a stiff arm, as the paper's Staubli did
+under teleoperation). The wrist sensor is PyBullet's joint force/torque sensor on the
+fixed joint between hand and box, so it feels what a real one does: the box's weight and
+inertia as well as the ball, plus a per-run bias and white noise (SIM_NOTES). It reports
+the wrench the box exerts on the hand, in the base frame, moments about the sensor point
+(the flange, origin of the hand frame).
+
+The sensor is the box's Newton-Euler balance from the simulator's own state at the physics
+rate: weight, inertia (linear and angular accelerations from the box link's velocities
+one physics step apart) and the ball's contact forces on the box. PyBullet's joint
+force/torque sensor on the fixed box joint was tried first: it matched the weight
+exactly at rest (0.001 N) but was 1.5 N off in z while the wrist turned at a constant
+0.48 rad/s, where the box's true inertial force is about 0.02 N; so it is not used.
+
+Box frame: origin at the box centre, z normal to the bottom (up at home), x toward the
+hole wall, y toward the wall next to the hole.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import yaml
+
+from ..core.policy import limit_velocity
+from .robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
+from .scenes import GRAVITY, _quiet_stdout, new_client
+from .tools import sim_dir
+
+BOX_JOINT = 12  # the box link, after hand (8), fingers (9, 10) and grasp target (11)
+# Box axes in hand coordinates. At home the hand's z points back to the base and its x down:
+# box x = -hand y (sideways, so the ball leaves the hole away from the arm), box y = hand z
+# (the wall next to the hole faces the base), box z = -hand x (up).
+R_HAND_BOX = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+JOINT_TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])  # Panda [Nm]
+
+
+@dataclass(frozen=True)
+class BallBoxSpec:
+    inner: tuple[float, float, float]
+    wall: float
+    box_mass: float
+    hole_width: float
+    mount: float
+    ball_radius: float
+    ball_mass: float
+    ball_friction: float
+    ball_rolling_friction: float
+    home: tuple[float, ...]
+    strategy_joints: tuple[int, ...]
+    joint_range: float
+    velocity_limit: float
+    acceleration_limit: float
+    physics_hz: float
+    sample_hz: float
+    force_bias: float
+    torque_bias: float
+    force_noise: float
+    torque_noise: float
+    trained_starts: tuple[tuple[float, float], ...]
+
+    @property
+    def free_half(self) -> np.ndarray:
+        """How far the ball centre can go from the box centre along x and y."""
+        return np.array(self.inner[:2]) / 2 - self.ball_radius
+
+    @property
+    def box_com(self) -> np.ndarray:
+        """The box's centre of mass in the sensor (hand) frame [m]."""
+        return np.array([0.0, 0.0, self.mount])
+
+    @property
+    def box_inertia(self) -> np.ndarray:
+        """The box's inertia about its centre of mass, box frame (a thin-walled box)."""
+        return box_inertia(self.box_mass, self.inner, self.wall)
+
+    def start_xy(self, fraction) -> np.ndarray:
+        """A start position given as fractions of the free half-width, in metres."""
+        return np.asarray(fraction, dtype=float) * self.free_half
+
+
+def box_inertia(mass: float, inner, wall: float) -> np.ndarray:
+    """Inertia of a closed thin-walled box of total `mass` (its six plates share it by area)."""
+    lx, ly, lz = (np.asarray(inner, dtype=float) + wall) / 2  # half-sizes to the wall middles
+    plates = [  # (area, axis normal to the plate, offset along it)
+        (4 * ly * lz, 0, lx),
+        (4 * lx * lz, 1, ly),
+        (4 * lx * ly, 2, lz),
+    ]
+    total = 2 * sum(a for a, _, _ in plates)
+    half = (lx, ly, lz)
+    inertia = np.zeros(3)
+    for area, n, d in plates:
+        m = mass * area / total
+        for i in range(3):
+            # Each of the two plates: its own in-plane inertia plus the offset along n.
+            others = [half[k] for k in range(3) if k not in (i, n)]
+            if i == n:
+                a, b = (half[k] for k in range(3) if k != n)
+                inertia[i] += 2 * m * (a * a + b * b) / 3
+            else:
+                inertia[i] += 2 * m * (others[0] ** 2 / 3 + d * d)
+    return np.diag(inertia)
+
+
+@functools.cache
+def load_spec(path: str | None = None) -> BallBoxSpec:
+    """The scene from sim/ballbox.yaml (or `path`)."""
+    p = Path(path) if path else sim_dir() / 'ballbox.yaml'
+    d = yaml.safe_load(p.read_text())
+    box, ball, arm, sensor = d['box'], d['ball'], d['arm'], d['sensor']
+    return BallBoxSpec(
+        inner=tuple(float(v) for v in box['inner']),
+        wall=float(box['wall']),
+        box_mass=float(box['mass']),
+        hole_width=float(box['hole_width']),
+        mount=float(box['mount']),
+        ball_radius=float(ball['radius']),
+        ball_mass=float(ball['mass']),
+        ball_friction=float(ball['friction']),
+        ball_rolling_friction=float(ball['rolling_friction']),
+        home=tuple(float(v) for v in arm['home']),
+        strategy_joints=tuple(int(j) for j in arm['strategy_joints']),
+        joint_range=float(arm['range']),
+        velocity_limit=float(arm['velocity_limit']),
+        acceleration_limit=float(arm['acceleration_limit']),
+        physics_hz=float(d['physics_hz']),
+        sample_hz=float(d['sample_hz']),
+        force_bias=float(sensor['force_bias']),
+        torque_bias=float(sensor['torque_bias']),
+        force_noise=float(sensor['force_noise']),
+        torque_noise=float(sensor['torque_noise']),
+        trained_starts=tuple(tuple(float(v) for v in s) for s in d['trained_starts']),
+    )
+
+
+def _rpy(R: np.ndarray) -> tuple[float, float, float]:
+    """URDF roll-pitch-yaw (fixed axes x, y, z) of a rotation matrix."""
+    pitch = float(np.arcsin(-np.clip(R[2, 0], -1.0, 1.0)))
+    roll = float(np.arctan2(R[2, 1], R[2, 2]))
+    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+    return roll, pitch, yaw
+
+
+def box_urdf(spec: BallBoxSpec) -> str:
+    """URDF text of the box as a link fixed to the hand: five plates and a wall with a hole."""
+    lx, ly, lz = (v / 2 for v in spec.inner)
+    t = spec.wall
+    hw = spec.hole_width
+    plates = [  # (centre, half-size) in the box frame
+        ((0, 0, -lz - t / 2), (lx + t, ly + t, t / 2)),  # bottom
+        ((0, 0, lz + t / 2), (lx + t, ly + t, t / 2)),  # lid
+        ((-lx - t / 2, 0, 0), (t / 2, ly + t, lz)),  # -x wall
+        ((0, -ly - t / 2, 0), (lx, t / 2, lz)),  # -y wall
+        ((0, ly + t / 2, 0), (lx, t / 2, lz)),  # +y wall, next to the hole
+        # +x wall from -y up to the hole, which spans y in [ly - hw, ly].
+        ((lx + t / 2, (-ly + ly - hw) / 2, 0), (t / 2, (2 * ly - hw) / 2, lz)),
+    ]
+    shapes = []
+    for (cx, cy, cz), (hx, hy, hz) in plates:
+        geom = f'<geometry><box size="{2 * hx} {2 * hy} {2 * hz}"/></geometry>'
+        origin = f'<origin xyz="{cx} {cy} {cz}"/>'
+        shapes.append(f'<collision>{origin}{geom}</collision>')
+        shapes.append(
+            f'<visual>{origin}{geom}<material name="box_plastic">'
+            '<color rgba="0.9 0.9 0.95 0.4"/></material></visual>'
+        )
+    inertia = spec.box_inertia
+    r, p, y = _rpy(R_HAND_BOX)
+    return f"""
+  <link name="kroco_ballbox">
+    <inertial><origin xyz="0 0 0"/><mass value="{spec.box_mass}"/>
+      <inertia ixx="{inertia[0, 0]}" ixy="0" ixz="0" iyy="{inertia[1, 1]}" iyz="0"
+        izz="{inertia[2, 2]}"/></inertial>
+    {''.join(shapes)}
+  </link>
+  <joint name="kroco_ballbox_joint" type="fixed">
+    <parent link="panda_hand"/><child link="kroco_ballbox"/>
+    <origin xyz="0 0 {spec.mount}" rpy="{r} {p} {y}"/>
+  </joint>"""
+
+
+@dataclass
+class BallBoxSample:
+    t: float  # [s] since the run started
+    force: np.ndarray  # (3,) base frame [N], what the box exerts on the hand
+    torque: np.ndarray  # (3,) base frame, about the sensor point [Nm]
+    position: np.ndarray  # (3,) sensor point, base frame
+    orientation: np.ndarray  # (4,) x y z w, sensor (hand) frame in the base frame
+    joint_position: np.ndarray  # (7,)
+    joint_velocity: np.ndarray  # (7,) measured
+    command: np.ndarray  # (7,) joint velocity executed this period (after the limits)
+    ball: np.ndarray  # (3,) ball centre in the box frame (ground truth, the teacher sees it)
+    out: bool  # the ball has left the box
+
+
+class BallBox:
+    """One run: a fresh PyBullet client, the arm at home, the ball at `ball_xy` (box frame, m)."""
+
+    def __init__(self, spec: BallBoxSpec, ball_xy, seed: int = 0, noise: bool = True):
+        self.spec = spec
+        self.rng = np.random.default_rng(seed)
+        self.c = c = new_client(spec.physics_hz)
+        self.substeps = max(1, round(spec.physics_hz / spec.sample_hz))
+        self.dt = self.substeps / spec.physics_hz
+        with _quiet_stdout():
+            self.id = c.loadURDF(
+                panda_urdf(box_urdf(spec), 'ballbox'),
+                [0, 0, 0],
+                [0, 0, 0, 1],
+                useFixedBase=True,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+            )
+        for j in range(-1, c.getNumJoints(self.id)):
+            c.changeDynamics(self.id, j, linearDamping=0.0, angularDamping=0.0)
+        c.changeDynamics(self.id, BOX_JOINT, lateralFriction=spec.ball_friction)
+        self.home = np.array(spec.home)
+        for i, q in zip(ARM_JOINTS, self.home):
+            c.resetJointState(self.id, i, float(q))
+        for j in (9, 10):
+            c.resetJointState(self.id, j, 0.0)
+            c.setJointMotorControl2(self.id, j, pb.POSITION_CONTROL, targetPosition=0.0, force=20)
+        self.q_target = self.home.copy()
+        self.command = np.zeros(7)
+        self._hold()
+        # The ball, resting on the bottom.
+        r = spec.ball_radius
+        col = c.createCollisionShape(pb.GEOM_SPHERE, radius=r)
+        vis = c.createVisualShape(pb.GEOM_SPHERE, radius=r, rgbaColor=[0.6, 0.6, 0.65, 1])
+        p0 = self.box_to_world(np.array([ball_xy[0], ball_xy[1], -spec.inner[2] / 2 + r + 1e-4]))
+        self.ball_id = c.createMultiBody(spec.ball_mass, col, vis, p0.tolist())
+        c.changeDynamics(
+            self.ball_id,
+            -1,
+            lateralFriction=spec.ball_friction,
+            rollingFriction=spec.ball_rolling_friction,
+            spinningFriction=spec.ball_rolling_friction,
+            restitution=0.05,
+            linearDamping=0.0,
+            angularDamping=0.0,
+        )
+        if noise:
+            self.bias = np.concatenate(
+                [
+                    self.rng.normal(0.0, spec.force_bias, 3),
+                    self.rng.normal(0.0, spec.torque_bias, 3),
+                ]
+            )
+            self.sigma = np.array([spec.force_noise] * 3 + [spec.torque_noise] * 3)
+        else:
+            self.bias = np.zeros(6)
+            self.sigma = np.zeros(6)
+        self.t = 0.0
+        self._vel = None
+        # Let the ball settle before the first sample.
+        self._physics(round(0.2 * spec.physics_hz))
+
+    # ------------------------------------------------------------------ frames
+    def _box_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        ls = self.c.getLinkState(self.id, BOX_JOINT, computeForwardKinematics=1)
+        return np.array(ls[4]), quat_to_matrix(ls[5])
+
+    def box_to_world(self, p) -> np.ndarray:
+        o, R = self._box_frame()
+        return o + R @ np.asarray(p)
+
+    def ball_in_box(self) -> np.ndarray:
+        o, R = self._box_frame()
+        pos = np.array(self.c.getBasePositionAndOrientation(self.ball_id)[0])
+        return R.T @ (pos - o)
+
+    def is_out(self, ball: np.ndarray) -> bool:
+        lim = np.array(self.spec.inner) / 2 + self.spec.wall + self.spec.ball_radius
+        return bool(np.any(np.abs(ball) > lim))
+
+    def gravity_in_box(self) -> np.ndarray:
+        """The unit gravity direction in the box frame (where the ball is drawn to)."""
+        _, R = self._box_frame()
+        return R.T @ np.array([0.0, 0.0, -1.0])
+
+    # ----------------------------------------------------------------- control
+    def _hold(self) -> None:
+        self.c.setJointMotorControlArray(
+            self.id,
+            ARM_JOINTS,
+            pb.POSITION_CONTROL,
+            targetPositions=self.q_target.tolist(),
+            targetVelocities=self.command.tolist(),
+            forces=JOINT_TORQUE_LIMITS.tolist(),
+            positionGains=[0.3] * 7,
+            velocityGains=[1.0] * 7,
+        )
+
+    def step(self, velocity_command) -> BallBoxSample:
+        """Execute a joint velocity command for one sample period and read the sensor.
+
+        The command is limited in velocity and acceleration (core.policy.limit_velocity)
+        and the strategy joints are kept within their range around home; the other joints
+        are held still whatever is commanded.
+        """
+        s = self.spec
+        cmd = np.zeros(7)
+        v = np.nan_to_num(np.asarray(velocity_command, dtype=float), nan=0.0)
+        js = list(s.strategy_joints)
+        cmd[js] = v[js]
+        cmd = limit_velocity(self.command, cmd, s.velocity_limit, s.acceleration_limit, self.dt)
+        # The range limit: no motion further out of it.
+        lo, hi = self.home - s.joint_range, self.home + s.joint_range
+        nxt = self.q_target + cmd * self.dt
+        cmd = np.where((nxt < lo) | (nxt > hi), 0.0, cmd)
+        self.command = cmd
+        self.q_target = np.clip(self.q_target + cmd * self.dt, lo, hi)
+        self._hold()
+        self._physics(self.substeps)
+        self.t += self.dt
+        return self.read()
+
+    def read(self) -> BallBoxSample:
+        c = self.c
+        js = c.getJointStates(self.id, ARM_JOINTS)
+        q = np.array([j[0] for j in js])
+        qd = np.array([j[1] for j in js])
+        o, R_box = self._box_frame()
+        hand = c.getLinkState(self.id, HAND_LINK, computeForwardKinematics=1)
+        p_sensor = np.array(hand[4])
+        f, m = self._box_on_hand(o, R_box, p_sensor)
+        w = np.concatenate([f, m]) + self.bias + self.rng.normal(0.0, 1.0, 6) * self.sigma
+        ball = self.ball_in_box()
+        return BallBoxSample(
+            t=self.t,
+            force=w[:3],
+            torque=w[3:],
+            position=p_sensor,
+            orientation=np.array(hand[5]),
+            joint_position=q,
+            joint_velocity=qd,
+            command=self.command.copy(),
+            ball=ball,
+            out=self.is_out(ball),
+        )
+
+    def _physics(self, n: int) -> None:
+        # The sensor averages over its sample period: accelerations from the box's velocity
+        # at the start and the end of it (the position controller's velocity alternates
+        # from one physics step to the next, which a one-step difference would alias).
+        self._prev_vel = self._vel
+        for _ in range(n):
+            self.c.stepSimulation()
+        ls = self.c.getLinkState(self.id, BOX_JOINT, computeLinkVelocity=1)
+        self._vel = np.array(ls[6]), np.array(ls[7])  # centre of mass, world frame
+        if self._prev_vel is None:
+            self._prev_vel = self._vel
+        self._span = n / self.spec.physics_hz
+
+    def _box_on_hand(self, o, R_box, p_sensor) -> tuple[np.ndarray, np.ndarray]:
+        """The wrench the box exerts on the hand (world frame, moments about the sensor):
+        m (g - a_c) - (I alpha + omega x I omega) + the ball's contacts on the box."""
+        s = self.spec
+        h = self._span
+        a_c = (self._vel[0] - self._prev_vel[0]) / h
+        omega = 0.5 * (self._vel[1] + self._prev_vel[1])
+        alpha = (self._vel[1] - self._prev_vel[1]) / h
+        inertia = R_box @ s.box_inertia @ R_box.T
+        f = s.box_mass * (np.array([0.0, 0.0, -GRAVITY]) - a_c)
+        m = np.cross(o - p_sensor, f) - (inertia @ alpha + np.cross(omega, inertia @ omega))
+        for cp in self.c.getContactPoints(bodyA=self.id, bodyB=self.ball_id, linkIndexA=BOX_JOINT):
+            # Normal force on A (the robot) along contactNormalOnB; friction as reported
+            # acts on the body created first, the robot (SIM_NOTES, as in robot.py).
+            fc = (
+                cp[9] * np.asarray(cp[7])
+                + cp[10] * np.asarray(cp[11])
+                + cp[12] * np.asarray(cp[13])
+            )
+            f = f + fc
+            m = m + np.cross(np.asarray(cp[5]) - p_sensor, fc)
+        return f, m
+
+    def close(self) -> None:
+        try:
+            self.c.disconnect()
+        except pb.error:
+            pass
+
+
+__all__ = ['GRAVITY', 'JOINT_NAMES', 'BallBox', 'BallBoxSample', 'BallBoxSpec', 'load_spec']
+
+
+# --------------------------------------------------------------------------- the teacher
+@dataclass
+class Run:
+    """One run of the task: what the sensor, the joints and the commands did, per sample."""
+
+    start: np.ndarray  # (2,) initial ball position in the box frame [m]
+    t: np.ndarray  # (n,)
+    wrench: np.ndarray  # (n, 6) raw sensor, base frame
+    pose: np.ndarray  # (n, 7) sensor position and orientation x y z w, base frame
+    joint_position: np.ndarray  # (n, 7)
+    command: np.ndarray  # (n, 7) joint velocity commands executed
+    ball: np.ndarray  # (n, 3) ground truth, box frame
+    success: bool
+    time_out: float  # [s] when the ball left the box (nan if it did not)
+    tare: np.ndarray  # (6,) sensor reading with the empty box at home, before the ball
+
+
+class Teacher:
+    """The paper's strategy (its footnote 1): take the ball to the wall next to the hole
+    (+y), then roll it along that wall to the hole (+x), by tilting the box with
+    panda_joint6 (toward +y) and panda_joint7 (toward +x), watching the ball as the
+    paper's teacher watched the scene. Each demonstration draws its own tilt angles,
+    gain and reaction delay, so demonstrations differ as a person's do."""
+
+    def __init__(self, spec: BallBoxSpec, rng: np.random.Generator):
+        self.spec = spec
+        self.tilt_wall = rng.uniform(0.16, 0.24)  # [rad] toward the wall next to the hole
+        self.tilt_hole = rng.uniform(0.16, 0.24)  # [rad] along it to the hole
+        self.gain = rng.uniform(2.5, 4.0)  # [1/s]
+        self.v_max = rng.uniform(0.35, 0.5)  # [rad/s]
+        self.delay = max(1, round(rng.uniform(0.05, 0.15) * spec.sample_hz))
+        self.seen: list[np.ndarray] = []
+        self.at_wall = False
+
+    def command(self, sample: BallBoxSample, home: np.ndarray) -> np.ndarray:
+        s = self.spec
+        self.seen.append(sample.ball)
+        ball = self.seen[max(0, len(self.seen) - self.delay)]  # what the teacher reacts to
+        wall_y = s.free_half[1]
+        if not self.at_wall and ball[1] > wall_y - 0.004:
+            self.at_wall = True
+        elif self.at_wall and ball[1] < wall_y - 0.02:
+            self.at_wall = False  # it rolled off the wall: back to phase one
+        j6, j7 = s.strategy_joints
+        target = np.zeros(7)
+        if self.at_wall:
+            target[j6], target[j7] = 0.5 * self.tilt_wall, self.tilt_hole
+        else:
+            target[j6], target[j7] = self.tilt_wall, 0.0
+        tilt = sample.joint_position - home
+        v = np.zeros(7)
+        for j in (j6, j7):
+            v[j] = np.clip(self.gain * (target[j] - tilt[j]), -self.v_max, self.v_max)
+        return v
+
+
+def run(
+    spec: BallBoxSpec,
+    start_xy,
+    controller,
+    seed: int = 0,
+    time_cap: float = 60.0,
+    after_out: float = 0.5,
+    noise: bool = True,
+) -> Run:
+    """Run the task from `start_xy` with `controller(sample) -> (7,) joint velocities`,
+    until the ball has been out for `after_out` seconds or `time_cap` has passed."""
+    sim = BallBox(spec, start_xy, seed=seed, noise=noise)
+    try:
+        tare = _tare(sim)
+        rows: list[BallBoxSample] = []
+        sample = sim.read()
+        t_out = float('nan')
+        while sample.t < time_cap:
+            if sample.out and np.isnan(t_out):
+                t_out = sample.t
+            if not np.isnan(t_out) and sample.t - t_out >= after_out:
+                break
+            v = np.zeros(7) if sample.out else controller(sample)
+            sample = sim.step(v)
+            rows.append(sample)
+    finally:
+        sim.close()
+    return Run(
+        start=np.asarray(start_xy, dtype=float),
+        t=np.array([r.t for r in rows]),
+        wrench=np.array([np.concatenate([r.force, r.torque]) for r in rows]),
+        pose=np.array([np.concatenate([r.position, r.orientation]) for r in rows]),
+        joint_position=np.array([r.joint_position for r in rows]),
+        command=np.array([r.command for r in rows]),
+        ball=np.array([r.ball for r in rows]),
+        success=not np.isnan(t_out),
+        time_out=t_out,
+        tare=tare,
+    )
+
+
+def _tare(sim: BallBox) -> np.ndarray:
+    """The sensor's mean reading with the ball lifted out of the way (the empty box at
+    home), as one tares a real sensor with its payload before the task."""
+    c = sim.c
+    pos, orn = c.getBasePositionAndOrientation(sim.ball_id)
+    c.resetBasePositionAndOrientation(sim.ball_id, [0.0, 2.0, -5.0], orn)
+    c.changeDynamics(sim.ball_id, -1, mass=0.0)  # parked, static
+    n = max(1, round(0.25 * sim.spec.sample_hz))
+    readings = []
+    for _ in range(n):
+        s = sim.read()
+        readings.append(np.concatenate([s.force, s.torque]))
+    c.changeDynamics(sim.ball_id, -1, mass=sim.spec.ball_mass)
+    c.resetBasePositionAndOrientation(sim.ball_id, pos, orn)
+    c.resetBaseVelocity(sim.ball_id, [0, 0, 0], [0, 0, 0])
+    return np.mean(readings, axis=0)
+
+
+def demonstrate(spec: BallBoxSpec, start_xy, seed: int = 0, **kwargs) -> Run:
+    """One demonstration by the scripted teacher."""
+    teacher = Teacher(spec, np.random.default_rng([seed, 1]))
+    home = np.array(spec.home)
+    return run(spec, start_xy, lambda s: teacher.command(s, home), seed=seed, **kwargs)
+
+
+class RandomMotion:
+    """The paper's baseline: random motions of the strategy joints, a new random velocity
+    every 0.2-1 s, within the same limits."""
+
+    def __init__(self, spec: BallBoxSpec, rng: np.random.Generator):
+        self.spec, self.rng = spec, rng
+        self.v = np.zeros(7)
+        self.until = 0.0
+
+    def __call__(self, sample: BallBoxSample) -> np.ndarray:
+        if sample.t >= self.until:
+            self.v = np.zeros(7)
+            js = list(self.spec.strategy_joints)
+            self.v[js] = self.rng.uniform(-0.5, 0.5, len(js))
+            self.until = sample.t + self.rng.uniform(0.2, 1.0)
+        return self.v
