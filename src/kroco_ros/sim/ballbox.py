@@ -22,6 +22,7 @@ hole wall, y toward the wall next to the hole.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -384,10 +385,8 @@ class BallBox:
         return f, m
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(pb.error):
             self.c.disconnect()
-        except pb.error:
-            pass
 
 
 __all__ = ['GRAVITY', 'JOINT_NAMES', 'BallBox', 'BallBoxSample', 'BallBoxSpec', 'load_spec']
@@ -465,6 +464,9 @@ def run(
         tare = _tare(sim)
         rows: list[BallBoxSample] = []
         sample = sim.read()
+        start = getattr(controller, 'start', None)
+        if start is not None:  # a controller that conditions the wrench needs the tare
+            start(tare, sample.orientation)
         t_out = float('nan')
         while sample.t < time_cap:
             if sample.out and np.isnan(t_out):

@@ -1,0 +1,255 @@
+"""The learned force policy: conditioning -> selected torques -> HMM-weighted GMR -> joint
+velocities (force-domain LfD paper, Secs. 2-5), trained on demonstrations, saved like the
+skill model (an .npz of arrays plus a JSON metadata record, no pickles).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .hmm import GaussianHMM, OnlineGMR, fit_hmm, state_loglik
+from .payload import LowPass, Payload, PayloadCompensator
+from .policy import WRENCH_NAMES, limit_velocity
+
+FORMAT = 'kroco_ros force policy'
+FORMAT_VERSION = 1
+
+
+class PolicyError(Exception):
+    """A policy file that cannot be used (one clear line)."""
+
+
+@dataclass
+class Demonstration:
+    """What a demonstration recorded, per sample (base frame, moments about the sensor)."""
+
+    t: np.ndarray  # (n,) [s]
+    wrench: np.ndarray  # (n, 6) raw
+    pose: np.ndarray  # (n, 7) sensor position, orientation x y z w
+    joint_position: np.ndarray  # (n, J)
+    command: np.ndarray  # (n, J) joint velocity commands
+    tare: np.ndarray  # (6,) the reading with the payload alone at rest, at pose[0]
+
+
+@dataclass
+class Conditioning:
+    payload: Payload
+    cutoff_hz: float = 5.0
+    rate_hz: float = 120.0
+    dynamic: bool = True
+
+    def stream(self, tare: np.ndarray, orientation) -> _ConditionStream:
+        return _ConditionStream(self, tare, orientation)
+
+    def apply(self, demo: Demonstration) -> np.ndarray:
+        """(n, 6) conditioned wrench of a whole demonstration."""
+        s = self.stream(demo.tare, demo.pose[0, 3:])
+        return np.array([s(t, w, p) for t, w, p in zip(demo.t, demo.wrench, demo.pose)])
+
+    def to_json(self) -> dict:
+        return {
+            'payload': self.payload.to_json(),
+            'cutoff_hz': self.cutoff_hz,
+            'rate_hz': self.rate_hz,
+            'dynamic': self.dynamic,
+        }
+
+    @staticmethod
+    def from_json(d: dict) -> Conditioning:
+        return Conditioning(
+            Payload.from_json(d['payload']),
+            float(d['cutoff_hz']),
+            float(d['rate_hz']),
+            bool(d['dynamic']),
+        )
+
+
+class _ConditionStream:
+    """Payload compensation (weight and inertia, bias from the tare), then the low-pass."""
+
+    def __init__(self, cond: Conditioning, tare, orientation):
+        self.comp = PayloadCompensator(cond.payload, dynamic=cond.dynamic)
+        self.comp.tare(tare[:3], tare[3:], orientation)
+        self.lp = LowPass(cond.cutoff_hz, cond.rate_hz)
+
+    def __call__(self, t: float, wrench, pose) -> np.ndarray:
+        f, m = self.comp(round(t * 1e9), wrench[:3], wrench[3:], pose[3:], pose[:3])
+        return self.lp(np.concatenate([f, m]))
+
+
+@dataclass
+class ForcePolicy:
+    hmm: GaussianHMM
+    inputs: tuple[str, ...]  # wrench components, e.g. ('torque.x', 'torque.y')
+    joints: tuple[int, ...]  # the joints it commands (indices into the arm's joints)
+    n_joints: int
+    conditioning: Conditioning
+    velocity_limit: float
+    acceleration_limit: float
+    #: an input whose best state log-density is below this does not fit the model
+    min_loglik: float
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def input_index(self) -> list[int]:
+        return [WRENCH_NAMES.index(n) for n in self.inputs]
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> None:
+        meta = {
+            'format': FORMAT,
+            'format_version': FORMAT_VERSION,
+            'inputs': list(self.inputs),
+            'joints': list(self.joints),
+            'n_joints': self.n_joints,
+            'conditioning': self.conditioning.to_json(),
+            'velocity_limit': self.velocity_limit,
+            'acceleration_limit': self.acceleration_limit,
+            'min_loglik': self.min_loglik,
+            **self.meta,
+        }
+        buf = io.BytesIO()
+        np.savez(
+            buf,
+            pi=self.hmm.pi,
+            A=self.hmm.A,
+            means=self.hmm.means,
+            covs=self.hmm.covs,
+            meta=np.array(json.dumps(meta)),
+        )
+        path = Path(path)
+        tmp = path.with_name(path.name + '.tmp')
+        tmp.write_bytes(buf.getvalue())
+        os.replace(tmp, path)  # never a half-written model
+
+    @staticmethod
+    def load(path: str | Path) -> ForcePolicy:
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z['meta']))
+                arrays = {k: z[k] for k in ('pi', 'A', 'means', 'covs')}
+        except FileNotFoundError:
+            raise PolicyError(f'{path}: no such file') from None
+        except (OSError, ValueError, KeyError) as e:
+            raise PolicyError(f'{path}: not a force policy file ({e})') from None
+        if meta.get('format') != FORMAT or meta.get('format_version') != FORMAT_VERSION:
+            raise PolicyError(f'{path}: not a {FORMAT} version {FORMAT_VERSION} file')
+        keys = (
+            'inputs',
+            'joints',
+            'n_joints',
+            'conditioning',
+            'velocity_limit',
+            'acceleration_limit',
+            'min_loglik',
+        )
+        rest = {k: v for k, v in meta.items() if k not in (*keys, 'format', 'format_version')}
+        policy = ForcePolicy(
+            hmm=GaussianHMM(**arrays),
+            inputs=tuple(meta['inputs']),
+            joints=tuple(int(j) for j in meta['joints']),
+            n_joints=int(meta['n_joints']),
+            conditioning=Conditioning.from_json(meta['conditioning']),
+            velocity_limit=float(meta['velocity_limit']),
+            acceleration_limit=float(meta['acceleration_limit']),
+            min_loglik=float(meta['min_loglik']),
+            meta=rest,
+        )
+        n, d = policy.hmm.means.shape
+        if d != len(policy.inputs) + len(policy.joints) or any(
+            k not in WRENCH_NAMES for k in policy.inputs
+        ):
+            raise PolicyError(f'{path}: inputs and joints do not match the model ({n}x{d})')
+        return policy
+
+
+def train(
+    demos: list[Demonstration],
+    conditioning: Conditioning,
+    inputs: tuple[str, ...],
+    joints: tuple[int, ...],
+    n_states: int = 4,
+    velocity_limit: float = 0.8,
+    acceleration_limit: float = 6.0,
+    seed: int = 0,
+) -> ForcePolicy:
+    """Fit the ergodic HMM with Baum-Welch on (selected torques, joint velocity commands)."""
+    idx = [WRENCH_NAMES.index(n) for n in inputs]
+    seqs = [np.hstack([conditioning.apply(d)[:, idx], d.command[:, list(joints)]]) for d in demos]
+    hmm, history = fit_hmm(seqs, n_states, seed=seed)
+    n_in = len(inputs)
+    # The fit threshold: well below the least likely training input (a margin of 10 nats,
+    # e^-10 of its density), so that only inputs unlike any demonstration are refused.
+    best = np.concatenate(
+        [
+            np.max(
+                state_loglik(s[:, :n_in], hmm.means[:, :n_in], hmm.covs[:, :n_in, :n_in]), axis=1
+            )
+            for s in seqs
+        ]
+    )
+    return ForcePolicy(
+        hmm=hmm,
+        inputs=tuple(inputs),
+        joints=tuple(joints),
+        n_joints=demos[0].command.shape[1],
+        conditioning=conditioning,
+        velocity_limit=velocity_limit,
+        acceleration_limit=acceleration_limit,
+        min_loglik=float(np.min(best) - 10.0),
+        meta={
+            'demonstrations': len(demos),
+            'samples': int(sum(len(s) for s in seqs)),
+            'n_states': n_states,
+            'baum_welch_iterations': len(history),
+            'loglik': history[-1],
+        },
+    )
+
+
+class PolicyRunner:
+    """The policy online: raw wrench and sensor pose in, limited joint velocities out.
+
+    It commands zero (and says why in `reason`) while the input is NaN or does not fit the
+    model, and resumes on valid input; the forward variable restarts after such a gap.
+    """
+
+    def __init__(self, policy: ForcePolicy, tare, orientation):
+        self.policy = policy
+        self.cond = policy.conditioning.stream(np.asarray(tare, float), orientation)
+        self.gmr = OnlineGMR(policy.hmm, len(policy.inputs))
+        self.idx = policy.input_index
+        self.out = np.zeros(policy.n_joints)
+        self.reason = ''
+        self._t = None
+
+    def step(self, t: float, wrench, pose) -> np.ndarray:
+        p = self.policy
+        dt = 1.0 / p.conditioning.rate_hz if self._t is None else max(t - self._t, 1e-6)
+        self._t = t
+        want = np.zeros(p.n_joints)
+        wrench, pose = np.asarray(wrench, float), np.asarray(pose, float)
+        if not (np.all(np.isfinite(wrench)) and np.all(np.isfinite(pose))):
+            self.reason = 'the wrench or pose is not finite'
+            self.gmr.reset()
+        else:
+            x = self.cond(t, wrench, pose)[self.idx]
+            if np.max(self.gmr.input_loglik(x)) < p.min_loglik:
+                self.reason = f'the input {np.round(x, 4).tolist()} fits no state of the model'
+                self.gmr.reset()
+            else:
+                v, _ = self.gmr.step(x)
+                if v is None:
+                    self.reason = 'the input fits no state of the model'
+                    self.gmr.reset()
+                else:
+                    self.reason = ''
+                    want[list(p.joints)] = v
+        self.out = limit_velocity(self.out, want, p.velocity_limit, p.acceleration_limit, dt)
+        return self.out

@@ -1,0 +1,128 @@
+"""The force policy in the ball-in-box scene, in-process and faster than real time:
+demonstrations by the scripted teacher, training, and the paper's Fig. 6 measures
+(success and time from trained and untrained ball positions for teacher, learned policy
+and random motion; MSE between the teacher's and the robot's joint trajectories)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.force_policy import Conditioning, Demonstration, ForcePolicy, PolicyRunner, train
+from ..core.payload import Payload
+from .ballbox import R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
+
+INPUTS = ('torque.x', 'torque.y')  # what the MI ranking selects (paper Sec. 3)
+
+
+def payload_of(spec: BallBoxSpec) -> Payload:
+    """The box as the compensation knows it (its CAD model: mass, centre, inertia)."""
+    return Payload(spec.box_mass, spec.box_com, R_HAND_BOX @ spec.box_inertia @ R_HAND_BOX.T)
+
+
+def conditioning_of(spec: BallBoxSpec, dynamic: bool = True) -> Conditioning:
+    return Conditioning(payload_of(spec), cutoff_hz=5.0, rate_hz=spec.sample_hz, dynamic=dynamic)
+
+
+def as_demonstration(r: Run) -> Demonstration:
+    return Demonstration(r.t, r.wrench, r.pose, r.joint_position, r.command, r.tare)
+
+
+def teach(spec: BallBoxSpec, per_start: int = 3, seed: int = 0) -> list[Run]:
+    """`per_start` demonstrations from every trained start position."""
+    runs = []
+    for i, st in enumerate(spec.trained_starts):
+        for k in range(per_start):
+            runs.append(demonstrate(spec, spec.start_xy(st), seed=seed + 1000 * k + i))
+    return runs
+
+
+class PolicyController:
+    """The learned policy as the scene's controller (sensor sample in, velocities out)."""
+
+    def __init__(self, policy: ForcePolicy):
+        self.policy = policy
+        self.runner = None
+
+    def start(self, tare, orientation) -> None:
+        self.runner = PolicyRunner(self.policy, tare, orientation)
+
+    def __call__(self, s) -> np.ndarray:
+        pose = np.concatenate([s.position, s.orientation])
+        return self.runner.step(s.t, np.concatenate([s.force, s.torque]), pose)
+
+
+def random_starts(spec: BallBoxSpec, n: int, seed: int) -> list[np.ndarray]:
+    """Untrained start positions anywhere the ball fits, away from the hole's mouth."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        f = rng.uniform(-0.95, 0.95, 2)
+        if f[0] > 0.6 and f[1] > 0.4:
+            continue  # at the hole already: the ball would fall out by itself
+        out.append(spec.start_xy(f))
+    return out
+
+
+@dataclass
+class Outcome:
+    method: str
+    start: np.ndarray
+    trained: bool
+    success: bool
+    time: float  # [s] to get the ball out (nan if not within the cap)
+    run: Run
+
+
+def evaluate(
+    spec: BallBoxSpec,
+    policy: ForcePolicy,
+    n_random: int = 50,
+    time_cap: float = 60.0,
+    seed: int = 7,
+    methods: tuple[str, ...] = ('teacher', 'policy', 'random'),
+) -> list[Outcome]:
+    starts = [(spec.start_xy(s), True) for s in spec.trained_starts]
+    starts += [(s, False) for s in random_starts(spec, n_random, seed)]
+    out = []
+    for i, (st, trained) in enumerate(starts):
+        for m in methods:
+            rs = seed * 7919 + i
+            if m == 'teacher':
+                r = demonstrate(spec, st, seed=rs, time_cap=time_cap)
+            elif m == 'policy':
+                r = run(spec, st, PolicyController(policy), seed=rs, time_cap=time_cap)
+            else:
+                ctrl = RandomMotion(spec, np.random.default_rng([rs, 2]))
+                r = run(spec, st, ctrl, seed=rs, time_cap=time_cap)
+            out.append(Outcome(m, st, trained, r.success, r.time_out, r))
+    return out
+
+
+def trajectory_mse(a: Run, b: Run, joints, n: int = 100) -> float:
+    """MSE between two runs' joint trajectories [rad^2], each resampled on its own
+    normalised time 0..1 (start to the ball leaving the box, or to the end if it did not):
+    the runs differ in length, so they are compared phase by phase."""
+
+    def norm(r: Run) -> np.ndarray:
+        end = r.time_out if r.success else r.t[-1]
+        k = max(2, int(np.searchsorted(r.t, end)) + 1)
+        u = (r.t[:k] - r.t[0]) / max(r.t[k - 1] - r.t[0], 1e-9)
+        g = np.linspace(0, 1, n)
+        return np.stack([np.interp(g, u, r.joint_position[:k, j]) for j in joints], axis=1)
+
+    return float(np.mean((norm(a) - norm(b)) ** 2))
+
+
+def train_policy(spec: BallBoxSpec, runs: list[Run], n_states: int = 4, seed: int = 0):
+    return train(
+        [as_demonstration(r) for r in runs],
+        conditioning_of(spec),
+        INPUTS,
+        spec.strategy_joints,
+        n_states=n_states,
+        velocity_limit=spec.velocity_limit,
+        acceleration_limit=spec.acceleration_limit,
+        seed=seed,
+    )

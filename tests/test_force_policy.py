@@ -1,0 +1,175 @@
+"""The force policy's pure core on arrays: HMM, forward recursion, GMR (paper eq. 2),
+payload compensation, MI ranking, limits, model files and bad input."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from kroco_ros.core.force_policy import Conditioning, ForcePolicy, PolicyError, PolicyRunner
+from kroco_ros.core.hmm import (
+    OnlineGMR,
+    fit_hmm,
+    forward,
+    gmr_batch,
+    state_loglik,
+)
+from kroco_ros.core.payload import Payload, PayloadCompensator
+from kroco_ros.core.policy import limit_velocity, mutual_information, rank_inputs
+
+
+def _two_state_sequences(rng, n_seq=6, n=300):
+    A = np.array([[0.95, 0.05], [0.1, 0.9]])
+    means = np.array([[0.0, 0.0], [3.0, -2.0]])
+    seqs = []
+    for _ in range(n_seq):
+        s, X = 0, []
+        for _ in range(n):
+            X.append(rng.normal(means[s], 0.5))
+            s = rng.choice(2, p=A[s])
+        seqs.append(np.array(X))
+    return seqs, means
+
+
+def test_baum_welch_increases_likelihood_and_finds_the_states():
+    rng = np.random.default_rng(0)
+    seqs, means = _two_state_sequences(rng)
+    hmm, history = fit_hmm(seqs, 2, seed=0)
+    assert all(b >= a - 1e-6 * abs(a) for a, b in itertools.pairwise(history))
+    found = hmm.means[np.argsort(hmm.means[:, 0])]
+    assert np.allclose(found, means, atol=0.15)
+    assert np.all(np.diag(hmm.A) > 0.8)
+
+
+def test_online_recursion_equals_batch_forward_pass():
+    rng = np.random.default_rng(1)
+    seqs, _ = _two_state_sequences(rng, n_seq=3)
+    hmm, _ = fit_hmm(seqs, 3, seed=0)
+    # Input marginal: the first dimension only.
+    T = seqs[0][:, :1]
+    online = OnlineGMR(hmm, 1)
+    alphas = []
+    for x in T:
+        online.step(x)
+        alphas.append(online.alpha)
+    batch, _ = forward(state_loglik(T, hmm.means[:, :1], hmm.covs[:, :1, :1]), hmm.A, hmm.pi)
+    assert np.allclose(np.array(alphas), batch, atol=1e-12)
+    # And the predictions are eq. 2 with the batch alphas.
+    pred = np.array([OnlineGMR(hmm, 1).step(x)[0] for x in T[:1]])
+    assert np.allclose(pred, gmr_batch(hmm, 1, T[:1]))
+
+
+def test_gmr_recovers_a_known_linear_map():
+    rng = np.random.default_rng(2)
+    W = np.array([[0.5, -1.0], [2.0, 0.3]])
+    seqs = []
+    for _ in range(4):
+        T = rng.normal(0.0, 1.0, (400, 2))
+        seqs.append(np.hstack([T, T @ W.T + 0.01 * rng.normal(size=(400, 2))]))
+    hmm, _ = fit_hmm(seqs, 3, seed=0)
+    T = rng.normal(0.0, 1.0, (200, 2))
+    pred = gmr_batch(hmm, 2, T)
+    assert np.sqrt(np.mean((pred - T @ W.T) ** 2)) < 0.05
+
+
+def _rotation_about_z(a):
+    return np.array([0.0, 0.0, np.sin(a / 2), np.cos(a / 2)])
+
+
+def test_dynamic_compensation_removes_the_payload_inertia():
+    inertia = np.diag([0.002, 0.003, 0.004])
+    pl = Payload(0.5, np.array([0.2, 0.0, 0.0]), inertia)
+    rate = 500.0
+    t = np.arange(0, 2, 1 / rate)
+    angle = 0.8 * np.sin(2 * np.pi * 1.5 * t)  # a brisk wrist oscillation about z
+    w = 0.8 * 2 * np.pi * 1.5 * np.cos(2 * np.pi * 1.5 * t)
+    al = -0.8 * (2 * np.pi * 1.5) ** 2 * np.sin(2 * np.pi * 1.5 * t)
+    errs = {}
+    for dynamic in (False, True):
+        comp = PayloadCompensator(pl, dynamic=dynamic)
+        res = []
+        for k in range(len(t)):
+            q = _rotation_about_z(angle[k])
+            from kroco_ros.core.payload import quat_matrix
+
+            f, m = pl.wrench(
+                quat_matrix(q), np.array([0, 0, w[k]]), np.array([0, 0, al[k]]), np.zeros(3)
+            )
+            res.append(np.concatenate(comp(round(t[k] * 1e9), f, m, q, np.zeros(3))))
+        errs[dynamic] = np.sqrt(np.mean(np.array(res)[10:] ** 2, axis=0))
+    # The static part alone leaves the inertial forces; the dynamic part removes most.
+    assert errs[False][:2].max() > 0.5
+    assert errs[True][:2].max() < 0.1 * errs[False][:2].max()
+    assert errs[True][5] < 0.1 * errs[False][5]
+
+
+def test_mutual_information_ranks_the_informative_component_first():
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1, 1, (3000, 2))
+    W = rng.normal(size=(3000, 6))
+    W[:, 3] = q[:, 0] + 0.05 * rng.normal(size=3000)
+    W[:, 4] = q[:, 1] + 0.05 * rng.normal(size=3000)
+    still = np.zeros((3000, 1))
+    mi = rank_inputs(W, np.hstack([q, still]))
+    assert set(np.argsort(mi)[-2:]) == {3, 4}
+    assert mutual_information(W[:, 0], q[:, 0]) < 0.05
+
+
+def test_limit_velocity_bounds_speed_and_acceleration_and_stops_on_nan():
+    prev = np.zeros(3)
+    out = limit_velocity(prev, np.array([5.0, -0.01, np.nan]), 1.0, 10.0, 0.01)
+    assert np.allclose(out, [0.1, -0.01, 0.0])
+
+
+def _policy(tmp_path):
+    rng = np.random.default_rng(4)
+    seqs = []
+    for _ in range(3):
+        T = rng.normal(0, 0.05, (300, 2))
+        seqs.append(np.hstack([T, 4 * T]))
+    hmm, _ = fit_hmm(seqs, 2, seed=0)
+    pl = Payload(0.0, np.zeros(3), np.zeros((3, 3)))
+    p = ForcePolicy(
+        hmm,
+        ('torque.x', 'torque.y'),
+        (5, 6),
+        7,
+        Conditioning(pl, 20.0, 100.0, False),
+        1.0,
+        100.0,
+        min_loglik=-20.0,
+    )
+    path = tmp_path / 'p.npz'
+    p.save(path)
+    return ForcePolicy.load(path)
+
+
+def test_policy_file_round_trip_and_bad_files(tmp_path):
+    p = _policy(tmp_path)
+    assert p.inputs == ('torque.x', 'torque.y') and p.joints == (5, 6)
+    (tmp_path / 'bad.npz').write_bytes(b'not a model')
+    with pytest.raises(PolicyError):
+        ForcePolicy.load(tmp_path / 'bad.npz')
+    with pytest.raises(PolicyError):
+        ForcePolicy.load(tmp_path / 'missing.npz')
+
+
+def test_runner_stops_on_nan_and_unfitting_input_and_resumes(tmp_path):
+    p = _policy(tmp_path)
+    pose = np.array([0, 0, 0, 0, 0, 0, 1.0])
+    r = PolicyRunner(p, np.zeros(6), pose[3:])
+    good = np.array([0, 0, 0, 0.05, -0.03, 0])
+    t = 0.0
+    for _ in range(50):
+        t += 0.01
+        v = r.step(t, good, pose)
+    assert np.all(v[[5, 6]] != 0) and np.all(v[:5] == 0) and r.reason == ''
+    for bad in (np.full(6, np.nan), np.array([0, 0, 0, 50.0, 50.0, 0])):
+        for _ in range(50):
+            t += 0.01
+            v = r.step(t, bad, pose)
+        assert np.all(v == 0) and r.reason
+    for _ in range(50):
+        t += 0.01
+        v = r.step(t, good, pose)
+    assert np.all(v[[5, 6]] != 0) and r.reason == ''
