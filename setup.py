@@ -31,6 +31,7 @@ setup(
             'kroco-driver = kroco_ros.nodes.driver:main',
             'kroco-segmenter = kroco_ros.nodes.segmenter:main',
             'kroco-classifier = kroco_ros.nodes.classifier:main',
+            'kroco-policy = kroco_ros.nodes.policy:main',
         ],
     },
 )

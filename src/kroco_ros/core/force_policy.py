@@ -75,7 +75,8 @@ class _ConditionStream:
 
     def __init__(self, cond: Conditioning, tare, orientation):
         self.comp = PayloadCompensator(cond.payload, dynamic=cond.dynamic)
-        self.comp.tare(tare[:3], tare[3:], orientation)
+        if tare is not None:  # None: a sensor zeroed with nothing mounted (bias 0)
+            self.comp.tare(tare[:3], tare[3:], orientation)
         self.lp = LowPass(cond.cutoff_hz, cond.rate_hz)
 
     def __call__(self, t: float, wrench, pose) -> np.ndarray:
@@ -204,6 +205,7 @@ def train(
         acceleration_limit=acceleration_limit,
         min_loglik=float(np.min(best) - 10.0),
         meta={
+            'wrench_frame': 'base',
             'demonstrations': len(demos),
             'samples': int(sum(len(s) for s in seqs)),
             'n_states': n_states,
@@ -220,9 +222,11 @@ class PolicyRunner:
     model, and resumes on valid input; the forward variable restarts after such a gap.
     """
 
-    def __init__(self, policy: ForcePolicy, tare, orientation):
+    def __init__(self, policy: ForcePolicy, tare=None, orientation=None):
         self.policy = policy
-        self.cond = policy.conditioning.stream(np.asarray(tare, float), orientation)
+        tare = None if tare is None else np.asarray(tare, float)
+        self.cond = policy.conditioning.stream(tare, orientation)
+        self.cond_last: np.ndarray | None = None  # the last conditioned wrench
         self.gmr = OnlineGMR(policy.hmm, len(policy.inputs))
         self.idx = policy.input_index
         self.out = np.zeros(policy.n_joints)
@@ -239,7 +243,8 @@ class PolicyRunner:
             self.reason = 'the wrench or pose is not finite'
             self.gmr.reset()
         else:
-            x = self.cond(t, wrench, pose)[self.idx]
+            self.cond_last = self.cond(t, wrench, pose)
+            x = self.cond_last[self.idx]
             if np.max(self.gmr.input_loglik(x)) < p.min_loglik:
                 self.reason = f'the input {np.round(x, 4).tolist()} fits no state of the model'
                 self.gmr.reset()

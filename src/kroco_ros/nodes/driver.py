@@ -26,6 +26,14 @@ class Driver(Node):
     def __init__(self, **kwargs):
         super().__init__('kroco_driver', **kwargs)
         p = self.declare_parameter
+        self.done = threading.Event()
+        self.ballbox = None
+        if str(p('scene', 'skills').value) == 'ballbox':
+            # The ball-in-box task: the arm executes joint_velocity_commands instead.
+            from kroco_ros.nodes.ballbox_driver import BallBoxDriving
+
+            self.ballbox = BallBoxDriving(self)
+            return
         self.rate_hz = float(p('rate_hz', 250.0).value)
         self.joint_state_rate_hz = float(p('joint_state_rate_hz', 50.0).value)
         skills = list(p('skills', list(SKILLS)).value)
@@ -51,7 +59,6 @@ class Driver(Node):
         self.pub_gripper = self.create_publisher(GripperState, 'gripper', 1000)
         self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
         self.pub_annotation = self.create_publisher(SkillAnnotation, 'annotations', 10)
-        self.done = threading.Event()
         self.published = 0
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
@@ -171,6 +178,9 @@ class Driver(Node):
         )
 
     def close(self) -> None:
+        if self.ballbox is not None:
+            self.ballbox.close()
+            return
         self._stop.set()
         self._thread.join(timeout=5.0)
         self.session.close()

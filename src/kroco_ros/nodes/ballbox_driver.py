@@ -1,0 +1,131 @@
+"""The driver's ball-in-box mode (`scene:=ballbox`): the arm executes joint velocity commands.
+
+Steps the ball-in-box scene (kroco_ros.sim.ballbox) in real time and publishes `wrench`
+(the raw wrist sensor: box weight and inertia and the ball, bias and noise), `pose` (the
+sensor point and orientation) and `joint_states` every sample. It executes the latest
+`joint_velocity_commands` (std_msgs/Float64MultiArray, one velocity per arm joint) within
+the scene's velocity, acceleration and range limits, and stops the arm (zero velocity)
+when no command has arrived for `command_timeout_s`, as ros2_control's velocity
+controllers do. It logs when the ball leaves the box.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from kroco_ros.nodes.convert import ns_to_time
+from kroco_ros.nodes.warn import WarningLimiter
+
+
+class BallBoxDriving:
+    """Owned by the Driver node in ball-in-box mode; `node.done` is set when it ends."""
+
+    def __init__(self, node):
+        from kroco_ros.sim.ballbox import JOINT_NAMES, BallBox, load_spec
+
+        self.node = node
+        p = node.declare_parameter
+        start = [float(v) for v in p('ball_start', [-0.8, -0.8]).value]
+        seed = int(p('seed', 0).value)
+        self.command_timeout_s = float(p('command_timeout_s', 0.1).value)
+        self.time_cap_s = float(p('max_duration_s', 60.0).value)
+        self.after_out_s = float(p('after_out_s', 0.5).value)
+        self.frame_id = str(p('frame_id', 'base').value)
+        node.exit_when_done = bool(p('exit_when_done', False).value)
+        self.start_delay_s = float(p('start_delay_s', 1.0).value)
+        if len(start) != 2 or not all(-1.0 <= v <= 1.0 for v in start):
+            raise ValueError(f'ball_start must be two fractions in [-1, 1], not {start}')
+        self.spec = load_spec()
+        self.sim = BallBox(self.spec, self.spec.start_xy(start), seed=seed)
+        self.names = list(JOINT_NAMES[:7])
+        self.limiter = WarningLimiter(node.get_logger())
+        self.pub_wrench = node.create_publisher(WrenchStamped, 'wrench', 100)
+        self.pub_pose = node.create_publisher(PoseStamped, 'pose', 100)
+        self.pub_joints = node.create_publisher(JointState, 'joint_states', 100)
+        self._lock = threading.Lock()
+        self._cmd = np.zeros(7)
+        self._cmd_at = -np.inf
+        node.create_subscription(Float64MultiArray, 'joint_velocity_commands', self._on_command, 10)
+        self.ball_out_s: float | None = None
+        self.commanded_samples = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='ballbox', daemon=True)
+        self._thread.start()
+        node.get_logger().info(
+            f'ball in box: ball at {start} (fractions of the free half-width), '
+            f'{self.spec.sample_hz:g} Hz'
+        )
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        v = np.asarray(msg.data, dtype=float)
+        if v.shape != (7,) or not np.all(np.isfinite(v)):
+            self.limiter.warn(
+                'command', f'joint_velocity_commands needs 7 finite values, got {list(v)}: stop'
+            )
+            v = np.zeros(7)
+        with self._lock:
+            self._cmd = v
+            self._cmd_at = time.monotonic()
+
+    def _run(self) -> None:
+        try:
+            self._drive()
+        except Exception as e:  # a crashed simulation must not leave a silent, live node
+            self.node.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
+        finally:
+            self.node.done.set()
+
+    def _drive(self) -> None:
+        time.sleep(self.start_delay_s)  # let subscribers discover us before sample 0
+        node = self.node
+        dt = self.sim.dt
+        t0_ns = node.get_clock().now().nanoseconds
+        wall0 = time.perf_counter()
+        wrench, pose, js = WrenchStamped(), PoseStamped(), JointState()
+        for m in (wrench, pose, js):
+            m.header.frame_id = self.frame_id
+        js.name = self.names
+        sample = self.sim.read()
+        k = 0
+        while not self._stop.is_set() and sample.t < self.time_cap_s:
+            stamp = ns_to_time(t0_ns + round(sample.t * 1e9))
+            wrench.header.stamp = pose.header.stamp = js.header.stamp = stamp
+            w = wrench.wrench
+            f, m = sample.force, sample.torque
+            w.force.x, w.force.y, w.force.z = (float(x) for x in f)
+            w.torque.x, w.torque.y, w.torque.z = (float(x) for x in m)
+            pp, po = pose.pose.position, pose.pose.orientation
+            pp.x, pp.y, pp.z = (float(x) for x in sample.position)
+            po.x, po.y, po.z, po.w = (float(x) for x in sample.orientation)
+            js.position = [float(x) for x in sample.joint_position]
+            js.velocity = [float(x) for x in sample.joint_velocity]
+            self.pub_wrench.publish(wrench)
+            self.pub_pose.publish(pose)
+            self.pub_joints.publish(js)
+            if sample.out and self.ball_out_s is None:
+                self.ball_out_s = sample.t
+                node.get_logger().info(f'the ball is out of the box after {sample.t:.2f} s')
+            if self.ball_out_s is not None and sample.t - self.ball_out_s >= self.after_out_s:
+                break
+            with self._lock:
+                fresh = time.monotonic() - self._cmd_at < self.command_timeout_s
+                cmd = self._cmd.copy() if fresh else np.zeros(7)
+            self.commanded_samples += bool(fresh and np.any(cmd != 0))
+            sample = self.sim.step(cmd)
+            k += 1
+            ahead = wall0 + k * dt - time.perf_counter()
+            if ahead > 0:
+                time.sleep(ahead)
+        if self.ball_out_s is None:
+            node.get_logger().info(f'the ball is still in the box after {sample.t:.1f} s')
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self.sim.close()

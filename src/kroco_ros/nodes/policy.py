@@ -1,0 +1,122 @@
+"""kroco-policy: runs a learned force policy (force-domain LfD paper, Secs. 2-5) live.
+
+Subscribes to `wrench` and `pose` (the sensor pose, for the payload compensation);
+publishes `joint_velocity_commands` (std_msgs/Float64MultiArray, one velocity per arm
+joint, as ros2_control's velocity controllers take them) within the model's velocity and
+acceleration limits, and `conditioned_wrench` (the interaction only, for the teacher's
+haptic device). It commands zero velocities, with one rate-limited warning saying why,
+while the wrench stream has stopped (`input_timeout_s`), is NaN, is in another frame than
+the model was trained in, or does not fit the model; it resumes on valid input.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from kroco_ros.core.force_policy import ForcePolicy, PolicyError, PolicyRunner
+from kroco_ros.nodes.convert import time_to_ns
+from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.warn import WarningLimiter
+
+
+class PolicyNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('kroco_policy', **kwargs)
+        p = self.declare_parameter
+        path = str(p('model_path', '').value)
+        if not path:
+            raise ValueError('no model: set the parameter model_path (kroco policy train)')
+        # The sensor's reading with the payload alone at rest at the first pose (six numbers,
+        # base frame), from which the bias follows; otherwise the sensor counts as zeroed
+        # with nothing mounted (bias 0).
+        tare = list(p('tare', [0.0]).value)
+        self.timeout_s = float(p('input_timeout_s', 0.1).value)
+        self.limiter = WarningLimiter(self.get_logger())
+        try:
+            self.policy = ForcePolicy.load(path)
+        except PolicyError as e:
+            raise ValueError(str(e)) from None
+        self.frame = str(self.policy.meta.get('wrench_frame', 'base'))
+        self.tare = None if len(tare) != 6 else np.asarray(tare, float)
+        self.runner: PolicyRunner | None = None
+        self.pose: np.ndarray | None = None
+        self.last_input_ns: int | None = None
+        self.commands = 0
+        self.pub_cmd = self.create_publisher(Float64MultiArray, 'joint_velocity_commands', 10)
+        self.pub_cond = self.create_publisher(WrenchStamped, 'conditioned_wrench', 10)
+        self.create_subscription(PoseStamped, 'pose', self._on_pose, 100)
+        self.create_subscription(WrenchStamped, 'wrench', self._on_wrench, 100)
+        self.create_timer(self.timeout_s / 2, self._watchdog)
+        self.get_logger().info(
+            f'policy {path}: inputs {", ".join(self.policy.inputs)}, joints '
+            f'{list(self.policy.joints)}, {self.policy.hmm.n_states} states'
+        )
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        pp, po = msg.pose.position, msg.pose.orientation
+        self.pose = np.array([pp.x, pp.y, pp.z, po.x, po.y, po.z, po.w])
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        w = msg.wrench
+        wrench = np.array([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
+        self.last_input_ns = self.get_clock().now().nanoseconds
+        if msg.header.frame_id and msg.header.frame_id != self.frame:
+            self.limiter.warn(
+                'frame',
+                f'wrench in frame {msg.header.frame_id!r}, the model was trained on '
+                f'{self.frame!r}: commanding zero',
+            )
+            self._publish(np.zeros(self.policy.n_joints))
+            return
+        if self.pose is None:
+            self.limiter.warn('pose', 'no pose yet (needed for the payload compensation)')
+            self._publish(np.zeros(self.policy.n_joints))
+            return
+        if self.runner is None:
+            self.runner = PolicyRunner(self.policy, self.tare, self.pose[3:])
+        t = time_to_ns(msg.header.stamp) * 1e-9
+        v = self.runner.step(t, wrench, self.pose)
+        if self.runner.reason:
+            self.limiter.warn('input', f'{self.runner.reason}: commanding zero')
+        self._publish(v)
+        c = self.runner.cond_last
+        if c is not None:
+            out = WrenchStamped()
+            out.header = msg.header
+            ow = out.wrench
+            ow.force.x, ow.force.y, ow.force.z = (float(x) for x in c[:3])
+            ow.torque.x, ow.torque.y, ow.torque.z = (float(x) for x in c[3:])
+            self.pub_cond.publish(out)
+
+    def _watchdog(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if self.last_input_ns is None or now - self.last_input_ns < self.timeout_s * 1e9:
+            return
+        if self.runner is not None and np.any(self.runner.out != 0):
+            self.limiter.warn(
+                'timeout', f'no wrench for {self.timeout_s:g} s: commanding zero until it returns'
+            )
+        if self.runner is not None:
+            self.runner.out[:] = 0.0
+            self.runner.gmr.reset()
+        self._publish(np.zeros(self.policy.n_joints))
+
+    def _publish(self, v: np.ndarray) -> None:
+        msg = Float64MultiArray()
+        msg.data = [float(x) for x in v]
+        self.pub_cmd.publish(msg)
+        self.commands += 1
+
+    def close(self) -> None:
+        self.get_logger().info(f'published {self.commands} joint velocity commands')
+
+
+def main(args=None) -> None:
+    run_node('kroco-policy', PolicyNode, args=args)
+
+
+if __name__ == '__main__':
+    main()
