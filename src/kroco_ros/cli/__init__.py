@@ -29,6 +29,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'evaluate': ('evaluate', 'cross-validate a model on a KROCO-layout dataset'),
     'bag': ('bag', 'record, play and inspect rosbag2 recordings of the graph'),
     'label': ('label', 'segment and label a recording offline, without a ROS graph'),
+    'policy': (
+        'policy',
+        'learn the ball-in-box task from wrist torques and reproduce it '
+        '(simulate, rank, train, run, evaluate)',
+    ),
 }
 
 

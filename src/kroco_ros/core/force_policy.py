@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import io
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_path
 from .hmm import GaussianHMM, OnlineGMR, fit_hmm, state_loglik
 from .payload import LowPass, Payload, PayloadCompensator
 from .policy import WRENCH_NAMES, limit_velocity
@@ -124,10 +124,8 @@ class ForcePolicy:
             covs=self.hmm.covs,
             meta=np.array(json.dumps(meta)),
         )
-        path = Path(path)
-        tmp = path.with_name(path.name + '.tmp')
-        tmp.write_bytes(buf.getvalue())
-        os.replace(tmp, path)  # never a half-written model
+        with atomic_path(path) as tmp:  # never a half-written model
+            tmp.write_bytes(buf.getvalue())
 
     @staticmethod
     def load(path: str | Path) -> ForcePolicy:
@@ -138,7 +136,7 @@ class ForcePolicy:
         except FileNotFoundError:
             raise PolicyError(f'{path}: no such file') from None
         except (OSError, ValueError, KeyError) as e:
-            raise PolicyError(f'{path}: not a force policy file ({e})') from None
+            raise PolicyError(f'{path}: not a force policy file ({type(e).__name__})') from None
         if meta.get('format') != FORMAT or meta.get('format_version') != FORMAT_VERSION:
             raise PolicyError(f'{path}: not a {FORMAT} version {FORMAT_VERSION} file')
         keys = (
@@ -258,3 +256,57 @@ class PolicyRunner:
                     want[list(p.joints)] = v
         self.out = limit_velocity(self.out, want, p.velocity_limit, p.acceleration_limit, dt)
         return self.out
+
+
+# ------------------------------------------------------------------ demonstration files
+DEMOS_FORMAT = 'kroco_ros force demonstrations'
+_DEMO_ARRAYS = ('t', 'wrench', 'pose', 'joint_position', 'command')
+
+
+def write_demonstrations(
+    path: str | Path, demos: list[Demonstration], attrs=None, meta: dict | None = None
+) -> None:
+    """HDF5: /demos/<i>/{t, wrench, pose, joint_position, command} with attribute `tare`
+    (and any per-demonstration attributes given); `meta` (JSON: the payload, the sample
+    rate, the joint names) as the root attribute `meta`. Written atomically."""
+    import h5py
+
+    with atomic_path(path) as tmp, h5py.File(tmp, 'w') as f:
+        f.attrs['format'] = DEMOS_FORMAT
+        f.attrs['meta'] = json.dumps(meta or {})
+        g = f.create_group('demos')
+        for i, d in enumerate(demos):
+            e = g.create_group(str(i))
+            for k in _DEMO_ARRAYS:
+                e.create_dataset(k, data=np.asarray(getattr(d, k), dtype=float))
+            e.attrs['tare'] = np.asarray(d.tare, dtype=float)
+            for k, v in (attrs[i] if attrs else {}).items():
+                e.attrs[k] = v
+
+
+def read_demonstrations(path: str | Path) -> tuple[list[Demonstration], list[dict], dict]:
+    """(demonstrations, their attributes, the file's meta) of a file written by
+    `write_demonstrations` (PolicyError if it is not one)."""
+    import h5py
+
+    try:
+        with h5py.File(path, 'r') as f:
+            if f.attrs.get('format') != DEMOS_FORMAT or 'demos' not in f:
+                raise PolicyError(f'{path}: not a {DEMOS_FORMAT} file')
+            meta = json.loads(f.attrs.get('meta', '{}'))
+            demos, attrs = [], []
+            for key in sorted(f['demos'], key=int):
+                e = f['demos'][key]
+                arrays = {k: np.asarray(e[k], dtype=float) for k in _DEMO_ARRAYS}
+                n = len(arrays['t'])
+                if n < 2 or any(len(v) != n for v in arrays.values()):
+                    raise PolicyError(f'{path}: /demos/{key}: arrays of different lengths')
+                demos.append(Demonstration(**arrays, tare=np.asarray(e.attrs['tare'], float)))
+                attrs.append({k: e.attrs[k] for k in e.attrs if k != 'tare'})
+    except FileNotFoundError:
+        raise PolicyError(f'{path}: no such file') from None
+    except (OSError, KeyError, ValueError) as e:
+        raise PolicyError(f'{path}: unreadable ({e})') from None
+    if not demos:
+        raise PolicyError(f'{path}: no demonstrations')
+    return demos, attrs, meta

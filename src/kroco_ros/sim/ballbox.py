@@ -247,6 +247,8 @@ class BallBox:
             restitution=0.05,
             linearDamping=0.0,
             angularDamping=0.0,
+            # A sleeping ball passes no weight to the box: a resting ball must weigh.
+            activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
         )
         if noise:
             self.bias = np.concatenate(
@@ -351,15 +353,37 @@ class BallBox:
     def _physics(self, n: int) -> None:
         # The sensor averages over its sample period: accelerations from the box's velocity
         # at the start and the end of it (the position controller's velocity alternates
-        # from one physics step to the next, which a one-step difference would alias).
+        # from one physics step to the next, which a one-step difference would alias), and
+        # the ball's contact forces averaged over the period's physics steps (a resting
+        # ball's contact force is not steady from one step to the next).
         self._prev_vel = self._vel
+        f_sum, pxf_sum = np.zeros(3), np.zeros(3)
         for _ in range(n):
             self.c.stepSimulation()
+            f, pxf = self._ball_contacts()
+            f_sum += f
+            pxf_sum += pxf
+        self._contact = f_sum / n, pxf_sum / n
         ls = self.c.getLinkState(self.id, BOX_JOINT, computeLinkVelocity=1)
         self._vel = np.array(ls[6]), np.array(ls[7])  # centre of mass, world frame
         if self._prev_vel is None:
             self._prev_vel = self._vel
         self._span = n / self.spec.physics_hz
+
+    def _ball_contacts(self) -> tuple[np.ndarray, np.ndarray]:
+        """The ball's force on the box and its moment about the world origin (world frame)."""
+        f, pxf = np.zeros(3), np.zeros(3)
+        for cp in self.c.getContactPoints(bodyA=self.id, bodyB=self.ball_id, linkIndexA=BOX_JOINT):
+            # Normal force on A (the robot) along contactNormalOnB; friction as reported
+            # acts on the body created first, the robot (SIM_NOTES, as in robot.py).
+            fc = (
+                cp[9] * np.asarray(cp[7])
+                + cp[10] * np.asarray(cp[11])
+                + cp[12] * np.asarray(cp[13])
+            )
+            f += fc
+            pxf += np.cross(np.asarray(cp[5]), fc)
+        return f, pxf
 
     def _box_on_hand(self, o, R_box, p_sensor) -> tuple[np.ndarray, np.ndarray]:
         """The wrench the box exerts on the hand (world frame, moments about the sensor):
@@ -372,17 +396,8 @@ class BallBox:
         inertia = R_box @ s.box_inertia @ R_box.T
         f = s.box_mass * (np.array([0.0, 0.0, -GRAVITY]) - a_c)
         m = np.cross(o - p_sensor, f) - (inertia @ alpha + np.cross(omega, inertia @ omega))
-        for cp in self.c.getContactPoints(bodyA=self.id, bodyB=self.ball_id, linkIndexA=BOX_JOINT):
-            # Normal force on A (the robot) along contactNormalOnB; friction as reported
-            # acts on the body created first, the robot (SIM_NOTES, as in robot.py).
-            fc = (
-                cp[9] * np.asarray(cp[7])
-                + cp[10] * np.asarray(cp[11])
-                + cp[12] * np.asarray(cp[13])
-            )
-            f = f + fc
-            m = m + np.cross(np.asarray(cp[5]) - p_sensor, fc)
-        return f, m
+        fb, pxf = self._contact
+        return f + fb, m + pxf - np.cross(p_sensor, fb)
 
     def close(self) -> None:
         with contextlib.suppress(pb.error):
@@ -497,16 +512,16 @@ def _tare(sim: BallBox) -> np.ndarray:
     home), as one tares a real sensor with its payload before the task."""
     c = sim.c
     pos, orn = c.getBasePositionAndOrientation(sim.ball_id)
-    c.resetBasePositionAndOrientation(sim.ball_id, [0.0, 2.0, -5.0], orn)
-    c.changeDynamics(sim.ball_id, -1, mass=0.0)  # parked, static
+    c.resetBasePositionAndOrientation(sim.ball_id, [0.0, 5.0, 0.0], orn)  # far off, falling
     n = max(1, round(0.25 * sim.spec.sample_hz))
     readings = []
     for _ in range(n):
+        sim._physics(sim.substeps)  # contacts are those of the last step: step without the ball
         s = sim.read()
         readings.append(np.concatenate([s.force, s.torque]))
-    c.changeDynamics(sim.ball_id, -1, mass=sim.spec.ball_mass)
     c.resetBasePositionAndOrientation(sim.ball_id, pos, orn)
     c.resetBaseVelocity(sim.ball_id, [0, 0, 0], [0, 0, 0])
+    sim._physics(round(0.1 * sim.spec.physics_hz))  # settled again before the first sample
     return np.mean(readings, axis=0)
 
 

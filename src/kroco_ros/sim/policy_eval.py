@@ -126,3 +126,85 @@ def train_policy(spec: BallBoxSpec, runs: list[Run], n_states: int = 4, seed: in
         acceleration_limit=spec.acceleration_limit,
         seed=seed,
     )
+
+
+def report(res: list[Outcome], spec: BallBoxSpec) -> list[str]:
+    """The Fig. 6 measures as printable lines: success and mean time per method and kind of
+    start, the policy/teacher time ratio, the trajectory MSE."""
+    lines = [f'{"method":8s} {"starts":9s} {"success":>8s} {"mean time [s]":>14s}']
+    means = {}
+    for trained in (True, False):
+        for m in ('teacher', 'policy', 'random'):
+            sel = [o for o in res if o.method == m and o.trained == trained]
+            if not sel:
+                continue
+            ok = [o.time for o in sel if o.success]
+            means[m, trained] = float(np.mean(ok)) if ok else float('nan')
+            kind = 'trained' if trained else 'untrained'
+            lines.append(f'{m:8s} {kind:9s} {len(ok):>3d}/{len(sel):<4d} {means[m, trained]:14.2f}')
+    for trained in (True, False):
+        if ('policy', trained) in means and ('teacher', trained) in means:
+            ratio = means['policy', trained] / means['teacher', trained]
+            kind = 'trained' if trained else 'untrained'
+            lines.append(f'policy/teacher mean time ({kind}): {ratio:.2f}')
+    by_start: dict[int, dict[str, Outcome]] = {}
+    for o in res:
+        by_start.setdefault(id(o.start), {})[o.method] = o
+    mses = [
+        trajectory_mse(d['teacher'].run, d['policy'].run, spec.strategy_joints)
+        for d in by_start.values()
+        if 'teacher' in d and 'policy' in d
+    ]
+    if mses:
+        lines.append(
+            f'joint trajectory MSE teacher vs policy (normalised time): median '
+            f'{np.median(mses):.4f} rad^2, p90 {np.quantile(mses, 0.9):.4f} rad^2'
+        )
+    return lines
+
+
+def plot_torques(conditioned: list[np.ndarray], labels: list[str], path) -> None:
+    """Fig. 3-like: conditioned torque x against torque y, coloured by initial position."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    cmap = plt.get_cmap('tab10')
+    keys = list(dict.fromkeys(labels))
+    seen = set()
+    for c, lab in zip(conditioned, labels):
+        i = keys.index(lab)
+        ax.plot(c[:, 3], c[:, 4], '.', ms=2, color=cmap(i % 10), label=None if lab in seen else lab)
+        seen.add(lab)
+    ax.set_xlabel('torque x [Nm]')
+    ax.set_ylabel('torque y [Nm]')
+    ax.set_title('Conditioned wrist torques, by initial ball position')
+    ax.legend(fontsize=6, markerscale=4, title='start (fraction)', title_fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_times(res: list[Outcome], spec: BallBoxSpec, path) -> None:
+    """Fig. 6-like: time to get the ball out from each trained start, per method."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    w = 0.27
+    for j, m in enumerate(('teacher', 'policy', 'random')):
+        ts = [o.time if o.success else np.nan for o in res if o.method == m and o.trained]
+        if ts:
+            ax.bar(np.arange(len(ts)) + (j - 1) * w, ts, w, label=m)
+    ax.set_xticks(range(len(spec.trained_starts)))
+    ax.set_xticklabels([str(s) for s in spec.trained_starts], fontsize=6)
+    ax.set_ylabel('time to get the ball out [s]')
+    ax.set_xlabel('trained initial ball position (fraction of the free half-width)')
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

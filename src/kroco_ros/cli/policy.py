@@ -1,0 +1,220 @@
+"""`kroco policy ...`: learn the ball-in-box task from demonstrations and reproduce it
+(force-domain LfD paper): simulate demonstrations, rank the wrench components by mutual
+information, train the HMM policy, run it once, evaluate it like the paper's Fig. 6.
+
+The live graph: `kroco-driver --ros-args -p scene:=ballbox` and
+`kroco-policy --ros-args -p model_path:=POLICY.npz` (docs/policy.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from . import CliError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest='policy_command', metavar='STEP', required=True)
+    p = sub.add_parser('simulate', help='demonstrations by the scripted teacher (HDF5)')
+    p.add_argument('-o', '--output', required=True, help='demonstrations file to write (.h5)')
+    p.add_argument('--per-start', type=int, default=3, help='demonstrations per start position')
+    p.add_argument('--seed', type=int, default=0)
+    p = sub.add_parser('rank', help='mutual information of each wrench component (Fig. 3)')
+    p.add_argument('demonstrations')
+    p.add_argument('--figure', help='write the torque map (Fig. 3-like) to this .png')
+    p = sub.add_parser('train', help='fit the ergodic HMM and save the policy (.npz)')
+    p.add_argument('demonstrations')
+    p.add_argument('-o', '--output', required=True, help='policy file to write (.npz)')
+    p.add_argument('--inputs', default='torque.x,torque.y', help='wrench components to use')
+    p.add_argument('--joints', default='', help='joints it commands (default: those that moved)')
+    p.add_argument('--states', type=int, default=4, help='HMM states')
+    p = sub.add_parser('run', help='run a policy once in the simulated scene, in-process')
+    p.add_argument('policy')
+    p.add_argument(
+        '--start',
+        type=float,
+        nargs=2,
+        default=(-0.8, -0.8),
+        metavar=('X', 'Y'),
+        help='initial ball position, fractions of the free half-width',
+    )
+    p.add_argument('--cap', type=float, default=60.0, help='time cap [s]')
+    p.add_argument('--seed', type=int, default=0)
+    p = sub.add_parser('evaluate', help='teacher, policy and random motion (Fig. 6)')
+    p.add_argument('policy')
+    p.add_argument('--random', type=int, default=50, help='untrained random start positions')
+    p.add_argument('--cap', type=float, default=60.0, help='time cap [s]')
+    p.add_argument('--seed', type=int, default=7)
+    p.add_argument('--figure', help='write the time bars (Fig. 6-like) to this .png')
+
+
+def run(args) -> int:
+    return {
+        'simulate': _simulate,
+        'rank': _rank,
+        'train': _train,
+        'run': _run,
+        'evaluate': _evaluate,
+    }[args.policy_command](args)
+
+
+def _spec():
+    from ..sim.ballbox import load_spec
+
+    return load_spec()
+
+
+def _read(path):
+    from ..core.force_policy import PolicyError, read_demonstrations
+
+    try:
+        return read_demonstrations(path)
+    except PolicyError as e:
+        raise CliError(str(e)) from None
+
+
+def _load(path):
+    from ..core.force_policy import ForcePolicy, PolicyError
+
+    try:
+        return ForcePolicy.load(path)
+    except PolicyError as e:
+        raise CliError(str(e)) from None
+
+
+def _simulate(args) -> int:
+    from ..core.force_policy import write_demonstrations
+    from ..sim import policy_eval as pe
+    from ..sim.ballbox import JOINT_NAMES
+
+    spec = _spec()
+    if args.per_start < 1:
+        raise CliError('--per-start must be at least 1')
+    runs = pe.teach(spec, per_start=args.per_start, seed=args.seed)
+    attrs = [{'start': r.start, 'success': r.success, 'time_out': r.time_out} for r in runs]
+    meta = {
+        'payload': pe.payload_of(spec).to_json(),
+        'rate_hz': spec.sample_hz,
+        'joint_names': list(JOINT_NAMES[:7]),
+        'source': 'kroco policy simulate (ball-in-box scene, scripted teacher)',
+    }
+    write_demonstrations(args.output, [pe.as_demonstration(r) for r in runs], attrs, meta)
+    ok = sum(r.success for r in runs)
+    print(f'{len(runs)} demonstrations ({ok} got the ball out) written to {args.output}')
+    return 0 if ok == len(runs) else 1
+
+
+def _conditioning(meta: dict):
+    from ..core.force_policy import Conditioning
+    from ..core.payload import Payload
+
+    if 'payload' not in meta or 'rate_hz' not in meta:
+        raise CliError('the demonstrations file names no payload or sample rate')
+    return Conditioning(Payload.from_json(meta['payload']), 5.0, float(meta['rate_hz']))
+
+
+def _rank(args) -> int:
+    import numpy as np
+
+    from ..core.policy import WRENCH_NAMES, rank_inputs
+
+    demos, attrs, meta = _read(args.demonstrations)
+    cond = _conditioning(meta)
+    conditioned = [cond.apply(d) for d in demos]
+    mi = rank_inputs(np.concatenate(conditioned), np.concatenate([d.joint_position for d in demos]))
+    print('mutual information with the joint positions (mean over the joints that moved):')
+    for name, v in sorted(zip(WRENCH_NAMES, mi), key=lambda x: -x[1]):
+        print(f'  {name:9s} {v:.3f} nats')
+    if args.figure:
+        from ..sim.policy_eval import plot_torques
+
+        spec = _spec()
+        labels = [
+            str(tuple(np.round(np.asarray(a.get('start', [np.nan] * 2)) / spec.free_half, 2)))
+            for a in attrs
+        ]
+        plot_torques(conditioned, labels, args.figure)
+        print(f'torque map written to {args.figure}')
+    return 0
+
+
+def _train(args) -> int:
+    import numpy as np
+
+    from ..core.force_policy import train
+    from ..core.policy import WRENCH_NAMES
+
+    demos, _, meta = _read(args.demonstrations)
+    inputs = tuple(s.strip() for s in args.inputs.split(',') if s.strip())
+    bad = [s for s in inputs if s not in WRENCH_NAMES]
+    if bad or not inputs:
+        raise CliError(f'--inputs: unknown {bad or inputs}; choose from {", ".join(WRENCH_NAMES)}')
+    n_joints = demos[0].command.shape[1]
+    if args.joints:
+        try:
+            joints = tuple(int(j) for j in args.joints.split(','))
+        except ValueError:
+            raise CliError(f'--joints: not a list of joint indices: {args.joints}') from None
+        if any(not 0 <= j < n_joints for j in joints):
+            raise CliError(f'--joints: indices must be in 0..{n_joints - 1}')
+    else:
+        cmd = np.concatenate([d.command for d in demos])
+        joints = tuple(int(j) for j in np.flatnonzero(np.any(cmd != 0, axis=0)))
+        if not joints:
+            raise CliError('no joint was commanded in the demonstrations')
+    if args.states < 1:
+        raise CliError('--states must be at least 1')
+    spec = _spec()
+    policy = train(
+        demos,
+        _conditioning(meta),
+        inputs,
+        joints,
+        n_states=args.states,
+        velocity_limit=spec.velocity_limit,
+        acceleration_limit=spec.acceleration_limit,
+    )
+    policy.save(args.output)
+    m = policy.meta
+    print(
+        f'policy written to {args.output}: {args.states} states, inputs {", ".join(inputs)}, '
+        f'joints {list(joints)}, {m["demonstrations"]} demonstrations, {m["samples"]} samples, '
+        f'{m["baum_welch_iterations"]} Baum-Welch iterations'
+    )
+    return 0
+
+
+def _run(args) -> int:
+    from ..sim import policy_eval as pe
+    from ..sim.ballbox import run as run_scene
+
+    policy = _load(args.policy)
+    spec = _spec()
+    if not all(-1.0 <= v <= 1.0 for v in args.start):
+        raise CliError('--start: fractions in [-1, 1]')
+    r = run_scene(
+        spec,
+        spec.start_xy(args.start),
+        pe.PolicyController(policy),
+        seed=args.seed,
+        time_cap=args.cap,
+    )
+    if r.success:
+        print(f'the ball is out after {r.time_out:.2f} s')
+        return 0
+    print(f'the ball is still in the box after {args.cap:g} s')
+    return 1
+
+
+def _evaluate(args) -> int:
+    from ..sim import policy_eval as pe
+
+    policy = _load(args.policy)
+    spec = _spec()
+    res = pe.evaluate(spec, policy, n_random=args.random, time_cap=args.cap, seed=args.seed)
+    for line in pe.report(res, spec):
+        print(line)
+    if args.figure:
+        pe.plot_times(res, spec, args.figure)
+        print(f'time bars written to {args.figure}')
+    return 0
