@@ -23,7 +23,7 @@ def main() -> None:
     ap.add_argument('--random', type=int, default=50)
     ap.add_argument('--cap', type=float, default=60.0)
     ap.add_argument('--states', type=int, default=4)
-    ap.add_argument('--figures', default='docs/figures')
+    ap.add_argument('--figures', default='docs/images')
     a = ap.parse_args()
 
     from kroco_ros.core.policy import WRENCH_NAMES, rank_inputs

@@ -9,6 +9,7 @@ The live graph: `kroco-driver --ros-args -p scene:=ballbox` and
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from . import CliError
 
@@ -19,6 +20,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('-o', '--output', required=True, help='demonstrations file to write (.h5)')
     p.add_argument('--per-start', type=int, default=3, help='demonstrations per start position')
     p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--bag', help='also write them as a rosbag2 recording to this directory')
+    p = sub.add_parser('from-bag', help='demonstrations from a rosbag2 recording of teaching')
+    p.add_argument('bag', help='recording with wrench, pose, joint_states, joint_velocity_commands')
+    p.add_argument('-o', '--output', required=True, help='demonstrations file to write (.h5)')
+    p.add_argument(
+        '--gap',
+        type=float,
+        default=1.0,
+        help='a pause of the wrench stream longer than this [s] ends a demonstration',
+    )
+    p.add_argument(
+        '--payload',
+        help='JSON {mass, com, inertia} of the held payload in the '
+        "sensor frame (default: the ball-in-box scene's box)",
+    )
     p = sub.add_parser('rank', help='mutual information of each wrench component (Fig. 3)')
     p.add_argument('demonstrations')
     p.add_argument('--figure', help='write the torque map (Fig. 3-like) to this .png')
@@ -51,6 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     return {
         'simulate': _simulate,
+        'from-bag': _from_bag,
         'rank': _rank,
         'train': _train,
         'run': _run,
@@ -98,10 +115,49 @@ def _simulate(args) -> int:
         'joint_names': list(JOINT_NAMES[:7]),
         'source': 'kroco policy simulate (ball-in-box scene, scripted teacher)',
     }
-    write_demonstrations(args.output, [pe.as_demonstration(r) for r in runs], attrs, meta)
+    demos = [pe.as_demonstration(r) for r in runs]
+    write_demonstrations(args.output, demos, attrs, meta)
     ok = sum(r.success for r in runs)
     print(f'{len(runs)} demonstrations ({ok} got the ball out) written to {args.output}')
+    if args.bag:
+        from ..bags.demonstrations import write_bag_demonstrations
+        from ..bags.errors import BagWriteError
+
+        try:
+            write_bag_demonstrations(args.bag, demos, meta['joint_names'])
+        except (BagWriteError, OSError) as e:
+            raise CliError(str(e)) from None
+        print(f'and as a recording in {args.bag}')
     return 0 if ok == len(runs) else 1
+
+
+def _from_bag(args) -> int:
+    import json
+
+    from ..bags.demonstrations import BagDemonstrationError, read_bag_demonstrations
+    from ..bags.errors import BagError
+    from ..core.force_policy import write_demonstrations
+    from ..core.payload import Payload
+    from ..sim import policy_eval as pe
+
+    try:
+        demos, rate = read_bag_demonstrations(args.bag, gap_s=args.gap)
+    except (BagDemonstrationError, BagError) as e:
+        raise CliError(str(e)) from None
+    if args.payload:
+        try:
+            payload = Payload.from_json(json.loads(Path(args.payload).read_text()))
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise CliError(f'--payload {args.payload}: {e}') from None
+    else:
+        payload = pe.payload_of(_spec())
+    meta = {'payload': payload.to_json(), 'rate_hz': rate, 'source': f'recording {args.bag}'}
+    write_demonstrations(args.output, demos, None, meta)
+    print(
+        f'{len(demos)} demonstrations ({sum(len(d.t) for d in demos)} samples at {rate:.0f} Hz) '
+        f'written to {args.output}'
+    )
+    return 0
 
 
 def _conditioning(meta: dict):

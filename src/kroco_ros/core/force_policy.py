@@ -34,7 +34,8 @@ class Demonstration:
     pose: np.ndarray  # (n, 7) sensor position, orientation x y z w
     joint_position: np.ndarray  # (n, J)
     command: np.ndarray  # (n, J) joint velocity commands
-    tare: np.ndarray  # (6,) the reading with the payload alone at rest, at pose[0]
+    tare: np.ndarray | None  # (6,) the reading with the payload alone at rest, at pose[0];
+    # None: the sensor was zeroed with nothing mounted (bias 0)
 
 
 @dataclass
@@ -301,7 +302,8 @@ def read_demonstrations(path: str | Path) -> tuple[list[Demonstration], list[dic
                 n = len(arrays['t'])
                 if n < 2 or any(len(v) != n for v in arrays.values()):
                     raise PolicyError(f'{path}: /demos/{key}: arrays of different lengths')
-                demos.append(Demonstration(**arrays, tare=np.asarray(e.attrs['tare'], float)))
+                tare = np.asarray(e.attrs['tare'], float)
+                demos.append(Demonstration(**arrays, tare=None if np.isnan(tare).any() else tare))
                 attrs.append({k: e.attrs[k] for k in e.attrs if k != 'tare'})
     except FileNotFoundError:
         raise PolicyError(f'{path}: no such file') from None
