@@ -64,8 +64,9 @@ def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, polic
         context=ros_context, parameter_overrides=[Parameter('model_path', value=str(policy_path))]
     )
     peer = rclpy.create_node('peer', context=ros_context)
-    got = []
+    got, cond = [], []
     peer.create_subscription(Float64MultiArray, 'joint_velocity_commands', got.append, 1000)
+    peer.create_subscription(WrenchStamped, 'conditioned_wrench', cond.append, 1000)
     pub_w = peer.create_publisher(WrenchStamped, 'wrench', 100)
     pub_p = peer.create_publisher(PoseStamped, 'pose', 100)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -103,6 +104,11 @@ def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, polic
         send(60)
         moving = [np.asarray(m.data) for m in got[-10:]]
         assert any(np.any(v != 0) for v in moving), 'valid input: the policy moves'
+        # The haptic channel: the box's weight compensated, the ball's remains.
+        c = cond[-1].wrench
+        ball = spec.ball_mass * 9.81
+        assert abs(sample.torque[1]) > 1.0, 'the raw wrench holds the box (0.4 kg at 0.22 m)'
+        assert abs(c.force.z + ball) < 0.3 and abs(c.torque.y) < 0.5
         for kind in ({'nan': True}, {'frame': 'tool0'}, {'torque_scale': 30.0}):
             send(60, **kind)
             assert np.all(np.asarray(got[-1].data) == 0), kind
