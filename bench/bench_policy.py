@@ -55,7 +55,7 @@ def main() -> None:
         print(line)
     out = Path(a.figures)
     out.mkdir(parents=True, exist_ok=True)
-    labels = [str(tuple(np.round(r.start / spec.free_half, 2))) for r in runs]
+    labels = [pe.start_label(r.start, spec) for r in runs]
     pe.plot_torques(conditioned, labels, out / 'policy_torques.png')
     pe.plot_times(res, spec, out / 'policy_times.png')
 

@@ -182,13 +182,10 @@ def _rank(args) -> int:
     for name, v in sorted(zip(WRENCH_NAMES, mi), key=lambda x: -x[1]):
         print(f'  {name:9s} {v:.3f} nats')
     if args.figure:
-        from ..sim.policy_eval import plot_torques
+        from ..sim.policy_eval import plot_torques, start_label
 
         spec = _spec()
-        labels = [
-            str(tuple(np.round(np.asarray(a.get('start', [np.nan] * 2)) / spec.free_half, 2)))
-            for a in attrs
-        ]
+        labels = [start_label(a['start'], spec) if 'start' in a else 'recorded' for a in attrs]
         plot_torques(conditioned, labels, args.figure)
         print(f'torque map written to {args.figure}')
     return 0

@@ -163,6 +163,12 @@ def report(res: list[Outcome], spec: BallBoxSpec) -> list[str]:
     return lines
 
 
+def start_label(start, spec: BallBoxSpec) -> str:
+    """A start position as fractions of the free half-width, e.g. '(-0.8, 0.0)'."""
+    fx, fy = np.asarray(start, dtype=float) / spec.free_half
+    return f'({fx:.1f}, {fy:.1f})'
+
+
 def plot_torques(conditioned: list[np.ndarray], labels: list[str], path) -> None:
     """Fig. 3-like: conditioned torque x against torque y, coloured by initial position."""
     import matplotlib
