@@ -57,6 +57,7 @@ bench: setup
 	$(PY) bench/bench_sim.py
 	$(PY) bench/bench_recognition.py
 	$(PY) bench/bench_replay.py
+	$(PY) bench/bench_policy.py --random 50
 
 clean:
 	rm -rf build $(VENV) .pytest_cache

@@ -58,6 +58,7 @@ def main() -> None:
     labels = [pe.start_label(r.start, spec) for r in runs]
     pe.plot_torques(conditioned, labels, out / 'policy_torques.png')
     pe.plot_times(res, spec, out / 'policy_times.png')
+    pe.plot_reproduction(res, spec, out / 'policy_reproduction.png')
 
 
 if __name__ == '__main__':

@@ -214,3 +214,36 @@ def plot_times(res: list[Outcome], spec: BallBoxSpec, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_reproduction(res: list[Outcome], spec: BallBoxSpec, path, index: int = 0) -> None:
+    """Fig. 5-like: for one trained start, the teacher's and the policy's torques, strategy
+    joint positions and joint velocities over time."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    trained = [o for o in res if o.trained]
+    starts = list(dict.fromkeys(id(o.start) for o in trained))
+    pick = {o.method: o for o in trained if id(o.start) == starts[index]}
+    fig, axes = plt.subplots(3, 2, figsize=(8, 6), sharex=True)
+    for m, style in (('teacher', '-'), ('policy', '--')):
+        if m not in pick:
+            continue
+        r = pick[m].run
+        for col, j in enumerate(spec.strategy_joints):
+            k = 3 + col
+            axes[0, col].plot(r.t, r.wrench[:, k], style, label=m)
+            axes[1, col].plot(r.t, r.joint_position[:, j] - spec.home[j], style, label=m)
+            axes[2, col].plot(r.t, r.command[:, j], style, label=m)
+    for col, j in enumerate(spec.strategy_joints):
+        axes[0, col].set_ylabel(f'raw torque {"xy"[col]} [Nm]')
+        axes[1, col].set_ylabel(f'q{j + 1} - home [rad]')
+        axes[2, col].set_ylabel(f'dq{j + 1} command [rad/s]')
+        axes[2, col].set_xlabel('time [s]')
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f'Teacher and policy from start {start_label(pick["teacher"].start, spec)}')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
