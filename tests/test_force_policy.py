@@ -6,6 +6,7 @@ import itertools
 import numpy as np
 import pytest
 
+from kroco_ros.core.conditioning import Payload, rotation_matrices
 from kroco_ros.core.force_policy import Conditioning, ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.core.hmm import (
     OnlineGMR,
@@ -14,7 +15,7 @@ from kroco_ros.core.hmm import (
     gmr_batch,
     state_loglik,
 )
-from kroco_ros.core.payload import Payload, PayloadCompensator
+from kroco_ros.core.payload import PayloadCompensator, inertial_wrench, tared
 from kroco_ros.core.policy import limit_velocity, mutual_information, rank_inputs
 
 
@@ -78,7 +79,7 @@ def _rotation_about_z(a):
 
 def test_dynamic_compensation_removes_the_payload_inertia():
     inertia = np.diag([0.002, 0.003, 0.004])
-    pl = Payload(0.5, np.array([0.2, 0.0, 0.0]), inertia)
+    pl = Payload(mass=0.5, com=(0.2, 0.0, 0.0), force_bias=(0.1, 0.0, -0.2))
     rate = 500.0
     t = np.arange(0, 2, 1 / rate)
     angle = 0.8 * np.sin(2 * np.pi * 1.5 * t)  # a brisk wrist oscillation about z
@@ -86,21 +87,33 @@ def test_dynamic_compensation_removes_the_payload_inertia():
     al = -0.8 * (2 * np.pi * 1.5) ** 2 * np.sin(2 * np.pi * 1.5 * t)
     errs = {}
     for dynamic in (False, True):
-        comp = PayloadCompensator(pl, dynamic=dynamic)
+        comp = PayloadCompensator(pl, inertia, dynamic=dynamic)
         res = []
         for k in range(len(t)):
             q = _rotation_about_z(angle[k])
-            from kroco_ros.core.payload import quat_matrix
-
-            f, m = pl.wrench(
-                quat_matrix(q), np.array([0, 0, w[k]]), np.array([0, 0, al[k]]), np.zeros(3)
+            # What the sensor reads: weight and bias, plus the inertial part.
+            fs, ms = pl.wrench(q)
+            R = rotation_matrices(q)
+            fd, md = inertial_wrench(
+                pl, inertia, R, np.array([0, 0, w[k]]), np.array([0, 0, al[k]]), np.zeros(3)
             )
-            res.append(np.concatenate(comp(round(t[k] * 1e9), f, m, q, np.zeros(3))))
+            res.append(np.concatenate(comp(round(t[k] * 1e9), fs + fd, ms + md, q, np.zeros(3))))
         errs[dynamic] = np.sqrt(np.mean(np.array(res)[10:] ** 2, axis=0))
-    # The static part alone leaves the inertial forces; the dynamic part removes most.
+    # Gravity compensation alone leaves the inertial forces; the dynamic part removes most.
     assert errs[False][:2].max() > 0.5
     assert errs[True][:2].max() < 0.1 * errs[False][:2].max()
     assert errs[True][5] < 0.1 * errs[False][5]
+
+
+def test_tare_finds_the_sensor_bias_in_the_tool_frame():
+    pl = Payload(mass=0.4, com=(0.0, 0.0, 0.22), gravity=(0.0, 0.0, -9.81))
+    truth = pl.with_bias((0.3, -0.1, 0.2), (0.01, 0.0, -0.02))
+    q0 = np.array([0.0, np.sin(0.3), 0.0, np.cos(0.3)])
+    f, m = truth.wrench(q0)
+    found = tared(pl, f, m, q0)
+    q1 = np.array([np.sin(0.4), 0.0, 0.0, np.cos(0.4)])  # elsewhere, the same bias holds
+    for a, b in zip(found.wrench(q1), truth.wrench(q1)):
+        np.testing.assert_allclose(a, b, atol=1e-12)
 
 
 def test_mutual_information_ranks_the_informative_component_first():
@@ -128,13 +141,13 @@ def _policy(tmp_path):
         T = rng.normal(0, 0.05, (300, 2))
         seqs.append(np.hstack([T, 4 * T]))
     hmm, _ = fit_hmm(seqs, 2, seed=0)
-    pl = Payload(0.0, np.zeros(3), np.zeros((3, 3)))
+    pl = Payload()
     p = ForcePolicy(
         hmm,
         ('torque.x', 'torque.y'),
         (5, 6),
         7,
-        Conditioning(pl, 20.0, 100.0, False),
+        Conditioning(pl, np.zeros((3, 3)), 20.0, 100.0, False),
         1.0,
         100.0,
         min_loglik=-20.0,

@@ -9,7 +9,6 @@ The live graph: `kroco-driver --ros-args -p scene:=ballbox` and
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from . import CliError
 
@@ -32,8 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         '--payload',
-        help='JSON {mass, com, inertia} of the held payload in the '
-        "sensor frame (default: the ball-in-box scene's box)",
+        help='payload file of the held payload (kroco calibrate-payload; its inertia counts '
+        "as zero); default: the ball-in-box scene's box",
     )
     p = sub.add_parser('rank', help='mutual information of each wrench component (Fig. 3)')
     p.add_argument('demonstrations')
@@ -110,7 +109,8 @@ def _simulate(args) -> int:
     runs = pe.teach(spec, per_start=args.per_start, seed=args.seed)
     attrs = [{'start': r.start, 'success': r.success, 'time_out': r.time_out} for r in runs]
     meta = {
-        'payload': pe.payload_of(spec).to_json(),
+        'payload': pe.payload_of(spec).to_dict(),
+        'inertia': pe.inertia_of(spec).tolist(),
         'rate_hz': spec.sample_hz,
         'joint_names': list(JOINT_NAMES[:7]),
         'source': 'kroco policy simulate (ball-in-box scene, scripted teacher)',
@@ -132,26 +132,33 @@ def _simulate(args) -> int:
 
 
 def _from_bag(args) -> int:
-    import json
+    import numpy as np
 
     from ..bags.demonstrations import BagDemonstrationError, read_bag_demonstrations
     from ..bags.errors import BagError
+    from ..core.conditioning import Payload, PayloadError
     from ..core.force_policy import write_demonstrations
-    from ..core.payload import Payload
     from ..sim import policy_eval as pe
 
     try:
         demos, rate = read_bag_demonstrations(args.bag, gap_s=args.gap)
     except (BagDemonstrationError, BagError) as e:
         raise CliError(str(e)) from None
+    spec = _spec()
     if args.payload:
         try:
-            payload = Payload.from_json(json.loads(Path(args.payload).read_text()))
-        except (OSError, ValueError, KeyError, TypeError) as e:
-            raise CliError(f'--payload {args.payload}: {e}') from None
+            payload = Payload.load(args.payload)
+        except PayloadError as e:
+            raise CliError(str(e)) from None
+        inertia = np.zeros((3, 3))  # a calibrated payload is a point mass at its centre
     else:
-        payload = pe.payload_of(_spec())
-    meta = {'payload': payload.to_json(), 'rate_hz': rate, 'source': f'recording {args.bag}'}
+        payload, inertia = pe.payload_of(spec), pe.inertia_of(spec)
+    meta = {
+        'payload': payload.to_dict(),
+        'inertia': inertia.tolist(),
+        'rate_hz': rate,
+        'source': f'recording {args.bag}',
+    }
     write_demonstrations(args.output, demos, None, meta)
     print(
         f'{len(demos)} demonstrations ({sum(len(d.t) for d in demos)} samples at {rate:.0f} Hz) '
@@ -161,12 +168,19 @@ def _from_bag(args) -> int:
 
 
 def _conditioning(meta: dict):
+    import numpy as np
+
+    from ..core.conditioning import Payload, PayloadError
     from ..core.force_policy import Conditioning
-    from ..core.payload import Payload
 
     if 'payload' not in meta or 'rate_hz' not in meta:
         raise CliError('the demonstrations file names no payload or sample rate')
-    return Conditioning(Payload.from_json(meta['payload']), 5.0, float(meta['rate_hz']))
+    try:
+        payload = Payload.from_dict(meta['payload'])
+    except PayloadError as e:
+        raise CliError(f'the demonstrations file: {e}') from None
+    inertia = np.array(meta.get('inertia', np.zeros((3, 3))), dtype=float).reshape(3, 3)
+    return Conditioning(payload, inertia, 5.0, float(meta['rate_hz']))
 
 
 def _rank(args) -> int:

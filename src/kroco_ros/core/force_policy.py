@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
+from .conditioning import LowPassFilter, Payload, PayloadError
 from .hmm import GaussianHMM, OnlineGMR, fit_hmm, state_loglik
-from .payload import LowPass, Payload, PayloadCompensator
+from .payload import PayloadCompensator, tared
 from .policy import WRENCH_NAMES, limit_velocity
 
 FORMAT = 'kroco_ros force policy'
@@ -40,12 +41,15 @@ class Demonstration:
 
 @dataclass
 class Conditioning:
+    """Gravity and bias (`conditioning.Payload`), the payload's inertia, the graph's low-pass."""
+
     payload: Payload
+    inertia: np.ndarray  # (3, 3) about the centre of mass, tool frame [kg m^2]
     cutoff_hz: float = 5.0
     rate_hz: float = 120.0
     dynamic: bool = True
 
-    def stream(self, tare: np.ndarray, orientation) -> _ConditionStream:
+    def stream(self, tare, orientation) -> _ConditionStream:
         return _ConditionStream(self, tare, orientation)
 
     def apply(self, demo: Demonstration) -> np.ndarray:
@@ -55,7 +59,8 @@ class Conditioning:
 
     def to_json(self) -> dict:
         return {
-            'payload': self.payload.to_json(),
+            'payload': self.payload.to_dict(),
+            'inertia': [[float(v) for v in row] for row in self.inertia],
             'cutoff_hz': self.cutoff_hz,
             'rate_hz': self.rate_hz,
             'dynamic': self.dynamic,
@@ -64,7 +69,8 @@ class Conditioning:
     @staticmethod
     def from_json(d: dict) -> Conditioning:
         return Conditioning(
-            Payload.from_json(d['payload']),
+            Payload.from_dict(d['payload']),
+            np.array(d['inertia'], dtype=float).reshape(3, 3),
             float(d['cutoff_hz']),
             float(d['rate_hz']),
             bool(d['dynamic']),
@@ -72,17 +78,18 @@ class Conditioning:
 
 
 class _ConditionStream:
-    """Payload compensation (weight and inertia, bias from the tare), then the low-pass."""
+    """Payload compensation (weight, bias from the tare, inertia), then the low-pass."""
 
     def __init__(self, cond: Conditioning, tare, orientation):
-        self.comp = PayloadCompensator(cond.payload, dynamic=cond.dynamic)
-        if tare is not None:  # None: a sensor zeroed with nothing mounted (bias 0)
-            self.comp.tare(tare[:3], tare[3:], orientation)
-        self.lp = LowPass(cond.cutoff_hz, cond.rate_hz)
+        payload = cond.payload
+        if tare is not None:  # None: the payload's own bias (a calibrated or zeroed sensor)
+            payload = tared(payload, tare[:3], tare[3:], orientation)
+        self.comp = PayloadCompensator(payload, cond.inertia, dynamic=cond.dynamic)
+        self.lp = LowPassFilter(cond.cutoff_hz, cond.rate_hz)
 
     def __call__(self, t: float, wrench, pose) -> np.ndarray:
         f, m = self.comp(round(t * 1e9), wrench[:3], wrench[3:], pose[3:], pose[:3])
-        return self.lp(np.concatenate([f, m]))
+        return self.lp.step(np.concatenate([f, m]), t)
 
 
 @dataclass
@@ -140,6 +147,10 @@ class ForcePolicy:
             raise PolicyError(f'{path}: not a force policy file ({type(e).__name__})') from None
         if meta.get('format') != FORMAT or meta.get('format_version') != FORMAT_VERSION:
             raise PolicyError(f'{path}: not a {FORMAT} version {FORMAT_VERSION} file')
+        try:
+            conditioning = Conditioning.from_json(meta['conditioning'])
+        except (PayloadError, KeyError, TypeError, ValueError) as e:
+            raise PolicyError(f'{path}: bad conditioning record ({e})') from None
         keys = (
             'inputs',
             'joints',
@@ -155,7 +166,7 @@ class ForcePolicy:
             inputs=tuple(meta['inputs']),
             joints=tuple(int(j) for j in meta['joints']),
             n_joints=int(meta['n_joints']),
-            conditioning=Conditioning.from_json(meta['conditioning']),
+            conditioning=conditioning,
             velocity_limit=float(meta['velocity_limit']),
             acceleration_limit=float(meta['acceleration_limit']),
             min_loglik=float(meta['min_loglik']),

@@ -9,20 +9,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.conditioning import Payload
 from ..core.force_policy import Conditioning, Demonstration, ForcePolicy, PolicyRunner, train
-from ..core.payload import Payload
-from .ballbox import R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
+from .ballbox import GRAVITY, R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
 
 INPUTS = ('torque.x', 'torque.y')  # what the MI ranking selects (paper Sec. 3)
 
 
 def payload_of(spec: BallBoxSpec) -> Payload:
-    """The box as the compensation knows it (its CAD model: mass, centre, inertia)."""
-    return Payload(spec.box_mass, spec.box_com, R_HAND_BOX @ spec.box_inertia @ R_HAND_BOX.T)
+    """The box as the compensation knows it (its CAD model: mass, centre of mass), under
+    the simulator's gravity."""
+    return Payload(mass=spec.box_mass, com=tuple(spec.box_com), gravity=(0.0, 0.0, -GRAVITY))
+
+
+def inertia_of(spec: BallBoxSpec) -> np.ndarray:
+    """The box's inertia about its centre of mass in the sensor (hand) frame."""
+    return R_HAND_BOX @ spec.box_inertia @ R_HAND_BOX.T
 
 
 def conditioning_of(spec: BallBoxSpec, dynamic: bool = True) -> Conditioning:
-    return Conditioning(payload_of(spec), cutoff_hz=5.0, rate_hz=spec.sample_hz, dynamic=dynamic)
+    return Conditioning(
+        payload_of(spec), inertia_of(spec), cutoff_hz=5.0, rate_hz=spec.sample_hz, dynamic=dynamic
+    )
 
 
 def as_demonstration(r: Run) -> Demonstration:
