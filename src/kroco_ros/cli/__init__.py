@@ -45,6 +45,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         'calibrate',
         'measure the noise floor of free motion and propose contact thresholds',
     ),
+    'policy': (
+        'policy',
+        'learn the ball-in-box task from wrist torques and reproduce it '
+        '(simulate, from-bag, rank, train, run, evaluate)',
+    ),
 }
 
 

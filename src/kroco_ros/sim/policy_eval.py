@@ -1,0 +1,257 @@
+"""The force policy in the ball-in-box scene, in-process and faster than real time:
+demonstrations by the scripted teacher, training, and the paper's Fig. 6 measures
+(success and time from trained and untrained ball positions for teacher, learned policy
+and random motion; MSE between the teacher's and the robot's joint trajectories)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.conditioning import Payload
+from ..core.force_policy import Conditioning, Demonstration, ForcePolicy, PolicyRunner, train
+from .ballbox import GRAVITY, R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
+
+INPUTS = ('torque.x', 'torque.y')  # what the MI ranking selects (paper Sec. 3)
+
+
+def payload_of(spec: BallBoxSpec) -> Payload:
+    """The box as the compensation knows it (its CAD model: mass, centre of mass), under
+    the simulator's gravity."""
+    return Payload(mass=spec.box_mass, com=tuple(spec.box_com), gravity=(0.0, 0.0, -GRAVITY))
+
+
+def inertia_of(spec: BallBoxSpec) -> np.ndarray:
+    """The box's inertia about its centre of mass in the sensor (hand) frame."""
+    return R_HAND_BOX @ spec.box_inertia @ R_HAND_BOX.T
+
+
+def conditioning_of(spec: BallBoxSpec, dynamic: bool = True) -> Conditioning:
+    return Conditioning(
+        payload_of(spec), inertia_of(spec), cutoff_hz=5.0, rate_hz=spec.sample_hz, dynamic=dynamic
+    )
+
+
+def as_demonstration(r: Run) -> Demonstration:
+    return Demonstration(r.t, r.wrench, r.pose, r.joint_position, r.command, r.tare)
+
+
+def teach(spec: BallBoxSpec, per_start: int = 3, seed: int = 0) -> list[Run]:
+    """`per_start` demonstrations from every trained start position."""
+    runs = []
+    for i, st in enumerate(spec.trained_starts):
+        for k in range(per_start):
+            runs.append(demonstrate(spec, spec.start_xy(st), seed=seed + 1000 * k + i))
+    return runs
+
+
+class PolicyController:
+    """The learned policy as the scene's controller (sensor sample in, velocities out)."""
+
+    def __init__(self, policy: ForcePolicy):
+        self.policy = policy
+        self.runner = None
+
+    def start(self, tare, orientation) -> None:
+        self.runner = PolicyRunner(self.policy, tare, orientation)
+
+    def __call__(self, s) -> np.ndarray:
+        pose = np.concatenate([s.position, s.orientation])
+        return self.runner.step(s.t, np.concatenate([s.force, s.torque]), pose)
+
+
+def random_starts(spec: BallBoxSpec, n: int, seed: int) -> list[np.ndarray]:
+    """Untrained start positions anywhere the ball fits, away from the hole's mouth."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        f = rng.uniform(-0.95, 0.95, 2)
+        if f[0] > 0.6 and f[1] > 0.4:
+            continue  # at the hole already: the ball would fall out by itself
+        out.append(spec.start_xy(f))
+    return out
+
+
+@dataclass
+class Outcome:
+    method: str
+    start: np.ndarray
+    trained: bool
+    success: bool
+    time: float  # [s] to get the ball out (nan if not within the cap)
+    run: Run
+
+
+def evaluate(
+    spec: BallBoxSpec,
+    policy: ForcePolicy,
+    n_random: int = 50,
+    time_cap: float = 60.0,
+    seed: int = 7,
+    methods: tuple[str, ...] = ('teacher', 'policy', 'random'),
+) -> list[Outcome]:
+    starts = [(spec.start_xy(s), True) for s in spec.trained_starts]
+    starts += [(s, False) for s in random_starts(spec, n_random, seed)]
+    out = []
+    for i, (st, trained) in enumerate(starts):
+        for m in methods:
+            rs = seed * 7919 + i
+            if m == 'teacher':
+                r = demonstrate(spec, st, seed=rs, time_cap=time_cap)
+            elif m == 'policy':
+                r = run(spec, st, PolicyController(policy), seed=rs, time_cap=time_cap)
+            else:
+                ctrl = RandomMotion(spec, np.random.default_rng([rs, 2]))
+                r = run(spec, st, ctrl, seed=rs, time_cap=time_cap)
+            out.append(Outcome(m, st, trained, r.success, r.time_out, r))
+    return out
+
+
+def trajectory_mse(a: Run, b: Run, joints, n: int = 100) -> float:
+    """MSE between two runs' joint trajectories [rad^2], each resampled on its own
+    normalised time 0..1 (start to the ball leaving the box, or to the end if it did not):
+    the runs differ in length, so they are compared phase by phase."""
+
+    def norm(r: Run) -> np.ndarray:
+        end = r.time_out if r.success else r.t[-1]
+        k = max(2, int(np.searchsorted(r.t, end)) + 1)
+        u = (r.t[:k] - r.t[0]) / max(r.t[k - 1] - r.t[0], 1e-9)
+        g = np.linspace(0, 1, n)
+        return np.stack([np.interp(g, u, r.joint_position[:k, j]) for j in joints], axis=1)
+
+    return float(np.mean((norm(a) - norm(b)) ** 2))
+
+
+def train_policy(spec: BallBoxSpec, runs: list[Run], n_states: int = 4, seed: int = 0):
+    return train(
+        [as_demonstration(r) for r in runs],
+        conditioning_of(spec),
+        INPUTS,
+        spec.strategy_joints,
+        n_states=n_states,
+        velocity_limit=spec.velocity_limit,
+        acceleration_limit=spec.acceleration_limit,
+        seed=seed,
+    )
+
+
+def report(res: list[Outcome], spec: BallBoxSpec) -> list[str]:
+    """The Fig. 6 measures as printable lines: success and mean time per method and kind of
+    start, the policy/teacher time ratio, the trajectory MSE."""
+    lines = [f'{"method":8s} {"starts":9s} {"success":>8s} {"mean time [s]":>14s}']
+    means = {}
+    for trained in (True, False):
+        for m in ('teacher', 'policy', 'random'):
+            sel = [o for o in res if o.method == m and o.trained == trained]
+            if not sel:
+                continue
+            ok = [o.time for o in sel if o.success]
+            means[m, trained] = float(np.mean(ok)) if ok else float('nan')
+            kind = 'trained' if trained else 'untrained'
+            lines.append(f'{m:8s} {kind:9s} {len(ok):>3d}/{len(sel):<4d} {means[m, trained]:14.2f}')
+    for trained in (True, False):
+        if ('policy', trained) in means and ('teacher', trained) in means:
+            ratio = means['policy', trained] / means['teacher', trained]
+            kind = 'trained' if trained else 'untrained'
+            lines.append(f'policy/teacher mean time ({kind}): {ratio:.2f}')
+    by_start: dict[int, dict[str, Outcome]] = {}
+    for o in res:
+        by_start.setdefault(id(o.start), {})[o.method] = o
+    mses = [
+        trajectory_mse(d['teacher'].run, d['policy'].run, spec.strategy_joints)
+        for d in by_start.values()
+        if 'teacher' in d and 'policy' in d
+    ]
+    if mses:
+        lines.append(
+            f'joint trajectory MSE teacher vs policy (normalised time): median '
+            f'{np.median(mses):.4f} rad^2, p90 {np.quantile(mses, 0.9):.4f} rad^2'
+        )
+    return lines
+
+
+def start_label(start, spec: BallBoxSpec) -> str:
+    """A start position as fractions of the free half-width, e.g. '(-0.8, 0.0)'."""
+    fx, fy = np.asarray(start, dtype=float) / spec.free_half
+    return f'({fx:.1f}, {fy:.1f})'
+
+
+def plot_torques(conditioned: list[np.ndarray], labels: list[str], path) -> None:
+    """Fig. 3-like: conditioned torque x against torque y, coloured by initial position."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    cmap = plt.get_cmap('tab10')
+    keys = list(dict.fromkeys(labels))
+    seen = set()
+    for c, lab in zip(conditioned, labels):
+        i = keys.index(lab)
+        ax.plot(c[:, 3], c[:, 4], '.', ms=2, color=cmap(i % 10), label=None if lab in seen else lab)
+        seen.add(lab)
+    ax.set_xlabel('torque x [Nm]')
+    ax.set_ylabel('torque y [Nm]')
+    ax.set_title('Conditioned wrist torques, by initial ball position')
+    ax.legend(fontsize=6, markerscale=4, title='start (fraction)', title_fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_times(res: list[Outcome], spec: BallBoxSpec, path) -> None:
+    """Fig. 6-like: time to get the ball out from each trained start, per method."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    w = 0.27
+    for j, m in enumerate(('teacher', 'policy', 'random')):
+        ts = [o.time if o.success else np.nan for o in res if o.method == m and o.trained]
+        if ts:
+            ax.bar(np.arange(len(ts)) + (j - 1) * w, ts, w, label=m)
+    ax.set_xticks(range(len(spec.trained_starts)))
+    ax.set_xticklabels([str(s) for s in spec.trained_starts], fontsize=6)
+    ax.set_ylabel('time to get the ball out [s]')
+    ax.set_xlabel('trained initial ball position (fraction of the free half-width)')
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_reproduction(res: list[Outcome], spec: BallBoxSpec, path, index: int = 0) -> None:
+    """Fig. 5-like: for one trained start, the teacher's and the policy's torques, strategy
+    joint positions and joint velocities over time."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    trained = [o for o in res if o.trained]
+    starts = list(dict.fromkeys(id(o.start) for o in trained))
+    pick = {o.method: o for o in trained if id(o.start) == starts[index]}
+    fig, axes = plt.subplots(3, 2, figsize=(8, 6), sharex=True)
+    for m, style in (('teacher', '-'), ('policy', '--')):
+        if m not in pick:
+            continue
+        r = pick[m].run
+        for col, j in enumerate(spec.strategy_joints):
+            k = 3 + col
+            axes[0, col].plot(r.t, r.wrench[:, k], style, label=m)
+            axes[1, col].plot(r.t, r.joint_position[:, j] - spec.home[j], style, label=m)
+            axes[2, col].plot(r.t, r.command[:, j], style, label=m)
+    for col, j in enumerate(spec.strategy_joints):
+        axes[0, col].set_ylabel(f'raw torque {"xy"[col]} [Nm]')
+        axes[1, col].set_ylabel(f'q{j + 1} - home [rad]')
+        axes[2, col].set_ylabel(f'dq{j + 1} command [rad/s]')
+        axes[2, col].set_xlabel('time [s]')
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f'Teacher and policy from start {start_label(pick["teacher"].start, spec)}')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
