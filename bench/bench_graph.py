@@ -15,6 +15,7 @@ ended, and what comes on top of that gap. Asserts nothing about time.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import sys
@@ -112,10 +113,8 @@ def main() -> int:
     while not stop.is_set():
         done = launcher.exited()
         for n, p in procs.items():
-            try:
+            with contextlib.suppress(psutil.NoSuchProcess):
                 cpu_last[n] = sum(p.cpu_times()[:2])
-            except psutil.NoSuchProcess:
-                pass
         if done:
             break
         time.sleep(0.2)

@@ -259,7 +259,7 @@ def make_interactions(
 ) -> list[Interaction]:
     rng = np.random.default_rng(seed)
     out = []
-    for i in range(per_skill):
+    for _i in range(per_skill):
         for skill in skills:
             d = random_demo(skill, rng)
             out.append(

@@ -97,7 +97,7 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(
     from kroco_msgs.msg import ContactWindow, SkillLabel
     from kroco_ros.nodes.convert import time_to_ns
 
-    reader, res = offline
+    _reader, res = offline
     listener = Listener(
         ros_context,
         'replay_watcher',

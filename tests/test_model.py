@@ -44,7 +44,7 @@ def model(data):
 
 
 def test_api_fields(model, data):
-    Z, skills, _ = data
+    Z, _skills, _ = data
     assert model.skills == list(SKILLS)  # all eight, in KROCO order
     assert model.feature_names == list(FEATURE_NAMES)
     assert model.model_version == 1
@@ -163,9 +163,9 @@ def test_features_of_a_too_short_window_raise(model):
         np.zeros(1),
         np.zeros(1, np.int8),
     )
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match='at least 2 samples'):
         model.features(w)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match='at least 2 samples'):
         model.predict(w)
 
 
@@ -216,7 +216,7 @@ def test_save_replaces_atomically(model, tmp_path, monkeypatch):
         raise OSError('disk full')
 
     monkeypatch.setattr('os.replace', boom)
-    with pytest.raises(OSError):
+    with pytest.raises(OSError, match='disk full'):
         model.retrained(np.zeros((0, 30)), []).save(path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ['m.npz']
@@ -236,9 +236,9 @@ def test_retrained_adds_windows_and_a_new_skill(data):
     assert sum(m2.predict(wins[i])[0] == 'push' for i in pushes) >= len(pushes) - 1
     m3 = m2.retrained(Z[:1], [skills[0]])
     assert m3.model_version == 3 and 'base.h5' in m3.trained_on
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match='2 extra feature rows but 1 skills'):
         base.retrained(Z[:2], ['push'])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="unknown skill 'no_such_skill'"):
         base.retrained(Z[:1], ['no_such_skill'])
 
 

@@ -74,7 +74,7 @@ def _stream(feeder, ex, profile, start_ns=T0):
 
 
 def test_two_contacts_give_two_windows(graph):
-    seg, feeder, ex = graph
+    _seg, feeder, ex = graph
     t = np.arange(0, 3.0, 1 / RATE)
     fz = np.where((t > 0.5) & (t < 1.0), 6.0, 0.0) + np.where((t > 1.1) & (t < 1.4), 6.0, 0.0)
     fz += np.where((t > 2.0) & (t < 2.5), 6.0, 0.0)

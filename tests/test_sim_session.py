@@ -55,7 +55,7 @@ def test_repeat_never_done_and_time_runs_on():
     s = TeachingSession(skills=['touch'], rate_hz=50.0, seed=1, repeat=True)
     seen = []
     for _ in range(50 * 25):
-        sample, a = s.step()
+        _sample, a = s.step()
         if a is not None:
             seen.append(a)
         if len(seen) == 2:

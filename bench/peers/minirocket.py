@@ -24,7 +24,7 @@ N_BIASES = 4
 
 def _convolutions(x: np.ndarray, d: int) -> np.ndarray:
     """All 84 kernels at dilation d on a (C, L) series: (84, C, L)."""
-    c, n = x.shape
+    _c, n = x.shape
     xp = np.pad(x, ((0, 0), (4 * d, 4 * d)))
     shifts = np.stack([xp[:, j * d : j * d + n] for j in range(9)])  # (9, C, L)
     # w . x = -sum(x) + 3 sum(x at the three 2-positions)
