@@ -38,20 +38,119 @@ environments:
     friction: 0.3
   peg_hole:                           # a square hole in a fixed block, for a grasped peg
     kind: hole
+    tools: [cylinder, bar]
     clearance: 0.001                  # per side
     depth: [0.03, 0.05]
     friction: 0.3
   valve:                              # a tap handle on a vertical revolute joint
     kind: valve
+    tools: [gripper]
     friction_torque: [0.6, 1.6]
     knob: [0.05, 0.024, 0.03]         # x (grasped across y) y z
     height: 0.12
   person: {kind: person}              # a person's hand pulls on the tool (hand-over)
+  # --- hand-over: the person's hand on the held object, never twisting it (forces on
+  # its axis). Ranges the teacher's plan draws from: elevation of the pull [rad], force,
+  # rise time of the pull, how far the teacher yields, where along the object
+  # (fraction of its length out of the fingers, from the tip; fingers: their 3 cm).
+  person_takes:                       # takes it: a quick tug away and down, anywhere on it
+    kind: person
+    elevation: [-0.9, 0.2]
+    force: [8.0, 20.0]
+    rise: [0.1, 0.25]
+    yield: [0.01, 0.04]
+    grip_along: [0.0, 1.0]
+  person_gives:                       # gives it: pushes it up into the hand, steadily
+    kind: person
+    elevation: [0.6, 1.3]
+    force: [4.0, 12.0]
+    rise: [0.3, 0.7]
+    yield: [0.003, 0.015]
+    grip_along: [0.3, 1.0]
+  person_palm:                        # a palm (a body: contact) presses it toward the robot or sideways
+    kind: person_palm
+    palm_mass: 0.05
+    elevation: [0.0, 0.0]             # horizontal
+    force: [4.0, 12.0]
+    rise: [0.2, 0.5]
+    yield: [0.005, 0.025]
+    grip_along: [0.2, 0.9]
   loose_box:                          # a loose box pushed over the table
     kind: loose_box
     size: [[0.08, 0.14], [0.08, 0.14], [0.06, 0.1]]
     mass: [1.0, 2.0]
     friction: [0.4, 0.6]
+  # --- push: loose objects of other masses, shapes and grounds (friction: object on
+  # the ground under it; the pushing force is about friction x mass x g).
+  heavy_box:                          # a big, heavy crate on the table
+    kind: loose_object
+    size: [[0.14, 0.2], [0.14, 0.2], [0.07, 0.11]]
+    mass: [3.0, 5.0]
+    friction: [0.35, 0.5]
+  can:                                # an upright cylinder (a tin) sliding on the table
+    kind: loose_object
+    shape: cylinder
+    radius: [0.035, 0.05]
+    height: [0.08, 0.12]
+    mass: [1.0, 2.5]
+    friction: [0.4, 0.6]
+  box_on_ptfe:                        # a heavier box on a slippery PTFE sheet
+    kind: loose_object
+    ground: ptfe
+    size: [[0.08, 0.14], [0.08, 0.14], [0.06, 0.1]]
+    mass: [2.5, 4.0]
+    friction: [0.12, 0.2]
+  box_on_rubber:                      # a light box on a rubber mat
+    kind: loose_object
+    ground: rubber
+    size: [[0.08, 0.12], [0.08, 0.12], [0.05, 0.08]]
+    mass: [0.4, 0.9]
+    friction: [0.8, 1.0]
+  # --- insert: other holes, pegs and parts (clearance per side)
+  round_hole:                         # a round hole (12 staves) for the peg
+    kind: hole
+    shape: round
+    tools: [cylinder, bar]
+    clearance: 0.001
+    depth: [0.03, 0.05]
+    friction: 0.3
+  socket:                             # a narrow slot for a flat plug
+    kind: hole
+    shape: slot
+    tools: [plug]
+    clearance: 0.0008
+    depth: [0.02, 0.035]
+    friction: 0.4
+  sliding_part:                       # a square hole in a part on a rail: it gives way
+    kind: hole
+    tools: [cylinder, bar]
+    clearance: 0.001
+    depth: [0.03, 0.045]
+    friction: 0.3
+    mass: [0.3, 0.8]
+    rail_friction: [2.5, 4.5]         # Coulomb friction of the rail [N]
+  # --- turn: round heads on a vertical spindle with friction (angle: how far the
+  # teacher turns [rad]; post: what the head sits on)
+  knob:                               # a round knob on a short post
+    kind: spindle
+    head: knob
+    tools: [gripper]
+    head_radius: [0.018, 0.026]
+    head_height: [0.02, 0.03]
+    height: [0.08, 0.14]
+    post_radius: [0.008, 0.012]
+    friction_torque: [0.45, 0.9]
+    angle: [0.6, 1.6]
+  bottle_cap:                         # a screw cap on a bottle (held fixed)
+    kind: spindle
+    head: cap
+    tools: [gripper]
+    head_radius: [0.013, 0.017]
+    head_height: [0.016, 0.022]
+    height: [0.14, 0.2]
+    post_radius: [0.03, 0.04]
+    friction_torque: [0.5, 1.1]
+    angle: [1.0, 1.8]
 
 # Tools and environments each skill is demonstrated with.
 skills:
@@ -61,7 +160,13 @@ skills:
     tools: [gripper, bar, cylinder]
     environments: [surface_wood, surface_rubber, surface_steel, surface_ptfe]
   contour: {tools: [bar, cylinder, gripper], environments: [wooden_form, box_edges]}
-  insert: {tools: [cylinder, bar], environments: [peg_hole]}
-  hand_over: {tools: [bar, cylinder, gripper], environments: [person]}
-  turn: {tools: [gripper], environments: [valve]}
-  push: {tools: [gripper], environments: [loose_box]}
+  insert:
+    tools: [cylinder, bar, plug]
+    environments: [peg_hole, round_hole, socket, sliding_part]
+  hand_over:
+    tools: [bar, cylinder, gripper]
+    environments: [person, person_takes, person_gives, person_palm]
+  turn: {tools: [gripper], environments: [valve, knob, bottle_cap]}
+  push:
+    tools: [gripper, bar, cylinder]
+    environments: [loose_box, heavy_box, can, box_on_ptfe, box_on_rubber]

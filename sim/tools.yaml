@@ -20,3 +20,9 @@ cylinder:
   mass: 0.2
   top: 0.085
   grip_opening: 0.025
+plug:                      # a flat plug (a blade), held across its thickness
+  shape: box
+  size: [0.028, 0.01, 0.14]
+  mass: 0.08
+  top: 0.085
+  grip_opening: 0.01

@@ -36,7 +36,15 @@ def run(skill, seed, clean=True, **kw):
         d.close()
     x = {
         f: np.array([getattr(s, f) for s in samples])
-        for f in ('t', 'position', 'force', 'torque', 'gripper_width', 'grasp_status')
+        for f in (
+            't',
+            'position',
+            'orientation',
+            'force',
+            'torque',
+            'gripper_width',
+            'grasp_status',
+        )
     }
     x['phase'] = np.array(phases)
     x['probe'] = extra
@@ -47,10 +55,12 @@ def _probe(d):
     """State of the environment's loose parts (box position, valve angle)."""
     env = d.scene.env
     c = d.client
-    if 'box' in env.bodies and env.kind == 'loose_box':
+    if 'box' in env.bodies and env.kind in ('loose_box', 'loose_object'):
         return np.array(c.getBasePositionAndOrientation(env.bodies['box'])[0])
     if 'valve' in env.bodies:
         return c.getJointState(env.bodies['valve'], 0)[:2]
+    if 'rail_friction' in env.params:
+        return c.getJointState(env.bodies['hole'], 0)[:2]
     return None
 
 
@@ -172,3 +182,135 @@ def test_each_skill_segments_into_one_contact_window(skill):
     free = (x['t'] < ann.start) | (x['t'] > ann.end)
     assert np.linalg.norm(x['force'][free], axis=1).max() < 1.5
     assert np.linalg.norm(x['torque'][free], axis=1).max() < 0.1
+
+
+# ------------------------------------------------------------------------------------
+# The environments added for breadth (issue 8): insert, turn, push and hand-over each in
+# several physically different scenes. One clean run per scene checks its physics; the
+# sensor's bias and noise are then added as the simulator adds them (they never feed
+# back into the physics: the controller does not read the sensor) to check that the
+# demonstration segments into exactly one contact window inside the ground truth.
+
+
+def _one_window(d, x, seed):
+    from kroco_ros.sim.scenes import load_scenes
+
+    s = load_scenes()['sensor']
+    rng = np.random.default_rng(seed)
+    n = len(x['t'])
+    f = x['force'] + rng.normal(0, s['force_bias'], 3) + rng.normal(0, s['force_noise'], (n, 3))
+    m = x['torque'] + rng.normal(0, s['torque_bias'], 3) + rng.normal(0, s['torque_noise'], (n, 3))
+    windows = segment_indices(x['t'], f, m)
+    assert len(windows) == 1, [(x['t'][a], x['t'][b - 1]) for a, b in windows]
+    a, b = windows[0]
+    ann = d.annotation()
+    assert ann.start - 0.02 <= x['t'][a] and x['t'][b - 1] <= ann.end + 0.02
+    assert (x['t'][b - 1] - x['t'][a]) > 0.6 * (ann.end - ann.start)
+    return a, b
+
+
+@pytest.mark.parametrize(
+    ('env', 'tool'), [('round_hole', 'cylinder'), ('round_hole', 'bar'), ('socket', 'plug')]
+)
+def test_peg_reaches_the_bottom_of_other_holes(env, tool):
+    d, x = run('insert', 3, tool=tool, environment=env)
+    p = d.scene.env.params
+    assert abs(x['position'][:, 2].min() - p['bottom']) < 0.002
+    assert set(x['grasp_status']) == {1}
+    _one_window(d, x, 3)
+
+
+def test_part_on_a_rail_gives_way_under_the_peg():
+    d, x = run('insert', 4, tool='cylinder', environment='sliding_part')
+    p = d.scene.env.params
+    assert abs(x['position'][:, 2].min() - p['bottom']) < 0.002
+    slid = np.array([q[0] for q in x['probe']])
+    assert abs(slid[-1] - slid[0]) > 0.001  # the part moved along its rail
+    # Sliding in, the wall pushes back with about the rail's friction (the part gives way).
+    descent = x['phase'] == 3  # approach, land, slide over, down the hole
+    lateral = np.linalg.norm(x['force'][descent, :2], axis=1)
+    mid = lateral[len(lateral) // 4 : 3 * len(lateral) // 4]
+    assert abs(np.median(mid) - p['rail_friction']) < 0.25 * p['rail_friction']
+    _one_window(d, x, 4)
+
+
+@pytest.mark.parametrize('env', ['knob', 'bottle_cap'])
+def test_round_heads_turn_against_their_friction(env):
+    d, x = run('turn', 5, environment=env)
+    friction = d.scene.env.params['friction_torque']
+    turning = x['phase'] == 3  # approach, descend, close, turn
+    mz = x['torque'][turning, 2]
+    plateau = np.abs(mz[len(mz) // 3 : 2 * len(mz) // 3])
+    assert abs(np.median(plateau) - friction) < 0.15 * friction, (np.median(plateau), friction)
+    angles = [q[0] for q in x['probe']]
+    assert abs(angles[-1] - angles[0]) > 0.6 * abs(d.plan.info['angle'])
+    assert set(x['grasp_status'][turning]) == {1}
+    _one_window(d, x, 5)
+
+
+@pytest.mark.parametrize(
+    ('env', 'tool'),
+    [
+        ('heavy_box', 'gripper'),
+        ('can', 'cylinder'),
+        ('box_on_ptfe', 'bar'),
+        ('box_on_rubber', 'gripper'),
+    ],
+)
+def test_pushed_objects_slide_against_their_ground_friction(env, tool):
+    d, x = run('push', 7, tool=tool, environment=env)
+    p = d.scene.env.params
+    u = d.plan.info['push_dir']
+    moved = x['probe'][-1] - x['probe'][0]
+    assert moved @ u > 0.5 * d.plan.info['distance'], (moved, u)
+    assert np.linalg.norm(moved - (moved @ u) * u) < 0.4 * (moved @ u)
+    # While it slides the pusher feels Coulomb friction, mu m g, against the push.
+    pushing = x['phase'] == 3
+    along = -(x['force'][pushing] @ d.robot.to_base(u))
+    mid = along[len(along) // 3 : 2 * len(along) // 3]
+    mu_m_g = p['friction'] * p['mass'] * 9.81
+    assert abs(np.median(mid) - mu_m_g) < 0.2 * mu_m_g, (np.median(mid), mu_m_g)
+    assert set(x['grasp_status']) == ({1} if d.tool.held else {-1})
+    _one_window(d, x, 7)
+
+
+def _twist(d, x, sel):
+    # The moment about the held object's own axis (the hand's z): a hand-over never twists.
+    from kroco_ros.sim.robot import quat_to_matrix
+
+    z = np.array([quat_to_matrix(q)[:, 2] for q in x['orientation'][sel]])
+    return np.abs(np.sum(x['torque'][sel] * z, axis=1))
+
+
+@pytest.mark.parametrize(
+    ('env', 'tool'),
+    [('person_takes', 'bar'), ('person_gives', 'cylinder'), ('person_takes', 'gripper')],
+)
+def test_person_takes_or_gives_without_twisting(env, tool):
+    d, x = run('hand_over', 9, tool=tool, environment=env)
+    t0, t1 = d.plan.info['pull_hold']
+    held = (x['t'] > t0 + 0.05) & (x['t'] < t1 - 0.05)
+    assert held.sum() > 20
+    expected = d.plan.info['force'] * d.robot.to_base(d.plan.info['pull_dir'])
+    assert np.allclose(x['force'][held], expected, atol=0.05)
+    assert _twist(d, x, held).max() < 0.02
+    _one_window(d, x, 9)
+
+
+@pytest.mark.parametrize('tool', ['cylinder', 'gripper'])
+def test_a_palm_presses_the_held_object_by_contact(tool):
+    d, x = run('hand_over', 10, tool=tool, environment='person_palm')
+    t0, t1 = d.plan.info['pull_hold']
+    held = (x['t'] > t0 + 0.1) & (x['t'] < t1 - 0.05)
+    assert held.sum() > 20
+    along = x['force'][held] @ d.robot.to_base(d.plan.info['pull_dir'])
+    force = d.plan.info['force']
+    assert np.all(np.abs(along - force) < 0.15 * force + 0.5), (along.min(), along.max(), force)
+    assert _twist(d, x, held).max() < 0.05
+    # The teacher yields a little (small displacements): the tool moves with the push.
+    before = x['t'] < d.plan.info['pull_start']
+    shift = (x['position'][held][-1] - x['position'][before][-1]) @ d.robot.to_base(
+        d.plan.info['pull_dir']
+    )
+    assert 0.0 < shift < 0.04
+    _one_window(d, x, 10)

@@ -182,40 +182,118 @@ def _hole(c, env, spec, rng):
     depth = draw(rng, spec['depth'])
     mu = float(spec['friction'])
     env.params.update(depth=depth, clearance=float(spec['clearance']), friction=mu)
+    env.params['shape'] = spec.get('shape', 'square')
+    if 'rail_friction' in spec:
+        # The part with the hole is a carriage on a rail along one table axis: it gives
+        # way once the peg leans on its wall harder than the rail's Coulomb friction.
+        env.params['rail_friction'] = draw(rng, spec['rail_friction'])
+        env.params['mass'] = draw(rng, spec['mass'])
+        env.params['rail_axis'] = np.eye(3)[int(rng.integers(2))]
     env.params['pending'] = True  # the hole's width depends on the peg: see make_hole
 
 
-def make_hole(c, env: Environment, peg_half_width: float) -> None:
-    depth = env.params['depth']
-    a = peg_half_width + env.params['clearance']  # half width of the square hole
-    wall = 0.04
-    outer = a + wall
-    floor = 0.01
-    top = floor + depth
-    halves, poss = [], []
-    halves.append((outer, outer, floor / 2))
-    poss.append((0, 0, floor / 2))
+def _peg_half_extents(tool: Tool) -> tuple[float, float]:
+    """Half extents of a grasped peg across the hand's x and y axes."""
+    if tool.shape == 'box':
+        return tool.size[0] / 2, tool.size[1] / 2
+    if tool.shape == 'cylinder':
+        return tool.radius, tool.radius
+    return tool.grip_opening / 2, tool.grip_opening / 2
+
+
+def _hole_walls(shape: str, ax: float, ay: float, depth: float, wall: float, floor: float):
+    """Child boxes (half extents, positions, orientations) of a hole of half widths
+    ax, ay (shape 'square'/'slot') or inner radius ax ('round': 12 staves, so 13
+    children, below the 16 a compound keeps)."""
+    outer_x, outer_y = ax + wall, ay + wall
+    halves = [(outer_x, outer_y, floor / 2)]
+    poss = [(0, 0, floor / 2)]
+    orns = [(0, 0, 0, 1)]
+    if shape == 'round':
+        n = 12
+        half_len = (ax + wall) * np.tan(np.pi / n)
+        for k in range(n):
+            th = 2 * np.pi * k / n
+            halves.append((wall / 2, half_len, depth / 2))
+            r = ax + wall / 2
+            poss.append((r * np.cos(th), r * np.sin(th), floor + depth / 2))
+            orns.append(tuple(pb.getQuaternionFromEuler((0, 0, th))))
+        return halves, poss, orns
     for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
         if sx:
-            halves.append((wall / 2, outer, depth / 2))
-            poss.append((sx * (a + wall / 2), 0, floor + depth / 2))
+            halves.append((wall / 2, outer_y, depth / 2))
+            poss.append((sx * (ax + wall / 2), 0, floor + depth / 2))
         else:
-            halves.append((a, wall / 2, depth / 2))
-            poss.append((0, sy * (a + wall / 2), floor + depth / 2))
+            halves.append((ax, wall / 2, depth / 2))
+            poss.append((0, sy * (ay + wall / 2), floor + depth / 2))
+        orns.append((0, 0, 0, 1))
+    return halves, poss, orns
+
+
+def make_hole(c, env: Environment, tool: Tool, base_yaw: float) -> None:
+    """The hole, sized to the grasped peg: square (today's peg_hole), a narrow slot
+    (a plug in a socket) with its long side along the hand's x axis (the teacher holds
+    a square peg along the table axis nearest the base's yaw), or round; in a fixed
+    block or in a carriage on a rail."""
+    depth = env.params['depth']
+    cl = env.params['clearance']
+    shape = env.params['shape']
+    hx, hy = _peg_half_extents(tool)
+    if shape == 'square':
+        ax = ay = max(hx, hy) + cl
+    elif shape == 'round':
+        ax = ay = float(np.hypot(hx, hy) if tool.shape == 'box' else hx) + cl
+    else:  # slot: the peg's own section plus clearance, turned with the hand
+        ax, ay = hx + cl, hy + cl
+        if int(round(base_yaw / (np.pi / 2))) % 2:
+            ax, ay = ay, ax
+    wall = 0.04
+    floor = 0.01
+    lift = 0.003 if 'rail_friction' in env.params else 0.0  # the carriage rides on its rail
+    halves, poss, orns = _hole_walls(shape, ax, ay, depth, wall, floor)
+    n = len(halves)
     col = c.createCollisionShapeArray(
-        [pb.GEOM_BOX] * 5,
+        [pb.GEOM_BOX] * n,
         halfExtents=[list(h) for h in halves],
         collisionFramePositions=[list(p) for p in poss],
+        collisionFrameOrientations=[list(o) for o in orns],
     )
     vis = c.createVisualShapeArray(
-        [pb.GEOM_BOX] * 5,
+        [pb.GEOM_BOX] * n,
         halfExtents=[list(h) for h in halves],
         visualFramePositions=[list(p) for p in poss],
+        visualFrameOrientations=[list(o) for o in orns],
     )
-    b = c.createMultiBody(0, col, vis, list(env.centre))
-    c.changeDynamics(b, -1, lateralFriction=env.params['friction'])
+    mu = env.params['friction']
+    if 'rail_friction' in env.params:
+        rail = c.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.15, 0.15, lift / 2])
+        b = c.createMultiBody(
+            0,
+            rail,
+            -1,
+            list(env.centre + [0, 0, lift / 2]),
+            linkMasses=[env.params['mass']],
+            linkCollisionShapeIndices=[col],
+            linkVisualShapeIndices=[vis],
+            linkPositions=[[0, 0, lift / 2]],
+            linkOrientations=[[0, 0, 0, 1]],
+            linkInertialFramePositions=[[0, 0, floor + depth / 2]],
+            linkInertialFrameOrientations=[[0, 0, 0, 1]],
+            linkParentIndices=[0],
+            linkJointTypes=[pb.JOINT_PRISMATIC],
+            linkJointAxis=[list(env.params['rail_axis'])],
+        )
+        c.changeDynamics(b, 0, lateralFriction=mu, linearDamping=0, angularDamping=0)
+        # Coulomb friction of the rail: a velocity motor held at zero with a force limit.
+        c.setJointMotorControl2(
+            b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=env.params['rail_friction']
+        )
+    else:
+        b = c.createMultiBody(0, col, vis, list(env.centre))
+        c.changeDynamics(b, -1, lateralFriction=mu)
     env.bodies['hole'] = b
-    env.params.update(half_width=a, top=top, bottom=floor)
+    env.params.update(half_width=ax, half_widths=(ax, ay), top=lift + floor + depth)
+    env.params['bottom'] = lift + floor
     env.params.pop('pending', None)
 
 
@@ -276,6 +354,129 @@ def _loose_box(c, env, spec, rng):
     env.params.update(size=size, mass=mass, friction=mu, top=float(size[2]))
 
 
+# The head with the spindle it turns: as heavy as the valve's handle. With a light cap
+# (50 g) the friction motor acted like a damper (0.2 Nm per rad/s) instead of Coulomb
+# friction; the wrist still measured exactly what the motor applied.
+SPINDLE_MASS = 0.2
+
+
+def _spindle(c, env, spec, rng):
+    """A round head on a vertical spindle with Coulomb friction (turn): a knob on a
+    post, or a bottle's cap (the bottle held fixed)."""
+    head = spec['head']
+    friction = draw(rng, spec['friction_torque'])
+    h = draw(rng, spec['height'])  # the post (or bottle) the head sits on
+    post_r = draw(rng, spec['post_radius'])
+    post = c.createCollisionShape(pb.GEOM_CYLINDER, radius=post_r, height=h)
+    post_vis = c.createVisualShape(
+        pb.GEOM_CYLINDER, radius=post_r, length=h, rgbaColor=[0.5, 0.5, 0.55, 1]
+    )
+    # A round knob or cap, grasped across its diameter.
+    r = draw(rng, spec['head_radius'])
+    hz = draw(rng, spec['head_height'])
+    col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=hz)
+    vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=r, length=hz, rgbaColor=[0.8, 0.2, 0.1, 1])
+    env.params['head_radius'] = r
+    b = c.createMultiBody(
+        0,
+        post,
+        post_vis,
+        list(env.centre + [0, 0, h / 2]),
+        linkMasses=[SPINDLE_MASS],
+        linkCollisionShapeIndices=[col],
+        linkVisualShapeIndices=[vis],
+        linkPositions=[[0, 0, h / 2 + hz / 2]],
+        linkOrientations=[[0, 0, 0, 1]],
+        linkInertialFramePositions=[[0, 0, 0]],
+        linkInertialFrameOrientations=[[0, 0, 0, 1]],
+        linkParentIndices=[0],
+        linkJointTypes=[pb.JOINT_REVOLUTE],
+        linkJointAxis=[[0, 0, 1]],
+    )
+    c.changeDynamics(b, 0, lateralFriction=1.0, linearDamping=0, angularDamping=0)
+    c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
+    env.bodies['valve'] = b  # the turned joint is link 0 of env.bodies['valve'], as for the valve
+    env.params.update(
+        friction_torque=friction,
+        head=head,
+        grip_width=2 * r,
+        top=h + hz,
+        knob_centre_z=h + hz / 2,
+        angle=tuple(spec['angle']),
+    )
+
+
+def _loose_object(c, env, spec, rng):
+    """A loose box or upright cylinder (push), on the table or on a sheet of another
+    friction (a rubber mat, a PTFE sheet)."""
+    mass = draw(rng, spec['mass'])
+    mu = draw(rng, spec['friction'])  # object on the ground under it
+    floor = 0.0
+    ground_mu = float(load_scenes()['world']['table_friction'])
+    if 'ground' in spec:
+        floor = 0.004
+        ground_mu = 1.0
+        env.bodies['ground'] = _box(
+            c,
+            (0.3, 0.3, floor / 2),
+            env.centre + [0, 0, floor / 2],
+            friction=ground_mu,
+            color=(0.2, 0.2, 0.2, 1) if spec['ground'] == 'rubber' else (0.95, 0.95, 0.95, 1),
+        )
+    if spec.get('shape') == 'cylinder':
+        r, hz = draw(rng, spec['radius']), draw(rng, spec['height'])
+        col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=hz)
+        vis = c.createVisualShape(
+            pb.GEOM_CYLINDER, radius=r, length=hz, rgbaColor=[0.7, 0.7, 0.75, 1]
+        )
+        b = c.createMultiBody(mass, col, vis, list(env.centre + [0, 0, floor + hz / 2]))
+        size = np.array([2 * r, 2 * r, hz])
+    else:
+        size = draw(rng, spec['size'])
+        b = _box(
+            c,
+            size / 2,
+            env.centre + [0, 0, floor + size[2] / 2],
+            mass=mass,
+            friction=1.0,
+            color=(0.8, 0.7, 0.4, 1),
+        )
+    # Bullet multiplies the two bodies' coefficients: scale the object's so that
+    # object on ground gives mu.
+    c.changeDynamics(b, -1, lateralFriction=mu / ground_mu, linearDamping=0, angularDamping=0)
+    env.bodies['box'] = b
+    env.params.update(
+        size=size,
+        mass=mass,
+        friction=mu,
+        top=float(floor + size[2]),
+        floor=floor,
+        shape=spec.get('shape', 'box'),
+    )
+
+
+def _person(c, env, spec, rng):
+    """A person's hand on the held object (hand-over): the ranges the teacher's plan
+    draws from (no body: the pull is a force applied by script)."""
+    env.params.update({k: v for k, v in spec.items() if k != 'kind'})
+
+
+def _person_palm(c, env, spec, rng):
+    """A person's palm that presses on the held object from the side (hand-over by
+    contact): a light box held by a force-limited constraint the plan moves."""
+    env.params.update({k: v for k, v in spec.items() if k != 'kind'})
+    half = [0.04, 0.015, 0.05]
+    col = c.createCollisionShape(pb.GEOM_BOX, halfExtents=half)
+    vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.9, 0.7, 0.6, 1])
+    park = env.centre + [0, 0, 1.0]
+    b = c.createMultiBody(float(spec['palm_mass']), col, vis, list(park))
+    c.changeDynamics(b, -1, lateralFriction=0.8, linearDamping=0, angularDamping=0)
+    cid = c.createConstraint(b, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], list(park))
+    c.changeConstraint(cid, list(park), maxForce=5.0)
+    env.bodies['palm'] = b
+    env.params.update(palm_constraint=cid, palm_half=half, park=park)
+
+
 _BUILDERS = {
     'block': _block,
     'surface': _surface,
@@ -284,4 +485,8 @@ _BUILDERS = {
     'hole': _hole,
     'valve': _valve,
     'loose_box': _loose_box,
+    'spindle': _spindle,
+    'loose_object': _loose_object,
+    'person': _person,
+    'person_palm': _person_palm,
 }

@@ -94,7 +94,8 @@ class Demonstration:
             ]
         )
         self.client = c = new_client(self.physics_hz)
-        opening0 = self.tool.grip_opening if self.skill not in _OPEN_START else FINGER_MAX_OPENING
+        open_start = self.skill in _OPEN_START and not self.tool.held
+        opening0 = FINGER_MAX_OPENING if open_start else self.tool.grip_opening
         robot, env = build(
             c,
             lambda: Panda(c, self.tool, yaw, Q_REST, self.physics_hz, opening0),
@@ -103,7 +104,7 @@ class Demonstration:
             centre,
         )
         if env.kind == 'hole':
-            make_hole(c, env, self.tool.grip_opening / 2)
+            make_hole(c, env, self.tool, yaw)
         self.robot = robot
         self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw)
         self.plan = PLANNERS[self.skill](self.scene, rng)

@@ -9,6 +9,7 @@ All positions are in the world (table) frame; `scene.env` says where things are.
 from __future__ import annotations
 
 import numpy as np
+import pybullet as pb
 
 from .motion import (
     APPROACH,
@@ -23,7 +24,7 @@ from .motion import (
     minjerk,
     move,
 )
-from .robot import FINGER_MAX_OPENING, FINGER_SPEED, Target, quat_mul
+from .robot import FINGER_MAX_OPENING, FINGER_SPEED, Target, quat_mul, quat_to_matrix
 
 UP = np.array([0.0, 0.0, 1.0])
 DOWN = -UP
@@ -285,6 +286,8 @@ def plan_insert(scene, rng) -> Plan:
     orn = hand_down(yaw)
     centre = env.centre + [0, 0, top]
     u = _table_axis(rng)
+    if 'rail_axis' in env.params:  # a part on a rail: lean on it along the rail
+        u = env.params['rail_axis'] * (1.0 if u.sum() > 0 else -1.0)
     # The first touch lands on the rim on the -u side; the teacher slides the peg along
     # +u until it drops in and leans it on the +u wall (so the wall takes over the
     # contact as the rim lets go), with about f_wall: aiming beyond the wall by
@@ -293,6 +296,10 @@ def plan_insert(scene, rng) -> Plan:
     f_wall = _u(rng, 3.0, 5.0)
     k_lin = scene.robot.gains.k_lin
     lean = u * (env.params['clearance'] + f_wall / k_lin)
+    if 'rail_axis' in env.params:
+        # The part gives way along its rail: the teacher follows it a few millimetres
+        # and the wall force settles at the rail's friction.
+        lean = u * (env.params['clearance'] + _u(rng, 0.004, 0.008))
     f_search = _u(rng, 3.0, 4.5)
     f_insert = _u(rng, 6.0, 14.0)
     reach = 1.5 * f_search / k_lin + 0.002
@@ -349,20 +356,34 @@ def _square_yaw(scene, rng) -> float:
 
 # ------------------------------------------------------------------------- hand-over
 def plan_hand_over(scene, rng) -> Plan:
-    # A person takes hold of the tool (or the gripper) and pulls; the teacher yields a
-    # little, then the person lets go (paper Sec. V-A: touching the end-effector,
-    # including small position displacements).
+    # A person takes hold of the tool (or the gripper) and pulls or pushes on it; the
+    # teacher yields a little, then the person lets go (paper Sec. V-A: touching the
+    # end-effector, including small position displacements). The environment says how
+    # (sim/scenes.yaml): where on the held object, from which elevations, how hard and
+    # how quickly; a person's palm presses by contact instead (person_palm).
     env = scene.env
+    p = env.params
     orn = hand_down(_hand_yaw(scene, rng), _u(rng, 0, 2 * np.pi), _u(rng, 0, 0.3))
     meet = env.centre + [_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.22, 0.38)]
     start = _start_key(rng, meet - [0, 0, 0.1], orn)
-    az, el = _u(rng, 0, 2 * np.pi), _u(rng, -0.3, 0.6)
+    az, el = _u(rng, 0, 2 * np.pi), _u(rng, *p.get('elevation', (-0.3, 0.6)))
+    if env.kind == 'person_palm':
+        # The person stands across the table from the robot and presses the object
+        # toward it or sideways (the palm never reaches in among the arm's links).
+        az = float(np.arctan2(-meet[1], -meet[0])) + _u(rng, -1.2, 1.2)
     pull_dir = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
-    force = _u(rng, 5.0, 15.0)
+    force = _u(rng, *p.get('force', (5.0, 15.0)))
     t_app = _u(rng, 1.2, 2.0)
     t_wait = _u(rng, 0.2, 0.5)
-    t_up, t_hold, t_down = _u(rng, 0.2, 0.5), _u(rng, 0.6, 1.8), _u(rng, 0.15, 0.4)
-    yield_by = pull_dir * _u(rng, 0.005, 0.03)
+    t_up = _u(rng, *p.get('rise', (0.2, 0.5)))
+    t_hold, t_down = _u(rng, 0.6, 1.8), _u(rng, 0.15, 0.4)
+    yield_by = pull_dir * _u(rng, *p.get('yield', (0.005, 0.03)))
+    # Where the person holds the object, up from its tip: on the tool (its part out of
+    # the fingers) or on the fingers; None is the tool centre point.
+    along = None
+    if 'grip_along' in p:
+        exposed = scene.tool.tcp_offset - 0.116 if scene.tool.held else 0.03
+        along = _u(rng, *p['grip_along']) * exposed
     t_on = t_app + t_wait
     k0 = Key(meet, orn)
     k1 = Key(meet + yield_by, orn)
@@ -380,29 +401,77 @@ def plan_hand_over(scene, rng) -> Plan:
         hold(RETREAT, k1, _u(rng, 0.2, 0.4)),
         move(RETREAT, k1, end, _u(rng, 0.8, 1.4)),
     ]
+    info = {
+        'force': force,
+        'pull_dir': pull_dir,
+        'pull_start': t_on,
+        'pull_hold': (t_on + t_up, t_on + t_up + t_hold),
+    }
+
+    def level(tt: float) -> float:
+        if tt <= 0 or tt >= t_up + t_hold + t_down:
+            return 0.0
+        if tt < t_up:
+            return tt / t_up
+        if tt < t_up + t_hold:
+            return 1.0
+        return 1.0 - (tt - t_up - t_hold) / t_down
+
+    robot = scene.robot
+    if env.kind == 'person_palm':
+        at = meet - quat_to_matrix(orn)[:, 2] * along
+        return Plan(phases, external=_palm(scene, rng, pull_dir, force, t_on, level, at), info=info)
+
+    def external(t: float):
+        s = level(t - t_on)
+        if s <= 0.0:
+            return []
+        if along is None:
+            return [(pull_dir * force * s, None)]
+        # On the held object's axis, `along` up from the tool centre point.
+        return [(pull_dir * force * s, robot.tcp_pos_w - robot.hand_R_w[:, 2] * along)]
+
+    return Plan(phases, external=external, info=info)
+
+
+def _palm(scene, rng, push_dir, force, t_on, level, at):
+    """The person's palm pressing on the held object along `push_dir` (horizontal) with
+    up to `force`, at the world point `at`: a force-limited constraint brings the palm
+    up to the object, presses, and takes it away. The contact itself is what the
+    sensor sums, so nothing is applied by script: the returned `external` only moves
+    the palm and always returns []."""
+    env = scene.env
+    c = scene.client
+    tool = scene.tool
+    palm, cid = env.bodies['palm'], env.params['palm_constraint']
+    d = push_dir
+    radius = {'box': np.hypot(*tool.size[:2]) / 2, 'cylinder': tool.radius}.get(tool.shape, 0.03)
+    thick = env.params['palm_half'][1]
+    orn = list(pb.getQuaternionFromEuler((0.0, 0.0, float(np.arctan2(d[1], d[0])) - np.pi / 2)))
+    wait = at - d * (radius + thick + 0.15)
+    outside = at - d * (radius + thick + 0.004)
+    pressed = at + d * _u(rng, 0.03, 0.05)  # the person aims past the surface
+    t_in = _u(rng, 0.5, 0.8)
+    weight = env.params['palm_mass'] * 9.81  # the constraint also carries the palm
+    c.resetBasePositionAndOrientation(palm, wait.tolist(), orn)
+    c.changeConstraint(cid, wait.tolist(), orn, maxForce=5.0)
 
     def external(t: float):
         tt = t - t_on
-        if tt <= 0 or tt >= t_up + t_hold + t_down:
-            return []
-        if tt < t_up:
-            s = tt / t_up
-        elif tt < t_up + t_hold:
-            s = 1.0
+        s = level(tt)
+        if tt < -t_in:
+            target, f_max = wait, 5.0
+        elif tt < 0.0:
+            a, _ = minjerk(1.0 + tt / t_in)
+            target, f_max = wait + a * (outside - wait), 5.0
+        elif s > 0.0:
+            target, f_max = pressed, force * s + weight
         else:
-            s = 1.0 - (tt - t_up - t_hold) / t_down
-        return [(pull_dir * force * s, None)]
+            target, f_max = wait, 5.0
+        c.changeConstraint(cid, target.tolist(), orn, maxForce=f_max)
+        return []
 
-    return Plan(
-        phases,
-        external=external,
-        info={
-            'force': force,
-            'pull_dir': pull_dir,
-            'pull_start': t_on,
-            'pull_hold': (t_on + t_up, t_on + t_up + t_hold),
-        },
-    )
+    return external
 
 
 # ------------------------------------------------------------------------------ push
@@ -413,19 +482,23 @@ def plan_push(scene, rng) -> Plan:
     sx, sy, sz = env.params['size']
     u = _table_axis(rng)
     half = sx / 2 if u[0] else sy / 2
+    tool = scene.tool
+    # The gripper pushes with its open fingers; a grasped bar or cylinder with its side.
+    opening = None if tool.held else FINGER_MAX_OPENING
     yaw_u = np.arctan2(u[1], u[0])
     # The hand's x axis along the push (either sign), nearest the comfortable yaw.
     yaw = min((yaw_u + k * np.pi for k in range(-3, 4)), key=lambda y: abs(y - scene.base_yaw))
     orn = hand_down(yaw)
-    h = _u(rng, 0.012, min(0.022, sz * 0.5))
-    finger_half = 0.01  # half the fingers' thickness along the hand's x
+    h = _u(rng, 0.012, min(0.022, sz * 0.5)) + env.params.get('floor', 0.0)
+    # Half the pusher's thickness along the push: the fingers', the bar's, the cylinder's.
+    finger_half = {'box': tool.size[0] / 2, 'cylinder': tool.radius}.get(tool.shape, 0.01)
     face = env.centre - u * half + [0, 0, h]
-    lateral = np.cross(UP, u) * _u(rng, -0.015, 0.015)
-    pre = Key(
-        face - u * (finger_half + _u(rng, 0.03, 0.05)) + lateral, orn, opening=FINGER_MAX_OPENING
-    )
+    # A cylinder pushed off its centre line turns away: push it nearly through its axis.
+    off = 0.004 if env.params.get('shape') == 'cylinder' else 0.015
+    lateral = np.cross(UP, u) * _u(rng, -off, off)
+    pre = Key(face - u * (finger_half + _u(rng, 0.03, 0.05)) + lateral, orn, opening=opening)
     above = pre.but(position=pre.position + [0, 0, 0.08])
-    start = _start_key(rng, above.position, orn, FINGER_MAX_OPENING)
+    start = _start_key(rng, above.position, orn, opening)
     dist = _u(rng, 0.08, 0.18)
     pushed = pre.but(position=face - u * finger_half + u * dist + lateral)
     back = pushed.but(position=pushed.position - u * _u(rng, 0.03, 0.05))
@@ -466,7 +539,8 @@ def plan_turn(scene, rng) -> Plan:
     c.resetJointState(env.bodies['valve'], 0, yaw)
     grasp_z = env.params['knob_centre_z'] - 0.006
     axis_pt = env.centre + [0, 0, grasp_z]
-    angle = _u(rng, 0.5, 1.4) * (1 if rng.random() < 0.5 else -1)
+    lo, hi = env.params.get('angle', (0.5, 1.4))
+    angle = _u(rng, lo, hi) * (1 if rng.random() < 0.5 else -1)
     orn = hand_down(yaw)
     orn_end = quat_mul(axis_angle(UP, angle), orn)
     above = Key(axis_pt + [0, 0, _u(rng, 0.04, 0.06)], orn, opening=FINGER_MAX_OPENING)
@@ -481,7 +555,8 @@ def plan_turn(scene, rng) -> Plan:
         + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.02, 0.06)])
     )
     # The fingers are speed limited: closing on the handle takes this long.
-    closing = (FINGER_MAX_OPENING - env.params['knob'][1]) / (2 * FINGER_SPEED)
+    width = env.params['grip_width'] if 'grip_width' in env.params else env.params['knob'][1]
+    closing = (FINGER_MAX_OPENING - width) / (2 * FINGER_SPEED)
     phases = [
         move(APPROACH, start, above, _u(rng, 1.0, 1.5)),
         move(APPROACH, above, at, _u(rng, 0.6, 0.9)),
