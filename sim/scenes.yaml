@@ -67,14 +67,14 @@ environments:
     rise: [0.3, 0.7]
     yield: [0.003, 0.015]
     grip_along: [0.3, 1.0]
-  person_palm:                        # a palm (a body: contact) presses it toward the robot or sideways
+  person_palm:                        # a palm (a body: contact) presses it toward the robot or sideways, along a table axis
     kind: person_palm
     palm_mass: 0.05
     elevation: [0.0, 0.0]             # horizontal
     force: [4.0, 12.0]
     rise: [0.2, 0.5]
     yield: [0.005, 0.025]
-    grip_along: [0.2, 0.9]
+    grip_along: [0.2, 0.7]            # the bare gripper: at its fingertips
   loose_box:                          # a loose box pushed over the table
     kind: loose_box
     size: [[0.08, 0.14], [0.08, 0.14], [0.06, 0.1]]

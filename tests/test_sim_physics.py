@@ -306,7 +306,10 @@ def test_a_palm_presses_the_held_object_by_contact(tool):
     along = x['force'][held] @ d.robot.to_base(d.plan.info['pull_dir'])
     force = d.plan.info['force']
     assert np.all(np.abs(along - force) < 0.15 * force + 0.5), (along.min(), along.max(), force)
-    assert _twist(d, x, held).max() < 0.05
+    # The push meets the object on its surface, so its line passes within the object's
+    # section (for the bare gripper: its closed fingers, 2 cm each side): no more twist.
+    half = {'cylinder': d.tool.radius}.get(d.tool.shape, 0.02)
+    assert _twist(d, x, held).max() < half * force + 0.02
     # The teacher yields a little (small displacements): the tool moves with the push.
     before = x['t'] < d.plan.info['pull_start']
     shift = (x['position'][held][-1] - x['position'][before][-1]) @ d.robot.to_base(

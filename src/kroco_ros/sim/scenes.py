@@ -465,7 +465,7 @@ def _person_palm(c, env, spec, rng):
     """A person's palm that presses on the held object from the side (hand-over by
     contact): a light box held by a force-limited constraint the plan moves."""
     env.params.update({k: v for k, v in spec.items() if k != 'kind'})
-    half = [0.04, 0.015, 0.05]
+    half = [0.04, 0.015, 0.03]  # a hand's width, thickness, and the height it presses with
     col = c.createCollisionShape(pb.GEOM_BOX, halfExtents=half)
     vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.9, 0.7, 0.6, 1])
     park = env.centre + [0, 0, 1.0]

@@ -369,8 +369,10 @@ def plan_hand_over(scene, rng) -> Plan:
     az, el = _u(rng, 0, 2 * np.pi), _u(rng, *p.get('elevation', (-0.3, 0.6)))
     if env.kind == 'person_palm':
         # The person stands across the table from the robot and presses the object
-        # toward it or sideways (the palm never reaches in among the arm's links).
+        # toward it or sideways (the palm never reaches in among the arm's links), along
+        # a table axis: the palm's constraint limits the force per world axis.
         az = float(np.arctan2(-meet[1], -meet[0])) + _u(rng, -1.2, 1.2)
+        az = float(np.round(az / (np.pi / 2)) * (np.pi / 2))
     pull_dir = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
     force = _u(rng, *p.get('force', (5.0, 15.0)))
     t_app = _u(rng, 1.2, 2.0)
@@ -419,7 +421,9 @@ def plan_hand_over(scene, rng) -> Plan:
 
     robot = scene.robot
     if env.kind == 'person_palm':
-        at = meet - quat_to_matrix(orn)[:, 2] * along
+        # On the bare gripper the palm presses at the fingertips, below the wide hand
+        # (pressing its side would twist it).
+        at = meet - quat_to_matrix(orn)[:, 2] * (along if scene.tool.held else 0.0)
         return Plan(phases, external=_palm(scene, rng, pull_dir, force, t_on, level, at), info=info)
 
     def external(t: float):
@@ -465,7 +469,9 @@ def _palm(scene, rng, push_dir, force, t_on, level, at):
             a, _ = minjerk(1.0 + tt / t_in)
             target, f_max = wait + a * (outside - wait), 5.0
         elif s > 0.0:
-            target, f_max = pressed, force * s + weight
+            # The row along the push presses with force * s; the others hold the palm
+            # up and in place (its weight is far below any of these limits).
+            target, f_max = pressed, max(force * s, 2 * weight)
         else:
             target, f_max = wait, 5.0
         c.changeConstraint(cid, target.tolist(), orn, maxForce=f_max)
@@ -489,9 +495,16 @@ def plan_push(scene, rng) -> Plan:
     # The hand's x axis along the push (either sign), nearest the comfortable yaw.
     yaw = min((yaw_u + k * np.pi for k in range(-3, 4)), key=lambda y: abs(y - scene.base_yaw))
     orn = hand_down(yaw)
-    h = _u(rng, 0.012, min(0.022, sz * 0.5)) + env.params.get('floor', 0.0)
     # Half the pusher's thickness along the push: the fingers', the bar's, the cylinder's.
     finger_half = {'box': tool.size[0] / 2, 'cylinder': tool.radius}.get(tool.shape, 0.01)
+    if tool.held:
+        # A held tool is often inclined, its tip ahead of the hand (the top leans away
+        # from the object, so only the tip's front edge meets it).
+        lean = _u(rng, 0.0, 0.35)
+        lat = np.cross(UP, u)
+        orn = hand_down(yaw, float(np.arctan2(lat[1], lat[0])), -lean)
+        finger_half *= np.cos(lean)
+    h = _u(rng, 0.012, min(0.022, sz * 0.5)) + env.params.get('floor', 0.0)
     face = env.centre - u * half + [0, 0, h]
     # A cylinder pushed off its centre line turns away: push it nearly through its axis.
     off = 0.004 if env.params.get('shape') == 'cylinder' else 0.015
