@@ -90,6 +90,7 @@ environments:
   can:                                # an upright cylinder (a tin) sliding on the table
     kind: loose_object
     shape: cylinder
+    tools: [bar, cylinder]            # it nests between the open fingers and slips out
     radius: [0.035, 0.05]
     height: [0.08, 0.12]
     mass: [1.0, 2.5]

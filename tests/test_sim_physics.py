@@ -135,7 +135,7 @@ def test_peg_reaches_the_bottom_of_the_hole():
 
 
 def test_pushed_box_moves_while_the_gripper_is_open():
-    d, x = run('push', 6)
+    d, x = run('push', 6, tool='gripper', environment='loose_box')
     boxes = np.array(x['probe'])
     moved = boxes[-1] - boxes[0]
     u = d.plan.info['push_dir']
@@ -244,7 +244,9 @@ def test_round_heads_turn_against_their_friction(env):
     assert abs(np.median(plateau) - friction) < 0.15 * friction, (np.median(plateau), friction)
     angles = [q[0] for q in x['probe']]
     assert abs(angles[-1] - angles[0]) > 0.6 * abs(d.plan.info['angle'])
-    assert set(x['grasp_status'][turning]) == {1}
+    # The teacher turns as the fingers close: holding from the first third on.
+    status = x['grasp_status'][turning]
+    assert set(status[len(status) // 3 :]) == {1}
     _one_window(d, x, 5)
 
 
@@ -252,7 +254,7 @@ def test_round_heads_turn_against_their_friction(env):
     ('env', 'tool'),
     [
         ('heavy_box', 'gripper'),
-        ('can', 'cylinder'),
+        ('can', 'bar'),
         ('box_on_ptfe', 'bar'),
         ('box_on_rubber', 'gripper'),
     ],

@@ -569,12 +569,16 @@ def plan_turn(scene, rng) -> Plan:
     )
     # The fingers are speed limited: closing on the handle takes this long.
     width = env.params['grip_width'] if 'grip_width' in env.params else env.params['knob'][1]
+    # A round head's squeeze is balanced (no net force, no moment): a pause after closing
+    # on it would leave a gap in the contact; the teacher turns it at once and briskly.
+    round_head = env.kind == 'spindle'
+    dwell = (0.0, 0.06) if round_head else (0.05, 0.2)
     closing = (FINGER_MAX_OPENING - width) / (2 * FINGER_SPEED)
     phases = [
         move(APPROACH, start, above, _u(rng, 1.0, 1.5)),
         move(APPROACH, above, at, _u(rng, 0.6, 0.9)),
-        hold(CONTACT, closed, closing + _u(rng, 0.05, 0.2)),  # closing on the handle
-        move(CONTACT, closed, turned, abs(angle) / _u(rng, 0.5, 1.2)),
+        hold(CONTACT, closed, closing + _u(rng, *dwell)),  # closing on the handle
+        move(CONTACT, closed, turned, abs(angle) / _u(rng, 0.5, 1.2), linear=round_head),
         hold(CONTACT, opened, _u(rng, 0.2, 0.4)),  # letting go
         move(RETREAT, opened, lift, _u(rng, 0.4, 0.7)),
         move(RETREAT, lift, end, _u(rng, 0.5, 0.9)),
