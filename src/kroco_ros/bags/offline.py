@@ -1,10 +1,10 @@
 """Segment and label a recording without a ROS graph (`kroco label`).
 
-The same code as the live graph, in the same order: the sensor messages' CDR bytes are
-decoded by the segmenter node's own decoders (kroco_ros.nodes.convert, struct-based, no
-rclpy), fed in log-time order to `core.stream.StreamSegmenter` (the segmenter node's core),
+The same code as the live graph, in the same order: the sensor messages' CDR bytes go in
+log-time order through the segmenter node's own sensor inputs (kroco_ros.nodes.sensors:
+the same profile, decoders and `core.stream.StreamSegmenter` join as the node),
 every closed window goes through the ContactWindow conversion both ways (as between the
-nodes) and then to `SkillModel.predict` (the classifier node's core). So a live run, a
+nodes) and then to `core.classifier.SkillClassifier.label` (the classifier node's core). So a live run, a
 replay of its recording and this give the same windows, labels and confidences.
 
 Windows are numbered 1, 2, ... in order here; the live segmenter's ids come from a clock,
@@ -13,15 +13,15 @@ so live and offline windows are matched by their times, not ids.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.segmentation import SegmentationParams
-from kroco_ros.core.stream import StreamSegmenter
+from kroco_ros.nodes.sensors import SensorConfig, SensorInput
 
+from .errors import BagContentError
 from .reader import BagReader
-from .typestore import SENSOR_TOPICS
 
 
 @dataclass
@@ -32,6 +32,8 @@ class LabelledWindow:
     samples: int
     skill: str = ''
     confidence: float = float('nan')
+    novelty: float = float('nan')  # SkillModel.novelty: above 1 unfamiliar
+    unfamiliar: bool = False
     truth: str = ''  # annotated skill overlapping the window most ('' if none)
     live_id: int | None = None  # the recorded contact_windows/skill_labels match, if any
     live_skill: str = ''
@@ -66,50 +68,66 @@ def _topic(ns: str, name: str) -> str:
     return f'/{ns}/{name}' if ns else f'/{name}'
 
 
+def resolve_topic(ns: str, name: str) -> str:
+    """A topic name as a node in namespace `ns` resolves it (absolute names stay)."""
+    return name if name.startswith('/') else _topic(ns, name)
+
+
+def sensor_topics(config: SensorConfig, namespace: str = '') -> dict[str, str]:
+    """Bag topic -> sensor part ('wrench', 'pose', 'gripper') for this configuration."""
+    return {resolve_topic(namespace, t): part for part, t in config.topics.items()}
+
+
 def segment_bag(
-    reader: BagReader, params: SegmentationParams = SegmentationParams(), namespace: str = ''
+    reader: BagReader,
+    params: SegmentationParams | None = None,
+    namespace: str = '',
+    config: SensorConfig | None = None,
 ) -> tuple[list[Samples], list[str], int]:
     """Contact windows of a recording's sensor stream, exactly as the classifier node gets
-    them from the segmenter node: (windows with absolute times [s], warnings, samples)."""
-    from kroco_ros.nodes.convert import (
-        decode_gripper,
-        decode_pose,
-        decode_wrench,
-        msg_to_window,
-        window_to_msg,
-    )
+    them from the segmenter node: (windows with absolute times [s], warnings, samples).
+    `config` is the segmenter's sensor configuration (default: our driver's topics);
+    `params`, if given, replaces its segmentation parameters."""
+    from kroco_ros.nodes.convert import msg_to_window, window_to_msg
 
+    config = _config(config, params)
+    names = sensor_topics(config, namespace)
+    for topic, part in names.items():
+        t = reader.info.topic(topic)
+        if t is not None and t.msgtype != config.msgtype(part):
+            raise BagContentError(
+                f'{reader.path}: {part} topic {topic} has type {t.msgtype}, the profile '
+                f'expects {config.msgtype(part)} (gripper_source {config.gripper_source})'
+            )
     # As the node: times counted from the first stamp seen (float64 keeps them exact).
-    seg = StreamSegmenter(params, epoch_ns=None)
-    names = {_topic(namespace, t): t for t in SENSOR_TOPICS}
-    add = {
-        'wrench': (seg.add_wrench, decode_wrench),
-        'pose': (seg.add_pose, decode_pose),
-        'gripper': (seg.add_gripper, decode_gripper),
-    }
+    sensors = SensorInput(config, epoch_ns=None)
+    seg = sensors.stream
     windows: list[Samples] = []
     warnings: list[str] = []
     for topic, _t, data in reader.messages(names):
-        fn, decode = add[names[topic]]
         try:
-            fields = decode(data)
-        except Exception as e:
-            warnings.append(f'undecodable {names[topic]} message dropped: {e}')
-            continue
-        windows.extend(fn(*fields))
+            windows.extend(sensors.handle(names[topic], data))
+        except Exception as e:  # as the node: one message dropped, the rest goes on
+            warnings.append(f'{names[topic]} message on {topic} dropped: {e}')
     windows.extend(seg.flush())
     warnings.extend(seg.warnings())
     # Through the ContactWindow message and back, as the classifier reads it: the same
     # float64 rounding of sample times, so the same features and probabilities.
     windows = [
-        msg_to_window(window_to_msg(w, k, 'base', seg.epoch_ns)) for k, w in enumerate(windows)
+        msg_to_window(window_to_msg(w, k, config.frame_id, seg.epoch_ns))
+        for k, w in enumerate(windows)
     ]
     return windows, warnings, seg.samples
 
 
+def _config(config: SensorConfig | None, params: SegmentationParams | None) -> SensorConfig:
+    config = config or SensorConfig.from_parameters({})
+    return config if params is None else replace(config, segmentation=params)
+
+
 def read_annotations(reader: BagReader, namespace: str = '') -> list[Annotation]:
     out = []
-    for _topic_, _t, data in reader.messages([_topic(namespace, 'annotations')]):
+    for _tp, _t, data in reader.messages([_topic(namespace, 'annotations')]):
         m = reader.deserialize(data, 'kroco_msgs/msg/SkillAnnotation')
         out.append(
             Annotation(int(m.demo_id), m.skill, _sec(m.start), _sec(m.end), m.tool, m.environment)
@@ -135,24 +153,31 @@ def read_recorded(
 def label_bag(
     path: Path | str,
     model=None,
-    params: SegmentationParams = SegmentationParams(),
+    params: SegmentationParams | None = None,
     namespace: str = '',
     reader: BagReader | None = None,
+    config: SensorConfig | None = None,
 ) -> OfflineResult:
     """Segment a recording and label every window with `model` (a SkillModel; None:
-    segment only). Raises BagError subclasses for a bag that cannot be used."""
+    segment only). `config`: the segmenter's sensor configuration (a profile); `params`
+    replaces its segmentation parameters. Raises BagError subclasses for a bag that
+    cannot be used."""
     reader = reader or BagReader(path)
-    reader.check_contract(required=[_topic(namespace, t) for t in SENSOR_TOPICS])
-    segments, warnings, n = segment_bag(reader, params, namespace)
+    config = _config(config, params)
+    reader.check_contract(required=list(sensor_topics(config, namespace)))
+    segments, warnings, n = segment_bag(reader, None, namespace, config)
     annotations = read_annotations(reader, namespace)
     rec_windows, rec_labels = read_recorded(reader, namespace)
+    from kroco_ros.core.classifier import SkillClassifier
+
+    classifier = SkillClassifier(model) if model is not None else None
     out = []
     for k, w in enumerate(segments, start=1):
         lw = LabelledWindow(k, float(w.t[0]), float(w.t[-1]), len(w))
-        if model is not None:
-            skill, probs = model.predict(w)
-            lw.skill = skill
-            lw.confidence = float(probs[list(model.skills).index(skill)])
+        if classifier is not None:
+            label = classifier.label(w, k)
+            lw.skill, lw.confidence = label.skill, label.confidence
+            lw.novelty, lw.unfamiliar = label.novelty, label.unfamiliar
         lw.truth = _best_overlap(lw.start, lw.end, [(a.start, a.end, a.skill) for a in annotations])
         live = _match_window(lw.start, lw.end, rec_windows)
         if live is not None:
