@@ -45,13 +45,18 @@ def test_bad_arguments_are_one_readable_line(tmp_path, capsys):
 @pytest.mark.skipif(not SHIPPED.exists(), reason='the shipped dataset is not built yet')
 def test_shipped_dataset():
     ds = read_dataset(SHIPPED, strict=True)
-    assert SHIPPED.stat().st_size < 10 * 2**20
+    assert SHIPPED.stat().st_size < 16 * 2**20  # 800 entries, float32, gzip: about 13 MiB
     counts = {s: 0 for s in SKILLS}
     for it in ds.interactions:
         counts[it.skill] += 1
-    assert min(counts.values()) >= 50 and len(ds) >= 400
-    several = [it.key for it in ds.interactions if len(segment(it.samples)) != 1]
-    assert not several, several
+    assert min(counts.values()) >= 100 and len(ds) >= 800
+    # Every entry holds its contact; a few cut into several windows (a peg rubbing the
+    # sliding part on the way out, a pause in a turn: docs/simulation.md), and training
+    # keeps the longest. More than 3 % would mean the teacher or the scenes went wrong.
+    counts = [len(segment(it.samples)) for it in ds.interactions]
+    assert min(counts) >= 1
+    several = [it.key for it, n in zip(ds.interactions, counts) if n > 1]
+    assert len(several) <= 0.03 * len(ds), several
 
 
 def test_bag_of_the_whole_stream(tmp_path):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -34,10 +34,17 @@ class DemoSpec:
     skill: str
     k: int  # the k-th demonstration of this skill
     seed: int
+    attempt: int = 0  # a demonstration that never made contact is tried again
 
     @property
-    def demo_seed(self) -> tuple[int, int, int]:
-        return (self.seed, SKILLS.index(self.skill), self.k)
+    def demo_seed(self) -> tuple[int, ...]:
+        base = (self.seed, SKILLS.index(self.skill), self.k)
+        return base if self.attempt == 0 else (*base, self.attempt)
+
+
+#: How often a demonstration that never made contact is drawn again: a person whose
+#: touch missed the surface (a fast, light teacher with a tilted tool can) tries again.
+ATTEMPTS = 5
 
 
 def demo_specs(skills: Iterable[str], per_skill: int, seed: int) -> list[DemoSpec]:
@@ -63,15 +70,27 @@ def simulate_one(
     Only what is stored is simulated (plus SETTLE_S): the free motion long before and
     after the contact is skipped, unless `stream` asks for all of it. A demonstration
     that touched earlier than its plan said is simulated again from its beginning."""
-    rng = np.random.default_rng((*spec.demo_seed, 1))
-    margin = rng.uniform(*MARGIN_S, 2)
-    samples, ann, info = _run(spec, physics_hz, rate_hz, None if stream else margin)
-    t = np.array([s.t for s in samples])
-    if not stream and (t[0] > ann.start - margin[0] - 1e-9 or t[-1] < ann.end + margin[1] - 1e-9):
-        # The contact began earlier (or ended later) than the plan's phases said: the
-        # whole demonstration, then (as deterministic as the short one).
-        samples, ann, info = _run(spec, physics_hz, rate_hz, None)
+    for attempt in range(ATTEMPTS):
+        spec = replace(spec, attempt=attempt)
+        rng = np.random.default_rng((*spec.demo_seed, 1))
+        margin = rng.uniform(*MARGIN_S, 2)
+        samples, ann, info = _run(spec, physics_hz, rate_hz, None if stream else margin)
         t = np.array([s.t for s in samples])
+        if not stream and (
+            t[0] > ann.start - margin[0] - 1e-9 or t[-1] < ann.end + margin[1] - 1e-9
+        ):
+            # The contact began earlier (or ended later) than the plan's phases said: the
+            # whole demonstration, then (as deterministic as the short one).
+            samples, ann, info = _run(spec, physics_hz, rate_hz, None)
+            t = np.array([s.t for s in samples])
+        if ann.end > ann.start:
+            break
+    else:
+        raise RuntimeError(
+            f'{spec.skill} demonstration {spec.k}: no contact in {ATTEMPTS} attempts'
+        )
+    if attempt:
+        info['attempt'] = attempt
     full = None
     if stream:
         full = {
