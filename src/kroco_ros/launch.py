@@ -42,6 +42,7 @@ NODE_EXECUTABLES = {
     'driver': 'kroco-driver',
     'segmenter': 'kroco-segmenter',
     'classifier': 'kroco-classifier',
+    'policy': 'kroco-policy',
 }
 
 
@@ -50,6 +51,7 @@ NODE_NAMES = {
     'driver': 'kroco_driver',
     'segmenter': 'kroco_segmenter',
     'classifier': 'kroco_classifier',
+    'policy': 'kroco_policy',
 }
 #: Exit code of a node that refused its start-up setting (nodes/runner.py): not restarted.
 EXIT_BAD_SETTING = 2

@@ -1,4 +1,5 @@
-"""`kroco launch` and `kroco demo`: the three nodes as separate processes."""
+"""`kroco launch` and `kroco demo`: the three nodes as separate processes; `kroco launch
+--policy MODEL`: the force-policy graph (the driver in the ball-in-box scene, kroco-policy)."""
 
 from __future__ import annotations
 
@@ -69,6 +70,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action='store_true',
         help='start only segmenter and classifier (e.g. to replay a bag into them)',
     )
+    p.add_argument(
+        '--policy',
+        metavar='MODEL',
+        help='start the force-policy graph instead: the driver in the ball-in-box scene and '
+        'kroco-policy running MODEL (kroco policy train); it ends once the ball is out or '
+        'the time cap passed (docs/policy.md)',
+    )
+    p.add_argument(
+        '--ball-start',
+        type=float,
+        nargs=2,
+        metavar=('X', 'Y'),
+        help='with --policy: the initial ball position, fractions of the free half-width '
+        '(default -0.8 -0.8)',
+    )
 
 
 def add_demo_arguments(p: argparse.ArgumentParser) -> None:
@@ -105,6 +121,31 @@ def _overrides(args) -> dict[str, list[str]]:
             raise CliError(f'--model {e}') from None
         classifier += ['-p', f'model_path:={Path(args.model).resolve()}']
     return {'driver': driver, 'segmenter': [], 'classifier': classifier}
+
+
+def _policy_graph(args) -> dict[str, list[str]]:
+    """The driver (scene:=ballbox, one run of the task) and kroco-policy, checked first."""
+    from kroco_ros.core.force_policy import ForcePolicy, PolicyError
+
+    clash = [
+        f'--{n.replace("_", "-")}'
+        for n in ('skills', 'rate', 'model', 'profile', 'no_driver', 'watch')
+        if getattr(args, n, None)
+    ]
+    if clash:
+        raise CliError(f'--policy starts the ball-in-box graph: {", ".join(clash)} do not apply')
+    try:  # the one line here, not a policy node that fails after the driver is up
+        ForcePolicy.load(args.policy)
+    except PolicyError as e:
+        raise CliError(f'--policy {e}') from None
+    start = args.ball_start if args.ball_start is not None else (-0.8, -0.8)
+    if not all(-1.0 <= v <= 1.0 for v in start):
+        raise CliError('--ball-start: two fractions in [-1, 1]')
+    driver = ['-p', 'scene:=ballbox', '-p', 'exit_when_done:=true']
+    driver += ['-p', f'ball_start:=[{float(start[0])}, {float(start[1])}]']
+    if args.seed is not None:
+        driver += ['-p', f'seed:={args.seed}']
+    return {'driver': driver, 'policy': ['-p', f'model_path:={Path(args.policy).resolve()}']}
 
 
 def _params(args) -> str:
@@ -154,7 +195,10 @@ def _supervised(args, demo: bool, stop) -> int:
     if args.max_restarts < 0 or not args.hang_timeout >= 0:
         raise CliError('--max-restarts and --hang-timeout must not be negative')
     params = _params(args)
-    extra = _overrides(args)
+    policy = getattr(args, 'policy', None)
+    if policy is None and getattr(args, 'ball_start', None) is not None:
+        raise CliError('--ball-start needs --policy')
+    extra = _policy_graph(args) if policy else _overrides(args)
     if demo:
         extra['driver'] += ['-p', 'exit_when_done:=true', '-p', 'repeat:=false']
         if not args.verbose:
@@ -170,6 +214,8 @@ def _supervised(args, demo: bool, stop) -> int:
         for name in extra:
             extra[name] += ['-r', f'__ns:=/{args.namespace.strip("/")}']
     nodes = ('segmenter', 'classifier') if no_driver else ('driver', 'segmenter', 'classifier')
+    if policy:
+        nodes = ('driver', 'policy')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     launcher = Launcher(
         graph_specs(params, extra, nodes, args.namespace),
@@ -189,11 +235,11 @@ def _supervised(args, demo: bool, stop) -> int:
             )
         done = launcher.supervise(stop.event)
         if done and not stop.event.is_set():
-            clean = demo and done.get('driver') == 0 and len(done) == 1
-            if clean:
+            clean = (demo or policy) and done.get('driver') == 0 and len(done) == 1
+            if clean and demo:
                 # The teacher is done: give the last window its 250 ms gap and label.
                 stop.event.wait(2.0)
-            else:
+            elif not clean:
                 launcher.say(
                     f'[kroco] {", ".join(f"{n} exited with {c}" for n, c in done.items())}; '
                     'stopping the rest'
