@@ -155,7 +155,7 @@ def test_anyreader_decodes_every_message_from_the_stored_definitions_alone(mcap_
     assert 'kroco_msgs/msg/ContactWindow' not in store.types
     with AnyReader([path], default_typestore=store) as r:
         assert {c.topic: c.msgtype for c in r.connections} == {
-            '/' + k: v for k, v in CONTRACT_TOPICS.items()
+            t: CONTRACT_TOPICS[t[1:]] for t, _, _ in messages
         }
         got = [(c.topic, t, r.deserialize(raw, c.msgtype)) for c, t, raw in r.messages()]
     assert [(t, s) for t, s, _ in got] == [(t, s) for t, s, _ in messages]

@@ -17,14 +17,11 @@ import numpy as np
 
 from ..core.force_policy import Demonstration
 from .reader import BagReader
-from .typestore import kroco_typestore
+from .typestore import CONTRACT_TOPICS, kroco_typestore
 from .writer import BagWriter
 
 TOPICS = {
-    'wrench': 'geometry_msgs/msg/WrenchStamped',
-    'pose': 'geometry_msgs/msg/PoseStamped',
-    'joint_states': 'sensor_msgs/msg/JointState',
-    'joint_velocity_commands': 'std_msgs/msg/Float64MultiArray',
+    t: CONTRACT_TOPICS[t] for t in ('wrench', 'pose', 'joint_states', 'joint_velocity_commands')
 }
 
 

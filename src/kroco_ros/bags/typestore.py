@@ -30,6 +30,9 @@ CONTRACT_TOPICS: dict[str, str] = {
     'contact_windows': 'kroco_msgs/msg/ContactWindow',
     'skill_labels': 'kroco_msgs/msg/SkillLabel',
     'skill_corrections': 'kroco_msgs/msg/SkillCorrection',
+    # The force policy's (docs/policy.md): what the arm is told to do, what the teacher feels.
+    'joint_velocity_commands': 'std_msgs/msg/Float64MultiArray',
+    'conditioned_wrench': 'geometry_msgs/msg/WrenchStamped',
 }
 
 #: The sensor topics the segmenter joins by stamp (CONTRACT.md: they share stamps).

@@ -18,6 +18,8 @@ _CONTRACT_TOPICS = (
     'contact_windows',
     'skill_labels',
     'skill_corrections',
+    'joint_velocity_commands',
+    'conditioned_wrench',
 )
 
 
