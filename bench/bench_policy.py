@@ -4,7 +4,7 @@ Teaches (scripted teacher, 3 demonstrations from each trained start), ranks the 
 components by mutual information with the joint positions, trains the ergodic HMM, then
 runs teacher, learned policy and random motion from the trained starts and from
 `--random` untrained ones, in-process, faster than real time. Prints success, mean time,
-policy/teacher time ratio and the trajectory MSE; writes the two figures.
+policy/teacher time ratio and the trajectory MSE; writes the figures (Fig. 3-, 4-, 5- and 6-like).
 
     nice .venv/bin/python bench/bench_policy.py --random 50
 """
@@ -59,6 +59,7 @@ def main() -> None:
     pe.plot_torques(conditioned, labels, out / 'policy_torques.png')
     pe.plot_times(res, spec, out / 'policy_times.png')
     pe.plot_reproduction(res, spec, out / 'policy_reproduction.png')
+    pe.plot_states(policy, [pe.as_demonstration(r) for r in runs], out / 'policy_states.png')
 
 
 if __name__ == '__main__':

@@ -28,7 +28,9 @@ def test_the_whole_loop_from_the_command_line(tmp_path, capsys):
     assert main(['policy', 'rank', str(demos), '--figure', str(tmp_path / 't.png')]) == 0
     out = capsys.readouterr().out
     assert 'torque.x' in out and (tmp_path / 't.png').stat().st_size > 0
-    assert main(['policy', 'train', str(demos), '-o', str(model)]) == 0
+    states = tmp_path / 'states.png'
+    assert main(['policy', 'train', str(demos), '-o', str(model), '--figure', str(states)]) == 0
+    assert states.stat().st_size > 0, 'the Fig. 4-like states picture'
     p = ForcePolicy.load(model)
     assert p.joints == (5, 6), 'the joints that moved: panda_joint6 and panda_joint7'
     assert p.inputs == ('torque.x', 'torque.y')

@@ -43,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('--inputs', default='torque.x,torque.y', help='wrench components to use')
     p.add_argument('--joints', default='', help='joints it commands (default: those that moved)')
     p.add_argument('--states', type=int, default=4, help='HMM states')
+    p.add_argument('--figure', help='write the states (Fig. 4-like) to this .png')
     p = sub.add_parser('run', help='run a policy once in the simulated scene, in-process')
     p.add_argument('policy')
     p.add_argument(
@@ -248,6 +249,11 @@ def _train(args) -> int:
         f'joints {list(joints)}, {m["demonstrations"]} demonstrations, {m["samples"]} samples, '
         f'{m["baum_welch_iterations"]} Baum-Welch iterations'
     )
+    if args.figure:
+        from ..sim.policy_eval import plot_states
+
+        plot_states(policy, demos, args.figure)
+        print(f'states written to {args.figure}')
     return 0
 
 

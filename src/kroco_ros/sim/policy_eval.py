@@ -255,3 +255,71 @@ def plot_reproduction(res: list[Outcome], spec: BallBoxSpec, path, index: int = 
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def plot_states(policy: ForcePolicy, demos: list[Demonstration], path, example: int = 0) -> None:
+    """Fig. 4-like: the HMM's states over the input space (the selected torques) and the
+    output space (the commanded joint velocities), each state's Gaussian as its 2-sigma
+    ellipse over the training samples, and the states over time: the forward variable
+    on the input marginals (what weights eq. 2 online) along demonstration `example`."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Ellipse
+
+    from ..core.hmm import forward, state_loglik
+
+    hmm, n_in, joints = policy.hmm, len(policy.inputs), list(policy.joints)
+    T = [policy.conditioning.apply(d)[:, policy.input_index] for d in demos]
+    W = [d.command[:, joints] for d in demos]
+    cmap = plt.get_cmap('tab10')
+    fig = plt.figure(figsize=(9, 6.5))
+    ax_in, ax_out = fig.add_subplot(2, 2, 1), fig.add_subplot(2, 2, 2)
+    ax_t = fig.add_subplot(2, 1, 2)
+
+    def ellipses(ax, dims):
+        for i in range(hmm.n_states):
+            cov = hmm.covs[i][np.ix_(dims, dims)]
+            vals, vecs = np.linalg.eigh(cov)
+            angle = np.degrees(np.arctan2(vecs[1, -1], vecs[0, -1]))
+            w, h = 4 * np.sqrt(np.maximum(vals[::-1], 0))  # 2 sigma each way
+            ax.add_patch(
+                Ellipse(hmm.means[i, dims], w, h, angle=angle, fc=cmap(i), ec='k', alpha=0.45)
+            )
+            ax.annotate(str(i + 1), hmm.means[i, dims], ha='center', va='center', fontsize=8)
+
+    names = [n.replace('torque.', 'T') for n in policy.inputs]
+    if n_in >= 2:
+        ax_in.plot(*np.concatenate(T)[:, :2].T, '.', ms=1, color='0.6')
+        ellipses(ax_in, [0, 1])
+        ax_in.set_xlabel(f'{names[0]} [Nm]')
+        ax_in.set_ylabel(f'{names[1]} [Nm]')
+    ax_in.set_title('input space (conditioned torques)', fontsize=9)
+    if len(joints) >= 2:
+        ax_out.plot(*np.concatenate(W)[:, :2].T, '.', ms=1, color='0.6')
+        ellipses(ax_out, [n_in, n_in + 1])
+        ax_out.set_xlabel(f'dq{joints[0] + 1} [rad/s]')
+        ax_out.set_ylabel(f'dq{joints[1] + 1} [rad/s]')
+    ax_out.set_title('output space (joint velocity commands)', fontsize=9)
+    d = demos[example]
+    S_in = hmm.covs[:, :n_in, :n_in]
+    alphas, _ = forward(state_loglik(T[example], hmm.means[:, :n_in], S_in), hmm.A, hmm.pi)
+    ax_t.stackplot(
+        d.t, alphas.T, colors=[cmap(i) for i in range(hmm.n_states)], alpha=0.6,
+        labels=[f'state {i + 1}' for i in range(hmm.n_states)],
+    )  # fmt: skip
+    ax_t.set_ylim(0, 1)
+    ax_t.set_xlabel('time [s]')
+    ax_t.set_ylabel('forward variable (input marginals)')
+    ax_t.set_title(f'states over time, demonstration {example + 1}', fontsize=9)
+    tw = ax_t.twinx()
+    for k, j in enumerate(joints[:2]):
+        tw.plot(d.t, W[example][:, k], ('k-', 'k--')[k], lw=1, label=f'dq{j + 1} taught')
+    tw.set_ylabel('joint velocity command [rad/s]')
+    ax_t.legend(fontsize=6, loc='upper left')
+    tw.legend(fontsize=6, loc='upper right')
+    fig.suptitle(f'{hmm.n_states}-state ergodic HMM of the ball-in-box policy', fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
