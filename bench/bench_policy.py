@@ -7,11 +7,13 @@ runs teacher, learned policy and random motion from the trained starts and from
 policy/teacher time ratio and the trajectory MSE; writes the figures (Fig. 3-, 4-, 5- and 6-like).
 
     nice .venv/bin/python bench/bench_policy.py --random 50
+    nice .venv/bin/python bench/bench_policy.py --random 10 --box 0.4 0.4 --figures ''
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -23,7 +25,14 @@ def main() -> None:
     ap.add_argument('--random', type=int, default=50)
     ap.add_argument('--cap', type=float, default=60.0)
     ap.add_argument('--states', type=int, default=4)
-    ap.add_argument('--figures', default='docs/images')
+    ap.add_argument('--figures', default='docs/images', help="'' writes none")
+    ap.add_argument(
+        '--box',
+        type=float,
+        nargs=2,
+        metavar=('L', 'W'),
+        help="the box's inner length and width [m] instead of the scene's (all else kept)",
+    )
     a = ap.parse_args()
 
     from kroco_ros.core.policy import WRENCH_NAMES, rank_inputs
@@ -31,6 +40,9 @@ def main() -> None:
     from kroco_ros.sim.ballbox import load_spec
 
     spec = load_spec()
+    if a.box:
+        spec = dataclasses.replace(spec, inner=(a.box[0], a.box[1], spec.inner[2]))
+        print(f'box {a.box[0]:g} x {a.box[1]:g} m inside (scene: 0.2 x 0.2), all else the same')
     t0 = time.perf_counter()
     runs = pe.teach(spec, per_start=3)
     cond = pe.conditioning_of(spec)
@@ -53,6 +65,8 @@ def main() -> None:
     )
     for line in pe.report(res, spec):
         print(line)
+    if not a.figures:
+        return
     out = Path(a.figures)
     out.mkdir(parents=True, exist_ok=True)
     labels = [pe.start_label(r.start, spec) for r in runs]
