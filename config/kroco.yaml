@@ -19,7 +19,16 @@ kroco_segmenter:
     gap_s: 0.25                 # free-motion gaps shorter than this are merged (paper: 250 ms)
     min_duration_s: 0.05
     min_samples: 3
+    max_window_s: 60.0          # a longer contact is closed, a new window started (warning)
+    max_window_samples: 100000  # the same in samples
     frame_id: base
+    # Time and value rules (docs/robustness.md).
+    clock_jump_s: 1.0           # a wrench stamp farther than this from the stream: other clock
+    clock_confirm_samples: 20   # a new clock is followed after this many samples on it ...
+    clock_confirm_s: 0.1        # ... spanning this long, none on the old clock between
+    max_force_n: 10000.0        # |f| beyond this is refused (no measurement)
+    max_torque_nm: 1000.0       # |m| beyond this is refused
+    max_speed_m_s: 10.0         # a pose moving faster than this from the last one is refused
     # Sensor inputs (docs/real_arms.md; a profile in config/profiles/ sets them for an arm).
     wrench_topic: wrench
     pose_topic: pose

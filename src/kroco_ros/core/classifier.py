@@ -35,6 +35,7 @@ from .features import extract
 from .model import ModelError, SkillModel
 from .samples import Samples
 from .skills import SKILLS, UnknownSkillError, skill_id
+from .stream import MAX_FORCE_N, MAX_TORQUE_NM
 
 _VERSION_KEY = 'model_version'
 
@@ -149,6 +150,15 @@ class SkillClassifier:
             raise BadWindow('short', f'{len(window)} sample(s), too short to measure')
         if not window.finite_mask().all():
             raise BadWindow('nan', 'NaN or infinite values')
+        with np.errstate(over='ignore'):  # 1e300 squared is inf: refused below
+            f_max = float(np.sqrt(np.einsum('ij,ij->i', window.force, window.force)).max())
+            m_max = float(np.sqrt(np.einsum('ij,ij->i', window.torque, window.torque)).max())
+        if not (f_max <= MAX_FORCE_N and m_max <= MAX_TORQUE_NM):
+            raise BadWindow(
+                'limit',
+                f'|f| up to {f_max:.3g} N, |m| up to {m_max:.3g} Nm: beyond any plausible '
+                f'wrench ({MAX_FORCE_N:g} N, {MAX_TORQUE_NM:g} Nm)',
+            )
         try:
             z = extract(window)
         except ValueError as e:

@@ -202,6 +202,13 @@ def extract(window: Samples) -> np.ndarray:
     (K, 3) array cost ten times more than along the long one: a label's budget is spent
     on per-call overhead, not on arithmetic.
     """
+    # Values near the float range overflow to inf on the way (a 1e300 N wrench squared):
+    # no warnings, the finiteness check at the end refuses the window.
+    with np.errstate(over='ignore', invalid='ignore'):
+        return _extract(window)
+
+
+def _extract(window: Samples) -> np.ndarray:
     X = np.vstack([a.T for a in resample_grid(window)])  # rows p 0:3, q 3:7, f 7:10, m 10:13
     P, Q, FM = X[0:3], X[3:7], X[7:13]
     dt = 1.0 / RESAMPLE_HZ

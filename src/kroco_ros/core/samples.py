@@ -121,6 +121,11 @@ class Samples:
 _FIELDS = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status')
 
 
+#: The most grid points `resample_arrays` lays out: 1 h at 50 Hz, far beyond the
+#: segmenter's longest window (max_window_s, 60 s by default).
+MAX_GRID_POINTS = 180_000
+
+
 def resample_arrays(
     window: Samples, rate_hz: float, with_gripper: bool = False
 ) -> tuple[np.ndarray, ...]:
@@ -153,6 +158,13 @@ def resample_arrays(
     if not np.isfinite(duration) or duration <= 0:
         raise ValueError(f'a contact window needs a positive duration, got {duration!r} s')
     dt = 1.0 / rate_hz
+    if duration > MAX_GRID_POINTS * dt:
+        # The grid grows with the stamps, not with the samples: bound it, so a window of two
+        # samples 1e8 s apart is refused instead of allocating 5e9 points.
+        raise ValueError(
+            f'a contact window of {duration:.6g} s is too long to measure (at most '
+            f'{MAX_GRID_POINTS * dt:g} s; the segmenter closes windows at max_window_s)'
+        )
     k = int(np.floor(duration / dt + 0.5)) + 1
     if k < 2:
         raise ValueError(

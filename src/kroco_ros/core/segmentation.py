@@ -6,7 +6,10 @@ last sample in contact. Free-motion gaps shorter than `gap_s` (250 ms in the pap
 between two segments are removed, merging them. The gap is measured between the last
 sample in contact and the next one, so the result does not depend on the sample rate.
 Segments shorter than `min_duration_s` or with fewer than `min_samples` samples are
-noise, not contacts, and are dropped.
+noise, not contacts, and are dropped. A contact held longer than `max_window_s` or for
+`max_window_samples` samples is no single skill demonstration and would hold memory
+without bound: it is closed at the contact sample that reaches either limit, and the
+contact that goes on starts a new window (the stream segmenter warns), never dropped.
 
 Both forms give the same windows on the same stream: the online one closes a segment as
 soon as `gap_s` has passed without contact, which is exactly when the offline rule can
@@ -29,8 +32,12 @@ class SegmentationParams:
     gap_s: float = 0.25  # free-motion gaps shorter than this are merged
     min_duration_s: float = 0.05  # shorter segments are dropped as noise
     min_samples: int = 3
+    max_window_s: float = 60.0  # a longer contact is closed and a new window started
+    max_window_samples: int = 100_000  # the same in samples (60 s at 1.67 kHz)
 
     def __post_init__(self) -> None:
+        if not (self.max_window_s > 0 and self.max_window_samples >= 2):
+            raise ValueError('max_window_s must be positive and max_window_samples >= 2')
         if not (self.force_threshold > 0 and self.torque_threshold > 0):
             raise ValueError('segmentation thresholds must be positive')
         if not self.gap_s >= 0:
@@ -61,11 +68,24 @@ def segment_indices(
     breaks = np.flatnonzero((np.diff(idx) > 1) & (np.diff(t[idx]) >= params.gap_s))
     starts = np.concatenate(([idx[0]], idx[breaks + 1]))
     lasts = np.concatenate((idx[breaks], [idx[-1]]))
-    return [
-        (int(a), int(b) + 1)
-        for a, b in zip(starts, lasts)
-        if _long_enough(t[a], t[b], b + 1 - a, params)
-    ]
+    out = []
+    for a, b in zip(starts.tolist(), lasts.tolist()):
+        while t[b] - t[a] >= params.max_window_s or b + 1 - a >= params.max_window_samples:
+            # Too long: cut at the first contact sample reaching a limit, as online.
+            run = idx[np.searchsorted(idx, a) : np.searchsorted(idx, b) + 1]
+            hit = (t[run] - t[a] >= params.max_window_s) | (
+                run + 1 - a >= params.max_window_samples
+            )
+            cut = int(run[np.argmax(hit)])
+            if _long_enough(t[a], t[cut], cut + 1 - a, params):
+                out.append((a, cut + 1))
+            if cut == b:
+                break
+            a = int(idx[np.searchsorted(idx, cut) + 1])
+        else:
+            if _long_enough(t[a], t[b], b + 1 - a, params):
+                out.append((a, b + 1))
+    return out
 
 
 def segment(samples: Samples, params: SegmentationParams = SegmentationParams()) -> list[Samples]:
@@ -92,15 +112,14 @@ class OnlineSegmenter:
     `kroco_ros.core.stream`), this class only segments.
     """
 
-    def __init__(
-        self, params: SegmentationParams = SegmentationParams(), max_window_s: float = 120.0
-    ):
+    def __init__(self, params: SegmentationParams = SegmentationParams()):
         self.params = params
-        self.max_window_s = max_window_s
+        self.max_window_s = params.max_window_s
+        self.max_window_samples = params.max_window_samples
         self._buf = np.empty((1024, _NCOL))
         self._n = 0  # samples buffered since the segment started
         self._last_contact = -1  # buffer index of the last sample in contact
-        self.truncated = 0  # windows cut at max_window_s
+        self.truncated = 0  # windows cut at max_window_s or max_window_samples
 
     @property
     def in_segment(self) -> bool:
@@ -135,8 +154,9 @@ class OnlineSegmenter:
         self._append(t, position, orientation, force, torque, gripper_width, grasp_status)
         if contact:
             self._last_contact = self._n - 1
-            if t - self._buf[0, 0] >= self.max_window_s:
-                # A contact held for minutes is no skill demonstration; cut it so memory stays bounded.
+            if t - self._buf[0, 0] >= self.max_window_s or self._n >= self.max_window_samples:
+                # A contact held for minutes is no skill demonstration; cut it so memory
+                # stays bounded. The contact that goes on starts the next window.
                 self.truncated += 1
                 return self._close()
         return closed

@@ -26,6 +26,27 @@ that stopped and resumed) and, should the pose stop altogether, the oldest of mo
 good input returns. Warnings come with a key (one per kind of problem) for a caller's
 rate limiter.
 
+Time, in the sensor stamps (docs/robustness.md), measured against the reference: the
+newest wrench stamp taken on the current clock. A wrench stamped within `clock_jump_s` of
+it is on the same clock: newer is the normal case; older but after the last segmented
+sample is out of order and put back in its place; older still is stale and dropped. A
+wrench farther than `clock_jump_s` from the reference, either way, is a candidate for a
+new clock and is held, not segmented: an isolated one (ten years ahead, or one late
+message of a bag) is refused as soon as the next sample on the current clock comes. The
+stream moves to the new clock only when `clock_confirm_samples` candidates, each within
+`clock_jump_s` after the one before and spanning at least `clock_confirm_s`, arrive with
+no sample on the current clock between them (a restarted driver, a bag played again, a
+`/clock` reset, a sensor that resumes after a pause): then the open window is closed,
+the stream starts afresh, with one warning, and the candidates (and the poses and
+gripper states that came with them) are segmented, not lost. A bag replayed into a
+graph whose live driver keeps publishing therefore never takes over: its samples are
+refused, with a rate-limited warning, and the live stream goes on being labelled.
+
+Values (docs/robustness.md): a wrench with a force beyond `max_force_n` or a moment
+beyond `max_torque_nm`, and a pose that moves faster than `max_speed_m_s` from the
+previous pose (over at least 100 ms: stamps jitter, a simulator resets), are no
+measurement of a hand-guided tool and are refused with a warning.
+
 Frames (there is no tf2 wheel: the pose and parameters are the frame source): the
 wrench is in the base frame already, or, with `wrench_frame='sensor'`, in the sensor's
 frame, fixed on the tool at `sensor_position`/`sensor_orientation` in the TCP frame the
@@ -56,6 +77,13 @@ from .segmentation import OnlineSegmenter, SegmentationParams
 Conditioner = Callable[[int, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
+#: Default limits of a plausible wrench: ten times what a hand-guided arm's wrist sensor
+#: measures (a few hundred N, tens of Nm); beyond them a value is a fault, not a contact.
+MAX_FORCE_N = 10000.0
+MAX_TORQUE_NM = 1000.0
+_SPEED_MIN_DT_S = 0.1  # the pose speed is measured over at least this long
+
+
 @dataclass(frozen=True)
 class JoinParams:
     """How the three sensor topics are joined (docs/real_arms.md)."""
@@ -68,6 +96,12 @@ class JoinParams:
     sensor_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # xyzw
     wrench_sign: float = 1.0  # -1 flips force and moment
     max_pending: int = 5000  # wrench samples waiting for a pose, at most
+    clock_jump_s: float = 1.0  # a stamp farther than this from the stream is another clock
+    clock_confirm_samples: int = 20  # a new clock is followed after this many samples ...
+    clock_confirm_s: float = 0.1  # ... spanning at least this long, none on the old clock
+    max_force_n: float = MAX_FORCE_N  # |f| beyond this is no measurement: refused
+    max_torque_nm: float = MAX_TORQUE_NM  # |m| beyond this is no measurement: refused
+    max_speed_m_s: float = 10.0  # a pose faster than this from the previous one: refused
 
     def __post_init__(self) -> None:
         if self.wrench_frame not in ('base', 'sensor'):
@@ -83,6 +117,12 @@ class JoinParams:
             raise ValueError('sensor_position must be x y z')
         if self.max_pending < 1:
             raise ValueError('max_pending must be >= 1')
+        if not self.clock_jump_s > self.pose_tolerance_s:
+            raise ValueError('clock_jump_s must be more than pose_tolerance_s')
+        if self.clock_confirm_samples < 1 or not self.clock_confirm_s >= 0:
+            raise ValueError('clock_confirm_samples must be >= 1 and clock_confirm_s >= 0')
+        if not (self.max_force_n > 0 and self.max_torque_nm > 0 and self.max_speed_m_s > 0):
+            raise ValueError('max_force_n, max_torque_nm and max_speed_m_s must be positive')
 
 
 class StreamSegmenter:
@@ -120,6 +160,15 @@ class StreamSegmenter:
         self._grip_state = 'fresh'  # or 'stale': warn once when it goes stale
         self._pose_missing = False  # warned that samples go without a pose
         self._pose_ready: int | None = None  # newest pose stamp before this message
+        self._jump_ns = round(join.clock_jump_s * 1e9)
+        self._confirm_ns = round(join.clock_confirm_s * 1e9)
+        self._ref_ns: int | None = None  # newest wrench stamp taken on the current clock
+        self._cand: list[tuple] = []  # wrench samples on a candidate new clock
+        # Poses and gripper states on another clock than the current one, for a new clock.
+        self._side: dict[str, tuple[list, list]] = {'pose': ([], []), 'gripper': ([], [])}
+        self._prev_pose: tuple | None = None  # (stamp, position) of the last pose received
+        self._truncated = 0  # the segmenter's count of windows cut at the maximum, seen
+        self.clock_changes = 0  # times the stream moved to a new clock
         self.samples = 0  # samples segmented
         self.dropped = 0  # messages or samples dropped as bad
 
@@ -133,8 +182,21 @@ class StreamSegmenter:
             return self._drop(
                 'nan', f'wrench at {stamp_ns * 1e-9:.6f} s has NaN or infinite values'
             )
+        j = self.join
+        if _norm(force) > j.max_force_n or _norm(torque) > j.max_torque_nm:
+            return self._drop(
+                'limit',
+                f'wrench at {stamp_ns * 1e-9:.6f} s beyond the plausible |f| {j.max_force_n:g} N '
+                f'or |m| {j.max_torque_nm:g} Nm (parameters max_force_n, max_torque_nm)',
+            )
         if frame_id is not None:
             self._check_frame('wrench', frame_id)
+        if self._ref_ns is not None and abs(stamp_ns - self._ref_ns) > self._jump_ns:
+            return self._candidate(stamp_ns, force, torque)
+        self._refuse_candidates()
+        return self._accept_wrench(stamp_ns, force, torque)
+
+    def _accept_wrench(self, stamp_ns: int, force: tuple, torque: tuple) -> list[Samples]:
         if self._last_ns is not None and stamp_ns <= self._last_ns:
             what = 'repeats' if stamp_ns == self._last_ns else 'is older than'
             return self._drop(
@@ -144,6 +206,13 @@ class StreamSegmenter:
             )
         if self.epoch_ns is None:
             self.epoch_ns = stamp_ns
+        if self._ref_ns is None or stamp_ns > self._ref_ns:
+            self._ref_ns = stamp_ns
+        if self._last_ns is None and self._pose_t and self._pose_t[-1] - stamp_ns > self._jump_ns:
+            # The first wrench of a stream, and the poses kept are on a later clock: theirs.
+            self._pose_t.clear(), self._pose_v.clear()
+            self._grip_t.clear(), self._grip_v.clear()
+            self._pose_ready = None
         w = self._wrench
         if w and stamp_ns <= w[-1][0]:
             k = bisect.bisect_left(w, stamp_ns, key=_stamp)
@@ -165,8 +234,23 @@ class StreamSegmenter:
         n2 = sum(x * x for x in orientation)
         if not 0.5 < n2 < 1.5:
             return self._drop('nan', f'pose at {stamp_ns * 1e-9:.6f} s is no unit quaternion')
+        prev, self._prev_pose = self._prev_pose, (stamp_ns, position)
+        if prev is not None and 0 < abs(stamp_ns - prev[0]) <= self._jump_ns:
+            # Over at least 100 ms: pose stamps jitter, a simulated arm is reset between demos.
+            dt = max(abs(stamp_ns - prev[0]) * 1e-9, _SPEED_MIN_DT_S)
+            speed = math.dist(position, prev[1]) / dt
+            if speed > self.join.max_speed_m_s:
+                return self._drop(
+                    'limit',
+                    f'pose at {stamp_ns * 1e-9:.6f} s moved at {speed:.3g} m/s from the one '
+                    f'before, beyond the plausible {self.join.max_speed_m_s:g} m/s (parameter '
+                    'max_speed_m_s)',
+                )
         if frame_id is not None:
             self._check_frame('pose', frame_id)
+        if self._far(self._pose_t, stamp_ns):
+            self._side_insert('pose', stamp_ns, (position, orientation))
+            return []
         if not self._insert('pose', self._pose_t, self._pose_v, stamp_ns, (position, orientation)):
             return []
         if len(self._pose_t) > self.max_pending:  # the wrench stopped: bounded memory
@@ -180,6 +264,9 @@ class StreamSegmenter:
             return self._drop(
                 'nan', f'gripper at {stamp_ns * 1e-9:.6f} s has a NaN width with a known grasp'
             )
+        if self._far(self._grip_t, stamp_ns):
+            self._side_insert('gripper', stamp_ns, (width, status))
+            return []
         kept = self._insert('gripper', self._grip_t, self._grip_v, stamp_ns, (width, status))
         if kept and len(self._grip_t) > self.max_pending:
             del self._grip_t[0], self._grip_v[0]
@@ -189,6 +276,7 @@ class StreamSegmenter:
         """End of stream: segment what can be, give up the rest, close the open window."""
         # No pose after the last samples will come: those within the tolerance of the
         # last pose keep it.
+        self._refuse_candidates()  # too few to tell a new clock from a fault
         out = self._emit_ready(self._last_ns_bound() if self._pose_t else None)
         if self._wrench:
             n = len(self._wrench)
@@ -204,6 +292,82 @@ class StreamSegmenter:
     def keyed_warnings(self) -> list[tuple[str, str]]:
         """Problems found since the last call, as (kind, text): kinds for rate limiting."""
         out, self._warnings = self._warnings, []
+        return out
+
+    # -- time: the clock the stream is on (module docstring) -------------------------------
+    def _far(self, ts: list, stamp_ns: int) -> bool:
+        # On another clock: far from its own topic's newest (a pose may lag the wrench by
+        # seconds in a fast replay) and from the wrench (a pose resuming after a pause).
+        j = self._jump_ns
+        return (
+            bool(ts)
+            and abs(stamp_ns - ts[-1]) > j
+            and (self._ref_ns is None or abs(stamp_ns - self._ref_ns) > j)
+        )
+
+    def _side_insert(self, topic: str, stamp_ns: int, value) -> None:
+        ts, vs = self._side[topic]
+        k = bisect.bisect_left(ts, stamp_ns)
+        if k < len(ts) and ts[k] == stamp_ns:
+            return
+        ts.insert(k, stamp_ns)
+        vs.insert(k, value)
+        if len(ts) > self.max_pending:
+            del ts[0], vs[0]
+
+    def _candidate(self, stamp_ns: int, force: tuple, torque: tuple) -> list[Samples]:
+        c = self._cand
+        if c and not 0 < stamp_ns - c[-1][0] <= self._jump_ns:
+            self._refuse_candidates()  # not one clock with those before: start again
+        c.append((stamp_ns, force, torque))
+        if len(c) > self.max_pending:
+            del c[0]
+            self.dropped += 1
+        if len(c) >= self.join.clock_confirm_samples and c[-1][0] - c[0][0] >= self._confirm_ns:
+            return self._new_clock()
+        return []
+
+    def _refuse_candidates(self) -> None:
+        c = self._cand
+        if not c:
+            return
+        self.dropped += len(c)
+        self._warn(
+            'clock',
+            f'{len(c)} wrench sample(s) stamped {(c[0][0] - self._ref_ns) * 1e-9:+.6g} s from '
+            f'the stream (at {c[0][0] * 1e-9:.6f} s) refused: an isolated jump, not a new clock '
+            '(parameters clock_jump_s, clock_confirm_samples, clock_confirm_s)',
+        )
+        c.clear()
+
+    def _new_clock(self) -> list[Samples]:
+        """The candidates are confirmed: close the open window, start afresh on their clock."""
+        c, self._cand = self._cand, []
+        old = self._ref_ns
+        out = self.flush()
+        lo, hi = c[0][0] - self._jump_ns, c[-1][0] + self._jump_ns
+        for topic, ts, vs in (
+            ('pose', self._pose_t, self._pose_v),
+            ('gripper', self._grip_t, self._grip_v),
+        ):
+            side_t, side_v = self._side[topic]
+            # Those of the new clock: around the candidates (the side also keeps those of
+            # refused ones, or of a bag played beside the live stream).
+            k, e = bisect.bisect_left(side_t, lo), bisect.bisect_right(side_t, hi)
+            ts[:], vs[:] = side_t[k:e], side_v[k:e]
+            side_t.clear(), side_v.clear()
+        self._last_ns = self._first_ns = self._ref_ns = self._pose_ready = None
+        self._grip_state = 'fresh'
+        self._pose_missing = False
+        self.clock_changes += 1
+        self._warn(
+            'clock',
+            f'wrench stamps jumped {(c[0][0] - old) * 1e-9:+.6g} s (from {old * 1e-9:.6f} s to '
+            f'{c[0][0] * 1e-9:.6f} s): a restarted driver, a bag played again or a /clock '
+            'reset; the open window is closed and the stream starts afresh on the new clock',
+        )
+        for stamp, force, torque in c:
+            out += self._accept_wrench(stamp, force, torque)
         return out
 
     def _warn(self, key: str, text: str) -> None:
@@ -226,6 +390,9 @@ class StreamSegmenter:
             )
 
     def _insert(self, topic: str, ts: list, vs: list, stamp_ns: int, value) -> bool:
+        if ts and ts[-1] - stamp_ns > self._jump_ns:
+            # Not far (`_far`): on the wrench's clock, the ones kept are on an old one.
+            ts.clear(), vs.clear()
         if not ts or stamp_ns > ts[-1]:
             ts.append(stamp_ns)
             vs.append(value)
@@ -301,6 +468,8 @@ class StreamSegmenter:
         # before the newest segmented sample on (within the tolerance, a late wrench
         # sample is older than that, but then it is dropped anyway).
         last = self._last_ns
+        if last is None:
+            return
         for ts, vs in ((self._pose_t, self._pose_v), (self._grip_t, self._grip_v)):
             k = bisect.bisect_right(ts, last) - 2
             if k > 0:
@@ -362,9 +531,19 @@ class StreamSegmenter:
         width, status = self._gripper_at(stamp)
         self._last_ns = stamp
         self.samples += 1
-        return self.segmenter.push(
+        window = self.segmenter.push(
             (stamp - self.epoch_ns) * 1e-9, position, orientation, force, torque, width, status
         )
+        if self.segmenter.truncated != self._truncated:
+            self._truncated = self.segmenter.truncated
+            s = self.segmenter
+            self._warn(
+                'max_window',
+                f'a contact held longer than {s.max_window_s:g} s or {s.max_window_samples} '
+                f'samples: window closed at {stamp * 1e-9:.6f} s and a new one started '
+                '(parameters max_window_s, max_window_samples)',
+            )
+        return window
 
     def _to_base(self, force, torque, position, orientation):
         s = self._sign
@@ -452,6 +631,10 @@ def slerp(q0, q1, a: float) -> tuple[float, float, float, float]:
 
 def _stamp(entry: tuple) -> int:
     return entry[0]
+
+
+def _norm(v: tuple) -> float:
+    return math.hypot(v[0], v[1], v[2])  # no overflow on the way for 1e300
 
 
 def _finite(values: tuple) -> bool:

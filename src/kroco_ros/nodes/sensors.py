@@ -32,6 +32,8 @@ PARAMETERS: dict[str, object] = {
     'gap_s': 0.25,
     'min_duration_s': 0.05,
     'min_samples': 3,
+    'max_window_s': 60.0,
+    'max_window_samples': 100_000,
     'frame_id': 'base',
     'wrench_topic': 'wrench',
     'pose_topic': 'pose',
@@ -51,6 +53,12 @@ PARAMETERS: dict[str, object] = {
     'wrench_sign': 1.0,
     'sensor_qos': 'reliable',
     'max_pending': 5000,
+    'clock_jump_s': 1.0,
+    'clock_confirm_samples': 20,
+    'clock_confirm_s': 0.1,
+    'max_force_n': 10000.0,
+    'max_torque_nm': 1000.0,
+    'max_speed_m_s': 10.0,
     'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
 }
 
@@ -99,6 +107,8 @@ class SensorConfig:
                 gap_s=float(v['gap_s']),
                 min_duration_s=float(v['min_duration_s']),
                 min_samples=int(v['min_samples']),
+                max_window_s=float(v['max_window_s']),
+                max_window_samples=int(v['max_window_samples']),
             )
             join = JoinParams(
                 pose_tolerance_s=float(v['pose_tolerance_s']),
@@ -109,6 +119,12 @@ class SensorConfig:
                 sensor_orientation=tuple(float(x) for x in v['sensor_orientation']),
                 wrench_sign=float(v['wrench_sign']),
                 max_pending=int(v['max_pending']),
+                clock_jump_s=float(v['clock_jump_s']),
+                clock_confirm_samples=int(v['clock_confirm_samples']),
+                clock_confirm_s=float(v['clock_confirm_s']),
+                max_force_n=float(v['max_force_n']),
+                max_torque_nm=float(v['max_torque_nm']),
+                max_speed_m_s=float(v['max_speed_m_s']),
             )
             fingers = FingerParams(
                 joints=tuple(str(j) for j in v['gripper_joints']),
