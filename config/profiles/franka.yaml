@@ -20,6 +20,11 @@ kroco_segmenter:
     gripper_max_age_s: 0.5        # franka_gripper publishes its joint states at about 30 Hz
     pose_tolerance_s: 0.1
     wrench_frame: base            # already in the base frame, at the stiffness frame K (= TCP)
+    # Moments about the flange, as the default model was trained (its simulated sensor
+    # measures about the flange, 0-5 cm behind it): K is the end effector, 0.1034 m beyond
+    # the flange with the Franka Hand (NE_T_EE; EE_T_K identity unless you changed it).
+    # Another hand or a changed EE/K frame: minus your flange-to-K distance along z.
+    moment_point: [0.0, 0.0, -0.1034]
     # libfranka: "forces applied by the robot to the environment are positive"; the
     # contract wants the wrench the environment applies to the robot: flip it.
     wrench_sign: -1.0
@@ -28,6 +33,13 @@ kroco_segmenter:
     force_threshold: 5.0
     torque_threshold: 1.0
     sensor_qos: reliable          # the broadcasters publish reliable
+    # libfranka's model holds the end-effector load set in Desk (or setLoad): the estimate
+    # has it subtracted already. A payload file must then be identified on this stream.
+    driver_subtracts_payload: true
+    # franka_bringup runs the controller manager, and so the state broadcaster, at 1 kHz;
+    # the rate a low-pass filter is designed for (set filter_cutoff_hz to use one, e.g. 10:
+    # the estimate's 0.3-1 N noise needs it, docs/conditioning.md).
+    filter_rate_hz: 1000.0
     frame_id: base
     wrench_source_warning: >-
       the wrench is franka's estimate from joint torques (external_wrench_in_base_frame):

@@ -18,8 +18,15 @@ kroco_segmenter:
     # 0.1034 m back from the TCP; its axes as the flange's (adjust to your mounting).
     sensor_position: [0.0, 0.0, -0.1034]
     sensor_orientation: [0.0, 0.0, 0.0, 1.0]
+    # Moments about the flange, as the default model was trained: the sensor's own origin
+    # (its measuring point on the flange side; move both if your sensor says otherwise).
+    moment_point: [0.0, 0.0, -0.1034]
     wrench_sign: 1.0              # most F/T sensors report the wrench they feel: check it
     force_threshold: 2.0          # the paper's thresholds suit a wrist sensor
     torque_threshold: 0.3
     sensor_qos: reliable          # best_effort if your sensor driver publishes best effort
+    # A separate sensor's driver knows nothing of the tool: the hand's and tool's weight
+    # are on it (compensate_payload with a file from kroco calibrate-payload).
+    driver_subtracts_payload: false
+    filter_rate_hz: 0.0           # your sensor driver's rate, if you use a low-pass filter
     frame_id: base

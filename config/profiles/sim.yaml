@@ -19,6 +19,9 @@ kroco_segmenter:
     wrench_frame: sensor
     sensor_position: [0.0, 0.0, -0.1034]               # as RealArmStyle
     sensor_orientation: [0.0, 0.0, 0.3826834, 0.9238795]
+    # The simulated moment is about the wrist sensor point (the model's convention), and
+    # the simulated sensor measures about its own origin there: moments back to it.
+    moment_point: [0.0, 0.0, -0.1034]
     wrench_sign: 1.0
     sensor_qos: reliable
     frame_id: base

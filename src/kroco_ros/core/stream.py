@@ -34,6 +34,13 @@ f' = R f, m' = R m + r x R f, with R = R_pose R_sensor and r = R_pose p_sensor, 
 lever from the TCP to the sensor origin. `wrench_sign` -1 flips drivers that report the
 wrench the robot exerts instead of the one it feels (the contract's convention).
 
+The moment reference point: a model is trained with moments about one point, and the
+simulator (so the shipped dataset and default model) measures them about the wrist flange
+(0-5 cm behind it), not the TCP. `moment_point` (in the TCP frame; default the TCP
+itself) moves the moment from the TCP to that point: m'' = m' - r_p x f', with
+r_p = R_pose p_point. A base-frame wrench is taken to be about the TCP (franka's estimate
+is about its stiffness frame, the TCP by default). docs/real_arms.md.
+
 Signal conditioning (filtering, payload compensation, bias) plugs in as `conditioner`:
 any callable `conditioner(t_ns, force, torque, orientation_xyzw) -> (force, torque)`
 (numpy arrays of 3, 3 and 4 floats), applied to every joined sample once its wrench is in
@@ -67,6 +74,9 @@ class JoinParams:
     sensor_position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in the TCP frame [m]
     sensor_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # xyzw
     wrench_sign: float = 1.0  # -1 flips force and moment
+    # Where the moments are expressed about, in the TCP frame [m]: (0, 0, 0) the TCP; the
+    # shipped model's is the flange (e.g. (0, 0, -0.1034) behind a Franka Hand's TCP).
+    moment_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
     max_pending: int = 5000  # wrench samples waiting for a pose, at most
 
     def __post_init__(self) -> None:
@@ -81,6 +91,8 @@ class JoinParams:
             raise ValueError('sensor_orientation must be a unit quaternion x y z w')
         if len(self.sensor_position) != 3:
             raise ValueError('sensor_position must be x y z')
+        if len(self.moment_point) != 3:
+            raise ValueError('moment_point must be x y z')
         if self.max_pending < 1:
             raise ValueError('max_pending must be >= 1')
 
@@ -108,6 +120,7 @@ class StreamSegmenter:
         self._grip_age_ns = round(join.gripper_max_age_s * 1e9)
         self._sensor = join.wrench_frame == 'sensor'
         self._sign = join.wrench_sign
+        self._move = any(x != 0.0 for x in join.moment_point)
         self._wrench: list[tuple] = []  # waiting for a pose: (stamp, force, torque), sorted
         self._pose_t: list[int] = []  # recent poses, sorted by stamp
         self._pose_v: list[tuple] = []  # (position, orientation) of each
@@ -351,7 +364,7 @@ class StreamSegmenter:
         return math.nan, GRASP_UNKNOWN
 
     def _segment(self, stamp, force, torque, position, orientation) -> Samples | None:
-        if self._sensor or self._sign != 1.0:
+        if self._sensor or self._sign != 1.0 or self._move:
             force, torque = self._to_base(force, torque, position, orientation)
         if self.conditioner is not None:
             force, torque = self.conditioner(
@@ -370,36 +383,32 @@ class StreamSegmenter:
         s = self._sign
         f = (s * force[0], s * force[1], s * force[2])
         m = (s * torque[0], s * torque[1], s * torque[2])
-        if not self._sensor:
-            return f, m
         j = self.join
-        q = quat_mul(orientation, j.sensor_orientation)
-        f = rotate(q, f)
-        m = rotate(q, m)
-        r = rotate(orientation, j.sensor_position)  # TCP -> sensor origin, base frame
-        return f, (
-            m[0] + r[1] * f[2] - r[2] * f[1],
-            m[1] + r[2] * f[0] - r[0] * f[2],
-            m[2] + r[0] * f[1] - r[1] * f[0],
-        )
+        if self._sensor:
+            q = quat_mul(orientation, j.sensor_orientation)
+            f = rotate(q, f)
+            m = rotate(q, m)
+            m = _add_cross(m, rotate(orientation, j.sensor_position), f, 1.0)  # to the TCP
+        if self._move:
+            m = _add_cross(m, rotate(orientation, j.moment_point), f, -1.0)  # to the point
+        return f, m
 
 
 def sensor_to_base(force, torque, orientation, join: JoinParams) -> tuple[np.ndarray, np.ndarray]:
-    """A sensor-frame wrench in the base frame at the TCP, as the join does (for tests and
-    tools; `orientation` is the TCP's, x y z w)."""
+    """A sensor-frame wrench in the base frame, its moment about the join's
+    `moment_point` (the TCP by default), as the join does (for tests and tools;
+    `orientation` is the TCP's, x y z w)."""
     seg = StreamSegmenter(join=join)
     f, m = seg._to_base(tuple(force), tuple(torque), (0.0, 0.0, 0.0), tuple(orientation))
     return np.array(f), np.array(m)
 
 
 def base_to_sensor(force, torque, orientation, join: JoinParams) -> tuple[tuple, tuple]:
-    """The inverse of `sensor_to_base`: what a sensor mounted as `join` says measures
-    when the base-frame wrench at the TCP is (force, torque) (for simulating one)."""
-    r = rotate(orientation, join.sensor_position)
-    m = tuple(
-        torque[i] - (r[(i + 1) % 3] * force[(i + 2) % 3] - r[(i + 2) % 3] * force[(i + 1) % 3])
-        for i in range(3)
-    )
+    """The inverse of `sensor_to_base`: what a sensor mounted as `join` says it measures
+    when the base-frame wrench about the join's `moment_point` is (force, torque) (for
+    simulating one)."""
+    m_tcp = _add_cross(torque, rotate(orientation, join.moment_point), force, 1.0)
+    m = _add_cross(m_tcp, rotate(orientation, join.sensor_position), force, -1.0)
     q = quat_mul(orientation, join.sensor_orientation)
     qi = (-q[0], -q[1], -q[2], q[3])
     s = join.wrench_sign
@@ -448,6 +457,15 @@ def slerp(q0, q1, a: float) -> tuple[float, float, float, float]:
         q = [w0 * q0[i] + w1 * q1[i] for i in range(4)]
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def _add_cross(m, r, f, sign: float) -> tuple[float, float, float]:
+    """m + sign * (r x f)."""
+    return (
+        m[0] + sign * (r[1] * f[2] - r[2] * f[1]),
+        m[1] + sign * (r[2] * f[0] - r[0] * f[2]),
+        m[2] + sign * (r[0] * f[1] - r[1] * f[0]),
+    )
 
 
 def _stamp(entry: tuple) -> int:

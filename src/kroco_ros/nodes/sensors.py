@@ -49,6 +49,7 @@ PARAMETERS: dict[str, object] = {
     'sensor_position': [0.0, 0.0, 0.0],
     'sensor_orientation': [0.0, 0.0, 0.0, 1.0],
     'wrench_sign': 1.0,
+    'moment_point': [0.0, 0.0, 0.0],  # moments about this point, TCP frame (the model's)
     'sensor_qos': 'reliable',
     'max_pending': 5000,
     'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
@@ -108,6 +109,7 @@ class SensorConfig:
                 sensor_position=tuple(float(x) for x in v['sensor_position']),
                 sensor_orientation=tuple(float(x) for x in v['sensor_orientation']),
                 wrench_sign=float(v['wrench_sign']),
+                moment_point=tuple(float(x) for x in v['moment_point']),
                 max_pending=int(v['max_pending']),
             )
             fingers = FingerParams(

@@ -216,6 +216,10 @@ class Panda:
         self._inverse_dynamics = functools.partial(pb.calculateInverseDynamics, physicsClientId=cid)
         self._set_torques = functools.partial(pb.setJointMotorControlArray, physicsClientId=cid)
         self.torque = np.zeros(len(self.movable))
+        # The Cartesian wrench the impedance spring last applied at the TCP (force, moment;
+        # base frame). The spring stands for the teacher's hand: in kinesthetic teaching
+        # this is the hand's wrench on the robot (sim/real_arm.py, JointTorqueEstimate).
+        self.command_wrench = np.zeros(6)
         self.q = np.zeros(len(self.movable))
         self.qd = np.zeros(len(self.movable))
         self.update_state()
@@ -331,7 +335,8 @@ class Panda:
             target.angular_velocity - self.tcp_omega
         )
         J = self.J
-        tau = J.T @ np.concatenate([f_lin, f_rot])
+        self.command_wrench = np.concatenate([f_lin, f_rot])
+        tau = J.T @ self.command_wrench
         # Posture in the null space of the task (keeps the redundant elbow in place):
         # (I - J^T (J J^T)^-1 J) tau_null, damped a little near singularities.
         tau_null = g.k_null * (Q_REST - self.q[:7]) - g.d_null * self.qd[:7]

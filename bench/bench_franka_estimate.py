@@ -1,0 +1,192 @@
+#!/usr/bin/env python3
+"""What franka's joint-torque wrench estimate does to recognition, measured in simulation.
+
+`external_wrench_in_base_frame` (profile franka) is libfranka's external wrench estimated
+from the joint torques: it holds the teacher's guiding hand as well as the contacts. Here
+the simulated arm is taught as always; beside the wrist sensor's clean wrench (what the
+default model was trained on) each sample also gets the estimate a Franka would publish
+(sim/real_arm.py `JointTorqueEstimate`: the contact wrench moved to the TCP, plus the
+hand's wrench, which is the impedance controller's effort toward the teacher's targets,
+plus white noise). Both streams go through the real-timing join (the estimate's moments
+moved back to the simulated sensor point with `moment_point`) and the default model.
+
+Printed per stream and thresholds: the windows cut, those in free motion (overlapping no
+demonstrated contact), and the demonstrations recognised (the window overlapping the
+contact most carries the demonstrated skill); and the wrench's median size in contact
+and in free motion. The clean wrench with its moments about the TCP instead of the
+simulated sensor point shows what the moment reference point is worth. Asserts nothing. About 2-4 minutes of simulation on 2 cores.
+
+    .venv/bin/python bench/bench_franka_estimate.py [--per-skill 2] [--noise 0.5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+
+import numpy as np
+
+from kroco_ros.cli.calibrate import FLOOR_PERCENTILE
+from kroco_ros.core.conditioning import Conditioner, ConditioningParams
+from kroco_ros.core.model import SkillModel, default_model_path
+from kroco_ros.core.segmentation import SegmentationParams
+from kroco_ros.core.skills import SKILLS
+from kroco_ros.core.stream import JoinParams, StreamSegmenter
+from kroco_ros.sim.real_arm import JointTorqueEstimate
+from kroco_ros.sim.session import Demonstration
+
+RATE = 250.0
+FREE_MARGIN_S = 0.5  # free motion: this far from the demonstrated contact, as kroco calibrate
+CALIBRATE_MARGIN = 1.5  # kroco calibrate's default margin over the noise floor
+
+
+def simulate(per_skill: int, noise: float, seed: int):
+    """Per demonstration: samples, clean (f, m), estimates by kind, moment point, span."""
+    estimates = {
+        'estimate (hand + noise)': JointTorqueEstimate(force_noise=noise, torque_noise=noise / 10),
+        'estimate without the hand': JointTorqueEstimate(
+            hand=False, force_noise=noise, torque_noise=noise / 10
+        ),
+        # the clean wrench with its moments left at the TCP (no moment_point): what the
+        # model sees from a driver that gives them there, unmoved
+        'clean, moments at the TCP': JointTorqueEstimate(
+            hand=False, force_noise=0.0, torque_noise=0.0
+        ),
+    }
+    demos = []
+    for i, skill in enumerate(SKILLS):
+        for k in range(per_skill):
+            d = Demonstration(skill, (seed, i, k), rate_hz=RATE)
+            rng = np.random.default_rng((seed, i, k, 0xF4))
+            samples, est = [], {name: [] for name in estimates}
+            try:
+                while not d.finished:
+                    s = d.step()
+                    samples.append(s)
+                    for name, e in estimates.items():
+                        est[name].append(e.wrench(d.robot, s.force, s.torque, rng))
+                # the simulated sensor point in the TCP frame: where the model's moments are
+                point = (0.0, 0.0, d.robot.sensor_offset - d.robot.tool.tcp_offset)
+                a = d.annotation()
+            finally:
+                d.close()
+            clean = ([s.force for s in samples], [s.torque for s in samples])
+            streams = {'clean wrist sensor': clean}
+            for name, v in est.items():
+                streams[name] = ([f for f, _ in v], [m for _, m in v])
+            demos.append((skill, samples, streams, point, (a.start, a.end)))
+    return demos
+
+
+def windows(samples, forces, torques, params, join=None, conditioner=None):
+    seg = StreamSegmenter(params, conditioner=conditioner, join=join or JoinParams())
+    out = []
+    for k, s in enumerate(samples):
+        ns = int(round(s.t * 1e9))
+        out += seg.add_pose(ns, s.position, s.orientation)
+        out += seg.add_gripper(ns, s.gripper_width, s.grasp_status)
+        out += seg.add_wrench(ns, forces[k], torques[k])
+    return out + seg.flush()
+
+
+def _free(samples, span) -> np.ndarray:
+    t = np.array([s.t for s in samples])
+    return (t < span[0] - FREE_MARGIN_S) | (t > span[1] + FREE_MARGIN_S)
+
+
+def calibrated(demos, stream) -> SegmentationParams:
+    """Thresholds as `kroco calibrate` proposes them from the stream's free motion."""
+    fs, ms = [], []
+    for _, samples, streams, _, span in demos:
+        free = _free(samples, span)
+        f, m = (np.asarray(x) for x in streams[stream])
+        fs.append(np.linalg.norm(f[free], axis=1))
+        ms.append(np.linalg.norm(m[free], axis=1))
+    floor_f = float(np.percentile(np.concatenate(fs), FLOOR_PERCENTILE))
+    floor_m = float(np.percentile(np.concatenate(ms), FLOOR_PERCENTILE))
+    paper = SegmentationParams()
+    return SegmentationParams(
+        force_threshold=max(CALIBRATE_MARGIN * floor_f, paper.force_threshold),
+        torque_threshold=max(CALIBRATE_MARGIN * floor_m, paper.torque_threshold),
+    )
+
+
+def score(model, demos, stream, params, cutoff_hz=0.0):
+    n_windows = n_free = n_ok = 0
+    for skill, samples, streams, point, span in demos:
+        join = JoinParams() if stream.startswith('clean') else JoinParams(moment_point=point)
+        # (the clean streams as they are: the simulator's sensor point, or left at the TCP)
+        cond = (
+            Conditioner(ConditioningParams(cutoff_hz=cutoff_hz, rate_hz=RATE))
+            if cutoff_hz
+            else None
+        )
+        ws = windows(samples, *streams[stream], params, join, cond)
+        n_windows += len(ws)
+        best, best_overlap = None, 0.0
+        for w in ws:
+            overlap = min(w.t[-1], span[1]) - max(w.t[0], span[0])
+            if overlap <= 0:
+                n_free += 1
+            elif overlap > best_overlap:
+                best, best_overlap = w, overlap
+        if best is not None and model.predict(best)[0] == skill:
+            n_ok += 1
+    return n_windows, n_free, n_ok
+
+
+def sizes(demos, stream):
+    """Median |f| [N] in contact and in free motion, and median |m| [Nm] in contact (the
+    moments as the segmenter gets them, before any `moment_point`)."""
+    inside, free, moment = [], [], []
+    for _, samples, streams, _, span in demos:
+        t = np.array([s.t for s in samples])
+        f = np.linalg.norm(np.asarray(streams[stream][0]), axis=1)
+        m = np.linalg.norm(np.asarray(streams[stream][1]), axis=1)
+        contact = (t >= span[0]) & (t <= span[1])
+        inside.append(f[contact])
+        moment.append(m[contact])
+        free.append(f[_free(samples, span)])
+    return tuple(float(np.median(np.concatenate(x))) for x in (inside, free, moment))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--per-skill', type=int, default=2, help='demonstrations per skill')
+    ap.add_argument('--noise', type=float, default=0.5, help='estimate noise per axis [N]')
+    ap.add_argument('--seed', type=int, default=11)
+    args = ap.parse_args()
+    model = SkillModel.load(default_model_path())
+    demos = simulate(args.per_skill, args.noise, args.seed)
+    n = len(demos)
+    print(
+        f'{platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared), '
+        f'{n} simulated demonstrations at {RATE:g} Hz, estimate noise {args.noise:g} N / '
+        f'{args.noise / 10:g} Nm per axis'
+    )
+    for stream in demos[0][2]:
+        c, fr, mc = sizes(demos, stream)
+        print(
+            f'  {stream:<27} median |f| in contact {c:5.2f} N, in free motion {fr:5.2f} N; '
+            f'median |m| in contact {mc:5.2f} Nm'
+        )
+    paper = SegmentationParams()
+    franka = SegmentationParams(force_threshold=5.0, torque_threshold=1.0)
+    rows = [('clean wrist sensor', paper, 0.0), ('clean, moments at the TCP', paper, 0.0)]
+    for stream in ('estimate (hand + noise)', 'estimate without the hand'):
+        cal = calibrated(demos, stream)
+        rows += [(stream, paper, 0.0), (stream, franka, 0.0), (stream, cal, 0.0)]
+        rows.append((stream, cal, 10.0))
+    print(f'{"stream":<27} {"thresholds":<22} {"windows":>7} {"in free motion":>14} recognised')
+    for stream, params, cutoff in rows:
+        nw, nf, ok = score(model, demos, stream, params, cutoff)
+        th = f'{params.force_threshold:.2f} N / {params.torque_threshold:.2f} Nm'
+        if cutoff:
+            th += f', {cutoff:g} Hz'
+        print(f'{stream:<27} {th:<22} {nw:>7} {nf:>14} {ok:>4}/{n}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
