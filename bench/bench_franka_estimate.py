@@ -12,11 +12,13 @@ moved back to the simulated sensor point with `moment_point`) and the default mo
 
 Printed per stream and thresholds: the windows cut, those in free motion (overlapping no
 demonstrated contact), and the demonstrations recognised (the window overlapping the
-contact most carries the demonstrated skill); and the wrench's median size in contact
-and in free motion. The clean wrench with its moments about the TCP instead of the
-simulated sensor point shows what the moment reference point is worth. Asserts nothing. About 2-4 minutes of simulation on 2 cores.
+contact most carries the demonstrated skill) and those labelled as on the clean stream;
+and the wrench's median size in contact and in free motion. The clean wrench with its
+moments about the TCP instead of the simulated sensor point shows what the moment
+reference point is worth. Asserts nothing. About 2-6 minutes of simulation for the
+default 3 per skill on 2 shared cores.
 
-    .venv/bin/python bench/bench_franka_estimate.py [--per-skill 2] [--noise 0.5]
+    .venv/bin/python bench/bench_franka_estimate.py [--per-skill 3] [--noise 0.5]
 """
 
 from __future__ import annotations
@@ -114,6 +116,7 @@ def calibrated(demos, stream) -> SegmentationParams:
 
 def score(model, demos, stream, params, cutoff_hz=0.0):
     n_windows = n_free = n_ok = 0
+    labels = []  # per demonstration: the label of its contact's window (None: no window)
     for skill, samples, streams, point, span in demos:
         join = JoinParams() if stream.startswith('clean') else JoinParams(moment_point=point)
         # (the clean streams as they are: the simulator's sensor point, or left at the TCP)
@@ -131,9 +134,10 @@ def score(model, demos, stream, params, cutoff_hz=0.0):
                 n_free += 1
             elif overlap > best_overlap:
                 best, best_overlap = w, overlap
-        if best is not None and model.predict(best)[0] == skill:
-            n_ok += 1
-    return n_windows, n_free, n_ok
+        label = None if best is None else model.predict(best)[0]
+        labels.append(label)
+        n_ok += label == skill
+    return n_windows, n_free, n_ok, labels
 
 
 def sizes(demos, stream):
@@ -153,7 +157,7 @@ def sizes(demos, stream):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--per-skill', type=int, default=2, help='demonstrations per skill')
+    ap.add_argument('--per-skill', type=int, default=3, help='demonstrations per skill')
     ap.add_argument('--noise', type=float, default=0.5, help='estimate noise per axis [N]')
     ap.add_argument('--seed', type=int, default=11)
     args = ap.parse_args()
@@ -178,13 +182,19 @@ def main() -> int:
         cal = calibrated(demos, stream)
         rows += [(stream, paper, 0.0), (stream, franka, 0.0), (stream, cal, 0.0)]
         rows.append((stream, cal, 10.0))
-    print(f'{"stream":<27} {"thresholds":<22} {"windows":>7} {"in free motion":>14} recognised')
+    print(
+        f'{"stream":<27} {"thresholds":<22} {"windows":>7} {"in free motion":>14} '
+        'recognised  label as clean'
+    )
+    clean = None
     for stream, params, cutoff in rows:
-        nw, nf, ok = score(model, demos, stream, params, cutoff)
+        nw, nf, ok, labels = score(model, demos, stream, params, cutoff)
+        clean = labels if clean is None else clean
+        same = sum(a == b for a, b in zip(labels, clean))
         th = f'{params.force_threshold:.2f} N / {params.torque_threshold:.2f} Nm'
         if cutoff:
             th += f', {cutoff:g} Hz'
-        print(f'{stream:<27} {th:<22} {nw:>7} {nf:>14} {ok:>4}/{n}')
+        print(f'{stream:<27} {th:<22} {nw:>7} {nf:>14} {ok:>6}/{n} {same:>8}/{n}')
     return 0
 
 

@@ -6,8 +6,15 @@
 # !! external_wrench_in_base_frame is libfranka's O_F_ext_hat_K, estimated from the joint
 # !! torques. It therefore also contains the teacher's guiding hand, model errors and
 # !! friction: during kinesthetic teaching the hand that moves the arm IS an external
-# !! wrench. Recognition sees the hand as contact. Use a wrist F/T sensor on the flange
-# !! (profile franka_ft) for recognition you can trust; use this one to try things out.
+# !! wrench. The arm is gravity-compensated, so hand and contact together accelerate it:
+# !! pressing and holding, your hand pushes down what the table pushes up and the
+# !! estimate reads about ZERO; guiding in free motion it reads your hand. Recognition
+# !! sees guiding as contact and misses presses. Measured in simulation
+# !! (bench/bench_franka_estimate.py, docs/real_arms.md): 6 of 24 demonstrations
+# !! recognised (22 with a wrist sensor), 14 windows in free motion; thresholds from
+# !! `kroco calibrate` (44 N) remove those and every contact with them. Use a wrist F/T
+# !! sensor on the flange (profile franka_ft) for kinesthetic teaching; this profile only
+# !! where no hand guides the arm, or to try things out.
 kroco_segmenter:
   ros__parameters:
     wrench_topic: franka_robot_state_broadcaster/external_wrench_in_base_frame
@@ -43,5 +50,6 @@ kroco_segmenter:
     frame_id: base
     wrench_source_warning: >-
       the wrench is franka's estimate from joint torques (external_wrench_in_base_frame):
-      it contains the teacher's guiding hand, which recognition takes for contact; a wrist
-      F/T sensor (profile franka_ft) is what the paper uses
+      it contains the teacher's guiding hand, which recognition takes for contact, and a
+      press held by hand cancels out of it (about 0 N); for kinesthetic teaching use a
+      wrist F/T sensor (profile franka_ft), as the paper does (docs/real_arms.md)
