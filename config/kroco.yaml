@@ -29,6 +29,7 @@ kroco_segmenter:
     gripper_max_age_s: 0.5          # an older gripper state is UNKNOWN
     wrench_frame: base              # base | sensor (then sensor_position/_orientation)
     wrench_sign: 1.0
+    moment_point: [0.0, 0.0, 0.0]   # moments about this point, TCP frame [m] (the TCP)
     sensor_qos: reliable            # reliable | best_effort
     # Signal conditioning (docs/conditioning.md), all off: the wrench as the driver sends it.
     filter_cutoff_hz: 0.0       # causal Butterworth low-pass cutoff [Hz]; 0 = off
