@@ -51,6 +51,7 @@ PARAMETERS: dict[str, object] = {
     'sensor_position': [0.0, 0.0, 0.0],
     'sensor_orientation': [0.0, 0.0, 0.0, 1.0],
     'wrench_sign': 1.0,
+    'moment_point': [0.0, 0.0, 0.0],  # moments about this point, TCP frame (the model's)
     'sensor_qos': 'reliable',
     'max_pending': 5000,
     'clock_jump_s': 1.0,
@@ -118,6 +119,7 @@ class SensorConfig:
                 sensor_position=tuple(float(x) for x in v['sensor_position']),
                 sensor_orientation=tuple(float(x) for x in v['sensor_orientation']),
                 wrench_sign=float(v['wrench_sign']),
+                moment_point=tuple(float(x) for x in v['moment_point']),
                 max_pending=int(v['max_pending']),
                 clock_jump_s=float(v['clock_jump_s']),
                 clock_confirm_samples=int(v['clock_confirm_samples']),
