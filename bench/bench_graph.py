@@ -44,7 +44,7 @@ def main() -> int:
     from kroco_msgs.msg import ContactWindow, SkillLabel
     from kroco_ros.core.skills import SKILLS
     from kroco_ros.launch import Launcher, graph_specs
-    from kroco_ros.nodes.convert import decode_stamp, decode_wrench, time_to_ns
+    from kroco_ros.messages.convert import decode_stamp, decode_wrench, time_to_ns
 
     skills = args.skills or list(SKILLS)
     lines: list[str] = []

@@ -55,8 +55,8 @@ def main() -> None:
     from rclpy.parameter import Parameter
 
     from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
+    from kroco_ros.messages.convert import window_to_msg
     from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
-    from kroco_ros.nodes.convert import window_to_msg
 
     ds = read_dataset(ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5')
     windows, truth = [], []

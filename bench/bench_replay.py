@@ -68,7 +68,7 @@ class Child:
 
 
 def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
-    from kroco_ros.nodes.convert import time_to_ns
+    from kroco_ros.messages.convert import time_to_ns
 
     windows, labels = [], []
     subs = [

@@ -14,8 +14,8 @@ import argparse
 import asyncio
 import time
 
-from kroco_ros.console import ConsoleApp, RosBridge
 from kroco_ros.core.skills import SKILLS
+from kroco_ros.nodes.console import ConsoleApp, RosBridge
 
 
 async def _drive(app: ConsoleApp, out: str, n_labels: int, timeout: float) -> None:

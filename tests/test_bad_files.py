@@ -318,9 +318,9 @@ def test_random_message_bytes_in_a_well_formed_bag(tmp_path, payloads):
     """A bag whose records are sound but whose CDR payloads are random: the offline
     labeller reads it or refuses it in one line, never a traceback."""
     from kroco_ros.bags.offline import label_bag
-    from kroco_ros.bags.typestore import CONTRACT_TOPICS
     from kroco_ros.bags.writer import BagWriter
     from kroco_ros.core.segmentation import SegmentationParams
+    from kroco_ros.messages.topics import CONTRACT_TOPICS
 
     bag = tmp_path / 'b'
     shutil.rmtree(bag, ignore_errors=True)

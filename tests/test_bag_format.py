@@ -10,8 +10,8 @@ import pytest
 
 from kroco_ros.bags.errors import BagContentError, BagCorruptError, BagNotFoundError
 from kroco_ros.bags.reader import BagReader
-from kroco_ros.bags.typestore import CONTRACT_TOPICS
 from kroco_ros.bags.writer import BagWriter
+from kroco_ros.messages.topics import CONTRACT_TOPICS
 
 KROCO = str(Path(sys.executable).parent / 'kroco')
 RATE = 100.0

@@ -13,8 +13,8 @@ from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceip
 from kroco_msgs.srv import GetModelInfo
 from kroco_ros.core.model import train_on_windows
 from kroco_ros.core.samples import Samples
+from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
-from kroco_ros.nodes.convert import window_to_msg
 
 T0 = 1_765_000_000.0
 

@@ -10,9 +10,9 @@ import json
 import numpy as np
 import pytest
 
+from kroco_ros.bags.stream_bag import StreamBag
 from kroco_ros.cli import main
 from kroco_ros.core.conditioning import Payload
-from kroco_ros.sim.bag import StreamBag
 from kroco_ros.sim.robot import JOINT_NAMES
 from kroco_ros.sim.sensor import WristLoad, still_poses
 from kroco_ros.sim.session import Demonstration
@@ -136,7 +136,7 @@ def test_calibrate_payload_live_reads_the_running_drivers_topics(ros_context, tm
     from geometry_msgs.msg import PoseStamped, WrenchStamped
 
     from kroco_msgs.msg import GripperState
-    from kroco_ros.nodes.convert import ns_to_time
+    from kroco_ros.messages.convert import ns_to_time
 
     s = still_poses(load_tools()['bar'], LOAD, rate_hz=100.0)
     node = rclpy.create_node('fake_driver', context=ros_context)

@@ -14,7 +14,7 @@ from rosutil import spin_until, wait_for_subscribers
 
 from kroco_msgs.msg import ContactWindow, GripperState
 from kroco_ros.core.conditioning import Payload, PayloadError
-from kroco_ros.nodes.convert import msg_to_window, ns_to_time
+from kroco_ros.messages.convert import msg_to_window, ns_to_time
 from kroco_ros.nodes.segmenter import Segmenter
 
 T0 = 1_765_000_000 * 10**9

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from textual.widgets import RichLog
 
-from kroco_ros.console import ConsoleApp, LabelRow, ReceiptRow
 from kroco_ros.core.skills import SKILLS
+from kroco_ros.nodes.console import ConsoleApp, LabelRow, ReceiptRow
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -79,10 +79,10 @@ def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context
     from test_classifier_core import _window
 
     from kroco_msgs.msg import ContactWindow
-    from kroco_ros.console import RosBridge
     from kroco_ros.core.model import train_on_windows
+    from kroco_ros.messages.convert import window_to_msg
     from kroco_ros.nodes.classifier import Classifier
-    from kroco_ros.nodes.convert import window_to_msg
+    from kroco_ros.nodes.console import RosBridge
 
     rng = np.random.default_rng(0)
     kinds = ['press', 'press_and_slide'] * 20

@@ -10,7 +10,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from kroco_msgs.msg import ContactWindow, GripperState
 from kroco_ros.core.samples import Samples
-from kroco_ros.nodes.convert import (
+from kroco_ros.messages.convert import (
     WindowFormatError,
     decode_gripper,
     decode_pose,

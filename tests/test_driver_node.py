@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 from kroco_msgs.msg import GripperState, SkillAnnotation
 from kroco_ros.core.skills import UnknownSkillError
-from kroco_ros.nodes.convert import time_to_ns
+from kroco_ros.messages.convert import time_to_ns
 from kroco_ros.nodes.driver import Driver
 
 

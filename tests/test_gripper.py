@@ -1,12 +1,12 @@
 """core.gripper: grasp status from finger JointStates, with and without efforts; and the
-sensor inputs' decoding of what real drivers publish (nodes.sensors)."""
+sensor inputs' decoding of what real drivers publish (messages.sensors)."""
 
 import math
 
 import pytest
 
 from kroco_ros.core.gripper import HOLDING, MOVING, NO_OBJECT, FingerGripper, FingerParams
-from kroco_ros.nodes.sensors import ProfileError, SensorConfig, SensorInput
+from kroco_ros.messages.sensors import ProfileError, SensorConfig, SensorInput
 
 J = ('fr3_finger_joint1', 'fr3_finger_joint2')
 
@@ -55,7 +55,7 @@ def test_sensor_input_decodes_what_real_drivers_publish():
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from kroco_ros.nodes.convert import decode_wrench_frame, ns_to_time
+    from kroco_ros.messages.convert import decode_wrench_frame, ns_to_time
 
     cfg = SensorConfig.from_parameters({'gripper_source': 'joint_states'})
     inp = SensorInput(cfg)
@@ -97,7 +97,7 @@ def test_an_unknown_grasp_with_nan_width_is_legal_through_windows_and_datasets(t
     from kroco_ros.core.dataset import read_dataset
     from kroco_ros.core.features import extract
     from kroco_ros.core.stream import JoinParams, StreamSegmenter
-    from kroco_ros.nodes.convert import msg_to_window, window_to_msg
+    from kroco_ros.messages.convert import msg_to_window, window_to_msg
 
     seg = StreamSegmenter(join=JoinParams(gripper=False), epoch_ns=None)
     windows = []

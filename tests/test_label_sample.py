@@ -95,7 +95,7 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(
     from rosutil import Listener
 
     from kroco_msgs.msg import ContactWindow, SkillLabel
-    from kroco_ros.nodes.convert import time_to_ns
+    from kroco_ros.messages.convert import time_to_ns
 
     _reader, res = offline
     listener = Listener(

@@ -15,7 +15,7 @@ pytest.importorskip('rclpy')
 
 from kroco_ros.bags.offline import label_bag, segment_bag
 from kroco_ros.bags.reader import BagReader
-from kroco_ros.nodes.sensors import SensorConfig, load_profile, profile_path
+from kroco_ros.messages.sensors import SensorConfig, load_profile, profile_path
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'teaching_session'
@@ -26,7 +26,7 @@ pytestmark = pytest.mark.skipif(not BAG.exists(), reason='bags/teaching_session 
 
 
 def _clean_samples(reader):
-    from kroco_ros.nodes.convert import decode_gripper, decode_pose, decode_wrench
+    from kroco_ros.messages.convert import decode_gripper, decode_pose, decode_wrench
 
     parts = {'/wrench': {}, '/pose': {}, '/gripper': {}}
     dec = {'/wrench': decode_wrench, '/pose': decode_pose, '/gripper': decode_gripper}
@@ -44,7 +44,7 @@ def write_like_a_real_arm(reader, out):
     from sensor_msgs.msg import JointState
 
     from kroco_ros.bags.writer import BagWriter
-    from kroco_ros.nodes.convert import ns_to_time
+    from kroco_ros.messages.convert import ns_to_time
     from kroco_ros.sim.real_arm import RealArmStyle
 
     style = RealArmStyle(seed=7)
@@ -199,7 +199,7 @@ def test_launch_profile_subscribes_to_the_drivers_topics_with_their_qos(
     from sensor_msgs.msg import JointState
 
     from kroco_msgs.msg import ContactWindow
-    from kroco_ros.nodes.convert import ns_to_time
+    from kroco_ros.messages.convert import ns_to_time
 
     node = rclpy.create_node('fake_driver', context=ros_context)
     from rclpy.executors import SingleThreadedExecutor
@@ -323,7 +323,7 @@ def _recorded_label_skills(reader):
 def test_the_exact_stamp_recording_gives_the_live_windows_and_labels(recordings):
     # Our driver's shared stamps through the real-timing join: the recorded live graph's
     # windows, sample for sample, and its labels.
-    from kroco_ros.nodes.convert import msg_to_window
+    from kroco_ros.messages.convert import msg_to_window
 
     _, clean, clean_skills, _ = recordings
     reader = BagReader(BAG)

@@ -1,7 +1,7 @@
 """Segment and label a recording without a ROS graph (`kroco label`).
 
 The same code as the live graph, in the same order: the sensor messages' CDR bytes go in
-log-time order through the segmenter node's own sensor inputs (kroco_ros.nodes.sensors:
+log-time order through the segmenter node's own sensor inputs (kroco_ros.messages.sensors:
 the same profile, decoders and `core.stream.StreamSegmenter` join as the node),
 every closed window goes through the ContactWindow conversion both ways (as between the
 nodes) and then to `core.classifier.SkillClassifier.label` (the classifier node's core). So a live run, a
@@ -18,8 +18,9 @@ from pathlib import Path
 
 from kroco_ros.core.conditioning import Conditioner, ConditioningParams
 from kroco_ros.core.samples import Samples
+from kroco_ros.core.scoring import Annotation, Interval, most_overlapping
 from kroco_ros.core.segmentation import SegmentationParams
-from kroco_ros.nodes.sensors import SensorConfig, SensorInput
+from kroco_ros.messages.sensors import SensorConfig, SensorInput
 
 from .errors import BagContentError
 from .reader import BagReader
@@ -41,16 +42,6 @@ class LabelledWindow:
 
     def as_dict(self) -> dict:
         return asdict(self)
-
-
-@dataclass
-class Annotation:
-    demo_id: int
-    skill: str
-    start: float
-    end: float
-    tool: str = ''
-    environment: str = ''
 
 
 @dataclass
@@ -91,7 +82,7 @@ def segment_bag(
     `config` is the segmenter's sensor configuration (default: our driver's topics);
     `params`, if given, replaces its segmentation parameters; `conditioning`, the
     segmenter's signal conditioning (None: none, as by default)."""
-    from kroco_ros.nodes.convert import msg_to_window, window_to_msg
+    from kroco_ros.messages.convert import msg_to_window, window_to_msg
 
     config = _config(config, params)
     names = sensor_topics(config, namespace)
@@ -178,6 +169,7 @@ def label_bag(
     from kroco_ros.core.classifier import SkillClassifier
 
     classifier = SkillClassifier(model) if model is not None else None
+    live_windows = [Interval(wid, '', a, b) for wid, a, b in rec_windows]
     out = []
     for k, w in enumerate(segments, start=1):
         lw = LabelledWindow(k, float(w.t[0]), float(w.t[-1]), len(w))
@@ -185,36 +177,18 @@ def label_bag(
             label = classifier.label(w, k)
             lw.skill, lw.confidence = label.skill, label.confidence
             lw.novelty, lw.unfamiliar = label.novelty, label.unfamiliar
-        lw.truth = _best_overlap(lw.start, lw.end, [(a.start, a.end, a.skill) for a in annotations])
-        live = _match_window(lw.start, lw.end, rec_windows)
+        truth = most_overlapping(lw, annotations)
+        lw.truth = truth.skill if truth is not None else ''
+        live = most_overlapping(lw, live_windows, same_start=True)
         if live is not None:
-            lw.live_id = live
-            lw.live_skill = rec_labels.get(live, ('', 0.0))[0]
+            lw.live_id = live.key
+            lw.live_skill = rec_labels.get(live.key, ('', 0.0))[0]
         out.append(lw)
     return OfflineResult(out, segments, annotations, warnings, n, rec_windows, rec_labels)
 
 
 def _sec(t) -> float:
     return int(t.sec) + int(t.nanosec) * 1e-9
-
-
-def _best_overlap(start: float, end: float, spans: list[tuple[float, float, str]]) -> str:
-    best, best_overlap = '', 0.0
-    for a, b, skill in spans:
-        overlap = min(end, b) - max(start, a)
-        if overlap > best_overlap:
-            best, best_overlap = skill, overlap
-    return best
-
-
-def _match_window(start: float, end: float, windows: list[tuple[int, float, float]]) -> int | None:
-    """Id of the recorded window that overlaps [start, end] most."""
-    best, best_overlap = None, 0.0
-    for wid, a, b in windows:
-        overlap = min(end, b) - max(start, a)
-        if overlap > best_overlap or (overlap == best_overlap == 0 and a == start):
-            best, best_overlap = wid, overlap
-    return best
 
 
 def same_windows(

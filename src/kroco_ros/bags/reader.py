@@ -21,9 +21,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..messages.topics import CONTRACT_TOPICS
 from .errors import BagContentError, BagCorruptError, BagNotFoundError
 from .typestore import (
-    CONTRACT_TOPICS,
     definition_hash,
     kroco_typestore,
     msgdef_and_hash,

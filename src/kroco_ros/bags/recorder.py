@@ -14,8 +14,9 @@ from collections.abc import Callable
 
 from rclpy.node import Node
 
+from ..messages.topics import CONTRACT_TOPICS
 from .ros import BAG_QOS, msg_class, offered_qos
-from .typestore import CONTRACT_TOPICS, normalise_topic
+from .typestore import normalise_topic
 from .writer import BagWriter
 
 

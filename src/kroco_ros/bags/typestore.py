@@ -20,21 +20,6 @@ from .errors import BagContentError, BagError
 
 KROCO_PACKAGE = 'kroco_msgs'
 
-#: Contract topics (CONTRACT.md "Topics") -> message type, in rosbags' type naming.
-CONTRACT_TOPICS: dict[str, str] = {
-    'wrench': 'geometry_msgs/msg/WrenchStamped',
-    'pose': 'geometry_msgs/msg/PoseStamped',
-    'gripper': 'kroco_msgs/msg/GripperState',
-    'joint_states': 'sensor_msgs/msg/JointState',
-    'annotations': 'kroco_msgs/msg/SkillAnnotation',
-    'contact_windows': 'kroco_msgs/msg/ContactWindow',
-    'skill_labels': 'kroco_msgs/msg/SkillLabel',
-    'skill_corrections': 'kroco_msgs/msg/SkillCorrection',
-}
-
-#: The sensor topics the segmenter joins by stamp (CONTRACT.md: they share stamps).
-SENSOR_TOPICS: tuple[str, ...] = ('wrench', 'pose', 'gripper')
-
 _REPO_MSG_DIR = Path(__file__).resolve().parents[3] / 'msg_defs' / 'msg'
 
 

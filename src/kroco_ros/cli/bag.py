@@ -8,17 +8,7 @@ import sys
 import time
 
 from kroco_ros.cli import CliError
-
-_CONTRACT_TOPICS = (
-    'wrench',
-    'pose',
-    'gripper',
-    'joint_states',
-    'annotations',
-    'contact_windows',
-    'skill_labels',
-    'skill_corrections',
-)
+from kroco_ros.messages.topics import CONTRACT_TOPICS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,7 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--topics',
         nargs='+',
         metavar='TOPIC',
-        default=list(_CONTRACT_TOPICS),
+        default=list(CONTRACT_TOPICS),
         help='contract topics to record (default: all of them)',
     )
     rec.add_argument(
@@ -199,7 +189,7 @@ def _ros_init():
 
 
 def _record(args) -> int:
-    from kroco_ros.bags.typestore import CONTRACT_TOPICS, normalise_topic
+    from kroco_ros.bags.typestore import normalise_topic
     from kroco_ros.bags.writer import BagWriter
 
     topics = [normalise_topic(t) for t in args.topics]

@@ -67,7 +67,7 @@ def _profile_values(args) -> dict:
     """The segmenter parameters of `args.profile` ({} without one)."""
     if not getattr(args, 'profile', None):
         return {}
-    from kroco_ros.nodes.sensors import ProfileError, load_profile, profile_path
+    from kroco_ros.messages.sensors import ProfileError, load_profile, profile_path
 
     try:
         return load_profile(profile_path(args.profile))
@@ -125,7 +125,7 @@ def _bag_stream(path, namespace, config, inner):
     from kroco_ros.bags.errors import BagError
     from kroco_ros.bags.offline import read_annotations, sensor_topics
     from kroco_ros.bags.reader import BagReader
-    from kroco_ros.nodes.sensors import SensorInput
+    from kroco_ros.messages.sensors import SensorInput
 
     cap = _Capture(inner)
     try:
@@ -156,8 +156,8 @@ def _live_stream(config, namespace, duration, inner):
 
     from kroco_ros.bags.ros import msg_class
     from kroco_ros.launch import StopOnSignal
+    from kroco_ros.messages.sensors import SensorInput
     from kroco_ros.nodes.segmenter import sensor_qos
-    from kroco_ros.nodes.sensors import SensorInput
 
     cap = _Capture(inner)
     sensors = SensorInput(config, epoch_ns=0, conditioner=cap)

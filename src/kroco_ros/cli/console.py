@@ -1,4 +1,4 @@
-"""`kroco console`: the teaching console (see kroco_ros.console)."""
+"""`kroco console`: the teaching console (see kroco_ros.nodes.console)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from kroco_ros.console import LOW_CONFIDENCE, ConsoleApp, RosBridge
+    from kroco_ros.nodes.console import LOW_CONFIDENCE, ConsoleApp, RosBridge
 
     bridges = []
     app = ConsoleApp(

@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
 
 def sensor_config(profile: str | None):
     """The segmenter's sensor configuration of a profile (None: the defaults)."""
-    from kroco_ros.nodes.sensors import ProfileError, SensorConfig, load_profile, profile_path
+    from kroco_ros.messages.sensors import ProfileError, SensorConfig, load_profile, profile_path
 
     try:
         return SensorConfig.from_parameters(load_profile(profile_path(profile)) if profile else {})

@@ -127,7 +127,7 @@ def run_demo(args) -> int:
 
 def _profile(name: str) -> tuple[str, bool]:
     """The profile's file, checked, and whether it configures a (simulated) driver."""
-    from kroco_ros.nodes.sensors import ProfileError, SensorConfig, load_profile, profile_path
+    from kroco_ros.messages.sensors import ProfileError, SensorConfig, load_profile, profile_path
 
     try:
         path = profile_path(name)
@@ -225,7 +225,7 @@ def _start_watcher(say, namespace: str = ''):
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from kroco_ros.watch import Watcher
+    from kroco_ros.nodes.watch import Watcher
 
     ctx = Context()
     rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

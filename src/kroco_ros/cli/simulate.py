@@ -147,7 +147,7 @@ class _BagStream:
     """Demonstrations written back to back into one bag, on one simulated clock."""
 
     def __init__(self, path: str, rate_hz: float):
-        from ..sim.bag import StreamBag
+        from ..bags.stream_bag import StreamBag
         from ..sim.robot import JOINT_NAMES
 
         self.bag = StreamBag(path, rate_hz, list(JOINT_NAMES))

@@ -19,7 +19,7 @@ def run(args) -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     from kroco_ros.launch import StopOnSignal
-    from kroco_ros.watch import Watcher
+    from kroco_ros.nodes.watch import Watcher
 
     ctx = Context()
     rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

@@ -19,7 +19,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kroco_ros.nodes.convert import ns_to_time
+from kroco_ros.messages.convert import ns_to_time
 from kroco_ros.nodes.warn import WarningLimiter
 
 

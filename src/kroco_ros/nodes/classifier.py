@@ -19,7 +19,7 @@ from kroco_msgs.srv import GetModelInfo
 from kroco_ros.core.classifier import BadWindow, Receipt, SkillClassifier
 from kroco_ros.core.corrections import CorrectionStore, StoreError, default_store_path
 from kroco_ros.core.model import ModelError, SkillModel, default_model_path
-from kroco_ros.nodes.convert import (
+from kroco_ros.messages.convert import (
     WindowFormatError,
     msg_to_window,
     still_window,

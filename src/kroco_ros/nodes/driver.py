@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 
 from kroco_msgs.msg import GripperState, SkillAnnotation
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.nodes.convert import ns_to_time
+from kroco_ros.messages.convert import ns_to_time
 from kroco_ros.nodes.runner import run_node
 
 

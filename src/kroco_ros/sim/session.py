@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..core.scoring import Annotation
 from ..core.skills import skill_id
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
 from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
@@ -41,16 +42,6 @@ class Sample:
     joint_position: np.ndarray
     joint_velocity: np.ndarray
     joint_effort: np.ndarray
-
-
-@dataclass(frozen=True)
-class Annotation:
-    demo_id: int
-    skill: str
-    start: float  # when the contact interaction began [sim s]
-    end: float  # when it ended [sim s]
-    tool: str
-    environment: str
 
 
 def physics_rate(rate_hz: float, physics_hz: float = PHYSICS_HZ) -> tuple[float, int]:

@@ -26,8 +26,8 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable, Footer, Header, RichLog, Static
 
-from .bags.offline import _best_overlap as best_overlap
-from .core.skills import SKILLS
+from ..core.scoring import Annotation, most_overlapping, overlap
+from ..core.skills import SKILLS
 
 #: Labels below this confidence are marked for the teacher's attention.
 LOW_CONFIDENCE = 0.6
@@ -101,7 +101,7 @@ class ConsoleApp(App):
         self.clock = clock
         self.labels: dict[int, LabelRow] = {}
         self.receipts: list[ReceiptRow] = []
-        self.annotations: list[tuple[float, float, str]] = []
+        self.annotations: list[Annotation] = []
         self.model_version = 0
         self.follow = True  # the cursor stays on the newest label until the teacher moves
 
@@ -152,10 +152,11 @@ class ConsoleApp(App):
         self._title()
 
     def add_annotation(self, start: float, end: float, skill: str) -> None:
-        self.annotations.append((start, end, skill))
+        ann = Annotation(-1, skill, start, end)  # the console shows no demo ids
+        self.annotations.append(ann)
         table = self.query_one(DataTable)
         for wid, row in self.labels.items():
-            if min(end, row.end) - max(start, row.start) > 0:
+            if overlap(ann, row) > 0:
                 table.update_cell(str(wid), 'truth', self._truth(row))
 
     def add_receipt(self, r: ReceiptRow) -> None:
@@ -206,10 +207,10 @@ class ConsoleApp(App):
 
     # -- helpers ------------------------------------------------------------------------
     def _truth(self, row: LabelRow) -> str:
-        best = best_overlap(row.start, row.end, self.annotations)
-        if not best:
+        ann = most_overlapping(row, self.annotations)
+        if ann is None:
             return ''
-        return best if best == row.skill else f'[yellow]{best}[/]'
+        return ann.skill if ann.skill == row.skill else f'[yellow]{ann.skill}[/]'
 
     def _title(self) -> None:
         self.sub_title = f'model version {self.model_version}   {len(self.labels)} labels'
@@ -232,7 +233,7 @@ class RosBridge:
             SkillLabel,
         )
 
-        from .nodes.classifier import ALL_KEPT
+        from .classifier import ALL_KEPT
 
         self.app = app
         self.ctx = Context()

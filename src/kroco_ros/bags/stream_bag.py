@@ -1,25 +1,22 @@
-"""A rosbag2 of simulated teaching: the contract's sensor topics and annotations, as the
-live driver would publish them, written without ROS (through kroco_ros.bags' writer).
+"""A rosbag2 of a stream of samples (simulated teaching, `kroco simulate --bag`): the
+contract's sensor topics and annotations, as the live driver would publish them, written
+without ROS (through this package's writer).
 
-Stamps are simulated time since the first demonstration began; `wrench`, `pose` and
-`gripper` of one sample share a stamp (CONTRACT.md); `joint_states` is thinned to
-`joint_state_rate_hz`, like the driver's.
+Stamps are the samples' times (simulated time since the first demonstration began);
+`wrench`, `pose` and `gripper` of one sample share a stamp (docs/contract.md);
+`joint_states` is thinned to `joint_state_rate_hz`, like the driver's.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..bags.typestore import kroco_typestore
-from ..bags.writer import BagWriter
+from ..messages.topics import CONTRACT_TOPICS, SENSOR_TOPICS
+from .typestore import kroco_typestore
+from .writer import BagWriter
 
-TOPICS = {
-    'wrench': 'geometry_msgs/msg/WrenchStamped',
-    'pose': 'geometry_msgs/msg/PoseStamped',
-    'gripper': 'kroco_msgs/msg/GripperState',
-    'joint_states': 'sensor_msgs/msg/JointState',
-    'annotations': 'kroco_msgs/msg/SkillAnnotation',
-}
+#: The topics written, in this order, with their contract types.
+TOPICS = {t: CONTRACT_TOPICS[t] for t in (*SENSOR_TOPICS, 'joint_states', 'annotations')}
 
 
 class StreamBag:

@@ -12,8 +12,8 @@ import time
 from rclpy.node import Node
 
 from kroco_msgs.msg import SkillAnnotation, SkillLabel
-from kroco_ros.core.scoring import Interval, Score, match, overlap, score
-from kroco_ros.nodes.convert import time_to_ns
+from kroco_ros.core.scoring import Annotation, Interval, Score, match, most_overlapping, score
+from kroco_ros.messages.convert import time_to_ns
 
 
 def _s(t) -> float:
@@ -25,9 +25,9 @@ class Watcher(Node):
         super().__init__('kroco_watch', **kwargs)
         self.say = say
         self.wait_label_s = wait_label_s
-        self.truth: list[Interval] = []
+        self.truth: list[Annotation] = []
         self.labels: list[Interval] = []
-        self._pending: list[tuple[float, Interval]] = []  # (received at, truth)
+        self._pending: list[tuple[float, Annotation]] = []  # (received at, truth)
         self._shown: set[int] = set()  # window ids already printed
         self.t0: float | None = None
         self.create_subscription(SkillLabel, 'skill_labels', self._on_label, 50)
@@ -43,7 +43,7 @@ class Watcher(Node):
         self.labels.append(Interval(m.window_id, m.skill, _s(m.start), _s(m.end), m.confidence))
 
     def _on_annotation(self, m: SkillAnnotation) -> None:
-        tr = Interval(m.demo_id, m.skill, _s(m.start), _s(m.end))
+        tr = Annotation(m.demo_id, m.skill, _s(m.start), _s(m.end), m.tool, m.environment)
         self.truth.append(tr)
         self._pending.append((time.monotonic(), tr))
 
@@ -51,21 +51,17 @@ class Watcher(Node):
         now = time.monotonic()
         keep = []
         for received, tr in self._pending:
-            lb = max(
-                (lb for lb in self.labels if lb.key not in self._shown and overlap(tr, lb) > 0),
-                key=lambda lb: overlap(tr, lb),
-                default=None,
-            )
+            lb = most_overlapping(tr, (lb for lb in self.labels if lb.key not in self._shown))
             if lb is not None:
                 self._shown.add(lb.key)
                 mark = 'ok' if lb.skill == tr.skill else 'WRONG'
                 self.say(
-                    f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
+                    f'demo {tr.demo_id:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
                     f'recognised {lb.skill:16s} {lb.confidence:4.2f}  {mark}'
                 )
             elif final or now - received > self.wait_label_s:
                 self.say(
-                    f'demo {tr.key:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
+                    f'demo {tr.demo_id:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
                     f'no contact window recognised  MISSED'
                 )
             else:

@@ -1,0 +1,219 @@
+"""The segmenter's sensor inputs, one place for the live node and `kroco label`.
+
+Which topics carry the wrench, the pose and the gripper, what the gripper source is
+(`kroco_msgs/GripperState`, the fingers' `sensor_msgs/JointState`, or none), which frame
+the wrench is in, and the QoS of the subscriptions: ROS parameters of the segmenter node
+(config/kroco.yaml, a profile in config/profiles/, docs/real_arms.md). `SensorInput`
+decodes each message's CDR bytes and feeds `core.stream.StreamSegmenter`, so a live run
+and an offline labelling of its recording do exactly the same thing. No rclpy here
+(JointState decoding imports rclpy's deserialiser lazily).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
+from kroco_ros.core.gripper import FingerGripper, FingerParams
+from kroco_ros.core.segmentation import SegmentationParams
+from kroco_ros.core.stream import Conditioner, JoinParams, StreamSegmenter
+
+from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame
+from .topics import CONTRACT_TOPICS
+
+GRIPPER_SOURCES = ('gripper_state', 'joint_states', 'none')
+QOS_CHOICES = ('reliable', 'best_effort')
+
+#: The segmenter node's parameters with their defaults (today's behaviour: our driver's
+#: topics, base-frame wrench, GripperState, reliable).
+PARAMETERS: dict[str, object] = {
+    'force_threshold': 2.0,
+    'torque_threshold': 0.3,
+    'gap_s': 0.25,
+    'min_duration_s': 0.05,
+    'min_samples': 3,
+    'frame_id': 'base',
+    'wrench_topic': 'wrench',
+    'pose_topic': 'pose',
+    'gripper_topic': 'gripper',
+    'gripper_source': 'gripper_state',
+    'gripper_joints': ['fr3_finger_joint1', 'fr3_finger_joint2'],
+    'gripper_open_width': 0.08,
+    'gripper_closed_width': 0.002,
+    'gripper_open_margin': 0.002,
+    'gripper_holding_effort': 1.0,
+    'gripper_moving_speed': 0.005,
+    'gripper_max_age_s': 0.5,
+    'pose_tolerance_s': 0.1,
+    'wrench_frame': 'base',
+    'sensor_position': [0.0, 0.0, 0.0],
+    'sensor_orientation': [0.0, 0.0, 0.0, 1.0],
+    'wrench_sign': 1.0,
+    'sensor_qos': 'reliable',
+    'max_pending': 5000,
+    'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
+}
+
+_TYPES = {  # by part and gripper source
+    'wrench': CONTRACT_TOPICS['wrench'],
+    'pose': CONTRACT_TOPICS['pose'],
+    'gripper_state': CONTRACT_TOPICS['gripper'],
+    'joint_states': CONTRACT_TOPICS['joint_states'],
+}
+
+
+class ProfileError(ValueError):
+    """A parameter value or profile file that cannot be used."""
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    segmentation: SegmentationParams
+    join: JoinParams
+    fingers: FingerParams
+    topics: dict[str, str]  # part ('wrench', 'pose', 'gripper') -> topic name
+    gripper_source: str
+    qos: str
+    frame_id: str
+    warning: str = ''  # the profile's caveat about its wrench source ('' none)
+
+    @classmethod
+    def from_parameters(cls, values: dict) -> SensorConfig:
+        """From parameter values (missing ones take the defaults); ProfileError if bad."""
+        # The signal conditioning's parameters live beside these (core/conditioning.py).
+        unknown = sorted(set(values) - set(PARAMETERS) - set(CONDITIONING))
+        if unknown:
+            raise ProfileError(f'unknown segmenter parameter {", ".join(unknown)}')
+        v = {**PARAMETERS, **values}
+        source = str(v['gripper_source'])
+        if source not in GRIPPER_SOURCES:
+            raise ProfileError(
+                f'gripper_source {source!r}: choose from {", ".join(GRIPPER_SOURCES)}'
+            )
+        if str(v['sensor_qos']) not in QOS_CHOICES:
+            raise ProfileError(f'sensor_qos {v["sensor_qos"]!r}: choose reliable or best_effort')
+        try:
+            segmentation = SegmentationParams(
+                force_threshold=float(v['force_threshold']),
+                torque_threshold=float(v['torque_threshold']),
+                gap_s=float(v['gap_s']),
+                min_duration_s=float(v['min_duration_s']),
+                min_samples=int(v['min_samples']),
+            )
+            join = JoinParams(
+                pose_tolerance_s=float(v['pose_tolerance_s']),
+                gripper=source != 'none',
+                gripper_max_age_s=float(v['gripper_max_age_s']),
+                wrench_frame=str(v['wrench_frame']),
+                sensor_position=tuple(float(x) for x in v['sensor_position']),
+                sensor_orientation=tuple(float(x) for x in v['sensor_orientation']),
+                wrench_sign=float(v['wrench_sign']),
+                max_pending=int(v['max_pending']),
+            )
+            fingers = FingerParams(
+                joints=tuple(str(j) for j in v['gripper_joints']),
+                open_width=float(v['gripper_open_width']),
+                closed_width=float(v['gripper_closed_width']),
+                open_margin=float(v['gripper_open_margin']),
+                holding_effort=float(v['gripper_holding_effort']),
+                moving_speed=float(v['gripper_moving_speed']),
+            )
+        except (TypeError, ValueError) as e:
+            raise ProfileError(str(e)) from None
+        topics = {'wrench': str(v['wrench_topic']), 'pose': str(v['pose_topic'])}
+        if source != 'none':
+            topics['gripper'] = str(v['gripper_topic'])
+        return cls(
+            segmentation,
+            join,
+            fingers,
+            topics,
+            source,
+            str(v['sensor_qos']),
+            str(v['frame_id']),
+            ' '.join(str(v['wrench_source_warning']).split()),
+        )
+
+    def msgtype(self, part: str) -> str:
+        return _TYPES[self.gripper_source if part == 'gripper' else part]
+
+
+def load_profile(path: Path | str, node: str = 'kroco_segmenter') -> dict:
+    """The `node`'s ros__parameters of a ROS 2 parameter file (a profile)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise ProfileError(f'{path}: {e}'.replace('\n', ' ')) from None
+    section = (doc or {}).get(node, {}) if isinstance(doc, dict) else None
+    params = section.get('ros__parameters', {}) if isinstance(section, dict) else None
+    if not isinstance(params, dict):
+        raise ProfileError(f'{path}: no {node}: ros__parameters section')
+    return params
+
+
+def profile_path(name_or_path: str) -> Path:
+    """`franka`, `ur`, `sim` ... -> config/profiles/<name>.yaml; a path stays a path."""
+    p = Path(name_or_path)
+    if p.suffix in ('.yaml', '.yml') or '/' in name_or_path:
+        if not p.is_file():
+            raise ProfileError(f'profile {name_or_path}: no such file')
+        return p
+    d = profiles_dir()
+    found = d / f'{name_or_path}.yaml'
+    if not found.is_file():
+        names = sorted(f.stem for f in d.glob('*.yaml'))
+        raise ProfileError(f'no profile {name_or_path!r} (choose from {", ".join(names)})')
+    return found
+
+
+def profiles_dir() -> Path:
+    here = Path(__file__).resolve().parents[3] / 'config' / 'profiles'
+    if here.is_dir():
+        return here
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory('kroco_ros')) / 'config' / 'profiles'
+
+
+class SensorInput:
+    """Decode the sensor topics' CDR bytes and join them into contact windows."""
+
+    def __init__(
+        self,
+        config: SensorConfig,
+        epoch_ns: int | None = None,
+        conditioner: Conditioner | None = None,
+    ):
+        self.config = config
+        self.stream = StreamSegmenter(
+            config.segmentation, epoch_ns=epoch_ns, conditioner=conditioner, join=config.join
+        )
+        self.fingers = FingerGripper(config.fingers)
+        self._add = {
+            'wrench': self._wrench,
+            'pose': self._pose,
+            'gripper': self._joints if config.gripper_source == 'joint_states' else self._gripper,
+        }
+
+    def handle(self, part: str, buf: bytes) -> list:
+        """Windows closed by this message. Raises ValueError (or struct.error) for a
+        message that cannot be decoded: the caller warns and goes on."""
+        return self._add[part](buf)
+
+    def _wrench(self, buf):
+        ns, f, m, frame = decode_wrench_frame(buf)
+        return self.stream.add_wrench(ns, f, m, frame_id=frame)
+
+    def _pose(self, buf):
+        return self.stream.add_pose(*decode_pose(buf))
+
+    def _gripper(self, buf):
+        return self.stream.add_gripper(*decode_gripper(buf))
+
+    def _joints(self, buf):
+        ns, names, positions, efforts = decode_joint_state(buf)
+        width, status = self.fingers.update(ns, names, positions, efforts)
+        return self.stream.add_gripper(ns, width, status)
