@@ -32,17 +32,16 @@ import numpy as np  # noqa: E402
 
 from kroco_ros.core.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.features import extract_many  # noqa: E402
-from kroco_ros.core.model import SkillModel, _quiet, choose_c, make_pipeline  # noqa: E402
-from kroco_ros.core.training import labels, windows_from_dataset  # noqa: E402
+from kroco_ros.core.model import SkillModel, choose_c  # noqa: E402
+from kroco_ros.core.training import (  # noqa: E402
+    held_out_predictions,
+    labels,
+    stratified_folds,
+    windows_from_dataset,
+)
 
 SHIPPED = ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 PAPER = {'accuracy': 0.9618, 'train_s': 1.39, 'predict_s': 3e-4}
-
-
-def _folds(y: np.ndarray):
-    from sklearn.model_selection import StratifiedKFold
-
-    return list(StratifiedKFold(5, shuffle=True, random_state=0).split(np.zeros(len(y)), y))
 
 
 def _latency(predict_one, windows, repeats: int) -> dict:
@@ -67,11 +66,7 @@ def _latency(predict_one, windows, repeats: int) -> dict:
 def bench_paper(tw, y, folds) -> dict:
     Z = extract_many(tw.windows)
     C, _ = choose_c(Z, y)
-    correct = 0
-    with _quiet():
-        for tr, te in folds:
-            pipe = make_pipeline(C).fit(Z[tr], y[tr])
-            correct += int((pipe.classes_[np.argmax(pipe.predict_proba(Z[te]), 1)] == y[te]).sum())
+    correct = int((held_out_predictions(Z, y, C, folds) == y).sum())
     fit = []
     for _ in range(5):
         t0 = time.perf_counter()
@@ -164,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     tw = windows_from_dataset(read_dataset(path))
     print(tw.summary())
     y = labels(tw.skills)
-    folds = _folds(y)
+    folds = stratified_folds(y, 5)
     rows = [bench_paper(tw, y, folds)]
     print(table(rows, len(y)), flush=True)
     from peers.dtw import DtwNearestNeighbour

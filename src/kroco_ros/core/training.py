@@ -117,18 +117,33 @@ def labels(skills: list[str]) -> np.ndarray:
     return np.array([SKILLS.index(s) for s in skills], dtype=np.int64)
 
 
-def _cv(y: np.ndarray, folds: int):
+def stratified_folds(y: np.ndarray, n: int = 5) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The stratified k-fold (train, test) splits every evaluation uses: k = `n`, or
+    fewer if a skill has fewer windows, shuffled with the fixed RANDOM_STATE."""
     from sklearn.model_selection import StratifiedKFold
 
-    k = int(min(folds, np.unique(y, return_counts=True)[1].min()))
+    k = int(min(n, np.unique(y, return_counts=True)[1].min()))
     if k < 2:
         raise ValueError('cross-validation needs at least 2 windows of every skill')
-    return StratifiedKFold(n_splits=k, shuffle=True, random_state=RANDOM_STATE)
+    cv = StratifiedKFold(n_splits=k, shuffle=True, random_state=RANDOM_STATE)
+    return list(cv.split(np.zeros(len(y)), y))
 
 
-def _predict(pipe, Z: np.ndarray) -> np.ndarray:
+def predict_labels(pipe, Z: np.ndarray) -> np.ndarray:
     """Labels by the model's rule: the most probable class."""
     return pipe.classes_[np.argmax(pipe.predict_proba(Z), axis=1)]
+
+
+def held_out_predictions(
+    Z: np.ndarray, y: np.ndarray, C: float, splits: list[tuple[np.ndarray, np.ndarray]]
+) -> np.ndarray:
+    """The fold loop: for each (train, test) split, the paper's pipeline fitted on the
+    training rows labels the test rows. Rows in no test set stay -1."""
+    pred = np.full(len(y), -1, dtype=y.dtype)
+    with _quiet():
+        for tr, te in splits:
+            pred[te] = predict_labels(make_pipeline(C).fit(Z[tr], y[tr]), Z[te])
+    return pred
 
 
 def cross_validate(Z: np.ndarray, y: np.ndarray, C: float, folds: int = 5) -> dict:
@@ -136,14 +151,9 @@ def cross_validate(Z: np.ndarray, y: np.ndarray, C: float, folds: int = 5) -> di
     per-skill precision and recall."""
     from sklearn.metrics import confusion_matrix, precision_recall_fscore_support
 
-    cv = _cv(y, folds)
-    pred = np.empty_like(y)
-    acc = []
-    with _quiet():
-        for tr, te in cv.split(Z, y):
-            pipe = make_pipeline(C).fit(Z[tr], y[tr])
-            pred[te] = _predict(pipe, Z[te])
-            acc.append(float((pred[te] == y[te]).mean()))
+    splits = stratified_folds(y, folds)
+    pred = held_out_predictions(Z, y, C, splits)
+    acc = [float((pred[te] == y[te]).mean()) for _, te in splits]
     classes = np.unique(y)
     prec, rec, _, support = precision_recall_fscore_support(
         y, pred, labels=classes, zero_division=0
@@ -174,30 +184,28 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
     names = sorted(set(groups))
     per = {}
     correct = correct_seen = n_seen = 0
-    pred_all = np.full(len(y), -1)
-    with _quiet():
-        for name in names:
-            te, tr = g == name, g != name
-            if len(np.unique(y[tr])) < 2:
-                per[name] = {
-                    'n': int(te.sum()),
-                    'accuracy': None,
-                    'note': 'the other groups hold fewer than 2 skills',
-                }
-                continue
-            pipe = make_pipeline(C).fit(Z[tr], y[tr])
-            pred_all[te] = _predict(pipe, Z[te])
-            ok = pred_all[te] == y[te]
-            seen = np.isin(y[te], y[tr])
-            correct += int(ok.sum())
-            correct_seen += int(ok[seen].sum())
-            n_seen += int(seen.sum())
-            unseen = sorted({SKILLS[c] for c in y[te]} - {SKILLS[c] for c in y[tr]})
+    splits = [(np.flatnonzero(g != name), np.flatnonzero(g == name)) for name in names]
+    trainable = [len(np.unique(y[tr])) >= 2 for tr, _ in splits]
+    pred_all = held_out_predictions(Z, y, C, [s for s, ok in zip(splits, trainable) if ok])
+    for name, (tr, te), ok_to_train in zip(names, splits, trainable):
+        if not ok_to_train:
             per[name] = {
-                'n': int(te.sum()),
-                'accuracy': float(ok.mean()),
-                **({'skills_unseen_in_training': unseen} if unseen else {}),
+                'n': len(te),
+                'accuracy': None,
+                'note': 'the other groups hold fewer than 2 skills',
             }
+            continue
+        ok = pred_all[te] == y[te]
+        seen = np.isin(y[te], y[tr])
+        correct += int(ok.sum())
+        correct_seen += int(ok[seen].sum())
+        n_seen += int(seen.sum())
+        unseen = sorted({SKILLS[c] for c in y[te]} - {SKILLS[c] for c in y[tr]})
+        per[name] = {
+            'n': len(te),
+            'accuracy': float(ok.mean()),
+            **({'skills_unseen_in_training': unseen} if unseen else {}),
+        }
     tested = sum(v['n'] for v in per.values() if v['accuracy'] is not None)
     classes = np.unique(y)
     done = pred_all >= 0
@@ -259,8 +267,7 @@ def leave_one_style_out(
     train = ~test
     if len(np.unique(y[train])) < 2 or not test.any():
         return {'accuracy': None, 'n': int(test.sum()), 'note': 'too few windows per skill'}
-    with _quiet():
-        pred = _predict(make_pipeline(C).fit(Z[train], y[train]), Z[test])
+    pred = held_out_predictions(Z, y, C, [(np.flatnonzero(train), np.flatnonzero(test))])[test]
     classes = np.unique(y)
     yt = y[test]
     edge = np.min if held_out == 'highest' else np.max  # the held-out third starts here
@@ -288,16 +295,12 @@ def k_best_curve(
 ) -> list[dict]:
     """5-fold accuracy using the k best features by MI, k = 1..30 (Fig. 6)."""
     order = np.argsort(-mi, kind='stable')
-    splits = list(_cv(y, folds).split(Z, y))
+    splits = stratified_folds(y, folds)
     out = []
-    with _quiet():
-        for k in range(1, Z.shape[1] + 1):
-            cols = order[:k]
-            right = 0
-            for tr, te in splits:
-                pipe = make_pipeline(C).fit(Z[tr][:, cols], y[tr])
-                right += int((_predict(pipe, Z[te][:, cols]) == y[te]).sum())
-            out.append({'k': k, 'added': FEATURE_NAMES[cols[-1]], 'accuracy': right / len(y)})
+    for k in range(1, Z.shape[1] + 1):
+        cols = order[:k]
+        right = int((held_out_predictions(Z[:, cols], y, C, splits) == y).sum())
+        out.append({'k': k, 'added': FEATURE_NAMES[cols[-1]], 'accuracy': right / len(y)})
     return out
 
 
