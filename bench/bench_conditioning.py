@@ -6,7 +6,7 @@ Times the conditioner alone (payload compensation, low-pass filter, both, and bo
 re-zeroing) sample by sample on a 1 kHz stream of a turning tool, and prints the median
 and the 99th percentile per sample. Asserts nothing about time. With --noise, also
 simulates one demonstration of each skill at 250 Hz, adds white noise of 0.3, 0.5 and
-1 N per axis (0.03, 0.05, 0.1 Nm: a Franka's estimated wrench is 0.3-1 N, SIM_NOTES),
+1 N per axis (0.03, 0.05, 0.1 Nm: a Franka's estimated wrench is 0.3-1 N, docs/simulation.md),
 and counts the skills whose windows and labels stay those of the clean stream without a
 filter and with 20 Hz and 10 Hz cutoffs (about a minute of simulation).
 

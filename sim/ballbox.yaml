@@ -20,7 +20,7 @@ arm:
   acceleration_limit: 6.0      # [rad/s^2]
 physics_hz: 240
 sample_hz: 120
-sensor:                        # strain-gauge wrist sensor (SIM_NOTES): per-run bias, white noise
+sensor:                        # strain-gauge wrist sensor (docs/simulation.md): per-run bias, white noise
   force_bias: 0.3
   torque_bias: 0.01
   force_noise: 0.06

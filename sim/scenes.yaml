@@ -39,7 +39,7 @@ styles:
     push: {force: [1.0, 1.0], dwell: [0.6, 1.8], hesitate_in_contact: [slow]}
                                       # a pushed box stops when the hand does
 
-sensor:                               # wrist strain-gauge F/T sensor (SIM_NOTES)
+sensor:                               # wrist strain-gauge F/T sensor (docs/simulation.md)
   force_bias: 0.3                     # std of the per-demonstration bias, per axis
   torque_bias: 0.01
   force_noise: 0.06                   # std of the white noise, per axis and sample

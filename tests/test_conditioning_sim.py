@@ -29,7 +29,9 @@ from kroco_ros.sim.tools import load_tools
 
 RATE = 250.0
 BIAS = dict(force_bias=(0.5, -0.3, 0.4), torque_bias=(0.03, -0.02, 0.01))
-NOISE = dict(force_noise=0.06, torque_noise=0.003)  # a strain-gauge wrist sensor (SIM_NOTES)
+NOISE = dict(
+    force_noise=0.06, torque_noise=0.003
+)  # a strain-gauge wrist sensor (docs/simulation.md)
 # The bar made heavy (0.8 kg more, 15 cm out), the cylinder as a held object, the bare
 # gripper with its hand: what each demonstration's sensor carries.
 LOADS = {

@@ -208,7 +208,7 @@ def test_slide_paths_follow_the_table_axes(shape, monkeypatch):
     d, x = run('press_and_slide', 2, environment='surface_rubber', style=NOMINAL, clean=False)
     assert d.plan.info['path_shape'] == shape
     assert _one_window(x)
-    # Slides stay on the table's axes (SIM_NOTES: friction): in the world frame every
+    # Slides stay on the table's axes (docs/simulation.md: friction): in the world frame every
     # sliding step is along x or along y.
     R = d.robot.R_base
     v = np.gradient(x['position'], axis=0) @ R.T * RATE

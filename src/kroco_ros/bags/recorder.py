@@ -1,6 +1,6 @@
 """Record topics of a running graph into a rosbag2 directory, as raw CDR bytes.
 
-Subscriptions are raw (rclpy hands over the serialized bytes, ROS_WHEELS), so no Python
+Subscriptions are raw (rclpy hands over the serialized bytes, docs/ros_wheels.md), so no Python
 message object is built on the hot path: bytes go from DDS to the MCAP chunk as they
 are. A topic is added to the bag when its first message arrives, with the QoS its
 publishers offer (as rosbag2 records them). A timer flushes the open chunk at least every

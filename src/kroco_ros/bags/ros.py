@@ -8,7 +8,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from .errors import BagContentError
 
-#: Contract publishers are reliable and volatile (CONTRACT.md "Topics"); a deep queue
+#: Contract publishers are reliable and volatile (docs/contract.md "Topics"); a deep queue
 #: lets a recorder or a fast replay absorb bursts instead of dropping.
 BAG_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

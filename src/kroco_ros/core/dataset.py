@@ -1,4 +1,4 @@
-"""Datasets in the KROCO HDF5 layout (CONTRACT.md "Data files").
+"""Datasets in the KROCO HDF5 layout (docs/contract.md "Data files").
 
 `/data/<i>`: one N x 15 float array per labelled interaction at 50 Hz (columns as
 `samples.KROCO_COLUMNS`), with attributes `label` (class id), `label_string` (KROCO's

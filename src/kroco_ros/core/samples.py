@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: KROCO's column layout (SIM_NOTES / CONTRACT "Data files").
+#: KROCO's column layout (docs/contract.md "Data files"; docs/simulation.md "KROCO").
 KROCO_COLUMNS: tuple[str, ...] = (
     'x',
     'y',

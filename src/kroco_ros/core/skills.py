@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-#: Skill ids; the index is the KROCO class id (CONTRACT.md, "Skills").
+#: Skill ids; the index is the KROCO class id (docs/contract.md, "Skills").
 SKILLS: tuple[str, ...] = (
     'touch',
     'press',

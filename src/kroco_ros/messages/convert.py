@@ -2,7 +2,7 @@
 
 The sensor topics run at up to 1 kHz, three of them into one Python process, so the
 segmenter takes them as raw CDR bytes and reads the few fixed fields with `struct`
-instead of building Python message objects (ROS_WHEELS: about 3,400 deserialised vs
+instead of building Python message objects (docs/ros_wheels.md: about 3,400 deserialised vs
 5,000 raw messages/s per subscriber here). The layouts are those of XCDR1 little
 endian, which Fast DDS sends; anything else goes through rclpy's deserialiser.
 """

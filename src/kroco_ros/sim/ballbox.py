@@ -5,7 +5,7 @@ ball rolls inside. The arm is position-controlled and executes joint velocity co
 (what a ros2_control velocity controller does on a stiff arm, as the paper's Staubli did
 under teleoperation). The wrist sensor is PyBullet's joint force/torque sensor on the
 fixed joint between hand and box, so it feels what a real one does: the box's weight and
-inertia as well as the ball, plus a per-run bias and white noise (SIM_NOTES). It reports
+inertia as well as the ball, plus a per-run bias and white noise (docs/simulation.md). It reports
 the wrench the box exerts on the hand, in the base frame, moments about the sensor point
 (the flange, origin of the hand frame).
 
@@ -375,7 +375,7 @@ class BallBox:
         f, pxf = np.zeros(3), np.zeros(3)
         for cp in self.c.getContactPoints(bodyA=self.id, bodyB=self.ball_id, linkIndexA=BOX_JOINT):
             # Normal force on A (the robot) along contactNormalOnB; friction as reported
-            # acts on the body created first, the robot (SIM_NOTES, as in robot.py).
+            # acts on the body created first, the robot (docs/simulation.md, as in robot.py).
             fc = (
                 cp[9] * np.asarray(cp[7])
                 + cp[10] * np.asarray(cp[11])

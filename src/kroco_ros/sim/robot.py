@@ -3,14 +3,14 @@ with force control along a surface normal, and a wrist force/torque sensor.
 
 Everything the controller and the sensor hand out is in the robot's BASE frame (the
 frame KROCO records in, paper Sec. IV-A). PyBullet's `calculateJacobian` is already in
-the base frame (SIM_NOTES "Other PyBullet traps"); link states come in the world frame
+the base frame (docs/simulation.md "Other PyBullet traps"); link states come in the world frame
 and are rotated into the base frame here, so a base at any yaw stays stable.
 
 The wrench is the sum of the contact forces the environment applies to the hand, the
 fingers and the grasped tool (plus any force applied by script, e.g. a person's hand),
 with moments about the wrist sensor point. That is what a wrist F/T sensor measures
 after tool-weight compensation; PyBullet's joint F/T sensor mis-measures finger loads
-(SIM_NOTES "Wrist force/torque").
+(docs/simulation.md "Wrist force/torque").
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ FINGER_JOINTS = (9, 10)
 HAND_LINK = 8
 TOOL_LINK = 12  # the tool, when the tool is part of the robot's model
 FINGER_MAX_OPENING = 0.08  # [m] both fingers together
-FINGER_SPEED = 0.05  # [m/s] per finger; closing in 20 ms gave 25-30 N spikes (SIM_NOTES)
+FINGER_SPEED = 0.05  # [m/s] per finger; closing in 20 ms gave 25-30 N spikes (docs/simulation.md)
 FINGER_FORCE = 60.0  # [N] per finger (the Panda grasps with up to 70 N)
 SENSOR_OFFSET = 0.0  # [m] along the hand's z axis: by default the sensor sits at the flange
 
@@ -47,7 +47,7 @@ Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
 
 @dataclass(frozen=True)
 class Gains:
-    """Cartesian impedance gains (SIM_NOTES "Robot": stable at 1 kHz 1500/70, 40/1)."""
+    """Cartesian impedance gains (docs/simulation.md "Robot": stable at 1 kHz 1500/70, 40/1)."""
 
     k_lin: float = 1500.0  # [N/m]
     d_lin: float = 70.0  # [Ns/m]
@@ -60,7 +60,7 @@ class Gains:
     def for_rate(physics_hz: float) -> Gains:
         if physics_hz >= 900:
             return Gains()
-        # Measured stable at 240 Hz (SIM_NOTES); the wrist inertia is tiny, so the
+        # Measured stable at 240 Hz (docs/simulation.md); the wrist inertia is tiny, so the
         # rotational damping must shrink with the time step.
         return Gains(800.0, 40.0, 20.0, 0.3, 2.0, 0.2)
 
@@ -184,7 +184,7 @@ class Panda:
             {TOOL_LINK} if self.has_tool_link else set()
         )
         for j in range(-1, n):
-            # Zero link damping: gravity compensation is then exact (SIM_NOTES).
+            # Zero link damping: gravity compensation is then exact (docs/simulation.md).
             client.changeDynamics(self.id, j, linearDamping=0.0, angularDamping=0.0)
         for j in (*FINGER_JOINTS, *((TOOL_LINK,) if self.has_tool_link else ())):
             client.changeDynamics(
@@ -385,7 +385,7 @@ class Panda:
                 continue
             # The normal force acts on A (this robot) along contactNormalOnB. The two
             # friction forces are reported as acting on whichever body was created first
-            # (SIM_NOTES): the robot always is, so they act on A as reported.
+            # (docs/simulation.md): the robot always is, so they act on A as reported.
             fc = (
                 cp[9] * np.asarray(cp[7])
                 + cp[10] * np.asarray(cp[11])

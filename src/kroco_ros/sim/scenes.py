@@ -3,7 +3,7 @@
 The world frame is the table's frame: the table top is z = 0 and every environment is
 aligned with the table's axes. The robot base stands at the origin at a random yaw, so
 motions along the table's axes are diagonal in the base frame (slides along the table's
-axes keep Bullet's cone friction right: SIM_NOTES "Friction").
+axes keep Bullet's cone friction right: docs/simulation.md "Friction").
 
 The robot is created before any other body: `getContactPoints` reports friction as
 acting on whichever body was created first, so the sensor's sum needs that order.
@@ -68,7 +68,7 @@ def new_client(physics_hz: float) -> bullet_client.BulletClient:
     with _quiet_stdout():  # PyBullet's C code prints a banner line on connect
         c = bullet_client.BulletClient(connection_mode=pb.DIRECT)
     c.setGravity(0, 0, -GRAVITY)
-    # Same seed, fresh client, deterministic pairs: bit-identical runs (SIM_NOTES).
+    # Same seed, fresh client, deterministic pairs: bit-identical runs (docs/simulation.md).
     c.setPhysicsEngineParameter(
         fixedTimeStep=1.0 / physics_hz, numSubSteps=0, deterministicOverlappingPairs=1
     )
@@ -202,7 +202,7 @@ def _box_edges(c, env, spec, rng):
 
 
 def _hole(c, env, spec, rng):
-    # Four walls and a floor: far below the 16 child shapes a compound keeps (SIM_NOTES).
+    # Four walls and a floor: far below the 16 child shapes a compound keeps (docs/simulation.md).
     depth = draw(rng, spec['depth'])
     mu = float(spec['friction'])
     env.params.update(depth=depth, clearance=float(spec['clearance']), friction=mu)

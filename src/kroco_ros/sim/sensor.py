@@ -7,7 +7,7 @@ pose-dependent in the base frame), and its own noise. `WristLoad` adds those to 
 contact wrench: masses and centres of mass from the simulator's own model, an extra mass
 for a heavier tool or a held object (felt by the sensor only, as if the arm's controller
 carried it), moments about the sensor point like the contact sums. Inertial forces of the
-payload are not modelled (SIM_NOTES: up to about 1 N in fast free motion).
+payload are not modelled (docs/simulation.md: up to about 1 N in fast free motion).
 
 `still_poses` runs the arm through a few orientations and holds each still: the
 recording `kroco calibrate-payload` identifies a payload from.

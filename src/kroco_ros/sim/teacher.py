@@ -48,7 +48,7 @@ def _start_key(rng, above: np.ndarray, orn, opening=None) -> Key:
 
 
 def _table_axis(rng) -> np.ndarray:
-    """A direction along one of the table's axes (slides stay on them: SIM_NOTES)."""
+    """A direction along one of the table's axes (slides stay on them: docs/simulation.md)."""
     k = int(rng.integers(4))
     return np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]][k], dtype=float)
 
@@ -147,7 +147,7 @@ PATH_SHAPES = ('stroke', 'back_and_forth', 'corner', 'zigzag')
 
 
 def _slide_path(rng, shape: str) -> list[np.ndarray]:
-    """The legs of a slide (displacements along the table's axes, SIM_NOTES)."""
+    """The legs of a slide (displacements along the table's axes, docs/simulation.md)."""
     u = _table_axis(rng)
     v = np.cross(UP, u) * (1 if rng.random() < 0.5 else -1)
     length = _u(rng, 0.08, 0.18)
@@ -293,7 +293,7 @@ def _contour_form(scene, rng) -> Plan:
 
 def _contour_box_edges(scene, rng) -> Plan:
     # Along two side faces of a box and round the vertical corner between them, pressing
-    # sideways below the top edge (slides along the table's axes, SIM_NOTES).
+    # sideways below the top edge (slides along the table's axes, docs/simulation.md).
     env = scene.env
     sx, sy, sz = env.params['size']
     tool = scene.tool
@@ -391,7 +391,7 @@ def plan_insert(scene, rng) -> Plan:
         # Feeling for the hole: slow, however fast the teacher moves otherwise.
         move(CONTACT, land, drop, np.linalg.norm(miss - lean) / _u(rng, 0.01, 0.015), guarded=True),
         move(CONTACT, drop, near_bottom, (depth - 0.006) / _u(rng, 0.02, 0.04), linear=True),
-        # Slow near the bottom: the impact spike grows with the speed (SIM_NOTES).
+        # Slow near the bottom: the impact spike grows with the speed (docs/simulation.md).
         move(CONTACT, near_bottom, down, (0.006 + INSIDE) / _u(rng, 0.01, 0.02), linear=True),
         hold(CONTACT, hold_k, _u(rng, 0.5, 1.2)),
         move(
@@ -580,7 +580,7 @@ def plan_push(scene, rng) -> Plan:
         + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.0, 0.05)])
     )
     speed = _u(rng, 0.03, 0.07)
-    # Up to the box slowly (the impact grows with the speed, SIM_NOTES), then push.
+    # Up to the box slowly (the impact grows with the speed, docs/simulation.md), then push.
     touch = pre.but(position=face - u * (finger_half - 0.003) + lateral)
     phases = [
         move(APPROACH, start, above, _u(rng, 0.9, 1.4)),
