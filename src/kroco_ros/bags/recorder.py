@@ -48,7 +48,7 @@ class Recorder:
                 msg_class(msgtype), name, self._callback(name, msgtype), qos, raw=True
             )
             self._subs.append(sub)
-        if writer.storage == 'mcap':
+        if writer.chunked:
             node.create_timer(writer.flush_interval_s, self.flush)
 
     def _callback(self, name: str, msgtype: str):

@@ -1,49 +1,31 @@
 """Write rosbag2 directories: MCAP (default) or sqlite3, from serialized CDR bytes.
 
-MCAP is written with the `mcap` library in the layout rosbag2's own MCAP plugin uses
-(profile `ros2`, one `ros2msg` schema per type holding the full definition with its
-dependencies, channel metadata `offered_qos_profiles`, zstd-compressed chunks), plus
-rosbag2's metadata.yaml at close. Any rosbag2 reader then decodes every message without
-kroco_msgs installed.
-
-Why not rosbags' own MCAP writer: it closes a chunk only every 1 MiB of data, which at
-this project's rates is tens of seconds a recorder killed by SIGKILL would lose. Here a
-chunk is closed and flushed to the file at least every `flush_interval_s`, so a killed
-recorder leaves every message up to the last flush readable (see reader.py, "unfinished").
-sqlite3 bags go through rosbags' writer, messages zstd-compressed one by one as
-rosbag2's `--compression-mode message` does.
+`BagWriter` does what every storage shares (topics, counts, times, rosbag2's metadata,
+what happens on a full disk); the file itself is one class per storage behind the small
+`storage.Storage` interface: `storage_mcap.McapStorage` (chunks flushed at least every
+`flush_interval_s`, so a recorder killed by SIGKILL loses at most that) and
+`storage_sqlite3.Sqlite3Storage` (through rosbags' writer). Any rosbag2 reader then
+decodes every message without kroco_msgs installed.
 """
 
 from __future__ import annotations
 
-import contextlib
 import sqlite3
 import time
 from collections.abc import Sequence
-from io import StringIO
 from pathlib import Path
 
 from rosbags.interfaces import Qos
 from rosbags.rosbag2.metadata import dump_qos_v9
-from ruamel.yaml import YAML
 
 from .errors import BagWriteError
+from .storage import ROSBAG2_VERSION, STORAGES, open_storage
 from .typestore import definition_hash, kroco_typestore, msgdef_and_hash
 
-STORAGES = ('mcap', 'sqlite3')
 #: What a storage raises when it cannot grow: OSError (ENOSPC, EFBIG), sqlite3's "disk full".
 _STORAGE_ERRORS: tuple[type[Exception], ...] = (OSError, sqlite3.Error)
-ROSBAG2_VERSION = 9
 #: Marks bags this project wrote (rosbag2's metadata.yaml field `ros_distro`).
 ROS_DISTRO = 'jazzy'
-
-
-def _dump_yaml(obj) -> str:
-    yaml = YAML(typ='safe')
-    yaml.default_flow_style = False
-    out = StringIO()
-    yaml.dump(obj, out)
-    return out.getvalue()
 
 
 class BagWriter:
@@ -86,10 +68,7 @@ class BagWriter:
             self.path.mkdir(parents=True)
         except OSError as e:
             raise BagWriteError(f'cannot create {self.path}: {e.strerror}') from None
-        if storage == 'mcap':
-            self._open_mcap(chunk_bytes)
-        else:
-            self._open_sqlite3()
+        self._storage = open_storage(storage, self.path, compress, chunk_bytes)
 
     # -- public ---------------------------------------------------------------------
     def add_topic(
@@ -109,23 +88,7 @@ class BagWriter:
                 msgdef, rihs01 = msgdef_and_hash(msgtype, kroco_typestore())
         except Exception as e:
             raise BagWriteError(f'unknown message type {msgtype} for {topic}: {e}') from None
-        if self.storage == 'mcap':
-            schema_id = self._schemas.get(msgtype)
-            if schema_id is None:
-                schema_id = self._mcap.register_schema(msgtype, 'ros2msg', msgdef.encode())
-                self._schemas[msgtype] = schema_id
-            cid = self._mcap.register_channel(
-                topic,
-                'cdr',
-                schema_id,
-                {'offered_qos_profiles': _dump_yaml(dump_qos_v9(list(qos))).strip() if qos else ''},
-            )
-        else:
-            conn = self._rb.add_connection(
-                topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=list(qos)
-            )
-            cid = conn.id
-            self._conns[cid] = conn
+        cid = self._storage.add_topic(topic, msgtype, msgdef, rihs01, list(qos))
         self._topics.append(
             {
                 'id': cid,
@@ -149,10 +112,7 @@ class BagWriter:
             self.lost_messages += 1
             return
         try:
-            if self.storage == 'mcap':
-                self._mcap.add_message(cid, timestamp_ns, data, timestamp_ns)
-            else:
-                self._rb.write(self._conns[cid], timestamp_ns, data)
+            self._storage.write(cid, timestamp_ns, data)
         except _STORAGE_ERRORS as e:
             self._fail(e)
             self.lost_messages += 1
@@ -163,15 +123,14 @@ class BagWriter:
             self._start_ns = timestamp_ns
         if timestamp_ns > self._end_ns:
             self._end_ns = timestamp_ns
-        if self.storage == 'mcap' and time.monotonic() - self._last_flush >= self.flush_interval_s:
+        if self.chunked and time.monotonic() - self._last_flush >= self.flush_interval_s:
             self.flush()
 
     def flush(self) -> None:
         """Close the open chunk and push it to the file (MCAP); a no-op for sqlite3."""
-        if self.storage == 'mcap' and not self._closed and self.write_error is None:
+        if self.chunked and not self._closed and self.write_error is None:
             try:
-                self._mcap.flush()
-                self._file.flush()
+                self._storage.flush()
             except _STORAGE_ERRORS as e:
                 self._fail(e)
             else:
@@ -190,42 +149,26 @@ class BagWriter:
     def message_count(self) -> int:
         return self._count
 
+    @property
+    def chunked(self) -> bool:
+        """Whether messages wait in a chunk for `flush` (MCAP): flush it periodically."""
+        return self._storage.chunked
+
     def close(self) -> None:
         """Finish the storage file (MCAP summary and footer) and write metadata.yaml."""
         if self._closed:
             return
         self._closed = True
-        if self.storage == 'mcap':
-            if self.write_error is None:
-                try:
-                    meta = self._metadata()
-                    self._mcap.add_metadata(
-                        'rosbag2',
-                        {'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])},
-                    )
-                    self._mcap.finish()
-                    self._file.close()
-                    self.flushed_messages = self._count
-                    # metadata.yaml last and atomically: its presence says "this bag was
-                    # closed".
-                    tmp = self.path / 'metadata.yaml.tmp'
-                    try:
-                        tmp.write_text(_dump_yaml(meta))
-                        tmp.replace(self.path / 'metadata.yaml')
-                    finally:
-                        tmp.unlink(missing_ok=True)
-                except _STORAGE_ERRORS as e:
-                    self._fail(e)
-            if self.write_error is not None:
-                # Without metadata.yaml the reader takes the file as unfinished and reads it
-                # up to its last complete chunk; closing may fail to flush the buffer again.
-                with contextlib.suppress(OSError):
-                    self._file.close()
-        else:
+        if self.write_error is None:
             try:
-                self._rb.close()
+                self._storage.finish(self._metadata())
             except _STORAGE_ERRORS as e:
                 self._fail(e)
+            else:
+                if self.chunked:
+                    self.flushed_messages = self._count
+        if self.write_error is not None:
+            self._storage.abandon()
 
     def __enter__(self) -> BagWriter:
         return self
@@ -233,37 +176,11 @@ class BagWriter:
     def __exit__(self, exc_type, exc, tb) -> bool:
         if exc_type is None:
             self.close()
-        elif self.storage == 'mcap' and not self._closed:
+        elif self.chunked and not self._closed:
             self.flush()  # keep what was written, as after a kill: no footer, no metadata
             self._closed = True
-            self._file.close()
+            self._storage.abandon()
         return False
-
-    # -- storage back ends -----------------------------------------------------------
-    def _open_mcap(self, chunk_bytes: int) -> None:
-        from mcap.writer import CompressionType, Writer
-
-        self._file_name = f'{self.path.name}.mcap'
-        self._file = (self.path / self._file_name).open('xb')
-        self._mcap = Writer(
-            self._file,
-            chunk_size=chunk_bytes,
-            compression=CompressionType.ZSTD if self.compress else CompressionType.NONE,
-        )
-        self._mcap.start(profile='ros2', library='kroco_ros')
-        self._schemas: dict[str, int] = {}
-
-    def _open_sqlite3(self) -> None:
-        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
-
-        # rosbags refuses an existing directory; ours was created to claim the path first.
-        self.path.rmdir()
-        self._rb = Writer(self.path, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.SQLITE3)
-        if self.compress:
-            self._rb.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
-        self._rb.open()
-        self._conns: dict[int, object] = {}
-        self._file_name = f'{self.path.name}.db3'
 
     def _topic_by_id(self, cid: int) -> dict:
         # Connection ids are small and dense; a list scan beats a dict for 8 topics.
@@ -280,7 +197,7 @@ class BagWriter:
             'rosbag2_bagfile_information': {
                 'version': ROSBAG2_VERSION,
                 'storage_identifier': self.storage,
-                'relative_file_paths': [self._file_name],
+                'relative_file_paths': [self._storage.file_name],
                 'duration': {'nanoseconds': duration},
                 'starting_time': {'nanoseconds_since_epoch': start},
                 'message_count': count,
@@ -303,7 +220,7 @@ class BagWriter:
                 'compression_mode': '',
                 'files': [
                     {
-                        'path': self._file_name,
+                        'path': self._storage.file_name,
                         'starting_time': {'nanoseconds_since_epoch': start},
                         'duration': {'nanoseconds': duration},
                         'message_count': count,
