@@ -43,6 +43,16 @@ def _children(proc, n=3, timeout=15.0):
     raise AssertionError(f'expected {n} node processes')
 
 
+def _all_logged(lines, names=('driver', 'segmenter', 'classifier'), timeout=60.0) -> bool:
+    """Every node has printed a line: they are up, so a signal meets running nodes."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(any(f'[{n}]' in line for line in list(lines)) for n in names):
+            return True
+        time.sleep(0.1)  # polling the condition, not waiting a fixed time
+    return False
+
+
 def _gone(procs, timeout=10.0):
     _, alive = psutil.wait_procs(procs, timeout=timeout)
     return not alive
@@ -92,7 +102,7 @@ def test_no_orphans_when_the_launcher_is_interrupted_or_killed(tmp_path, how):
     proc, lines = _start(tmp_path, '--skills', 'touch')
     try:
         kids = _children(proc)
-        time.sleep(2.0)
+        assert _all_logged(lines), ''.join(lines[-20:])
         proc.send_signal(signal.SIGINT if how == 'sigint' else signal.SIGKILL)
         rc = proc.wait(timeout=30)
         if how == 'sigint':
