@@ -25,14 +25,16 @@ from .topics import CONTRACT_TOPICS
 GRIPPER_SOURCES = ('gripper_state', 'joint_states', 'none')
 QOS_CHOICES = ('reliable', 'best_effort')
 
+_SEGMENTATION = SegmentationParams()  # the segmentation defaults' one place
+
 #: The segmenter node's parameters with their defaults (today's behaviour: our driver's
 #: topics, base-frame wrench, GripperState, reliable).
 PARAMETERS: dict[str, object] = {
-    'force_threshold': 2.0,
-    'torque_threshold': 0.3,
-    'gap_s': 0.25,
-    'min_duration_s': 0.05,
-    'min_samples': 3,
+    'force_threshold': _SEGMENTATION.force_threshold,
+    'torque_threshold': _SEGMENTATION.torque_threshold,
+    'gap_s': _SEGMENTATION.gap_s,
+    'min_duration_s': _SEGMENTATION.min_duration_s,
+    'min_samples': _SEGMENTATION.min_samples,
     'frame_id': 'base',
     'wrench_topic': 'wrench',
     'pose_topic': 'pose',
