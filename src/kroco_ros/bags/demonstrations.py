@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from ..core.force_policy import Demonstration
+from ..messages.topics import CONTRACT_TOPICS
 from .reader import BagReader
-from .typestore import CONTRACT_TOPICS, kroco_typestore
+from .typestore import kroco_typestore
 from .writer import BagWriter
 
 TOPICS = {

@@ -1,6 +1,6 @@
 """Record topics of a running graph into a rosbag2 directory, as raw CDR bytes.
 
-Subscriptions are raw (rclpy hands over the serialized bytes, ROS_WHEELS), so no Python
+Subscriptions are raw (rclpy hands over the serialized bytes, docs/ros_wheels.md), so no Python
 message object is built on the hot path: bytes go from DDS to the MCAP chunk as they
 are. A topic is added to the bag when its first message arrives, with the QoS its
 publishers offer (as rosbag2 records them). A timer flushes the open chunk at least every
@@ -14,8 +14,9 @@ from collections.abc import Callable
 
 from rclpy.node import Node
 
+from ..messages.topics import CONTRACT_TOPICS
 from .ros import BAG_QOS, msg_class, offered_qos
-from .typestore import CONTRACT_TOPICS, normalise_topic
+from .typestore import normalise_topic
 from .writer import BagWriter
 
 
@@ -47,7 +48,7 @@ class Recorder:
                 msg_class(msgtype), name, self._callback(name, msgtype), qos, raw=True
             )
             self._subs.append(sub)
-        if writer.storage == 'mcap':
+        if writer.chunked:
             node.create_timer(writer.flush_interval_s, self.flush)
 
     def _callback(self, name: str, msgtype: str):

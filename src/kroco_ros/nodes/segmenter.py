@@ -4,7 +4,7 @@ Subscribes to the wrench, pose and gripper topics as raw CDR (see convert.py), j
 with real timing (the wrench drives the clock, the pose is interpolated to it, the
 gripper held), and segments them online with the paper's threshold criterion and 250 ms
 gap merging (kroco_ros.core.stream / core.segmentation). Topics, gripper source, wrench
-frame and QoS are parameters (nodes/sensors.py, config/profiles/, docs/real_arms.md).
+frame and QoS are parameters (messages/sensors.py, config/profiles/, docs/real_arms.md).
 Publishes one `contact_windows` message per closed segment.
 """
 
@@ -19,9 +19,9 @@ from kroco_msgs.msg import ContactWindow
 from kroco_ros.bags.ros import msg_class
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import Conditioner, conditioning_params
-from kroco_ros.nodes.convert import still_window, warm_up_serialization, window_to_msg
+from kroco_ros.messages.convert import still_window, warm_up_serialization, window_to_msg
+from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
 from kroco_ros.nodes.runner import run_node
-from kroco_ros.nodes.sensors import PARAMETERS, SensorConfig, SensorInput
 from kroco_ros.nodes.warn import WarningLimiter
 
 

@@ -20,20 +20,23 @@ from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import Conditioner, JoinParams, StreamSegmenter
 
 from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame
+from .topics import CONTRACT_TOPICS
 
 GRIPPER_SOURCES = ('gripper_state', 'joint_states', 'none')
 QOS_CHOICES = ('reliable', 'best_effort')
 
+_SEGMENTATION = SegmentationParams()  # the segmentation defaults' one place
+
 #: The segmenter node's parameters with their defaults (today's behaviour: our driver's
 #: topics, base-frame wrench, GripperState, reliable).
 PARAMETERS: dict[str, object] = {
-    'force_threshold': 2.0,
-    'torque_threshold': 0.3,
-    'gap_s': 0.25,
-    'min_duration_s': 0.05,
-    'min_samples': 3,
-    'max_window_s': 60.0,
-    'max_window_samples': 100_000,
+    'force_threshold': _SEGMENTATION.force_threshold,
+    'torque_threshold': _SEGMENTATION.torque_threshold,
+    'gap_s': _SEGMENTATION.gap_s,
+    'min_duration_s': _SEGMENTATION.min_duration_s,
+    'min_samples': _SEGMENTATION.min_samples,
+    'max_window_s': _SEGMENTATION.max_window_s,
+    'max_window_samples': _SEGMENTATION.max_window_samples,
     'frame_id': 'base',
     'wrench_topic': 'wrench',
     'pose_topic': 'pose',
@@ -63,11 +66,11 @@ PARAMETERS: dict[str, object] = {
     'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
 }
 
-_TYPES = {
-    'wrench': 'geometry_msgs/msg/WrenchStamped',
-    'pose': 'geometry_msgs/msg/PoseStamped',
-    'gripper_state': 'kroco_msgs/msg/GripperState',
-    'joint_states': 'sensor_msgs/msg/JointState',
+_TYPES = {  # by part and gripper source
+    'wrench': CONTRACT_TOPICS['wrench'],
+    'pose': CONTRACT_TOPICS['pose'],
+    'gripper_state': CONTRACT_TOPICS['gripper'],
+    'joint_states': CONTRACT_TOPICS['joint_states'],
 }
 
 
