@@ -217,16 +217,20 @@ def _one_window(d, x, seed):
 )
 def test_peg_reaches_the_bottom_of_other_holes(env, tool):
     d, x = run('insert', 3, tool=tool, environment=env)
-    p = d.scene.env.params
-    assert abs(x['position'][:, 2].min() - p['bottom']) < 0.002
+    bottom = d.scene.env.params['bottom'] - d.mounting['base_height']  # base frame
+    assert abs(x['position'][:, 2].min() - bottom) < 0.002
     assert set(x['grasp_status']) == {1}
     _one_window(d, x, 3)
 
 
 def test_part_on_a_rail_gives_way_under_the_peg():
-    d, x = run('insert', 4, tool='cylinder', environment='sliding_part')
+    from kroco_ros.sim.style import Style
+
+    # At the nominal pace: a fast teacher also accelerates the part, on top of its friction.
+    d, x = run('insert', 4, tool='cylinder', environment='sliding_part', style=Style.nominal())
     p = d.scene.env.params
-    assert abs(x['position'][:, 2].min() - p['bottom']) < 0.002
+    bottom = p['bottom'] - d.mounting['base_height']  # base frame
+    assert abs(x['position'][:, 2].min() - bottom) < 0.002
     slid = np.array([q[0] for q in x['probe']])
     assert abs(slid[-1] - slid[0]) > 0.001  # the part moved along its rail
     # Sliding in, the wall pushes back with about the rail's friction (the part gives way).
@@ -293,7 +297,7 @@ def _twist(d, x, sel):
 )
 def test_person_takes_or_gives_without_twisting(env, tool):
     d, x = run('hand_over', 9, tool=tool, environment=env)
-    t0, t1 = d.plan.info['pull_hold']
+    t0, t1 = (d.plan.real_time(v) for v in d.plan.info['pull_hold'])  # plan -> real time
     held = (x['t'] > t0 + 0.05) & (x['t'] < t1 - 0.05)
     assert held.sum() > 20
     expected = d.plan.info['force'] * d.robot.to_base(d.plan.info['pull_dir'])
@@ -305,7 +309,7 @@ def test_person_takes_or_gives_without_twisting(env, tool):
 @pytest.mark.parametrize('tool', ['cylinder', 'gripper'])
 def test_a_palm_presses_the_held_object_by_contact(tool):
     d, x = run('hand_over', 10, tool=tool, environment='person_palm')
-    t0, t1 = d.plan.info['pull_hold']
+    t0, t1 = (d.plan.real_time(v) for v in d.plan.info['pull_hold'])  # plan -> real time
     held = (x['t'] > t0 + 0.1) & (x['t'] < t1 - 0.05)
     assert held.sum() > 20
     along = x['force'][held] @ d.robot.to_base(d.plan.info['pull_dir'])
@@ -316,7 +320,7 @@ def test_a_palm_presses_the_held_object_by_contact(tool):
     half = {'cylinder': d.tool.radius}.get(d.tool.shape, 0.02)
     assert _twist(d, x, held).max() < half * force + 0.02
     # The teacher yields a little (small displacements): the tool moves with the push.
-    before = x['t'] < d.plan.info['pull_start']
+    before = x['t'] < d.plan.real_time(d.plan.info['pull_start'])
     shift = (x['position'][held][-1] - x['position'][before][-1]) @ d.robot.to_base(
         d.plan.info['pull_dir']
     )
