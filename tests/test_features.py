@@ -19,7 +19,7 @@ from kroco_ros.core.features import (
     extract,
     extract_many,
 )
-from kroco_ros.core.samples import Samples
+from kroco_ros.core.samples import SAMPLE_FIELDS, Samples
 from kroco_ros.core.segmentation import segment
 from kroco_ros.core.skills import SKILLS
 
@@ -181,20 +181,7 @@ def test_dropouts_inside_a_1khz_window():
     keep[len(w) // 3 : len(w) // 3 + 80] = False  # 80 ms of lost samples
     keep[rng.uniform(size=len(w)) < 0.2] = False  # and 20 % lost at random
     keep[[0, -1]] = True
-    w2 = Samples(
-        *(
-            getattr(w, f)[keep]
-            for f in (
-                't',
-                'position',
-                'orientation',
-                'force',
-                'torque',
-                'gripper_width',
-                'grasp_status',
-            )
-        )
-    )
+    w2 = Samples(*(getattr(w, f)[keep] for f in SAMPLE_FIELDS))
     z, z2 = extract(w), extract(w2)
     for name in ('path_length_p', 'distance_p', 'mean_abs_f', 'work_linear', 'mean_abs_v'):
         assert z2[IDX[name]] == pytest.approx(z[IDX[name]], rel=0.03), name

@@ -11,6 +11,7 @@ import pytest
 
 pytest.importorskip('pybullet')
 
+from kroco_ros.core.samples import SAMPLE_FIELDS
 from kroco_ros.core.segmentation import segment_indices
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.sim import Demonstration
@@ -34,18 +35,7 @@ def run(skill, seed, clean=True, **kw):
             extra.append(_probe(d))
     finally:
         d.close()
-    x = {
-        f: np.array([getattr(s, f) for s in samples])
-        for f in (
-            't',
-            'position',
-            'orientation',
-            'force',
-            'torque',
-            'gripper_width',
-            'grasp_status',
-        )
-    }
+    x = {f: np.array([getattr(s, f) for s in samples]) for f in SAMPLE_FIELDS}
     x['phase'] = np.array(phases)
     x['probe'] = extra
     return d, x

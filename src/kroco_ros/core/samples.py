@@ -71,7 +71,7 @@ class Samples:
 
     def slice(self, start: int, stop: int) -> Samples:
         """Samples [start, stop)."""
-        return Samples(*(getattr(self, f)[start:stop] for f in _FIELDS))
+        return Samples(*(getattr(self, f)[start:stop] for f in SAMPLE_FIELDS))
 
     @classmethod
     def from_kroco(
@@ -107,7 +107,7 @@ class Samples:
 
     @classmethod
     def concatenate(cls, parts: list[Samples]) -> Samples:
-        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in _FIELDS))
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in SAMPLE_FIELDS))
 
     def finite_mask(self) -> np.ndarray:
         """True for samples whose every value is finite."""
@@ -118,7 +118,8 @@ class Samples:
         return ok & (np.isfinite(self.gripper_width) | (self.grasp_status == GRASP_UNKNOWN))
 
 
-_FIELDS = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status')
+#: The fields of Samples, in their order (what one sample carries, time first).
+SAMPLE_FIELDS = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width', 'grasp_status')
 
 
 #: The most grid points `resample_arrays` lays out: 1 h at 50 Hz, far beyond the

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..core.dataset import Interaction
-from ..core.samples import KROCO_RATE_HZ, Samples, resample
+from ..core.samples import KROCO_RATE_HZ, SAMPLE_FIELDS, Samples, resample
 from ..core.skills import SKILLS, skill_id
 from .session import PHYSICS_HZ, Demonstration
 
@@ -95,18 +95,7 @@ def simulate_one(
     if stream:
         full = {
             f: np.array([getattr(s, f) for s in samples])
-            for f in (
-                't',
-                'position',
-                'orientation',
-                'force',
-                'torque',
-                'gripper_width',
-                'grasp_status',
-                'joint_position',
-                'joint_velocity',
-                'joint_effort',
-            )
+            for f in (*SAMPLE_FIELDS, 'joint_position', 'joint_velocity', 'joint_effort')
         }
         full['annotation'] = ann
     lo = ann.start - margin[0]

@@ -321,6 +321,39 @@ def make_hole(c, env: Environment, tool: Tool, base_yaw: float) -> None:
     env.params.pop('pending', None)
 
 
+# A turned head with its spindle, the valve's handle included. With a light cap
+# (50 g) the friction motor acted like a damper (0.2 Nm per rad/s) instead of Coulomb
+# friction; the wrist still measured exactly what the motor applied.
+SPINDLE_MASS = 0.2
+
+
+def _turnable(c, env, post, head, friction: float) -> None:
+    """A fixed post (collision, visual, height) with a head (collision, visual, height) on
+    a vertical revolute joint, link 0 of env.bodies['valve'], whatever the head's shape."""
+    post_col, post_vis, h = post
+    head_col, head_vis, hz = head
+    b = c.createMultiBody(
+        0,
+        post_col,
+        post_vis,
+        list(env.centre + [0, 0, h / 2]),
+        linkMasses=[SPINDLE_MASS],
+        linkCollisionShapeIndices=[head_col],
+        linkVisualShapeIndices=[head_vis],
+        linkPositions=[[0, 0, h / 2 + hz / 2]],
+        linkOrientations=[[0, 0, 0, 1]],
+        linkInertialFramePositions=[[0, 0, 0]],
+        linkInertialFrameOrientations=[[0, 0, 0, 1]],
+        linkParentIndices=[0],
+        linkJointTypes=[pb.JOINT_REVOLUTE],
+        linkJointAxis=[[0, 0, 1]],
+    )
+    c.changeDynamics(b, 0, lateralFriction=1.0, linearDamping=0, angularDamping=0)
+    # Coulomb friction of the spindle: a velocity motor held at zero with a torque limit.
+    c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
+    env.bodies['valve'] = b
+
+
 def _valve(c, env, spec, rng):
     kx, ky, kz = (float(v) for v in spec['knob'])
     h = float(spec['height'])
@@ -333,26 +366,7 @@ def _valve(c, env, spec, rng):
     knob_vis = c.createVisualShape(
         pb.GEOM_BOX, halfExtents=[kx / 2, ky / 2, kz / 2], rgbaColor=[0.8, 0.1, 0.1, 1]
     )
-    b = c.createMultiBody(
-        0,
-        post,
-        post_vis,
-        list(env.centre + [0, 0, h / 2]),
-        linkMasses=[0.2],
-        linkCollisionShapeIndices=[knob],
-        linkVisualShapeIndices=[knob_vis],
-        linkPositions=[[0, 0, h / 2 + kz / 2]],
-        linkOrientations=[[0, 0, 0, 1]],
-        linkInertialFramePositions=[[0, 0, 0]],
-        linkInertialFrameOrientations=[[0, 0, 0, 1]],
-        linkParentIndices=[0],
-        linkJointTypes=[pb.JOINT_REVOLUTE],
-        linkJointAxis=[[0, 0, 1]],
-    )
-    c.changeDynamics(b, 0, lateralFriction=1.0, linearDamping=0, angularDamping=0)
-    # Coulomb friction of the spindle: a velocity motor held at zero with a torque limit.
-    c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
-    env.bodies['valve'] = b
+    _turnable(c, env, (post, post_vis, h), (knob, knob_vis, kz), friction)
     env.params.update(
         friction_torque=friction, knob=(kx, ky, kz), top=h + kz, knob_centre_z=h + kz / 2
     )
@@ -378,12 +392,6 @@ def _loose_box(c, env, spec, rng):
     env.params.update(size=size, mass=mass, friction=mu, top=float(size[2]))
 
 
-# The head with the spindle it turns: as heavy as the valve's handle. With a light cap
-# (50 g) the friction motor acted like a damper (0.2 Nm per rad/s) instead of Coulomb
-# friction; the wrist still measured exactly what the motor applied.
-SPINDLE_MASS = 0.2
-
-
 def _spindle(c, env, spec, rng):
     """A round head on a vertical spindle with Coulomb friction (turn): a knob on a
     post, or a bottle's cap (the bottle held fixed)."""
@@ -401,25 +409,7 @@ def _spindle(c, env, spec, rng):
     col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=hz)
     vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=r, length=hz, rgbaColor=[0.8, 0.2, 0.1, 1])
     env.params['head_radius'] = r
-    b = c.createMultiBody(
-        0,
-        post,
-        post_vis,
-        list(env.centre + [0, 0, h / 2]),
-        linkMasses=[SPINDLE_MASS],
-        linkCollisionShapeIndices=[col],
-        linkVisualShapeIndices=[vis],
-        linkPositions=[[0, 0, h / 2 + hz / 2]],
-        linkOrientations=[[0, 0, 0, 1]],
-        linkInertialFramePositions=[[0, 0, 0]],
-        linkInertialFrameOrientations=[[0, 0, 0, 1]],
-        linkParentIndices=[0],
-        linkJointTypes=[pb.JOINT_REVOLUTE],
-        linkJointAxis=[[0, 0, 1]],
-    )
-    c.changeDynamics(b, 0, lateralFriction=1.0, linearDamping=0, angularDamping=0)
-    c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
-    env.bodies['valve'] = b  # the turned joint is link 0 of env.bodies['valve'], as for the valve
+    _turnable(c, env, (post, post_vis, h), (col, vis, hz), friction)
     env.params.update(
         friction_torque=friction,
         head=head,
