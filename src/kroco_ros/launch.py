@@ -37,6 +37,11 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # rclpy is imported where the watcher starts, not by the launcher
+    from rclpy.client import Client
+    from rclpy.task import Future
 
 NODE_EXECUTABLES = {
     'driver': 'kroco-driver',
@@ -175,6 +180,7 @@ class Launcher:
             print(line, file=self.out, flush=True)
 
     def _pump(self, name: str, proc: subprocess.Popen) -> None:
+        assert proc.stdout is not None  # started with stdout=PIPE
         for line in proc.stdout:
             self.say(self._prefix[name] + line.rstrip('\n'))
 
@@ -280,9 +286,9 @@ class Heartbeat:
         self._ctx = Context()
         rclpy.init(context=self._ctx, signal_handler_options=SignalHandlerOptions.NO)
         self._node = rclpy.create_node(f'kroco_launch_{os.getpid()}', context=self._ctx)
-        self._clients = {}
+        self._clients: dict[str, Client] = {}
         self._last: dict[str, float] = {}  # node -> last answer (monotonic)
-        self._pending: dict[str, object] = {}  # node -> future of the request in flight
+        self._pending: dict[str, Future] = {}  # node -> future of the request in flight
         self._lock = threading.Lock()
         self._node.create_timer(period_s, self._tick)
         self._executor = SingleThreadedExecutor(context=self._ctx)
@@ -333,7 +339,7 @@ class Heartbeat:
                 self._pending[name] = fut
             fut.add_done_callback(lambda f, n=name: self._answered(n, f))
 
-    def _answered(self, name: str, fut) -> None:
+    def _answered(self, name: str, fut: Future) -> None:
         with self._lock:
             if self._pending.get(name) is fut:
                 del self._pending[name]

@@ -12,6 +12,7 @@ zeroed with nothing mounted (tare None) unless one is given.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ def read_bag_demonstrations(
     rows, pose, q, cmd, cmd_ns = [], None, None, None, -(10**18)
     for topic, log_ns, data in reader.messages(TOPICS):
         name = topic.lstrip('/')
-        m = store.deserialize_cdr(data, TOPICS[name])
+        m: Any = store.deserialize_cdr(data, TOPICS[name])  # its class is known at run time only
         if name == 'pose':
             p, o = m.pose.position, m.pose.orientation
             pose = [p.x, p.y, p.z, o.x, o.y, o.z, o.w]

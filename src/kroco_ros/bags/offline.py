@@ -110,9 +110,9 @@ def segment_bag(
         warnings.extend(cond.warnings())
     # Through the ContactWindow message and back, as the classifier reads it: the same
     # float64 rounding of sample times, so the same features and probabilities.
+    epoch_ns = seg.epoch_ns or 0  # None only before the first sample, so with no window
     windows = [
-        msg_to_window(window_to_msg(w, k, config.frame_id, seg.epoch_ns))
-        for k, w in enumerate(windows)
+        msg_to_window(window_to_msg(w, k, config.frame_id, epoch_ns)) for k, w in enumerate(windows)
     ]
     return windows, warnings, seg.samples
 

@@ -117,6 +117,7 @@ class Player:
         return stats
 
     def _publish_clock(self, t_ns: int) -> None:
+        assert self.clock_pub is not None  # called only when a clock is published
         m = self._clock_cls()
         m.clock.sec, m.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
         self.clock_pub.publish(m)

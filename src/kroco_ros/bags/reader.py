@@ -178,7 +178,7 @@ class BagReader:
 
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
-        messages: list[Message] = []
+        messages: list[tuple[int, int, bytes]] = []  # (channel id, log time [ns], CDR)
         compressions: set[str] = set()
         finished = False
         good_offset = 8  # end of the last complete record read (after the magic)
@@ -283,7 +283,7 @@ class BagReader:
 
         try:
             with AnyReader([self.path], default_typestore=kroco_typestore()) as r:
-                topics = {}
+                topics: dict[str, TopicInfo] = {}
                 for c in r.connections:
                     topics.setdefault(
                         c.topic,

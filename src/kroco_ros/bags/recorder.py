@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from ..messages.topics import CONTRACT_TOPICS
 from .ros import BAG_QOS, msg_class, offered_qos
@@ -30,7 +31,7 @@ class Recorder:
         writer: BagWriter,
         topics: list[str],
         on_flush: Callable[[int], None] | None = None,
-        extra: dict[str, tuple[str, object]] | None = None,
+        extra: dict[str, tuple[str, QoSProfile]] | None = None,
     ) -> None:
         """`extra`: more topics, name -> (msgtype, QoS), e.g. a profile's sensor topics."""
         self.node = node

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from io import StringIO
 from pathlib import Path
-from typing import Protocol
+from typing import Final, Protocol
 
 from rosbags.interfaces import Qos
 from ruamel.yaml import YAML
 
-ROSBAG2_VERSION = 9
+ROSBAG2_VERSION: Final = 9
 
 
 def dump_yaml(obj) -> str:

@@ -8,7 +8,7 @@ import contextlib
 import sqlite3
 from pathlib import Path
 
-from rosbags.interfaces import Qos
+from rosbags.interfaces import Connection, Qos
 
 from .storage import ROSBAG2_VERSION
 
@@ -25,7 +25,7 @@ class Sqlite3Storage:
         if compress:
             self._rb.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
         self._rb.open()
-        self._conns: dict[int, object] = {}
+        self._conns: dict[int, Connection] = {}
         self.file_name = f'{path.name}.db3'
         self._closed = False
 

@@ -173,14 +173,13 @@ class BagWriter:
     def __enter__(self) -> BagWriter:
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> bool:
+    def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.close()
         elif self.chunked and not self._closed:
             self.flush()  # keep what was written, as after a kill: no footer, no metadata
             self._closed = True
             self._storage.abandon()
-        return False
 
     def _topic_by_id(self, cid: int) -> dict:
         # Connection ids are small and dense; a list scan beats a dict for 8 topics.

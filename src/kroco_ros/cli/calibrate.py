@@ -378,14 +378,14 @@ def run(args) -> int:
         raise CliError(str(e)) from None
     paper = SegmentationParams()  # what the shipped model was trained with
     conditioning = conditioning_from_args(args)
-    fn, mn, total, dts = [], [], 0, []
+    fn_parts, mn_parts, total, dts = [], [], 0, []
     for t, f, m, _q, spans in _streams(args, conditioning, params):
         free = _free_mask(t, f, m, spans, params, args.all_free)
         total += len(t)
         dts.append(np.diff(t))
-        fn.append(np.linalg.norm(f[free], axis=1))
-        mn.append(np.linalg.norm(m[free], axis=1))
-    fn, mn = np.concatenate(fn), np.concatenate(mn)
+        fn_parts.append(np.linalg.norm(f[free], axis=1))
+        mn_parts.append(np.linalg.norm(m[free], axis=1))
+    fn, mn = np.concatenate(fn_parts), np.concatenate(mn_parts)
     if len(fn) < 50:
         raise CliError(
             f'only {len(fn)} free-motion samples of {total}: record free motion '

@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from kroco_ros.nodes.console import LOW_CONFIDENCE, ConsoleApp, RosBridge
 
-    bridges = []
+    bridges: list[RosBridge] = []  # made once the app runs, closed when it ends
     app = ConsoleApp(
         send=lambda w, s: bridges[0].send(w, s),
         low_confidence=LOW_CONFIDENCE if args.low is None else args.low,

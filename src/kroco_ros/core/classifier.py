@@ -137,7 +137,7 @@ class SkillClassifier:
         self._threads = []
         if store is not None:
             self._threads.append(threading.Thread(target=self._correction_loop, daemon=True))
-        if self.retrain_enabled:
+        if self.retrain_enabled and store is not None:  # (enabled only with a store)
             self._threads.append(threading.Thread(target=self._retrain_loop, daemon=True))
             self._retrain_wanted = len(store) > 0
         for t in self._threads:
@@ -268,6 +268,7 @@ class SkillClassifier:
                     self._idle.notify_all()
 
     def _keep_window(self, window_id: int, seen: _Remembered) -> None:
+        assert self.store is not None  # queued only when there is a store
         try:
             self.store.remember_window(
                 window_id,
@@ -282,6 +283,7 @@ class SkillClassifier:
 
     # -- retraining ---------------------------------------------------------------------
     def _retrain_loop(self) -> None:
+        assert self.store is not None  # started only with a store
         while True:
             with self._lock:
                 while not (self._retrain_wanted or self._stopping):
@@ -300,6 +302,7 @@ class SkillClassifier:
                     self._idle.notify_all()
 
     def _retrain(self, up_to: int, version: int) -> None:
+        assert self.store is not None  # called by the retraining thread only
         try:
             Z, skills = self.store.training_set(up_to)
             new = self.base.retrained(Z, skills)

@@ -396,8 +396,8 @@ class LowPassFilter:
         self.reset()
 
     def reset(self) -> None:
-        self._z = None  # (sections, 2, channels) once started
-        self._t = None
+        self._z: np.ndarray | None = None  # (sections, 2, channels) once started
+        self._t: float | None = None
         self._dt_sum = 0.0
         self._dt_n = 0
         self._warned = False
@@ -436,6 +436,7 @@ class LowPassFilter:
             self._z = self._zi[:, :, None] * x[None, None, :]
         self._t = t
         z = self._z
+        assert z is not None  # _restarts is true until it is set
         y = x
         # Direct form II transposed per section, as scipy.signal.sosfilt computes it.
         for k in range(len(self._b)):

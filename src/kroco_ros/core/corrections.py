@@ -287,6 +287,7 @@ class CorrectionStore:
                 if self._db.in_transaction:
                     self._db.execute('ROLLBACK')
                 raise
+            assert cur.lastrowid is not None  # set by the INSERT
             return int(cur.lastrowid)
 
     def remember_window(
@@ -406,8 +407,9 @@ class CorrectionStore:
         resampler), atomically. Returns the number of entries."""
         from .dataset import Interaction, write_dataset
 
-        items = []
+        items: list[Interaction] = []
         for c in self.corrections():
+            assert c.window is not None  # asked for with its window
             items.append(
                 Interaction(
                     key=str(len(items)),
@@ -432,9 +434,7 @@ class CorrectionStore:
 
     def close(self) -> None:
         with self._lock:
-            if self._db is not None:
-                self._db.close()
-                self._db = None
+            self._db.close()  # a second close is allowed; a closed store's calls then raise
         if self._lock_fd is not None:
             os.close(self._lock_fd)  # releases the flock
             self._lock_fd = None

@@ -241,7 +241,7 @@ class PolicyRunner:
         self.idx = policy.input_index
         self.out = np.zeros(policy.n_joints)
         self.reason = ''
-        self._t = None
+        self._t: float | None = None
 
     def step(self, t: float, wrench, pose) -> np.ndarray:
         p = self.policy

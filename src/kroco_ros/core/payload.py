@@ -68,9 +68,9 @@ class PayloadCompensator:
         self.reset()
 
     def reset(self) -> None:
-        self._t = None
-        self._R = None
-        self._p = None
+        self._t: int | None = None  # the previous sample's stamp [ns], rotation and position
+        self._R: np.ndarray | None = None
+        self._p: np.ndarray | None = None
         self._v = np.zeros(3)
         self._omega = np.zeros(3)
 
@@ -83,7 +83,7 @@ class PayloadCompensator:
         R = rotation_matrices(np.asarray(orientation_xyzw, dtype=float))
         p = None if position is None else np.asarray(position, dtype=float)
         omega = alpha = accel = np.zeros(3)
-        if self._t is not None and t_ns > self._t:
+        if self._t is not None and self._R is not None and t_ns > self._t:
             dt = (t_ns - self._t) * 1e-9
             omega = _rotvec(R @ self._R.T) / dt
             alpha = (omega - self._omega) / dt

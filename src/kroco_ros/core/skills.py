@@ -37,7 +37,7 @@ class UnknownSkillError(ValueError):
         self.name = name
 
 
-def skill_id(name: str) -> str:
+def skill_id(name: str | int) -> str:
     """Normalise a skill given as id, KROCO label string or class index to its id."""
     if isinstance(name, (int,)) and not isinstance(name, bool):
         if 0 <= name < len(SKILLS):

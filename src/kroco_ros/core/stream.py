@@ -99,12 +99,13 @@ class JoinParams:
     gripper: bool = True  # False: no gripper source, every sample UNKNOWN
     gripper_max_age_s: float = 0.5  # a held gripper state older than this is UNKNOWN
     wrench_frame: str = 'base'  # 'base' or 'sensor'
-    sensor_position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in the TCP frame [m]
-    sensor_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # xyzw
+    # Tuples of any length are taken and their lengths checked in __post_init__.
+    sensor_position: tuple[float, ...] = (0.0, 0.0, 0.0)  # x y z in the TCP frame [m]
+    sensor_orientation: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)  # x y z w
     wrench_sign: float = 1.0  # -1 flips force and moment
     # Where the moments are expressed about, in the TCP frame [m]: (0, 0, 0) the TCP; the
     # shipped model's is the flange (e.g. (0, 0, -0.1034) behind a Franka Hand's TCP).
-    moment_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    moment_point: tuple[float, ...] = (0.0, 0.0, 0.0)
     max_pending: int = 5000  # wrench samples waiting for a pose, at most
     clock_jump_s: float = 1.0  # a stamp farther than this from the stream is another clock
     clock_confirm_samples: int = 20  # a new clock is followed after this many samples ...
@@ -223,8 +224,8 @@ class StreamSegmenter:
             self._ref_ns = stamp_ns
         if self._last_ns is None and self._pose_t and self._pose_t[-1] - stamp_ns > self._jump_ns:
             # The first wrench of a stream, and the poses kept are on a later clock: theirs.
-            self._pose_t.clear(), self._pose_v.clear()
-            self._grip_t.clear(), self._grip_v.clear()
+            for kept in (self._pose_t, self._pose_v, self._grip_t, self._grip_v):
+                kept.clear()
             self._pose_ready = None
         w = self._wrench
         if w and stamp_ns <= w[-1][0]:
@@ -357,6 +358,7 @@ class StreamSegmenter:
         """The candidates are confirmed: close the open window, start afresh on their clock."""
         c, self._cand = self._cand, []
         old = self._ref_ns
+        assert old is not None  # candidates are judged against a reference stamp
         out = self.flush()
         lo, hi = c[0][0] - self._jump_ns, c[-1][0] + self._jump_ns
         for topic, ts, vs in (
@@ -368,7 +370,8 @@ class StreamSegmenter:
             # refused ones, or of a bag played beside the live stream).
             k, e = bisect.bisect_left(side_t, lo), bisect.bisect_right(side_t, hi)
             ts[:], vs[:] = side_t[k:e], side_v[k:e]
-            side_t.clear(), side_v.clear()
+            side_t.clear()
+            side_v.clear()
         self._last_ns = self._first_ns = self._ref_ns = self._pose_ready = None
         self._grip_state = 'fresh'
         self._pose_missing = False
@@ -405,7 +408,8 @@ class StreamSegmenter:
     def _insert(self, topic: str, ts: list, vs: list, stamp_ns: int, value) -> bool:
         if ts and ts[-1] - stamp_ns > self._jump_ns:
             # Not far (`_far`): on the wrench's clock, the ones kept are on an old one.
-            ts.clear(), vs.clear()
+            ts.clear()
+            vs.clear()
         if not ts or stamp_ns > ts[-1]:
             ts.append(stamp_ns)
             vs.append(value)
@@ -520,6 +524,7 @@ class StreamSegmenter:
             if self._grip_state == 'stale':
                 self._grip_state = 'fresh'
             return self._grip_v[k]
+        assert self._first_ns is not None  # set by _segment before it asks
         since = ts[-1] if ts and ts[-1] < stamp else self._first_ns
         if self._grip_state == 'fresh' and stamp - since > self._grip_age_ns:
             # Not at the start of a stream, where the first gripper message may still come.

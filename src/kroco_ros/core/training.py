@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -182,7 +183,7 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
 
     g = np.asarray(groups)
     names = sorted(set(groups))
-    per = {}
+    per: dict[str, dict[str, Any]] = {}
     correct = correct_seen = n_seen = 0
     splits = [(np.flatnonzero(g != name), np.flatnonzero(g == name)) for name in names]
     trainable = [len(np.unique(y[tr])) >= 2 for tr, _ in splits]

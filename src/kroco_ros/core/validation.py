@@ -17,6 +17,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 from .features import FEATURE_NAMES, FEATURES_VERSION, RESAMPLE_HZ
 from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
@@ -37,7 +38,8 @@ class FieldError(ValueError):
         return FieldError(self.what, f'{name}.{self.field}' if self.field else name)
 
 
-Checker = Callable[[object], object]
+# A checker returns the value it accepted, of whatever type it checks for.
+Checker = Callable[[object], Any]
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from textual.app import App, ComposeResult
-from textual.binding import Binding
+from textual.binding import Binding, BindingType
+from textual.coordinate import Coordinate
 from textual.widgets import DataTable, Footer, Header, RichLog, Static
 
 from ..core.scoring import Annotation, most_overlapping, overlap
@@ -77,7 +78,7 @@ class ConsoleApp(App):
     #keys { height: 1; color: $text-muted; }
     RichLog { height: 7; border-top: solid $primary; }
     """
-    BINDINGS: ClassVar[list[Binding]] = [
+    BINDINGS: ClassVar[list[BindingType]] = [
         Binding('a', 'accept', 'accept'),
         Binding('enter', 'accept', 'accept', show=False),
         *[
@@ -111,7 +112,7 @@ class ConsoleApp(App):
             'a/Enter accept   ' + '  '.join(f'{i + 1} {s}' for i, s in enumerate(SKILLS)),
             id='keys',
         )
-        table = DataTable(cursor_type='row', zebra_stripes=True)
+        table: DataTable[str] = DataTable(cursor_type='row', zebra_stripes=True)
         yield table
         yield RichLog(markup=True, wrap=True)
         yield Footer()
@@ -188,8 +189,8 @@ class ConsoleApp(App):
         table = self.query_one(DataTable)
         if table.row_count == 0:
             return None
-        key = table.coordinate_to_cell_key((table.cursor_row, 0)).row_key.value
-        return self.labels.get(int(key))
+        key = table.coordinate_to_cell_key(Coordinate(table.cursor_row, 0)).row_key.value
+        return self.labels.get(int(key)) if key is not None else None
 
     def action_accept(self) -> None:
         row = self._selected()

@@ -176,6 +176,7 @@ class Driver(Node):
 
     def _publish_like_real_arm(self, k, stamp_ns, sample, wrench, pose) -> None:
         style = self.style
+        assert style is not None  # called only in sensor_style real_arm
         f, m = style.wrench(sample.force, sample.torque, sample.orientation)
         w = wrench.wrench
         w.force.x, w.force.y, w.force.z = (float(v) for v in f)

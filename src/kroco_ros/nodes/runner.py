@@ -9,18 +9,21 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from typing import TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+N = TypeVar('N', bound=Node)
+
 
 def run_node(
     prog: str,
-    make_node: Callable[[], Node],
+    make_node: Callable[[], N],
     *,
     args=None,
-    spin: Callable[[Node], None] = rclpy.spin,
+    spin: Callable[[N], None] = rclpy.spin,
     startup_errors: tuple[type[Exception], ...] = (ValueError,),
 ) -> None:
     rclpy.init(args=args)

@@ -106,6 +106,7 @@ class Segmenter(Node):
         return on_message
 
     def _publish(self, window) -> None:
+        assert self.stream.epoch_ns is not None  # set by the first sample, before any window
         self.pub.publish(window_to_msg(window, self.next_id, self.frame_id, self.stream.epoch_ns))
         self.windows += 1
         self.get_logger().info(

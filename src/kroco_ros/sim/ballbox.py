@@ -118,8 +118,9 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
     p = Path(path) if path else sim_dir() / 'ballbox.yaml'
     d = yaml.safe_load(p.read_text())
     box, ball, arm, sensor = d['box'], d['ball'], d['arm'], d['sensor']
+    ix, iy, iz = (float(v) for v in box['inner'])  # x y z [m]
     return BallBoxSpec(
-        inner=tuple(float(v) for v in box['inner']),
+        inner=(ix, iy, iz),
         wall=float(box['wall']),
         box_mass=float(box['mass']),
         hole_width=float(box['hole_width']),
@@ -139,7 +140,7 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
         torque_bias=float(sensor['torque_bias']),
         force_noise=float(sensor['force_noise']),
         torque_noise=float(sensor['torque_noise']),
-        trained_starts=tuple(tuple(float(v) for v in s) for s in d['trained_starts']),
+        trained_starts=tuple((float(x), float(y)) for x, y in d['trained_starts']),
     )
 
 
@@ -262,7 +263,8 @@ class BallBox:
             self.bias = np.zeros(6)
             self.sigma = np.zeros(6)
         self.t = 0.0
-        self._vel = None
+        self._vel: tuple[np.ndarray, np.ndarray] | None = None  # (linear, angular)
+        self._prev_vel: tuple[np.ndarray, np.ndarray] | None = None
         # Let the ball settle before the first sample.
         self._physics(round(0.2 * spec.physics_hz))
 
@@ -390,6 +392,7 @@ class BallBox:
         m (g - a_c) - (I alpha + omega x I omega) + the ball's contacts on the box."""
         s = self.spec
         h = self._span
+        assert self._vel is not None and self._prev_vel is not None  # set by _physics
         a_c = (self._vel[0] - self._prev_vel[0]) / h
         omega = 0.5 * (self._vel[1] + self._prev_vel[1])
         alpha = (self._vel[1] - self._prev_vel[1]) / h

@@ -50,7 +50,7 @@ ATTEMPTS = 5
 def demo_specs(skills: Iterable[str], per_skill: int, seed: int) -> list[DemoSpec]:
     """Skills interleaved (touch, press, ..., touch, press, ...)."""
     skills = [skill_id(s) for s in skills]
-    out = []
+    out: list[DemoSpec] = []
     for k in range(per_skill):
         for s in skills:
             out.append(DemoSpec(len(out), s, k, seed))
@@ -154,7 +154,7 @@ def _run(spec: DemoSpec, physics_hz: float, rate_hz: float, margin):
 
 
 def _env_attrs(d: Demonstration) -> dict:
-    out = {}
+    out: dict[str, float | str] = {}
     for k in ('friction', 'friction_torque', 'mass', 'stiffness', 'radius'):
         if k in d.scene.env.params:
             out[k] = float(d.scene.env.params[k])
@@ -193,10 +193,10 @@ def generate(
     out = []
 
     def take(result) -> None:
-        it, full = result if on_stream is not None else (result, None)
+        it = result[0] if on_stream is not None else result  # else no stream came back
         out.append(it)
         if on_stream is not None:
-            on_stream(it, full)
+            on_stream(it, result[1])
         if progress:
             progress(1)
 

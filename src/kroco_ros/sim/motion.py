@@ -127,7 +127,13 @@ class Tremor:
     """The small, smooth unsteadiness of a person's hand guiding the robot: a few
     sinusoids per axis (0.7-3 Hz) adding up to a few tenths of a millimetre."""
 
-    def __init__(self, rng: np.random.Generator, amplitude=(0.0002, 0.0006), n: int = 3, scale=1.0):
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        amplitude: tuple[float, float] = (0.0002, 0.0006),
+        n: int = 3,
+        scale=1.0,
+    ):
         self.freq = 2 * np.pi * rng.uniform(0.7, 3.0, n)
         self.amp = scale * rng.uniform(*amplitude, (n, 3)) / np.sqrt(n)
         self.phase = rng.uniform(0, 2 * np.pi, (n, 3))
@@ -208,6 +214,7 @@ class Plan:
         return [(f * self._force_ratio(f), p) for f, p in out]
 
     def _force_ratio(self, f: np.ndarray) -> float:
+        assert self.force is not None  # asked only when the plan scales its forces
         n = float(np.linalg.norm(f))
         return 1.0 if n == 0.0 else self.force(n) / n
 

@@ -51,12 +51,13 @@ class PolicyController:
 
     def __init__(self, policy: ForcePolicy):
         self.policy = policy
-        self.runner = None
+        self.runner: PolicyRunner | None = None  # made by start, at each run's start
 
     def start(self, tare, orientation) -> None:
         self.runner = PolicyRunner(self.policy, tare, orientation)
 
     def __call__(self, s) -> np.ndarray:
+        assert self.runner is not None, 'start() the controller first'
         pose = np.concatenate([s.position, s.orientation])
         return self.runner.step(s.t, np.concatenate([s.force, s.torque]), pose)
 
@@ -64,7 +65,7 @@ class PolicyController:
 def random_starts(spec: BallBoxSpec, n: int, seed: int) -> list[np.ndarray]:
     """Untrained start positions anywhere the ball fits, away from the hole's mouth."""
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[np.ndarray] = []
     while len(out) < n:
         f = rng.uniform(-0.95, 0.95, 2)
         if f[0] > 0.6 and f[1] > 0.4:

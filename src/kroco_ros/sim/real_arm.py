@@ -58,10 +58,10 @@ class RealArmStyle:
 
     def wrench(self, force, torque, orientation) -> tuple[np.ndarray, np.ndarray]:
         """The sensor's reading of a base-frame wrench about the sensor point."""
-        f, m = base_to_sensor(force, torque, orientation, self.join)
+        f_s, m_s = base_to_sensor(force, torque, orientation, self.join)
         noise = self._rng.normal(size=6)
-        f = np.add(f, self.force_bias) + self.force_noise * noise[:3]
-        m = np.add(m, self.torque_bias) + self.torque_noise * noise[3:]
+        f = np.add(f_s, self.force_bias) + self.force_noise * noise[:3]
+        m = np.add(m_s, self.torque_bias) + self.torque_noise * noise[3:]
         return f, m
 
     def pose_due(self, k: int) -> bool:

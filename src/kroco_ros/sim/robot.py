@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -373,7 +374,7 @@ class Panda:
 
     # ----------------------------------------------------------------- sensing
     def contact_wrench(
-        self, extra: list[tuple[np.ndarray, np.ndarray]] = ()
+        self, extra: Sequence[tuple[np.ndarray, np.ndarray]] = ()
     ) -> tuple[np.ndarray, np.ndarray, bool]:
         """External wrench on hand, fingers and tool: (force, moment about the sensor
         point, both in the base frame, and whether any contact exists).

@@ -231,7 +231,7 @@ def _hole_walls(shape: str, ax: float, ay: float, depth: float, wall: float, flo
     children, below the 16 a compound keeps)."""
     outer_x, outer_y = ax + wall, ay + wall
     halves = [(outer_x, outer_y, floor / 2)]
-    poss = [(0, 0, floor / 2)]
+    poss: list[tuple[float, float, float]] = [(0, 0, floor / 2)]
     orns = [(0, 0, 0, 1)]
     if shape == 'round':
         n = 12

@@ -97,7 +97,7 @@ def still_poses(
         pos = np.array([0.5, 0.0, 0.45])
         robot.reset_pose(pos, down)
         rng = load.rng(0)
-        out = {k: [] for k in ('t', 'position', 'orientation', 'force', 'torque')}
+        out: dict[str, list] = {k: [] for k in ('t', 'position', 'orientation', 'force', 'torque')}
         prev = down
         k = 0
         for roll, pitch in tilts_deg:

@@ -210,7 +210,7 @@ class Demonstration:
             self.contact_end = t
         f = f + self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
         m = m + self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
-        if self.load is not None:
+        if self.load is not None and self._load_rng is not None:  # (both or neither)
             lf, lm = self.load.wrench(r, self._load_rng)
             f, m = f + lf, m + lm
         opening = r.opening
@@ -314,6 +314,7 @@ class TeachingSession:
         if self.done:
             raise RuntimeError('the teaching session is done')
         d = self._demo
+        assert d is not None  # one runs until the session is done
         sample = d.step()
         self._k += 1
         sample.t = self._k / self.rate_hz

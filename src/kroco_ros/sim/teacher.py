@@ -97,7 +97,7 @@ def _press_on_surface(
     phases.append(hold(CONTACT, k, hold_s))
     for d in slide or ():
         k2 = k.but(position=k.position + d)
-        phases.append(move(CONTACT, k, k2, np.linalg.norm(d) / _u(rng, 0.03, 0.07)))
+        phases.append(move(CONTACT, k, k2, float(np.linalg.norm(d)) / _u(rng, 0.03, 0.07)))
         k = k2
         phases.append(hold(CONTACT, k, _u(rng, 0.05, 0.3)))
     lift = k.but(position=point + pre_h * UP, push_force=0.0)
@@ -324,11 +324,11 @@ def _contour_box_edges(scene, rng) -> Plan:
     for s in np.linspace(-(h - rc), d2, 20)[1:]:  # along B away from the corner
         pts.append(corner + nB * h - nA * s)
         nrm.append(nB)
-    pts, nrm = np.array(pts), np.array(nrm)
+    xy, nxy = np.array(pts), np.array(nrm)
     if rng.random() < 0.5:
-        pts, nrm = pts[::-1], nrm[::-1]
-    points = np.column_stack([pts, np.full(len(pts), z)])
-    normals = np.column_stack([nrm, np.zeros(len(nrm))])
+        xy, nxy = xy[::-1], nxy[::-1]
+    points = np.column_stack([xy, np.full(len(xy), z)])
+    normals = np.column_stack([nxy, np.zeros(len(nxy))])
     orn = hand_down(_square_yaw(scene, rng))
     return _contour_plan(scene, rng, points, normals, orn, pre_h=_u(rng, 0.025, 0.04))
 
@@ -389,7 +389,13 @@ def plan_insert(scene, rng) -> Plan:
             linear=True,
         ),
         # Feeling for the hole: slow, however fast the teacher moves otherwise.
-        move(CONTACT, land, drop, np.linalg.norm(miss - lean) / _u(rng, 0.01, 0.015), guarded=True),
+        move(
+            CONTACT,
+            land,
+            drop,
+            float(np.linalg.norm(miss - lean)) / _u(rng, 0.01, 0.015),
+            guarded=True,
+        ),
         move(CONTACT, drop, near_bottom, (depth - 0.006) / _u(rng, 0.02, 0.04), linear=True),
         # Slow near the bottom: the impact spike grows with the speed (docs/simulation.md).
         move(CONTACT, near_bottom, down, (0.006 + INSIDE) / _u(rng, 0.01, 0.02), linear=True),
@@ -589,7 +595,7 @@ def plan_push(scene, rng) -> Plan:
             APPROACH,
             pre,
             touch,
-            np.linalg.norm(touch.position - pre.position) / _u(rng, 0.01, 0.02),
+            float(np.linalg.norm(touch.position - pre.position)) / _u(rng, 0.01, 0.02),
             linear=True,
         ),
         move(CONTACT, touch, pushed, 1.875 * dist / speed),  # peak speed of min-jerk: 1.875 x mean

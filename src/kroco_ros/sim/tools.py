@@ -66,7 +66,8 @@ def load_tools() -> dict[str, Tool]:
     for name, d in raw.items():
         shape = d['shape']
         if shape == 'box':
-            size = tuple(float(v) for v in d['size'])
+            sx, sy, sz = (float(v) for v in d['size'])  # x y z [m]
+            size = (sx, sy, sz)
             length = size[2]
         else:
             size = (0.0, 0.0, 0.0)
