@@ -30,11 +30,13 @@ from kroco_msgs.msg import GripperState
 rate, n = float(sys.argv[1]), int(sys.argv[2])
 rclpy.init()
 node = rclpy.create_node('bag_test_publisher')
-pubs = [node.create_publisher(c, t, 100) for c, t in
+pubs = [node.create_publisher(c, t, 1000) for c, t in
         ((WrenchStamped, 'wrench'), (PoseStamped, 'pose'), (GripperState, 'gripper'))]
+# Every subscriber matched from this side, as `kroco bag play` waits: reliable delivery then
+# resends what a subscriber that matched this side a little later missed (the history holds
+# the whole of a short run, 5 s of a long one), so no sleep for discovery.
 while min(p.get_subscription_count() for p in pubs) == 0:
-    time.sleep(0.01)
-time.sleep(0.3)     # matched both ways before the first sample
+    time.sleep(0.01)  # polling the condition
 t0 = time.monotonic()
 k = 0
 while n < 0 or k < n:
@@ -173,7 +175,8 @@ def test_record_then_play_reproduces_every_message_and_publishes_the_clock(
     )
     while play.p.poll() is None:
         ex.spin_once(timeout_sec=0.01)
-    spin_until(ex, lambda: False, 0.3)
+    # The last /clock messages may still be on their way, to the watcher and the node's clock.
+    spin_until(ex, lambda: len(clock) > 10 and node.get_clock().now().nanoseconds > 0)
     assert play.finish() == 0, play.lines
     rec2.p.send_signal(signal.SIGINT)
     assert rec2.finish() == 0

@@ -124,9 +124,11 @@ def test_a_payload_from_another_compensation_mode_is_refused(bags, capsys, tmp_p
     assert code == 2 and 'identify it again' in err and len(err.strip().splitlines()) == 1
 
 
-def test_calibrate_payload_live_reads_the_running_drivers_topics(ros_context, tmp_path, capsys):
+def test_calibrate_payload_live_reads_the_running_drivers_topics(
+    ros_context, tmp_path, capsys, monkeypatch
+):
     """A publisher with the driver's topics; the command listens until Ctrl-C (sent once
-    everything is published, so a busy machine only makes it slower)."""
+    the command has taken in everything published, so a busy machine only makes it slower)."""
     import os
     import signal
     import threading
@@ -137,7 +139,19 @@ def test_calibrate_payload_live_reads_the_running_drivers_topics(ros_context, tm
 
     from kroco_msgs.msg import GripperState
     from kroco_ros.messages.convert import ns_to_time
+    from kroco_ros.messages.sensors import SensorInput
 
+    # What the command has taken in, counted where its subscriptions hand each message on.
+    handled: list[str] = []
+    handle = SensorInput.handle
+
+    def counted(self, part, buf):
+        try:
+            return handle(self, part, buf)
+        finally:
+            handled.append(part)
+
+    monkeypatch.setattr(SensorInput, 'handle', counted)
     s = still_poses(load_tools()['bar'], LOAD, rate_hz=100.0)
     node = rclpy.create_node('fake_driver', context=ros_context)
     pubs = [
@@ -168,7 +182,9 @@ def test_calibrate_payload_live_reads_the_running_drivers_topics(ros_context, tm
                 pub.publish(msg)
             time.sleep(0.001)  # no burst a subscriber's queue could drop
         published.set()
-        time.sleep(1.0)  # the last messages on their way
+        deadline = time.monotonic() + 30.0  # reliable QoS: all arrive, unless one is lost
+        while len(handled) < len(pubs) * len(s['t']) and time.monotonic() < deadline:
+            time.sleep(0.01)  # polling the condition, not waiting a fixed time
         os.kill(os.getpid(), signal.SIGINT)
 
     thread = threading.Thread(target=publish, daemon=True)

@@ -73,8 +73,11 @@ def test_the_segmenter_subtracts_the_payload_of_its_file_while_the_tool_turns(
             pubs['pose'].publish(p)
             if k % 20 == 0:
                 ex.spin_once(timeout_sec=0)
-        assert spin_until(ex, lambda: len(windows) >= 2, 10.0)
-        spin_until(ex, lambda: False, 0.3)
+        # Every sample segmented (the join holds the newest until a later message) and every
+        # window published received: none is on its way.
+        assert spin_until(
+            ex, lambda: seg.stream.samples == len(t) - 1 and len(windows) == seg.windows, 10.0
+        ), (seg.stream.samples, len(t), len(windows), seg.windows)
         got = [msg_to_window(w) for w in windows]
         # Without compensation the 15 N weight would be one contact from start to end.
         assert len(got) == 2

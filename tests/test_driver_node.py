@@ -45,7 +45,10 @@ def test_sensor_topics_share_stamps_and_the_teacher_annotates(ros_context):
     try:
         assert spin_until(ex, lambda: len(got['annotations']) >= 1, 120)
         assert spin_until(ex, driver.done.is_set, 30)
-        spin_until(ex, lambda: False, 0.5)
+        # The last samples on their way: until each sensor topic has all that was published.
+        spin_until(
+            ex, lambda: min(len(got[k]) for k in ('wrench', 'pose', 'gripper')) >= driver.published
+        )
     finally:
         driver.close()
         ex.shutdown()

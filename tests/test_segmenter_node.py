@@ -74,13 +74,16 @@ def _stream(feeder, ex, profile, start_ns=T0):
 
 
 def test_two_contacts_give_two_windows(graph):
-    _seg, feeder, ex = graph
+    seg, feeder, ex = graph
     t = np.arange(0, 3.0, 1 / RATE)
     fz = np.where((t > 0.5) & (t < 1.0), 6.0, 0.0) + np.where((t > 1.1) & (t < 1.4), 6.0, 0.0)
     fz += np.where((t > 2.0) & (t < 2.5), 6.0, 0.0)
     _stream(feeder, ex, fz)
-    assert spin_until(ex, lambda: len(feeder.windows) >= 2, 10.0)
-    spin_until(ex, lambda: False, 0.3)
+    # Every sample segmented (the join holds the newest until a later message) and every
+    # window published received: no third one can come.
+    assert spin_until(
+        ex, lambda: seg.stream.samples == len(t) - 1 and len(feeder.windows) == seg.windows, 10.0
+    )
     assert len(feeder.windows) == 2, 'the 100 ms gap is merged, the 600 ms gap is not'
     w0, w1 = (msg_to_window(m) for m in feeder.windows)
     assert abs(w0.t[0] - (T0 * 1e-9 + 0.505)) < 1e-6 and abs(w0.t[-1] - (T0 * 1e-9 + 1.395)) < 1e-6

@@ -98,8 +98,9 @@ def _launch(tmp_path, *extra):
         start_new_session=True,  # its own process group, as in a terminal
     )
     lines: list[str] = []
-    threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True).start()
-    return proc, lines
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
+    return proc, lines, reader
 
 
 def _wait_for(pred, timeout_s):
@@ -124,8 +125,11 @@ def _child(proc, exe):
 @pytest.mark.processes
 @pytest.mark.slow
 def test_crashed_classifier_and_hung_segmenter_are_restarted(tmp_path):
-    proc, lines = _launch(tmp_path, '--hang-timeout', '6')
-    out = lambda: ''.join(lines)  # noqa: E731
+    proc, lines, _ = _launch(tmp_path, '--hang-timeout', '6')
+
+    def out() -> str:
+        return ''.join(lines)
+
     try:
         assert _wait_for(lambda: '[classifier]' in out() and 'window' in out(), 120), out()
         first = _child(proc, 'kroco-classifier')
@@ -154,13 +158,13 @@ def test_crashed_classifier_and_hung_segmenter_are_restarted(tmp_path):
 def test_ctrl_c_at_random_moments_exits_0_without_tracebacks(tmp_path):
     rng = random.Random(int(os.environ.get('KROCO_CTRL_C_SEED', '10')))
     for delay in [rng.uniform(lo, hi) for lo, hi in ((0, 1), (1, 3), (3, 6), (6, 10))]:
-        proc, lines = _launch(tmp_path)
+        proc, lines, reader = _launch(tmp_path)
         try:
             time.sleep(delay)
             kids = psutil.Process(proc.pid).children(recursive=True)
             os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
             rc = proc.wait(timeout=60)
-            time.sleep(0.2)
+            reader.join(timeout=10)  # every line read: its output ends with the last node's
             out = ''.join(lines)
             assert rc == 0, f'{delay:.2f} s: rc {rc}\n{out[-2000:]}'
             assert 'Traceback' not in out, f'{delay:.2f} s:\n{out}'

@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import os
 import threading
-import time
 from pathlib import Path
 
 from kroco_ros.cli import CliError
@@ -280,5 +279,6 @@ def _start_watcher(say, namespace: str = ''):
     executor.add_node(node)
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()
-    time.sleep(0.2)
+    # Its subscriptions exist now and are matched by DDS discovery, not by spinning; the
+    # driver's first annotation comes a demonstration after the graph is up.
     return node, executor, thread, ctx

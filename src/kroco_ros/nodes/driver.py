@@ -13,6 +13,7 @@ import time
 
 import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -223,7 +224,9 @@ def _spin(node: Driver) -> None:
     while rclpy.ok() and not (node.exit_when_done and node.done.is_set()):
         rclpy.spin_once(node, timeout_sec=0.1)
     if node.exit_when_done:
-        time.sleep(0.5)  # let the last messages leave before the process ends
+        # The last messages delivered before the process ends: every publisher is reliable.
+        for pub in node.publishers:
+            pub.wait_for_all_acked(Duration(seconds=2.0))
 
 
 def main(args=None) -> None:
