@@ -26,6 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
+# E402 below: the environment is set before anything is imported, as the house rule asks
+# of every script (discovery stays on this machine).
 import numpy as np  # noqa: E402
 
 from kroco_ros.core import corrections as corr  # noqa: E402

@@ -23,6 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.append(str(ROOT / 'bench'))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
+# E402 below: imported after sys.path adds bench/ (and the environment is set).
 import numpy as np  # noqa: E402
 
 import kroco_ros  # noqa: E402

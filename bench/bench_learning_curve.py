@@ -25,6 +25,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
+# E402 below: the imports follow the environment set above, before rclpy is imported
+# (the house rule: discovery stays on this machine).
 import numpy as np  # noqa: E402
 
 from kroco_ros.core.dataset import read_dataset  # noqa: E402

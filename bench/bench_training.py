@@ -30,6 +30,7 @@ sys.path[:0] = [str(ROOT / 'src')]
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')  # no ROS here, but
 os.environ.setdefault('ROS_DOMAIN_ID', '77')  # keep the house rule
 
+# E402 below: imported after sys.path puts this checkout's src/ first.
 import numpy as np  # noqa: E402
 
 from kroco_ros.core.dataset import read_dataset  # noqa: E402

@@ -19,6 +19,7 @@ sys.path.insert(0, str(ROOT / 'src'))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', '78')
 
+# E402 below: imported after sys.path puts this checkout's src/ first.
 import numpy as np  # noqa: E402
 
 from kroco_ros.core.model import SkillModel, default_model_path  # noqa: E402

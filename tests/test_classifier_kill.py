@@ -13,15 +13,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from test_classifier_core import _window  # the tests' folder is on sys.path, as for conftest
 
 from kroco_ros.core.classifier import SkillClassifier
 from kroco_ros.core.corrections import CorrectionStore
 from kroco_ros.core.model import SkillModel, train_on_windows
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-from test_classifier_core import _window  # noqa: E402
 
 
 def test_sigkill_at_random_points_loses_no_receipted_correction(tmp_path):
