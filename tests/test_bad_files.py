@@ -9,6 +9,7 @@ import json
 import shutil
 import subprocess
 import sys
+from collections import Counter
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
@@ -194,24 +195,33 @@ def test_random_bytes_as_a_model_file(tmp_path, data, keep_zip_header):
     assert not _must_refuse_cleanly(ModelError, lambda: SkillModel.load(path), path)
 
 
-@FILES
-@given(key=st.sampled_from(MODEL_KEYS), value=JSON, drop=st.booleans())
-def test_random_field_values_in_a_model_file(tmp_path, key, value, drop):
-    meta = json.loads(json.dumps(META))
-    head, _, sub = key.partition('.')
-    if sub:
-        meta[head][sub] = value
-    elif drop:
-        meta.pop(head, None)
-    else:
-        meta[head] = value
-    path = tmp_path / 'm.npz'
-    np.savez(path, **dict(ARRAYS, metadata=np.array(json.dumps(meta))))
-    loaded = _must_refuse_cleanly(ModelError, lambda: SkillModel.load(path), path)
-    if loaded and not drop:  # what was accepted is what a model of this kroco_ros has
-        assert (
-            head not in ('format', 'features_version', 'feature_names') or meta[head] == META[head]
-        )
+def test_random_field_values_in_a_model_file(tmp_path):
+    seen: Counter[str] = Counter()
+
+    @FILES
+    @given(key=st.sampled_from(MODEL_KEYS), value=JSON, drop=st.booleans())
+    def check(key, value, drop):
+        meta = json.loads(json.dumps(META))
+        head, _, sub = key.partition('.')
+        if sub:
+            meta[head][sub] = value
+        elif drop:
+            meta.pop(head, None)
+        else:
+            meta[head] = value
+        path = tmp_path / 'm.npz'
+        np.savez(path, **dict(ARRAYS, metadata=np.array(json.dumps(meta))))
+        loaded = _must_refuse_cleanly(ModelError, lambda: SkillModel.load(path), path)
+        seen['refused' if not loaded else 'dropped' if drop else 'accepted'] += 1
+        if loaded and not drop:  # what was accepted is what a model of this kroco_ros has
+            assert (
+                head not in ('format', 'features_version', 'feature_names')
+                or meta[head] == META[head]
+            )
+
+    check()
+    # Both sides compared: files refused (in one line) and values accepted (and checked).
+    assert seen['refused'] > 0 and seen['accepted'] > 0, seen
 
 
 @FILES
@@ -232,25 +242,35 @@ ATTR = (
 )
 
 
-@FILES
-@given(
-    attrs=st.dictionaries(
-        st.sampled_from(['label', 'label_string', 'tool', 'environment', 'hash', 'speed', 'x']),
-        ATTR,
-        max_size=4,
-    ),
-    shape=st.sampled_from([(40, 15), (0, 15), (40, 14), (15,), (2, 15)]),
-    dtype=st.sampled_from(['f8', 'f4', 'i4', 'S4']),
-)
-def test_random_attributes_and_arrays_in_a_dataset(tmp_path, attrs, shape, dtype):
-    path = tmp_path / 'd.h5'
-    with h5py.File(path, 'w') as f:
-        d = f.create_group('data').create_dataset('0', data=np.ones(shape, dtype=dtype))
-        for k, v in attrs.items():
-            d.attrs[k] = v
-    ds = read_dataset(path)  # never raises: unusable entries are listed with the reason
-    assert len(ds.interactions) + len(ds.skipped) == 1
-    _must_refuse_cleanly(DatasetError, lambda: read_dataset(path, strict=True), path)
+def test_random_attributes_and_arrays_in_a_dataset(tmp_path):
+    seen: Counter[str] = Counter()
+
+    @FILES
+    @given(
+        attrs=st.dictionaries(
+            st.sampled_from(['label', 'label_string', 'tool', 'environment', 'hash', 'speed', 'x']),
+            ATTR,
+            max_size=4,
+        ),
+        shape=st.sampled_from([(40, 15), (0, 15), (40, 14), (15,), (2, 15)]),
+        dtype=st.sampled_from(['f8', 'f4', 'i4', 'S4']),
+    )
+    def check(attrs, shape, dtype):
+        path = tmp_path / 'd.h5'
+        with h5py.File(path, 'w') as f:
+            d = f.create_group('data').create_dataset('0', data=np.ones(shape, dtype=dtype))
+            for k, v in attrs.items():
+                d.attrs[k] = v
+        ds = read_dataset(path)  # never raises: unusable entries are listed with the reason
+        assert len(ds.interactions) + len(ds.skipped) == 1
+        seen['read' if ds.interactions else 'skipped'] += 1
+        strict = _must_refuse_cleanly(DatasetError, lambda: read_dataset(path, strict=True), path)
+        seen['strict read' if strict else 'strict refused'] += 1
+
+    check()
+    # Unusable entries met (random attributes seldom make a usable one): listed as skipped,
+    # and refused in one line by strict mode.
+    assert seen['skipped'] > 0 and seen['strict refused'] > 0, seen
 
 
 @pytest.fixture(scope='module')
@@ -262,48 +282,73 @@ def good_bag(tmp_path_factory):
     return path
 
 
-@FILES
-@given(
-    data=st.binary(max_size=2000),
-    with_metadata=st.booleans(),
-    magic=st.booleans(),
-    storage=st.sampled_from(['mcap', 'sqlite3']),
-)
-def test_random_bytes_as_a_bag(tmp_path, data, with_metadata, magic, storage):
-    bag = tmp_path / 'b'
-    shutil.rmtree(bag, ignore_errors=True)
-    bag.mkdir()
-    if storage == 'mcap':
-        (bag / 'b.mcap').write_bytes((b'\x89MCAP0\r\n' if magic else b'') + data)
-    else:
-        (bag / 'b.db3').write_bytes((b'SQLite format 3\x00' if magic else b'') + data)
-    if with_metadata:
-        (bag / 'metadata.yaml').write_bytes(data[:200])
-    elif storage == 'sqlite3':
-        (bag / 'metadata.yaml').write_text(
-            'rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: sqlite3\n'
-            '  relative_file_paths: [b.db3]\n'
-        )
-    _must_refuse_cleanly(BagError, lambda: BagReader(bag), bag)
+def test_random_bytes_as_a_bag(tmp_path):
+    seen: Counter[str] = Counter()
+
+    @FILES
+    @given(
+        data=st.binary(max_size=2000),
+        with_metadata=st.booleans(),
+        magic=st.booleans(),
+        storage=st.sampled_from(['mcap', 'sqlite3']),
+    )
+    def check(data, with_metadata, magic, storage):
+        bag = tmp_path / 'b'
+        shutil.rmtree(bag, ignore_errors=True)
+        bag.mkdir()
+        if storage == 'mcap':
+            (bag / 'b.mcap').write_bytes((b'\x89MCAP0\r\n' if magic else b'') + data)
+        else:
+            (bag / 'b.db3').write_bytes((b'SQLite format 3\x00' if magic else b'') + data)
+        if with_metadata:
+            (bag / 'metadata.yaml').write_bytes(data[:200])
+        elif storage == 'sqlite3':
+            (bag / 'metadata.yaml').write_text(
+                'rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: sqlite3\n'
+                '  relative_file_paths: [b.db3]\n'
+            )
+        read = _must_refuse_cleanly(BagError, lambda: BagReader(bag), bag)
+        seen['read' if read else 'refused'] += 1
+
+    check()
+    assert seen['refused'] > 0, seen  # the one-line refusals were checked
 
 
-@FILES
-@given(cut=st.floats(0.0, 1.0), flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255))))
-def test_damaged_bag_is_read_or_refused(tmp_path, good_bag, cut, flips):
+def test_damaged_bag_is_read_or_refused(tmp_path, good_bag):
     from kroco_ros.bags.offline import label_bag
     from kroco_ros.core.segmentation import SegmentationParams
 
-    bag = tmp_path / 'b'
-    shutil.rmtree(bag, ignore_errors=True)
-    shutil.copytree(good_bag, bag)
-    data = bytearray((bag / 'b.mcap').read_bytes())
-    for where, byte in flips:
-        data[int(where * (len(data) - 1))] = byte
-    (bag / 'b.mcap').write_bytes(bytes(data[: max(1, int(cut * len(data)))]))
-    if _must_refuse_cleanly(BagError, lambda: BagReader(bag), bag):
-        out, err = io.StringIO(), io.StringIO()
-        with redirect_stdout(out), redirect_stderr(err):
-            _must_refuse_cleanly(BagError, lambda: label_bag(bag, None, SegmentationParams()), bag)
+    seen: Counter[str] = Counter()
+
+    @FILES
+    @given(
+        cut=st.floats(0.0, 1.0),
+        flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255))),
+        finished=st.booleans(),
+    )
+    def check(cut, flips, finished):
+        bag = tmp_path / 'b'
+        shutil.rmtree(bag, ignore_errors=True)
+        shutil.copytree(good_bag, bag)
+        if not finished:  # a recorder killed: no metadata, its complete chunks are read
+            (bag / 'metadata.yaml').unlink()
+        data = bytearray((bag / 'b.mcap').read_bytes())
+        for where, byte in flips:
+            data[int(where * (len(data) - 1))] = byte
+        (bag / 'b.mcap').write_bytes(bytes(data[: max(1, int(cut * len(data)))]))
+        if _must_refuse_cleanly(BagError, lambda: BagReader(bag), bag):
+            seen['read'] += 1
+            out, err = io.StringIO(), io.StringIO()
+            with redirect_stdout(out), redirect_stderr(err):
+                _must_refuse_cleanly(
+                    BagError, lambda: label_bag(bag, None, SegmentationParams()), bag
+                )
+        else:
+            seen['refused'] += 1
+
+    check()
+    # Both met: damage the reader refuses, and damaged bags read and labelled.
+    assert seen['read'] > 0 and seen['refused'] > 0, seen
 
 
 @FILES

@@ -204,6 +204,7 @@ def test_mcap_library_reads_it_and_its_schemas_decode_every_kroco_message(mcap_b
     kroco = [(t, d) for t, d in decoded if d.__msgtype__.startswith('kroco_msgs/')]
     assert len(kroco) == 300 + 4
     originals = [(t, m) for t, _, m in messages if type(m).__module__.startswith('kroco_msgs')]
+    assert len(originals) == len(kroco)
     for (t1, d), (t2, m) in zip(kroco, originals):
         assert t1 == t2
         _same_fields(d, m, t1)
@@ -274,6 +275,7 @@ def test_offline_windows_are_the_offline_rule_on_the_same_stream(mcap_bag):
         atol=1e-6,
     )
     assert [x.truth for x in res.windows] == ['press', '']  # the annotation spans second 0..1
+    assert len(res.segments) == len(expected) == 2
     for a, b in zip(res.segments, expected):
         assert np.array_equal(a.force, b.force) and np.array_equal(a.grasp_status, b.grasp_status)
 

@@ -36,6 +36,7 @@ def test_baum_welch_increases_likelihood_and_finds_the_states():
     rng = np.random.default_rng(0)
     seqs, means = _two_state_sequences(rng)
     hmm, history = fit_hmm(seqs, 2, seed=0)
+    assert len(history) >= 2  # iterations compared
     assert all(b >= a - 1e-6 * abs(a) for a, b in itertools.pairwise(history))
     found = hmm.means[np.argsort(hmm.means[:, 0])]
     assert np.allclose(found, means, atol=0.15)

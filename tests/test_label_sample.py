@@ -158,7 +158,7 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(
         graph.wait(timeout=30)
         listener.close()
     period = _sample_period(res)
-    assert len(windows) == len(res.windows)
+    assert len(windows) == len(res.windows) > 0
     for m, w in zip(windows, res.windows):
         assert abs(time_to_ns(m.start) * 1e-9 - w.start) <= period
         assert abs(time_to_ns(m.end) * 1e-9 - w.end) <= period

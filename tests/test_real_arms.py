@@ -107,6 +107,7 @@ def test_a_real_arm_recording_gives_the_clean_windows_and_labels_offline(recordi
     for w, c in zip(res.windows, clean):
         # noise and bias move a threshold crossing by a few samples at most
         assert abs(w.start - c.t[0]) <= 5 * period and abs(w.end - c.t[-1]) <= 5 * period
+    assert len(res.segments) == len(clean) == len(clean_skills) > 0
     for w, c in zip(res.segments, clean):
         # the sensor-frame wrench is back in the base frame at the TCP: bias and noise apart
         assert np.linalg.norm(w.force.mean(axis=0) - c.force.mean(axis=0)) < 0.4

@@ -100,7 +100,7 @@ def test_random_streams_online_equals_offline(seed):
     mn = np.where(contact & (kind != 0), rng.uniform(0.31, 2, len(t)), rng.uniform(0, 0.29, len(t)))
     fn[contact & (kind == 1)] = rng.uniform(0, 1.9, int((contact & (kind == 1)).sum()))
     s = _stream(t, fn, mn, rng)
-    _assert_same(s)
+    assert _assert_same(s) >= 2  # windows compared, several (3-12 over these seeds)
 
 
 @pytest.mark.parametrize('rate', [50.0, 1000.0])

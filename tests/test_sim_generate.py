@@ -23,7 +23,11 @@ def test_same_file_whatever_the_number_of_jobs(tmp_path):
     assert main(args + ['-o', str(a), '--jobs', '1']) == 0
     assert main(args + ['-o', str(b), '--jobs', '2']) == 0
     da, db = read_dataset(a, strict=True), read_dataset(b, strict=True)
-    assert [i.skill for i in da.interactions] == ['touch', 'push']
+    assert (
+        [i.skill for i in da.interactions]
+        == [i.skill for i in db.interactions]
+        == ['touch', 'push']
+    )
     for x, y in zip(da.interactions, db.interactions):
         assert x.attrs['hash'] == y.attrs['hash']
         assert np.array_equal(x.samples.to_kroco(), y.samples.to_kroco())

@@ -67,7 +67,7 @@ def test_bad_parts_are_dropped_with_a_reason():
     assert 'NaN or infinite' in text
     assert 'is older than the last segmented sample' in text
     assert seg.samples == len(t) - 1 and seg.dropped == 2
-    assert all(np.isfinite(w.force).all() for w in windows)
+    assert windows and all(np.isfinite(w.force).all() for w in windows)
 
 
 def test_warnings_are_rate_limited():

@@ -3,10 +3,11 @@ values, windows that never end, and random streams, through core.stream and the 
 
 import math
 import time
+from collections import Counter
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from kroco_ros.core.classifier import BadWindow, SkillClassifier
@@ -148,7 +149,7 @@ def test_an_implausible_wrench_is_refused_with_one_warning(value):
     fz[400] = value  # inside the first contact
     seg = StreamSegmenter(epoch_ns=0)
     out = _play(seg, T0, fz, mz) + seg.flush()
-    assert all(np.abs(w.force).max() <= 4.0 for w in out)
+    assert out and all(np.abs(w.force).max() <= 4.0 for w in out)
     kinds = _kinds(seg)
     assert len(kinds) == 1 and kinds[0] in ('limit', 'nan')
     assert seg.dropped == 1
@@ -261,53 +262,76 @@ def _reference_pieces(samples, jump_ns=10**9, confirm=20, confirm_ns=10**8):
     return pieces
 
 
-@settings(
-    max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
-)
-@given(st.lists(_EVENT, min_size=1, max_size=120), st.integers(1, 40))
-def test_random_streams_never_raise_and_cut_the_reference_windows(events, repeat):
-    seg = StreamSegmenter(epoch_ns=0)
-    ns = T0
-    sent = []
-    out = []
-    for kind, value in events:
-        for _ in range(repeat if kind == 'step' else 1):
-            if kind in ('gap', 'jump'):
-                ns += round(value * 1e9)
+def test_random_streams_never_raise_and_cut_the_reference_windows():
+    seen: Counter[str] = Counter()
+
+    @settings(
+        max_examples=200,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+        derandomize=True,
+    )
+    @given(st.lists(_EVENT, min_size=1, max_size=120), st.integers(1, 40))
+    # Random lists seldom hold contacts long enough to cut a window: one stream that does,
+    # with a gap, a NaN, a stamp repeated and a clock that moves on for good.
+    @example(
+        [('step', 4.0), ('gap', 0.5), ('step', 40.0), ('bad', math.nan), ('step', 40.0)]
+        + [('dup', 0.0), ('step', 0.0), ('jump', 5.0), ('step', 4.0), ('step', 0.5)],
+        40,
+    )
+    def check(events, repeat):
+        seg = StreamSegmenter(epoch_ns=0)
+        ns = T0
+        sent = []
+        out = []
+        for kind, value in events:
+            for _ in range(repeat if kind == 'step' else 1):
+                if kind in ('gap', 'jump'):
+                    ns += round(value * 1e9)
+                    continue
+                fz = value if kind in ('step', 'bad') else 4.0
+                if kind != 'dup':
+                    ns += 2 * 10**6  # 500 Hz
+                sent.append((ns, fz))
+                out += seg.add_wrench(ns, (0.0, 0.0, fz), (0.0, 0.0, 0.0))
+                out += seg.add_pose(ns, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+                # Bounded memory: nothing waits beyond the next message or the confirmation.
+                assert len(seg._wrench) <= 1 and len(seg._cand) <= 0.1 * 500 + 1  # confirmation
+                assert (
+                    len(seg._pose_t) <= seg.max_pending
+                    and len(seg._side['pose'][1]) <= seg.max_pending
+                )
+        out += seg.flush()
+        seg.keyed_warnings()
+        expected = []
+        for piece in _reference_pieces(sent):
+            if piece:
+                t = np.array([p[0] for p in piece]) * 1e-9
+                force = np.zeros((len(piece), 3))
+                force[:, 2] = [p[1] for p in piece]
+                for a, b in segment_indices(t, force, np.zeros_like(force)):
+                    expected.append((t[a], b - a))
+        assert len(out) == len(expected)
+        seen['streams'] += 1
+        seen['windows'] += len(out)
+        seen['streams of several windows'] += len(out) > 1
+        for w, (t0, n) in zip(out, expected):
+            assert len(w) == n and abs(w.t[0] - t0) < 1e-6
+        for w in out:
+            assert np.isfinite(w.force).all() and np.abs(w.force).max() <= 1e4
+            try:
+                label = _CLASSIFIER.label(w, 1)
+            except BadWindow:
                 continue
-            fz = value if kind in ('step', 'bad') else 4.0
-            if kind != 'dup':
-                ns += 2 * 10**6  # 500 Hz
-            sent.append((ns, fz))
-            out += seg.add_wrench(ns, (0.0, 0.0, fz), (0.0, 0.0, 0.0))
-            out += seg.add_pose(ns, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
-            # Bounded memory: nothing waits beyond the next message or the confirmation.
-            assert len(seg._wrench) <= 1 and len(seg._cand) <= 0.1 * 500 + 1  # confirmation
-            assert (
-                len(seg._pose_t) <= seg.max_pending and len(seg._side['pose'][1]) <= seg.max_pending
-            )
-    out += seg.flush()
-    seg.keyed_warnings()
-    expected = []
-    for piece in _reference_pieces(sent):
-        if piece:
-            t = np.array([p[0] for p in piece]) * 1e-9
-            force = np.zeros((len(piece), 3))
-            force[:, 2] = [p[1] for p in piece]
-            for a, b in segment_indices(t, force, np.zeros_like(force)):
-                expected.append((t[a], b - a))
-    assert len(out) == len(expected)
-    for w, (t0, n) in zip(out, expected):
-        assert len(w) == n and abs(w.t[0] - t0) < 1e-6
-    for w in out:
-        assert np.isfinite(w.force).all() and np.abs(w.force).max() <= 1e4
-        try:
-            label = _CLASSIFIER.label(w, 1)
-        except BadWindow:
-            continue
-        p = np.asarray(label.probabilities)
-        assert np.isfinite(p).all() and abs(p.sum() - 1.0) < 1e-6
-        assert math.isfinite(label.confidence)
+            seen['labelled'] += 1
+            p = np.asarray(label.probabilities)
+            assert np.isfinite(p).all() and abs(p.sum() - 1.0) < 1e-6
+            assert math.isfinite(label.confidence)
+
+    check()
+    # Windows were compared with the reference, several in one stream, and labelled.
+    assert seen['windows'] >= 20 and seen['streams of several windows'] > 0, seen
+    assert seen['labelled'] > 0, seen
 
 
 _CLASSIFIER = SkillClassifier(SkillModel.load(default_model_path()))

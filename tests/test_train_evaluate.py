@@ -154,6 +154,7 @@ def test_leave_one_style_out_holds_out_the_fastest_third_of_each_skill(tmp_path)
     fast = speeds >= 0.5 + 4 * 0.3 - 1e-9
     m = SkillModel(tw.features[~fast], [s for s, f in zip(tw.skills, fast) if not f], C=100.0)
     truth = [s for s, f in zip(tw.skills, fast) if f]
+    assert len(truth) == r['n'] == 16  # the same windows held out
     right = np.mean(np.array(m.predict_many(tw.features[fast])) == np.array(truth))
     assert r['accuracy'] == pytest.approx(right)
 
