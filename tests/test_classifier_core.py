@@ -140,6 +140,40 @@ def test_label_remembers_and_a_stored_correction_featurises_to_the_labelled_vect
     assert not warnings
 
 
+def test_the_labels_whole_window_checks_decide_as_the_per_sample_ones():
+    """label() checks a window with whole-array reductions (Samples.all_finite, the
+    largest wrench component before any norm): the verdicts must be those of the
+    per-sample mask and of the exact largest norm, also at the limit itself."""
+    from kroco_ros.core.classifier import _below, _peak_norm
+    from kroco_ros.core.samples import GRASP_UNKNOWN, SAMPLE_FIELDS
+
+    rng = np.random.default_rng(11)
+    w = _window('press', rng)
+    verdicts = set()
+    for trial in range(300):
+        fields = {f: np.array(getattr(w, f), copy=True) for f in SAMPLE_FIELDS}
+        for _ in range(rng.integers(0, 3)):
+            f = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width')[
+                rng.integers(6)
+            ]
+            flat = fields[f].reshape(-1)
+            flat[rng.integers(len(flat))] = (np.nan, np.inf, -np.inf, 1e308)[rng.integers(4)]
+        if trial % 3 == 0:  # no gripper source: a NaN width is legal where UNKNOWN
+            unknown = rng.random(len(w)) < 0.5
+            fields['grasp_status'][unknown] = GRASP_UNKNOWN
+            fields['gripper_width'][unknown] = np.nan
+        s = Samples(*(fields[f] for f in SAMPLE_FIELDS))
+        verdicts.add(s.all_finite())
+        assert s.all_finite() == bool(s.finite_mask().all())
+    assert verdicts == {True, False}
+    for limit in (200.0, 2000.0):
+        for _ in range(200):
+            v = rng.normal(0, 1, (50, 3)) * rng.uniform(0.1, 2.0, 3)
+            v *= limit / _peak_norm(v) * rng.choice([0.5, 0.9, 1.0, 1.0 + 1e-15, 1.1])
+            exact = bool(np.sqrt(np.einsum('ij,ij->i', v, v)).max() <= limit)
+            assert _below(v, limit) == exact
+
+
 def test_refusals_each_get_a_receipt_with_the_reason(base_model, tmp_path):
     rng = np.random.default_rng(2)
     c, store, warnings = _classifier(base_model, tmp_path)

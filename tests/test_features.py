@@ -248,3 +248,20 @@ def test_orientation_noise_does_not_add_up_with_the_duration():
         assert z[IDX['mean_abs_w']] > 0.005  # the noise is there
         assert z[IDX['path_length_o']] < 0.01
         assert z[IDX['path_length_ratio_o']] == 0.0 == z[IDX['relative_spatial_variance_o']]
+
+
+def test_the_shipped_models_features_are_reproduced_to_rounding():
+    """The shipped default model keeps the features it was trained on, computed from the
+    shipped dataset when it was made. Speeding up the extractor may move a feature by
+    rounding only (sums taken in another order: the grid is now laid out row by row);
+    anything more would be a changed definition, which needs FEATURES_VERSION + 1."""
+    from kroco_ros.core.dataset import read_dataset
+    from kroco_ros.core.model import SkillModel, default_model_path
+    from kroco_ros.core.training import windows_from_dataset
+
+    model = SkillModel.load(default_model_path())
+    data = default_model_path().with_name(model.trained_on.split(' + ')[0])
+    tw = windows_from_dataset(read_dataset(data))
+    assert len(tw.features) == model.n_training_windows > 100
+    np.testing.assert_allclose(tw.features, model.training_features, rtol=1e-9, atol=1e-12)
+    assert tw.skills == model.training_skills

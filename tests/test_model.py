@@ -242,6 +242,47 @@ def test_retrained_adds_windows_and_a_new_skill(data):
         base.retrained(Z[:1], ['no_such_skill'])
 
 
+def test_out_of_fold_decision_in_numpy_equals_libsvms(data):
+    """The calibration folds' decision values come from a numpy evaluation of each fold's
+    SVM (`_RbfOvo`), not from SVC.decision_function: the same numbers to rounding, also
+    for a fold without some skill and for two skills (scikit-learn's flipped binary sign)."""
+    from sklearn.preprocessing import MinMaxScaler
+
+    from kroco_ros.core import model as M
+
+    Z, skills, _ = data
+    y = np.array([SKILLS.index(s) for s in skills])
+    X = MinMaxScaler().fit_transform(Z)
+    classes = np.unique(y)
+    compared = 0
+    for rows in (y != classes[0], np.isin(y, classes[:2]), np.ones(len(y), bool)):
+        svm = M._svc(100.0, 'scale').fit(X[rows], y[rows])
+        ours = M._ovo_decision(svm, X, classes, in_numpy=True)
+        ref = M._ovo_decision(svm, X, classes)
+        np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
+        compared += int((np.abs(ref) > 1e-3).sum())
+    assert compared > 1000
+
+
+def test_fitting_threads_do_not_change_the_model(data, monkeypatch):
+    """The calibration folds and the final fit run on FIT_THREADS threads; each writes only
+    its own rows, so the model is the same to the bit with one thread or two: the same
+    rows give the same model."""
+    from kroco_ros.core import model as M
+
+    Z, skills, _ = data
+    models = []
+    for threads in (1, 2, 2):
+        monkeypatch.setattr(M, 'FIT_THREADS', threads)
+        models.append(SkillModel(Z, skills, C=100).retrained(Z[:5], skills[:5]))
+    ref = models[0].pipeline.named_steps['svm']
+    for m in models[1:]:
+        svm = m.pipeline.named_steps['svm']
+        assert np.array_equal(svm.A_, ref.A_) and np.array_equal(svm.B_, ref.B_)
+        assert np.array_equal(svm.svm_.dual_coef_, ref.svm_.dual_coef_)
+        assert np.array_equal(m.predict_proba(Z), models[0].predict_proba(Z))
+
+
 def test_pipeline_on_raw_windows(data):
     """The Table I extractor as the first Pipeline step: fit and predict on windows."""
     from kroco_ros.core.model import _quiet, make_pipeline

@@ -22,6 +22,7 @@ corrects it, the correction retrains the classifier):
 from __future__ import annotations
 
 import collections
+import os
 import queue
 import threading
 from collections.abc import Callable
@@ -38,6 +39,46 @@ from .skills import SKILLS, UnknownSkillError, skill_id
 from .stream import MAX_FORCE_N, MAX_TORQUE_NM
 
 _VERSION_KEY = 'model_version'
+#: How much lower the retraining worker (and the fitting threads it starts) runs than the
+#: labels: its fits use both cores when they are free and give them up at once to a label.
+RETRAIN_NICE = 10
+
+
+def one_blas_thread() -> None:
+    """Limit the process's BLAS to one thread. A classifier's matrices are small (hundreds
+    of rows): a second OpenBLAS thread saves nothing, and after each call it spins, so it
+    took a core from the labels and from the fitting threads (a retraining with 1,000
+    corrections cost 80 ms more CPU with two BLAS threads than with one, docs/corrections.md).
+    The SVM fits run on their own threads instead (core.model.FIT_THREADS)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1, user_api='blas')
+
+
+def lower_thread_priority(increment: int = RETRAIN_NICE) -> None:
+    """Raise the calling thread's nice value by `increment` (Linux: per thread; threads it
+    starts inherit it). Elsewhere, or if refused, the thread keeps its priority."""
+    try:
+        tid = threading.get_native_id()
+        now = os.getpriority(os.PRIO_PROCESS, tid)
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, now + increment))
+    except (AttributeError, OSError):
+        pass
+
+
+def _peak_norm(v: np.ndarray) -> float:
+    """The largest row norm of v (N, 3)."""
+    with np.errstate(over='ignore'):  # 1e300 squared is inf: beyond any limit
+        return float(np.sqrt(np.einsum('ij,ij->i', v, v).max()))
+
+
+def _below(v: np.ndarray, limit: float) -> bool:
+    """Every row norm of the finite v (N, 3) at most `limit`. A row's norm is at most
+    sqrt(3) < 1.75 times its largest component, so the largest component alone settles
+    nearly every window (two whole-array reductions instead of a row-wise one)."""
+    if 1.75 * max(float(v.max()), -float(v.min())) <= limit:
+        return True
+    return _peak_norm(v) <= limit
 
 
 class BadWindow(ValueError):
@@ -108,6 +149,7 @@ class SkillClassifier:
             else (store.path.with_name('model.npz') if store is not None else None)
         )
         self._warn, self._info = warn, info
+        one_blas_thread()
         self._windows: collections.OrderedDict[int, _Remembered] = collections.OrderedDict()
         self._lock = threading.Lock()
         self._idle = threading.Condition(self._lock)
@@ -148,12 +190,10 @@ class SkillClassifier:
         """Label one window and remember it; BadWindow if it cannot be measured."""
         if len(window) < 2 or window.duration <= 0:
             raise BadWindow('short', f'{len(window)} sample(s), too short to measure')
-        if not window.finite_mask().all():
+        if not window.all_finite():
             raise BadWindow('nan', 'NaN or infinite values')
-        with np.errstate(over='ignore'):  # 1e300 squared is inf: refused below
-            f_max = float(np.sqrt(np.einsum('ij,ij->i', window.force, window.force)).max())
-            m_max = float(np.sqrt(np.einsum('ij,ij->i', window.torque, window.torque)).max())
-        if not (f_max <= MAX_FORCE_N and m_max <= MAX_TORQUE_NM):
+        if not (_below(window.force, MAX_FORCE_N) and _below(window.torque, MAX_TORQUE_NM)):
+            f_max, m_max = _peak_norm(window.force), _peak_norm(window.torque)
             raise BadWindow(
                 'limit',
                 f'|f| up to {f_max:.3g} N, |m| up to {m_max:.3g} Nm: beyond any plausible '
@@ -282,6 +322,7 @@ class SkillClassifier:
 
     # -- retraining ---------------------------------------------------------------------
     def _retrain_loop(self) -> None:
+        lower_thread_priority()  # labels first: a retraining only takes what they leave
         while True:
             with self._lock:
                 while not (self._retrain_wanted or self._stopping):

@@ -209,7 +209,11 @@ def extract(window: Samples) -> np.ndarray:
 
 
 def _extract(window: Samples) -> np.ndarray:
-    X = np.vstack([a.T for a in resample_grid(window)])  # rows p 0:3, q 3:7, f 7:10, m 10:13
+    p, q, f, m = resample_grid(window)
+    # Rows p 0:3, q 3:7, f 7:10, m 10:13, each row contiguous: np.vstack of the transposes
+    # would lay the grid out column-major, and every row operation below would be strided.
+    X = np.empty((13, len(p)))
+    X[0:3], X[3:7], X[7:10], X[10:13] = p.T, q.T, f.T, m.T
     P, Q, FM = X[0:3], X[3:7], X[7:13]
     dt = 1.0 / RESAMPLE_HZ
     k = X.shape[1]

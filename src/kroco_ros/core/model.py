@@ -23,7 +23,7 @@ import io
 import json
 import os
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,6 +47,9 @@ DEFAULT_C = 100.0
 RANDOM_STATE = 0
 #: Folds of the cross-validation whose out-of-fold decision values calibrate the SVM.
 CALIBRATION_FOLDS = 5
+#: Threads the SVM fits of one training run on: the calibration folds and the final fit
+#: are independent (libsvm releases the GIL while it fits).
+FIT_THREADS = 2
 
 
 class ModelError(Exception):
@@ -73,19 +76,23 @@ def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
     return ii, jj
 
 
-def _ovo_decision(svm, X: np.ndarray, classes: np.ndarray) -> np.ndarray:
+def _ovo_decision(svm, X: np.ndarray, classes: np.ndarray, in_numpy: bool = False) -> np.ndarray:
     """One-vs-one decision values (n, k(k-1)/2) over all `classes`, positive for the first
     class of each pair, from an SVC trained on some of them (a calibration fold may lack a
     skill). A pair the fold could not train gets libsvm's convention: +1 if only its first
-    class was present, -1 if only the second, 0 if neither."""
+    class was present, -1 if only the second, 0 if neither. `in_numpy`: evaluated by
+    `_RbfOvo` (equal to libsvm's to rounding, a tenth of its time for hundreds of rows)."""
     k = len(classes)
     ii, jj = _pairs(k)
     out = np.zeros((len(X), len(ii)))
     known = {int(c): n for n, c in enumerate(svm.classes_)}
     if len(known) >= 2:
-        d = svm.decision_function(X)
-        if len(known) == 2:  # scikit-learn's binary decision is positive for classes_[1]
-            d = -d[:, None]
+        if in_numpy:
+            d = _RbfOvo(svm).decision(X)
+        else:
+            d = svm.decision_function(X)
+            if len(known) == 2:  # scikit-learn's binary decision is positive for classes_[1]
+                d = -d[:, None]
         fi, fj = _pairs(len(known))
         col = {(int(a), int(b)): n for n, (a, b) in enumerate(zip(fi, fj))}
     for p, (i, j) in enumerate(zip(ii.tolist(), jj.tolist())):
@@ -188,21 +195,46 @@ def _svc(C: float, gamma):
     return SVC(kernel='rbf', C=C, gamma=gamma, decision_function_shape='ovo')
 
 
+def _fold_jobs(X, y, C, gamma, folds, out: np.ndarray) -> list[Callable[[], None]]:
+    """One job per fold: fit an SVM on the fold's training rows and write the decision
+    values of its held-out rows into their rows of `out`. The jobs share nothing else, so
+    they can run in any order and on any thread with the same result."""
+    classes = np.unique(y)
+
+    def fold(tr, te):
+        if len(np.unique(y[tr])) >= 2:
+            svm = _svc(C, gamma).fit(X[tr], y[tr])
+            out[te] = _ovo_decision(svm, X[te], classes, in_numpy=True)
+        else:  # one skill left in this fold's training rows: libsvm's +-1 convention
+            only = np.flatnonzero(classes == y[tr][0])[0] if len(tr) else -1
+            ii, jj = _pairs(len(classes))
+            out[te] = np.where(ii == only, 1.0, np.where(jj == only, -1.0, 0.0))
+
+    return [lambda tr=tr, te=te: fold(tr, te) for tr, te in folds]
+
+
+def _run(jobs: list[Callable[[], object]]) -> None:
+    """Run independent jobs on FIT_THREADS threads (libsvm releases the GIL while it
+    fits, so two fits use two cores); an exception in any job is raised here."""
+    if FIT_THREADS <= 1 or len(jobs) <= 1:
+        for job in jobs:
+            job()
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(FIT_THREADS, thread_name_prefix='kroco-fit') as pool:
+        for f in [pool.submit(job) for job in jobs]:
+            f.result()
+
+
 def out_of_fold_decision(
     X: np.ndarray, y: np.ndarray, C: float, gamma='scale', folds: list | None = None
 ) -> np.ndarray:
     """Decision values (n, pairs) of every row from an SVM that did not see it: the data
     Platt's sigmoids are fitted to (libsvm fits them the same way, on 5-fold CV)."""
-    classes = np.unique(y)
-    out = np.zeros((len(y), len(classes) * (len(classes) - 1) // 2))
-    for tr, te in folds if folds is not None else _calibration_folds(y):
-        if len(np.unique(y[tr])) >= 2:
-            svm = _svc(C, gamma).fit(X[tr], y[tr])
-            out[te] = _ovo_decision(svm, X[te], classes)
-        else:  # one skill left in this fold's training rows: libsvm's +-1 convention
-            only = np.flatnonzero(classes == y[tr][0])[0] if len(tr) else -1
-            ii, jj = _pairs(len(classes))
-            out[te] = np.where(ii == only, 1.0, np.where(jj == only, -1.0, 0.0))
+    k = len(np.unique(y))
+    out = np.zeros((len(y), k * (k - 1) // 2))
+    _run(_fold_jobs(X, y, C, gamma, folds if folds is not None else _calibration_folds(y), out))
     return out
 
 
@@ -224,7 +256,9 @@ class PlattSVC(ClassifierMixin, BaseEstimator):
 
     fit: one-vs-one decision values of every training window from 5-fold CV (stratified,
     fixed seed), one Platt sigmoid per pair of skills on them (Lin, Lin and Weng 2007), and
-    the SVM itself on all windows. predict_proba: the SVM's one-vs-one decision values, the
+    the SVM itself on all windows; the six fits are independent and run on FIT_THREADS
+    threads, the folds' decision values in numpy (`_RbfOvo`, equal to libsvm's to
+    rounding). predict_proba: the SVM's one-vs-one decision values, the
     sigmoids, and pairwise coupling (Wu, Lin and Weng 2004). Deterministic: the same rows
     give the same model. A scikit-learn classifier (fit, predict, predict_proba,
     decision_function, classes_, get_params), so it sits in a Pipeline.
@@ -239,13 +273,19 @@ class PlattSVC(ClassifierMixin, BaseEstimator):
         self.classes_ = np.unique(y)
         if len(self.classes_) < 2:
             raise ValueError('a classifier needs windows of at least 2 skills')
-        dec = (
-            oof_decision
-            if oof_decision is not None
-            else out_of_fold_decision(X, y, self.C, self.gamma)
-        )
+        fitted = {}
+        # The final SVM on all rows first (the longest job), then the calibration folds.
+        jobs: list[Callable[[], object]] = [
+            lambda: fitted.setdefault('svm', _svc(self.C, self.gamma).fit(X, y))
+        ]
+        dec = oof_decision
+        if dec is None:
+            k = len(self.classes_)
+            dec = np.zeros((len(y), k * (k - 1) // 2))
+            jobs += _fold_jobs(X, y, self.C, self.gamma, _calibration_folds(y), dec)
+        _run(jobs)
         self.A_, self.B_ = platt_sigmoids(dec, y)
-        self.svm_ = _svc(self.C, self.gamma).fit(X, y)
+        self.svm_ = fitted['svm']
         return self
 
     def decision_function(self, X) -> np.ndarray:
@@ -318,11 +358,16 @@ def _c_search(Z, y, grid, folds):
     cv = _calibration_folds(y, k)
     classes = np.unique(y)
     scores, decs = {}, {}
+    pairs = len(classes) * (len(classes) - 1) // 2
     for c in grid:
-        dec = out_of_fold_decision(X, y, c, folds=cv)
+        decs[float(c)] = np.zeros((len(y), pairs))
+    # Every fold of every C in one pool: 20 independent fits keep both threads busy.
+    _run([job for c in grid for job in _fold_jobs(X, y, c, 'scale', cv, decs[float(c)])])
+    for c in grid:
+        dec = decs[float(c)]
         A, B = platt_sigmoids(dec, y)
         pred = classes[np.argmax(_couple(_sigmoid(dec, A, B), len(classes)), axis=1)]
-        scores[float(c)], decs[float(c)] = float((pred == y).mean()), dec
+        scores[float(c)] = float((pred == y).mean())
     best = max(scores.values())
     C = min(
         (c for c, s in scores.items() if s >= best - 1e-12),
@@ -331,18 +376,15 @@ def _c_search(Z, y, grid, folds):
     return C, scores, decs[C] if k == CALIBRATION_FOLDS else None
 
 
-class _FastSvm:
-    """numpy evaluation of a fitted MinMaxScaler + PlattSVC for one feature vector: RBF
-    kernel against the support vectors, one-vs-one decision values, the Platt sigmoids and
-    the same pairwise coupling, without scikit-learn's per-call overhead (tens of us
-    instead of hundreds). It computes the same numbers as the Pipeline; SkillModel checks
-    that at every fit, and tests/test_model.py on training and new windows."""
+class _RbfOvo:
+    """The one-vs-one decision values of a fitted RBF SVC in numpy, positive for the first
+    class of each pair (libsvm's sign for any number of classes): the kernel against the
+    support vectors and, per pair, the dual coefficients of the two classes' support
+    vectors. Equal to libsvm's own values to rounding (its kernel sums in another order);
+    for hundreds of rows a tenth of the time of SVC.decision_function."""
 
-    def __init__(self, pipeline):
-        scaler, model = pipeline.named_steps['scale'], pipeline.named_steps['svm']
-        svm = model.svm_
-        self.scale, self.offset = scaler.scale_.copy(), scaler.min_.copy()
-        self.sv = svm.support_vectors_.copy()
+    def __init__(self, svm):
+        self.sv = np.ascontiguousarray(svm.support_vectors_, dtype=np.float64)
         self.sv_sq = np.einsum('ij,ij->i', self.sv, self.sv)
         self.gamma = float(svm._gamma)
         k = len(svm.classes_)
@@ -355,9 +397,33 @@ class _FastSvm:
         self.b = svm.intercept_.copy()
         if k == 2:  # scikit-learn flips the binary signs relative to libsvm
             self.w, self.b = -self.w, -self.b
+
+    def decision(self, X: np.ndarray) -> np.ndarray:
+        """(n, pairs) for the rows of X (n, features)."""
+        xx = np.einsum('ij,ij->i', X, X)[:, None]
+        kern = np.exp(-self.gamma * np.maximum(self.sv_sq - 2.0 * (X @ self.sv.T) + xx, 0.0))
+        return kern @ self.w.T + self.b
+
+    def decision_one(self, x: np.ndarray) -> np.ndarray:
+        """(pairs,) for one row x (features,)."""
+        kern = np.exp(-self.gamma * np.maximum(self.sv_sq - 2.0 * (self.sv @ x) + x @ x, 0.0))
+        return self.w @ kern + self.b
+
+
+class _FastSvm:
+    """numpy evaluation of a fitted MinMaxScaler + PlattSVC for one feature vector: RBF
+    kernel against the support vectors, one-vs-one decision values (`_RbfOvo`), the Platt
+    sigmoids and the same pairwise coupling, without scikit-learn's per-call overhead (tens
+    of us instead of hundreds). It computes the same numbers as the Pipeline; SkillModel
+    checks that at every fit, and tests/test_model.py on training and new windows."""
+
+    def __init__(self, pipeline):
+        scaler, model = pipeline.named_steps['scale'], pipeline.named_steps['svm']
+        self.scale, self.offset = scaler.scale_.copy(), scaler.min_.copy()
+        self.ovo = _RbfOvo(model.svm_)
         self.A, self.B = model.A_.copy(), model.B_.copy()
-        self.k = k
-        self.ii, self.jj = ii, jj
+        self.k = k = len(model.svm_.classes_)
+        self.ii, self.jj = _pairs(k)
         self.diag = np.arange(k)
         self.M = np.ones((k + 1, k + 1))
         self.M[k, k] = 0.0
@@ -368,8 +434,7 @@ class _FastSvm:
         return z * self.scale + self.offset
 
     def predict_proba_scaled(self, x: np.ndarray) -> np.ndarray:
-        kern = np.exp(-self.gamma * np.maximum(self.sv_sq - 2.0 * (self.sv @ x) + x @ x, 0.0))
-        r = _sigmoid(self.w @ kern + self.b, self.A, self.B)
+        r = _sigmoid(self.ovo.decision_one(x), self.A, self.B)
         # _couple for one row, written out 2-D: the batched form costs more than the math.
         k = self.k
         R = np.zeros((k, k))
