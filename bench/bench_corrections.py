@@ -6,9 +6,11 @@
   with 10 and with 10,000 already stored, for a window of `--window-s` seconds at `--rate`
   Hz (the driver's default rate): median and p99 of 50 adds each;
 - retraining (`SkillModel.retrained`, one SVM fit, C kept) on the shipped default model's
-  training set plus 0, 100 and 1,000 stored corrections (their features as labelled);
-- label latency (SkillClassifier.label on the shipped dataset's windows) with no
-  retraining running and while retrainings run back to back on the other thread.
+  training set plus 0, 100 and 1,000 stored corrections (their features as labelled),
+  with the classifier's thread settings (one BLAS thread, FIT_THREADS fitting threads);
+- label latency (SkillClassifier.label on the shipped dataset's windows, back to back)
+  with no retraining running and while the classifier's own worker retrains back to back
+  on 800 + 1,000 corrections (a correction submitted whenever a retraining finished).
 
 The store lives in a temporary directory on the same disk as /tmp.
 """
@@ -29,12 +31,13 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 import numpy as np  # noqa: E402
 
 from kroco_ros.core import corrections as corr  # noqa: E402
-from kroco_ros.core.classifier import SkillClassifier  # noqa: E402
+from kroco_ros.core.classifier import SkillClassifier, one_blas_thread  # noqa: E402
 from kroco_ros.core.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.features import extract  # noqa: E402
-from kroco_ros.core.model import SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.model import FIT_THREADS, SkillModel, default_model_path  # noqa: E402
 from kroco_ros.core.samples import Samples  # noqa: E402
 from kroco_ros.core.segmentation import segment  # noqa: E402
+from kroco_ros.core.skills import SKILLS  # noqa: E402
 
 
 def _window(rng, seconds: float, rate: float) -> Samples:
@@ -93,6 +96,7 @@ def bench_store(tmp: Path, seconds: float, rate: float) -> None:
 
 
 def bench_retrain(model: SkillModel, windows: list[Samples]) -> None:
+    one_blas_thread()  # as in the classifier's process
     Z = np.array([extract(w) for w in windows])
     rng = np.random.default_rng(1)
     skills = model.training_skills
@@ -100,64 +104,117 @@ def bench_retrain(model: SkillModel, windows: list[Samples]) -> None:
         idx = rng.integers(len(Z), size=n)
         extra = Z[idx] + rng.normal(0, 1e-3, (n, Z.shape[1])) * np.abs(Z[idx])
         extra_skills = [skills[i % len(skills)] for i in idx]
-        times = []
-        for _ in range(5):
-            t0 = time.perf_counter()
+        times, cpu = [], []
+        for _ in range(7):
+            t0, c0 = time.perf_counter(), time.process_time()
             model.retrained(extra, extra_skills)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         print(
             f'retrain on {model.n_training_windows} + {n:4d} corrections: '
-            f'median {np.median(times) * 1e3:6.0f} ms  (min {min(times) * 1e3:.0f} ms)'
+            f'median {np.median(times) * 1e3:6.0f} ms  (min {min(times) * 1e3:.0f} ms, '
+            f'CPU {np.median(cpu) * 1e3:.0f} ms on {FIT_THREADS} fitting threads)'
         )
 
 
-def bench_label_while_retraining(model: SkillModel, windows: list[Samples]) -> None:
-    c = SkillClassifier(model)
-    c.label(windows[0], 0)
+def bench_label_while_retraining(model: SkillModel, windows: list[Samples], tmp: Path) -> None:
+    """Labels on this thread while the classifier's own retraining worker (nice +10, its
+    fitting threads) retrains back to back on 1,000 stored corrections: a feeder corrects
+    a labelled window whenever a retraining has finished, as a busy teacher would."""
+    store = corr.CorrectionStore(tmp / 'corrections.sqlite')
+    _fill(store, windows, 1000)
+    done = []
+    c = SkillClassifier(
+        model,
+        store,
+        retrained_model_path=tmp / 'model.npz',
+        info=lambda text: done.append(time.perf_counter()) if text.startswith('retrained') else 0,
+    )
+    c.wait_idle(120)  # the retraining at start on what is stored
     quiet = []
     for i, w in enumerate(windows):
         t0 = time.perf_counter()
         c.label(w, i)
         quiet.append(time.perf_counter() - t0)
     stop = threading.Event()
-    count = [0]
+    latest = [len(windows) - 1]  # a window the classifier still remembers
 
-    def retrain_forever():
-        Z = model.training_features[:100]
+    def feed():
+        k = 0
         while not stop.is_set():
-            c.model = model.retrained(Z, model.training_skills[:100])  # as the worker swaps
-            count[0] += 1
+            seen = len(done)
+            c.submit(latest[0], SKILLS[k % len(SKILLS)], k, lambda r: None)
+            k += 1
+            while len(done) == seen and not stop.is_set():
+                time.sleep(0.005)
 
-    th = threading.Thread(target=retrain_forever)
-    th.start()
+    feeder = threading.Thread(target=feed)
+    start = len(done)
+    t_start = time.perf_counter()
+    feeder.start()
     busy = []
     for _ in range(3):
         for i, w in enumerate(windows):
             t0 = time.perf_counter()
             c.label(w, i)
             busy.append(time.perf_counter() - t0)
+            latest[0] = i
+    wall = time.perf_counter() - t_start
     stop.set()
-    th.join()
+    feeder.join()
+    c.close()
+    store.close()
+    n = len(done) - start
     print(f'label, no retraining running:     {_ms(quiet)}  (n={len(quiet)})')
-    print(f'label, while retrainings run:     {_ms(busy)}  (n={len(busy)}, {count[0]} retrainings)')
+    print(
+        f'label, while retrainings run:     {_ms(busy)}  (n={len(busy)}; {n} retrainings on '
+        f'{model.n_training_windows} + 1000 corrections in {wall:.1f} s, each saved)'
+    )
+
+
+def _fill(store: corr.CorrectionStore, windows: list[Samples], n: int) -> None:
+    """n stored corrections of the windows, in one transaction (a bench shortcut)."""
+    rows = []
+    for k in range(n):
+        w = windows[k % len(windows)]
+        rows.append(
+            (
+                100_000 + k,
+                int(w.t[0] * 1e9) + k,
+                k,
+                'press',
+                'touch',
+                0,
+                1,
+                0.0,
+                corr._pack(extract(w)),
+                corr._pack(corr._window_to_array(w)),
+            )
+        )
+    store._db.execute('BEGIN')
+    store._db.executemany(corr._INSERT, rows)
+    store._db.execute('COMMIT')
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--window-s', type=float, default=2.0)
     ap.add_argument('--rate', type=float, default=250.0)
+    ap.add_argument('--no-store', action='store_true', help='skip the cost of storing one')
     args = ap.parse_args()
     print(
         f'{os.cpu_count()} cores (2-core shared Xeon, other jobs running); python {sys.version.split()[0]}'
     )
-    with tempfile.TemporaryDirectory(dir='/tmp') as tmp:
-        bench_store(Path(tmp), args.window_s, args.rate)
+    if not args.no_store:
+        with tempfile.TemporaryDirectory(dir='/tmp') as tmp:
+            bench_store(Path(tmp), args.window_s, args.rate)
     model = SkillModel.load(default_model_path())
     ds = read_dataset(ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5')
     windows = [max(segment(it.samples), key=lambda s: s.duration) for it in ds.interactions]
     windows = [w for w in windows if len(w) > 2]
     bench_retrain(model, windows)
-    bench_label_while_retraining(model, windows)
+    with tempfile.TemporaryDirectory(dir='/tmp') as tmp:
+        bench_label_while_retraining(model, windows, Path(tmp))
 
 
 if __name__ == '__main__':

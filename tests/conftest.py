@@ -7,6 +7,7 @@ starts inherits them (use `ros_env()` for its environment).
 from __future__ import annotations
 
 import os
+import subprocess
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # A domain of this test run's own, so parallel runs (or a live graph) do not cross.
@@ -42,3 +43,30 @@ def ros_context():
     finally:
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture
+def small_filesystem(tmp_path):
+    """mount(size) -> a new tmpfs of `size` ('256k', '2m') under tmp_path: a real disk
+    that fills up, with the kernel's own ENOSPC (needs root and mount; the test is
+    skipped otherwise). Unmounted afterwards."""
+    mounted = []
+
+    def mount(size: str):
+        mnt = tmp_path / f'disk{len(mounted)}'
+        mnt.mkdir()
+        r = subprocess.run(
+            ['mount', '-t', 'tmpfs', '-o', f'size={size}', 'tmpfs', str(mnt)],
+            capture_output=True,
+            text=True,
+        )
+        if r.returncode != 0:
+            pytest.skip(f'cannot mount a small tmpfs here: {r.stderr.strip()}')
+        mounted.append(mnt)
+        return mnt
+
+    try:
+        yield mount
+    finally:
+        for mnt in mounted:
+            subprocess.run(['umount', '-l', str(mnt)], capture_output=True)

@@ -327,21 +327,9 @@ def test_playing_a_bad_bag_publishes_nothing(procs, tmp_path, ros_context):
 
 
 @pytest.fixture
-def small_disk(tmp_path):
+def small_disk(small_filesystem):
     """A 256 KiB tmpfs: a disk that fills up (needs root and mount; skipped otherwise)."""
-    mnt = tmp_path / 'disk'
-    mnt.mkdir()
-    r = subprocess.run(
-        ['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mnt)],
-        capture_output=True,
-        text=True,
-    )
-    if r.returncode != 0:
-        pytest.skip(f'cannot mount a small tmpfs here: {r.stderr.strip()}')
-    try:
-        yield mnt
-    finally:
-        subprocess.run(['umount', '-l', str(mnt)], capture_output=True)
+    return small_filesystem('256k')
 
 
 def test_a_full_disk_under_the_recorder_is_one_warning_and_the_bag_stays_readable(

@@ -277,6 +277,76 @@ def test_a_full_disk_refuses_with_a_receipt_and_the_next_correction_is_stored(ba
     store.close()
 
 
+def _fill_up(path) -> int:
+    """Write `path` until the filesystem refuses (the kernel's ENOSPC); bytes written."""
+    import errno
+
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o644)
+    n = 0
+    try:
+        for chunk in (1 << 16, 1 << 12, 1):
+            while True:
+                try:
+                    n += os.write(fd, b'\0' * chunk)
+                except OSError as e:
+                    if e.errno != errno.ENOSPC:
+                        raise
+                    break
+    finally:
+        os.close(fd)
+    return n
+
+
+def test_a_full_filesystem_under_the_store_refuses_and_loses_nothing(base_model, small_filesystem):
+    """A real full disk, not an injected error: the store on a 2 MiB tmpfs that is then
+    filled to the last byte. The next correction is refused with a receipt saying why and
+    a warning (and one for a window labelled meanwhile, which cannot be kept for after a
+    restart); nothing stored before is lost, the store stays readable (also by a
+    reader beside the classifier), a model save fails whole (the old file stays, no
+    temporary file); once space is freed the next correction is stored and retrained on."""
+    disk = small_filesystem('2m')
+    rng = np.random.default_rng(8)
+    store = CorrectionStore(disk / 'corrections.sqlite')
+    warnings = []
+    c = SkillClassifier(
+        _fresh(base_model), store, warn=lambda kind, text: warnings.append((kind, text))
+    )
+    for wid in range(1, 5):
+        c.label(_window('press', rng), wid)
+    got = _receipts(c, [(1, 'press_and_slide', 1), (2, 'press_and_slide', 2)])
+    assert all(r.stored for r in got)
+    assert c.wait_idle(60)
+    v = c.model.model_version  # 2, or 3 when the two were not coalesced into one retraining
+    saved = c.retrained_model_path
+    assert v in (2, 3) and saved.parent == disk and SkillModel.load(saved).model_version == v
+
+    assert _fill_up(disk / 'filler') > 0
+    assert c.label(_window('press', rng), 5).skill  # labels go on; the window is not kept
+    (r,) = _receipts(c, [(3, 'press_and_slide', 3)])
+    assert not r.stored and r.model_version == 0
+    assert r.reason.startswith('could not be stored') and 'full' in r.reason, r.reason
+    assert [k for k, _ in warnings] == ['keep', 'store'], warnings
+    assert 'window 5' in warnings[0][1] and 'window 3' in warnings[1][1]
+    with pytest.raises(OSError, match='No space left on device'):
+        c.model.save(saved)  # what a retraining on a full disk meets
+    assert SkillModel.load(saved).model_version == v and not list(disk.glob('*.tmp'))
+    reader = CorrectionStore(disk / 'corrections.sqlite', readonly=True)
+    assert [x.stamp_ns for x in reader.corrections(with_windows=False)] == [1, 2]
+    reader.close()
+
+    (disk / 'filler').unlink()
+    (r,) = _receipts(c, [(4, 'press_and_slide', 4)])
+    assert r.stored and r.model_version == v + 1
+    assert c.wait_idle(60) and c.model.model_version == v + 1
+    c.close()
+    store.close()
+    again = CorrectionStore(disk / 'corrections.sqlite')
+    assert not again.warning
+    assert [x.stamp_ns for x in again.corrections(with_windows=False)] == [1, 2, 4]
+    assert SkillModel.load(saved).model_version == v + 1 and not list(disk.glob('*.tmp'))
+    again.close()
+
+
 def test_the_earlier_corrections_h5_is_imported_once_and_exported(base_model, tmp_path):
     rng = np.random.default_rng(8)
     rows = [resample(_window('press_and_slide', rng), KROCO_RATE_HZ) for _ in range(3)]

@@ -1,0 +1,244 @@
+"""Restart loses nothing, against the real node: the `kroco-classifier` executable runs as
+its own process on this test's ROS domain, labels contact windows and takes corrections
+over the topics (as from `kroco correct` or `kroco console`), and is SIGKILLed at random
+moments while corrections stream in, while it retrains and while it saves the retrained
+model. After each kill: every correction it published a stored receipt for is in the
+store, the store opens without a warning, the saved model loads, and after the restart
+no temporary file is left and the model version is not below any it had announced.
+
+tests/test_classifier_kill.py does the same against the core classifier alone (more
+kills, in less time); this one checks that the node's own adapter (callbacks, publisher,
+start-up) adds no way to lose a receipted correction."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+from conftest import ros_env
+from rosutil import spin_until
+
+from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
+from kroco_ros.core.corrections import CorrectionStore
+from kroco_ros.core.model import SkillModel, train_on_windows
+from kroco_ros.messages.convert import window_to_msg
+from kroco_ros.nodes.classifier import ALL_KEPT
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from test_classifier_core import _window
+
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
+CLASSIFIER = str(Path(sys.executable).parent / 'kroco-classifier')
+KINDS = ('press', 'press_and_slide', 'contour')
+ROUNDS = 5
+WINDOWS_PER_ROUND = 6
+
+
+class _Node:
+    """The classifier process, its output lines read as they come."""
+
+    def __init__(self, model_path: Path, store_dir: Path):
+        self.proc = subprocess.Popen(
+            [
+                CLASSIFIER,
+                '--ros-args',
+                '-p',
+                f'model_path:={model_path}',
+                '-p',
+                f'corrections_path:={store_dir / "corrections.sqlite"}',
+                '-p',
+                'window_cache_size:=100',
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=ros_env(RCUTILS_LOGGING_BUFFERED_STREAM='0'),
+        )
+        self.lines: list[str] = []
+        self.retrained = threading.Event()
+        self.versions: list[int] = []  # every 'retrained ...: model version V' it logged
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line)
+            m = re.search(r'retrained on \d+ corrections: model version (\d+)', line)
+            if m:
+                self.versions.append(int(m.group(1)))
+                self.retrained.set()
+
+    def kill(self) -> None:
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(30)
+        assert self.proc.returncode == -signal.SIGKILL, ''.join(self.lines[-20:])
+
+
+class _Peer:
+    """The test's side of the topics: sends windows and corrections, keeps what comes back."""
+
+    def __init__(self, context):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = rclpy.create_node('kill_test_peer', context=context)
+        self.labels: dict[int, SkillLabel] = {}
+        self.receipts: dict[int, SkillCorrectionReceipt] = {}  # stamp -> stored receipt
+        self.answered: set[int] = set()  # stamps with any receipt
+        self.node.create_subscription(SkillLabel, 'skill_labels', self._on_label, 100)
+        self.node.create_subscription(
+            SkillCorrectionReceipt, 'skill_correction_receipts', self._on_receipt, ALL_KEPT
+        )
+        self.windows = self.node.create_publisher(ContactWindow, 'contact_windows', 100)
+        self.corrections = self.node.create_publisher(
+            SkillCorrection, 'skill_corrections', ALL_KEPT
+        )
+        self.ex = SingleThreadedExecutor(context=context)
+        self.ex.add_node(self.node)
+
+    def _on_label(self, m: SkillLabel) -> None:
+        self.labels[m.window_id] = m
+
+    def _on_receipt(self, m: SkillCorrectionReceipt) -> None:
+        stamp = m.correction_stamp.sec * 1_000_000_000 + m.correction_stamp.nanosec
+        self.answered.add(stamp)
+        if m.stored:
+            self.receipts[stamp] = m
+
+    def spin(self, seconds: float) -> None:
+        spin_until(self.ex, lambda: False, seconds)
+
+    def label(self, node: _Node, msg: ContactWindow, timeout: float = 120.0) -> SkillLabel:
+        """Publish a window until it is labelled (a window sent before the new process's
+        subscription matched is lost; a publisher cannot tell the killed classifier's
+        lingering endpoint from the new one)."""
+        deadline = time.monotonic() + timeout
+        while msg.id not in self.labels:
+            assert node.proc.poll() is None, ''.join(node.lines[-20:])
+            assert time.monotonic() < deadline, f'window {msg.id} was never labelled'
+            self.windows.publish(msg)
+            spin_until(self.ex, lambda: msg.id in self.labels, 1.0)
+        return self.labels[msg.id]
+
+    def correct(self, window_id: int, skill: str, sec: int, nanosec: int) -> SkillCorrection:
+        c = SkillCorrection()
+        c.window_id, c.skill = window_id, skill
+        c.header.stamp.sec, c.header.stamp.nanosec = sec, nanosec
+        self.corrections.publish(c)
+        return c
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+def _stream_until_kill_point(peer, node, how, n_before, pool, rnd, rng) -> None:
+    """Corrections of the windows in `pool` (skills at random: corrections, acceptances,
+    contradictions), three in flight, until the kill point `how` is reached."""
+    sent = []
+    start = len(peer.receipts)
+
+    def send():
+        c = peer.correct(
+            pool[int(rng.integers(len(pool)))], KINDS[int(rng.integers(3))], rnd, len(sent)
+        )
+        sent.append(c)
+
+    for _ in range(3):
+        send()
+    node.retrained.clear()
+    deadline = time.monotonic() + 120
+    while True:
+        assert time.monotonic() < deadline, f'no kill point ({how}) reached'
+        assert node.proc.poll() is None, ''.join(node.lines[-20:])
+        before = len(peer.answered)
+        spin_until(peer.ex, lambda n=before: len(peer.answered) > n, 1.0)
+        if len(peer.answered) == before:  # sent before the subscription matched: again
+            for c in sent[-3:]:
+                peer.corrections.publish(c)
+        for _ in range(len(peer.answered) - before):
+            send()
+        stored = len(peer.receipts) - start
+        if how == 'saving' and node.retrained.is_set():
+            return  # a retraining was just announced: its model save is under way
+        if how != 'saving' and stored >= n_before:
+            if how == 'retraining':
+                send()  # stored in a moment, and a retraining starts at once
+            return
+
+
+def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, tmp_path):
+    rng = np.random.default_rng(0)
+    # 200 windows, so that a retraining takes long enough (tens of ms) to be killed in.
+    kinds = ['press', 'press_and_slide'] * 100
+    model_path = tmp_path / 'base.npz'
+    train_on_windows([_window(k, rng) for k in kinds], kinds, C=100).save(model_path)
+    store_dir = tmp_path / 'store'
+    store_dir.mkdir()
+    peer = _Peer(ros_context)
+    kill_rng = np.random.default_rng(int(os.environ.get('KROCO_KILL_SEED', '1')))
+    delays = {'receipts': 0.05, 'retraining': 0.03, 'saving': 0.01}  # at most [s]
+    highest_version = 0
+    kills = dict.fromkeys(delays, 0)
+    previous: list[int] = []
+    node = None
+    try:
+        for rnd in range(1, ROUNDS + 1):
+            node = _Node(model_path, store_dir)
+            ids = [rnd * 1000 + i for i in range(WINDOWS_PER_ROUND)]
+            for i, w in enumerate(ids):  # one at a time, as a segmenter sends them
+                peer.label(node, window_to_msg(_window(KINDS[i % 3], rng), w, 'base'))
+            assert not list(store_dir.glob('*.tmp')), 'a temporary file survived the restart'
+            # The version never goes back: every label after the restart carries at least
+            # the highest version announced before the kill.
+            assert min(peer.labels[w].model_version for w in ids) >= highest_version
+
+            how = ('receipts', 'retraining', 'saving')[rnd % 3]
+            n_before = int(kill_rng.integers(2, 12))
+            # Corrections of this round's windows and of the previous round's (labelled
+            # before the restart).
+            _stream_until_kill_point(peer, node, how, n_before, ids + previous, rnd, rng)
+            peer.spin(float(kill_rng.uniform(0, delays[how])))  # a random moment
+            node.kill()
+            kills[how] += 1
+            peer.spin(0.2)  # receipts still in flight
+            highest_version = max([highest_version, *node.versions])
+
+            # Back: every receipted correction is in the store, which opens cleanly; the
+            # saved model loads.
+            store = CorrectionStore(store_dir / 'corrections.sqlite')
+            try:
+                assert not store.warning, store.warning
+                stamps = {c.stamp_ns for c in store.corrections(with_windows=False)}
+            finally:
+                store.close()
+            lost = set(peer.receipts) - stamps
+            assert not lost, f'round {rnd} ({how}): receipted but lost {sorted(lost)}'
+            if (store_dir / 'model.npz').exists():
+                assert SkillModel.load(store_dir / 'model.npz').model_version >= 2
+            previous = ids
+
+        # One more start: up on everything, no temporary file, the version kept.
+        node = _Node(model_path, store_dir)
+        label = peer.label(node, window_to_msg(_window('press', rng), 99_000, 'base'))
+        assert label.model_version >= highest_version
+        assert not list(store_dir.glob('*.tmp'))
+        node.proc.send_signal(signal.SIGINT)
+        node.proc.wait(60)
+    finally:
+        if node is not None and node.proc.poll() is None:
+            node.proc.kill()
+            node.proc.wait()
+        peer.close()
+    assert len(peer.receipts) >= 2 * ROUNDS and all(kills.values()), (len(peer.receipts), kills)
