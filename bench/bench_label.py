@@ -5,7 +5,7 @@
 What the classifier does per window on its hot path (resample onto the 50 Hz grid, Table
 I features, SVM probabilities), for the shipped dataset's 50 Hz windows and for 1 kHz
 windows of 1 s and 10 s (synthetic demonstrations, bench/synthetic_skills.py). Prints the
-median and p99 in microseconds. Runs against whatever kroco_ros is on sys.path: with
+median and p99 in microseconds, of the wall time and of the labelling thread's CPU time. Runs against whatever kroco_ros is on sys.path: with
 `PYTHONPATH=OTHER_TREE/src` it measures another tree (before/after a change); it uses
 `core.classifier.SkillClassifier.label` where that exists, else `SkillModel.predict`.
 """
@@ -48,13 +48,16 @@ def _labeller(model):
 
 
 def _times(fn, windows, repeat):
-    out = []
+    """Wall and CPU time (this thread's) of every label [us]: on a shared machine the wall
+    time's tail is mostly waiting for a core, the CPU time is what the label costs."""
+    wall, cpu = [], []
     for r in range(repeat):
         for i, w in enumerate(windows):
-            t0 = time.perf_counter_ns()
+            t0, c0 = time.perf_counter_ns(), time.thread_time_ns()
             fn(w, r * len(windows) + i)
-            out.append(time.perf_counter_ns() - t0)
-    return np.array(out) / 1e3
+            cpu.append(time.thread_time_ns() - c0)
+            wall.append(time.perf_counter_ns() - t0)
+    return np.array(wall) / 1e3, np.array(cpu) / 1e3
 
 
 def main() -> None:
@@ -99,10 +102,11 @@ def main() -> None:
         ('1 kHz windows (~1-3 s)', w1k),
         ('10 s windows at 1 kHz', long),
     ):
-        us = _times(fn, ws, args.repeat if len(ws) < 100 else max(1, args.repeat // 10))
+        us, cpu = _times(fn, ws, args.repeat if len(ws) < 100 else max(1, args.repeat // 10))
         print(
             f'{label:26s} n={len(us):5d}  median {np.median(us):7.0f} us  '
-            f'p99 {np.percentile(us, 99):7.0f} us'
+            f'p99 {np.percentile(us, 99):7.0f} us  (CPU time: median {np.median(cpu):5.0f} us, '
+            f'p99 {np.percentile(cpu, 99):5.0f} us)'
         )
 
 
