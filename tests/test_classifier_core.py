@@ -140,6 +140,40 @@ def test_label_remembers_and_a_stored_correction_featurises_to_the_labelled_vect
     assert not warnings
 
 
+def test_the_labels_whole_window_checks_decide_as_the_per_sample_ones():
+    """label() checks a window with whole-array reductions (Samples.all_finite, the
+    largest wrench component before any norm): the verdicts must be those of the
+    per-sample mask and of the exact largest norm, also at the limit itself."""
+    from kroco_ros.core.classifier import _below, _peak_norm
+    from kroco_ros.core.samples import GRASP_UNKNOWN, SAMPLE_FIELDS
+
+    rng = np.random.default_rng(11)
+    w = _window('press', rng)
+    verdicts = set()
+    for trial in range(300):
+        fields = {f: np.array(getattr(w, f), copy=True) for f in SAMPLE_FIELDS}
+        for _ in range(rng.integers(0, 3)):
+            f = ('t', 'position', 'orientation', 'force', 'torque', 'gripper_width')[
+                rng.integers(6)
+            ]
+            flat = fields[f].reshape(-1)
+            flat[rng.integers(len(flat))] = (np.nan, np.inf, -np.inf, 1e308)[rng.integers(4)]
+        if trial % 3 == 0:  # no gripper source: a NaN width is legal where UNKNOWN
+            unknown = rng.random(len(w)) < 0.5
+            fields['grasp_status'][unknown] = GRASP_UNKNOWN
+            fields['gripper_width'][unknown] = np.nan
+        s = Samples(*(fields[f] for f in SAMPLE_FIELDS))
+        verdicts.add(s.all_finite())
+        assert s.all_finite() == bool(s.finite_mask().all())
+    assert verdicts == {True, False}
+    for limit in (200.0, 2000.0):
+        for _ in range(200):
+            v = rng.normal(0, 1, (50, 3)) * rng.uniform(0.1, 2.0, 3)
+            v *= limit / _peak_norm(v) * rng.choice([0.5, 0.9, 1.0, 1.0 + 1e-15, 1.1])
+            exact = bool(np.sqrt(np.einsum('ij,ij->i', v, v)).max() <= limit)
+            assert _below(v, limit) == exact
+
+
 def test_refusals_each_get_a_receipt_with_the_reason(base_model, tmp_path):
     rng = np.random.default_rng(2)
     c, store, warnings = _classifier(base_model, tmp_path)
@@ -241,6 +275,76 @@ def test_a_full_disk_refuses_with_a_receipt_and_the_next_correction_is_stored(ba
     assert c.wait_idle(60) and c.model.model_version == 2
     c.close()
     store.close()
+
+
+def _fill_up(path) -> int:
+    """Write `path` until the filesystem refuses (the kernel's ENOSPC); bytes written."""
+    import errno
+
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o644)
+    n = 0
+    try:
+        for chunk in (1 << 16, 1 << 12, 1):
+            while True:
+                try:
+                    n += os.write(fd, b'\0' * chunk)
+                except OSError as e:
+                    if e.errno != errno.ENOSPC:
+                        raise
+                    break
+    finally:
+        os.close(fd)
+    return n
+
+
+def test_a_full_filesystem_under_the_store_refuses_and_loses_nothing(base_model, small_filesystem):
+    """A real full disk, not an injected error: the store on a 2 MiB tmpfs that is then
+    filled to the last byte. The next correction is refused with a receipt saying why and
+    a warning (and one for a window labelled meanwhile, which cannot be kept for after a
+    restart); nothing stored before is lost, the store stays readable (also by a
+    reader beside the classifier), a model save fails whole (the old file stays, no
+    temporary file); once space is freed the next correction is stored and retrained on."""
+    disk = small_filesystem('2m')
+    rng = np.random.default_rng(8)
+    store = CorrectionStore(disk / 'corrections.sqlite')
+    warnings = []
+    c = SkillClassifier(
+        _fresh(base_model), store, warn=lambda kind, text: warnings.append((kind, text))
+    )
+    for wid in range(1, 5):
+        c.label(_window('press', rng), wid)
+    got = _receipts(c, [(1, 'press_and_slide', 1), (2, 'press_and_slide', 2)])
+    assert all(r.stored for r in got)
+    assert c.wait_idle(60)
+    v = c.model.model_version  # 2, or 3 when the two were not coalesced into one retraining
+    saved = c.retrained_model_path
+    assert v in (2, 3) and saved.parent == disk and SkillModel.load(saved).model_version == v
+
+    assert _fill_up(disk / 'filler') > 0
+    assert c.label(_window('press', rng), 5).skill  # labels go on; the window is not kept
+    (r,) = _receipts(c, [(3, 'press_and_slide', 3)])
+    assert not r.stored and r.model_version == 0
+    assert r.reason.startswith('could not be stored') and 'full' in r.reason, r.reason
+    assert [k for k, _ in warnings] == ['keep', 'store'], warnings
+    assert 'window 5' in warnings[0][1] and 'window 3' in warnings[1][1]
+    with pytest.raises(OSError, match='No space left on device'):
+        c.model.save(saved)  # what a retraining on a full disk meets
+    assert SkillModel.load(saved).model_version == v and not list(disk.glob('*.tmp'))
+    reader = CorrectionStore(disk / 'corrections.sqlite', readonly=True)
+    assert [x.stamp_ns for x in reader.corrections(with_windows=False)] == [1, 2]
+    reader.close()
+
+    (disk / 'filler').unlink()
+    (r,) = _receipts(c, [(4, 'press_and_slide', 4)])
+    assert r.stored and r.model_version == v + 1
+    assert c.wait_idle(60) and c.model.model_version == v + 1
+    c.close()
+    store.close()
+    again = CorrectionStore(disk / 'corrections.sqlite')
+    assert not again.warning
+    assert [x.stamp_ns for x in again.corrections(with_windows=False)] == [1, 2, 4]
+    assert SkillModel.load(saved).model_version == v + 1 and not list(disk.glob('*.tmp'))
+    again.close()
 
 
 def test_the_earlier_corrections_h5_is_imported_once_and_exported(base_model, tmp_path):
