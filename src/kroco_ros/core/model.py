@@ -26,6 +26,7 @@ import warnings
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -210,10 +211,10 @@ def _fold_jobs(X, y, C, gamma, folds, out: np.ndarray) -> list[Callable[[], None
             ii, jj = _pairs(len(classes))
             out[te] = np.where(ii == only, 1.0, np.where(jj == only, -1.0, 0.0))
 
-    return [lambda tr=tr, te=te: fold(tr, te) for tr, te in folds]
+    return [partial(fold, tr, te) for tr, te in folds]
 
 
-def _run(jobs: list[Callable[[], object]]) -> None:
+def _run(jobs: Sequence[Callable[[], object]]) -> None:
     """Run independent jobs on FIT_THREADS threads (libsvm releases the GIL while it
     fits, so two fits use two cores); an exception in any job is raised here."""
     if FIT_THREADS <= 1 or len(jobs) <= 1:
@@ -273,7 +274,7 @@ class PlattSVC(ClassifierMixin, BaseEstimator):
         self.classes_ = np.unique(y)
         if len(self.classes_) < 2:
             raise ValueError('a classifier needs windows of at least 2 skills')
-        fitted = {}
+        fitted: dict[str, object] = {}  # the final SVM, set by its job
         # The final SVM on all rows first (the longest job), then the calibration folds.
         jobs: list[Callable[[], object]] = [
             lambda: fitted.setdefault('svm', _svc(self.C, self.gamma).fit(X, y))
