@@ -170,7 +170,7 @@ environments:
     depth: [0.03, 0.045]
     friction: 0.3
     mass: [0.3, 0.8]
-    rail_friction: [2.5, 4.5]         # Coulomb friction of the rail [N]
+    rail_friction: [3.5, 6.0]         # Coulomb friction of the rail [N]
   # --- turn: round heads on a vertical spindle with friction (angle: how far the
   # teacher turns [rad]; post: what the head sits on)
   knob:                               # a round knob on a short post
@@ -193,7 +193,18 @@ environments:
     post_radius: [0.03, 0.04]
     friction_torque: [0.5, 1.1]
     angle: [1.0, 1.8]
-
+  dial:                               # a wide rotary dial with a rubber face: a held tool
+    kind: spindle                     # is pressed onto its centre and twisted, friction
+    head: dial                        # at the tip carries the torque
+    tools: [cylinder, bar]
+    head_radius: [0.025, 0.035]
+    head_height: [0.015, 0.025]
+    height: [0.06, 0.12]
+    post_radius: [0.01, 0.015]
+    face_friction: [1.2, 1.6]
+    friction_torque: [0.015, 0.04]
+    press: [12.0, 20.0]               # how hard the teacher presses the tool on it [N]
+    angle: [0.6, 1.6]
 # Tools and environments each skill is demonstrated with.
 skills:
   touch: {tools: [gripper, bar, cylinder], environments: [table, block, foam_pad]}
@@ -210,7 +221,7 @@ skills:
   hand_over:
     tools: [bar, cylinder, gripper]
     environments: [person, person_takes, person_gives, person_palm]
-  turn: {tools: [gripper], environments: [valve, knob, bottle_cap]}
+  turn: {tools: [gripper, cylinder, bar], environments: [valve, knob, bottle_cap, dial]}
   push:
     tools: [gripper, bar, cylinder]
     environments: [loose_box, heavy_box, can, box_on_ptfe, box_on_rubber]

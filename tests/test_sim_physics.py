@@ -247,6 +247,27 @@ def test_round_heads_turn_against_their_friction(env):
     _one_window(d, x, 5)
 
 
+@pytest.mark.parametrize('tool', ['cylinder', 'bar'])
+def test_held_tools_turn_a_dial_about_their_own_axis(tool):
+    # Turn with a held tool (issue 8: two tools per skill): the tool's axis on the dial's
+    # spindle, pressed on its rubber face, the hand turned about that axis. Friction at the
+    # tip carries the moment: the dial follows the hand, the tip slipping a little at
+    # times (Bullet's flat-on-flat contact holds about 5 mNm per newton pressed), and the
+    # wrist feels at least the dial's friction.
+    d, x = run('turn', 6, tool=tool, environment='dial')
+    friction = d.scene.env.params['friction_torque']
+    turning = x['phase'] == 3  # approach, descend, lean on it, turn
+    mz = np.abs(x['torque'][turning, 2])
+    angles = [q[0] for q in x['probe']]
+    turned, asked = abs(angles[-1] - angles[0]), abs(d.plan.info['angle'])
+    assert 0.5 * asked < turned < 1.05 * asked, (turned, asked)
+    assert np.median(mz[len(mz) // 3 :]) > 0.7 * friction
+    # Pressed on the dial throughout the turn (it pushes the tool up).
+    assert np.all(x['force'][turning, 2] > 1.0), x['force'][turning, 2].min()
+    assert set(x['grasp_status']) == {1}
+    _one_window(d, x, 6)
+
+
 @pytest.mark.parametrize(
     ('env', 'tool'),
     [

@@ -152,6 +152,8 @@ class Plan:
     # The teacher's style (sim/style.py): real time -> plan time, and how hard.
     warp: TimeWarp | None = None
     force: Callable[[float], float] | None = None  # planned force [N] -> force pressed
+    # Real time -> offset of every target (world): the hand following a part that moves.
+    follow: Callable[[float], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self.ends = np.cumsum([p.duration for p in self.phases])
@@ -192,6 +194,8 @@ class Plan:
             target.angular_velocity = target.angular_velocity * rate
         if self.force is not None and target.push_force > 0.0:
             target.push_force = self.force(target.push_force)
+        if self.follow is not None:
+            target.position = target.position + self.follow(t)
         if self.tremor is not None:
             dp, dv = self.tremor(t)
             target.position = target.position + dp

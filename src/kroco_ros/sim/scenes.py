@@ -327,9 +327,11 @@ def make_hole(c, env: Environment, tool: Tool, base_yaw: float) -> None:
 SPINDLE_MASS = 0.2
 
 
-def _turnable(c, env, post, head, friction: float) -> None:
+def _turnable(c, env, post, head, friction: float, face_friction: float = 1.0) -> None:
     """A fixed post (collision, visual, height) with a head (collision, visual, height) on
-    a vertical revolute joint, link 0 of env.bodies['valve'], whatever the head's shape."""
+    a vertical revolute joint, link 0 of env.bodies['valve'], whatever the head's shape.
+    `face_friction`: the head's own friction coefficient (Bullet multiplies it by the
+    tool's 1)."""
     post_col, post_vis, h = post
     head_col, head_vis, hz = head
     b = c.createMultiBody(
@@ -348,7 +350,7 @@ def _turnable(c, env, post, head, friction: float) -> None:
         linkJointTypes=[pb.JOINT_REVOLUTE],
         linkJointAxis=[[0, 0, 1]],
     )
-    c.changeDynamics(b, 0, lateralFriction=1.0, linearDamping=0, angularDamping=0)
+    c.changeDynamics(b, 0, lateralFriction=face_friction, linearDamping=0, angularDamping=0)
     # Coulomb friction of the spindle: a velocity motor held at zero with a torque limit.
     c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
     env.bodies['valve'] = b
@@ -409,7 +411,8 @@ def _spindle(c, env, spec, rng):
     col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=hz)
     vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=r, length=hz, rgbaColor=[0.8, 0.2, 0.1, 1])
     env.params['head_radius'] = r
-    _turnable(c, env, (post, post_vis, h), (col, vis, hz), friction)
+    face = draw(rng, spec['face_friction']) if 'face_friction' in spec else 1.0
+    _turnable(c, env, (post, post_vis, h), (col, vis, hz), friction, face)
     env.params.update(
         friction_torque=friction,
         head=head,
@@ -418,6 +421,8 @@ def _spindle(c, env, spec, rng):
         knob_centre_z=h + hz / 2,
         angle=tuple(spec['angle']),
     )
+    if 'press' in spec:
+        env.params['press'] = tuple(spec['press'])
 
 
 def _loose_object(c, env, spec, rng):

@@ -73,22 +73,10 @@ def _press_on_surface(
     orn = hand_down(_hand_yaw(scene, rng), _u(rng, 0, 2 * np.pi), _u(rng, 0, tilt_max))
     pre_h = _u(rng, 0.015, 0.03)
     start = _start_key(rng, point, orn)
-    pre = Key(point + pre_h * UP, orn)
     first = min(force, _u(rng, 2.8, 4.0))  # the force the first contact settles at
-    # Descend slowly until just past the surface (the spring then pushes with `first`),
-    # then aim deeper while the force is built up.
-    reach = 1.5 * first / scene.robot.gains.k_lin + 0.002 + first * give
-    touchdown = Key(point + reach * DOWN, orn, push_dir=DOWN, push_force=first)
-    phases = [
-        move(APPROACH, start, pre, _u(rng, 1.0, 1.8)),
-        move(
-            APPROACH,
-            pre.but(push_dir=DOWN, push_force=first),
-            touchdown,
-            (pre_h + reach) / approach_speed,
-            linear=True,
-        ),
-    ]
+    phases, touchdown, reach = _guarded_descent(
+        scene, point, orn, start, pre_h, first, _u(rng, 1.0, 1.8), approach_speed, give
+    )
     # Force control along the normal: the spring pushes with at most k e_n, so aim deep
     # enough for the full force (with the tool's own 1.3 x for styles that press harder).
     inside = inside + 1.3 * force * give
@@ -110,21 +98,55 @@ def _press_on_surface(
     return Plan(phases, info={'contact_point': point, 'force': force})
 
 
+def _guarded_descent(scene, point, orn, start: Key, pre_h, first, approach_s, speed, give=0.0):
+    """Free motion from `start` to `pre_h` above `point`, then down at `speed` until just
+    past the surface, where the spring pushes with `first` (plus what a compliant
+    surface gives). The two phases, the key at touchdown and how far past it aims."""
+    pre = Key(point + pre_h * UP, orn)
+    reach = 1.5 * first / scene.robot.gains.k_lin + 0.002 + first * give
+    touchdown = Key(point + reach * DOWN, orn, push_dir=DOWN, push_force=first)
+    phases = [
+        move(APPROACH, start, pre, approach_s),
+        move(
+            APPROACH,
+            pre.but(push_dir=DOWN, push_force=first),
+            touchdown,
+            (pre_h + reach) / speed,
+            linear=True,
+        ),
+    ]
+    return phases, touchdown, reach
+
+
 def _tilt_max(scene) -> float:
     # Different tool frames (paper Sec. V-A): a held tool may lean up to 30 deg; the bare
     # gripper 20 deg (further, the hand's edge meets the surface before the fingertips).
     return 0.35 if scene.tool.shape == 'none' else 0.52
 
 
-def plan_touch(scene, rng) -> Plan:
-    # A slight contact: the force stays low and is released almost at once.
+def _drawn_press(scene, rng, force, ramp, hold_s, approach_speed, **kw) -> Plan:
+    """`_press_on_surface` with force, ramp, hold and approach speed drawn, in this order,
+    from the [lo, hi] ranges given."""
     return _press_on_surface(
         scene,
         rng,
-        force=_u(rng, 3.0, 5.0),
-        ramp=_u(rng, 0.05, 0.15),
-        hold_s=_u(rng, 0.05, 0.35),
-        approach_speed=_u(rng, 0.01, 0.02),
+        force=_u(rng, *force),
+        ramp=_u(rng, *ramp),
+        hold_s=_u(rng, *hold_s),
+        approach_speed=_u(rng, *approach_speed),
+        **kw,
+    )
+
+
+def plan_touch(scene, rng) -> Plan:
+    # A slight contact: the force stays low and is released almost at once.
+    return _drawn_press(
+        scene,
+        rng,
+        (3.0, 5.0),
+        (0.05, 0.15),
+        (0.05, 0.35),
+        (0.01, 0.02),
         inside=0.006,
         tilt_max=_tilt_max(scene),
     )
@@ -132,14 +154,8 @@ def plan_touch(scene, rng) -> Plan:
 
 def plan_press(scene, rng) -> Plan:
     # A desired force level, built up, held and released.
-    return _press_on_surface(
-        scene,
-        rng,
-        force=_u(rng, 8.0, 25.0),
-        ramp=_u(rng, 0.3, 0.8),
-        hold_s=_u(rng, 0.8, 2.5),
-        approach_speed=_u(rng, 0.01, 0.025),
-        tilt_max=_tilt_max(scene),
+    return _drawn_press(
+        scene, rng, (8.0, 25.0), (0.3, 0.8), (0.8, 2.5), (0.01, 0.025), tilt_max=_tilt_max(scene)
     )
 
 
@@ -169,15 +185,8 @@ def plan_press_and_slide(scene, rng) -> Plan:
     # A normal force kept while sliding along the surface (polishing, wiping).
     shape = PATH_SHAPES[int(rng.integers(len(PATH_SHAPES)))]
     strokes = _slide_path(rng, shape)
-    plan = _press_on_surface(
-        scene,
-        rng,
-        force=_u(rng, 5.0, 15.0),
-        ramp=_u(rng, 0.2, 0.5),
-        hold_s=_u(rng, 0.1, 0.4),
-        approach_speed=_u(rng, 0.01, 0.025),
-        slide=strokes,
-        tilt_max=0.15,
+    plan = _drawn_press(
+        scene, rng, (5.0, 15.0), (0.2, 0.5), (0.1, 0.4), (0.01, 0.025), slide=strokes, tilt_max=0.15
     )
     plan.info['path_shape'] = shape
     return plan
@@ -355,9 +364,11 @@ def plan_insert(scene, rng) -> Plan:
     k_lin = scene.robot.gains.k_lin
     lean = u * (env.params['clearance'] + f_wall / k_lin)
     if 'rail_axis' in env.params:
-        # The part gives way along its rail: the teacher follows it a few millimetres
-        # and the wall force settles at the rail's friction.
-        lean = u * (env.params['clearance'] + _u(rng, 0.004, 0.008))
+        # The part gives way along its rail (the peg dropping in shoves it); the teacher
+        # feels it go and follows it, leaning on its wall a little lighter than the rail's
+        # friction, so the part then stays and the wall keeps the contact.
+        f_wall = env.params['rail_friction'] * _u(rng, 0.75, 0.95)
+        lean = u * (env.params['clearance'] + f_wall / k_lin)
     f_search = _u(rng, 3.0, 4.5)
     f_insert = _u(rng, 6.0, 14.0)
     reach = 1.5 * f_search / k_lin + 0.002
@@ -403,7 +414,29 @@ def plan_insert(scene, rng) -> Plan:
         move(RETREAT, out, clear, _u(rng, 0.3, 0.5)),
         move(RETREAT, clear, end, _u(rng, 0.7, 1.2)),
     ]
-    return Plan(phases, info={'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top})
+    plan = Plan(phases, info={'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top})
+    if 'rail_axis' in env.params:
+        axis = env.params['rail_axis']
+        plan.follow = _follower(scene.client, env.bodies['hole'], axis, _u(rng, 0.15, 0.3))
+    return plan
+
+
+def _follower(client, body: int, axis: np.ndarray, lag: float):
+    """Real time -> offset of the teacher's hand that follows a part on a prismatic rail
+    (link 0 of `body`, along `axis`) it feels give way, `lag` seconds behind (a
+    first-order lag: following at once shoves the part on and on)."""
+    state = {'t': None, 'x': 0.0}
+
+    def offset(t: float) -> np.ndarray:
+        last = state['t']
+        if last is None or t > last:
+            if last is not None:
+                q = client.getJointState(body, 0)[0]
+                state['x'] += (q - state['x']) * min(1.0, (t - last) / lag)
+            state['t'] = t
+        return state['x'] * axis
+
+    return offset
 
 
 def _square_yaw(scene, rng) -> float:
@@ -604,6 +637,8 @@ def plan_push(scene, rng) -> Plan:
 def plan_turn(scene, rng) -> Plan:
     # Grasp a tap handle and turn it about its vertical spindle (paper Sec. III-A: turn,
     # valve turning); the spindle's friction is the moment the wrist feels.
+    if scene.tool.held:
+        return _turn_with_tool(scene, rng)
     env = scene.env
     c = scene.client
     yaw = _hand_yaw(scene, rng, 0.3)
@@ -643,6 +678,44 @@ def plan_turn(scene, rng) -> Plan:
         move(RETREAT, lift, end, _u(rng, 0.5, 0.9)),
     ]
     return Plan(phases, info={'angle': angle, 'friction': env.params['friction_torque']})
+
+
+def _turn_with_tool(scene, rng) -> Plan:
+    """Turn with a held tool about the tool's own axis, which is the spindle's (paper Sec.
+    III-A: a rotation against a moment): its tip pressed on the centre of a dial's rubber
+    face, friction at the tip carrying the moment."""
+    env = scene.env
+    yaw = _hand_yaw(scene, rng, 0.3)
+    point = env.centre + [0, 0, env.params['top']]
+    lo, hi = env.params['angle']
+    angle = _u(rng, lo, hi) * (1 if rng.random() < 0.5 else -1)
+    press = _u(rng, *env.params['press'])
+    orn = hand_down(yaw)
+    orn_end = quat_mul(axis_angle(UP, angle), orn)
+    pre_h = _u(rng, 0.015, 0.03)
+    start = _start_key(rng, point + pre_h * UP, orn)
+    first = min(press, _u(rng, 2.8, 4.0))
+    phases, touchdown, _ = _guarded_descent(
+        scene, point, orn, start, pre_h, first, _u(rng, 1.0, 1.5), _u(rng, 0.01, 0.02)
+    )
+    pressed = touchdown.but(position=point + INSIDE * DOWN, push_force=press)
+    turned = pressed.but(orientation=orn_end)
+    lift = turned.but(position=point + pre_h * UP, push_force=0.0)
+    end = Key(
+        lift.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.04, 0.1)]),
+        orn_end,
+    )
+    phases += [
+        move(CONTACT, touchdown, pressed, _u(rng, 0.15, 0.35)),  # leaning on it
+        move(CONTACT, pressed, turned, abs(angle) / _u(rng, 0.5, 1.2)),
+        hold(CONTACT, turned, _u(rng, 0.05, 0.2)),
+        move(RETREAT, turned, lift, _u(rng, 0.3, 0.6)),
+        move(RETREAT, lift.but(push_dir=None), end, _u(rng, 0.6, 1.0)),
+    ]
+    return Plan(
+        phases,
+        info={'angle': angle, 'friction': env.params['friction_torque'], 'force': press},
+    )
 
 
 #: skill id -> planner(scene, rng) -> Plan
