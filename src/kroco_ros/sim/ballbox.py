@@ -117,29 +117,33 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
     """The scene from sim/ballbox.yaml (or `path`)."""
     p = Path(path) if path else sim_dir() / 'ballbox.yaml'
     d = yaml.safe_load(p.read_text())
-    box, ball, arm, sensor = d['box'], d['ball'], d['arm'], d['sensor']
+    # Every scalar field: (section of the file or None for the top level, key).
+    scalars = {
+        'wall': ('box', 'wall'),
+        'box_mass': ('box', 'mass'),
+        'hole_width': ('box', 'hole_width'),
+        'mount': ('box', 'mount'),
+        'ball_radius': ('ball', 'radius'),
+        'ball_mass': ('ball', 'mass'),
+        'ball_friction': ('ball', 'friction'),
+        'ball_rolling_friction': ('ball', 'rolling_friction'),
+        'joint_range': ('arm', 'range'),
+        'velocity_limit': ('arm', 'velocity_limit'),
+        'acceleration_limit': ('arm', 'acceleration_limit'),
+        'physics_hz': (None, 'physics_hz'),
+        'sample_hz': (None, 'sample_hz'),
+        'force_bias': ('sensor', 'force_bias'),
+        'torque_bias': ('sensor', 'torque_bias'),
+        'force_noise': ('sensor', 'force_noise'),
+        'torque_noise': ('sensor', 'torque_noise'),
+    }
+    values = {f: float((d[sec] if sec else d)[key]) for f, (sec, key) in scalars.items()}
     return BallBoxSpec(
-        inner=tuple(float(v) for v in box['inner']),
-        wall=float(box['wall']),
-        box_mass=float(box['mass']),
-        hole_width=float(box['hole_width']),
-        mount=float(box['mount']),
-        ball_radius=float(ball['radius']),
-        ball_mass=float(ball['mass']),
-        ball_friction=float(ball['friction']),
-        ball_rolling_friction=float(ball['rolling_friction']),
-        home=tuple(float(v) for v in arm['home']),
-        strategy_joints=tuple(int(j) for j in arm['strategy_joints']),
-        joint_range=float(arm['range']),
-        velocity_limit=float(arm['velocity_limit']),
-        acceleration_limit=float(arm['acceleration_limit']),
-        physics_hz=float(d['physics_hz']),
-        sample_hz=float(d['sample_hz']),
-        force_bias=float(sensor['force_bias']),
-        torque_bias=float(sensor['torque_bias']),
-        force_noise=float(sensor['force_noise']),
-        torque_noise=float(sensor['torque_noise']),
+        inner=tuple(float(v) for v in d['box']['inner']),
+        home=tuple(float(v) for v in d['arm']['home']),
+        strategy_joints=tuple(int(j) for j in d['arm']['strategy_joints']),
         trained_starts=tuple(tuple(float(v) for v in s) for s in d['trained_starts']),
+        **values,
     )
 
 
