@@ -352,17 +352,25 @@ def shipped_windows():
     return tw.features, np.array(tw.skills)
 
 
-# Measured on the shipped dataset (800 windows of the broader simulator, seed 0), the rate
-# of windows flagged unfamiliar when their skill was held out of training, and (in
-# parentheses) of held-out windows of the trained skills: turn 1.00 (0.030),
-# press_and_slide 0.86 (0.018); push 0.29, hand_over 0.23, press 0.18, insert 0.12,
-# touch 0.09, contour 0.01 (0.018-0.036). On the 400 narrower windows of 0.1 insert and
-# hand_over reached 0.94 and 0.80: the broader training set widens each skill's spread of
-# neighbour distances, and with it the threshold (docs/recognition.md). The bounds leave a
-# margin on what holds today.
+# Measured on the shipped dataset (800 windows, bench/bench_novelty.py, the same split),
+# the rate of windows flagged unfamiliar when their skill was held out of training, and
+# (false flags) of the held-out quarter of the trained skills' windows: turn 1.00 (0.030),
+# press_and_slide 0.96 (0.030), hand_over 0.93 (0.049), insert 0.56 (0.035), press 0.48
+# (0.030), push 0.13 (0.024), touch 0.10 (0.036), contour 0.02 (0.036). The bounds leave a
+# margin on what was measured; contour lies inside press-and-slide's and push's ranges, so
+# only its false flags are bounded (docs/recognition.md).
 @pytest.mark.parametrize(
     ('held_out', 'at_least'),
-    [('turn', 0.9), ('press_and_slide', 0.75)],
+    [
+        ('turn', 0.9),
+        ('press_and_slide', 0.85),
+        ('hand_over', 0.8),
+        ('insert', 0.4),
+        ('press', 0.33),
+        ('push', 0.06),
+        ('touch', 0.05),
+        ('contour', 0.0),
+    ],
 )
 def test_windows_of_a_skill_held_out_of_training_are_unfamiliar(
     shipped_windows, held_out, at_least
@@ -375,7 +383,7 @@ def test_windows_of_a_skill_held_out_of_training_are_unfamiliar(
     novel = m.novelty(Z[skills == held_out])
     familiar = m.novelty(Z[(skills != held_out) & test])
     assert (novel > 1).mean() >= at_least
-    assert (familiar > 1).mean() <= 0.05
+    assert (familiar > 1).mean() <= 0.07
     assert (familiar >= 0).all() and np.median(familiar) < 0.5
     # Through the single-window path as the classifier node calls it.
     z = Z[skills == held_out][0]

@@ -387,29 +387,37 @@ class _FastSvm:
 
 #: A window whose novelty is above this is unfamiliar (SkillLabel.unfamiliar).
 UNFAMILIAR_ABOVE = 1.0
-#: Nearest training windows a window's novelty is measured against.
-NOVELTY_K = 5
-#: The quantile of the training windows' own (leave-one-out) distances at novelty 1.
-NOVELTY_QUANTILE = 0.99
+#: The quantile of the training windows' own (leave-one-out) excess at novelty 1.
+NOVELTY_QUANTILE = 0.98
+#: The narrowest a skill's range of a feature is taken to be, in the scaled space (the
+#: feature's whole training range is 1): a feature a skill holds constant (a gripper
+#: that stays shut) would otherwise make any small difference infinitely unfamiliar.
+NOVELTY_MIN_WIDTH = 0.02
 
 
 class Novelty:
     """How unlike the training windows a window is, in the model's scaled feature space
     (every feature min-max scaled to [0, 1] over the training windows, as the SVM sees it).
 
-    For each known skill c: m_c(x) is the mean Euclidean distance from x to its k = 5
-    nearest training windows of skill c. The same measure of every training window of c
-    against the others of c (leave-one-out) gives the spread of that skill: its median
-    d50_c and its 99th percentile d99_c. Then
+    For each known skill c and feature f, the range [lo_cf, hi_cf] its training windows
+    span and its width w_cf (at least NOVELTY_MIN_WIDTH). How far x lies outside skill c,
+    summed over the features in units of c's own spread of each:
 
-        novelty(x) = min over skills c of max(0, (m_c(x) - d50_c) / (d99_c - d50_c)):
+        e_c(x) = sum over f of max(0, lo_cf - x_f, x_f - hi_cf) / w_cf.
 
-    0 for a window as close to some skill's windows as that skill's typical window, 1 as
-    isolated as that skill's 1 % most isolated windows, above 1 unlike every known skill.
-    Per skill, because the skills' spreads differ several-fold (a press is held still, a
-    hand-over wanders): one pooled spread would let a new skill hide next to a tight one.
-    A skill with one training window (just added by a correction) is measured against
-    that window with the median spread of the others. No skill with 2 windows: 0.
+    The same measure of every training window of c against the range of the others of c
+    (leave-one-out) gives t_c, its NOVELTY_QUANTILE (98th percentile). Then
+
+        novelty(x) = min over skills c of e_c(x) / t_c:
+
+    0 inside some skill's ranges, 1 as far out as that skill's 2 % least typical
+    windows were from the rest, above 1 unlike every known skill. Per feature and per
+    skill, because an unknown skill usually differs from its nearest known one in a few
+    features only (a hand-over is a press that wanders; an insert a press that goes down
+    a hole): a distance over all 30 features dilutes those few in the many that agree,
+    while a range keeps each (docs/recognition.md: measured against the k-nearest-neighbour
+    distance this replaced). A skill with one training window (just added by a correction)
+    gets the median t of the others; no skill with 2 windows: 0.
     """
 
     def __init__(
@@ -417,74 +425,55 @@ class Novelty:
         X: np.ndarray,
         y: np.ndarray,
         names: Sequence[str],
-        k: int = NOVELTY_K,
         quantile: float = NOVELTY_QUANTILE,
+        min_width: float = NOVELTY_MIN_WIDTH,
     ):
         X = np.asarray(X, dtype=np.float64)
         y = np.asarray(y)
         self.quantile, self.names = float(quantile), list(names)
-        self.refs = []  # per skill: (windows, their squared norms, k, d50, d99)
+        lo, hi, t = [], [], []
         for c in np.unique(y):
-            Xc = np.ascontiguousarray(X[y == c])
-            sq = np.einsum('ij,ij->i', Xc, Xc)
-            kc = int(min(k, len(Xc) - 1))
-            if kc >= 1:
-                d2 = sq[:, None] - 2.0 * (Xc @ Xc.T) + sq[None, :]
-                np.fill_diagonal(d2, np.inf)  # leave-one-out: not its own neighbour
-                loo = self._mean_nearest(d2, kc)
-                self.refs.append(
-                    [Xc, sq, kc, float(np.median(loo)), float(np.quantile(loo, quantile))]
-                )
-            else:
-                self.refs.append([Xc, sq, 1, None, None])
-        spread = [(r[3], r[4]) for r in self.refs if r[3] is not None]
-        if spread:
-            d50, dq = np.median(np.array(spread), axis=0).tolist()
-            for r in self.refs:
-                if r[3] is None:
-                    r[3], r[4] = d50, dq
-        else:
-            self.refs = []
+            Xc = np.sort(X[y == c], axis=0)  # each feature sorted on its own
+            lo.append(Xc[0])
+            hi.append(Xc[-1])
+            if len(Xc) < 2:
+                t.append(np.nan)
+                continue
+            w = np.maximum(Xc[-1] - Xc[0], min_width)
+            # Leave-one-out: a window that is a range's end is measured against the next.
+            win = X[y == c]
+            lo_i = np.where(win == Xc[0], Xc[1], Xc[0])
+            hi_i = np.where(win == Xc[-1], Xc[-2], Xc[-1])
+            loo = (np.maximum(np.maximum(lo_i - win, win - hi_i), 0.0) / w).sum(axis=1)
+            t.append(float(np.quantile(loo, quantile)))
+        t = np.array(t)
+        if not np.isfinite(t).any():
+            self.lo = None
             return
-        # One padded block of all skills' windows (padding at infinite distance), so a
-        # query costs one matrix product and one partition, not a loop over the skills.
-        width = max(len(r[0]) for r in self.refs)
-        self.kmax = max(r[2] for r in self.refs)
-        width = max(width, self.kmax)
-        self.P = np.zeros((len(self.refs), width, X.shape[1]))
-        self.Psq = np.full((len(self.refs), width), np.inf)
-        for c, r in enumerate(self.refs):
-            self.P[c, : len(r[0])], self.Psq[c, : len(r[0])] = r[0], r[1]
-        ks = np.array([r[2] for r in self.refs])
-        self.kmask = (np.arange(self.kmax)[None, :] < ks[:, None]) / ks[:, None]  # mean over k_c
-        self.d50s = np.array([r[3] for r in self.refs])
-        self.spans = np.maximum(np.array([r[4] for r in self.refs]) - self.d50s, 1e-12)
-
-    @staticmethod
-    def _mean_nearest(d2: np.ndarray, k: int) -> np.ndarray:
-        near = np.partition(d2, k - 1, axis=1)[:, :k] if d2.shape[1] > k else d2
-        return np.sqrt(np.maximum(near, 0.0)).mean(axis=1)
+        # A quantile of 0 (all but the few most extreme windows inside the others' ranges):
+        # no lower than a tenth of one spread, so a hair outside is not unfamiliar.
+        t = np.where(np.isfinite(t), t, np.nanmedian(t))
+        self.t = np.maximum(t, 0.1)
+        self.lo, self.hi = np.array(lo), np.array(hi)
+        self.width = np.maximum(self.hi - self.lo, min_width)
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
-        if not self.refs:
+        if self.lo is None:
             return np.zeros(len(X))
-        xx = np.einsum('ij,ij->i', X, X)[:, None, None]
-        d2 = self.Psq[None] - 2.0 * np.einsum('cwf,nf->ncw', self.P, X) + xx  # (n, skills, w)
-        if d2.shape[2] > self.kmax:
-            d2 = np.partition(d2, self.kmax - 1, axis=2)[:, :, : self.kmax]
-        near = np.sqrt(np.maximum(np.sort(d2, axis=2), 0.0))
-        m = (np.where(self.kmask > 0, near, 0.0) * self.kmask).sum(axis=2)  # (n, skills)
-        return (np.maximum(m - self.d50s, 0.0) / self.spans).min(axis=1)
+        out = np.maximum(self.lo[None] - X[:, None], X[:, None] - self.hi[None])  # (n, c, f)
+        e = (np.maximum(out, 0.0) / self.width[None]).sum(axis=2)
+        return (e / self.t[None]).min(axis=1)
 
     def describe(self) -> dict:
         return {
             'space': 'features min-max scaled over the training windows',
-            'k': NOVELTY_K,
+            'measure': "sum over features of the excess beyond the skill's range / its width",
             'quantile': self.quantile,
+            'min_width': NOVELTY_MIN_WIDTH,
             'unfamiliar_above': UNFAMILIAR_ABOVE,
-            'per_skill_loo_median_and_quantile': {
-                n: [r[3], r[4]] for n, r in zip(self.names, self.refs)
+            'per_skill_loo_quantile': {
+                n: float(t) for n, t in zip(self.names, getattr(self, 't', []))
             },
         }
 
