@@ -205,6 +205,7 @@ environments:
     friction_torque: [0.015, 0.04]
     press: [12.0, 20.0]               # how hard the teacher presses the tool on it [N]
     angle: [0.6, 1.6]
+
 # Tools and environments each skill is demonstrated with.
 skills:
   touch: {tools: [gripper, bar, cylinder], environments: [table, block, foam_pad]}
