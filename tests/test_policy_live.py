@@ -85,6 +85,17 @@ def test_kroco_launch_policy_gets_the_ball_out_and_the_recorder_keeps_its_topics
     assert len(haptic) > 50 and all(m.header.frame_id == 'base' for m in haptic)
 
 
+def _in_order(held: list, sent: list) -> bool:
+    """Whether `held` (each command repeated while it is held) is a subsequence of `sent`."""
+    i = 0
+    for c in held:
+        while i < len(sent) and sent[i] != c:
+            i += 1
+        if i == len(sent):
+            return False
+    return True
+
+
 class ScriptedTeleoperator:
     """A person at the haptic device, scripted: tilt the box toward the wall next to the
     hole, then along it toward the hole (the paper's strategy), on the joint positions
@@ -157,10 +168,13 @@ def test_a_teleoperated_session_recorded_by_kroco_bag_record_trains_a_policy(
     assert abs(meta['rate_hz'] - spec.sample_hz) < 2
     sent = set(teacher.sent)
     held = [tuple(c) for c in d.command if np.any(c != 0)]
-    # Every command of the demonstration is one the teacher sent (bytes unchanged), and
-    # almost every one the teacher sent is in it (each is held until the next sample).
+    # Every command of the demonstration is one the teacher sent (bytes unchanged), held in
+    # the order it was sent, and many of them are in it. How many of the sent ones a sample
+    # catches depends on the load (two sent between two samples: the later one is held), so
+    # the count asked for is the other test's, not a share of what was sent.
     assert held and set(held) <= sent
-    assert len(set(held)) >= 0.9 * len(sent)
+    assert _in_order(held, teacher.sent), 'commands held out of the order they were sent'
+    assert len(set(held)) > 50
     moved = np.ptp(d.joint_position, axis=0)
     assert moved[5] > 0.1 and moved[6] > 0.1 and moved[:5].max() < 1e-3
     model = tmp_path / 'policy.npz'
