@@ -497,13 +497,13 @@ class Novelty:
         X = np.asarray(X, dtype=np.float64)
         y = np.asarray(y)
         self.quantile, self.names = float(quantile), list(names)
-        lo, hi, t = [], [], []
+        lo, hi, per_skill = [], [], []  # each skill's range and leave-one-out threshold
         for c in np.unique(y):
             Xc = np.sort(X[y == c], axis=0)  # each feature sorted on its own
             lo.append(Xc[0])
             hi.append(Xc[-1])
             if len(Xc) < 2:
-                t.append(np.nan)
+                per_skill.append(np.nan)
                 continue
             w = np.maximum(Xc[-1] - Xc[0], min_width)
             # Leave-one-out: a window that is a range's end is measured against the next.
@@ -511,8 +511,8 @@ class Novelty:
             lo_i = np.where(win == Xc[0], Xc[1], Xc[0])
             hi_i = np.where(win == Xc[-1], Xc[-2], Xc[-1])
             loo = (np.maximum(np.maximum(lo_i - win, win - hi_i), 0.0) / w).sum(axis=1)
-            t.append(float(np.quantile(loo, quantile)))
-        t = np.array(t)
+            per_skill.append(float(np.quantile(loo, quantile)))
+        t = np.array(per_skill)
         if not np.isfinite(t).any():
             self.lo = None
             return
