@@ -138,11 +138,12 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
         'torque_noise': ('sensor', 'torque_noise'),
     }
     values = {f: float((d[sec] if sec else d)[key]) for f, (sec, key) in scalars.items()}
+    ix, iy, iz = (float(v) for v in d['box']['inner'])  # x y z [m]
     return BallBoxSpec(
-        inner=tuple(float(v) for v in d['box']['inner']),
+        inner=(ix, iy, iz),
         home=tuple(float(v) for v in d['arm']['home']),
         strategy_joints=tuple(int(j) for j in d['arm']['strategy_joints']),
-        trained_starts=tuple(tuple(float(v) for v in s) for s in d['trained_starts']),
+        trained_starts=tuple((float(x), float(y)) for x, y in d['trained_starts']),
         **values,
     )
 
@@ -266,7 +267,8 @@ class BallBox:
             self.bias = np.zeros(6)
             self.sigma = np.zeros(6)
         self.t = 0.0
-        self._vel = None
+        self._vel: tuple[np.ndarray, np.ndarray] | None = None  # (linear, angular)
+        self._prev_vel: tuple[np.ndarray, np.ndarray] | None = None
         # Let the ball settle before the first sample.
         self._physics(round(0.2 * spec.physics_hz))
 
@@ -394,6 +396,7 @@ class BallBox:
         m (g - a_c) - (I alpha + omega x I omega) + the ball's contacts on the box."""
         s = self.spec
         h = self._span
+        assert self._vel is not None and self._prev_vel is not None  # set by _physics
         a_c = (self._vel[0] - self._prev_vel[0]) / h
         omega = 0.5 * (self._vel[1] + self._prev_vel[1])
         alpha = (self._vel[1] - self._prev_vel[1]) / h
