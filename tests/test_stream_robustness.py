@@ -124,6 +124,58 @@ def test_a_bag_replayed_into_a_live_stream_never_takes_over():
     assert set(_kinds(seg)) == {'clock'} and seg.clock_changes == 0
 
 
+def test_live_a_bag_that_plays_on_while_the_driver_stalls_does_not_take_over():
+    """Live (arrival-timed): the driver stalls (a scene rebuilt, a busy core) while a bag
+    plays beside it; 0.5 s of the bag's samples arrive with no live one between, more than
+    clock_confirm_s, but the live clock was heard within clock_quiet_s: the bag's samples
+    are refused, with one warning for the whole bag, and the live windows are intact."""
+    fz, mz = _contacts(6.0)
+    live = StreamSegmenter(epoch_ns=0)
+    expected = _shape(_play(live, T0, fz, mz) + live.flush(), 0)
+    now = [0]
+    seg = StreamSegmenter(epoch_ns=0, arrival_clock=lambda: now[0])
+    out = []
+    bag_k = 0
+
+    def bag(n):
+        nonlocal bag_k, out
+        for _ in range(n):
+            out += _play_one(seg, T0 - 3600 * 10**9, bag_k, fz, mz)
+            bag_k += 1
+
+    for k in range(len(fz)):
+        now[0] = T0 + round(k * 1e9 / RATE)  # arrivals at the live rate
+        out += _play_one(seg, T0, k, fz, mz)
+        if k > 200 and k % 4 == 0:
+            bag(1)
+        if k == 1000:  # the driver stalls for 0.5 s: 250 bag samples arrive meanwhile
+            for _ in range(250):
+                now[0] += 2_000_000
+                bag(1)
+    out += seg.flush()
+    assert _shape(out, 0) == expected
+    assert _kinds(seg) == ['clock'] and seg.clock_changes == 0
+
+
+def test_live_a_driver_restarted_is_followed_once_its_old_clock_has_gone_quiet():
+    fz, mz = _contacts()
+    n = len(fz)
+    now = [0]
+    seg = StreamSegmenter(epoch_ns=0, arrival_clock=lambda: now[0])
+    later = T0 + 5 * 10**9
+    out = []
+    for k in range(n // 2):
+        now[0] = T0 + round(k * 1e9 / RATE)
+        out += _play_one(seg, T0, k, fz, mz)
+    now[0] += 3 * 10**9  # the restart takes three seconds: the old clock is quiet
+    for k in range(n // 2, n):
+        now[0] += round(1e9 / RATE)
+        out += _play_one(seg, later - round(n // 2 * 1e9 / RATE), k, fz, mz)
+    out += seg.flush()
+    assert _kinds(seg) == ['clock'] and seg.clock_changes == 1
+    assert seg.samples == n and seg.dropped == 0
+
+
 def _play_one(seg, t0_ns, k, fz, mz):
     ns = t0_ns + round(k * 1e9 / RATE)
     out = seg.add_wrench(ns, (0.0, 0.0, fz[k]), (0.0, 0.0, mz[k]))

@@ -109,6 +109,8 @@ class JoinParams:
     clock_jump_s: float = 1.0  # a stamp farther than this from the stream is another clock
     clock_confirm_samples: int = 20  # a new clock is followed after this many samples ...
     clock_confirm_s: float = 0.1  # ... spanning at least this long, none on the old clock
+    # Live only (an arrival clock given): and the old clock unheard this long, by arrival.
+    clock_quiet_s: float = 1.0
     max_force_n: float = MAX_FORCE_N  # |f| beyond this is no measurement: refused
     max_torque_nm: float = MAX_TORQUE_NM  # |m| beyond this is no measurement: refused
     max_speed_m_s: float = 10.0  # a pose faster than this from the previous one: refused
@@ -133,6 +135,8 @@ class JoinParams:
             raise ValueError('clock_jump_s must be more than pose_tolerance_s')
         if self.clock_confirm_samples < 1 or not self.clock_confirm_s >= 0:
             raise ValueError('clock_confirm_samples must be >= 1 and clock_confirm_s >= 0')
+        if not self.clock_quiet_s >= 0:
+            raise ValueError('clock_quiet_s must be >= 0')
         if not (self.max_force_n > 0 and self.max_torque_nm > 0 and self.max_speed_m_s > 0):
             raise ValueError('max_force_n, max_torque_nm and max_speed_m_s must be positive')
 
@@ -147,7 +151,11 @@ class StreamSegmenter:
         epoch_ns: int | None = 0,
         conditioner: Conditioner | None = None,
         join: JoinParams = JoinParams(),
+        arrival_clock: Callable[[], int] | None = None,
     ):
+        # `arrival_clock` (live: time.monotonic_ns) times the messages' arrival, for the
+        # quiet the old clock must keep before a new one is followed; None (offline: a
+        # bag's or a file's samples come as fast as they are read) judges stamps alone.
         # Window times are seconds since `epoch_ns`. The default 0 gives absolute times,
         # which float64 holds to about 0.2 us today; None takes the first stamp seen,
         # which keeps them exact to the nanosecond (what the segmenter node publishes).
@@ -177,6 +185,10 @@ class StreamSegmenter:
         self._confirm_ns = round(join.clock_confirm_s * 1e9)
         self._ref_ns: int | None = None  # newest wrench stamp taken on the current clock
         self._cand: list[tuple] = []  # wrench samples on a candidate new clock
+        self._arrival = arrival_clock
+        self._quiet_ns = round(join.clock_quiet_s * 1e9)
+        self._heard_ns: int | None = None  # arrival of the newest wrench on the current clock
+        self._refused_ns: int | None = None  # newest stamp refused as on another clock
         # Poses and gripper states on another clock than the current one, for a new clock.
         self._side: dict[str, tuple[list, list]] = {'pose': ([], []), 'gripper': ([], [])}
         self._prev_pose: tuple | None = None  # (stamp, position) of the last pose received
@@ -206,6 +218,8 @@ class StreamSegmenter:
             self._check_frame('wrench', frame_id)
         if self._ref_ns is not None and abs(stamp_ns - self._ref_ns) > self._jump_ns:
             return self._candidate(stamp_ns, force, torque)
+        if self._arrival is not None:
+            self._heard_ns = self._arrival()
         self._refuse_candidates()
         return self._accept_wrench(stamp_ns, force, torque)
 
@@ -337,7 +351,10 @@ class StreamSegmenter:
             del c[0]
             self.dropped += 1
         if len(c) >= self.join.clock_confirm_samples and c[-1][0] - c[0][0] >= self._confirm_ns:
-            return self._new_clock()
+            if self._arrival is None or self._heard_ns is None:
+                return self._new_clock()
+            if self._arrival() - self._heard_ns >= self._quiet_ns:
+                return self._new_clock()
         return []
 
     def _refuse_candidates(self) -> None:
@@ -345,11 +362,18 @@ class StreamSegmenter:
         if not c:
             return
         self.dropped += len(c)
+        seen, self._refused_ns = self._refused_ns, c[-1][0]
+        if seen is not None and 0 <= c[0][0] - seen <= self._jump_ns:
+            # The clock refused just before goes on (a bag beside the live stream): one
+            # warning for it, not one per sample.
+            c.clear()
+            return
         self._warn(
             'clock',
             f'{len(c)} wrench sample(s) stamped {(c[0][0] - self._ref_ns) * 1e-9:+.6g} s from '
             f'the stream (at {c[0][0] * 1e-9:.6f} s) refused: an isolated jump, not a new clock '
-            '(parameters clock_jump_s, clock_confirm_samples, clock_confirm_s)',
+            '(parameters clock_jump_s, clock_confirm_samples, clock_confirm_s, clock_quiet_s); '
+            'more samples following these on their clock are refused without a warning',
         )
         c.clear()
 
@@ -370,6 +394,8 @@ class StreamSegmenter:
             ts[:], vs[:] = side_t[k:e], side_v[k:e]
             side_t.clear(), side_v.clear()
         self._last_ns = self._first_ns = self._ref_ns = self._pose_ready = None
+        self._heard_ns = self._arrival() if self._arrival is not None else None
+        self._refused_ns = None
         self._grip_state = 'fresh'
         self._pose_missing = False
         self.clock_changes += 1

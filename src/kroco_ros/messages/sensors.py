@@ -60,6 +60,7 @@ PARAMETERS: dict[str, object] = {
     'clock_jump_s': 1.0,
     'clock_confirm_samples': 20,
     'clock_confirm_s': 0.1,
+    'clock_quiet_s': 1.0,
     'max_force_n': 10000.0,
     'max_torque_nm': 1000.0,
     'max_speed_m_s': 10.0,
@@ -127,6 +128,7 @@ class SensorConfig:
                 clock_jump_s=float(v['clock_jump_s']),
                 clock_confirm_samples=int(v['clock_confirm_samples']),
                 clock_confirm_s=float(v['clock_confirm_s']),
+                clock_quiet_s=float(v['clock_quiet_s']),
                 max_force_n=float(v['max_force_n']),
                 max_torque_nm=float(v['max_torque_nm']),
                 max_speed_m_s=float(v['max_speed_m_s']),
@@ -206,10 +208,15 @@ class SensorInput:
         config: SensorConfig,
         epoch_ns: int | None = None,
         conditioner: Conditioner | None = None,
+        arrival_clock=None,
     ):
         self.config = config
         self.stream = StreamSegmenter(
-            config.segmentation, epoch_ns=epoch_ns, conditioner=conditioner, join=config.join
+            config.segmentation,
+            epoch_ns=epoch_ns,
+            conditioner=conditioner,
+            join=config.join,
+            arrival_clock=arrival_clock,
         )
         self.fingers = FingerGripper(config.fingers)
         self._add = {

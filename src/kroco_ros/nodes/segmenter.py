@@ -56,7 +56,14 @@ class Segmenter(Node):
         cond = {k: self.declare_parameter(k, d).value for k, d in CONDITIONING.items()}
         cp = conditioning_params(**cond)  # ValueError, PayloadError: run_node exits 2
         self.conditioner = Conditioner(cp) if cp.active else None
-        self.sensors = SensorInput(self.config, epoch_ns=None, conditioner=self.conditioner)
+        # Live: messages are timed as they arrive, so a new clock is followed only once the
+        # old one has gone quiet (JoinParams.clock_quiet_s, docs/robustness.md).
+        self.sensors = SensorInput(
+            self.config,
+            epoch_ns=None,
+            conditioner=self.conditioner,
+            arrival_clock=time.monotonic_ns,
+        )
         self.stream = self.sensors.stream
         self.next_id = _first_window_id()
         self.windows = 0
