@@ -21,14 +21,21 @@ moments drawn from `--seed`, injects the faults a teaching session meets (issue 
 - corrections: a burst of 5-40 corrections on `skill_corrections` for windows labelled
   recently, each waited for on `skill_correction_receipts` (receipted = acknowledged).
 
+Memory is measured in the steady state: the classifier keeps the last window_cache_size
+windows for corrections (default 200, about 70 MB of 1 kHz windows), which at the five
+to ten windows a minute of this graph fill only after 20-40 minutes, so a 30-minute run
+would measure the cache filling, not a leak. The soak sets it to `--window-cache` (50,
+full within the first quarter) in a copy of config/kroco.yaml; every other parameter is
+the shipped one.
+
 At the end the graph is stopped with SIGINT (as Ctrl-C), the corrections store is opened
 and every correction whose receipt said `stored` must be in it. Reported: samples
 published (counted by this process's own `wrench` subscriber: the live driver's, the
 injected ones and the bag's) and segmented (the segmenter's closing reports: a run ended
 by SIGKILL reports nothing), windows, labels, corrections sent / receipted / in the store,
 restarts, peak resident memory (RSS, psutil, every 2 s) per node, and RSS growth over
-the second half of the run per node: the median of its last 20 samples against the median
-of its first 20 samples after half-time. It must end with every stored receipt in the
+the second half of the run per node: the median over the last quarter of the second half
+against the median over its first quarter (of the process alive at the end). It must end with every stored receipt in the
 store, RSS growth under 10 % for every node, launcher exit 0 and no traceback; exit 1
 otherwise. Asserts nothing about time. `tests/test_soak.py` runs the same code for 90 s.
 
@@ -60,7 +67,6 @@ BIN = Path(sys.executable).parent
 NODES = ('driver', 'segmenter', 'classifier')
 KINDS = ('nan', 'jump', 'kill', 'bag', 'corrections')
 RSS_PERIOD_S = 2.0
-RSS_WINDOW = 20  # samples at each end of the second half (40 s at RSS_PERIOD_S)
 MAX_RSS_GROWTH = 0.10
 
 
@@ -116,12 +122,26 @@ def window_header(buf: bytes) -> tuple[int, int]:
     return wid, struct.unpack_from('<I', buf, o)[0]
 
 
+def params_file(workdir: Path, window_cache: int) -> Path:
+    """config/kroco.yaml with the classifier's window cache set (see the module doc)."""
+    import yaml
+
+    params = yaml.safe_load((ROOT / 'config' / 'kroco.yaml').read_text())
+    params['kroco_classifier']['ros__parameters']['window_cache_size'] = int(window_cache)
+    path = workdir / 'kroco.yaml'
+    path.write_text(yaml.safe_dump(params))
+    return path
+
+
 class Graph:
     """`kroco launch` as a process in its own group, its output collected with times."""
 
-    def __init__(self, env: dict[str, str], rate_hz: float, seed: int, log=None):
+    def __init__(
+        self, env: dict[str, str], rate_hz: float, seed: int, log=None, params: Path | None = None
+    ):
+        more = ['--params-file', str(params)] if params is not None else []
         self.proc = subprocess.Popen(
-            [str(BIN / 'kroco'), 'launch', '--rate', f'{rate_hz:g}', '--seed', str(seed)],
+            [str(BIN / 'kroco'), 'launch', '--rate', f'{rate_hz:g}', '--seed', str(seed), *more],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -313,10 +333,10 @@ class Memory:
         for name, s in self.samples.items():
             last_pid = s[-1][1]
             mine = [r for t, pid, r in s if pid == last_pid and t >= half]
-            if len(mine) < 2 * RSS_WINDOW:
-                continue  # too few samples (a short run): growth not measured
-            a = statistics.median(mine[:RSS_WINDOW])
-            b = statistics.median(mine[-RSS_WINDOW:])
+            q = len(mine) // 4
+            if q < 3:
+                continue  # too few samples: growth not measured
+            a, b = statistics.median(mine[:q]), statistics.median(mine[-q:])
             growth[name] = (b - a) / a
             ends[name] = (round(a / 2**20, 1), round(b / 2**20, 1))
         return growth, ends
@@ -330,6 +350,7 @@ class Soak:
         workdir: Path,
         rate_hz: float = 1000.0,
         fault_every_s: float = 20.0,
+        window_cache: int = 50,
         log=None,
         say=print,
     ):
@@ -347,6 +368,7 @@ class Soak:
         )
         self.log = log
         self.rate_hz = rate_hz
+        self.window_cache = window_cache
         self.bag_proc: subprocess.Popen | None = None
         self.bag_started = 0.0
         self.bag_intervals: list[tuple[float, float]] = []
@@ -458,7 +480,8 @@ class Soak:
             t.count for t in BagReader(BAG).info.topics if t.name == '/wrench'
         )
         self.probe = Probe()
-        self.graph = Graph(self.env, self.rate_hz, self.r.seed, log=self.log)
+        params = params_file(self.workdir, self.window_cache)
+        self.graph = Graph(self.env, self.rate_hz, self.r.seed, log=self.log, params=params)
         self.memory = None
         try:
             self._run()
@@ -483,9 +506,11 @@ class Soak:
         t0 = time.monotonic()
         self.t0, self.half = t0, t0 + self.seconds / 2
         end = t0 + self.seconds
-        # Every kind once, in random order, then at random: a short run sees each.
-        plan = list(KINDS)
+        # Every kind once (the kill first, see the module doc), then at random: a short run
+        # sees each.
+        plan = [k for k in KINDS if k != 'kill']
         self.rng.shuffle(plan)
+        plan.insert(0, 'kill')
         self.say(f'soak: {self.seconds:g} s, seed {self.r.seed}, graph up; faults: {plan} ...')
         next_at = t0 + self.rng.uniform(0.5, 1.0) * self.fault_every_s / 2
         while time.monotonic() < end:
@@ -674,6 +699,13 @@ def main(argv=None) -> int:
         metavar='S',
         help='mean time between faults (default 20 s)',
     )
+    ap.add_argument(
+        '--window-cache',
+        type=int,
+        default=50,
+        metavar='N',
+        help="the classifier's window_cache_size (default 50: full before half-time)",
+    )
     ap.add_argument('--workdir', help='keep the store and the graph log here')
     ap.add_argument('--json', help='write the figures to this file')
     a = ap.parse_args(argv)
@@ -682,7 +714,7 @@ def main(argv=None) -> int:
         work = Path(a.workdir or stack.enter_context(tempfile.TemporaryDirectory()))
         work.mkdir(parents=True, exist_ok=True)
         log = stack.enter_context(open(work / 'graph.log', 'w'))
-        soak = Soak(a.minutes * 60, a.seed, work, a.rate, a.fault_every, log=log)
+        soak = Soak(a.minutes * 60, a.seed, work, a.rate, a.fault_every, a.window_cache, log=log)
         r = soak.run()
     print(report(r), flush=True)
     if a.json:

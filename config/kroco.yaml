@@ -28,7 +28,7 @@ kroco_segmenter:
     clock_jump_s: 1.0           # a wrench stamp farther than this from the stream: other clock
     clock_confirm_samples: 20   # a new clock is followed after this many samples on it ...
     clock_confirm_s: 0.1        # ... spanning this long, none on the old clock between
-    clock_quiet_s: 1.0          # ... and (live) nothing heard on the old clock for this long
+    clock_quiet_s: 2.0          # ... and (live) nothing heard on the old clock for this long
     max_force_n: 10000.0        # |f| beyond this is refused (no measurement)
     max_torque_nm: 1000.0       # |m| beyond this is refused
     max_speed_m_s: 10.0         # a pose moving faster than this from the last one is refused

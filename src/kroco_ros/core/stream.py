@@ -110,7 +110,7 @@ class JoinParams:
     clock_confirm_samples: int = 20  # a new clock is followed after this many samples ...
     clock_confirm_s: float = 0.1  # ... spanning at least this long, none on the old clock
     # Live only (an arrival clock given): and the old clock unheard this long, by arrival.
-    clock_quiet_s: float = 1.0
+    clock_quiet_s: float = 2.0
     max_force_n: float = MAX_FORCE_N  # |f| beyond this is no measurement: refused
     max_torque_nm: float = MAX_TORQUE_NM  # |m| beyond this is no measurement: refused
     max_speed_m_s: float = 10.0  # a pose faster than this from the previous one: refused

@@ -60,7 +60,7 @@ PARAMETERS: dict[str, object] = {
     'clock_jump_s': 1.0,
     'clock_confirm_samples': 20,
     'clock_confirm_s': 0.1,
-    'clock_quiet_s': 1.0,
+    'clock_quiet_s': 2.0,
     'max_force_n': 10000.0,
     'max_torque_nm': 1000.0,
     'max_speed_m_s': 10.0,

@@ -69,6 +69,7 @@ class Driver(Node):
         if self.style is not None:
             self.pub_fingers = self.create_publisher(JointState, 'finger_joint_states', 100)
         self.published = 0
+        self._reported = False
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
         self._stop = threading.Event()
@@ -83,7 +84,8 @@ class Driver(Node):
         try:
             self._teach()
         except Exception as e:  # a crashed simulation must not leave a silent, live node
-            self.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
+            if rclpy.ok():  # else: a publish after Ctrl-C/SIGTERM shut rclpy, a normal stop
+                self.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
         finally:
             self.done.set()
 
@@ -169,9 +171,14 @@ class Driver(Node):
                     if pause > 0:
                         time.sleep(pause)
                 last_step = time.perf_counter()
-        self.get_logger().info(
-            f'teaching finished: published {k} samples on wrench, pose and gripper; '
-            f'fell behind real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms'
+        self.get_logger().info(self._report())
+        self._reported = True
+
+    def _report(self) -> str:
+        return (
+            f'teaching finished: published {self.published} samples on wrench, pose and '
+            f'gripper; fell behind real time {self.stalls} times, at most by '
+            f'{self.max_lag_s * 1e3:.0f} ms'
         )
 
     def _publish_like_real_arm(self, k, stamp_ns, sample, wrench, pose) -> None:
@@ -216,6 +223,8 @@ class Driver(Node):
         self._stop.set()
         self._thread.join(timeout=5.0)
         self.session.close()
+        if not self._reported:  # stopped by a signal: rclpy's logging is shut already
+            print(f'[kroco_driver] {self._report()}', flush=True)
 
 
 def _spin(node: Driver) -> None:
