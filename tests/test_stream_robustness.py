@@ -176,6 +176,18 @@ def test_live_a_driver_restarted_is_followed_once_its_old_clock_has_gone_quiet()
     assert seg.samples == n and seg.dropped == 0
 
 
+def test_live_a_new_clock_arriving_faster_than_real_time_is_followed_without_loss():
+    """A bag looped at a high rate: its stamps jump back while the old clock was heard a
+    moment ago; followed once its samples span clock_quiet_s, none lost."""
+    fz, mz = _contacts(6.0)
+    n = len(fz)
+    seg = StreamSegmenter(epoch_ns=0, arrival_clock=lambda: 0)  # all arrive at once
+    out = _play(seg, T0, fz[: n // 2], mz[: n // 2])
+    out += _play(seg, T0 - 3600 * 10**9, fz, mz, skip=range(n // 2)) + seg.flush()
+    assert _kinds(seg) == ['clock'] and seg.clock_changes == 1
+    assert seg.samples == n and seg.dropped == 0
+
+
 def _play_one(seg, t0_ns, k, fz, mz):
     ns = t0_ns + round(k * 1e9 / RATE)
     out = seg.add_wrench(ns, (0.0, 0.0, fz[k]), (0.0, 0.0, mz[k]))

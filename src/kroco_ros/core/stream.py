@@ -235,8 +235,9 @@ class StreamSegmenter:
             self.epoch_ns = stamp_ns
         if self._ref_ns is None or stamp_ns > self._ref_ns:
             self._ref_ns = stamp_ns
-        if self._last_ns is None and self._pose_t and self._pose_t[-1] - stamp_ns > self._jump_ns:
-            # The first wrench of a stream, and the poses kept are on a later clock: theirs.
+        if self._last_ns is None and self._pose_t and self._pose_t[0] - stamp_ns > self._jump_ns:
+            # The first wrench of a stream, and the poses kept are all on a later clock:
+            # theirs (not those of a new clock, kept from just before its first sample).
             self._pose_t.clear(), self._pose_v.clear()
             self._grip_t.clear(), self._grip_v.clear()
             self._pose_ready = None
@@ -350,11 +351,18 @@ class StreamSegmenter:
         if len(c) > self.max_pending:
             del c[0]
             self.dropped += 1
-        if len(c) >= self.join.clock_confirm_samples and c[-1][0] - c[0][0] >= self._confirm_ns:
-            if self._arrival is None or self._heard_ns is None:
-                return self._new_clock()
-            if self._arrival() - self._heard_ns >= self._quiet_ns:
-                return self._new_clock()
+        span = c[-1][0] - c[0][0]
+        # Live, also the old clock must have gone quiet: a bag beside a driver that stalls
+        # for a moment must not take over. Candidates that span clock_quiet_s of their own
+        # stamps need no more (a bag looped at 20x: none held beyond that).
+        quiet = (
+            self._arrival is None
+            or self._heard_ns is None
+            or span >= self._quiet_ns
+            or self._arrival() - self._heard_ns >= self._quiet_ns
+        )
+        if len(c) >= self.join.clock_confirm_samples and span >= self._confirm_ns and quiet:
+            return self._new_clock()
         return []
 
     def _refuse_candidates(self) -> None:
