@@ -128,7 +128,8 @@ def test_live_a_bag_that_plays_on_while_the_driver_stalls_does_not_take_over():
     """Live (arrival-timed): the driver stalls (a scene rebuilt, a busy core) while a bag
     plays beside it; 0.5 s of the bag's samples arrive with no live one between, more than
     clock_confirm_s, but the live clock was heard within clock_quiet_s: the bag's samples
-    are refused, with one warning for the whole bag, and the live windows are intact."""
+    are refused, with one warning for the whole bag, and the live windows are intact; so
+    are 3 s of the bag's samples that arrive at once (a player catching up)."""
     fz, mz = _contacts(6.0)
     live = StreamSegmenter(epoch_ns=0)
     expected = _shape(_play(live, T0, fz, mz) + live.flush(), 0)
@@ -152,6 +153,8 @@ def test_live_a_bag_that_plays_on_while_the_driver_stalls_does_not_take_over():
             for _ in range(250):
                 now[0] += 2_000_000
                 bag(1)
+        if k == 2000:  # the player catches up at once after a busy core held it for 3 s
+            bag(1500)
     out += seg.flush()
     assert _shape(out, 0) == expected
     assert _kinds(seg) == ['clock'] and seg.clock_changes == 0
@@ -178,10 +181,10 @@ def test_live_a_driver_restarted_is_followed_once_its_old_clock_has_gone_quiet()
 
 def test_live_a_new_clock_arriving_faster_than_real_time_is_followed_without_loss():
     """A bag looped at a high rate: its stamps jump back while the old clock was heard a
-    moment ago; followed once its samples span clock_quiet_s, none lost."""
+    moment ago; followed once max_pending of its samples wait, none lost."""
     fz, mz = _contacts(6.0)
     n = len(fz)
-    seg = StreamSegmenter(epoch_ns=0, arrival_clock=lambda: 0)  # all arrive at once
+    seg = StreamSegmenter(epoch_ns=0, arrival_clock=lambda: 0, max_pending=1000)  # at once
     out = _play(seg, T0, fz[: n // 2], mz[: n // 2])
     out += _play(seg, T0 - 3600 * 10**9, fz, mz, skip=range(n // 2)) + seg.flush()
     assert _kinds(seg) == ['clock'] and seg.clock_changes == 1

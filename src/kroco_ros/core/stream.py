@@ -351,16 +351,19 @@ class StreamSegmenter:
         if len(c) > self.max_pending:
             del c[0]
             self.dropped += 1
-        span = c[-1][0] - c[0][0]
-        # Live, also the old clock must have gone quiet: a bag beside a driver that stalls
-        # for a moment must not take over. Candidates that span clock_quiet_s of their own
-        # stamps need no more (a bag looped at 20x: none held beyond that).
+        # Live, also the old clock must have gone quiet by arrival: a bag beside a driver
+        # that stalls for a moment, or a player that catches up in a burst after a busy
+        # core held it back (seconds of its stamps at once), must not take over. Stamps
+        # cannot tell those from a new clock; arrivals can. `max_pending` candidates with
+        # no sample of the old clock among them need no more (a bag looped at 20x): none
+        # are held beyond that bound, so none are dropped for it.
         quiet = (
             self._arrival is None
             or self._heard_ns is None
-            or span >= self._quiet_ns
+            or len(c) >= self.max_pending
             or self._arrival() - self._heard_ns >= self._quiet_ns
         )
+        span = c[-1][0] - c[0][0]
         if len(c) >= self.join.clock_confirm_samples and span >= self._confirm_ns and quiet:
             return self._new_clock()
         return []
