@@ -35,12 +35,13 @@ new clock and is held, not segmented: an isolated one (ten years ahead, or one l
 message of a bag) is refused as soon as the next sample on the current clock comes. The
 stream moves to the new clock only when `clock_confirm_samples` candidates, each within
 `clock_jump_s` after the one before and spanning at least `clock_confirm_s`, arrive with
-no sample on the current clock between them (a restarted driver, a bag played again, a
+no sample on the current clock between them, and, live, once the current clock has not
+been heard for `clock_quiet_s` by arrival (a restarted driver, a bag played again, a
 `/clock` reset, a sensor that resumes after a pause): then the open window is closed,
 the stream starts afresh, with one warning, and the candidates (and the poses and
 gripper states that came with them) are segmented, not lost. A bag replayed into a
 graph whose live driver keeps publishing therefore never takes over: its samples are
-refused, with a rate-limited warning, and the live stream goes on being labelled.
+refused, with one warning for the whole replay, and the live stream goes on being labelled.
 
 Values (docs/robustness.md): a wrench with a force beyond `max_force_n` or a moment
 beyond `max_torque_nm`, and a pose that moves faster than `max_speed_m_s` from the

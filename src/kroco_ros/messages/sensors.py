@@ -11,6 +11,7 @@ and an offline labelling of its recording do exactly the same thing. No rclpy he
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -208,7 +209,7 @@ class SensorInput:
         config: SensorConfig,
         epoch_ns: int | None = None,
         conditioner: Conditioner | None = None,
-        arrival_clock=None,
+        arrival_clock: Callable[[], int] | None = None,
     ):
         self.config = config
         self.stream = StreamSegmenter(
