@@ -35,12 +35,13 @@ new clock and is held, not segmented: an isolated one (ten years ahead, or one l
 message of a bag) is refused as soon as the next sample on the current clock comes. The
 stream moves to the new clock only when `clock_confirm_samples` candidates, each within
 `clock_jump_s` after the one before and spanning at least `clock_confirm_s`, arrive with
-no sample on the current clock between them (a restarted driver, a bag played again, a
+no sample on the current clock between them, and, live, once the current clock has not
+been heard for `clock_quiet_s` by arrival (a restarted driver, a bag played again, a
 `/clock` reset, a sensor that resumes after a pause): then the open window is closed,
 the stream starts afresh, with one warning, and the candidates (and the poses and
 gripper states that came with them) are segmented, not lost. A bag replayed into a
 graph whose live driver keeps publishing therefore never takes over: its samples are
-refused, with a rate-limited warning, and the live stream goes on being labelled.
+refused, with one warning for the whole replay, and the live stream goes on being labelled.
 
 Values (docs/robustness.md): a wrench with a force beyond `max_force_n` or a moment
 beyond `max_torque_nm`, and a pose that moves faster than `max_speed_m_s` from the
@@ -110,6 +111,8 @@ class JoinParams:
     clock_jump_s: float = 1.0  # a stamp farther than this from the stream is another clock
     clock_confirm_samples: int = 20  # a new clock is followed after this many samples ...
     clock_confirm_s: float = 0.1  # ... spanning at least this long, none on the old clock
+    # Live only (an arrival clock given): and the old clock unheard this long, by arrival.
+    clock_quiet_s: float = 2.0
     max_force_n: float = MAX_FORCE_N  # |f| beyond this is no measurement: refused
     max_torque_nm: float = MAX_TORQUE_NM  # |m| beyond this is no measurement: refused
     max_speed_m_s: float = 10.0  # a pose faster than this from the previous one: refused
@@ -134,6 +137,8 @@ class JoinParams:
             raise ValueError('clock_jump_s must be more than pose_tolerance_s')
         if self.clock_confirm_samples < 1 or not self.clock_confirm_s >= 0:
             raise ValueError('clock_confirm_samples must be >= 1 and clock_confirm_s >= 0')
+        if not self.clock_quiet_s >= 0:
+            raise ValueError('clock_quiet_s must be >= 0')
         if not (self.max_force_n > 0 and self.max_torque_nm > 0 and self.max_speed_m_s > 0):
             raise ValueError('max_force_n, max_torque_nm and max_speed_m_s must be positive')
 
@@ -148,7 +153,11 @@ class StreamSegmenter:
         epoch_ns: int | None = 0,
         conditioner: Conditioner | None = None,
         join: JoinParams = JoinParams(),
+        arrival_clock: Callable[[], int] | None = None,
     ):
+        # `arrival_clock` (live: time.monotonic_ns) times the messages' arrival, for the
+        # quiet the old clock must keep before a new one is followed; None (offline: a
+        # bag's or a file's samples come as fast as they are read) judges stamps alone.
         # Window times are seconds since `epoch_ns`. The default 0 gives absolute times,
         # which float64 holds to about 0.2 us today; None takes the first stamp seen,
         # which keeps them exact to the nanosecond (what the segmenter node publishes).
@@ -178,6 +187,10 @@ class StreamSegmenter:
         self._confirm_ns = round(join.clock_confirm_s * 1e9)
         self._ref_ns: int | None = None  # newest wrench stamp taken on the current clock
         self._cand: list[tuple] = []  # wrench samples on a candidate new clock
+        self._arrival = arrival_clock
+        self._quiet_ns = round(join.clock_quiet_s * 1e9)
+        self._heard_ns: int | None = None  # arrival of the newest wrench on the current clock
+        self._refused_ns: int | None = None  # newest stamp refused as on another clock
         # Poses and gripper states on another clock than the current one, for a new clock.
         self._side: dict[str, tuple[list, list]] = {'pose': ([], []), 'gripper': ([], [])}
         self._prev_pose: tuple | None = None  # (stamp, position) of the last pose received
@@ -207,6 +220,8 @@ class StreamSegmenter:
             self._check_frame('wrench', frame_id)
         if self._ref_ns is not None and abs(stamp_ns - self._ref_ns) > self._jump_ns:
             return self._candidate(stamp_ns, force, torque)
+        if self._arrival is not None:
+            self._heard_ns = self._arrival()
         self._refuse_candidates()
         return self._accept_wrench(stamp_ns, force, torque)
 
@@ -222,8 +237,9 @@ class StreamSegmenter:
             self.epoch_ns = stamp_ns
         if self._ref_ns is None or stamp_ns > self._ref_ns:
             self._ref_ns = stamp_ns
-        if self._last_ns is None and self._pose_t and self._pose_t[-1] - stamp_ns > self._jump_ns:
-            # The first wrench of a stream, and the poses kept are on a later clock: theirs.
+        if self._last_ns is None and self._pose_t and self._pose_t[0] - stamp_ns > self._jump_ns:
+            # The first wrench of a stream, and the poses kept are all on a later clock:
+            # theirs (not those of a new clock, kept from just before its first sample).
             for kept in (self._pose_t, self._pose_v, self._grip_t, self._grip_v):
                 kept.clear()
             self._pose_ready = None
@@ -337,7 +353,20 @@ class StreamSegmenter:
         if len(c) > self.max_pending:
             del c[0]
             self.dropped += 1
-        if len(c) >= self.join.clock_confirm_samples and c[-1][0] - c[0][0] >= self._confirm_ns:
+        # Live, also the old clock must have gone quiet by arrival: a bag beside a driver
+        # that stalls for a moment, or a player that catches up in a burst after a busy
+        # core held it back (seconds of its stamps at once), must not take over. Stamps
+        # cannot tell those from a new clock; arrivals can. `max_pending` candidates with
+        # no sample of the old clock among them need no more (a bag looped at 20x): none
+        # are held beyond that bound, so none are dropped for it.
+        quiet = (
+            self._arrival is None
+            or self._heard_ns is None
+            or len(c) >= self.max_pending
+            or self._arrival() - self._heard_ns >= self._quiet_ns
+        )
+        span = c[-1][0] - c[0][0]
+        if len(c) >= self.join.clock_confirm_samples and span >= self._confirm_ns and quiet:
             return self._new_clock()
         return []
 
@@ -346,11 +375,18 @@ class StreamSegmenter:
         if not c:
             return
         self.dropped += len(c)
+        seen, self._refused_ns = self._refused_ns, c[-1][0]
+        if seen is not None and 0 <= c[0][0] - seen <= self._jump_ns:
+            # The clock refused just before goes on (a bag beside the live stream): one
+            # warning for it, not one per sample.
+            c.clear()
+            return
         self._warn(
             'clock',
             f'{len(c)} wrench sample(s) stamped {(c[0][0] - self._ref_ns) * 1e-9:+.6g} s from '
             f'the stream (at {c[0][0] * 1e-9:.6f} s) refused: an isolated jump, not a new clock '
-            '(parameters clock_jump_s, clock_confirm_samples, clock_confirm_s)',
+            '(parameters clock_jump_s, clock_confirm_samples, clock_confirm_s, clock_quiet_s); '
+            'more samples following these on their clock are refused without a warning',
         )
         c.clear()
 
@@ -373,6 +409,8 @@ class StreamSegmenter:
             side_t.clear()
             side_v.clear()
         self._last_ns = self._first_ns = self._ref_ns = self._pose_ready = None
+        self._heard_ns = self._arrival() if self._arrival is not None else None
+        self._refused_ns = None
         self._grip_state = 'fresh'
         self._pose_missing = False
         self.clock_changes += 1

@@ -11,6 +11,7 @@ and an offline labelling of its recording do exactly the same thing. No rclpy he
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,6 +61,7 @@ PARAMETERS: dict[str, object] = {
     'clock_jump_s': 1.0,
     'clock_confirm_samples': 20,
     'clock_confirm_s': 0.1,
+    'clock_quiet_s': 2.0,
     'max_force_n': 10000.0,
     'max_torque_nm': 1000.0,
     'max_speed_m_s': 10.0,
@@ -127,6 +129,7 @@ class SensorConfig:
                 clock_jump_s=float(v['clock_jump_s']),
                 clock_confirm_samples=int(v['clock_confirm_samples']),
                 clock_confirm_s=float(v['clock_confirm_s']),
+                clock_quiet_s=float(v['clock_quiet_s']),
                 max_force_n=float(v['max_force_n']),
                 max_torque_nm=float(v['max_torque_nm']),
                 max_speed_m_s=float(v['max_speed_m_s']),
@@ -206,10 +209,15 @@ class SensorInput:
         config: SensorConfig,
         epoch_ns: int | None = None,
         conditioner: Conditioner | None = None,
+        arrival_clock: Callable[[], int] | None = None,
     ):
         self.config = config
         self.stream = StreamSegmenter(
-            config.segmentation, epoch_ns=epoch_ns, conditioner=conditioner, join=config.join
+            config.segmentation,
+            epoch_ns=epoch_ns,
+            conditioner=conditioner,
+            join=config.join,
+            arrival_clock=arrival_clock,
         )
         self.fingers = FingerGripper(config.fingers)
         self._add = {
