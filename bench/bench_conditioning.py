@@ -99,7 +99,7 @@ def recognition_under_noise(rate: float = 250.0) -> None:
         f0 = np.array([s.force for s in clean])
         m0 = np.array([s.torque for s in clean])
         ref = _windows(clean, f0, m0)
-        labels = [model.predict(w)[0] for w in ref]
+        labels = [model.label(w).skill for w in ref]
         n_clean += len(ref)
         for lv in levels:
             f = f0 + rng.normal(0, lv[0], f0.shape)
@@ -107,7 +107,7 @@ def recognition_under_noise(rate: float = 250.0) -> None:
             for c in cutoffs:
                 cond = Conditioner(ConditioningParams(cutoff_hz=c, rate_hz=rate)) if c else None
                 got = _windows(clean, f, m, cond)
-                ok = len(got) == len(ref) and labels == [model.predict(w)[0] for w in got]
+                ok = len(got) == len(ref) and labels == [model.label(w).skill for w in got]
                 same[(lv, c)].append(ok)
                 counts[(lv, c)] += len(got)
     print(f'recognition under white noise, one demonstration per skill at {rate:g} Hz:')

@@ -95,7 +95,7 @@ def bench_store(tmp: Path, seconds: float, rate: float) -> None:
 def bench_retrain(model: SkillModel, windows: list[Samples]) -> None:
     Z = np.array([extract(w) for w in windows])
     rng = np.random.default_rng(1)
-    skills = model.training_skills
+    skills = model.training_skills_
     for n in (0, 100, 1000):
         idx = rng.integers(len(Z), size=n)
         extra = Z[idx] + rng.normal(0, 1e-3, (n, Z.shape[1])) * np.abs(Z[idx])
@@ -106,7 +106,7 @@ def bench_retrain(model: SkillModel, windows: list[Samples]) -> None:
             model.retrained(extra, extra_skills)
             times.append(time.perf_counter() - t0)
         print(
-            f'retrain on {model.n_training_windows} + {n:4d} corrections: '
+            f'retrain on {model.n_training_windows_} + {n:4d} corrections: '
             f'median {np.median(times) * 1e3:6.0f} ms  (min {min(times) * 1e3:.0f} ms)'
         )
 
@@ -123,9 +123,9 @@ def bench_label_while_retraining(model: SkillModel, windows: list[Samples]) -> N
     count = [0]
 
     def retrain_forever():
-        Z = model.training_features[:100]
+        Z = model.training_features_[:100]
         while not stop.is_set():
-            c.model = model.retrained(Z, model.training_skills[:100])  # as the worker swaps
+            c.model = model.retrained(Z, model.training_skills_[:100])  # as the worker swaps
             count[0] += 1
 
     th = threading.Thread(target=retrain_forever)

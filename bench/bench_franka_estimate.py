@@ -134,7 +134,7 @@ def score(model, demos, stream, params, cutoff_hz=0.0):
                 n_free += 1
             elif overlap > best_overlap:
                 best, best_overlap = w, overlap
-        label = None if best is None else model.predict(best)[0]
+        label = None if best is None else model.label(best).skill
         labels.append(label)
         n_ok += label == skill
     return n_windows, n_free, n_ok, labels

@@ -6,8 +6,8 @@ What the classifier does per window on its hot path (resample onto the 50 Hz gri
 I features, SVM probabilities), for the shipped dataset's 50 Hz windows and for 1 kHz
 windows of 1 s and 10 s (synthetic demonstrations, bench/synthetic_skills.py). Prints the
 median and p99 in microseconds. Runs against whatever kroco_ros is on sys.path: with
-`PYTHONPATH=OTHER_TREE/src` it measures another tree (before/after a change); it uses
-`core.classifier.SkillClassifier.label` where that exists, else `SkillModel.predict`.
+`PYTHONPATH=OTHER_TREE/src` it measures another tree (before/after a change), through
+`core.classifier.SkillClassifier.label`, what the classifier node calls.
 """
 
 from __future__ import annotations
@@ -33,18 +33,9 @@ from kroco_ros.core.skills import SKILLS  # noqa: E402
 
 
 def _labeller(model):
-    try:
-        from kroco_ros.core.classifier import SkillClassifier
-    except ImportError:  # before the core classifier: what the node did per window
+    from kroco_ros.core.classifier import SkillClassifier
 
-        def label(w, i):
-            if not w.finite_mask().all():
-                raise ValueError('NaN')
-            return model.predict(w)
-
-        return 'finite check + SkillModel.predict', label
-    c = SkillClassifier(model)
-    return 'SkillClassifier.label', c.label
+    return 'SkillClassifier.label', SkillClassifier(model).label
 
 
 def _times(fn, windows, repeat):

@@ -4,7 +4,7 @@
 
 The shipped dataset's contact windows are split once (seeded): 25 % held out for
 evaluation, never shown; from the rest, `--per-skill` windows of each skill train the
-starting model (`SkillModel.train`: C by k-fold CV with k = the fewest windows of a
+starting model (`SkillModel().fit`: C by k-fold CV with k = the fewest windows of a
 skill, at most 5; C = 100 when a skill has a single window); the remaining windows are
 sent, in random order, to a real `kroco_classifier` node as ContactWindow messages. A
 simulated teacher reads each SkillLabel and, when it is wrong, publishes a SkillCorrection
@@ -80,9 +80,9 @@ def main() -> None:
             stream.append(i)
     Z = np.array([extract(w) for w in windows])
     t0 = time.perf_counter()
-    model = SkillModel.train(Z[start], [truth[i] for i in start], trained_on='start')
+    model = SkillModel(trained_on='start').fit(Z[start], [truth[i] for i in start])
     print(
-        f'start: {len(start)} windows ({args.per_skill} per skill), C = {model.C:g} '
+        f'start: {len(start)} windows ({args.per_skill} per skill), C = {model.C_:g} '
         f'(trained in {time.perf_counter() - t0:.2f} s); {len(stream)} windows sent, '
         f'{len(test)} held out'
     )
@@ -116,7 +116,7 @@ def main() -> None:
 
     def held_out() -> float:
         m = node.model
-        return float(np.mean([m.predict_features(Z[i])[0] == truth[i] for i in test]))
+        return float(np.mean(m.predict(Z[test]) == np.array([truth[i] for i in test])))
 
     curve = [(0, 0, held_out(), float('nan'))]  # (windows sent, corrections, held-out, online)
     right = 0
@@ -140,7 +140,7 @@ def main() -> None:
         if k % 20 == 0 or k == len(stream):
             curve.append((k, n_corr, held_out(), right / k))
             print(f'{k:5d} {n_corr:11d} {curve[-1][2]:12.3f} {right / k:19.3f}')
-    print(f'model version {node.model.model_version}, {node.model.n_training_windows} windows')
+    print(f'model version {node.model.model_version}, {node.model.n_training_windows_} windows')
     node.close()
     ex.shutdown()
     node.destroy_node()

@@ -64,7 +64,7 @@ def main() -> int:
     runs = []
     for _ in range(a.repeats):
         (Z, t_feat, c_feat) = _timed(lambda: extract_many(windows))
-        model, t_fit, c_fit = _timed(lambda Z=Z: SkillModel.train(Z, skills, trained_on='bench'))
+        model, t_fit, c_fit = _timed(lambda Z=Z: SkillModel(trained_on='bench').fit(Z, skills))
         runs.append((t_feat, t_fit, c_feat, c_fit))
     r = np.array(runs)
     total, cpu = r[:, 0] + r[:, 1], r[:, 2] + r[:, 3]
@@ -82,7 +82,7 @@ def main() -> int:
         f'(shared), load average {os.getloadavg()[0]:.2f}',
         'dataset': a.dataset,
         'n_windows': n,
-        'C': model.C,
+        'C': model.C_,
         'features_s_median': float(np.median(r[:, 0])),
         'c_search_and_fit_s_median': float(np.median(r[:, 1])),
         'total_s_median': float(np.median(total)),
@@ -99,7 +99,7 @@ def main() -> int:
         f'training (features + C search + final fit): median {res["total_s_median"]:.3f} s '
         f'(best {res["total_s_best"]:.3f} s; features {res["features_s_median"]:.3f} s, '
         f'C search and fit {res["c_search_and_fit_s_median"]:.3f} s); CPU time median '
-        f'{res["total_cpu_s_median"]:.3f} s; C = {model.C:g}'
+        f'{res["total_cpu_s_median"]:.3f} s; C = {model.C_:g}'
     )
     print(
         f'one label (features, probabilities, novelty), {len(lat)} labels: p50 '

@@ -73,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f'{skill:16s} no contact window')
                 continue
             w = max(windows, key=lambda x: x.duration)
-            label, probs = model.predict(w)
+            verdict = model.label(w)
+            label, probs = verdict.skill, verdict.probabilities
             right += label == skill
             print(
                 f'{skill:16s} -> {label:16s} confidence {probs.max():.2f}, {len(w)} samples',

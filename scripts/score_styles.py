@@ -33,7 +33,7 @@ def main() -> int:
     ds = read_dataset(args.dataset)
     tw = windows_from_dataset(ds)
     model = SkillModel.load(args.model or default_model_path())
-    pred = model.predict_many(tw.features)
+    pred = model.predict(tw.features)
     attrs = {it.key: it.attrs for it in ds.interactions}
     buckets: dict[str, dict[str, list[bool]]] = defaultdict(lambda: defaultdict(list))
     confusion: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))

@@ -13,8 +13,8 @@ import pytest
 from kroco_ros.core.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.corrections import CorrectionStore, StoreBusyError
 from kroco_ros.core.dataset import Interaction, read_dataset, write_dataset
-from kroco_ros.core.features import extract, resample_grid
-from kroco_ros.core.model import SkillModel, train_on_windows
+from kroco_ros.core.features import extract, extract_many, resample_grid
+from kroco_ros.core.model import SkillModel
 from kroco_ros.core.samples import KROCO_RATE_HZ, Samples, resample
 
 T0 = 1_765_000_000.0
@@ -47,12 +47,14 @@ def _window(kind: str, rng, t0=T0, rate=200.0, dur=None):
 def base_model():
     rng = np.random.default_rng(0)
     kinds = ['press', 'press_and_slide'] * 10
-    return train_on_windows([_window(k, rng) for k in kinds], kinds, trained_on='test', C=100)
+    return SkillModel(C=100, trained_on='test').fit(
+        extract_many([_window(k, rng) for k in kinds]), kinds
+    )
 
 
 def _fresh(base_model):
-    return SkillModel(
-        base_model.training_features, base_model.training_skills, C=100, trained_on='test'
+    return SkillModel(C=100, trained_on='test').fit(
+        base_model.training_features_, base_model.training_skills_
     )
 
 
@@ -132,7 +134,7 @@ def test_label_remembers_and_a_stored_correction_featurises_to_the_labelled_vect
     assert np.array_equal(stored.window.t, w.t)
     assert stored.predicted == label.skill and stored.skill == other
     assert c.wait_idle(60)
-    assert c.model.model_version == 2 and c.model.n_training_windows == 21
+    assert c.model.model_version == 2 and c.model.n_training_windows_ == 21
     assert (tmp_path / 'model.npz').exists()
     assert SkillModel.load(tmp_path / 'model.npz').model_version == 2
     c.close()
@@ -168,12 +170,12 @@ def test_a_burst_is_coalesced_and_a_new_skill_becomes_a_class(base_model, tmp_pa
     assert len(got) == 300 and all(r.stored for r in got)
     assert c.wait_idle(120)
     assert len(store) == 300
-    assert 'contour' in c.model.skills
+    assert 'contour' in c.model.classes_
     # Far fewer retrainings than corrections, each +1, and the last includes them all.
     assert 1 <= c.retrainings < 300
     assert c.model.model_version == 1 + c.retrainings
     assert max(r.model_version for r in got) <= c.model.model_version
-    assert c.model.n_training_windows == 20 + 300
+    assert c.model.n_training_windows_ == 20 + 300
     c.close()
     store.close()
 
@@ -190,7 +192,7 @@ def test_model_version_never_goes_back_across_restarts_and_model_files(base_mode
     # A restart with the same (version 1) model file: retrains on the stored correction.
     c, store, _ = _classifier(base_model, tmp_path)
     assert c.wait_idle(60) and c.model.model_version == v + 1
-    assert c.model.n_training_windows == 21
+    assert c.model.n_training_windows_ == 21
     c.close()
     store.close()
     # A different model file (version 1 too) on the same store: never below what was seen.
@@ -301,6 +303,6 @@ def test_the_latest_verdict_on_a_window_is_what_retraining_uses(base_model, tmp_
         2,
         30,
     )  # window 1 as last said, window 2 once
-    assert c.wait_idle(60) and c.model.n_training_windows == 22
+    assert c.wait_idle(60) and c.model.n_training_windows_ == 22
     c.close()
     store.close()

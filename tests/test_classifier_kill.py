@@ -16,7 +16,8 @@ import numpy as np
 
 from kroco_ros.core.classifier import SkillClassifier
 from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.model import SkillModel, train_on_windows
+from kroco_ros.core.features import extract_many
+from kroco_ros.core.model import SkillModel
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -28,7 +29,7 @@ def test_sigkill_at_random_points_loses_no_receipted_correction(tmp_path):
     rng = np.random.default_rng(0)
     kinds = ['press', 'press_and_slide'] * 10
     model_path = tmp_path / 'base.npz'
-    train_on_windows([_window(k, rng) for k in kinds], kinds, C=100).save(model_path)
+    SkillModel(C=100).fit(extract_many([_window(k, rng) for k in kinds]), kinds).save(model_path)
     store_dir = tmp_path / 'store'
     store_dir.mkdir()
     receipted: set[int] = set()

@@ -11,7 +11,8 @@ from rosutil import spin_until, wait_for_subscribers
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
-from kroco_ros.core.model import train_on_windows
+from kroco_ros.core.features import extract_many
+from kroco_ros.core.model import SkillModel
 from kroco_ros.core.samples import Samples
 from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
@@ -43,8 +44,8 @@ def _window(kind: str, rng, t0=T0, rate=200.0):
 def model_file(tmp_path_factory):
     rng = np.random.default_rng(0)
     kinds = ['press', 'press_and_slide'] * 20
-    model = train_on_windows(
-        [_window(k, rng) for k in kinds], kinds, trained_on='test windows', C=100
+    model = SkillModel(C=100, trained_on='test windows').fit(
+        extract_many([_window(k, rng) for k in kinds]), kinds
     )
     path = tmp_path_factory.mktemp('model') / 'model.npz'
     model.save(path)
@@ -115,7 +116,7 @@ def test_labels_windows_and_retrains_on_corrections(graph):
     stored = list(node.store.corrections())
     assert [c.skill for c in stored] == ['press_and_slide', 'press_and_slide']
     assert stored[0].window_id == 102 and stored[0].predicted == 'press'
-    assert spin_until(ex, lambda: node.model.n_training_windows == 42, 15)
+    assert spin_until(ex, lambda: node.model.n_training_windows_ == 42, 15)
 
     pub.publish(window_to_msg(_window('press', rng, t0=T0 + 100), 200, 'base'))
     assert spin_until(ex, lambda: len(labels) == 5)

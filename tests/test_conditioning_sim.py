@@ -127,7 +127,7 @@ def test_compensated_loaded_stream_gives_the_clean_windows_and_labels(model, cut
         loaded_m = [s.torque + e[1] for s, e in zip(clean, extra)]
         ref = _windows(clean, f0, m0)
         assert ref, f'{skill}: no window on the clean stream'
-        labels = [model.predict(w)[0] for w in ref]
+        labels = [model.label(w).skill for w in ref]
         if cutoff_hz:
             # A low-pass filter moves window edges (it smooths a brief spike at the onset
             # away): compare with the clean stream through the same filter, and the labels
@@ -148,7 +148,7 @@ def test_compensated_loaded_stream_gives_the_clean_windows_and_labels(model, cut
             mismatches.append(f'{skill}: {why}')
             continue
         for la, b in zip(labels, got):
-            lb = model.predict(b)[0]
+            lb = model.label(b).skill
             if la != lb:
                 mismatches.append(f'{skill}: label {lb} against {la} on the clean stream')
     assert not mismatches, mismatches

@@ -12,7 +12,8 @@ import numpy as np
 from kroco_ros.core.classifier import SkillClassifier
 from kroco_ros.core.corrections import CorrectionStore
 from kroco_ros.core.dataset import read_dataset
-from kroco_ros.core.model import SkillModel, train_on_windows
+from kroco_ros.core.features import extract_many
+from kroco_ros.core.model import SkillModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -29,7 +30,7 @@ def _kroco(*args):
 def test_export_info_and_train_with_the_corrections(tmp_path):
     rng = np.random.default_rng(0)
     kinds = ['press', 'press_and_slide'] * 5
-    model = train_on_windows([_window(k, rng) for k in kinds], kinds, C=100)
+    model = SkillModel(C=100).fit(extract_many([_window(k, rng) for k in kinds]), kinds)
     store_path = tmp_path / 'corrections.sqlite'
     store = CorrectionStore(store_path)
     c = SkillClassifier(model, store, retrain=False)
@@ -60,6 +61,6 @@ def test_export_info_and_train_with_the_corrections(tmp_path):
     assert r.returncode == 0, r.stderr
     m = SkillModel.load(tmp_path / 'm.npz')
     assert m.trained_on.endswith('+ 3 corrections')
-    assert m.training_skills.count('contour') >= 3
+    assert m.training_skills_.count('contour') >= 3
     r = _kroco('corrections', 'info', '--store', str(tmp_path / 'none.sqlite'))
     assert r.returncode == 2 and 'no such corrections store' in r.stderr

@@ -14,13 +14,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
 from synthetic_skills import make_interactions, random_demo
 
-from kroco_ros.core.features import FEATURE_NAMES, extract_many
-from kroco_ros.core.model import (
-    ModelError,
-    SkillModel,
-    default_model_path,
-    train_on_windows,
-)
+from kroco_ros.core.features import FEATURE_NAMES, extract, extract_many
+from kroco_ros.core.model import ModelError, SkillModel, default_model_path
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.segmentation import segment
 from kroco_ros.core.skills import SKILLS
@@ -40,17 +35,17 @@ def data():
 @pytest.fixture(scope='module')
 def model(data):
     Z, skills, _ = data
-    return SkillModel.train(Z, skills, trained_on='synthetic test set')
+    return SkillModel(trained_on='synthetic test set').fit(Z, skills)
 
 
 def test_api_fields(model, data):
     Z, _skills, _ = data
-    assert model.skills == list(SKILLS)  # all eight, in KROCO order
-    assert model.feature_names == list(FEATURE_NAMES)
+    assert list(model.classes_) == list(SKILLS)  # all eight, in KROCO order
+    assert list(model.feature_names) == list(FEATURE_NAMES)
     assert model.model_version == 1
     assert model.trained_on == 'synthetic test set'
-    assert model.n_training_windows == len(Z)
-    assert model.C in (1.0, 10.0, 100.0, 1000.0)
+    assert model.n_training_windows_ == len(Z)
+    assert model.C_ in (1.0, 10.0, 100.0, 1000.0)
     assert 'c_search' in model.metadata()
 
 
@@ -58,11 +53,12 @@ def test_predict_gives_a_skill_and_probabilities(model, data):
     _, skills, wins = data
     right = 0
     for w, truth in zip(wins, skills):
-        skill, probs = model.predict(w)
-        assert skill in model.skills
-        assert probs.shape == (len(model.skills),)
+        v = model.label(w)
+        skill, probs = v.skill, v.probabilities
+        assert skill in model.classes_
+        assert probs.shape == (len(model.classes_),)
         assert probs.sum() == pytest.approx(1.0) and (probs >= 0).all()
-        assert skill == model.skills[int(np.argmax(probs))]
+        assert skill == model.classes_[int(np.argmax(probs))]
         right += skill == truth
     assert right / len(wins) > 0.9
 
@@ -72,7 +68,7 @@ def test_new_demonstrations_are_recognised(model):
     right = n = 0
     for _ in range(3):
         for skill in SKILLS:
-            got, _ = model.predict(_longest(random_demo(skill, rng).sample(1000.0, rng)))
+            got = model.label(_longest(random_demo(skill, rng).sample(1000.0, rng))).skill
             right += got == skill
             n += 1
     assert right / n >= 0.85
@@ -82,14 +78,14 @@ def test_fast_path_matches_the_pipeline(model, data):
     """The single-window numpy path computes the Pipeline's own numbers (to rounding), on
     the training windows and on windows the model never saw."""
     Z, _, _ = data
-    assert model._fast is not None
+    assert model.fast_path_ is not None
     rng = np.random.default_rng(5)
     new = extract_many(
         [_longest(random_demo(s, rng).sample(200.0, rng)) for s in SKILLS for _ in range(2)]
     )
     for rows in (Z, new):
         ref = model.predict_proba(rows)
-        fast = np.array([model.predict_features(z)[1] for z in rows])
+        fast = np.vstack([model.predict_proba(z[None]) for z in rows])  # one row: numpy
         np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
 
 
@@ -105,7 +101,7 @@ def test_platt_fit_gives_what_libsvm_gave(data):
     Z, skills, _ = data
     y = np.array([SKILLS.index(s) for s in skills])
     X = MinMaxScaler().fit_transform(Z)
-    ours = SkillModel(Z, skills, C=100).predict_proba(Z)
+    ours = SkillModel(C=100).fit(Z, skills).predict_proba(Z)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')
         try:
@@ -137,20 +133,20 @@ def test_format_version_1_files_still_load(model, data, tmp_path):
 def test_two_skill_model(data):
     Z, skills, wins = data
     keep = [i for i, s in enumerate(skills) if s in ('press', 'turn')]
-    m = SkillModel(Z[keep], [skills[i] for i in keep], C=100)
-    assert m.skills == ['press', 'turn'] and m._fast is not None
+    m = SkillModel(C=100).fit(Z[keep], [skills[i] for i in keep])
+    assert list(m.classes_) == ['press', 'turn'] and m.fast_path_ is not None
     np.testing.assert_allclose(
-        [m.predict_features(z)[1] for z in Z[keep]], m.predict_proba(Z[keep]), atol=2e-2
+        np.vstack([m.predict_proba(z[None]) for z in Z[keep]]), m.predict_proba(Z[keep]), atol=2e-2
     )
-    assert all(m.predict(wins[i])[0] == skills[i] for i in keep)
+    assert all(m.label(wins[i]).skill == skills[i] for i in keep)
 
 
 def test_one_skill_model_always_says_it(data):
     Z, skills, wins = data
     keep = [i for i, s in enumerate(skills) if s == 'touch']
-    m = SkillModel(Z[keep], ['touch'] * len(keep))
-    skill, probs = m.predict(wins[0])
-    assert skill == 'touch' and probs.tolist() == [1.0]
+    m = SkillModel().fit(Z[keep], ['touch'] * len(keep))
+    v = m.label(wins[0])
+    assert v.skill == 'touch' and v.probabilities.tolist() == [1.0]
 
 
 def test_features_of_a_too_short_window_raise(model):
@@ -164,9 +160,9 @@ def test_features_of_a_too_short_window_raise(model):
         np.zeros(1, np.int8),
     )
     with pytest.raises(ValueError, match='at least 2 samples'):
-        model.features(w)
+        extract(w)
     with pytest.raises(ValueError, match='at least 2 samples'):
-        model.predict(w)
+        model.label(w)
 
 
 def test_save_load_roundtrip_is_exact(model, data, tmp_path):
@@ -175,23 +171,23 @@ def test_save_load_roundtrip_is_exact(model, data, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ['m.npz']  # no temp file left
     m2 = SkillModel.load(path)
     assert (
-        m2.skills,
+        list(m2.classes_),
         m2.feature_names,
         m2.model_version,
         m2.trained_on,
-        m2.n_training_windows,
-        m2.C,
+        m2.n_training_windows_,
+        m2.C_,
     ) == (
-        model.skills,
+        list(model.classes_),
         model.feature_names,
         model.model_version,
         model.trained_on,
-        model.n_training_windows,
-        model.C,
+        model.n_training_windows_,
+        model.C_,
     )
     np.testing.assert_array_equal(m2.predict_proba(Z), model.predict_proba(Z))
     for w in wins[:8]:
-        assert m2.predict(w)[0] == model.predict(w)[0]
+        assert m2.label(w).skill == model.label(w).skill
     with np.load(path, allow_pickle=False) as npz:  # no pickles inside
         meta = json.loads(str(npz['metadata']))
     for key in (
@@ -225,15 +221,15 @@ def test_save_replaces_atomically(model, tmp_path, monkeypatch):
 def test_retrained_adds_windows_and_a_new_skill(data):
     Z, skills, wins = data
     keep = [i for i, s in enumerate(skills) if s != 'push']
-    base = SkillModel(Z[keep], [skills[i] for i in keep], C=100, trained_on='base.h5')
-    assert 'push' not in base.skills
+    base = SkillModel(C=100, trained_on='base.h5').fit(Z[keep], [skills[i] for i in keep])
+    assert 'push' not in base.classes_
     pushes = [i for i, s in enumerate(skills) if s == 'push']
     m2 = base.retrained(Z[pushes], ['push'] * len(pushes))
     assert m2.model_version == base.model_version + 1
-    assert m2.n_training_windows == base.n_training_windows + len(pushes)
-    assert m2.skills == list(SKILLS)  # push slotted in KROCO order
-    assert base.n_training_windows == len(keep) and 'push' not in base.skills  # unchanged
-    assert sum(m2.predict(wins[i])[0] == 'push' for i in pushes) >= len(pushes) - 1
+    assert m2.n_training_windows_ == base.n_training_windows_ + len(pushes)
+    assert list(m2.classes_) == list(SKILLS)  # push slotted in KROCO order
+    assert base.n_training_windows_ == len(keep) and 'push' not in base.classes_  # unchanged
+    assert sum(m2.label(wins[i]).skill == 'push' for i in pushes) >= len(pushes) - 1
     m3 = m2.retrained(Z[:1], [skills[0]])
     assert m3.model_version == 3 and 'base.h5' in m3.trained_on
     with pytest.raises(ValueError, match='2 extra feature rows but 1 skills'):
@@ -253,10 +249,10 @@ def test_pipeline_on_raw_windows(data):
     assert (pipe.predict(wins) == y).mean() > 0.9
 
 
-def test_train_on_windows(data):
+def test_fit_on_features_of_windows(data):
     _, skills, wins = data
-    m = train_on_windows(wins[:16], skills[:16], trained_on='w', C=10)
-    assert m.C == 10 and m.n_training_windows == 16
+    m = SkillModel(C=10, trained_on='w').fit(extract_many(wins[:16]), skills[:16])
+    assert m.C_ == 10 and m.n_training_windows_ == 16
 
 
 def _write_npz(path: Path, **arrays) -> None:
@@ -326,11 +322,11 @@ def test_shipped_default_model_loads_and_labels():
     path = default_model_path()
     assert path.parent.name == 'data' and path.suffix == '.npz'
     m = SkillModel.load(path)
-    assert set(m.skills) <= set(SKILLS) and len(m.skills) == 8
-    assert m.n_training_windows >= 100
+    assert set(m.classes_) <= set(SKILLS) and len(m.classes_) == 8
+    assert m.n_training_windows_ >= 100
     rng = np.random.default_rng(0)
-    skill, probs = m.predict(_longest(random_demo('press', rng).sample(1000.0, rng)))
-    assert skill in m.skills and probs.sum() == pytest.approx(1.0)
+    v = m.label(_longest(random_demo('press', rng).sample(1000.0, rng)))
+    assert v.skill in m.classes_ and v.probabilities.sum() == pytest.approx(1.0)
 
 
 def test_file_is_an_npz_zip_without_pickles(model, tmp_path):
@@ -349,7 +345,7 @@ def shipped_windows():
 
     path = default_model_path().parent / 'kroco_sim.h5'
     tw = windows_from_dataset(read_dataset(path))
-    return tw.features, np.array(tw.skills)
+    return tw.features, np.array(tw.skills), tw.windows
 
 
 # Measured on the shipped dataset (800 windows of the broader simulator, seed 0), the rate
@@ -367,20 +363,20 @@ def shipped_windows():
 def test_windows_of_a_skill_held_out_of_training_are_unfamiliar(
     shipped_windows, held_out, at_least
 ):
-    Z, skills = shipped_windows
+    Z, skills, windows = shipped_windows
     test = np.random.default_rng(0).random(len(skills)) < 0.25
     train = (skills != held_out) & ~test
-    m = SkillModel(Z[train], list(skills[train]), C=100)
-    assert held_out not in m.skills
+    m = SkillModel(C=100).fit(Z[train], list(skills[train]))
+    assert held_out not in m.classes_
     novel = m.novelty(Z[skills == held_out])
     familiar = m.novelty(Z[(skills != held_out) & test])
     assert (novel > 1).mean() >= at_least
     assert (familiar > 1).mean() <= 0.05
     assert (familiar >= 0).all() and np.median(familiar) < 0.5
     # Through the single-window path as the classifier node calls it.
-    z = Z[skills == held_out][0]
-    v = m.label_features(z)
-    assert v.novelty == pytest.approx(float(m.novelty(z[None])[0])) and v.unfamiliar == (
+    w = windows[np.flatnonzero(skills == held_out)[0]]
+    v = m.label(w)
+    assert v.novelty == pytest.approx(float(m.novelty(extract(w)[None])[0])) and v.unfamiliar == (
         v.novelty > 1
     )
     assert v.confidence == pytest.approx(float(v.probabilities.max()))
@@ -389,12 +385,66 @@ def test_windows_of_a_skill_held_out_of_training_are_unfamiliar(
 def test_novelty_of_small_and_one_skill_models(data):
     Z, skills, _ = data
     touch = [i for i, s in enumerate(skills) if s == 'touch']
-    one = SkillModel(Z[touch], ['touch'] * len(touch))
+    one = SkillModel().fit(Z[touch], ['touch'] * len(touch))
     assert one.novelty(Z[touch]).max() <= 1.0 and one.novelty(Z).max() > 1.0
     # A skill added by a single correction: measured against that one window.
-    m = SkillModel(Z[touch], ['touch'] * len(touch)).retrained(Z[-1:], [skills[-1]])
+    m = SkillModel().fit(Z[touch], ['touch'] * len(touch)).retrained(Z[-1:], [skills[-1]])
     assert np.isfinite(m.novelty(Z)).all() and m.novelty(Z[-1:])[0] <= 1.0
-    single = SkillModel(Z[:1], skills[:1])
+    single = SkillModel().fit(Z[:1], skills[:1])
     assert single.novelty(Z).tolist() == [0.0] * len(Z)
     with pytest.raises(ValueError, match='NaN'):
         m.novelty(np.full((1, 30), np.nan))
+
+
+# -- scikit-learn's estimator contract ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    'check',
+    [
+        'check_no_attributes_set_in_init',
+        'check_parameters_default_constructible',
+        'check_get_params_invariance',
+        'check_set_params',
+        'check_estimator_cloneable',
+        'check_estimator_repr',
+        'check_mixin_order',
+        'check_do_not_raise_errors_in_init_or_set_params',
+        'check_estimators_unfitted',
+        'check_fit1d',
+        'check_supervised_y_no_nan',
+    ],
+)
+def test_scikit_learn_estimator_checks(check):
+    """scikit-learn's own checks of the estimator contract that need no data of theirs:
+    the rest fit on random X of 2-10 columns and integer y, which a model of the 30 Table
+    I features and named skills refuses (the data checks below run on our windows)."""
+    from sklearn.utils import estimator_checks
+
+    getattr(estimator_checks, check)('SkillModel', SkillModel(C=100))
+
+
+def test_fit_follows_the_estimator_contract(data):
+    """fit returns the estimator, sets only attributes ending in '_', leaves the
+    parameters as given, and fitting twice gives the same model; clone is unfitted."""
+    from sklearn.base import clone
+    from sklearn.exceptions import NotFittedError
+
+    Z, skills, _ = data
+    m = SkillModel(C=100, trained_on='t', extra_metadata={'k': 1})
+    params, before = m.get_params(deep=False), set(vars(m))
+    assert m.fit(Z, skills) is m
+    added = set(vars(m)) - before
+    assert added and all(a.endswith('_') for a in added), added
+    assert m.get_params(deep=False) == params and m.C == 100 and m.n_features_in_ == 30
+    p1 = m.predict_proba(Z)
+    np.testing.assert_array_equal(m.fit(Z, skills).predict_proba(Z), p1)
+    c = clone(m)
+    assert c.get_params() == m.get_params() and not hasattr(c, 'classes_')
+    with pytest.raises(NotFittedError):
+        c.predict(Z)
+    assert m.score(Z, skills) == np.mean(m.predict(Z) == np.array(skills)) > 0.9
+    order = np.random.default_rng(3).permutation(len(Z))
+    np.testing.assert_array_equal(m.predict(Z[order]), m.predict(Z)[order])
+    with pytest.raises(ValueError, match=r'\(n, 30\)'):
+        m.predict(Z[0])  # one window is a batch of one row: Z[:1]

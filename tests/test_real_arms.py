@@ -92,7 +92,7 @@ def recordings(tmp_path_factory):
     reader = BagReader(BAG)
     clean, _, _ = segment_bag(reader)
     real = write_like_a_real_arm(reader, tmp_path_factory.mktemp('real') / 'real_arm')
-    return model, clean, [model.predict(w)[0] for w in clean], real
+    return model, clean, [model.label(w).skill for w in clean], real
 
 
 def _sim_profile():

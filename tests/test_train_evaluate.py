@@ -96,7 +96,11 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'C = ' in out and 'wrote' in out
     m = SkillModel.load(model)
-    assert m.skills == list(SKILLS) and m.n_training_windows == 48 and m.trained_on == 'small.h5'
+    assert (
+        list(m.classes_) == list(SKILLS)
+        and m.n_training_windows_ == 48
+        and m.trained_on == 'small.h5'
+    )
 
     figs = tmp_path / 'figs'
     assert (
@@ -109,7 +113,7 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     assert cv['accuracy'] > 0.8
     assert set(cv['precision']) == set(SKILLS) == set(cv['recall'])
     assert np.array(cv['confusion']).sum() == 48
-    assert r['C'] == m.C
+    assert r['C'] == m.C_
     for key in ('leave_one_environment_out', 'leave_one_tool_out'):
         assert r[key]['n_groups'] >= 2 and r[key]['accuracy'] is not None
         assert np.array(r[key]['confusion']).sum() == 48  # every window held out once
@@ -152,9 +156,9 @@ def test_leave_one_style_out_holds_out_the_fastest_third_of_each_skill(tmp_path)
     assert sum(map(sum, r['confusion'])) == 16
     # The same split by hand: train on the slower two thirds, test the fastest.
     fast = speeds >= 0.5 + 4 * 0.3 - 1e-9
-    m = SkillModel(tw.features[~fast], [s for s, f in zip(tw.skills, fast) if not f], C=100.0)
+    m = SkillModel(C=100.0).fit(tw.features[~fast], [s for s, f in zip(tw.skills, fast) if not f])
     truth = [s for s, f in zip(tw.skills, fast) if f]
-    right = np.mean(np.array(m.predict_many(tw.features[fast])) == np.array(truth))
+    right = np.mean(m.predict(tw.features[fast]) == np.array(truth))
     assert r['accuracy'] == pytest.approx(right)
 
 
@@ -200,7 +204,7 @@ def test_bad_inputs_are_refused_in_one_line(dataset, tmp_path, capsys):
     _refused(['train', str(short), '-o', out], capsys, '/data/24', 'no contact window')
     # ...and with --skip-bad the rest is used, the skipped entry named.
     assert main(['train', str(short), '-o', out, '--skip-bad']) == 0
-    assert 'skipped' in capsys.readouterr().out and SkillModel.load(out).n_training_windows == 24
+    assert 'skipped' in capsys.readouterr().out and SkillModel.load(out).n_training_windows_ == 24
 
     bad_model = tmp_path / 'bad.npz'
     bad_model.write_bytes(b'garbage')

@@ -80,15 +80,15 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
         },
     }
     res['training_time'] = T.training_time(Z, tw.skills, C)
-    final = SkillModel(Z, tw.skills, C=C)
+    final = SkillModel(C=C).fit(Z, tw.skills)
     if model is not None:
-        pred = model.predict_many(Z)
+        pred = model.predict(Z)
         res['given_model'] = {
             'trained_on': model.trained_on,
             'model_version': model.model_version,
-            'n_training_windows': model.n_training_windows,
-            'C': model.C,
-            'accuracy_on_dataset': float(np.mean(np.array(pred) == np.array(tw.skills))),
+            'n_training_windows': model.n_training_windows_,
+            'C': model.C_,
+            'accuracy_on_dataset': float(np.mean(pred == np.array(tw.skills))),
         }
     lat = T.latency(model or final, tw.windows)
     res['latency_per_window'] = lat
@@ -296,7 +296,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(str(e)) from None
     tw = load_windows(args.dataset, args.rate, args.skip_bad, quiet=args.json)
     try:
-        r = evaluate(tw, model.C if model else None, model, args.folds, not args.no_k_best)
+        r = evaluate(tw, model.C_ if model else None, model, args.folds, not args.no_k_best)
     except ValueError as e:
         raise CliError(f'{args.dataset}: {e}') from None
     if args.figures:

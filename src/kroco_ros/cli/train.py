@@ -101,18 +101,16 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f'{len(sc)} corrections from {args.corrections}')
     t0 = time.perf_counter()
-    model = SkillModel.train(
-        Z,
-        skills,
-        trained_on=trained_on,
+    model = SkillModel(
         C=args.c,
+        trained_on=trained_on,
         extra_metadata={
             'dataset_sha1': _sha1(args.dataset),
             'dataset_entries': tw.n_entries,
             'entries_skipped': len(tw.skipped),
             'entries_with_several_windows': len(tw.several),
         },
-    )
+    ).fit(Z, skills)
     elapsed = time.perf_counter() - t0
     try:
         model.save(args.output)
@@ -120,13 +118,13 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f'{args.output}: cannot write the model ({e.strerror or e})') from None
     if not args.quiet:
         print(tw.summary())
-        search = model.extra_metadata.get('c_search')
+        search = model.c_search_
         if search:
             scores = ', '.join(f'C={float(c):g}: {a:.4f}' for c, a in search['cv_accuracy'].items())
-            print(f'C = {model.C:g} by 5-fold CV ({scores})')
+            print(f'C = {model.C_:g} by 5-fold CV ({scores})')
         print(
-            f'trained on {model.n_training_windows} windows, {len(model.skills)} skills '
-            f'({", ".join(model.skills)}) in {elapsed:.2f} s (incl. C search)'
+            f'trained on {model.n_training_windows_} windows, {len(model.classes_)} skills '
+            f'({", ".join(model.classes_)}) in {elapsed:.2f} s (incl. C search)'
         )
         print(f'wrote {args.output}')
     return 0

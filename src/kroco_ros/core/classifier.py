@@ -31,7 +31,6 @@ from pathlib import Path
 import numpy as np
 
 from .corrections import CorrectionStore
-from .features import extract
 from .model import ModelError, SkillModel
 from .samples import Samples
 from .skills import SKILLS, UnknownSkillError, skill_id
@@ -159,13 +158,12 @@ class SkillClassifier:
                 f'|f| up to {f_max:.3g} N, |m| up to {m_max:.3g} Nm: beyond any plausible '
                 f'wrench ({MAX_FORCE_N:g} N, {MAX_TORQUE_NM:g} Nm)',
             )
+        model = self.model  # one model for the whole label, whatever a retraining does
         try:
-            z = extract(window)
+            verdict = model.label(window)
         except ValueError as e:
             raise BadWindow('measure', str(e)) from None
-        model = self.model  # one model for the whole label, whatever a retraining does
-        verdict = model.label_features(z)
-        skill = verdict.skill
+        skill, z = verdict.skill, verdict.features
         seen = _Remembered(window, z, skill, model.model_version)
         with self._lock:
             self._windows[int(window_id)] = seen
@@ -179,7 +177,7 @@ class SkillClassifier:
             int(window_id),
             skill,
             verdict.confidence,
-            tuple(model.skills),
+            tuple(str(s) for s in model.classes_),
             verdict.probabilities,
             int(model.model_version),
             verdict.novelty,

@@ -23,7 +23,7 @@ import io
 import json
 import os
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -331,6 +331,17 @@ def _c_search(Z, y, grid, folds):
     return C, scores, decs[C] if k == CALIBRATION_FOLDS else None
 
 
+def _rbf_gamma(gamma: str | float, X: np.ndarray) -> float:
+    """The RBF gamma an SVC fitted on X uses, from its public `gamma` parameter: 'scale'
+    is 1 / (n_features var(X)) (1 where X does not vary), 'auto' 1 / n_features."""
+    if gamma == 'scale':
+        var = float(X.var())
+        return 1.0 / (X.shape[1] * var) if var != 0 else 1.0
+    if gamma == 'auto':
+        return 1.0 / X.shape[1]
+    return float(gamma)
+
+
 class _FastSvm:
     """numpy evaluation of a fitted MinMaxScaler + PlattSVC for one feature vector: RBF
     kernel against the support vectors, one-vs-one decision values, the Platt sigmoids and
@@ -338,13 +349,13 @@ class _FastSvm:
     instead of hundreds). It computes the same numbers as the Pipeline; SkillModel checks
     that at every fit, and tests/test_model.py on training and new windows."""
 
-    def __init__(self, pipeline):
+    def __init__(self, pipeline, Z: np.ndarray):
         scaler, model = pipeline.named_steps['scale'], pipeline.named_steps['svm']
         svm = model.svm_
         self.scale, self.offset = scaler.scale_.copy(), scaler.min_.copy()
         self.sv = svm.support_vectors_.copy()
         self.sv_sq = np.einsum('ij,ij->i', self.sv, self.sv)
-        self.gamma = float(svm._gamma)
+        self.gamma = _rbf_gamma(svm.gamma, scaler.transform(Z))
         k = len(svm.classes_)
         bounds = np.concatenate(([0], np.cumsum(svm.n_support_)))
         ii, jj = _pairs(k)
@@ -501,87 +512,99 @@ class WindowLabel:
     confidence: float
     novelty: float
     unfamiliar: bool
+    features: np.ndarray  # the window's Table I features (30,), kept for a correction
 
 
-class SkillModel:
-    """A trained skill classifier: what the classifier node, training and bag labelling use."""
+class SkillModel(ClassifierMixin, BaseEstimator):
+    """The skill classifier the classifier node, training and bag labelling use, as a
+    scikit-learn estimator: parameters in `__init__`, learning in `fit(X, y)`, batch
+    `predict` / `predict_proba` on (n, 30) Table I feature matrices, and what was learned
+    in attributes ending in `_`. `label(window)` is the one window-level call: a contact
+    window's skill, probabilities, novelty and unfamiliar flag (a SkillLabel's content).
+
+    Parameters:
+        C: the SVM's C; None chooses it by 5-fold cross-validation over C_GRID at fit
+            (Sec. IV-D; the paper found 100).
+        gamma: the RBF kernel's gamma, as SVC takes it ('scale': 1 / (30 var(X))).
+        trained_on, model_version, extra_metadata: what the model file records about
+            where the model came from; `fit` learns nothing from them.
+
+    Learned (by `fit`, or `load`, which re-fits on the file's windows):
+        classes_: the skills (np.str_), in KROCO order; predict_proba's columns.
+        C_: the C used (the chosen one when C is None); c_search_: that search's
+            {'grid', 'cv_accuracy'}, or None when C was given.
+        pipeline_: MinMaxScaler -> PlattSVC (None for a model of one skill);
+            scaler_: the fitted MinMaxScaler; novelty_: the `Novelty` measure;
+            fast_path_: the numpy evaluation of one row (`_FastSvm`), None where it
+            does not reproduce the Pipeline.
+        training_features_ (n, 30, read-only), training_skills_ (n names),
+        n_training_windows_, n_features_in_ (30).
+    """
+
+    #: The Table I feature names, the columns of every X this model takes.
+    feature_names: tuple[str, ...] = tuple(FEATURE_NAMES)
 
     def __init__(
         self,
-        features: np.ndarray,
-        window_skills: Sequence[str],
-        *,
-        C: float = DEFAULT_C,
+        C: float | None = None,
         gamma: str | float = 'scale',
         trained_on: str = '',
         model_version: int = 1,
         extra_metadata: dict | None = None,
-        _oof_decision: np.ndarray | None = None,
     ):
-        Z = np.asarray(features, dtype=np.float64)
+        self.C = C
+        self.gamma = gamma
+        self.trained_on = trained_on
+        self.model_version = model_version
+        self.extra_metadata = extra_metadata
+
+    # -- learning -----------------------------------------------------------------------
+    def fit(self, X, y) -> SkillModel:
+        """Learn from training windows: X (n, 30) Table I features, y their n skills."""
+        Z = np.array(X, dtype=np.float64)  # a copy: the model keeps its training rows
         if Z.ndim != 2 or Z.shape[1] != N_FEATURES:
             raise ValueError(f'training features must be (n, {N_FEATURES}), got {Z.shape}')
-        labels = [skill_id(s) for s in window_skills]
+        labels = [skill_id(s) for s in y]
         if len(labels) != len(Z):
             raise ValueError(f'{len(Z)} feature rows but {len(labels)} skills')
         if len(Z) == 0:
             raise ValueError('no training windows')
         if not np.isfinite(Z).all():
             raise ValueError('training features contain NaN or infinite values')
-        self._Z = Z
-        self._labels = labels
-        self._y = np.array([SKILLS.index(s) for s in labels], dtype=np.int64)
-        self.C = float(C)
-        self.gamma = gamma
-        self.trained_on = str(trained_on)
-        self.model_version = int(model_version)
-        self.extra_metadata = dict(extra_metadata or {})
-        classes = np.unique(self._y)  # sorted class ids = SKILLS order
-        self.skills: list[str] = [SKILLS[i] for i in classes]
-        self.feature_names: list[str] = list(FEATURE_NAMES)
-        self.pipeline = None
-        self._fast: _FastSvm | None = None
-        if len(classes) > 1:
-            self.pipeline = make_pipeline(self.C, gamma)
-            with _quiet():
-                self.pipeline.fit(Z, self._y, svm__oof_decision=_oof_decision)
-            self._fast = self._checked_fast_path()
-            scaler = self.pipeline.named_steps['scale']
-        else:
-            from sklearn.preprocessing import MinMaxScaler
-
-            scaler = MinMaxScaler().fit(Z)
-        self._novelty = Novelty(Z * scaler.scale_ + scaler.min_, self._y, self.skills)
-        self._scale, self._offset = scaler.scale_.copy(), scaler.min_.copy()
-
-    # -- construction -------------------------------------------------------------------
-    @classmethod
-    def train(
-        cls,
-        features: np.ndarray,
-        window_skills: Sequence[str],
-        trained_on: str = '',
-        C: float | None = None,
-        extra_metadata: dict | None = None,
-    ) -> SkillModel:
-        """Train a new model; C by 5-fold cross-validation over C_GRID unless given."""
-        meta = dict(extra_metadata or {})
-        dec = None
-        if C is None:
-            y = np.array([SKILLS.index(skill_id(s)) for s in window_skills])
-            C, scores, dec = _c_search(np.asarray(features, dtype=np.float64), y, C_GRID, 5)
-            meta['c_search'] = {
+        ids = np.array([SKILLS.index(s) for s in labels], dtype=np.int64)
+        classes = np.unique(ids)  # sorted class ids = SKILLS order
+        oof = None
+        if self.C is None:
+            C, scores, oof = _c_search(Z, ids, C_GRID, 5)
+            self.c_search_ = {
                 'grid': list(C_GRID),
                 'cv_accuracy': {str(k): v for k, v in scores.items()},
             }
-        return cls(
-            features,
-            window_skills,
-            C=C,
-            trained_on=trained_on,
-            extra_metadata=meta,
-            _oof_decision=dec,
+        else:
+            C, self.c_search_ = float(self.C), None
+        self.C_ = float(C)
+        self.classes_ = np.array([SKILLS[i] for i in classes])
+        self.n_features_in_ = N_FEATURES
+        Z.setflags(write=False)
+        self.training_features_ = Z
+        self.training_skills_ = labels
+        self.n_training_windows_ = len(Z)
+        self.pipeline_ = None
+        self.fast_path_: _FastSvm | None = None
+        if len(classes) > 1:
+            self.pipeline_ = make_pipeline(self.C_, self.gamma)
+            with _quiet():
+                self.pipeline_.fit(Z, ids, svm__oof_decision=oof)
+            self.fast_path_ = self._checked_fast_path()
+            self.scaler_ = self.pipeline_.named_steps['scale']
+        else:
+            from sklearn.preprocessing import MinMaxScaler
+
+            self.scaler_ = MinMaxScaler().fit(Z)
+        self.novelty_ = Novelty(
+            Z * self.scaler_.scale_ + self.scaler_.min_, ids, [str(s) for s in self.classes_]
         )
+        return self
 
     def retrained(
         self, extra_windows_features: np.ndarray, extra_skills: Sequence[str]
@@ -598,94 +621,83 @@ class SkillModel:
         extra_skills = list(extra_skills)
         if len(extra) != len(extra_skills):
             raise ValueError(f'{len(extra)} extra feature rows but {len(extra_skills)} skills')
-        n_extra = len(extra) + int(self.extra_metadata.get('n_corrections', 0))
-        meta = dict(self.extra_metadata, n_corrections=n_extra)
+        provenance = self._extra_metadata()
+        n_extra = len(extra) + int(provenance.get('n_corrections', 0))
         base = self.trained_on.split(' + ')[0]
         return SkillModel(
-            np.vstack([self._Z, extra]),
-            self._labels + extra_skills,
-            C=self.C,
+            C=self.C_,
             gamma=self.gamma,
             model_version=self.model_version + 1,
             trained_on=f'{base} + {n_extra} corrections',
-            extra_metadata=meta,
-        )
+            extra_metadata=dict(provenance, n_corrections=n_extra),
+        ).fit(np.vstack([self.training_features_, extra]), self.training_skills_ + extra_skills)
 
     # -- use ----------------------------------------------------------------------------
-    @property
-    def n_training_windows(self) -> int:
-        return len(self._Z)
+    def predict_proba(self, X) -> np.ndarray:
+        """Probabilities (n, len(classes_)) of the feature rows X (n, 30). One row takes the
+        numpy path (tens of microseconds), more rows the Pipeline: the same numbers."""
+        X = self._rows(X)
+        if self.pipeline_ is None:
+            return np.ones((len(X), 1))
+        if len(X) == 1 and self.fast_path_ is not None:
+            return self.fast_path_.predict_proba(X[0])[None, :]
+        with _quiet():
+            return self.pipeline_.predict_proba(X)
 
-    @property
-    def training_features(self) -> np.ndarray:
-        return self._Z.copy()
+    def predict(self, X) -> np.ndarray:
+        """The most probable skill of each feature row (n,): the label always agrees with the
+        probabilities (and the confidence) reported beside it."""
+        probs = self.predict_proba(X)  # first: NotFittedError before classes_ is read
+        return self.classes_[np.argmax(probs, axis=1)]
 
-    @property
-    def training_skills(self) -> list[str]:
-        return list(self._labels)
-
-    def features(self, window: Samples) -> np.ndarray:
-        """Table I features (30,) of one window; ValueError if it is too short to measure."""
-        return extract(window)
-
-    def predict(self, window: Samples) -> tuple[str, np.ndarray]:
-        """(skill, probabilities over `skills`) of one contact window."""
-        return self.predict_features(extract(window))
-
-    def label(self, window: Samples) -> WindowLabel:
-        """Everything a SkillLabel says about one contact window: skill, probabilities,
-        confidence (the skill's probability), novelty and the unfamiliar flag."""
-        return self.label_features(extract(window))
-
-    def label_features(self, z: np.ndarray) -> WindowLabel:
-        skill, probs = self.predict_features(z)
-        nov = float(self.novelty(z)[0])
-        return WindowLabel(
-            skill, probs, float(probs[self.skills.index(skill)]), nov, nov > UNFAMILIAR_ABOVE
-        )
-
-    def predict_features(self, z: np.ndarray) -> tuple[str, np.ndarray]:
-        """(skill, probabilities over `skills`) of one feature vector. The skill is the most
-        probable one, so it always agrees with the confidence reported beside it."""
-        z = np.asarray(z, dtype=np.float64)
-        if z.shape != (N_FEATURES,):
-            raise ValueError(f'a feature vector has shape ({N_FEATURES},), got {z.shape}')
-        if self.pipeline is None:
-            return self.skills[0], np.ones(1)
-        probs = (
-            self._fast.predict_proba(z)
-            if self._fast is not None
-            else self.predict_proba(z[None, :])[0]
-        )
-        return self.skills[int(np.argmax(probs))], probs
-
-    def novelty(self, Z: np.ndarray) -> np.ndarray:
-        """How unlike the training windows each feature row of Z (n, 30) is: (n,), >= 0;
+    def novelty(self, X) -> np.ndarray:
+        """How unlike the training windows each feature row of X (n, 30) is: (n,), >= 0;
         0 for a window as close to its nearest training windows as the typical training
         window is to its own, 1 at the spread's limit (`Novelty`). A window with novelty
         above 1 (`UNFAMILIAR_ABOVE`) is unfamiliar: ask the teacher."""
-        Z = np.asarray(Z, dtype=np.float64).reshape(-1, N_FEATURES)
-        if not np.isfinite(Z).all():
-            raise ValueError('feature rows with NaN or infinite values have no novelty')
-        return self._novelty(Z * self._scale + self._offset)
+        X = self._rows(X, 'have no novelty')
+        return self.novelty_(X * self.scaler_.scale_ + self.scaler_.min_)
 
-    def predict_proba(self, Z: np.ndarray) -> np.ndarray:
-        """Probabilities (n, len(skills)) for a feature matrix, through the Pipeline."""
-        Z = np.asarray(Z, dtype=np.float64).reshape(-1, N_FEATURES)
-        if self.pipeline is None:
-            return np.ones((len(Z), 1))
-        with _quiet():
-            return self.pipeline.predict_proba(Z)
+    def label(self, window: Samples) -> WindowLabel:
+        """Everything a SkillLabel says about one contact window: skill, probabilities,
+        confidence (the skill's probability), novelty and the unfamiliar flag, with the
+        window's Table I features; ValueError if the window is too short to measure."""
+        z = extract(window)
+        X = z[None, :]
+        probs = self.predict_proba(X)[0]
+        best = int(np.argmax(probs))
+        nov = float(self.novelty(X)[0])
+        return WindowLabel(
+            str(self.classes_[best]), probs, float(probs[best]), nov, nov > UNFAMILIAR_ABOVE, z
+        )
 
-    def predict_many(self, Z: np.ndarray) -> list[str]:
-        return [self.skills[i] for i in np.argmax(self.predict_proba(Z), axis=1)]
+    def _rows(self, X, what: str = 'cannot be labelled') -> np.ndarray:
+        if not hasattr(self, 'training_features_'):  # check_is_fitted costs more per call
+            from sklearn.exceptions import NotFittedError
+
+            raise NotFittedError('this SkillModel is not fitted yet: call fit or load')
+        X = np.asarray(X, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != N_FEATURES:
+            raise ValueError(f'feature rows must be (n, {N_FEATURES}), got {X.shape}')
+        if not np.isfinite(X).all():
+            raise ValueError(f'feature rows with NaN or infinite values {what}')
+        return X
+
+    def _extra_metadata(self) -> dict:
+        """What the file records beyond the reserved fields: the given extra metadata and
+        the C search of this fit (a loaded model carries its search in extra_metadata)."""
+        extra = dict(self.extra_metadata or {})
+        if self.c_search_ is not None:
+            extra['c_search'] = self.c_search_
+        return extra
 
     def _checked_fast_path(self) -> _FastSvm | None:
         try:
             with _quiet():
-                fast = _FastSvm(self.pipeline)
-            rows = self._Z[:: max(1, len(self._Z) // 16)][:16]
-            ref = self.predict_proba(rows)
+                fast = _FastSvm(self.pipeline_, self.training_features_)
+            rows = self.training_features_[:: max(1, len(self.training_features_) // 16)][:16]
+            with _quiet():
+                ref = self.pipeline_.predict_proba(rows)
             got = np.array([fast.predict_proba(r) for r in rows])
         except Exception:  # an SVC without the attributes we read
             return None
@@ -702,15 +714,15 @@ class SkillModel:
             'kroco_ros_version': __version__,
             'features_version': FEATURES_VERSION,
             'resample_hz': RESAMPLE_HZ,
-            'feature_names': self.feature_names,
-            'skills': self.skills,
-            'trained_on': self.trained_on,
-            'n_training_windows': self.n_training_windows,
-            'model_version': self.model_version,
+            'feature_names': list(self.feature_names),
+            'skills': [str(s) for s in self.classes_],
+            'trained_on': str(self.trained_on),
+            'n_training_windows': self.n_training_windows_,
+            'model_version': int(self.model_version),
             'hyperparameters': {
                 'scaler': 'MinMaxScaler(0, 1)',
                 'kernel': 'rbf',
-                'C': self.C,
+                'C': self.C_,
                 'gamma': self.gamma,
                 'probability': (
                     f'Platt sigmoids per pair of skills on {CALIBRATION_FOLDS}-fold '
@@ -719,9 +731,9 @@ class SkillModel:
                 ),
                 'random_state': RANDOM_STATE,
             },
-            'novelty': self._novelty.describe(),
+            'novelty': self.novelty_.describe(),
             'sklearn_version': _sklearn_version(),
-            **{k: v for k, v in self.extra_metadata.items() if k not in _RESERVED},
+            **{k: v for k, v in self._extra_metadata().items() if k not in _RESERVED},
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -733,8 +745,8 @@ class SkillModel:
         np.savez_compressed(
             buf,
             metadata=np.array(json.dumps(self.metadata(), indent=1)),
-            features=self._Z,
-            skills=np.array(self._labels, dtype='U32'),
+            features=self.training_features_,
+            skills=np.array(self.training_skills_, dtype='U32'),
         )
         with atomic_path(path) as tmp:
             tmp.write_bytes(buf.getvalue())
@@ -786,22 +798,20 @@ class SkillModel:
         hp = meta.get('hyperparameters', {})
         try:
             model = cls(
-                Z,
-                labels,
                 C=float(hp.get('C', DEFAULT_C)),
                 gamma=hp.get('gamma', 'scale'),
                 trained_on=str(meta.get('trained_on', '')),
                 model_version=int(meta.get('model_version', 1)),
                 extra_metadata={k: v for k, v in meta.items() if k not in _RESERVED},
-            )
+            ).fit(Z, labels)
         except UnknownSkillError as e:
             raise ModelError(f'{path}: incompatible: {e}') from None
         except ValueError as e:
             raise ModelError(f'{path}: corrupt: {e}') from None
-        if 'skills' in meta and list(meta['skills']) != model.skills:
+        if 'skills' in meta and list(meta['skills']) != list(model.classes_):
             raise ModelError(
                 f'{path}: corrupt: metadata skills {meta["skills"]} do not match '
-                f'the training windows {model.skills}'
+                f'the training windows {[str(s) for s in model.classes_]}'
             )
         return model
 
@@ -839,12 +849,3 @@ def _sklearn_version() -> str:
     import sklearn
 
     return sklearn.__version__
-
-
-def train_on_windows(
-    windows: Iterable[Samples], skills: Sequence[str], trained_on: str = '', C: float | None = None
-) -> SkillModel:
-    """Convenience: extract features of raw windows and train."""
-    from .features import extract_many
-
-    return SkillModel.train(extract_many(list(windows)), skills, trained_on=trained_on, C=C)

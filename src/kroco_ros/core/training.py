@@ -310,7 +310,7 @@ def training_time(Z: np.ndarray, skills: list[str], C: float, repeats: int = 5) 
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        SkillModel(Z, skills, C=C)
+        SkillModel(C=C).fit(Z, skills)
         times.append(time.perf_counter() - t0)
     return {'n_windows': len(Z), 'best_s': min(times), 'median_s': float(np.median(times))}
 

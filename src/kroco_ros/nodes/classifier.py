@@ -60,16 +60,16 @@ class Classifier(Node):
             info=self.get_logger().info,
         )
         self.get_logger().info(
-            f'model {model_path}: {len(model.skills)} skills, version {model.model_version}, '
-            f'trained on {model.n_training_windows} windows; {len(self.store)} corrections '
+            f'model {model_path}: {len(model.classes_)} skills, version {model.model_version}, '
+            f'trained on {model.n_training_windows_} windows; {len(self.store)} corrections '
             f'in {store_path}'
         )
         self.pub = self.create_publisher(SkillLabel, 'skill_labels', 10)
         self.receipts = self.create_publisher(
             SkillCorrectionReceipt, 'skill_correction_receipts', ALL_KEPT
         )
-        model.predict(still_window())  # first-call costs before the first window
-        warm_up_serialization(SkillLabel(skills=list(model.skills)))
+        model.label(still_window())  # first-call costs before the first window
+        warm_up_serialization(SkillLabel(skills=[str(s) for s in model.classes_]))
         self.create_subscription(ContactWindow, 'contact_windows', self._on_window, 10)
         self.create_subscription(
             SkillCorrection, 'skill_corrections', self._on_correction, ALL_KEPT
@@ -126,10 +126,10 @@ class Classifier(Node):
 
     def _on_model_info(self, request, response):
         m = self.core.model
-        response.skills = list(m.skills)
+        response.skills = [str(s) for s in m.classes_]
         response.feature_names = list(m.feature_names)
         response.model_version = int(m.model_version)
-        response.training_windows = int(m.n_training_windows)
+        response.training_windows = int(m.n_training_windows_)
         response.trained_on = str(m.trained_on)
         return response
 
