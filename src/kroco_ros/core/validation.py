@@ -13,8 +13,10 @@ them); only the named ones are checked.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable, Sequence
+import typing
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 
@@ -302,3 +304,27 @@ DATASET_ENTRY_FIELDS: tuple[Field, ...] = (
     Field('hash', text(max_len=200)),
     Field('speed', number(above=0.0, hi=100.0)),
 )
+
+
+def typed_record(cls, values: Mapping[str, object], **given):
+    """An instance of the dataclass `cls` from a parsed record (a YAML file, ROS parameter
+    values): each field that `values` names is converted by the field's annotated type
+    (float, int, str, bool, and tuples of them, nested), the `given` fields are passed as
+    they are, and the others keep their defaults. TypeError or ValueError where a value
+    does not convert (or the dataclass's own check refuses it)."""
+    hints = typing.get_type_hints(cls)
+    kwargs = {
+        f.name: _as_type(hints[f.name], values[f.name])
+        for f in dataclasses.fields(cls)
+        if f.name in values and f.name not in given
+    }
+    return cls(**kwargs, **given)
+
+
+def _as_type(tp, v):
+    if typing.get_origin(tp) is tuple:
+        args = [a for a in typing.get_args(tp) if a is not Ellipsis]
+        if len(set(args)) != 1:
+            raise TypeError(f'no conversion to {tp}: a tuple of one item type only')
+        return tuple(_as_type(args[0], x) for x in v)  # its length: the dataclass checks it
+    return tp(v) if tp in (float, int, str, bool) else v

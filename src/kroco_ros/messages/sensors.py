@@ -18,6 +18,7 @@ from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.gripper import FingerGripper, FingerParams
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.stream import Conditioner, JoinParams, StreamSegmenter
+from kroco_ros.core.validation import typed_record
 
 from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame
 from .topics import CONTRACT_TOPICS
@@ -105,39 +106,11 @@ class SensorConfig:
         if str(v['sensor_qos']) not in QOS_CHOICES:
             raise ProfileError(f'sensor_qos {v["sensor_qos"]!r}: choose reliable or best_effort')
         try:
-            segmentation = SegmentationParams(
-                force_threshold=float(v['force_threshold']),
-                torque_threshold=float(v['torque_threshold']),
-                gap_s=float(v['gap_s']),
-                min_duration_s=float(v['min_duration_s']),
-                min_samples=int(v['min_samples']),
-                max_window_s=float(v['max_window_s']),
-                max_window_samples=int(v['max_window_samples']),
-            )
-            join = JoinParams(
-                pose_tolerance_s=float(v['pose_tolerance_s']),
-                gripper=source != 'none',
-                gripper_max_age_s=float(v['gripper_max_age_s']),
-                wrench_frame=str(v['wrench_frame']),
-                sensor_position=tuple(float(x) for x in v['sensor_position']),
-                sensor_orientation=tuple(float(x) for x in v['sensor_orientation']),
-                wrench_sign=float(v['wrench_sign']),
-                moment_point=tuple(float(x) for x in v['moment_point']),
-                max_pending=int(v['max_pending']),
-                clock_jump_s=float(v['clock_jump_s']),
-                clock_confirm_samples=int(v['clock_confirm_samples']),
-                clock_confirm_s=float(v['clock_confirm_s']),
-                max_force_n=float(v['max_force_n']),
-                max_torque_nm=float(v['max_torque_nm']),
-                max_speed_m_s=float(v['max_speed_m_s']),
-            )
-            fingers = FingerParams(
-                joints=tuple(str(j) for j in v['gripper_joints']),
-                open_width=float(v['gripper_open_width']),
-                closed_width=float(v['gripper_closed_width']),
-                open_margin=float(v['gripper_open_margin']),
-                holding_effort=float(v['gripper_holding_effort']),
-                moving_speed=float(v['gripper_moving_speed']),
+            segmentation = typed_record(SegmentationParams, v)
+            join = typed_record(JoinParams, v, gripper=source != 'none')
+            # The finger parameters are the gripper_* ones: gripper_joints -> joints, ...
+            fingers = typed_record(
+                FingerParams, {k.removeprefix('gripper_'): x for k, x in v.items()}
             )
         except (TypeError, ValueError) as e:
             raise ProfileError(str(e)) from None

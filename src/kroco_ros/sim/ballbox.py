@@ -32,6 +32,7 @@ import pybullet as pb
 import yaml
 
 from ..core.policy import limit_velocity
+from ..core.validation import typed_record
 from .robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
 from .scenes import GRAVITY, _quiet_stdout, new_client
 from .tools import sim_dir
@@ -117,30 +118,18 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
     """The scene from sim/ballbox.yaml (or `path`)."""
     p = Path(path) if path else sim_dir() / 'ballbox.yaml'
     d = yaml.safe_load(p.read_text())
-    box, ball, arm, sensor = d['box'], d['ball'], d['arm'], d['sensor']
-    return BallBoxSpec(
-        inner=tuple(float(v) for v in box['inner']),
-        wall=float(box['wall']),
-        box_mass=float(box['mass']),
-        hole_width=float(box['hole_width']),
-        mount=float(box['mount']),
-        ball_radius=float(ball['radius']),
-        ball_mass=float(ball['mass']),
-        ball_friction=float(ball['friction']),
-        ball_rolling_friction=float(ball['rolling_friction']),
-        home=tuple(float(v) for v in arm['home']),
-        strategy_joints=tuple(int(j) for j in arm['strategy_joints']),
-        joint_range=float(arm['range']),
-        velocity_limit=float(arm['velocity_limit']),
-        acceleration_limit=float(arm['acceleration_limit']),
-        physics_hz=float(d['physics_hz']),
-        sample_hz=float(d['sample_hz']),
-        force_bias=float(sensor['force_bias']),
-        torque_bias=float(sensor['torque_bias']),
-        force_noise=float(sensor['force_noise']),
-        torque_noise=float(sensor['torque_noise']),
-        trained_starts=tuple(tuple(float(v) for v in s) for s in d['trained_starts']),
-    )
+    box, ball, arm = d['box'], d['ball'], d['arm']
+    # The spec's fields by their names in the file's sections (ball_mass: ball.mass, ...).
+    flat = {
+        **d,
+        **box,
+        'box_mass': box['mass'],
+        **{f'ball_{k}': v for k, v in ball.items()},
+        **arm,
+        'joint_range': arm['range'],
+        **d['sensor'],
+    }
+    return typed_record(BallBoxSpec, flat)
 
 
 def _rpy(R: np.ndarray) -> tuple[float, float, float]:
