@@ -36,12 +36,9 @@ def bags(tmp_path_factory):
         for k in range(len(s['t'])):
             b.write_sample(
                 s['t'][k],
-                s['position'][k],
-                s['orientation'][k],
-                s['force'][k],
-                s['torque'][k],
-                1.0,
-                1,
+                (s['position'][k], s['orientation'][k]),
+                (s['force'][k], s['torque'][k]),
+                (1.0, 1),
             )
     clean = StreamBag(d / 'clean', RATE, list(JOINT_NAMES))
     loaded = StreamBag(d / 'loaded', RATE, list(JOINT_NAMES))
@@ -58,7 +55,7 @@ def bags(tmp_path_factory):
                     (loaded, x.force + lf, x.torque + lm),
                 ):
                     bag.write_sample(
-                        x.t, x.position, x.orientation, f, m, x.gripper_width, x.grasp_status
+                        x.t, (x.position, x.orientation), (f, m), (x.gripper_width, x.grasp_status)
                     )
             a = demo.annotation()
             t0 = x.t

@@ -243,17 +243,13 @@ class BagReader:
                 raise BagCorruptError(f'{file}: a message refers to unknown channel {cid}')
             topics[cid].count += 1
             out.append((name, t_ns, data))
-        out.sort(key=lambda m: m[1])  # stable: keeps arrival order for equal times
-        self._messages = out
         comp = ', '.join(sorted(c for c in compressions)) or 'none'
-        self.info = BagInfo(
-            path=self.path,
-            storage='mcap',
-            topics=list(topics.values()),
-            start_ns=out[0][1] if out else 0,
-            end_ns=out[-1][1] if out else 0,
-            size_bytes=size,
-            compression=f'{comp} (chunks)',
+        self._keep(
+            out,
+            'mcap',
+            topics.values(),
+            size,
+            f'{comp} (chunks)',
             unfinished=not finished,
             lost_bytes=0 if finished else size - good_offset,
         )
@@ -307,17 +303,22 @@ class BagReader:
             raise BagCorruptError(
                 f'{self.path}: corrupt sqlite3 bag ({type(e).__name__}: {e})'.replace('\n', ' ')
             ) from None
-        out.sort(key=lambda m: m[1])
-        self._messages = out
         size = sum(p.stat().st_size for p in self.path.iterdir() if p.is_file())
+        self._keep(out, 'sqlite3', topics.values(), size, f'{comp} ({mode})' if mode else comp)
+
+    def _keep(self, out: list[Message], storage: str, topics, size: int, compression: str, **more):
+        """Keep a storage's messages in time order and describe the bag (BagInfo)."""
+        out.sort(key=lambda m: m[1])  # stable: keeps arrival order for equal times
+        self._messages = out
         self.info = BagInfo(
             path=self.path,
-            storage='sqlite3',
-            topics=list(topics.values()),
+            storage=storage,
+            topics=list(topics),
             start_ns=out[0][1] if out else 0,
             end_ns=out[-1][1] if out else 0,
             size_bytes=size,
-            compression=f'{comp} ({mode})' if mode else comp,
+            compression=compression,
+            **more,
         )
 
 

@@ -55,20 +55,14 @@ class StreamBag:
         data = self.store.serialize_cdr(msg, TOPICS[topic])
         self.writer.write(self.cid[topic], int(round(t * 1e9)), bytes(data))
 
-    def write_sample(
-        self,
-        t: float,
-        position,
-        orientation,
-        force,
-        torque,
-        width: float,
-        status: int,
-        joint_position=None,
-        joint_velocity=None,
-        joint_effort=None,
-    ) -> None:
+    def write_sample(self, t: float, pose, wrench, gripper, joints=None) -> None:
+        """One sample stamped t, one argument per message the driver publishes: pose
+        (position, orientation x y z w), wrench (force, torque), gripper (width, grasp
+        status) and joints (positions, velocities, efforts; None: no joint_states), the
+        latter thinned to joint_state_rate_hz."""
         import numpy as np
+
+        (position, orientation), (force, torque), (width, status) = pose, wrench, gripper
 
         T, V = self._T, self._Vector3
         h = self._header(t)
@@ -96,7 +90,8 @@ class StreamBag:
                 header=h, width=float(width), grasp_status=int(status)
             ),
         )
-        if joint_position is not None and self.k % self.js_every == 0:
+        if joints is not None and self.k % self.js_every == 0:
+            joint_position, joint_velocity, joint_effort = joints
             self._put(
                 'joint_states',
                 t,

@@ -25,7 +25,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--per-skill',
         type=int,
-        default=None,
         metavar='N',
         help="demonstrations per skill (default: the shipped dataset's, 100)",
     )
@@ -33,7 +32,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--jobs',
         type=int,
-        default=None,
         metavar='J',
         help='worker processes (default: one per core)',
     )
@@ -159,15 +157,10 @@ class _BagStream:
         for k in range(len(t)):
             self.bag.write_sample(
                 t[k],
-                s['position'][k],
-                s['orientation'][k],
-                s['force'][k],
-                s['torque'][k],
-                s['gripper_width'][k],
-                s['grasp_status'][k],
-                s['joint_position'][k],
-                s['joint_velocity'][k],
-                s['joint_effort'][k],
+                (s['position'][k], s['orientation'][k]),
+                (s['force'][k], s['torque'][k]),
+                (s['gripper_width'][k], s['grasp_status'][k]),
+                (s['joint_position'][k], s['joint_velocity'][k], s['joint_effort'][k]),
             )
         a = s['annotation']
         self.bag.write_annotation(
