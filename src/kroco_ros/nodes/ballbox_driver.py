@@ -20,6 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from kroco_ros.messages.convert import ns_to_time
+from kroco_ros.nodes.simulation import SimulationThread
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -54,13 +55,12 @@ class BallBoxDriving:
         node.create_subscription(Float64MultiArray, 'joint_velocity_commands', self._on_command, 10)
         self.ball_out_s: float | None = None
         self.commanded_samples = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name='ballbox', daemon=True)
-        self._thread.start()
         node.get_logger().info(
             f'ball in box: ball at {start} (fractions of the free half-width), '
             f'{self.spec.sample_hz:g} Hz'
         )
+        self.thread = SimulationThread('ballbox', self._drive, node.get_logger(), node.done)
+        self.thread.start()
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         v = np.asarray(msg.data, dtype=float)
@@ -72,14 +72,6 @@ class BallBoxDriving:
         with self._lock:
             self._cmd = v
             self._cmd_at = time.monotonic()
-
-    def _run(self) -> None:
-        try:
-            self._drive()
-        except Exception as e:  # a crashed simulation must not leave a silent, live node
-            self.node.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
-        finally:
-            self.node.done.set()
 
     def _drive(self) -> None:
         time.sleep(self.start_delay_s)  # let subscribers discover us before sample 0
@@ -93,7 +85,7 @@ class BallBoxDriving:
         js.name = self.names
         sample = self.sim.read()
         k = 0
-        while not self._stop.is_set() and sample.t < self.time_cap_s:
+        while not self.thread.stopping.is_set() and sample.t < self.time_cap_s:
             stamp = ns_to_time(t0_ns + round(sample.t * 1e9))
             wrench.header.stamp = pose.header.stamp = js.header.stamp = stamp
             w = wrench.wrench
@@ -126,6 +118,5 @@ class BallBoxDriving:
             node.get_logger().info(f'the ball is still in the box after {sample.t:.1f} s')
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5.0)
+        self.thread.stop()
         self.sim.close()

@@ -20,6 +20,7 @@ from kroco_msgs.msg import GripperState, SkillAnnotation
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.messages.convert import ns_to_time
 from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.simulation import SimulationThread
 
 
 class Driver(Node):
@@ -71,27 +72,18 @@ class Driver(Node):
         self.published = 0
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name='teaching', daemon=True)
-        self._thread.start()
+        self.thread = SimulationThread('teaching', self._teach, self.get_logger(), self.done)
+        self.thread.start()
         self.get_logger().info(
             f'teaching {", ".join(skills)} at {self.rate_hz:g} Hz (seed {seed}'
             f'{", repeating" if repeat else ""})'
         )
 
-    def _run(self) -> None:
-        try:
-            self._teach()
-        except Exception as e:  # a crashed simulation must not leave a silent, live node
-            self.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
-        finally:
-            self.done.set()
-
     def _wait_for_graph(self) -> None:
         deadline = time.monotonic() + self.wait_for_graph_s
         gripper = 'gripper' if self.style is None else 'finger_joint_states'
         topics = ('wrench', 'pose', gripper, 'contact_windows')
-        while time.monotonic() < deadline and not self._stop.is_set():
+        while time.monotonic() < deadline and not self.thread.stopping.is_set():
             missing = [t for t in topics if self.count_subscribers(t) == 0]
             if not missing:
                 return
@@ -117,7 +109,7 @@ class Driver(Node):
         behind = False
         last_step = wall0
         limit = self.max_duration_s if self.max_duration_s > 0 else float('inf')
-        while not self._stop.is_set() and not self.session.done:
+        while not self.thread.stopping.is_set() and not self.session.done:
             sample, annotation = self.session.step()
             if sample.t > limit:
                 break
@@ -213,8 +205,7 @@ class Driver(Node):
         if self.ballbox is not None:
             self.ballbox.close()
             return
-        self._stop.set()
-        self._thread.join(timeout=5.0)
+        self.thread.stop()
         self.session.close()
 
 
