@@ -10,46 +10,41 @@ import argparse
 import importlib
 import sys
 
-# name -> (module in kroco_ros.cli, one-line help). Order is the order in `kroco --help`.
-SUBCOMMANDS: dict[str, tuple[str, str]] = {
+# name -> one-line help. Order is the order in `kroco --help`.
+_HELP: dict[str, str] = {
     'demo': (
-        'launch',
         'run the live graph with the simulated teacher; print each '
-        'recognised skill beside the truth and the accuracy at the end',
+        'recognised skill beside the truth and the accuracy at the end'
     ),
-    'launch': ('launch', 'start driver, segmenter and classifier as separate processes'),
-    'watch': ('watch', 'print skill labels (and annotations, if any) from a running graph'),
-    'correct': (
-        'correct',
-        "send the teacher's correction of a window's skill and wait for its receipt",
-    ),
+    'launch': 'start driver, segmenter and classifier as separate processes',
+    'watch': 'print skill labels (and annotations, if any) from a running graph',
+    'correct': "send the teacher's correction of a window's skill and wait for its receipt",
     'console': (
-        'console',
-        'the teaching console: see each label as it arrives, accept or correct it with one key',
+        'the teaching console: see each label as it arrives, accept or correct it with one key'
     ),
-    'corrections': ('corrections', "export or inspect the teacher's stored corrections"),
+    'corrections': "export or inspect the teacher's stored corrections",
     'simulate': (
-        'simulate',
-        'simulate kinesthetic teaching; write a KROCO-layout dataset (and optionally a bag)',
+        'simulate kinesthetic teaching; write a KROCO-layout dataset (and optionally a bag)'
     ),
-    'plot': ('plot', 'plot force, torque and position of demonstrations with contact shaded'),
-    'train': ('train', 'train a skill model on a KROCO-layout dataset'),
-    'evaluate': ('evaluate', 'cross-validate a model on a KROCO-layout dataset'),
-    'bag': ('bag', 'record, play and inspect rosbag2 recordings of the graph'),
-    'label': ('label', 'segment and label a recording offline, without a ROS graph'),
+    'plot': 'plot force, torque and position of demonstrations with contact shaded',
+    'train': 'train a skill model on a KROCO-layout dataset',
+    'evaluate': 'cross-validate a model on a KROCO-layout dataset',
+    'bag': 'record, play and inspect rosbag2 recordings of the graph',
+    'label': 'segment and label a recording offline, without a ROS graph',
     'calibrate-payload': (
-        'calibrate_payload',
-        "identify a held tool's mass, centre of mass and the sensor bias from still poses",
+        "identify a held tool's mass, centre of mass and the sensor bias from still poses"
     ),
-    'calibrate': (
-        'calibrate',
-        'measure the noise floor of free motion and propose contact thresholds',
-    ),
+    'calibrate': 'measure the noise floor of free motion and propose contact thresholds',
     'policy': (
-        'policy',
         'learn the ball-in-box task from wrist torques and reproduce it '
-        '(simulate, from-bag, rank, train, run, evaluate)',
+        '(simulate, from-bag, rank, train, run, evaluate)'
     ),
+}
+#: A subcommand lives in the module of its name (with _ for -), except these.
+_MODULES = {'demo': 'launch'}
+#: name -> (module in kroco_ros.cli, one-line help).
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    name: (_MODULES.get(name, name.replace('-', '_')), text) for name, text in _HELP.items()
 }
 
 

@@ -87,11 +87,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     play.add_argument('bag', metavar='BAG')
     play.add_argument(
-        '--rate',
-        type=float,
-        default=1.0,
-        metavar='R',
-        help='speed factor (2 = twice as fast; default 1)',
+        '--rate', type=float, default=1.0, help='speed factor (2 = twice as fast; default 1)'
     )
     play.add_argument(
         '--topics', nargs='+', metavar='TOPIC', help='only these topics (default: all in the bag)'

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 
 from . import CliError
+from .train import add_dataset_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,12 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='write confusion.png, mutual_information.png, k_best.png to DIR',
     )
     parser.add_argument('--folds', type=int, default=5)
-    parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
-    parser.add_argument(
-        '--skip-bad',
-        action='store_true',
-        help='skip unusable entries (listed with their reason) instead of refusing',
-    )
+    add_dataset_arguments(parser)
     parser.add_argument(
         '--no-k-best',
         action='store_true',

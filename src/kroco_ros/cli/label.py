@@ -24,10 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--json', metavar='FILE', help="also write the windows as JSON ('-' for standard output)"
     )
     parser.add_argument(
-        '--namespace',
-        default='',
-        metavar='NS',
-        help='namespace the graph ran in (topics /NS/wrench ...)',
+        '--namespace', default='', help='namespace the graph ran in (topics /NAMESPACE/wrench ...)'
     )
     parser.add_argument(
         '--segment-only', action='store_true', help='cut windows only, do not load a model'

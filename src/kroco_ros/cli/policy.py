@@ -16,11 +16,13 @@ from . import CliError
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest='policy_command', metavar='STEP', required=True)
     p = sub.add_parser('simulate', help='demonstrations by the scripted teacher (HDF5)')
+    p.set_defaults(policy_step=_simulate)
     p.add_argument('-o', '--output', required=True, help='demonstrations file to write (.h5)')
     p.add_argument('--per-start', type=int, default=3, help='demonstrations per start position')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--bag', help='also write them as a rosbag2 recording to this directory')
     p = sub.add_parser('from-bag', help='demonstrations from a rosbag2 recording of teaching')
+    p.set_defaults(policy_step=_from_bag)
     p.add_argument('bag', help='recording with wrench, pose, joint_states, joint_velocity_commands')
     p.add_argument('-o', '--output', required=True, help='demonstrations file to write (.h5)')
     p.add_argument(
@@ -35,9 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "as zero); default: the ball-in-box scene's box",
     )
     p = sub.add_parser('rank', help='mutual information of each wrench component (Fig. 3)')
+    p.set_defaults(policy_step=_rank)
     p.add_argument('demonstrations')
     p.add_argument('--figure', help='write the torque map (Fig. 3-like) to this .png')
     p = sub.add_parser('train', help='fit the ergodic HMM and save the policy (.npz)')
+    p.set_defaults(policy_step=_train)
     p.add_argument('demonstrations')
     p.add_argument('-o', '--output', required=True, help='policy file to write (.npz)')
     p.add_argument('--inputs', default='torque.x,torque.y', help='wrench components to use')
@@ -45,6 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('--states', type=int, default=4, help='HMM states')
     p.add_argument('--figure', help='write the states (Fig. 4-like) to this .png')
     p = sub.add_parser('run', help='run a policy once in the simulated scene, in-process')
+    p.set_defaults(policy_step=_run)
     p.add_argument('policy')
     p.add_argument(
         '--start',
@@ -57,6 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('--cap', type=float, default=60.0, help='time cap [s]')
     p.add_argument('--seed', type=int, default=0)
     p = sub.add_parser('evaluate', help='teacher, policy and random motion (Fig. 6)')
+    p.set_defaults(policy_step=_evaluate)
     p.add_argument('policy')
     p.add_argument('--random', type=int, default=50, help='untrained random start positions')
     p.add_argument('--cap', type=float, default=60.0, help='time cap [s]')
@@ -65,14 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    return {
-        'simulate': _simulate,
-        'from-bag': _from_bag,
-        'rank': _rank,
-        'train': _train,
-        'run': _run,
-        'evaluate': _evaluate,
-    }[args.policy_command](args)
+    return args.policy_step(args)
 
 
 def _spec():

@@ -17,16 +17,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--C',
         type=float,
-        default=None,
         dest='c',
         help='SVM regularisation; default: chosen by 5-fold CV over 1, 10, 100, 1000',
     )
-    parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
-    parser.add_argument(
-        '--skip-bad',
-        action='store_true',
-        help='skip unusable entries (listed with their reason) instead of refusing',
-    )
+    add_dataset_arguments(parser)
     parser.add_argument(
         '--corrections',
         metavar='STORE',
@@ -35,6 +29,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         'the latest verdict on each window, with its features as labelled)',
     )
     parser.add_argument('--quiet', action='store_true', help='print only errors')
+
+
+def add_dataset_arguments(parser: argparse.ArgumentParser) -> None:
+    """How a dataset is read (`load_windows`): its sample rate and what to do with an
+    unusable entry; train and evaluate take them alike."""
+    parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
+    parser.add_argument(
+        '--skip-bad',
+        action='store_true',
+        help='skip unusable entries (listed with their reason) instead of refusing',
+    )
 
 
 def load_windows(path: str, rate: float, skip_bad: bool, quiet: bool = False):

@@ -240,8 +240,7 @@ class StreamSegmenter:
     def add_pose(
         self, stamp_ns: int, position, orientation, frame_id: str | None = None
     ) -> list[Samples]:
-        stamp_ns = int(stamp_ns)
-        position, orientation = tuple(position), tuple(orientation)
+        stamp_ns, position, orientation = int(stamp_ns), tuple(position), tuple(orientation)
         if not _finite(position + orientation):
             return self._drop('nan', f'pose at {stamp_ns * 1e-9:.6f} s has NaN or infinite values')
         n2 = sum(x * x for x in orientation)
