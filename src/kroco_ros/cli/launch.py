@@ -92,7 +92,8 @@ def add_demo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         '--verbose',
         action='store_true',
-        help="also show the nodes' informational log lines (default: warnings only)",
+        help="also show the nodes' informational log lines (default: warnings and each node's "
+        'final report)',
     )
 
 
@@ -202,8 +203,12 @@ def _supervised(args, demo: bool, stop) -> int:
     if demo:
         extra['driver'] += ['-p', 'exit_when_done:=true', '-p', 'repeat:=false']
         if not args.verbose:
-            for name in extra:
-                extra[name] += ['--log-level', 'warn']
+            from kroco_ros.launch import NODE_NAMES
+            from kroco_ros.nodes.runner import report_logger_name
+
+            for name in extra:  # warnings only, and each node's final report
+                report = report_logger_name(NODE_NAMES[name], args.namespace)
+                extra[name] += ['--log-level', 'warn', '--log-level', f'{report}:=info']
     no_driver = getattr(args, 'no_driver', False)
     if args.profile:
         profile, has_driver = _profile(args.profile)

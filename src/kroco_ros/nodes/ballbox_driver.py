@@ -6,7 +6,8 @@ sensor point and orientation) and `joint_states` every sample. It executes the l
 `joint_velocity_commands` (std_msgs/Float64MultiArray, one velocity per arm joint) within
 the scene's velocity, acceleration and range limits, and stops the arm (zero velocity)
 when no command has arrived for `command_timeout_s`, as ros2_control's velocity
-controllers do. It logs when the ball leaves the box.
+controllers do. It logs when the ball leaves the box; its final report (where the ball
+is, how long the arm was commanded) goes through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from kroco_ros.messages.convert import ns_to_time
+from kroco_ros.nodes.runner import report_logger
 from kroco_ros.nodes.simulation import SimulationThread
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -54,12 +56,13 @@ class BallBoxDriving:
         self._cmd_at = -np.inf
         node.create_subscription(Float64MultiArray, 'joint_velocity_commands', self._on_command, 10)
         self.ball_out_s: float | None = None
+        self.t_s = 0.0  # simulated time of the last sample published
         self.commanded_samples = 0
         node.get_logger().info(
             f'ball in box: ball at {start} (fractions of the free half-width), '
             f'{self.spec.sample_hz:g} Hz'
         )
-        self.thread = SimulationThread('ballbox', self._drive, node.get_logger(), node.done)
+        self.thread = SimulationThread('ballbox', self._drive, node, node.done)
         self.thread.start()
 
     def _on_command(self, msg: Float64MultiArray) -> None:
@@ -100,6 +103,7 @@ class BallBoxDriving:
             self.pub_wrench.publish(wrench)
             self.pub_pose.publish(pose)
             self.pub_joints.publish(js)
+            self.t_s = sample.t
             if sample.out and self.ball_out_s is None:
                 self.ball_out_s = sample.t
                 node.get_logger().info(f'the ball is out of the box after {sample.t:.2f} s')
@@ -114,9 +118,15 @@ class BallBoxDriving:
             ahead = wall0 + k * dt - time.perf_counter()
             if ahead > 0:
                 time.sleep(ahead)
-        if self.ball_out_s is None:
-            node.get_logger().info(f'the ball is still in the box after {sample.t:.1f} s')
 
     def close(self) -> None:
         self.thread.stop()
         self.sim.close()
+        where = (
+            f'out of the box after {self.ball_out_s:.2f} s'
+            if self.ball_out_s is not None
+            else f'still in the box after {self.t_s:.1f} s'
+        )
+        report_logger(self.node).info(
+            f'the ball is {where}; {self.commanded_samples} samples moved by a command'
+        )

@@ -25,7 +25,7 @@ from kroco_ros.messages.convert import (
     still_window,
     warm_up_serialization,
 )
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 #: Corrections and receipts are kept, all of them: a teacher (or a script) may send a
@@ -137,10 +137,9 @@ class Classifier(Node):
         self.core.close()
         self.store.close()
         c = self.core
-        print(
-            f'[kroco_classifier] labelled {c.labelled} windows, stored {c.stored} corrections '
-            f'({c.refused} refused), model version {c.model.model_version}',
-            flush=True,
+        report_logger(self).info(
+            f'labelled {c.labelled} windows, stored {c.stored} corrections '
+            f'({c.refused} refused), model version {c.model.model_version}'
         )
 
 

@@ -3,7 +3,8 @@
 Steps the PyBullet teaching session (kroco_ros.sim) in real time and publishes what a
 real wrist-sensed, torque-controlled arm would: `wrench`, `pose` and `gripper` with one
 shared stamp per sample, `joint_states`, and one `annotations` message per demonstrated
-skill (the scripted teacher's ground truth).
+skill (the scripted teacher's ground truth). Its final report (samples published, times it
+fell behind real time) is logged by `close()` through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from sensor_msgs.msg import JointState
 from kroco_msgs.msg import GripperState, SkillAnnotation
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.messages.convert import ns_to_time
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.simulation import SimulationThread
 
 
@@ -72,7 +73,7 @@ class Driver(Node):
         self.published = 0
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
-        self.thread = SimulationThread('teaching', self._teach, self.get_logger(), self.done)
+        self.thread = SimulationThread('teaching', self._teach, self, self.done)
         self.thread.start()
         self.get_logger().info(
             f'teaching {", ".join(skills)} at {self.rate_hz:g} Hz (seed {seed}'
@@ -161,10 +162,7 @@ class Driver(Node):
                     if pause > 0:
                         time.sleep(pause)
                 last_step = time.perf_counter()
-        self.get_logger().info(
-            f'teaching finished: published {k} samples on wrench, pose and gripper; '
-            f'fell behind real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms'
-        )
+        self.get_logger().info('teaching finished')
 
     def _publish_like_real_arm(self, k, stamp_ns, sample, wrench, pose) -> None:
         style = self.style
@@ -207,6 +205,10 @@ class Driver(Node):
             return
         self.thread.stop()
         self.session.close()
+        report_logger(self).info(
+            f'published {self.published} samples on wrench, pose and gripper; fell behind '
+            f'real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms'
+        )
 
 
 def _spin(node: Driver) -> None:

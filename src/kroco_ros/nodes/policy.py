@@ -18,7 +18,7 @@ from std_msgs.msg import Float64MultiArray
 
 from kroco_ros.core.force_policy import ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.messages.convert import time_to_ns
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -111,7 +111,7 @@ class PolicyNode(Node):
         self.commands += 1
 
     def close(self) -> None:
-        self.get_logger().info(f'published {self.commands} joint velocity commands')
+        report_logger(self).info(f'published {self.commands} joint velocity commands')
 
 
 def main(args=None) -> None:

@@ -3,6 +3,15 @@
 Ctrl-C and SIGTERM (rclpy turns both into a shutdown) are a normal end, exit 0. A bad
 start-up setting (an unknown skill, a model that does not load) is one readable line
 and exit 2, not a traceback.
+
+Final reports: a node's `close()` does its clean-up and logs what it did (messages
+received, windows published, corrections stored, ...) at INFO through `report_logger`,
+the logger named `<node's logger>.report` (`kroco_classifier.report`, or
+`left.kroco_classifier.report` in namespace /left). ROS 2 sets its level like any
+logger's: `--ros-args --log-level warn --log-level kroco_classifier.report:=info` shows
+warnings and the report only, which is what `kroco demo` does. The report goes to the
+console (and ROS's log files), not to /rosout: after Ctrl-C or SIGTERM the context is shut
+and /rosout has no publisher any more.
 """
 
 from __future__ import annotations
@@ -12,7 +21,22 @@ from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.logging import get_logger
 from rclpy.node import Node
+
+#: The child of a node's logger its final report goes through (`report_logger`).
+REPORT_LOGGER = 'report'
+
+
+def report_logger(node: Node):
+    """The logger of `node`'s final report: `<node's logger>.report`, console only (above)."""
+    return get_logger(f'{node.get_logger().name}.{REPORT_LOGGER}')
+
+
+def report_logger_name(node_name: str, namespace: str = '') -> str:
+    """The report logger's name of the node `node_name` in `namespace` (as rclpy names a
+    node's logger: the namespace's parts and the name, joined by dots)."""
+    return '.'.join([*(p for p in namespace.split('/') if p), node_name, REPORT_LOGGER])
 
 
 def run_node(

@@ -21,7 +21,7 @@ from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import Conditioner, conditioning_params
 from kroco_ros.messages.convert import still_window, warm_up_serialization, window_to_msg
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -115,10 +115,9 @@ class Segmenter(Node):
 
     def close(self) -> None:
         r = ' '.join(f'{k}={v}' for k, v in self.received.items())
-        print(
-            f'[kroco_segmenter] received {r}; segmented {self.stream.samples} samples, dropped '
-            f'{self.stream.dropped}, published {self.windows} windows',
-            flush=True,
+        report_logger(self).info(
+            f'received {r}; segmented {self.stream.samples} samples, dropped '
+            f'{self.stream.dropped}, published {self.windows} windows'
         )
 
 

@@ -2,7 +2,8 @@
 
 PyBullet steps in real time on this thread while the node's executor spins on the main
 one. A simulation that crashes is logged as an error instead of leaving a silent, live
-node, and `done` is set however it ends, so a driver with `exit_when_done` stops.
+node (unless the node's context is shut already: a publish after Ctrl-C or SIGTERM fails,
+a normal stop), and `done` is set however it ends, so a driver with `exit_when_done` stops.
 """
 
 from __future__ import annotations
@@ -12,18 +13,19 @@ from collections.abc import Callable
 
 
 class SimulationThread(threading.Thread):
-    """Runs `body` once; `stopping` asks it to end, `stop()` asks and waits."""
+    """Runs `body` once for `node`; `stopping` asks it to end, `stop()` asks and waits."""
 
-    def __init__(self, name: str, body: Callable[[], None], logger, done: threading.Event):
+    def __init__(self, name: str, body: Callable[[], None], node, done: threading.Event):
         super().__init__(name=name, daemon=True)
         self.stopping = threading.Event()
-        self._body, self._logger, self._done = body, logger, done
+        self._body, self._node, self._done = body, node, done
 
     def run(self) -> None:
         try:
             self._body()
         except Exception as e:  # a crashed simulation must not leave a silent, live node
-            self._logger.error(f'simulation stopped: {type(e).__name__}: {e}')
+            if self._node.context.ok():
+                self._node.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
         finally:
             self._done.set()
 
