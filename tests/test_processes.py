@@ -97,6 +97,30 @@ def test_graph_labels_a_scripted_demonstration_and_stops_on_sigterm(ros_context,
     assert 'Traceback' not in out, out
 
 
+def test_demo_shows_warnings_and_each_nodes_final_report(tmp_path):
+    """`kroco demo` runs the nodes at warn level: their informational lines stay out of
+    the output, their final reports (logger <node>.report, nodes/runner.py) stay in."""
+    import re
+
+    r = subprocess.run(
+        [KROCO, 'demo', '--skills', 'touch', '--rate', '100', '--seed', '3'],
+        capture_output=True,
+        text=True,
+        env=ros_env(XDG_DATA_HOME=str(tmp_path / 'xdg')),
+        timeout=300,
+    )
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out
+    for node, report in (
+        ('driver', 'published'),
+        ('segmenter', 'received wrench='),
+        ('classifier', 'labelled 1 windows'),
+    ):
+        assert re.search(rf'^\[{node}\]\s+\[INFO\] {report}', out, re.M), out
+    assert not re.search(r'\[INFO\] (window \d+:|teaching finished|demonstrated )', out), out
+    assert 'accuracy 100.0 %' in out and 'Traceback' not in out, out
+
+
 @pytest.mark.parametrize('how', ['sigint', 'sigkill'])
 def test_no_orphans_when_the_launcher_is_interrupted_or_killed(tmp_path, how):
     proc, lines = _start(tmp_path, '--skills', 'touch')
