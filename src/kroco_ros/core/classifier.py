@@ -177,7 +177,7 @@ class SkillClassifier:
             int(window_id),
             skill,
             verdict.confidence,
-            tuple(str(s) for s in model.classes_),
+            tuple(model.classes_),
             verdict.probabilities,
             int(model.model_version),
             verdict.novelty,

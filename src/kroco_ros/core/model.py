@@ -530,7 +530,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
             where the model came from; `fit` learns nothing from them.
 
     Learned (by `fit`, or `load`, which re-fits on the file's windows):
-        classes_: the skills (np.str_), in KROCO order; predict_proba's columns.
+        classes_: the skills (an object array of str), in KROCO order; predict_proba's columns.
         C_: the C used (the chosen one when C is None); c_search_: that search's
             {'grid', 'cv_accuracy'}, or None when C was given.
         pipeline_: MinMaxScaler -> PlattSVC (None for a model of one skill);
@@ -583,7 +583,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         else:
             C, self.c_search_ = float(self.C), None
         self.C_ = float(C)
-        self.classes_ = np.array([SKILLS[i] for i in classes])
+        self.classes_ = np.array([SKILLS[i] for i in classes], dtype=object)  # of str
         self.n_features_in_ = N_FEATURES
         Z.setflags(write=False)
         self.training_features_ = Z
@@ -602,7 +602,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
 
             self.scaler_ = MinMaxScaler().fit(Z)
         self.novelty_ = Novelty(
-            Z * self.scaler_.scale_ + self.scaler_.min_, ids, [str(s) for s in self.classes_]
+            Z * self.scaler_.scale_ + self.scaler_.min_, ids, list(self.classes_)
         )
         return self
 
@@ -636,13 +636,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
     def predict_proba(self, X) -> np.ndarray:
         """Probabilities (n, len(classes_)) of the feature rows X (n, 30). One row takes the
         numpy path (tens of microseconds), more rows the Pipeline: the same numbers."""
-        X = self._rows(X)
-        if self.pipeline_ is None:
-            return np.ones((len(X), 1))
-        if len(X) == 1 and self.fast_path_ is not None:
-            return self.fast_path_.predict_proba(X[0])[None, :]
-        with _quiet():
-            return self.pipeline_.predict_proba(X)
+        return self._proba(self._rows(X))
 
     def predict(self, X) -> np.ndarray:
         """The most probable skill of each feature row (n,): the label always agrees with the
@@ -655,21 +649,31 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         0 for a window as close to its nearest training windows as the typical training
         window is to its own, 1 at the spread's limit (`Novelty`). A window with novelty
         above 1 (`UNFAMILIAR_ABOVE`) is unfamiliar: ask the teacher."""
-        X = self._rows(X, 'have no novelty')
-        return self.novelty_(X * self.scaler_.scale_ + self.scaler_.min_)
+        return self._novelty(self._rows(X, 'have no novelty'))
 
     def label(self, window: Samples) -> WindowLabel:
         """Everything a SkillLabel says about one contact window: skill, probabilities,
         confidence (the skill's probability), novelty and the unfamiliar flag, with the
         window's Table I features; ValueError if the window is too short to measure."""
         z = extract(window)
-        X = z[None, :]
-        probs = self.predict_proba(X)[0]
+        X = self._rows(z[None, :])  # checked once for both (the classifier's hot path)
+        probs = self._proba(X)[0]
         best = int(np.argmax(probs))
-        nov = float(self.novelty(X)[0])
+        nov = float(self._novelty(X)[0])
         return WindowLabel(
-            str(self.classes_[best]), probs, float(probs[best]), nov, nov > UNFAMILIAR_ABOVE, z
+            self.classes_[best], probs, float(probs[best]), nov, nov > UNFAMILIAR_ABOVE, z
         )
+
+    def _proba(self, X: np.ndarray) -> np.ndarray:
+        if self.pipeline_ is None:
+            return np.ones((len(X), 1))
+        if len(X) == 1 and self.fast_path_ is not None:
+            return self.fast_path_.predict_proba(X[0])[None, :]
+        with _quiet():
+            return self.pipeline_.predict_proba(X)
+
+    def _novelty(self, X: np.ndarray) -> np.ndarray:
+        return self.novelty_(X * self.scaler_.scale_ + self.scaler_.min_)
 
     def _rows(self, X, what: str = 'cannot be labelled') -> np.ndarray:
         if not hasattr(self, 'training_features_'):  # check_is_fitted costs more per call
@@ -715,7 +719,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
             'features_version': FEATURES_VERSION,
             'resample_hz': RESAMPLE_HZ,
             'feature_names': list(self.feature_names),
-            'skills': [str(s) for s in self.classes_],
+            'skills': list(self.classes_),
             'trained_on': str(self.trained_on),
             'n_training_windows': self.n_training_windows_,
             'model_version': int(self.model_version),
@@ -811,7 +815,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         if 'skills' in meta and list(meta['skills']) != list(model.classes_):
             raise ModelError(
                 f'{path}: corrupt: metadata skills {meta["skills"]} do not match '
-                f'the training windows {[str(s) for s in model.classes_]}'
+                f'the training windows {list(model.classes_)}'
             )
         return model
 

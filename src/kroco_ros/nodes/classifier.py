@@ -69,7 +69,7 @@ class Classifier(Node):
             SkillCorrectionReceipt, 'skill_correction_receipts', ALL_KEPT
         )
         model.label(still_window())  # first-call costs before the first window
-        warm_up_serialization(SkillLabel(skills=[str(s) for s in model.classes_]))
+        warm_up_serialization(SkillLabel(skills=list(model.classes_)))
         self.create_subscription(ContactWindow, 'contact_windows', self._on_window, 10)
         self.create_subscription(
             SkillCorrection, 'skill_corrections', self._on_correction, ALL_KEPT
@@ -126,7 +126,7 @@ class Classifier(Node):
 
     def _on_model_info(self, request, response):
         m = self.core.model
-        response.skills = [str(s) for s in m.classes_]
+        response.skills = list(m.classes_)
         response.feature_names = list(m.feature_names)
         response.model_version = int(m.model_version)
         response.training_windows = int(m.n_training_windows_)
