@@ -7,6 +7,8 @@ teacher's verdicts on `skill_corrections` (the same skill as the label means "ac
 and answers each with a `skill_correction_receipts` message once it is durably stored,
 or refused and why (paper Sec. IV, Fig. 3: the user's label feeds back). The correction
 callback only queues: the store's fsync and the retraining run on the core's workers.
+At the end it reports windows labelled, corrections stored and refused, and the model
+version, at INFO through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations

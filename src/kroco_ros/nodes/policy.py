@@ -6,7 +6,8 @@ joint, as ros2_control's velocity controllers take them) within the model's velo
 acceleration limits, and `conditioned_wrench` (the interaction only, for the teacher's
 haptic device). It commands zero velocities, with one rate-limited warning saying why,
 while the wrench stream has stopped (`input_timeout_s`), is NaN, is in another frame than
-the model was trained in, or does not fit the model; it resumes on valid input.
+the model was trained in, or does not fit the model; it resumes on valid input. At the
+end it reports the commands published, at INFO through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations

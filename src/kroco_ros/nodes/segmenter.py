@@ -5,7 +5,9 @@ with real timing (the wrench drives the clock, the pose is interpolated to it, t
 gripper held), and segments them online with the paper's threshold criterion and 250 ms
 gap merging (kroco_ros.core.stream / core.segmentation). Topics, gripper source, wrench
 frame and QoS are parameters (messages/sensors.py, config/profiles/, docs/real_arms.md).
-Publishes one `contact_windows` message per closed segment.
+Publishes one `contact_windows` message per closed segment. At the end it reports the
+messages received, samples segmented and dropped, and windows published, at INFO through
+`<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
