@@ -262,6 +262,6 @@ def test_the_shipped_models_features_are_reproduced_to_rounding():
     model = SkillModel.load(default_model_path())
     data = default_model_path().with_name(model.trained_on.split(' + ')[0])
     tw = windows_from_dataset(read_dataset(data))
-    assert len(tw.features) == model.n_training_windows > 100
-    np.testing.assert_allclose(tw.features, model.training_features, rtol=1e-9, atol=1e-12)
-    assert tw.skills == model.training_skills
+    assert len(tw.features) == model.n_training_windows_ > 100
+    np.testing.assert_allclose(tw.features, model.training_features_, rtol=1e-9, atol=1e-12)
+    assert tw.skills == model.training_skills_
