@@ -158,6 +158,7 @@ def test_leave_one_style_out_holds_out_the_fastest_third_of_each_skill(tmp_path)
     fast = speeds >= 0.5 + 4 * 0.3 - 1e-9
     m = SkillModel(C=100.0).fit(tw.features[~fast], [s for s, f in zip(tw.skills, fast) if not f])
     truth = [s for s, f in zip(tw.skills, fast) if f]
+    assert len(truth) == r['n'] == 16  # the same windows held out
     right = np.mean(m.predict(tw.features[fast]) == np.array(truth))
     assert r['accuracy'] == pytest.approx(right)
 

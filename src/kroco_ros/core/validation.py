@@ -19,6 +19,7 @@ import typing
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import Any, TypeVar
 
 from .features import FEATURE_NAMES, FEATURES_VERSION, RESAMPLE_HZ
 from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
@@ -39,7 +40,8 @@ class FieldError(ValueError):
         return FieldError(self.what, f'{name}.{self.field}' if self.field else name)
 
 
-Checker = Callable[[object], object]
+# A checker returns the value it accepted, of whatever type it checks for.
+Checker = Callable[[object], Any]
 
 
 @dataclass(frozen=True)
@@ -306,7 +308,10 @@ DATASET_ENTRY_FIELDS: tuple[Field, ...] = (
 )
 
 
-def typed_record(cls, values: Mapping[str, object], **given):
+T = TypeVar('T')
+
+
+def typed_record(cls: type[T], values: Mapping[str, object], **given: object) -> T:
     """An instance of the dataclass `cls` from a parsed record (a YAML file, ROS parameter
     values): each field that `values` names is converted by the field's annotated type
     (float, int, str, bool, and tuples of them, nested), the `given` fields are passed as
@@ -315,7 +320,7 @@ def typed_record(cls, values: Mapping[str, object], **given):
     hints = typing.get_type_hints(cls)
     kwargs = {
         f.name: _as_type(hints[f.name], values[f.name])
-        for f in dataclasses.fields(cls)
+        for f in dataclasses.fields(typing.cast(Any, cls))  # a dataclass, as documented
         if f.name in values and f.name not in given
     }
     return cls(**kwargs, **given)

@@ -18,11 +18,14 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from typing import TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
+
+N = TypeVar('N', bound=Node)
 
 #: The child of a node's logger its final report goes through (`report_logger`).
 REPORT_LOGGER = 'report'
@@ -41,10 +44,10 @@ def report_logger_name(node_name: str, namespace: str = '') -> str:
 
 def run_node(
     prog: str,
-    make_node: Callable[[], Node],
+    make_node: Callable[[], N],
     *,
     args=None,
-    spin: Callable[[Node], None] = rclpy.spin,
+    spin: Callable[[N], None] = rclpy.spin,
     startup_errors: tuple[type[Exception], ...] = (ValueError,),
 ) -> None:
     rclpy.init(args=args)

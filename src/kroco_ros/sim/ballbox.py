@@ -251,7 +251,8 @@ class BallBox:
             self.bias = np.zeros(6)
             self.sigma = np.zeros(6)
         self.t = 0.0
-        self._vel = None
+        self._vel: tuple[np.ndarray, np.ndarray] | None = None  # (linear, angular)
+        self._prev_vel: tuple[np.ndarray, np.ndarray] | None = None
         # Let the ball settle before the first sample.
         self._physics(round(0.2 * spec.physics_hz))
 
@@ -379,6 +380,7 @@ class BallBox:
         m (g - a_c) - (I alpha + omega x I omega) + the ball's contacts on the box."""
         s = self.spec
         h = self._span
+        assert self._vel is not None and self._prev_vel is not None  # set by _physics
         a_c = (self._vel[0] - self._prev_vel[0]) / h
         omega = 0.5 * (self._vel[1] + self._prev_vel[1])
         alpha = (self._vel[1] - self._prev_vel[1]) / h

@@ -127,7 +127,13 @@ class Tremor:
     """The small, smooth unsteadiness of a person's hand guiding the robot: a few
     sinusoids per axis (0.7-3 Hz) adding up to a few tenths of a millimetre."""
 
-    def __init__(self, rng: np.random.Generator, amplitude=(0.0002, 0.0006), n: int = 3, scale=1.0):
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        amplitude: tuple[float, float] = (0.0002, 0.0006),
+        n: int = 3,
+        scale=1.0,
+    ):
         self.freq = 2 * np.pi * rng.uniform(0.7, 3.0, n)
         self.amp = scale * rng.uniform(*amplitude, (n, 3)) / np.sqrt(n)
         self.phase = rng.uniform(0, 2 * np.pi, (n, 3))
@@ -152,6 +158,8 @@ class Plan:
     # The teacher's style (sim/style.py): real time -> plan time, and how hard.
     warp: TimeWarp | None = None
     force: Callable[[float], float] | None = None  # planned force [N] -> force pressed
+    # Real time -> offset of every target (world): the hand following a part that moves.
+    follow: Callable[[float], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self.ends = np.cumsum([p.duration for p in self.phases])
@@ -192,6 +200,8 @@ class Plan:
             target.angular_velocity = target.angular_velocity * rate
         if self.force is not None and target.push_force > 0.0:
             target.push_force = self.force(target.push_force)
+        if self.follow is not None:
+            target.position = target.position + self.follow(t)
         if self.tremor is not None:
             dp, dv = self.tremor(t)
             target.position = target.position + dp
@@ -208,6 +218,7 @@ class Plan:
         return [(f * self._force_ratio(f), p) for f, p in out]
 
     def _force_ratio(self, f: np.ndarray) -> float:
+        assert self.force is not None  # asked only when the plan scales its forces
         n = float(np.linalg.norm(f))
         return 1.0 if n == 0.0 else self.force(n) / n
 
