@@ -101,7 +101,7 @@ def bench_retrain(model: SkillModel, windows: list[Samples]) -> None:
     one_blas_thread()  # as in the classifier's process
     Z = np.array([extract(w) for w in windows])
     rng = np.random.default_rng(1)
-    skills = model.training_skills
+    skills = model.training_skills_
     for n in (0, 100, 1000):
         idx = rng.integers(len(Z), size=n)
         extra = Z[idx] + rng.normal(0, 1e-3, (n, Z.shape[1])) * np.abs(Z[idx])
@@ -113,7 +113,7 @@ def bench_retrain(model: SkillModel, windows: list[Samples]) -> None:
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
         print(
-            f'retrain on {model.n_training_windows} + {n:4d} corrections: '
+            f'retrain on {model.n_training_windows_} + {n:4d} corrections: '
             f'median {np.median(times) * 1e3:6.0f} ms  (min {min(times) * 1e3:.0f} ms, '
             f'CPU {np.median(cpu) * 1e3:.0f} ms on {FIT_THREADS} fitting threads)'
         )
@@ -170,7 +170,7 @@ def bench_label_while_retraining(model: SkillModel, windows: list[Samples], tmp:
     print(f'label, no retraining running:     {_ms(quiet)}  (n={len(quiet)})')
     print(
         f'label, while retrainings run:     {_ms(busy)}  (n={len(busy)}; {n} retrainings on '
-        f'{model.n_training_windows} + 1000 corrections in {wall:.1f} s, each saved)'
+        f'{model.n_training_windows_} + 1000 corrections in {wall:.1f} s, each saved)'
     )
 
 

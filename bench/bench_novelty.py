@@ -24,10 +24,10 @@ def held_out_rates(Z: np.ndarray, skills: np.ndarray, held_out: str, seed: int =
     quarter, their most common predicted label) for one skill held out of training."""
     test = np.random.default_rng(seed).random(len(skills)) < 0.25
     train = (skills != held_out) & ~test
-    m = SkillModel(Z[train], list(skills[train]), C=100)
+    m = SkillModel(C=100).fit(Z[train], list(skills[train]))
     novel = m.novelty(Z[skills == held_out])
     familiar = m.novelty(Z[(skills != held_out) & test])
-    predicted = np.array(m.skills)[m.predict_proba(Z[skills == held_out]).argmax(axis=1)]
+    predicted = m.predict(Z[skills == held_out])
     taken, counts = np.unique(predicted, return_counts=True)
     return (
         float((novel > UNFAMILIAR_ABOVE).mean()),

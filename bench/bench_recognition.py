@@ -71,12 +71,12 @@ def bench_paper(tw, y, folds) -> dict:
     fit = []
     for _ in range(5):
         t0 = time.perf_counter()
-        SkillModel(Z, tw.skills, C=C)
+        SkillModel(C=C).fit(Z, tw.skills)
         fit.append(time.perf_counter() - t0)
     t0 = time.perf_counter()
-    SkillModel(extract_many(tw.windows), tw.skills, C=C)
+    SkillModel(C=C).fit(extract_many(tw.windows), tw.skills)
     raw = time.perf_counter() - t0
-    model = SkillModel(Z, tw.skills, C=C)
+    model = SkillModel(C=C).fit(Z, tw.skills)
     # The live worst case: 10 s contact windows sampled at 1 kHz (the driver's top rate).
     from synthetic_skills import random_demo
 
@@ -88,13 +88,13 @@ def bench_paper(tw, y, folds) -> dict:
         d = random_demo(skill, rng)
         d.t_contact = 10.0
         long_1khz.append(max(segment(d.sample(1000.0, rng)), key=lambda s: s.duration))
-    lat_long = _latency(model.predict, long_1khz, 50)
+    lat_long = _latency(model.label, long_1khz, 50)
     return {
         'name': f'paper: Table I + MinMax + RBF SVM (C={C:g})',
         'accuracy': correct / len(y),
         'train_s': min(fit),
         'train_from_windows_s': raw,
-        **_latency(model.predict, tw.windows, 5),
+        **_latency(model.label, tw.windows, 5),
         'long_1khz_window': {'n_samples': [len(w) for w in long_1khz], **lat_long},
     }
 

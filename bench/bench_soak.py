@@ -590,7 +590,7 @@ class Soak:
             if m:
                 keys = ('wrench', 'pose', 'gripper', 'segmented', 'dropped', 'windows')
                 r.segmenter_reports.append(dict(zip(keys, map(int, m.groups()))))
-            m = re.search(r'teaching finished: published (\d+) samples', ln)
+            m = re.search(r'published (\d+) samples on wrench', ln)
             if m:
                 r.driver_reports.append(int(m.group(1)))
             m = re.search(r'\[kroco\] (\w+) exited with (-?\d+); restarting', ln)

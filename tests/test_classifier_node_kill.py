@@ -31,7 +31,8 @@ from rosutil import spin_until
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.model import SkillModel, train_on_windows
+from kroco_ros.core.features import extract_many
+from kroco_ros.core.model import SkillModel
 from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.nodes.classifier import ALL_KEPT
 
@@ -183,7 +184,7 @@ def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, 
     # 200 windows, so that a retraining takes long enough (tens of ms) to be killed in.
     kinds = ['press', 'press_and_slide'] * 100
     model_path = tmp_path / 'base.npz'
-    train_on_windows([_window(k, rng) for k in kinds], kinds, C=100).save(model_path)
+    SkillModel(C=100).fit(extract_many([_window(k, rng) for k in kinds]), kinds).save(model_path)
     store_dir = tmp_path / 'store'
     store_dir.mkdir()
     peer = _Peer(ros_context)

@@ -7,6 +7,8 @@ teacher's verdicts on `skill_corrections` (the same skill as the label means "ac
 and answers each with a `skill_correction_receipts` message once it is durably stored,
 or refused and why (paper Sec. IV, Fig. 3: the user's label feeds back). The correction
 callback only queues: the store's fsync and the retraining run on the core's workers.
+At the end it reports windows labelled, corrections stored and refused, and the model
+version, at INFO through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from kroco_ros.messages.convert import (
     still_window,
     warm_up_serialization,
 )
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 #: Corrections and receipts are kept, all of them: a teacher (or a script) may send a
@@ -60,16 +62,16 @@ class Classifier(Node):
             info=self.get_logger().info,
         )
         self.get_logger().info(
-            f'model {model_path}: {len(model.skills)} skills, version {model.model_version}, '
-            f'trained on {model.n_training_windows} windows; {len(self.store)} corrections '
+            f'model {model_path}: {len(model.classes_)} skills, version {model.model_version}, '
+            f'trained on {model.n_training_windows_} windows; {len(self.store)} corrections '
             f'in {store_path}'
         )
         self.pub = self.create_publisher(SkillLabel, 'skill_labels', 10)
         self.receipts = self.create_publisher(
             SkillCorrectionReceipt, 'skill_correction_receipts', ALL_KEPT
         )
-        model.predict(still_window())  # first-call costs before the first window
-        warm_up_serialization(SkillLabel(skills=list(model.skills)))
+        model.label(still_window())  # first-call costs before the first window
+        warm_up_serialization(SkillLabel(skills=list(model.classes_)))
         self.create_subscription(ContactWindow, 'contact_windows', self._on_window, 10)
         self.create_subscription(
             SkillCorrection, 'skill_corrections', self._on_correction, ALL_KEPT
@@ -126,10 +128,10 @@ class Classifier(Node):
 
     def _on_model_info(self, request, response):
         m = self.core.model
-        response.skills = list(m.skills)
+        response.skills = list(m.classes_)
         response.feature_names = list(m.feature_names)
         response.model_version = int(m.model_version)
-        response.training_windows = int(m.n_training_windows)
+        response.training_windows = int(m.n_training_windows_)
         response.trained_on = str(m.trained_on)
         return response
 
@@ -137,10 +139,9 @@ class Classifier(Node):
         self.core.close()
         self.store.close()
         c = self.core
-        print(
-            f'[kroco_classifier] labelled {c.labelled} windows, stored {c.stored} corrections '
-            f'({c.refused} refused), model version {c.model.model_version}',
-            flush=True,
+        report_logger(self).info(
+            f'labelled {c.labelled} windows, stored {c.stored} corrections '
+            f'({c.refused} refused), model version {c.model.model_version}'
         )
 
 

@@ -3,7 +3,8 @@
 Steps the PyBullet teaching session (kroco_ros.sim) in real time and publishes what a
 real wrist-sensed, torque-controlled arm would: `wrench`, `pose` and `gripper` with one
 shared stamp per sample, `joint_states`, and one `annotations` message per demonstrated
-skill (the scripted teacher's ground truth).
+skill (the scripted teacher's ground truth). Its final report (samples published, times it
+fell behind real time) is logged by `close()` through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ from sensor_msgs.msg import JointState
 from kroco_msgs.msg import GripperState, SkillAnnotation
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.messages.convert import ns_to_time
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
+from kroco_ros.nodes.simulation import SimulationThread
 
 
 class Driver(Node):
@@ -70,31 +72,20 @@ class Driver(Node):
         if self.style is not None:
             self.pub_fingers = self.create_publisher(JointState, 'finger_joint_states', 100)
         self.published = 0
-        self._reported = False
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name='teaching', daemon=True)
-        self._thread.start()
+        self.thread = SimulationThread('teaching', self._teach, self, self.done)
+        self.thread.start()
         self.get_logger().info(
             f'teaching {", ".join(skills)} at {self.rate_hz:g} Hz (seed {seed}'
             f'{", repeating" if repeat else ""})'
         )
 
-    def _run(self) -> None:
-        try:
-            self._teach()
-        except Exception as e:  # a crashed simulation must not leave a silent, live node
-            if rclpy.ok():  # else: a publish after Ctrl-C/SIGTERM shut rclpy, a normal stop
-                self.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
-        finally:
-            self.done.set()
-
     def _wait_for_graph(self) -> None:
         deadline = time.monotonic() + self.wait_for_graph_s
         gripper = 'gripper' if self.style is None else 'finger_joint_states'
         topics = ('wrench', 'pose', gripper, 'contact_windows')
-        while time.monotonic() < deadline and not self._stop.is_set():
+        while time.monotonic() < deadline and not self.thread.stopping.is_set():
             missing = [t for t in topics if self.count_subscribers(t) == 0]
             if not missing:
                 return
@@ -120,7 +111,7 @@ class Driver(Node):
         behind = False
         last_step = wall0
         limit = self.max_duration_s if self.max_duration_s > 0 else float('inf')
-        while not self._stop.is_set() and not self.session.done:
+        while not self.thread.stopping.is_set() and not self.session.done:
             sample, annotation = self.session.step()
             if sample.t > limit:
                 break
@@ -172,15 +163,7 @@ class Driver(Node):
                     if pause > 0:
                         time.sleep(pause)
                 last_step = time.perf_counter()
-        self.get_logger().info(self._report())
-        self._reported = True
-
-    def _report(self) -> str:
-        return (
-            f'teaching finished: published {self.published} samples on wrench, pose and '
-            f'gripper; fell behind real time {self.stalls} times, at most by '
-            f'{self.max_lag_s * 1e3:.0f} ms'
-        )
+        self.get_logger().info('teaching finished')
 
     def _publish_like_real_arm(self, k, stamp_ns, sample, wrench, pose) -> None:
         style = self.style
@@ -222,11 +205,12 @@ class Driver(Node):
         if self.ballbox is not None:
             self.ballbox.close()
             return
-        self._stop.set()
-        self._thread.join(timeout=5.0)
+        self.thread.stop()
         self.session.close()
-        if not self._reported:  # stopped by a signal: rclpy's logging is shut already
-            print(f'[kroco_driver] {self._report()}', flush=True)
+        report_logger(self).info(
+            f'published {self.published} samples on wrench, pose and gripper; fell behind '
+            f'real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms'
+        )
 
 
 def _spin(node: Driver) -> None:

@@ -6,7 +6,8 @@ joint, as ros2_control's velocity controllers take them) within the model's velo
 acceleration limits, and `conditioned_wrench` (the interaction only, for the teacher's
 haptic device). It commands zero velocities, with one rate-limited warning saying why,
 while the wrench stream has stopped (`input_timeout_s`), is NaN, is in another frame than
-the model was trained in, or does not fit the model; it resumes on valid input.
+the model was trained in, or does not fit the model; it resumes on valid input. At the
+end it reports the commands published, at INFO through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from std_msgs.msg import Float64MultiArray
 
 from kroco_ros.core.force_policy import ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.messages.convert import time_to_ns
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -111,7 +112,7 @@ class PolicyNode(Node):
         self.commands += 1
 
     def close(self) -> None:
-        self.get_logger().info(f'published {self.commands} joint velocity commands')
+        report_logger(self).info(f'published {self.commands} joint velocity commands')
 
 
 def main(args=None) -> None:

@@ -5,7 +5,9 @@ with real timing (the wrench drives the clock, the pose is interpolated to it, t
 gripper held), and segments them online with the paper's threshold criterion and 250 ms
 gap merging (kroco_ros.core.stream / core.segmentation). Topics, gripper source, wrench
 frame and QoS are parameters (messages/sensors.py, config/profiles/, docs/real_arms.md).
-Publishes one `contact_windows` message per closed segment.
+Publishes one `contact_windows` message per closed segment. At the end it reports the
+messages received, samples segmented and dropped, and windows published, at INFO through
+`<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import Conditioner, conditioning_params
 from kroco_ros.messages.convert import still_window, warm_up_serialization, window_to_msg
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
-from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -123,10 +125,9 @@ class Segmenter(Node):
 
     def close(self) -> None:
         r = ' '.join(f'{k}={v}' for k, v in self.received.items())
-        print(
-            f'[kroco_segmenter] received {r}; segmented {self.stream.samples} samples, dropped '
-            f'{self.stream.dropped}, published {self.windows} windows',
-            flush=True,
+        report_logger(self).info(
+            f'received {r}; segmented {self.stream.samples} samples, dropped '
+            f'{self.stream.dropped}, published {self.windows} windows'
         )
 
 

@@ -32,6 +32,7 @@ import pybullet as pb
 import yaml
 
 from ..core.policy import limit_velocity
+from ..core.validation import typed_record
 from .robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
 from .scenes import GRAVITY, _quiet_stdout, new_client
 from .tools import sim_dir
@@ -117,35 +118,18 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
     """The scene from sim/ballbox.yaml (or `path`)."""
     p = Path(path) if path else sim_dir() / 'ballbox.yaml'
     d = yaml.safe_load(p.read_text())
-    # Every scalar field: (section of the file or None for the top level, key).
-    scalars = {
-        'wall': ('box', 'wall'),
-        'box_mass': ('box', 'mass'),
-        'hole_width': ('box', 'hole_width'),
-        'mount': ('box', 'mount'),
-        'ball_radius': ('ball', 'radius'),
-        'ball_mass': ('ball', 'mass'),
-        'ball_friction': ('ball', 'friction'),
-        'ball_rolling_friction': ('ball', 'rolling_friction'),
-        'joint_range': ('arm', 'range'),
-        'velocity_limit': ('arm', 'velocity_limit'),
-        'acceleration_limit': ('arm', 'acceleration_limit'),
-        'physics_hz': (None, 'physics_hz'),
-        'sample_hz': (None, 'sample_hz'),
-        'force_bias': ('sensor', 'force_bias'),
-        'torque_bias': ('sensor', 'torque_bias'),
-        'force_noise': ('sensor', 'force_noise'),
-        'torque_noise': ('sensor', 'torque_noise'),
+    box, ball, arm = d['box'], d['ball'], d['arm']
+    # The spec's fields by their names in the file's sections (ball_mass: ball.mass, ...).
+    flat = {
+        **d,
+        **box,
+        'box_mass': box['mass'],
+        **{f'ball_{k}': v for k, v in ball.items()},
+        **arm,
+        'joint_range': arm['range'],
+        **d['sensor'],
     }
-    values = {f: float((d[sec] if sec else d)[key]) for f, (sec, key) in scalars.items()}
-    ix, iy, iz = (float(v) for v in d['box']['inner'])  # x y z [m]
-    return BallBoxSpec(
-        inner=(ix, iy, iz),
-        home=tuple(float(v) for v in d['arm']['home']),
-        strategy_joints=tuple(int(j) for j in d['arm']['strategy_joints']),
-        trained_starts=tuple((float(x), float(y)) for x, y in d['trained_starts']),
-        **values,
-    )
+    return typed_record(BallBoxSpec, flat)
 
 
 def _rpy(R: np.ndarray) -> tuple[float, float, float]:
