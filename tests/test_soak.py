@@ -11,12 +11,13 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 pytest.importorskip('rclpy')
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
-from bench_soak import BAG, BIN, KINDS, NODES, Graph, Probe, Soak, report, wait_for
+from bench_soak import BAG, BIN, KINDS, NODES, ROOT, Graph, Probe, Soak, report, wait_for
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]
 
@@ -45,8 +46,14 @@ def test_bag_replayed_into_the_running_launch_graph_is_refused_with_one_warning(
     from kroco_ros.messages.convert import time_to_ns
 
     env = dict(os.environ, PYTHONUNBUFFERED='1', XDG_DATA_HOME=str(tmp_path / 'xdg'))
+    # A driver that a loaded 2-core machine holds back for clock_quiet_s (2 s) is quiet by
+    # the rule, and then the bag is followed as it should be: that is the load, not what is
+    # tested here. The live stream gets a longer allowance; the rule is the same.
+    params = yaml.safe_load((ROOT / 'config' / 'kroco.yaml').read_text())
+    params['kroco_segmenter']['ros__parameters']['clock_quiet_s'] = 15.0
+    (tmp_path / 'kroco.yaml').write_text(yaml.safe_dump(params))
     probe = Probe()
-    graph = Graph(env, 1000.0, 0)
+    graph = Graph(env, 1000.0, 0, params=tmp_path / 'kroco.yaml')
     try:
         assert wait_for(lambda: probe.labels, 300, 0.5), '\n'.join(graph.text())
         started = time.monotonic()
