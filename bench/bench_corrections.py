@@ -155,12 +155,16 @@ def bench_label_while_retraining(model: SkillModel, windows: list[Samples], tmp:
     t_start = time.perf_counter()
     feeder.start()
     busy = []
-    for _ in range(3):
+    # At least three passes, and on until five retrainings have finished (a quiet machine
+    # labels three passes before the first one ends), or two minutes.
+    passes = 0
+    while passes < 3 or (len(done) - start < 5 and time.perf_counter() - t_start < 120):
         for i, w in enumerate(windows):
             t0 = time.perf_counter()
             c.label(w, i)
             busy.append(time.perf_counter() - t0)
             latest[0] = i
+        passes += 1
     wall = time.perf_counter() - t_start
     stop.set()
     feeder.join()
