@@ -266,6 +266,11 @@ def _supervised(args, demo: bool, stop) -> int:
             )
         bad = {n: c for n, c in codes.items() if c not in (0, -2, -15, 130, 143)}
         if bad and code == 0 and not stop.event.is_set():
+            # Say why the exit status is 1 (-9: it did not end within the stop's timeout).
+            launcher.say(
+                '[kroco] at the stop, '
+                + ', '.join(f'{n} exited with {c}' for n, c in sorted(bad.items()))
+            )
             code = 1
     return code
 
