@@ -103,32 +103,34 @@ def _angle_between(qa: np.ndarray, qb: np.ndarray) -> float:
 _I3 = np.eye(3)
 
 
-def _angular_velocity_cf(Q: np.ndarray, dt: float) -> np.ndarray:
+def _angular_velocity_cf(Q: np.ndarray, dt: float, out: np.ndarray | None = None) -> np.ndarray:
     """Base-frame angular velocity [rad/s] between consecutive quaternions, channels
-    first: Q (4, K) x y z w -> (3, K-1).
+    first: Q (4, K) x y z w -> (3, K-1), written into `out` if given.
 
     Table I's o-dot taken literally is the derivative of the quaternion's components,
     which is not a physical rate; the rotation vector of q_{k+1} q_k^-1 over dt is, and it
     rotates with the base frame, so its norm and its dot product with m are invariant.
     """
-    x0, y0, z0, w0 = Q[:, :-1]
-    x1, y1, z1, w1 = Q[:, 1:]
+    V0, V1 = Q[0:3, :-1], Q[0:3, 1:]
+    w0, w1 = Q[3, :-1], Q[3, 1:]
+    # The vector part rotated by one and by two rows (y z x, z x y): the cross product
+    # v1 x v0 as two 3-row products, so each step is one numpy call for all three axes.
+    E = Q[_XYZXY]
+    A, B = E[1:4], E[2:5]
     # Hamilton product q_{k+1} * conj(q_k), the rotation from one sample to the next:
     # scalar w1 w0 + v1.v0, vector w0 v1 - w1 v0 - v1 x v0.
-    w = w1 * w0 + x1 * x0 + y1 * y0 + z1 * z0
-    v = np.stack(
-        (
-            w0 * x1 - w1 * x0 - (y1 * z0 - z1 * y0),
-            w0 * y1 - w1 * y0 - (z1 * x0 - x1 * z0),
-            w0 * z1 - w1 * z0 - (x1 * y0 - y1 * x0),
-        )
-    )
+    d = V1 * V0
+    w = w1 * w0 + d[0] + d[1] + d[2]
+    v = w0 * V1 - w1 * V0 - (A[:, 1:] * B[:, :-1] - B[:, 1:] * A[:, :-1])
     s = np.sqrt((v * v).sum(axis=0))
     # rotation vector = axis * angle, shortest rotation (w >= 0 hemisphere).
     scale = 2.0 * np.arctan2(s, np.abs(w)) / np.maximum(s, 1e-300)
-    scale[s <= 1e-12] = 2.0
-    scale[w < 0] *= -1.0
-    return v * (scale / dt)
+    scale = np.where(s <= 1e-12, 2.0, scale)
+    scale = np.where(w < 0, -scale, scale)
+    return np.multiply(v, scale / dt, out=out)
+
+
+_XYZXY = np.array([0, 1, 2, 0, 1])
 
 
 def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
@@ -136,21 +138,22 @@ def _angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
     return _angular_velocity_cf(np.ascontiguousarray(q.T), dt).T
 
 
-def _times_to_max(norms: np.ndarray, floors, span: int, offset: float) -> list[float]:
-    """Table I IDs 7-10, time to the maximum, as a fraction 0..1 of the window, for each
-    row of `norms` (signals side by side).
+def _times_to_max(norms: np.ndarray, peak: list[float], span: int) -> list[float]:
+    """Table I IDs 7-10, time to the maximum, as a fraction 0..1 of the window, of the rows
+    |v|, |w|, |f|, |m| of `norms` (4, K), whose maxima are `peak`.
 
     Table I's argmax is a sample index (rate dependent) and, on a plateau such as a held
     press, lands on whichever sample the noise made largest. Here: the first time the
     norm reaches 90 % of its maximum (the end of the rise, stable under noise), as a
     fraction of the window so neither the rate nor the duration (feature 0) leaks in. A
-    signal that never rises above its floor (sensor noise) has no peak: 0. `offset` is
-    0.5 for velocities, which live between grid points; `span` is the window in grid steps.
+    signal that never rises above its floor (sensor noise) has no peak: 0. Velocities live
+    between grid points (offset 0.5: their row ends with a 0 that is no sample); `span` is
+    the window in grid steps.
     """
-    peak = norms.max(axis=1)
-    first = np.argmax(norms >= 0.9 * peak[:, None], axis=1).tolist()
+    first = np.argmax(norms >= 0.9 * np.array(peak)[:, None], axis=1).tolist()
     return [
-        (i + offset) / span if pk > fl else 0.0 for i, pk, fl in zip(first, peak.tolist(), floors)
+        (i + off) / span if pk > fl else 0.0
+        for i, pk, fl, off in zip(first, peak, PEAK_FLOORS, (0.5, 0.5, 0.0, 0.0))
     ]
 
 
@@ -164,43 +167,55 @@ def _zero_power_crossings(power: np.ndarray) -> int:
     return int(np.count_nonzero(s[1:] != s[:-1]))
 
 
-def _r2_pair(vw: np.ndarray, fm: np.ndarray) -> tuple[float, float]:
+def _r2_pair(c: np.ndarray, row_sums: np.ndarray) -> tuple[float, float]:
     """Table I IDs 22-23: coefficient of determination of f ~ A v + b and of m ~ B w + c,
-    from vw = [v; w] and fm = [f; m] (6, n) on the same (midpoint) samples.
+    from c = [v; w; f; m] (12, n) on the same (midpoint) samples, whose row sums are
+    `row_sums` (12,).
 
     A full 3x3 map (not one scalar per axis) keeps R^2 invariant to rotating the base
     frame. Normal equations on centred data (the intercept drops out), both fits from one
-    Gram matrix; a tiny ridge keeps an axis without motion solvable. With fewer than 2
-    samples per parameter a fit is meaningless: 0.
+    Gram matrix and one (batched) solve; a tiny ridge keeps an axis without motion
+    solvable. With fewer than 2 samples per parameter a fit is meaningless: 0.
     """
-    n = vw.shape[1]
+    n = c.shape[1]
     if n < 8:
         return 0.0, 0.0
-    c = np.vstack((vw, fm))  # rows v 0:3, w 3:6, f 6:9, m 9:12
-    c -= c.sum(axis=1, keepdims=True) / n
+    c = c - row_sums[:, None] / n  # rows v 0:3, w 3:6, f 6:9, m 9:12
     g = c @ c.T
     d = np.diagonal(g).tolist()
-    out = []
-    for x, y in ((0, 6), (3, 9)):
-        tr_x, ss_tot = d[x] + d[x + 1] + d[x + 2], d[y] + d[y + 1] + d[y + 2]
-        if ss_tot <= 1e-12 or tr_x <= 1e-18:
-            out.append(0.0)
-            continue
-        gxx = g[x : x + 3, x : x + 3] + (1e-9 * tr_x + 1e-30) * _I3
-        gxy = g[x : x + 3, y : y + 3]
-        explained = float((gxy * np.linalg.solve(gxx, gxy)).sum())
-        out.append(min(max(explained / ss_tot, 0.0), 1.0))
-    return out[0], out[1]
+    tr_x = [d[0] + d[1] + d[2], d[3] + d[4] + d[5]]
+    ss_tot = [d[6] + d[7] + d[8], d[9] + d[10] + d[11]]
+    ridge = np.array([[[1e-9 * tr_x[0] + 1e-30]], [[1e-9 * tr_x[1] + 1e-30]]])  # (2, 1, 1)
+    skip = [ss <= 1e-12 or tr <= 1e-18 for ss, tr in zip(ss_tot, tr_x)]
+    gxx, gxy = g[_XX] + ridge * _I3, g[_XY]  # (2, 3, 3): the v-v, w-w / f-v, m-w blocks
+    try:
+        sol = np.linalg.solve(gxx, gxy)
+    except np.linalg.LinAlgError:  # singular: solve only the fits that are not skipped
+        sol = np.zeros_like(gxy)
+        for i in range(2):
+            if not skip[i]:
+                sol[i] = np.linalg.solve(gxx[i], gxy[i])
+    explained = (gxy * sol).reshape(2, 9).sum(axis=1).tolist()
+    r2 = [0.0 if s else min(max(e / ss, 0.0), 1.0) for e, ss, s in zip(explained, ss_tot, skip)]
+    return r2[0], r2[1]
+
+
+# Index arrays of the two 3x3 blocks of the (12, 12) Gram matrix each fit needs:
+# v-v and w-w (_XX), f-v and m-w (_XY), as g[_XX] -> (2, 3, 3).
+_B3 = np.arange(3)
+_XX = (np.array([0, 3])[:, None, None] + _B3[:, None], np.array([0, 3])[:, None, None] + _B3)
+_XY = (np.array([0, 3])[:, None, None] + _B3[:, None], np.array([6, 9])[:, None, None] + _B3)
 
 
 def extract(window: Samples) -> np.ndarray:
     """The 30 features (Table I) of one contact window, in FEATURE_NAMES order.
 
     Raises ValueError for a window too short to measure (< 2 samples, zero duration) or
-    with non-finite values. The grid is laid out channels first, (13, K), and linear and
-    angular quantities side by side, because numpy reductions along the short axis of a
-    (K, 3) array cost ten times more than along the long one: a label's budget is spent
-    on per-call overhead, not on arithmetic.
+    with non-finite values. The grid is laid out channels first, one signal per row of one
+    array, and linear and angular quantities side by side, because numpy reductions along
+    the short axis of a (K, 3) array cost ten times more than along the long one, and
+    rows that sit together are reduced in one call: a label's budget is spent on per-call
+    overhead, not on arithmetic.
     """
     # Values near the float range overflow to inf on the way (a 1e300 N wrench squared):
     # no warnings, the finiteness check at the end refuses the window.
@@ -210,13 +225,20 @@ def extract(window: Samples) -> np.ndarray:
 
 def _extract(window: Samples) -> np.ndarray:
     p, q, f, m = resample_grid(window)
-    # Rows p 0:3, q 3:7, f 7:10, m 10:13, each row contiguous: np.vstack of the transposes
-    # would lay the grid out column-major, and every row operation below would be strided.
-    X = np.empty((13, len(p)))
-    X[0:3], X[3:7], X[7:10], X[10:13] = p.T, q.T, f.T, m.T
-    P, Q, FM = X[0:3], X[3:7], X[7:13]
+    k = len(p)
     dt = 1.0 / RESAMPLE_HZ
-    k = X.shape[1]
+    # Every signal is one row of B (37, K), each row contiguous (np.vstack of the
+    # transposes would lay the grid out column-major, and every row operation would be
+    # strided), grouped so that one numpy call reduces many rows at once: a label's budget
+    # goes on per-call overhead, not on arithmetic. Rows 0:16 live between grid points
+    # (K-1 values; the last column is no sample): v 0:3, w 3:6, f 6:9, m 9:12 at the
+    # midpoints, power f.v, m.w 12:14, |v|, |w| 14:16. Rows 16:37 are on the grid (K):
+    # |f|, |m| 16:18, p 18:21, f 21:24, m 24:27, the squares of f and m 27:33, q 33:37.
+    B = np.empty((37, k))
+    B[18:21], B[21:24], B[24:27], B[33:37] = p.T, f.T, m.T, q.T
+    P, FM, Q = B[18:21], B[21:27], B[33:37]
+    C = B[0:12, :-1]  # [v; w; f; m] at the midpoints
+    VW, FM_mid = C[0:6], C[6:12]
     z = np.empty(N_FEATURES)
 
     # 0 Duration. Table I: N samples is rate dependent; seconds are not.
@@ -224,11 +246,23 @@ def _extract(window: Samples) -> np.ndarray:
 
     # Velocities live between grid points; forces are averaged onto the same midpoints,
     # so power f.v and work sum(f.v dt) = sum(f.dp) are consistent line integrals.
-    VW = np.vstack((np.diff(P, axis=1) / dt, _angular_velocity_cf(Q, dt)))  # [v; w] (6, K-1)
-    FM_mid = 0.5 * (FM[:, 1:] + FM[:, :-1])
-    n_vw = np.sqrt((VW * VW).reshape(2, 3, -1).sum(axis=1))  # |v|, |w|  (2, K-1)
-    n_fm = np.sqrt((FM * FM).reshape(2, 3, -1).sum(axis=1))  # |f|, |m|  (2, K)
-    (s_v, s_w), (s_f, s_m) = n_vw.sum(axis=1).tolist(), n_fm.sum(axis=1).tolist()
+    np.subtract(P[:, 1:], P[:, :-1], out=VW[0:3])
+    VW[0:3] /= dt
+    _angular_velocity_cf(Q, dt, out=VW[3:6])
+    np.add(FM[:, 1:], FM[:, :-1], out=FM_mid)
+    FM_mid *= 0.5
+    np.sum((FM_mid * VW).reshape(2, 3, -1), axis=1, out=B[12:14, :-1])  # f.v, m.w
+    # Norms |v|, |w|, |f|, |m| side by side (rows 14:18), |v| and |w| ending in a 0.
+    np.sum((VW * VW).reshape(2, 3, -1), axis=1, out=B[14:16, :-1])
+    B[14:16, -1] = 0.0
+    np.multiply(FM, FM, out=B[27:33])
+    np.sum(B[27:33].reshape(2, 3, k), axis=1, out=B[16:18])
+    norms = np.sqrt(B[14:18], out=B[14:18])
+    # Every row's sum in two calls: the midpoint rows without their last column.
+    mid_sum = B[0:16, :-1].sum(axis=1)
+    grid_sum = B[16:37].sum(axis=1)
+    s_v, s_w = mid_sum[14:16].tolist()
+    s_f, s_m = grid_sum[0:2].tolist()
 
     # 1-2 Path length: sum |x-dot| dt (Table I omits dt); for o the total rotation angle,
     # counting only angular speed above the noise floor. Summed raw, the orientation noise
@@ -239,7 +273,7 @@ def _extract(window: Samples) -> np.ndarray:
     # rotation one. A dead band, as for the zero-power crossings: a deliberate rotation
     # (faster than 3 deg/s) keeps its exact length.
     d_p = s_v * dt
-    w_n = n_vw[1]
+    w_n = norms[1, :-1]
     d_o = float(w_n[w_n > W_NOISE_RAD_S].sum()) * dt
     z[1], z[2] = d_p, d_o
     # 5-6 Distance. Table I: ||o_N - o_1|| of quaternion components is no distance;
@@ -251,14 +285,14 @@ def _extract(window: Samples) -> np.ndarray:
     z[4] = min(z[6] / d_o, 1.0) if d_o > MIN_ROTATION_RAD else 0.0
 
     # 7-10 Time to maximum of |v|, |w|, |f|, |m| (fraction of the window).
-    z[7:9] = _times_to_max(n_vw, PEAK_FLOORS[0:2], k - 1, 0.5)
-    z[9:11] = _times_to_max(n_fm, PEAK_FLOORS[2:4], k - 1, 0.0)
+    peak = norms.max(axis=1).tolist()  # the 0 after |v|, |w| changes no maximum
+    z[7:11] = _times_to_max(norms, peak, k - 1)
 
     # 11-14 Mean absolute value: time average of the norm.
     z[11], z[12] = s_v / (k - 1), s_w / (k - 1)
     z[13], z[14] = s_f / k, s_m / k
     # 15-16 Normalised sum: norm of the time-averaged vector (1/N ||sum x_t||).
-    fm_mean = (FM.sum(axis=1) / k).tolist()
+    fm_mean = (grid_sum[5:11] / k).tolist()
     f_mean, m_mean = fm_mean[:3], fm_mean[3:]
     z[15] = math.hypot(*f_mean)
     z[16] = math.hypot(*m_mean)
@@ -266,21 +300,20 @@ def _extract(window: Samples) -> np.ndarray:
     # 17-20 Work and mean power. Table I sums f.p-dot without dt (rate dependent); work
     # is the integral: W = sum f.v dt [J]; mean power = W / duration [W]. Signed: the
     # wrench is what the environment applies to the robot, so friction gives W < 0.
-    power = (FM_mid * VW).reshape(2, 3, -1).sum(axis=1)  # f.v, m.w  (2, K-1)
-    work_p, work_o = (power.sum(axis=1) * dt).tolist()
+    work_p, work_o = (mid_sum[12:14] * dt).tolist()
     z[17], z[18] = work_p, work_o
     z[19] = work_p / ((k - 1) * dt)
     z[20] = work_o / ((k - 1) * dt)
     # 21 Zero-power crossings.
-    z[21] = _zero_power_crossings(power[0])
+    z[21] = _zero_power_crossings(B[12, :-1])
     # 22-23 Linear regression R^2 of f on v and m on w.
-    z[22], z[23] = _r2_pair(VW, FM_mid)
+    z[22], z[23] = _r2_pair(C, mid_sum[0:12])
 
     # 24-25 Position linearity / planarity: explained-variance ratio of the first one / two
     # principal components. Table I prints (tr V - V11)/tr V, which is 1 - linearity, and
     # (tr V - V11 + V22)/tr V, which is no variance ratio; the PCA definitions in the text
     # are used. No motion at all: isotropic (1/3, 2/3).
-    pc = P - P.sum(axis=1, keepdims=True) / k
+    pc = P - grid_sum[2:5, None] / k
     lam = np.linalg.eigvalsh(pc @ pc.T / k).tolist()  # ascending
     tr = lam[0] + lam[1] + lam[2]
     if tr > _EPS_LEN_M**2:
@@ -295,7 +328,7 @@ def _extract(window: Samples) -> np.ndarray:
     # mean orientation (quaternion components have no variance in a physical sense).
     z[26] = math.sqrt(max(tr, 0.0)) / d_p if d_p > _EPS_LEN_M else 0.0
     if d_o > MIN_ROTATION_RAD:
-        q_mean = Q.sum(axis=1)
+        q_mean = grid_sum[17:21]
         # 2 arccos |q.q_mean|: precise to ~1e-8 rad, plenty for a spread.
         d = np.abs((q_mean / math.sqrt(q_mean @ q_mean)) @ Q)
         ang = 2.0 * np.arccos(np.minimum(d, 1.0))
@@ -305,8 +338,8 @@ def _extract(window: Samples) -> np.ndarray:
 
     # 28-29 Relative wrench variance: RMS spread of f (m) over its peak norm, for the same
     # reasons dimensionless and rotation invariant.
-    sq = (FM * FM).sum(axis=1).tolist()
-    f_max, m_max = n_fm.max(axis=1).tolist()
+    sq = grid_sum[11:17].tolist()
+    f_max, m_max = peak[2], peak[3]
     f_var = (sq[0] + sq[1] + sq[2]) / k - (f_mean[0] ** 2 + f_mean[1] ** 2 + f_mean[2] ** 2)
     m_var = (sq[3] + sq[4] + sq[5]) / k - (m_mean[0] ** 2 + m_mean[1] ** 2 + m_mean[2] ** 2)
     z[28] = math.sqrt(max(f_var, 0.0)) / f_max if f_max > 0 else 0.0

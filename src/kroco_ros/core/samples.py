@@ -117,12 +117,13 @@ class Samples:
         # A NaN width is legal where the grasp is UNKNOWN (no gripper source).
         return ok & (np.isfinite(self.gripper_width) | (self.grasp_status == GRASP_UNKNOWN))
 
-    def all_finite(self) -> bool:
+    def all_finite(self, skip: tuple[str, ...] = ()) -> bool:
         """finite_mask().all(), without building the per-sample mask (a label only needs
         the verdict): one whole-array check per field instead of row-wise reductions along
-        the short axis, 45 against 550 us for a 10 s window at 1 kHz."""
+        the short axis, 45 against 550 us for a 10 s window at 1 kHz. `skip`: fields the
+        caller has checked otherwise (the gripper is always checked)."""
         for f in ('t', 'position', 'orientation', 'force', 'torque'):
-            if not np.isfinite(getattr(self, f)).all():
+            if f not in skip and not np.isfinite(getattr(self, f)).all():
                 return False
         g = np.isfinite(self.gripper_width)
         # A NaN width is legal where the grasp is UNKNOWN (no gripper source).
@@ -201,12 +202,13 @@ def resample_arrays(
         counts = np.diff(np.append(starts, n))
         full = counts > 0
         if not full.all():
-            starts = starts[full]
-        out = [np.add.reduceat(x, starts, axis=0) / counts[full][:, None] for x in fields]
+            starts, counts = starts[full], counts[full]
+        per_bin = counts[:, None]
+        out = [np.add.reduceat(x, starts, axis=0) / per_bin for x in fields]
         # A bin whose quaternions straddle q / -q (same orientation) averages to a short
         # vector: sign-align those samples first, then average again.
         if (np.einsum('ij,ij->i', out[1], out[1]) < 0.8).any():
-            out[1] = np.add.reduceat(_aligned(q), starts, axis=0) / counts[full][:, None]
+            out[1] = np.add.reduceat(_aligned(q), starts, axis=0) / per_bin
         if not full.all():  # dropouts: interpolate the empty bins
             grid, filled = np.arange(k), np.flatnonzero(full)
             out = [
