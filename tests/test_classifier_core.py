@@ -176,6 +176,49 @@ def test_the_labels_whole_window_checks_decide_as_the_per_sample_ones():
             assert _below(v, limit) == exact
 
 
+def test_a_label_refuses_what_a_value_by_value_check_refuses_for_the_same_reason(base_model):
+    """label() reads the pose only through the resampled grid and the wrench only through
+    its largest components: a NaN, an inf or a huge value anywhere (at 50 Hz, on the grid
+    as it is, and at 1 kHz, bin-averaged) must give the verdict of checking every value
+    first: 'nan' before 'limit' before 'measure', and a label only for a clean window."""
+    from kroco_ros.core.classifier import _peak_norm
+    from kroco_ros.core.samples import SAMPLE_FIELDS
+    from kroco_ros.core.stream import MAX_FORCE_N, MAX_TORQUE_NM
+
+    c = SkillClassifier(base_model, retrain=False)
+    rng = np.random.default_rng(12)
+    kinds = set()
+    for trial in range(240):
+        w = _window('press_and_slide', rng, rate=(50.0, 1000.0)[trial % 2], dur=1.0)
+        fields = {f: np.array(getattr(w, f), copy=True) for f in SAMPLE_FIELDS}
+        for _ in range(rng.integers(0, 3)):
+            f = ('position', 'orientation', 'force', 'torque', 'gripper_width', 't')[
+                rng.integers(6) if trial % 4 else rng.integers(2)  # the pose, most of all
+            ]
+            flat = fields[f].reshape(-1)
+            flat[rng.integers(len(flat))] = (np.nan, np.inf, -np.inf, 1e308, -3e4)[rng.integers(5)]
+        s = Samples(*(fields[f] for f in SAMPLE_FIELDS))
+        if not s.finite_mask().all():
+            expected = 'nan'
+        elif _peak_norm(s.force) > MAX_FORCE_N or _peak_norm(s.torque) > MAX_TORQUE_NM:
+            expected = 'limit'
+        else:
+            try:
+                extract(s)
+                expected = 'label'
+            except ValueError:
+                expected = 'measure'
+        try:
+            c.label(s, trial)
+            got = 'label'
+        except BadWindow as e:
+            got = e.kind
+        assert got == expected, (trial, got, expected)
+        kinds.add(got)
+    assert kinds >= {'nan', 'limit', 'measure', 'label'}, kinds
+    c.close()
+
+
 def test_refusals_each_get_a_receipt_with_the_reason(base_model, tmp_path):
     rng = np.random.default_rng(2)
     c, store, warnings = _classifier(base_model, tmp_path)

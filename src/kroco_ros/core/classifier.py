@@ -22,6 +22,7 @@ corrects it, the correction retrains the classifier):
 from __future__ import annotations
 
 import collections
+import math
 import os
 import queue
 import threading
@@ -73,13 +74,25 @@ def _peak_norm(v: np.ndarray) -> float:
         return float(np.sqrt(np.einsum('ij,ij->i', v, v).max()))
 
 
-def _below(v: np.ndarray, limit: float) -> bool:
+def _largest(v: np.ndarray) -> float:
+    """The largest |component| of v: NaN or inf exactly when v holds a NaN or an inf (numpy's
+    max and min propagate NaN; both are NaN then)."""
+    return max(float(v.max()), -float(v.min()))
+
+
+def _below(v: np.ndarray, limit: float, largest: float | None = None) -> bool:
     """Every row norm of the finite v (N, 3) at most `limit`. A row's norm is at most
-    sqrt(3) < 1.75 times its largest component, so the largest component alone settles
-    nearly every window (two whole-array reductions instead of a row-wise one)."""
-    if 1.75 * max(float(v.max()), -float(v.min())) <= limit:
+    sqrt(3) < 1.75 times its largest component (`largest`, if the caller has it), so the
+    largest component alone settles nearly every window (two whole-array reductions
+    instead of a row-wise one)."""
+    if 1.75 * (_largest(v) if largest is None else largest) <= limit:
         return True
     return _peak_norm(v) <= limit
+
+
+#: What a label checks value by value besides the wrench: the resampled grid does not see
+#: the stamps (it is built from them) or the gripper (not a Table I signal).
+_OFF_THE_GRID = ('position', 'orientation', 'force', 'torque')
 
 
 class BadWindow(ValueError):
@@ -191,9 +204,20 @@ class SkillClassifier:
         """Label one window and remember it; BadWindow if it cannot be measured."""
         if len(window) < 2 or window.duration <= 0:
             raise BadWindow('short', f'{len(window)} sample(s), too short to measure')
-        if not window.all_finite():
+        # The verdicts of a value-by-value check (NaN before the limit, the limit before
+        # the features), with fewer passes over the samples (a 10 s window at 1 kHz holds
+        # 130,000 values): the wrench's largest components, which the limit needs anyway,
+        # are NaN or inf exactly when the wrench is; a NaN or inf in the pose reaches the
+        # resampled grid and so a feature, which extract refuses. Only a refused window
+        # is checked value by value, to name the reason.
+        big_f, big_m = _largest(window.force), _largest(window.torque)
+        if not (math.isfinite(big_f + big_m) and window.all_finite(skip=_OFF_THE_GRID)):
             raise BadWindow('nan', 'NaN or infinite values')
-        if not (_below(window.force, MAX_FORCE_N) and _below(window.torque, MAX_TORQUE_NM)):
+        if not (
+            _below(window.force, MAX_FORCE_N, big_f) and _below(window.torque, MAX_TORQUE_NM, big_m)
+        ):
+            if not window.all_finite():
+                raise BadWindow('nan', 'NaN or infinite values')
             f_max, m_max = _peak_norm(window.force), _peak_norm(window.torque)
             raise BadWindow(
                 'limit',
@@ -204,6 +228,8 @@ class SkillClassifier:
         try:
             verdict = model.label(window)
         except ValueError as e:
+            if not window.all_finite():
+                raise BadWindow('nan', 'NaN or infinite values') from None
             raise BadWindow('measure', str(e)) from None
         skill, z = verdict.skill, verdict.features
         seen = _Remembered(window, z, skill, model.model_version)
