@@ -89,7 +89,10 @@ def main() -> None:
         long.append(cat)
     fn(w50[0], -1)  # first-call costs
     print(f'kroco_ros {kroco_ros.__file__}; {name}; {platform.processor() or platform.machine()}')
-    print(f'{os.cpu_count()} cores (2-core shared Xeon, other jobs running)')
+    print(
+        f'{os.cpu_count()} cores (2-core shared Xeon, other jobs running); '
+        f'load average {os.getloadavg()[0]:.2f} before'
+    )
     for label, ws in (
         ('dataset windows, 50 Hz', w50),
         ('1 kHz windows (~1-3 s)', w1k),
@@ -101,6 +104,7 @@ def main() -> None:
             f'p99 {np.percentile(us, 99):7.0f} us  (CPU time: median {np.median(cpu):5.0f} us, '
             f'p99 {np.percentile(cpu, 99):5.0f} us)'
         )
+    print(f'load average {os.getloadavg()[0]:.2f} after')
 
 
 if __name__ == '__main__':
