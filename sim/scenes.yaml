@@ -205,6 +205,32 @@ environments:
     friction_torque: [0.015, 0.04]
     press: [12.0, 20.0]               # how hard the teacher presses the tool on it [N]
     angle: [0.6, 1.6]
+  # --- turn with a key: the held tool seated in the head's drive turns it like a grasp
+  # (sim/scenes.py KeyDrive); press: how hard the teacher keeps the key seated [N]
+  square_drive:                       # a valve's square drive, the bar as its key
+    kind: spindle
+    head: square_drive
+    drive: square
+    tools: [bar]
+    head_radius: [0.02, 0.03]
+    head_height: [0.02, 0.03]
+    height: [0.06, 0.12]
+    post_radius: [0.012, 0.018]
+    friction_torque: [0.5, 1.5]
+    press: [2.5, 5.0]
+    angle: [0.6, 1.6]
+  slotted_screw:                      # a large slotted screw, the flat plug as the blade
+    kind: spindle
+    head: slotted_screw
+    drive: slot
+    tools: [plug]
+    head_radius: [0.018, 0.025]
+    head_height: [0.012, 0.02]
+    height: [0.04, 0.1]
+    post_radius: [0.008, 0.012]
+    friction_torque: [0.4, 1.2]
+    press: [2.5, 5.0]
+    angle: [0.8, 1.8]
 
 # Tools and environments each skill is demonstrated with.
 skills:
@@ -222,7 +248,9 @@ skills:
   hand_over:
     tools: [bar, cylinder, gripper]
     environments: [person, person_takes, person_gives, person_palm]
-  turn: {tools: [gripper, cylinder, bar], environments: [valve, knob, bottle_cap, dial]}
+  turn:
+    tools: [gripper, cylinder, bar, plug]
+    environments: [valve, knob, bottle_cap, dial, square_drive, slotted_screw]
   push:
     tools: [gripper, bar, cylinder]
     environments: [loose_box, heavy_box, can, box_on_ptfe, box_on_rubber]

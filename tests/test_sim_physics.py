@@ -268,6 +268,33 @@ def test_held_tools_turn_a_dial_about_their_own_axis(tool):
     _one_window(d, x, 6)
 
 
+@pytest.mark.parametrize(('env', 'tool'), [('square_drive', 'bar'), ('slotted_screw', 'plug')])
+def test_a_key_in_its_drive_turns_the_head_like_a_grasp(env, tool):
+    # Turn with a held tool as the key (issue 8: a held-tool turn with a grasp's moment):
+    # seated in the drive with a light push, the hand turned about the key's axis. The
+    # head follows the hand, and the wrist feels the spindle's friction about the tool's
+    # axis, opposing the turn (the torque limit of the spindle's friction motor, which
+    # it applies while the head slides), with hardly any force.
+    d, x = run('turn', 6, tool=tool, environment=env)
+    p = d.scene.env.params
+    turning = x['phase'] == 3  # approach, descend, seat it, turn
+    angles = np.array([q[0] for q in x['probe']])
+    turned, asked = angles[-1] - angles[0], d.plan.info['angle']
+    assert 0.8 * abs(asked) < abs(turned) < 1.05 * abs(asked) and turned * asked > 0
+    mz = x['torque'][turning, 2]
+    plateau = mz[len(mz) // 3 : 2 * len(mz) // 3]
+    # Opposing the turn (base frame z is the world's: the base only yaws).
+    assert np.all(np.sign(plateau) == -np.sign(asked))
+    assert abs(np.median(np.abs(plateau)) - p['friction_torque']) < 0.1 * p['friction_torque']
+    assert np.median(np.linalg.norm(x['force'][turning], axis=1)) < 2.0 * p['press'][1]
+    # Once it is let go, the drive holds nothing: the key comes out free.
+    after = x['phase'] >= len(d.plan.phases) - 1
+    assert np.all(np.abs(x['torque'][after, 2]) < 0.05)
+    assert d.plan.coupling is not None and d.plan.coupling.cid is None
+    assert set(x['grasp_status']) == {1}
+    _one_window(d, x, 6)
+
+
 @pytest.mark.parametrize(
     ('env', 'tool'),
     [

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 import pybullet as pb
@@ -146,6 +147,12 @@ class Tremor:
         )
 
 
+class Coupling(Protocol):
+    def set(self, t: float) -> None: ...
+
+    def moment_w(self) -> np.ndarray: ...
+
+
 @dataclass
 class Plan:
     """A whole demonstration: phases in order, plus forces applied by script."""
@@ -160,6 +167,10 @@ class Plan:
     force: Callable[[float], float] | None = None  # planned force [N] -> force pressed
     # Real time -> offset of every target (world): the hand following a part that moves.
     follow: Callable[[float], np.ndarray] | None = None
+    # A coupling the hand engages and lets go (a key in its drive, sim/scenes.py KeyDrive):
+    # set(real time) before every physics step; moment_w() the moment it puts on the
+    # robot (world) [Nm], which no contact point carries.
+    coupling: Coupling | None = None
 
     def __post_init__(self) -> None:
         self.ends = np.cumsum([p.duration for p in self.phases])

@@ -356,6 +356,52 @@ def _turnable(c, env, post, head, friction: float, face_friction: float = 1.0) -
     env.bodies['valve'] = b
 
 
+class KeyDrive:
+    """A key seated in its drive (the bar in a square drive, the flat plug in a screw's slot)
+    turns the head with the hand: form closure. Bullet's box-in-box contacts do not hold
+    it (a long key tilted in a square recess and jammed at 55-80 N; in a slot the contact
+    points summed to 0.02-0.06 Nm while the spindle's friction took 0.9 Nm:
+    docs/simulation.md), so the drive is a gear constraint between the wrist's roll joint
+    (the Panda's joint 7, whose axis is the hand's z, the key's own) and the spindle,
+    engaged while `engaged(t)` says the key is seated. The spindle's friction then acts
+    through the constraint on the arm; the wrist sensor, between flange and hand, carries
+    the moment the constraint transmits, which `moment_w` hands out (the constraint acts on
+    the joint above the sensor, so no contact point reports it)."""
+
+    def __init__(self, c, robot: Panda, head: int, engaged, max_torque: float = 20.0):
+        self.c, self.robot, self.head = c, robot, head
+        self.engaged = engaged  # real time -> whether the key is seated
+        self.max_torque = float(max_torque)  # what the key holds before it would break [Nm]
+        self.cid: int | None = None
+
+    def set(self, t: float) -> None:
+        on = bool(self.engaged(t))
+        if on and self.cid is None:
+            # A key goes in from above: the hand's z points down the spindle's axis (+z),
+            # and turning the hand about it by +a turns joint 7 by -a (gear ratio 1).
+            if float(self.robot.hand_R_w[2, 2]) > -0.7:
+                raise ValueError('a key is seated from above, along the spindle')
+            self.cid = self.c.createConstraint(
+                self.robot.id, 6, self.head, 0, pb.JOINT_GEAR, [0, 0, 1], [0, 0, 0], [0, 0, 0]
+            )
+            # erp 0: the constraint couples the speeds only; the angle the key met the
+            # head at is where it stays.
+            self.c.changeConstraint(self.cid, gearRatio=1.0, maxForce=self.max_torque, erp=0.0)
+        elif not on and self.cid is not None:
+            self.c.removeConstraint(self.cid)
+            self.cid = None
+
+    def moment_w(self) -> np.ndarray:
+        """The moment the drive puts on the robot now (world frame) [Nm]: the reaction of
+        the torque it turns the head with, about the spindle's axis."""
+        if self.cid is None:
+            return np.zeros(3)
+        # The constraint's impulse over the last step, as a torque on the head about +z
+        # (checked against the spindle's friction motor: tests/test_sim_physics.py).
+        tau = float(self.c.getConstraintState(self.cid)[0])
+        return np.array([0.0, 0.0, -tau])
+
+
 def _valve(c, env, spec, rng):
     kx, ky, kz = (float(v) for v in spec['knob'])
     h = float(spec['height'])
@@ -423,6 +469,8 @@ def _spindle(c, env, spec, rng):
     )
     if 'press' in spec:
         env.params['press'] = tuple(spec['press'])
+    if 'drive' in spec:  # turned with a key in its drive (KeyDrive)
+        env.params['drive'] = str(spec['drive'])
 
 
 def _loose_object(c, env, spec, rng):

@@ -192,8 +192,11 @@ class Demonstration:
         dt = 1.0 / self.physics_hz
         base = self.k * self.substeps
         link = TOOL_LINK if r.has_tool_link else HAND_LINK
+        coupling = self.plan.coupling
         for i in range(self.substeps):
             t = self.t_start + (base + i) * dt
+            if coupling is not None:
+                coupling.set(t)
             r.control(r.target_to_base(self.plan.target(t)))
             for f, p in self._external(t):
                 c.applyExternalForce(r.id, link, f.tolist(), p.tolist(), 1)  # WORLD_FRAME
@@ -204,6 +207,8 @@ class Demonstration:
         t = self.t0 + t_local
         ext = self._external(min(t_local, self.plan.duration))
         f, m, touching = r.contact_wrench(ext)
+        if coupling is not None:
+            m = m + r.to_base(coupling.moment_w())
         if touching or any(np.linalg.norm(e[0]) > 0 for e in ext):
             if self.contact_start is None:
                 self.contact_start = t
