@@ -20,7 +20,11 @@ mkdir -p "$(dirname "$OUT")"
 
 PARAMS="$(mktemp --suffix=.yaml)"
 LOG="$(mktemp --suffix=.log)"
-trap 'rm -f "$PARAMS"; [ -n "${LAUNCH:-}" ] && kill -INT "$LAUNCH" 2>/dev/null; wait' EXIT
+# The classifier's corrections store and retrained model of this recording only: with the
+# user's own store ($XDG_DATA_HOME/kroco_ros) it would retrain on whatever corrections are
+# there, and the recorded labels would not be the shipped model's.
+export XDG_DATA_HOME="$(mktemp -d)"
+trap 'rm -f "$PARAMS"; rm -rf "$XDG_DATA_HOME"; [ -n "${LAUNCH:-}" ] && kill -INT "$LAUNCH" 2>/dev/null; wait' EXIT
 # The shipped parameters, with the driver demonstrating the sequence once.
 sed -e 's/^\(\s*repeat:\).*/\1 false/' config/kroco.yaml > "$PARAMS"
 

@@ -4,23 +4,23 @@ rosbag2_bagfile_information:
   custom_data:
     writer: kroco_ros
   duration:
-    nanoseconds: 55735397363
+    nanoseconds: 56851400238
   files:
   - duration:
-      nanoseconds: 55735397363
-    message_count: 34773
+      nanoseconds: 56851400238
+    message_count: 35560
     path: teaching_session.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797359073216897033
-  message_count: 34773
+      nanoseconds_since_epoch: 1797370439152679868
+  message_count: 35560
   relative_file_paths:
   - teaching_session.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1797359073216897033
+    nanoseconds_since_epoch: 1797370439152679868
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 10692
+  - message_count: 10934
     topic_metadata:
       name: /wrench
       offered_qos_profiles:
@@ -43,30 +43,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 10692
-    topic_metadata:
-      name: /gripper
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: kroco_msgs/msg/GripperState
-      type_description_hash: 
-        RIHS01_5ff9fa49825b99e10b96a8f978bbe7d8a7db28a24933257bb632c285c7e33b5d
-  - message_count: 10692
+  - message_count: 10934
     topic_metadata:
       name: /pose
       offered_qos_profiles:
@@ -89,7 +66,30 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 2673
+  - message_count: 10934
+    topic_metadata:
+      name: /gripper
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: kroco_msgs/msg/GripperState
+      type_description_hash: 
+        RIHS01_5ff9fa49825b99e10b96a8f978bbe7d8a7db28a24933257bb632c285c7e33b5d
+  - message_count: 2734
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:
