@@ -15,10 +15,13 @@ ended, and what comes on top of that gap. Asserts nothing about time.
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import os
 import re
+import shutil
 import sys
+import tempfile
 import threading
 import time
 
@@ -35,6 +38,10 @@ def main() -> int:
     ap.add_argument('--duration', type=float, default=60.0, help='simulated seconds')
     ap.add_argument('--skills', nargs='+', default=None)
     args = ap.parse_args()
+    # The classifier's corrections store of this run only: the user's own would make it
+    # retrain on whatever corrections are there before the first label.
+    os.environ['XDG_DATA_HOME'] = tempfile.mkdtemp(prefix='kroco_bench_graph_')
+    atexit.register(shutil.rmtree, os.environ['XDG_DATA_HOME'], True)
 
     import rclpy
     from geometry_msgs.msg import WrenchStamped
