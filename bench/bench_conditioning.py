@@ -67,16 +67,10 @@ def main() -> int:
 
 
 def _windows(samples, force, torque, conditioner=None):
+    from kroco_ros.core.samples import Samples
     from kroco_ros.core.stream import StreamSegmenter
 
-    seg = StreamSegmenter(conditioner=conditioner)
-    out = []
-    for k, s in enumerate(samples):
-        ns = int(round(s.t * 1e9))
-        out += seg.add_pose(ns, s.position, s.orientation)
-        out += seg.add_gripper(ns, s.gripper_width, s.grasp_status)
-        out += seg.add_wrench(ns, force[k], torque[k])
-    return out + seg.flush()
+    return StreamSegmenter(conditioner=conditioner).segment(Samples.of(samples), force, torque)
 
 
 def recognition_under_noise(rate: float = 250.0) -> None:

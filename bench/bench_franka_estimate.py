@@ -32,6 +32,7 @@ import numpy as np
 from kroco_ros.cli.calibrate import FLOOR_PERCENTILE
 from kroco_ros.core.conditioning import Conditioner, ConditioningParams
 from kroco_ros.core.model import SkillModel, default_model_path
+from kroco_ros.core.samples import Samples
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.core.stream import JoinParams, StreamSegmenter
@@ -81,17 +82,6 @@ def simulate(per_skill: int, noise: float, seed: int):
     return demos
 
 
-def windows(samples, forces, torques, params, join=None, conditioner=None):
-    seg = StreamSegmenter(params, conditioner=conditioner, join=join or JoinParams())
-    out = []
-    for k, s in enumerate(samples):
-        ns = int(round(s.t * 1e9))
-        out += seg.add_pose(ns, s.position, s.orientation)
-        out += seg.add_gripper(ns, s.gripper_width, s.grasp_status)
-        out += seg.add_wrench(ns, forces[k], torques[k])
-    return out + seg.flush()
-
-
 def _free(samples, span) -> np.ndarray:
     t = np.array([s.t for s in samples])
     return (t < span[0] - FREE_MARGIN_S) | (t > span[1] + FREE_MARGIN_S)
@@ -125,7 +115,8 @@ def score(model, demos, stream, params, cutoff_hz=0.0):
             if cutoff_hz
             else None
         )
-        ws = windows(samples, *streams[stream], params, join, cond)
+        seg = StreamSegmenter(params, conditioner=cond, join=join)
+        ws = seg.segment(Samples.of(samples), *streams[stream])
         n_windows += len(ws)
         best, best_overlap = None, 0.0
         for w in ws:

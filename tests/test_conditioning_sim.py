@@ -19,6 +19,7 @@ from kroco_ros.core.conditioning import (
     still_blocks,
 )
 from kroco_ros.core.model import SkillModel, default_model_path
+from kroco_ros.core.samples import Samples
 from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.core.stream import StreamSegmenter
@@ -70,13 +71,7 @@ def _run(skill: str, tool: str):
 
 def _windows(samples, forces, torques, conditioner=None):
     seg = StreamSegmenter(SegmentationParams(), conditioner=conditioner)
-    out = []
-    for k, s in enumerate(samples):
-        ns = int(round(s.t * 1e9))
-        out += seg.add_pose(ns, s.position, s.orientation)
-        out += seg.add_gripper(ns, s.gripper_width, s.grasp_status)
-        out += seg.add_wrench(ns, forces[k], torques[k])
-    return out + seg.flush()
+    return seg.segment(Samples.of(samples), forces, torques)
 
 
 def test_the_load_option_adds_exactly_what_the_sensor_model_gives():

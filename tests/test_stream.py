@@ -347,3 +347,36 @@ def test_messages_out_of_order_within_the_tolerance_are_reordered():
     assert [round((w.t[0] - T0 * 1e-9) * RATE) for w in real] == [
         round((w.t[0] - T0 * 1e-9) * RATE) for w in exact
     ]
+
+
+def test_segment_takes_samples_and_an_optional_wrench_in_their_place():
+    from types import SimpleNamespace
+
+    from kroco_ros.core.samples import Samples
+
+    t, fz, mz = _profile()
+    n = len(t)
+    force = np.c_[np.zeros(n), np.zeros(n), fz]
+    torque = np.c_[np.zeros(n), np.zeros(n), mz]
+    expected = segment_indices(T0 * 1e-9 + t, force, torque, SegmentationParams())
+    # One-sample records, as the simulator's Sample, become Samples in their order.
+    records = [
+        SimpleNamespace(
+            t=T0 * 1e-9 + t[k],
+            position=(0.01 * k / n, 0.0, 0.0),
+            orientation=(0.0, 0.0, 0.0, 1.0),
+            force=force[k],
+            torque=torque[k],
+            gripper_width=0.25,
+            grasp_status=1,
+        )
+        for k in range(n)
+    ]
+    samples = Samples.of(records)
+    assert samples.grasp_status.dtype == np.int8 and samples.position.shape == (n, 3)
+    got = StreamSegmenter(epoch_ns=T0).segment(samples)
+    assert len(got) == len(expected) == 3
+    for w, (a, b) in zip(got, expected):
+        assert len(w) == b - a and w.t[0] == pytest.approx(t[a], abs=1e-6)
+    # The wrench given stands in for the samples' own: no force, no contact window.
+    assert StreamSegmenter().segment(samples, np.zeros((n, 3)), np.zeros((n, 3))) == []

@@ -109,6 +109,14 @@ class Samples:
     def concatenate(cls, parts: list[Samples]) -> Samples:
         return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in SAMPLE_FIELDS))
 
+    @classmethod
+    def of(cls, records) -> Samples:
+        """Samples from a sequence of one-sample records (anything with the attributes of
+        SAMPLE_FIELDS, e.g. the simulator's Sample), in their order."""
+        cols = {f: np.array([getattr(r, f) for r in records]) for f in SAMPLE_FIELDS}
+        cols['grasp_status'] = cols['grasp_status'].astype(np.int8)
+        return cls(**cols)
+
     def finite_mask(self) -> np.ndarray:
         """True for samples whose every value is finite."""
         ok = np.isfinite(self.t)

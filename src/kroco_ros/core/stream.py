@@ -314,6 +314,21 @@ class StreamSegmenter:
         w = self.segmenter.flush()
         return out + ([w] if w is not None else [])
 
+    def segment(self, samples: Samples, force=None, torque=None) -> list[Samples]:
+        """`samples` as one whole stream stamped by their times `t` (seconds), each sample's
+        pose, gripper and wrench in the order a driver publishes them, then `flush`: every
+        window they give. `force` and `torque` (N x 3), if given, stand in for the samples'
+        own wrench (what a sensor model, a load or noise makes of it)."""
+        force = samples.force if force is None else force
+        torque = samples.torque if torque is None else torque
+        out = []
+        for k in range(len(samples)):
+            ns = int(round(samples.t[k] * 1e9))
+            out += self.add_pose(ns, samples.position[k], samples.orientation[k])
+            out += self.add_gripper(ns, samples.gripper_width[k], samples.grasp_status[k])
+            out += self.add_wrench(ns, force[k], torque[k])
+        return out + self.flush()
+
     def warnings(self) -> list[str]:
         """Problems found since the last call."""
         return [text for _, text in self.keyed_warnings()]
