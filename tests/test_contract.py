@@ -71,3 +71,19 @@ def test_skill_ids_are_the_contracts():
     rows = re.findall(r'^\| (\d) \| `(\w+)` \| ([\w -]+?) \|$', CONTRACT.read_text(), re.M)
     assert [(int(i), s) for i, s, _ in rows] == list(enumerate(SKILLS))
     assert {s: label for _, s, label in rows} == KROCO_LABEL_STRINGS
+
+
+def test_skill_id_takes_class_indices_of_any_integer_type():
+    import numpy as np
+
+    from kroco_ros.core.skills import SKILLS, UnknownSkillError, skill_id
+
+    for index in (3, np.int64(3), np.int32(3), np.int8(3), np.uint8(3), np.intp(3)):
+        assert skill_id(index) == SKILLS[3] == 'contour', type(index)
+    assert skill_id(np.argmax([0.1, 0.7, 0.2])) == 'press'  # what an argmax gives
+    for bad in (np.int64(8), np.int64(-1), len(SKILLS)):
+        with pytest.raises(UnknownSkillError, match=f'unknown skill {int(bad)};'):
+            skill_id(bad)
+    for not_an_index in (True, np.bool_(True), np.float64(3.0)):
+        with pytest.raises(UnknownSkillError):
+            skill_id(not_an_index)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numbers
+
 #: Skill ids; the index is the KROCO class id (docs/contract.md, "Skills").
 SKILLS: tuple[str, ...] = (
     'touch',
@@ -38,11 +40,14 @@ class UnknownSkillError(ValueError):
 
 
 def skill_id(name: str | int) -> str:
-    """Normalise a skill given as id, KROCO label string or class index to its id."""
-    if isinstance(name, (int,)) and not isinstance(name, bool):
+    """Normalise a skill given as id, KROCO label string or class index to its id.
+
+    A class index is any integer, numpy's too (np.int64 from an argmax, np.int8 from a
+    stored array), which numbers.Integral covers; a bool is not an index."""
+    if isinstance(name, numbers.Integral) and not isinstance(name, bool):
         if 0 <= name < len(SKILLS):
-            return SKILLS[name]
-        raise UnknownSkillError(name)
+            return SKILLS[int(name)]
+        raise UnknownSkillError(int(name))
     text = str(name).strip()
     if text in SKILLS:
         return text
