@@ -43,13 +43,15 @@ def _window(kind: str, rng, t0=T0, rate=200.0, dur=None):
     )
 
 
+def press_slide_model(rng, pairs: int, **kw) -> SkillModel:
+    """A small model of the tests: `pairs` presses and as many slides drawn from `rng`."""
+    kinds = ['press', 'press_and_slide'] * pairs
+    return SkillModel(C=100, **kw).fit(extract_many([_window(k, rng) for k in kinds]), kinds)
+
+
 @pytest.fixture(scope='module')
 def base_model():
-    rng = np.random.default_rng(0)
-    kinds = ['press', 'press_and_slide'] * 10
-    return SkillModel(C=100, trained_on='test').fit(
-        extract_many([_window(k, rng) for k in kinds]), kinds
-    )
+    return press_slide_model(np.random.default_rng(0), 10, trained_on='test')
 
 
 def _fresh(base_model):

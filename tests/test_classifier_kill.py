@@ -5,34 +5,26 @@ model that loads and a model version that never went back."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-from test_classifier_core import _window  # the tests' folder is on sys.path, as for conftest
+from killutil import kill_setup  # the tests' folder is on sys.path, as for conftest
 
 from kroco_ros.core.classifier import SkillClassifier
 from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.features import extract_many
 from kroco_ros.core.model import SkillModel
 
 HERE = Path(__file__).resolve().parent
 
 
 def test_sigkill_at_random_points_loses_no_receipted_correction(tmp_path):
-    rng = np.random.default_rng(0)
-    kinds = ['press', 'press_and_slide'] * 10
-    model_path = tmp_path / 'base.npz'
-    SkillModel(C=100).fit(extract_many([_window(k, rng) for k in kinds]), kinds).save(model_path)
-    store_dir = tmp_path / 'store'
-    store_dir.mkdir()
+    setup = kill_setup(tmp_path, pairs=10)
+    model_path, store_dir, kill_rng = setup.model_path, setup.store_dir, setup.kill_rng
     receipted: set[int] = set()
     highest_version = 0
-    kill_rng = np.random.default_rng(int(os.environ.get('KROCO_KILL_SEED', '1')))
     rounds = 8
     for rnd in range(1, rounds + 1):
         child = subprocess.Popen(

@@ -12,7 +12,6 @@ start-up) adds no way to lose a receipted correction."""
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 import subprocess
@@ -21,7 +20,6 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 pytest.importorskip('rclpy')
@@ -31,13 +29,13 @@ from rosutil import spin_until
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.features import extract_many
 from kroco_ros.core.model import SkillModel
 from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.nodes.classifier import ALL_KEPT
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from killutil import kill_setup
 from test_classifier_core import _window
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]
@@ -180,15 +178,15 @@ def _stream_until_kill_point(peer, node, how, n_before, pool, rnd, rng) -> None:
 
 
 def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, tmp_path):
-    rng = np.random.default_rng(0)
     # 200 windows, so that a retraining takes long enough (tens of ms) to be killed in.
-    kinds = ['press', 'press_and_slide'] * 100
-    model_path = tmp_path / 'base.npz'
-    SkillModel(C=100).fit(extract_many([_window(k, rng) for k in kinds]), kinds).save(model_path)
-    store_dir = tmp_path / 'store'
-    store_dir.mkdir()
+    setup = kill_setup(tmp_path, pairs=100)
+    rng, model_path, store_dir, kill_rng = (
+        setup.rng,
+        setup.model_path,
+        setup.store_dir,
+        setup.kill_rng,
+    )
     peer = _Peer(ros_context)
-    kill_rng = np.random.default_rng(int(os.environ.get('KROCO_KILL_SEED', '1')))
     delays = {'receipts': 0.05, 'retraining': 0.03, 'saving': 0.01}  # at most [s]
     highest_version = 0
     kills = dict.fromkeys(delays, 0)

@@ -76,19 +76,16 @@ def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from rosutil import wait_for_subscribers
-    from test_classifier_core import _window
+    from test_classifier_core import _window, press_slide_model
 
     from kroco_msgs.msg import ContactWindow
-    from kroco_ros.core.features import extract_many
-    from kroco_ros.core.model import SkillModel
     from kroco_ros.messages.convert import window_to_msg
     from kroco_ros.nodes.classifier import Classifier
     from kroco_ros.nodes.console import RosBridge
 
     rng = np.random.default_rng(0)
-    kinds = ['press', 'press_and_slide'] * 20
     model_path = tmp_path / 'model.npz'
-    SkillModel(C=100).fit(extract_many([_window(k, rng) for k in kinds]), kinds).save(model_path)
+    press_slide_model(rng, 20).save(model_path)
     node = Classifier(
         context=ros_context,
         parameter_overrides=[

@@ -12,12 +12,11 @@ import numpy as np
 from kroco_ros.core.classifier import SkillClassifier
 from kroco_ros.core.corrections import CorrectionStore
 from kroco_ros.core.dataset import read_dataset
-from kroco_ros.core.features import extract_many
 from kroco_ros.core.model import SkillModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from test_classifier_core import _receipts, _window
+from test_classifier_core import _receipts, _window, press_slide_model
 
 KROCO = str(Path(sys.executable).parent / 'kroco')
 SHIPPED = Path(__file__).resolve().parents[1] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
@@ -29,8 +28,7 @@ def _kroco(*args):
 
 def test_export_info_and_train_with_the_corrections(tmp_path):
     rng = np.random.default_rng(0)
-    kinds = ['press', 'press_and_slide'] * 5
-    model = SkillModel(C=100).fit(extract_many([_window(k, rng) for k in kinds]), kinds)
+    model = press_slide_model(rng, 5)
     store_path = tmp_path / 'corrections.sqlite'
     store = CorrectionStore(store_path)
     c = SkillClassifier(model, store, retrain=False)
