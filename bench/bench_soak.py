@@ -207,8 +207,6 @@ class Probe:
     def __init__(self):
         import rclpy
         from geometry_msgs.msg import WrenchStamped
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
 
         from kroco_msgs.msg import (
             ContactWindow,
@@ -217,11 +215,11 @@ class Probe:
             SkillLabel,
         )
         from kroco_ros.nodes.classifier import ALL_KEPT
+        from kroco_ros.nodes.runner import SpinThread
         from kroco_ros.nodes.segmenter import sensor_qos
 
-        self.ctx = Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node('kroco_soak', context=self.ctx)
+        self.spin = SpinThread()
+        self.node = rclpy.create_node('kroco_soak', context=self.spin.context)
         self.lock = threading.Lock()
         self.wrench = 0
         self.windows: dict[int, int] = {}  # window id -> samples
@@ -239,16 +237,7 @@ class Probe:
         self.fault_pub = n.create_publisher(WrenchStamped, 'wrench', sensor_qos('reliable'))
         self.correction_pub = n.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
         self._msgs = (WrenchStamped, SkillCorrection)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(n)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        with contextlib.suppress(ExternalShutdownException, RuntimeError):
-            self.ex.spin()
+        self.spin.start(n)
 
     def _on_wrench(self, buf: bytes) -> None:
         self.wrench += 1
@@ -290,9 +279,7 @@ class Probe:
         self.correction_pub.publish(msg)
 
     def close(self) -> None:
-        self.ex.shutdown(timeout_sec=2.0)
-        self.node.destroy_node()
-        self.ctx.try_shutdown()
+        self.spin.close()
 
 
 class Memory:

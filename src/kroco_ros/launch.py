@@ -277,30 +277,19 @@ class Heartbeat:
 
     def __init__(self, launcher: Launcher, timeout_s: float, period_s: float = 1.0):
         import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
+
+        from kroco_ros.nodes.runner import SpinThread
 
         self.launcher = launcher
         self.timeout_s = timeout_s
-        self._ctx = Context()
-        rclpy.init(context=self._ctx, signal_handler_options=SignalHandlerOptions.NO)
-        self._node = rclpy.create_node(f'kroco_launch_{os.getpid()}', context=self._ctx)
+        self._spin = SpinThread()
+        self._node = rclpy.create_node(f'kroco_launch_{os.getpid()}', context=self._spin.context)
         self._clients: dict[str, Client] = {}
         self._last: dict[str, float] = {}  # node -> last answer (monotonic)
         self._pending: dict[str, Future] = {}  # node -> future of the request in flight
         self._lock = threading.Lock()
         self._node.create_timer(period_s, self._tick)
-        self._executor = SingleThreadedExecutor(context=self._ctx)
-        self._executor.add_node(self._node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        with contextlib.suppress(ExternalShutdownException, RuntimeError):
-            self._executor.spin()
+        self._spin.start(self._node)
 
     def forget(self, name: str) -> None:
         """A restarted node is watched afresh once it answers again."""
@@ -347,12 +336,7 @@ class Heartbeat:
                     self._last[name] = time.monotonic()
 
     def close(self) -> None:
-        with contextlib.suppress(Exception):
-            self._executor.shutdown(timeout_sec=2.0)
-        self._thread.join(timeout=2.0)
-        with contextlib.suppress(Exception):
-            self._node.destroy_node()
-        self._ctx.try_shutdown()
+        self._spin.close()
 
 
 def graph_specs(

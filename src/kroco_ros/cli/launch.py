@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import threading
 from pathlib import Path
 
 from kroco_ros.cli import CliError
@@ -252,13 +251,9 @@ def _supervised(args, demo: bool, stop) -> int:
     finally:
         codes = launcher.stop()
         if watcher is not None:
-            node, executor, thread, ctx = watcher
-            result = node.finish()
-            launcher.say(f'[kroco] {result.summary()}')
-            executor.shutdown(timeout_sec=2.0)
-            thread.join(timeout=2.0)
-            node.destroy_node()
-            ctx.try_shutdown()
+            node, spin = watcher
+            launcher.say(f'[kroco] {node.finish().summary()}')
+            spin.close()
         if launcher.restarts:
             launcher.say(
                 '[kroco] restarts: '
@@ -276,19 +271,12 @@ def _supervised(args, demo: bool, stop) -> int:
 
 
 def _start_watcher(say, namespace: str = ''):
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
+    from kroco_ros.nodes.runner import SpinThread
     from kroco_ros.nodes.watch import Watcher
 
-    ctx = Context()
-    rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    node = Watcher(say=say, context=ctx, namespace='/' + namespace.strip('/'))
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    spin = SpinThread()
+    node = Watcher(say=say, context=spin.context, namespace='/' + namespace.strip('/'))
+    spin.start(node)
     # Its subscriptions exist now and are matched by DDS discovery, not by spinning; the
     # driver's first annotation comes a demonstration after the graph is up.
-    return node, executor, thread, ctx
+    return node, spin

@@ -16,14 +16,18 @@ and /rosout has no publisher any more.
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 from collections.abc import Callable
 from typing import TypeVar
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 N = TypeVar('N', bound=Node)
 
@@ -89,3 +93,37 @@ def _quiet_after_shutdown(default):
             default(unraisable)
 
     return hook
+
+
+class SpinThread:
+    """A context of its own whose executor spins in a daemon thread, for a node that runs
+    beside a process's main work (the launcher's heartbeat and watcher, the soak's probe).
+    rclpy's signal handlers stay off: the process's own Ctrl-C handling stays in charge.
+    Make the nodes with `context=`, `start` them, `close` at the end."""
+
+    def __init__(self):
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self._nodes: list[Node] = []
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+
+    def start(self, *nodes: Node) -> None:
+        for node in nodes:
+            self.executor.add_node(node)
+            self._nodes.append(node)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        with contextlib.suppress(ExternalShutdownException, RuntimeError):
+            self.executor.spin()
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self.executor.shutdown(timeout_sec=2.0)
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        for node in self._nodes:
+            with contextlib.suppress(Exception):
+                node.destroy_node()
+        self.context.try_shutdown()
