@@ -121,6 +121,49 @@ def test_demo_shows_warnings_and_each_nodes_final_report(tmp_path):
     assert 'accuracy 100.0 %' in out and 'Traceback' not in out, out
 
 
+# What rclpy's signal thread does on SIGTERM when the executor has taken its wake-up (the
+# guard condition) first, as on a busy machine: it shuts the context (rcl_shutdown), and that
+# wakes nothing. Here the executor is idle in its wait (a segmenter with no traffic, as at
+# the end of `kroco demo`) when the context is shut under it.
+_LOST_WAKE = """
+import sys, threading, time
+import rclpy
+from kroco_ros.nodes.runner import run_node
+from kroco_ros.nodes.segmenter import Segmenter
+
+def shut_when_waiting(context):
+    main = threading.main_thread().ident
+    while sys._current_frames()[main].f_code.co_name != '_wait_for_ready_callbacks':
+        time.sleep(0.01)
+    time.sleep(0.2)
+    context.handle.shutdown()
+
+def spin(node):
+    threading.Thread(target=shut_when_waiting, args=(node.context,), daemon=True).start()
+    rclpy.spin(node)
+
+run_node('kroco-segmenter', Segmenter, spin=spin)
+"""
+
+
+def test_a_node_ends_with_its_report_when_its_context_is_shut_with_no_wake_up():
+    """The root cause of a segmenter that sometimes printed no report at the end of `kroco
+    demo` and was SIGKILLed (exit 1): an idle node must notice a shut context by itself."""
+    try:
+        r = subprocess.run(
+            [sys.executable, '-c', _LOST_WAKE],
+            capture_output=True,
+            text=True,
+            env=ros_env(),
+            timeout=60,
+        )
+    except subprocess.TimeoutExpired as e:
+        raise AssertionError(f'the idle node never ended: {e.stdout!r} {e.stderr!r}') from None
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out
+    assert 'received wrench=0' in out and 'Traceback' not in out, out
+
+
 @pytest.mark.parametrize('how', ['sigint', 'sigkill'])
 def test_no_orphans_when_the_launcher_is_interrupted_or_killed(tmp_path, how):
     proc, lines = _start(tmp_path, '--skills', 'touch')

@@ -22,6 +22,12 @@ def _profile(seconds=4.0):
     return t, fz, mz
 
 
+def _wrench(fz, mz):
+    """The profile's force and torque, N x 3 (along z)."""
+    zero = np.zeros(len(fz))
+    return np.c_[zero, zero, fz], np.c_[zero, zero, mz]
+
+
 def _feed(seg, events, fz, mz):
     out = []
     for part, k in events:
@@ -32,8 +38,7 @@ def _feed(seg, events, fz, mz):
 def test_any_interleaving_of_ordered_topics_gives_the_offline_windows():
     t, fz, mz = _profile()
     n = len(t)
-    force = np.c_[np.zeros(n), np.zeros(n), fz]
-    torque = np.c_[np.zeros(n), np.zeros(n), mz]
+    force, torque = _wrench(fz, mz)
     expected = segment_indices(T0 * 1e-9 + t, force, torque, SegmentationParams())
     assert len(expected) == 3
     rng = np.random.default_rng(0)
@@ -356,8 +361,7 @@ def test_segment_takes_samples_and_an_optional_wrench_in_their_place():
 
     t, fz, mz = _profile()
     n = len(t)
-    force = np.c_[np.zeros(n), np.zeros(n), fz]
-    torque = np.c_[np.zeros(n), np.zeros(n), mz]
+    force, torque = _wrench(fz, mz)
     expected = segment_indices(T0 * 1e-9 + t, force, torque, SegmentationParams())
     # One-sample records, as the simulator's Sample, become Samples in their order.
     records = [

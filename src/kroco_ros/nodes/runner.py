@@ -1,8 +1,10 @@
 """The one `main` every node shares: init, spin, stop cleanly, report, exit code.
 
-Ctrl-C and SIGTERM (rclpy turns both into a shutdown) are a normal end, exit 0. A bad
-start-up setting (an unknown skill, a model that does not load) is one readable line
-and exit 2, not a traceback.
+Ctrl-C and SIGTERM (rclpy turns both into a shutdown) are a normal end, exit 0, also for
+a node that receives nothing at the time: its executor wakes every STOP_CHECK_S to see a
+shut context (`wake_to_stop`: rclpy's own wake-up can come before the shutdown and be
+lost). A bad start-up setting (an unknown skill, a model that does not load) is one
+readable line and exit 2, not a traceback.
 
 Final reports: a node's `close()` does its clean-up and logs what it did (messages
 received, windows published, corrections stored, ...) at INFO through `report_logger`,
@@ -33,6 +35,8 @@ N = TypeVar('N', bound=Node)
 
 #: The child of a node's logger its final report goes through (`report_logger`).
 REPORT_LOGGER = 'report'
+#: How often a node's executor wakes to see whether its context was shut (`wake_to_stop`).
+STOP_CHECK_S = 0.25
 
 
 def report_logger(node: Node):
@@ -60,6 +64,7 @@ def run_node(
     code = 0
     try:
         node = make_node()
+        wake_to_stop(node)
         spin(node)
     except startup_errors as e:
         print(f'{prog}: error: {e}', flush=True)
@@ -80,6 +85,23 @@ def run_node(
         if rclpy.ok():
             rclpy.shutdown()
     raise SystemExit(code)
+
+
+def wake_to_stop(node: Node, period_s: float = STOP_CHECK_S) -> None:
+    """Make `node`'s executor notice a shut context within `period_s`, traffic or not.
+
+    On SIGTERM or Ctrl-C, rclpy's signal thread first wakes the executors (a guard
+    condition) and only then shuts the context (rcl_shutdown, which wakes nothing). An
+    executor that runs in between, as on a busy machine, finds the context still up, takes
+    the wake for nothing and waits again, with no timeout in `rclpy.spin`. A node that then
+    receives nothing (the segmenter once the driver has ended, at the end of `kroco demo`)
+    waits for ever: the launcher SIGKILLs it and its final report is lost. A timer of its
+    own wakes it to see the shut context (ExternalShutdownException, a normal end)."""
+    node.create_timer(period_s, _no_op)
+
+
+def _no_op() -> None:
+    pass
 
 
 def _quiet_after_shutdown(default):
