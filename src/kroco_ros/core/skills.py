@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import numbers
+import numpy as np
 
 #: Skill ids; the index is the KROCO class id (docs/contract.md, "Skills").
 SKILLS: tuple[str, ...] = (
@@ -39,12 +39,12 @@ class UnknownSkillError(ValueError):
         self.name = name
 
 
-def skill_id(name: str | int) -> str:
+def skill_id(name: str | int | np.integer) -> str:
     """Normalise a skill given as id, KROCO label string or class index to its id.
 
     A class index is any integer, numpy's too (np.int64 from an argmax, np.int8 from a
-    stored array), which numbers.Integral covers; a bool is not an index."""
-    if isinstance(name, numbers.Integral) and not isinstance(name, bool):
+    stored array); a bool is not an index."""
+    if isinstance(name, (int, np.integer)) and not isinstance(name, bool):
         if 0 <= name < len(SKILLS):
             return SKILLS[int(name)]
         raise UnknownSkillError(int(name))
