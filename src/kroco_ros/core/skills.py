@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 #: Skill ids; the index is the KROCO class id (docs/contract.md, "Skills").
 SKILLS: tuple[str, ...] = (
     'touch',
@@ -37,12 +39,15 @@ class UnknownSkillError(ValueError):
         self.name = name
 
 
-def skill_id(name: str | int) -> str:
-    """Normalise a skill given as id, KROCO label string or class index to its id."""
-    if isinstance(name, (int,)) and not isinstance(name, bool):
+def skill_id(name: str | int | np.integer) -> str:
+    """Normalise a skill given as id, KROCO label string or class index to its id.
+
+    A class index is any integer, numpy's too (np.int64 from an argmax, np.int8 from a
+    stored array); a bool is not an index."""
+    if isinstance(name, (int, np.integer)) and not isinstance(name, bool):
         if 0 <= name < len(SKILLS):
-            return SKILLS[name]
-        raise UnknownSkillError(name)
+            return SKILLS[int(name)]
+        raise UnknownSkillError(int(name))
     text = str(name).strip()
     if text in SKILLS:
         return text
