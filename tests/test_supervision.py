@@ -83,6 +83,38 @@ def test_node_killed_by_a_signal_is_restarted_and_the_graph_stays_up(tmp_path):
     assert runs.read_text() == 'xx'
 
 
+def test_a_heartbeat_tick_that_raises_does_not_end_the_watch():
+    # An exception out of a timer callback ends the executor's spin (the heartbeat's spin
+    # thread ends quietly on it): every later hang would go unnoticed. The heartbeat says
+    # the first bad tick and keeps asking.
+    from kroco_ros.launch import Heartbeat
+
+    class FlakyLauncher:
+        def __init__(self):
+            self.procs: dict = {}
+            self.asked = 0
+            self.said: list[str] = []
+
+        @property
+        def specs(self):
+            self.asked += 1
+            if self.asked <= 2:
+                raise RuntimeError('one bad tick')
+            return []
+
+        def say(self, line):
+            self.said.append(line)
+
+    launcher = FlakyLauncher()
+    heartbeat = Heartbeat(launcher, timeout_s=5.0, period_s=0.05)
+    try:
+        assert _wait_for(lambda: launcher.asked >= 5, 20), launcher.asked
+    finally:
+        heartbeat.close()
+    assert heartbeat.errors == 2
+    assert launcher.said == ['[kroco] heartbeat: RuntimeError: one bad tick; carrying on']
+
+
 # -- the real graph ------------------------------------------------------------------------
 
 

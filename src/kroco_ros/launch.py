@@ -288,6 +288,7 @@ class Heartbeat:
         self._last: dict[str, float] = {}  # node -> last answer (monotonic)
         self._pending: dict[str, Future] = {}  # node -> future of the request in flight
         self._lock = threading.Lock()
+        self.errors = 0  # ticks that raised
         self._node.create_timer(period_s, self._tick)
         self._spin.start(self._node)
 
@@ -300,6 +301,17 @@ class Heartbeat:
             fut.cancel()
 
     def _tick(self) -> None:
+        # An exception out of a timer callback ends the executor's spin, and with it every
+        # later heartbeat: a node that hangs afterwards would never be noticed. One bad
+        # tick is said once and the next one tries again.
+        try:
+            self._ask_all()
+        except Exception as e:
+            self.errors += 1
+            if self.errors == 1:
+                self.launcher.say(f'[kroco] heartbeat: {type(e).__name__}: {e}; carrying on')
+
+    def _ask_all(self) -> None:
         from rcl_interfaces.srv import ListParameters
 
         now = time.monotonic()
