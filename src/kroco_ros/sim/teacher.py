@@ -644,10 +644,8 @@ def plan_push(scene, rng) -> Plan:
 def plan_turn(scene, rng) -> Plan:
     # Grasp a tap handle and turn it about its vertical spindle (paper Sec. III-A: turn,
     # valve turning); the spindle's friction is the moment the wrist feels.
-    if 'drive' in scene.env.params:
-        return _turn_with_key(scene, rng)
     if scene.tool.held:
-        return _turn_with_tool(scene, rng)
+        return _turn_with_tool(scene, rng, keyed='drive' in scene.env.params)
     env = scene.env
     c = scene.client
     yaw = _hand_yaw(scene, rng, 0.3)
@@ -689,12 +687,19 @@ def plan_turn(scene, rng) -> Plan:
     return Plan(phases, info={'angle': angle, 'friction': env.params['friction_torque']})
 
 
-def _turn_with_tool(scene, rng) -> Plan:
+def _turn_with_tool(scene, rng, keyed: bool = False) -> Plan:
     """Turn with a held tool about the tool's own axis, which is the spindle's (paper Sec.
-    III-A: a rotation against a moment): its tip pressed on the centre of a dial's rubber
-    face, friction at the tip carrying the moment."""
+    III-A: a rotation against a moment). On a dial (`keyed` False): the tip pressed on the
+    centre of its rubber face, friction at the tip carrying the moment. As the key of the
+    head's drive (a square drive, a screw's slot): seated in it from above and kept there
+    with a light push; the drive turns the head like a grasp does (sim/scenes.py KeyDrive),
+    so the wrist feels the spindle's friction about the tool's axis and hardly any force."""
     env = scene.env
     yaw = _hand_yaw(scene, rng, 0.3)
+    if keyed:
+        # The drive starts lined up with the key the teacher brings: a square drive or a
+        # slot across the flat plug's width, along the hand's x axis.
+        scene.client.resetJointState(env.bodies['valve'], 0, yaw)
     point = env.centre + [0, 0, env.params['top']]
     lo, hi = env.params['angle']
     angle = _u(rng, lo, hi) * (1 if rng.random() < 0.5 else -1)
@@ -703,7 +708,8 @@ def _turn_with_tool(scene, rng) -> Plan:
     orn_end = quat_mul(axis_angle(UP, angle), orn)
     pre_h = _u(rng, 0.015, 0.03)
     start = _start_key(rng, point + pre_h * UP, orn)
-    first = min(press, _u(rng, 2.8, 4.0))
+    # A dial is landed on lightly and then leaned on; a key goes in with its push.
+    first = press if keyed else min(press, _u(rng, 2.8, 4.0))
     phases, touchdown, _ = _guarded_descent(
         scene, point, orn, start, pre_h, first, _u(rng, 1.0, 1.5), _u(rng, 0.01, 0.02)
     )
@@ -714,54 +720,14 @@ def _turn_with_tool(scene, rng) -> Plan:
         lift.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.04, 0.1)]),
         orn_end,
     )
+    on = len(phases)  # a key is in its drive from here until the lift begins
+    lean = _u(rng, 0.1, 0.25) if keyed else _u(rng, 0.15, 0.35)  # feeling it seat; leaning on it
     phases += [
-        move(CONTACT, touchdown, pressed, _u(rng, 0.15, 0.35)),  # leaning on it
+        move(CONTACT, touchdown, pressed, lean),
         move(CONTACT, pressed, turned, abs(angle) / _u(rng, 0.5, 1.2)),
         hold(CONTACT, turned, _u(rng, 0.05, 0.2)),
-        move(RETREAT, turned, lift, _u(rng, 0.3, 0.6)),
-        move(RETREAT, lift.but(push_dir=None), end, _u(rng, 0.6, 1.0)),
     ]
-    return Plan(
-        phases,
-        info={'angle': angle, 'friction': env.params['friction_torque'], 'force': press},
-    )
-
-
-def _turn_with_key(scene, rng) -> Plan:
-    """Turn with a held tool as the key of the head's drive (a square drive, a screw's
-    slot): seated in it from above, kept there with a light push, the hand turned about the
-    key's axis. The drive turns the head like a grasp does (sim/scenes.py KeyDrive): the
-    wrist feels the spindle's friction about the tool's axis and hardly any force."""
-    env, c = scene.env, scene.client
-    yaw = _hand_yaw(scene, rng, 0.3)
-    # The drive starts lined up with the key the teacher brings: a square drive or a slot
-    # across the flat plug's width, along the hand's x axis.
-    c.resetJointState(env.bodies['valve'], 0, yaw)
-    point = env.centre + [0, 0, env.params['top']]
-    lo, hi = env.params['angle']
-    angle = _u(rng, lo, hi) * (1 if rng.random() < 0.5 else -1)
-    press = _u(rng, *env.params['press'])
-    orn = hand_down(yaw)
-    orn_end = quat_mul(axis_angle(UP, angle), orn)
-    pre_h = _u(rng, 0.015, 0.03)
-    start = _start_key(rng, point + pre_h * UP, orn)
-    phases, touchdown, _ = _guarded_descent(
-        scene, point, orn, start, pre_h, press, _u(rng, 1.0, 1.5), _u(rng, 0.01, 0.02)
-    )
-    seated = touchdown.but(position=point + INSIDE * DOWN, push_force=press)
-    turned = seated.but(orientation=orn_end)
-    lift = turned.but(position=point + pre_h * UP, push_force=0.0)
-    end = Key(
-        lift.position + np.array([_u(rng, -0.05, 0.05), _u(rng, -0.05, 0.05), _u(rng, 0.04, 0.1)]),
-        orn_end,
-    )
-    first = len(phases)  # the key is in its drive from here until the lift begins
-    phases += [
-        move(CONTACT, touchdown, seated, _u(rng, 0.1, 0.25)),  # feeling it seat
-        move(CONTACT, seated, turned, abs(angle) / _u(rng, 0.5, 1.2)),
-        hold(CONTACT, turned, _u(rng, 0.05, 0.2)),
-    ]
-    last = len(phases)
+    off = len(phases)
     phases += [
         move(RETREAT, turned, lift, _u(rng, 0.3, 0.6)),
         move(RETREAT, lift.but(push_dir=None), end, _u(rng, 0.6, 1.0)),
@@ -770,9 +736,13 @@ def _turn_with_key(scene, rng) -> Plan:
         phases,
         info={'angle': angle, 'friction': env.params['friction_torque'], 'force': press},
     )
-    plan.coupling = KeyDrive(
-        c, scene.robot, env.bodies['valve'], lambda t: first <= plan.phase_at(t)[0] < last
-    )
+    if keyed:
+        plan.coupling = KeyDrive(
+            scene.client,
+            scene.robot,
+            env.bodies['valve'],
+            lambda t: on <= plan.phase_at(t)[0] < off,
+        )
     return plan
 
 
