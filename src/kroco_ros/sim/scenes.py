@@ -396,8 +396,8 @@ class KeyDrive:
         the torque it turns the head with, about the spindle's axis."""
         if self.cid is None:
             return np.zeros(3)
-        # The constraint's impulse over the last step, as a torque on the head about +z
-        # (checked against the spindle's friction motor: tests/test_sim_physics.py).
+        # The torque the constraint applied in the last physics step, on the head about +z
+        # (its sign and size against the spindle's friction: tests/test_sim_physics.py).
         tau = float(self.c.getConstraintState(self.cid)[0])
         return np.array([0.0, 0.0, -tau])
 
