@@ -69,22 +69,8 @@ def bench_store(tmp: Path, seconds: float, rate: float) -> None:
     store = corr.CorrectionStore(tmp / 'corrections.sqlite')
     filled = 0
     for target in (10, 10_000):
-        # Fill up to `target` in one transaction (a bench shortcut, not the add path).
-        row = (
-            0,
-            0,
-            0,
-            'press',
-            'touch',
-            0,
-            1,
-            0.0,
-            corr._pack(z),
-            corr._pack(corr._window_to_array(w)),
-        )
-        store._db.execute('BEGIN')
-        store._db.executemany(corr._INSERT, [row] * (target - filled))
-        store._db.execute('COMMIT')
+        # Fill up to `target` (a bench shortcut, not the add path).
+        _bulk_insert(store, [_row(w, z, 0)] * (target - filled))
         filled = target
         times = []
         for k in range(50):
@@ -178,28 +164,27 @@ def bench_label_while_retraining(model: SkillModel, windows: list[Samples], tmp:
     )
 
 
-def _fill(store: corr.CorrectionStore, windows: list[Samples], n: int) -> None:
-    """n stored corrections of the windows, in one transaction (a bench shortcut)."""
-    rows = []
-    for k in range(n):
-        w = windows[k % len(windows)]
-        rows.append(
-            (
-                100_000 + k,
-                int(w.t[0] * 1e9) + k,
-                k,
-                'press',
-                'touch',
-                0,
-                1,
-                0.0,
-                corr._pack(extract(w)),
-                corr._pack(corr._window_to_array(w)),
-            )
-        )
+def _row(w: Samples, z: np.ndarray, k: int, window_id: int = 0, start_ns: int = 0) -> tuple:
+    """One stored correction (press for touch) of window w with features z, as the store's
+    insert takes it."""
+    blobs = corr._pack(z), corr._pack(corr._window_to_array(w))
+    return (window_id, start_ns, k, 'press', 'touch', 0, 1, 0.0, *blobs)
+
+
+def _bulk_insert(store: corr.CorrectionStore, rows: list[tuple]) -> None:
+    """Rows into the store in one transaction (a bench shortcut, not the add path)."""
     store._db.execute('BEGIN')
     store._db.executemany(corr._INSERT, rows)
     store._db.execute('COMMIT')
+
+
+def _fill(store: corr.CorrectionStore, windows: list[Samples], n: int) -> None:
+    """n stored corrections of the windows, in one transaction."""
+    rows = []
+    for k in range(n):
+        w = windows[k % len(windows)]
+        rows.append(_row(w, extract(w), k, 100_000 + k, int(w.t[0] * 1e9) + k))
+    _bulk_insert(store, rows)
 
 
 def main() -> None:

@@ -555,8 +555,7 @@ class Soak:
         stored = {k for k in self.sent if k in probe.receipts and probe.receipts[k].stored}
         r.receipts_stored = len(stored)
         r.receipts_refused = r.receipts - r.receipts_stored
-        with _env(XDG_DATA_HOME=self.env['XDG_DATA_HOME']):
-            path = default_store_path()
+        path = default_store_path(self.env)  # the graph's own environment
         if path.exists():
             store = CorrectionStore(path)
             try:
@@ -588,20 +587,6 @@ class Soak:
         r.clock_warnings = sum('WARN' in ln and 'refused: an isolated jump' in ln for ln in text)
         r.nan_warnings = sum('WARN' in ln and 'NaN' in ln for ln in text)
         r.failures += check(r)
-
-
-@contextlib.contextmanager
-def _env(**values):
-    old = {k: os.environ.get(k) for k in values}
-    os.environ.update(values)
-    try:
-        yield
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def check(r: SoakResult) -> list[str]:

@@ -55,15 +55,14 @@ def one_blas_thread() -> None:
     threadpool_limits(1, user_api='blas')
 
 
-def lower_thread_priority(increment: int | None = None) -> None:
-    """Raise the calling thread's nice value by `increment` (RETRAIN_NICE by default;
-    Linux: per thread, and threads it starts inherit it). Elsewhere, or if refused, the
-    thread keeps its priority."""
-    increment = RETRAIN_NICE if increment is None else increment
+def lower_thread_priority() -> None:
+    """Raise the calling thread's nice value by RETRAIN_NICE (Linux: per thread, and
+    threads it starts inherit it). Elsewhere, or if refused, the thread keeps its
+    priority."""
     try:
         tid = threading.get_native_id()
         now = os.getpriority(os.PRIO_PROCESS, tid)
-        os.setpriority(os.PRIO_PROCESS, tid, min(19, now + increment))
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, now + RETRAIN_NICE))
     except (AttributeError, OSError):
         pass
 

@@ -27,7 +27,7 @@ import os
 import sqlite3
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,15 +39,16 @@ from .skills import skill_id
 SCHEMA_VERSION = 1
 
 
-def default_data_dir() -> Path:
+def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
     """Where the classifier keeps what it learns: $XDG_DATA_HOME/kroco_ros
-    (~/.local/share/kroco_ros)."""
-    base = os.environ.get('XDG_DATA_HOME') or os.path.expanduser('~/.local/share')
+    (~/.local/share/kroco_ros), in `environ` (default: this process's environment)."""
+    env = os.environ if environ is None else environ
+    base = env.get('XDG_DATA_HOME') or os.path.expanduser('~/.local/share')
     return Path(base) / 'kroco_ros'
 
 
-def default_store_path() -> Path:
-    return default_data_dir() / 'corrections.sqlite'
+def default_store_path(environ: Mapping[str, str] | None = None) -> Path:
+    return default_data_dir(environ) / 'corrections.sqlite'
 
 
 class StoreError(Exception):

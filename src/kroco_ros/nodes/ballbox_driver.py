@@ -62,7 +62,7 @@ class BallBoxDriving:
             f'ball in box: ball at {start} (fractions of the free half-width), '
             f'{self.spec.sample_hz:g} Hz'
         )
-        self.thread = SimulationThread('ballbox', self._drive, node, node.done)
+        self.thread = SimulationThread('ballbox', self._drive, node)
         self.thread.start()
 
     def _on_command(self, msg: Float64MultiArray) -> None:

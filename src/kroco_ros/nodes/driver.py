@@ -74,7 +74,7 @@ class Driver(Node):
         self.published = 0
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
-        self.thread = SimulationThread('teaching', self._teach, self, self.done)
+        self.thread = SimulationThread('teaching', self._teach, self)
         self.thread.start()
         self.get_logger().info(
             f'teaching {", ".join(skills)} at {self.rate_hz:g} Hz (seed {seed}'

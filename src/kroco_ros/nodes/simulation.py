@@ -13,12 +13,13 @@ from collections.abc import Callable
 
 
 class SimulationThread(threading.Thread):
-    """Runs `body` once for `node`; `stopping` asks it to end, `stop()` asks and waits."""
+    """Runs `body` once for `node` (which has a `done` event); `stopping` asks it to end,
+    `stop()` asks and waits."""
 
-    def __init__(self, name: str, body: Callable[[], None], node, done: threading.Event):
+    def __init__(self, name: str, body: Callable[[], None], node):
         super().__init__(name=name, daemon=True)
         self.stopping = threading.Event()
-        self._body, self._node, self._done = body, node, done
+        self._body, self._node = body, node
 
     def run(self) -> None:
         try:
@@ -27,7 +28,7 @@ class SimulationThread(threading.Thread):
             if self._node.context.ok():
                 self._node.get_logger().error(f'simulation stopped: {type(e).__name__}: {e}')
         finally:
-            self._done.set()
+            self._node.done.set()
 
     def stop(self, timeout_s: float = 5.0) -> None:
         self.stopping.set()

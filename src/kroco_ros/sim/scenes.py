@@ -469,8 +469,8 @@ def _spindle(c, env, spec, rng):
     )
     if 'press' in spec:
         env.params['press'] = tuple(spec['press'])
-    if 'drive' in spec:  # turned with a key in its drive (KeyDrive)
-        env.params['drive'] = str(spec['drive'])
+    # Turned with a key in its drive (KeyDrive); `drive:` names the kind, for the reader.
+    env.params['keyed'] = 'drive' in spec
 
 
 def _loose_object(c, env, spec, rng):

@@ -645,7 +645,7 @@ def plan_turn(scene, rng) -> Plan:
     # Grasp a tap handle and turn it about its vertical spindle (paper Sec. III-A: turn,
     # valve turning); the spindle's friction is the moment the wrist feels.
     if scene.tool.held:
-        return _turn_with_tool(scene, rng, keyed='drive' in scene.env.params)
+        return _turn_with_tool(scene, rng, keyed=scene.env.params.get('keyed', False))
     env = scene.env
     c = scene.client
     yaw = _hand_yaw(scene, rng, 0.3)
