@@ -25,10 +25,13 @@ from kroco_ros.core.dataset import DatasetError, read_dataset
 from kroco_ros.core.model import ModelError, SkillModel, default_model_path
 
 KROCO = str(Path(sys.executable).parent / 'kroco')
+# Derandomized: each test asserts it saw both outcomes (read / refused), which depends on
+# the examples drawn; a fixed sequence keeps that from flaking (as tests/test_stream_robustness).
 FILES = settings(
     max_examples=100,
     deadline=None,
     database=None,
+    derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
 

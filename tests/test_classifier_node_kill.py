@@ -25,18 +25,15 @@ import pytest
 pytest.importorskip('rclpy')
 
 from conftest import ros_env
+from killutil import kill_setup
 from rosutil import spin_until
+from test_classifier_core import _window
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_ros.core.corrections import CorrectionStore
 from kroco_ros.core.model import SkillModel
 from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.nodes.classifier import ALL_KEPT
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from killutil import kill_setup
-from test_classifier_core import _window
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]
 CLASSIFIER = str(Path(sys.executable).parent / 'kroco-classifier')
