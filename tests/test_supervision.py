@@ -115,6 +115,60 @@ def test_a_heartbeat_tick_that_raises_does_not_end_the_watch():
     assert launcher.said == ['[kroco] heartbeat: RuntimeError: one bad tick; carrying on']
 
 
+def test_a_node_that_never_answers_is_killed_once_its_start_up_allowance_is_over():
+    # A node restarted after a SIGKILL can stay deaf to the participants that outlived the
+    # killed one (Fast DDS 2.14, see Heartbeat): its service is discovered, but no question
+    # reaches it. It has never answered, so the old rule (watch a node once it has
+    # answered) never watched it. Here a real node whose executor never runs stands for
+    # it, beside one that answers.
+    import rclpy
+    from rclpy.context import Context
+
+    from kroco_ros.launch import Heartbeat
+    from kroco_ros.nodes.runner import SpinThread
+
+    class Running:
+        def poll(self):
+            return None
+
+    class TwoNodes:
+        def __init__(self):
+            self.specs = [
+                NodeSpec('deaf', 'unused', [], 'kroco_test_deaf'),
+                NodeSpec('live', 'unused', [], 'kroco_test_live'),
+            ]
+            self.procs = {'deaf': Running(), 'live': Running()}
+            self.killed: list[tuple[str, float]] = []
+            self.said: list[str] = []
+
+        def kill_hung(self, name, silent_s):
+            self.killed.append((name, silent_s))
+            self.procs[name] = None  # gone, as after the launcher's kill
+
+        def say(self, line):
+            self.said.append(line)
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    deaf = rclpy.create_node('kroco_test_deaf', context=ctx)  # never spun: never answers
+    live = SpinThread()
+    live.start(rclpy.create_node('kroco_test_live', context=live.context))
+    launcher = TwoNodes()
+    heartbeat = Heartbeat(launcher, timeout_s=1.0, period_s=0.1, startup_s=4.0)
+    try:
+        assert _wait_for(lambda: launcher.killed, 60), 'the deaf node was never killed'
+        time.sleep(2.0)  # the live node keeps answering meanwhile
+    finally:
+        heartbeat.close()
+        live.close()
+        deaf.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert [n for n, _ in launcher.killed] == ['deaf'], launcher.killed
+    # Killed for its silence since the first question, once the allowance was over.
+    assert 4.0 < launcher.killed[0][1] < 4.0 + 1.0, launcher.killed
+    assert heartbeat.errors == 0 and launcher.said == []
+
+
 # -- the real graph ------------------------------------------------------------------------
 
 

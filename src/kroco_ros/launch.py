@@ -21,7 +21,9 @@ Hangs (`Heartbeat`): every rclpy node answers its standard parameter services
 (a callback that never returns, a stopped process) stops answering while its DDS
 participant stays alive. The launcher asks each node once a second; a node that has
 answered once and then stays silent for `hang_timeout_s` is killed and counts as a
-failure. No contract change: the services exist on every node.
+failure, and so is one whose service has appeared but that has not answered within
+`Heartbeat.STARTUP_S` (30 s) of the first question (a restart that never hears). No
+contract change: the services exist on every node.
 """
 
 from __future__ import annotations
@@ -273,32 +275,63 @@ class Launcher:
 class Heartbeat:
     """Asks every node's ListParameters service once a second, in a thread with its own
     rclpy context; tells the launcher about a node silent for `timeout_s` (see the module
-    doc). A node is watched only once it has answered, so a slow start-up is no hang."""
+    doc). A node whose service has appeared but that has not answered yet is given
+    `startup_s` (at least `timeout_s`) from the first question: a slow start-up is no
+    hang, but a node that never answers at all is one.
 
-    def __init__(self, launcher: Launcher, timeout_s: float, period_s: float = 1.0):
+    That second case is real: with Fast DDS 2.14 (Jazzy) a node restarted after a SIGKILL
+    can stay deaf to participants that outlived the killed one (the shared-memory port
+    of the same number is made anew while they still write to the old one; Fast-DDS
+    issues #5053, PR #4728). Measured here: in 9 of about 70 runs of
+    `tests/test_classifier_node_kill.py` the sixth restart of the classifier never
+    received a window from the long-lived peer; a new participant joining healed it
+    within 3 s. Killing and restarting such a node is that cure."""
+
+    #: How long a node whose parameter service has appeared may take to answer first [s].
+    STARTUP_S = 30.0
+    #: A question unanswered this long is asked again [s]: one sent before the node's
+    #: service reader matched is never delivered (volatile), and must not count as silence.
+    ASK_AGAIN_S = 3.0
+
+    def __init__(
+        self,
+        launcher: Launcher,
+        timeout_s: float,
+        period_s: float = 1.0,
+        startup_s: float | None = None,
+    ):
         import rclpy
 
         from kroco_ros.nodes.runner import SpinThread
 
         self.launcher = launcher
         self.timeout_s = timeout_s
+        self.startup_s = max(timeout_s, self.STARTUP_S if startup_s is None else startup_s)
         self._spin = SpinThread()
         self._node = rclpy.create_node(f'kroco_launch_{os.getpid()}', context=self._spin.context)
         self._clients: dict[str, Client] = {}
         self._last: dict[str, float] = {}  # node -> last answer (monotonic)
-        self._pending: dict[str, Future] = {}  # node -> future of the request in flight
+        self._first: dict[str, float] = {}  # node -> first question, until it answers
+        self._pending: dict[str, tuple[Future, float]] = {}  # node -> question in flight, sent
         self._lock = threading.Lock()
         self.errors = 0  # ticks that raised
         self._node.create_timer(period_s, self._tick)
         self._spin.start(self._node)
 
     def forget(self, name: str) -> None:
-        """A restarted node is watched afresh once it answers again."""
+        """A restarted node is watched afresh: given `startup_s` to answer again."""
         with self._lock:
             self._last.pop(name, None)
-            fut = self._pending.pop(name, None)
-        if fut is not None:
-            fut.cancel()
+            self._first.pop(name, None)
+            pending = self._pending.pop(name, None)
+        if pending is not None:
+            self._drop(name, pending[0])
+
+    def _drop(self, name: str, fut: Future) -> None:
+        fut.cancel()
+        client = self._clients.get(name)
+        if client is not None:
+            client.remove_pending_request(fut)
 
     def _tick(self) -> None:
         # An exception out of a timer callback ends the executor's spin, and with it every
@@ -327,25 +360,34 @@ class Heartbeat:
                 )
                 self._clients[name] = client
             with self._lock:
-                last = self._last.get(name)
-                busy = name in self._pending
-            if last is not None and now - last > self.timeout_s:
+                last, first = self._last.get(name), self._first.get(name)
+                pending = self._pending.get(name)
+            # Silent since its last answer, or since the first question if it never answered.
+            since, allowed = (last, self.timeout_s) if last is not None else (first, self.startup_s)
+            if since is not None and now - since > allowed:
                 self.forget(name)
-                self.launcher.kill_hung(name, now - last)
+                self.launcher.kill_hung(name, now - since)
                 continue
-            if busy or not client.service_is_ready():
+            if pending is not None and now - pending[1] < self.ASK_AGAIN_S:
                 continue
+            if not client.service_is_ready():
+                continue
+            if pending is not None:
+                self._drop(name, pending[0])
             fut = client.call_async(ListParameters.Request(prefixes=['kroco_heartbeat'], depth=1))
             with self._lock:
-                self._pending[name] = fut
+                self._pending[name] = (fut, now)
+                self._first.setdefault(name, now)
             fut.add_done_callback(lambda f, n=name: self._answered(n, f))
 
     def _answered(self, name: str, fut: Future) -> None:
         with self._lock:
-            if self._pending.get(name) is fut:
+            mine = self._pending.get(name)
+            if mine is not None and mine[0] is fut:
                 del self._pending[name]
                 if not fut.cancelled():
                     self._last[name] = time.monotonic()
+                    self._first.pop(name, None)
 
     def close(self) -> None:
         self._spin.close()
