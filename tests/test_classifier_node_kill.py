@@ -18,6 +18,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -82,16 +83,33 @@ class _Node:
 
 
 class _Peer:
-    """The test's side of the topics: sends windows and corrections, keeps what comes back."""
+    """The test's side of the topics: sends windows and corrections, keeps what comes back.
 
-    def __init__(self, context):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+    It is one DDS participant that outlives every classifier it talks to, as a segmenter
+    or a console does. With Fast DDS 2.14 such a participant can stay deaf to a process
+    restarted after a SIGKILL (the launcher's Heartbeat doc has the cause): here the
+    sixth start of the classifier never got a window in 9 of about 70 runs, while a new
+    participant heard it within 3 s. A label that has not come in `RENEW_AFTER_S` is
+    therefore asked for again by a new participant (`renew`), which keeps everything
+    received so far; the store's promises, which this test is about, are untouched."""
 
-        self.node = rclpy.create_node('kill_test_peer', context=context)
+    RENEW_AFTER_S = 20.0
+
+    def __init__(self):
         self.labels: dict[int, SkillLabel] = {}
         self.receipts: dict[int, SkillCorrectionReceipt] = {}  # stamp -> stored receipt
         self.answered: set[int] = set()  # stamps with any receipt
+        self.renewals = 0
+        self._join()
+
+    def _join(self) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('kill_test_peer', context=self.context)
         self.node.create_subscription(SkillLabel, 'skill_labels', self._on_label, 100)
         self.node.create_subscription(
             SkillCorrectionReceipt, 'skill_correction_receipts', self._on_receipt, ALL_KEPT
@@ -100,8 +118,14 @@ class _Peer:
         self.corrections = self.node.create_publisher(
             SkillCorrection, 'skill_corrections', ALL_KEPT
         )
-        self.ex = SingleThreadedExecutor(context=context)
+        self.ex = SingleThreadedExecutor(context=self.context)
         self.ex.add_node(self.node)
+
+    def renew(self) -> None:
+        """A new participant in place of this one, with everything received so far."""
+        self.close()
+        self.renewals += 1
+        self._join()
 
     def _on_label(self, m: SkillLabel) -> None:
         self.labels[m.window_id] = m
@@ -118,11 +142,20 @@ class _Peer:
     def label(self, node: _Node, msg: ContactWindow, timeout: float = 120.0) -> SkillLabel:
         """Publish a window until it is labelled (a window sent before the new process's
         subscription matched is lost; a publisher cannot tell the killed classifier's
-        lingering endpoint from the new one)."""
-        deadline = time.monotonic() + timeout
+        lingering endpoint from the new one), from a new participant after
+        `RENEW_AFTER_S` without a label (see the class doc)."""
+        start = time.monotonic()
+        renew_at = start + self.RENEW_AFTER_S
         while msg.id not in self.labels:
             assert node.proc.poll() is None, ''.join(node.lines[-20:])
-            assert time.monotonic() < deadline, f'window {msg.id} was never labelled'
+            now = time.monotonic()
+            assert now < start + timeout, (
+                f'window {msg.id} was never labelled ({self.renewals} new participants so '
+                'far); the node said:\n' + ''.join(node.lines[-30:])
+            )
+            if now > renew_at:
+                self.renew()
+                renew_at = now + self.RENEW_AFTER_S
             self.windows.publish(msg)
             spin_until(self.ex, lambda: msg.id in self.labels, 1.0)
         return self.labels[msg.id]
@@ -137,6 +170,8 @@ class _Peer:
     def close(self) -> None:
         self.ex.shutdown()
         self.node.destroy_node()
+        if self.context.ok():
+            self.context.shutdown()
 
 
 def _stream_until_kill_point(peer, node, how, n_before, pool, rnd, rng) -> None:
@@ -174,7 +209,7 @@ def _stream_until_kill_point(peer, node, how, n_before, pool, rnd, rng) -> None:
             return
 
 
-def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, tmp_path):
+def test_sigkill_of_the_node_process_loses_no_receipted_correction(tmp_path):
     # 200 windows, so that a retraining takes long enough (tens of ms) to be killed in.
     setup = kill_setup(tmp_path, pairs=100)
     rng, model_path, store_dir, kill_rng = (
@@ -183,11 +218,12 @@ def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, 
         setup.store_dir,
         setup.kill_rng,
     )
-    peer = _Peer(ros_context)
+    peer = _Peer()
     delays = {'receipts': 0.05, 'retraining': 0.03, 'saving': 0.01}  # at most [s]
     highest_version = 0
     kills = dict.fromkeys(delays, 0)
     previous: list[int] = []
+    left: set[Path] = set()  # temporary files the last kill left behind
     node = None
     try:
         for rnd in range(1, ROUNDS + 1):
@@ -195,7 +231,10 @@ def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, 
             ids = [rnd * 1000 + i for i in range(WINDOWS_PER_ROUND)]
             for i, w in enumerate(ids):  # one at a time, as a segmenter sends them
                 peer.label(node, window_to_msg(_window(KINDS[i % 3], rng), w, 'base'))
-            assert not list(store_dir.glob('*.tmp')), 'a temporary file survived the restart'
+            # Only the killed process's: the new one may be saving the model its start-up
+            # retraining made, through a temporary file of its own (another name).
+            survived = left & set(store_dir.glob('*.tmp'))
+            assert not survived, f'a temporary file survived the restart: {survived}'
             # The version never goes back: every label after the restart carries at least
             # the highest version announced before the kill.
             assert min(peer.labels[w].model_version for w in ids) >= highest_version
@@ -210,6 +249,7 @@ def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, 
             kills[how] += 1
             peer.spin(0.2)  # receipts still in flight
             highest_version = max([highest_version, *node.versions])
+            left = set(store_dir.glob('*.tmp'))
 
             # Back: every receipted correction is in the store, which opens cleanly; the
             # saved model loads.
@@ -229,12 +269,21 @@ def test_sigkill_of_the_node_process_loses_no_receipted_correction(ros_context, 
         node = _Node(model_path, store_dir)
         label = peer.label(node, window_to_msg(_window('press', rng), 99_000, 'base'))
         assert label.model_version >= highest_version
-        assert not list(store_dir.glob('*.tmp'))
+        assert not left & set(store_dir.glob('*.tmp'))
         node.proc.send_signal(signal.SIGINT)
         node.proc.wait(60)
+        assert node.proc.returncode == 0, ''.join(node.lines[-20:])
+        # A clean stop lets a running retraining finish its save: nothing temporary is left.
+        assert not list(store_dir.glob('*.tmp'))
     finally:
         if node is not None and node.proc.poll() is None:
             node.proc.kill()
             node.proc.wait()
         peer.close()
     assert len(peer.receipts) >= 2 * ROUNDS and all(kills.values()), (len(peer.receipts), kills)
+    if peer.renewals:  # said, so that a CI log shows how often Fast DDS needed it
+        warnings.warn(
+            f'the peer asked through {peer.renewals} new participant(s) for a label a '
+            'restarted classifier did not send to the old one (see _Peer)',
+            stacklevel=1,
+        )
