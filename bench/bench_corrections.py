@@ -193,9 +193,9 @@ def main() -> None:
     ap.add_argument('--rate', type=float, default=250.0)
     ap.add_argument('--no-store', action='store_true', help='skip the cost of storing one')
     args = ap.parse_args()
-    print(
-        f'{os.cpu_count()} cores (2-core shared Xeon, other jobs running); python {sys.version.split()[0]}'
-    )
+    from machine import describe
+
+    print(f'{describe()}; python {sys.version.split()[0]}')
     if not args.no_store:
         with tempfile.TemporaryDirectory(dir='/tmp') as tmp:
             bench_store(Path(tmp), args.window_s, args.rate)

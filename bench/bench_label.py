@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -88,11 +87,10 @@ def main() -> None:
         ).slice(0, 10_000)
         long.append(cat)
     fn(w50[0], -1)  # first-call costs
-    print(f'kroco_ros {kroco_ros.__file__}; {name}; {platform.processor() or platform.machine()}')
-    print(
-        f'{os.cpu_count()} cores (2-core shared Xeon, other jobs running); '
-        f'load average {os.getloadavg()[0]:.2f} before'
-    )
+    from machine import describe
+
+    print(f'kroco_ros {kroco_ros.__file__}; {name}')
+    print(f'{describe()} before')
     for label, ws in (
         ('dataset windows, 50 Hz', w50),
         ('1 kHz windows (~1-3 s)', w1k),

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine import describe
 
 
 def main() -> None:
@@ -61,7 +62,7 @@ def main() -> None:
     sim_s = sum(o.run.t[-1] for o in res)
     print(
         f'evaluation: {len(res)} runs, {sim_s:.0f} s simulated in {wall:.0f} s '
-        f'({sim_s / wall:.1f}x real time; 2-core shared Xeon)'
+        f'({sim_s / wall:.1f}x real time; {describe()})'
     )
     for line in pe.report(res, spec):
         print(line)
