@@ -120,7 +120,9 @@ def test_a_node_that_never_answers_is_killed_once_its_start_up_allowance_is_over
     # killed one (Fast DDS 2.14, see Heartbeat): its service is discovered, but no question
     # reaches it. It has never answered, so the old rule (watch a node once it has
     # answered) never watched it. Here a real node whose executor never runs stands for
-    # it, beside one that answers.
+    # it, beside one that answers at once and one that answers each question late (its
+    # executor busy for longer than the heartbeat waits before it asks again): a late
+    # answer still counts.
     import rclpy
     from rclpy.context import Context
 
@@ -131,13 +133,12 @@ def test_a_node_that_never_answers_is_killed_once_its_start_up_allowance_is_over
         def poll(self):
             return None
 
-    class TwoNodes:
+    class ThreeNodes:
         def __init__(self):
             self.specs = [
-                NodeSpec('deaf', 'unused', [], 'kroco_test_deaf'),
-                NodeSpec('live', 'unused', [], 'kroco_test_live'),
+                NodeSpec(n, 'unused', [], f'kroco_test_{n}') for n in ('deaf', 'live', 'slow')
             ]
-            self.procs = {'deaf': Running(), 'live': Running()}
+            self.procs = {'deaf': Running(), 'live': Running(), 'slow': Running()}
             self.killed: list[tuple[str, float]] = []
             self.said: list[str] = []
 
@@ -153,19 +154,27 @@ def test_a_node_that_never_answers_is_killed_once_its_start_up_allowance_is_over
     deaf = rclpy.create_node('kroco_test_deaf', context=ctx)  # never spun: never answers
     live = SpinThread()
     live.start(rclpy.create_node('kroco_test_live', context=live.context))
-    launcher = TwoNodes()
-    heartbeat = Heartbeat(launcher, timeout_s=1.0, period_s=0.1, startup_s=4.0)
+    slow = SpinThread()
+    busy = rclpy.create_node('kroco_test_slow', context=slow.context)
+    busy.create_timer(0.01, lambda: time.sleep(1.5))  # each question waits up to 1.5 s
+    slow.start(busy)
+    launcher = ThreeNodes()
+    heartbeat = Heartbeat(launcher, timeout_s=5.0, period_s=0.1, startup_s=5.0)
+    heartbeat.ASK_AGAIN_S = 0.5  # asked again well before the busy node answers
     try:
         assert _wait_for(lambda: launcher.killed, 60), 'the deaf node was never killed'
-        time.sleep(2.0)  # the live node keeps answering meanwhile
+        time.sleep(2.0)  # the others keep answering meanwhile
+        answered = {n: heartbeat.last_answer(n) for n in ('live', 'slow')}
     finally:
         heartbeat.close()
         live.close()
+        slow.close()
         deaf.destroy_node()
         rclpy.shutdown(context=ctx)
     assert [n for n, _ in launcher.killed] == ['deaf'], launcher.killed
     # Killed for its silence since the first question, once the allowance was over.
-    assert 4.0 < launcher.killed[0][1] < 4.0 + 1.0, launcher.killed
+    assert 5.0 < launcher.killed[0][1] < 5.0 + 1.0, launcher.killed
+    assert all(answered.values()), answered
     assert heartbeat.errors == 0 and launcher.said == []
 
 

@@ -291,7 +291,9 @@ class Heartbeat:
     STARTUP_S = 30.0
     #: A question unanswered this long is asked again [s]: one sent before the node's
     #: service reader matched is never delivered (volatile), and must not count as silence.
+    #: Earlier questions stay open (a busy node's late answer counts), up to MAX_OPEN.
     ASK_AGAIN_S = 3.0
+    MAX_OPEN = 10
 
     def __init__(
         self,
@@ -312,26 +314,32 @@ class Heartbeat:
         self._clients: dict[str, Client] = {}
         self._last: dict[str, float] = {}  # node -> last answer (monotonic)
         self._first: dict[str, float] = {}  # node -> first question, until it answers
-        self._pending: dict[str, tuple[Future, float]] = {}  # node -> question in flight, sent
+        self._pending: dict[str, list[tuple[Future, float]]] = {}  # node -> open (question, sent)
         self._lock = threading.Lock()
         self.errors = 0  # ticks that raised
         self._node.create_timer(period_s, self._tick)
         self._spin.start(self._node)
+
+    def last_answer(self, name: str) -> float | None:
+        """When the node last answered (time.monotonic), None if it has not yet."""
+        with self._lock:
+            return self._last.get(name)
 
     def forget(self, name: str) -> None:
         """A restarted node is watched afresh: given `startup_s` to answer again."""
         with self._lock:
             self._last.pop(name, None)
             self._first.pop(name, None)
-            pending = self._pending.pop(name, None)
-        if pending is not None:
-            self._drop(name, pending[0])
+            pending = self._pending.pop(name, [])
+        self._drop(name, pending)
 
-    def _drop(self, name: str, fut: Future) -> None:
-        fut.cancel()
+    def _drop(self, name: str, questions: list[tuple[Future, float]]) -> None:
+        # Outside self._lock: cancelling runs the done callback, which takes it.
         client = self._clients.get(name)
-        if client is not None:
-            client.remove_pending_request(fut)
+        for fut, _ in questions:
+            fut.cancel()
+            if client is not None:
+                client.remove_pending_request(fut)
 
     def _tick(self) -> None:
         # An exception out of a timer callback ends the executor's spin, and with it every
@@ -361,33 +369,39 @@ class Heartbeat:
                 self._clients[name] = client
             with self._lock:
                 last, first = self._last.get(name), self._first.get(name)
-                pending = self._pending.get(name)
+                open_ = self._pending.get(name, [])
+                newest = open_[-1][1] if open_ else None
             # Silent since its last answer, or since the first question if it never answered.
             since, allowed = (last, self.timeout_s) if last is not None else (first, self.startup_s)
             if since is not None and now - since > allowed:
                 self.forget(name)
                 self.launcher.kill_hung(name, now - since)
                 continue
-            if pending is not None and now - pending[1] < self.ASK_AGAIN_S:
+            if newest is not None and now - newest < self.ASK_AGAIN_S:
                 continue
             if not client.service_is_ready():
                 continue
-            if pending is not None:
-                self._drop(name, pending[0])
             fut = client.call_async(ListParameters.Request(prefixes=['kroco_heartbeat'], depth=1))
             with self._lock:
-                self._pending[name] = (fut, now)
+                questions = self._pending.setdefault(name, [])
+                questions.append((fut, now))
+                oldest = questions[: -self.MAX_OPEN]
+                del questions[: -self.MAX_OPEN]
                 self._first.setdefault(name, now)
+            self._drop(name, oldest)
             fut.add_done_callback(lambda f, n=name: self._answered(n, f))
 
     def _answered(self, name: str, fut: Future) -> None:
+        others: list[tuple[Future, float]] = []
         with self._lock:
-            mine = self._pending.get(name)
-            if mine is not None and mine[0] is fut:
-                del self._pending[name]
-                if not fut.cancelled():
-                    self._last[name] = time.monotonic()
-                    self._first.pop(name, None)
+            questions = self._pending.get(name, [])
+            if fut.cancelled() or not any(f is fut for f, _ in questions):
+                return  # dropped, or the node's earlier run
+            self._last[name] = time.monotonic()
+            self._first.pop(name, None)
+            others = [q for q in questions if q[0] is not fut]
+            del self._pending[name]
+        self._drop(name, others)  # answered: the other open questions are moot
 
     def close(self) -> None:
         self._spin.close()
