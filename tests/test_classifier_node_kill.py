@@ -88,7 +88,7 @@ class _Peer:
     It is one DDS participant that outlives every classifier it talks to, as a segmenter
     or a console does. With Fast DDS 2.14 such a participant can stay deaf to a process
     restarted after a SIGKILL (the launcher's Heartbeat doc has the cause): here the
-    sixth start of the classifier never got a window in 9 of about 70 runs, while a new
+    sixth start of the classifier never got a window in 8 of 78 runs, while a new
     participant heard it within 3 s. A label that has not come in `RENEW_AFTER_S` is
     therefore asked for again by a new participant (`renew`), which keeps everything
     received so far; the store's promises, which this test is about, are untouched."""
