@@ -16,10 +16,10 @@ filter and with 20 Hz and 10 Hz cutoffs (about a minute of simulation).
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 
 import numpy as np
+from machine import describe
 
 from kroco_ros.core.conditioning import (
     Conditioner,
@@ -51,7 +51,7 @@ def main() -> int:
             cutoff_hz=20, rate_hz=1000, payload=payload, rezero=RezeroParams(enabled=True)
         ),
     }
-    print(f'{platform.processor() or platform.machine()}, {n} samples at 1 kHz, per sample:')
+    print(f'{describe()}; {n} samples at 1 kHz, per sample:')
     for name, params in cases.items():
         c = Conditioner(params)
         dt = np.empty(n)

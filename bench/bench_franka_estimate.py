@@ -24,10 +24,9 @@ default 3 per skill on 2 shared cores.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 
 import numpy as np
+from machine import describe
 
 from kroco_ros.cli.calibrate import FLOOR_PERCENTILE
 from kroco_ros.core.conditioning import Conditioner, ConditioningParams
@@ -156,7 +155,7 @@ def main() -> int:
     demos = simulate(args.per_skill, args.noise, args.seed)
     n = len(demos)
     print(
-        f'{platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared), '
+        f'{describe()}; '
         f'{n} simulated demonstrations at {RATE:g} Hz, estimate noise {args.noise:g} N / '
         f'{args.noise / 10:g} Nm per axis'
     )

@@ -30,6 +30,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', '88')
 
 import numpy as np
 import psutil
+from machine import describe
 
 
 def main() -> int:
@@ -139,7 +140,7 @@ def main() -> int:
     published = int(pub.group(1)) if pub else -1
     print(
         f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
-        f'{os.cpu_count()} cores, {wall:.1f} s wall (incl. start-up)'
+        f'{describe()}, {wall:.1f} s wall (incl. start-up)'
     )
     print(f'  {"topic":10s} {"published":>10s} {"received":>10s} {"lost":>6s}')
     if rec:

@@ -18,11 +18,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import platform
 import time
 
 import numpy as np
+from machine import describe
 
 from kroco_ros.core.segmentation import OnlineSegmenter
 from kroco_ros.core.stream import JoinParams, StreamSegmenter
@@ -96,11 +95,7 @@ def main() -> None:
     ap.add_argument('--repeat', type=int, default=3, help='runs per shape; the best is shown')
     args = ap.parse_args()
     n = int(args.seconds * RATE)
-    load = os.getloadavg()
-    print(
-        f'join cost per wrench sample, {n} samples at 1 kHz; {platform.processor() or platform.machine()}, '
-        f'{os.cpu_count()} cores, load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}'
-    )
+    print(f'join cost per wrench sample, {n} samples at 1 kHz; {describe()}')
     print(f'{"":24}{"p50 [us]":>10}{"p99 [us]":>10}{"max [us]":>10}')
     rows = [('exact-stamp (our driver)', lambda: _run('exact', n))]
     rows.append(('real arm', lambda: _run('real arm', n)))

@@ -30,6 +30,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', '77')  # keep the house rule
 
 # E402 below: imported after sys.path puts this checkout's src/ and bench/ first.
 import numpy as np  # noqa: E402
+from machine import describe  # noqa: E402
 
 from kroco_ros.core.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.features import extract_many  # noqa: E402
@@ -180,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(
         f'{path.name}: {len(y)} windows, {len(set(tw.skills))} skills, same 5 folds for all; '
-        f'machine: {os.cpu_count()} cores (shared)'
+        f'machine: {describe()}'
     )
     print(table(rows, len(y)))
     lw = rows[0]['long_1khz_window']

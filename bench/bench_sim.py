@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine import describe
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
 
@@ -104,7 +105,7 @@ def main() -> int:
     ap.add_argument('--repeats', type=int, default=2, help='demonstrations per skill per rate')
     args = ap.parse_args()
     cores = os.cpu_count() or 1
-    print(f'machine: {cores} cores, load average {os.getloadavg()[0]:.2f} at start')
+    print(f'machine: {describe()} at start')
     for hz in (1000.0, 500.0):
         r = per_core(hz, args.repeats)
         print(

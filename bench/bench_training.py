@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -32,6 +31,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', '77')  # keep the house rule
 
 # E402 below: imported after sys.path puts this checkout's src/ first.
 import numpy as np  # noqa: E402
+from machine import describe  # noqa: E402
 
 from kroco_ros.core.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.features import extract_many  # noqa: E402
@@ -79,8 +79,7 @@ def main() -> int:
             cpu_lat.append(time.process_time() - c0)
     lat, cpu_lat = np.array(lat), np.array(cpu_lat)
     res = {
-        'machine': f'{platform.processor() or platform.machine()}, {os.cpu_count()} cores '
-        f'(shared), load average {os.getloadavg()[0]:.2f}',
+        'machine': describe(),
         'dataset': a.dataset,
         'n_windows': n,
         'C': model.C_,
