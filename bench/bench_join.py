@@ -31,6 +31,10 @@ T0 = 1_765_000_000 * 10**9
 
 
 class _NoSegmentation:
+    """Stands in for the OnlineSegmenter, so only the join is timed."""
+
+    truncated = 0  # read by StreamSegmenter after every sample
+
     def push(self, *args):
         return None
 
