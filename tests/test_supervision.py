@@ -159,8 +159,8 @@ def test_a_node_that_never_answers_is_killed_once_its_start_up_allowance_is_over
     busy.create_timer(0.01, lambda: time.sleep(1.5))  # each question waits up to 1.5 s
     slow.start(busy)
     launcher = ThreeNodes()
-    heartbeat = Heartbeat(launcher, timeout_s=5.0, period_s=0.1, startup_s=5.0)
-    heartbeat.ASK_AGAIN_S = 0.5  # asked again well before the busy node answers
+    # Asked again well before the busy node answers.
+    heartbeat = Heartbeat(launcher, timeout_s=5.0, period_s=0.1, startup_s=5.0, ask_again_s=0.5)
     try:
         assert _wait_for(lambda: launcher.killed, 60), 'the deaf node was never killed'
         time.sleep(2.0)  # the others keep answering meanwhile

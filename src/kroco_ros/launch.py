@@ -301,6 +301,7 @@ class Heartbeat:
         timeout_s: float,
         period_s: float = 1.0,
         startup_s: float | None = None,
+        ask_again_s: float | None = None,
     ):
         import rclpy
 
@@ -309,6 +310,7 @@ class Heartbeat:
         self.launcher = launcher
         self.timeout_s = timeout_s
         self.startup_s = max(timeout_s, self.STARTUP_S if startup_s is None else startup_s)
+        self.ask_again_s = self.ASK_AGAIN_S if ask_again_s is None else ask_again_s
         self._spin = SpinThread()
         self._node = rclpy.create_node(f'kroco_launch_{os.getpid()}', context=self._spin.context)
         self._clients: dict[str, Client] = {}
@@ -377,7 +379,7 @@ class Heartbeat:
                 self.forget(name)
                 self.launcher.kill_hung(name, now - since)
                 continue
-            if newest is not None and now - newest < self.ASK_AGAIN_S:
+            if newest is not None and now - newest < self.ask_again_s:
                 continue
             if not client.service_is_ready():
                 continue
