@@ -67,14 +67,14 @@ def main() -> int:
 
 
 def _windows(samples, force, torque, conditioner=None):
+    from kroco_ros.core.recognition.stream import StreamSegmenter
     from kroco_ros.core.samples import Samples
-    from kroco_ros.core.stream import StreamSegmenter
 
     return StreamSegmenter(conditioner=conditioner).segment(Samples.of(samples), force, torque)
 
 
 def recognition_under_noise(rate: float = 250.0) -> None:
-    from kroco_ros.core.model import SkillModel, default_model_path
+    from kroco_ros.core.recognition.model import SkillModel, default_model_path
     from kroco_ros.core.skills import SKILLS
     from kroco_ros.sim.session import Demonstration
 

@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/bench_corrections.py [--window-s 2] [--rate 250]
 
-- storing one correction (SQLite WAL, fsynced commit; core.corrections.CorrectionStore.add)
+- storing one correction (SQLite WAL, fsynced commit; core.recognition.corrections.CorrectionStore.add)
   with 10 and with 10,000 already stored, for a window of `--window-s` seconds at `--rate`
   Hz (the driver's default rate): median and p99 of 50 adds each;
 - retraining (`SkillModel.retrained`, one SVM fit, C kept) on the shipped default model's
@@ -32,13 +32,13 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 # of every script (discovery stays on this machine).
 import numpy as np  # noqa: E402
 
-from kroco_ros.core import corrections as corr  # noqa: E402
-from kroco_ros.core.classifier import SkillClassifier, one_blas_thread  # noqa: E402
-from kroco_ros.core.dataset import read_dataset  # noqa: E402
-from kroco_ros.core.features import extract  # noqa: E402
-from kroco_ros.core.model import FIT_THREADS, SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.recognition import corrections as corr  # noqa: E402
+from kroco_ros.core.recognition.classifier import SkillClassifier, one_blas_thread  # noqa: E402
+from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.recognition.features import extract  # noqa: E402
+from kroco_ros.core.recognition.model import FIT_THREADS, SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.recognition.segmentation import segment  # noqa: E402
 from kroco_ros.core.samples import Samples  # noqa: E402
-from kroco_ros.core.segmentation import segment  # noqa: E402
 from kroco_ros.core.skills import SKILLS  # noqa: E402
 
 

@@ -30,11 +30,11 @@ from machine import describe
 
 from kroco_ros.cli.calibrate import FLOOR_PERCENTILE
 from kroco_ros.core.conditioning import Conditioner, ConditioningParams
-from kroco_ros.core.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.segmentation import SegmentationParams
+from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter
 from kroco_ros.core.samples import Samples
-from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.core.stream import JoinParams, StreamSegmenter
 from kroco_ros.sim.real_arm import JointTorqueEstimate
 from kroco_ros.sim.session import Demonstration
 

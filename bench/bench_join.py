@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Cost of joining the sensor topics (core.stream.StreamSegmenter), per wrench sample.
+"""Cost of joining the sensor topics (core.recognition.stream.StreamSegmenter), per wrench sample.
 
 A 1 kHz stream with contacts is fed to the join in two shapes: our driver's exact-stamp
 stream (wrench, gripper, pose of one stamp each sample) and a real arm's (pose at half
@@ -23,8 +23,8 @@ import time
 import numpy as np
 from machine import describe
 
-from kroco_ros.core.segmentation import OnlineSegmenter
-from kroco_ros.core.stream import JoinParams, StreamSegmenter
+from kroco_ros.core.recognition.segmentation import OnlineSegmenter
+from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter
 
 RATE = 1000.0
 T0 = 1_765_000_000 * 10**9

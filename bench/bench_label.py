@@ -8,7 +8,7 @@ windows of 1 s and 10 s (synthetic demonstrations, bench/synthetic_skills.py). P
 median and p99 in microseconds, of the wall time and of the labelling thread's CPU time.
 Runs against whatever kroco_ros is on sys.path: with `PYTHONPATH=OTHER_TREE/src` it
 measures another tree (before/after a change), through
-`core.classifier.SkillClassifier.label`, what the classifier node calls.
+`core.recognition.classifier.SkillClassifier.label`, what the classifier node calls.
 """
 
 from __future__ import annotations
@@ -27,14 +27,14 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 import numpy as np  # noqa: E402
 
 import kroco_ros  # noqa: E402
-from kroco_ros.core.dataset import read_dataset  # noqa: E402
-from kroco_ros.core.model import SkillModel, default_model_path  # noqa: E402
-from kroco_ros.core.segmentation import segment  # noqa: E402
+from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.recognition.model import SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.recognition.segmentation import segment  # noqa: E402
 from kroco_ros.core.skills import SKILLS  # noqa: E402
 
 
 def _labeller(model):
-    from kroco_ros.core.classifier import SkillClassifier
+    from kroco_ros.core.recognition.classifier import SkillClassifier
 
     return 'SkillClassifier.label', SkillClassifier(model).label
 

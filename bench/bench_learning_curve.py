@@ -29,10 +29,10 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 # (the house rule: discovery stays on this machine).
 import numpy as np  # noqa: E402
 
-from kroco_ros.core.dataset import read_dataset  # noqa: E402
-from kroco_ros.core.features import extract  # noqa: E402
-from kroco_ros.core.model import SkillModel  # noqa: E402
-from kroco_ros.core.segmentation import segment  # noqa: E402
+from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.recognition.features import extract  # noqa: E402
+from kroco_ros.core.recognition.model import SkillModel  # noqa: E402
+from kroco_ros.core.recognition.segmentation import segment  # noqa: E402
 
 
 def _spin_until(ex, cond, timeout=60.0) -> bool:

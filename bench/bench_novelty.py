@@ -13,10 +13,10 @@ import sys
 
 import numpy as np
 
-from kroco_ros.core.dataset import read_dataset
-from kroco_ros.core.model import UNFAMILIAR_ABOVE, SkillModel, default_model_path
+from kroco_ros.core.recognition.dataset import read_dataset
+from kroco_ros.core.recognition.model import UNFAMILIAR_ABOVE, SkillModel, default_model_path
+from kroco_ros.core.recognition.training import windows_from_dataset
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.core.training import windows_from_dataset
 
 
 def held_out_rates(Z: np.ndarray, skills: np.ndarray, held_out: str, seed: int = 0):

@@ -32,10 +32,10 @@ os.environ.setdefault('ROS_DOMAIN_ID', '77')  # keep the house rule
 import numpy as np  # noqa: E402
 from machine import describe  # noqa: E402
 
-from kroco_ros.core.dataset import read_dataset  # noqa: E402
-from kroco_ros.core.features import extract_many  # noqa: E402
-from kroco_ros.core.model import SkillModel, choose_c  # noqa: E402
-from kroco_ros.core.training import (  # noqa: E402
+from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.recognition.features import extract_many  # noqa: E402
+from kroco_ros.core.recognition.model import SkillModel, choose_c  # noqa: E402
+from kroco_ros.core.recognition.training import (  # noqa: E402
     held_out_predictions,
     labels,
     stratified_folds,
@@ -81,7 +81,7 @@ def bench_paper(tw, y, folds) -> dict:
     # The live worst case: 10 s contact windows sampled at 1 kHz (the driver's top rate).
     from synthetic_skills import random_demo
 
-    from kroco_ros.core.segmentation import segment
+    from kroco_ros.core.recognition.segmentation import segment
 
     rng = np.random.default_rng(1)
     long_1khz = []
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     if not path.exists() and path == SHIPPED:
         from synthetic_skills import make_interactions
 
-        from kroco_ros.core.dataset import write_dataset
+        from kroco_ros.core.recognition.dataset import write_dataset
 
         path = Path(tempfile.mkdtemp()) / 'synthetic.h5'
         write_dataset(path, make_interactions(50, seed=0))

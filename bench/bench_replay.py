@@ -203,7 +203,7 @@ def main() -> int:
 
     from kroco_ros.bags.offline import label_bag
     from kroco_ros.bags.reader import BagReader
-    from kroco_ros.core.model import SkillModel
+    from kroco_ros.core.recognition.model import SkillModel
 
     bag = Path(args.bag)
     reader = BagReader(bag)

@@ -528,7 +528,7 @@ class Soak:
     def _collect(self) -> None:
         import re
 
-        from kroco_ros.core.corrections import CorrectionStore, default_store_path
+        from kroco_ros.core.recognition.corrections import CorrectionStore, default_store_path
         from kroco_ros.messages.convert import time_to_ns
 
         r, probe = self.r, self.probe

@@ -33,10 +33,10 @@ os.environ.setdefault('ROS_DOMAIN_ID', '77')  # keep the house rule
 import numpy as np  # noqa: E402
 from machine import describe  # noqa: E402
 
-from kroco_ros.core.dataset import read_dataset  # noqa: E402
-from kroco_ros.core.features import extract_many  # noqa: E402
-from kroco_ros.core.model import SkillModel  # noqa: E402
-from kroco_ros.core.training import windows_from_dataset  # noqa: E402
+from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
+from kroco_ros.core.recognition.features import extract_many  # noqa: E402
+from kroco_ros.core.recognition.model import SkillModel  # noqa: E402
+from kroco_ros.core.recognition.training import windows_from_dataset  # noqa: E402
 
 SHIPPED = ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 

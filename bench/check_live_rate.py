@@ -22,9 +22,9 @@ os.environ.setdefault('ROS_DOMAIN_ID', '78')
 # E402 below: imported after sys.path puts this checkout's src/ first.
 import numpy as np  # noqa: E402
 
-from kroco_ros.core.model import SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.recognition.model import SkillModel, default_model_path  # noqa: E402
+from kroco_ros.core.recognition.segmentation import segment  # noqa: E402
 from kroco_ros.core.samples import Samples  # noqa: E402
-from kroco_ros.core.segmentation import segment  # noqa: E402
 from kroco_ros.core.skills import SKILLS  # noqa: E402
 from kroco_ros.sim.session import Demonstration  # noqa: E402
 

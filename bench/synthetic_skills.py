@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
 
-from kroco_ros.core.dataset import Interaction, write_dataset
+from kroco_ros.core.recognition.dataset import Interaction, write_dataset
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
 

@@ -14,7 +14,7 @@ kroco_driver:
 
 kroco_segmenter:
   ros__parameters:
-    # Segmentation: the defaults of core/segmentation.py SegmentationParams, written out
+    # Segmentation: the defaults of core/recognition/segmentation.py SegmentationParams, written out
     # to be seen and changed here (tests/test_defaults.py keeps them equal).
     force_threshold: 2.0        # delta_f [N]
     torque_threshold: 0.3       # delta_m [Nm]

@@ -16,9 +16,9 @@ from collections import defaultdict
 
 import numpy as np
 
-from kroco_ros.core.dataset import read_dataset
-from kroco_ros.core.model import SkillModel, default_model_path
-from kroco_ros.core.training import windows_from_dataset
+from kroco_ros.core.recognition.dataset import read_dataset
+from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.training import windows_from_dataset
 
 
 def _speed(v: float) -> str:

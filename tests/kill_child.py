@@ -16,9 +16,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from test_classifier_core import _window
 
-from kroco_ros.core.classifier import SkillClassifier
-from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.model import SkillModel
+from kroco_ros.core.recognition.classifier import SkillClassifier
+from kroco_ros.core.recognition.corrections import CorrectionStore
+from kroco_ros.core.recognition.model import SkillModel
 
 
 def main() -> None:

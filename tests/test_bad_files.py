@@ -21,8 +21,8 @@ from hypothesis import strategies as st
 
 from kroco_ros.bags.errors import BagError
 from kroco_ros.bags.reader import BagReader
-from kroco_ros.core.dataset import DatasetError, read_dataset
-from kroco_ros.core.model import ModelError, SkillModel, default_model_path
+from kroco_ros.core.recognition.dataset import DatasetError, read_dataset
+from kroco_ros.core.recognition.model import ModelError, SkillModel, default_model_path
 
 KROCO = str(Path(sys.executable).parent / 'kroco')
 # Derandomized: each test asserts it saw both outcomes (read / refused), which depends on
@@ -319,7 +319,7 @@ def test_random_bytes_as_a_bag(tmp_path):
 
 def test_damaged_bag_is_read_or_refused(tmp_path, good_bag):
     from kroco_ros.bags.offline import label_bag
-    from kroco_ros.core.segmentation import SegmentationParams
+    from kroco_ros.core.recognition.segmentation import SegmentationParams
 
     seen: Counter[str] = Counter()
 
@@ -367,7 +367,7 @@ def test_random_message_bytes_in_a_well_formed_bag(tmp_path, payloads):
     labeller reads it or refuses it in one line, never a traceback."""
     from kroco_ros.bags.offline import label_bag
     from kroco_ros.bags.writer import BagWriter
-    from kroco_ros.core.segmentation import SegmentationParams
+    from kroco_ros.core.recognition.segmentation import SegmentationParams
     from kroco_ros.messages.topics import CONTRACT_TOPICS
 
     bag = tmp_path / 'b'

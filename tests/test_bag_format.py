@@ -246,10 +246,10 @@ def test_info_prints_topics_types_counts_duration_and_storage(mcap_bag):
 
 
 def test_offline_windows_are_the_offline_rule_on_the_same_stream(mcap_bag):
-    """kroco label's windows equal core.segmentation.segment() on the decoded samples."""
+    """kroco label's windows equal core.recognition.segmentation.segment() on the decoded samples."""
     from kroco_ros.bags.offline import label_bag
+    from kroco_ros.core.recognition.segmentation import segment
     from kroco_ros.core.samples import Samples
-    from kroco_ros.core.segmentation import segment
 
     path, messages = mcap_bag
     res = label_bag(path, model=None)

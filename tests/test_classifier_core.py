@@ -10,11 +10,11 @@ import threading
 import numpy as np
 import pytest
 
-from kroco_ros.core.classifier import BadWindow, SkillClassifier
-from kroco_ros.core.corrections import CorrectionStore, StoreBusyError
-from kroco_ros.core.dataset import Interaction, read_dataset, write_dataset
-from kroco_ros.core.features import extract, extract_many, resample_grid
-from kroco_ros.core.model import SkillModel
+from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
+from kroco_ros.core.recognition.corrections import CorrectionStore, StoreBusyError
+from kroco_ros.core.recognition.dataset import Interaction, read_dataset, write_dataset
+from kroco_ros.core.recognition.features import extract, extract_many, resample_grid
+from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.core.samples import KROCO_RATE_HZ, Samples, resample
 
 T0 = 1_765_000_000.0
@@ -148,7 +148,7 @@ def test_the_labels_whole_window_checks_decide_as_the_per_sample_ones():
     """label() checks a window with whole-array reductions (Samples.all_finite, the
     largest wrench component before any norm): the verdicts must be those of the
     per-sample mask and of the exact largest norm, also at the limit itself."""
-    from kroco_ros.core.classifier import _below, _peak_norm
+    from kroco_ros.core.recognition.classifier import _below, _peak_norm
     from kroco_ros.core.samples import GRASP_UNKNOWN, SAMPLE_FIELDS
 
     rng = np.random.default_rng(11)
@@ -183,9 +183,9 @@ def test_a_label_refuses_what_a_value_by_value_check_refuses_for_the_same_reason
     its largest components: a NaN, an inf or a huge value anywhere (at 50 Hz, on the grid
     as it is, and at 1 kHz, bin-averaged) must give the verdict of checking every value
     first: 'nan' before 'limit' before 'measure', and a label only for a clean window."""
-    from kroco_ros.core.classifier import _peak_norm
+    from kroco_ros.core.recognition.classifier import _peak_norm
+    from kroco_ros.core.recognition.stream import MAX_FORCE_N, MAX_TORQUE_NM
     from kroco_ros.core.samples import SAMPLE_FIELDS
-    from kroco_ros.core.stream import MAX_FORCE_N, MAX_TORQUE_NM
 
     c = SkillClassifier(base_model, retrain=False)
     rng = np.random.default_rng(12)

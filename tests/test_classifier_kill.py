@@ -13,9 +13,9 @@ from pathlib import Path
 
 from killutil import kill_setup  # the tests' folder is on sys.path, as for conftest
 
-from kroco_ros.core.classifier import SkillClassifier
-from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.model import SkillModel
+from kroco_ros.core.recognition.classifier import SkillClassifier
+from kroco_ros.core.recognition.corrections import CorrectionStore
+from kroco_ros.core.recognition.model import SkillModel
 
 HERE = Path(__file__).resolve().parent
 

@@ -11,8 +11,8 @@ from rosutil import spin_until, wait_for_subscribers
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
-from kroco_ros.core.features import extract_many
-from kroco_ros.core.model import SkillModel
+from kroco_ros.core.recognition.features import extract_many
+from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.core.samples import Samples
 from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.nodes.classifier import ALL_KEPT, Classifier

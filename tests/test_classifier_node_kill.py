@@ -31,8 +31,8 @@ from rosutil import spin_until
 from test_classifier_core import _window
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
-from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.model import SkillModel
+from kroco_ros.core.recognition.corrections import CorrectionStore
+from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.nodes.classifier import ALL_KEPT
 

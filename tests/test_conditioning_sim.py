@@ -18,11 +18,11 @@ from kroco_ros.core.conditioning import (
     merge_still_blocks,
     still_blocks,
 )
-from kroco_ros.core.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.segmentation import SegmentationParams
+from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.core.samples import Samples
-from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.core.stream import StreamSegmenter
 from kroco_ros.sim.scenes import GRAVITY
 from kroco_ros.sim.sensor import WristLoad, still_poses
 from kroco_ros.sim.session import Demonstration

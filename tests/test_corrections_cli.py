@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from kroco_ros.core.classifier import SkillClassifier
-from kroco_ros.core.corrections import CorrectionStore
-from kroco_ros.core.dataset import read_dataset
-from kroco_ros.core.model import SkillModel
+from kroco_ros.core.recognition.classifier import SkillClassifier
+from kroco_ros.core.recognition.corrections import CorrectionStore
+from kroco_ros.core.recognition.dataset import read_dataset
+from kroco_ros.core.recognition.model import SkillModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 

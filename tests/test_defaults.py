@@ -1,4 +1,4 @@
-"""The segmentation defaults have one place, core/segmentation.py SegmentationParams: the
+"""The segmentation defaults have one place, core/recognition/segmentation.py SegmentationParams: the
 segmenter node's parameter defaults read them, and config/kroco.yaml writes them out."""
 
 from dataclasses import fields
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from kroco_ros.core.segmentation import SegmentationParams
+from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.messages.sensors import PARAMETERS
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'kroco.yaml'
@@ -35,7 +35,7 @@ def test_a_typed_record_converts_each_field_by_its_annotation():
     is refused."""
     import pytest
 
-    from kroco_ros.core.stream import JoinParams
+    from kroco_ros.core.recognition.stream import JoinParams
     from kroco_ros.core.validation import typed_record
 
     j = typed_record(

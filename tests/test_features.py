@@ -12,15 +12,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
 from synthetic_skills import _quat, _quat_mul, _rot, make_interactions, random_demo
 
-from kroco_ros.core.features import (
+from kroco_ros.core.recognition.features import (
     FEATURE_NAMES,
     N_FEATURES,
     FeatureExtractor,
     extract,
     extract_many,
 )
+from kroco_ros.core.recognition.segmentation import segment
 from kroco_ros.core.samples import SAMPLE_FIELDS, Samples
-from kroco_ros.core.segmentation import segment
 from kroco_ros.core.skills import SKILLS
 
 IDX = {n: i for i, n in enumerate(FEATURE_NAMES)}
@@ -255,9 +255,9 @@ def test_the_shipped_models_features_are_reproduced_to_rounding():
     shipped dataset when it was made. Speeding up the extractor may move a feature by
     rounding only (sums taken in another order: the grid is now laid out row by row);
     anything more would be a changed definition, which needs FEATURES_VERSION + 1."""
-    from kroco_ros.core.dataset import read_dataset
-    from kroco_ros.core.model import SkillModel, default_model_path
-    from kroco_ros.core.training import windows_from_dataset
+    from kroco_ros.core.recognition.dataset import read_dataset
+    from kroco_ros.core.recognition.model import SkillModel, default_model_path
+    from kroco_ros.core.recognition.training import windows_from_dataset
 
     model = SkillModel.load(default_model_path())
     data = default_model_path().with_name(model.trained_on.split(' + ')[0])

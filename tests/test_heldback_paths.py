@@ -20,7 +20,7 @@ import pytest
 pytest.importorskip('pybullet')
 
 from kroco_ros.bags.reader import BagReader
-from kroco_ros.core.model import default_model_path
+from kroco_ros.core.recognition.model import default_model_path
 from kroco_ros.core.skills import SKILLS
 
 KROCO = str(Path(sys.executable).parent / 'kroco')

@@ -23,7 +23,7 @@ pytestmark = pytest.mark.skipif(not BAG.exists(), reason='bags/teaching_session 
 
 @pytest.fixture(scope='module')
 def offline():
-    from kroco_ros.core.model import SkillModel
+    from kroco_ros.core.recognition.model import SkillModel
 
     reader = BagReader(BAG)
     return reader, label_bag(BAG, SkillModel.load(MODEL), reader=reader)

@@ -82,5 +82,5 @@ def test_imports_point_down(path: Path):
 def test_the_walk_sees_imports():
     # The walk must see lazy and relative imports, or the test above could pass vacuously.
     found = _imports(PACKAGE / 'bags' / 'offline.py')
-    assert 'kroco_ros.core.classifier' in {m for _, m in found}  # inside label_bag
+    assert 'kroco_ros.core.recognition.classifier' in {m for _, m in found}  # inside label_bag
     assert any(m.startswith('kroco_ros.bags.') for _, m in found)  # `from .reader import`

@@ -14,10 +14,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
 from synthetic_skills import make_interactions, random_demo
 
-from kroco_ros.core.features import FEATURE_NAMES, extract, extract_many
-from kroco_ros.core.model import ModelError, SkillModel, default_model_path
+from kroco_ros.core.recognition.features import FEATURE_NAMES, extract, extract_many
+from kroco_ros.core.recognition.model import ModelError, SkillModel, default_model_path
+from kroco_ros.core.recognition.segmentation import segment
 from kroco_ros.core.samples import Samples
-from kroco_ros.core.segmentation import segment
 from kroco_ros.core.skills import SKILLS
 
 
@@ -244,7 +244,7 @@ def test_out_of_fold_decision_in_numpy_equals_libsvms(data):
     for a fold without some skill and for two skills (scikit-learn's flipped binary sign)."""
     from sklearn.preprocessing import MinMaxScaler
 
-    from kroco_ros.core import model as M
+    from kroco_ros.core.recognition import model as M
 
     Z, skills, _ = data
     y = np.array([SKILLS.index(s) for s in skills])
@@ -264,7 +264,7 @@ def test_fitting_threads_do_not_change_the_model(data, monkeypatch):
     """The calibration folds and the final fit run on FIT_THREADS threads; each writes only
     its own rows, so the model is the same to the bit with one thread or two: the same
     rows give the same model."""
-    from kroco_ros.core import model as M
+    from kroco_ros.core.recognition import model as M
 
     Z, skills, _ = data
     models = []
@@ -281,7 +281,7 @@ def test_fitting_threads_do_not_change_the_model(data, monkeypatch):
 
 def test_pipeline_on_raw_windows(data):
     """The Table I extractor as the first Pipeline step: fit and predict on windows."""
-    from kroco_ros.core.model import _quiet, make_pipeline
+    from kroco_ros.core.recognition.model import _quiet, make_pipeline
 
     _, skills, wins = data
     y = np.array([SKILLS.index(s) for s in skills])
@@ -381,8 +381,8 @@ def test_file_is_an_npz_zip_without_pickles(model, tmp_path):
 
 @pytest.fixture(scope='module')
 def shipped_windows():
-    from kroco_ros.core.dataset import read_dataset
-    from kroco_ros.core.training import windows_from_dataset
+    from kroco_ros.core.recognition.dataset import read_dataset
+    from kroco_ros.core.recognition.training import windows_from_dataset
 
     path = default_model_path().parent / 'kroco_sim.h5'
     tw = windows_from_dataset(read_dataset(path))

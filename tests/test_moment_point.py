@@ -11,7 +11,7 @@ import pytest
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import conditioning_params
-from kroco_ros.core.stream import JoinParams, base_to_sensor, rotate, sensor_to_base
+from kroco_ros.core.recognition.stream import JoinParams, base_to_sensor, rotate, sensor_to_base
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, load_profile, profile_path
 
 FLANGE = (0.0, 0.0, -0.1034)  # behind a Franka Hand's TCP

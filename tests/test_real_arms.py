@@ -86,7 +86,7 @@ def write_like_a_real_arm(reader, out):
 
 @pytest.fixture(scope='module')
 def recordings(tmp_path_factory):
-    from kroco_ros.core.model import SkillModel
+    from kroco_ros.core.recognition.model import SkillModel
 
     model = SkillModel.load(MODEL)
     reader = BagReader(BAG)

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kroco_ros.core.samples import Samples
-from kroco_ros.core.segmentation import (
+from kroco_ros.core.recognition.segmentation import (
     OnlineSegmenter,
     SegmentationParams,
     segment,
     segment_indices,
 )
+from kroco_ros.core.samples import Samples
 
 P = SegmentationParams()
 

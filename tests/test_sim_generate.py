@@ -10,8 +10,8 @@ import pytest
 pytest.importorskip('pybullet')
 
 from kroco_ros.cli import main
-from kroco_ros.core.dataset import read_dataset
-from kroco_ros.core.segmentation import segment
+from kroco_ros.core.recognition.dataset import read_dataset
+from kroco_ros.core.recognition.segmentation import segment
 from kroco_ros.core.skills import SKILLS
 
 SHIPPED = Path(__file__).resolve().parents[1] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'

@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip('pybullet')
 
+from kroco_ros.core.recognition.segmentation import segment_indices
 from kroco_ros.core.samples import SAMPLE_FIELDS
-from kroco_ros.core.segmentation import segment_indices
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.sim import Demonstration
 from kroco_ros.sim.motion import CONTACT

@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from kroco_ros.core.segmentation import segment_indices
+from kroco_ros.core.recognition.segmentation import segment_indices
 from kroco_ros.sim import Demonstration
 from kroco_ros.sim.generate import DemoSpec, simulate_one
 from kroco_ros.sim.motion import CONTACT

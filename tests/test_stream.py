@@ -1,12 +1,12 @@
-"""core.stream: joining the three sensor topics by stamp, in any interleaving, and bad input."""
+"""core.recognition.stream: joining the three sensor topics by stamp, in any interleaving, and bad input."""
 
 import math
 
 import numpy as np
 import pytest
 
-from kroco_ros.core.segmentation import SegmentationParams, segment_indices
-from kroco_ros.core.stream import JoinParams, StreamSegmenter, sensor_to_base
+from kroco_ros.core.recognition.segmentation import SegmentationParams, segment_indices
+from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter, sensor_to_base
 from kroco_ros.nodes.warn import WarningLimiter
 
 RATE = 500.0
@@ -197,7 +197,7 @@ def test_real_timing_gives_the_windows_of_the_exact_stamp_stream():
 
 
 def test_slerp_interpolates_the_rotation_angle_linearly():
-    from kroco_ros.core.stream import slerp
+    from kroco_ros.core.recognition.stream import slerp
 
     q = slerp(_yaw(0.2), _yaw(1.4), 0.25)
     assert q == pytest.approx(_yaw(0.5))
@@ -266,7 +266,7 @@ def test_a_sensor_frame_stream_segments_as_the_base_frame_one():
         ns = T0 + round(k * 1e9 / RATE)
         q = _yaw(0.5 * t[k])
         qi = (-q[0], -q[1], -q[2], q[3])
-        from kroco_ros.core.stream import rotate
+        from kroco_ros.core.recognition.stream import rotate
 
         out += seg.add_pose(ns, (0, 0, 0), q)
         out += seg.add_wrench(ns, rotate(qi, (fz[k], 0, 0)), rotate(qi, (0, 0, mz[k])))

@@ -1,5 +1,5 @@
 """Issue 10 items 1, 2 and 5 (stream half): time jumps in the sensor stamps, implausible
-values, windows that never end, and random streams, through core.stream and the features."""
+values, windows that never end, and random streams, through core.recognition.stream and the features."""
 
 import math
 import time
@@ -10,12 +10,12 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from kroco_ros.core.classifier import BadWindow, SkillClassifier
-from kroco_ros.core.features import extract
-from kroco_ros.core.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
+from kroco_ros.core.recognition.features import extract
+from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.segmentation import SegmentationParams, segment_indices
+from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.core.samples import Samples
-from kroco_ros.core.segmentation import SegmentationParams, segment_indices
-from kroco_ros.core.stream import StreamSegmenter
 
 RATE = 500.0
 T0 = 1_765_000_000 * 10**9

@@ -15,11 +15,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 from synthetic_skills import make_interactions
 
 from kroco_ros.cli import main
-from kroco_ros.core.dataset import Interaction, read_dataset, write_dataset
-from kroco_ros.core.model import SkillModel
+from kroco_ros.core.recognition.dataset import Interaction, read_dataset, write_dataset
+from kroco_ros.core.recognition.model import SkillModel
+from kroco_ros.core.recognition.training import windows_from_dataset
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.core.training import windows_from_dataset
 
 SHIPPED = Path(__file__).resolve().parents[1] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 
@@ -139,8 +139,8 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
 def test_leave_one_style_out_holds_out_the_fastest_third_of_each_skill(tmp_path):
     """With the entries' `speed` attribute, the fastest third of every skill is tested on a
     model trained on the slower two thirds."""
-    from kroco_ros.core import training as T
-    from kroco_ros.core.model import SkillModel
+    from kroco_ros.core.recognition import training as T
+    from kroco_ros.core.recognition.model import SkillModel
 
     its = make_interactions(6, seed=8)
     seen: dict[str, int] = {}
@@ -219,7 +219,7 @@ def test_bad_inputs_are_refused_in_one_line(dataset, tmp_path, capsys):
 def test_shipped_dataset_trains_a_good_model(tmp_path):
     tw = windows_from_dataset(read_dataset(SHIPPED))
     assert len(tw) >= 400 and set(tw.skills) == set(SKILLS)
-    from kroco_ros.core.training import cross_validate, labels
+    from kroco_ros.core.recognition.training import cross_validate, labels
 
     cv = cross_validate(tw.features, labels(tw.skills), C=100)
     assert cv['accuracy'] >= 0.9

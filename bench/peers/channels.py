@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kroco_ros.core.features import RESAMPLE_HZ, _angular_velocity, resample_grid
+from kroco_ros.core.recognition.features import RESAMPLE_HZ, _angular_velocity, resample_grid
 from kroco_ros.core.samples import Samples
 
 N_CHANNELS = 7

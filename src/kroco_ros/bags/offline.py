@@ -2,9 +2,9 @@
 
 The same code as the live graph, in the same order: the sensor messages' CDR bytes go in
 log-time order through the segmenter node's own sensor inputs (kroco_ros.messages.sensors:
-the same profile, decoders and `core.stream.StreamSegmenter` join as the node),
+the same profile, decoders and `core.recognition.stream.StreamSegmenter` join as the node),
 every closed window goes through the ContactWindow conversion both ways (as between the
-nodes) and then to `core.classifier.SkillClassifier.label` (the classifier node's core). So a live run, a
+nodes) and then to `core.recognition.classifier.SkillClassifier.label` (the classifier node's core). So a live run, a
 replay of its recording and this give the same windows, labels and confidences.
 
 Windows are numbered 1, 2, ... in order here; the live segmenter's ids come from a clock,
@@ -17,9 +17,9 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from kroco_ros.core.conditioning import Conditioner, ConditioningParams
+from kroco_ros.core.recognition.scoring import Annotation, Interval, most_overlapping
+from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.samples import Samples
-from kroco_ros.core.scoring import Annotation, Interval, most_overlapping
-from kroco_ros.core.segmentation import SegmentationParams
 from kroco_ros.messages.sensors import SensorConfig, SensorInput
 
 from .errors import BagContentError
@@ -166,7 +166,7 @@ def label_bag(
     segments, warnings, n = segment_bag(reader, None, namespace, config, conditioning)
     annotations = read_annotations(reader, namespace)
     rec_windows, rec_labels = read_recorded(reader, namespace)
-    from kroco_ros.core.classifier import SkillClassifier
+    from kroco_ros.core.recognition.classifier import SkillClassifier
 
     classifier = SkillClassifier(model) if model is not None else None
     live_windows = [Interval(wid, '', a, b) for wid, a, b in rec_windows]

@@ -204,7 +204,7 @@ def _live_stream(config, namespace, duration, inner):
 
 def _dataset_streams(path, inner):
     from kroco_ros.core.conditioning import Conditioner
-    from kroco_ros.core.dataset import DatasetError, read_dataset
+    from kroco_ros.core.recognition.dataset import DatasetError, read_dataset
 
     try:
         ds = read_dataset(path)
@@ -348,7 +348,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _free_mask(t, f, m, spans, params, all_free: bool) -> np.ndarray:
-    from kroco_ros.core.segmentation import segment_indices
+    from kroco_ros.core.recognition.segmentation import segment_indices
 
     free = np.ones(len(t), bool)
     if all_free:
@@ -362,7 +362,7 @@ def _free_mask(t, f, m, spans, params, all_free: bool) -> np.ndarray:
 
 
 def run(args) -> int:
-    from kroco_ros.core.segmentation import SegmentationParams
+    from kroco_ros.core.recognition.segmentation import SegmentationParams
 
     if not args.margin >= 1.0:
         raise CliError('--margin must be at least 1')

@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     import collections
 
-    from ..core.corrections import CorrectionStore, StoreError, default_store_path
+    from ..core.recognition.corrections import CorrectionStore, StoreError, default_store_path
 
     path = args.store or str(default_store_path())
     try:

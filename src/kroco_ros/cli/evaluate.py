@@ -41,9 +41,9 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
     """All figures of one evaluation as a JSON-ready dict."""
     import numpy as np
 
-    from ..core import training as T
-    from ..core.features import FEATURE_NAMES
-    from ..core.model import SkillModel, choose_c
+    from ..core.recognition import training as T
+    from ..core.recognition.features import FEATURE_NAMES
+    from ..core.recognition.model import SkillModel, choose_c
 
     Z, y = tw.features, T.labels(tw.skills)
     res: dict = {
@@ -279,7 +279,7 @@ def figures(r: dict, out_dir) -> list:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from ..core.model import ModelError, SkillModel
+    from ..core.recognition.model import ModelError, SkillModel
     from .train import load_windows
 
     if args.folds < 2:

@@ -43,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..core.dataset import DatasetError, read_dataset
+    from ..core.recognition.dataset import DatasetError, read_dataset
     from ..core.skills import UnknownSkillError, skill_id
 
     if args.per_skill < 1:
@@ -84,7 +84,7 @@ def plot_skill(skill: str, interactions: list, path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ..core.segmentation import SegmentationParams, segment_indices
+    from ..core.recognition.segmentation import SegmentationParams, segment_indices
     from ..core.skills import KROCO_LABEL_STRINGS
 
     params = SegmentationParams()

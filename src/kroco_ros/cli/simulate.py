@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from ..core.dataset import write_dataset
+    from ..core.recognition.dataset import write_dataset
     from ..sim.generate import DEFAULT_PER_SKILL, generate
     from ..sim.session import PHYSICS_HZ
 

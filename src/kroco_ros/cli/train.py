@@ -44,8 +44,8 @@ def add_dataset_arguments(parser: argparse.ArgumentParser) -> None:
 
 def load_windows(path: str, rate: float, skip_bad: bool, quiet: bool = False):
     """Training windows of a dataset, or CliError naming the first unusable entry."""
-    from ..core.dataset import DatasetError, read_dataset
-    from ..core.training import windows_from_dataset
+    from ..core.recognition.dataset import DatasetError, read_dataset
+    from ..core.recognition.training import windows_from_dataset
 
     try:
         ds = read_dataset(path, rate_hz=rate)
@@ -88,12 +88,12 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from ..core.model import SkillModel
+    from ..core.recognition.model import SkillModel
 
     tw = load_windows(args.dataset, args.rate, args.skip_bad, args.quiet)
     Z, skills, trained_on = tw.features, list(tw.skills), Path(args.dataset).name
     if args.corrections:
-        from ..core.corrections import CorrectionStore, StoreError
+        from ..core.recognition.corrections import CorrectionStore, StoreError
 
         try:
             store = CorrectionStore(args.corrections, readonly=True)

@@ -514,7 +514,7 @@ class ConditioningParams:
 
 
 class Conditioner:
-    """The conditioning hook of `core.stream.StreamSegmenter`: called with every joined
+    """The conditioning hook of `core.recognition.stream.StreamSegmenter`: called with every joined
     sample, `conditioner(t_ns, force, torque, orientation_xyzw) -> (force, torque)`.
 
     Compensation comes first, at each sample's own orientation; the filter then smooths

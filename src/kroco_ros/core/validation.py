@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Any, TypeVar
 
-from .features import FEATURE_NAMES, FEATURES_VERSION, RESAMPLE_HZ
+from .recognition.features import FEATURE_NAMES, FEATURES_VERSION, RESAMPLE_HZ
 from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
 
 _MISSING = object()
@@ -175,7 +175,7 @@ def check_record(rec: dict, fields: Sequence[Field]) -> dict:
     return out
 
 
-# -- the skill model file (core/model.py) ---------------------------------------------------
+# -- the skill model file (core/recognition/model.py) ----------------------------------
 
 
 def skill_name(v):
@@ -260,7 +260,10 @@ MODEL_HYPERPARAMETERS: tuple[Field, ...] = (
 @cache
 def model_metadata_fields() -> tuple[Field, ...]:
     """The table of a model file's metadata record (model.SkillModel.metadata)."""
-    from .model import FORMAT, READS_FORMAT_VERSIONS  # model.py calls us: import at first use
+    from .recognition.model import (  # model.py calls us: import at first use
+        FORMAT,
+        READS_FORMAT_VERSIONS,
+    )
 
     return (
         Field('format', _format_is(FORMAT), required=True),
@@ -281,7 +284,7 @@ def model_metadata_fields() -> tuple[Field, ...]:
     )
 
 
-# -- a dataset entry's attributes (core/dataset.py) ----------------------------------------
+# -- a dataset entry's attributes (core/recognition/dataset.py) ------------------------
 
 
 def label_string(v):

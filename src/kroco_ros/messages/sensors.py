@@ -4,7 +4,7 @@ Which topics carry the wrench, the pose and the gripper, what the gripper source
 (`kroco_msgs/GripperState`, the fingers' `sensor_msgs/JointState`, or none), which frame
 the wrench is in, and the QoS of the subscriptions: ROS parameters of the segmenter node
 (config/kroco.yaml, a profile in config/profiles/, docs/real_arms.md). `SensorInput`
-decodes each message's CDR bytes and feeds `core.stream.StreamSegmenter`, so a live run
+decodes each message's CDR bytes and feeds `core.recognition.stream.StreamSegmenter`, so a live run
 and an offline labelling of its recording do exactly the same thing. No rclpy here
 (JointState decoding imports rclpy's deserialiser lazily).
 """
@@ -17,8 +17,8 @@ from pathlib import Path
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.gripper import FingerGripper, FingerParams
-from kroco_ros.core.segmentation import SegmentationParams
-from kroco_ros.core.stream import Conditioner, JoinParams, StreamSegmenter
+from kroco_ros.core.recognition.segmentation import SegmentationParams
+from kroco_ros.core.recognition.stream import Conditioner, JoinParams, StreamSegmenter
 from kroco_ros.core.validation import typed_record
 
 from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame

@@ -1,6 +1,6 @@
 """kroco-classifier: names the skill of every contact window, and learns from the teacher.
 
-A thin adapter around `core.classifier.SkillClassifier` (which holds the window memory,
+A thin adapter around `core.recognition.classifier.SkillClassifier` (which holds the window memory,
 the corrections worker, retraining and the version rule): subscribes to
 `contact_windows` and publishes one `skill_labels` message per window; takes the
 teacher's verdicts on `skill_corrections` (the same skill as the label means "accepted")
@@ -18,9 +18,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
-from kroco_ros.core.classifier import BadWindow, Receipt, SkillClassifier
-from kroco_ros.core.corrections import CorrectionStore, StoreError, default_store_path
-from kroco_ros.core.model import ModelError, SkillModel, default_model_path
+from kroco_ros.core.recognition.classifier import BadWindow, Receipt, SkillClassifier
+from kroco_ros.core.recognition.corrections import CorrectionStore, StoreError, default_store_path
+from kroco_ros.core.recognition.model import ModelError, SkillModel, default_model_path
 from kroco_ros.messages.convert import (
     WindowFormatError,
     msg_to_window,

@@ -27,7 +27,7 @@ from textual.binding import Binding, BindingType
 from textual.coordinate import Coordinate
 from textual.widgets import DataTable, Footer, Header, RichLog, Static
 
-from ..core.scoring import Annotation, most_overlapping, overlap
+from ..core.recognition.scoring import Annotation, most_overlapping, overlap
 from ..core.skills import SKILLS
 
 #: Labels below this confidence are marked for the teacher's attention.

@@ -3,7 +3,7 @@
 Subscribes to the wrench, pose and gripper topics as raw CDR (see convert.py), joins them
 with real timing (the wrench drives the clock, the pose is interpolated to it, the
 gripper held), and segments them online with the paper's threshold criterion and 250 ms
-gap merging (kroco_ros.core.stream / core.segmentation). Topics, gripper source, wrench
+gap merging (kroco_ros.core.recognition.stream / core.recognition.segmentation). Topics, gripper source, wrench
 frame and QoS are parameters (messages/sensors.py, config/profiles/, docs/real_arms.md).
 Publishes one `contact_windows` message per closed segment. At the end it reports the
 messages received, samples segmented and dropped, and windows published, at INFO through

@@ -2,7 +2,7 @@
 
 Subscribes to `skill_labels` and `annotations`; prints one line per demonstration once
 its label is in (or once it is clearly missed), and scores the session at the end with
-core.scoring, the same matching the offline labeller and the benchmarks use.
+core.recognition.scoring, the same matching the offline labeller and the benchmarks use.
 """
 
 from __future__ import annotations
@@ -12,7 +12,14 @@ import time
 from rclpy.node import Node
 
 from kroco_msgs.msg import SkillAnnotation, SkillLabel
-from kroco_ros.core.scoring import Annotation, Interval, Score, match, most_overlapping, score
+from kroco_ros.core.recognition.scoring import (
+    Annotation,
+    Interval,
+    Score,
+    match,
+    most_overlapping,
+    score,
+)
 from kroco_ros.messages.convert import time_to_ns
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.dataset import Interaction
+from ..core.recognition.dataset import Interaction
 from ..core.samples import KROCO_RATE_HZ, SAMPLE_FIELDS, Samples, resample
 from ..core.skills import SKILLS, skill_id
 from .session import PHYSICS_HZ, Demonstration

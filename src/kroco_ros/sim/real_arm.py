@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kroco_ros.core.stream import JoinParams, base_to_sensor
+from kroco_ros.core.recognition.stream import JoinParams, base_to_sensor
 
 
 @dataclass(frozen=True)

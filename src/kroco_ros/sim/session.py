@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.scoring import Annotation
+from ..core.recognition.scoring import Annotation
 from ..core.skills import skill_id
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
 from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda

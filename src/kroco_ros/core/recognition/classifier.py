@@ -8,7 +8,7 @@ corrects it, the correction retrains the classifier):
   model's skills and the model version; the window and its Table I features are kept
   (the last `cache_size`) so the teacher can still judge it.
 - `submit(window_id, skill, stamp_ns, reply)`: returns at once; a worker thread checks
-  the correction, appends it durably to the store (core.corrections) and only then calls
+  the correction, appends it durably to the store (core.recognition.corrections) and only then calls
   `reply(Receipt)`; refusals (empty or unknown skill, unknown window, a disk that refuses)
   get a receipt too, with the reason.
 - retraining on a second worker: a burst of corrections is coalesced into one retraining
@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..samples import Samples
+from ..skills import SKILLS, UnknownSkillError, skill_id
 from .corrections import CorrectionStore
 from .model import ModelError, SkillModel
-from .samples import Samples
-from .skills import SKILLS, UnknownSkillError, skill_id
 from .stream import MAX_FORCE_N, MAX_TORQUE_NM
 
 _VERSION_KEY = 'model_version'
@@ -49,7 +49,7 @@ def one_blas_thread() -> None:
     of rows): a second OpenBLAS thread saves nothing, and after each call it spins, so it
     took a core from the labels and from the fitting threads (a retraining with 1,000
     corrections cost 80 ms more CPU with two BLAS threads than with one, docs/corrections.md).
-    The SVM fits run on their own threads instead (core.model.FIT_THREADS)."""
+    The SVM fits run on their own threads instead (core.recognition.model.FIT_THREADS)."""
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1, user_api='blas')

@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
+from ..samples import Samples
+from ..skills import SKILLS, UnknownSkillError, skill_id
 from .features import FEATURE_NAMES, FEATURES_VERSION, N_FEATURES, RESAMPLE_HZ, extract
-from .samples import Samples
-from .skills import SKILLS, UnknownSkillError, skill_id
 
 FORMAT = 'kroco_ros skill model'
 FORMAT_VERSION = 2
@@ -59,8 +59,8 @@ class ModelError(Exception):
 
 
 def default_model_path() -> Path:
-    """The shipped default model."""
-    return Path(__file__).resolve().parent.parent / 'data' / 'default_model.npz'
+    """The shipped default model (in the package's data/ folder)."""
+    return Path(__file__).resolve().parents[2] / 'data' / 'default_model.npz'
 
 
 @contextmanager
@@ -775,7 +775,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
 
     # -- files --------------------------------------------------------------------------
     def metadata(self) -> dict:
-        from .. import __version__
+        from kroco_ros import __version__
 
         return {
             'format': FORMAT,
@@ -807,7 +807,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model atomically: `path` holds the old file or the complete new one."""
-        from .atomic import atomic_path
+        from ..atomic import atomic_path
 
         path = Path(path)
         buf = io.BytesIO()
@@ -904,7 +904,7 @@ _RESERVED = {
 
 def _check_compatible(path: Path, meta: dict) -> dict:
     """The metadata record with every field checked by its table (core/validation.py)."""
-    from .validation import FieldError, check_record, model_metadata_fields
+    from ..validation import FieldError, check_record, model_metadata_fields
 
     if not isinstance(meta, dict):
         raise ModelError(f'{path}: corrupt metadata (not a JSON record)')

@@ -20,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from ..samples import Samples
+from ..skills import SKILLS
 from .dataset import Dataset
 from .features import FEATURE_NAMES, N_FEATURES, extract
 from .model import RANDOM_STATE, SkillModel, _quiet, make_pipeline
-from .samples import Samples
 from .segmentation import SegmentationParams, segment
-from .skills import SKILLS
 
 
 @dataclass

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .samples import Samples
+from ..samples import Samples
 
 
 @dataclass(frozen=True)
@@ -109,7 +109,7 @@ class OnlineSegmenter:
 
     `push` returns the contact window that the sample closed, or None. Samples must
     arrive with strictly increasing, finite times; the caller checks that (see
-    `kroco_ros.core.stream`), this class only segments.
+    `kroco_ros.core.recognition.stream`), this class only segments.
     """
 
     def __init__(self, params: SegmentationParams = SegmentationParams()):

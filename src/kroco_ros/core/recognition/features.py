@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .samples import Samples, resample_arrays
+from ..samples import Samples, resample_arrays
 
 #: Rate of the grid every window is resampled onto before the features are computed [Hz].
 RESAMPLE_HZ = 50.0

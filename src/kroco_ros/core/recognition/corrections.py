@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .samples import KROCO_RATE_HZ, Samples, resample
-from .skills import skill_id
+from ..samples import KROCO_RATE_HZ, Samples, resample
+from ..skills import skill_id
 
 SCHEMA_VERSION = 1
 

@@ -78,7 +78,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .samples import GRASP_UNKNOWN, Samples
+from ..samples import GRASP_UNKNOWN, Samples
 from .segmentation import OnlineSegmenter, SegmentationParams
 
 #: conditioner(t_ns, force(3), torque(3), orientation_xyzw(4)) -> (force, torque)

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
-from .samples import GRASP_UNKNOWN, KROCO_RATE_HZ, Samples
-from .skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
-from .validation import DATASET_ENTRY_FIELDS, FieldError, check_record
+from ..atomic import atomic_path
+from ..samples import GRASP_UNKNOWN, KROCO_RATE_HZ, Samples
+from ..skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
+from ..validation import DATASET_ENTRY_FIELDS, FieldError, check_record
 
 
 class DatasetError(Exception):
