@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 
 from kroco_ros.core.conditioning import Payload, rotation_matrices
-from kroco_ros.core.force_policy import Conditioning, ForcePolicy, PolicyError, PolicyRunner
-from kroco_ros.core.hmm import (
+from kroco_ros.core.policy.force_policy import Conditioning, ForcePolicy, PolicyError, PolicyRunner
+from kroco_ros.core.policy.hmm import (
     OnlineGMR,
     fit_hmm,
     forward,
     gmr_batch,
     state_loglik,
 )
-from kroco_ros.core.payload import PayloadCompensator, inertial_wrench, tared
-from kroco_ros.core.policy import limit_velocity, mutual_information, rank_inputs
+from kroco_ros.core.policy.limits import limit_velocity, mutual_information, rank_inputs
+from kroco_ros.core.policy.payload import PayloadCompensator, inertial_wrench, tared
 
 
 def _two_state_sequences(rng, n_seq=6, n=300):

@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip('pybullet')
 
 from kroco_ros.cli import main
-from kroco_ros.core.force_policy import ForcePolicy, read_demonstrations
+from kroco_ros.core.policy.force_policy import ForcePolicy, read_demonstrations
 
 
 def test_the_whole_loop_from_the_command_line(tmp_path, capsys):

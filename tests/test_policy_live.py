@@ -20,7 +20,7 @@ from test_bag_live import KROCO, Proc
 from kroco_ros.bags.reader import BagReader
 from kroco_ros.bags.typestore import kroco_typestore
 from kroco_ros.cli import main
-from kroco_ros.core.force_policy import ForcePolicy, read_demonstrations
+from kroco_ros.core.policy.force_policy import ForcePolicy, read_demonstrations
 from kroco_ros.nodes.driver import Driver
 from kroco_ros.sim import policy_eval as pe
 from kroco_ros.sim.ballbox import load_spec

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.force_policy import Demonstration
+from ..core.policy.force_policy import Demonstration
 from ..messages.topics import CONTRACT_TOPICS
 from .reader import BagReader
 from .typestore import kroco_typestore

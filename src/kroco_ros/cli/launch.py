@@ -124,7 +124,7 @@ def _overrides(args) -> dict[str, list[str]]:
 
 def _policy_graph(args) -> dict[str, list[str]]:
     """The driver (scene:=ballbox, one run of the task) and kroco-policy, checked first."""
-    from kroco_ros.core.force_policy import ForcePolicy, PolicyError
+    from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError
 
     clash = [
         f'--{n.replace("_", "-")}'

@@ -81,7 +81,7 @@ def _spec():
 
 
 def _read(path):
-    from ..core.force_policy import PolicyError, read_demonstrations
+    from ..core.policy.force_policy import PolicyError, read_demonstrations
 
     try:
         return read_demonstrations(path)
@@ -90,7 +90,7 @@ def _read(path):
 
 
 def _load(path):
-    from ..core.force_policy import ForcePolicy, PolicyError
+    from ..core.policy.force_policy import ForcePolicy, PolicyError
 
     try:
         return ForcePolicy.load(path)
@@ -99,7 +99,7 @@ def _load(path):
 
 
 def _simulate(args) -> int:
-    from ..core.force_policy import write_demonstrations
+    from ..core.policy.force_policy import write_demonstrations
     from ..sim import policy_eval as pe
     from ..sim.ballbox import JOINT_NAMES
 
@@ -137,7 +137,7 @@ def _from_bag(args) -> int:
     from ..bags.demonstrations import BagDemonstrationError, read_bag_demonstrations
     from ..bags.errors import BagError
     from ..core.conditioning import Payload, PayloadError
-    from ..core.force_policy import write_demonstrations
+    from ..core.policy.force_policy import write_demonstrations
     from ..sim import policy_eval as pe
 
     try:
@@ -171,7 +171,7 @@ def _conditioning(meta: dict):
     import numpy as np
 
     from ..core.conditioning import Payload, PayloadError
-    from ..core.force_policy import Conditioning
+    from ..core.policy.force_policy import Conditioning
 
     if 'payload' not in meta or 'rate_hz' not in meta:
         raise CliError('the demonstrations file names no payload or sample rate')
@@ -186,7 +186,7 @@ def _conditioning(meta: dict):
 def _rank(args) -> int:
     import numpy as np
 
-    from ..core.policy import WRENCH_NAMES, rank_inputs
+    from ..core.policy.limits import WRENCH_NAMES, rank_inputs
 
     demos, attrs, meta = _read(args.demonstrations)
     cond = _conditioning(meta)
@@ -208,8 +208,8 @@ def _rank(args) -> int:
 def _train(args) -> int:
     import numpy as np
 
-    from ..core.force_policy import train
-    from ..core.policy import WRENCH_NAMES
+    from ..core.policy.force_policy import train
+    from ..core.policy.limits import WRENCH_NAMES
 
     demos, _, meta = _read(args.demonstrations)
     inputs = tuple(s.strip() for s in args.inputs.split(',') if s.strip())

@@ -17,7 +17,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from kroco_ros.core.force_policy import ForcePolicy, PolicyError, PolicyRunner
+from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.messages.convert import time_to_ns
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter

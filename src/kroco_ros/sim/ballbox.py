@@ -31,7 +31,7 @@ import numpy as np
 import pybullet as pb
 import yaml
 
-from ..core.policy import limit_velocity
+from ..core.policy.limits import limit_velocity
 from ..core.validation import typed_record
 from .robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
 from .scenes import GRAVITY, _quiet_stdout, new_client

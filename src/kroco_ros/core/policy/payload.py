@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .conditioning import Payload, rotation_matrices
+from ..conditioning import Payload, rotation_matrices
 
 
 def _rotvec(R: np.ndarray) -> np.ndarray:

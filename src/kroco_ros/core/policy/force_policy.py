@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
-from .conditioning import LowPassFilter, Payload, PayloadError
+from ..atomic import atomic_path
+from ..conditioning import LowPassFilter, Payload, PayloadError
 from .hmm import GaussianHMM, OnlineGMR, fit_hmm, state_loglik
+from .limits import WRENCH_NAMES, limit_velocity
 from .payload import PayloadCompensator, tared
-from .policy import WRENCH_NAMES, limit_velocity
 
 FORMAT = 'kroco_ros force policy'
 FORMAT_VERSION = 1
