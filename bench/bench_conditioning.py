@@ -76,7 +76,7 @@ def _windows(samples, force, torque, conditioner=None):
 def recognition_under_noise(rate: float = 250.0) -> None:
     from kroco_ros.core.recognition.model import SkillModel, default_model_path
     from kroco_ros.core.skills import SKILLS
-    from kroco_ros.sim.session import Demonstration
+    from kroco_ros.sim.teaching.session import Demonstration
 
     model = SkillModel.load(default_model_path())
     rng = np.random.default_rng(0)

@@ -5,7 +5,7 @@
 from the joint torques: it holds the teacher's guiding hand as well as the contacts. Here
 the simulated arm is taught as always; beside the wrist sensor's clean wrench (what the
 default model was trained on) each sample also gets the estimate a Franka would publish
-(sim/real_arm.py `JointTorqueEstimate`: the contact wrench moved to the TCP, plus the
+(sim/teaching/real_arm.py `JointTorqueEstimate`: the contact wrench moved to the TCP, plus the
 hand's wrench, which is the impedance controller's effort toward the teacher's targets,
 plus white noise). Both streams go through the real-timing join (the estimate's moments
 moved back to the simulated sensor point with `moment_point`) and the default model.
@@ -35,8 +35,8 @@ from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.sim.real_arm import JointTorqueEstimate
-from kroco_ros.sim.session import Demonstration
+from kroco_ros.sim.teaching.real_arm import JointTorqueEstimate
+from kroco_ros.sim.teaching.session import Demonstration
 
 RATE = 250.0
 FREE_MARGIN_S = 0.5  # free motion: this far from the demonstrated contact, as kroco calibrate

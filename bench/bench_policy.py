@@ -37,8 +37,8 @@ def main() -> None:
     a = ap.parse_args()
 
     from kroco_ros.core.policy.limits import WRENCH_NAMES, rank_inputs
-    from kroco_ros.sim import policy_eval as pe
-    from kroco_ros.sim.ballbox import load_spec
+    from kroco_ros.sim.ballbox import evaluation as pe
+    from kroco_ros.sim.ballbox.task import load_spec
 
     spec = load_spec()
     if a.box:

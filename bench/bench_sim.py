@@ -26,8 +26,8 @@ from machine import describe
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
 
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.sim import Demonstration, TeachingSession
-from kroco_ros.sim.generate import DEFAULT_PER_SKILL, demo_specs, generate, simulate_one
+from kroco_ros.sim.teaching import Demonstration, TeachingSession
+from kroco_ros.sim.teaching.generate import DEFAULT_PER_SKILL, demo_specs, generate, simulate_one
 
 
 def per_core(physics_hz: float, repeats: int) -> dict:

@@ -26,7 +26,7 @@ from kroco_ros.core.recognition.model import SkillModel, default_model_path  # n
 from kroco_ros.core.recognition.segmentation import segment  # noqa: E402
 from kroco_ros.core.samples import Samples  # noqa: E402
 from kroco_ros.core.skills import SKILLS  # noqa: E402
-from kroco_ros.sim.session import Demonstration  # noqa: E402
+from kroco_ros.sim.teaching.session import Demonstration  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,7 +15,7 @@ mounting:                             # drawn per demonstration (docs/simulation
                                       # an adapter plate or the sensor's own height
   grasp_shift: [-0.012, 0.012]        # a held tool sits this much deeper in the fingers
 
-# Teaching styles (sim/style.py), drawn per demonstration.
+# Teaching styles (sim/teaching/style.py), drawn per demonstration.
 styles:
   speed: [0.5, 2.0]                   # pace factor, log-uniform: 1 nominal, 2 twice as fast
   guarded_speed_exponent: 0.35        # moves into contact go speed**0.35 as fast: people
@@ -206,7 +206,7 @@ environments:
     press: [12.0, 20.0]               # how hard the teacher presses the tool on it [N]
     angle: [0.6, 1.6]
   # --- turn with a key: the held tool seated in the head's drive turns it like a grasp
-  # (sim/scenes.py KeyDrive); press: how hard the teacher keeps the key seated [N]
+  # (sim/teaching/scenes.py KeyDrive); press: how hard the teacher keeps the key seated [N]
   square_drive:                       # a valve's square drive, the bar as its key
     kind: spindle
     head: square_drive

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from kroco_ros.sim.ballbox import BallBox, demonstrate, load_spec
+from kroco_ros.sim.ballbox.task import BallBox, demonstrate, load_spec
 
 
 def test_sensor_feels_box_and_ball_weight_and_where_the_ball_is():

@@ -14,8 +14,8 @@ from kroco_ros.bags.stream_bag import StreamBag
 from kroco_ros.cli import main
 from kroco_ros.core.conditioning import Payload
 from kroco_ros.sim.robot import JOINT_NAMES
-from kroco_ros.sim.sensor import WristLoad, still_poses
-from kroco_ros.sim.session import Demonstration
+from kroco_ros.sim.teaching.sensor import WristLoad, still_poses
+from kroco_ros.sim.teaching.session import Demonstration
 from kroco_ros.sim.tools import load_tools
 
 RATE = 200.0

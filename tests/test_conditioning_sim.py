@@ -23,9 +23,9 @@ from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.sim.scenes import GRAVITY
-from kroco_ros.sim.sensor import WristLoad, still_poses
-from kroco_ros.sim.session import Demonstration
+from kroco_ros.sim.teaching.scenes import GRAVITY
+from kroco_ros.sim.teaching.sensor import WristLoad, still_poses
+from kroco_ros.sim.teaching.session import Demonstration
 from kroco_ros.sim.tools import load_tools
 
 RATE = 250.0

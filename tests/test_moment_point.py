@@ -2,7 +2,7 @@
 the wrist flange (the simulated sensor point), the real drivers give them about the TCP
 (UR, franka's stiffness frame K) or about a sensor's origin; `moment_point` moves them to
 the model's point. And franka's joint-torque estimate in the simulator holds the
-teacher's guiding hand (sim/real_arm.py JointTorqueEstimate)."""
+teacher's guiding hand (sim/teaching/real_arm.py JointTorqueEstimate)."""
 
 from __future__ import annotations
 
@@ -95,8 +95,8 @@ def test_driver_profiles_never_subtract_the_drivers_payload_twice(name, rate):
 @pytest.fixture(scope='module')
 def press():
     """A simulated press with franka's estimate beside the clean wrench, per sample."""
-    from kroco_ros.sim.real_arm import JointTorqueEstimate
-    from kroco_ros.sim.session import Demonstration
+    from kroco_ros.sim.teaching.real_arm import JointTorqueEstimate
+    from kroco_ros.sim.teaching.session import Demonstration
 
     d = Demonstration('press', (11, 1, 0), rate_hz=250.0, tool='gripper')
     contacts_only = JointTorqueEstimate(hand=False, force_noise=0.0, torque_noise=0.0)

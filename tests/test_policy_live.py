@@ -22,8 +22,8 @@ from kroco_ros.bags.typestore import kroco_typestore
 from kroco_ros.cli import main
 from kroco_ros.core.policy.force_policy import ForcePolicy, read_demonstrations
 from kroco_ros.nodes.driver import Driver
-from kroco_ros.sim import policy_eval as pe
-from kroco_ros.sim.ballbox import load_spec
+from kroco_ros.sim.ballbox import evaluation as pe
+from kroco_ros.sim.ballbox.task import load_spec
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]
 

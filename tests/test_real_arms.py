@@ -38,14 +38,14 @@ def _clean_samples(reader):
 
 
 def write_like_a_real_arm(reader, out):
-    """The clean recording's sensor stream as real drivers publish it (sim/real_arm.py)."""
+    """The clean recording's sensor stream as real drivers publish it (sim/teaching/real_arm.py)."""
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
     from kroco_ros.bags.writer import BagWriter
     from kroco_ros.messages.convert import ns_to_time
-    from kroco_ros.sim.real_arm import RealArmStyle
+    from kroco_ros.sim.teaching.real_arm import RealArmStyle
 
     style = RealArmStyle(seed=7)
     msgs = []

@@ -14,8 +14,8 @@ pytest.importorskip('pybullet')
 from kroco_ros.core.recognition.segmentation import segment_indices
 from kroco_ros.core.samples import SAMPLE_FIELDS
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.sim import Demonstration
-from kroco_ros.sim.motion import CONTACT
+from kroco_ros.sim.teaching import Demonstration
+from kroco_ros.sim.teaching.motion import CONTACT
 
 RATE = 100.0
 
@@ -186,7 +186,7 @@ def test_each_skill_segments_into_one_contact_window(skill):
 
 
 def _one_window(d, x, seed):
-    from kroco_ros.sim.scenes import load_scenes
+    from kroco_ros.sim.teaching.scenes import load_scenes
 
     s = load_scenes()['sensor']
     rng = np.random.default_rng(seed)
@@ -214,7 +214,7 @@ def test_peg_reaches_the_bottom_of_other_holes(env, tool):
 
 
 def test_part_on_a_rail_gives_way_under_the_peg():
-    from kroco_ros.sim.style import Style
+    from kroco_ros.sim.teaching.style import Style
 
     # At the nominal pace: a fast teacher also accelerates the part, on top of its friction.
     d, x = run('insert', 4, tool='cylinder', environment='sliding_part', style=Style.nominal())

@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip('pybullet')
 
 from kroco_ros.core.skills import UnknownSkillError
-from kroco_ros.sim import TeachingSession
+from kroco_ros.sim.teaching import TeachingSession
 
 
 def _run(session, max_steps=100_000):

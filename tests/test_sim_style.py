@@ -11,12 +11,12 @@ import pytest
 pytest.importorskip('pybullet')
 
 from kroco_ros.core.recognition.segmentation import segment_indices
-from kroco_ros.sim import Demonstration
-from kroco_ros.sim.generate import DemoSpec, simulate_one
-from kroco_ros.sim.motion import CONTACT
 from kroco_ros.sim.robot import quat_to_matrix
-from kroco_ros.sim.scenes import load_scenes
-from kroco_ros.sim.style import Style
+from kroco_ros.sim.teaching import Demonstration
+from kroco_ros.sim.teaching.generate import DemoSpec, simulate_one
+from kroco_ros.sim.teaching.motion import CONTACT
+from kroco_ros.sim.teaching.scenes import load_scenes
+from kroco_ros.sim.teaching.style import Style
 
 RATE = 100.0
 NOMINAL = Style.nominal()
@@ -202,7 +202,7 @@ def test_contour_round_the_post_presses_toward_its_axis():
 
 @pytest.mark.parametrize('shape', ['corner', 'zigzag'])
 def test_slide_paths_follow_the_table_axes(shape, monkeypatch):
-    from kroco_ros.sim import teacher
+    from kroco_ros.sim.teaching import teacher
 
     monkeypatch.setattr(teacher, 'PATH_SHAPES', (shape,))
     d, x = run('press_and_slide', 2, environment='surface_rubber', style=NOMINAL, clean=False)

@@ -1,5 +1,5 @@
 # The simulator publishing like a real arm (`kroco demo --profile sim`,
-# `kroco launch --profile sim`): the driver's sensor_style real_arm (sim/real_arm.py)
+# `kroco launch --profile sim`): the driver's sensor_style real_arm (sim/teaching/real_arm.py)
 # puts the wrench in a flange sensor's frame with bias and noise, the pose at half the
 # rate with stamps of its own, the gripper as finger JointStates at 20 Hz without effort;
 # the segmenter is told so below, and recognises what it does from the clean stream.

@@ -75,7 +75,7 @@ def run(args) -> int:
 
 
 def _spec():
-    from ..sim.ballbox import load_spec
+    from ..sim.ballbox.task import load_spec
 
     return load_spec()
 
@@ -100,8 +100,8 @@ def _load(path):
 
 def _simulate(args) -> int:
     from ..core.policy.force_policy import write_demonstrations
-    from ..sim import policy_eval as pe
-    from ..sim.ballbox import JOINT_NAMES
+    from ..sim.ballbox import evaluation as pe
+    from ..sim.ballbox.task import JOINT_NAMES
 
     spec = _spec()
     if args.per_start < 1:
@@ -138,7 +138,7 @@ def _from_bag(args) -> int:
     from ..bags.errors import BagError
     from ..core.conditioning import Payload, PayloadError
     from ..core.policy.force_policy import write_demonstrations
-    from ..sim import policy_eval as pe
+    from ..sim.ballbox import evaluation as pe
 
     try:
         demos, rate = read_bag_demonstrations(args.bag, gap_s=args.gap)
@@ -196,7 +196,7 @@ def _rank(args) -> int:
     for name, v in sorted(zip(WRENCH_NAMES, mi), key=lambda x: -x[1]):
         print(f'  {name:9s} {v:.3f} nats')
     if args.figure:
-        from ..sim.policy_eval import plot_torques, start_label
+        from ..sim.ballbox.evaluation import plot_torques, start_label
 
         spec = _spec()
         labels = [start_label(a['start'], spec) if 'start' in a else 'recorded' for a in attrs]
@@ -249,7 +249,7 @@ def _train(args) -> int:
         f'{m["baum_welch_iterations"]} Baum-Welch iterations'
     )
     if args.figure:
-        from ..sim.policy_eval import plot_states
+        from ..sim.ballbox.evaluation import plot_states
 
         plot_states(policy, demos, args.figure)
         print(f'states written to {args.figure}')
@@ -257,8 +257,8 @@ def _train(args) -> int:
 
 
 def _run(args) -> int:
-    from ..sim import policy_eval as pe
-    from ..sim.ballbox import run as run_scene
+    from ..sim.ballbox import evaluation as pe
+    from ..sim.ballbox.task import run as run_scene
 
     policy = _load(args.policy)
     spec = _spec()
@@ -279,7 +279,7 @@ def _run(args) -> int:
 
 
 def _evaluate(args) -> int:
-    from ..sim import policy_eval as pe
+    from ..sim.ballbox import evaluation as pe
 
     policy = _load(args.policy)
     spec = _spec()

@@ -96,8 +96,8 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ..core.recognition.dataset import write_dataset
-    from ..sim.generate import DEFAULT_PER_SKILL, generate
-    from ..sim.session import PHYSICS_HZ
+    from ..sim.teaching.generate import DEFAULT_PER_SKILL, generate
+    from ..sim.teaching.session import PHYSICS_HZ
 
     physics_hz = args.physics_hz or PHYSICS_HZ
     per_skill = args.per_skill or DEFAULT_PER_SKILL

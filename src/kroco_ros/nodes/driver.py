@@ -1,6 +1,6 @@
 """kroco-driver: the simulated robot under kinesthetic teaching.
 
-Steps the PyBullet teaching session (kroco_ros.sim) in real time and publishes what a
+Steps the PyBullet teaching session (kroco_ros.sim.teaching) in real time and publishes what a
 real wrist-sensed, torque-controlled arm would: `wrench`, `pose` and `gripper` with one
 shared stamp per sample, `joint_states`, and one `annotations` message per demonstrated
 skill (the scripted teacher's ground truth). Its final report (samples published, times it
@@ -51,15 +51,15 @@ class Driver(Node):
         self.wait_for_graph_s = float(p('wait_for_graph_s', 0.0).value)
         self.exit_when_done = bool(p('exit_when_done', False).value)
         self.max_duration_s = float(p('max_duration_s', 0.0).value)  # 0: no limit
-        # 'real_arm': publish as real drivers do (sim/real_arm.py, profile sim).
+        # 'real_arm': publish as real drivers do (sim/teaching/real_arm.py, profile sim).
         style = str(p('sensor_style', 'kroco').value)
         if style not in ('kroco', 'real_arm'):
             raise ValueError(f"sensor_style {style!r}: choose 'kroco' or 'real_arm'")
-        from kroco_ros.sim.real_arm import RealArmStyle
+        from kroco_ros.sim.teaching.real_arm import RealArmStyle
 
         self.style = RealArmStyle(seed=seed) if style == 'real_arm' else None
 
-        from kroco_ros.sim import TeachingSession  # PyBullet import is slow: only here
+        from kroco_ros.sim.teaching import TeachingSession  # PyBullet import is slow: only here
 
         self.session = TeachingSession(
             skills=skills, rate_hz=self.rate_hz, seed=seed, repeat=repeat

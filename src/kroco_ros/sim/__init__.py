@@ -1,11 +1,7 @@
-"""PyBullet simulation of kinesthetic teaching: a compliant Panda with a wrist F/T sensor,
-the environments and tools of the paper's dataset, and a scripted teacher for all eight
-skills.
+"""PyBullet simulation: the stand-in for a real arm. Its two folders follow the two
+missions: `teaching/` (a person demonstrating the eight skills, for recognition) and
+`ballbox/` (the ball-in-box task of the force policy); what both use (the compliant Panda
+under torque control and the tools it holds) sits here.
 
-`TeachingSession` streams samples for the live driver; `generate` writes KROCO-layout
-datasets. Importing this package imports PyBullet (slow): import it only where needed.
+Importing any of it imports PyBullet (slow): import it only where needed.
 """
-
-from .session import Annotation, Demonstration, Sample, TeachingSession
-
-__all__ = ['Annotation', 'Demonstration', 'Sample', 'TeachingSession']

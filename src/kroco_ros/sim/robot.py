@@ -219,7 +219,7 @@ class Panda:
         self.torque = np.zeros(len(self.movable))
         # The Cartesian wrench the impedance spring last applied at the TCP (force, moment;
         # base frame). The spring stands for the teacher's hand: in kinesthetic teaching
-        # this is the hand's wrench on the robot (sim/real_arm.py, JointTorqueEstimate).
+        # this is the hand's wrench on the robot (sim/teaching/real_arm.py, JointTorqueEstimate).
         self.command_wrench = np.zeros(6)
         self.q = np.zeros(len(self.movable))
         self.qd = np.zeros(len(self.movable))

@@ -1,4 +1,5 @@
-"""Tools the simulated teacher works with (paper Fig. 7), described in sim/tools.yaml."""
+"""Tools the robot holds (the grasped bar and cylinder of the paper's Fig. 7, the bare
+gripper), described in sim/tools.yaml, and where the sim/ assets are."""
 
 from __future__ import annotations
 

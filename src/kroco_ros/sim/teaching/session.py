@@ -13,15 +13,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.recognition.scoring import Annotation
-from ..core.skills import skill_id
+from kroco_ros.core.recognition.scoring import Annotation
+from kroco_ros.core.skills import skill_id
+
+from ..robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
+from ..tools import load_tools
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
-from .robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
 from .sensor import WristLoad
 from .style import Style, apply_style, draw_style
 from .teacher import PLANNERS
-from .tools import load_tools
 
 PHYSICS_HZ = 1000.0
 FINGER_MOVING_SPEED = 0.005  # [m/s] both fingers: slower means they have stopped
@@ -148,7 +149,7 @@ class Demonstration:
         self.torque_bias = rng.normal(0.0, s['torque_bias'], 3)
         self.force_noise, self.torque_noise = float(s['force_noise']), float(s['torque_noise'])
         self.noise = np.random.default_rng(rng.integers(2**63))
-        # What a real sensor feels besides contacts (sim/sensor.py); None: contacts only.
+        # What a real sensor feels besides contacts (sim/teaching/sensor.py); None: contacts only.
         self.load = load
         self._load_rng = None if load is None else load.rng(demo_id)
         self.t0 = float(t0)

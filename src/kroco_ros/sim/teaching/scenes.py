@@ -22,8 +22,8 @@ import pybullet as pb
 import yaml
 from pybullet_utils import bullet_client
 
-from .robot import Panda
-from .tools import Tool, sim_dir
+from ..robot import Panda
+from ..tools import Tool, sim_dir
 
 GRAVITY = 9.81
 

@@ -9,9 +9,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.conditioning import Payload
-from ..core.policy.force_policy import Conditioning, Demonstration, ForcePolicy, PolicyRunner, train
-from .ballbox import GRAVITY, R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
+from kroco_ros.core.conditioning import Payload
+from kroco_ros.core.policy.force_policy import (
+    Conditioning,
+    Demonstration,
+    ForcePolicy,
+    PolicyRunner,
+    train,
+)
+
+from .task import GRAVITY, R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
 
 INPUTS = ('torque.x', 'torque.y')  # what the MI ranking selects (paper Sec. 3)
 
@@ -269,7 +276,7 @@ def plot_states(policy: ForcePolicy, demos: list[Demonstration], path, example: 
     import matplotlib.pyplot as plt
     from matplotlib.patches import Ellipse
 
-    from ..core.policy.hmm import forward, state_loglik
+    from kroco_ros.core.policy.hmm import forward, state_loglik
 
     hmm, n_in, joints = policy.hmm, len(policy.inputs), list(policy.joints)
     T = [policy.conditioning.apply(d)[:, policy.input_index] for d in demos]

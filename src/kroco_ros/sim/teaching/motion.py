@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 import pybullet as pb
 
-from .robot import Target, quat_conj, quat_mul
+from ..robot import Target, quat_conj, quat_mul
 
 APPROACH, CONTACT, RETREAT = 'approach', 'contact', 'retreat'
 
@@ -93,7 +93,7 @@ def move(
 ) -> Phase:
     """From keyframe a to b: minimum-jerk (or constant-speed) position, orientation and
     force; push direction, opening and feedforward of b. A guarded move (by default the
-    constant-speed ones) is one a hurried teacher still makes carefully (sim/style.py)."""
+    constant-speed ones) is one a hurried teacher still makes carefully (sim/teaching/style.py)."""
     dp = b.position - a.position
     rv = rotvec_between(a.orientation, b.orientation)
     T = float(duration)
@@ -162,12 +162,12 @@ class Plan:
     external: Callable[[float], list[tuple[np.ndarray, np.ndarray | None]]] | None = None
     info: dict = field(default_factory=dict)
     tremor: Tremor | None = None
-    # The teacher's style (sim/style.py): real time -> plan time, and how hard.
+    # The teacher's style (sim/teaching/style.py): real time -> plan time, and how hard.
     warp: TimeWarp | None = None
     force: Callable[[float], float] | None = None  # planned force [N] -> force pressed
     # Real time -> offset of every target (world): the hand following a part that moves.
     follow: Callable[[float], np.ndarray] | None = None
-    # A coupling the hand engages and lets go (a key in its drive, sim/scenes.py KeyDrive):
+    # A coupling the hand engages and lets go (a key in its drive, sim/teaching/scenes.py KeyDrive):
     # set(real time) before every physics step; moment_w() the moment it puts on the
     # robot (world) [Nm], which no contact point carries.
     coupling: Coupling | None = None

@@ -15,9 +15,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.recognition.dataset import Interaction
-from ..core.samples import KROCO_RATE_HZ, SAMPLE_FIELDS, Samples, resample
-from ..core.skills import SKILLS, skill_id
+from kroco_ros.core.recognition.dataset import Interaction
+from kroco_ros.core.samples import KROCO_RATE_HZ, SAMPLE_FIELDS, Samples, resample
+from kroco_ros.core.skills import SKILLS, skill_id
+
 from .session import PHYSICS_HZ, Demonstration
 
 DEFAULT_PER_SKILL = 100  # issue 8: at least 100 demonstrations per skill

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .robot import FINGER_JOINTS, HAND_LINK, Q_REST, TOOL_LINK, Panda, Target, quat_mul
+from ..robot import FINGER_JOINTS, HAND_LINK, Q_REST, TOOL_LINK, Panda, Target, quat_mul
 from .scenes import GRAVITY
 
 

@@ -31,11 +31,12 @@ import numpy as np
 import pybullet as pb
 import yaml
 
-from ..core.policy.limits import limit_velocity
-from ..core.validation import typed_record
-from .robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
-from .scenes import GRAVITY, _quiet_stdout, new_client
-from .tools import sim_dir
+from kroco_ros.core.policy.limits import limit_velocity
+from kroco_ros.core.validation import typed_record
+
+from ..robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
+from ..teaching.scenes import GRAVITY, _quiet_stdout, new_client
+from ..tools import sim_dir
 
 BOX_JOINT = 12  # the box link, after hand (8), fingers (9, 10) and grasp target (11)
 # Box axes in hand coordinates. At home the hand's z points back to the base and its x down:
