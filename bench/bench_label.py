@@ -4,7 +4,7 @@
 
 What the classifier does per window on its hot path (resample onto the 50 Hz grid, Table
 I features, SVM probabilities), for the shipped dataset's 50 Hz windows and for 1 kHz
-windows of 1 s and 10 s (synthetic demonstrations, bench/synthetic_skills.py). Prints the
+windows of 1 s and 10 s (synthetic demonstrations, tests/support/synthetic_skills.py). Prints the
 median and p99 in microseconds, of the wall time and of the labelling thread's CPU time.
 Runs against whatever kroco_ros is on sys.path: with `PYTHONPATH=OTHER_TREE/src` it
 measures another tree (before/after a change), through
@@ -20,10 +20,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.append(str(ROOT / 'bench'))
+sys.path.append(str(ROOT / 'tests'))  # the tests' support code
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-# E402 below: imported after sys.path adds bench/ (and the environment is set).
+# E402 below: imported after sys.path adds tests/ (and the environment is set).
 import numpy as np  # noqa: E402
 
 import kroco_ros  # noqa: E402
@@ -56,7 +56,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--repeat', type=int, default=20)
     args = ap.parse_args()
-    from synthetic_skills import random_demo
+    from support.synthetic_skills import random_demo
 
     model = SkillModel.load(default_model_path())
     name, fn = _labeller(model)

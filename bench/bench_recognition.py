@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_recognition.py [DATASET] [--markdown] [--json OUT]
 
 On the shipped dataset (src/kroco_ros/data/kroco_sim.h5; a synthetic stand-in from
-bench/synthetic_skills.py if it is missing, said so in the output), with the same
+tests/support/synthetic_skills.py if it is missing, said so in the output), with the same
 stratified 5-fold split for every method:
   - paper: Table I features -> MinMaxScaler -> RBF SVM (C by 5-fold CV), probabilities
   - MiniRocket-style random convolution kernels + ridge (bench/peers/minirocket.py)
@@ -24,11 +24,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / 'src'), str(ROOT / 'bench')]
+sys.path[:0] = [str(ROOT / 'src'), str(ROOT / 'tests')]  # tests/ for its support code
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')  # no ROS here, but
 os.environ.setdefault('ROS_DOMAIN_ID', '77')  # keep the house rule
 
-# E402 below: imported after sys.path puts this checkout's src/ and bench/ first.
+# E402 below: imported after sys.path puts this checkout's src/ and tests/ first.
 import numpy as np  # noqa: E402
 from machine import describe  # noqa: E402
 
@@ -79,9 +79,8 @@ def bench_paper(tw, y, folds) -> dict:
     raw = time.perf_counter() - t0
     model = SkillModel(C=C).fit(Z, tw.skills)
     # The live worst case: 10 s contact windows sampled at 1 kHz (the driver's top rate).
-    from synthetic_skills import random_demo
-
     from kroco_ros.core.recognition.segmentation import segment
+    from support.synthetic_skills import random_demo
 
     rng = np.random.default_rng(1)
     long_1khz = []
@@ -147,15 +146,14 @@ def main(argv: list[str] | None = None) -> int:
     path = Path(a.dataset)
     note = ''
     if not path.exists() and path == SHIPPED:
-        from synthetic_skills import make_interactions
-
         from kroco_ros.core.recognition.dataset import write_dataset
+        from support.synthetic_skills import make_interactions
 
         path = Path(tempfile.mkdtemp()) / 'synthetic.h5'
         write_dataset(path, make_interactions(50, seed=0))
         note = (
             f'NOTE: {SHIPPED.name} is not there; this run used 400 SYNTHETIC windows from '
-            f'bench/synthetic_skills.py'
+            f'tests/support/synthetic_skills.py'
         )
         print(note)
     tw = windows_from_dataset(read_dataset(path))

@@ -15,7 +15,7 @@ kroco_driver:
 kroco_segmenter:
   ros__parameters:
     # Segmentation: the defaults of core/recognition/segmentation.py SegmentationParams, written out
-    # to be seen and changed here (tests/test_defaults.py keeps them equal).
+    # to be seen and changed here (tests/core/test_defaults.py keeps them equal).
     force_threshold: 2.0        # delta_f [N]
     torque_threshold: 0.3       # delta_m [Nm]
     gap_s: 0.25                 # free-motion gaps shorter than this are merged (paper: 250 ms)

@@ -10,12 +10,27 @@ import os
 import subprocess
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-# A domain of this test run's own, so parallel runs (or a live graph) do not cross.
+# A domain of this test run's own, so parallel runs (or a live graph) do not cross, and
+# one of each pytest-xdist worker's own (gw0, gw1, ...: the run's domain plus its number;
+# the workers inherit the run's KROCO_TEST_DOMAIN_ID). Domains stay within 100..232.
 if 'KROCO_TEST_DOMAIN_ID' not in os.environ:
     os.environ['KROCO_TEST_DOMAIN_ID'] = str(100 + os.getpid() % 100)
-os.environ['ROS_DOMAIN_ID'] = os.environ['KROCO_TEST_DOMAIN_ID']
+os.environ['ROS_DOMAIN_ID'] = str(
+    int(os.environ['KROCO_TEST_DOMAIN_ID'])
+    + int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').removeprefix('gw') or 0)
+)
 
 import pytest
+
+TIERS = ('core', 'lint', 'ros', 'processes')
+
+
+def pytest_collection_modifyitems(items):
+    """Mark each test with its tier, the folder it lives in (`-m core`, `-m "not processes"`)."""
+    for item in items:
+        tier = item.path.parent.name
+        if tier in TIERS:
+            item.add_marker(getattr(pytest.mark, tier))
 
 
 def ros_env(**extra: str) -> dict[str, str]:

@@ -283,7 +283,7 @@ class Heartbeat:
     can stay deaf to participants that outlived the killed one (the shared-memory port
     of the same number is made anew while they still write to the old one; Fast-DDS
     issues #5053, PR #4728). Measured here: in 8 of 78 runs of
-    `tests/test_classifier_node_kill.py` the sixth restart of the classifier never
+    `tests/processes/test_classifier_node_kill.py` the sixth restart of the classifier never
     received a window from the long-lived peer; a new participant joining healed it
     within 3 s. Killing and restarting such a node is that cure."""
 

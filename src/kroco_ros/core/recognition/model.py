@@ -434,7 +434,7 @@ class _FastSvm:
     kernel against the support vectors, one-vs-one decision values (`_RbfOvo`), the Platt
     sigmoids and the same pairwise coupling, without scikit-learn's per-call overhead (tens
     of us instead of hundreds). It computes the same numbers as the Pipeline; SkillModel
-    checks that at every fit, and tests/test_model.py on training and new windows."""
+    checks that at every fit, and tests/core/test_model.py on training and new windows."""
 
     def __init__(self, pipeline, Z: np.ndarray):
         scaler, model = pipeline.named_steps['scale'], pipeline.named_steps['svm']

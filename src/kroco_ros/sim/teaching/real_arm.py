@@ -2,7 +2,7 @@
 `sensor_style: real_arm`, profile `sim`): the wrench in a wrist sensor's own frame with
 its bias and white noise, the pose at a lower rate with stamps of its own, the gripper as
 the fingers' `sensor_msgs/JointState` at 20 Hz without effort (as franka_gripper).
-Recognition must give the same labels as from the clean stream (tests/test_real_arms.py).
+Recognition must give the same labels as from the clean stream (tests/processes/test_real_arms.py).
 
 The sensor's bias is a constant offset in its own frame, which the base frame sees turn
 with the tool; the tool's weight is not added here (the simulated wrench is already

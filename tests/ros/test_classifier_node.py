@@ -1,0 +1,229 @@
+"""The classifier node in-process: labels, corrections that retrain, and bad input survived."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
+from kroco_msgs.srv import GetModelInfo
+from kroco_ros.core.recognition.features import extract_many
+from kroco_ros.core.recognition.model import SkillModel
+from kroco_ros.core.samples import Samples
+from kroco_ros.messages.convert import window_to_msg
+from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
+from support.rosutil import spin_until, wait_for_subscribers
+from support.windows import T0, synthetic_window
+
+
+@pytest.fixture(scope='module')
+def model_file(tmp_path_factory):
+    rng = np.random.default_rng(0)
+    kinds = ['press', 'press_and_slide'] * 20
+    model = SkillModel(C=100, trained_on='test windows').fit(
+        extract_many([synthetic_window(k, rng) for k in kinds]), kinds
+    )
+    path = tmp_path_factory.mktemp('model') / 'model.npz'
+    model.save(path)
+    return path
+
+
+@pytest.fixture
+def graph(ros_context, model_file, tmp_path):
+    import rclpy
+
+    node = Classifier(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter('model_path', value=str(model_file)),
+            Parameter('corrections_path', value=str(tmp_path / 'corrections.sqlite')),
+        ],
+    )
+    node.limiter.period_s = 0.0
+    warnings = []
+    node.limiter.logger = type('L', (), {'warning': lambda self, t: warnings.append(t)})()
+    peer = rclpy.create_node('peer', context=ros_context)
+    labels = []
+    peer.create_subscription(SkillLabel, 'skill_labels', labels.append, 10)
+    receipts = []
+    peer.create_subscription(
+        SkillCorrectionReceipt, 'skill_correction_receipts', receipts.append, ALL_KEPT
+    )
+    peer.receipts = receipts
+    pub = peer.create_publisher(ContactWindow, 'contact_windows', 10)
+    # A sender whose queue holds everything it sends (a burst must all arrive).
+    corr = peer.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    ex.add_node(peer)
+    assert wait_for_subscribers(ex, [pub, corr])
+    assert spin_until(ex, lambda: peer.count_publishers('skill_labels') > 0)
+    assert spin_until(ex, lambda: peer.count_publishers('skill_correction_receipts') > 0)
+    yield node, peer, pub, corr, labels, warnings, ex
+    node.close()
+    ex.shutdown()
+    node.destroy_node()
+    peer.destroy_node()
+
+
+def test_labels_windows_and_retrains_on_corrections(graph):
+    node, peer, pub, corr, labels, warnings, ex = graph
+    rng = np.random.default_rng(1)
+    truth = ['press', 'press_and_slide', 'press', 'press_and_slide']
+    for i, kind in enumerate(truth):
+        pub.publish(window_to_msg(synthetic_window(kind, rng, t0=T0 + 10 * i), 100 + i, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 4)
+    assert [m.skill for m in labels] == truth
+    for m in labels:
+        assert list(m.skills) == ['press', 'press_and_slide']
+        assert abs(sum(m.probabilities) - 1) < 1e-5
+        assert m.confidence == pytest.approx(max(m.probabilities))
+        assert m.model_version == 1
+    assert labels[1].window_id == 101 and labels[1].start.sec == int(T0 + 10)
+
+    # The teacher says window 102 was a slide after all, and accepts window 101.
+    corr.publish(SkillCorrection(window_id=102, skill='press_and_slide'))
+    corr.publish(SkillCorrection(window_id=101, skill='press_and_slide'))
+    assert spin_until(ex, lambda: len(peer.receipts) == 2, 15)
+    r = {m.window_id: m for m in peer.receipts}
+    assert r[102].stored and not r[102].confirmed and r[102].model_version == 2
+    assert r[101].stored and r[101].confirmed and r[101].reason == ''
+    assert spin_until(ex, lambda: node.model.model_version >= 2 and node.core.stored == 2, 15)
+    stored = list(node.store.corrections())
+    assert [c.skill for c in stored] == ['press_and_slide', 'press_and_slide']
+    assert stored[0].window_id == 102 and stored[0].predicted == 'press'
+    assert spin_until(ex, lambda: node.model.n_training_windows_ == 42, 15)
+
+    pub.publish(window_to_msg(synthetic_window('press', rng, t0=T0 + 100), 200, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 5)
+    assert labels[-1].model_version >= 2
+
+    client = peer.create_client(GetModelInfo, '/kroco_classifier/get_model_info')
+    assert client.wait_for_service(timeout_sec=5)
+    future = client.call_async(GetModelInfo.Request())
+    assert spin_until(ex, future.done)
+    info = future.result()
+    assert info.model_version == node.model.model_version and len(info.feature_names) == 30
+    assert '2 corrections' in info.trained_on
+    assert not warnings
+
+
+def test_bad_windows_and_corrections_are_dropped_with_a_warning(graph):
+    node, peer, pub, corr, labels, warnings, ex = graph
+    rng = np.random.default_rng(2)
+    empty = ContactWindow(id=1)
+    one = window_to_msg(synthetic_window('press', rng).slice(0, 1), 2, 'base')
+    nan_w = synthetic_window('press', rng)
+    nan_w.force[5, 2] = np.nan
+    ragged = window_to_msg(synthetic_window('press', rng), 4, 'base')
+    ragged.torque = ragged.torque[:-2]
+    for m in (empty, one, window_to_msg(nan_w, 3, 'base'), ragged):
+        pub.publish(m)
+    corr.publish(SkillCorrection(window_id=999, skill='press'))  # never labelled
+    corr.publish(SkillCorrection(window_id=1, skill='juggle'))  # no such skill
+    assert spin_until(ex, lambda: len(warnings) >= 6)
+    text = '\n'.join(warnings)
+    for expected in (
+        'window 1 dropped',
+        'window 2 dropped',
+        'window 3 dropped: NaN',
+        'window 4 dropped',
+        'unknown window 999',
+        "unknown skill 'juggle'",
+    ):
+        assert expected in text, expected
+    assert spin_until(ex, lambda: len(peer.receipts) == 2)
+    reasons = sorted(m.reason for m in peer.receipts)
+    assert 'unknown skill' in reasons[0] and 'unknown window 999' in reasons[1]
+    assert not any(m.stored for m in peer.receipts)
+    assert not labels and node.core.stored == 0 and len(node.store) == 0
+    # Still working:
+    pub.publish(window_to_msg(synthetic_window('press_and_slide', rng), 5, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 1)
+    assert labels[0].skill == 'press_and_slide'
+
+
+def _turn(rng, t0=T0, rate=200.0):
+    """A window like no training window of the fixture model: the tool turns 90 degrees
+    against 1 Nm while pressing (a turn, which the press/slide model never saw)."""
+    w = synthetic_window('press', rng, t0=t0, rate=rate)
+    n = len(w)
+    a = np.linspace(0.0, np.pi / 2, n)
+    q = np.column_stack([np.zeros(n), np.zeros(n), np.sin(a / 2), np.cos(a / 2)])
+    torque = np.zeros((n, 3))
+    torque[:, 2] = -1.0
+    return Samples(w.t, w.position, q, w.force, torque, w.gripper_width, w.grasp_status)
+
+
+def test_labels_say_how_unfamiliar_a_window_is(graph):
+    _node, _peer, pub, _corr, labels, _warnings, ex = graph
+    rng = np.random.default_rng(7)
+    wins = [
+        synthetic_window('press', rng, t0=T0),
+        synthetic_window('press_and_slide', rng, t0=T0 + 10),
+    ]
+    wins.append(_turn(rng, t0=T0 + 20))
+    for i, w in enumerate(wins):
+        pub.publish(window_to_msg(w, 200 + i, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 3)
+    assert [m.unfamiliar for m in labels] == [False, False, True]
+    assert labels[2].novelty > 1.0 >= max(labels[0].novelty, labels[1].novelty) >= 0.0
+    # The confidence stays the calibrated probability of the label (docs/recognition.md).
+    assert labels[2].confidence == pytest.approx(max(labels[2].probabilities))
+
+
+def test_a_thousand_corrections_in_a_second_all_get_a_receipt(graph):
+    node, peer, pub, corr, labels, _warnings, ex = graph
+    rng = np.random.default_rng(3)
+    node.core.cache_size = 2000
+    n_windows = 20
+    for i in range(n_windows):  # contact_windows keeps 10: one at a time
+        pub.publish(window_to_msg(synthetic_window('press', rng, t0=T0 + 10 * i), 1000 + i, 'base'))
+        assert spin_until(ex, lambda n=i + 1: len(labels) == n, 30)
+    for k in range(1000):
+        m = SkillCorrection(window_id=1000 + k % n_windows, skill='press')
+        m.header.stamp.sec, m.header.stamp.nanosec = 1, k
+        corr.publish(m)
+    assert spin_until(ex, lambda: len(peer.receipts) == 1000, 120)
+    assert sorted(m.correction_stamp.nanosec for m in peer.receipts) == list(range(1000))
+    assert all(m.stored and m.confirmed for m in peer.receipts)
+    assert len(node.store) == 1000
+
+
+def test_kroco_correct_waits_for_the_receipt_and_says_what_happened(graph):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    node, _peer, pub, _corr, labels, _warnings, ex = graph
+    kroco = str(Path(sys.executable).parent / 'kroco')
+    pub.publish(window_to_msg(synthetic_window('press', np.random.default_rng(4)), 300, 'base'))
+    assert spin_until(ex, lambda: len(labels) == 1)
+
+    def run(*args, env=None):
+        p = subprocess.Popen(
+            [kroco, 'correct', *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+        )
+        assert spin_until(ex, lambda: p.poll() is not None, 60)
+        return p.returncode, p.stdout.read()
+
+    code, out = run('300', 'press_and_slide')
+    assert code == 0 and 'press_and_slide stored, in model version 2' in out, out
+    code, out = run('301', 'press')
+    assert code == 1 and 'refused: unknown window 301' in out, out
+    code, out = run('300', 'juggle')
+    assert code == 1 and "unknown skill 'juggle'" in out, out
+    other = dict(
+        os.environ, ROS_DOMAIN_ID=str((int(os.environ.get('ROS_DOMAIN_ID', '0')) + 101) % 232)
+    )
+    code, out = run('300', 'press', '--wait', '1', env=other)
+    assert code == 2 and 'is the classifier running' in out, out
+    assert len(node.store) == 1

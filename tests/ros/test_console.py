@@ -1,0 +1,157 @@
+"""`kroco console` used as a teacher would, with textual's own test pilot: labels arrive,
+the teacher accepts or picks the right skill with one key, receipts come back; and the
+same with a real classifier node: a wrong label corrected in the console yields a receipt,
+a higher model version and the corrected skill for a replayed copy of that window."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+import numpy as np
+import pytest
+from textual.widgets import RichLog
+
+from kroco_ros.core.skills import SKILLS
+from kroco_ros.nodes.console import ConsoleApp, LabelRow, ReceiptRow
+
+
+def _row(wid, skill, conf, version=1, start=100.0):
+    others = [(s, (1 - conf) / 2) for s in ('press', 'touch', 'contour') if s != skill][:2]
+    return LabelRow(wid, start, start + 1.5, skill, conf, [(skill, conf), *others], version)
+
+
+def _cell(app, wid, column):
+    from textual.widgets import DataTable
+
+    return str(app.query_one(DataTable).get_cell(str(wid), column))
+
+
+def test_the_teacher_accepts_and_corrects_with_single_keys():
+    sent = []
+    app = ConsoleApp(send=lambda w, s: sent.append((w, s)) or len(sent))
+
+    async def drive():
+        async with app.run_test(size=(140, 30)) as pilot:
+            app.add_label(_row(11, 'press', 0.93, start=100.0))
+            app.add_label(_row(12, 'touch', 0.41, start=103.0))
+            app.add_annotation(99.8, 101.9, 'press')
+            app.add_annotation(102.9, 104.9, 'press_and_slide')
+            await pilot.pause()
+            # Low confidence is marked; the next candidates and the truth are shown.
+            assert '?' in _cell(app, 12, 'conf') and '?' not in _cell(app, 11, 'conf')
+            assert _cell(app, 12, 'next candidates') == 'press 0.30, contour 0.30'
+            assert _cell(app, 11, 'truth') == 'press'
+            assert 'press_and_slide' in _cell(app, 12, 'truth')
+            # The cursor follows the newest label: '3' says it was press_and_slide.
+            await pilot.press('3')
+            assert sent == [(12, SKILLS[2])]
+            assert 'sent' in _cell(app, 12, 'receipt')
+            # Up to the first label, accept it.
+            await pilot.press('up', 'a')
+            assert sent[-1] == (11, 'press')
+            app.add_receipt(ReceiptRow(12, 1, 'press_and_slide', True, False, '', 2))
+            app.add_receipt(ReceiptRow(11, 2, 'press', False, False, 'unknown window 11', 0))
+            app.add_label(_row(13, 'press', 0.9, version=2, start=110.0))
+            await pilot.pause()
+            assert 'press_and_slide: stored v2' in _cell(app, 12, 'receipt')
+            log = ' '.join(line.text for line in app.query_one(RichLog).lines)
+            assert 'corrected to press_and_slide: stored, in model version 2' in log
+            assert 'refused: unknown window 11' in _cell(app, 11, 'receipt')
+            assert 'model version 2' in app.sub_title
+            # Having moved up, the cursor stays where the teacher put it.
+            await pilot.press('enter')
+            assert sent[-1] == (11, 'press')
+
+    asyncio.run(drive())
+
+
+def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context, tmp_path):
+    pytest.importorskip('rclpy')
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from kroco_msgs.msg import ContactWindow
+    from kroco_ros.messages.convert import window_to_msg
+    from kroco_ros.nodes.classifier import Classifier
+    from kroco_ros.nodes.console import RosBridge
+    from support.rosutil import wait_for_subscribers
+    from support.windows import press_slide_model, synthetic_window
+
+    rng = np.random.default_rng(0)
+    model_path = tmp_path / 'model.npz'
+    press_slide_model(rng, 20).save(model_path)
+    node = Classifier(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter('model_path', value=str(model_path)),
+            Parameter('corrections_path', value=str(tmp_path / 'store' / 'c.sqlite')),
+        ],
+    )
+    peer = rclpy.create_node('window_source', context=ros_context)
+    pub = peer.create_publisher(ContactWindow, 'contact_windows', 10)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    ex.add_node(peer)
+    assert wait_for_subscribers(ex, [pub])
+    contours = [
+        synthetic_window('contour', np.random.default_rng(100 + i), t0=1e9 + 10 * i)
+        for i in range(3)
+    ]
+    bridges = []
+    app = ConsoleApp(
+        send=lambda w, s: bridges[0].send(w, s), on_ready=lambda a: bridges.append(RosBridge(a))
+    )
+
+    async def wait(pilot, cond, timeout=30.0):
+        # The app's loop runs only between awaits, so spin the classifier's executor
+        # and let the app take the rows the bridge thread hands it, in turns.
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            ex.spin_once(timeout_sec=0.01)
+            await pilot.pause()
+        return cond()
+
+    async def drive():
+        async with app.run_test(size=(140, 30)) as pilot:
+            bridge = bridges[0]
+            assert await wait(
+                pilot,
+                lambda: (
+                    node.pub.get_subscription_count() >= 1
+                    and bridge.pub.get_subscription_count() >= 1
+                    and node.receipts.get_subscription_count() >= 1
+                ),
+            )
+            # A skill the model has never seen: every contour is labelled wrong.
+            for i, w in enumerate(contours):
+                pub.publish(window_to_msg(w, 500 + i, 'base'))
+                assert await wait(pilot, lambda n=i: len(app.labels) == n + 1)
+            assert all(app.labels[500 + i].skill != 'contour' for i in range(3))
+            # The teacher walks up the list and presses 4 (contour) on each row.
+            await pilot.press('4', 'up', '4', 'up', '4')
+            assert await wait(pilot, lambda: len(app.receipts) == 3)
+            await pilot.pause()
+            assert all(r.stored and r.skill == 'contour' for r in app.receipts)
+            assert all('stored' in _cell(app, 500 + i, 'receipt') for i in range(3))
+            assert await wait(
+                pilot, lambda: node.core.wait_idle(0) and node.model.model_version >= 2
+            )
+            # A replayed copy of the first window, under a new id, is now a contour.
+            pub.publish(window_to_msg(contours[0], 600, 'base'))
+            assert await wait(pilot, lambda: 600 in app.labels)
+            assert app.labels[600].skill == 'contour'
+            assert app.labels[600].model_version > app.labels[500].model_version
+
+    try:
+        asyncio.run(drive())
+    finally:
+        for b in bridges:
+            b.close()
+        node.close()
+        ex.shutdown()
+        node.destroy_node()
+        peer.destroy_node()

@@ -1,0 +1,47 @@
+"""Child processes for the process tier: the `kroco` command of this venv, and a child
+whose output lines are collected as they come."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from conftest import ros_env
+
+KROCO = str(Path(sys.executable).parent / 'kroco')
+
+
+class Proc:
+    """A child process whose output lines are collected as they come."""
+
+    def __init__(self, args, **kw):
+        self.p = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=ros_env(), **kw
+        )
+        self.lines = []
+        self._t = threading.Thread(target=lambda: self.lines.extend(self.p.stdout), daemon=True)
+        self._t.start()
+
+    def wait_line(self, prefix, count=1, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            hits = [x for x in self.lines if x.startswith(prefix)]
+            if len(hits) >= count:
+                return hits[-1]
+            if self.p.poll() is not None:
+                break
+            time.sleep(0.02)
+        raise AssertionError(f'no {count}x {prefix!r} in {self.lines}')
+
+    def finish(self, timeout=30.0):
+        rc = self.p.wait(timeout=timeout)
+        self._t.join(timeout=5)
+        return rc
+
+    def kill(self):
+        if self.p.poll() is None:
+            self.p.kill()
+            self.p.wait()
