@@ -1,0 +1,162 @@
+"""Rotations, in one place: unit quaternions in x y z w order (ROS's and PyBullet's),
+rotation matrices and rotation vectors.
+
+Two forms of the same maths:
+- the array functions take numpy arrays, one rotation (4,) or many (..., 4) at once;
+- the `_f` functions take and return plain tuples of floats, for the per-sample loops of
+  the stream join, where one numpy call costs more than the arithmetic it does.
+tests/core/test_geometry.py holds the two forms equal, and each to an independent
+construction (Rodrigues' formula, SciPy's Rotation).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# ------------------------------------------------------------------------------ arrays
+
+
+def quat_mul(a, b) -> np.ndarray:
+    """Hamilton product a * b of quaternions (..., 4), broadcast."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack(
+        (
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ),
+        -1,
+    )
+
+
+def quat_conj(q) -> np.ndarray:
+    """The conjugate (the inverse, for a unit quaternion) of quaternions (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    return np.concatenate([-q[..., :3], q[..., 3:]], axis=-1)
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of quaternions (..., 4), normalised first."""
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def rotate(q, v) -> np.ndarray:
+    """Vectors (..., 3) rotated by unit quaternions (..., 4), broadcast."""
+    return np.einsum('...ij,...j->...i', quat_to_matrix(q), np.asarray(v, dtype=float))
+
+
+def rotvec_to_quat(v) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation vectors (..., 3) (axis times angle [rad])."""
+    v = np.asarray(v, dtype=float)
+    th = np.linalg.norm(v, axis=-1, keepdims=True)
+    k = v / np.where(th > 0, th, 1.0)
+    return np.concatenate([k * np.sin(th / 2), np.cos(th / 2)], axis=-1)
+
+
+def axis_angle_quat(axis, angle: float) -> np.ndarray:
+    """The unit quaternion of a turn by `angle` [rad] about `axis` (any length but 0)."""
+    axis = np.asarray(axis, dtype=float)
+    return rotvec_to_quat(axis / np.linalg.norm(axis) * angle)
+
+
+def rotvec_to_matrix(v) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) (Rodrigues' formula)."""
+    v = np.asarray(v, dtype=float)
+    th = np.linalg.norm(v, axis=-1)
+    k = v / np.where(th > 0, th, 1.0)[..., None]
+    K = np.zeros(v.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    s, c = np.sin(th)[..., None, None], np.cos(th)[..., None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def matrix_to_rotvec(R) -> np.ndarray:
+    """The rotation vector (3,) of one rotation matrix (3, 3), for angles below pi."""
+    R = np.asarray(R, dtype=float)
+    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(c)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = np.sin(angle)
+    if s < 1e-9:
+        return 0.5 * v
+    return angle / (2.0 * s) * v
+
+
+def rotvec_between(q0, q1) -> np.ndarray:
+    """The rotation vector (3,) that turns orientation q0 into q1 (world frame), the short
+    way round."""
+    d = quat_mul(q1, quat_conj(q0))
+    if d[3] < 0:
+        d = -d
+    s = np.linalg.norm(d[:3])
+    if s < 1e-12:
+        return 2.0 * d[:3]  # the first-order limit
+    return 2.0 * np.arctan2(s, d[3]) * d[:3] / s
+
+
+def slerp(q0, q1, s: float) -> np.ndarray:
+    """Spherical linear interpolation of unit quaternions (4,), the short way round."""
+    return np.array(slerp_f(tuple(q0), tuple(q1), s))
+
+
+# --------------------------------------------------------------- tuples of floats
+
+
+def quat_mul_f(a, b) -> tuple[float, float, float, float]:
+    """`quat_mul` of two quaternions given as 4 floats."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def rotate_f(q, v) -> tuple[float, float, float]:
+    """`rotate` of one vector (3 floats) by one unit quaternion (4 floats)."""
+    x, y, z, w = q
+    vx, vy, vz = v
+    # t = 2 q_vec x v; v' = v + w t + q_vec x t
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + y * tz - z * ty,
+        vy + w * ty + z * tx - x * tz,
+        vz + w * tz + x * ty - y * tx,
+    )
+
+
+def slerp_f(q0, q1, a: float) -> tuple[float, float, float, float]:
+    """Spherical linear interpolation of unit quaternions (4 floats each), the short way
+    round, renormalised."""
+    d = q0[0] * q1[0] + q0[1] * q1[1] + q0[2] * q1[2] + q0[3] * q1[3]
+    if d < 0.0:
+        q1, d = (-q1[0], -q1[1], -q1[2], -q1[3]), -d
+    if d > 0.9995:  # nearly the same: linear, renormalised (slerp's limit)
+        q = [q0[i] + a * (q1[i] - q0[i]) for i in range(4)]
+    else:
+        th = math.acos(d)
+        s = math.sin(th)
+        w0, w1 = math.sin((1.0 - a) * th) / s, math.sin(a * th) / s
+        q = [w0 * q0[i] + w1 * q1[i] for i in range(4)]
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)

@@ -1,0 +1,60 @@
+"""core.geometry: both forms of each rotation function agree with each other and with
+SciPy's Rotation, an independent implementation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from kroco_ros.core import geometry as G
+
+
+@pytest.fixture
+def rotations():
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(50, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def test_product_and_conjugate_match_scipy(rotations):
+    a, b = rotations[:25], rotations[25:]
+    ours = G.quat_mul(a, b)
+    ref = (Rotation.from_quat(a) * Rotation.from_quat(b)).as_quat()
+    assert np.allclose(np.sign(ours[:, 3:]) * ours, np.sign(ref[:, 3:]) * ref, atol=1e-12)
+    ident = G.quat_mul(a, G.quat_conj(a))
+    assert np.allclose(np.abs(ident), [0, 0, 0, 1], atol=1e-12)
+    for x, y in zip(a, b):
+        assert np.allclose(G.quat_mul_f(tuple(x), tuple(y)), G.quat_mul(x, y), atol=1e-15)
+
+
+def test_matrices_rotation_and_rotation_vectors_match_scipy(rotations):
+    R = Rotation.from_quat(rotations)
+    assert np.allclose(G.quat_to_matrix(rotations), R.as_matrix(), atol=1e-12)
+    assert np.allclose(G.quat_to_matrix(3.0 * rotations), R.as_matrix(), atol=1e-12)
+    v = np.random.default_rng(1).normal(size=(50, 3))
+    assert np.allclose(G.rotate(rotations, v), R.apply(v), atol=1e-12)
+    for q, x in zip(rotations, v):
+        assert np.allclose(G.rotate_f(tuple(q), tuple(x)), R.__class__.from_quat(q).apply(x))
+    rv = R.as_rotvec()
+    assert np.allclose(G.rotvec_to_matrix(rv), R.as_matrix(), atol=1e-12)
+    q = G.rotvec_to_quat(rv)
+    assert np.allclose(G.quat_to_matrix(q), R.as_matrix(), atol=1e-12)
+    for m, r in zip(R.as_matrix(), rv):
+        assert np.allclose(G.matrix_to_rotvec(m), r, atol=1e-9)
+    assert np.allclose(G.axis_angle_quat([0, 0, 2.0], np.pi / 2), [0, 0, 2**-0.5, 2**-0.5])
+    assert np.allclose(G.rotvec_to_quat(np.zeros(3)), [0, 0, 0, 1])
+
+
+def test_rotation_between_and_slerp(rotations):
+    for q0, q1 in zip(rotations[:25], rotations[25:]):
+        rv = G.rotvec_between(q0, q1)
+        ref = (Rotation.from_quat(q1) * Rotation.from_quat(q0).inv()).as_rotvec()
+        assert np.allclose(rv, ref, atol=1e-9)
+        assert np.linalg.norm(rv) <= np.pi + 1e-12  # the short way round
+        half = G.slerp(q0, q1, 0.5)
+        ang = np.linalg.norm(G.rotvec_between(q0, half))
+        assert ang == pytest.approx(np.linalg.norm(rv) / 2, abs=1e-9)
+        assert np.allclose(np.abs(G.slerp(q0, q1, 1.0) @ q1), 1.0)
+    q = rotations[0]
+    assert np.allclose(G.rotvec_between(q, q), 0.0, atol=1e-15)
