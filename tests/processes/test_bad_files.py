@@ -19,6 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import ros_env
 from kroco_ros.bags.errors import BagError
 from kroco_ros.bags.reader import BagReader
 from kroco_ros.core.recognition.dataset import DatasetError, read_dataset
@@ -381,3 +382,18 @@ def test_random_message_bytes_in_a_well_formed_bag(tmp_path, payloads):
     out, err = io.StringIO(), io.StringIO()
     with redirect_stdout(out), redirect_stderr(err):
         _must_refuse_cleanly(BagError, lambda: label_bag(bag, None, SegmentationParams()), bag)
+
+
+@pytest.mark.parametrize('model', ['', '/nonexistent/policy.npz', 'not-a-policy'])
+def test_a_policy_model_that_does_not_load_is_one_line_and_exit_2(tmp_path, model):
+    if model == 'not-a-policy':
+        model = str(tmp_path / 'x.npz')
+        (tmp_path / 'x.npz').write_bytes(b'junk')
+    args = [sys.executable, '-m', 'kroco_ros.nodes.policy']
+    if model:  # none at all: the parameter unset
+        args += ['--ros-args', '-p', f'model_path:={model}']
+    p = subprocess.run(args, env=ros_env(), capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2
+    lines = [line for line in p.stdout.splitlines() if 'error' in line]
+    assert len(lines) == 1 and lines[0].startswith('kroco-policy: error:'), p.stdout + p.stderr
+    assert 'Traceback' not in p.stderr

@@ -1,10 +1,6 @@
 """Bags on disk, no ROS graph: what the writer stores is readable by other readers, and
 bad bags are refused in one line before anything is used."""
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -13,8 +9,7 @@ from kroco_ros.bags.reader import BagReader
 from kroco_ros.bags.writer import BagWriter
 from kroco_ros.messages.topics import CONTRACT_TOPICS
 from support.bags import contract_messages, write_bag
-
-KROCO = str(Path(sys.executable).parent / 'kroco')
+from support.cli import run_kroco
 
 
 @pytest.fixture(scope='module')
@@ -127,9 +122,8 @@ def test_sqlite3_bag_is_compressed_and_read_by_anyreader(tmp_path):
 
 def test_info_prints_topics_types_counts_duration_and_storage(mcap_bag):
     path, _ = mcap_bag
-    out = subprocess.run([KROCO, 'bag', 'info', str(path)], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    text = out.stdout
+    code, text, err = run_kroco('bag', 'info', path)
+    assert code == 0, err
     assert 'storage:      mcap' in text and 'zstd' in text and 'complete' in text
     assert 'duration:     2.' in text
     rows = {line.split()[0]: line.split() for line in text.splitlines() if line.startswith('/')}
@@ -198,20 +192,14 @@ def test_unfinished_mcap_reads_back_everything_up_to_the_last_flushed_chunk(tmp_
     r = BagReader(tmp_path / 'b')
     assert r.info.unfinished and r.info.lost_bytes > 0 and 'unfinished' in r.info.warnings[0]
     assert [(t, s) for t, s, _ in r.messages()] == [(t, s) for t, s, _ in messages[:600]]
-    out = subprocess.run(
-        [KROCO, 'bag', 'info', str(tmp_path / 'b')], capture_output=True, text=True
-    )
-    assert out.returncode == 0 and 'UNFINISHED' in out.stdout and 'messages:     600' in out.stdout
+    code, text, _ = run_kroco('bag', 'info', tmp_path / 'b')
+    assert code == 0 and 'UNFINISHED' in text and 'messages:     600' in text
     # kroco bag repair makes it a complete bag that any rosbag2 reader opens.
     from rosbags.highlevel import AnyReader
 
-    out = subprocess.run(
-        [KROCO, 'bag', 'repair', str(tmp_path / 'b'), str(tmp_path / 'fixed')],
-        capture_output=True,
-        text=True,
-    )
-    assert out.returncode == 0, out.stderr
-    assert 'wrote 600 messages' in out.stdout
+    code, text, err = run_kroco('bag', 'repair', tmp_path / 'b', tmp_path / 'fixed')
+    assert code == 0, err
+    assert 'wrote 600 messages' in text
     with AnyReader([tmp_path / 'fixed']) as any_reader:
         assert [(c.topic, t, bytes(d)) for c, t, d in any_reader.messages()] == [
             (t, s, d) for t, s, d in r.messages()
@@ -222,8 +210,8 @@ def test_unfinished_mcap_reads_back_everything_up_to_the_last_flushed_chunk(tmp_
 
 
 def _cli(*args):
-    out = subprocess.run([KROCO, *map(str, args)], capture_output=True, text=True, timeout=60)
-    return out.returncode, out.stderr.strip().splitlines(), out.stdout
+    code, out, err = run_kroco(*args)
+    return code, err.strip().splitlines(), out
 
 
 def _assert_refused(args, *words):

@@ -5,68 +5,25 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
 
-from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
+from kroco_msgs.msg import ContactWindow, SkillCorrection
 from kroco_msgs.srv import GetModelInfo
-from kroco_ros.core.recognition.features import extract_many
-from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.core.samples import Samples
 from kroco_ros.messages.convert import window_to_msg
-from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
-from support.rosutil import spin_until, wait_for_subscribers
+from support.classifier_graph import classifier_graph, save_press_slide_model
+from support.rosutil import spin_until
 from support.windows import T0, synthetic_window
 
 
 @pytest.fixture(scope='module')
 def model_file(tmp_path_factory):
-    rng = np.random.default_rng(0)
-    kinds = ['press', 'press_and_slide'] * 20
-    model = SkillModel(C=100, trained_on='test windows').fit(
-        extract_many([synthetic_window(k, rng) for k in kinds]), kinds
-    )
-    path = tmp_path_factory.mktemp('model') / 'model.npz'
-    model.save(path)
-    return path
+    return save_press_slide_model(tmp_path_factory.mktemp('model') / 'model.npz')
 
 
 @pytest.fixture
 def graph(ros_context, model_file, tmp_path):
-    import rclpy
-
-    node = Classifier(
-        context=ros_context,
-        parameter_overrides=[
-            Parameter('model_path', value=str(model_file)),
-            Parameter('corrections_path', value=str(tmp_path / 'corrections.sqlite')),
-        ],
-    )
-    node.limiter.period_s = 0.0
-    warnings = []
-    node.limiter.logger = type('L', (), {'warning': lambda self, t: warnings.append(t)})()
-    peer = rclpy.create_node('peer', context=ros_context)
-    labels = []
-    peer.create_subscription(SkillLabel, 'skill_labels', labels.append, 10)
-    receipts = []
-    peer.create_subscription(
-        SkillCorrectionReceipt, 'skill_correction_receipts', receipts.append, ALL_KEPT
-    )
-    peer.receipts = receipts
-    pub = peer.create_publisher(ContactWindow, 'contact_windows', 10)
-    # A sender whose queue holds everything it sends (a burst must all arrive).
-    corr = peer.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
-    ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(node)
-    ex.add_node(peer)
-    assert wait_for_subscribers(ex, [pub, corr])
-    assert spin_until(ex, lambda: peer.count_publishers('skill_labels') > 0)
-    assert spin_until(ex, lambda: peer.count_publishers('skill_correction_receipts') > 0)
-    yield node, peer, pub, corr, labels, warnings, ex
-    node.close()
-    ex.shutdown()
-    node.destroy_node()
-    peer.destroy_node()
+    with classifier_graph(ros_context, model_file, tmp_path / 'corrections.sqlite') as g:
+        yield g
 
 
 def test_labels_windows_and_retrains_on_corrections(graph):
@@ -191,39 +148,3 @@ def test_a_thousand_corrections_in_a_second_all_get_a_receipt(graph):
     assert sorted(m.correction_stamp.nanosec for m in peer.receipts) == list(range(1000))
     assert all(m.stored and m.confirmed for m in peer.receipts)
     assert len(node.store) == 1000
-
-
-def test_kroco_correct_waits_for_the_receipt_and_says_what_happened(graph):
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    node, _peer, pub, _corr, labels, _warnings, ex = graph
-    kroco = str(Path(sys.executable).parent / 'kroco')
-    pub.publish(window_to_msg(synthetic_window('press', np.random.default_rng(4)), 300, 'base'))
-    assert spin_until(ex, lambda: len(labels) == 1)
-
-    def run(*args, env=None):
-        p = subprocess.Popen(
-            [kroco, 'correct', *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env=env,
-        )
-        assert spin_until(ex, lambda: p.poll() is not None, 60)
-        return p.returncode, p.stdout.read()
-
-    code, out = run('300', 'press_and_slide')
-    assert code == 0 and 'press_and_slide stored, in model version 2' in out, out
-    code, out = run('301', 'press')
-    assert code == 1 and 'refused: unknown window 301' in out, out
-    code, out = run('300', 'juggle')
-    assert code == 1 and "unknown skill 'juggle'" in out, out
-    other = dict(
-        os.environ, ROS_DOMAIN_ID=str((int(os.environ.get('ROS_DOMAIN_ID', '0')) + 101) % 232)
-    )
-    code, out = run('300', 'press', '--wait', '1', env=other)
-    assert code == 2 and 'is the classifier running' in out, out
-    assert len(node.store) == 1

@@ -122,23 +122,3 @@ def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, polic
         ex.shutdown()
         node.destroy_node()
         peer.destroy_node()
-
-
-@pytest.mark.parametrize('model', ['', '/nonexistent/policy.npz', 'not-a-policy'])
-def test_a_model_that_does_not_load_is_one_line_and_exit_2(tmp_path, model):
-    import subprocess
-    import sys
-
-    from conftest import ros_env
-
-    if model == 'not-a-policy':
-        model = str(tmp_path / 'x.npz')
-        (tmp_path / 'x.npz').write_bytes(b'junk')
-    args = [sys.executable, '-m', 'kroco_ros.nodes.policy']
-    if model:  # none at all: the parameter unset
-        args += ['--ros-args', '-p', f'model_path:={model}']
-    p = subprocess.run(args, env=ros_env(), capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2
-    lines = [line for line in p.stdout.splitlines() if 'error' in line]
-    assert len(lines) == 1 and lines[0].startswith('kroco-policy: error:'), p.stdout + p.stderr
-    assert 'Traceback' not in p.stderr
