@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip --disable-pip-version-check -q
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: setup run test bench clean data dataset model figures sample-bag
+.PHONY: setup run test test-fast lint bench clean data dataset model figures sample-bag
 DATA   := src/kroco_ros/data
 KROCO  := $(VENV)/bin/kroco
 setup: $(VENV)/.kroco-installed
@@ -30,8 +30,19 @@ $(VENV)/.kroco-installed: $(VENV)/.msgs-built setup.py package.xml
 run: setup
 	$(VENV)/bin/kroco demo --params-file config/demo.yaml
 
+# Every tier (tests/{core,lint,ros,processes}), in parallel on every core (pytest-xdist;
+# each worker on a ROS domain of its own, tests/conftest.py). What .ci/run calls.
 test: setup
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto
+
+# The quick check while working: the pure core, the simulator and the static checks.
+test-fast: setup
+	$(PY) -m pytest -n auto tests/core tests/lint
+
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 
 # The shipped data, each reproducible by one command (see docs/simulation.md,
 # docs/recognition.md, docs/bags.md). `make data` remakes dataset and model together.
@@ -51,7 +62,7 @@ sample-bag: setup
 	rm -rf bags/teaching_session bags/teaching_session_model.npz
 	scripts/record_sample_bag.sh
 
-# Benchmarks print figures (they assert nothing about time); the README quotes them.
+# Benchmarks print figures (they assert nothing about time); docs/benchmarks.md quotes them.
 bench: setup
 	$(PY) bench/bench_graph.py --rate 1000 --duration 60
 	$(PY) bench/bench_sim.py

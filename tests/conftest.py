@@ -26,11 +26,14 @@ TIERS = ('core', 'lint', 'ros', 'processes')
 
 
 def pytest_collection_modifyitems(items):
-    """Mark each test with its tier, the folder it lives in (`-m core`, `-m "not processes"`)."""
+    """Mark each test with its tier, the folder it lives in (`-m core`, `-m "not processes"`),
+    and run the slow ones first: with pytest-xdist the long process tests then run beside
+    the many short ones instead of after them."""
     for item in items:
         tier = item.path.parent.name
         if tier in TIERS:
             item.add_marker(getattr(pytest.mark, tier))
+    items.sort(key=lambda item: item.get_closest_marker('slow') is None)  # stable
 
 
 def ros_env(**extra: str) -> dict[str, str]:
