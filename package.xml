@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>kroco_ros</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Online recognition of force-based robot skills during kinesthetic teaching.</description>
   <maintainer email="maintainers@kroco-ros.example.org">kroco_ros developers</maintainer>
   <license>Apache-2.0</license>

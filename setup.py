@@ -8,7 +8,7 @@ package_name = 'kroco_ros'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     package_dir={'': 'src'},
     packages=find_packages('src'),
     include_package_data=True,

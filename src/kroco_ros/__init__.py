@@ -9,4 +9,4 @@ Layout:
     cli/     the `kroco` command line
 """
 
-__version__ = '0.1.0'
+__version__ = '0.2.0'
