@@ -14,7 +14,8 @@ import sys
 import numpy as np
 
 from kroco_ros.core.recognition.dataset import read_dataset
-from kroco_ros.core.recognition.model import UNFAMILIAR_ABOVE, SkillModel, default_model_path
+from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.novelty import UNFAMILIAR_ABOVE
 from kroco_ros.core.recognition.training import windows_from_dataset
 from kroco_ros.core.skills import SKILLS
 

@@ -34,7 +34,8 @@ from machine import describe  # noqa: E402
 
 from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.recognition.features import extract_many  # noqa: E402
-from kroco_ros.core.recognition.model import SkillModel, choose_c  # noqa: E402
+from kroco_ros.core.recognition.model import SkillModel  # noqa: E402
+from kroco_ros.core.recognition.svm import choose_c  # noqa: E402
 from kroco_ros.core.recognition.training import (  # noqa: E402
     held_out_predictions,
     labels,

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from kroco_ros.core.recognition.features import FEATURE_NAMES, extract, extract_many
-from kroco_ros.core.recognition.model import ModelError, SkillModel, default_model_path
+from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.model_file import ModelError
 from kroco_ros.core.recognition.segmentation import segment
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
@@ -236,11 +237,11 @@ def test_retrained_adds_windows_and_a_new_skill(data):
 
 def test_out_of_fold_decision_in_numpy_equals_libsvms(data):
     """The calibration folds' decision values come from a numpy evaluation of each fold's
-    SVM (`_RbfOvo`), not from SVC.decision_function: the same numbers to rounding, also
+    SVM (`RbfOvo`), not from SVC.decision_function: the same numbers to rounding, also
     for a fold without some skill and for two skills (scikit-learn's flipped binary sign)."""
     from sklearn.preprocessing import MinMaxScaler
 
-    from kroco_ros.core.recognition import model as M
+    from kroco_ros.core.recognition import svm as M
 
     Z, skills, _ = data
     y = np.array([SKILLS.index(s) for s in skills])
@@ -260,7 +261,7 @@ def test_fitting_threads_do_not_change_the_model(data, monkeypatch):
     """The calibration folds and the final fit run on FIT_THREADS threads; each writes only
     its own rows, so the model is the same to the bit with one thread or two: the same
     rows give the same model."""
-    from kroco_ros.core.recognition import model as M
+    from kroco_ros.core.recognition import svm as M
 
     Z, skills, _ = data
     models = []
@@ -277,11 +278,11 @@ def test_fitting_threads_do_not_change_the_model(data, monkeypatch):
 
 def test_pipeline_on_raw_windows(data):
     """The Table I extractor as the first Pipeline step: fit and predict on windows."""
-    from kroco_ros.core.recognition.model import _quiet, make_pipeline
+    from kroco_ros.core.recognition.svm import make_pipeline, quiet_small_folds
 
     _, skills, wins = data
     y = np.array([SKILLS.index(s) for s in skills])
-    with _quiet():
+    with quiet_small_folds():
         pipe = make_pipeline(100.0, with_features=True).fit(wins, y)
     assert (pipe.predict(wins) == y).mean() > 0.9
 

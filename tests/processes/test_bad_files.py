@@ -22,7 +22,8 @@ from hypothesis import strategies as st
 from kroco_ros.bags.errors import BagError
 from kroco_ros.bags.reader import BagReader
 from kroco_ros.core.recognition.dataset import DatasetError, read_dataset
-from kroco_ros.core.recognition.model import ModelError, SkillModel, default_model_path
+from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.model_file import ModelError
 
 KROCO = str(Path(sys.executable).parent / 'kroco')
 # Derandomized: each test asserts it saw both outcomes (read / refused), which depends on

@@ -43,7 +43,8 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
 
     from ..core.recognition import training as T
     from ..core.recognition.features import FEATURE_NAMES
-    from ..core.recognition.model import SkillModel, choose_c
+    from ..core.recognition.model import SkillModel
+    from ..core.recognition.svm import choose_c
 
     Z, y = tw.features, T.labels(tw.skills)
     res: dict = {
@@ -279,7 +280,8 @@ def figures(r: dict, out_dir) -> list:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from ..core.recognition.model import ModelError, SkillModel
+    from ..core.recognition.model import SkillModel
+    from ..core.recognition.model_file import ModelError
     from .train import load_windows
 
     if args.folds < 2:

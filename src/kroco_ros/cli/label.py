@@ -76,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
     conditioning = conditioning_from_args(args)
     model = None
     if not args.segment_only:
-        from kroco_ros.core.recognition.model import ModelError, SkillModel, default_model_path
+        from kroco_ros.core.recognition.model import SkillModel, default_model_path
+        from kroco_ros.core.recognition.model_file import ModelError
 
         try:
             model = SkillModel.load(args.model or default_model_path())

@@ -112,7 +112,8 @@ def _overrides(args) -> dict[str, list[str]]:
     if args.seed is not None:
         driver += ['-p', f'seed:={args.seed}']
     if args.model:
-        from kroco_ros.core.recognition.model import ModelError, SkillModel
+        from kroco_ros.core.recognition.model import SkillModel
+        from kroco_ros.core.recognition.model_file import ModelError
 
         try:  # the one line here, not a classifier that fails after the graph is up
             SkillModel.load(args.model)

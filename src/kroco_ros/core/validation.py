@@ -175,7 +175,7 @@ def check_record(rec: dict, fields: Sequence[Field]) -> dict:
     return out
 
 
-# -- the skill model file (core/recognition/model.py) ----------------------------------
+# -- the skill model file (core/recognition/model_file.py) -----------------------------
 
 
 def skill_name(v):
@@ -242,7 +242,7 @@ def _one_of(values: Sequence[int], what: str) -> Checker:
     return check
 
 
-#: Hyper-parameters of the SVM pipeline (model.make_pipeline).
+#: Hyper-parameters of the SVM pipeline (svm.make_pipeline).
 MODEL_HYPERPARAMETERS: tuple[Field, ...] = (
     Field('C', number(above=0.0, hi=1e12)),
     Field(
@@ -260,7 +260,7 @@ MODEL_HYPERPARAMETERS: tuple[Field, ...] = (
 @cache
 def model_metadata_fields() -> tuple[Field, ...]:
     """The table of a model file's metadata record (model.SkillModel.metadata)."""
-    from .recognition.model import (  # model.py calls us: import at first use
+    from .recognition.model_file import (  # model_file.py calls us: import at first use
         FORMAT,
         READS_FORMAT_VERSIONS,
     )

@@ -35,7 +35,8 @@ import numpy as np
 from ..samples import Samples
 from ..skills import SKILLS, UnknownSkillError, skill_id
 from .corrections import CorrectionStore
-from .model import ModelError, SkillModel
+from .model import SkillModel
+from .model_file import ModelError
 from .stream import MAX_FORCE_N, MAX_TORQUE_NM
 
 _VERSION_KEY = 'model_version'
@@ -49,7 +50,7 @@ def one_blas_thread() -> None:
     of rows): a second OpenBLAS thread saves nothing, and after each call it spins, so it
     took a core from the labels and from the fitting threads (a retraining with 1,000
     corrections cost 80 ms more CPU with two BLAS threads than with one, docs/corrections.md).
-    The SVM fits run on their own threads instead (core.recognition.model.FIT_THREADS)."""
+    The SVM fits run on their own threads instead (core.recognition.svm.FIT_THREADS)."""
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1, user_api='blas')

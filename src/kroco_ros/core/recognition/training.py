@@ -24,8 +24,9 @@ from ..samples import Samples
 from ..skills import SKILLS
 from .dataset import Dataset
 from .features import FEATURE_NAMES, N_FEATURES, extract
-from .model import RANDOM_STATE, SkillModel, _quiet, make_pipeline
+from .model import SkillModel
 from .segmentation import SegmentationParams, segment
+from .svm import RANDOM_STATE, make_pipeline, quiet_small_folds
 
 
 @dataclass
@@ -141,7 +142,7 @@ def held_out_predictions(
     """The fold loop: for each (train, test) split, the paper's pipeline fitted on the
     training rows labels the test rows. Rows in no test set stay -1."""
     pred = np.full(len(y), -1, dtype=y.dtype)
-    with _quiet():
+    with quiet_small_folds():
         for tr, te in splits:
             pred[te] = predict_labels(make_pipeline(C).fit(Z[tr], y[tr]), Z[te])
     return pred

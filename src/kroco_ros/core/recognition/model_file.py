@@ -1,0 +1,134 @@
+"""The skill model's file: an .npz archive without pickles, and the checks of what it holds.
+
+Three arrays: `features`, the training windows' Table I features (n, 30); `skills`, the
+skill of each window; `metadata`, a JSON record: format and format version, the kroco_ros,
+features and scikit-learn versions, the resampling rate and feature names, the skills,
+what the model was trained on, its model version, its hyper-parameters and novelty
+measure, and whatever else the model carries (the C search, the number of corrections).
+Loading re-fits the model on those arrays (SkillModel.load), so a file does not depend on
+scikit-learn's pickle format, and retraining on the teacher's corrections is just
+re-fitting on more rows.
+
+`read` checks a file before anything uses it: every metadata field by its row of
+the model file's table (core/validation.py), the arrays' types, shapes and values, so
+a missing, damaged, hand-edited or incompatible file ends in one `ModelError` line that
+names the file and what is wrong. SkillModel.load adds, in the same form, what only the
+fit can tell: skills this kroco_ros does not know, metadata skills that are not those of
+the training windows.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_path
+from .features import N_FEATURES
+
+FORMAT = 'kroco_ros skill model'
+FORMAT_VERSION = 2
+#: Older format versions this kroco_ros still reads. A file holds the training features and
+#: skills, and loading re-fits the model on them, so a version 1 file (probabilities from
+#: libsvm's internal Platt scaling) loads and gets this version's calibration and novelty.
+READS_FORMAT_VERSIONS = (1, 2)
+#: The metadata fields SkillModel.metadata writes from the model itself; any other field
+#: of a file is the model's extra metadata, kept through a load and the next save.
+RESERVED_FIELDS = frozenset(
+    {
+        'format',
+        'format_version',
+        'kroco_ros_version',
+        'features_version',
+        'resample_hz',
+        'feature_names',
+        'skills',
+        'trained_on',
+        'n_training_windows',
+        'model_version',
+        'hyperparameters',
+        'sklearn_version',
+        'novelty',
+    }
+)
+
+
+class ModelError(Exception):
+    """A model file that cannot be used: missing, corrupt or incompatible (one clear line)."""
+
+
+def write(
+    path: str | os.PathLike, metadata: dict, features: np.ndarray, skills: Sequence[str]
+) -> Path:
+    """Write a model file atomically: `path` holds the old file or the complete new one."""
+    path = Path(path)
+    buf = io.BytesIO()
+    np.savez_compressed(
+        buf,
+        metadata=np.array(json.dumps(metadata, indent=1)),
+        features=features,
+        skills=np.array(skills, dtype='U32'),
+    )
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(buf.getvalue())
+    return path
+
+
+def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str]]:
+    """The checked metadata record, training features (n, 30) and skills (n names) of a
+    model file; ModelError (one line) if it is missing, corrupt or incompatible."""
+    path = Path(path)
+    if not path.exists():
+        raise ModelError(f'{path}: no such model file')
+    if path.is_dir():
+        raise ModelError(f'{path}: is a directory, not a model file')
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in ('metadata', 'features', 'skills') if k in npz.files}
+    except Exception as e:  # zipfile.BadZipFile, ValueError, OSError, EOFError, ...
+        raise ModelError(
+            f'{path}: not a kroco_ros model file or corrupt ({type(e).__name__}: {e})'
+        ) from None
+    missing = {'metadata', 'features', 'skills'} - set(arrays)
+    if missing:
+        raise ModelError(
+            f'{path}: not a kroco_ros model file (missing {", ".join(sorted(missing))})'
+        )
+    try:
+        meta = json.loads(str(arrays['metadata']))
+    except (ValueError, TypeError, RecursionError) as e:  # RecursionError: [[[[...
+        raise ModelError(f'{path}: corrupt metadata ({e})') from None
+    meta = _check_metadata(path, meta)
+    Z, labels = arrays['features'], arrays['skills']
+    if Z.dtype.kind not in 'fiu' or labels.dtype.kind not in 'US' or labels.ndim != 1:
+        raise ModelError(
+            f'{path}: corrupt: features of type {Z.dtype} and skills of type '
+            f'{labels.dtype} {labels.shape} (expected numbers and a list of names)'
+        )
+    labels = [str(s) for s in labels.tolist()]
+    if Z.ndim != 2 or Z.shape[1] != N_FEATURES or len(Z) != len(labels) or len(Z) == 0:
+        raise ModelError(f'{path}: corrupt: features of shape {Z.shape} for {len(labels)} skills')
+    if int(meta.get('n_training_windows', len(Z))) != len(Z):
+        raise ModelError(
+            f'{path}: corrupt: metadata says {meta["n_training_windows"]} '
+            f'training windows, file holds {len(Z)}'
+        )
+    if not np.isfinite(Z).all():
+        raise ModelError(f'{path}: corrupt: training features contain NaN or infinite values')
+    return meta, Z, labels
+
+
+def _check_metadata(path: Path, meta: object) -> dict:
+    """The metadata record with every field checked by its table (core/validation.py)."""
+    from ..validation import FieldError, check_record, model_metadata_fields
+
+    if not isinstance(meta, dict):
+        raise ModelError(f'{path}: corrupt metadata (not a JSON record)')
+    try:
+        return check_record(meta, model_metadata_fields())
+    except FieldError as e:
+        raise ModelError(f'{path}: metadata {e}') from None
