@@ -19,11 +19,36 @@ import numpy as np
 from ..atomic import atomic_path
 from ..samples import GRASP_UNKNOWN, KROCO_RATE_HZ, Samples
 from ..skills import KROCO_LABEL_STRINGS, SKILLS, UnknownSkillError, skill_id
-from ..validation import DATASET_ENTRY_FIELDS, FieldError, check_record
+from ..validation import Field, FieldError, check_record, integer, number, shown, text
 
 
 class DatasetError(Exception):
     """A dataset that cannot be read as KROCO layout; the message says what and where."""
+
+
+def _label_string(v):
+    v = text(max_len=200)(v)
+    if v.strip():
+        try:
+            skill_id(v)
+        except UnknownSkillError:
+            raise FieldError(
+                f'{shown(v)} is not a KROCO label string '
+                f'({", ".join(map(repr, KROCO_LABEL_STRINGS.values()))})'
+            ) from None
+    return v
+
+
+#: Attributes of one /data/<i> entry, checked before the entry is read (core/validation.py's
+#: checkers). `speed` is the teacher's pace factor (1 = nominal).
+DATASET_ENTRY_FIELDS: tuple[Field, ...] = (
+    Field('label', integer(0, len(SKILLS) - 1)),
+    Field('label_string', _label_string),
+    Field('tool', text(max_len=1000)),
+    Field('environment', text(max_len=1000)),
+    Field('hash', text(max_len=200)),
+    Field('speed', number(above=0.0, hi=100.0)),
+)
 
 
 @dataclass

@@ -10,7 +10,7 @@ scikit-learn's pickle format, and retraining on the teacher's corrections is jus
 re-fitting on more rows.
 
 `read` checks a file before anything uses it: every metadata field by its row of
-the model file's table (core/validation.py), the arrays' types, shapes and values, so
+METADATA_FIELDS (core/validation.py's checkers), the arrays' types, shapes and values, so
 a missing, damaged, hand-edited or incompatible file ends in one `ModelError` line that
 names the file and what is wrong. SkillModel.load adds, in the same form, what only the
 fit can tell: skills this kroco_ros does not know, metadata skills that are not those of
@@ -28,7 +28,23 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path
-from .features import N_FEATURES
+from ..skills import SKILLS, UnknownSkillError, skill_id
+from ..validation import (
+    Checker,
+    Field,
+    FieldError,
+    boolean,
+    check_record,
+    either,
+    integer,
+    kind_of,
+    list_of,
+    number,
+    record,
+    shown,
+    text,
+)
+from .features import FEATURE_NAMES, FEATURES_VERSION, N_FEATURES, RESAMPLE_HZ
 
 FORMAT = 'kroco_ros skill model'
 FORMAT_VERSION = 2
@@ -59,6 +75,111 @@ RESERVED_FIELDS = frozenset(
 
 class ModelError(Exception):
     """A model file that cannot be used: missing, corrupt or incompatible (one clear line)."""
+
+
+# -- the metadata record's table -------------------------------------------------------
+
+
+def _skill_name(v):
+    if not isinstance(v, str):
+        raise FieldError(f'expected a skill name, got {kind_of(v)} {shown(v)}')
+    try:
+        return skill_id(v)
+    except UnknownSkillError as e:
+        raise FieldError(str(e)) from None
+
+
+def _same_features(v):
+    names = list_of(text(max_len=200))(v)
+    if names != list(FEATURE_NAMES):
+        if sorted(names) == sorted(FEATURE_NAMES):
+            i = next(i for i, (a, b) in enumerate(zip(names, FEATURE_NAMES)) if a != b)
+            why = (
+                f'the same {len(names)} features in another order (item {i} is {names[i]!r}, '
+                f'this kroco_ros has {FEATURE_NAMES[i]!r} there)'
+            )
+        else:
+            extra = sorted(set(names) - set(FEATURE_NAMES))
+            lacking = sorted(set(FEATURE_NAMES) - set(names))
+            why = (
+                f'{len(names)} features that differ from the {len(FEATURE_NAMES)} Table I '
+                f'features this kroco_ros computes (unknown: {shown(extra)}, '
+                f'lacking: {shown(lacking)})'
+            )
+        raise FieldError(f'{why}; retrain it with `kroco train`')
+    return names
+
+
+def _same(value, what: str, base: Checker) -> Checker:
+    def check(v):
+        v = base(v)
+        if v != value:
+            raise FieldError(
+                f'{shown(v)}, but this kroco_ros {what} {value!r}; retrain it with `kroco train`'
+            )
+        return v
+
+    return check
+
+
+def _format_is(name: str) -> Checker:
+    def check(v):
+        if v != name:
+            raise FieldError(f'{shown(v)}, so not a kroco_ros model file (expected {name!r})')
+        return v
+
+    return check
+
+
+def _one_of(values: Sequence[int], what: str) -> Checker:
+    def check(v):
+        v = integer()(v)
+        if v not in values:
+            raise FieldError(
+                f'{v}, but this kroco_ros {what} {", ".join(map(str, values))}; '
+                'retrain it with `kroco train`'
+            )
+        return v
+
+    return check
+
+
+#: Hyper-parameters of the SVM pipeline (svm.make_pipeline), as the metadata records them.
+HYPERPARAMETER_FIELDS: tuple[Field, ...] = (
+    Field('C', number(above=0.0, hi=1e12)),
+    Field(
+        'gamma',
+        either("'scale', 'auto' or a number > 0", text(('scale', 'auto')), number(above=0.0)),
+    ),
+    Field('kernel', text(('rbf',))),
+    Field('scaler', text(max_len=200)),
+    # true in format 1 (libsvm's Platt scaling), a description of the calibration in 2
+    Field('probability', either('true or a description', boolean, text(max_len=1000))),
+    Field('random_state', integer(0)),
+)
+
+
+#: The table of a model file's metadata record (SkillModel.metadata writes it).
+METADATA_FIELDS: tuple[Field, ...] = (
+    Field('format', _format_is(FORMAT), required=True),
+    Field('format_version', _one_of(READS_FORMAT_VERSIONS, 'reads format versions')),
+    Field('kroco_ros_version', text(max_len=200)),
+    Field('features_version', _same(FEATURES_VERSION, 'computes version', integer())),
+    Field('resample_hz', _same(RESAMPLE_HZ, 'resamples at', number(above=0.0))),
+    Field('feature_names', _same_features),
+    Field('skills', list_of(_skill_name, max_len=len(SKILLS))),
+    Field('trained_on', text()),
+    Field('n_training_windows', integer(1)),
+    Field('model_version', integer(0)),
+    Field('hyperparameters', record(HYPERPARAMETER_FIELDS)),
+    Field('sklearn_version', text(max_len=200)),
+    Field('n_corrections', integer(0)),
+    Field('c_search', record((Field('grid', list_of(number(above=0.0))),))),
+    Field('novelty', record(())),  # what the novelty was fitted with; refitted on load
+)
+
+
+# -- writing and reading ---------------------------------------------------------------
 
 
 def write(
@@ -123,12 +244,10 @@ def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str]]:
 
 
 def _check_metadata(path: Path, meta: object) -> dict:
-    """The metadata record with every field checked by its table (core/validation.py)."""
-    from ..validation import FieldError, check_record, model_metadata_fields
-
+    """The metadata record with every field checked by its row of METADATA_FIELDS."""
     if not isinstance(meta, dict):
         raise ModelError(f'{path}: corrupt metadata (not a JSON record)')
     try:
-        return check_record(meta, model_metadata_fields())
+        return check_record(meta, METADATA_FIELDS)
     except FieldError as e:
         raise ModelError(f'{path}: metadata {e}') from None
