@@ -89,7 +89,8 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
         }
     lat = T.latency(model or final, tw.windows)
     res['latency_per_window'] = lat
-    mi = T.mutual_information(Z, y)
+    mi = T.mutual_information_with_skill(Z, y)
+    # The report's key, read by --figures and by users' scripts: kept as it was.
     res['mutual_information'] = {n: float(v) for n, v in zip(FEATURE_NAMES, mi)}
     if k_best:
         res['k_best'] = T.k_best_curve(Z, y, mi, C, folds)

@@ -284,8 +284,10 @@ def leave_one_style_out(
     }
 
 
-def mutual_information(Z: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """MI score of each feature with the skill (Fig. 5), on the [0, 1]-scaled features."""
+def mutual_information_with_skill(Z: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The mutual information of each feature with the skill (Fig. 5; scikit-learn's
+    `mutual_info_classif`, a nearest-neighbour estimate), on the [0, 1]-scaled features:
+    the first paper's feature ranking, which `k_best_curve` follows."""
     from sklearn.feature_selection import mutual_info_classif
     from sklearn.preprocessing import MinMaxScaler
 
