@@ -36,7 +36,7 @@ def main() -> None:
     )
     a = ap.parse_args()
 
-    from kroco_ros.core.policy.limits import WRENCH_NAMES, rank_inputs
+    from kroco_ros.core.policy.ranking import WRENCH_NAMES, rank_inputs
     from kroco_ros.sim.ballbox import evaluation as pe
     from kroco_ros.sim.ballbox.task import load_spec
 

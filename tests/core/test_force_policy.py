@@ -15,8 +15,9 @@ from kroco_ros.core.policy.hmm import (
     gmr_batch,
     state_loglik,
 )
-from kroco_ros.core.policy.limits import limit_velocity, mutual_information, rank_inputs
+from kroco_ros.core.policy.limits import limit_velocity
 from kroco_ros.core.policy.payload import PayloadCompensator, inertial_wrench, tared
+from kroco_ros.core.policy.ranking import mutual_information, rank_inputs
 
 
 def _two_state_sequences(rng, n_seq=6, n=300):

@@ -186,7 +186,7 @@ def _conditioning(meta: dict):
 def _rank(args) -> int:
     import numpy as np
 
-    from ..core.policy.limits import WRENCH_NAMES, rank_inputs
+    from ..core.policy.ranking import WRENCH_NAMES, rank_inputs
 
     demos, attrs, meta = _read(args.demonstrations)
     cond = _conditioning(meta)
@@ -209,7 +209,7 @@ def _train(args) -> int:
     import numpy as np
 
     from ..core.policy.force_policy import train
-    from ..core.policy.limits import WRENCH_NAMES
+    from ..core.policy.ranking import WRENCH_NAMES
 
     demos, _, meta = _read(args.demonstrations)
     inputs = tuple(s.strip() for s in args.inputs.split(',') if s.strip())

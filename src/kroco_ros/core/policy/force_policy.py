@@ -15,8 +15,9 @@ import numpy as np
 from ..atomic import atomic_path
 from ..conditioning import LowPassFilter, Payload, PayloadError
 from .hmm import GaussianHMM, OnlineGMR, fit_hmm, state_loglik
-from .limits import WRENCH_NAMES, limit_velocity
+from .limits import limit_velocity
 from .payload import PayloadCompensator, tared
+from .ranking import WRENCH_NAMES
 
 FORMAT = 'kroco_ros force policy'
 FORMAT_VERSION = 1

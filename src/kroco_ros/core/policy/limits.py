@@ -15,33 +15,3 @@ def limit_velocity(
     cmd = np.clip(np.nan_to_num(np.asarray(command, dtype=float), nan=0.0), -v_max, v_max)
     step = a_max * dt
     return np.clip(cmd, previous - step, previous + step)
-
-
-# ---------------------------------------------------------------- input selection (Sec. 3)
-WRENCH_NAMES = ('force.x', 'force.y', 'force.z', 'torque.x', 'torque.y', 'torque.z')
-
-
-def mutual_information(x: np.ndarray, y: np.ndarray, bins: int = 16) -> float:
-    """I(x; y) in nats from a 2-D histogram with equal-count bins (paper eq. 1)."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    if np.ptp(x) == 0 or np.ptp(y) == 0:
-        return 0.0
-    ex = np.unique(np.quantile(x, np.linspace(0, 1, bins + 1)))
-    ey = np.unique(np.quantile(y, np.linspace(0, 1, bins + 1)))
-    pxy, _, _ = np.histogram2d(x, y, bins=(ex, ey))
-    pxy /= pxy.sum()
-    px, py = pxy.sum(axis=1, keepdims=True), pxy.sum(axis=0, keepdims=True)
-    nz = pxy > 0
-    return float(np.sum(pxy[nz] * np.log(pxy[nz] / (px @ py)[nz])))
-
-
-def rank_inputs(wrench: np.ndarray, joints: np.ndarray, bins: int = 16) -> np.ndarray:
-    """Mean MI of each wrench component with the joint positions, averaged over the joints
-    that move (a joint held still carries no information and would only scale all six)."""
-    moving = [j for j in range(joints.shape[1]) if np.ptp(joints[:, j]) > 1e-6]
-    return np.array(
-        [
-            np.mean([mutual_information(wrench[:, k], joints[:, j], bins) for j in moving])
-            for k in range(wrench.shape[1])
-        ]
-    )
