@@ -43,7 +43,8 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
 
     from ..core.recognition import training as T
     from ..core.recognition.features import FEATURE_NAMES
-    from ..core.recognition.model import SkillModel, choose_c
+    from ..core.recognition.model import SkillModel
+    from ..core.recognition.svm import choose_c
 
     Z, y = tw.features, T.labels(tw.skills)
     res: dict = {
@@ -88,7 +89,8 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
         }
     lat = T.latency(model or final, tw.windows)
     res['latency_per_window'] = lat
-    mi = T.mutual_information(Z, y)
+    mi = T.mutual_information_with_skill(Z, y)
+    # The report's key, read by --figures and by users' scripts: kept as it was.
     res['mutual_information'] = {n: float(v) for n, v in zip(FEATURE_NAMES, mi)}
     if k_best:
         res['k_best'] = T.k_best_curve(Z, y, mi, C, folds)
@@ -279,7 +281,8 @@ def figures(r: dict, out_dir) -> list:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from ..core.recognition.model import ModelError, SkillModel
+    from ..core.recognition.model import SkillModel
+    from ..core.recognition.model_file import ModelError
     from .train import load_windows
 
     if args.folds < 2:
