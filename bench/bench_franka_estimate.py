@@ -30,9 +30,10 @@ from machine import describe
 
 from kroco_ros.cli.calibrate import FLOOR_PERCENTILE
 from kroco_ros.core.conditioning import Conditioner, ConditioningParams
+from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.segmentation import SegmentationParams
-from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter
+from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.sim.teaching.real_arm import JointTorqueEstimate

@@ -23,8 +23,9 @@ import time
 import numpy as np
 from machine import describe
 
+from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.segmentation import OnlineSegmenter
-from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter
+from kroco_ros.core.recognition.stream import StreamSegmenter
 
 RATE = 1000.0
 T0 = 1_765_000_000 * 10**9

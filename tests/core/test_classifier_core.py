@@ -139,7 +139,7 @@ def test_a_label_refuses_what_a_value_by_value_check_refuses_for_the_same_reason
     as it is, and at 1 kHz, bin-averaged) must give the verdict of checking every value
     first: 'nan' before 'limit' before 'measure', and a label only for a clean window."""
     from kroco_ros.core.recognition.classifier import _peak_norm
-    from kroco_ros.core.recognition.stream import MAX_FORCE_N, MAX_TORQUE_NM
+    from kroco_ros.core.recognition.join import MAX_FORCE_N, MAX_TORQUE_NM
     from kroco_ros.core.samples import SAMPLE_FIELDS
 
     c = SkillClassifier(base_model, retrain=False)

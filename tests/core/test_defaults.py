@@ -35,7 +35,7 @@ def test_a_typed_record_converts_each_field_by_its_annotation():
     is refused."""
     import pytest
 
-    from kroco_ros.core.recognition.stream import JoinParams
+    from kroco_ros.core.recognition.join import JoinParams
     from kroco_ros.core.validation import typed_record
 
     j = typed_record(

@@ -3,6 +3,8 @@ SciPy's Rotation, an independent implementation."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -58,3 +60,14 @@ def test_rotation_between_and_slerp(rotations):
         assert np.allclose(np.abs(G.slerp(q0, q1, 1.0) @ q1), 1.0)
     q = rotations[0]
     assert np.allclose(G.rotvec_between(q, q), 0.0, atol=1e-15)
+
+
+def test_slerp_interpolates_the_rotation_angle_linearly():
+    def yaw(a):
+        return tuple(Rotation.from_rotvec([0.0, 0.0, a]).as_quat())
+
+    q = G.slerp_f(yaw(0.2), yaw(1.4), 0.25)
+    assert q == pytest.approx(yaw(0.5))
+    # q and -q are one rotation: the short way round
+    q = G.slerp_f(yaw(0.2), tuple(-x for x in yaw(0.6)), 0.5)
+    assert abs(q[3]) == pytest.approx(math.cos(0.2), abs=1e-12)

@@ -11,7 +11,9 @@ import pytest
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import conditioning_params
-from kroco_ros.core.recognition.stream import JoinParams, base_to_sensor, rotate, sensor_to_base
+from kroco_ros.core.geometry import rotate
+from kroco_ros.core.recognition.frames import base_to_sensor, sensor_to_base
+from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, load_profile, profile_path
 
 FLANGE = (0.0, 0.0, -0.1034)  # behind a Franka Hand's TCP
@@ -48,9 +50,9 @@ def test_moments_at_the_flange_whatever_the_orientation_and_mounting():
         )
         got_f, got_m = sensor_to_base(f, m, q_pose, join)
         # by hand: the sensor's moment rotated, plus the lever from the point to the sensor
-        R_f = np.array(rotate(q_pose, rotate(q_sensor, f)))
-        R_m = np.array(rotate(q_pose, rotate(q_sensor, m)))
-        lever = np.array(rotate(q_pose, p_sensor)) - np.array(rotate(q_pose, point))
+        R_f = rotate(q_pose, rotate(q_sensor, f))
+        R_m = rotate(q_pose, rotate(q_sensor, m))
+        lever = rotate(q_pose, p_sensor) - rotate(q_pose, point)
         np.testing.assert_allclose(got_f, R_f, atol=1e-12)
         np.testing.assert_allclose(got_m, R_m + np.cross(lever, R_f), atol=1e-12)
         # and the simulated sensor is its exact inverse

@@ -1,12 +1,16 @@
-"""core.recognition.stream: joining the three sensor topics by stamp, in any interleaving, and bad input."""
+"""core.recognition.stream, with its join (join.py) and frames (frames.py): joining the
+three sensor topics by stamp, in any interleaving, and bad input."""
 
 import math
 
 import numpy as np
 import pytest
 
+from kroco_ros.core.geometry import axis_angle_quat, quat_conj, rotate
+from kroco_ros.core.recognition.frames import sensor_to_base
+from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.segmentation import SegmentationParams, segment_indices
-from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter, sensor_to_base
+from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.nodes.warn import WarningLimiter
 
 RATE = 500.0
@@ -146,7 +150,7 @@ def test_a_conditioner_sees_every_joined_sample_before_segmentation():
 
 
 def _yaw(a):
-    return (0.0, 0.0, math.sin(a / 2), math.cos(a / 2))
+    return tuple(axis_angle_quat((0.0, 0.0, 1.0), a))
 
 
 def _real_arm_events(n, pose_every=2, pose_offset_ns=700_000, grip_every=25, lag=3):
@@ -194,16 +198,6 @@ def test_real_timing_gives_the_windows_of_the_exact_stamp_stream():
         yaw = 2 * np.arctan2(w.orientation[:, 2], w.orientation[:, 3])
         np.testing.assert_allclose(yaw, 0.5 * s, atol=1e-6)
         assert (w.grasp_status == 1).all() and (w.gripper_width == np.float32(0.25)).all()
-
-
-def test_slerp_interpolates_the_rotation_angle_linearly():
-    from kroco_ros.core.recognition.stream import slerp
-
-    q = slerp(_yaw(0.2), _yaw(1.4), 0.25)
-    assert q == pytest.approx(_yaw(0.5))
-    # q and -q are one rotation: the short way round
-    q = slerp(_yaw(0.2), tuple(-x for x in _yaw(0.6)), 0.5)
-    assert abs(q[3]) == pytest.approx(math.cos(0.2), abs=1e-12)
 
 
 def test_the_gripper_is_held_from_its_newest_message_at_or_before_each_sample():
@@ -265,9 +259,7 @@ def test_a_sensor_frame_stream_segments_as_the_base_frame_one():
     for k in range(n):
         ns = T0 + round(k * 1e9 / RATE)
         q = _yaw(0.5 * t[k])
-        qi = (-q[0], -q[1], -q[2], q[3])
-        from kroco_ros.core.recognition.stream import rotate
-
+        qi = quat_conj(q)
         out += seg.add_pose(ns, (0, 0, 0), q)
         out += seg.add_wrench(ns, rotate(qi, (fz[k], 0, 0)), rotate(qi, (0, 0, mz[k])))
         out += seg.add_gripper(ns, 0.0, -1)
@@ -297,7 +289,7 @@ def _stream(seg, n, skip=lambda part, k: False, frame=lambda k: 'base', offset=0
 def test_a_pose_that_stops_keeps_memory_bounded_and_labelling_resumes():
     seg = StreamSegmenter(max_pending=400)
     out = _stream(seg, 5000, skip=lambda part, k: part == 'p' and 1000 <= k < 4000)
-    assert len(seg._wrench) <= 400 and len(seg._pose_t) <= 400
+    assert len(seg.topics.wrench) <= 400 and len(seg.topics.pose_t) <= 400
     out += seg.flush()
     kinds = [k for k, _ in seg.keyed_warnings()]
     assert kinds == ['pose']

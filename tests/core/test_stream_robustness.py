@@ -363,10 +363,11 @@ def test_random_streams_never_raise_and_cut_the_reference_windows():
                 out += seg.add_wrench(ns, (0.0, 0.0, fz), (0.0, 0.0, 0.0))
                 out += seg.add_pose(ns, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
                 # Bounded memory: nothing waits beyond the next message or the confirmation.
-                assert len(seg._wrench) <= 1 and len(seg._cand) <= 0.1 * 500 + 1  # confirmation
+                assert len(seg.topics.wrench) <= 1
+                assert len(seg.clock.candidates) <= 0.1 * 500 + 1  # confirmation
                 assert (
-                    len(seg._pose_t) <= seg.max_pending
-                    and len(seg._side['pose'][1]) <= seg.max_pending
+                    len(seg.topics.pose_t) <= seg.max_pending
+                    and len(seg.clock.side['pose'][1]) <= seg.max_pending
                 )
         out += seg.flush()
         seg.keyed_warnings()

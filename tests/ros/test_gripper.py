@@ -96,7 +96,8 @@ def test_an_unknown_grasp_with_nan_width_is_legal_through_windows_and_datasets(t
     from kroco_ros.core.recognition.corrections import CorrectionStore
     from kroco_ros.core.recognition.dataset import read_dataset
     from kroco_ros.core.recognition.features import extract
-    from kroco_ros.core.recognition.stream import JoinParams, StreamSegmenter
+    from kroco_ros.core.recognition.join import JoinParams
+    from kroco_ros.core.recognition.stream import StreamSegmenter
     from kroco_ros.messages.convert import msg_to_window, window_to_msg
 
     seg = StreamSegmenter(join=JoinParams(gripper=False), epoch_ns=None)

@@ -17,8 +17,9 @@ from pathlib import Path
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.gripper import FingerGripper, FingerParams
+from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.segmentation import SegmentationParams
-from kroco_ros.core.recognition.stream import Conditioner, JoinParams, StreamSegmenter
+from kroco_ros.core.recognition.stream import Conditioner, StreamSegmenter
 from kroco_ros.core.validation import typed_record
 
 from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame

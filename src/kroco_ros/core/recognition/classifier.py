@@ -35,8 +35,8 @@ import numpy as np
 from ..samples import Samples
 from ..skills import SKILLS, UnknownSkillError, skill_id
 from .corrections import CorrectionStore
+from .join import MAX_FORCE_N, MAX_TORQUE_NM
 from .model import ModelError, SkillModel
-from .stream import MAX_FORCE_N, MAX_TORQUE_NM
 
 _VERSION_KEY = 'model_version'
 #: How much lower the retraining worker (and the fitting threads it starts) runs than the

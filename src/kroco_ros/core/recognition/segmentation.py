@@ -109,7 +109,7 @@ class OnlineSegmenter:
 
     `push` returns the contact window that the sample closed, or None. Samples must
     arrive with strictly increasing, finite times; the caller checks that (see
-    `kroco_ros.core.recognition.stream`), this class only segments.
+    `kroco_ros.core.recognition.join`), this class only segments.
     """
 
     def __init__(self, params: SegmentationParams = SegmentationParams()):

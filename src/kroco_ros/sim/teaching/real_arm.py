@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kroco_ros.core.recognition.stream import JoinParams, base_to_sensor
+from kroco_ros.core.recognition.frames import base_to_sensor
+from kroco_ros.core.recognition.join import JoinParams
 
 
 @dataclass(frozen=True)
