@@ -6,7 +6,8 @@ import itertools
 import numpy as np
 import pytest
 
-from kroco_ros.core.conditioning import Payload, rotation_matrices
+from kroco_ros.core.conditioning import Payload
+from kroco_ros.core.geometry import quat_to_matrix
 from kroco_ros.core.policy.force_policy import Conditioning, ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.core.policy.hmm import (
     OnlineGMR,
@@ -94,7 +95,7 @@ def test_dynamic_compensation_removes_the_payload_inertia():
             q = _rotation_about_z(angle[k])
             # What the sensor reads: weight and bias, plus the inertial part.
             fs, ms = pl.wrench(q)
-            R = rotation_matrices(q)
+            R = quat_to_matrix(q)
             fd, md = inertial_wrench(
                 pl, inertia, R, np.array([0, 0, w[k]]), np.array([0, 0, al[k]]), np.zeros(3)
             )

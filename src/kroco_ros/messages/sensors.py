@@ -96,7 +96,7 @@ class SensorConfig:
     @classmethod
     def from_parameters(cls, values: dict) -> SensorConfig:
         """From parameter values (missing ones take the defaults); ProfileError if bad."""
-        # The signal conditioning's parameters live beside these (core/conditioning.py).
+        # The signal conditioning's parameters live beside these (core/conditioning/).
         unknown = sorted(set(values) - set(PARAMETERS) - set(CONDITIONING))
         if unknown:
             raise ProfileError(f'unknown segmenter parameter {", ".join(unknown)}')

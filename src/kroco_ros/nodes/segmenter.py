@@ -54,7 +54,7 @@ class Segmenter(Node):
         self.config = SensorConfig.from_parameters(values)  # ProfileError: run_node exits 2
         self.params = self.config.segmentation
         self.frame_id = self.config.frame_id
-        # Signal conditioning (core/conditioning.py, docs/conditioning.md), off by default.
+        # Signal conditioning (core/conditioning/, docs/conditioning.md), off by default.
         cond = {k: self.declare_parameter(k, d).value for k, d in CONDITIONING.items()}
         cp = conditioning_params(**cond)  # ValueError, PayloadError: run_node exits 2
         self.conditioner = Conditioner(cp) if cp.active else None

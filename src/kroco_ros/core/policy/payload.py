@@ -1,5 +1,5 @@
 """Dynamic (inertial) compensation of a held payload, on top of the graph's gravity
-compensation and low-pass (`core/conditioning.py`), force-domain LfD paper Sec. 2:
+compensation and low-pass (`core/conditioning/`), force-domain LfD paper Sec. 2:
 compensate the box's mass dynamically so that the teacher feels only the ball.
 
 A rigid payload of mass m, centre of mass c (tool/pose frame) and inertia I_c (about c,
@@ -17,18 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..conditioning import Payload, rotation_matrices
-
-
-def _rotvec(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of a rotation matrix."""
-    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = np.sin(angle)
-    if s < 1e-9:
-        return 0.5 * v
-    return angle / (2.0 * s) * v
+from ..conditioning import Payload
+from ..geometry import matrix_to_rotvec, quat_to_matrix
 
 
 def inertial_wrench(
@@ -46,7 +36,7 @@ def inertial_wrench(
 
 def tared(payload: Payload, force, torque, orientation_xyzw) -> Payload:
     """`payload` with the sensor bias from one reading of the payload alone at rest."""
-    R = rotation_matrices(np.asarray(orientation_xyzw, dtype=float))
+    R = quat_to_matrix(np.asarray(orientation_xyzw, dtype=float))
     f0, m0 = payload.with_bias((0, 0, 0), (0, 0, 0)).wrench(orientation_xyzw)
     # The bias is fixed to the sensor (tool frame): rotate the residual into it.
     bf = R.T @ (np.asarray(force, dtype=float) - f0)
@@ -80,12 +70,12 @@ class PayloadCompensator:
         f, m = self.payload.subtract(force, torque, orientation_xyzw)
         if not self.dynamic:
             return f, m
-        R = rotation_matrices(np.asarray(orientation_xyzw, dtype=float))
+        R = quat_to_matrix(np.asarray(orientation_xyzw, dtype=float))
         p = None if position is None else np.asarray(position, dtype=float)
         omega = alpha = accel = np.zeros(3)
         if self._t is not None and self._R is not None and t_ns > self._t:
             dt = (t_ns - self._t) * 1e-9
-            omega = _rotvec(R @ self._R.T) / dt
+            omega = matrix_to_rotvec(R @ self._R.T) / dt
             alpha = (omega - self._omega) / dt
             if p is not None and self._p is not None:
                 v = (p - self._p) / dt
