@@ -18,6 +18,7 @@ from kroco_ros.core.conditioning import (
     merge_still_blocks,
     still_blocks,
 )
+from kroco_ros.core.geometry import rotvec_to_quat
 
 PAYLOAD = Payload(1.3, (0.01, -0.02, 0.09), (0.4, -0.3, 0.2), (0.02, -0.015, 0.01))
 
@@ -88,7 +89,7 @@ def test_identify_payload_recovers_mass_centre_of_mass_and_bias():
 def test_identify_payload_refuses_poses_that_only_turn_about_gravity():
     # Turning about the vertical never changes the weight seen in the tool frame's z.
     ang = np.linspace(0, np.pi, 6)
-    q = np.stack([np.zeros(6), np.zeros(6), np.sin(ang / 2), np.cos(ang / 2)], axis=1)
+    q = rotvec_to_quat(np.outer(ang, [0.0, 0.0, 1.0]))
     f, m = PAYLOAD.wrench(q)
     with pytest.raises(PayloadError, match='at least 3 orientations'):
         identify_payload(q, f, m)
@@ -143,7 +144,7 @@ def _stream(rng, n=6000, rate=1000.0):
     t_ns = (np.arange(n) * (1e9 / rate)).astype(np.int64)
     ang = np.clip((np.arange(n) - 2000) / 2000, 0, 1) * 1.2
     axis = np.array([1.0, 0.5, 0.0]) / np.linalg.norm([1.0, 0.5, 0.0])
-    q = np.concatenate([np.sin(ang / 2)[:, None] * axis, np.cos(ang / 2)[:, None]], axis=1)
+    q = rotvec_to_quat(ang[:, None] * axis)
     f, m = _still_wrench(PAYLOAD, q, rng, noise=(0.06, 0.003))
     return t_ns, f, m, q
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from kroco_ros.core.geometry import quat_mul, rotvec_to_matrix, rotvec_to_quat
 from kroco_ros.core.recognition.features import (
     FEATURE_NAMES,
     N_FEATURES,
@@ -15,7 +16,7 @@ from kroco_ros.core.recognition.features import (
 from kroco_ros.core.recognition.segmentation import segment
 from kroco_ros.core.samples import SAMPLE_FIELDS, Samples
 from kroco_ros.core.skills import SKILLS
-from support.synthetic_skills import _quat, _quat_mul, _rot, make_interactions, random_demo
+from support.synthetic_skills import make_interactions, random_demo
 
 IDX = {n: i for i, n in enumerate(FEATURE_NAMES)}
 
@@ -26,7 +27,7 @@ def _window(demo, rate, rng, noise=True) -> Samples:
 
 def _const_window(t, p, f, m=None, rotvec=None) -> Samples:
     n = len(t)
-    q = _quat(np.zeros((n, 3)) if rotvec is None else rotvec)
+    q = rotvec_to_quat(np.zeros((n, 3)) if rotvec is None else rotvec)
     return Samples(
         t, p, q, f, np.zeros((n, 3)) if m is None else m, np.zeros(n), np.zeros(n, np.int8)
     )
@@ -105,8 +106,8 @@ def test_zero_power_crossings_count_reversals_not_noise():
 
 
 def _rotate_shift(w: Samples, rotvec: np.ndarray, shift: np.ndarray) -> Samples:
-    R = _rot(rotvec[None, :])[0]
-    q = _quat_mul(_quat(rotvec[None, :]), w.orientation)
+    R = rotvec_to_matrix(rotvec)
+    q = quat_mul(rotvec_to_quat(rotvec), w.orientation)
     return Samples(
         w.t,
         w.position @ R.T + shift,

@@ -32,45 +32,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'src'))
 
+from kroco_ros.core.geometry import quat_mul, rotvec_to_matrix, rotvec_to_quat
 from kroco_ros.core.recognition.dataset import Interaction, write_dataset
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
 
 ENVIRONMENTS = {'steel_plate': 0.15, 'wood_board': 0.35, 'rubber_mat': 0.6}  # friction mu
 TOOLS = {'fingers': 0.02, 'bar': 0.10, 'cylinder': 0.06}  # lever arm [m]
-
-
-def _rot(axis_angle: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) from rotation vectors (n, 3) (Rodrigues)."""
-    aa = np.atleast_2d(axis_angle)
-    th = np.linalg.norm(aa, axis=1)
-    k = aa / np.where(th > 0, th, 1.0)[:, None]
-    K = np.zeros((len(aa), 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
-    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
-    s, c = np.sin(th)[:, None, None], np.cos(th)[:, None, None]
-    return np.eye(3) + s * K + (1 - c) * (K @ K)
-
-
-def _quat(rotvec: np.ndarray) -> np.ndarray:
-    """Quaternions x y z w (n, 4) from rotation vectors (n, 3)."""
-    th = np.linalg.norm(rotvec, axis=1)
-    k = rotvec / np.where(th > 0, th, 1.0)[:, None]
-    return np.column_stack((k * np.sin(th / 2)[:, None], np.cos(th / 2)))
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    x1, y1, z1, w1 = np.moveaxis(np.broadcast_to(a, np.broadcast_shapes(a.shape, b.shape)), -1, 0)
-    x2, y2, z2, w2 = np.moveaxis(np.broadcast_to(b, np.broadcast_shapes(a.shape, b.shape)), -1, 0)
-    return np.stack(
-        (
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        ),
-        -1,
-    )
 
 
 def _smooth_step(x: np.ndarray) -> np.ndarray:
@@ -106,9 +74,8 @@ class Demo:
             f = f + bias_f + rng.normal(0, 0.06, f.shape)
             m = m + bias_m + rng.normal(0, 0.003, m.shape)
             p = p + rng.normal(0, 2e-5, p.shape)
-        R = _rot(self.base_rot)[0]
-        qb = _quat(self.base_rot[None, :])
-        q = _quat_mul(qb, _quat(rv))
+        R = rotvec_to_matrix(self.base_rot)
+        q = quat_mul(rotvec_to_quat(self.base_rot), rotvec_to_quat(rv))
         return Samples(t + t0, p @ R.T + self.base_shift, q, f @ R.T, m @ R.T, g, h.astype(np.int8))
 
 
