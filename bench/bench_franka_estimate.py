@@ -32,6 +32,7 @@ from kroco_ros.cli.calibrate import FLOOR_PERCENTILE
 from kroco_ros.core.conditioning import Conditioner, ConditioningParams
 from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
+from kroco_ros.core.recognition.scoring import Annotation, Interval, most_overlapping, overlap
 from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.core.samples import Samples
@@ -45,7 +46,8 @@ CALIBRATE_MARGIN = 1.5  # kroco calibrate's default margin over the noise floor
 
 
 def simulate(per_skill: int, noise: float, seed: int):
-    """Per demonstration: samples, clean (f, m), estimates by kind, moment point, span."""
+    """Per demonstration: skill, samples, the streams (clean and estimates: f, m), the
+    moment point and the annotation (the demonstrated contact)."""
     estimates = {
         'estimate (hand + noise)': JointTorqueEstimate(force_noise=noise, torque_noise=noise / 10),
         'estimate without the hand': JointTorqueEstimate(
@@ -71,27 +73,27 @@ def simulate(per_skill: int, noise: float, seed: int):
                         est[name].append(e.wrench(d.robot, s.force, s.torque, rng))
                 # the simulated sensor point in the TCP frame: where the model's moments are
                 point = (0.0, 0.0, d.robot.sensor_offset - d.robot.tool.tcp_offset)
-                a = d.annotation()
+                truth = d.annotation()
             finally:
                 d.close()
             clean = ([s.force for s in samples], [s.torque for s in samples])
             streams = {'clean wrist sensor': clean}
             for name, v in est.items():
                 streams[name] = ([f for f, _ in v], [m for _, m in v])
-            demos.append((skill, samples, streams, point, (a.start, a.end)))
+            demos.append((skill, samples, streams, point, truth))
     return demos
 
 
-def _free(samples, span) -> np.ndarray:
+def _free(samples, truth: Annotation) -> np.ndarray:
     t = np.array([s.t for s in samples])
-    return (t < span[0] - FREE_MARGIN_S) | (t > span[1] + FREE_MARGIN_S)
+    return (t < truth.start - FREE_MARGIN_S) | (t > truth.end + FREE_MARGIN_S)
 
 
 def calibrated(demos, stream) -> SegmentationParams:
     """Thresholds as `kroco calibrate` proposes them from the stream's free motion."""
     fs, ms = [], []
-    for _, samples, streams, _, span in demos:
-        free = _free(samples, span)
+    for _, samples, streams, _, truth in demos:
+        free = _free(samples, truth)
         f, m = (np.asarray(x) for x in streams[stream])
         fs.append(np.linalg.norm(f[free], axis=1))
         ms.append(np.linalg.norm(m[free], axis=1))
@@ -107,7 +109,7 @@ def calibrated(demos, stream) -> SegmentationParams:
 def score(model, demos, stream, params, cutoff_hz=0.0):
     n_windows = n_free = n_ok = 0
     labels = []  # per demonstration: the label of its contact's window (None: no window)
-    for skill, samples, streams, point, span in demos:
+    for skill, samples, streams, point, truth in demos:
         join = JoinParams() if stream.startswith('clean') else JoinParams(moment_point=point)
         # (the clean streams as they are: the simulator's sensor point, or left at the TCP)
         cond = (
@@ -118,14 +120,10 @@ def score(model, demos, stream, params, cutoff_hz=0.0):
         seg = StreamSegmenter(params, conditioner=cond, join=join)
         ws = seg.segment(Samples.of(samples), *streams[stream])
         n_windows += len(ws)
-        best, best_overlap = None, 0.0
-        for w in ws:
-            overlap = min(w.t[-1], span[1]) - max(w.t[0], span[0])
-            if overlap <= 0:
-                n_free += 1
-            elif overlap > best_overlap:
-                best, best_overlap = w, overlap
-        label = None if best is None else model.label(best).skill
+        spans = [Interval(k, '', float(w.t[0]), float(w.t[-1])) for k, w in enumerate(ws)]
+        n_free += sum(overlap(s, truth) == 0.0 for s in spans)
+        best = most_overlapping(truth, spans)
+        label = None if best is None else model.label(ws[best.key]).skill
         labels.append(label)
         n_ok += label == skill
     return n_windows, n_free, n_ok, labels
@@ -135,14 +133,14 @@ def sizes(demos, stream):
     """Median |f| [N] in contact and in free motion, and median |m| [Nm] in contact (the
     moments as the segmenter gets them, before any `moment_point`)."""
     inside, free, moment = [], [], []
-    for _, samples, streams, _, span in demos:
+    for _, samples, streams, _, truth in demos:
         t = np.array([s.t for s in samples])
         f = np.linalg.norm(np.asarray(streams[stream][0]), axis=1)
         m = np.linalg.norm(np.asarray(streams[stream][1]), axis=1)
-        contact = (t >= span[0]) & (t <= span[1])
+        contact = (t >= truth.start) & (t <= truth.end)
         inside.append(f[contact])
         moment.append(m[contact])
-        free.append(f[_free(samples, span)])
+        free.append(f[_free(samples, truth)])
     return tuple(float(np.median(np.concatenate(x))) for x in (inside, free, moment))
 
 
