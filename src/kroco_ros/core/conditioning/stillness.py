@@ -1,8 +1,8 @@
 """Stillness: the blocks of a wrench stream through which the tool was held still.
 
-A still block's mean is one still pose for identifying a payload (`kroco
-calibrate-payload`), and, while the tool is free, the residual the bias is re-zeroed by
-(`rezero.py`).
+A still block's mean is one still pose for identifying a payload
+(`kroco calibrate-payload`), and, while the tool is free, the residual the bias is
+re-zeroed by (`rezero.py`).
 """
 
 from __future__ import annotations

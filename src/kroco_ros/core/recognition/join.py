@@ -44,7 +44,8 @@ MAX_TORQUE_NM = 1000.0
 @dataclass(frozen=True)
 class JoinParams:
     """How the three sensor topics are joined (docs/real_arms.md): the join's timing, the
-    wrench's frame (`frames.py`), the clock rule (`clock.py`) and the value limits."""
+    wrench's frame (`frames.py`), the clock rule (`clock.py`) and the value limits
+    (checked by `stream.py`)."""
 
     pose_tolerance_s: float = 0.1  # poses farther than this from a wrench stamp are not used
     gripper: bool = True  # False: no gripper source, every sample UNKNOWN

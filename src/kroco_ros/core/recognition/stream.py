@@ -214,7 +214,7 @@ class StreamSegmenter:
             )
 
     def _segment(self, stamp, force, torque, position, orientation, width, status):
-        """The join's sink: one complete sample conditioned and segmented."""
+        """The join's sink: one complete sample in the base frame, conditioned, segmented."""
         if self._to_base is not None:
             force, torque = self._to_base(force, torque, orientation)
         if self.conditioner is not None:
