@@ -17,8 +17,9 @@ from pathlib import Path
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.gripper import FingerGripper, FingerParams
+from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.segmentation import SegmentationParams
-from kroco_ros.core.recognition.stream import Conditioner, JoinParams, StreamSegmenter
+from kroco_ros.core.recognition.stream import Conditioner, StreamSegmenter
 from kroco_ros.core.validation import typed_record
 
 from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame
@@ -95,7 +96,7 @@ class SensorConfig:
     @classmethod
     def from_parameters(cls, values: dict) -> SensorConfig:
         """From parameter values (missing ones take the defaults); ProfileError if bad."""
-        # The signal conditioning's parameters live beside these (core/conditioning.py).
+        # The signal conditioning's parameters live beside these (core/conditioning/).
         unknown = sorted(set(values) - set(PARAMETERS) - set(CONDITIONING))
         if unknown:
             raise ProfileError(f'unknown segmenter parameter {", ".join(unknown)}')
