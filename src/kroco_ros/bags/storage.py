@@ -1,8 +1,9 @@
-"""The one small interface every bag storage implements, and the table of storages.
+"""The one small interface every bag storage implements, and what the storages share.
 
 As rosbags does (`rosbag2/storage_*.py` behind a Protocol): `BagWriter` keeps what all
 storages share (topics, counts, times, metadata, what happens on a full disk) and hands
-the file itself to one class per storage, found by name in `STORAGES`.
+the file itself to one class per storage, found by name in its table of plugins
+(writer.py). The storages import this module, a leaf, and never the writer.
 """
 
 from __future__ import annotations
@@ -26,11 +27,15 @@ def dump_yaml(obj) -> str:
 
 
 class Storage(Protocol):
+    """One storage's file inside a new bag directory `path` (which exists, empty)."""
+
     #: Messages sit in an open chunk until `flush` makes them durable (MCAP): the writer
     #: then flushes every `flush_interval_s` and keeps what was flushed on an exception.
     chunked: bool
     #: The storage file inside the bag directory.
     file_name: str
+
+    def __init__(self, path: Path, *, compress: bool, chunk_bytes: int) -> None: ...
 
     def add_topic(self, topic: str, msgtype: str, msgdef: str, rihs01: str, qos: list[Qos]) -> int:
         """Register a topic; returns its connection id."""
@@ -49,14 +54,3 @@ class Storage(Protocol):
     def abandon(self) -> None:
         """Let go of the file as it is, after a failure (no footer, no metadata)."""
         ...
-
-
-def open_storage(name: str, path: Path, compress: bool, chunk_bytes: int) -> Storage:
-    from .storage_mcap import McapStorage
-    from .storage_sqlite3 import Sqlite3Storage
-
-    table: dict[str, type] = {'mcap': McapStorage, 'sqlite3': Sqlite3Storage}
-    return table[name](path, compress=compress, chunk_bytes=chunk_bytes)
-
-
-STORAGES = ('mcap', 'sqlite3')

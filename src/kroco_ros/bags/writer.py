@@ -19,11 +19,15 @@ from rosbags.interfaces import Qos
 from rosbags.rosbag2.metadata import dump_qos_v9
 
 from .errors import BagWriteError
-from .storage import ROSBAG2_VERSION, STORAGES, open_storage
+from .storage import ROSBAG2_VERSION, Storage
+from .storage_mcap import McapStorage
+from .storage_sqlite3 import Sqlite3Storage
 from .typestore import definition_hash, kroco_typestore, msgdef_and_hash
 
 #: What a storage raises when it cannot grow: OSError (ENOSPC, EFBIG), sqlite3's "disk full".
 _STORAGE_ERRORS: tuple[type[Exception], ...] = (OSError, sqlite3.Error)
+#: The storages by rosbag2's storage identifier (metadata.yaml `storage_identifier`).
+STORAGE_PLUGINS: dict[str, type[Storage]] = {'mcap': McapStorage, 'sqlite3': Sqlite3Storage}
 #: Marks bags this project wrote (rosbag2's metadata.yaml field `ros_distro`).
 ROS_DISTRO = 'jazzy'
 
@@ -45,8 +49,10 @@ class BagWriter:
         flush_interval_s: float = 1.0,
     ) -> None:
         self.path = Path(path)
-        if storage not in STORAGES:
-            raise BagWriteError(f'unknown storage {storage!r}; choose one of {", ".join(STORAGES)}')
+        if storage not in STORAGE_PLUGINS:
+            raise BagWriteError(
+                f'unknown storage {storage!r}; choose one of {", ".join(STORAGE_PLUGINS)}'
+            )
         if self.path.exists():
             raise BagWriteError(
                 f'{self.path} exists already; a recording never overwrites, choose a new path'
@@ -68,7 +74,9 @@ class BagWriter:
             self.path.mkdir(parents=True)
         except OSError as e:
             raise BagWriteError(f'cannot create {self.path}: {e.strerror}') from None
-        self._storage = open_storage(storage, self.path, compress, chunk_bytes)
+        self._storage = STORAGE_PLUGINS[storage](
+            self.path, compress=compress, chunk_bytes=chunk_bytes
+        )
 
     # -- public ---------------------------------------------------------------------
     def add_topic(
