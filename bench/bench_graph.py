@@ -53,6 +53,7 @@ def main() -> int:
     from kroco_ros.core.skills import SKILLS
     from kroco_ros.launch import Launcher, graph_specs
     from kroco_ros.messages.convert import decode_stamp, decode_wrench, time_to_ns
+    from kroco_ros.messages.topics import CONTACT_WINDOWS, SENSOR_TOPICS, SKILL_LABELS, WRENCH
 
     skills = args.skills or list(SKILLS)
     lines: list[str] = []
@@ -105,9 +106,9 @@ def main() -> int:
         # The header stamp (= the window's last sample) is the first field of the CDR.
         windows[decode_stamp(buf)] = clock.now().nanoseconds
 
-    node.create_subscription(SkillLabel, 'skill_labels', on_label, 100)
-    node.create_subscription(WrenchStamped, 'wrench', on_wrench, 1000, raw=True)
-    node.create_subscription(ContactWindow, 'contact_windows', on_window, 10, raw=True)
+    node.create_subscription(SkillLabel, SKILL_LABELS, on_label, 100)
+    node.create_subscription(WrenchStamped, WRENCH, on_wrench, 1000, raw=True)
+    node.create_subscription(ContactWindow, CONTACT_WINDOWS, on_window, 10, raw=True)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     threading.Thread(target=ex.spin, daemon=True).start()
@@ -144,7 +145,7 @@ def main() -> int:
     )
     print(f'  {"topic":10s} {"published":>10s} {"received":>10s} {"lost":>6s}')
     if rec:
-        for i, topic in enumerate(('wrench', 'pose', 'gripper')):
+        for i, topic in enumerate(SENSOR_TOPICS):
             got = int(rec.group(i + 1))
             print(f'  {topic:10s} {published:10d} {got:10d} {published - got:6d}')
     else:

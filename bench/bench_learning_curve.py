@@ -58,6 +58,12 @@ def main() -> None:
 
     from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
     from kroco_ros.messages.convert import window_to_msg
+    from kroco_ros.messages.topics import (
+        CONTACT_WINDOWS,
+        SKILL_CORRECTION_RECEIPTS,
+        SKILL_CORRECTIONS,
+        SKILL_LABELS,
+    )
     from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
 
     ds = read_dataset(ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5')
@@ -103,18 +109,18 @@ def main() -> None:
     teacher = rclpy.create_node('teacher', context=ctx)
     labels, receipts = {}, []
     teacher.create_subscription(
-        SkillLabel, 'skill_labels', lambda m: labels.__setitem__(m.window_id, m), 100
+        SkillLabel, SKILL_LABELS, lambda m: labels.__setitem__(m.window_id, m), 100
     )
     teacher.create_subscription(
-        SkillCorrectionReceipt, 'skill_correction_receipts', receipts.append, ALL_KEPT
+        SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, receipts.append, ALL_KEPT
     )
-    pub = teacher.create_publisher(ContactWindow, 'contact_windows', 10)
-    corr = teacher.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
+    pub = teacher.create_publisher(ContactWindow, CONTACT_WINDOWS, 10)
+    corr = teacher.create_publisher(SkillCorrection, SKILL_CORRECTIONS, ALL_KEPT)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     ex.add_node(teacher)
     assert _spin_until(ex, lambda: pub.get_subscription_count() and corr.get_subscription_count())
-    assert _spin_until(ex, lambda: teacher.count_publishers('skill_correction_receipts') > 0)
+    assert _spin_until(ex, lambda: teacher.count_publishers(SKILL_CORRECTION_RECEIPTS) > 0)
 
     def held_out() -> float:
         m = node.model

@@ -69,11 +69,12 @@ class Child:
 
 def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
     from kroco_ros.messages.convert import time_to_ns
+    from kroco_ros.messages.topics import CONTACT_WINDOWS, SENSOR_TOPICS, SKILL_LABELS
 
     windows, labels = [], []
     subs = [
-        node.create_subscription(_types()[0], 'contact_windows', windows.append, 1000),
-        node.create_subscription(_types()[1], 'skill_labels', labels.append, 1000),
+        node.create_subscription(_types()[0], CONTACT_WINDOWS, windows.append, 1000),
+        node.create_subscription(_types()[1], SKILL_LABELS, labels.append, 1000),
     ]
     env = dict(os.environ, PYTHONUNBUFFERED='1', XDG_DATA_HOME=xdg)
     seg = Child(
@@ -99,9 +100,9 @@ def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
     try:
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and not (
-            node.count_publishers('contact_windows') >= 1
-            and node.count_subscribers('contact_windows') >= 2
-            and node.count_publishers('skill_labels') >= 1
+            node.count_publishers(CONTACT_WINDOWS) >= 1
+            and node.count_subscribers(CONTACT_WINDOWS) >= 2
+            and node.count_publishers(SKILL_LABELS) >= 1
         ):
             ex.spin_once(timeout_sec=0.05)
         time.sleep(0.5)
@@ -116,9 +117,7 @@ def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
                 '--rate',
                 str(rate),
                 '--topics',
-                'wrench',
-                'pose',
-                'gripper',
+                *SENSOR_TOPICS,
                 '--wait',
                 '30',
             ],
@@ -204,10 +203,11 @@ def main() -> int:
     from kroco_ros.bags.offline import label_bag
     from kroco_ros.bags.reader import BagReader
     from kroco_ros.core.recognition.model import SkillModel
+    from kroco_ros.messages.topics import WRENCH
 
     bag = Path(args.bag)
     reader = BagReader(bag)
-    wrench = reader.info.topic('wrench')
+    wrench = reader.info.topic(WRENCH)
     offline = label_bag(bag, SkillModel.load(args.model), reader=reader)
     # One sample, from the header stamps (a driver behind real time logs them slower).
     period = float(np.median(np.concatenate([np.diff(w.t) for w in offline.segments])))

@@ -58,6 +58,17 @@ def test_generated_message_matches_contract(name):
     assert cls.get_fields_and_field_types() == _contract_messages()[name]
 
 
+def test_the_topic_table_is_the_contracts():
+    """messages/topics.py names every topic of the contract's table, with its type, and
+    no other (a topic added to one and not the other is caught here)."""
+    from kroco_ros.messages.topics import CONTRACT_TOPICS
+
+    text = CONTRACT.read_text().split('## Topics', 1)[1].split('\n## ', 1)[0]
+    rows = re.findall(r'^\| `(\w+)` \| ([\w/]+) \|', text, re.M)
+    assert len(rows) == 11
+    assert dict(rows) == CONTRACT_TOPICS
+
+
 def test_gripper_constants():
     from kroco_msgs.msg import GripperState
 

@@ -17,14 +17,12 @@ from typing import Any
 import numpy as np
 
 from ..core.policy.force_policy import Demonstration
-from ..messages.topics import CONTRACT_TOPICS
+from ..messages.topics import CONTRACT_TOPICS, JOINT_STATES, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
 from .reader import BagReader
 from .typestore import kroco_typestore
 from .writer import BagWriter
 
-TOPICS = {
-    t: CONTRACT_TOPICS[t] for t in ('wrench', 'pose', 'joint_states', 'joint_velocity_commands')
-}
+TOPICS = {t: CONTRACT_TOPICS[t] for t in (WRENCH, POSE, JOINT_STATES, JOINT_VELOCITY_COMMANDS)}
 
 
 class BagDemonstrationError(Exception):
@@ -49,12 +47,12 @@ def read_bag_demonstrations(
     for topic, log_ns, data in reader.messages(TOPICS):
         name = topic.lstrip('/')
         m: Any = store.deserialize_cdr(data, TOPICS[name])  # its class is known at run time only
-        if name == 'pose':
+        if name == POSE:
             p, o = m.pose.position, m.pose.orientation
             pose = [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
-        elif name == 'joint_states':
+        elif name == JOINT_STATES:
             q = list(m.position)
-        elif name == 'joint_velocity_commands':
+        elif name == JOINT_VELOCITY_COMMANDS:
             cmd, cmd_ns = list(m.data), log_ns
         elif pose is not None and q is not None:
             w = m.wrench
@@ -138,10 +136,10 @@ def write_bag_demonstrations(
                     layout=layout, data=np.asarray(d.command[k], float)
                 )
                 writer.write(
-                    cid['joint_velocity_commands'],
+                    cid[JOINT_VELOCITY_COMMANDS],
                     ns - 1,
-                    bytes(store.serialize_cdr(cmd, TOPICS['joint_velocity_commands'])),
+                    bytes(store.serialize_cdr(cmd, TOPICS[JOINT_VELOCITY_COMMANDS])),
                 )
-                for name, msg in (('pose', pose), ('joint_states', js), ('wrench', wrench)):
+                for name, msg in ((POSE, pose), (JOINT_STATES, js), (WRENCH, wrench)):
                     writer.write(cid[name], ns, bytes(store.serialize_cdr(msg, TOPICS[name])))
             offset += d.t[-1] + gap_s

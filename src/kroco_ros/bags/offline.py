@@ -21,6 +21,7 @@ from kroco_ros.core.recognition.scoring import Annotation, Interval, most_overla
 from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.samples import Samples
 from kroco_ros.messages.sensors import SensorConfig, SensorInput
+from kroco_ros.messages.topics import ANNOTATIONS, CONTACT_WINDOWS, SKILL_LABELS
 
 from .errors import BagContentError
 from .reader import BagReader
@@ -124,7 +125,7 @@ def _config(config: SensorConfig | None, params: SegmentationParams | None) -> S
 
 def read_annotations(reader: BagReader, namespace: str = '') -> list[Annotation]:
     out = []
-    for _tp, _t, data in reader.messages([_topic(namespace, 'annotations')]):
+    for _tp, _t, data in reader.messages([_topic(namespace, ANNOTATIONS)]):
         m = reader.deserialize(data, 'kroco_msgs/msg/SkillAnnotation')
         out.append(
             Annotation(int(m.demo_id), m.skill, _sec(m.start), _sec(m.end), m.tool, m.environment)
@@ -137,11 +138,11 @@ def read_recorded(
 ) -> tuple[list[tuple[int, float, float]], dict[int, tuple[str, float]]]:
     """The live graph's own windows and labels, if the recording has them."""
     windows = []
-    for _tp, _t, data in reader.messages([_topic(namespace, 'contact_windows')]):
+    for _tp, _t, data in reader.messages([_topic(namespace, CONTACT_WINDOWS)]):
         m = reader.deserialize(data, 'kroco_msgs/msg/ContactWindow')
         windows.append((int(m.id), _sec(m.start), _sec(m.end)))
     labels = {}
-    for _tp, _t, data in reader.messages([_topic(namespace, 'skill_labels')]):
+    for _tp, _t, data in reader.messages([_topic(namespace, SKILL_LABELS)]):
         m = reader.deserialize(data, 'kroco_msgs/msg/SkillLabel')
         labels[int(m.window_id)] = (m.skill, float(m.confidence))
     return windows, labels

@@ -16,6 +16,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..messages.topics import CLOCK
 from .reader import Message
 from .ros import BAG_QOS, msg_class
 
@@ -53,7 +54,7 @@ class Player:
             from rosgraph_msgs.msg import Clock
 
             self._clock_cls = Clock
-            self.clock_pub = node.create_publisher(Clock, '/clock', CLOCK_QOS)
+            self.clock_pub = node.create_publisher(Clock, CLOCK, CLOCK_QOS)
 
     def wait_for_subscribers(self, timeout_s: float) -> list[str]:
         """Wait until every topic, /clock included when it is published, has a subscriber
@@ -61,7 +62,7 @@ class Player:
         deadline = time.monotonic() + timeout_s
         pubs = dict(self.pubs)
         if self.clock_pub is not None:
-            pubs['/clock'] = self.clock_pub
+            pubs[CLOCK] = self.clock_pub
         while True:
             missing = [n for n, p in pubs.items() if p.get_subscription_count() == 0]
             if not missing or time.monotonic() >= deadline:

@@ -11,12 +11,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..messages.topics import CONTRACT_TOPICS, SENSOR_TOPICS
+from ..messages.topics import (
+    ANNOTATIONS,
+    CONTRACT_TOPICS,
+    GRIPPER,
+    JOINT_STATES,
+    POSE,
+    SENSOR_TOPICS,
+    WRENCH,
+)
 from .typestore import kroco_typestore
 from .writer import BagWriter
 
 #: The topics written, in this order, with their contract types.
-TOPICS = {t: CONTRACT_TOPICS[t] for t in (*SENSOR_TOPICS, 'joint_states', 'annotations')}
+TOPICS = {t: CONTRACT_TOPICS[t] for t in (*SENSOR_TOPICS, JOINT_STATES, ANNOTATIONS)}
 
 
 class StreamBag:
@@ -70,7 +78,7 @@ class StreamBag:
             force=V(x=float(force[0]), y=float(force[1]), z=float(force[2])),
             torque=V(x=float(torque[0]), y=float(torque[1]), z=float(torque[2])),
         )
-        self._put('wrench', t, T['geometry_msgs/msg/WrenchStamped'](header=h, wrench=wrench))
+        self._put(WRENCH, t, T['geometry_msgs/msg/WrenchStamped'](header=h, wrench=wrench))
         pose = T['geometry_msgs/msg/Pose'](
             position=T['geometry_msgs/msg/Point'](
                 x=float(position[0]), y=float(position[1]), z=float(position[2])
@@ -82,9 +90,9 @@ class StreamBag:
                 w=float(orientation[3]),
             ),
         )
-        self._put('pose', t, T['geometry_msgs/msg/PoseStamped'](header=h, pose=pose))
+        self._put(POSE, t, T['geometry_msgs/msg/PoseStamped'](header=h, pose=pose))
         self._put(
-            'gripper',
+            GRIPPER,
             t,
             T['kroco_msgs/msg/GripperState'](
                 header=h, width=float(width), grasp_status=int(status)
@@ -93,7 +101,7 @@ class StreamBag:
         if joints is not None and self.k % self.js_every == 0:
             joint_position, joint_velocity, joint_effort = joints
             self._put(
-                'joint_states',
+                JOINT_STATES,
                 t,
                 T['sensor_msgs/msg/JointState'](
                     header=h,
@@ -125,8 +133,8 @@ class StreamBag:
             tool=tool,
             environment=environment,
         )
-        data = self.store.serialize_cdr(msg, TOPICS['annotations'])
-        self.writer.write(self.cid['annotations'], ns, bytes(data))
+        data = self.store.serialize_cdr(msg, TOPICS[ANNOTATIONS])
+        self.writer.write(self.cid[ANNOTATIONS], ns, bytes(data))
 
     def close(self) -> None:
         self.writer.close()

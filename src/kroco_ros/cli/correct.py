@@ -33,6 +33,7 @@ def run(args) -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     from kroco_msgs.msg import SkillCorrection, SkillCorrectionReceipt
+    from kroco_ros.messages.topics import SKILL_CORRECTION_RECEIPTS, SKILL_CORRECTIONS
     from kroco_ros.nodes.classifier import ALL_KEPT
 
     if not 0 <= args.window_id <= 0xFFFFFFFF:
@@ -55,19 +56,19 @@ def run(args) -> int:
                 answered.set()
 
         node.create_subscription(
-            SkillCorrectionReceipt, 'skill_correction_receipts', on_receipt, ALL_KEPT
+            SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, on_receipt, ALL_KEPT
         )
-        pub = node.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
+        pub = node.create_publisher(SkillCorrection, SKILL_CORRECTIONS, ALL_KEPT)
         deadline = time.monotonic() + args.wait
         # Spinning waits on the graph and the receipt (no sleeps): until a classifier
         # subscribes and publishes receipts, then until its answer arrives.
         while time.monotonic() < deadline and not (
-            pub.get_subscription_count() and node.count_publishers('skill_correction_receipts')
+            pub.get_subscription_count() and node.count_publishers(SKILL_CORRECTION_RECEIPTS)
         ):
             ex.spin_once(timeout_sec=0.05)
         if not pub.get_subscription_count():
             raise CliError(
-                f'nobody subscribes to skill_corrections after {args.wait:g} s; '
+                f'nobody subscribes to {SKILL_CORRECTIONS} after {args.wait:g} s; '
                 'is the classifier running (on this ROS_DOMAIN_ID)?'
             )
         pub.publish(msg)

@@ -22,7 +22,7 @@ from kroco_ros.core.recognition.stream import Conditioner, JoinParams, StreamSeg
 from kroco_ros.core.validation import typed_record
 
 from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame
-from .topics import CONTRACT_TOPICS
+from .topics import CONTRACT_TOPICS, GRIPPER, JOINT_STATES, POSE, WRENCH
 
 GRIPPER_SOURCES = ('gripper_state', 'joint_states', 'none')
 QOS_CHOICES = ('reliable', 'best_effort')
@@ -40,9 +40,9 @@ PARAMETERS: dict[str, object] = {
     'max_window_s': _SEGMENTATION.max_window_s,
     'max_window_samples': _SEGMENTATION.max_window_samples,
     'frame_id': 'base',
-    'wrench_topic': 'wrench',
-    'pose_topic': 'pose',
-    'gripper_topic': 'gripper',
+    'wrench_topic': WRENCH,
+    'pose_topic': POSE,
+    'gripper_topic': GRIPPER,
     'gripper_source': 'gripper_state',
     'gripper_joints': ['fr3_finger_joint1', 'fr3_finger_joint2'],
     'gripper_open_width': 0.08,
@@ -70,10 +70,10 @@ PARAMETERS: dict[str, object] = {
 }
 
 _TYPES = {  # by part and gripper source
-    'wrench': CONTRACT_TOPICS['wrench'],
-    'pose': CONTRACT_TOPICS['pose'],
-    'gripper_state': CONTRACT_TOPICS['gripper'],
-    'joint_states': CONTRACT_TOPICS['joint_states'],
+    'wrench': CONTRACT_TOPICS[WRENCH],
+    'pose': CONTRACT_TOPICS[POSE],
+    'gripper_state': CONTRACT_TOPICS[GRIPPER],
+    'joint_states': CONTRACT_TOPICS[JOINT_STATES],
 }
 
 

@@ -1,25 +1,47 @@
 """The contract's topics (docs/contract.md "Topics") and their message types: the one table.
 
-Plain data with no imports, so the command line can name the topics without loading
-rosbags or rclpy.
+Every node, command, bag tool and benchmark names a topic by a constant here, never by a
+string of its own. Plain data with no imports, so the command line can name the topics
+without loading rosbags or rclpy. The names are relative: a namespace or a remapping
+moves them as usual.
 """
 
 from __future__ import annotations
 
+WRENCH = 'wrench'
+POSE = 'pose'
+GRIPPER = 'gripper'
+JOINT_STATES = 'joint_states'
+ANNOTATIONS = 'annotations'
+CONTACT_WINDOWS = 'contact_windows'
+SKILL_LABELS = 'skill_labels'
+SKILL_CORRECTIONS = 'skill_corrections'
+SKILL_CORRECTION_RECEIPTS = 'skill_correction_receipts'
+JOINT_VELOCITY_COMMANDS = 'joint_velocity_commands'
+CONDITIONED_WRENCH = 'conditioned_wrench'
+
 #: Contract topics -> message type, in rosbags' type naming (package/msg/Name).
 CONTRACT_TOPICS: dict[str, str] = {
-    'wrench': 'geometry_msgs/msg/WrenchStamped',
-    'pose': 'geometry_msgs/msg/PoseStamped',
-    'gripper': 'kroco_msgs/msg/GripperState',
-    'joint_states': 'sensor_msgs/msg/JointState',
-    'annotations': 'kroco_msgs/msg/SkillAnnotation',
-    'contact_windows': 'kroco_msgs/msg/ContactWindow',
-    'skill_labels': 'kroco_msgs/msg/SkillLabel',
-    'skill_corrections': 'kroco_msgs/msg/SkillCorrection',
+    WRENCH: 'geometry_msgs/msg/WrenchStamped',
+    POSE: 'geometry_msgs/msg/PoseStamped',
+    GRIPPER: 'kroco_msgs/msg/GripperState',
+    JOINT_STATES: 'sensor_msgs/msg/JointState',
+    ANNOTATIONS: 'kroco_msgs/msg/SkillAnnotation',
+    CONTACT_WINDOWS: 'kroco_msgs/msg/ContactWindow',
+    SKILL_LABELS: 'kroco_msgs/msg/SkillLabel',
+    SKILL_CORRECTIONS: 'kroco_msgs/msg/SkillCorrection',
+    SKILL_CORRECTION_RECEIPTS: 'kroco_msgs/msg/SkillCorrectionReceipt',
     # The force policy's (docs/policy.md): what the arm is told to do, what the teacher feels.
-    'joint_velocity_commands': 'std_msgs/msg/Float64MultiArray',
-    'conditioned_wrench': 'geometry_msgs/msg/WrenchStamped',
+    JOINT_VELOCITY_COMMANDS: 'std_msgs/msg/Float64MultiArray',
+    CONDITIONED_WRENCH: 'geometry_msgs/msg/WrenchStamped',
 }
 
 #: The sensor topics the segmenter joins (wrench, pose, gripper).
-SENSOR_TOPICS: tuple[str, ...] = ('wrench', 'pose', 'gripper')
+SENSOR_TOPICS: tuple[str, ...] = (WRENCH, POSE, GRIPPER)
+
+#: Not a contract topic: the finger JointStates of the simulated driver publishing like a
+#: real arm (its sensor_style real_arm; the segmenter reads them with config/profiles/sim.yaml).
+FINGER_JOINT_STATES = 'finger_joint_states'
+#: Not ours either: ROS's simulated time, which a bag player publishes (absolute, so never
+#: moved by a namespace).
+CLOCK = '/clock'

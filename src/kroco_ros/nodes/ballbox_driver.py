@@ -21,6 +21,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from kroco_ros.messages.convert import ns_to_time
+from kroco_ros.messages.topics import JOINT_STATES, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
 from kroco_ros.nodes.runner import report_logger
 from kroco_ros.nodes.simulation import SimulationThread
 from kroco_ros.nodes.warn import WarningLimiter
@@ -48,13 +49,13 @@ class BallBoxDriving:
         self.sim = BallBox(self.spec, self.spec.start_xy(start), seed=seed)
         self.names = list(JOINT_NAMES[:7])
         self.limiter = WarningLimiter(node.get_logger())
-        self.pub_wrench = node.create_publisher(WrenchStamped, 'wrench', 100)
-        self.pub_pose = node.create_publisher(PoseStamped, 'pose', 100)
-        self.pub_joints = node.create_publisher(JointState, 'joint_states', 100)
+        self.pub_wrench = node.create_publisher(WrenchStamped, WRENCH, 100)
+        self.pub_pose = node.create_publisher(PoseStamped, POSE, 100)
+        self.pub_joints = node.create_publisher(JointState, JOINT_STATES, 100)
         self._lock = threading.Lock()
         self._cmd = np.zeros(7)
         self._cmd_at = -np.inf
-        node.create_subscription(Float64MultiArray, 'joint_velocity_commands', self._on_command, 10)
+        node.create_subscription(Float64MultiArray, JOINT_VELOCITY_COMMANDS, self._on_command, 10)
         self.ball_out_s: float | None = None
         self.t_s = 0.0  # simulated time of the last sample published
         self.commanded_samples = 0

@@ -27,6 +27,12 @@ from kroco_ros.messages.convert import (
     still_window,
     warm_up_serialization,
 )
+from kroco_ros.messages.topics import (
+    CONTACT_WINDOWS,
+    SKILL_CORRECTION_RECEIPTS,
+    SKILL_CORRECTIONS,
+    SKILL_LABELS,
+)
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -66,16 +72,14 @@ class Classifier(Node):
             f'trained on {model.n_training_windows_} windows; {len(self.store)} corrections '
             f'in {store_path}'
         )
-        self.pub = self.create_publisher(SkillLabel, 'skill_labels', 10)
+        self.pub = self.create_publisher(SkillLabel, SKILL_LABELS, 10)
         self.receipts = self.create_publisher(
-            SkillCorrectionReceipt, 'skill_correction_receipts', ALL_KEPT
+            SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, ALL_KEPT
         )
         model.label(still_window())  # first-call costs before the first window
         warm_up_serialization(SkillLabel(skills=list(model.classes_)))
-        self.create_subscription(ContactWindow, 'contact_windows', self._on_window, 10)
-        self.create_subscription(
-            SkillCorrection, 'skill_corrections', self._on_correction, ALL_KEPT
-        )
+        self.create_subscription(ContactWindow, CONTACT_WINDOWS, self._on_window, 10)
+        self.create_subscription(SkillCorrection, SKILL_CORRECTIONS, self._on_correction, ALL_KEPT)
         self.create_service(GetModelInfo, '~/get_model_info', self._on_model_info)
 
     @property

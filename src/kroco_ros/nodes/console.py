@@ -234,6 +234,12 @@ class RosBridge:
             SkillLabel,
         )
 
+        from ..messages.topics import (
+            ANNOTATIONS,
+            SKILL_CORRECTION_RECEIPTS,
+            SKILL_CORRECTIONS,
+            SKILL_LABELS,
+        )
         from .classifier import ALL_KEPT
 
         self.app = app
@@ -241,11 +247,11 @@ class RosBridge:
         rclpy.init(args=args, context=self.ctx)
         self.node = rclpy.create_node('kroco_console', namespace=namespace, context=self.ctx)
         self._SkillCorrection = SkillCorrection
-        self.pub = self.node.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
-        self.node.create_subscription(SkillLabel, 'skill_labels', self._on_label, 100)
-        self.node.create_subscription(SkillAnnotation, 'annotations', self._on_annotation, 100)
+        self.pub = self.node.create_publisher(SkillCorrection, SKILL_CORRECTIONS, ALL_KEPT)
+        self.node.create_subscription(SkillLabel, SKILL_LABELS, self._on_label, 100)
+        self.node.create_subscription(SkillAnnotation, ANNOTATIONS, self._on_annotation, 100)
         self.node.create_subscription(
-            SkillCorrectionReceipt, 'skill_correction_receipts', self._on_receipt, ALL_KEPT
+            SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, self._on_receipt, ALL_KEPT
         )
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)

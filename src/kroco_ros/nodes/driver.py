@@ -21,6 +21,15 @@ from sensor_msgs.msg import JointState
 from kroco_msgs.msg import GripperState, SkillAnnotation
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.messages.convert import ns_to_time
+from kroco_ros.messages.topics import (
+    ANNOTATIONS,
+    CONTACT_WINDOWS,
+    FINGER_JOINT_STATES,
+    GRIPPER,
+    JOINT_STATES,
+    POSE,
+    WRENCH,
+)
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.simulation import SimulationThread
 
@@ -64,13 +73,13 @@ class Driver(Node):
         self.session = TeachingSession(
             skills=skills, rate_hz=self.rate_hz, seed=seed, repeat=repeat
         )
-        self.pub_wrench = self.create_publisher(WrenchStamped, 'wrench', 1000)
-        self.pub_pose = self.create_publisher(PoseStamped, 'pose', 1000)
-        self.pub_gripper = self.create_publisher(GripperState, 'gripper', 1000)
-        self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
-        self.pub_annotation = self.create_publisher(SkillAnnotation, 'annotations', 10)
+        self.pub_wrench = self.create_publisher(WrenchStamped, WRENCH, 1000)
+        self.pub_pose = self.create_publisher(PoseStamped, POSE, 1000)
+        self.pub_gripper = self.create_publisher(GripperState, GRIPPER, 1000)
+        self.pub_joints = self.create_publisher(JointState, JOINT_STATES, 10)
+        self.pub_annotation = self.create_publisher(SkillAnnotation, ANNOTATIONS, 10)
         if self.style is not None:
-            self.pub_fingers = self.create_publisher(JointState, 'finger_joint_states', 100)
+            self.pub_fingers = self.create_publisher(JointState, FINGER_JOINT_STATES, 100)
         self.published = 0
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
@@ -83,8 +92,8 @@ class Driver(Node):
 
     def _wait_for_graph(self) -> None:
         deadline = time.monotonic() + self.wait_for_graph_s
-        gripper = 'gripper' if self.style is None else 'finger_joint_states'
-        topics = ('wrench', 'pose', gripper, 'contact_windows')
+        gripper = GRIPPER if self.style is None else FINGER_JOINT_STATES
+        topics = (WRENCH, POSE, gripper, CONTACT_WINDOWS)
         while time.monotonic() < deadline and not self.thread.stopping.is_set():
             missing = [t for t in topics if self.count_subscribers(t) == 0]
             if not missing:

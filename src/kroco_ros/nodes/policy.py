@@ -19,6 +19,7 @@ from std_msgs.msg import Float64MultiArray
 
 from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.messages.convert import time_to_ns
+from kroco_ros.messages.topics import CONDITIONED_WRENCH, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -46,10 +47,10 @@ class PolicyNode(Node):
         self.pose: np.ndarray | None = None
         self.last_input_ns: int | None = None
         self.commands = 0
-        self.pub_cmd = self.create_publisher(Float64MultiArray, 'joint_velocity_commands', 10)
-        self.pub_cond = self.create_publisher(WrenchStamped, 'conditioned_wrench', 10)
-        self.create_subscription(PoseStamped, 'pose', self._on_pose, 100)
-        self.create_subscription(WrenchStamped, 'wrench', self._on_wrench, 100)
+        self.pub_cmd = self.create_publisher(Float64MultiArray, JOINT_VELOCITY_COMMANDS, 10)
+        self.pub_cond = self.create_publisher(WrenchStamped, CONDITIONED_WRENCH, 10)
+        self.create_subscription(PoseStamped, POSE, self._on_pose, 100)
+        self.create_subscription(WrenchStamped, WRENCH, self._on_wrench, 100)
         self.create_timer(self.timeout_s / 2, self._watchdog)
         self.get_logger().info(
             f'policy {path}: inputs {", ".join(self.policy.inputs)}, joints '

@@ -23,6 +23,7 @@ from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import Conditioner, conditioning_params
 from kroco_ros.messages.convert import still_window, warm_up_serialization, window_to_msg
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
+from kroco_ros.messages.topics import CONTACT_WINDOWS
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -71,7 +72,7 @@ class Segmenter(Node):
         self.windows = 0
         self.received = dict.fromkeys(self.config.topics, 0)
         self.limiter = WarningLimiter(self.get_logger())
-        self.pub = self.create_publisher(ContactWindow, 'contact_windows', 10)
+        self.pub = self.create_publisher(ContactWindow, CONTACT_WINDOWS, 10)
         warm_up_serialization(window_to_msg(still_window(), 0, self.frame_id))
         qos = sensor_qos(self.config.qos)
         # The gripper first: when messages of one stamp are ready together, the executor
