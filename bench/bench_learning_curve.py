@@ -58,13 +58,14 @@ def main() -> None:
 
     from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
     from kroco_ros.messages.convert import window_to_msg
+    from kroco_ros.messages.qos import ALL_KEPT
     from kroco_ros.messages.topics import (
         CONTACT_WINDOWS,
         SKILL_CORRECTION_RECEIPTS,
         SKILL_CORRECTIONS,
         SKILL_LABELS,
     )
-    from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
+    from kroco_ros.nodes.classifier import Classifier
 
     ds = read_dataset(ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5')
     windows, truth = [], []

@@ -30,7 +30,7 @@ from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceip
 from kroco_ros.core.recognition.corrections import CorrectionStore
 from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.messages.convert import window_to_msg
-from kroco_ros.nodes.classifier import ALL_KEPT
+from kroco_ros.messages.qos import ALL_KEPT
 from support.killutil import kill_setup
 from support.rosutil import spin_until
 from support.windows import synthetic_window

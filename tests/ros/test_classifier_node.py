@@ -14,7 +14,8 @@ from kroco_ros.core.recognition.features import extract_many
 from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.core.samples import Samples
 from kroco_ros.messages.convert import window_to_msg
-from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
+from kroco_ros.messages.qos import ALL_KEPT
+from kroco_ros.nodes.classifier import Classifier
 from support.rosutil import spin_until, wait_for_subscribers
 from support.windows import T0, synthetic_window
 

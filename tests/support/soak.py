@@ -212,9 +212,8 @@ class Probe:
             SkillCorrectionReceipt,
             SkillLabel,
         )
-        from kroco_ros.nodes.classifier import ALL_KEPT
+        from kroco_ros.messages.qos import ALL_KEPT, sensor_qos
         from kroco_ros.nodes.runner import SpinThread
-        from kroco_ros.nodes.segmenter import sensor_qos
 
         self.spin = SpinThread()
         self.node = rclpy.create_node('kroco_soak', context=self.spin.context)

@@ -14,18 +14,11 @@ from dataclasses import dataclass
 
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..messages.qos import BAG_QOS, CLOCK_QOS
 from ..messages.topics import CLOCK
 from .reader import Message
-from .ros import BAG_QOS, msg_class
-
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+from .ros import msg_class
 
 # Reliable delivery of the last messages before the player exits, but never forever.
 _ACK_TIMEOUT = Duration(seconds=5)

@@ -15,8 +15,9 @@ from collections.abc import Callable
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from ..messages.qos import BAG_QOS
 from ..messages.topics import CONTRACT_TOPICS
-from .ros import BAG_QOS, msg_class, offered_qos
+from .ros import msg_class, offered_qos
 from .typestore import normalise_topic
 from .writer import BagWriter
 

@@ -1,21 +1,11 @@
-"""rclpy helpers the recorder and the player share (the only bag modules using rclpy)."""
+"""What the recorder and the player share on rclpy's side: the message class of a type
+name and the QoS a topic's publishers offer (the graph's own profiles: messages/qos.py)."""
 
 from __future__ import annotations
 
 import importlib
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from .errors import BagContentError
-
-#: Contract publishers are reliable and volatile (docs/contract.md "Topics"); a deep queue
-#: lets a recorder or a fast replay absorb bursts instead of dropping.
-BAG_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
 
 
 def msg_class(msgtype: str):

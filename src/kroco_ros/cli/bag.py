@@ -207,7 +207,7 @@ def _record(args) -> int:
     extra = {}
     if args.profile:
         from kroco_ros.cli.label import sensor_config
-        from kroco_ros.nodes.segmenter import sensor_qos
+        from kroco_ros.messages.qos import sensor_qos
 
         config = sensor_config(args.profile)
         qos = sensor_qos(config.qos)

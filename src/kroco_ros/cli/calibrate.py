@@ -156,8 +156,8 @@ def _live_stream(config, namespace, duration, inner):
 
     from kroco_ros.bags.ros import msg_class
     from kroco_ros.launch import StopOnSignal
+    from kroco_ros.messages.qos import sensor_qos
     from kroco_ros.messages.sensors import SensorInput
-    from kroco_ros.nodes.segmenter import sensor_qos
 
     cap = _Capture(inner)
     sensors = SensorInput(config, epoch_ns=0, conditioner=cap)

@@ -33,8 +33,8 @@ def run(args) -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     from kroco_msgs.msg import SkillCorrection, SkillCorrectionReceipt
+    from kroco_ros.messages.qos import ALL_KEPT
     from kroco_ros.messages.topics import SKILL_CORRECTION_RECEIPTS, SKILL_CORRECTIONS
-    from kroco_ros.nodes.classifier import ALL_KEPT
 
     if not 0 <= args.window_id <= 0xFFFFFFFF:
         raise CliError(f'window id {args.window_id} is not a uint32')

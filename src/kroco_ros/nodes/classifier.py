@@ -14,7 +14,6 @@ version, at INFO through `<node>.report` (nodes/runner.py).
 from __future__ import annotations
 
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
@@ -27,6 +26,7 @@ from kroco_ros.messages.convert import (
     still_window,
     warm_up_serialization,
 )
+from kroco_ros.messages.qos import ALL_KEPT
 from kroco_ros.messages.topics import (
     CONTACT_WINDOWS,
     SKILL_CORRECTION_RECEIPTS,
@@ -35,10 +35,6 @@ from kroco_ros.messages.topics import (
 )
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
-
-#: Corrections and receipts are kept, all of them: a teacher (or a script) may send a
-#: burst faster than the callback runs, and none may be dropped by a queue depth.
-ALL_KEPT = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class Classifier(Node):

@@ -234,13 +234,13 @@ class RosBridge:
             SkillLabel,
         )
 
+        from ..messages.qos import ALL_KEPT
         from ..messages.topics import (
             ANNOTATIONS,
             SKILL_CORRECTION_RECEIPTS,
             SKILL_CORRECTIONS,
             SKILL_LABELS,
         )
-        from .classifier import ALL_KEPT
 
         self.app = app
         self.ctx = Context()

@@ -15,31 +15,17 @@ from __future__ import annotations
 import time
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from kroco_msgs.msg import ContactWindow
 from kroco_ros.bags.ros import msg_class
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import Conditioner, conditioning_params
 from kroco_ros.messages.convert import still_window, warm_up_serialization, window_to_msg
+from kroco_ros.messages.qos import sensor_qos
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
 from kroco_ros.messages.topics import CONTACT_WINDOWS
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
-
-
-def sensor_qos(choice: str) -> QoSProfile:
-    """Deep queues absorb bursts; best effort matches sensors that publish best effort,
-    which a reliable subscriber never does."""
-    reliability = (
-        ReliabilityPolicy.BEST_EFFORT if choice == 'best_effort' else ReliabilityPolicy.RELIABLE
-    )
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=1000,
-        reliability=reliability,
-        durability=DurabilityPolicy.VOLATILE,
-    )
 
 
 def _first_window_id() -> int:

@@ -1,0 +1,48 @@
+"""The QoS profiles of the graph's subscriptions and publishers, in one place.
+
+Every publisher of this project is reliable (docs/contract.md "Topics"), so a default-QoS
+subscriber connects. The only module of this package that imports rclpy at its top: the
+nodes, the recorder, the player and the commands that join the graph import it; the
+offline path (`kroco label`) never does.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+
+def sensor_qos(choice: str) -> QoSProfile:
+    """The segmenter's sensor subscriptions (`sensor_qos`: 'reliable' or 'best_effort').
+    Deep queues absorb bursts; best effort matches sensors that publish best effort,
+    which a reliable subscriber never does."""
+    reliability = (
+        ReliabilityPolicy.BEST_EFFORT if choice == 'best_effort' else ReliabilityPolicy.RELIABLE
+    )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1000,
+        reliability=reliability,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+#: Corrections and receipts are kept, all of them: a teacher (or a script) may send a
+#: burst faster than the callback runs, and none may be dropped by a queue depth.
+ALL_KEPT = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+
+#: A bag's recorder and player: contract publishers are reliable and volatile; a deep
+#: queue lets a recorder or a fast replay absorb bursts instead of dropping.
+BAG_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: The player's /clock: only the latest time matters.
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
