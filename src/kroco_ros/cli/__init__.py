@@ -1,7 +1,10 @@
 """The `kroco` command line: one subcommand a module in this package.
 
-Each subcommand module defines `add_arguments(parser)` and `run(args) -> int`. They are
-imported only when used, so `kroco --help` is fast and lists every one of them.
+Each subcommand module defines `add_arguments(parser)` and `run(args) -> int`; they do
+not import one another. What several share is in two modules that are no subcommand:
+`options` (`--profile`, the signal conditioning flags, how a dataset is read) and
+`calibration_input` (the sensor samples both calibrations read). Heavy imports wait
+inside `run`, so `kroco --help` is fast and lists every subcommand.
 """
 
 from __future__ import annotations

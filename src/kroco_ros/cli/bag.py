@@ -8,6 +8,7 @@ import sys
 import time
 
 from kroco_ros.cli import CliError
+from kroco_ros.cli.options import add_profile_argument, sensor_config
 from kroco_ros.messages.topics import CONTRACT_TOPICS
 
 
@@ -28,9 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=list(CONTRACT_TOPICS),
         help='contract topics to record (default: all of them)',
     )
-    rec.add_argument(
-        '--profile',
-        metavar='NAME',
+    add_profile_argument(
+        rec,
         help="also record the sensor topics of a profile (a real arm's wrench, pose and "
         'gripper: config/profiles/NAME.yaml or a path), with its QoS',
     )
@@ -206,7 +206,6 @@ def _record(args) -> int:
             raise CliError(f'--stop-after: {args.stop_after[1]!r} is not a count') from None
     extra = {}
     if args.profile:
-        from kroco_ros.cli.label import sensor_config
         from kroco_ros.messages.qos import sensor_qos
 
         config = sensor_config(args.profile)

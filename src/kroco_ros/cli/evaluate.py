@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 
 from . import CliError
-from .train import add_dataset_arguments
+from .options import add_dataset_arguments, load_windows
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -280,7 +280,6 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from ..core.recognition.model import ModelError, SkillModel
-    from .train import load_windows
 
     if args.folds < 2:
         raise CliError(f'--folds must be at least 2, got {args.folds}')

@@ -13,6 +13,12 @@ import sys
 from dataclasses import replace
 
 from kroco_ros.cli import CliError
+from kroco_ros.cli.options import (
+    add_conditioning_arguments,
+    add_profile_argument,
+    conditioning_from_args,
+    sensor_config,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,9 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--segment-only', action='store_true', help='cut windows only, do not load a model'
     )
-    parser.add_argument(
-        '--profile',
-        metavar='NAME',
+    add_profile_argument(
+        parser,
         help="the segmenter's sensor profile the recording was made with (topics, gripper "
         'source, wrench frame, thresholds: config/profiles/NAME.yaml or a path; default: '
         "the simulated driver's topics)",
@@ -48,8 +53,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar='S',
         help='free-motion gaps shorter than S seconds are merged (default 0.25, or the profile)',
     )
-    from kroco_ros.cli.calibrate import add_conditioning_arguments
-
     add_conditioning_arguments(parser)
 
 
@@ -71,8 +74,6 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(e)) from None
     if config.warning:
         print(f'warning: !! {config.warning}', file=sys.stderr)
-    from kroco_ros.cli.calibrate import conditioning_from_args
-
     conditioning = conditioning_from_args(args)
     model = None
     if not args.segment_only:
@@ -114,16 +115,6 @@ def run(args: argparse.Namespace) -> int:
             with open(args.json, 'w') as f:
                 f.write(text + '\n')
     return 0
-
-
-def sensor_config(profile: str | None):
-    """The segmenter's sensor configuration of a profile (None: the defaults)."""
-    from kroco_ros.messages.sensors import ProfileError, SensorConfig, load_profile, profile_path
-
-    try:
-        return SensorConfig.from_parameters(load_profile(profile_path(profile)) if profile else {})
-    except ProfileError as e:
-        raise CliError(str(e)) from None
 
 
 def _print_table(result, out, labelled: bool) -> None:

@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 
 from kroco_ros.cli import CliError
+from kroco_ros.cli.options import add_profile_argument
 
 
 def _default_params() -> str:
@@ -32,9 +33,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument('--rate', type=float, metavar='HZ', help="override the driver's sample rate")
     p.add_argument('--seed', type=int, help="override the driver's random seed")
     p.add_argument('--model', help="override the classifier's model file")
-    p.add_argument(
-        '--profile',
-        metavar='NAME',
+    add_profile_argument(
+        p,
         help='sensor profile of a real arm or the simulator (config/profiles/NAME.yaml: '
         'franka, franka_ft, ur, sim; or a path); a profile without a kroco_driver section '
         'starts no simulated driver (docs/real_arms.md)',

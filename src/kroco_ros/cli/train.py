@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 
 from . import CliError
+from .options import add_dataset_arguments, load_windows
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,47 +30,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         'the latest verdict on each window, with its features as labelled)',
     )
     parser.add_argument('--quiet', action='store_true', help='print only errors')
-
-
-def add_dataset_arguments(parser: argparse.ArgumentParser) -> None:
-    """How a dataset is read (`load_windows`): its sample rate and what to do with an
-    unusable entry; train and evaluate take them alike."""
-    parser.add_argument('--rate', type=float, default=50.0, help='dataset sample rate [Hz]')
-    parser.add_argument(
-        '--skip-bad',
-        action='store_true',
-        help='skip unusable entries (listed with their reason) instead of refusing',
-    )
-
-
-def load_windows(path: str, rate: float, skip_bad: bool, quiet: bool = False):
-    """Training windows of a dataset, or CliError naming the first unusable entry."""
-    from ..core.recognition.dataset import DatasetError, read_dataset
-    from ..core.recognition.training import windows_from_dataset
-
-    try:
-        ds = read_dataset(path, rate_hz=rate)
-    except DatasetError as e:
-        raise CliError(str(e)) from None
-    tw = windows_from_dataset(ds)
-    if tw.skipped:
-        key, why = tw.skipped[0]
-        if not skip_bad:
-            raise CliError(
-                f'{path}: /data/{key}: {why} ({len(tw.skipped)} of {tw.n_entries} '
-                f'entries unusable; --skip-bad uses the rest)'
-            )
-        if not quiet:
-            for key, why in tw.skipped:
-                print(f'skipped {path}: /data/{key}: {why}')
-    if len(tw) == 0:
-        raise CliError(f'{path}: no usable contact windows in {tw.n_entries} entries')
-    if len(set(tw.skills)) < 2:
-        raise CliError(
-            f'{path}: only one skill ({tw.skills[0]}) among its windows; '
-            f'a classifier needs at least two'
-        )
-    return tw
 
 
 def _sha1(path: str) -> str:
