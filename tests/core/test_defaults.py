@@ -1,23 +1,88 @@
-"""The segmentation defaults have one place, core/recognition/segmentation.py SegmentationParams: the
-segmenter node's parameter defaults read them, and config/kroco.yaml writes them out."""
+"""Each default has one place, the core dataclass of its parameters: SegmentationParams,
+JoinParams and FingerParams (the segmenter's sensor join and fingers), ConditioningParams.
+The segmenter node's parameter defaults are read from them, and config/kroco.yaml writes
+the segmentation ones out."""
 
 from dataclasses import fields
 from pathlib import Path
 
+import pytest
 import yaml
 
+from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
+from kroco_ros.core.conditioning import ConditioningParams, RezeroParams, conditioning_params
+from kroco_ros.core.gripper import FingerParams
 from kroco_ros.core.recognition.segmentation import SegmentationParams
-from kroco_ros.messages.sensors import PARAMETERS
+from kroco_ros.core.recognition.stream import JoinParams
+from kroco_ros.messages.sensors import PARAMETERS, SensorConfig
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'kroco.yaml'
 NAMES = ('force_threshold', 'torque_threshold', 'gap_s', 'min_duration_s', 'min_samples')
 
 
-def test_the_node_defaults_are_the_core_defaults():
-    defaults = SegmentationParams()
-    assert set(NAMES) <= {f.name for f in fields(SegmentationParams)}
-    for name in NAMES:
-        assert PARAMETERS[name] == getattr(defaults, name), name
+# (dataclass, the prefix of its parameters' names, its fields that are no parameter)
+SEGMENTER_PARAMS = [
+    (SegmentationParams, '', ()),
+    (JoinParams, '', ('gripper',)),  # follows from gripper_source
+    (FingerParams, 'gripper_', ()),
+]
+
+
+@pytest.mark.parametrize(
+    ('cls', 'field', 'name'),
+    [
+        (cls, f.name, prefix + f.name)
+        for cls, prefix, skip in SEGMENTER_PARAMS
+        for f in fields(cls)
+        if f.name not in skip
+    ],
+    ids=lambda x: x if isinstance(x, str) else x.__name__,
+)
+def test_each_segmenter_parameter_defaults_to_its_core_field(cls, field, name):
+    """What the node declares (messages/sensors.py PARAMETERS) is the field's default, of
+    the same type; a tuple as a list, as ROS array parameters are."""
+    default = getattr(cls(), field)
+    declared = PARAMETERS[name]
+    if isinstance(default, tuple):
+        assert isinstance(declared, list)
+        assert [(x, type(x)) for x in declared] == [(x, type(x)) for x in default]
+    else:
+        assert (declared, type(declared)) == (default, type(default))
+
+
+def test_the_segmenter_defaults_give_the_core_defaults():
+    config = SensorConfig.from_parameters({})
+    assert config.segmentation == SegmentationParams()
+    assert config.join == JoinParams()
+    assert config.fingers == FingerParams()
+
+
+# The flat conditioning parameter -> the field it sets; `payload` is set by two of them
+# (compensate_payload, payload_file), `rezero` by its `enabled`.
+CONDITIONING_FIELDS = {
+    'filter_cutoff_hz': (ConditioningParams, 'cutoff_hz'),
+    'filter_rate_hz': (ConditioningParams, 'rate_hz'),
+    'filter_order': (ConditioningParams, 'order'),
+    'driver_subtracts_payload': (ConditioningParams, 'driver_subtracts_payload'),
+    'rezero_when_still': (RezeroParams, 'enabled'),
+}
+
+
+@pytest.mark.parametrize('name', sorted(CONDITIONING_FIELDS))
+def test_each_conditioning_parameter_defaults_to_its_core_field(name):
+    cls, field = CONDITIONING_FIELDS[name]
+    default = getattr(cls(), field)
+    assert (CONDITIONING[name], type(CONDITIONING[name])) == (default, type(default))
+
+
+def test_the_conditioning_parameters_give_the_core_defaults():
+    """Every field of ConditioningParams: the flat parameters (core/conditioning.py
+    PARAMETERS, which the segmenter declares) give the dataclass's defaults, no payload
+    among them."""
+    covered = {f for cls, f in CONDITIONING_FIELDS.values() if cls is ConditioningParams}
+    assert {f.name for f in fields(ConditioningParams)} == covered | {'payload', 'rezero'}
+    assert (CONDITIONING['compensate_payload'], CONDITIONING['payload_file']) == (False, '')
+    assert conditioning_params(**CONDITIONING) == ConditioningParams()
 
 
 def test_the_shipped_parameter_file_writes_out_the_core_defaults():

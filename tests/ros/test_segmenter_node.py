@@ -147,3 +147,29 @@ def test_a_gripper_that_never_publishes_and_a_frame_that_changes_warn_once_each(
         assert set(m.grasp_status) == {-2} and all(math.isnan(x) for x in m.gripper_width)
     assert sum('no gripper state' in t for t in warnings) == 1
     assert sum("frame_id changed from 'base' to 'tool0'" in t for t in warnings) == 1
+
+
+def test_the_node_declares_its_parameter_tables(ros_context):
+    """Names, values and types: the node declares messages/sensors.py PARAMETERS and
+    core/conditioning.py PARAMETERS, no other (tests/core/test_defaults.py ties those
+    to the core dataclasses' defaults)."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
+    from kroco_ros.messages.sensors import PARAMETERS
+
+    plain = rclpy.create_node('plain', context=ros_context)  # what every node declares
+    seg = Segmenter(context=ros_context)
+    try:
+        names = set(seg.list_parameters([], 0).names) - set(plain.list_parameters([], 0).names)
+        declared = {p.name: p for p in seg.get_parameters(sorted(names))}
+    finally:
+        seg.destroy_node()
+        plain.destroy_node()
+    table = {**PARAMETERS, **CONDITIONING}
+    assert names == set(table)
+    for name, value in table.items():
+        p = declared[name]
+        assert p.type_ == Parameter.Type.from_parameter_value(value), name
+        assert (list(p.value) if isinstance(value, list) else p.value) == value, name

@@ -12,7 +12,7 @@ and an offline labelling of its recording do exactly the same thing. No rclpy he
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
@@ -27,45 +27,34 @@ from .topics import CONTRACT_TOPICS, GRIPPER, JOINT_STATES, POSE, WRENCH
 GRIPPER_SOURCES = ('gripper_state', 'joint_states', 'none')
 QOS_CHOICES = ('reliable', 'best_effort')
 
-_SEGMENTATION = SegmentationParams()  # the segmentation defaults' one place
+
+def _parameters(defaults, prefix: str = '', skip: tuple[str, ...] = ()) -> dict[str, object]:
+    """A parameter dataclass's defaults as ROS parameters: `prefix` + field name -> the
+    default, a tuple as a list (a ROS array parameter); `skip` names fields that are no
+    parameter."""
+    out: dict[str, object] = {}
+    for f in fields(defaults):
+        if f.name not in skip:
+            value = getattr(defaults, f.name)
+            out[prefix + f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
 
 #: The segmenter node's parameters with their defaults (today's behaviour: our driver's
-#: topics, base-frame wrench, GripperState, reliable).
+#: topics, base-frame wrench, GripperState, reliable). Those of the segmentation, the
+#: join and the fingers are the core dataclasses' fields, with their defaults: each
+#: default has its one place there.
 PARAMETERS: dict[str, object] = {
-    'force_threshold': _SEGMENTATION.force_threshold,
-    'torque_threshold': _SEGMENTATION.torque_threshold,
-    'gap_s': _SEGMENTATION.gap_s,
-    'min_duration_s': _SEGMENTATION.min_duration_s,
-    'min_samples': _SEGMENTATION.min_samples,
-    'max_window_s': _SEGMENTATION.max_window_s,
-    'max_window_samples': _SEGMENTATION.max_window_samples,
+    **_parameters(SegmentationParams()),
+    # JoinParams.gripper follows from gripper_source (none: no gripper).
+    **_parameters(JoinParams(), skip=('gripper',)),
+    **_parameters(FingerParams(), prefix='gripper_'),
     'frame_id': 'base',
     'wrench_topic': WRENCH,
     'pose_topic': POSE,
     'gripper_topic': GRIPPER,
     'gripper_source': 'gripper_state',
-    'gripper_joints': ['fr3_finger_joint1', 'fr3_finger_joint2'],
-    'gripper_open_width': 0.08,
-    'gripper_closed_width': 0.002,
-    'gripper_open_margin': 0.002,
-    'gripper_holding_effort': 1.0,
-    'gripper_moving_speed': 0.005,
-    'gripper_max_age_s': 0.5,
-    'pose_tolerance_s': 0.1,
-    'wrench_frame': 'base',
-    'sensor_position': [0.0, 0.0, 0.0],
-    'sensor_orientation': [0.0, 0.0, 0.0, 1.0],
-    'wrench_sign': 1.0,
-    'moment_point': [0.0, 0.0, 0.0],  # moments about this point, TCP frame (the model's)
     'sensor_qos': 'reliable',
-    'max_pending': 5000,
-    'clock_jump_s': 1.0,
-    'clock_confirm_samples': 20,
-    'clock_confirm_s': 0.1,
-    'clock_quiet_s': 2.0,
-    'max_force_n': 10000.0,
-    'max_torque_nm': 1000.0,
-    'max_speed_m_s': 10.0,
     'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
 }
 
