@@ -1,4 +1,11 @@
-"""Layers point down: each part of kroco_ros imports only the parts below it.
+"""Layers point down, and the two missions keep to their own rooms: each part of kroco_ros
+imports only the parts below it.
+
+The parts (docs/architecture.md): `core` (the pieces both missions share) with
+`core.recognition` (skill recognition, the first paper) and `core.policy` (the force
+policy, the second paper) on it, which never import each other; `sim` (the Panda and its
+tools) with `sim.teaching` (demonstrations of the eight skills) and `sim.ballbox` (the
+policy's task) on it, likewise apart; then the adapters.
 
 Walks every module's syntax tree (imports inside functions too, relative ones resolved),
 so a lazy upward import is caught as well as a top-level one.
@@ -13,21 +20,41 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[2] / 'src' / 'kroco_ros'
 
+BELOW_NODES = {
+    'core',
+    'core.recognition',
+    'core.policy',
+    'messages',
+    'bags',
+    'sim',
+    'sim.teaching',
+    'sim.ballbox',
+}
 # part -> the parts it may import (itself always allowed).
 ALLOWED = {
     'core': set(),
-    'messages': {'core'},
-    'bags': {'core', 'messages'},
-    'sim': {'core', 'messages', 'bags'},
-    'nodes': {'core', 'messages', 'bags', 'sim'},
-    'launch': {'core', 'messages', 'bags', 'sim', 'nodes'},
-    'cli': {'core', 'messages', 'bags', 'sim', 'nodes', 'launch'},
+    'core.recognition': {'core'},
+    'core.policy': {'core'},
+    'messages': {'core', 'core.recognition'},
+    'bags': {'core', 'core.recognition', 'core.policy', 'messages'},
+    'sim': {'core'},
+    'sim.teaching': {'core', 'core.recognition', 'sim'},
+    'sim.ballbox': {'core', 'core.policy', 'sim'},
+    'nodes': BELOW_NODES,
+    'launch': BELOW_NODES | {'nodes'},
+    'cli': BELOW_NODES | {'nodes', 'launch'},
 }
+#: Folders that are parts of their own inside a part.
+SUBPARTS = {'core': ('recognition', 'policy'), 'sim': ('teaching', 'ballbox')}
 
 
 def _part(module: str) -> str | None:
     parts = module.split('.')
-    return parts[1] if parts[0] == 'kroco_ros' and len(parts) > 1 else None
+    if parts[0] != 'kroco_ros' or len(parts) < 2:
+        return None
+    if len(parts) > 2 and parts[2] in SUBPARTS.get(parts[1], ()):
+        return f'{parts[1]}.{parts[2]}'
+    return parts[1]
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:
@@ -54,7 +81,8 @@ def _imports(path: Path) -> list[tuple[int, str]]:
 
 
 def _part_of(path: Path) -> str:
-    return path.relative_to(PACKAGE).parts[0].removesuffix('.py')
+    rel = path.relative_to(PACKAGE).with_suffix('')
+    return _part('.'.join(('kroco_ros', *rel.parts))) or '__init__'
 
 
 MODULES = sorted(p for p in PACKAGE.rglob('*.py') if _part_of(p) != '__init__')
@@ -64,8 +92,16 @@ def test_every_part_has_a_layer():
     parts = {
         _part_of(p) for p in PACKAGE.glob('*') if p.suffix == '.py' or (p / '__init__.py').exists()
     }
+    for part, subs in SUBPARTS.items():
+        parts |= {f'{part}.{s}' for s in subs if (PACKAGE / part / s / '__init__.py').exists()}
     parts -= {'__init__'}
     assert parts == set(ALLOWED), 'a new part of kroco_ros needs its place in ALLOWED'
+
+
+def test_each_mission_has_its_own_folders():
+    for part, subs in SUBPARTS.items():
+        for s in subs:
+            assert (PACKAGE / part / s / '__init__.py').exists(), f'{part}/{s}/'
 
 
 @pytest.mark.parametrize('path', MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
@@ -84,3 +120,8 @@ def test_the_walk_sees_imports():
     found = _imports(PACKAGE / 'bags' / 'offline.py')
     assert 'kroco_ros.core.recognition.classifier' in {m for _, m in found}  # inside label_bag
     assert any(m.startswith('kroco_ros.bags.') for _, m in found)  # `from .reader import`
+    # And the parts are told apart by their folders.
+    assert _part('kroco_ros.core.recognition.model') == 'core.recognition'
+    assert _part('kroco_ros.core.samples') == 'core'
+    assert _part('kroco_ros.sim.ballbox.task') == 'sim.ballbox'
+    assert _part('kroco_ros.launch') == 'launch'

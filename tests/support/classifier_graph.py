@@ -36,7 +36,8 @@ def classifier_graph(ros_context, model_file: Path, store: Path):
     from rclpy.parameter import Parameter
 
     from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
-    from kroco_ros.nodes.classifier import ALL_KEPT, Classifier
+    from kroco_ros.messages.qos import ALL_KEPT
+    from kroco_ros.nodes.classifier import Classifier
 
     node = Classifier(
         context=ros_context,

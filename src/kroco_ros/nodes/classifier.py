@@ -14,7 +14,6 @@ version, at INFO through `<node>.report` (nodes/runner.py).
 from __future__ import annotations
 
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
@@ -28,12 +27,15 @@ from kroco_ros.messages.convert import (
     still_window,
     warm_up_serialization,
 )
+from kroco_ros.messages.qos import ALL_KEPT
+from kroco_ros.messages.topics import (
+    CONTACT_WINDOWS,
+    SKILL_CORRECTION_RECEIPTS,
+    SKILL_CORRECTIONS,
+    SKILL_LABELS,
+)
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
-
-#: Corrections and receipts are kept, all of them: a teacher (or a script) may send a
-#: burst faster than the callback runs, and none may be dropped by a queue depth.
-ALL_KEPT = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class Classifier(Node):
@@ -67,16 +69,14 @@ class Classifier(Node):
             f'trained on {model.n_training_windows_} windows; {len(self.store)} corrections '
             f'in {store_path}'
         )
-        self.pub = self.create_publisher(SkillLabel, 'skill_labels', 10)
+        self.pub = self.create_publisher(SkillLabel, SKILL_LABELS, 10)
         self.receipts = self.create_publisher(
-            SkillCorrectionReceipt, 'skill_correction_receipts', ALL_KEPT
+            SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, ALL_KEPT
         )
         model.label(still_window())  # first-call costs before the first window
         warm_up_serialization(SkillLabel(skills=list(model.classes_)))
-        self.create_subscription(ContactWindow, 'contact_windows', self._on_window, 10)
-        self.create_subscription(
-            SkillCorrection, 'skill_corrections', self._on_correction, ALL_KEPT
-        )
+        self.create_subscription(ContactWindow, CONTACT_WINDOWS, self._on_window, 10)
+        self.create_subscription(SkillCorrection, SKILL_CORRECTIONS, self._on_correction, ALL_KEPT)
         self.create_service(GetModelInfo, '~/get_model_info', self._on_model_info)
 
     @property
