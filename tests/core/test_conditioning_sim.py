@@ -23,10 +23,10 @@ from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.sim.teaching.scenes import GRAVITY
 from kroco_ros.sim.teaching.sensor import WristLoad, still_poses
 from kroco_ros.sim.teaching.session import Demonstration
 from kroco_ros.sim.tools import load_tools
+from kroco_ros.sim.world import GRAVITY
 
 RATE = 250.0
 BIAS = dict(force_bias=(0.5, -0.3, 0.4), torque_bias=(0.03, -0.02, 0.01))

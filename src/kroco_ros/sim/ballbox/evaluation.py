@@ -18,7 +18,8 @@ from kroco_ros.core.policy.force_policy import (
     train,
 )
 
-from .task import GRAVITY, R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
+from ..world import GRAVITY
+from .task import R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
 
 INPUTS = ('torque.x', 'torque.y')  # what the MI ranking selects (paper Sec. 3)
 

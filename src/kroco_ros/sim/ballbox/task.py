@@ -35,8 +35,8 @@ from kroco_ros.core.policy.limits import limit_velocity
 from kroco_ros.core.validation import typed_record
 
 from ..robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
-from ..teaching.scenes import GRAVITY, _quiet_stdout, new_client
 from ..tools import sim_dir
+from ..world import GRAVITY, new_client, quiet_stdout
 
 BOX_JOINT = 12  # the box link, after hand (8), fingers (9, 10) and grasp target (11)
 # Box axes in hand coordinates. At home the hand's z points back to the base and its x down:
@@ -202,7 +202,7 @@ class BallBox:
         self.c = c = new_client(spec.physics_hz)
         self.substeps = max(1, round(spec.physics_hz / spec.sample_hz))
         self.dt = self.substeps / spec.physics_hz
-        with _quiet_stdout():
+        with quiet_stdout():
             self.id = c.loadURDF(
                 panda_urdf(box_urdf(spec), 'ballbox'),
                 [0, 0, 0],
@@ -396,7 +396,7 @@ class BallBox:
             self.c.disconnect()
 
 
-__all__ = ['GRAVITY', 'JOINT_NAMES', 'BallBox', 'BallBoxSample', 'BallBoxSpec', 'load_spec']
+__all__ = ['JOINT_NAMES', 'BallBox', 'BallBoxSample', 'BallBoxSpec', 'load_spec']
 
 
 # --------------------------------------------------------------------------- the teacher

@@ -11,10 +11,7 @@ acting on whichever body was created first, so the sensor's sum needs that order
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import os
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,8 +21,6 @@ from pybullet_utils import bullet_client
 
 from ..robot import Panda
 from ..tools import Tool, sim_dir
-
-GRAVITY = 9.81
 
 
 @functools.cache
@@ -62,36 +57,6 @@ class Scene:
     env: Environment
     physics_hz: float
     base_yaw: float
-
-
-def new_client(physics_hz: float) -> bullet_client.BulletClient:
-    with _quiet_stdout():  # PyBullet's C code prints a banner line on connect
-        c = bullet_client.BulletClient(connection_mode=pb.DIRECT)
-    c.setGravity(0, 0, -GRAVITY)
-    # Same seed, fresh client, deterministic pairs: bit-identical runs (docs/simulation.md).
-    c.setPhysicsEngineParameter(
-        fixedTimeStep=1.0 / physics_hz, numSubSteps=0, deterministicOverlappingPairs=1
-    )
-    return c
-
-
-@contextlib.contextmanager
-def _quiet_stdout():
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(fd)
-    null = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null, fd)
-    try:
-        yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-        os.close(null)
 
 
 def _box(c, half, pos, mass=0.0, friction=0.5, color=(0.6, 0.45, 0.3, 1), orn=(0, 0, 0, 1)):

@@ -18,9 +18,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pybullet as pb
 
 from ..robot import FINGER_JOINTS, HAND_LINK, Q_REST, TOOL_LINK, Panda, Target, quat_mul
-from .scenes import GRAVITY
+from ..world import GRAVITY, new_client, physics_rate
 
 
 @dataclass(frozen=True)
@@ -84,11 +85,6 @@ def still_poses(
     """The arm in free space holding `tool`, turned to each (roll, pitch) tilt of the
     gripper-down orientation and held still. Returns arrays t, position, orientation,
     force, torque (base frame), sampled at `rate_hz`."""
-    import pybullet as pb
-
-    from .scenes import new_client
-    from .session import physics_rate
-
     physics_hz, substeps = physics_rate(rate_hz, physics_hz)
     c = new_client(physics_hz)
     try:

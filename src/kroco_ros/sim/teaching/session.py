@@ -18,8 +18,9 @@ from kroco_ros.core.skills import skill_id
 
 from ..robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from ..tools import load_tools
+from ..world import new_client, physics_rate
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
-from .scenes import Scene, build, draw, load_scenes, make_hole, new_client
+from .scenes import Scene, build, draw, load_scenes, make_hole
 from .sensor import WristLoad
 from .style import Style, apply_style, draw_style
 from .teacher import PLANNERS
@@ -43,13 +44,6 @@ class Sample:
     joint_position: np.ndarray
     joint_velocity: np.ndarray
     joint_effort: np.ndarray
-
-
-def physics_rate(rate_hz: float, physics_hz: float = PHYSICS_HZ) -> tuple[float, int]:
-    """The physics rate actually used and physics steps per sample: at least
-    `physics_hz`, an integer multiple of the sample rate."""
-    n = max(1, math.ceil(physics_hz / rate_hz - 1e-9))
-    return rate_hz * n, n
 
 
 class Demonstration:
