@@ -206,7 +206,7 @@ environments:
     press: [12.0, 20.0]               # how hard the teacher presses the tool on it [N]
     angle: [0.6, 1.6]
   # --- turn with a key: the held tool seated in the head's drive turns it like a grasp
-  # (sim/teaching/scenes.py KeyDrive); press: how hard the teacher keeps the key seated [N]
+  # (sim/teaching/spindles.py KeyDrive); press: how hard the teacher keeps the key seated [N]
   square_drive:                       # a valve's square drive, the bar as its key
     kind: spindle
     head: square_drive

@@ -167,7 +167,7 @@ class Plan:
     force: Callable[[float], float] | None = None  # planned force [N] -> force pressed
     # Real time -> offset of every target (world): the hand following a part that moves.
     follow: Callable[[float], np.ndarray] | None = None
-    # A coupling the hand engages and lets go (a key in its drive, sim/teaching/scenes.py KeyDrive):
+    # A coupling the hand engages and lets go (a key in its drive, sim/teaching/spindles.py KeyDrive):
     # set(real time) before every physics step; moment_w() the moment it puts on the
     # robot (world) [Nm], which no contact point carries.
     coupling: Coupling | None = None

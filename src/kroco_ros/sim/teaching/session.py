@@ -19,8 +19,10 @@ from kroco_ros.core.skills import skill_id
 from ..robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from ..tools import load_tools
 from ..world import new_client, physics_rate
+from .environments import build
+from .holes import make_hole
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
-from .scenes import Scene, build, draw, load_scenes, make_hole
+from .scenes import Scene, draw, load_scenes
 from .sensor import WristLoad
 from .style import Style, apply_style, draw_style
 from .teacher import PLANNERS

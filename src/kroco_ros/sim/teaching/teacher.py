@@ -25,7 +25,7 @@ from .motion import (
     minjerk,
     move,
 )
-from .scenes import KeyDrive
+from .spindles import KeyDrive
 
 UP = np.array([0.0, 0.0, 1.0])
 DOWN = -UP
@@ -692,7 +692,7 @@ def _turn_with_tool(scene, rng, keyed: bool = False) -> Plan:
     III-A: a rotation against a moment). On a dial (`keyed` False): the tip pressed on the
     centre of its rubber face, friction at the tip carrying the moment. As the key of the
     head's drive (a square drive, a screw's slot): seated in it from above and kept there
-    with a light push; the drive turns the head like a grasp does (sim/teaching/scenes.py KeyDrive),
+    with a light push; the drive turns the head like a grasp does (sim/teaching/spindles.py KeyDrive),
     so the wrist feels the spindle's friction about the tool's axis and hardly any force."""
     env = scene.env
     yaw = _hand_yaw(scene, rng, 0.3)

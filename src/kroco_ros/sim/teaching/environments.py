@@ -1,0 +1,234 @@
+"""The environments of the simulated teaching, built in PyBullet from their descriptions
+in sim/scenes.yaml: the table, surfaces, blocks, pads, forms, box edges, loose objects
+and a person's hand; holes (holes.py) and heads on a spindle (spindles.py) have modules
+of their own.
+
+The robot is created before any other body: `getContactPoints` reports friction as
+acting on whichever body was created first, so the sensor's sum needs that order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as pb
+from pybullet_utils import bullet_client
+
+from ..robot import Panda
+from .holes import build_hole
+from .scenes import Environment, draw, load_scenes
+from .spindles import build_spindle, build_valve
+
+
+def _box(c, half, pos, mass=0.0, friction=0.5, color=(0.6, 0.45, 0.3, 1), orn=(0, 0, 0, 1)):
+    col = c.createCollisionShape(pb.GEOM_BOX, halfExtents=list(half))
+    vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=list(half), rgbaColor=list(color))
+    b = c.createMultiBody(mass, col, vis, list(pos), list(orn))
+    c.changeDynamics(b, -1, lateralFriction=friction)
+    return b
+
+
+def build(
+    c: bullet_client.BulletClient,
+    robot_factory,
+    env_name: str,
+    rng: np.random.Generator,
+    centre: np.ndarray,
+) -> tuple[Panda, Environment]:
+    """Create the robot first, then the table and the environment `env_name` at `centre`."""
+    cfg = load_scenes()
+    spec = cfg['environments'][env_name]
+    robot = robot_factory()
+    table = c.createMultiBody(0, c.createCollisionShape(pb.GEOM_PLANE), -1, [0, 0, 0])
+    c.changeDynamics(table, -1, lateralFriction=float(cfg['world']['table_friction']))
+    env = Environment(env_name, spec['kind'], centre.copy(), {'table': table})
+    builder = _BUILDERS.get(spec['kind'])
+    if builder is not None:
+        builder(c, env, spec, rng)
+    return robot, env
+
+
+def _block(c, env, spec, rng):
+    size = draw(rng, spec['size'])
+    env.params.update(size=size, top=float(size[2]), friction=float(spec['friction']))
+    env.bodies['block'] = _box(
+        c, size / 2, env.centre + [0, 0, size[2] / 2], friction=float(spec['friction'])
+    )
+
+
+def _pad(c, env, spec, rng):
+    # A compliant pad: Bullet's contact stiffness and damping make it give under a press
+    # (in series with the tool's own contact stiffness).
+    size = draw(rng, spec['size'])
+    k = draw(rng, spec['stiffness'])
+    mu = float(spec['friction'])
+    b = _box(c, size / 2, env.centre + [0, 0, size[2] / 2], friction=mu, color=(0.2, 0.3, 0.8, 1))
+    c.changeDynamics(b, -1, contactStiffness=k, contactDamping=0.02 * k)
+    env.bodies['pad'] = b
+    env.params.update(size=size, top=float(size[2]), friction=mu, stiffness=k)
+
+
+def _post(c, env, spec, rng):
+    # An upright cylinder fixed on the table: a contour round its side.
+    r, h = draw(rng, spec['radius']), draw(rng, spec['height'])
+    mu = float(spec['friction'])
+    col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=h)
+    vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=r, length=h, rgbaColor=[0.5, 0.4, 0.3, 1])
+    b = c.createMultiBody(0, col, vis, list(env.centre + [0, 0, h / 2]))
+    c.changeDynamics(b, -1, lateralFriction=mu)
+    env.bodies['post'] = b
+    env.params.update(radius=r, height=h, top=h, friction=mu)
+
+
+def _surface(c, env, spec, rng):
+    thick = 0.01
+    mu = float(spec['friction'])
+    env.params.update(top=thick, friction=mu)
+    color = (0.3 + 0.5 * mu, 0.4, 0.7 - 0.4 * mu, 1)
+    env.bodies['surface'] = _box(
+        c, (0.25, 0.25, thick / 2), env.centre + [0, 0, thick / 2], friction=mu, color=color
+    )
+
+
+def _form(c, env, spec, rng):
+    # A half cylinder lying along the table's y axis: its top is a circular arc in x-z.
+    r = draw(rng, spec['radius'])
+    w = float(spec['width'])
+    mu = float(spec['friction'])
+    col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=w)
+    vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=r, length=w, rgbaColor=[0.7, 0.5, 0.3, 1])
+    orn = pb.getQuaternionFromEuler((np.pi / 2, 0, 0))
+    b = c.createMultiBody(0, col, vis, list(env.centre), orn)
+    c.changeDynamics(b, -1, lateralFriction=mu)
+    env.bodies['form'] = b
+    env.params.update(radius=r, width=w, friction=mu)
+
+
+def _box_edges(c, env, spec, rng):
+    # A box with rounded vertical edges, one convex hull: a tool pressed on a side can
+    # follow it round the corner to the next side. (A compound of boxes and cylinders
+    # has internal edges at the seams that catch a sliding tool.)
+    size = draw(rng, spec['size'])
+    r = draw(rng, spec['corner_radius'])
+    mu = float(spec['friction'])
+    sx, sy, sz = size
+    verts = []
+    for i, j, a0 in ((1, 1, 0.0), (-1, 1, np.pi / 2), (-1, -1, np.pi), (1, -1, 1.5 * np.pi)):
+        for a in np.linspace(a0, a0 + np.pi / 2, 16):
+            x, y = i * (sx / 2 - r) + r * np.cos(a), j * (sy / 2 - r) + r * np.sin(a)
+            verts += [[x, y, -sz / 2], [x, y, sz / 2]]
+    col = c.createCollisionShape(pb.GEOM_MESH, vertices=verts)
+    vis = c.createVisualShape(
+        pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2], rgbaColor=[0.6, 0.45, 0.3, 1]
+    )
+    b = c.createMultiBody(0, col, vis, list(env.centre + [0, 0, sz / 2]))
+    c.changeDynamics(b, -1, lateralFriction=mu)
+    env.bodies['box'] = b
+    env.params.update(size=size, top=float(sz), friction=mu, corner_radius=r)
+
+
+def _loose_box(c, env, spec, rng):
+    size = draw(rng, spec['size'])
+    mass = draw(rng, spec['mass'])
+    mu = draw(rng, spec['friction'])
+    b = _box(
+        c,
+        size / 2,
+        env.centre + [0, 0, size[2] / 2],
+        mass=mass,
+        friction=mu,
+        color=(0.8, 0.7, 0.4, 1),
+    )
+    # Bullet multiplies the two bodies' friction coefficients: scale the box's so that
+    # box on table gives mu.
+    table_mu = float(load_scenes()['world']['table_friction'])
+    c.changeDynamics(b, -1, lateralFriction=mu / table_mu, linearDamping=0, angularDamping=0)
+    env.bodies['box'] = b
+    env.params.update(size=size, mass=mass, friction=mu, top=float(size[2]))
+
+
+def _loose_object(c, env, spec, rng):
+    """A loose box or upright cylinder (push), on the table or on a sheet of another
+    friction (a rubber mat, a PTFE sheet)."""
+    mass = draw(rng, spec['mass'])
+    mu = draw(rng, spec['friction'])  # object on the ground under it
+    floor = 0.0
+    ground_mu = float(load_scenes()['world']['table_friction'])
+    if 'ground' in spec:
+        floor = 0.004
+        ground_mu = 1.0
+        env.bodies['ground'] = _box(
+            c,
+            (0.3, 0.3, floor / 2),
+            env.centre + [0, 0, floor / 2],
+            friction=ground_mu,
+            color=(0.2, 0.2, 0.2, 1) if spec['ground'] == 'rubber' else (0.95, 0.95, 0.95, 1),
+        )
+    if spec.get('shape') == 'cylinder':
+        r, hz = draw(rng, spec['radius']), draw(rng, spec['height'])
+        col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=hz)
+        vis = c.createVisualShape(
+            pb.GEOM_CYLINDER, radius=r, length=hz, rgbaColor=[0.7, 0.7, 0.75, 1]
+        )
+        b = c.createMultiBody(mass, col, vis, list(env.centre + [0, 0, floor + hz / 2]))
+        size = np.array([2 * r, 2 * r, hz])
+    else:
+        size = draw(rng, spec['size'])
+        b = _box(
+            c,
+            size / 2,
+            env.centre + [0, 0, floor + size[2] / 2],
+            mass=mass,
+            friction=1.0,
+            color=(0.8, 0.7, 0.4, 1),
+        )
+    # Bullet multiplies the two bodies' coefficients: scale the object's so that
+    # object on ground gives mu.
+    c.changeDynamics(b, -1, lateralFriction=mu / ground_mu, linearDamping=0, angularDamping=0)
+    env.bodies['box'] = b
+    env.params.update(
+        size=size,
+        mass=mass,
+        friction=mu,
+        top=float(floor + size[2]),
+        floor=floor,
+        shape=spec.get('shape', 'box'),
+    )
+
+
+def _person(c, env, spec, rng):
+    """A person's hand on the held object (hand-over): the ranges the teacher's plan
+    draws from (no body: the pull is a force applied by script)."""
+    env.params.update({k: v for k, v in spec.items() if k != 'kind'})
+
+
+def _person_palm(c, env, spec, rng):
+    """A person's palm that presses on the held object from the side (hand-over by
+    contact): a light box held by a force-limited constraint the plan moves."""
+    env.params.update({k: v for k, v in spec.items() if k != 'kind'})
+    half = [0.04, 0.015, 0.03]  # a hand's width, thickness, and the height it presses with
+    col = c.createCollisionShape(pb.GEOM_BOX, halfExtents=half)
+    vis = c.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.9, 0.7, 0.6, 1])
+    park = env.centre + [0, 0, 1.0]
+    b = c.createMultiBody(float(spec['palm_mass']), col, vis, list(park))
+    c.changeDynamics(b, -1, lateralFriction=0.8, linearDamping=0, angularDamping=0)
+    cid = c.createConstraint(b, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], list(park))
+    c.changeConstraint(cid, list(park), maxForce=5.0)
+    env.bodies['palm'] = b
+    env.params.update(palm_constraint=cid, palm_half=half, park=park)
+
+
+_BUILDERS = {
+    'block': _block,
+    'pad': _pad,
+    'post': _post,
+    'surface': _surface,
+    'form': _form,
+    'box_edges': _box_edges,
+    'hole': build_hole,
+    'valve': build_valve,
+    'loose_box': _loose_box,
+    'spindle': build_spindle,
+    'loose_object': _loose_object,
+    'person': _person,
+    'person_palm': _person_palm,
+}
