@@ -202,9 +202,9 @@ def test_contour_round_the_post_presses_toward_its_axis():
 
 @pytest.mark.parametrize('shape', ['corner', 'zigzag'])
 def test_slide_paths_follow_the_table_axes(shape, monkeypatch):
-    from kroco_ros.sim.teaching import teacher
+    from kroco_ros.sim.teaching.teacher import press_and_slide
 
-    monkeypatch.setattr(teacher, 'PATH_SHAPES', (shape,))
+    monkeypatch.setattr(press_and_slide, 'PATH_SHAPES', (shape,))
     d, x = run('press_and_slide', 2, environment='surface_rubber', style=NOMINAL, clean=False)
     assert d.plan.info['path_shape'] == shape
     assert _one_window(x)

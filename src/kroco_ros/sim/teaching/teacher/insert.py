@@ -1,0 +1,111 @@
+"""Insert: a grasped peg into a hole, found by feel (paper Sec. III-A, insertion)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..motion import APPROACH, CONTACT, RETREAT, Key, Plan, hand_down, hold, move
+from .primitives import DOWN, INSIDE, square_yaw, start_key, table_axis, uniform
+
+
+def plan_insert(scene, rng) -> Plan:
+    # A grasped peg: land beside the hole, slide into it, push to the bottom against
+    # one wall, hold, pull out (paper Sec. III-A, insertion).
+    env = scene.env
+    top, bottom = env.params['top'], env.params['bottom']
+    depth = top - bottom
+    yaw = square_yaw(scene, rng)
+    orn = hand_down(yaw)
+    centre = env.centre + [0, 0, top]
+    u = table_axis(rng)
+    if 'rail_axis' in env.params:  # a part on a rail: lean on it along the rail
+        u = env.params['rail_axis'] * (1.0 if u.sum() > 0 else -1.0)
+    # The first touch lands on the rim on the -u side; the teacher slides the peg along
+    # +u until it drops in and leans it on the +u wall (so the wall takes over the
+    # contact as the rim lets go), with about f_wall: aiming beyond the wall by
+    # f_wall / k makes the lateral spring press with that force.
+    miss = -u * uniform(rng, 0.007, 0.012)
+    f_wall = uniform(rng, 3.0, 5.0)
+    k_lin = scene.robot.gains.k_lin
+    lean = u * (env.params['clearance'] + f_wall / k_lin)
+    if 'rail_axis' in env.params:
+        # The part gives way along its rail (the peg dropping in shoves it); the teacher
+        # feels it go and follows it, leaning on its wall a little lighter than the rail's
+        # friction, so the part then stays and the wall keeps the contact.
+        f_wall = env.params['rail_friction'] * uniform(rng, 0.75, 0.95)
+        lean = u * (env.params['clearance'] + f_wall / k_lin)
+    f_search = uniform(rng, 3.0, 4.5)
+    f_insert = uniform(rng, 6.0, 14.0)
+    reach = 1.5 * f_search / k_lin + 0.002
+    pre_h = uniform(rng, 0.015, 0.03)
+    above = centre + miss + [0, 0, pre_h]
+    start = start_key(rng, above, orn)
+    land = Key(centre + miss - [0, 0, reach], orn, push_dir=DOWN, push_force=f_search)
+    # Into the hole: leaning on a wall once the peg has dropped in.
+    drop = Key(centre + lean - [0, 0, reach], orn, push_dir=DOWN, push_force=f_search)
+    down = Key(centre + lean - [0, 0, depth + INSIDE], orn, push_dir=DOWN, push_force=f_insert)
+    near_bottom = down.but(
+        position=centre + lean - [0, 0, depth - 0.006],
+        push_force=f_search + 0.5 * (f_insert - f_search),
+    )
+    hold_k = down
+    out = Key(centre + lean + [0, 0, 0.01], orn)
+    clear = Key(centre + [0, 0, pre_h + 0.02], orn)
+    end = Key(
+        clear.position
+        + np.array([uniform(rng, -0.05, 0.05), uniform(rng, -0.05, 0.05), uniform(rng, 0.05, 0.1)]),
+        orn,
+    )
+    phases = [
+        move(APPROACH, start, Key(above, orn), uniform(rng, 1.0, 1.6)),
+        move(
+            APPROACH,
+            Key(above, orn, push_dir=DOWN, push_force=f_search),
+            land,
+            (pre_h + reach) / uniform(rng, 0.01, 0.02),
+            linear=True,
+        ),
+        # Feeling for the hole: slow, however fast the teacher moves otherwise.
+        move(
+            CONTACT,
+            land,
+            drop,
+            float(np.linalg.norm(miss - lean)) / uniform(rng, 0.01, 0.015),
+            guarded=True,
+        ),
+        move(CONTACT, drop, near_bottom, (depth - 0.006) / uniform(rng, 0.02, 0.04), linear=True),
+        # Slow near the bottom: the impact spike grows with the speed (docs/simulation.md).
+        move(CONTACT, near_bottom, down, (0.006 + INSIDE) / uniform(rng, 0.01, 0.02), linear=True),
+        hold(CONTACT, hold_k, uniform(rng, 0.5, 1.2)),
+        move(
+            CONTACT,
+            hold_k.but(push_dir=None, push_force=0.0, position=centre + lean - [0, 0, depth]),
+            out,
+            (depth + 0.01) / uniform(rng, 0.02, 0.04),
+        ),
+        move(RETREAT, out, clear, uniform(rng, 0.3, 0.5)),
+        move(RETREAT, clear, end, uniform(rng, 0.7, 1.2)),
+    ]
+    plan = Plan(phases, info={'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top})
+    if 'rail_axis' in env.params:
+        axis = env.params['rail_axis']
+        plan.follow = _follower(scene.client, env.bodies['hole'], axis, uniform(rng, 0.15, 0.3))
+    return plan
+
+
+def _follower(client, body: int, axis: np.ndarray, lag: float):
+    """Real time -> offset of the teacher's hand that follows a part on a prismatic rail
+    (link 0 of `body`, along `axis`) it feels give way, `lag` seconds behind (a
+    first-order lag: following at once shoves the part on and on)."""
+    state = {'t': None, 'x': 0.0}
+
+    def offset(t: float) -> np.ndarray:
+        last = state['t']
+        if last is None or t > last:
+            if last is not None:
+                q = client.getJointState(body, 0)[0]
+                state['x'] += (q - state['x']) * min(1.0, (t - last) / lag)
+            state['t'] = t
+        return state['x'] * axis
+
+    return offset
