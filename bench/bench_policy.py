@@ -38,7 +38,7 @@ def main() -> None:
 
     from kroco_ros.core.policy.limits import WRENCH_NAMES, rank_inputs
     from kroco_ros.sim.ballbox import evaluation as pe
-    from kroco_ros.sim.ballbox.task import load_spec
+    from kroco_ros.sim.ballbox.spec import load_spec
 
     spec = load_spec()
     if a.box:

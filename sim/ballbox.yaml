@@ -1,5 +1,5 @@
 # The ball-in-box scene of the force-domain LfD paper (Rozo et al., Fig. 2), for
-# src/kroco_ros/sim/ballbox/task.py. Lengths in metres, masses in kilograms, angles in radians.
+# src/kroco_ros/sim/ballbox/spec.py. Lengths in metres, masses in kilograms, angles in radians.
 box:
   inner: [0.20, 0.20, 0.05]    # inner length (x), width (y), height (z)
   wall: 0.005

@@ -2,7 +2,9 @@
 
 import numpy as np
 
-from kroco_ros.sim.ballbox.task import BallBox, demonstrate, load_spec
+from kroco_ros.sim.ballbox.scene import BallBox
+from kroco_ros.sim.ballbox.spec import load_spec
+from kroco_ros.sim.ballbox.teacher import demonstrate
 
 
 def test_sensor_feels_box_and_ball_weight_and_where_the_ball_is():

@@ -21,7 +21,7 @@ from kroco_ros.cli import main
 from kroco_ros.core.policy.force_policy import ForcePolicy, read_demonstrations
 from kroco_ros.nodes.driver import Driver
 from kroco_ros.sim.ballbox import evaluation as pe
-from kroco_ros.sim.ballbox.task import load_spec
+from kroco_ros.sim.ballbox.spec import load_spec
 from support.processes import KROCO, Proc
 from support.rosutil import spin_until
 

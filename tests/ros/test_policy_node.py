@@ -15,7 +15,7 @@ from std_msgs.msg import Float64MultiArray
 from kroco_ros.nodes.driver import Driver
 from kroco_ros.nodes.policy import PolicyNode
 from kroco_ros.sim.ballbox import evaluation as pe
-from kroco_ros.sim.ballbox.task import load_spec
+from kroco_ros.sim.ballbox.spec import load_spec
 from support.rosutil import spin_until, wait_for_subscribers
 
 
@@ -73,7 +73,7 @@ def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, polic
     ex.add_node(node)
     ex.add_node(peer)
     spec = load_spec()
-    from kroco_ros.sim.ballbox.task import BallBox
+    from kroco_ros.sim.ballbox.scene import BallBox
 
     sim = BallBox(spec, spec.start_xy([-0.8, -0.8]), noise=False)
     sample = sim.read()

@@ -75,7 +75,7 @@ def run(args) -> int:
 
 
 def _spec():
-    from ..sim.ballbox.task import load_spec
+    from ..sim.ballbox.spec import load_spec
 
     return load_spec()
 
@@ -101,7 +101,7 @@ def _load(path):
 def _simulate(args) -> int:
     from ..core.policy.force_policy import write_demonstrations
     from ..sim.ballbox import evaluation as pe
-    from ..sim.ballbox.task import JOINT_NAMES
+    from ..sim.robot import JOINT_NAMES
 
     spec = _spec()
     if args.per_start < 1:
@@ -258,7 +258,7 @@ def _train(args) -> int:
 
 def _run(args) -> int:
     from ..sim.ballbox import evaluation as pe
-    from ..sim.ballbox.task import run as run_scene
+    from ..sim.ballbox.runs import run as run_scene
 
     policy = _load(args.policy)
     spec = _spec()

@@ -1,6 +1,6 @@
 """The driver's ball-in-box mode (`scene:=ballbox`): the arm executes joint velocity commands.
 
-Steps the ball-in-box scene (kroco_ros.sim.ballbox.task) in real time and publishes `wrench`
+Steps the ball-in-box scene (kroco_ros.sim.ballbox.scene) in real time and publishes `wrench`
 (the raw wrist sensor: box weight and inertia and the ball, bias and noise), `pose` (the
 sensor point and orientation) and `joint_states` every sample. It executes the latest
 `joint_velocity_commands` (std_msgs/Float64MultiArray, one velocity per arm joint) within
@@ -30,7 +30,9 @@ class BallBoxDriving:
     """Owned by the Driver node in ball-in-box mode; `node.done` is set when it ends."""
 
     def __init__(self, node):
-        from kroco_ros.sim.ballbox.task import JOINT_NAMES, BallBox, load_spec
+        from kroco_ros.sim.ballbox.scene import BallBox
+        from kroco_ros.sim.ballbox.spec import load_spec
+        from kroco_ros.sim.robot import JOINT_NAMES
 
         self.node = node
         p = node.declare_parameter

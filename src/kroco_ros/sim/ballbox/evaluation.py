@@ -19,7 +19,11 @@ from kroco_ros.core.policy.force_policy import (
 )
 
 from ..world import GRAVITY
-from .task import R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
+from .random_motion import RandomMotion
+from .runs import Run, run
+from .scene import R_HAND_BOX
+from .spec import BallBoxSpec
+from .teacher import demonstrate
 
 INPUTS = ('torque.x', 'torque.y')  # what the MI ranking selects (paper Sec. 3)
 

@@ -3,18 +3,18 @@
 The Panda holds a closed box with a hole in its +x wall, next to the +y wall; a steel
 ball rolls inside. The arm is position-controlled and executes joint velocity commands
 (what a ros2_control velocity controller does on a stiff arm, as the paper's Staubli did
-under teleoperation). The wrist sensor is PyBullet's joint force/torque sensor on the
-fixed joint between hand and box, so it feels what a real one does: the box's weight and
-inertia as well as the ball, plus a per-run bias and white noise (docs/simulation.md). It reports
-the wrench the box exerts on the hand, in the base frame, moments about the sensor point
-(the flange, origin of the hand frame).
+under teleoperation). The wrist sensor sits between hand and box, so it feels what a
+real one does: the box's weight and inertia as well as the ball, plus a per-run bias and
+white noise (docs/simulation.md). It reports the wrench the box exerts on the hand, in
+the base frame, moments about the sensor point (the flange, origin of the hand frame).
 
-The sensor is the box's Newton-Euler balance from the simulator's own state at the physics
-rate: weight, inertia (linear and angular accelerations from the box link's velocities
-one physics step apart) and the ball's contact forces on the box. PyBullet's joint
-force/torque sensor on the fixed box joint was tried first: it matched the weight
-exactly at rest (0.001 N) but was 1.5 N off in z while the wrist turned at a constant
-0.48 rad/s, where the box's true inertial force is about 0.02 N; so it is not used.
+The sensor is the box's Newton-Euler balance from the simulator's own state: weight,
+inertia (linear and angular accelerations from the box link's velocities one sample
+period apart) and the ball's contact forces on the box, averaged over the period's
+physics steps. PyBullet's joint force/torque sensor on the fixed box joint was tried
+first: it matched the weight exactly at rest (0.001 N) but was 1.5 N off in z while the
+wrist turned at a constant 0.48 rad/s, where the box's true inertial force is about
+0.02 N; so it is not used.
 
 Box frame: origin at the box centre, z normal to the bottom (up at home), x toward the
 hole wall, y toward the wall next to the hole.
@@ -23,20 +23,16 @@ hole wall, y toward the wall next to the hole.
 from __future__ import annotations
 
 import contextlib
-import functools
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pybullet as pb
-import yaml
 
 from kroco_ros.core.policy.limits import limit_velocity
-from kroco_ros.core.validation import typed_record
 
-from ..robot import ARM_JOINTS, HAND_LINK, JOINT_NAMES, panda_urdf, quat_to_matrix
-from ..tools import sim_dir
+from ..robot import ARM_JOINTS, HAND_LINK, panda_urdf, quat_to_matrix
 from ..world import GRAVITY, new_client, quiet_stdout
+from .spec import BallBoxSpec
 
 BOX_JOINT = 12  # the box link, after hand (8), fingers (9, 10) and grasp target (11)
 # Box axes in hand coordinates. At home the hand's z points back to the base and its x down:
@@ -44,93 +40,6 @@ BOX_JOINT = 12  # the box link, after hand (8), fingers (9, 10) and grasp target
 # (the wall next to the hole faces the base), box z = -hand x (up).
 R_HAND_BOX = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 JOINT_TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])  # Panda [Nm]
-
-
-@dataclass(frozen=True)
-class BallBoxSpec:
-    inner: tuple[float, float, float]
-    wall: float
-    box_mass: float
-    hole_width: float
-    mount: float
-    ball_radius: float
-    ball_mass: float
-    ball_friction: float
-    ball_rolling_friction: float
-    home: tuple[float, ...]
-    strategy_joints: tuple[int, ...]
-    joint_range: float
-    velocity_limit: float
-    acceleration_limit: float
-    physics_hz: float
-    sample_hz: float
-    force_bias: float
-    torque_bias: float
-    force_noise: float
-    torque_noise: float
-    trained_starts: tuple[tuple[float, float], ...]
-
-    @property
-    def free_half(self) -> np.ndarray:
-        """How far the ball centre can go from the box centre along x and y."""
-        return np.array(self.inner[:2]) / 2 - self.ball_radius
-
-    @property
-    def box_com(self) -> np.ndarray:
-        """The box's centre of mass in the sensor (hand) frame [m]."""
-        return np.array([0.0, 0.0, self.mount])
-
-    @property
-    def box_inertia(self) -> np.ndarray:
-        """The box's inertia about its centre of mass, box frame (a thin-walled box)."""
-        return box_inertia(self.box_mass, self.inner, self.wall)
-
-    def start_xy(self, fraction) -> np.ndarray:
-        """A start position given as fractions of the free half-width, in metres."""
-        return np.asarray(fraction, dtype=float) * self.free_half
-
-
-def box_inertia(mass: float, inner, wall: float) -> np.ndarray:
-    """Inertia of a closed thin-walled box of total `mass` (its six plates share it by area)."""
-    lx, ly, lz = (np.asarray(inner, dtype=float) + wall) / 2  # half-sizes to the wall middles
-    plates = [  # (area, axis normal to the plate, offset along it)
-        (4 * ly * lz, 0, lx),
-        (4 * lx * lz, 1, ly),
-        (4 * lx * ly, 2, lz),
-    ]
-    total = 2 * sum(a for a, _, _ in plates)
-    half = (lx, ly, lz)
-    inertia = np.zeros(3)
-    for area, n, d in plates:
-        m = mass * area / total
-        for i in range(3):
-            # Each of the two plates: its own in-plane inertia plus the offset along n.
-            others = [half[k] for k in range(3) if k not in (i, n)]
-            if i == n:
-                a, b = (half[k] for k in range(3) if k != n)
-                inertia[i] += 2 * m * (a * a + b * b) / 3
-            else:
-                inertia[i] += 2 * m * (others[0] ** 2 / 3 + d * d)
-    return np.diag(inertia)
-
-
-@functools.cache
-def load_spec(path: str | None = None) -> BallBoxSpec:
-    """The scene from sim/ballbox.yaml (or `path`)."""
-    p = Path(path) if path else sim_dir() / 'ballbox.yaml'
-    d = yaml.safe_load(p.read_text())
-    box, ball, arm = d['box'], d['ball'], d['arm']
-    # The spec's fields by their names in the file's sections (ball_mass: ball.mass, ...).
-    flat = {
-        **d,
-        **box,
-        'box_mass': box['mass'],
-        **{f'ball_{k}': v for k, v in ball.items()},
-        **arm,
-        'joint_range': arm['range'],
-        **d['sensor'],
-    }
-    return typed_record(BallBoxSpec, flat)
 
 
 def _rpy(R: np.ndarray) -> tuple[float, float, float]:
@@ -394,149 +303,3 @@ class BallBox:
     def close(self) -> None:
         with contextlib.suppress(pb.error):
             self.c.disconnect()
-
-
-__all__ = ['JOINT_NAMES', 'BallBox', 'BallBoxSample', 'BallBoxSpec', 'load_spec']
-
-
-# --------------------------------------------------------------------------- the teacher
-@dataclass
-class Run:
-    """One run of the task: what the sensor, the joints and the commands did, per sample."""
-
-    start: np.ndarray  # (2,) initial ball position in the box frame [m]
-    t: np.ndarray  # (n,)
-    wrench: np.ndarray  # (n, 6) raw sensor, base frame
-    pose: np.ndarray  # (n, 7) sensor position and orientation x y z w, base frame
-    joint_position: np.ndarray  # (n, 7)
-    command: np.ndarray  # (n, 7) joint velocity commands executed
-    ball: np.ndarray  # (n, 3) ground truth, box frame
-    success: bool
-    time_out: float  # [s] when the ball left the box (nan if it did not)
-    tare: np.ndarray  # (6,) sensor reading with the empty box at home, before the ball
-
-
-class Teacher:
-    """The paper's strategy (its footnote 1): take the ball to the wall next to the hole
-    (+y), then roll it along that wall to the hole (+x), by tilting the box with
-    panda_joint6 (toward +y) and panda_joint7 (toward +x), watching the ball as the
-    paper's teacher watched the scene. Each demonstration draws its own tilt angles,
-    gain and reaction delay, so demonstrations differ as a person's do."""
-
-    def __init__(self, spec: BallBoxSpec, rng: np.random.Generator):
-        self.spec = spec
-        self.tilt_wall = rng.uniform(0.16, 0.24)  # [rad] toward the wall next to the hole
-        self.tilt_hole = rng.uniform(0.16, 0.24)  # [rad] along it to the hole
-        self.gain = rng.uniform(2.5, 4.0)  # [1/s]
-        self.v_max = rng.uniform(0.35, 0.5)  # [rad/s]
-        self.delay = max(1, round(rng.uniform(0.05, 0.15) * spec.sample_hz))
-        self.seen: list[np.ndarray] = []
-        self.at_wall = False
-
-    def command(self, sample: BallBoxSample, home: np.ndarray) -> np.ndarray:
-        s = self.spec
-        self.seen.append(sample.ball)
-        ball = self.seen[max(0, len(self.seen) - self.delay)]  # what the teacher reacts to
-        wall_y = s.free_half[1]
-        if not self.at_wall and ball[1] > wall_y - 0.004:
-            self.at_wall = True
-        elif self.at_wall and ball[1] < wall_y - 0.02:
-            self.at_wall = False  # it rolled off the wall: back to phase one
-        j6, j7 = s.strategy_joints
-        target = np.zeros(7)
-        if self.at_wall:
-            target[j6], target[j7] = 0.5 * self.tilt_wall, self.tilt_hole
-        else:
-            target[j6], target[j7] = self.tilt_wall, 0.0
-        tilt = sample.joint_position - home
-        v = np.zeros(7)
-        for j in (j6, j7):
-            v[j] = np.clip(self.gain * (target[j] - tilt[j]), -self.v_max, self.v_max)
-        return v
-
-
-def run(
-    spec: BallBoxSpec,
-    start_xy,
-    controller,
-    seed: int = 0,
-    time_cap: float = 60.0,
-    after_out: float = 0.5,
-    noise: bool = True,
-) -> Run:
-    """Run the task from `start_xy` with `controller(sample) -> (7,) joint velocities`,
-    until the ball has been out for `after_out` seconds or `time_cap` has passed."""
-    sim = BallBox(spec, start_xy, seed=seed, noise=noise)
-    try:
-        tare = _tare(sim)
-        rows: list[BallBoxSample] = []
-        sample = sim.read()
-        start = getattr(controller, 'start', None)
-        if start is not None:  # a controller that conditions the wrench needs the tare
-            start(tare, sample.orientation)
-        t_out = float('nan')
-        while sample.t < time_cap:
-            if sample.out and np.isnan(t_out):
-                t_out = sample.t
-            if not np.isnan(t_out) and sample.t - t_out >= after_out:
-                break
-            v = np.zeros(7) if sample.out else controller(sample)
-            sample = sim.step(v)
-            rows.append(sample)
-    finally:
-        sim.close()
-    return Run(
-        start=np.asarray(start_xy, dtype=float),
-        t=np.array([r.t for r in rows]),
-        wrench=np.array([np.concatenate([r.force, r.torque]) for r in rows]),
-        pose=np.array([np.concatenate([r.position, r.orientation]) for r in rows]),
-        joint_position=np.array([r.joint_position for r in rows]),
-        command=np.array([r.command for r in rows]),
-        ball=np.array([r.ball for r in rows]),
-        success=not np.isnan(t_out),
-        time_out=t_out,
-        tare=tare,
-    )
-
-
-def _tare(sim: BallBox) -> np.ndarray:
-    """The sensor's mean reading with the ball lifted out of the way (the empty box at
-    home), as one tares a real sensor with its payload before the task."""
-    c = sim.c
-    pos, orn = c.getBasePositionAndOrientation(sim.ball_id)
-    c.resetBasePositionAndOrientation(sim.ball_id, [0.0, 5.0, 0.0], orn)  # far off, falling
-    n = max(1, round(0.25 * sim.spec.sample_hz))
-    readings = []
-    for _ in range(n):
-        sim._physics(sim.substeps)  # contacts are those of the last step: step without the ball
-        s = sim.read()
-        readings.append(np.concatenate([s.force, s.torque]))
-    c.resetBasePositionAndOrientation(sim.ball_id, pos, orn)
-    c.resetBaseVelocity(sim.ball_id, [0, 0, 0], [0, 0, 0])
-    sim._physics(round(0.1 * sim.spec.physics_hz))  # settled again before the first sample
-    return np.mean(readings, axis=0)
-
-
-def demonstrate(spec: BallBoxSpec, start_xy, seed: int = 0, **kwargs) -> Run:
-    """One demonstration by the scripted teacher."""
-    teacher = Teacher(spec, np.random.default_rng([seed, 1]))
-    home = np.array(spec.home)
-    return run(spec, start_xy, lambda s: teacher.command(s, home), seed=seed, **kwargs)
-
-
-class RandomMotion:
-    """The paper's baseline: random motions of the strategy joints, a new random velocity
-    every 0.2-1 s, within the same limits."""
-
-    def __init__(self, spec: BallBoxSpec, rng: np.random.Generator):
-        self.spec, self.rng = spec, rng
-        self.v = np.zeros(7)
-        self.until = 0.0
-
-    def __call__(self, sample: BallBoxSample) -> np.ndarray:
-        if sample.t >= self.until:
-            self.v = np.zeros(7)
-            js = list(self.spec.strategy_joints)
-            self.v[js] = self.rng.uniform(-0.5, 0.5, len(js))
-            self.until = sample.t + self.rng.uniform(0.2, 1.0)
-        return self.v
