@@ -36,6 +36,7 @@ def test_matrices_rotation_and_rotation_vectors_match_scipy(rotations):
     assert np.allclose(G.rotate(rotations, v), R.apply(v), atol=1e-12)
     for q, x in zip(rotations, v):
         assert np.allclose(G.rotate_f(tuple(q), tuple(x)), R.__class__.from_quat(q).apply(x))
+        assert np.allclose(G.quat_to_matrix_f(tuple(q)), G.quat_to_matrix(q), atol=1e-15)
     rv = R.as_rotvec()
     assert np.allclose(G.rotvec_to_matrix(rv), R.as_matrix(), atol=1e-12)
     q = G.rotvec_to_quat(rv)

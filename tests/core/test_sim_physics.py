@@ -323,7 +323,7 @@ def test_pushed_objects_slide_against_their_ground_friction(env, tool):
 
 def _twist(d, x, sel):
     # The moment about the held object's own axis (the hand's z): a hand-over never twists.
-    from kroco_ros.sim.robot import quat_to_matrix
+    from kroco_ros.core.geometry import quat_to_matrix
 
     z = np.array([quat_to_matrix(q)[:, 2] for q in x['orientation'][sel]])
     return np.abs(np.sum(x['torque'][sel] * z, axis=1))

@@ -10,8 +10,8 @@ import pytest
 
 pytest.importorskip('pybullet')
 
+from kroco_ros.core.geometry import quat_to_matrix
 from kroco_ros.core.recognition.segmentation import segment_indices
-from kroco_ros.sim.robot import quat_to_matrix
 from kroco_ros.sim.teaching import Demonstration
 from kroco_ros.sim.teaching.generate import DemoSpec, simulate_one
 from kroco_ros.sim.teaching.motion import CONTACT

@@ -130,6 +130,18 @@ def quat_mul_f(a, b) -> tuple[float, float, float, float]:
     )
 
 
+def quat_to_matrix_f(q) -> tuple[tuple[float, float, float], ...]:
+    """`quat_to_matrix` of one unit quaternion (4 floats), as three rows of 3 floats, not
+    normalised again: for quaternions unit by construction (the simulator's), where
+    normalising anew would only move the last bits, which contact physics amplifies."""
+    x, y, z, w = q
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+        (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+        (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
+    )
+
+
 def rotate_f(q, v) -> tuple[float, float, float]:
     """`rotate` of one vector (3 floats) by one unit quaternion (4 floats)."""
     x, y, z, w = q

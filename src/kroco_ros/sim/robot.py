@@ -26,6 +26,8 @@ import numpy as np
 import pybullet as pb
 import pybullet_data
 
+from kroco_ros.core.geometry import quat_conj, quat_mul_f, quat_to_matrix_f, rotvec_between
+
 from .tools import Tool
 
 ARM_JOINTS = tuple(range(7))
@@ -85,45 +87,6 @@ class Target:
     opening: float | None = None  # finger distance [m]; None keeps it
 
 
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
-    )
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    return np.array([-q[0], -q[1], -q[2], q[3]])
-
-
-def quat_to_matrix(q) -> np.ndarray:
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def rotation_error(q_target: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rotation vector taking orientation q to q_target (both x y z w)."""
-    d = quat_mul(q_target, quat_conj(q))
-    if d[3] < 0:
-        d = -d
-    s = np.linalg.norm(d[:3])
-    if s < 1e-12:
-        return 2.0 * d[:3]
-    return 2.0 * np.arctan2(s, d[3]) * d[:3] / s
-
-
 @functools.cache
 def robot_urdf(tool: Tool) -> str:
     """Path of a Panda URDF with `tool` fixed to the hand as one more link.
@@ -170,7 +133,8 @@ class Panda:
         self.gains = Gains.for_rate(physics_hz)
         self.base_yaw = float(base_yaw)
         self.base_orn = np.array(pb.getQuaternionFromEuler((0.0, 0.0, self.base_yaw)))
-        self.R_base = quat_to_matrix(self.base_orn)  # world <- base
+        self.R_base = np.array(quat_to_matrix_f(self.base_orn))  # world <- base
+        self._base_inv = tuple(quat_conj(self.base_orn))  # base <- world
         # The base stands on a pedestal above (or below) the table top.
         self.base_pos = np.array([0.0, 0.0, float(base_height)])
         # Where the moments are measured about, along the hand's z axis from the flange
@@ -234,7 +198,7 @@ class Panda:
         return self.R_base.T @ (np.asarray(p_world) - self.base_pos)
 
     def orn_to_base(self, q_world) -> np.ndarray:
-        return quat_mul(quat_conj(self.base_orn), np.asarray(q_world))
+        return np.array(quat_mul_f(self._base_inv, q_world))
 
     def update_state(self) -> None:
         js = self._joint_states(self.id, self.movable)
@@ -243,7 +207,7 @@ class Panda:
         ls = self._link_state(self.id, HAND_LINK)
         self.hand_pos_w = np.array(ls[4])
         self.hand_orn_w = np.array(ls[5])
-        R = quat_to_matrix(self.hand_orn_w)
+        R = np.array(quat_to_matrix_f(self.hand_orn_w))
         self.hand_R_w = R
         self.tcp_pos_w = self.hand_pos_w + R[:, 2] * self.tool.tcp_offset
         self.tcp_pos = self.point_to_base(self.tcp_pos_w)
@@ -285,7 +249,7 @@ class Panda:
         """Put the arm with its tool centre point at a world pose (by IK), at rest or
         moving with the given world velocities."""
         c = self.c
-        R = quat_to_matrix(orn_w)
+        R = np.array(quat_to_matrix_f(orn_w))
         hand = np.asarray(tcp_pos_w) - R[:, 2] * self.tool.tcp_offset
         lo = [-2.9, -1.76, -2.9, -3.0, -2.9, 0.0, -2.9]
         hi = [2.9, 1.76, 2.9, -0.1, 2.9, 3.7, 2.9]
@@ -332,7 +296,7 @@ class Panda:
         f_lin = f_lin + g.d_lin * dv
         if target.feedforward is not None:
             f_lin = f_lin + target.feedforward
-        f_rot = g.k_rot * rotation_error(target.orientation, self.tcp_orn) + g.d_rot * (
+        f_rot = g.k_rot * rotvec_between(self.tcp_orn, target.orientation) + g.d_rot * (
             target.angular_velocity - self.tcp_omega
         )
         J = self.J

@@ -28,9 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from kroco_ros.core.geometry import quat_to_matrix_f
 from kroco_ros.core.policy.limits import limit_velocity
 
-from ..robot import ARM_JOINTS, HAND_LINK, panda_urdf, quat_to_matrix
+from ..robot import ARM_JOINTS, HAND_LINK, panda_urdf
 from ..world import GRAVITY, new_client, quiet_stdout
 from .spec import BallBoxSpec
 
@@ -169,7 +170,7 @@ class BallBox:
     # ------------------------------------------------------------------ frames
     def _box_frame(self) -> tuple[np.ndarray, np.ndarray]:
         ls = self.c.getLinkState(self.id, BOX_JOINT, computeForwardKinematics=1)
-        return np.array(ls[4]), quat_to_matrix(ls[5])
+        return np.array(ls[4]), np.array(quat_to_matrix_f(ls[5]))
 
     def box_to_world(self, p) -> np.ndarray:
         o, R = self._box_frame()

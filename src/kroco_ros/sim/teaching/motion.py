@@ -14,7 +14,9 @@ from typing import Protocol
 import numpy as np
 import pybullet as pb
 
-from ..robot import Target, quat_conj, quat_mul
+from kroco_ros.core.geometry import axis_angle_quat, quat_mul, rotvec_between, slerp
+
+from ..robot import Target
 
 APPROACH, CONTACT, RETREAT = 'approach', 'contact', 'retreat'
 
@@ -26,14 +28,7 @@ def hand_down(yaw: float, tilt_axis: float = 0.0, tilt: float = 0.0) -> np.ndarr
     down = np.array(pb.getQuaternionFromEuler((np.pi, 0.0, 0.0)))
     turn = np.array(pb.getQuaternionFromEuler((0.0, 0.0, yaw)))
     axis = np.array([np.cos(tilt_axis), np.sin(tilt_axis), 0.0])
-    tq = np.concatenate([axis * np.sin(tilt / 2), [np.cos(tilt / 2)]])
-    return quat_mul(tq, quat_mul(turn, down))
-
-
-def axis_angle(axis, angle: float) -> np.ndarray:
-    axis = np.asarray(axis, dtype=float)
-    axis = axis / np.linalg.norm(axis)
-    return np.concatenate([axis * np.sin(angle / 2), [np.cos(angle / 2)]])
+    return quat_mul(axis_angle_quat(axis, tilt), quat_mul(turn, down))
 
 
 def minjerk(tau: float) -> tuple[float, float]:
@@ -42,25 +37,6 @@ def minjerk(tau: float) -> tuple[float, float]:
     s = tau**3 * (10 - 15 * tau + 6 * tau * tau)
     ds = 30 * tau * tau * (1 - tau) ** 2
     return s, ds
-
-
-def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    d = float(np.dot(q0, q1))
-    if d < 0:
-        q1, d = -q1, -d
-    if d > 0.9995:
-        q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
-    th = np.arccos(d)
-    return (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)
-
-
-def rotvec_between(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    d = quat_mul(q1, quat_conj(q0))
-    if d[3] < 0:
-        d = -d
-    s = np.linalg.norm(d[:3])
-    return np.zeros(3) if s < 1e-12 else 2 * np.arctan2(s, d[3]) * d[:3] / s
 
 
 @dataclass
@@ -95,7 +71,10 @@ def move(
     force; push direction, opening and feedforward of b. A guarded move (by default the
     constant-speed ones) is one a hurried teacher still makes carefully (sim/teaching/style.py)."""
     dp = b.position - a.position
-    rv = rotvec_between(a.orientation, b.orientation)
+    # The same orientation turns by nothing (rotvec_between would give the rounding of
+    # q q*, and a hold would not be still).
+    same = np.array_equal(a.orientation, b.orientation)
+    rv = np.zeros(3) if same else rotvec_between(a.orientation, b.orientation)
     T = float(duration)
 
     def target(t: float) -> Target:

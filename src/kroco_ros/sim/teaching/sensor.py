@@ -20,7 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
-from ..robot import FINGER_JOINTS, HAND_LINK, Q_REST, TOOL_LINK, Panda, Target, quat_mul
+from kroco_ros.core.geometry import quat_mul
+
+from ..robot import FINGER_JOINTS, HAND_LINK, Q_REST, TOOL_LINK, Panda, Target
 from ..world import GRAVITY, new_client, physics_rate
 
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pybullet as pb
 
-from ...robot import quat_to_matrix
+from kroco_ros.core.geometry import quat_to_matrix_f
+
 from ..motion import APPROACH, CONTACT, RETREAT, Key, Plan, hand_down, hold, minjerk, move
 from .primitives import hand_yaw, start_key, uniform
 
@@ -85,7 +86,7 @@ def plan_hand_over(scene, rng) -> Plan:
     if env.kind == 'person_palm':
         # On the bare gripper the palm presses at the fingertips, below the wide hand
         # (pressing its side would twist it).
-        at = meet - quat_to_matrix(orn)[:, 2] * (along if scene.tool.held else 0.0)
+        at = meet - np.array(quat_to_matrix_f(orn))[:, 2] * (along if scene.tool.held else 0.0)
         return Plan(phases, external=_palm(scene, rng, pull_dir, force, t_on, level, at), info=info)
 
     def external(t: float):

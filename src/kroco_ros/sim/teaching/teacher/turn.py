@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...robot import FINGER_MAX_OPENING, FINGER_SPEED, quat_mul
-from ..motion import APPROACH, CONTACT, RETREAT, Key, Plan, axis_angle, hand_down, hold, move
+from kroco_ros.core.geometry import axis_angle_quat, quat_mul
+
+from ...robot import FINGER_MAX_OPENING, FINGER_SPEED
+from ..motion import APPROACH, CONTACT, RETREAT, Key, Plan, hand_down, hold, move
 from ..spindles import KeyDrive
 from .primitives import DOWN, INSIDE, UP, guarded_descent, hand_yaw, start_key, uniform
 
@@ -26,7 +28,7 @@ def plan_turn(scene, rng) -> Plan:
     lo, hi = env.params.get('angle', (0.5, 1.4))
     angle = uniform(rng, lo, hi) * (1 if rng.random() < 0.5 else -1)
     orn = hand_down(yaw)
-    orn_end = quat_mul(axis_angle(UP, angle), orn)
+    orn_end = quat_mul(axis_angle_quat(UP, angle), orn)
     above = Key(axis_pt + [0, 0, uniform(rng, 0.04, 0.06)], orn, opening=FINGER_MAX_OPENING)
     start = start_key(rng, above.position, orn, FINGER_MAX_OPENING)
     at = Key(axis_pt, orn, opening=FINGER_MAX_OPENING)
@@ -75,7 +77,7 @@ def _turn_with_tool(scene, rng, keyed: bool = False) -> Plan:
     angle = uniform(rng, lo, hi) * (1 if rng.random() < 0.5 else -1)
     press = uniform(rng, *env.params['press'])
     orn = hand_down(yaw)
-    orn_end = quat_mul(axis_angle(UP, angle), orn)
+    orn_end = quat_mul(axis_angle_quat(UP, angle), orn)
     pre_h = uniform(rng, 0.015, 0.03)
     start = start_key(rng, point + pre_h * UP, orn)
     # A dial is landed on lightly and then leaned on; a key goes in with its push.
