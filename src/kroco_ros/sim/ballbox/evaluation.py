@@ -18,7 +18,12 @@ from kroco_ros.core.policy.force_policy import (
     train,
 )
 
-from .task import GRAVITY, R_HAND_BOX, BallBoxSpec, RandomMotion, Run, demonstrate, run
+from ..world import GRAVITY
+from .random_motion import RandomMotion
+from .runs import Run, run
+from .scene import R_HAND_BOX
+from .spec import BallBoxSpec
+from .teacher import demonstrate
 
 INPUTS = ('torque.x', 'torque.y')  # what the MI ranking selects (paper Sec. 3)
 
