@@ -101,13 +101,7 @@ def matrix_to_rotvec(R) -> np.ndarray:
 def rotvec_between(q0, q1) -> np.ndarray:
     """The rotation vector (3,) that turns orientation q0 into q1 (world frame), the short
     way round."""
-    d = quat_mul(q1, quat_conj(q0))
-    if d[3] < 0:
-        d = -d
-    s = np.linalg.norm(d[:3])
-    if s < 1e-12:
-        return 2.0 * d[:3]  # the first-order limit
-    return 2.0 * np.arctan2(s, d[3]) * d[:3] / s
+    return np.array(rotvec_between_f(tuple(q0), tuple(q1)))
 
 
 def slerp(q0, q1, s: float) -> np.ndarray:
@@ -140,6 +134,19 @@ def quat_to_matrix_f(q) -> tuple[tuple[float, float, float], ...]:
         (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
         (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
     )
+
+
+def rotvec_between_f(q0, q1) -> tuple[float, float, float]:
+    """`rotvec_between` of two unit quaternions given as 4 floats."""
+    x0, y0, z0, w0 = q0
+    x, y, z, w = quat_mul_f(q1, (-x0, -y0, -z0, w0))
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-12:
+        return (2.0 * x, 2.0 * y, 2.0 * z)  # the first-order limit
+    k = 2.0 * math.atan2(s, w) / s
+    return (k * x, k * y, k * z)
 
 
 def rotate_f(q, v) -> tuple[float, float, float]:
