@@ -25,8 +25,8 @@ from kroco_ros.bags.reader import BagReader
 from kroco_ros.core.recognition.dataset import DatasetError, read_dataset
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.model_file import ModelError
+from support.processes import KROCO, executable
 
-KROCO = str(Path(sys.executable).parent / 'kroco')
 # Derandomized: each test asserts it saw both outcomes (read / refused), which depends on
 # the examples drawn; a fixed sequence keeps that from flaking (as tests/test_stream_robustness).
 FILES = settings(
@@ -104,7 +104,7 @@ def test_classifier_node_refuses_a_bad_model_path_in_one_line(tmp_path):
     path = _model_with(tmp_path / 'm.npz', n_training_windows='many')
     r = subprocess.run(
         [
-            str(Path(sys.executable).parent / 'kroco-classifier'),
+            executable('kroco-classifier'),
             '--ros-args',
             '-p',
             f'model_path:={path}',

@@ -15,7 +15,6 @@ from __future__ import annotations
 import re
 import signal
 import subprocess
-import sys
 import threading
 import time
 import warnings
@@ -32,11 +31,12 @@ from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.messages.convert import window_to_msg
 from kroco_ros.messages.qos import ALL_KEPT
 from support.killutil import kill_setup
+from support.processes import executable
 from support.rosutil import spin_until
 from support.windows import synthetic_window
 
 pytestmark = pytest.mark.slow
-CLASSIFIER = str(Path(sys.executable).parent / 'kroco-classifier')
+CLASSIFIER = executable('kroco-classifier')
 KINDS = ('press', 'press_and_slide', 'contour')
 ROUNDS = 5
 WINDOWS_PER_ROUND = 6

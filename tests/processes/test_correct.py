@@ -3,8 +3,6 @@ correction's receipt and says what happened, in one line, with the exit code."""
 
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +11,7 @@ pytest.importorskip('rclpy')
 
 from kroco_ros.messages.convert import window_to_msg
 from support.classifier_graph import classifier_graph, save_press_slide_model
+from support.processes import KROCO
 from support.rosutil import spin_until
 from support.windows import synthetic_window
 
@@ -26,7 +25,7 @@ def graph(ros_context, tmp_path):
 
 def test_kroco_correct_waits_for_the_receipt_and_says_what_happened(graph):
     node, _peer, pub, _corr, labels, _warnings, ex = graph
-    kroco = str(Path(sys.executable).parent / 'kroco')
+    kroco = KROCO
     pub.publish(window_to_msg(synthetic_window('press', np.random.default_rng(4)), 300, 'base'))
     assert spin_until(ex, lambda: len(labels) == 1)
 

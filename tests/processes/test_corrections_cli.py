@@ -4,7 +4,6 @@ filled: the corrections become a KROCO-layout dataset and training data."""
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +12,9 @@ from kroco_ros.core.recognition.classifier import SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore
 from kroco_ros.core.recognition.dataset import read_dataset
 from kroco_ros.core.recognition.model import SkillModel
+from support.processes import KROCO
 from support.windows import press_slide_model, receipts, synthetic_window
 
-KROCO = str(Path(sys.executable).parent / 'kroco')
 SHIPPED = Path(__file__).resolve().parents[2] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 
 

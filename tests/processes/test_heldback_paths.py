@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
-from pathlib import Path
 
 import h5py
 import numpy as np
@@ -22,8 +20,8 @@ pytest.importorskip('pybullet')
 from kroco_ros.bags.reader import BagReader
 from kroco_ros.core.recognition.model import default_model_path
 from kroco_ros.core.skills import SKILLS
+from support.processes import KROCO
 
-KROCO = str(Path(sys.executable).parent / 'kroco')
 SEED = 90210  # neither the shipped dataset's (0) nor the sample session's (1)
 PER_SKILL = 2
 

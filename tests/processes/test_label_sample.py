@@ -4,7 +4,6 @@ give the same contact windows (boundaries within one sample) and the same labels
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -12,11 +11,11 @@ import pytest
 from kroco_ros.bags.offline import label_bag
 from kroco_ros.bags.reader import BagReader
 from kroco_ros.core.skills import SKILLS
+from support.processes import KROCO
 
 ROOT = Path(__file__).resolve().parents[2]
 BAG = ROOT / 'bags' / 'teaching_session'
 MODEL = ROOT / 'bags' / 'teaching_session_model.npz'
-KROCO = str(Path(sys.executable).parent / 'kroco')
 
 pytestmark = pytest.mark.skipif(not BAG.exists(), reason='bags/teaching_session not shipped')
 

@@ -5,7 +5,6 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import psutil
 import pytest
@@ -13,10 +12,10 @@ import pytest
 pytest.importorskip('rclpy')
 
 from conftest import ros_env
+from support.processes import KROCO
 from support.rosutil import Listener, spin_until
 
 pytestmark = pytest.mark.slow
-KROCO = str(Path(sys.executable).parent / 'kroco')
 
 
 def _start(tmp_path, *extra):

@@ -5,7 +5,6 @@ offline and replayed through the graph; and the franka and ur profiles subscribe
 drivers' topics with their QoS."""
 
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,11 +15,11 @@ pytest.importorskip('rclpy')
 from kroco_ros.bags.offline import label_bag, segment_bag
 from kroco_ros.bags.reader import BagReader
 from kroco_ros.messages.sensors import SensorConfig, load_profile, profile_path
+from support.processes import KROCO
 
 ROOT = Path(__file__).resolve().parents[2]
 BAG = ROOT / 'bags' / 'teaching_session'
 MODEL = ROOT / 'bags' / 'teaching_session_model.npz'
-KROCO = str(Path(sys.executable).parent / 'kroco')
 
 pytestmark = pytest.mark.skipif(not BAG.exists(), reason='bags/teaching_session not shipped')
 

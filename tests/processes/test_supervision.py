@@ -18,8 +18,7 @@ import psutil
 import pytest
 
 from kroco_ros.launch import Launcher, NodeSpec, RestartPolicy
-
-KROCO = str(Path(sys.executable).parent / 'kroco')
+from support.processes import KROCO
 
 
 def _script(tmp_path: Path, name: str, body: str) -> str:

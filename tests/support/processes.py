@@ -11,7 +11,15 @@ from pathlib import Path
 
 from conftest import ros_env
 
-KROCO = str(Path(sys.executable).parent / 'kroco')
+BIN = Path(sys.executable).parent  # this venv's executables
+
+
+def executable(name: str) -> str:
+    """The path of one of this venv's executables (`kroco`, `kroco-classifier`, ...)."""
+    return str(BIN / name)
+
+
+KROCO = executable('kroco')
 
 
 class Proc:
