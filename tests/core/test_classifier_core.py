@@ -245,19 +245,6 @@ def test_two_classifiers_on_one_store_the_second_is_refused(tmp_path):
     CorrectionStore(tmp_path / 'c.sqlite').close()  # free again once closed
 
 
-def test_an_unreadable_store_is_kept_aside_never_overwritten(tmp_path):
-    path = tmp_path / 'c.sqlite'
-    for n in range(2):
-        path.write_bytes(b'not a database %d ' % n * 100)
-        store = CorrectionStore(path)
-        assert 'kept aside' in store.warning and len(store) == 0
-        store.close()
-        os.remove(path)
-    asides = sorted(tmp_path.glob('c.sqlite.unreadable-*'))
-    assert len(asides) == 2  # the second did not overwrite the first
-    assert {a.read_bytes()[:16] for a in asides} == {b'not a database 0', b'not a database 1'}
-
-
 def test_a_full_disk_refuses_with_a_receipt_and_the_next_correction_is_stored(base_model, tmp_path):
     rng = np.random.default_rng(7)
     c, store, warnings = _classifier(base_model, tmp_path)

@@ -29,6 +29,7 @@ def run(args) -> int:
     import collections
 
     from ..core.recognition.corrections import CorrectionStore, StoreError, default_store_path
+    from ..core.recognition.store_rows import damaged_text
 
     path = args.store or str(default_store_path())
     try:
@@ -37,16 +38,21 @@ def run(args) -> int:
         raise CliError(str(e)) from None
     try:
         if args.action == 'info':
-            counts = collections.Counter(c.skill for c in store.corrections(with_windows=False))
+            # With their windows: a row whose window cannot be read is counted as damaged.
+            counts = collections.Counter(c.skill for c in store.corrections())
             print(f'{path}: {sum(counts.values())} corrections')
             for skill, n in sorted(counts.items()):
                 print(f'  {skill}: {n}')
+            if store.damaged:
+                print(damaged_text(store.damaged, 'not counted'))
             return 0
         try:
             n = store.export(args.output)
         except OSError as e:
             raise CliError(f'{args.output}: cannot write the dataset ({e.strerror or e})') from None
         print(f'wrote {n} corrections from {path} to {args.output}')
+        if store.damaged:
+            print(damaged_text(store.damaged, 'not exported'))
         return 0
     finally:
         store.close()

@@ -38,6 +38,7 @@ from .corrections import CorrectionStore
 from .join import MAX_FORCE_N, MAX_TORQUE_NM
 from .model import SkillModel
 from .model_file import ModelError
+from .store_rows import damaged_text
 
 _VERSION_KEY = 'model_version'
 #: How much lower the retraining worker (and the fitting threads it starts) runs than the
@@ -372,6 +373,7 @@ class SkillClassifier:
         assert self.store is not None  # called by the retraining thread only
         try:
             Z, skills = self.store.training_set(up_to)
+            self._report_damaged()
             new = self.base.retrained(Z, skills)
         except (ValueError, ModelError) as e:
             self._warn('retrain', f'retraining failed, the current model stays: {e}')
@@ -389,6 +391,12 @@ class SkillClassifier:
                 new.save(self.retrained_model_path)
             except OSError as e:
                 self._warn('save', f'retrained model not saved to {self.retrained_model_path}: {e}')
+
+    def _report_damaged(self) -> None:
+        assert self.store is not None
+        new = self.store.new_damaged()
+        if new:
+            self._warn('damaged', damaged_text(new, 'left out of training'))
 
     # -- control ------------------------------------------------------------------------
     def wait_idle(self, timeout: float | None = None) -> bool:

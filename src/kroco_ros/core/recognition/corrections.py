@@ -9,8 +9,13 @@ export can resample it) and its Table I features as labelled (so retraining does
 featurise every stored window again, and retrains on exactly the vector the teacher saw
 labelled).
 
-A store that cannot be read is moved aside under a new, unique name and a new one is
-started (`warning` says where it went); it is never overwritten. A classifier holds an
+What the path holds is checked before anything is written: a directory, or a file that
+is not a corrections store (a model, another SQLite database), is refused with
+`StoreError` and left as it is. A store of ours that cannot be read is moved aside under
+a new, unique name and a new one is started (`warning` says where it went); it is never
+overwritten. A row that cannot be read (its features or window overwritten, an unknown
+skill) is a `damaged` row: kept as it is, left out of training and export, reported by
+id with its reason, while every other row goes on being used. A classifier holds an
 exclusive lock on the store for as long as it is open, so a second one pointed at the
 same store is refused with `StoreBusyError` instead of interleaving writes. A
 `corrections.h5` of the earlier format (a KROCO-layout dataset) found beside the store is
@@ -19,9 +24,8 @@ imported once (its entries keep their 50 Hz rows; the file itself is left in pla
 
 from __future__ import annotations
 
-import dataclasses
+import contextlib
 import fcntl
-import io
 import json
 import os
 import sqlite3
@@ -35,8 +39,23 @@ import numpy as np
 
 from ..samples import KROCO_RATE_HZ, Samples, resample
 from ..skills import skill_id
-
-SCHEMA_VERSION = 1
+from .features import N_FEATURES
+from .store_rows import (
+    INSERT,
+    SCHEMA,
+    SCHEMA_VERSION,
+    DamagedRow,
+    StoreBusyError,
+    StoreError,
+    check_tables,
+    features_of,
+    move_aside,
+    not_a_store,
+    pack,
+    skill_of,
+    window_of,
+    window_to_array,
+)
 
 
 def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
@@ -49,14 +68,6 @@ def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
 
 def default_store_path(environ: Mapping[str, str] | None = None) -> Path:
     return default_data_dir(environ) / 'corrections.sqlite'
-
-
-class StoreError(Exception):
-    """The corrections store cannot be used (one clear line)."""
-
-
-class StoreBusyError(StoreError):
-    """Another process holds the store."""
 
 
 @dataclass(frozen=True)
@@ -73,50 +84,6 @@ class StoredCorrection:
     window: Samples | None  # None when only features were asked for
 
 
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS corrections (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    window_id INTEGER NOT NULL,
-    window_start_ns INTEGER NOT NULL,
-    stamp_ns INTEGER NOT NULL,
-    skill TEXT NOT NULL,
-    predicted TEXT NOT NULL,
-    confirmed INTEGER NOT NULL,
-    model_version INTEGER NOT NULL,
-    received REAL NOT NULL,
-    features BLOB NOT NULL,
-    samples BLOB NOT NULL
-);
-CREATE TABLE IF NOT EXISTS windows (
-    seq INTEGER PRIMARY KEY AUTOINCREMENT,
-    window_id INTEGER NOT NULL UNIQUE,
-    skill TEXT NOT NULL,
-    model_version INTEGER NOT NULL,
-    features BLOB NOT NULL,
-    samples BLOB NOT NULL
-);
-"""
-
-
-def _pack(a: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
-    return buf.getvalue()
-
-
-def _unpack(b: bytes) -> np.ndarray:
-    return np.load(io.BytesIO(b), allow_pickle=False)
-
-
-def _window_to_array(w: Samples) -> np.ndarray:
-    return np.column_stack([w.t, w.to_kroco()])
-
-
-def _array_to_window(a: np.ndarray) -> Samples:
-    return dataclasses.replace(Samples.from_kroco(a[:, 1:]), t=a[:, 0].copy())
-
-
 class CorrectionStore:
     """The corrections of one classifier. Thread-safe; every method is a short transaction."""
 
@@ -130,8 +97,13 @@ class CorrectionStore:
         self.path = Path(path)
         self.warning = ''
         self.imported = 0
+        self.damaged: dict[int, str] = {}  # row id -> why it cannot be read
+        self._reported: set[int] = set()
         self._lock = threading.Lock()
         self._lock_fd = None
+        foreign = not_a_store(self.path)
+        if foreign:
+            raise StoreError(f'{self.path}: {foreign}; give corrections_path a store or a new file')
         if readonly:  # a reader beside a running classifier (WAL: readers never block it)
             if not self.path.is_file():
                 raise StoreError(f'{self.path}: no such corrections store')
@@ -139,7 +111,10 @@ class CorrectionStore:
                 self._db = sqlite3.connect(
                     f'file:{self.path}?mode=ro', uri=True, check_same_thread=False
                 )
+                check_tables(self._db)
                 self._db.execute('SELECT id, features, samples FROM corrections LIMIT 1')
+            except StoreError as e:
+                raise StoreError(f'{self.path}: {e}') from None
             except sqlite3.DatabaseError as e:
                 raise StoreError(f'{self.path}: not a readable corrections store ({e})') from None
             return
@@ -158,8 +133,15 @@ class CorrectionStore:
             ) from None
         try:
             self._db = self._open()
+        except StoreError as e:  # something else's database: left as it is
+            os.close(self._lock_fd)
+            with contextlib.suppress(OSError):
+                os.remove(str(self.path) + '.lock')  # ours, and only just made
+            raise StoreError(
+                f'{self.path}: {e}; give corrections_path a store or a new file'
+            ) from None
         except sqlite3.DatabaseError as e:
-            aside = self._move_aside()
+            aside = move_aside(self.path)
             self.warning = f'{self.path} could not be read ({e}); kept aside as {aside}'
             self._db = self._open()
         legacy = Path(legacy_h5) if legacy_h5 else self.path.with_name('corrections.h5')
@@ -170,39 +152,23 @@ class CorrectionStore:
     def _open(self) -> sqlite3.Connection:
         db = sqlite3.connect(str(self.path), check_same_thread=False, isolation_level=None)
         try:
+            check_tables(db)  # before anything is written to someone else's database
             db.execute('PRAGMA journal_mode=WAL')
             db.execute('PRAGMA synchronous=FULL')  # fsync the log at every commit
             ok = db.execute('PRAGMA quick_check').fetchone()[0]
             if ok != 'ok':
                 raise sqlite3.DatabaseError(f'integrity check: {ok}')
-            db.executescript(_SCHEMA)
+            db.executescript(SCHEMA)
             version = db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
             if version is None:
                 db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
             elif int(version[0]) != SCHEMA_VERSION:
                 raise sqlite3.DatabaseError(f'schema version {version[0]}, not {SCHEMA_VERSION}')
             db.execute('SELECT id, features, samples FROM corrections LIMIT 1').fetchall()
-        except (sqlite3.DatabaseError, ValueError):
+        except (sqlite3.DatabaseError, ValueError, StoreError):
             db.close()
             raise
         return db
-
-    def _move_aside(self) -> Path:
-        stamp = time.strftime('%Y%m%dT%H%M%S')
-        n = 0
-        while True:
-            aside = self.path.with_name(
-                f'{self.path.name}.unreadable-{stamp}' + (f'-{n}' if n else '')
-            )
-            if not aside.exists():
-                break
-            n += 1
-        os.rename(self.path, aside)  # the same directory: atomic, nothing copied
-        for ext in ('-wal', '-shm'):
-            side = Path(str(self.path) + ext)
-            if side.exists():
-                os.rename(side, str(aside) + ext)
-        return aside
 
     def _import_legacy(self, legacy: Path) -> None:
         from .dataset import DatasetError, read_dataset
@@ -237,13 +203,13 @@ class CorrectionStore:
                     int(str(a.get('predicted', '')) == it.skill),
                     int(a.get('model_version', 0)),
                     st.st_mtime,
-                    _pack(z),
-                    _pack(_window_to_array(w)),
+                    pack(z),
+                    pack(window_to_array(w)),
                 )
             )
         with self._lock:
             self._db.execute('BEGIN IMMEDIATE')
-            self._db.executemany(_INSERT, rows)
+            self._db.executemany(INSERT, rows)
             self._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, str(len(rows))))
             self._db.execute('COMMIT')
         self.imported = len(rows)
@@ -274,13 +240,13 @@ class CorrectionStore:
             int(skill == predicted),
             int(model_version),
             time.time(),
-            _pack(np.asarray(features, dtype=np.float64)),
-            _pack(_window_to_array(window)),
+            pack(np.asarray(features, dtype=np.float64)),
+            pack(window_to_array(window)),
         )
         with self._lock:
             try:
                 self._db.execute('BEGIN IMMEDIATE')
-                cur = self._db.execute(_INSERT, row)
+                cur = self._db.execute(INSERT, row)
                 for k, v in (meta or {}).items():
                     self._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (k, str(v)))
                 self._db.execute('COMMIT')
@@ -308,8 +274,8 @@ class CorrectionStore:
             int(window_id),
             skill,
             int(model_version),
-            _pack(np.asarray(features, dtype=np.float64)),
-            _pack(_window_to_array(window)),
+            pack(np.asarray(features, dtype=np.float64)),
+            pack(window_to_array(window)),
         )
         with self._lock:
             self._db.execute('PRAGMA synchronous=NORMAL')
@@ -342,10 +308,15 @@ class CorrectionStore:
                 'ORDER BY seq DESC LIMIT ?',
                 (int(last),),
             ).fetchall()
-        return [
-            (int(r[0]), _array_to_window(_unpack(r[1])), _unpack(r[2]), r[3], int(r[4]))
-            for r in reversed(rows)
-        ]
+        out = []
+        for r in reversed(rows):
+            try:  # a kept window that cannot be read is only no longer correctable
+                out.append(
+                    (int(r[0]), window_of(r[1]), features_of(r[2]), skill_of(r[3]), int(r[4]))
+                )
+            except (DamagedRow, TypeError, ValueError):
+                continue
+        return out
 
     def set_meta(self, key: str, value) -> None:
         with self._lock:
@@ -369,20 +340,31 @@ class CorrectionStore:
 
     def training_set(self, up_to_id: int | None = None) -> tuple[np.ndarray, list[str]]:
         """(features (n, 30), skills) to retrain on: the latest verdict on each window (a
-        window corrected twice counts once, as the teacher last said), rows <= up_to_id."""
+        window corrected twice counts once, as the teacher last said), rows <= up_to_id.
+        A damaged latest verdict is left out (never replaced by the verdict it overrode)
+        and recorded in `damaged`."""
         limit = up_to_id if up_to_id is not None else 2**62
         with self._lock:
             rows = self._db.execute(
-                'SELECT features, skill FROM corrections WHERE id IN ('
+                'SELECT id, features, skill FROM corrections WHERE id IN ('
                 ' SELECT MAX(id) FROM corrections WHERE id <= ?'
                 ' GROUP BY window_id, window_start_ns) ORDER BY id',
                 (limit,),
             ).fetchall()
-        if not rows:
-            return np.empty((0, 30)), []
-        return np.array([_unpack(f) for f, _ in rows]), [s for _, s in rows]
+        Z, skills = [], []
+        for row_id, f, skill in rows:
+            try:
+                z, sk = features_of(f), skill_of(skill)
+            except DamagedRow as e:
+                self._damaged(row_id, e)
+                continue
+            Z.append(z)
+            skills.append(sk)
+        return (np.array(Z) if Z else np.empty((0, N_FEATURES))), skills
 
     def corrections(self, with_windows: bool = True) -> Iterator[StoredCorrection]:
+        """Every readable correction in the order stored; damaged rows are skipped and
+        recorded in `damaged`."""
         cols = 'id, window_id, stamp_ns, skill, predicted, confirmed, model_version, received'
         with self._lock:
             rows = self._db.execute(
@@ -390,18 +372,32 @@ class CorrectionStore:
                 'FROM corrections ORDER BY id'
             ).fetchall()
         for r in rows:
-            yield StoredCorrection(
-                int(r[0]),
-                int(r[1]),
-                int(r[2]),
-                r[3],
-                r[4],
-                bool(r[5]),
-                int(r[6]),
-                float(r[7]),
-                _unpack(r[8]),
-                _array_to_window(_unpack(r[9])) if r[9] is not None else None,
-            )
+            try:
+                c = StoredCorrection(
+                    int(r[0]),
+                    int(r[1]),
+                    int(r[2]),
+                    skill_of(r[3]),
+                    str(r[4]),
+                    bool(r[5]),
+                    int(r[6]),
+                    float(r[7]),
+                    features_of(r[8]),
+                    window_of(r[9]) if with_windows else None,
+                )
+            except (DamagedRow, TypeError, ValueError) as e:
+                self._damaged(r[0], e)
+                continue
+            yield c
+
+    def _damaged(self, row_id, e: Exception) -> None:
+        self.damaged[int(row_id)] = str(e) if isinstance(e, DamagedRow) else f'unreadable ({e})'
+
+    def new_damaged(self) -> dict[int, str]:
+        """The damaged rows found since the last call (each reported once)."""
+        new = {k: v for k, v in self.damaged.items() if k not in self._reported}
+        self._reported.update(new)
+        return new
 
     def export(self, path: str | os.PathLike) -> int:
         """Write every correction as a KROCO-layout dataset (50 Hz rows, through the one
@@ -439,9 +435,3 @@ class CorrectionStore:
         if self._lock_fd is not None:
             os.close(self._lock_fd)  # releases the flock
             self._lock_fd = None
-
-
-_INSERT = (
-    'INSERT INTO corrections (window_id, window_start_ns, stamp_ns, skill, predicted, '
-    'confirmed, model_version, received, features, samples) VALUES (?,?,?,?,?,?,?,?,?,?)'
-)

@@ -1,0 +1,174 @@
+"""How the corrections store keeps its rows (core/recognition/corrections.py): the
+SQLite schema, arrays packed as .npy bytes, and each stored value read back checked, so a
+row that was overwritten or damaged is a `DamagedRow` with its reason, not a traceback
+somewhere in training. Also what the store's path may hold before it is opened."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import os
+import sqlite3
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..samples import KROCO_COLUMNS, Samples
+from ..skills import skill_id
+from .features import N_FEATURES
+
+SCHEMA_VERSION = 1
+
+
+class StoreError(Exception):
+    """The corrections store cannot be used (one clear line)."""
+
+
+class StoreBusyError(StoreError):
+    """Another process holds the store."""
+
+
+class DamagedRow(ValueError):
+    """One stored row cannot be read (the reason, one line)."""
+
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS corrections (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    window_id INTEGER NOT NULL,
+    window_start_ns INTEGER NOT NULL,
+    stamp_ns INTEGER NOT NULL,
+    skill TEXT NOT NULL,
+    predicted TEXT NOT NULL,
+    confirmed INTEGER NOT NULL,
+    model_version INTEGER NOT NULL,
+    received REAL NOT NULL,
+    features BLOB NOT NULL,
+    samples BLOB NOT NULL
+);
+CREATE TABLE IF NOT EXISTS windows (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT,
+    window_id INTEGER NOT NULL UNIQUE,
+    skill TEXT NOT NULL,
+    model_version INTEGER NOT NULL,
+    features BLOB NOT NULL,
+    samples BLOB NOT NULL
+);
+"""
+
+
+def pack(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
+    return buf.getvalue()
+
+
+def unpack(b: bytes) -> np.ndarray:
+    return np.load(io.BytesIO(b), allow_pickle=False)
+
+
+def checked(blob, what: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A stored float64 array of `shape` (None: any length), finite, or DamagedRow."""
+    if not isinstance(blob, bytes):
+        raise DamagedRow(f'{what}: not an array ({type(blob).__name__})')
+    try:
+        a = unpack(blob)
+    except (ValueError, OSError, EOFError) as e:
+        raise DamagedRow(f'{what}: not an array ({str(e).splitlines()[0][:80]})') from None
+    if a.dtype != np.float64:
+        raise DamagedRow(f'{what}: {a.dtype} values, not float64')
+    if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape)):
+        raise DamagedRow(f'{what}: shape {a.shape}, not {tuple(n or "n" for n in shape)}')
+    if not np.isfinite(a).all():
+        raise DamagedRow(f'{what}: values that are not finite')
+    return a
+
+
+def features_of(blob) -> np.ndarray:
+    return checked(blob, 'features', (N_FEATURES,))
+
+
+def window_of(blob) -> Samples:
+    a = checked(blob, 'window', (None, 1 + len(KROCO_COLUMNS)))
+    if len(a) < 2 or np.any(np.diff(a[:, 0]) <= 0):
+        raise DamagedRow('window: sample times not increasing')
+    return array_to_window(a)
+
+
+def skill_of(value) -> str:
+    try:
+        return skill_id(str(value))
+    except ValueError:
+        raise DamagedRow(f'skill {str(value)[:40]!r}: not a skill') from None
+
+
+def window_to_array(w: Samples) -> np.ndarray:
+    return np.column_stack([w.t, w.to_kroco()])
+
+
+def array_to_window(a: np.ndarray) -> Samples:
+    return dataclasses.replace(Samples.from_kroco(a[:, 1:]), t=a[:, 0].copy())
+
+
+_SQLITE_MAGIC = b'SQLite format 3\x00'
+_OUR_TABLES = {'meta', 'corrections', 'windows', 'sqlite_sequence'}
+
+
+def not_a_store(path: Path) -> str:
+    """Why the path cannot be a corrections store ('' when it can: one, or nothing yet)."""
+    if path.is_dir():
+        return 'a directory, not a corrections store'
+    try:
+        with open(path, 'rb') as f:
+            head = f.read(len(_SQLITE_MAGIC))
+    except FileNotFoundError:
+        return ''
+    except OSError as e:
+        return f'cannot be read ({e.strerror or e})'
+    if head and head != _SQLITE_MAGIC:
+        return 'not a corrections store (not an SQLite database)'
+    return ''
+
+
+def check_tables(db: sqlite3.Connection) -> None:
+    """StoreError for an SQLite database of something else (never moved aside)."""
+    names = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    if (names and not ('corrections' in names and 'meta' in names)) or names - _OUR_TABLES:
+        raise StoreError('an SQLite database, but not a corrections store')
+
+
+INSERT = (
+    'INSERT INTO corrections (window_id, window_start_ns, stamp_ns, skill, predicted, '
+    'confirmed, model_version, received, features, samples) VALUES (?,?,?,?,?,?,?,?,?,?)'
+)
+
+
+def move_aside(path: Path) -> Path:
+    """Rename an unreadable store (and its -wal, -shm) to a new, unique name beside it."""
+    stamp = time.strftime('%Y%m%dT%H%M%S')
+    n = 0
+    while True:
+        aside = path.with_name(f'{path.name}.unreadable-{stamp}' + (f'-{n}' if n else ''))
+        if not aside.exists():
+            break
+        n += 1
+    os.rename(path, aside)  # the same directory: atomic, nothing copied
+    for ext in ('-wal', '-shm'):
+        side = Path(str(path) + ext)
+        if side.exists():
+            os.rename(side, str(aside) + ext)
+    return aside
+
+
+def damaged_text(damaged: dict[int, str], what: str, first: int = 5) -> str:
+    """One line on damaged rows: how many, the first few ids with their reasons."""
+    ids = sorted(damaged)
+    listed = '; '.join(f'row {i}: {damaged[i]}' for i in ids[:first])
+    more = f'; and {len(ids) - first} more' if len(ids) > first else ''
+    n = len(ids)
+    return (
+        f'{n} stored correction{"s" if n != 1 else ""} cannot be read, kept in the store '
+        f'and {what} ({listed}{more})'
+    )
