@@ -325,3 +325,21 @@ def test_writer_never_overwrites(tmp_path):
         BagWriter(tmp_path / 'b')
     with pytest.raises(BagNotFoundError):
         BagReader(tmp_path / 'missing')
+
+
+def test_bag_play_leaves_the_graphs_own_outputs_out_unless_asked(tmp_path):
+    """Issue 20 item 6: a recording played into a running graph must not bring its old
+    windows, labels and corrections with it (a graph would label every contact twice)."""
+    from kroco_ros.messages.topics import GRAPH_OUTPUTS
+
+    messages = write_bag(tmp_path / 'b')
+    outputs = sum(1 for topic, _, _ in messages if topic.lstrip('/') in GRAPH_OUTPUTS)
+    assert outputs > 0 and outputs < len(messages)
+    code, out, err = run_kroco('bag', 'play', tmp_path / 'b', '--rate', '20', '--wait', '0')
+    assert code == 0, err
+    assert 'left out contact_windows' in err and 'skill_labels' in err
+    assert f'published {len(messages) - outputs} messages' in out
+    code, out, err = run_kroco(
+        'bag', 'play', tmp_path / 'b', '--rate', '20', '--wait', '0', '--all'
+    )
+    assert code == 0 and 'left out' not in err and f'published {len(messages)} messages' in out

@@ -9,7 +9,7 @@ import time
 
 from kroco_ros.cli import CliError
 from kroco_ros.cli.options import add_profile_argument, sensor_config
-from kroco_ros.messages.topics import CONTRACT_TOPICS
+from kroco_ros.messages.topics import CONTRACT_TOPICS, GRAPH_OUTPUTS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -90,7 +90,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--rate', type=float, default=1.0, help='speed factor (2 = twice as fast; default 1)'
     )
     play.add_argument(
-        '--topics', nargs='+', metavar='TOPIC', help='only these topics (default: all in the bag)'
+        '--topics',
+        nargs='+',
+        metavar='TOPIC',
+        help="only these topics (default: all in the bag but the graph's own outputs and "
+        'corrections: ' + ', '.join(GRAPH_OUTPUTS) + ')',
+    )
+    play.add_argument(
+        '--all', action='store_true', help="every topic in the bag, the graph's outputs too"
     )
     play.add_argument('--loop', action='store_true', help='start again at the end')
     play.add_argument(
@@ -274,11 +281,19 @@ def _play(args) -> int:
     # Read and check everything before the first publish: a bad bag publishes nothing.
     reader = BagReader(args.bag)
     info = reader.info
-    wanted = (
-        [normalise_topic(t) for t in args.topics]
-        if args.topics
-        else [normalise_topic(t.name) for t in info.topics]
-    )
+    left_out: list[str] = []
+    if args.topics:
+        wanted = [normalise_topic(t) for t in args.topics]
+    else:
+        wanted = [normalise_topic(t.name) for t in info.topics]
+        if not args.all:
+            left_out = [t for t in wanted if t in GRAPH_OUTPUTS]
+            wanted = [t for t in wanted if t not in GRAPH_OUTPUTS]
+        if not wanted:
+            raise CliError(
+                f"{args.bag}: only the graph's own outputs ({', '.join(left_out)}); "
+                'play them with --all or --topics'
+            )
     reader.check_contract(required=wanted, wanted=wanted)
     messages = reader.messages(wanted)
     if not messages:
@@ -298,6 +313,12 @@ def _play(args) -> int:
     try:
         player = Player(node, types, clock_hz=args.clock)
         missing = player.wait_for_subscribers(args.wait)
+        if left_out and not args.quiet:
+            print(
+                f"left out {', '.join(left_out)} (the graph's own outputs and corrections; "
+                '--all or --topics plays them)',
+                file=sys.stderr,
+            )
         if missing and not args.quiet:
             print(f'no subscriber yet on {", ".join(missing)}; playing anyway', file=sys.stderr)
         if not args.quiet:

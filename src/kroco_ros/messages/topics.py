@@ -39,6 +39,18 @@ CONTRACT_TOPICS: dict[str, str] = {
 #: The sensor topics the segmenter joins (wrench, pose, gripper).
 SENSOR_TOPICS: tuple[str, ...] = (WRENCH, POSE, GRIPPER)
 
+#: What the graph itself publishes (and the teacher's corrections to it): `kroco bag play`
+#: leaves these out unless asked, so a recording played into a running graph is not
+#: labelled twice, nor its old corrections applied to the new session's windows.
+GRAPH_OUTPUTS: tuple[str, ...] = (
+    CONTACT_WINDOWS,
+    SKILL_LABELS,
+    SKILL_CORRECTIONS,
+    SKILL_CORRECTION_RECEIPTS,
+    JOINT_VELOCITY_COMMANDS,
+    CONDITIONED_WRENCH,
+)
+
 #: Not a contract topic: the finger JointStates of the simulated driver publishing like a
 #: real arm (its sensor_style real_arm; the segmenter reads them with config/profiles/sim.yaml).
 FINGER_JOINT_STATES = 'finger_joint_states'
