@@ -137,7 +137,8 @@ def test_a_label_refuses_what_a_value_by_value_check_refuses_for_the_same_reason
     """label() reads the pose only through the resampled grid and the wrench only through
     its largest components: a NaN, an inf or a huge value anywhere (at 50 Hz, on the grid
     as it is, and at 1 kHz, bin-averaged) must give the verdict of checking every value
-    first: 'nan' before 'limit' before 'measure', and a label only for a clean window."""
+    first: 'nan' before 'limit' before 'order' (of the times) before 'measure', and a label
+    only for a clean window."""
     from kroco_ros.core.recognition.classifier import _peak_norm
     from kroco_ros.core.recognition.join import MAX_FORCE_N, MAX_TORQUE_NM
     from kroco_ros.core.samples import SAMPLE_FIELDS
@@ -159,6 +160,8 @@ def test_a_label_refuses_what_a_value_by_value_check_refuses_for_the_same_reason
             expected = 'nan'
         elif _peak_norm(s.force) > MAX_FORCE_N or _peak_norm(s.torque) > MAX_TORQUE_NM:
             expected = 'limit'
+        elif not (np.diff(s.t) > 0).all():
+            expected = 'order'
         else:
             try:
                 extract(s)

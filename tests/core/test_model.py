@@ -312,6 +312,8 @@ def _write_npz(path: Path, **arrays) -> None:
         'shape',
         'unknown_skill',
         'count',
+        'int8',
+        'float32',
     ],
 )
 def test_bad_model_files_are_refused_in_one_line(case, model, tmp_path):
@@ -348,12 +350,16 @@ def test_bad_model_files_are_refused_in_one_line(case, model, tmp_path):
             arrays['skills'][0] = 'juggle'
         elif case == 'count':
             meta['n_training_windows'] = 3
+        elif case in ('int8', 'float32'):  # cast on the way: every number still in range
+            arrays['features'] = arrays['features'].astype(case)
         arrays['metadata'] = np.array(json.dumps(meta))
         _write_npz(path, **arrays)
     with pytest.raises(ModelError) as e:
         SkillModel.load(path)
     msg = str(e.value)
     assert str(path) in msg and '\n' not in msg
+    if case in ('int8', 'float32'):
+        assert f'features of type {case}' in msg and 'written as float64' in msg
 
 
 def test_shipped_default_model_loads_and_labels():

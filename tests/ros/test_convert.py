@@ -91,3 +91,14 @@ def test_inconsistent_window_is_refused():
     m.force = m.force[:-1]
     with pytest.raises(WindowFormatError, match='force'):
         msg_to_window(m)
+
+
+def test_a_window_longer_than_any_window_may_be_is_refused_before_it_is_read():
+    from kroco_ros.core.recognition.segmentation import WINDOW_SAMPLES_CAP
+
+    m = ContactWindow()
+    m.t = bytes(8 * (WINDOW_SAMPLES_CAP + 1))
+    with pytest.raises(
+        WindowFormatError, match=f'more than a window may hold \\({WINDOW_SAMPLES_CAP}'
+    ):
+        msg_to_window(m)

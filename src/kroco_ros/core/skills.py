@@ -31,12 +31,23 @@ KROCO_LABEL_STRINGS: dict[str, str] = {
 _FROM_LABEL_STRING = {v: k for k, v in KROCO_LABEL_STRINGS.items()}
 
 
+#: No skill name (id or KROCO label string) is longer; a sender's longer string is
+#: refused without reading it further, and never echoed whole.
+MAX_SKILL_NAME = 64
+
+
+def shown(text: str, limit: int = MAX_SKILL_NAME) -> str:
+    """`text` as a message may repeat it: whole when short, else its start and length."""
+    return text if len(text) <= limit else f'{text[: limit // 2]}... ({len(text)} characters)'
+
+
 class UnknownSkillError(ValueError):
     """A skill name that is not one of the eight."""
 
     def __init__(self, name: object):
-        super().__init__(f'unknown skill {name!r}; valid skills: {", ".join(SKILLS)}')
-        self.name = name
+        what = repr(shown(name)) if isinstance(name, str) else repr(name)
+        super().__init__(f'unknown skill {what}; valid skills: {", ".join(SKILLS)}')
+        self.name = shown(name) if isinstance(name, str) else name
 
 
 def skill_id(name: str | int | np.integer) -> str:
@@ -48,6 +59,8 @@ def skill_id(name: str | int | np.integer) -> str:
         if 0 <= name < len(SKILLS):
             return SKILLS[int(name)]
         raise UnknownSkillError(int(name))
+    if isinstance(name, str) and len(name) > 4 * MAX_SKILL_NAME:  # even with white space
+        raise UnknownSkillError(name)
     text = str(name).strip()
     if text in SKILLS:
         return text

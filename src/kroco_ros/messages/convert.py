@@ -15,6 +15,7 @@ import struct
 import numpy as np
 from builtin_interfaces.msg import Time
 
+from kroco_ros.core.recognition.segmentation import WINDOW_SAMPLES_CAP
 from kroco_ros.core.samples import Samples
 
 _HDR = struct.Struct('<iII')  # stamp.sec, stamp.nanosec, frame_id length
@@ -158,8 +159,10 @@ class WindowFormatError(ValueError):
 def msg_to_window(m) -> Samples:
     """kroco_msgs/ContactWindow -> core window with absolute times [s]. Raises
     WindowFormatError when the array lengths disagree."""
-    t = np.frombuffer(m.t, dtype=np.float64) if len(m.t) else np.zeros(0)
+    t = np.frombuffer(m.t, dtype=np.float64) if len(m.t) else np.zeros(0)  # (no copy)
     n = len(t)
+    if n > WINDOW_SAMPLES_CAP:
+        raise WindowFormatError(f'{n} samples: more than a window may hold ({WINDOW_SAMPLES_CAP})')
     arrays = {
         'position': (m.position, 3),
         'orientation': (m.orientation, 4),

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..samples import Samples
-from ..skills import SKILLS, UnknownSkillError, skill_id
+from ..skills import MAX_SKILL_NAME, SKILLS, UnknownSkillError, shown, skill_id
 from .corrections import CorrectionStore
 from .join import MAX_FORCE_N, MAX_TORQUE_NM
 from .model import SkillModel
@@ -225,6 +225,12 @@ class SkillClassifier:
                 f'|f| up to {f_max:.3g} N, |m| up to {m_max:.3g} Nm: beyond any plausible '
                 f'wrench ({MAX_FORCE_N:g} N, {MAX_TORQUE_NM:g} Nm)',
             )
+        steps = np.diff(window.t)  # (NaN or inf in t were refused above)
+        if not (steps > 0).all():
+            if not window.all_finite():
+                raise BadWindow('nan', 'NaN or infinite values')
+            k = int(np.argmin(steps > 0))
+            raise BadWindow('order', f'sample times not increasing (at sample {k + 1})')
         model = self.model  # one model for the whole label, whatever a retraining does
         try:
             verdict = model.label(window)
@@ -265,10 +271,13 @@ class SkillClassifier:
     def correct(self, window_id: int, skill: str, stamp_ns: int = 0) -> Receipt:
         """Check and store one correction now (blocking: it waits for the disk)."""
         try:
-            name = skill_id(skill) if skill.strip() else ''
+            name = skill_id(skill) if len(skill) > MAX_SKILL_NAME or skill.strip() else ''
         except UnknownSkillError:
             return self._refuse(
-                window_id, skill, stamp_ns, f'unknown skill {skill!r} (one of {", ".join(SKILLS)})'
+                window_id,
+                skill,
+                stamp_ns,
+                f'unknown skill {shown(skill)!r} (one of {", ".join(SKILLS)})',
             )
         if not name:
             return self._refuse(window_id, skill, stamp_ns, 'empty skill')
@@ -315,7 +324,9 @@ class SkillClassifier:
         self.refused += 1
         if not reason.startswith('could not be stored'):
             self._warn('refused', f'correction for window {window_id} refused: {reason}')
-        return Receipt(window_id, stamp_ns, skill, False, False, reason, 0)
+        # The skill as named, unless a sender's string is far too long to be one: a refusal
+        # never carries a payload back.
+        return Receipt(window_id, stamp_ns, shown(skill), False, False, reason, 0)
 
     def _correction_loop(self) -> None:
         while True:

@@ -225,10 +225,12 @@ def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str]]:
         raise ModelError(f'{path}: corrupt metadata ({e})') from None
     meta = _check_metadata(path, meta)
     Z, labels = arrays['features'], arrays['skills']
-    if Z.dtype.kind not in 'fiu' or labels.dtype.kind not in 'US' or labels.ndim != 1:
+    # The features are written as float64 (what fit and extract give): any other type was
+    # cast on the way (an int8 copy labels badly with every number still in range).
+    if Z.dtype != np.float64 or labels.dtype.kind not in 'US' or labels.ndim != 1:
         raise ModelError(
             f'{path}: corrupt: features of type {Z.dtype} and skills of type '
-            f'{labels.dtype} {labels.shape} (expected numbers and a list of names)'
+            f'{labels.dtype} {labels.shape} (written as float64 and a list of names)'
         )
     labels = [str(s) for s in labels.tolist()]
     if Z.ndim != 2 or Z.shape[1] != N_FEATURES or len(Z) != len(labels) or len(Z) == 0:

@@ -24,6 +24,11 @@ import numpy as np
 
 from ..samples import Samples
 
+#: The most samples any window may hold, in the segmenter's parameter and in a window a
+#: classifier accepts from the topic (ten times the default: 10 min at 1.67 kHz; 112 MB
+#: of samples): beyond it a sender, not a teacher, controls the size.
+WINDOW_SAMPLES_CAP = 1_000_000
+
 
 @dataclass(frozen=True)
 class SegmentationParams:
@@ -36,8 +41,11 @@ class SegmentationParams:
     max_window_samples: int = 100_000  # the same in samples (60 s at 1.67 kHz)
 
     def __post_init__(self) -> None:
-        if not (self.max_window_s > 0 and self.max_window_samples >= 2):
-            raise ValueError('max_window_s must be positive and max_window_samples >= 2')
+        if not (self.max_window_s > 0 and 2 <= self.max_window_samples <= WINDOW_SAMPLES_CAP):
+            raise ValueError(
+                f'max_window_s must be positive and max_window_samples from 2 to '
+                f'{WINDOW_SAMPLES_CAP}'
+            )
         if not (self.force_threshold > 0 and self.torque_threshold > 0):
             raise ValueError('segmentation thresholds must be positive')
         if not self.gap_s >= 0:

@@ -69,8 +69,11 @@ def unpack(b: bytes) -> np.ndarray:
     return np.load(io.BytesIO(b), allow_pickle=False)
 
 
-def checked(blob, what: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """A stored float64 array of `shape` (None: any length), finite, or DamagedRow."""
+def checked(
+    blob, what: str, shape: tuple[int | None, ...], nan_ok: tuple[int, ...] = ()
+) -> np.ndarray:
+    """A stored float64 array of `shape` (None: any length), finite (NaN allowed in the
+    last axis' columns `nan_ok`), or DamagedRow."""
     if not isinstance(blob, bytes):
         raise DamagedRow(f'{what}: not an array ({type(blob).__name__})')
     try:
@@ -81,9 +84,15 @@ def checked(blob, what: str, shape: tuple[int | None, ...]) -> np.ndarray:
         raise DamagedRow(f'{what}: {a.dtype} values, not float64')
     if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape)):
         raise DamagedRow(f'{what}: shape {a.shape}, not {tuple(n or "n" for n in shape)}')
-    if not np.isfinite(a).all():
+    bad = ~np.isfinite(a)
+    if nan_ok:
+        bad[..., nan_ok] &= ~np.isnan(a[..., nan_ok])
+    if bad.any():
         raise DamagedRow(f'{what}: values that are not finite')
     return a
+
+
+_WIDTH = 1 + KROCO_COLUMNS.index('gripper_width')  # after the time column
 
 
 def features_of(blob) -> np.ndarray:
@@ -91,7 +100,8 @@ def features_of(blob) -> np.ndarray:
 
 
 def window_of(blob) -> Samples:
-    a = checked(blob, 'window', (None, 1 + len(KROCO_COLUMNS)))
+    # An unknown grasp stores its width as NaN (GripperState.UNKNOWN); nothing else may be.
+    a = checked(blob, 'window', (None, 1 + len(KROCO_COLUMNS)), nan_ok=(_WIDTH,))
     if len(a) < 2 or np.any(np.diff(a[:, 0]) <= 0):
         raise DamagedRow('window: sample times not increasing')
     return array_to_window(a)
