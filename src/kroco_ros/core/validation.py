@@ -13,7 +13,8 @@ does not name are kept as they are (a newer kroco_ros may have added them); only
 ones are checked.
 
 Typed records: `typed_record` makes a dataclass from a parsed record (a YAML file, ROS
-parameter values), converting each value by the field's annotated type.
+parameter values), converting each value by the field's annotated type; `parameter_defaults`
+goes the other way, a parameter dataclass's defaults as ROS parameters.
 """
 
 from __future__ import annotations
@@ -194,6 +195,31 @@ def typed_record(cls: type[T], values: Mapping[str, object], **given: object) ->
         if f.name in values and f.name not in given
     }
     return cls(**kwargs, **given)
+
+
+def parameter_defaults(
+    defaults: object, prefix: str = '', skip: tuple[str, ...] = ()
+) -> dict[str, object]:
+    """The defaults of a parameter dataclass (the instance `defaults`) as ROS parameters:
+    `prefix` + field name -> the default, a tuple as a list (a ROS array parameter); `skip`
+    names fields that are no parameter. TypeError where a default is not of its field's
+    annotated type (float, int, str, bool, or a tuple of one of them): ROS types a
+    parameter by its default, so a `0` for a float field would declare an integer."""
+    hints = typing.get_type_hints(type(defaults))
+    out: dict[str, object] = {}
+    for f in dataclasses.fields(typing.cast(Any, defaults)):
+        if f.name in skip:
+            continue
+        value, tp = getattr(defaults, f.name), hints[f.name]
+        if typing.get_origin(tp) is tuple:
+            item = next(a for a in typing.get_args(tp) if a is not Ellipsis)
+            ok = isinstance(value, tuple) and all(type(x) is item for x in value)
+        else:
+            ok = type(value) is tp
+        if not ok:
+            raise TypeError(f'{type(defaults).__name__}.{f.name}: default {value!r} is no {tp}')
+        out[prefix + f.name] = list(value) if isinstance(value, tuple) else value
+    return out
 
 
 def _as_type(tp, v):

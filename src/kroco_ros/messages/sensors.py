@@ -12,7 +12,7 @@ and an offline labelling of its recording do exactly the same thing. No rclpy he
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
@@ -20,7 +20,7 @@ from kroco_ros.core.gripper import FingerGripper, FingerParams
 from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.recognition.stream import Conditioner, StreamSegmenter
-from kroco_ros.core.validation import typed_record
+from kroco_ros.core.validation import parameter_defaults, typed_record
 
 from .convert import decode_gripper, decode_joint_state, decode_pose, decode_wrench_frame
 from .topics import CONTRACT_TOPICS, GRIPPER, JOINT_STATES, POSE, WRENCH
@@ -29,27 +29,15 @@ GRIPPER_SOURCES = ('gripper_state', 'joint_states', 'none')
 QOS_CHOICES = ('reliable', 'best_effort')
 
 
-def _parameters(defaults, prefix: str = '', skip: tuple[str, ...] = ()) -> dict[str, object]:
-    """A parameter dataclass's defaults as ROS parameters: `prefix` + field name -> the
-    default, a tuple as a list (a ROS array parameter); `skip` names fields that are no
-    parameter."""
-    out: dict[str, object] = {}
-    for f in fields(defaults):
-        if f.name not in skip:
-            value = getattr(defaults, f.name)
-            out[prefix + f.name] = list(value) if isinstance(value, tuple) else value
-    return out
-
-
 #: The segmenter node's parameters with their defaults (today's behaviour: our driver's
 #: topics, base-frame wrench, GripperState, reliable). Those of the segmentation, the
 #: join and the fingers are the core dataclasses' fields, with their defaults: each
 #: default has its one place there.
 PARAMETERS: dict[str, object] = {
-    **_parameters(SegmentationParams()),
+    **parameter_defaults(SegmentationParams()),
     # JoinParams.gripper follows from gripper_source (none: no gripper).
-    **_parameters(JoinParams(), skip=('gripper',)),
-    **_parameters(FingerParams(), prefix='gripper_'),
+    **parameter_defaults(JoinParams(), skip=('gripper',)),
+    **parameter_defaults(FingerParams(), prefix='gripper_'),
     'frame_id': 'base',
     'wrench_topic': WRENCH,
     'pose_topic': POSE,
