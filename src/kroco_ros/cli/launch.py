@@ -138,7 +138,9 @@ def _policy_graph(args) -> dict[str, list[str]]:
         ForcePolicy.load(args.policy)
     except PolicyError as e:
         raise CliError(f'--policy {e}') from None
-    start = args.ball_start if args.ball_start is not None else (-0.8, -0.8)
+    from kroco_ros.nodes.params import BallBoxDriverParams
+
+    start = args.ball_start if args.ball_start is not None else BallBoxDriverParams().ball_start
     if not all(-1.0 <= v <= 1.0 for v in start):
         raise CliError('--ball-start: two fractions in [-1, 1]')
     driver = ['-p', 'scene:=ballbox', '-p', 'exit_when_done:=true']

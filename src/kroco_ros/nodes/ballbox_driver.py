@@ -22,6 +22,7 @@ from std_msgs.msg import Float64MultiArray
 
 from kroco_ros.messages.convert import ns_to_time
 from kroco_ros.messages.topics import JOINT_STATES, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
+from kroco_ros.nodes.params import BallBoxDriverParams, declare
 from kroco_ros.nodes.runner import report_logger
 from kroco_ros.nodes.simulation import SimulationThread
 from kroco_ros.nodes.warn import WarningLimiter
@@ -36,19 +37,16 @@ class BallBoxDriving:
         from kroco_ros.sim.robot import JOINT_NAMES
 
         self.node = node
-        p = node.declare_parameter
-        start = [float(v) for v in p('ball_start', [-0.8, -0.8]).value]
-        seed = int(p('seed', 0).value)
-        self.command_timeout_s = float(p('command_timeout_s', 0.1).value)
-        self.time_cap_s = float(p('max_duration_s', 60.0).value)
-        self.after_out_s = float(p('after_out_s', 0.5).value)
-        self.frame_id = str(p('frame_id', 'base').value)
-        node.exit_when_done = bool(p('exit_when_done', False).value)
-        self.start_delay_s = float(p('start_delay_s', 1.0).value)
-        if len(start) != 2 or not all(-1.0 <= v <= 1.0 for v in start):
-            raise ValueError(f'ball_start must be two fractions in [-1, 1], not {start}')
+        params = declare(node, BallBoxDriverParams)  # a bad ball_start: ValueError
+        start = list(params.ball_start)
+        self.command_timeout_s = params.command_timeout_s
+        self.time_cap_s = params.max_duration_s
+        self.after_out_s = params.after_out_s
+        self.frame_id = params.frame_id
+        node.exit_when_done = params.exit_when_done
+        self.start_delay_s = params.start_delay_s
         self.spec = load_spec()
-        self.sim = BallBox(self.spec, self.spec.start_xy(start), seed=seed)
+        self.sim = BallBox(self.spec, self.spec.start_xy(start), seed=params.seed)
         self.names = list(JOINT_NAMES[:7])
         self.limiter = WarningLimiter(node.get_logger())
         self.pub_wrench = node.create_publisher(WrenchStamped, WRENCH, 100)

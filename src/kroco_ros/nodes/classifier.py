@@ -34,6 +34,7 @@ from kroco_ros.messages.topics import (
     SKILL_CORRECTIONS,
     SKILL_LABELS,
 )
+from kroco_ros.nodes.params import ClassifierParams, declare
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -41,12 +42,9 @@ from kroco_ros.nodes.warn import WarningLimiter
 class Classifier(Node):
     def __init__(self, **kwargs):
         super().__init__('kroco_classifier', **kwargs)
-        p = self.declare_parameter
-        model_path = str(p('model_path', '').value) or str(default_model_path())
-        retrain = bool(p('retrain_on_corrections', True).value)
-        store_path = str(p('corrections_path', '').value) or str(default_store_path())
-        retrained_path = str(p('retrained_model_path', '').value) or None
-        cache_size = int(p('window_cache_size', 200).value)
+        params = declare(self, ClassifierParams)  # nodes/params.py
+        model_path = params.model_path or str(default_model_path())
+        store_path = params.corrections_path or str(default_store_path())
         self.limiter = WarningLimiter(self.get_logger())
 
         model = SkillModel.load(model_path)  # ModelError ends the process with one line
@@ -58,9 +56,9 @@ class Classifier(Node):
         self.core = SkillClassifier(
             model,
             self.store,
-            retrain=retrain,
-            cache_size=cache_size,
-            retrained_model_path=retrained_path,
+            retrain=params.retrain_on_corrections,
+            cache_size=params.window_cache_size,
+            retrained_model_path=params.retrained_model_path or None,
             warn=lambda kind, text: self.limiter.warn(kind, text),
             info=self.get_logger().info,
         )

@@ -19,7 +19,6 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kroco_msgs.msg import GripperState, SkillAnnotation
-from kroco_ros.core.skills import SKILLS
 from kroco_ros.messages.convert import ns_to_time
 from kroco_ros.messages.topics import (
     ANNOTATIONS,
@@ -30,6 +29,7 @@ from kroco_ros.messages.topics import (
     POSE,
     WRENCH,
 )
+from kroco_ros.nodes.params import DriverSceneParams, TeachingDriverParams, declare
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.simulation import SimulationThread
 
@@ -37,36 +37,33 @@ from kroco_ros.nodes.simulation import SimulationThread
 class Driver(Node):
     def __init__(self, **kwargs):
         super().__init__('kroco_driver', **kwargs)
-        p = self.declare_parameter
         self.done = threading.Event()
         self.ballbox = None
-        if str(p('scene', 'skills').value) == 'ballbox':
+        if declare(self, DriverSceneParams).scene == 'ballbox':  # nodes/params.py
             # The ball-in-box task: the arm executes joint_velocity_commands instead.
             from kroco_ros.nodes.ballbox_driver import BallBoxDriving
 
             self.ballbox = BallBoxDriving(self)
             return
-        self.rate_hz = float(p('rate_hz', 250.0).value)
-        self.joint_state_rate_hz = float(p('joint_state_rate_hz', 50.0).value)
-        skills = list(p('skills', list(SKILLS)).value)
-        seed = int(p('seed', 0).value)
-        repeat = bool(p('repeat', False).value)
-        self.frame_id = str(p('frame_id', 'base').value)
-        self.realtime = bool(p('realtime', True).value)
-        self.start_delay_s = float(p('start_delay_s', 1.0).value)
+        params = declare(self, TeachingDriverParams)  # a bad sensor_style: ValueError
+        self.rate_hz = params.rate_hz
+        self.joint_state_rate_hz = params.joint_state_rate_hz
+        skills = list(params.skills)
+        seed = params.seed
+        repeat = params.repeat
+        self.frame_id = params.frame_id
+        self.realtime = params.realtime
+        self.start_delay_s = params.start_delay_s
         # Wait (up to wait_for_graph_s) until the segmenter listens to the sensor topics and
         # the classifier to the windows, so the first demonstration is not lost to a node
         # that is still starting. 0: start at once.
-        self.wait_for_graph_s = float(p('wait_for_graph_s', 0.0).value)
-        self.exit_when_done = bool(p('exit_when_done', False).value)
-        self.max_duration_s = float(p('max_duration_s', 0.0).value)  # 0: no limit
+        self.wait_for_graph_s = params.wait_for_graph_s
+        self.exit_when_done = params.exit_when_done
+        self.max_duration_s = params.max_duration_s  # 0: no limit
         # 'real_arm': publish as real drivers do (sim/teaching/real_arm.py, profile sim).
-        style = str(p('sensor_style', 'kroco').value)
-        if style not in ('kroco', 'real_arm'):
-            raise ValueError(f"sensor_style {style!r}: choose 'kroco' or 'real_arm'")
         from kroco_ros.sim.teaching.real_arm import RealArmStyle
 
-        self.style = RealArmStyle(seed=seed) if style == 'real_arm' else None
+        self.style = RealArmStyle(seed=seed) if params.sensor_style == 'real_arm' else None
 
         from kroco_ros.sim.teaching import TeachingSession  # PyBullet import is slow: only here
 

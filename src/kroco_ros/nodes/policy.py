@@ -20,6 +20,7 @@ from std_msgs.msg import Float64MultiArray
 from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.messages.convert import time_to_ns
 from kroco_ros.messages.topics import CONDITIONED_WRENCH, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
+from kroco_ros.nodes.params import PolicyParams, declare
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -27,15 +28,15 @@ from kroco_ros.nodes.warn import WarningLimiter
 class PolicyNode(Node):
     def __init__(self, **kwargs):
         super().__init__('kroco_policy', **kwargs)
-        p = self.declare_parameter
-        path = str(p('model_path', '').value)
+        params = declare(self, PolicyParams)  # nodes/params.py
+        path = params.model_path
         if not path:
             raise ValueError('no model: set the parameter model_path (kroco policy train)')
         # The sensor's reading with the payload alone at rest at the first pose (six numbers,
         # base frame), from which the bias follows; otherwise the sensor counts as zeroed
         # with nothing mounted (bias 0).
-        tare = list(p('tare', [0.0]).value)
-        self.timeout_s = float(p('input_timeout_s', 0.1).value)
+        tare = list(params.tare)
+        self.timeout_s = params.input_timeout_s
         self.limiter = WarningLimiter(self.get_logger())
         try:
             self.policy = ForcePolicy.load(path)

@@ -24,6 +24,7 @@ from kroco_ros.messages.convert import still_window, warm_up_serialization, wind
 from kroco_ros.messages.qos import sensor_qos
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
 from kroco_ros.messages.topics import CONTACT_WINDOWS
+from kroco_ros.nodes.params import declare_table
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -37,12 +38,12 @@ def _first_window_id() -> int:
 class Segmenter(Node):
     def __init__(self, **kwargs):
         super().__init__('kroco_segmenter', **kwargs)
-        values = {name: self.declare_parameter(name, d).value for name, d in PARAMETERS.items()}
+        values = declare_table(self, PARAMETERS)  # a wrongly typed value: ValueError
         self.config = SensorConfig.from_parameters(values)  # ProfileError: run_node exits 2
         self.params = self.config.segmentation
         self.frame_id = self.config.frame_id
         # Signal conditioning (core/conditioning/, docs/conditioning.md), off by default.
-        cond = {k: self.declare_parameter(k, d).value for k, d in CONDITIONING.items()}
+        cond = declare_table(self, CONDITIONING)
         cp = conditioning_params(**cond)  # ValueError, PayloadError: run_node exits 2
         self.conditioner = Conditioner(cp) if cp.active else None
         # Live: messages are timed as they arrive, so a new clock is followed only once the
