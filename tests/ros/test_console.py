@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from textual.widgets import RichLog
 
+from kroco_ros.core.recognition.receipt import Receipt
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.nodes.console import ConsoleApp, LabelRow, ReceiptRow
+from kroco_ros.nodes.console import ConsoleApp, LabelRow
 
 
 def _row(wid, skill, conf, version=1, start=100.0):
@@ -50,8 +51,8 @@ def test_the_teacher_accepts_and_corrects_with_single_keys():
             # Up to the first label, accept it.
             await pilot.press('up', 'a')
             assert sent[-1] == (11, 'press')
-            app.add_receipt(ReceiptRow(12, 1, 'press_and_slide', True, False, '', 2))
-            app.add_receipt(ReceiptRow(11, 2, 'press', False, False, 'unknown window 11', 0))
+            app.add_receipt(Receipt(12, 1, 'press_and_slide', True, False, '', 2))
+            app.add_receipt(Receipt(11, 2, 'press', False, False, 'unknown window 11', 0))
             app.add_label(_row(13, 'press', 0.9, version=2, start=110.0))
             await pilot.pause()
             assert 'press_and_slide: stored v2' in _cell(app, 12, 'receipt')

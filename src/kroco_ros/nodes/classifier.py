@@ -17,10 +17,11 @@ from rclpy.node import Node
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
-from kroco_ros.core.recognition.classifier import BadWindow, Receipt, SkillClassifier
+from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore, StoreError, default_store_path
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.model_file import ModelError
+from kroco_ros.core.recognition.receipt import Receipt
 from kroco_ros.messages.convert import (
     WindowFormatError,
     msg_to_window,

@@ -27,6 +27,7 @@ from textual.binding import Binding, BindingType
 from textual.coordinate import Coordinate
 from textual.widgets import DataTable, Footer, Header, RichLog, Static
 
+from ..core.recognition.receipt import Receipt
 from ..core.recognition.scoring import Annotation, most_overlapping, overlap
 from ..core.skills import SKILLS
 
@@ -44,17 +45,6 @@ class LabelRow:
     candidates: list[tuple[str, float]]  # best first, the label's skill included
     model_version: int
     unfamiliar: bool = False
-
-
-@dataclass
-class ReceiptRow:
-    window_id: int
-    stamp_ns: int
-    skill: str
-    stored: bool
-    confirmed: bool
-    reason: str
-    model_version: int
 
 
 # Fixed widths: rows arrive one by one and must not reflow the table (a refusal's whole
@@ -101,7 +91,7 @@ class ConsoleApp(App):
         self.low_confidence = low_confidence
         self.clock = clock
         self.labels: dict[int, LabelRow] = {}
-        self.receipts: list[ReceiptRow] = []
+        self.receipts: list[Receipt] = []
         self.annotations: list[Annotation] = []
         self.model_version = 0
         self.follow = True  # the cursor stays on the newest label until the teacher moves
@@ -160,7 +150,7 @@ class ConsoleApp(App):
             if overlap(ann, row) > 0:
                 table.update_cell(str(wid), 'truth', self._truth(row))
 
-    def add_receipt(self, r: ReceiptRow) -> None:
+    def add_receipt(self, r: Receipt) -> None:
         self.receipts.append(r)
         log = self.query_one(RichLog)
         if r.stored:
@@ -289,7 +279,7 @@ class RosBridge:
         self.app.call_from_thread(self.app.add_annotation, _sec(m.start), _sec(m.end), m.skill)
 
     def _on_receipt(self, m) -> None:
-        r = ReceiptRow(
+        r = Receipt(
             int(m.window_id),
             m.correction_stamp.sec * 1_000_000_000 + m.correction_stamp.nanosec,
             m.skill,

@@ -38,6 +38,7 @@ from .corrections import CorrectionStore
 from .join import MAX_FORCE_N, MAX_TORQUE_NM
 from .model import SkillModel
 from .model_file import ModelError
+from .receipt import Receipt
 from .store_rows import damaged_text
 
 _VERSION_KEY = 'model_version'
@@ -119,19 +120,6 @@ class Label:
         """The n most probable skills with their probabilities, best first."""
         order = np.argsort(-self.probabilities)[:n]
         return [(self.skills[i], float(self.probabilities[i])) for i in order]
-
-
-@dataclass(frozen=True)
-class Receipt:
-    """The answer to one correction (kroco_msgs/SkillCorrectionReceipt)."""
-
-    window_id: int
-    stamp_ns: int  # the correction's stamp
-    skill: str  # as the correction named it
-    stored: bool  # durably stored before this receipt exists
-    confirmed: bool  # the same skill as the label: a confirmed example
-    reason: str  # why refused; '' when stored
-    model_version: int  # first model version that includes it (0 when refused or no retraining)
 
 
 @dataclass(frozen=True)
