@@ -43,6 +43,7 @@ lint: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
+	$(VENV)/bin/pylint src/kroco_ros
 
 # The shipped data, each reproducible by one command (see docs/simulation.md,
 # docs/recognition.md, docs/bags.md). `make data` remakes dataset and model together.
