@@ -148,3 +148,42 @@ def test_a_thousand_corrections_in_a_second_all_get_a_receipt(graph):
     assert sorted(m.correction_stamp.nanosec for m in peer.receipts) == list(range(1000))
     assert all(m.stored and m.confirmed for m in peer.receipts)
     assert len(node.store) == 1000
+
+
+def test_a_burst_of_a_thousand_windows_is_labelled_whole(graph):
+    """Issue 20 item 2: 1,000 windows published without pause (a replay at speed, a
+    segmenter catching up) reached the classifier as 87 labels, without a count."""
+    node, peer, pub, corr, labels, warnings, ex = graph
+    rng = np.random.default_rng(8)
+    msgs = [
+        window_to_msg(synthetic_window('press', rng, t0=T0 + 2 * i, dur=0.4), 1000 + i, 'base')
+        for i in range(1000)
+    ]
+    for m in msgs:
+        pub.publish(m)
+    assert spin_until(ex, lambda: len(labels) == 1000, 120), len(labels)
+    assert [m.window_id for m in labels] == list(range(1000, 2000))  # in order, none twice
+    assert node.core.labelled == 1000 and node.inbox.dropped == 0 and not warnings
+
+
+def test_windows_a_full_inbox_refuses_are_counted_and_warned_about_once(graph):
+    import threading
+
+    node, peer, pub, corr, labels, warnings, ex = graph
+    # The labelling thread held up (a retraining hogging the core, a slow disk) with an
+    # inbox of five: the burst beyond it is refused, counted, and said once.
+    gate = threading.Event()
+    label = node.core.label
+    node.core.label = lambda *a: (gate.wait(30), label(*a))[1]
+    small = node.inbox
+    small.max_items = 5
+    said = []
+    node.get_logger().warning = said.append  # (the node's own logger, not the limiter's)
+    rng = np.random.default_rng(9)
+    for i in range(40):
+        pub.publish(window_to_msg(synthetic_window('press', rng, t0=T0 + 2 * i), 3000 + i, 'base'))
+    assert spin_until(ex, lambda: small.dropped + len(small) >= 39, 30)
+    gate.set()
+    assert spin_until(ex, lambda: node.core.labelled + small.dropped == 40, 30)
+    assert small.dropped >= 30 and len(said) == 1 and 'dropped' in said[0]
+    assert len(labels) == node.core.labelled

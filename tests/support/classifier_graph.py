@@ -36,7 +36,7 @@ def classifier_graph(ros_context, model_file: Path, store: Path):
     from rclpy.parameter import Parameter
 
     from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
-    from kroco_ros.messages.qos import ALL_KEPT
+    from kroco_ros.messages.qos import ALL_KEPT, BURST_QOS
     from kroco_ros.nodes.classifier import Classifier
 
     node = Classifier(
@@ -51,13 +51,14 @@ def classifier_graph(ros_context, model_file: Path, store: Path):
     node.limiter.logger = type('L', (), {'warning': lambda self, t: warnings.append(t)})()
     peer = rclpy.create_node('peer', context=ros_context)
     labels: list = []
-    peer.create_subscription(SkillLabel, 'skill_labels', labels.append, 10)
+    peer.create_subscription(SkillLabel, 'skill_labels', labels.append, BURST_QOS)
     receipts: list = []
     peer.create_subscription(
         SkillCorrectionReceipt, 'skill_correction_receipts', receipts.append, ALL_KEPT
     )
     peer.receipts = receipts
-    pub = peer.create_publisher(ContactWindow, 'contact_windows', 10)
+    # As the segmenter and the console do: a burst waits in the queues, none is dropped.
+    pub = peer.create_publisher(ContactWindow, 'contact_windows', BURST_QOS)
     # A sender whose queue holds everything it sends (a burst must all arrive).
     corr = peer.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
     ex = SingleThreadedExecutor(context=ros_context)

@@ -26,6 +26,16 @@ def sensor_qos(choice: str) -> QoSProfile:
     )
 
 
+#: Windows and labels: a replay at speed or a segmenter catching up publishes a burst;
+#: a thousand are kept on the way (publisher and subscriber), and the classifier's
+#: callback only queues (nodes/classifier.py), so none is lost in the middleware.
+BURST_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 #: Corrections and receipts are kept, all of them: a teacher (or a script) may send a
 #: burst faster than the callback runs, and none may be dropped by a queue depth.
 ALL_KEPT = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)

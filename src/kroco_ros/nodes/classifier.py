@@ -7,16 +7,24 @@ teacher's verdicts on `skill_corrections` (the same skill as the label means "ac
 and answers each with a `skill_correction_receipts` message once it is durably stored,
 or refused and why (paper Sec. IV, Fig. 3: the user's label feeds back). The correction
 callback only queues: the store's fsync and the retraining run on the core's workers.
-At the end it reports windows labelled, corrections stored and refused, and the model
-version, at INFO through `<node>.report` (nodes/runner.py).
+So does the window callback: windows wait in an inbox bounded in windows and in bytes
+(core/inbox.py; a window may hold 100,000 samples) for the labelling thread, so a burst
+from a replay or a recovering segmenter waits there instead of overflowing the
+middleware's queue unseen; a window the full inbox refuses is counted, warned about
+once per run of refusals, and reported. At the end it reports windows labelled and
+dropped, corrections stored and refused, and the model version, at INFO through
+`<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
+
+import threading
 
 from rclpy.node import Node
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
 from kroco_msgs.srv import GetModelInfo
+from kroco_ros.core.inbox import Inbox
 from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore, StoreError, default_store_path
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
@@ -28,7 +36,7 @@ from kroco_ros.messages.convert import (
     still_window,
     warm_up_serialization,
 )
-from kroco_ros.messages.qos import ALL_KEPT
+from kroco_ros.messages.qos import ALL_KEPT, BURST_QOS
 from kroco_ros.messages.topics import (
     CONTACT_WINDOWS,
     SKILL_CORRECTION_RECEIPTS,
@@ -68,13 +76,16 @@ class Classifier(Node):
             f'trained on {model.n_training_windows_} windows; {len(self.store)} corrections '
             f'in {store_path}'
         )
-        self.pub = self.create_publisher(SkillLabel, SKILL_LABELS, 10)
+        self.pub = self.create_publisher(SkillLabel, SKILL_LABELS, BURST_QOS)
         self.receipts = self.create_publisher(
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, ALL_KEPT
         )
         model.label(still_window())  # first-call costs before the first window
         warm_up_serialization(SkillLabel(skills=list(model.classes_)))
-        self.create_subscription(ContactWindow, CONTACT_WINDOWS, self._on_window, 10)
+        self.inbox: Inbox[ContactWindow] = Inbox(WINDOW_INBOX, WINDOW_INBOX_BYTES)
+        self._labelling = threading.Thread(target=self._label_loop, daemon=True)
+        self._labelling.start()
+        self.create_subscription(ContactWindow, CONTACT_WINDOWS, self._on_window, BURST_QOS)
         self.create_subscription(SkillCorrection, SKILL_CORRECTIONS, self._on_correction, ALL_KEPT)
         self.create_service(GetModelInfo, '~/get_model_info', self._on_model_info)
 
@@ -83,6 +94,22 @@ class Classifier(Node):
         return self.core.model
 
     def _on_window(self, msg: ContactWindow) -> None:
+        _, first = self.inbox.put(msg, _window_bytes(msg))
+        if first:
+            self.get_logger().warning(
+                f'window {msg.id} dropped: {len(self.inbox)} windows wait to be labelled, '
+                f'at most {WINDOW_INBOX} or {WINDOW_INBOX_BYTES >> 20} MiB; the windows '
+                'dropped until labelling catches up are counted in the final report'
+            )
+
+    def _label_loop(self) -> None:
+        while (msg := self.inbox.get()) is not None:
+            try:
+                self._label(msg)
+            except Exception as e:
+                self.limiter.warn('label', f'window {msg.id} not labelled: {e}')
+
+    def _label(self, msg: ContactWindow) -> None:
         try:
             label = self.core.label(msg_to_window(msg), msg.id)
         except (WindowFormatError, BadWindow) as e:
@@ -136,13 +163,30 @@ class Classifier(Node):
         return response
 
     def close(self) -> None:
+        self.inbox.close()  # the windows already queued are still labelled
+        self._labelling.join(30.0)
         self.core.close()
         self.store.close()
         c = self.core
+        dropped = (
+            f', dropped {self.inbox.dropped} (the inbox was full)' if self.inbox.dropped else ''
+        )
         report_logger(self).info(
-            f'labelled {c.labelled} windows, stored {c.stored} corrections '
+            f'labelled {c.labelled} windows{dropped}, stored {c.stored} corrections '
             f'({c.refused} refused), model version {c.model.model_version}'
         )
+
+
+#: The labelling inbox: a burst of a thousand windows (a replay at speed, a segmenter
+#: catching up) waits whole; 256 MiB holds 2 million samples, 20 of the longest windows.
+WINDOW_INBOX = 2000
+WINDOW_INBOX_BYTES = 256 << 20
+# Bytes a window sample holds (t, position, orientation, force, torque, width, status).
+_SAMPLE_BYTES = 8 * (1 + 3 + 4 + 3 + 3 + 1) + 1
+
+
+def _window_bytes(msg: ContactWindow) -> int:
+    return len(msg.gripper_width) * _SAMPLE_BYTES
 
 
 def main(args=None) -> None:

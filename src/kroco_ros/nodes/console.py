@@ -224,7 +224,7 @@ class RosBridge:
             SkillLabel,
         )
 
-        from ..messages.qos import ALL_KEPT
+        from ..messages.qos import ALL_KEPT, BURST_QOS
         from ..messages.topics import (
             ANNOTATIONS,
             SKILL_CORRECTION_RECEIPTS,
@@ -238,7 +238,7 @@ class RosBridge:
         self.node = rclpy.create_node('kroco_console', namespace=namespace, context=self.ctx)
         self._SkillCorrection = SkillCorrection
         self.pub = self.node.create_publisher(SkillCorrection, SKILL_CORRECTIONS, ALL_KEPT)
-        self.node.create_subscription(SkillLabel, SKILL_LABELS, self._on_label, 100)
+        self.node.create_subscription(SkillLabel, SKILL_LABELS, self._on_label, BURST_QOS)
         self.node.create_subscription(SkillAnnotation, ANNOTATIONS, self._on_annotation, 100)
         self.node.create_subscription(
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, self._on_receipt, ALL_KEPT

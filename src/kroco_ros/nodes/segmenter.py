@@ -21,7 +21,7 @@ from kroco_ros.bags.ros import msg_class
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.conditioning import Conditioner, conditioning_params
 from kroco_ros.messages.convert import still_window, warm_up_serialization, window_to_msg
-from kroco_ros.messages.qos import sensor_qos
+from kroco_ros.messages.qos import BURST_QOS, sensor_qos
 from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
 from kroco_ros.messages.topics import CONTACT_WINDOWS
 from kroco_ros.nodes.params import declare_table
@@ -59,7 +59,7 @@ class Segmenter(Node):
         self.windows = 0
         self.received = dict.fromkeys(self.config.topics, 0)
         self.limiter = WarningLimiter(self.get_logger())
-        self.pub = self.create_publisher(ContactWindow, CONTACT_WINDOWS, 10)
+        self.pub = self.create_publisher(ContactWindow, CONTACT_WINDOWS, BURST_QOS)
         warm_up_serialization(window_to_msg(still_window(), 0, self.frame_id))
         qos = sensor_qos(self.config.qos)
         # The gripper first: when messages of one stamp are ready together, the executor

@@ -21,6 +21,7 @@ from kroco_ros.core.recognition.scoring import (
     score,
 )
 from kroco_ros.messages.convert import time_to_ns
+from kroco_ros.messages.qos import BURST_QOS
 from kroco_ros.messages.topics import ANNOTATIONS, SKILL_LABELS
 
 
@@ -38,7 +39,7 @@ class Watcher(Node):
         self._pending: list[tuple[float, Annotation]] = []  # (received at, truth)
         self._shown: set[int] = set()  # window ids already printed
         self.t0: float | None = None
-        self.create_subscription(SkillLabel, SKILL_LABELS, self._on_label, 50)
+        self.create_subscription(SkillLabel, SKILL_LABELS, self._on_label, BURST_QOS)
         self.create_subscription(SkillAnnotation, ANNOTATIONS, self._on_annotation, 50)
         self.create_timer(0.1, self._report)
 
