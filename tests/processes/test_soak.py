@@ -30,6 +30,8 @@ def test_soak_short_run_loses_nothing_acknowledged_and_memory_stays_flat(tmp_pat
     assert r.corrections_sent > 0 and r.receipts_stored > 0, text
     assert r.stored_in_store >= r.receipts_stored, text
     assert r.bag_replays >= 1 and r.injected_nan > 0 and r.injected_jump > 0, text
+    assert r.burst_windows > 0 and r.burst_labelled > 0, text  # and none unaccounted
+    assert r.damaged_rows >= 1, text
     # (The segmenter's closing report is not asserted: a loaded machine can end the stop
     # before its last line is read; the report says when it is missing.)
     assert r.windows > 0 and r.labels > 0, text

@@ -20,7 +20,13 @@ moments drawn from `--seed`, injects the faults a teaching session meets (issue 
 - bag: `kroco bag play bags/teaching_session --topics wrench pose gripper` into the
   running graph (a recording from another clock beside the live driver);
 - corrections: a burst of 5-40 corrections on `skill_corrections` for windows labelled
-  recently, each waited for on `skill_correction_receipts` (receipted = acknowledged).
+  recently, each waited for on `skill_correction_receipts` (receipted = acknowledged);
+- burst: 100-400 windows published without pause on `contact_windows` (what a replay at
+  speed or a segmenter catching up sends, issue 20): each must be labelled, or counted
+  as dropped in the classifier's final report;
+- damage: one stored correction's features overwritten in the store on disk (a damaged
+  row, issue 20): the row stays in the store, the classifier reports it and goes on
+  retraining on the others.
 
 Memory is measured in the steady state: the classifier keeps the last window_cache_size
 windows for corrections (default 200, about 70 MB of 1 kHz windows), which at the five
@@ -63,7 +69,9 @@ ROOT = Path(__file__).resolve().parents[2]
 BAG = ROOT / 'bags' / 'teaching_session'
 BIN = Path(sys.executable).parent
 NODES = ('driver', 'segmenter', 'classifier')
-KINDS = ('nan', 'jump', 'kill', 'bag', 'corrections')
+KINDS = ('nan', 'jump', 'kill', 'bag', 'corrections', 'burst', 'damage')
+#: Window ids of the burst fault: far from the segmenter's (a tenth-of-a-second clock).
+BURST_ID0 = 0xF000_0000
 RSS_PERIOD_S = 2.0
 MAX_RSS_GROWTH = 0.10
 
@@ -95,6 +103,12 @@ class SoakResult:
     receipts_refused: int = 0
     stored_in_store: int = 0
     receipted_missing: int = 0  # receipted as stored but not in the store: must be 0
+    burst_windows: int = 0  # published by the burst fault
+    burst_labelled: int = 0  # of them
+    burst_unaccounted: int = 0  # neither labelled nor counted dropped, no restart: must be 0
+    classifier_dropped: int = 0  # the classifier's final report
+    damaged_rows: int = 0  # overwritten by the damage fault
+    damage_reports: int = 0  # the classifier's warnings naming damaged rows
     restarts: dict[str, int] = field(default_factory=dict)
     hangs: int = 0
     kills: dict[str, int] = field(default_factory=dict)
@@ -212,7 +226,7 @@ class Probe:
             SkillCorrectionReceipt,
             SkillLabel,
         )
-        from kroco_ros.messages.qos import ALL_KEPT, sensor_qos
+        from kroco_ros.messages.qos import ALL_KEPT, BURST_QOS, sensor_qos
         from kroco_ros.nodes.runner import SpinThread
 
         self.spin = SpinThread()
@@ -226,13 +240,16 @@ class Probe:
         n.create_subscription(
             WrenchStamped, 'wrench', self._on_wrench, sensor_qos('reliable'), raw=True
         )
-        n.create_subscription(ContactWindow, 'contact_windows', self._on_window, 100, raw=True)
-        n.create_subscription(SkillLabel, 'skill_labels', self._on_label, 100)
+        n.create_subscription(
+            ContactWindow, 'contact_windows', self._on_window, BURST_QOS, raw=True
+        )
+        n.create_subscription(SkillLabel, 'skill_labels', self._on_label, BURST_QOS)
         n.create_subscription(
             SkillCorrectionReceipt, 'skill_correction_receipts', self._on_receipt, ALL_KEPT
         )
         self.fault_pub = n.create_publisher(WrenchStamped, 'wrench', sensor_qos('reliable'))
         self.correction_pub = n.create_publisher(SkillCorrection, 'skill_corrections', ALL_KEPT)
+        self.window_pub = n.create_publisher(ContactWindow, 'contact_windows', BURST_QOS)
         self._msgs = (WrenchStamped, SkillCorrection)
         self.spin.start(n)
 
@@ -274,6 +291,10 @@ class Probe:
         msg = self._msgs[1](window_id=window_id, skill=skill)
         msg.header.stamp = ns_to_time(stamp_ns)
         self.correction_pub.publish(msg)
+
+    def publish_windows(self, msgs) -> None:
+        for m in msgs:
+            self.window_pub.publish(m)
 
     def close(self) -> None:
         self.spin.close()
@@ -358,6 +379,8 @@ class Soak:
         self.bag_intervals: list[tuple[float, float]] = []
         self.sent: list[tuple[int, int]] = []
         self._stamp_seq = 0
+        self.bursts: list[tuple[list[int], int | None]] = []  # (ids, classifier pid)
+        self._burst_seq = 0
 
     # -- faults ---------------------------------------------------------------------------
     def fault_nan(self) -> None:
@@ -456,6 +479,58 @@ class Soak:
         # Wait for the receipts (a classifier killed meanwhile never answers some).
         wait_for(lambda: all(k in self.probe.receipts for k in batch), 60)
 
+    def fault_burst(self) -> None:
+        import numpy as np
+
+        from kroco_ros.messages.convert import window_to_msg
+        from support.windows import synthetic_window
+
+        n = self.rng.randint(100, 400)
+        rng = np.random.default_rng(self.rng.randrange(2**32))
+        ids, msgs = [], []
+        for _ in range(n):
+            ids.append(BURST_ID0 + self._burst_seq)
+            w = synthetic_window(self.rng.choice(('press', 'press_and_slide')), rng, dur=0.5)
+            msgs.append(window_to_msg(w, ids[-1], 'base'))
+            self._burst_seq += 1
+        p = self.graph.node('classifier')
+        self.probe.publish_windows(msgs)
+        self.r.burst_windows += n
+        # Labelled in a few seconds; counted only if the same classifier stayed up.
+        want = set(ids)
+        wait_for(lambda: want <= self._labelled_ids(), 60)
+        q = self.graph.node('classifier')
+        same = p is not None and q is not None and p.pid == q.pid
+        self.bursts.append((ids, p.pid if same else None))
+
+    def _labelled_ids(self) -> set[int]:
+        with self.probe.lock:
+            return {m.window_id for _, m in self.probe.labels}
+
+    def fault_damage(self) -> None:
+        import sqlite3
+
+        from kroco_ros.core.recognition.corrections import default_store_path
+
+        path = default_store_path(self.env)
+        if not path.exists():
+            return
+        # Another process writing the file under the running classifier (WAL: allowed),
+        # as a disk or a hand would damage it.
+        db = sqlite3.connect(path, timeout=30)
+        try:
+            ids = [r[0] for r in db.execute('SELECT id FROM corrections')]
+            if not ids:
+                return
+            db.execute(
+                'UPDATE corrections SET features=? WHERE id=?',
+                (b'damaged by the soak', self.rng.choice(ids)),
+            )
+            db.commit()
+            self.r.damaged_rows += 1
+        finally:
+            db.close()
+
     # -- the run --------------------------------------------------------------------------
     def run(self) -> SoakResult:
         from kroco_ros.bags.reader import BagReader
@@ -492,9 +567,10 @@ class Soak:
         end = t0 + self.seconds
         # Every kind once (the kill first, see the module doc), then at random: a short run
         # sees each.
-        plan = [k for k in KINDS if k != 'kill']
+        plan = [k for k in KINDS if k not in ('kill', 'damage')]
         self.rng.shuffle(plan)
         plan.insert(0, 'kill')
+        plan.append('damage')  # after the corrections: a row to damage
         self.say(f'soak: {self.seconds:g} s, seed {self.r.seed}, graph up; faults: {plan} ...')
         next_at = t0 + self.rng.uniform(0.5, 1.0) * self.fault_every_s / 2
         while time.monotonic() < end:
@@ -553,14 +629,20 @@ class Soak:
         r.receipts_stored = len(stored)
         r.receipts_refused = r.receipts - r.receipts_stored
         path = default_store_path(self.env)  # the graph's own environment
+        found: set[tuple[int, int]] = set()
         if path.exists():
             store = CorrectionStore(path)
             try:
                 found = {(c.window_id, c.stamp_ns) for c in store.corrections(with_windows=False)}
             finally:
                 store.close()
-        else:
-            found = set()
+            import sqlite3  # a damaged row is still in the store, kept as it was
+
+            db = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
+            try:
+                found |= set(db.execute('SELECT window_id, stamp_ns FROM corrections'))
+            finally:
+                db.close()
         r.stored_in_store = len(found & set(self.sent))
         r.receipted_missing = len(stored - found)
         text = self.graph.text()
@@ -579,6 +661,18 @@ class Soak:
             m = re.search(r'\[kroco\] (\w+) exited with (-?\d+); restarting', ln)
             if m:
                 r.restarts[m.group(1)] = r.restarts.get(m.group(1), 0) + 1
+        for ln in text:
+            m = re.search(r'labelled \d+ windows, dropped (\d+) \(the inbox was full\)', ln)
+            if m:
+                r.classifier_dropped += int(m.group(1))
+        r.damage_reports = sum('stored correction' in ln and 'cannot be read' in ln for ln in text)
+        labelled = self._labelled_ids()
+        for ids, pid in self.bursts:
+            got = sum(i in labelled for i in ids)
+            r.burst_labelled += got
+            if pid is not None:  # the same classifier all through: each one accounted for
+                r.burst_unaccounted += len(ids) - got
+        r.burst_unaccounted = max(0, r.burst_unaccounted - r.classifier_dropped)
         r.hangs = sum('has not answered its heartbeat' in ln for ln in text)
         r.tracebacks = sum('Traceback' in ln for ln in text)
         r.clock_warnings = sum('WARN' in ln and 'refused: an isolated jump' in ln for ln in text)
@@ -600,6 +694,8 @@ def check(r: SoakResult) -> list[str]:
         bad.append(f'{r.tracebacks} tracebacks in the graph output')
     if r.labels_bad_probabilities:
         bad.append(f'{r.labels_bad_probabilities} labels with probabilities not summing to 1')
+    if r.burst_unaccounted:
+        bad.append(f'{r.burst_unaccounted} burst windows neither labelled nor counted as dropped')
     if r.bag_windows_labelled:
         bad.append(f'{r.bag_windows_labelled} windows of the replayed bag were labelled')
     for name, k in r.kills.items():
@@ -639,6 +735,9 @@ def report(r: SoakResult) -> str:
         f'  corrections: sent {r.corrections_sent}, receipted {r.receipts} '
         f'({r.receipts_stored} stored, {r.receipts_refused} refused), in the store '
         f'{r.stored_in_store}; receipted as stored but missing: {r.receipted_missing}',
+        f'  bursts: {r.burst_windows} windows sent, {r.burst_labelled} labelled, '
+        f'{r.classifier_dropped} reported dropped, {r.burst_unaccounted} unaccounted; '
+        f'damaged rows {r.damaged_rows}, reported {r.damage_reports} times',
         f'  restarts: {", ".join(f"{k} {v}" for k, v in sorted(r.restarts.items())) or "none"}'
         f' (heartbeat hangs {r.hangs}); warnings: clock {r.clock_warnings}, NaN {r.nan_warnings}'
         f'; tracebacks {r.tracebacks}; kroco launch exit {r.launch_exit}',
