@@ -102,3 +102,46 @@ def test_a_window_longer_than_any_window_may_be_is_refused_before_it_is_read():
         WindowFormatError, match=f'more than a window may hold \\({WINDOW_SAMPLES_CAP}'
     ):
         msg_to_window(m)
+
+
+def test_any_window_message_decodes_or_is_refused_in_one_line():
+    """Issue 20 item 7: arrays of any lengths and values in a ContactWindow message."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    seen = {'read': 0, 'refused': 0}
+    value = st.floats(allow_nan=True, allow_infinity=True)
+
+    offsets = st.lists(st.sampled_from([0, 0, 0, 0, 0, 0, 0, -1, 1, 2]), min_size=6, max_size=6)
+
+    @settings(
+        max_examples=150,
+        deadline=None,
+        database=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
+    @given(st.integers(0, 30), offsets, value)
+    def check(n, off, x):
+        # Each array of the right length for n samples, or off by a little.
+        sizes = [max(0, k * n + d * (d != 0)) for k, d in zip((1, 3, 4, 3, 3, 1), off)]
+        m = ContactWindow()
+        m.t = [float(i) for i in range(sizes[0])]
+        m.position, m.orientation = [x] * sizes[1], [x] * sizes[2]
+        m.force, m.torque = [x] * sizes[3], [x] * sizes[4]
+        m.gripper_width = [0.5] * sizes[5]
+        m.grasp_status = [1] * sizes[5]
+        text = ''
+        try:
+            w = msg_to_window(m)
+        except WindowFormatError as e:
+            text = str(e)
+        if text:
+            assert '\n' not in text and len(text) < 200
+            seen['refused'] += 1
+        else:
+            assert len(w) == sizes[0] and w.position.shape == (sizes[0], 3)
+            seen['read'] += 1
+
+    check()
+    assert seen['read'] > 10 and seen['refused'] > 10, seen
