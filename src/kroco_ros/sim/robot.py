@@ -346,9 +346,8 @@ class Panda:
         `extra` are (force, point) pairs in the world frame applied by script
         (applyExternalForce), which contact sums cannot see.
         """
-        f = np.zeros(3)
-        m = np.zeros(3)
-        origin = self.sensor_pos_w
+        fx = fy = fz = mx = my = mz = 0.0
+        ox, oy, oz = (float(v) for v in self.sensor_pos_w)
         touching = False
         for cp in self.c.getContactPoints(bodyA=self.id):
             if cp[3] not in self.sensed_links or cp[2] == self.id:
@@ -356,15 +355,26 @@ class Panda:
             # The normal force acts on A (this robot) along contactNormalOnB. The two
             # friction forces are reported as acting on whichever body was created first
             # (docs/simulation.md): the robot always is, so they act on A as reported.
-            fc = (
-                cp[9] * np.asarray(cp[7])
-                + cp[10] * np.asarray(cp[11])
-                + cp[12] * np.asarray(cp[13])
-            )
-            if cp[9] > 0.0:
+            # (Not on a compound shape's contacts: environments.check_plain_shapes.)
+            nb, fn, f1, d1, f2, d2 = cp[7], cp[9], cp[10], cp[11], cp[12], cp[13]
+            gx = fn * nb[0] + f1 * d1[0] + f2 * d2[0]
+            gy = fn * nb[1] + f1 * d1[1] + f2 * d2[1]
+            gz = fn * nb[2] + f1 * d1[2] + f2 * d2[2]
+            if fn > 0.0:
                 touching = True
-            f += fc
-            m += np.cross(np.asarray(cp[5]) - origin, fc)
+            fx, fy, fz = fx + gx, fy + gy, fz + gz
+            # m += r x f in plain floats, as numpy's cross computes it (the same bits,
+            # at a fraction of its cost per call).
+            p = cp[5]
+            rx, ry, rz = p[0] - ox, p[1] - oy, p[2] - oz
+            mx, my, mz = (
+                mx + (ry * gz - rz * gy),
+                my + (rz * gx - rx * gz),
+                mz + (rx * gy - ry * gx),
+            )
+        f = np.array([fx, fy, fz])
+        m = np.array([mx, my, mz])
+        origin = self.sensor_pos_w
         for fe, pe in extra:
             f += fe
             m += np.cross(np.asarray(pe) - origin, fe)
