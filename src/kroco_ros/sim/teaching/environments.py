@@ -217,6 +217,25 @@ def _person_palm(c, env, spec, rng):
     env.params.update(palm_constraint=cid, palm_half=half, park=park)
 
 
+def check_plain_shapes(c) -> None:
+    """Refuse a scene with a compound collision shape (a link with more than one collision
+    shape). PyBullet applies a compound's friction correctly but `getContactPoints`
+    reports it as acting on the compound, whatever the creation order, so its sign is
+    wrong for the robot: a box pushed over a floor of two boxes (`createCollisionShapeArray`)
+    measured +1.59 W of friction power on the box, on a plain box floor -1.59 W, the same
+    motion in both (docs/simulation.md "Other PyBullet traps"). The wrist's contact sum
+    would feel that friction pull along the motion (issue 19: the compound hole did
+    +0.08..0.21 J of work on every insert)."""
+    for i in range(c.getNumBodies()):
+        b = c.getBodyUniqueId(i)
+        for j in range(-1, c.getNumJoints(b)):
+            if len(c.getCollisionShapeData(b, j)) > 1:
+                raise ValueError(
+                    f'body {b} link {j} has a compound collision shape: PyBullet reports its '
+                    'friction with the wrong sign; build each piece as a link of its own'
+                )
+
+
 _BUILDERS = {
     'block': _block,
     'pad': _pad,

@@ -1,5 +1,6 @@
-"""Holes for the insert skill: four walls and a floor in one compound body, sized to the
-grasped peg once the tool is known, in a fixed block or in a carriage on a rail.
+"""Holes for the insert skill: four walls (or twelve staves) and a floor, each a plain box
+link of one body, sized to the grasped peg once the tool is known, in a fixed block or in
+a carriage on a rail.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from .scenes import Environment, draw
 def build_hole(c, env, spec, rng):
     """The hole's depth, clearance and friction (and its rail's) drawn from `spec`; the
     body waits for the peg (make_hole)."""
-    # Four walls and a floor: far below the 16 child shapes a compound keeps (docs/simulation.md).
     depth = draw(rng, spec['depth'])
     mu = float(spec['friction'])
     env.params.update(depth=depth, clearance=float(spec['clearance']), friction=mu)
@@ -38,9 +38,9 @@ def _peg_half_extents(tool: Tool) -> tuple[float, float]:
 
 
 def _hole_walls(shape: str, ax: float, ay: float, depth: float, wall: float, floor: float):
-    """Child boxes (half extents, positions, orientations) of a hole of half widths
-    ax, ay (shape 'square'/'slot') or inner radius ax ('round': 12 staves, so 13
-    children, below the 16 a compound keeps)."""
+    """The hole's boxes (half extents, positions, orientations), the floor first, of a
+    hole of half widths ax, ay (shape 'square'/'slot') or inner radius ax ('round': 12
+    staves)."""
     outer_x, outer_y = ax + wall, ay + wall
     halves = [(outer_x, outer_y, floor / 2)]
     poss: list[tuple[float, float, float]] = [(0, 0, floor / 2)]
@@ -87,47 +87,69 @@ def make_hole(c, env: Environment, tool: Tool, base_yaw: float) -> None:
     floor = 0.01
     lift = 0.003 if 'rail_friction' in env.params else 0.0  # the carriage rides on its rail
     halves, poss, orns = _hole_walls(shape, ax, ay, depth, wall, floor)
-    n = len(halves)
-    col = c.createCollisionShapeArray(
-        [pb.GEOM_BOX] * n,
-        halfExtents=[list(h) for h in halves],
-        collisionFramePositions=[list(p) for p in poss],
-        collisionFrameOrientations=[list(o) for o in orns],
-    )
-    vis = c.createVisualShapeArray(
-        [pb.GEOM_BOX] * n,
-        halfExtents=[list(h) for h in halves],
-        visualFramePositions=[list(p) for p in poss],
-        visualFrameOrientations=[list(o) for o in orns],
-    )
     mu = env.params['friction']
-    if 'rail_friction' in env.params:
-        rail = c.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.15, 0.15, lift / 2])
-        b = c.createMultiBody(
-            0,
-            rail,
-            -1,
-            list(env.centre + [0, 0, lift / 2]),
-            linkMasses=[env.params['mass']],
-            linkCollisionShapeIndices=[col],
-            linkVisualShapeIndices=[vis],
-            linkPositions=[[0, 0, lift / 2]],
-            linkOrientations=[[0, 0, 0, 1]],
-            linkInertialFramePositions=[[0, 0, floor + depth / 2]],
-            linkInertialFrameOrientations=[[0, 0, 0, 1]],
-            linkParentIndices=[0],
-            linkJointTypes=[pb.JOINT_PRISMATIC],
-            linkJointAxis=[list(env.params['rail_axis'])],
-        )
-        c.changeDynamics(b, 0, lateralFriction=mu, linearDamping=0, angularDamping=0)
+    rail = 'rail_friction' in env.params
+    b = _hole_body(c, env, halves, poss, orns, lift, env.params['mass'] if rail else None)
+    for j in range(-1, c.getNumJoints(b)):
+        c.changeDynamics(b, j, lateralFriction=mu, linearDamping=0, angularDamping=0)
+    if rail:
         # Coulomb friction of the rail: a velocity motor held at zero with a force limit.
         c.setJointMotorControl2(
             b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=env.params['rail_friction']
         )
-    else:
-        b = c.createMultiBody(0, col, vis, list(env.centre))
-        c.changeDynamics(b, -1, lateralFriction=mu)
     env.bodies['hole'] = b
     env.params.update(half_width=ax, half_widths=(ax, ay), top=lift + floor + depth)
     env.params['bottom'] = lift + floor
     env.params.pop('pending', None)
+
+
+def _hole_body(c, env: Environment, halves, poss, orns, lift: float, mass: float | None) -> int:
+    """One multibody whose floor and walls are separate links, each a plain box: the floor
+    is the base (a fixed block) or link 0 (a carriage of `mass` on a prismatic rail, the
+    base), the walls are fixed to it. No compound collision shape: PyBullet reports the
+    friction on a compound shape's contacts with the wrong sign for the other body
+    (measured, docs/simulation.md "Other PyBullet traps"), and the wrist's contact sum would
+    feel the walls' friction pull the peg along its motion."""
+    col = [c.createCollisionShape(pb.GEOM_BOX, halfExtents=list(h)) for h in halves]
+    vis = [c.createVisualShape(pb.GEOM_BOX, halfExtents=list(h)) for h in halves]
+    floor = np.asarray(poss[0], dtype=float)
+    rel = [list(np.asarray(p, dtype=float) - floor) for p in poss[1:]]
+    walls = len(halves) - 1
+    if mass is None:  # a fixed block: the floor is the base, the walls links on it
+        return c.createMultiBody(
+            0,
+            col[0],
+            vis[0],
+            list(env.centre + floor),
+            linkMasses=[0.0] * walls,
+            linkCollisionShapeIndices=col[1:],
+            linkVisualShapeIndices=vis[1:],
+            linkPositions=rel,
+            linkOrientations=[list(o) for o in orns[1:]],
+            linkInertialFramePositions=[[0, 0, 0]] * walls,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * walls,
+            linkParentIndices=[0] * walls,
+            linkJointTypes=[pb.JOINT_FIXED] * walls,
+            linkJointAxis=[[0, 0, 1]] * walls,
+        )
+    # A carriage on a rail: the rail is the base, the floor link 0 on a prismatic joint,
+    # the walls links fixed to it; the carriage's mass shared by volume.
+    volume = np.array([np.prod(h) for h in halves])
+    masses = list(mass * volume / volume.sum())
+    rail = c.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.15, 0.15, lift / 2])
+    return c.createMultiBody(
+        0,
+        rail,
+        -1,
+        list(env.centre + [0, 0, lift / 2]),
+        linkMasses=masses,
+        linkCollisionShapeIndices=col,
+        linkVisualShapeIndices=vis,
+        linkPositions=[list(floor + [0, 0, lift / 2])] + rel,
+        linkOrientations=[list(o) for o in orns],
+        linkInertialFramePositions=[[0, 0, 0]] * (walls + 1),
+        linkInertialFrameOrientations=[[0, 0, 0, 1]] * (walls + 1),
+        linkParentIndices=[0] + [1] * walls,
+        linkJointTypes=[pb.JOINT_PRISMATIC] + [pb.JOINT_FIXED] * walls,
+        linkJointAxis=[list(env.params['rail_axis'])] + [[0, 0, 1]] * walls,
+    )

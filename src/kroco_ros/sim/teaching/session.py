@@ -19,7 +19,7 @@ from kroco_ros.core.skills import skill_id
 from ..robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from ..tools import load_tools
 from ..world import new_client, physics_rate
-from .environments import build
+from .environments import build, check_plain_shapes
 from .holes import make_hole
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
 from .scenes import Scene, draw, load_scenes
@@ -120,6 +120,7 @@ class Demonstration:
         )
         if env.kind == 'hole':
             make_hole(c, env, self.tool, yaw)
+        check_plain_shapes(c)  # the sensor's friction sign needs them (environments.py)
         self.robot = robot
         self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw)
         self.plan = PLANNERS[self.skill](self.scene, rng)
