@@ -142,6 +142,7 @@ class Demonstration:
         first = self.plan.target(self.t_start)
         robot.reset_pose(first.position, first.orientation, first.velocity, first.angular_velocity)
         s = cfg['sensor']
+        # The sensor's bias, in its own (the hand's) frame, and its white noise.
         self.force_bias = rng.normal(0.0, s['force_bias'], 3)
         self.torque_bias = rng.normal(0.0, s['torque_bias'], 3)
         self.force_noise, self.torque_noise = float(s['force_noise']), float(s['torque_noise'])
@@ -211,8 +212,11 @@ class Demonstration:
             if self.contact_start is None:
                 self.contact_start = t
             self.contact_end = t
-        f = f + self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
-        m = m + self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
+        # The bias is fixed to the sensor (a strain gauge's offset, like WristLoad's): it
+        # turns with the hand, so in the base frame it changes with the pose.
+        R = r.R_base.T @ r.hand_R_w  # the sensor's (the hand's) axes in the base frame
+        f = f + R @ self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
+        m = m + R @ self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
         if self.load is not None and self._load_rng is not None:  # (both or neither)
             lf, lm = self.load.wrench(r, self._load_rng)
             f, m = f + lf, m + lm
