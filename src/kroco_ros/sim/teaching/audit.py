@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..robot import HAND_LINK, Panda
+from .motion import CONTACT
 from .session import Demonstration
 
 
@@ -192,11 +193,15 @@ def audit(d: Demonstration) -> Audit:
             rows['coupling'].append(coupling)
             rows['sensor'].append(sensor_power(r, r.R_base @ s.force, r.R_base @ s.torque))
         ann = d.annotation()  # the first and last touch, on the session's clock
+        kinds = [ph.kind for ph in d.plan.phases]
+        first, last = kinds.index(CONTACT), len(kinds) - kinds[::-1].index(CONTACT)
         info = {
             **d.scene.env.params,
             **d.plan.info,
             'mounting': dict(d.mounting),
             'contact': (ann.start - d.t0, ann.end - d.t0),
+            # From the start of the plan's first contact phase to the end of its last.
+            'planned_contact': (d.plan.phase_start(first), d.plan.phase_start(last)),
             'R_base': d.robot.R_base.copy(),
         }
         out = Audit(d.skill, d.tool_name, d.env_name, 1.0 / d.physics_hz, info=info)
