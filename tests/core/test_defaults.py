@@ -113,7 +113,17 @@ def test_a_typed_record_converts_each_field_by_its_annotation():
     assert j.pose_tolerance_s == JoinParams().pose_tolerance_s  # not named: the default
     s = typed_record(SegmentationParams, {'min_samples': 4.0, 'gap_s': 1})
     assert (s.min_samples, s.gap_s) == (4, 1.0) and type(s.gap_s) is float
-    with pytest.raises(ValueError, match='could not convert'):
+    with pytest.raises(
+        ValueError, match=r"^parameter sensor_position = \[1, 'x', 3\]: must be a list of numbers$"
+    ):
         typed_record(JoinParams, {'sensor_position': [1, 'x', 3]})
-    with pytest.raises(ValueError, match='wrench_sign'):  # the dataclass's own check
-        typed_record(JoinParams, {'wrench_sign': 2})
+    with pytest.raises(
+        ValueError, match=r'^parameter gripper_open_width = True: must be a number$'
+    ):
+        typed_record(FingerParams, {'open_width': True})  # named by its parameter
+    with pytest.raises(ValueError, match=r'^parameter min_samples = 2\.5: must be an integer$'):
+        typed_record(SegmentationParams, {'min_samples': 2.5})  # not quietly 2
+    with pytest.raises(
+        ValueError, match=r'^parameter wrench_sign = 2\.0: must be one of 1\.0, -1\.0$'
+    ):
+        typed_record(JoinParams, {'wrench_sign': 2})  # the dataclass's own check

@@ -183,7 +183,7 @@ def test_bad_arguments_give_one_readable_line():
     for args, expected in (
         (['launch', '--skills', 'juggle'], "unknown skill 'juggle'"),
         (['launch', '--params-file', '/nonexistent.yaml'], 'no such file'),
-        (['launch', '--rate', '5000'], '1 to 1000 Hz'),
+        (['launch', '--rate', '5000'], 'must be a number from 50 to 1000 [Hz]'),
     ):
         r = subprocess.run(
             [KROCO, *args], capture_output=True, text=True, env=ros_env(), timeout=60

@@ -11,7 +11,6 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from kroco_msgs.msg import GripperState, SkillAnnotation
-from kroco_ros.core.skills import UnknownSkillError
 from kroco_ros.messages.convert import time_to_ns
 from kroco_ros.nodes.driver import Driver
 from support.rosutil import spin_until
@@ -82,5 +81,9 @@ def test_sensor_topics_share_stamps_and_the_teacher_annotates(ros_context):
 
 
 def test_unknown_skill_is_refused_at_start(ros_context):
-    with pytest.raises(UnknownSkillError, match='valid skills'):
+    with pytest.raises(
+        ValueError,
+        match=r"^parameter skills = \['juggle'\]: must be a list of 1 to 1000 skills \(touch, "
+        r".*\); item 0 \('juggle'\) is not$",
+    ):
         Driver(context=ros_context, parameter_overrides=_params(skills=['juggle']))

@@ -19,7 +19,11 @@ from rclpy.parameter import Parameter
 
 from kroco_ros.nodes import params as P
 
-DATACLASSES = [c for _, c in inspect.getmembers(P, inspect.isclass) if dataclasses.is_dataclass(c)]
+DATACLASSES = [
+    c
+    for _, c in inspect.getmembers(P, inspect.isclass)
+    if dataclasses.is_dataclass(c) and c.__module__ == P.__name__  # not the imported rules
+]
 # What each node declares in what order: the driver's second table follows its scene.
 NODES = {
     'classifier': (P.ClassifierParams,),
@@ -108,9 +112,9 @@ def test_declare_takes_overrides_and_refuses_wrong_types_in_one_line(ros_context
         node.destroy_node()
     assert got == P.PolicyParams(tare=(1.0, 2.0, 3.0, 4.0, 5.0, 6.0), input_timeout_s=0.25)
     for name, value, says in [
-        ('input_timeout_s', 1, 'must be a number with a decimal point, like its default 0.1'),
-        ('tare', ['a'], 'must be a list of numbers with a decimal point'),
-        ('model_path', 3, 'must be a string'),
+        ('input_timeout_s', 1, '= 1: must be a number with a decimal point, like its default 0.1'),
+        ('tare', ['a'], r"= \['a'\]: must be a list of numbers with a decimal point"),
+        ('model_path', 3, '= 3: must be a string'),
     ]:
         node = rclpy.create_node(
             'wrong', context=ros_context, parameter_overrides=[Parameter(name, value=value)]
@@ -123,9 +127,15 @@ def test_declare_takes_overrides_and_refuses_wrong_types_in_one_line(ros_context
 
 
 def test_the_dataclasses_own_checks_are_value_errors():
-    with pytest.raises(ValueError, match=r"sensor_style 'x': choose 'kroco' or 'real_arm'"):
+    with pytest.raises(
+        ValueError, match=r"^parameter sensor_style = 'x': must be one of 'kroco', 'real_arm'$"
+    ):
         P.TeachingDriverParams(sensor_style='x')
-    with pytest.raises(ValueError, match=r'ball_start must be two fractions in \[-1, 1\], not'):
+    with pytest.raises(
+        ValueError,
+        match=r'^parameter ball_start = \[0.0, 2.0\]: must be a list of 2 items, each a number '
+        r'from -1 to 1; item 1 \(2.0\) is not$',
+    ):
         P.BallBoxDriverParams(ball_start=(0.0, 2.0))
 
 

@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
+import re
 from pathlib import Path
 
 from kroco_ros.cli import CliError
@@ -106,8 +108,11 @@ def _overrides(args) -> dict[str, list[str]]:
             raise CliError(str(e)) from None
         driver += ['-p', 'skills:=[' + ','.join(skills) + ']']
     if args.rate is not None:
-        if not 1.0 <= args.rate <= 1000.0:
-            raise CliError(f'--rate {args.rate:g}: the driver runs at 1 to 1000 Hz')
+        from kroco_ros.nodes.params import TeachingDriverParams
+
+        rate = TeachingDriverParams.ALLOWED['rate_hz']  # the teaching session's range
+        if not rate.accepts(args.rate):
+            raise CliError(f'--rate {args.rate:g}: must be {rate.what} [Hz]')
         driver += ['-p', f'rate_hz:={float(args.rate)}']
     if args.seed is not None:
         driver += ['-p', f'seed:={args.seed}']
@@ -222,6 +227,7 @@ def _supervised(args, demo: bool, stop) -> int:
     nodes = ('segmenter', 'classifier') if no_driver else ('driver', 'segmenter', 'classifier')
     if policy:
         nodes = ('driver', 'policy')
+    _check_parameters([params, *([profile] if args.profile else [])], extra, nodes, args.namespace)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     launcher = Launcher(
         graph_specs(params, extra, nodes, args.namespace),
@@ -271,6 +277,45 @@ def _supervised(args, demo: bool, stop) -> int:
             )
             code = 1
     return code
+
+
+def _check_parameters(files: list[str], extra: dict[str, list[str]], nodes, namespace) -> None:
+    """Each node's parameters from the files (the profile's last: it wins) and the `-p`
+    overrides, checked as the node will check them (nodes/param_files.py): one line for
+    all nodes refused, exit 2, before any starts."""
+    import yaml
+
+    from kroco_ros.launch import NODE_NAMES
+    from kroco_ros.nodes.param_files import ParamFileError, check_node, read_param_file, sections
+
+    try:
+        docs = [(path, read_param_file(path)) for path in files]
+    except ParamFileError as e:
+        raise CliError(f'--params-file {e}') from None
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    problems = []
+    for node in nodes:
+        name = NODE_NAMES[node]
+        values: dict[str, object] = {}
+        source: dict[str, str] = {}
+        for path, doc in docs:
+            given = sections(doc, f'{ns}/{name}')
+            values.update(given)
+            source.update(dict.fromkeys(given, path))
+        args = extra.get(node, [])
+        for flag, rule in itertools.pairwise(args):
+            if flag == '-p' and ':=' in rule:
+                key, text = rule.split(':=', 1)
+                values[key] = yaml.safe_load(text)
+                source[key] = 'the command line'
+        try:
+            check_node(name, values)
+        except ValueError as e:
+            said = re.match(r'parameter (\S+) ', str(e))
+            where = source.get(said.group(1), '') if said else ''
+            problems.append(f'{name}: {e}' + (f' (in {where})' if where else ''))
+    if problems:
+        raise CliError('; '.join(problems))
 
 
 def _start_watcher(say, namespace: str = ''):

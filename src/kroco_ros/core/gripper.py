@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
+
+from .parameters import Allowed, Items, Number, ParameterError, Text, check_fields
 
 NO_OBJECT, MOVING, HOLDING = -1, 0, 1
 
@@ -30,11 +33,27 @@ class FingerParams:
     holding_effort: float = 1.0  # summed |effort| above this: pressing on an object [N]
     moving_speed: float = 0.005  # opening changing faster: moving [m/s]
 
+    # The segmenter's parameters gripper_joints, gripper_open_width, ... (core/parameters.py):
+    # a gripper has a few finger joints; the widths are sums of joint positions (metres,
+    # or radians for a revolute finger), so up to 10; efforts up to 10 kN.
+    PARAMETER_PREFIX: ClassVar[str] = 'gripper_'
+    ALLOWED: ClassVar[dict[str, Allowed]] = {
+        'joints': Items(Text(256, empty=False), 1, 16),
+        'open_width': Number(above=0, hi=10),
+        'closed_width': Number(lo=0, hi=10),
+        'open_margin': Number(lo=0, hi=10),
+        'holding_effort': Number(lo=0, hi=10_000),
+        'moving_speed': Number(lo=0, hi=100),
+    }
+
     def __post_init__(self) -> None:
-        if not self.joints:
-            raise ValueError('gripper_joints names no joint')
-        if not self.open_width > self.closed_width >= 0:
-            raise ValueError('gripper_open_width must exceed gripper_closed_width >= 0')
+        check_fields(self)
+        if not self.open_width > self.closed_width:
+            raise ParameterError(
+                'gripper_open_width',
+                self.open_width,
+                f'more than gripper_closed_width ({self.closed_width:g})',
+            )
 
 
 class FingerGripper:

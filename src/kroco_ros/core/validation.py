@@ -26,6 +26,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+from .parameters import ParameterError, parameter_name
+
 _MISSING = object()
 
 
@@ -179,6 +181,25 @@ def check_record(rec: dict, fields: Sequence[Field]) -> dict:
     return out
 
 
+def yaml_problem(e: Exception) -> str:
+    """What PyYAML said of a file it could not parse, on one line: the problem and where
+    ("expected ',' or ']', but got '<stream end>' (line 4, column 1), while parsing a flow
+    sequence from line 3, column 22")."""
+    problem = getattr(e, 'problem', None)
+    if not problem:
+        return ' '.join(str(e).split())
+    text = str(problem)
+    mark = getattr(e, 'problem_mark', None)
+    if mark is not None:
+        text += f' (line {mark.line + 1}, column {mark.column + 1})'
+    context, start = getattr(e, 'context', None), getattr(e, 'context_mark', None)
+    if context:
+        text += f', {context}' + (
+            f' from line {start.line + 1}, column {start.column + 1}' if start else ''
+        )
+    return text
+
+
 T = TypeVar('T')
 
 
@@ -186,14 +207,20 @@ def typed_record(cls: type[T], values: Mapping[str, object], **given: object) ->
     """An instance of the dataclass `cls` from a parsed record (a YAML file, ROS parameter
     values): each field that `values` names is converted by the field's annotated type
     (float, int, str, bool, and tuples of them, nested), the `given` fields are passed as
-    they are, and the others keep their defaults. TypeError or ValueError where a value
-    does not convert (or the dataclass's own check refuses it)."""
+    they are, and the others keep their defaults. A value that does not convert is a
+    ParameterError naming its parameter (core/parameters.py), as is one the dataclass's
+    own check refuses; TypeError for a field type there is no conversion to."""
     hints = typing.get_type_hints(cls)
-    kwargs = {
-        f.name: _as_type(hints[f.name], values[f.name])
-        for f in dataclasses.fields(typing.cast(Any, cls))  # a dataclass, as documented
-        if f.name in values and f.name not in given
-    }
+    kwargs = {}
+    for f in dataclasses.fields(typing.cast(Any, cls)):  # a dataclass, as documented
+        if f.name in values and f.name not in given:
+            v = values[f.name]
+            try:
+                kwargs[f.name] = _as_type(hints[f.name], v)
+            except (TypeError, ValueError, OverflowError):
+                raise ParameterError(
+                    parameter_name(cls, f.name), v, _type_text(hints[f.name])
+                ) from None
     return cls(**kwargs, **given)
 
 
@@ -222,10 +249,34 @@ def parameter_defaults(
     return out
 
 
+_KIND = {float: 'a number', int: 'an integer', str: 'a string', bool: 'true or false'}
+_KINDS = {float: 'numbers', int: 'integers', str: 'strings', bool: 'booleans'}
+
+
+def _type_text(tp) -> str:
+    """What a refusal says a value of the annotated type `tp` must be."""
+    if typing.get_origin(tp) is tuple:
+        args = [a for a in typing.get_args(tp) if a is not Ellipsis]
+        return f'a list of {_KINDS.get(args[0], "items")}'
+    return _KIND.get(tp, str(tp))
+
+
 def _as_type(tp, v):
     if typing.get_origin(tp) is tuple:
         args = [a for a in typing.get_args(tp) if a is not Ellipsis]
         if len(set(args)) != 1:
             raise TypeError(f'no conversion to {tp}: a tuple of one item type only')
+        if not isinstance(v, (list, tuple)):
+            raise ValueError('not a list')
         return tuple(_as_type(args[0], x) for x in v)  # its length: the dataclass checks it
-    return tp(v) if tp in (float, int, str, bool) else v
+    if tp is bool:
+        if not isinstance(v, bool):  # bool('false') is True: no conversion
+            raise ValueError('not a boolean')
+        return v
+    if tp in (float, int) and isinstance(v, bool):
+        raise ValueError('a boolean is no number')
+    if tp is int and isinstance(v, float) and not v.is_integer():
+        raise ValueError('not a whole number')  # int(2.7) would quietly be 2
+    if tp is str and not isinstance(v, str):
+        raise ValueError('not a string')
+    return tp(v) if tp in (float, int, str) else v

@@ -17,6 +17,15 @@ from pathlib import Path
 
 from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
 from kroco_ros.core.gripper import FingerGripper, FingerParams
+from kroco_ros.core.parameters import (
+    FRAME_ID,
+    Allowed,
+    OneOf,
+    Text,
+    TopicName,
+    allowed_text,
+    check_table,
+)
 from kroco_ros.core.recognition.join import JoinParams
 from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.recognition.stream import Conditioner, StreamSegmenter
@@ -46,6 +55,29 @@ PARAMETERS: dict[str, object] = {
     'sensor_qos': 'reliable',
     'wrench_source_warning': '',  # a profile's caveat about its wrench, logged at start
 }
+#: What those of PARAMETERS that are no core dataclass's field may be (the others: the
+#: dataclasses' ALLOWED tables).
+ALLOWED: dict[str, Allowed] = {
+    'frame_id': FRAME_ID,
+    'wrench_topic': TopicName(),
+    'pose_topic': TopicName(),
+    'gripper_topic': TopicName(),
+    'gripper_source': OneOf(GRIPPER_SOURCES),
+    'sensor_qos': OneOf(QOS_CHOICES),
+    'wrench_source_warning': Text(2000),
+}
+
+
+def parameter_constraints() -> dict[str, str]:
+    """What each of PARAMETERS allows (core/parameters.py), for the node's descriptors."""
+    out = {
+        **allowed_text(SegmentationParams),
+        **allowed_text(JoinParams),
+        **allowed_text(FingerParams),
+        **{name: rule.what for name, rule in ALLOWED.items()},
+    }
+    return {name: out[name] for name in PARAMETERS}
+
 
 _TYPES = {  # by part and gripper source
     'wrench': CONTRACT_TOPICS[WRENCH],
@@ -78,14 +110,9 @@ class SensorConfig:
         if unknown:
             raise ProfileError(f'unknown segmenter parameter {", ".join(unknown)}')
         v = {**PARAMETERS, **values}
-        source = str(v['gripper_source'])
-        if source not in GRIPPER_SOURCES:
-            raise ProfileError(
-                f'gripper_source {source!r}: choose from {", ".join(GRIPPER_SOURCES)}'
-            )
-        if str(v['sensor_qos']) not in QOS_CHOICES:
-            raise ProfileError(f'sensor_qos {v["sensor_qos"]!r}: choose reliable or best_effort')
         try:
+            check_table(v, ALLOWED)
+            source = v['gripper_source']
             segmentation = typed_record(SegmentationParams, v)
             join = typed_record(JoinParams, v, gripper=source != 'none')
             # The finger parameters are the gripper_* ones: gripper_joints -> joints, ...
@@ -94,18 +121,18 @@ class SensorConfig:
             )
         except (TypeError, ValueError) as e:
             raise ProfileError(str(e)) from None
-        topics = {'wrench': str(v['wrench_topic']), 'pose': str(v['pose_topic'])}
+        topics = {'wrench': v['wrench_topic'], 'pose': v['pose_topic']}
         if source != 'none':
-            topics['gripper'] = str(v['gripper_topic'])
+            topics['gripper'] = v['gripper_topic']
         return cls(
             segmentation,
             join,
             fingers,
             topics,
             source,
-            str(v['sensor_qos']),
-            str(v['frame_id']),
-            ' '.join(str(v['wrench_source_warning']).split()),
+            v['sensor_qos'],
+            v['frame_id'],
+            ' '.join(v['wrench_source_warning'].split()),
         )
 
     def msgtype(self, part: str) -> str:

@@ -3,8 +3,11 @@
 Ctrl-C and SIGTERM (rclpy turns both into a shutdown) are a normal end, exit 0, also for
 a node that receives nothing at the time: its executor wakes every STOP_CHECK_S to see a
 shut context (`wake_to_stop`: rclpy's own wake-up can come before the shutdown and be
-lost). A bad start-up setting (an unknown skill, a model that does not load) is one
-readable line and exit 2, not a traceback.
+lost). A bad start-up setting (an unknown skill, a model that does not load, a parameter
+out of its range) is one readable line and exit 2, not a traceback; so are arguments that
+rclpy cannot parse (a `--params-file` that is no YAML or does not exist, a broken `-p`
+rule): rcl's own log line about them is held back, and the line names the file and what
+the parser said.
 
 Final reports: a node's `close()` does its clean-up and logs what it did (messages
 received, windows published, corrections stored, ...) at INFO through `report_logger`,
@@ -19,7 +22,10 @@ and /rosout has no publisher any more.
 from __future__ import annotations
 
 import contextlib
+import os
+import re
 import sys
+import tempfile
 import threading
 from collections.abc import Callable
 from typing import TypeVar
@@ -58,7 +64,7 @@ def run_node(
     spin: Callable[[N], None] = rclpy.spin,
     startup_errors: tuple[type[Exception], ...] = (ValueError,),
 ) -> None:
-    rclpy.init(args=args)
+    _init(prog, args)
     sys.unraisablehook = _quiet_after_shutdown(sys.unraisablehook)
     node = None
     code = 0
@@ -85,6 +91,68 @@ def run_node(
         if rclpy.ok():
             rclpy.shutdown()
     raise SystemExit(code)
+
+
+def _init(prog: str, args) -> None:
+    """rclpy.init, or one line and exit 2 for command-line arguments it cannot parse."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    failure = None
+    with _stderr_held() as held:
+        try:
+            rclpy.init(args=args)
+        except _rclpy.RCLError as e:
+            failure = e
+    if failure is None:
+        sys.stderr.write(held[0])  # whatever rcl said on a good start
+        return
+    print(f'{prog}: error: {init_error(str(failure))}', flush=True)
+    raise SystemExit(2)
+
+
+def init_error(message: str) -> str:
+    """rcl's reason for refusing the arguments as one line for a user: the file it could
+    not parse and what the parser said (PyYAML's words where it fails too: they say where)."""
+    text = re.sub(r', at \S+:\d+', '', message).removeprefix('failed to initialize rcl: ')
+    found = re.match(r"Couldn't parse params file: '--params-file (.*)'\. Error: (.*)", text)
+    if found is None:
+        return f'--ros-args: {text}'
+    path, reason = found.groups()
+    if not os.path.isfile(path):
+        return f'params file {path}: no such file'
+    import yaml
+
+    from kroco_ros.core.validation import yaml_problem
+
+    try:
+        with open(path, encoding='utf-8') as f:
+            yaml.safe_load(f)
+    except (OSError, UnicodeDecodeError) as e:
+        return f'params file {path}: cannot be read ({e})'
+    except yaml.YAMLError as e:
+        return f'params file {path} is not YAML: {yaml_problem(e)}'
+    return f'params file {path} is no ROS parameter file: {reason}'
+
+
+@contextlib.contextmanager
+def _stderr_held():
+    """Everything written to file descriptor 2 meanwhile (rcl logs there, not through
+    sys.stderr) kept back; `held[0]` is it afterwards."""
+    held: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with tempfile.TemporaryFile() as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield held
+            finally:
+                sys.stderr.flush()
+                os.dup2(saved, 2)
+                tmp.seek(0)
+                held.append(tmp.read().decode(errors='replace'))
+    finally:
+        os.close(saved)
 
 
 def wake_to_stop(node: Node, period_s: float = STOP_CHECK_S) -> None:

@@ -18,13 +18,12 @@ from rclpy.node import Node
 
 from kroco_msgs.msg import ContactWindow
 from kroco_ros.bags.ros import msg_class
-from kroco_ros.core.conditioning import PARAMETERS as CONDITIONING
-from kroco_ros.core.conditioning import Conditioner, conditioning_params
+from kroco_ros.core.conditioning import Conditioner
 from kroco_ros.messages.convert import still_window, warm_up_serialization, window_to_msg
 from kroco_ros.messages.qos import sensor_qos
-from kroco_ros.messages.sensors import PARAMETERS, SensorConfig, SensorInput
+from kroco_ros.messages.sensors import SensorInput
 from kroco_ros.messages.topics import CONTACT_WINDOWS
-from kroco_ros.nodes.params import declare_table
+from kroco_ros.nodes.params import declare_checked, segmenter_tables
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -38,13 +37,14 @@ def _first_window_id() -> int:
 class Segmenter(Node):
     def __init__(self, **kwargs):
         super().__init__('kroco_segmenter', **kwargs)
-        values = declare_table(self, PARAMETERS)  # a wrongly typed value: ValueError
-        self.config = SensorConfig.from_parameters(values)  # ProfileError: run_node exits 2
+        # A wrongly typed value or one out of its range: ValueError (ProfileError,
+        # PayloadError), and run_node exits 2; later changes are refused (nodes/params.py).
+        sensors, conditioning = segmenter_tables()
+        self.config = declare_checked(self, *sensors)
         self.params = self.config.segmentation
         self.frame_id = self.config.frame_id
         # Signal conditioning (core/conditioning/, docs/conditioning.md), off by default.
-        cond = declare_table(self, CONDITIONING)
-        cp = conditioning_params(**cond)  # ValueError, PayloadError: run_node exits 2
+        cp = declare_checked(self, *conditioning)
         self.conditioner = Conditioner(cp) if cp.active else None
         # Live: messages are timed as they arrive, so a new clock is followed only once the
         # old one has gone quiet (JoinParams.clock_quiet_s, docs/robustness.md).

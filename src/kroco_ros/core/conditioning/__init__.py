@@ -17,7 +17,7 @@ bias) are expressed in the pose's frame; a fixed sensor-to-TCP rotation only ren
 them, so no frame parameter is needed here.
 """
 
-from .conditioner import PARAMETERS, Conditioner, ConditioningParams, conditioning_params
+from .conditioner import ALLOWED, PARAMETERS, Conditioner, ConditioningParams, conditioning_params
 from .lowpass import LowPassFilter
 from .payload import PAYLOAD_FILE_VERSION, STANDARD_GRAVITY, Payload, PayloadError, identify_payload
 from .rezero import BiasRezero, RezeroParams
@@ -30,6 +30,7 @@ from .stillness import (
 )
 
 __all__ = [
+    'ALLOWED',
     'PARAMETERS',
     'PAYLOAD_FILE_VERSION',
     'STANDARD_GRAVITY',

@@ -10,9 +10,21 @@ give it flat parameters (`PARAMETERS`, `conditioning_params`): all off by defaul
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
+from ..parameters import (
+    PATH,
+    Allowed,
+    Boolean,
+    Integer,
+    Number,
+    ParameterError,
+    check_fields,
+    check_table,
+    shown_value,
+)
 from .lowpass import LowPassFilter
 from .payload import Payload, PayloadError
 from .rezero import BiasRezero, RezeroParams
@@ -31,9 +43,29 @@ class ConditioningParams:
     # refused, so the driver's payload compensation and ours never add up.
     driver_subtracts_payload: bool = False
 
+    # The flat parameters that set them (PARAMETERS below), and what each may be: rates
+    # up to 10 kHz (no wrist sensor streams faster), the cutoff below half the rate
+    # (Nyquist), a Butterworth of order 1 to 10 (beyond, the sections lose precision).
+    PARAMETER_NAMES: ClassVar[dict[str, str]] = {
+        'cutoff_hz': 'filter_cutoff_hz',
+        'rate_hz': 'filter_rate_hz',
+        'order': 'filter_order',
+    }
+    ALLOWED: ClassVar[dict[str, Allowed]] = {
+        'cutoff_hz': Number(lo=0, hi=5_000),
+        'rate_hz': Number(lo=0, hi=10_000),
+        'order': Integer(1, 10),
+    }
+
     def __post_init__(self) -> None:
-        if self.cutoff_hz > 0 and not self.rate_hz > 0:
-            raise ValueError('a low-pass cutoff needs the wrench sample rate (filter_rate_hz)')
+        check_fields(self)
+        if self.cutoff_hz > 0 and not self.cutoff_hz < self.rate_hz / 2:
+            raise ParameterError(
+                'filter_cutoff_hz',
+                self.cutoff_hz,
+                'below half the wrench sample rate filter_rate_hz '
+                + (f'({self.rate_hz:g} Hz)' if self.rate_hz > 0 else '(0: set it to use a filter)'),
+            )
         p = self.payload
         if p is not None and p.driver_subtracts_payload != self.driver_subtracts_payload:
             said = 'subtracted' if p.driver_subtracts_payload else 'did not subtract'
@@ -125,6 +157,14 @@ PARAMETERS = {
     'driver_subtracts_payload': False,  # the driver already subtracts its configured payload
     'rezero_when_still': False,  # re-zero the bias whenever the tool is still and free
 }
+#: What each flat parameter may be (the filter's as ConditioningParams says).
+ALLOWED: dict[str, Allowed] = {
+    **{ConditioningParams.PARAMETER_NAMES[k]: v for k, v in ConditioningParams.ALLOWED.items()},
+    'compensate_payload': Boolean(),
+    'payload_file': PATH,
+    'driver_subtracts_payload': Boolean(),
+    'rezero_when_still': Boolean(),
+}
 
 
 def conditioning_params(**values) -> ConditioningParams:
@@ -134,16 +174,24 @@ def conditioning_params(**values) -> ConditioningParams:
     if unknown:
         raise ValueError(f'unknown conditioning parameter(s): {", ".join(unknown)}')
     v = {**PARAMETERS, **values}
+    check_table(v, ALLOWED)
     payload = None
     if v['compensate_payload']:
         if not v['payload_file']:
-            raise PayloadError('compensate_payload is set but payload_file is empty')
-        payload = Payload.load(v['payload_file'])
+            raise PayloadError(
+                'parameter compensate_payload = True: needs a payload_file, which is empty'
+            )
+        try:
+            payload = Payload.load(v['payload_file'])
+        except PayloadError as e:  # named by the parameter that gave the file
+            raise PayloadError(
+                f'parameter payload_file = {shown_value(v["payload_file"])}: {e}'
+            ) from None
     return ConditioningParams(
         cutoff_hz=float(v['filter_cutoff_hz']),
         rate_hz=float(v['filter_rate_hz']),
-        order=int(v['filter_order']),
+        order=v['filter_order'],
         payload=payload,
-        rezero=RezeroParams(enabled=bool(v['rezero_when_still'])),
-        driver_subtracts_payload=bool(v['driver_subtracts_payload']),
+        rezero=RezeroParams(enabled=v['rezero_when_still']),
+        driver_subtracts_payload=v['driver_subtracts_payload'],
     )

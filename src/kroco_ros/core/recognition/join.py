@@ -31,8 +31,10 @@ import bisect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 from ..geometry import slerp_f
+from ..parameters import Allowed, Integer, Items, Number, OneOf, ParameterError, check_fields
 from ..samples import GRASP_UNKNOWN, Samples
 
 #: Default limits of a plausible wrench: ten times what a hand-guided arm's wrist sensor
@@ -68,30 +70,39 @@ class JoinParams:
     max_torque_nm: float = MAX_TORQUE_NM  # |m| beyond this is no measurement: refused
     max_speed_m_s: float = 10.0  # a pose faster than this from the previous one: refused
 
+    # What each may be (core/parameters.py): the tolerances and clock times finite, up
+    # to an hour (a day for a jump: beyond, a stamp is no clock of this stream); the
+    # sensor within 10 m of the TCP (any arm's reach is less); the queues up to 10 s at
+    # 10 kHz; the limits of a plausible reading up to 100 times their defaults.
+    ALLOWED: ClassVar[dict[str, Allowed]] = {
+        'pose_tolerance_s': Number(lo=0, hi=10),
+        'gripper_max_age_s': Number(lo=0, hi=3600),
+        'wrench_frame': OneOf(('base', 'sensor')),
+        'sensor_position': Items(Number(lo=-10, hi=10), 3, 3),
+        'sensor_orientation': Items(Number(lo=-1, hi=1), 4, 4),
+        'wrench_sign': OneOf((1.0, -1.0)),
+        'moment_point': Items(Number(lo=-10, hi=10), 3, 3),
+        'max_pending': Integer(1, 100_000),
+        'clock_jump_s': Number(above=0, hi=86_400),
+        'clock_confirm_samples': Integer(1, 100_000),
+        'clock_confirm_s': Number(lo=0, hi=3600),
+        'clock_quiet_s': Number(lo=0, hi=3600),
+        'max_force_n': Number(above=0, hi=100 * MAX_FORCE_N),
+        'max_torque_nm': Number(above=0, hi=100 * MAX_TORQUE_NM),
+        'max_speed_m_s': Number(above=0, hi=1000),
+    }
+
     def __post_init__(self) -> None:
-        if self.wrench_frame not in ('base', 'sensor'):
-            raise ValueError(f"wrench_frame must be 'base' or 'sensor', not {self.wrench_frame!r}")
-        if self.wrench_sign not in (1.0, -1.0):
-            raise ValueError(f'wrench_sign must be 1 or -1, not {self.wrench_sign:g}')
-        if not self.pose_tolerance_s >= 0 or not self.gripper_max_age_s >= 0:
-            raise ValueError('pose_tolerance_s and gripper_max_age_s must be >= 0')
+        check_fields(self)
         q = self.sensor_orientation
-        if len(q) != 4 or not abs(math.sqrt(sum(x * x for x in q)) - 1.0) < 1e-3:
-            raise ValueError('sensor_orientation must be a unit quaternion x y z w')
-        if len(self.sensor_position) != 3:
-            raise ValueError('sensor_position must be x y z')
-        if len(self.moment_point) != 3:
-            raise ValueError('moment_point must be x y z')
-        if self.max_pending < 1:
-            raise ValueError('max_pending must be >= 1')
+        if not abs(math.sqrt(sum(x * x for x in q)) - 1.0) < 1e-3:
+            raise ParameterError('sensor_orientation', q, 'a unit quaternion x y z w')
         if not self.clock_jump_s > self.pose_tolerance_s:
-            raise ValueError('clock_jump_s must be more than pose_tolerance_s')
-        if self.clock_confirm_samples < 1 or not self.clock_confirm_s >= 0:
-            raise ValueError('clock_confirm_samples must be >= 1 and clock_confirm_s >= 0')
-        if not self.clock_quiet_s >= 0:
-            raise ValueError('clock_quiet_s must be >= 0')
-        if not (self.max_force_n > 0 and self.max_torque_nm > 0 and self.max_speed_m_s > 0):
-            raise ValueError('max_force_n, max_torque_nm and max_speed_m_s must be positive')
+            raise ParameterError(
+                'clock_jump_s',
+                self.clock_jump_s,
+                f'more than pose_tolerance_s ({self.pose_tolerance_s:g})',
+            )
 
 
 class Problems:

@@ -19,15 +19,19 @@ no longer merge it with anything that follows.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from ..samples import Samples
+from ..parameters import Allowed, Integer, Number, ParameterError, check_fields
+from ..samples import MAX_GRID_POINTS, Samples
 
 #: The most samples any window may hold, in the segmenter's parameter and in a window a
 #: classifier accepts from the topic (ten times the default: 10 min at 1.67 kHz; 112 MB
 #: of samples): beyond it a sender, not a teacher, controls the size.
 WINDOW_SAMPLES_CAP = 1_000_000
+#: The longest window the classifier measures (its grid: MAX_GRID_POINTS at 50 Hz, 1 h).
+MAX_WINDOW_S = MAX_GRID_POINTS / 50.0
 
 
 @dataclass(frozen=True)
@@ -40,16 +44,33 @@ class SegmentationParams:
     max_window_s: float = 60.0  # a longer contact is closed and a new window started
     max_window_samples: int = 100_000  # the same in samples (60 s at 1.67 kHz)
 
+    # What each may be (core/parameters.py): the thresholds up to the plausible wrench
+    # (join.py MAX_FORCE_N, MAX_TORQUE_NM: a larger reading is refused, so a larger
+    # threshold never triggers), a gap up to a minute, windows up to what the classifier
+    # measures (MAX_WINDOW_S, 1 h) and holds (WINDOW_SAMPLES_CAP).
+    ALLOWED: ClassVar[dict[str, Allowed]] = {
+        'force_threshold': Number(above=0, hi=10_000),
+        'torque_threshold': Number(above=0, hi=1_000),
+        'gap_s': Number(lo=0, hi=60),
+        'min_duration_s': Number(lo=0, hi=MAX_WINDOW_S),
+        'min_samples': Integer(1, WINDOW_SAMPLES_CAP),
+        'max_window_s': Number(above=0, hi=MAX_WINDOW_S),
+        'max_window_samples': Integer(2, WINDOW_SAMPLES_CAP),
+    }
+
     def __post_init__(self) -> None:
-        if not (self.max_window_s > 0 and 2 <= self.max_window_samples <= WINDOW_SAMPLES_CAP):
-            raise ValueError(
-                f'max_window_s must be positive and max_window_samples from 2 to '
-                f'{WINDOW_SAMPLES_CAP}'
+        check_fields(self)
+        # A window is cut at the maximum: a minimum beyond it would drop every window.
+        if not self.min_duration_s < self.max_window_s:
+            raise ParameterError(
+                'min_duration_s', self.min_duration_s, f'below max_window_s ({self.max_window_s:g})'
             )
-        if not (self.force_threshold > 0 and self.torque_threshold > 0):
-            raise ValueError('segmentation thresholds must be positive')
-        if not self.gap_s >= 0:
-            raise ValueError('gap_s must be >= 0')
+        if not self.min_samples <= self.max_window_samples:
+            raise ParameterError(
+                'min_samples',
+                self.min_samples,
+                f'at most max_window_samples ({self.max_window_samples})',
+            )
 
 
 def in_contact(force: np.ndarray, torque: np.ndarray, params: SegmentationParams) -> np.ndarray:
