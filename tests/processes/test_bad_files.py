@@ -119,6 +119,30 @@ def test_classifier_node_refuses_a_bad_model_path_in_one_line(tmp_path):
     assert len(out) == 1 and 'n_training_windows' in out[0] and str(path) in out[0], out
 
 
+@pytest.mark.parametrize(
+    ('text', 'says'),
+    [
+        ('kroco_segmenter:\n  ros__parameters:\n    force_threshold: [1, 2\n', 'is not YAML:'),
+        ('kroco_segmenter:\n  ros__parameters:\n    max_pending: -5\n', 'max_pending = -5'),
+    ],
+)
+def test_a_node_refuses_a_bad_params_file_in_one_line(tmp_path, text, says):
+    """Once a traceback (RCLError from rclpy.init, with rcl's own log line) for a file that
+    does not parse; now one line naming the file and what the parser said, exit 2."""
+    path = tmp_path / 'p.yaml'
+    path.write_text(text)
+    r = subprocess.run(
+        [executable('kroco-segmenter'), '--ros-args', '--params-file', str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=ros_env(),
+    )
+    assert r.returncode == 2
+    (line,) = (r.stdout + r.stderr).strip().splitlines()
+    assert line.startswith('kroco-segmenter: error: ') and says in line, line
+
+
 def _dataset(path: Path, rows=None, **attrs) -> Path:
     with h5py.File(path, 'w') as f:
         d = f.create_group('data').create_dataset(

@@ -304,3 +304,65 @@ def test_full_disk_under_the_recorder_keeps_what_was_written(tmp_path):
     reader = BagReader(tmp_path / 'b')  # readable: up to the last complete chunk
     assert reader.info.unfinished and reader.info.message_count >= flushed * 0.5
     assert resource.getrlimit(resource.RLIMIT_FSIZE)[0] == resource.RLIM_INFINITY
+
+
+# -- a parameter a node refuses (issue 20 item 3) -------------------------------------------
+
+
+def _launch(tmp_path, text: str, *args: str) -> subprocess.CompletedProcess:
+    from conftest import ros_env
+
+    path = tmp_path / 'params.yaml'
+    path.write_text(text)
+    return subprocess.run(
+        [KROCO, 'launch', '--no-driver', '--params-file', str(path), *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=ros_env(),
+    )
+
+
+@pytest.mark.parametrize(
+    ('text', 'says'),
+    [
+        (
+            'kroco_classifier:\n  ros__parameters:\n    window_cache_size: -5\n',
+            'kroco_classifier: parameter window_cache_size = -5: must be an integer from 1 '
+            'to 100000 (in ',
+        ),
+        (
+            'kroco_segmenter:\n  ros__parameters:\n    force_threshold: "two"\n',
+            "kroco_segmenter: parameter force_threshold = 'two': must be a number with a decimal",
+        ),
+        ('kroco_segmenter:\n  ros__parameters:\n    force_threshold: [1, 2\n', 'is not YAML'),
+    ],
+)
+def test_a_bad_params_file_is_refused_before_any_node_starts(tmp_path, text, says):
+    r = _launch(tmp_path, text)
+    assert r.returncode == 2 and r.stdout == '', r.stdout  # nothing started
+    (line,) = r.stderr.splitlines()
+    assert line.startswith('kroco launch: error: ') and says in line, line
+
+
+def test_a_node_that_refuses_its_parameter_ends_in_one_line_and_is_not_restarted(tmp_path):
+    """`nan` is a string to PyYAML, so `kroco launch` leaves it to the node, which ROS
+    gives a double NaN: the segmenter ends with its line and exit 2, and the launcher stops
+    the graph without restarting it."""
+    r = _launch(
+        tmp_path,
+        'kroco_segmenter:\n  ros__parameters:\n    force_threshold: nan\n',
+        '--max-restarts',
+        '3',
+        '--hang-timeout',
+        '0',
+    )
+    out = r.stdout.splitlines()
+    refusals = [line for line in out if 'error:' in line]
+    assert refusals == [
+        '[segmenter]  kroco-segmenter: error: parameter force_threshold = nan: must be a number '
+        'above 0 and at most 10000'
+    ], r.stdout
+    assert '[kroco] segmenter exited with 2; stopping the rest' in out, r.stdout
+    assert 'restarting' not in r.stdout and 'Traceback' not in r.stdout + r.stderr
+    assert r.returncode == 1

@@ -18,6 +18,7 @@ pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter
 
 from kroco_ros.nodes import params as P
+from support.rosutil import sweep_parameter_changes
 
 DATACLASSES = [
     c
@@ -180,11 +181,22 @@ def _make(kind: str, context, tmp_path, monkeypatch):
     return Driver(context=context), ()
 
 
+# A valid value each node does not have, to set while it runs.
+GOOD = {
+    'classifier': ('window_cache_size', 300),
+    'driver': ('rate_hz', 500.0),
+    'driver_ballbox': ('ball_start', [0.5, 0.5]),
+    'policy': ('input_timeout_s', 0.2),
+}
+
+
 @pytest.mark.parametrize('kind', sorted(NODES))
 def test_the_node_declares_its_dataclass(ros_context, tmp_path, monkeypatch, kind):
+    """... and, while it runs, refuses a change of any of them (support/rosutil.py)."""
     node, override = _make(kind, ros_context, tmp_path, monkeypatch)
     try:
         declared = _declared(node, ros_context)
+        sweep_parameter_changes(node, GOOD[kind])
     finally:
         node.close()
         node.destroy_node()

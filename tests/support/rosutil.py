@@ -38,3 +38,54 @@ class Listener:
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
+
+
+def _bad_of_its_type(value):
+    """A value of `value`'s ROS type that no parameter of ours allows (None for a
+    boolean: both are allowed): NaN, the most negative integer, 5000 characters."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int):
+        return -(2**63)
+    if isinstance(value, float):
+        return float('nan')
+    if isinstance(value, str):
+        return 'x' * 5000
+    return [_bad_of_its_type(value[0])] * len(value)
+
+
+def sweep_parameter_changes(node, good: tuple[str, object]) -> None:
+    """Set each parameter `node` declared beyond rclpy's own while it runs: its own value
+    is taken; a bad one of its type is refused naming it, with what it allows; `good`
+    (name, a valid value it does not have) is refused as read at start-up. Nothing
+    changes."""
+    from rclpy.parameter import Parameter
+
+    from kroco_ros.core.parameters import shown_value
+    from kroco_ros.nodes.params import READ_AT_START
+
+    own = {'use_sim_time', 'start_type_description_service'}
+    names = [n for n in node.list_parameters([], 0).names if n not in own]
+    before = {p.name: p.value for p in node.get_parameters(names)}
+    for name in names:
+        value = before[name]
+        value = value if isinstance(value, (bool, int, float, str)) else list(value)
+        (r,) = node.set_parameters([Parameter(name, value=value)])
+        assert r.successful, (name, r.reason)
+        bad = _bad_of_its_type(value)
+        if bad is not None:
+            (r,) = node.set_parameters([Parameter(name, value=bad)])
+            assert not r.successful and r.reason.startswith(f'parameter {name} = '), r.reason
+            assert ': must be ' in r.reason and '\n' not in r.reason, r.reason
+    name, value = good
+    (r,) = node.set_parameters([Parameter(name, value=value)])
+    assert (r.successful, r.reason) == (
+        False,
+        f'parameter {name} = {shown_value(value)}: {READ_AT_START}',
+    )
+    after = {p.name: p.value for p in node.get_parameters(names)}
+    assert {
+        k: list(v) if not isinstance(v, (bool, int, float, str)) else v for k, v in after.items()
+    } == {
+        k: list(v) if not isinstance(v, (bool, int, float, str)) else v for k, v in before.items()
+    }

@@ -45,7 +45,8 @@ class ConditioningParams:
 
     # The flat parameters that set them (PARAMETERS below), and what each may be: rates
     # up to 10 kHz (no wrist sensor streams faster), the cutoff below half the rate
-    # (Nyquist), a Butterworth of order 1 to 10 (beyond, the sections lose precision).
+    # (Nyquist), a Butterworth of order 1 to 10 (its lag grows with the order: a higher
+    # one would delay every contact's start by more than it smooths).
     PARAMETER_NAMES: ClassVar[dict[str, str]] = {
         'cutoff_hz': 'filter_cutoff_hz',
         'rate_hz': 'filter_rate_hz',
@@ -63,8 +64,9 @@ class ConditioningParams:
             raise ParameterError(
                 'filter_cutoff_hz',
                 self.cutoff_hz,
-                'below half the wrench sample rate filter_rate_hz '
-                + (f'({self.rate_hz:g} Hz)' if self.rate_hz > 0 else '(0: set it to use a filter)'),
+                f'below half of filter_rate_hz (the wrench sample rate, {self.rate_hz:g} Hz)'
+                if self.rate_hz > 0
+                else '0 while filter_rate_hz (the wrench sample rate) is 0: set it to filter',
             )
         p = self.payload
         if p is not None and p.driver_subtracts_payload != self.driver_subtracts_payload:
