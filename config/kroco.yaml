@@ -1,28 +1,30 @@
-# Parameters of the three kroco_ros nodes (ROS 2 parameter YAML).
+# Parameters of the three kroco_ros nodes (ROS 2 parameter YAML). What each allows:
+# docs/robustness.md ("What each parameter allows"); a value outside it ends the node at
+# start with one line (exit 2), `kroco launch` refuses the file before starting anything.
 kroco_driver:
   ros__parameters:
     rate_hz: 250.0              # sample rate of wrench, pose and gripper (50..1000)
-    joint_state_rate_hz: 50.0
+    joint_state_rate_hz: 50.0   # (0..1000]
     skills: [touch, press, press_and_slide, contour, insert, hand_over, turn, push]
-    seed: 0
+    seed: 0                     # >= 0
     repeat: true                # keep demonstrating the sequence
     frame_id: base
     realtime: true
-    start_delay_s: 1.0
-    wait_for_graph_s: 30.0      # first wait for segmenter and classifier to subscribe
+    start_delay_s: 1.0          # 0..3600
+    wait_for_graph_s: 30.0      # first wait for segmenter and classifier to subscribe (0..3600)
     exit_when_done: false
 
 kroco_segmenter:
   ros__parameters:
     # Segmentation: the defaults of core/recognition/segmentation.py SegmentationParams, written out
     # to be seen and changed here (tests/core/test_defaults.py keeps them equal).
-    force_threshold: 2.0        # delta_f [N]
-    torque_threshold: 0.3       # delta_m [Nm]
+    force_threshold: 2.0        # delta_f [N], (0..10000]
+    torque_threshold: 0.3       # delta_m [Nm], (0..1000]
     gap_s: 0.25                 # free-motion gaps shorter than this are merged (paper: 250 ms)
     min_duration_s: 0.05
     min_samples: 3
     max_window_s: 60.0          # a longer contact is closed, a new window started (warning)
-    max_window_samples: 100000  # the same in samples
+    max_window_samples: 100000  # the same in samples (2..1000000)
     frame_id: base
     # Time and value rules (docs/robustness.md).
     clock_jump_s: 1.0           # a wrench stamp farther than this from the stream: other clock
@@ -46,7 +48,7 @@ kroco_segmenter:
     # Signal conditioning (docs/conditioning.md), all off: the wrench as the driver sends it.
     filter_cutoff_hz: 0.0       # causal Butterworth low-pass cutoff [Hz]; 0 = off
     filter_rate_hz: 0.0         # the wrench's sample rate the filter is designed for [Hz]
-    filter_order: 2
+    filter_order: 2             # 1..10
     compensate_payload: false   # subtract the weight and bias of payload_file
     payload_file: ''            # written by `kroco calibrate-payload`
     driver_subtracts_payload: false  # the driver already subtracts its configured payload
@@ -58,4 +60,4 @@ kroco_classifier:
     retrain_on_corrections: true
     corrections_path: ''        # empty: $XDG_DATA_HOME/kroco_ros/corrections.sqlite
     retrained_model_path: ''    # empty: model.npz beside the corrections store
-    window_cache_size: 200
+    window_cache_size: 200      # labelled windows kept for corrections (1..100000)

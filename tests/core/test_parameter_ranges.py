@@ -167,3 +167,37 @@ def test_a_value_whose_type_ros_may_read_otherwise_is_left_to_the_node():
 )
 def test_topic_names(name, ok):
     assert TopicName().accepts(name) is ok
+
+
+def _yaml(v) -> str:
+    """A default as a parameter file writes it."""
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, list):
+        return '[' + ', '.join(_yaml(x) for x in v) + ']'
+    if isinstance(v, str):
+        return v or "''"
+    return repr(v)
+
+
+def parameter_rows() -> list[str]:
+    """The rows of docs/robustness.md's table 'What each parameter allows'."""
+    rows = []
+    for node, tables in _all_tables():
+        scene = tables[-1][1](dict(tables[-1][0])) if node == 'kroco_driver' else None
+        label = node + (f' ({"ballbox" if hasattr(scene, "ball_start") else "skills"})' if scene else '')
+        for table, _, allowed in tables:
+            for name, default in table.items():
+                if label.endswith('(ballbox)') and name == 'scene':
+                    continue  # said once, in the skills rows
+                shown = f'`{_yaml(default)}`'
+                rows.append(f'| {label} | `{name}` | {shown} | {allowed[name]} |')
+    return rows
+
+
+def test_the_docs_list_what_each_parameter_allows():
+    doc = (ROOT / 'docs' / 'robustness.md').read_text()
+    start = doc.index('<!-- parameter ranges: begin -->')
+    end = doc.index('<!-- parameter ranges: end -->')
+    listed = [line for line in doc[start:end].splitlines() if line.startswith('| kroco_')]
+    assert listed == parameter_rows(), '\n'.join(parameter_rows())
