@@ -185,7 +185,9 @@ def parameter_rows() -> list[str]:
     rows = []
     for node, tables in _all_tables():
         scene = tables[-1][1](dict(tables[-1][0])) if node == 'kroco_driver' else None
-        label = node + (f' ({"ballbox" if hasattr(scene, "ball_start") else "skills"})' if scene else '')
+        label = node + (
+            f' ({"ballbox" if hasattr(scene, "ball_start") else "skills"})' if scene else ''
+        )
         for table, _, allowed in tables:
             for name, default in table.items():
                 if label.endswith('(ballbox)') and name == 'scene':

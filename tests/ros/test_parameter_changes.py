@@ -133,8 +133,10 @@ def test_random_sets_are_refused_in_one_line_and_change_nothing(segmenter):
     seen: Counter[str] = Counter()
 
     @FUZZ
-    @given(name=st.sampled_from(names), value=VALUES)
-    def check(name, value):
+    @given(data=st.data())
+    def check(data):
+        name = data.draw(st.sampled_from(names))
+        value = data.draw(_like(SENSORS[name]) | VALUES, label='value')
         (result,) = seg.set_parameters([Parameter(name, value=value)])
         same = Parameter(name, value=value).type_ == seg.get_parameter(name).type_ and (
             value == before[name] or (isinstance(value, list) and value == list(before[name]))
