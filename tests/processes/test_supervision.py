@@ -309,7 +309,7 @@ def test_full_disk_under_the_recorder_keeps_what_was_written(tmp_path):
 # -- a parameter a node refuses (issue 20 item 3) -------------------------------------------
 
 
-def _launch(tmp_path, text: str, *args: str) -> subprocess.CompletedProcess:
+def _launch_with_params(tmp_path, text: str, *args: str) -> subprocess.CompletedProcess:
     from conftest import ros_env
 
     path = tmp_path / 'params.yaml'
@@ -339,7 +339,7 @@ def _launch(tmp_path, text: str, *args: str) -> subprocess.CompletedProcess:
     ],
 )
 def test_a_bad_params_file_is_refused_before_any_node_starts(tmp_path, text, says):
-    r = _launch(tmp_path, text)
+    r = _launch_with_params(tmp_path, text)
     assert r.returncode == 2 and r.stdout == '', r.stdout  # nothing started
     (line,) = r.stderr.splitlines()
     assert line.startswith('kroco launch: error: ') and says in line, line
@@ -349,7 +349,7 @@ def test_a_node_that_refuses_its_parameter_ends_in_one_line_and_is_not_restarted
     """`nan` is a string to PyYAML, so `kroco launch` leaves it to the node, which ROS
     gives a double NaN: the segmenter ends with its line and exit 2, and the launcher stops
     the graph without restarting it."""
-    r = _launch(
+    r = _launch_with_params(
         tmp_path,
         'kroco_segmenter:\n  ros__parameters:\n    force_threshold: nan\n',
         '--max-restarts',

@@ -140,7 +140,11 @@ def _stderr_held():
     sys.stderr) kept back; `held[0]` is it afterwards."""
     held: list[str] = []
     sys.stderr.flush()
-    saved = os.dup(2)
+    try:
+        saved = os.dup(2)
+    except OSError:  # no standard error at all: nothing to hold back
+        yield ['']
+        return
     try:
         with tempfile.TemporaryFile() as tmp:
             os.dup2(tmp.fileno(), 2)
