@@ -153,7 +153,7 @@ def test_a_thousand_corrections_in_a_second_all_get_a_receipt(graph):
 def test_a_burst_of_a_thousand_windows_is_labelled_whole(graph):
     """Issue 20 item 2: 1,000 windows published without pause (a replay at speed, a
     segmenter catching up) reached the classifier as 87 labels, without a count."""
-    node, peer, pub, corr, labels, warnings, ex = graph
+    node, _peer, pub, _corr, labels, warnings, ex = graph
     rng = np.random.default_rng(8)
     msgs = [
         window_to_msg(synthetic_window('press', rng, t0=T0 + 2 * i, dur=0.4), 1000 + i, 'base')
@@ -169,21 +169,33 @@ def test_a_burst_of_a_thousand_windows_is_labelled_whole(graph):
 def test_windows_a_full_inbox_refuses_are_counted_and_warned_about_once(graph):
     import threading
 
-    node, peer, pub, corr, labels, warnings, ex = graph
+    node, _peer, pub, _corr, labels, _warnings, ex = graph
     # The labelling thread held up (a retraining hogging the core, a slow disk) with an
     # inbox of five: the burst beyond it is refused, counted, and said once.
-    gate = threading.Event()
+    gate, held = threading.Event(), threading.Event()
     label = node.core.label
-    node.core.label = lambda *a: (gate.wait(30), label(*a))[1]
+
+    def held_up(*a):
+        held.set()
+        gate.wait(30)
+        return label(*a)
+
+    node.core.label = held_up
     small = node.inbox
     small.max_items = 5
     said = []
     node.get_logger().warning = said.append  # (the node's own logger, not the limiter's)
     rng = np.random.default_rng(9)
-    for i in range(40):
-        pub.publish(window_to_msg(synthetic_window('press', rng, t0=T0 + 2 * i), 3000 + i, 'base'))
-    assert spin_until(ex, lambda: small.dropped + len(small) >= 39, 30)
+    msgs = [
+        window_to_msg(synthetic_window('press', rng, t0=T0 + 2 * i), 3000 + i, 'base')
+        for i in range(41)
+    ]
+    pub.publish(msgs[0])  # the labeller takes this one and is held up with it
+    assert spin_until(ex, held.is_set, 30)
+    for m in msgs[1:]:
+        pub.publish(m)
+    assert spin_until(ex, lambda: small.dropped + len(small) >= 40, 30)
     gate.set()
-    assert spin_until(ex, lambda: node.core.labelled + small.dropped == 40, 30)
-    assert small.dropped >= 30 and len(said) == 1 and 'dropped' in said[0]
-    assert len(labels) == node.core.labelled
+    assert spin_until(ex, lambda: node.core.labelled + small.dropped == 41, 30)
+    assert small.dropped == 35 and len(said) == 1 and 'window 3006 dropped' in said[0]
+    assert spin_until(ex, lambda: len(labels) == node.core.labelled == 6, 30)
