@@ -389,3 +389,20 @@ def test_one_contact_point_gives_r_cross_f_about_the_sensor_point():
     local = np.einsum('nji,nj->ni', R, a.where[one] - a.position[one])
     assert np.all(np.abs(local[:, 2]) < 1e-3), np.abs(local[:, 2]).max()
     assert np.all(np.abs(np.hypot(local[:, 0], local[:, 1]) - tool.radius) < 1e-3)
+
+
+def test_every_link_of_a_scene_has_the_friction_its_scene_gives():
+    """A changeDynamics call on a link that also sets damping is ignored whole by PyBullet
+    (measured): the hole's walls and the spindle heads kept the default 0.5."""
+    from kroco_ros.sim.teaching.session import Demonstration
+
+    for skill, env, key in (('insert', 'peg_hole', 'hole'), ('turn', 'dial', 'valve')):
+        d = Demonstration(skill, (11, 0), rate_hz=50.0, environment=env, tool='cylinder')
+        try:
+            b = d.scene.env.bodies[key]
+            want = d.scene.env.params['friction' if key == 'hole' else 'face_friction']
+            links = range(-1, d.client.getNumJoints(b)) if key == 'hole' else (0,)
+            got = [d.client.getDynamicsInfo(b, j)[1] for j in links]
+            assert got == pytest.approx([want] * len(got)), (env, got, want)
+        finally:
+            d.close()

@@ -90,8 +90,12 @@ def make_hole(c, env: Environment, tool: Tool, base_yaw: float) -> None:
     mu = env.params['friction']
     rail = 'rail_friction' in env.params
     b = _hole_body(c, env, halves, poss, orns, lift, env.params['mass'] if rail else None)
+    # Friction in a call of its own: PyBullet ignores a whole changeDynamics call on a
+    # link that also sets damping (measured: the walls kept the default 0.5), and damping
+    # is the base's alone.
+    c.changeDynamics(b, -1, linearDamping=0, angularDamping=0)
     for j in range(-1, c.getNumJoints(b)):
-        c.changeDynamics(b, j, lateralFriction=mu, linearDamping=0, angularDamping=0)
+        c.changeDynamics(b, j, lateralFriction=mu)
     if rail:
         # Coulomb friction of the rail: a velocity motor held at zero with a force limit.
         c.setJointMotorControl2(

@@ -17,7 +17,7 @@ from .scenes import draw
 SPINDLE_MASS = 0.2
 
 
-def _turnable(c, env, post, head, friction: float, face_friction: float = 1.0) -> None:
+def _turnable(c, env, post, head, friction: float, face_friction: float = 0.5) -> None:
     """A fixed post (collision, visual, height) with a head (collision, visual, height) on
     a vertical revolute joint, link 0 of env.bodies['valve'], whatever the head's shape.
     `face_friction`: the head's own friction coefficient (Bullet multiplies it by the
@@ -40,7 +40,9 @@ def _turnable(c, env, post, head, friction: float, face_friction: float = 1.0) -
         linkJointTypes=[pb.JOINT_REVOLUTE],
         linkJointAxis=[[0, 0, 1]],
     )
-    c.changeDynamics(b, 0, lateralFriction=face_friction, linearDamping=0, angularDamping=0)
+    # Friction alone: PyBullet ignores a changeDynamics call on a link that also sets
+    # damping (the head kept the default 0.5; see sim/teaching/holes.py).
+    c.changeDynamics(b, 0, lateralFriction=face_friction)
     # Coulomb friction of the spindle: a velocity motor held at zero with a torque limit.
     c.setJointMotorControl2(b, 0, pb.VELOCITY_CONTROL, targetVelocity=0, force=friction)
     env.bodies['valve'] = b
@@ -128,7 +130,10 @@ def build_spindle(c, env, spec, rng):
     col = c.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=hz)
     vis = c.createVisualShape(pb.GEOM_CYLINDER, radius=r, length=hz, rgbaColor=[0.8, 0.2, 0.1, 1])
     env.params['head_radius'] = r
-    face = draw(rng, spec['face_friction']) if 'face_friction' in spec else 1.0
+    # Without a face_friction of its own, a head has Bullet's default 0.5 (which knobs
+    # and caps have always had: their scenes and tests are tuned on it).
+    face = draw(rng, spec['face_friction']) if 'face_friction' in spec else 0.5
+    env.params['face_friction'] = face
     _turnable(c, env, (post, post_vis, h), (col, vis, hz), friction, face)
     env.params.update(
         friction_torque=friction,
