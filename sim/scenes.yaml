@@ -39,6 +39,34 @@ styles:
     push: {force: [1.0, 1.0], dwell: [0.6, 1.8], hesitate_in_contact: [slow]}
                                       # a pushed box stops when the hand does
 
+# Teaching-style families (issue 19 item 2, sim/teaching/families.py): how a teacher goes
+# about a skill, beyond pace, force and dwell. Per dimension: the skills it applies to and
+# the probability of each value, the first value the default (the teacher as before
+# families existed). A dimension `implied_by: environment` is not drawn on its own: its
+# value picks the environment, among those of the skill's list tagged `family: {dim:
+# value}` (untagged environments are the default value's). Values are unique across
+# dimensions: a dataset entry's `family` attribute names its non-default ones ('plain':
+# none). Drawn per demonstration from a stream of its own, so the other draws stay put.
+families:
+  ending:                             # how the contact ends (h19-fam-b)
+    skills: []
+    values: {withdrawn: 1.0, let_go: 0.0, handed_on: 0.0}
+  surface:                            # the surface's orientation: the hand follows its normal
+    skills: [touch, press, press_and_slide]
+    implied_by: environment
+    values: {table: 1.0, wall: 0.0, incline: 0.0}
+  path:                               # contours along straight edges or free-form (h19-fam-b)
+    skills: []
+    implied_by: environment
+    values: {straight: 1.0, free_form: 0.0}
+  turning:                            # grasping a head, or a lever or crank (h19-fam-b)
+    skills: []
+    implied_by: environment
+    values: {grasp: 1.0, lever: 0.0, crank: 0.0}
+  search:                             # feeling for the hole, the edge, the button first
+    skills: [touch, press, insert]
+    values: {none: 1.0, search: 0.0}
+
 sensor:                               # wrist strain-gauge F/T sensor (docs/simulation.md)
   force_bias: 0.3                     # std of the per-demonstration bias, per axis
   torque_bias: 0.01

@@ -20,10 +20,24 @@ from support.synthetic_skills import make_interactions
 SHIPPED = Path(__file__).resolve().parents[2] / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 
 
+#: The teaching-style families of the k-th entry of each skill in the small dataset: two
+#: thirds plain, families overlapping as the simulator's do ('wall+search').
+FAMILIES = {3: 'wall', 4: 'search', 5: 'wall+search'}
+
+
+def _with_families(its: list[Interaction]) -> list[Interaction]:
+    seen: dict[str, int] = {}
+    for it in its:
+        k = seen[it.skill] = seen.get(it.skill, -1) + 1
+        if k in FAMILIES:
+            it.attrs['family'] = FAMILIES[k]
+    return its
+
+
 @pytest.fixture(scope='module')
 def dataset(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp('ds') / 'small.h5'
-    write_dataset(path, make_interactions(6, seed=5))
+    write_dataset(path, _with_families(make_interactions(6, seed=5)))
     return path
 
 
@@ -113,6 +127,12 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     for key in ('leave_one_environment_out', 'leave_one_tool_out'):
         assert r[key]['n_groups'] >= 2 and r[key]['accuracy'] is not None
         assert np.array(r[key]['confusion']).sum() == 48  # every window held out once
+    fam = r['leave_one_family_out']
+    assert set(fam['values']) == {'wall', 'search'} and fam['n_plain'] == 24
+    assert fam['values']['wall']['n'] == fam['values']['search']['n'] == 16  # 2 of 6 a skill
+    assert fam['minimum'] == min(v['accuracy'] for v in fam['values'].values())
+    assert fam['values'][fam['minimum_value']]['accuracy'] == fam['minimum']
+    assert sum(map(sum, fam['values']['wall']['confusion'])) == 16
     style = r['leave_one_style_out']
     assert style['speed']['measure'] == 'median TCP speed [m/s]'  # no speed attribute
     for key in ('speed', 'duration_longest', 'duration_shortest'):
@@ -130,6 +150,43 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     text = capsys.readouterr().out
     assert '5-fold accuracy' in text and 'leave-one-environment-out' in text and 'p99' in text
     assert 'leave-one-style-out, the fastest third' in text
+    assert 'leave-one-family-out' in text and 'minimum' in text and 'wall:' in text
+
+
+def test_leave_one_family_out_trains_without_the_value_and_tests_with_it(dataset):
+    """Each non-default family value is its own split (families overlap): the windows
+    with it tested on a model trained on every window without it."""
+    from kroco_ros.core.recognition import training as T
+
+    tw = windows_from_dataset(read_dataset(dataset))
+    assert tw.families.count('plain') == 24 and tw.families.count('wall+search') == 8
+    y = T.labels(tw.skills)
+    r = T.leave_one_family_out(tw.features, y, tw.families, C=100.0)
+    for value in ('wall', 'search'):
+        held = np.array([value in f.split('+') for f in tw.families])
+        m = SkillModel(C=100.0).fit(
+            tw.features[~held], [s for s, h in zip(tw.skills, held) if not h]
+        )
+        truth = np.array([s for s, h in zip(tw.skills, held) if h])
+        assert r['values'][value]['n'] == len(truth) == 16
+        right = np.mean(m.predict(tw.features[held]) == truth)
+        assert r['values'][value]['accuracy'] == pytest.approx(right)
+        assert set(r['values'][value]['support'].values()) == {2}
+
+
+def test_entries_without_a_family_read_as_plain(tmp_path):
+    """Datasets made before families (no `family` attribute) are all 'plain': there is
+    nothing to hold out, and the report says so."""
+    from kroco_ros.core.recognition import training as T
+
+    path = tmp_path / 'old.h5'
+    write_dataset(path, make_interactions(2, seed=7))
+    ds = read_dataset(path)
+    assert all('family' not in it.attrs and it.family == 'plain' for it in ds.interactions)
+    tw = windows_from_dataset(ds)
+    assert set(tw.families) == {'plain'} and len(tw.families) == len(tw)
+    r = T.leave_one_family_out(tw.features, T.labels(tw.skills), tw.families, C=100.0)
+    assert r['values'] == {} and r['minimum'] is None and r['n_plain'] == len(tw)
 
 
 def test_leave_one_style_out_holds_out_the_fastest_third_of_each_skill(tmp_path):

@@ -1,7 +1,9 @@
 """`kroco evaluate DATASET`: how well the paper's pipeline recognises the skills of a dataset.
 
 Stratified 5-fold accuracy with per-skill precision and recall (Fig. 9c); generalisation:
-leave-one-environment-out and leave-one-tool-out over all windows, leave-one-style-out
+leave-one-environment-out and leave-one-tool-out over all windows, leave-one-family-out
+(each non-default teaching-style family value held out: trained on the windows without it,
+tested on those with it; the minimum over the values), leave-one-style-out
 (within each skill the fastest third of the teachers held out, by the entries' `speed`
 attribute or else the measured median TCP speed; the same for the longest and the shortest
 third of contact durations), each with the confusion of the skills that fall short of 90 %;
@@ -63,6 +65,7 @@ def evaluate(tw, C: float | None, model=None, folds: int = 5, k_best: bool = Tru
     res['cross_validation'] = cv
     res['leave_one_environment_out'] = T.leave_one_group_out(Z, y, tw.environments, C)
     res['leave_one_tool_out'] = T.leave_one_group_out(Z, y, tw.tools, C)
+    res['leave_one_family_out'] = T.leave_one_family_out(Z, y, tw.families, C)
     speeds, source = T.window_speeds(tw)
     durations = Z[:, FEATURE_NAMES.index('duration')]
     res['leave_one_style_out'] = {
@@ -147,6 +150,7 @@ def report_text(r: dict) -> str:
             + ')'
         )
         lines += _short_skills(g)
+    lines += _family_lines(r['leave_one_family_out'])
     for key, what in (
         ('speed', 'the fastest third'),
         ('duration_longest', 'the longest third'),
@@ -188,6 +192,31 @@ def report_text(r: dict) -> str:
             f'{100 * best["accuracy"]:.1f} %, all {100 * kb[-1]["accuracy"]:.1f} %'
         )
     return '\n'.join(lines)
+
+
+def _family_lines(g: dict) -> list[str]:
+    """Leave-one-family-out: the minimum, each value's accuracy, and the skills of a value
+    that fall short of 90 %."""
+    if not g['values']:
+        return [f'leave-one-family-out: n/a ({g["note"]})']
+
+    def acc(v: dict) -> str:
+        return f'{100 * v["accuracy"]:.1f} %' if v['accuracy'] is not None else 'n/a'
+
+    lines = [
+        'leave-one-family-out (each value held out, trained on the windows without it): '
+        + (
+            f'minimum {100 * g["minimum"]:.2f} % ({g["minimum_value"]})'
+            if g['minimum'] is not None
+            else 'n/a'
+        )
+        + f'; {g["n_plain"]} plain windows ('
+        + ', '.join(f'{n}: {acc(v)} of {v["n"]}' for n, v in g['values'].items())
+        + ')'
+    ]
+    for n, v in g['values'].items():
+        lines += [f'  {n}:' + line[1:] for line in _short_skills(v)]
+    return lines
 
 
 def _short_skills(g: dict, goal: float = 0.9) -> list[str]:

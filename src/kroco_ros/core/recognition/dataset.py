@@ -39,8 +39,14 @@ def _label_string(v):
     return v
 
 
+#: The `family` of an entry with no teaching-style family other than the defaults, and
+#: of every entry of a dataset made before families existed (docs/simulation.md).
+PLAIN_FAMILY = 'plain'
+
 #: Attributes of one /data/<i> entry, checked before the entry is read (core/validation.py's
-#: checkers). `speed` is the teacher's pace factor (1 = nominal).
+#: checkers). `speed` is the teacher's pace factor (1 = nominal); `family` the entry's
+#: teaching-style families other than the defaults, joined by '+' (e.g. 'wall+search'),
+#: or 'plain'.
 DATASET_ENTRY_FIELDS: tuple[Field, ...] = (
     Field('label', integer(0, len(SKILLS) - 1)),
     Field('label_string', _label_string),
@@ -48,6 +54,7 @@ DATASET_ENTRY_FIELDS: tuple[Field, ...] = (
     Field('environment', text(max_len=1000)),
     Field('hash', text(max_len=200)),
     Field('speed', number(above=0.0, hi=100.0)),
+    Field('family', text(max_len=1000)),
 )
 
 
@@ -61,6 +68,22 @@ class Interaction:
     tool: str = ''
     environment: str = ''
     attrs: dict = field(default_factory=dict)  # any further attributes, kept as read
+
+    @property
+    def family(self) -> str:
+        """Its teaching-style families other than the defaults ('a+b'), or 'plain' (also
+        when the entry has no `family` attribute: datasets made before families)."""
+        return str(self.attrs.get('family', '')).strip() or PLAIN_FAMILY
+
+    @property
+    def family_values(self) -> tuple[str, ...]:
+        """The non-default family values of `family`, none for 'plain'."""
+        return family_values(self.family)
+
+
+def family_values(family: str) -> tuple[str, ...]:
+    """The non-default values a `family` attribute names ('wall+search' -> both)."""
+    return tuple(v for v in family.split('+') if v and v != PLAIN_FAMILY)
 
 
 @dataclass

@@ -7,7 +7,8 @@ Nothing is lost silently: every skipped entry is listed with its reason, and ent
 several windows are counted.
 
 Evaluation: stratified 5-fold accuracy with per-skill precision and recall and the
-confusion matrix (Fig. 9c), leave-one-group-out accuracy (environment, tool), the mutual
+confusion matrix (Fig. 9c), leave-one-group-out accuracy (environment, tool, teaching-style
+family), the mutual
 information score of each feature (Fig. 5), accuracy over the k best features (Fig. 6),
 training time and per-window feature + prediction latency.
 """
@@ -22,7 +23,7 @@ import numpy as np
 
 from ..samples import Samples
 from ..skills import SKILLS
-from .dataset import Dataset
+from .dataset import Dataset, family_values
 from .features import FEATURE_NAMES, N_FEATURES, extract
 from .model import SkillModel
 from .segmentation import SegmentationParams, segment
@@ -42,6 +43,9 @@ class TrainingWindows:
     # The teacher's pace per window: the entry's `speed` attribute (1 nominal, 2 twice as
     # fast) where the dataset has one, else NaN; see `window_speeds`.
     speeds: list[float] = field(default_factory=list)
+    # The entry's teaching-style families other than the defaults ('wall+search'), or
+    # 'plain' (also for datasets made before families): see `leave_one_family_out`.
+    families: list[str] = field(default_factory=list)
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (entry, reason)
     several: list[tuple[str, int]] = field(default_factory=list)  # (entry, n windows)
     n_entries: int = 0
@@ -105,6 +109,7 @@ def windows_from_dataset(
         out.keys.append(it.key)
         out.tools.append(it.tool)
         out.environments.append(it.environment)
+        out.families.append(it.family)
         try:
             out.speeds.append(float(it.attrs['speed']))
         except (KeyError, TypeError, ValueError):
@@ -228,6 +233,49 @@ def leave_one_group_out(Z: np.ndarray, y: np.ndarray, groups: list[str], C: floa
             if (done & (y == c)).any()
         },
         'confusion': confusion_matrix(y[done], pred_all[done], labels=classes).tolist(),
+    }
+
+
+def leave_one_family_out(Z: np.ndarray, y: np.ndarray, families: list[str], C: float) -> dict:
+    """For every non-default teaching-style family value (issue 19: a surface, a search,
+    an ending ...), train on every window without it and test on the windows with it.
+    Unlike environments, families overlap (an entry 'wall+search' is held out with both
+    `wall` and `search`), so each value is its own split. Per value: the windows tested,
+    the accuracy, per-skill recall and counts, the confusion over the skills; overall the
+    minimum accuracy and its value (issue 19: each at least 90 %)."""
+    from sklearn.metrics import confusion_matrix
+
+    parts = [set(family_values(f)) for f in families]
+    values = sorted(set().union(*parts)) if parts else []
+    classes = np.unique(y)
+    per: dict[str, dict[str, Any]] = {}
+    for v in values:
+        test = np.array([v in p for p in parts])
+        tr, te = np.flatnonzero(~test), np.flatnonzero(test)
+        if len(np.unique(y[tr])) < 2:
+            per[v] = {'n': len(te), 'accuracy': None, 'note': 'fewer than 2 skills without it'}
+            continue
+        pred = held_out_predictions(Z, y, C, [(tr, te)])[te]
+        yt = y[te]
+        unseen = sorted({SKILLS[c] for c in yt} - {SKILLS[c] for c in y[tr]})
+        per[v] = {
+            'n': len(te),
+            'accuracy': float((pred == yt).mean()),
+            'recall': {SKILLS[c]: float((pred[yt == c] == c).mean()) for c in np.unique(yt)},
+            'support': {SKILLS[c]: int((yt == c).sum()) for c in np.unique(yt)},
+            'skills': [SKILLS[c] for c in classes],
+            'confusion': confusion_matrix(yt, pred, labels=classes).tolist(),
+            **({'skills_unseen_in_training': unseen} if unseen else {}),
+        }
+    scored = {v: r['accuracy'] for v, r in per.items() if r['accuracy'] is not None}
+    worst = min(scored, key=lambda v: scored[v]) if scored else None
+    return {
+        'values': per,
+        'n_values': len(values),
+        'n_plain': sum(not p for p in parts),
+        'minimum': scored[worst] if worst is not None else None,
+        'minimum_value': worst,
+        **({} if values else {'note': 'every window is plain (no family attribute)'}),
     }
 
 

@@ -19,6 +19,7 @@ from kroco_ros.core.recognition.dataset import Interaction
 from kroco_ros.core.samples import KROCO_RATE_HZ, SAMPLE_FIELDS, Samples, resample
 from kroco_ros.core.skills import SKILLS, skill_id
 
+from . import families
 from .session import PHYSICS_HZ, Demonstration
 
 DEFAULT_PER_SKILL = 100  # issue 8: at least 100 demonstrations per skill
@@ -163,7 +164,8 @@ def _env_attrs(d: Demonstration) -> dict:
         out['target_force'] = float(d.plan.info['force'])
     if 'path_shape' in d.plan.info:
         out['path'] = str(d.plan.info['path_shape'])
-    # The teaching style and the mounting (docs/simulation.md).
+    # The teaching-style families, the teaching style and the mounting (docs/simulation.md).
+    out.update(families.attrs(d.plan.info))
     out.update(d.style.attrs())
     m = d.mounting
     out.update(

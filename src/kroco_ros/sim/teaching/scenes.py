@@ -55,3 +55,6 @@ class Scene:
     env: Environment
     physics_hz: float
     base_yaw: float
+    # The teaching-style families of this demonstration (dimension -> value, only the
+    # dimensions that apply to its skill; sim/teaching/families.py).
+    families: dict[str, str] = field(default_factory=dict)

@@ -19,6 +19,7 @@ from kroco_ros.core.skills import skill_id
 from ..robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda
 from ..tools import load_tools
 from ..world import new_client, physics_rate
+from . import families
 from .environments import build
 from .holes import make_hole
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
@@ -52,7 +53,8 @@ class Demonstration:
     """One demonstration of `skill`, reproducible from `seed` (any numpy seed).
 
     `style` overrides the drawn teaching style (`Style.nominal()`: the plain scripted
-    teacher). For datasets, `lead` starts the simulation that many seconds before the
+    teacher), `families_given` the drawn teaching-style families (dimension -> value,
+    sim/teaching/families.py). For datasets, `lead` starts the simulation that many seconds before the
     earliest the plan can touch (the free motion before is not stored) and `tail` ends
     it that long after the last contact, once the retreat has begun.
     """
@@ -71,15 +73,21 @@ class Demonstration:
         lead: float | None = None,
         tail: float | None = None,
         load: WristLoad | None = None,
+        families_given: dict[str, str] | None = None,
     ):
         self.skill = skill_id(skill)
         self.demo_id = demo_id
         self.rate_hz = float(rate_hz)
         self.physics_hz, self.substeps = physics_rate(self.rate_hz, physics_hz)
         rng = np.random.default_rng(seed)
+        # The teaching-style families draw from a stream of their own (families.py): a
+        # demonstration of default values is the one it was before families existed.
+        fam = rng.spawn(1)[0]
         cfg = load_scenes()
         choice = cfg['skills'][self.skill]
-        self.env_name = environment or str(rng.choice(choice['environments']))
+        self.env_name, self.families = families.choose(
+            self.skill, rng, fam, environment, families_given
+        )
         # An environment may accept only some tools (e.g. the bare gripper's soft fingers
         # catch on a box's corner).
         allowed = cfg['environments'][self.env_name].get('tools')
@@ -121,8 +129,10 @@ class Demonstration:
         if env.kind == 'hole':
             make_hole(c, env, self.tool, yaw)
         self.robot = robot
-        self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw)
+        self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw, dict(self.families))
         self.plan = PLANNERS[self.skill](self.scene, rng)
+        for dim, value in self.families.items():  # the plan may say it did otherwise
+            self.plan.info.setdefault(families.PREFIX + dim, value)
         self.style = draw_style(extra, self.skill, self.plan) if style is None else style
         apply_style(self.plan, self.style)
         self.plan.tremor = Tremor(rng, scale=self.style.tremor)
