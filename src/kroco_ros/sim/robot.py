@@ -48,6 +48,33 @@ JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
 Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
 
 
+#: How far (m) the tool centre point may end from the pose `reset_pose` asks for before it
+#: tries the IK again from the postures below (joints 2-7; joint 1 turns toward the pose).
+IK_TOLERANCE = 1e-3
+IK_SEEDS = (
+    # The hand pointing forward: the elbow up, the wrist turned over (either way).
+    (-0.75, 0.0, -2.4, -2.1, 3.0, 0.0),
+    (-0.75, 0.0, -2.4, 2.1, 3.0, 0.0),
+    (-0.3, 0.0, -2.1, -2.3, 2.9, 1.8),
+    (-0.3, 0.0, -2.1, 2.3, 2.9, -1.8),
+)
+IK_RANDOM_SEEDS = 40
+
+
+def _ik_seeds(yaw: float):
+    """Postures to start the IK from when the rest posture fails: IK_SEEDS turned toward
+    the pose (`yaw`, in the base frame), then a fixed set of random ones."""
+    for seed in IK_SEEDS:
+        yield [yaw, *seed]
+    rng = np.random.default_rng(0)  # the same postures every time: reproducible
+    lo = np.array([-2.8, -1.7, -2.8, -2.9, -2.8, 0.1, -2.8])
+    hi = np.array([2.8, 1.7, 2.8, -0.2, 2.8, 3.6, 2.8])
+    for _ in range(IK_RANDOM_SEEDS):
+        q = rng.uniform(lo, hi)
+        q[0] = yaw + rng.uniform(-0.5, 0.5)
+        yield list(q)
+
+
 @dataclass(frozen=True)
 class Gains:
     """Cartesian impedance gains (docs/simulation.md "Robot": stable at 1 kHz 1500/70, 40/1)."""
@@ -251,9 +278,40 @@ class Panda:
         c = self.c
         R = np.array(quat_to_matrix_f(orn_w))
         hand = np.asarray(tcp_pos_w) - R[:, 2] * self.tool.tcp_offset
+        q = self._solve_ik(hand, orn_w, list(Q_REST))
+        err = float(np.linalg.norm(self.tcp_pos_w - np.asarray(tcp_pos_w)))
+        if err > IK_TOLERANCE:
+            # PyBullet's IK, started from the rest posture (the hand pointing down), stalls
+            # on poses far from it (the hand pointing forward at a wall): start it again
+            # from postures nearer those, and keep the best.
+            yaw = float(np.arctan2(*self.point_to_base(tcp_pos_w)[1::-1]))
+            best = (err, q)
+            for seed in _ik_seeds(yaw):
+                q = self._solve_ik(hand, orn_w, seed)
+                err = float(np.linalg.norm(self.tcp_pos_w - np.asarray(tcp_pos_w)))
+                if err < best[0]:
+                    best = (err, q)
+                if err <= IK_TOLERANCE:
+                    break
+            q = best[1]
+            for i, v in zip(ARM_JOINTS, q):
+                c.resetJointState(self.id, i, v)
+            self.update_state()
+        if velocity_w is not None:
+            twist = np.concatenate([self.to_base(velocity_w), self.to_base(omega_w)])
+            qd = np.linalg.pinv(self.J) @ twist
+            for i, v, w in zip(ARM_JOINTS, q, qd):
+                c.resetJointState(self.id, i, v, float(w))
+            self.update_state()
+
+    def _solve_ik(self, hand: np.ndarray, orn_w, q: list) -> list:
+        """PyBullet's IK for the hand at a world pose from posture q (rest pose and start),
+        refined four times; the arm is left there."""
+        c = self.c
         lo = [-2.9, -1.76, -2.9, -3.0, -2.9, 0.0, -2.9]
         hi = [2.9, 1.76, 2.9, -0.1, 2.9, 3.7, 2.9]
-        q = list(Q_REST)
+        for i, v in zip(ARM_JOINTS, q):
+            c.resetJointState(self.id, i, v)
         for _ in range(4):
             sol = c.calculateInverseKinematics(
                 self.id,
@@ -271,12 +329,7 @@ class Panda:
             for i, v in zip(ARM_JOINTS, q):
                 c.resetJointState(self.id, i, v)
         self.update_state()
-        if velocity_w is not None:
-            twist = np.concatenate([self.to_base(velocity_w), self.to_base(omega_w)])
-            qd = np.linalg.pinv(self.J) @ twist
-            for i, v, w in zip(ARM_JOINTS, q, qd):
-                c.resetJointState(self.id, i, v, float(w))
-            self.update_state()
+        return q
 
     # ---------------------------------------------------------------- control
     def control(self, target: Target) -> None:
