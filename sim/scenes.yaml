@@ -54,7 +54,7 @@ families:
   surface:                            # the surface's orientation: the hand follows its normal
     skills: [touch, press, press_and_slide]
     implied_by: environment
-    values: {table: 1.0, wall: 0.0, incline: 0.0}
+    values: {table: 0.6, wall: 0.2, incline: 0.2}
   path:                               # contours along straight edges or free-form (h19-fam-b)
     skills: []
     implied_by: environment
@@ -65,7 +65,7 @@ families:
     values: {grasp: 1.0, lever: 0.0, crank: 0.0}
   search:                             # feeling for the hole, the edge, the button first
     skills: [touch, press, insert]
-    values: {none: 1.0, search: 0.0}
+    values: {none: 0.7, search: 0.3}
 
 sensor:                               # wrist strain-gauge F/T sensor (docs/simulation.md)
   force_bias: 0.3                     # std of the per-demonstration bias, per axis
@@ -88,6 +88,26 @@ environments:
   surface_rubber: {kind: surface, friction: 0.9}
   surface_steel: {kind: surface, friction: 0.25}
   surface_ptfe: {kind: surface, friction: 0.12}
+  # --- the surface family (touch, press, press-and-slide): a flat board at an angle;
+  # tilt: of its face's normal from the vertical [deg]; facing: the normal's horizontal
+  # part along the table axis this far off the direction to the robot base [deg] (the
+  # Panda cannot point its hand straight forward low down: a wall is pressed from the
+  # side, as a person stands beside a cabinet); size: up its face, across, thickness [m]
+  wall:                               # an upright board: the hand presses horizontally
+    kind: tilted
+    family: {surface: wall}
+    tilt: [90, 90]
+    facing: [45, 90]
+    height: [0.2, 0.35]               # the work point's height on its face [m]
+    size: [0.5, 0.5, 0.04]
+    friction: [0.12, 0.9]
+  incline:                            # a board leaning on the table, rising away from the robot
+    kind: tilted
+    family: {surface: incline}
+    tilt: [15, 45]
+    facing: [45, 90]
+    size: [0.4, 0.45, 0.04]
+    friction: [0.12, 0.9]
   wooden_form:                        # a curved form: a half cylinder lying on the table
     kind: form
     radius: [0.07, 0.11]
@@ -262,11 +282,15 @@ environments:
 
 # Tools and environments each skill is demonstrated with.
 skills:
-  touch: {tools: [gripper, bar, cylinder], environments: [table, block, foam_pad]}
-  press: {tools: [gripper, bar, cylinder], environments: [table, block, foam_pad]}
+  touch:
+    tools: [gripper, bar, cylinder]
+    environments: [table, block, foam_pad, wall, incline]
+  press:
+    tools: [gripper, bar, cylinder]
+    environments: [table, block, foam_pad, wall, incline]
   press_and_slide:
     tools: [gripper, bar, cylinder]
-    environments: [surface_wood, surface_rubber, surface_steel, surface_ptfe]
+    environments: [surface_wood, surface_rubber, surface_steel, surface_ptfe, wall, incline]
   contour:
     tools: [bar, cylinder, gripper]
     environments: [wooden_form, box_edges, round_post]

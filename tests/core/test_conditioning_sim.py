@@ -23,6 +23,7 @@ from kroco_ros.core.recognition.segmentation import SegmentationParams
 from kroco_ros.core.recognition.stream import StreamSegmenter
 from kroco_ros.core.samples import Samples
 from kroco_ros.core.skills import SKILLS
+from kroco_ros.sim.teaching import families
 from kroco_ros.sim.teaching.sensor import WristLoad, still_poses
 from kroco_ros.sim.teaching.session import Demonstration
 from kroco_ros.sim.tools import load_tools
@@ -56,8 +57,17 @@ def _payload(tool: str):
 
 
 def _run(skill: str, tool: str):
-    """One demonstration: its samples (clean) and the load its sensor feels on top."""
-    d = Demonstration(skill, (7, SKILLS.index(skill)), rate_hz=RATE, tool=tool)
+    """One demonstration: its samples (clean) and the load its sensor feels on top. The
+    plain teacher: the payload is identified from poses within 35 deg of gripper-down
+    (`still_poses`), and a heavy bar held sideways at a wall (the surface family) lies
+    outside them (compensated, it stays above 2 N there)."""
+    d = Demonstration(
+        skill,
+        (7, SKILLS.index(skill)),
+        rate_hz=RATE,
+        tool=tool,
+        families_given=families.plain(skill),
+    )
     load, rng = LOADS[tool], LOADS[tool].rng(0)
     clean, extra = [], []
     try:

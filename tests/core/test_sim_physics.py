@@ -14,7 +14,7 @@ pytest.importorskip('pybullet')
 from kroco_ros.core.recognition.segmentation import segment_indices
 from kroco_ros.core.samples import SAMPLE_FIELDS
 from kroco_ros.core.skills import SKILLS
-from kroco_ros.sim.teaching import Demonstration
+from kroco_ros.sim.teaching import Demonstration, families
 from kroco_ros.sim.teaching.motion import CONTACT
 
 RATE = 100.0
@@ -22,6 +22,9 @@ RATE = 100.0
 
 def run(skill, seed, clean=True, **kw):
     """Samples of one demonstration, with the plan phase of each, and the demonstration."""
+    # The plain teacher unless a test asks for a family (sim/teaching/families.py; the
+    # families are checked by test_sim_families.py).
+    kw.setdefault('families_given', families.plain(skill))
     d = Demonstration(skill, seed, rate_hz=RATE, **kw)
     if clean:
         d.force_bias[:] = 0.0

@@ -12,7 +12,7 @@ pytest.importorskip('pybullet')
 
 from kroco_ros.core.geometry import quat_to_matrix
 from kroco_ros.core.recognition.segmentation import segment_indices
-from kroco_ros.sim.teaching import Demonstration
+from kroco_ros.sim.teaching import Demonstration, families
 from kroco_ros.sim.teaching.generate import DemoSpec, simulate_one
 from kroco_ros.sim.teaching.motion import CONTACT
 from kroco_ros.sim.teaching.scenes import load_scenes
@@ -23,6 +23,9 @@ NOMINAL = Style.nominal()
 
 
 def run(skill, seed, clean=True, sensor_offset=None, **kw):
+    # The plain teacher unless a test asks for a family (sim/teaching/families.py; the
+    # families are checked by test_sim_families.py).
+    kw.setdefault('families_given', families.plain(skill))
     d = Demonstration(skill, seed, rate_hz=RATE, **kw)
     if clean:
         d.force_bias[:] = 0.0

@@ -13,8 +13,11 @@ import numpy as np
 import pybullet as pb
 from pybullet_utils import bullet_client
 
+from kroco_ros.core.geometry import axis_angle_quat, quat_mul
+
 from ..robot import Panda
 from .holes import build_hole
+from .motion import Frame
 from .scenes import Environment, draw, load_scenes
 from .spindles import build_spindle, build_valve
 
@@ -87,6 +90,58 @@ def _surface(c, env, spec, rng):
     env.bodies['surface'] = _box(
         c, (0.25, 0.25, thick / 2), env.centre + [0, 0, thick / 2], friction=mu, color=color
     )
+
+
+def _tilted(c, env, spec, rng):
+    """A fixed flat board at an angle (the surface family): an upright wall, or an incline
+    resting on the table. Its face's normal leans `tilt` from the vertical toward a table
+    axis that points `facing` degrees off the direction to the robot base (of the four
+    axes, one always does for a range 45 wide), so the face's own axes (across it, and up
+    or down it) are the directions Bullet's friction keeps right (slides run along them,
+    docs/simulation.md "Friction"). The teacher plans a press on a level table about the
+    work point and `frame` lays it on the face (sim/teaching/motion.py Frame)."""
+    tilt = float(np.radians(draw(rng, spec['tilt'])))
+    mu = draw(rng, spec['friction'])
+    length, width, thick = (float(v) for v in spec['size'])  # up the face, across, thick
+    to_base = -env.centre[:2] / np.linalg.norm(env.centre[:2])
+    lo, hi = np.radians(spec['facing'])
+    axes = np.array([[1.0, 0, 0], [0, 1.0, 0], [-1.0, 0, 0], [0, -1.0, 0]])
+    off = np.arccos(np.clip(axes[:, :2] @ to_base, -1.0, 1.0))
+    a = axes[int(np.argmin(np.maximum(lo - off, off - hi)))]  # the axis within the range
+    up = np.array([0.0, 0.0, 1.0])
+    across = np.cross(up, a)
+    normal = np.cos(tilt) * up + np.sin(tilt) * a
+    slope_up = np.cross(normal, across)  # along the face, up it
+    # The work point is above the table's work point: on a wall this high up its face, on
+    # an incline half way up; the board's lower edge rests on the table.
+    height = draw(rng, spec['height']) if 'height' in spec else length / 2 * np.sin(tilt)
+    face = env.centre + up * height
+    foot = face - slope_up * height / np.sin(tilt)
+    orn = axis_angle_quat(across, tilt)
+    box_centre = foot + slope_up * length / 2 - normal * thick / 2
+    color = (0.3 + 0.5 * mu, 0.45, 0.7 - 0.4 * mu, 1)
+    env.bodies['board'] = _box(
+        c,
+        (length / 2, width / 2, thick / 2),
+        box_centre,
+        friction=mu,
+        color=color,
+        orn=_board_orn(a, orn),
+    )
+    env.params.update(
+        top=0.0,
+        friction=mu,
+        tilt=tilt,
+        normal=normal,
+        work_point=face,
+        frame=Frame(orn, env.centre.copy(), face),
+    )
+
+
+def _board_orn(a: np.ndarray, tilt_orn: np.ndarray) -> np.ndarray:
+    """The board's orientation: its box's x along the face's slope, z along the normal."""
+    yaw = float(np.arctan2(a[1], a[0]))
+    return quat_mul(tilt_orn, axis_angle_quat(np.array([0.0, 0.0, 1.0]), yaw))
 
 
 def _form(c, env, spec, rng):
@@ -222,6 +277,7 @@ _BUILDERS = {
     'pad': _pad,
     'post': _post,
     'surface': _surface,
+    'tilted': _tilted,
     'form': _form,
     'box_edges': _box_edges,
     'hole': build_hole,

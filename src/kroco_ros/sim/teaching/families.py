@@ -47,6 +47,12 @@ def dimensions(skill: str) -> list[str]:
     return [d for d, s in spec().items() if skill in s.get('skills', ())]
 
 
+def plain(skill: str) -> dict[str, str]:
+    """Every dimension of `skill` at its default: the teacher as before families existed
+    (for `Demonstration(families_given=...)`)."""
+    return {d: default(d) for d in dimensions(skill)}
+
+
 def implied(dimension: str) -> bool:
     """Whether a dimension's value is the environment's (tagged on it), not drawn apart."""
     return spec()[dimension].get('implied_by') == 'environment'

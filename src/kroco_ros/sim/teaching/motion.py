@@ -14,7 +14,13 @@ from typing import Protocol
 import numpy as np
 import pybullet as pb
 
-from kroco_ros.core.geometry import axis_angle_quat, quat_mul, rotvec_between, slerp
+from kroco_ros.core.geometry import (
+    axis_angle_quat,
+    quat_mul,
+    quat_to_matrix,
+    rotvec_between,
+    slerp,
+)
 
 from ..robot import Target
 
@@ -101,6 +107,42 @@ def move(
 
 def hold(kind: str, k: Key, duration: float) -> Phase:
     return move(kind, k, k, duration)
+
+
+@dataclass
+class Frame:
+    """A rigid map from the frame a plan was made in to the world: a point x goes to
+    `to + R (x - origin)`, vectors and orientations turn by the rotation `quat`. A press
+    planned on a level table about `origin` is laid on a surface at any orientation (a
+    wall, an incline) through its work point `to` (sim/teaching/teacher/pressing.py)."""
+
+    quat: np.ndarray  # x y z w
+    origin: np.ndarray  # the point of the plan's frame that goes to `to`
+    to: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.R = quat_to_matrix(self.quat)
+
+    def point(self, p) -> np.ndarray:
+        return self.to + self.R @ (np.asarray(p, dtype=float) - self.origin)
+
+    def target(self, t: Target) -> Target:
+        R = self.R
+        return Target(
+            self.point(t.position),
+            quat_mul(self.quat, t.orientation),
+            R @ t.velocity,
+            R @ t.angular_velocity,
+            None if t.push_dir is None else R @ t.push_dir,
+            t.push_force,
+            None if t.feedforward is None else R @ t.feedforward,
+            t.opening,
+        )
+
+    def phase(self, p: Phase) -> Phase:
+        """The phase with every target mapped to the world."""
+        inner = p.target
+        return replace(p, target=lambda t: self.target(inner(t)))
 
 
 class Tremor:

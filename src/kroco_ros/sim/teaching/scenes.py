@@ -58,3 +58,6 @@ class Scene:
     # The teaching-style families of this demonstration (dimension -> value, only the
     # dimensions that apply to its skill; sim/teaching/families.py).
     families: dict[str, str] = field(default_factory=dict)
+    # The stream the families draw from: a plan draws what only a family needs (where a
+    # search starts) from it, so its other draws are those of the same plan without it.
+    family_rng: np.random.Generator | None = None

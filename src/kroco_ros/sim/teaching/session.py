@@ -129,7 +129,7 @@ class Demonstration:
         if env.kind == 'hole':
             make_hole(c, env, self.tool, yaw)
         self.robot = robot
-        self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw, dict(self.families))
+        self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw, dict(self.families), fam)
         self.plan = PLANNERS[self.skill](self.scene, rng)
         for dim, value in self.families.items():  # the plan may say it did otherwise
             self.plan.info.setdefault(families.PREFIX + dim, value)

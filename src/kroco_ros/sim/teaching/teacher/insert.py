@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from ..motion import APPROACH, CONTACT, RETREAT, Key, Plan, hand_down, hold, move
 from .primitives import DOWN, INSIDE, square_yaw, start_key, table_axis, uniform
+
+#: How far along the rim a searching teacher (the search family) slides the peg before
+#: it comes to the side where it goes in [m].
+SEARCH_RIM = (0.02, 0.06)
 
 
 def plan_insert(scene, rng) -> Plan:
@@ -56,21 +62,41 @@ def plan_insert(scene, rng) -> Plan:
         + np.array([uniform(rng, -0.05, 0.05), uniform(rng, -0.05, 0.05), uniform(rng, 0.05, 0.1)]),
         orn,
     )
+    # The search family: the peg is set down on the block beside the hole and slid round
+    # it along the rim, then in (sim/scenes.yaml `families`; the plan's other draws stay).
+    ring = _search_ring(scene, u, land) if scene.families.get('search') == 'search' else []
+    approach_s, descent_speed = uniform(rng, 1.0, 1.6), uniform(rng, 0.01, 0.02)
+    feel_speed = uniform(rng, 0.01, 0.015)
+    if ring:
+        shift = ring[0].position - land.position
+        start, above = start.but(position=start.position + shift), above + shift
     phases = [
-        move(APPROACH, start, Key(above, orn), uniform(rng, 1.0, 1.6)),
+        move(APPROACH, start, Key(above, orn), approach_s),
         move(
             APPROACH,
             Key(above, orn, push_dir=DOWN, push_force=f_search),
-            land,
-            (pre_h + reach) / uniform(rng, 0.01, 0.02),
+            ring[0] if ring else land,
+            (pre_h + reach) / descent_speed,
             linear=True,
         ),
-        # Feeling for the hole: slow, however fast the teacher moves otherwise.
+    ]
+    # Feeling for the hole: slow (guarded), however fast the teacher moves otherwise.
+    for a, b in itertools.pairwise(ring):  # along the rim
+        phases.append(
+            move(
+                CONTACT,
+                a,
+                b,
+                float(np.linalg.norm(b.position - a.position)) / feel_speed,
+                guarded=True,
+            )
+        )
+    phases += [
         move(
             CONTACT,
             land,
             drop,
-            float(np.linalg.norm(miss - lean)) / uniform(rng, 0.01, 0.015),
+            float(np.linalg.norm(miss - lean)) / feel_speed,
             guarded=True,
         ),
         move(CONTACT, drop, near_bottom, (depth - 0.006) / uniform(rng, 0.02, 0.04), linear=True),
@@ -86,11 +112,62 @@ def plan_insert(scene, rng) -> Plan:
         move(RETREAT, out, clear, uniform(rng, 0.3, 0.5)),
         move(RETREAT, clear, end, uniform(rng, 0.7, 1.2)),
     ]
-    plan = Plan(phases, info={'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top})
+    info = {'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top}
+    if ring:
+        info['search_path'] = np.array([k.position for k in ring] + [drop.position])
+    plan = Plan(phases, info=info)
     if 'rail_axis' in env.params:
         axis = env.params['rail_axis']
         plan.follow = _follower(scene.client, env.bodies['hole'], axis, uniform(rng, 0.15, 0.3))
     return plan
+
+
+def _search_ring(scene, u: np.ndarray, land: Key) -> list[Key]:
+    """The keys of a search round the hole (the search family), ending on the rim where
+    the plain plan lands (`land`, on the -u side): set down on the middle of the block's
+    rim beside the hole, 2-6 cm along it from there, slid along the rim (legs along the
+    table's axes, so Bullet's friction is right; round a corner or not) and then back
+    on to `land`, from where the plain plan slides the peg in. Drawn from the family stream.
+    The rim is read from the hole body's bounds, whatever builds it."""
+    env, c, fam = scene.env, scene.client, scene.family_rng
+    link = 0 if 'rail_friction' in env.params else -1  # the carriage, not its rail
+    lo, hi = (np.array(v) for v in c.getAABB(env.bodies['hole'], link))
+    centre = env.centre
+    inner = np.array(env.params['half_widths'])  # the hole's half widths along x, y
+    outer = np.minimum(hi[:2] - centre[:2], centre[:2] - lo[:2])
+    mid = (inner + outer) / 2  # the middle of the rim round the hole
+    z = land.position[2]
+    k = int(np.argmax(np.abs(u[:2])))  # the axis the peg goes in along
+    sign = float(np.sign(u[k]))
+    # The rim's rectangle, walked from the middle of its -u side (where the peg goes in),
+    # either way round: its corners in order.
+    m = np.zeros(2)
+    m[k] = -sign * mid[k]
+    turn = 1.0 if fam.random() < 0.5 else -1.0
+    j = 1 - k
+    corners = [m]
+    for dk, dj in ((0, 1), (2, 1), (2, -1), (0, -1)):  # round the rectangle
+        p = np.zeros(2)
+        p[k] = -sign * mid[k] + sign * dk * mid[k]
+        p[j] = turn * dj * mid[j]
+        corners.append(p)
+    # Walk back from m along the rim the drawn distance: the landing point and the keys.
+    dist = uniform(fam, *SEARCH_RIM)
+    path = [corners[0]]
+    left = dist
+    for a, b in itertools.pairwise(corners):
+        seg = float(np.linalg.norm(b - a))
+        if left <= seg:
+            path.append(a + (b - a) * left / seg)
+            break
+        path.append(b)
+        left -= seg
+    path = path[::-1]  # from the landing point round to m
+    keys = [land.but(position=np.array([centre[0] + p[0], centre[1] + p[1], z])) for p in path]
+    # ...and on to where the plain plan lands, partly over the hole: from there it drops
+    # in as the plain one does (a slower slide over the edge would float the peg in the
+    # hole for a moment, off every wall).
+    return [*keys, land]
 
 
 def _follower(client, body: int, axis: np.ndarray, lag: float):
