@@ -277,3 +277,78 @@ def test_a_search_for_the_hole_slides_the_peg_round_the_rim_until_it_drops_in(en
     assert np.all(f[moving, 2] > 0.0)  # the rim pushes the peg up
     assert np.median(np.sum(f[moving, :2] * v[moving, :2], axis=1)) < 0.0
     _one_window(d, x)
+
+
+# ------------------------------------------------------------------------------------
+# The simulator's first-principles audit (sim/teaching/audit.py, as test_sim_audit.py
+# runs it on the plain teacher) on each family's demonstrations: sensed at every physics
+# step, with PyBullet's own contact points beside the published wrench.
+
+AUDITED = {
+    'press_wall': ('press', 3, {'surface': 'wall', 'search': 'none'}, 'bar'),
+    'slide_wall': ('press_and_slide', 0, {'surface': 'wall'}, 'cylinder'),
+    'slide_incline': ('press_and_slide', 1, {'surface': 'incline'}, 'cylinder'),
+    'touch_search': ('touch', 6, {'surface': 'table', 'search': 'search'}, 'bar'),
+    'insert_search': ('insert', 2, {'search': 'search'}, 'cylinder'),
+}
+
+
+@pytest.fixture(scope='module')
+def audits():
+    from kroco_ros.sim.teaching import Demonstration
+    from kroco_ros.sim.teaching.audit import audit
+
+    out = {}
+
+    def get(case):
+        if case not in out:
+            skill, seed, given, tool = AUDITED[case]
+            kw = {'environment': 'peg_hole'} if skill == 'insert' else {}
+            d = Demonstration(
+                skill,
+                seed,
+                rate_hz=1000.0,
+                tool=tool,
+                families_given=given,
+                lead=0.3,
+                tail=0.2,
+                **kw,
+            )
+            # The friction the contacts have: the most of the environment's bodies' links
+            # (the tool's is 1; Bullet multiplies the two). (The hole's walls keep
+            # PyBullet's default 0.5: holes.py sets theirs with a base-only option.)
+            c = d.client
+            mu = max(
+                c.getDynamicsInfo(b, j)[1]
+                for k, b in d.scene.env.bodies.items()
+                if k != 'table'
+                for j in range(-1, c.getNumJoints(b))
+            )
+            out[case] = (audit(d), mu)
+        return out[case]
+
+    return get
+
+
+@pytest.mark.parametrize('case', list(AUDITED))
+def test_each_family_passes_the_physics_audit(audits, case):
+    """Friction dissipates (but for the solver's residue in single steps), the passive
+    environment never gives the robot more energy than it took, the contacts' normal
+    forces point from the environment into the robot and carry the published force, and
+    the published wrench has the contacts' power."""
+    a, mu = audits(case)
+    lost = a.work(np.minimum(a.slip, 0.0))
+    made = a.work(np.maximum(a.slip, 0.0))
+    assert lost < -1e-4 and made <= 0.05 * -lost + 2e-4, (made, lost)
+    done = np.cumsum(a.environment_power) * a.dt
+    assert done.max() <= 1e-3, done.max()
+    touching = np.linalg.norm(a.force, axis=1) > 1.0
+    n = a.normal_force[touching]
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    f = a.force[touching]
+    # Within the friction cone about the normal (the tool's friction 1 times the surface's).
+    cone = np.sum(f * n, axis=1) / np.linalg.norm(f, axis=1)
+    assert np.median(cone) > 0.95 / np.sqrt(1.0 + mu**2), (np.median(cone), mu)
+    assert np.mean(np.sum(f * n, axis=1) > 0.0) > 0.99
+    if case != 'press_wall':  # it slides: the published wrench carries the contacts' work
+        assert a.work(a.sensor) == pytest.approx(a.work(a.environment_power), rel=0.02, abs=1e-3)
