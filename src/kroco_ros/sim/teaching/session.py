@@ -54,9 +54,10 @@ class Demonstration:
 
     `style` overrides the drawn teaching style (`Style.nominal()`: the plain scripted
     teacher), `families_given` the drawn teaching-style families (dimension -> value,
-    sim/teaching/families.py). For datasets, `lead` starts the simulation that many seconds before the
-    earliest the plan can touch (the free motion before is not stored) and `tail` ends
-    it that long after the last contact, once the retreat has begun.
+    sim/teaching/families.py; `families.plain(skill)`: the teacher before families). For
+    datasets, `lead` starts the simulation that many seconds before the earliest the plan
+    can touch (the free motion before is not stored) and `tail` ends it that long after
+    the last contact, once the retreat has begun.
     """
 
     def __init__(
