@@ -231,6 +231,50 @@ environments:
     friction_torque: [0.4, 1.2]
     press: [2.5, 5.0]
     angle: [0.8, 1.8]
+  # --- turn by a lever or a crank with the bare gripper (issue 19, family `turning`;
+  # sim/teaching/levers.py): a handle on a revolute joint with Coulomb friction, grasped
+  # off the axis; the hand follows the arc (lever) or the circle (crank). length: the
+  # bar from the axis; grip: how far in from its end the fingers close; bar: its width
+  # (across the fingers) and thickness (along the axis); span: the bar's angle stays
+  # within [rad]; angle: how far it is turned [rad].
+  lever:                              # a ball valve's lever: a bar on a vertical axis
+    kind: lever
+    family: {turning: lever}
+    axis: vertical
+    tools: [gripper]
+    length: [0.12, 0.18]
+    grip: [0.015, 0.04]
+    bar: [0.02, 0.014]
+    height: [0.06, 0.12]
+    post_radius: 0.015
+    friction_torque: [0.6, 1.6]
+    angle: [0.7, 1.4]
+  machine_lever:                      # an upright lever on a horizontal axis (a machine's
+    kind: lever                       # control lever, a gear stick), swung to and fro
+    family: {turning: lever}
+    axis: horizontal
+    tools: [gripper]
+    length: [0.14, 0.2]
+    grip: [0.015, 0.035]              # its top in the fingers
+    bar: [0.02, 0.014]
+    height: [0.04, 0.08]
+    post_radius: 0.015
+    friction_torque: [0.6, 1.4]
+    angle: [0.5, 0.9]
+    span: [-0.5, 0.5]                 # from the vertical
+  crank:                              # a winch's crank: an arm on a vertical axis, an
+    kind: crank                       # upright handle spinning on a pin at its end
+    family: {turning: crank}
+    tools: [gripper]
+    radius: [0.06, 0.1]
+    height: [0.06, 0.11]
+    arm: [0.025, 0.012]
+    handle_radius: [0.01, 0.0125]
+    handle_length: [0.05, 0.07]
+    post_radius: 0.015
+    pin_friction: 0.02
+    friction_torque: [0.4, 1.0]
+    angle: [3.2, 8.2]                 # half a turn to 1.3 turns
 
 # Tools and environments each skill is demonstrated with.
 skills:

@@ -1,7 +1,7 @@
 """The environments of the simulated teaching, built in PyBullet from their descriptions
 in sim/scenes.yaml: the table, surfaces, blocks, pads, forms, box edges, loose objects
-and a person's hand; holes (holes.py) and heads on a spindle (spindles.py) have modules
-of their own.
+and a person's hand; holes (holes.py), heads on a spindle (spindles.py) and levers and
+cranks (levers.py) have modules of their own.
 
 The robot is created before any other body: `getContactPoints` reports friction as
 acting on whichever body was created first, so the sensor's sum needs that order.
@@ -15,6 +15,7 @@ from pybullet_utils import bullet_client
 
 from ..robot import Panda
 from .holes import build_hole
+from .levers import build_crank, build_lever
 from .scenes import Environment, draw, load_scenes
 from .spindles import build_spindle, build_valve
 
@@ -228,6 +229,8 @@ _BUILDERS = {
     'valve': build_valve,
     'loose_box': _loose_box,
     'spindle': build_spindle,
+    'lever': build_lever,
+    'crank': build_crank,
     'loose_object': _loose_object,
     'person': _person,
     'person_palm': _person_palm,

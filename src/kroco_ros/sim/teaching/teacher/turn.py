@@ -1,5 +1,6 @@
 """Turn: a rotation against a spindle's friction (paper Sec. III-A), by grasping a
-handle or knob, or with a held tool pressed on a dial or seated as a key in a drive."""
+handle or knob, or with a held tool pressed on a dial or seated as a key in a drive; by a
+lever or a crank in lever.py."""
 
 from __future__ import annotations
 
@@ -10,12 +11,17 @@ from kroco_ros.core.geometry import axis_angle_quat, quat_mul
 from ...robot import FINGER_MAX_OPENING, FINGER_SPEED
 from ..motion import APPROACH, CONTACT, RETREAT, Key, Plan, hand_down, hold, move
 from ..spindles import KeyDrive
+from .lever import plan_crank, plan_lever
 from .primitives import DOWN, INSIDE, UP, guarded_descent, hand_yaw, start_key, uniform
 
 
 def plan_turn(scene, rng) -> Plan:
     # Grasp a tap handle and turn it about its vertical spindle (paper Sec. III-A: turn,
     # valve turning); the spindle's friction is the moment the wrist feels.
+    if scene.env.kind == 'lever':
+        return plan_lever(scene, rng)
+    if scene.env.kind == 'crank':
+        return plan_crank(scene, rng)
     if scene.tool.held:
         return _turn_with_tool(scene, rng, keyed=scene.env.params.get('keyed', False))
     env = scene.env
