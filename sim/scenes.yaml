@@ -55,14 +55,14 @@ families:
     skills: [touch, press, press_and_slide]
     implied_by: environment
     values: {table: 1.0, wall: 0.0, incline: 0.0}
-  path:                               # contours along straight edges or free-form (h19-fam-b)
-    skills: []
+  path:                               # contours along straight edges and simple curves (a
+    skills: [contour]                 # form, a box's corner, a post) or round a free-form
+    implied_by: environment           # outline
+    values: {straight: 0.7, free_form: 0.3}
+  turning:                            # grasping a head (knob, valve, cap, dial, key), or a
+    skills: [turn]                    # lever or a crank with the bare gripper
     implied_by: environment
-    values: {straight: 1.0, free_form: 0.0}
-  turning:                            # grasping a head, or a lever or crank (h19-fam-b)
-    skills: []
-    implied_by: environment
-    values: {grasp: 1.0, lever: 0.0, crank: 0.0}
+    values: {grasp: 0.6, lever: 0.25, crank: 0.15}
   search:                             # feeling for the hole, the edge, the button first
     skills: [touch, press, insert]
     values: {none: 1.0, search: 0.0}
@@ -104,6 +104,14 @@ environments:
     tools: [bar, cylinder]
     radius: [0.04, 0.08]
     height: [0.08, 0.14]
+    friction: 0.3
+  free_form:                          # contour round the side of a block with a free-form
+    kind: free_form                   # outline (issue 19, family `path`): a smooth closed
+    family: {path: free_form}         # curve, r(phi) = radius (1 + sum_k a_k cos(k phi +
+    tools: [bar, cylinder]            # p_k)), k = 2, 3, 4, kept convex, extruded upright
+    radius: [0.05, 0.08]
+    harmonics: [[0.05, 0.15], [0.02, 0.06], [0.0, 0.03]]   # a_2, a_3, a_4
+    height: [0.06, 0.12]
     friction: 0.3
   peg_hole:                           # a square hole in a fixed block, for a grasped peg
     kind: hole
@@ -313,7 +321,7 @@ skills:
     environments: [surface_wood, surface_rubber, surface_steel, surface_ptfe]
   contour:
     tools: [bar, cylinder, gripper]
-    environments: [wooden_form, box_edges, round_post]
+    environments: [wooden_form, box_edges, round_post, free_form]
   insert:
     tools: [cylinder, bar, plug]
     environments: [peg_hole, round_hole, socket, sliding_part]
@@ -322,7 +330,8 @@ skills:
     environments: [person, person_takes, person_gives, person_palm]
   turn:
     tools: [gripper, cylinder, bar, plug]
-    environments: [valve, knob, bottle_cap, dial, square_drive, slotted_screw]
+    environments: [valve, knob, bottle_cap, dial, square_drive, slotted_screw, lever,
+                   machine_lever, crank]
   push:
     tools: [gripper, bar, cylinder]
     environments: [loose_box, heavy_box, can, box_on_ptfe, box_on_rubber]

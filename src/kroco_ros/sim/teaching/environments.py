@@ -127,6 +127,73 @@ def _box_edges(c, env, spec, rng):
     env.params.update(size=size, top=float(sz), friction=mu, corner_radius=r)
 
 
+def outline(radius: float, coeffs, n: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    """A smooth closed convex curve about the origin, r(phi) = radius (1 + sum a_k cos(k
+    phi + p_k)) for coeffs [(k, a_k, p_k)]: its points (n, 2) and outward unit normals,
+    counter-clockwise."""
+    phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    r = np.full_like(phi, radius)
+    dr = np.zeros_like(phi)
+    for k, a, ph in coeffs:
+        r += radius * a * np.cos(k * phi + ph)
+        dr -= radius * a * k * np.sin(k * phi + ph)
+    pts = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    tangent = np.column_stack(
+        [dr * np.cos(phi) - r * np.sin(phi), dr * np.sin(phi) + r * np.cos(phi)]
+    )
+    normal = np.column_stack([tangent[:, 1], -tangent[:, 0]])
+    return pts, normal / np.linalg.norm(normal, axis=1, keepdims=True)
+
+
+def _convex(pts: np.ndarray) -> bool:
+    """Whether a closed counter-clockwise polygon turns left at every vertex."""
+    a, b = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
+    cross = (pts[:, 0] - a[:, 0]) * (b[:, 1] - pts[:, 1]) - (pts[:, 1] - a[:, 1]) * (
+        b[:, 0] - pts[:, 0]
+    )
+    return bool(np.all(cross > 0.0))
+
+
+def _free_form(c, env, spec, rng):
+    """A block with a free-form outline (a smooth closed curve of the second to fourth
+    harmonics, drawn, kept convex), extruded upright: one convex hull, so the side a tool
+    follows has no seams (docs/simulation.md; never a compound shape)."""
+    radius, h = draw(rng, spec['radius']), draw(rng, spec['height'])
+    mu = float(spec['friction'])
+    coeffs = [
+        (k, draw(rng, spec['harmonics'][k - 2]), draw(rng, [0.0, 2 * np.pi])) for k in (2, 3, 4)
+    ]
+    pts, _ = outline(radius, coeffs)
+    while not _convex(pts):  # too wavy for one hull: calmer, the same shape
+        coeffs = [(k, 0.8 * a, ph) for k, a, ph in coeffs]
+        pts, _ = outline(radius, coeffs)
+    verts = [[x, y, z] for x, y in pts[::2] for z in (-h / 2, h / 2)]
+    col = c.createCollisionShape(pb.GEOM_MESH, vertices=verts)
+    vis = c.createVisualShape(
+        pb.GEOM_MESH,
+        vertices=verts,
+        indices=_hull_faces(len(pts[::2])),
+        rgbaColor=[0.6, 0.45, 0.3, 1],
+    )
+    b = c.createMultiBody(0, col, vis, list(env.centre + [0, 0, h / 2]))
+    c.changeDynamics(b, -1, lateralFriction=mu)
+    env.bodies['block'] = b
+    env.params.update(radius=radius, height=h, top=h, friction=mu, harmonics=coeffs)
+
+
+def _hull_faces(n: int) -> list[int]:
+    """Triangles of an extruded polygon of n vertices stored (bottom, top) in turn: its
+    sides, its bottom and its top (for the visual shape)."""
+    out = []
+    for i in range(n):
+        j = (i + 1) % n
+        b0, t0, b1, t1 = 2 * i, 2 * i + 1, 2 * j, 2 * j + 1
+        out += [b0, b1, t1, b0, t1, t0]
+    for i in range(1, n - 1):
+        out += [0, 2 * (i + 1), 2 * i, 1, 2 * i + 1, 2 * (i + 1) + 1]
+    return out
+
+
 def _loose_box(c, env, spec, rng):
     size = draw(rng, spec['size'])
     mass = draw(rng, spec['mass'])
@@ -225,6 +292,7 @@ _BUILDERS = {
     'surface': _surface,
     'form': _form,
     'box_edges': _box_edges,
+    'free_form': _free_form,
     'hole': build_hole,
     'valve': build_valve,
     'loose_box': _loose_box,

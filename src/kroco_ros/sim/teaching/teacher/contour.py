@@ -1,11 +1,13 @@
 """Contour: following a curved or cornered surface while pressing along its normal
-(paper Sec. III-A): over a form's curved top, round a post, along a box's edges."""
+(paper Sec. III-A): over a form's curved top, round a post, along a box's edges (family
+`path`: straight), round the side of a block with a free-form outline (free_form)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ...robot import Target
+from ..environments import outline
 from ..motion import APPROACH, CONTACT, RETREAT, Key, Phase, Plan, hand_down, minjerk, move
 from .primitives import INSIDE, hand_yaw, square_yaw, start_key, uniform
 
@@ -85,6 +87,8 @@ def plan_contour(scene, rng) -> Plan:
         return _contour_form(scene, rng)
     if env.kind == 'post':
         return _contour_post(scene, rng)
+    if env.kind == 'free_form':
+        return _contour_free_form(scene, rng)
     return _contour_box_edges(scene, rng)
 
 
@@ -104,6 +108,34 @@ def _contour_post(scene, rng) -> Plan:
     )
     orn = hand_down(square_yaw(scene, rng))
     return _contour_plan(scene, rng, points, normals, orn, pre_h=uniform(rng, 0.025, 0.04))
+
+
+def _contour_free_form(scene, rng) -> Plan:
+    # Round the side of a block with a free-form outline, pressing toward its inside just
+    # below the top edge along the outline's normal, which turns as the outline's
+    # curvature varies: the tool centre point runs on the outline offset by the tool's
+    # radius (a square tool by its half width: force control along the normal takes up
+    # the rest, as round the post).
+    env = scene.env
+    p = env.params
+    tool = scene.tool
+    h = tool.size[0] / 2 if tool.shape == 'box' else tool.radius
+    pts, nrm = outline(p['radius'], p['harmonics'], 720)
+    if rng.random() < 0.5:  # clockwise
+        pts, nrm = pts[::-1], nrm[::-1]
+    k = int(rng.integers(len(pts)))
+    pts, nrm = np.roll(pts, -k, axis=0), np.roll(nrm, -k, axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    along = np.linspace(0.0, uniform(rng, 0.12, 0.25), 80)  # arc length followed [m]
+    idx = np.searchsorted(s, along).clip(0, len(pts) - 1)
+    z = p['height'] - uniform(rng, 0.015, 0.03)
+    xy = env.centre[:2] + pts[idx] + h * nrm[idx]
+    points = np.column_stack([xy, np.full(len(idx), z)])
+    normals = np.column_stack([nrm[idx], np.zeros(len(idx))])
+    orn = hand_down(square_yaw(scene, rng))
+    plan = _contour_plan(scene, rng, points, normals, orn, pre_h=uniform(rng, 0.025, 0.04))
+    plan.info['family_path'] = 'free_form'
+    return plan
 
 
 def _contour_form(scene, rng) -> Plan:

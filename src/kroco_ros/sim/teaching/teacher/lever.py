@@ -133,7 +133,12 @@ def plan_lever(scene, rng) -> Plan:
     def turn(closed: Key) -> Phase:
         return arc(CONTACT, closed, pivot, axis, dq, duration, turn_hand=True)
 
-    info = {'angle': dq, 'friction': p['friction_torque'], 'lever_arm': r}
+    info = {
+        'angle': dq,
+        'friction': p['friction_torque'],
+        'lever_arm': r,
+        'family_turning': 'lever',
+    }
     return _grasp_and_turn(scene, rng, grasp, hand, p['grip_width'], turn, info)
 
 
@@ -155,5 +160,10 @@ def plan_crank(scene, rng) -> Plan:
     def turn(closed: Key) -> Phase:
         return arc(CONTACT, closed, [pivot[0], pivot[1], grasp[2]], axis, dq, duration, False)
 
-    info = {'angle': dq, 'friction': p['friction_torque'], 'lever_arm': r}
+    info = {
+        'angle': dq,
+        'friction': p['friction_torque'],
+        'lever_arm': r,
+        'family_turning': 'crank',
+    }
     return _grasp_and_turn(scene, rng, grasp, hand, p['grip_width'], turn, info)
