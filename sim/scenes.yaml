@@ -48,9 +48,9 @@ styles:
 # dimensions: a dataset entry's `family` attribute names its non-default ones ('plain':
 # none). Drawn per demonstration from a stream of its own, so the other draws stay put.
 families:
-  ending:                             # how the contact ends (h19-fam-b)
-    skills: []
-    values: {withdrawn: 1.0, let_go: 0.0, handed_on: 0.0}
+  ending:                             # how the contact ends: the peg pulled out again, or
+    skills: [insert]                  # let go in its hole (sim/teaching/parts.py)
+    values: {withdrawn: 0.6, let_go: 0.4, handed_on: 0.0}
   surface:                            # the surface's orientation: the hand follows its normal
     skills: [touch, press, press_and_slide]
     implied_by: environment

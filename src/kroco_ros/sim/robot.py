@@ -94,7 +94,8 @@ def robot_urdf(tool: Tool) -> str:
     A grasped tool rigidly held is part of the robot's model: the controller's gravity
     compensation then includes it exactly, and its contacts are the robot's contacts.
     """
-    return panda_urdf(tool.urdf_link('panda_hand') if tool.shape != 'none' else '', tool.name)
+    fixed = tool.shape != 'none' and not tool.loose  # a loose part is a body of its own
+    return panda_urdf(tool.urdf_link('panda_hand') if fixed else '', tool.name)
 
 
 @functools.cache
@@ -186,6 +187,9 @@ class Panda:
         # base frame). The spring stands for the teacher's hand: in kinesthetic teaching
         # this is the hand's wrench on the robot (sim/teaching/real_arm.py, JointTorqueEstimate).
         self.command_wrench = np.zeros(6)
+        # A payload's weight carried at the TCP (force, moment; base frame), e.g. a loose
+        # part held in the fingers (sim/teaching/parts.py); None: nothing beyond the model.
+        self.payload: np.ndarray | None = None
         self.q = np.zeros(len(self.movable))
         self.qd = np.zeros(len(self.movable))
         self.update_state()
@@ -303,6 +307,8 @@ class Panda:
         J = self.J
         self.command_wrench = np.concatenate([f_lin, f_rot])
         tau = J.T @ self.command_wrench
+        if self.payload is not None:
+            tau = tau + J.T @ self.payload
         # Posture in the null space of the task (keeps the redundant elbow in place):
         # (I - J^T (J J^T)^-1 J) tau_null, damped a little near singularities.
         tau_null = g.k_null * (Q_REST - self.q[:7]) - g.d_null * self.qd[:7]
@@ -360,13 +366,14 @@ class Panda:
 
     # ----------------------------------------------------------------- sensing
     def contact_wrench(
-        self, extra: Sequence[tuple[np.ndarray, np.ndarray]] = ()
+        self, extra: Sequence[tuple[np.ndarray, np.ndarray]] = (), held: int | None = None
     ) -> tuple[np.ndarray, np.ndarray, bool]:
         """External wrench on hand, fingers and tool: (force, moment about the sensor
         point, both in the base frame, and whether any contact exists).
 
         `extra` are (force, point) pairs in the world frame applied by script
-        (applyExternalForce), which contact sums cannot see.
+        (applyExternalForce), which contact sums cannot see. `held`: a body in the fingers
+        (a loose part) whose contacts are sensed but are no contacts with the environment.
         """
         f = np.zeros(3)
         m = np.zeros(3)
@@ -383,7 +390,7 @@ class Panda:
                 + cp[10] * np.asarray(cp[11])
                 + cp[12] * np.asarray(cp[13])
             )
-            if cp[9] > 0.0:
+            if cp[9] > 0.0 and cp[2] != held:
                 touching = True
             f += fc
             m += np.cross(np.asarray(cp[5]) - origin, fc)

@@ -30,6 +30,9 @@ class Tool:
     length: float = 0.0
     mass: float = 0.0
     top: float = 0.0  # where the tool starts along the hand's z axis
+    # Held by the fingers as a body of its own, not fixed to the hand (a part the teacher
+    # lets go: sim/teaching/parts.py); the robot's model is then the bare gripper's.
+    loose: bool = False
 
     @property
     def held(self) -> bool:

@@ -23,6 +23,7 @@ from . import families
 from .environments import build
 from .holes import make_hole
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
+from .parts import HeldPart
 from .scenes import Scene, draw, load_scenes
 from .sensor import WristLoad
 from .style import Style, apply_style, draw_style
@@ -100,6 +101,10 @@ class Demonstration:
         extra = np.random.default_rng(rng.integers(2**63))
         self.mounting = _mounting(extra, cfg['mounting'], load_tools()[self.tool_name])
         self.tool = self.mounting.pop('tool')
+        if self.tool.held and self.families.get('ending') == 'let_go':
+            # A part the teacher lets go is a body of its own in the fingers, not a link
+            # of the robot's model (sim/teaching/parts.py).
+            self.tool = replace(self.tool, loose=True)
         centre = np.array(
             [
                 reach * math.cos(yaw) - lateral * math.sin(yaw),
@@ -150,6 +155,12 @@ class Demonstration:
         self.tail = tail
         first = self.plan.target(self.t_start)
         robot.reset_pose(first.position, first.orientation, first.velocity, first.angular_velocity)
+        self.part: HeldPart | None = None
+        if self.tool.loose:
+            # Let go from the plan's release phase on, once no finger touches it.
+            release, plan = int(self.plan.info['release_phase']), self.plan
+            self.part = HeldPart(c, robot, self.tool, lambda t: plan.phase_at(t)[0] >= release)
+            self.part.place()
         s = cfg['sensor']
         self.force_bias = rng.normal(0.0, s['force_bias'], 3)
         self.torque_bias = rng.normal(0.0, s['torque_bias'], 3)
@@ -200,10 +211,14 @@ class Demonstration:
         base = self.k * self.substeps
         link = TOOL_LINK if r.has_tool_link else HAND_LINK
         coupling = self.plan.coupling
+        part = self.part
         for i in range(self.substeps):
             t = self.t_start + (base + i) * dt
             if coupling is not None:
                 coupling.set(t)
+            if part is not None:
+                part.update(t)
+                r.payload = part.payload_base()  # the controller carries a held part
             r.control(r.target_to_base(self.plan.target(t)))
             for f, p in self._external(t):
                 c.applyExternalForce(r.id, link, f.tolist(), p.tolist(), 1)  # WORLD_FRAME
@@ -213,7 +228,14 @@ class Demonstration:
         t_local = self.t_start + self.k / self.rate_hz
         t = self.t0 + t_local
         ext = self._external(min(t_local, self.plan.duration))
-        f, m, touching = r.contact_wrench(ext)
+        f, m, touching = r.contact_wrench(ext, None if part is None else part.excluded())
+        if part is not None and part.held:
+            # Touching the environment through the part; its weight compensated, as a
+            # configured payload's, unless the sensor is to carry every weight (load).
+            touching = touching or part.touching()
+            if self.load is None or not self.load.weight:
+                w, mw = part.compensation_w(r.sensor_pos_w)
+                f, m = f - r.to_base(w), m - r.to_base(mw)
         if coupling is not None:
             m = m + r.to_base(coupling.moment_w())
         if touching or any(np.linalg.norm(e[0]) > 0 for e in ext):
@@ -249,7 +271,8 @@ class Demonstration:
             self._grip_status = 0
         if self._grip_status == 0 and r.finger_speed < FINGER_MOVING_SPEED:
             blocked = r.opening > r.opening_cmd + 0.002
-            self._grip_status = 1 if (self.tool.held or blocked) else -1
+            holding = self.tool.held and (self.part is None or self.part.held)
+            self._grip_status = 1 if (holding or blocked) else -1
         return self._grip_status
 
 

@@ -1,9 +1,11 @@
-"""Insert: a grasped peg into a hole, found by feel (paper Sec. III-A, insertion)."""
+"""Insert: a grasped peg into a hole, found by feel (paper Sec. III-A, insertion); then
+pulled out (family `ending`: withdrawn) or let go in the hole (let_go)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from ...robot import FINGER_MAX_OPENING
 from ..motion import APPROACH, CONTACT, RETREAT, Key, Plan, hand_down, hold, move
 from .primitives import DOWN, INSIDE, square_yaw, start_key, table_axis, uniform
 
@@ -77,20 +79,63 @@ def plan_insert(scene, rng) -> Plan:
         # Slow near the bottom: the impact spike grows with the speed (docs/simulation.md).
         move(CONTACT, near_bottom, down, (0.006 + INSIDE) / uniform(rng, 0.01, 0.02), linear=True),
         hold(CONTACT, hold_k, uniform(rng, 0.5, 1.2)),
-        move(
-            CONTACT,
-            hold_k.but(push_dir=None, push_force=0.0, position=centre + lean - [0, 0, depth]),
-            out,
-            (depth + 0.01) / uniform(rng, 0.02, 0.04),
-        ),
-        move(RETREAT, out, clear, uniform(rng, 0.3, 0.5)),
-        move(RETREAT, clear, end, uniform(rng, 0.7, 1.2)),
     ]
-    plan = Plan(phases, info={'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top})
+    info = {'force': f_insert, 'depth': depth, 'bottom_z': bottom, 'top_z': top}
+    if scene.tool.loose:  # family `ending`: let_go, the peg left in the hole
+        phases += _let_go(scene, rng, hold_k, centre + u * env.params['clearance'] - [0, 0, depth])
+        info.update(release_phase=len(phases) - 3, family_ending='let_go')
+    else:
+        phases += [
+            move(
+                CONTACT,
+                hold_k.but(push_dir=None, push_force=0.0, position=centre + lean - [0, 0, depth]),
+                out,
+                (depth + 0.01) / uniform(rng, 0.02, 0.04),
+            ),
+            move(RETREAT, out, clear, uniform(rng, 0.3, 0.5)),
+            move(RETREAT, clear, end, uniform(rng, 0.7, 1.2)),
+        ]
+    plan = Plan(phases, info=info)
     if 'rail_axis' in env.params:
         axis = env.params['rail_axis']
         plan.follow = _follower(scene.client, env.bodies['hole'], axis, uniform(rng, 0.15, 0.3))
     return plan
+
+
+def _let_go(scene, rng, pressed: Key, home: np.ndarray) -> list:
+    """The peg home (its tip at `home`, against the wall it leaned on): ease off to a
+    light push, with nothing sideways, open the fingers and leave the peg where it is,
+    the empty hand lifted along it until the fingertips clear its top, then away. The
+    last three phases: letting go, the lift, away."""
+    k_lin = scene.robot.gains.k_lin
+    light = uniform(rng, 2.8, 3.5)
+    # Aimed just beyond the peg's rest: once the fingers let go the hand sinks no further
+    # than that before its spring stops pushing.
+    eased = pressed.but(position=home - [0, 0, light / k_lin + 0.0005], push_force=light)
+    released = eased.but(opening=FINGER_MAX_OPENING)
+    tool = scene.tool
+    # The fingertips (0.116 m from the flange) clear the peg's top (at `top`) by 2-4 cm.
+    lift = 0.116 - tool.top + uniform(rng, 0.02, 0.04)
+    up = Key(home + [0, 0, lift], pressed.orientation, opening=FINGER_MAX_OPENING)
+    end = Key(
+        up.position
+        + np.array(
+            [uniform(rng, -0.05, 0.05), uniform(rng, -0.05, 0.05), uniform(rng, 0.04, 0.08)]
+        ),
+        pressed.orientation,
+        opening=FINGER_MAX_OPENING,
+    )
+    return [
+        move(CONTACT, pressed, eased, uniform(rng, 0.2, 0.4)),  # easing off
+        hold(CONTACT, released, uniform(rng, 0.6, 0.8)),  # the fingers open (0.55 s)
+        move(
+            RETREAT,
+            released.but(position=home, push_dir=None, push_force=0.0),
+            up,
+            uniform(rng, 0.5, 0.8),
+        ),
+        move(RETREAT, up, end, uniform(rng, 0.6, 1.0)),
+    ]
 
 
 def _follower(client, body: int, axis: np.ndarray, lag: float):
