@@ -21,11 +21,13 @@ from __future__ import annotations
 import numpy as np
 import pybullet as pb
 
-from ..robot import FINGER_FORCE, FINGER_JOINTS, Panda
+from ..robot import FINGER_JOINTS, Panda
 from ..tools import Tool
 from ..world import GRAVITY
 
 PART_FRICTION = 1.0  # the part's own friction coefficient (Bullet multiplies it by the fingers' 1)
+# [N] per finger: holds 40 N along the part (the insert presses with at most 18 N)
+GRIP_FORCE = 20.0
 
 
 class HeldPart:
@@ -71,8 +73,11 @@ class HeldPart:
             c.resetJointState(r.id, j, self.tool.grip_opening / 2)
         # Geared, as the Franka hand's fingers are: the part cannot slide along the closing
         # direction between them (two independent fingers at their force limit let it: it
-        # drifted 12 mm off the hand's axis on the way to the hole, measured).
-        r.grip_handles(force=FINGER_FORCE)
+        # drifted 12 mm off the hand's axis on the way to the hole, measured). Squeezed with
+        # GRIP_FORCE: Bullet's contact points on a part squeezed between flat pads sum to a
+        # moment that is not there (in free motion, the plug: 0.28 Nm at 60 N, 0.05 Nm at
+        # 25 N, 0.04 at 15 N; the bar 0.16, 0.04, 0.014; the round peg none).
+        r.grip_handles(force=GRIP_FORCE)
         r.opening_cmd = 0.0
         r._set_fingers(0.0)
 

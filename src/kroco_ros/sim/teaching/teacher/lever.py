@@ -15,16 +15,27 @@ from ..motion import APPROACH, CONTACT, RETREAT, Key, Phase, Plan, hand_down, ho
 from .primitives import hand_yaw, uniform
 
 
-def arc(kind: str, key: Key, centre, axis, angle: float, duration: float, turn_hand: bool):
-    """From `key`, round the line through `centre` along unit `axis` by `angle` [rad]
-    (minimum-jerk in the angle): the hand's position on the arc, its orientation turned
-    with it (`turn_hand`, a lever) or kept (a crank's handle spins on its pin)."""
+def arc(
+    kind: str,
+    key: Key,
+    centre,
+    axis,
+    angle: float,
+    duration: float,
+    turn_hand: bool,
+    ramp: float | None = None,
+) -> Phase:
+    """From `key`, round the line through `centre` along unit `axis` by `angle` [rad]: the
+    hand's position on the arc, its orientation turned with it (`turn_hand`, a lever) or
+    kept (a crank's handle spins on its pin). Minimum-jerk in the angle, or, with `ramp`
+    [s], at an even pace reached and left over that long (smoothly)."""
     centre, axis = np.asarray(centre, float), np.asarray(axis, float)
     r0 = key.position - centre
     T = float(duration)
+    profile = minjerk if ramp is None else _even_pace(min(float(ramp) / T, 0.25))
 
     def target(t: float) -> Target:
-        s, ds = minjerk(t / T)
+        s, ds = profile(t / T)
         phi, omega = angle * s, angle * ds / T
         R = rotvec_to_matrix(axis * phi)
         r = R @ r0
@@ -43,6 +54,25 @@ def arc(kind: str, key: Key, centre, axis, angle: float, duration: float, turn_h
         )
 
     return Phase(kind, T, target)
+
+
+def _even_pace(a: float):
+    """A profile s(tau), ds/dtau on [0, 1]: a constant pace, reached over the first `a`
+    of the time and left over the last `a` along a smoothstep of the pace (its
+    acceleration continuous)."""
+    v = 1.0 / (1.0 - a)  # the even pace: the ramps cover half their time's worth
+
+    def profile(tau: float) -> tuple[float, float]:
+        tau = min(max(tau, 0.0), 1.0)
+        if tau < a:
+            x = tau / a
+            return v * a * (x**3 - x**4 / 2), v * (3 * x * x - 2 * x**3)
+        if tau > 1.0 - a:
+            y = (1.0 - tau) / a
+            return 1.0 - v * a * (y**3 - y**4 / 2), v * (3 * y * y - 2 * y**3)
+        return v * (a / 2 + tau - a), v
+
+    return profile
 
 
 def _grasp_and_turn(scene, rng, grasp, orn, width, turn, release_info) -> Plan:
@@ -153,12 +183,17 @@ def plan_crank(scene, rng) -> Plan:
     r = p['radius']
     hand = hand_down(hand_yaw(scene, rng, 0.4))
     grasp = pivot + r * out
-    grasp[2] = p['handle_bottom'] + uniform(rng, 0.25, 0.45) * p['handle_length']
+    # The fingertips 3-4 cm below the handle's top (the palm, 5 cm above them, clears it).
+    top = p['handle_bottom'] + p['handle_length']
+    grasp[2] = max(top - uniform(rng, 0.03, 0.04), p['handle_bottom'] + 0.008)
     dq = uniform(rng, *p['angle']) * (1 if rng.random() < 0.5 else -1)
     duration = abs(dq) * r / uniform(rng, 0.06, 0.13)
 
     def turn(closed: Key) -> Phase:
-        return arc(CONTACT, closed, [pivot[0], pivot[1], grasp[2]], axis, dq, duration, False)
+        # Wound at an even pace (a crank's handle spins in the fingers with a balanced
+        # squeeze: a slow start would leave a gap in the contact after the grasp).
+        centre = [pivot[0], pivot[1], grasp[2]]
+        return arc(CONTACT, closed, centre, axis, dq, duration, False, ramp=uniform(rng, 0.15, 0.3))
 
     info = {
         'angle': dq,
