@@ -19,6 +19,7 @@ pytest.importorskip('pybullet')
 from kroco_ros.core.geometry import quat_to_matrix
 from kroco_ros.core.recognition.segmentation import segment_indices
 from kroco_ros.sim.teaching import Demonstration, families
+from kroco_ros.sim.teaching.audit import audit
 from kroco_ros.sim.teaching.scenes import load_scenes
 from kroco_ros.sim.teaching.sensor import WristLoad
 from kroco_ros.sim.world import GRAVITY
@@ -162,7 +163,11 @@ def test_the_peg_is_let_go_in_its_hole():
     """Pressed home and let go: the peg stays upright on the hole's bottom, the fingers
     open and the grasp reads no object; the contact ends when the fingers leave it."""
     d, x = run(
-        'insert', 2, environment='peg_hole', tool='cylinder', families_given={'ending': 'let_go'}
+        'insert',
+        2,
+        environment='peg_hole',
+        tool='cylinder',
+        families_given={'ending': 'let_go', 'search': 'none'},
     )
     assert d.plan.info['family_ending'] == 'let_go' and d.tool.loose
     assert d.robot.has_tool_link is False and d.part is not None and not d.part.held
@@ -187,7 +192,7 @@ def test_the_sensor_no_longer_carries_the_part_once_let_go():
     """With a sensor that carries every weight (WristLoad), the free motion before the
     contact reads the part's weight more than after it is let go; the published wrench
     (weights compensated) reads nothing in free motion either side."""
-    given = {'ending': 'let_go'}
+    given = {'ending': 'let_go', 'search': 'none'}
     kw = dict(environment='peg_hole', tool='cylinder', families_given=given)
     d, x = run('insert', 4, load=WristLoad(), **kw)
     ann = d.annotation()
@@ -201,3 +206,44 @@ def test_the_sensor_no_longer_carries_the_part_once_let_go():
     ann = e.annotation()
     free = (y['t'] < ann.start - 0.05) | (y['t'] > ann.end + 0.05)
     assert np.linalg.norm(y['force'][free], axis=1).max() < 0.5
+
+
+# ------------------------------------------------------------------------------------
+# The physics audit (sim/teaching/audit.py: the contacts' power on the robot at every
+# physics step) on each family's demonstration.
+
+AUDITED = {
+    'lever': ('turn', 'lever', 'gripper', None),
+    'machine_lever': ('turn', 'machine_lever', 'gripper', None),
+    'crank': ('turn', 'crank', 'gripper', None),
+    'free_form': ('contour', 'free_form', 'cylinder', None),
+    'let_go': ('insert', 'peg_hole', 'cylinder', {'ending': 'let_go', 'search': 'none'}),
+}
+
+
+@pytest.mark.parametrize('case', list(AUDITED))
+def test_the_audit_finds_friction_dissipating_and_no_work_done_on_the_robot(case):
+    skill, env, tool, given = AUDITED[case]
+    d = Demonstration(
+        skill, 1, rate_hz=1000.0, environment=env, tool=tool, lead=0.3, tail=0.2,
+        families_given=given,
+    )  # fmt: skip
+    a = audit(d)
+    lost = a.work(np.minimum(a.slip, 0.0))
+    made = a.work(np.maximum(a.slip, 0.0))
+    if case == 'let_go':
+        # The robot touches only the part, which its fingers hold: nothing slides there,
+        # the static grip carrying up to 18 N jitters (a few mJ either way, dissipating on
+        # balance; the peg's friction on the hole's walls is the part's, not the robot's).
+        # The part's weight does work as it is set down in the hole: not passive here.
+        assert lost + made < 0.0 and made < 3e-3, (made, lost)
+        return
+    assert lost < -1e-4 and made <= 0.05 * -lost + 2e-4, (made, lost)
+    done = np.cumsum(a.environment_power) * a.dt
+    assert done.max() <= 1e-3, (done.max(), a.t[done.argmax()])
+    # While it turns or slides the environment takes energy (the joint's friction).
+    sel = a.phase == 4
+    assert a.work(a.environment_power, sel) < -0.02
+    # The published wrench's power is the contacts' (what is in contact moves with the
+    # hand: the grasped handle, up to the fingers' give; the tool on the block's side).
+    assert a.work(a.sensor, sel) == pytest.approx(a.work(a.environment_power, sel), rel=0.1)

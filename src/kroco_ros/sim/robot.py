@@ -48,6 +48,33 @@ JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
 Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
 
 
+#: How far (m) the tool centre point may end from the pose `reset_pose` asks for before it
+#: tries the IK again from the postures below (joints 2-7; joint 1 turns toward the pose).
+IK_TOLERANCE = 1e-3
+IK_SEEDS = (
+    # The hand pointing forward: the elbow up, the wrist turned over (either way).
+    (-0.75, 0.0, -2.4, -2.1, 3.0, 0.0),
+    (-0.75, 0.0, -2.4, 2.1, 3.0, 0.0),
+    (-0.3, 0.0, -2.1, -2.3, 2.9, 1.8),
+    (-0.3, 0.0, -2.1, 2.3, 2.9, -1.8),
+)
+IK_RANDOM_SEEDS = 40
+
+
+def _ik_seeds(yaw: float):
+    """Postures to start the IK from when the rest posture fails: IK_SEEDS turned toward
+    the pose (`yaw`, in the base frame), then a fixed set of random ones."""
+    for seed in IK_SEEDS:
+        yield [yaw, *seed]
+    rng = np.random.default_rng(0)  # the same postures every time: reproducible
+    lo = np.array([-2.8, -1.7, -2.8, -2.9, -2.8, 0.1, -2.8])
+    hi = np.array([2.8, 1.7, 2.8, -0.2, 2.8, 3.6, 2.8])
+    for _ in range(IK_RANDOM_SEEDS):
+        q = rng.uniform(lo, hi)
+        q[0] = yaw + rng.uniform(-0.5, 0.5)
+        yield list(q)
+
+
 @dataclass(frozen=True)
 class Gains:
     """Cartesian impedance gains (docs/simulation.md "Robot": stable at 1 kHz 1500/70, 40/1)."""
@@ -256,9 +283,40 @@ class Panda:
         c = self.c
         R = np.array(quat_to_matrix_f(orn_w))
         hand = np.asarray(tcp_pos_w) - R[:, 2] * self.tool.tcp_offset
+        q = self._solve_ik(hand, orn_w, list(Q_REST))
+        err = float(np.linalg.norm(self.tcp_pos_w - np.asarray(tcp_pos_w)))
+        if err > IK_TOLERANCE:
+            # PyBullet's IK, started from the rest posture (the hand pointing down), stalls
+            # on poses far from it (the hand pointing forward at a wall): start it again
+            # from postures nearer those, and keep the best.
+            yaw = float(np.arctan2(*self.point_to_base(tcp_pos_w)[1::-1]))
+            best = (err, q)
+            for seed in _ik_seeds(yaw):
+                q = self._solve_ik(hand, orn_w, seed)
+                err = float(np.linalg.norm(self.tcp_pos_w - np.asarray(tcp_pos_w)))
+                if err < best[0]:
+                    best = (err, q)
+                if err <= IK_TOLERANCE:
+                    break
+            q = best[1]
+            for i, v in zip(ARM_JOINTS, q):
+                c.resetJointState(self.id, i, v)
+            self.update_state()
+        if velocity_w is not None:
+            twist = np.concatenate([self.to_base(velocity_w), self.to_base(omega_w)])
+            qd = np.linalg.pinv(self.J) @ twist
+            for i, v, w in zip(ARM_JOINTS, q, qd):
+                c.resetJointState(self.id, i, v, float(w))
+            self.update_state()
+
+    def _solve_ik(self, hand: np.ndarray, orn_w, q: list) -> list:
+        """PyBullet's IK for the hand at a world pose from posture q (rest pose and start),
+        refined four times; the arm is left there."""
+        c = self.c
         lo = [-2.9, -1.76, -2.9, -3.0, -2.9, 0.0, -2.9]
         hi = [2.9, 1.76, 2.9, -0.1, 2.9, 3.7, 2.9]
-        q = list(Q_REST)
+        for i, v in zip(ARM_JOINTS, q):
+            c.resetJointState(self.id, i, v)
         for _ in range(4):
             sol = c.calculateInverseKinematics(
                 self.id,
@@ -276,12 +334,7 @@ class Panda:
             for i, v in zip(ARM_JOINTS, q):
                 c.resetJointState(self.id, i, v)
         self.update_state()
-        if velocity_w is not None:
-            twist = np.concatenate([self.to_base(velocity_w), self.to_base(omega_w)])
-            qd = np.linalg.pinv(self.J) @ twist
-            for i, v, w in zip(ARM_JOINTS, q, qd):
-                c.resetJointState(self.id, i, v, float(w))
-            self.update_state()
+        return q
 
     # ---------------------------------------------------------------- control
     def control(self, target: Target) -> None:
@@ -375,9 +428,8 @@ class Panda:
         (applyExternalForce), which contact sums cannot see. `held`: a body in the fingers
         (a loose part) whose contacts are sensed but are no contacts with the environment.
         """
-        f = np.zeros(3)
-        m = np.zeros(3)
-        origin = self.sensor_pos_w
+        fx = fy = fz = mx = my = mz = 0.0
+        ox, oy, oz = (float(v) for v in self.sensor_pos_w)
         touching = False
         for cp in self.c.getContactPoints(bodyA=self.id):
             if cp[3] not in self.sensed_links or cp[2] == self.id:
@@ -385,15 +437,26 @@ class Panda:
             # The normal force acts on A (this robot) along contactNormalOnB. The two
             # friction forces are reported as acting on whichever body was created first
             # (docs/simulation.md): the robot always is, so they act on A as reported.
-            fc = (
-                cp[9] * np.asarray(cp[7])
-                + cp[10] * np.asarray(cp[11])
-                + cp[12] * np.asarray(cp[13])
-            )
-            if cp[9] > 0.0 and cp[2] != held:
+            # (Not on a compound shape's contacts: environments.check_plain_shapes.)
+            nb, fn, f1, d1, f2, d2 = cp[7], cp[9], cp[10], cp[11], cp[12], cp[13]
+            gx = fn * nb[0] + f1 * d1[0] + f2 * d2[0]
+            gy = fn * nb[1] + f1 * d1[1] + f2 * d2[1]
+            gz = fn * nb[2] + f1 * d1[2] + f2 * d2[2]
+            if fn > 0.0 and cp[2] != held:
                 touching = True
-            f += fc
-            m += np.cross(np.asarray(cp[5]) - origin, fc)
+            fx, fy, fz = fx + gx, fy + gy, fz + gz
+            # m += r x f in plain floats, as numpy's cross computes it (the same bits,
+            # at a fraction of its cost per call).
+            p = cp[5]
+            rx, ry, rz = p[0] - ox, p[1] - oy, p[2] - oz
+            mx, my, mz = (
+                mx + (ry * gz - rz * gy),
+                my + (rz * gx - rx * gz),
+                mz + (rx * gy - ry * gx),
+            )
+        f = np.array([fx, fy, fz])
+        m = np.array([mx, my, mz])
+        origin = self.sensor_pos_w
         for fe, pe in extra:
             f += fe
             m += np.cross(np.asarray(pe) - origin, fe)

@@ -20,7 +20,7 @@ from ..robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LIN
 from ..tools import load_tools
 from ..world import new_client, physics_rate
 from . import families
-from .environments import build
+from .environments import build, check_plain_shapes
 from .holes import make_hole
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
 from .parts import HeldPart
@@ -133,8 +133,9 @@ class Demonstration:
         )
         if env.kind == 'hole':
             make_hole(c, env, self.tool, yaw)
+        check_plain_shapes(c)  # the sensor's friction sign needs them (environments.py)
         self.robot = robot
-        self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw, dict(self.families))
+        self.scene = Scene(c, robot, self.tool, env, self.physics_hz, yaw, dict(self.families), fam)
         self.plan = PLANNERS[self.skill](self.scene, rng)
         for dim, value in self.families.items():  # the plan may say it did otherwise
             self.plan.info.setdefault(families.PREFIX + dim, value)
@@ -162,6 +163,7 @@ class Demonstration:
             self.part = HeldPart(c, robot, self.tool, lambda t: plan.phase_at(t)[0] >= release)
             self.part.place()
         s = cfg['sensor']
+        # The sensor's bias, in its own (the hand's) frame, and its white noise.
         self.force_bias = rng.normal(0.0, s['force_bias'], 3)
         self.torque_bias = rng.normal(0.0, s['torque_bias'], 3)
         self.force_noise, self.torque_noise = float(s['force_noise']), float(s['torque_noise'])
@@ -242,8 +244,11 @@ class Demonstration:
             if self.contact_start is None:
                 self.contact_start = t
             self.contact_end = t
-        f = f + self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
-        m = m + self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
+        # The bias is fixed to the sensor (a strain gauge's offset, like WristLoad's): it
+        # turns with the hand, so in the base frame it changes with the pose.
+        R = r.R_base.T @ r.hand_R_w  # the sensor's (the hand's) axes in the base frame
+        f = f + R @ self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
+        m = m + R @ self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)
         if self.load is not None and self._load_rng is not None:  # (both or neither)
             lf, lm = self.load.wrench(r, self._load_rng)
             f, m = f + lf, m + lm
