@@ -48,9 +48,6 @@ styles:
 # dimensions: a dataset entry's `family` attribute names its non-default ones ('plain':
 # none). Drawn per demonstration from a stream of its own, so the other draws stay put.
 families:
-  ending:                             # how the contact ends: the peg pulled out again, or
-    skills: [insert]                  # let go in its hole (sim/teaching/parts.py)
-    values: {withdrawn: 0.6, let_go: 0.4, handed_on: 0.0}
   surface:                            # the surface's orientation: the hand follows its normal
     skills: [touch, press, press_and_slide]
     implied_by: environment
@@ -66,6 +63,11 @@ families:
   search:                             # feeling for the hole, the edge, the button first
     skills: [touch, press, insert]
     values: {none: 0.7, search: 0.3}
+  # Listed last: each dimension of a skill takes the next number of the family stream,
+  # so a dimension added to a skill after the others leaves their draws as they were.
+  ending:                             # how the contact ends: the peg pulled out again, or
+    skills: [insert]                  # let go in its hole (sim/teaching/parts.py)
+    values: {withdrawn: 0.6, let_go: 0.4, handed_on: 0.0}
 
 sensor:                               # wrist strain-gauge F/T sensor (docs/simulation.md)
   force_bias: 0.3                     # std of the per-demonstration bias, per axis

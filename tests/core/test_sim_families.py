@@ -18,8 +18,9 @@ from kroco_ros.sim.teaching.scenes import load_scenes
 def test_the_families_section_is_consistent():
     assert families.check() == []
     spec = families.spec()
-    assert list(spec) == ['ending', 'surface', 'path', 'turning', 'search']
-    defaults = ['withdrawn', 'table', 'straight', 'grasp', 'none']
+    # `ending` last: added to insert after `search`, it leaves the searches drawn as before.
+    assert list(spec) == ['surface', 'path', 'turning', 'search', 'ending']
+    defaults = ['table', 'straight', 'grasp', 'none', 'withdrawn']
     assert [families.default(d) for d in spec] == defaults
     for d, s in spec.items():
         assert sum(float(p) for p in s['values'].values()) == pytest.approx(1.0), d

@@ -390,27 +390,6 @@ class Panda:
                 maxVelocity=FINGER_SPEED,
             )
 
-    def grip_handles(self, force: float, max_force: float = 100.0) -> int:
-        """Set the fingers up for a handle that pulls across them (a lever, a crank): close
-        with `force` [N] per finger (a Franka grasp's force is set per grasp) and gear them
-        to each other, as the Franka hand's one motor does. Geared, they move
-        symmetrically and a pull across the closing direction is carried by the gear; two
-        independent fingers each pushing at their force limit hold no net force (the pair
-        slid along: on 2 of 4 levers the hand then turned the bar by its wrist's moment
-        alone, 1 N of force). PyBullet ignores the URDF's mimic tag (docs/simulation.md);
-        the gear is internal to the robot, which the sensor's contact sum does not see.
-        A light squeeze is kept: at 60 N the contact points on a squeezed bar summed to a
-        moment about its axis 6-11 % above its friction on 2 of 4 levers, at 15-25 N
-        within 4 % (measured). The gear constraint's id."""
-        self.finger_force = float(force)
-        a, b = FINGER_JOINTS
-        cid = self.c.createConstraint(
-            self.id, a, self.id, b, pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]
-        )
-        # Ratio -1: equal openings (the two joints' axes are opposite); erp keeps them equal.
-        self.c.changeConstraint(cid, gearRatio=-1.0, erp=0.1, maxForce=max_force)
-        return cid
-
     def joint_efforts(self) -> np.ndarray:
         out = self.torque.copy()
         js = self.c.getJointStates(self.id, FINGER_JOINTS)

@@ -77,7 +77,7 @@ class HeldPart:
         # GRIP_FORCE: Bullet's contact points on a part squeezed between flat pads sum to a
         # moment that is not there (in free motion, the plug: 0.28 Nm at 60 N, 0.05 Nm at
         # 25 N, 0.04 at 15 N; the bar 0.16, 0.04, 0.014; the round peg none).
-        r.grip_handles(force=GRIP_FORCE)
+        grip_handles(r, force=GRIP_FORCE)
         r.opening_cmd = 0.0
         r._set_fingers(0.0)
 
@@ -127,3 +127,24 @@ class HeldPart:
         """The body whose contacts with the robot are no contacts with the environment:
         the part while it is held."""
         return self.id if self.held else None
+
+
+def grip_handles(robot: Panda, force: float, max_force: float = 100.0) -> int:
+    """Set the fingers up for a grasp that must carry a load across them (a lever, a
+    crank, a part let go): close with `force` [N] per finger (a Franka grasp's force is
+    set per grasp) and gear them to each other, as the Franka hand's one motor does.
+    Geared, they move symmetrically and a pull across the closing direction is carried by
+    the gear; two independent fingers each pushing at their force limit hold no net force
+    (the pair slid along: on 2 of 4 levers the hand then turned the bar by its wrist's
+    moment alone, 1 N of force; a held peg drifted 12 mm off the hand's axis). PyBullet
+    ignores the URDF's mimic tag (docs/simulation.md); the gear is internal to the robot,
+    which the sensor's contact sum does not see. The gear constraint's id."""
+    robot.finger_force = float(force)
+    a, b = FINGER_JOINTS
+    c = robot.c
+    cid = c.createConstraint(
+        robot.id, a, robot.id, b, pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0]
+    )
+    # Ratio -1: equal openings (the two joints' axes are opposite); erp keeps them equal.
+    c.changeConstraint(cid, gearRatio=-1.0, erp=0.1, maxForce=max_force)
+    return cid

@@ -12,6 +12,7 @@ from kroco_ros.core.geometry import axis_angle_quat, quat_mul, quat_to_matrix, r
 
 from ...robot import FINGER_MAX_OPENING, FINGER_SPEED, Target
 from ..motion import APPROACH, CONTACT, RETREAT, Key, Phase, Plan, hand_down, hold, minjerk, move
+from ..parts import grip_handles
 from .primitives import hand_yaw, uniform
 
 
@@ -104,8 +105,10 @@ def _grasp_and_turn(scene, rng, grasp, orn, width, turn, release_info) -> Plan:
     # in the contact).
     closing = (FINGER_MAX_OPENING - width) / (2 * FINGER_SPEED)
     # The fingers geared to each other, as a real hand's are, carry the handle's pull
-    # across them; a light squeeze is enough (robot.py grip_handles).
-    scene.robot.grip_handles(force=uniform(rng, 15.0, 25.0))
+    # across them; a light squeeze is enough (parts.py grip_handles: at 60 N the contact
+    # points on a squeezed bar summed to a moment about its axis 6-11 % above its friction
+    # on 2 of 4 levers, at 15-25 N within 4 %).
+    grip_handles(scene.robot, force=uniform(rng, 15.0, 25.0))
     phases = [
         move(APPROACH, start, above, uniform(rng, 1.0, 1.5)),
         move(APPROACH, above, at, uniform(rng, 0.6, 0.9)),
