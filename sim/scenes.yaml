@@ -48,24 +48,26 @@ styles:
 # dimensions: a dataset entry's `family` attribute names its non-default ones ('plain':
 # none). Drawn per demonstration from a stream of its own, so the other draws stay put.
 families:
-  ending:                             # how the contact ends (h19-fam-b)
-    skills: []
-    values: {withdrawn: 1.0, let_go: 0.0, handed_on: 0.0}
   surface:                            # the surface's orientation: the hand follows its normal
     skills: [touch, press, press_and_slide]
     implied_by: environment
     values: {table: 0.6, wall: 0.2, incline: 0.2}
-  path:                               # contours along straight edges or free-form (h19-fam-b)
-    skills: []
+  path:                               # contours along straight edges and simple curves (a
+    skills: [contour]                 # form, a box's corner, a post) or round a free-form
+    implied_by: environment           # outline
+    values: {straight: 0.7, free_form: 0.3}
+  turning:                            # grasping a head (knob, valve, cap, dial, key), or a
+    skills: [turn]                    # lever or a crank with the bare gripper
     implied_by: environment
-    values: {straight: 1.0, free_form: 0.0}
-  turning:                            # grasping a head, or a lever or crank (h19-fam-b)
-    skills: []
-    implied_by: environment
-    values: {grasp: 1.0, lever: 0.0, crank: 0.0}
+    values: {grasp: 0.6, lever: 0.25, crank: 0.15}
   search:                             # feeling for the hole, the edge, the button first
     skills: [touch, press, insert]
     values: {none: 0.7, search: 0.3}
+  # Listed last: each dimension of a skill takes the next number of the family stream,
+  # so a dimension added to a skill after the others leaves their draws as they were.
+  ending:                             # how the contact ends: the peg pulled out again, or
+    skills: [insert]                  # let go in its hole (sim/teaching/parts.py)
+    values: {withdrawn: 0.6, let_go: 0.4, handed_on: 0.0}
 
 sensor:                               # wrist strain-gauge F/T sensor (docs/simulation.md)
   force_bias: 0.3                     # std of the per-demonstration bias, per axis
@@ -124,6 +126,14 @@ environments:
     tools: [bar, cylinder]
     radius: [0.04, 0.08]
     height: [0.08, 0.14]
+    friction: 0.3
+  free_form:                          # contour round the side of a block with a free-form
+    kind: free_form                   # outline (issue 19, family `path`): a smooth closed
+    family: {path: free_form}         # curve, r(phi) = radius (1 + sum_k a_k cos(k phi +
+    tools: [bar, cylinder]            # p_k)), k = 2, 3, 4, kept convex, extruded upright
+    radius: [0.05, 0.08]
+    harmonics: [[0.05, 0.15], [0.02, 0.06], [0.0, 0.03]]   # a_2, a_3, a_4
+    height: [0.06, 0.12]
     friction: 0.3
   peg_hole:                           # a square hole in a fixed block, for a grasped peg
     kind: hole
@@ -279,6 +289,50 @@ environments:
     friction_torque: [0.4, 1.2]
     press: [2.5, 5.0]
     angle: [0.8, 1.8]
+  # --- turn by a lever or a crank with the bare gripper (issue 19, family `turning`;
+  # sim/teaching/levers.py): a handle on a revolute joint with Coulomb friction, grasped
+  # off the axis; the hand follows the arc (lever) or the circle (crank). length: the
+  # bar from the axis; grip: how far in from its end the fingers close; bar: its width
+  # (across the fingers) and thickness (along the axis); span: the bar's angle stays
+  # within [rad]; angle: how far it is turned [rad].
+  lever:                              # a ball valve's lever: a bar on a vertical axis
+    kind: lever
+    family: {turning: lever}
+    axis: vertical
+    tools: [gripper]
+    length: [0.12, 0.18]
+    grip: [0.015, 0.04]
+    bar: [0.02, 0.014]
+    height: [0.06, 0.12]
+    post_radius: 0.015
+    friction_torque: [0.6, 1.6]
+    angle: [0.7, 1.4]
+  machine_lever:                      # an upright lever on a horizontal axis (a machine's
+    kind: lever                       # control lever, a gear stick), swung to and fro
+    family: {turning: lever}
+    axis: horizontal
+    tools: [gripper]
+    length: [0.14, 0.2]
+    grip: [0.015, 0.035]              # its top in the fingers
+    bar: [0.02, 0.014]
+    height: [0.04, 0.08]
+    post_radius: 0.015
+    friction_torque: [0.6, 1.4]
+    angle: [0.5, 0.9]
+    span: [-0.5, 0.5]                 # from the vertical
+  crank:                              # a winch's crank: an arm on a vertical axis, an
+    kind: crank                       # upright handle spinning on a pin at its end
+    family: {turning: crank}
+    tools: [gripper]
+    radius: [0.06, 0.1]
+    height: [0.06, 0.11]
+    arm: [0.025, 0.012]
+    handle_radius: [0.01, 0.0125]
+    handle_length: [0.05, 0.07]
+    post_radius: 0.015
+    pin_friction: 0.02
+    friction_torque: [0.4, 1.0]
+    angle: [3.2, 8.2]                 # half a turn to 1.3 turns
 
 # Tools and environments each skill is demonstrated with.
 skills:
@@ -293,7 +347,7 @@ skills:
     environments: [surface_wood, surface_rubber, surface_steel, surface_ptfe, wall, incline]
   contour:
     tools: [bar, cylinder, gripper]
-    environments: [wooden_form, box_edges, round_post]
+    environments: [wooden_form, box_edges, round_post, free_form]
   insert:
     tools: [cylinder, bar, plug]
     environments: [peg_hole, round_hole, socket, sliding_part]
@@ -302,7 +356,8 @@ skills:
     environments: [person, person_takes, person_gives, person_palm]
   turn:
     tools: [gripper, cylinder, bar, plug]
-    environments: [valve, knob, bottle_cap, dial, square_drive, slotted_screw]
+    environments: [valve, knob, bottle_cap, dial, square_drive, slotted_screw, lever,
+                   machine_lever, crank]
   push:
     tools: [gripper, bar, cylinder]
     environments: [loose_box, heavy_box, can, box_on_ptfe, box_on_rubber]

@@ -147,8 +147,19 @@ PASSIVE = list(CASES)  # hand-over is not: a person pulls
 def _audit(case: str) -> Audit:
     env, tool = CASES[case]
     skill = case.removesuffix('_rail')
+    # The peg pulled out again (the ending family's default; a let-go peg's audit is in
+    # test_sim_families_b.py).
+    given = {'ending': 'withdrawn'} if skill == 'insert' else None
     d = Demonstration(
-        skill, 1, rate_hz=1000.0, environment=env, tool=tool, lead=0.3, tail=0.2, demo_id=0
+        skill,
+        1,
+        rate_hz=1000.0,
+        environment=env,
+        tool=tool,
+        lead=0.3,
+        tail=0.2,
+        demo_id=0,
+        families_given=given,
     )
     return audit(d)
 

@@ -18,8 +18,9 @@ from kroco_ros.sim.teaching.scenes import load_scenes
 def test_the_families_section_is_consistent():
     assert families.check() == []
     spec = families.spec()
-    assert list(spec) == ['ending', 'surface', 'path', 'turning', 'search']
-    defaults = ['withdrawn', 'table', 'straight', 'grasp', 'none']
+    # `ending` last: added to insert after `search`, it leaves the searches drawn as before.
+    assert list(spec) == ['surface', 'path', 'turning', 'search', 'ending']
+    defaults = ['table', 'straight', 'grasp', 'none', 'withdrawn']
     assert [families.default(d) for d in spec] == defaults
     for d, s in spec.items():
         assert sum(float(p) for p in s['values'].values()) == pytest.approx(1.0), d
@@ -259,7 +260,7 @@ def test_a_search_for_the_hole_slides_the_peg_round_the_rim_until_it_drops_in(en
     """Feeling for the hole: the peg is set down on the block beside the hole, slid along
     the rim (pressing lightly, friction opposing it) to where the hole is, drops in and
     reaches the bottom; one contact window of insert."""
-    d, x = run('insert', 2, {'search': 'search'}, tool=tool, environment=env)
+    d, x = run('insert', 2, {'search': 'search', 'ending': 'withdrawn'}, tool=tool, environment=env)
     path = d.plan.info['search_path']
     rim = d.scene.env.centre
     # It lands clear of the hole (the peg all on the rim), at least 2.5 cm off its axis.
@@ -289,7 +290,7 @@ AUDITED = {
     'slide_wall': ('press_and_slide', 0, {'surface': 'wall'}, 'cylinder'),
     'slide_incline': ('press_and_slide', 1, {'surface': 'incline'}, 'cylinder'),
     'touch_search': ('touch', 6, {'surface': 'table', 'search': 'search'}, 'bar'),
-    'insert_search': ('insert', 2, {'search': 'search'}, 'cylinder'),
+    'insert_search': ('insert', 2, {'search': 'search', 'ending': 'withdrawn'}, 'cylinder'),
 }
 
 

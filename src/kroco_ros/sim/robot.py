@@ -121,7 +121,8 @@ def robot_urdf(tool: Tool) -> str:
     A grasped tool rigidly held is part of the robot's model: the controller's gravity
     compensation then includes it exactly, and its contacts are the robot's contacts.
     """
-    return panda_urdf(tool.urdf_link('panda_hand') if tool.shape != 'none' else '', tool.name)
+    fixed = tool.shape != 'none' and not tool.loose  # a loose part is a body of its own
+    return panda_urdf(tool.urdf_link('panda_hand') if fixed else '', tool.name)
 
 
 @functools.cache
@@ -185,6 +186,7 @@ class Panda:
         self.movable = ARM_JOINTS + FINGER_JOINTS
         for i, q in zip(ARM_JOINTS, q_start):
             client.resetJointState(self.id, i, float(q))
+        self.finger_force = FINGER_FORCE  # [N] per finger: how hard they close
         self.opening_cmd = tool.grip_opening if opening is None else opening
         for i in FINGER_JOINTS:
             client.resetJointState(self.id, i, self.opening_cmd / 2)
@@ -212,6 +214,9 @@ class Panda:
         # base frame). The spring stands for the teacher's hand: in kinesthetic teaching
         # this is the hand's wrench on the robot (sim/teaching/real_arm.py, JointTorqueEstimate).
         self.command_wrench = np.zeros(6)
+        # A payload's weight carried at the TCP (force, moment; base frame), e.g. a loose
+        # part held in the fingers (sim/teaching/parts.py); None: nothing beyond the model.
+        self.payload: np.ndarray | None = None
         self.q = np.zeros(len(self.movable))
         self.qd = np.zeros(len(self.movable))
         self.update_state()
@@ -355,6 +360,8 @@ class Panda:
         J = self.J
         self.command_wrench = np.concatenate([f_lin, f_rot])
         tau = J.T @ self.command_wrench
+        if self.payload is not None:
+            tau = tau + J.T @ self.payload
         # Posture in the null space of the task (keeps the redundant elbow in place):
         # (I - J^T (J J^T)^-1 J) tau_null, damped a little near singularities.
         tau_null = g.k_null * (Q_REST - self.q[:7]) - g.d_null * self.qd[:7]
@@ -379,7 +386,7 @@ class Panda:
                 j,
                 pb.POSITION_CONTROL,
                 targetPosition=w,
-                force=FINGER_FORCE,
+                force=self.finger_force,
                 maxVelocity=FINGER_SPEED,
             )
 
@@ -391,13 +398,14 @@ class Panda:
 
     # ----------------------------------------------------------------- sensing
     def contact_wrench(
-        self, extra: Sequence[tuple[np.ndarray, np.ndarray]] = ()
+        self, extra: Sequence[tuple[np.ndarray, np.ndarray]] = (), held: int | None = None
     ) -> tuple[np.ndarray, np.ndarray, bool]:
         """External wrench on hand, fingers and tool: (force, moment about the sensor
         point, both in the base frame, and whether any contact exists).
 
         `extra` are (force, point) pairs in the world frame applied by script
-        (applyExternalForce), which contact sums cannot see.
+        (applyExternalForce), which contact sums cannot see. `held`: a body in the fingers
+        (a loose part) whose contacts are sensed but are no contacts with the environment.
         """
         fx = fy = fz = mx = my = mz = 0.0
         ox, oy, oz = (float(v) for v in self.sensor_pos_w)
@@ -413,7 +421,7 @@ class Panda:
             gx = fn * nb[0] + f1 * d1[0] + f2 * d2[0]
             gy = fn * nb[1] + f1 * d1[1] + f2 * d2[1]
             gz = fn * nb[2] + f1 * d1[2] + f2 * d2[2]
-            if fn > 0.0:
+            if fn > 0.0 and cp[2] != held:
                 touching = True
             fx, fy, fz = fx + gx, fy + gy, fz + gz
             # m += r x f in plain floats, as numpy's cross computes it (the same bits,
