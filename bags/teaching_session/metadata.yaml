@@ -4,20 +4,20 @@ rosbag2_bagfile_information:
   custom_data:
     writer: kroco_ros
   duration:
-    nanoseconds: 56851400238
+    nanoseconds: 54669770092
   files:
   - duration:
-      nanoseconds: 56851400238
+      nanoseconds: 54669770092
     message_count: 35560
     path: teaching_session.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797370439152679868
+      nanoseconds_since_epoch: 1797772924914257127
   message_count: 35560
   relative_file_paths:
   - teaching_session.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1797370439152679868
+    nanoseconds_since_epoch: 1797772924914257127
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 10934
