@@ -49,13 +49,20 @@ DATASET = ROOT / 'src' / 'kroco_ros' / 'data' / 'kroco_sim.h5'
 
 
 def merged_groups(kind: str, values: list[str], skills: list[str], min_skills: int = 3):
-    """{group name: window indices}: each value of `kind` a group; one with fewer than
+    """{group name: window indices}: each value of `kind` a group (for `family`, each
+    non-default family value: the windows that have it, as leave-one-family-out holds
+    them out; the plain ones are never a group); one with fewer than
     `min_skills` skills is merged with a group that adds a skill it lacks (of those, the
     one of the fewest skills, then the smallest), until each has enough. So a group stays a few environments of a few
     skills, and every skill keeps other environments in training."""
     groups: dict[str, set[int]] = defaultdict(set)
     for i, v in enumerate(values):
-        groups[v].add(i)
+        if kind == 'family':  # a window's families: each of its non-default values
+            for part in v.split('+'):
+                if part != 'plain':
+                    groups[part].add(i)
+        else:
+            groups[v].add(i)
 
     def kinds(ix) -> set[str]:
         return {skills[i] for i in ix}
