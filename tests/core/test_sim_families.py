@@ -13,6 +13,7 @@ from kroco_ros.core.recognition.training import windows_from_dataset
 from kroco_ros.sim.teaching import families
 from kroco_ros.sim.teaching.generate import DemoSpec, simulate_one
 from kroco_ros.sim.teaching.scenes import load_scenes
+from support.sim_checks import one_window
 
 
 def test_the_families_section_is_consistent():
@@ -118,22 +119,7 @@ def run(skill, seed, given, **kw):
 
 
 def _one_window(d, x, seed=0):
-    """The demonstration with the simulator's sensor bias and noise segments into exactly
-    one contact window, within the ground truth and covering most of it."""
-    from kroco_ros.core.recognition.segmentation import segment_indices
-
-    s = load_scenes()['sensor']
-    rng = np.random.default_rng(seed)
-    n = len(x['t'])
-    f = x['force'] + rng.normal(0, s['force_bias'], 3) + rng.normal(0, s['force_noise'], (n, 3))
-    m = x['torque'] + rng.normal(0, s['torque_bias'], 3) + rng.normal(0, s['torque_noise'], (n, 3))
-    windows = segment_indices(x['t'], f, m)
-    assert len(windows) == 1, [(x['t'][a], x['t'][b - 1]) for a, b in windows]
-    a, b = windows[0]
-    ann = d.annotation()
-    assert ann.start - 0.02 <= x['t'][a] and x['t'][b - 1] <= ann.end + 0.02
-    assert (x['t'][b - 1] - x['t'][a]) > 0.8 * (ann.end - ann.start)
-    return a, b
+    return one_window(d, x, seed, cover=0.8)
 
 
 def _normal_base(d) -> np.ndarray:

@@ -17,12 +17,12 @@ import pytest
 pytest.importorskip('pybullet')
 
 from kroco_ros.core.geometry import quat_to_matrix
-from kroco_ros.core.recognition.segmentation import segment_indices
 from kroco_ros.sim.teaching import Demonstration, families
 from kroco_ros.sim.teaching.audit import audit
 from kroco_ros.sim.teaching.scenes import load_scenes
 from kroco_ros.sim.teaching.sensor import WristLoad
 from kroco_ros.sim.world import GRAVITY
+from support.sim_checks import one_window
 
 RATE = 100.0
 
@@ -61,22 +61,6 @@ def world(d, x):
     z = np.einsum('ij,njk->nik', R, quat_to_matrix(x['orientation']))[:, :, 2]
     sensor = p - z * (d.tool.tcp_offset - d.robot.sensor_offset)
     return f, m, p, sensor
-
-
-def one_window(d, x, seed):
-    """The demonstration, with the sensor's bias and noise, cuts into one contact window
-    inside the teacher's ground truth, covering most of it."""
-    s = load_scenes()['sensor']
-    rng = np.random.default_rng(seed)
-    n = len(x['t'])
-    f = x['force'] + rng.normal(0, s['force_bias'], 3) + rng.normal(0, s['force_noise'], (n, 3))
-    m = x['torque'] + rng.normal(0, s['torque_bias'], 3) + rng.normal(0, s['torque_noise'], (n, 3))
-    windows = segment_indices(x['t'], f, m)
-    assert len(windows) == 1, [(x['t'][a], x['t'][b - 1]) for a, b in windows]
-    a, b = windows[0]
-    ann = d.annotation()
-    assert ann.start - 0.02 <= x['t'][a] and x['t'][b - 1] <= ann.end + 0.02
-    assert (x['t'][b - 1] - x['t'][a]) > 0.6 * (ann.end - ann.start)
 
 
 def test_the_families_are_drawn_and_pick_their_environments():

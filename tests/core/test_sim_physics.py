@@ -16,6 +16,7 @@ from kroco_ros.core.samples import SAMPLE_FIELDS
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.sim.teaching import Demonstration, families
 from kroco_ros.sim.teaching.motion import CONTACT
+from support.sim_checks import one_window
 
 RATE = 100.0
 
@@ -189,20 +190,7 @@ def test_each_skill_segments_into_one_contact_window(skill):
 
 
 def _one_window(d, x, seed):
-    from kroco_ros.sim.teaching.scenes import load_scenes
-
-    s = load_scenes()['sensor']
-    rng = np.random.default_rng(seed)
-    n = len(x['t'])
-    f = x['force'] + rng.normal(0, s['force_bias'], 3) + rng.normal(0, s['force_noise'], (n, 3))
-    m = x['torque'] + rng.normal(0, s['torque_bias'], 3) + rng.normal(0, s['torque_noise'], (n, 3))
-    windows = segment_indices(x['t'], f, m)
-    assert len(windows) == 1, [(x['t'][a], x['t'][b - 1]) for a, b in windows]
-    a, b = windows[0]
-    ann = d.annotation()
-    assert ann.start - 0.02 <= x['t'][a] and x['t'][b - 1] <= ann.end + 0.02
-    assert (x['t'][b - 1] - x['t'][a]) > 0.6 * (ann.end - ann.start)
-    return a, b
+    return one_window(d, x, seed)
 
 
 @pytest.mark.parametrize(
