@@ -57,7 +57,19 @@ def test_bag_replayed_into_the_running_launch_graph_is_refused_with_one_warning(
         assert wait_for(lambda: probe.labels, 300, 0.5), '\n'.join(graph.text())
         started = time.monotonic()
         play = subprocess.run(
-            [str(BIN / 'kroco'), 'bag', 'play', str(BAG), '--topics', 'wrench', 'pose', 'gripper'],
+            # At twice its speed: the clock rule sees the same recording from an hour ago.
+            [
+                str(BIN / 'kroco'),
+                'bag',
+                'play',
+                str(BAG),
+                '--rate',
+                '2',
+                '--topics',
+                'wrench',
+                'pose',
+                'gripper',
+            ],
             capture_output=True,
             text=True,
             env=env,
