@@ -40,14 +40,9 @@ BURST_QOS = QoSProfile(
 #: burst faster than the callback runs, and none may be dropped by a queue depth.
 ALL_KEPT = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
-#: A bag's recorder and player: contract publishers are reliable and volatile; a deep
-#: queue lets a recorder or a fast replay absorb bursts instead of dropping.
-BAG_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+#: A bag's recorder and player: contract publishers are reliable and volatile; the same
+#: deep queue lets a recorder or a fast replay absorb bursts instead of dropping.
+BAG_QOS = BURST_QOS
 
 #: The player's /clock: only the latest time matters.
 CLOCK_QOS = QoSProfile(
