@@ -103,7 +103,7 @@ def test_the_labels_whole_window_checks_decide_as_the_per_sample_ones():
     """label() checks a window with whole-array reductions (Samples.all_finite, the
     largest wrench component before any norm): the verdicts must be those of the
     per-sample mask and of the exact largest norm, also at the limit itself."""
-    from kroco_ros.core.recognition.classifier import _below, _peak_norm
+    from kroco_ros.core.recognition.window_checks import _below, _peak_norm
     from kroco_ros.core.samples import GRASP_UNKNOWN, SAMPLE_FIELDS
 
     rng = np.random.default_rng(11)
@@ -139,7 +139,7 @@ def test_a_label_refuses_what_a_value_by_value_check_refuses_for_the_same_reason
     as it is, and at 1 kHz, bin-averaged) must give the verdict of checking every value
     first: 'nan' before 'limit' before 'order' (of the times) before 'measure', and a label
     only for a clean window."""
-    from kroco_ros.core.recognition.classifier import _peak_norm
+    from kroco_ros.core.recognition.window_checks import _peak_norm
     from kroco_ros.core.recognition.join import MAX_FORCE_N, MAX_TORQUE_NM
     from kroco_ros.core.samples import SAMPLE_FIELDS
 
