@@ -33,12 +33,13 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 import numpy as np  # noqa: E402
 
 from kroco_ros.core.recognition import corrections as corr  # noqa: E402
-from kroco_ros.core.recognition.classifier import SkillClassifier, one_blas_thread  # noqa: E402
+from kroco_ros.core.recognition.classifier import SkillClassifier  # noqa: E402
 from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.recognition.features import extract  # noqa: E402
 from kroco_ros.core.recognition.model import SkillModel, default_model_path  # noqa: E402
 from kroco_ros.core.recognition.segmentation import segment  # noqa: E402
 from kroco_ros.core.recognition.svm import FIT_THREADS  # noqa: E402
+from kroco_ros.core.recognition.threads import one_blas_thread  # noqa: E402
 from kroco_ros.core.samples import Samples  # noqa: E402
 from kroco_ros.core.skills import SKILLS  # noqa: E402
 

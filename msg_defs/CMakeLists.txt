@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SkillCorrectionReceipt.msg"
   "msg/SkillAnnotation.msg"
   "srv/GetModelInfo.srv"
+  "srv/RollbackModel.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -10,3 +10,5 @@ float32[] probabilities  # same length as skills, sums to 1
 uint32 model_version     # increases with every retraining
 bool unfamiliar          # the window is unlike the model's training windows: ask the teacher, do not trust the skill
 float32 novelty          # how unlike: 0 typical of training, unfamiliar above 1 (definition in docs/recognition.md)
+bool provisional         # true: a label of the window so far, while its contact goes on; the final label has false
+float32 progress         # how far into a typical window of the skill the contact is: 1 for a final label

@@ -14,6 +14,7 @@ from kroco_ros.core.recognition.corrections import CorrectionStore, StoreBusyErr
 from kroco_ros.core.recognition.dataset import Interaction, read_dataset, write_dataset
 from kroco_ros.core.recognition.features import extract, resample_grid
 from kroco_ros.core.recognition.model import SkillModel
+from kroco_ros.core.recognition.receipt import IN_MODEL, REFUSED, STORED
 from kroco_ros.core.samples import KROCO_RATE_HZ, Samples, resample
 from support.windows import press_slide_model, receipts, synthetic_window
 
@@ -82,9 +83,11 @@ def test_label_remembers_and_a_stored_correction_featurises_to_the_labelled_vect
     # The model's own novelty, and the flag that follows from it (contract: above 1).
     assert label.novelty >= 0.0 and label.unfamiliar == (label.novelty > 1.0)
     assert label.candidates(2)[0] == (label.skill, label.confidence)
-    (r,) = receipts(c, [(7, other, 123)])
-    assert r.stored and not r.confirmed and r.reason == '' and r.model_version == 2
-    assert r.window_id == 7 and r.stamp_ns == 123
+    every = []
+    (r,) = receipts(c, [(7, other, 123)], every)
+    # Stored: no model contains it yet (version 0); then the retraining's model does.
+    assert r.stored and not r.confirmed and r.reason == '' and r.model_version == 0
+    assert r.status == STORED and r.window_id == 7 and r.stamp_ns == 123
     (stored,) = list(store.corrections())
     assert np.array_equal(stored.features, extract(w))
     assert np.array_equal(extract(stored.window), extract(w))  # the same window, to the bit
@@ -92,6 +95,10 @@ def test_label_remembers_and_a_stored_correction_featurises_to_the_labelled_vect
     assert stored.predicted == label.skill and stored.skill == other
     assert c.wait_idle(60)
     assert c.model.model_version == 2 and c.model.n_training_windows_ == 21
+    assert [(x.status, x.model_version, x.stamp_ns) for x in every] == [
+        (STORED, 0, 123),
+        (IN_MODEL, 2, 123),
+    ]
     assert (tmp_path / 'model.npz').exists()
     assert SkillModel.load(tmp_path / 'model.npz').model_version == 2
     c.close()
@@ -139,8 +146,8 @@ def test_a_label_refuses_what_a_value_by_value_check_refuses_for_the_same_reason
     as it is, and at 1 kHz, bin-averaged) must give the verdict of checking every value
     first: 'nan' before 'limit' before 'order' (of the times) before 'measure', and a label
     only for a clean window."""
-    from kroco_ros.core.recognition.window_checks import _peak_norm
     from kroco_ros.core.recognition.join import MAX_FORCE_N, MAX_TORQUE_NM
+    from kroco_ros.core.recognition.window_checks import _peak_norm
     from kroco_ros.core.samples import SAMPLE_FIELDS
 
     c = SkillClassifier(base_model, retrain=False)
@@ -188,8 +195,8 @@ def test_refusals_each_get_a_receipt_with_the_reason(base_model, tmp_path):
     assert not by[1].stored and 'unknown window 999' in by[1].reason
     assert not by[2].stored and "unknown skill 'juggle'" in by[2].reason
     assert not by[3].stored and by[3].reason == 'empty skill'
-    assert by[4].stored and by[4].confirmed and by[4].model_version == 2  # an acceptance
-    assert all(r.model_version == 0 for r in got if not r.stored)
+    assert by[4].stored and by[4].confirmed and by[4].status == STORED  # an acceptance
+    assert all(r.model_version == 0 and r.status == REFUSED for r in got if not r.stored)
     assert len(store) == 1 and len(warnings) == 3
     with pytest.raises(BadWindow):
         c.label(synthetic_window('press', rng).slice(0, 1), 2)
@@ -203,7 +210,8 @@ def test_a_burst_is_coalesced_and_a_new_skill_becomes_a_class(base_model, tmp_pa
     for i in range(300):
         c.label(synthetic_window('contour' if i % 3 == 0 else 'press', rng), i)
     items = [(i, 'contour' if i % 3 == 0 else 'press', i) for i in range(300)]
-    got = receipts(c, items)
+    every = []
+    got = receipts(c, items, every)
     assert len(got) == 300 and all(r.stored for r in got)
     assert c.wait_idle(120)
     assert len(store) == 300
@@ -211,7 +219,10 @@ def test_a_burst_is_coalesced_and_a_new_skill_becomes_a_class(base_model, tmp_pa
     # Far fewer retrainings than corrections, each +1, and the last includes them all.
     assert 1 <= c.retrainings < 300
     assert c.model.model_version == 1 + c.retrainings
-    assert max(r.model_version for r in got) <= c.model.model_version
+    # Each correction is told once which version contains it; the last has them all.
+    in_model = {r.stamp_ns: r.model_version for r in every if r.status == IN_MODEL}
+    assert sorted(in_model) == list(range(300)) and len(every) == 600
+    assert max(in_model.values()) == c.model.model_version and min(in_model.values()) >= 2
     assert c.model.n_training_windows_ == 20 + 300
     c.close()
     store.close()
@@ -327,9 +338,11 @@ def test_a_full_filesystem_under_the_store_refuses_and_loses_nothing(base_model,
     reader.close()
 
     (disk / 'filler').unlink()
-    (r,) = receipts(c, [(4, 'press_and_slide', 4)])
-    assert r.stored and r.model_version == v + 1
+    every = []
+    (r,) = receipts(c, [(4, 'press_and_slide', 4)], every)
+    assert r.stored and r.model_version == 0
     assert c.wait_idle(60) and c.model.model_version == v + 1
+    assert every[-1].status == IN_MODEL and every[-1].model_version == v + 1
     c.close()
     store.close()
     again = CorrectionStore(disk / 'corrections.sqlite')

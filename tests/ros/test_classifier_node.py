@@ -6,8 +6,8 @@ import pytest
 pytest.importorskip('rclpy')
 
 
-from kroco_msgs.msg import ContactWindow, SkillCorrection
-from kroco_msgs.srv import GetModelInfo
+from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt
+from kroco_msgs.srv import GetModelInfo, RollbackModel
 from kroco_ros.core.samples import Samples
 from kroco_ros.messages.convert import window_to_msg
 from support.classifier_graph import classifier_graph, save_press_slide_model
@@ -44,19 +44,29 @@ def test_labels_windows_and_retrains_on_corrections(graph):
     # The teacher says window 102 was a slide after all, and accepts window 101.
     corr.publish(SkillCorrection(window_id=102, skill='press_and_slide'))
     corr.publish(SkillCorrection(window_id=101, skill='press_and_slide'))
-    assert spin_until(ex, lambda: len(peer.receipts) == 2, 15)
-    r = {m.window_id: m for m in peer.receipts}
-    assert r[102].stored and not r[102].confirmed and r[102].model_version == 2
-    assert r[101].stored and r[101].confirmed and r[101].reason == ''
+    # Each is receipted twice: stored (no model has it yet), then in the model that does.
+    assert spin_until(ex, lambda: len(peer.receipts) == 4, 15)
+    r = {(m.window_id, m.status): m for m in peer.receipts}
+    STORED, IN_MODEL = SkillCorrectionReceipt.STORED, SkillCorrectionReceipt.IN_MODEL
+    assert r[102, STORED].stored and not r[102, STORED].confirmed
+    assert r[102, STORED].model_version == 0
+    assert r[101, STORED].stored and r[101, STORED].confirmed and r[101, STORED].reason == ''
     assert spin_until(ex, lambda: node.model.model_version >= 2 and node.core.stored == 2, 15)
+    assert {r[w, IN_MODEL].model_version for w in (101, 102)} <= {2, 3}
+    assert r[101, IN_MODEL].teacher == '' and not r[101, IN_MODEL].withdraw
     stored = list(node.store.corrections())
     assert [c.skill for c in stored] == ['press_and_slide', 'press_and_slide']
     assert stored[0].window_id == 102 and stored[0].predicted == 'press'
     assert spin_until(ex, lambda: node.model.n_training_windows_ == 42, 15)
 
+    # An open window's update is not labelled: its label comes with the closed window.
+    update = window_to_msg(synthetic_window('press', rng, t0=T0 + 100), 200, 'base')
+    update.open = True
+    pub.publish(update)
     pub.publish(window_to_msg(synthetic_window('press', rng, t0=T0 + 100), 200, 'base'))
     assert spin_until(ex, lambda: len(labels) == 5)
-    assert labels[-1].model_version >= 2
+    assert labels[-1].model_version >= 2 and node.open_updates == 1
+    assert not any(m.provisional for m in labels) and all(m.progress == 1.0 for m in labels)
 
     client = peer.create_client(GetModelInfo, '/kroco_classifier/get_model_info')
     assert client.wait_for_service(timeout_sec=5)
@@ -65,6 +75,26 @@ def test_labels_windows_and_retrains_on_corrections(graph):
     info = future.result()
     assert info.model_version == node.model.model_version and len(info.feature_names) == 30
     assert '2 corrections' in info.trained_on
+    assert info.corrections_stored == 2 and info.corrections_in_model == 2
+    assert info.damaged_rows == 0 and info.retrain_failures == 0 and not info.last_retrain_error
+    assert info.versions[0] == 0 and info.model_version in info.versions
+
+    # Window 102's verdict withdrawn by a named teacher; then back to the model file.
+    corr.publish(SkillCorrection(window_id=102, withdraw=True, teacher='ana'))
+    assert spin_until(ex, lambda: sum(m.withdraw for m in peer.receipts) == 2, 15)
+    w = [m for m in peer.receipts if m.withdraw]
+    assert [m.status for m in w] == [STORED, IN_MODEL] and w[0].teacher == 'ana'
+    assert spin_until(ex, lambda: node.model.n_training_windows_ == 41, 15)
+    rollback = peer.create_client(RollbackModel, '/kroco_classifier/rollback_model')
+    assert rollback.wait_for_service(timeout_sec=5)
+    future = rollback.call_async(RollbackModel.Request(model_version=0))
+    assert spin_until(ex, future.done, 30)
+    done = future.result()
+    assert done.ok and done.model_version == node.model.model_version
+    assert node.model.n_training_windows_ == 40 and len(node.store) == 3  # nothing deleted
+    future = rollback.call_async(RollbackModel.Request(model_version=999))
+    assert spin_until(ex, future.done, 30)
+    assert not future.result().ok and 'no model version 999' in future.result().message
     assert not warnings
 
 
@@ -144,10 +174,15 @@ def test_a_thousand_corrections_in_a_second_all_get_a_receipt(graph):
         m = SkillCorrection(window_id=1000 + k % n_windows, skill='press')
         m.header.stamp.sec, m.header.stamp.nanosec = 1, k
         corr.publish(m)
-    assert spin_until(ex, lambda: len(peer.receipts) == 1000, 120)
-    assert sorted(m.correction_stamp.nanosec for m in peer.receipts) == list(range(1000))
-    assert all(m.stored and m.confirmed for m in peer.receipts)
+    first = peer.receipts  # the stored receipts, then the in-model ones as retrainings end
+    assert spin_until(ex, lambda: sum(m.status == m.STORED for m in first) == 1000, 120)
+    stored = [m for m in first if m.status == m.STORED]
+    assert sorted(m.correction_stamp.nanosec for m in stored) == list(range(1000))
+    assert all(m.stored and m.confirmed and m.model_version == 0 for m in stored)
     assert len(node.store) == 1000
+    assert spin_until(ex, lambda: len(first) == 2000, 120)
+    in_model = [m for m in first if m.status == m.IN_MODEL]
+    assert sorted(m.correction_stamp.nanosec for m in in_model) == list(range(1000))
 
 
 def test_a_burst_of_a_thousand_windows_is_labelled_whole(graph):

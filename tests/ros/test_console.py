@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from textual.widgets import RichLog
 
-from kroco_ros.core.recognition.receipt import Receipt
+from kroco_ros.core.recognition.receipt import IN_MODEL, REFUSED, STORED, Receipt
 from kroco_ros.core.skills import SKILLS
 from kroco_ros.nodes.console import ConsoleApp, LabelRow
 
@@ -51,13 +51,18 @@ def test_the_teacher_accepts_and_corrects_with_single_keys():
             # Up to the first label, accept it.
             await pilot.press('up', 'a')
             assert sent[-1] == (11, 'press')
-            app.add_receipt(Receipt(12, 1, 'press_and_slide', True, False, '', 2))
-            app.add_receipt(Receipt(11, 2, 'press', False, False, 'unknown window 11', 0))
+            stored = Receipt(12, 1, 'press_and_slide', True, False, '', 0, STORED)
+            app.add_receipt(stored)
+            await pilot.pause()
+            assert 'press_and_slide: stored' in _cell(app, 12, 'receipt')
+            app.add_receipt(stored.later(IN_MODEL, 2))
+            app.add_receipt(Receipt(11, 2, 'press', False, False, 'unknown window 11', 0, REFUSED))
             app.add_label(_row(13, 'press', 0.9, version=2, start=110.0))
             await pilot.pause()
-            assert 'press_and_slide: stored v2' in _cell(app, 12, 'receipt')
+            assert 'press_and_slide: in model v2' in _cell(app, 12, 'receipt')
             log = ' '.join(line.text for line in app.query_one(RichLog).lines)
-            assert 'corrected to press_and_slide: stored, in model version 2' in log
+            assert 'corrected to press_and_slide: stored' in log
+            assert 'press_and_slide: in model version 2' in log
             assert 'refused: unknown window 11' in _cell(app, 11, 'receipt')
             assert 'model version 2' in app.sub_title
             # Having moved up, the cursor stays where the teacher put it.
@@ -134,10 +139,12 @@ def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context
             assert all(app.labels[500 + i].skill != 'contour' for i in range(3))
             # The teacher walks up the list and presses 4 (contour) on each row.
             await pilot.press('4', 'up', '4', 'up', '4')
-            assert await wait(pilot, lambda: len(app.receipts) == 3)
+            # Each is receipted as stored, then as in the model that contains it.
+            assert await wait(pilot, lambda: len(app.receipts) == 6)
             await pilot.pause()
             assert all(r.stored and r.skill == 'contour' for r in app.receipts)
-            assert all('stored' in _cell(app, 500 + i, 'receipt') for i in range(3))
+            assert sorted(r.status for r in app.receipts) == [STORED] * 3 + [IN_MODEL] * 3
+            assert all('in model' in _cell(app, 500 + i, 'receipt') for i in range(3))
             assert await wait(
                 pilot, lambda: node.core.wait_idle(0) and node.model.model_version >= 2
             )

@@ -16,6 +16,7 @@ _TYPES = {
     'float32': 'float',
     'float64': 'double',
     'int8': 'int8',
+    'uint8': 'uint8',
     'uint32': 'uint32',
     'string': 'string',
     'bool': 'boolean',
@@ -48,6 +49,46 @@ def test_contract_lists_the_six_messages():
         'SkillCorrectionReceipt',
         'SkillAnnotation',
     }
+
+
+def _contract_services():
+    """name -> (request fields, response fields) of the contract's service blocks."""
+    text = CONTRACT.read_text()
+    out = {}
+    for name, body in re.findall(r'`(\w+)\.srv`[^\n]*\n```\n(.*?)```', text, re.S):
+        halves = body.split('---')
+        out[name] = tuple(_fields(h) for h in halves)
+    return out
+
+
+def _fields(body: str) -> dict[str, str]:
+    fields = {}
+    for line in body.splitlines():
+        line = line.split('#', 1)[0].strip()
+        if line and '=' not in line:
+            typ, field = line.split()
+            base = _TYPES[typ.rstrip('[]')]
+            fields[field] = f'sequence<{base}>' if typ.endswith('[]') else base
+    return fields
+
+
+def test_generated_services_match_the_contract():
+    import kroco_msgs.srv
+
+    services = _contract_services()
+    assert set(services) == {'GetModelInfo', 'RollbackModel'}
+    for name, (request, response) in services.items():
+        cls = getattr(kroco_msgs.srv, name)
+        assert cls.Request.get_fields_and_field_types() == request, name
+        assert cls.Response.get_fields_and_field_types() == response, name
+
+
+def test_receipt_statuses_are_the_messages_constants():
+    from kroco_msgs.msg import SkillCorrectionReceipt as M
+    from kroco_ros.core.recognition import receipt
+
+    for name in ('REFUSED', 'STORED', 'IN_MODEL', 'RETRAIN_FAILED'):
+        assert getattr(M, name) == getattr(receipt, name), name
 
 
 @pytest.mark.parametrize('name', sorted(_contract_messages()))

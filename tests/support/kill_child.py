@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for supp
 from kroco_ros.core.recognition.classifier import SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore
 from kroco_ros.core.recognition.model import SkillModel
+from kroco_ros.core.recognition.receipt import REFUSED, STORED
 from support.windows import synthetic_window
 
 
@@ -44,7 +45,8 @@ def main() -> None:
 
     def reply(r):
         emit(window_id=r.window_id, stamp=r.stamp_ns, stored=r.stored, version=r.model_version)
-        answered.release()
+        if r.status in (REFUSED, STORED):  # the first answer (a second says in which model)
+            answered.release()
 
     k = 0
     while True:  # until killed

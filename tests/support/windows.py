@@ -9,6 +9,7 @@ import numpy as np
 
 from kroco_ros.core.recognition.features import extract_many
 from kroco_ros.core.recognition.model import SkillModel
+from kroco_ros.core.recognition.receipt import REFUSED, STORED
 from kroco_ros.core.samples import Samples
 
 T0 = 1_765_000_000.0
@@ -45,14 +46,19 @@ def press_slide_model(rng, pairs: int, **kw) -> SkillModel:
     )
 
 
-def receipts(c, items):
-    """Submit (window_id, skill, stamp) corrections to classifier `c`; their receipts."""
+def receipts(c, items, every=None):
+    """Submit (window_id, skill, stamp) corrections to classifier `c`; the first receipt
+    of each (stored or refused), in the order they came. `every`, a list, also gets the
+    later ones (in model, retraining failed) as they come."""
     got, done = [], threading.Event()
 
     def reply(r):
-        got.append(r)
-        if len(got) == len(items):
-            done.set()
+        if every is not None:
+            every.append(r)
+        if r.status in (REFUSED, STORED):
+            got.append(r)
+            if len(got) == len(items):
+                done.set()
 
     for wid, skill, stamp in items:
         c.submit(wid, skill, stamp, reply)

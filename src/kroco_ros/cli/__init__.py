@@ -26,6 +26,7 @@ _HELP: dict[str, str] = {
         'the teaching console: see each label as it arrives, accept or correct it with one key'
     ),
     'corrections': "export or inspect the teacher's stored corrections",
+    'model': "show a running classifier's model, or roll it back to an earlier version",
     'simulate': (
         'simulate kinesthetic teaching; write a KROCO-layout dataset (and optionally a bag)'
     ),

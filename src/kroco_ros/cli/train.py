@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
 
     tw = load_windows(args.dataset, args.rate, args.skip_bad, args.quiet)
     Z, skills, trained_on = tw.features, list(tw.skills), Path(args.dataset).name
+    groups = list(tw.environments)
     if args.corrections:
         from ..core.recognition.corrections import CorrectionStore, StoreError
 
@@ -62,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
         Zc, sc = store.training_set()
         store.close()
         Z, skills = np.vstack([Z, Zc]), skills + sc
+        groups += ['correction'] * len(sc)
         trained_on += f' + {len(sc)} corrections'
         if not args.quiet:
             print(f'{len(sc)} corrections from {args.corrections}')
@@ -75,8 +77,9 @@ def run(args: argparse.Namespace) -> int:
             'entries_skipped': len(tw.skipped),
             'entries_with_several_windows': len(tw.several),
         },
-    ).fit(Z, skills)
+    ).fit(Z, skills, groups)
     elapsed = time.perf_counter() - t0
+    asking = _ask_calibration(model, groups)
     try:
         model.save(args.output)
     except OSError as e:
@@ -91,5 +94,26 @@ def run(args: argparse.Namespace) -> int:
             f'trained on {model.n_training_windows_} windows, {len(model.classes_)} skills '
             f'({", ".join(model.classes_)}) in {elapsed:.2f} s (incl. C search)'
         )
+        if asking:
+            print(
+                f'ask below confidence {asking["ask_below"]:.2f}: on {asking["held_out"]} it '
+                f'catches {asking["wrong_caught"]:.0%} of the wrong labels and asks '
+                f'{asking["right_asked"]:.0%} of the right ones'
+            )
         print(f'wrote {args.output}')
     return 0
+
+
+def _ask_calibration(model, groups: list[str]) -> dict | None:
+    """Choose the model's ask threshold on held-out groups (core/recognition/asking.py)
+    and keep it in its metadata; None when the data has fewer than two groups."""
+    from ..core.recognition.asking import ask_threshold, held_out_labels
+
+    if len(set(groups)) < 2:
+        return None
+    held_out = held_out_labels(model.training_features_, model.training_skills_, groups, model.C_)
+    asking = ask_threshold(*held_out)
+    model.extra_metadata = dict(
+        model.extra_metadata or {}, ask_below=asking['ask_below'], ask_calibration=asking
+    )
+    return asking

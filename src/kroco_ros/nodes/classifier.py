@@ -23,7 +23,7 @@ import threading
 from rclpy.node import Node
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt, SkillLabel
-from kroco_msgs.srv import GetModelInfo
+from kroco_msgs.srv import GetModelInfo, RollbackModel
 from kroco_ros.core.inbox import Inbox
 from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore, StoreError, default_store_path
@@ -88,6 +88,8 @@ class Classifier(Node):
         self.create_subscription(ContactWindow, CONTACT_WINDOWS, self._on_window, BURST_QOS)
         self.create_subscription(SkillCorrection, SKILL_CORRECTIONS, self._on_correction, ALL_KEPT)
         self.create_service(GetModelInfo, '~/get_model_info', self._on_model_info)
+        self.create_service(RollbackModel, '~/rollback_model', self._on_rollback)
+        self.open_updates = 0  # open windows' updates received (labelled when closed)
 
     @property
     def model(self) -> SkillModel:
@@ -110,6 +112,11 @@ class Classifier(Node):
                 self.limiter.warn('label', f'window {msg.id} not labelled: {e}')
 
     def _label(self, msg: ContactWindow) -> None:
+        if msg.open:
+            # An open window's update (docs/contract.md): its final label comes with the
+            # closed window, which holds every sample.
+            self.open_updates += 1
+            return
         try:
             label = self.core.label(msg_to_window(msg), msg.id)
         except (WindowFormatError, BadWindow) as e:
@@ -127,6 +134,8 @@ class Classifier(Node):
         out.model_version = label.model_version
         out.novelty = label.novelty
         out.unfamiliar = label.unfamiliar
+        out.provisional = False  # the closed window: the final label
+        out.progress = 1.0
         self.pub.publish(out)
         ask = (
             f', unfamiliar (novelty {label.novelty:.1f}): ask the teacher'
@@ -138,7 +147,12 @@ class Classifier(Node):
     def _on_correction(self, msg: SkillCorrection) -> None:
         stamp = msg.header.stamp
         self.core.submit(
-            msg.window_id, msg.skill, stamp.sec * 1_000_000_000 + stamp.nanosec, self._send
+            msg.window_id,
+            msg.skill,
+            stamp.sec * 1_000_000_000 + stamp.nanosec,
+            self._send,
+            teacher=msg.teacher,
+            withdraw=msg.withdraw,
         )
 
     def _send(self, r: Receipt) -> None:
@@ -151,6 +165,9 @@ class Classifier(Node):
         out.confirmed = r.confirmed
         out.reason = r.reason
         out.model_version = r.model_version
+        out.status = r.status
+        out.teacher = r.teacher
+        out.withdraw = r.withdraw
         self.receipts.publish(out)
 
     def _on_model_info(self, request, response):
@@ -160,6 +177,26 @@ class Classifier(Node):
         response.model_version = int(m.model_version)
         response.training_windows = int(m.n_training_windows_)
         response.trained_on = str(m.trained_on)
+        c = self.core
+        response.corrections_stored = self.store.n_counted()
+        response.corrections_in_model = int((m.extra_metadata or {}).get('n_corrections', 0))
+        response.damaged_rows = len(self.store.damaged)
+        response.retrain_failures = c.retrain_failures
+        response.last_retrain_error = c.last_retrain_error
+        response.versions = [0, *self.store.versions()]
+        response.ask_below = float(m.ask_below)
+        return response
+
+    def _on_rollback(self, request, response):
+        # Waits for the retraining (well under a second with 1,000 corrections); the
+        # windows that arrive meanwhile wait in the middleware's queue (BURST_QOS).
+        response.ok, response.message, response.model_version = self.core.rollback(
+            int(request.model_version), timeout=ROLLBACK_WAIT_S
+        )
+        if not response.ok:
+            self.get_logger().warning(
+                f'rollback to version {request.model_version}: {response.message}'
+            )
         return response
 
     def close(self) -> None:
@@ -177,6 +214,8 @@ class Classifier(Node):
         )
 
 
+#: The longest a rollback waits for the corrections being stored and its retraining.
+ROLLBACK_WAIT_S = 20.0
 #: The labelling inbox: a burst of a thousand windows (a replay at speed, a segmenter
 #: catching up) waits whole; 256 MiB holds 2 million samples, 20 of the longest windows.
 WINDOW_INBOX = 2000

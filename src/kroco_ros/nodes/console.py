@@ -27,7 +27,7 @@ from textual.binding import Binding, BindingType
 from textual.coordinate import Coordinate
 from textual.widgets import DataTable, Footer, Header, RichLog, Static
 
-from ..core.recognition.receipt import Receipt
+from ..core.recognition.receipt import IN_MODEL, RETRAIN_FAILED, Receipt
 from ..core.recognition.scoring import Annotation, most_overlapping, overlap
 from ..core.skills import SKILLS
 
@@ -153,22 +153,29 @@ class ConsoleApp(App):
     def add_receipt(self, r: Receipt) -> None:
         self.receipts.append(r)
         log = self.query_one(RichLog)
-        if r.stored:
-            what = 'accepted' if r.confirmed else f'corrected to {r.skill}'
-            when = f', in model version {r.model_version}' if r.model_version else ''
-            text = f'{"accepted" if r.confirmed else r.skill}: stored' + (
-                f' v{r.model_version}' if r.model_version else ''
+        what = 'withdrawn' if r.withdraw else ('accepted' if r.confirmed else r.skill)
+        if r.status == IN_MODEL:
+            text = f'{what}: in model v{r.model_version}'
+            log.write(f'window {r.window_id}: {what}: [green]in model version {r.model_version}[/]')
+        elif r.status == RETRAIN_FAILED:
+            text = f'{what}: stored, not learnt'
+            log.write(f'window {r.window_id}: {what}: [b red]retraining failed[/]: {r.reason}')
+        elif r.stored:
+            text = f'{what}: stored'
+            verb = (
+                'withdrawn'
+                if r.withdraw
+                else ('accepted' if r.confirmed else f'corrected to {r.skill}')
             )
-            log.write(f'window {r.window_id}: {what}: [green]stored[/]{when}')
+            log.write(f'window {r.window_id}: {verb}: [green]stored[/]')
         else:
             text = f'refused: {r.reason}'
             log.write(f'window {r.window_id}: {r.skill}: [b red]refused[/]: {r.reason}')
         key = str(r.window_id)
         table = self.query_one(DataTable)
         if key in table.rows:
-            table.update_cell(
-                key, 'receipt', f'[green]{text}[/]' if r.stored else f'[red]{text}[/]'
-            )
+            ok = r.stored and r.status != RETRAIN_FAILED
+            table.update_cell(key, 'receipt', f'[green]{text}[/]' if ok else f'[red]{text}[/]')
 
     # -- what the teacher does ----------------------------------------------------------
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
@@ -287,6 +294,9 @@ class RosBridge:
             bool(m.confirmed),
             m.reason,
             int(m.model_version),
+            int(m.status),
+            m.teacher,
+            bool(m.withdraw),
         )
         self.app.call_from_thread(self.app.add_receipt, r)
 

@@ -7,22 +7,27 @@ corrects it, the correction retrains the classifier):
 - `label(window, window_id)`: the skill, its confidence, the probabilities over the
   model's skills and the model version; the window and its Table I features are kept
   (the last `cache_size`) so the teacher can still judge it.
-- `submit(window_id, skill, stamp_ns, reply)`: returns at once; a worker thread checks
-  the correction, appends it durably to the store (core.recognition.corrections) and only then calls
-  `reply(Receipt)`; refusals (empty or unknown skill, unknown window, a disk that refuses)
-  get a receipt too, with the reason.
+- `submit(window_id, skill, stamp_ns, reply, teacher=, withdraw=)`: returns at once; a
+  worker thread checks the correction (or the withdrawal of a window's latest verdict),
+  appends it durably to the store (core.recognition.corrections) and only then calls
+  `reply(Receipt)` (STORED, model version 0: no model contains it yet); refusals (empty or
+  unknown skill, unknown window, a disk that refuses) get a REFUSED receipt with the
+  reason. Once a retraining that contains it succeeds, `reply` gets a second receipt,
+  IN_MODEL with that model's version; if it fails, RETRAIN_FAILED with the error (once),
+  and the failure is counted (`retrain_failures`, `last_retrain_error`).
 - retraining on a second worker: a burst of corrections is coalesced into one retraining
   on the base model's training set plus the latest verdict on every stored window; the new
   model replaces the old one in one assignment (labels never wait for it), then is saved
   atomically beside the store. `model_version` grows by one per retraining and never goes
   back: its high-water mark is kept in the store, so also not across restarts or when the
-  model file changes.
+  model file changes. `rollback(version)` returns to an earlier version's training set as
+  a new version (core/recognition/store_versions.py).
 """
 
 from __future__ import annotations
 
 import collections
-import os
+import functools
 import queue
 import threading
 from collections.abc import Callable
@@ -36,37 +41,12 @@ from ..skills import MAX_SKILL_NAME, SKILLS, UnknownSkillError, shown, skill_id
 from .corrections import CorrectionStore
 from .model import SkillModel
 from .model_file import ModelError
-from .receipt import Receipt
+from .receipt import IN_MODEL, MAX_TEACHER, REFUSED, RETRAIN_FAILED, STORED, Receipt
 from .store_rows import damaged_text
+from .threads import lower_thread_priority, one_blas_thread
 from .window_checks import BadWindow, check_window
 
-_VERSION_KEY = 'model_version'
-#: How much lower the retraining worker (and the fitting threads it starts) runs than the
-#: labels: its fits use both cores when they are free and give them up at once to a label.
-RETRAIN_NICE = 10
-
-
-def one_blas_thread() -> None:
-    """Limit the process's BLAS to one thread. A classifier's matrices are small (hundreds
-    of rows): a second OpenBLAS thread saves nothing, and after each call it spins, so it
-    took a core from the labels and from the fitting threads (a retraining with 1,000
-    corrections cost 80 ms more CPU with two BLAS threads than with one, docs/corrections.md).
-    The SVM fits run on their own threads instead (core.recognition.svm.FIT_THREADS)."""
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1, user_api='blas')
-
-
-def lower_thread_priority() -> None:
-    """Raise the calling thread's nice value by RETRAIN_NICE (Linux: per thread, and
-    threads it starts inherit it). Elsewhere, or if refused, the thread keeps its
-    priority."""
-    try:
-        tid = threading.get_native_id()
-        now = os.getpriority(os.PRIO_PROCESS, tid)
-        os.setpriority(os.PRIO_PROCESS, tid, min(19, now + RETRAIN_NICE))
-    except (AttributeError, OSError):
-        pass
+_VERSION_KEY = 'model_version'  # the versions' high-water mark (store_versions.py)
 
 
 @dataclass(frozen=True)
@@ -129,6 +109,11 @@ class SkillClassifier:
         self.stored = 0
         self.refused = 0
         self.retrainings = 0
+        self.retrain_failures = 0
+        self.last_retrain_error = ''
+        # Corrections stored in this run that no model contains yet: row id -> (receipt,
+        # where to send the next one, whether a failure was already told).
+        self._awaiting: dict[int, tuple[Receipt, Callable[[Receipt], None] | None, bool]] = {}
         if store is not None:
             # Windows labelled before a restart can still be corrected.
             for wid, w, z, skill, version in store.remembered_windows(self.cache_size):
@@ -186,40 +171,57 @@ class SkillClassifier:
 
     # -- corrections --------------------------------------------------------------------
     def submit(
-        self, window_id: int, skill: str, stamp_ns: int, reply: Callable[[Receipt], None]
+        self,
+        window_id: int,
+        skill: str,
+        stamp_ns: int,
+        reply: Callable[[Receipt], None],
+        *,
+        teacher: str = '',
+        withdraw: bool = False,
     ) -> None:
-        """Queue a correction (never blocks); `reply(receipt)` is called from the worker."""
+        """Queue a correction (never blocks); `reply(receipt)` is called from the worker,
+        once when it is stored or refused and once more when the retraining meant to
+        contain it succeeds (IN_MODEL) or fails (RETRAIN_FAILED)."""
         with self._lock:
             self._pending += 1
-        self._queue.put((int(window_id), str(skill), int(stamp_ns), reply))
+        self._queue.put((int(window_id), str(skill), int(stamp_ns), reply, str(teacher), withdraw))
 
-    def correct(self, window_id: int, skill: str, stamp_ns: int = 0) -> Receipt:
-        """Check and store one correction now (blocking: it waits for the disk)."""
+    def correct(
+        self,
+        window_id: int,
+        skill: str,
+        stamp_ns: int = 0,
+        *,
+        teacher: str = '',
+        withdraw: bool = False,
+        reply: Callable[[Receipt], None] | None = None,
+    ) -> Receipt:
+        """Check and store one correction (or withdrawal) now, blocking: it waits for the
+        disk. The later receipt (IN_MODEL, RETRAIN_FAILED) goes to `reply`."""
+        who = shown(teacher)
+        refuse = functools.partial(self._refuse, window_id, skill, stamp_ns, who, withdraw)
+        if len(teacher) > MAX_TEACHER:
+            return refuse(f'teacher name of {len(teacher)} characters (at most {MAX_TEACHER})')
+        if self.store is None:
+            return refuse('this classifier keeps no corrections')
+        if withdraw:
+            return self._withdraw(window_id, stamp_ns, teacher, refuse, reply)
         try:
             name = skill_id(skill) if len(skill) > MAX_SKILL_NAME or skill.strip() else ''
         except UnknownSkillError:
-            return self._refuse(
-                window_id,
-                skill,
-                stamp_ns,
-                f'unknown skill {shown(skill)!r} (one of {", ".join(SKILLS)})',
-            )
+            return refuse(f'unknown skill {shown(skill)!r} (one of {", ".join(SKILLS)})')
         if not name:
-            return self._refuse(window_id, skill, stamp_ns, 'empty skill')
-        if self.store is None:
-            return self._refuse(window_id, skill, stamp_ns, 'this classifier keeps no corrections')
+            return refuse('empty skill')
         with self._lock:
             seen = self._windows.get(window_id)
         if seen is None:
-            return self._refuse(
-                window_id,
-                skill,
-                stamp_ns,
+            return refuse(
                 f'unknown window {window_id} (the last {self.cache_size} labelled windows '
-                'can be corrected)',
+                'can be corrected)'
             )
         try:
-            self.store.add(
+            row = self.store.add(
                 seen.window,
                 seen.features,
                 name,
@@ -227,31 +229,54 @@ class SkillClassifier:
                 stamp_ns=stamp_ns,
                 predicted=seen.skill,
                 model_version=seen.model_version,
+                teacher=teacher,
             )
         except Exception as e:  # OSError, sqlite3.Error: a full disk, a read-only store
             self._warn('store', f'correction of window {window_id} could not be stored: {e}')
-            return self._refuse(window_id, skill, stamp_ns, f'could not be stored: {e}')
+            return refuse(f'could not be stored: {e}')
+        confirmed = name == seen.skill
+        verdict = 'accepted' if confirmed else f'corrected from {seen.skill}'
+        self._info(f'window {window_id}: {name} {verdict}' + (f' by {who}' if teacher else ''))
+        return self._stored(
+            Receipt(window_id, stamp_ns, name, True, confirmed, '', 0, STORED, who), row, reply
+        )
+
+    def _withdraw(self, window_id, stamp_ns, teacher, refuse, reply) -> Receipt:
+        assert self.store is not None  # (checked by correct)
+        try:
+            row = self.store.withdraw(window_id, stamp_ns=stamp_ns, teacher=teacher)
+        except Exception as e:
+            self._warn('store', f'withdrawal for window {window_id} could not be stored: {e}')
+            return refuse(f'could not be stored: {e}')
+        if row is None:
+            return refuse(f'window {window_id} has no stored verdict to withdraw')
+        self._info(f'window {window_id}: verdict withdrawn')
+        receipt = Receipt(window_id, stamp_ns, '', True, False, '', 0, STORED, shown(teacher), True)
+        return self._stored(receipt, row, reply)
+
+    def _stored(self, receipt: Receipt, row: int, reply) -> Receipt:
+        """Count a stored correction, want a retraining, and await the model that has it."""
         with self._lock:
             self.stored += 1
             if self.retrain_enabled:
-                running = self._retraining_version
-                first = (running or self.model.model_version) + 1
+                self._awaiting[row] = (receipt, reply, False)
                 self._retrain_wanted = True
                 self._idle.notify_all()
-            else:
-                first = 0
-        confirmed = name == seen.skill
-        verdict = 'accepted' if confirmed else f'corrected from {seen.skill}'
-        self._info(f'window {window_id}: {name} {verdict}')
-        return Receipt(window_id, stamp_ns, name, True, confirmed, '', first)
+        if not self.retrain_enabled:
+            return receipt.later(STORED, 0, 'retraining is off: no model will contain it')
+        return receipt
 
-    def _refuse(self, window_id: int, skill: str, stamp_ns: int, reason: str) -> Receipt:
+    def _refuse(
+        self, window_id: int, skill: str, stamp_ns: int, teacher: str, withdraw: bool, reason: str
+    ) -> Receipt:
         self.refused += 1
         if not reason.startswith('could not be stored'):
             self._warn('refused', f'correction for window {window_id} refused: {reason}')
         # The skill as named, unless a sender's string is far too long to be one: a refusal
         # never carries a payload back.
-        return Receipt(window_id, stamp_ns, shown(skill), False, False, reason, 0)
+        return Receipt(
+            window_id, stamp_ns, shown(skill), False, False, reason, 0, REFUSED, teacher, withdraw
+        )
 
     def _correction_loop(self) -> None:
         while True:
@@ -261,8 +286,10 @@ class SkillClassifier:
             if len(item) == 2:
                 self._keep_window(*item)
                 continue
-            window_id, skill, stamp_ns, reply = item
-            receipt = self.correct(window_id, skill, stamp_ns)
+            window_id, skill, stamp_ns, reply, teacher, withdraw = item
+            receipt = self.correct(
+                window_id, skill, stamp_ns, teacher=teacher, withdraw=withdraw, reply=reply
+            )
             try:
                 reply(receipt)
             finally:
@@ -313,20 +340,78 @@ class SkillClassifier:
             new = self.base.retrained(Z, skills)
         except (ValueError, ModelError) as e:
             self._warn('retrain', f'retraining failed, the current model stays: {e}')
+            self._failed(up_to, str(e))
             return
         new.model_version = version
         try:
-            self.store.set_meta(_VERSION_KEY, version)  # before anyone sees the version
+            self.store.record_version(version, up_to)  # before anyone sees the version
         except Exception as e:
             self._warn('version', f'model version {version} could not be recorded: {e}')
         self.model = new
         self.retrainings += 1
         self._info(f'retrained on {len(skills)} corrections: model version {version}')
+        self._in_model(up_to, version)
         if self.retrained_model_path is not None:
             try:
                 new.save(self.retrained_model_path)
             except OSError as e:
                 self._warn('save', f'retrained model not saved to {self.retrained_model_path}: {e}')
+
+    def _in_model(self, up_to: int, version: int) -> None:
+        """Tell each correction the new model contains that it does."""
+        with self._lock:
+            done = {k: v for k, v in self._awaiting.items() if k <= up_to}
+            for k in done:
+                del self._awaiting[k]
+        for receipt, reply, _ in done.values():
+            if reply is not None:
+                reply(receipt.later(IN_MODEL, version))
+
+    def _failed(self, up_to: int, error: str) -> None:
+        """Count a failed retraining and tell the corrections it was to contain, once each
+        (they stay stored, and the next retraining tries again)."""
+        with self._lock:
+            self.retrain_failures += 1
+            self.last_retrain_error = error
+            tell = [(k, v) for k, v in self._awaiting.items() if k <= up_to and not v[2]]
+            for k, (receipt, reply, _) in tell:
+                self._awaiting[k] = (receipt, reply, True)
+        for _, (receipt, reply, _) in tell:
+            if reply is not None:
+                reply(receipt.later(RETRAIN_FAILED, 0, f'retraining failed: {error}'))
+
+    def rollback(self, version: int, timeout: float = 60.0) -> tuple[bool, str, int]:
+        """Return to the training set of an earlier version (0: the model file without any
+        correction): (ok, why not, the version now labelling). The corrections stored after
+        it are left out from then on, kept in the store; the model made again gets a new
+        version number. Waits for that retraining (up to `timeout`)."""
+        why = self._cannot_roll_back(version, timeout)
+        if not why:
+            before = self.model.model_version
+            with self._lock:
+                self._retrain_wanted = True
+                self._idle.notify_all()
+            if not self.wait_idle(timeout) or self.model.model_version == before:
+                why = f'the retraining did not finish: {self.last_retrain_error or "timeout"}'
+        v = self.model.model_version
+        if not why:
+            self._info(f'rolled back to the training set of version {version}: version {v}')
+        return not why, why, v
+
+    def _cannot_roll_back(self, version: int, timeout: float) -> str:
+        """Why a rollback to `version` cannot be made ('' once it is stored)."""
+        if self.store is None or not self.retrain_enabled:
+            return 'this classifier does not retrain on corrections'
+        known = self.store.versions()
+        if version != 0 and version not in known:
+            return f'no model version {version} to return to (0 or one of {shown(str(known))})'
+        if not self.wait_idle(timeout):
+            return 'corrections are still being stored or learnt; try again'
+        try:
+            self.store.roll_back_to(version)
+        except Exception as e:  # a disk that refuses
+            return f'the rollback could not be stored: {e}'
+        return ''
 
     def _report_damaged(self) -> None:
         assert self.store is not None

@@ -26,19 +26,18 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
-import json
 import os
 import sqlite3
 import threading
 import time
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..samples import KROCO_RATE_HZ, Samples, resample
+from ..samples import Samples
 from ..skills import skill_id
+from . import store_versions
 from .features import N_FEATURES
 from .store_rows import (
     INSERT,
@@ -46,9 +45,13 @@ from .store_rows import (
     SCHEMA_VERSION,
     DamagedRow,
     StoreBusyError,
+    StoredCorrection,
     StoreError,
     check_tables,
     features_of,
+    keep_window,
+    kept_windows,
+    migrate,
     move_aside,
     not_a_store,
     pack,
@@ -68,20 +71,6 @@ def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
 
 def default_store_path(environ: Mapping[str, str] | None = None) -> Path:
     return default_data_dir(environ) / 'corrections.sqlite'
-
-
-@dataclass(frozen=True)
-class StoredCorrection:
-    id: int  # row id: the order corrections were stored in
-    window_id: int
-    stamp_ns: int  # the correction's header stamp
-    skill: str
-    predicted: str  # the label the teacher judged
-    confirmed: bool  # the same skill as the label
-    model_version: int  # the model version that labelled the window
-    received: float  # wall clock [s] when stored
-    features: np.ndarray  # (30,) as labelled
-    window: Samples | None  # None when only features were asked for
 
 
 class CorrectionStore:
@@ -113,6 +102,7 @@ class CorrectionStore:
                 )
                 check_tables(self._db)
                 self._db.execute('SELECT id, features, samples FROM corrections LIMIT 1')
+                self._columns()
             except StoreError as e:
                 raise StoreError(f'{self.path}: {e}') from None
             except sqlite3.DatabaseError as e:
@@ -163,7 +153,7 @@ class CorrectionStore:
             if version is None:
                 db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
             elif int(version[0]) != SCHEMA_VERSION:
-                raise sqlite3.DatabaseError(f'schema version {version[0]}, not {SCHEMA_VERSION}')
+                migrate(db, int(version[0]))  # StoreError for a newer one: left as it is
             db.execute('SELECT id, features, samples FROM corrections LIMIT 1').fetchall()
         except (sqlite3.DatabaseError, ValueError, StoreError):
             db.close()
@@ -171,48 +161,28 @@ class CorrectionStore:
         return db
 
     def _import_legacy(self, legacy: Path) -> None:
-        from .dataset import DatasetError, read_dataset
-        from .features import extract
+        from .store_io import legacy_rows
 
         st = legacy.stat()
         key = f'imported:{legacy.name}:{st.st_size}:{int(st.st_mtime)}'
         if self.meta(key) is not None:
             return
-        try:
-            items = read_dataset(legacy).interactions
-        except DatasetError as e:
-            self.warning = (self.warning + '; ' if self.warning else '') + (
-                f'{legacy} (earlier format) could not be read, not imported: {e}'
-            )
+        rows, problem = legacy_rows(legacy)
+        if problem:
+            self.warning = (self.warning + '; ' if self.warning else '') + problem
             return
-        rows = []
-        for it in items:
-            w = it.samples
-            try:
-                z = extract(w)
-            except ValueError:
-                continue
-            a = it.attrs
-            rows.append(
-                (
-                    int(a.get('window_id', 0)),
-                    int(round(float(w.t[0]) * 1e9)),
-                    0,
-                    it.skill,
-                    str(a.get('predicted', '')),
-                    int(str(a.get('predicted', '')) == it.skill),
-                    int(a.get('model_version', 0)),
-                    st.st_mtime,
-                    pack(z),
-                    pack(window_to_array(w)),
-                )
-            )
         with self._lock:
             self._db.execute('BEGIN IMMEDIATE')
             self._db.executemany(INSERT, rows)
             self._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, str(len(rows))))
             self._db.execute('COMMIT')
         self.imported = len(rows)
+
+    def _columns(self) -> str:
+        """The select list of the schema 2 columns: theirs, or their defaults in a store of
+        schema 1 opened read-only (which cannot be migrated)."""
+        names = {r[1] for r in self._db.execute('PRAGMA table_info(corrections)')}
+        return 'teacher, withdrawn' if 'teacher' in names else "'', 0"
 
     # -- writing ----------------------------------------------------------------------
     def add(
@@ -226,6 +196,7 @@ class CorrectionStore:
         predicted: str = '',
         model_version: int = 0,
         meta: dict[str, str] | None = None,
+        teacher: str = '',
     ) -> int:
         """Append one correction and make it durable (committed and fsynced) before
         returning its row id. `meta` entries are written in the same transaction.
@@ -242,7 +213,39 @@ class CorrectionStore:
             time.time(),
             pack(np.asarray(features, dtype=np.float64)),
             pack(window_to_array(window)),
+            str(teacher),
+            0,
         )
+        return self._append(row, meta)
+
+    def withdraw(self, window_id: int, *, stamp_ns: int = 0, teacher: str = '') -> int | None:
+        """Append a withdrawal of the latest verdict on `window_id`, durably, and return its
+        row id; None (nothing written) when the window has no verdict to take back."""
+        with self._lock:
+            last = self._db.execute(
+                'SELECT window_start_ns, skill, withdrawn FROM corrections WHERE window_id=? '
+                'ORDER BY id DESC LIMIT 1',
+                (int(window_id),),
+            ).fetchone()
+        if last is None or last[2]:
+            return None
+        row = (
+            int(window_id),
+            int(last[0]),
+            int(stamp_ns),
+            str(last[1]),
+            '',
+            0,
+            0,
+            time.time(),
+            b'',
+            b'',
+            str(teacher),
+            1,
+        )
+        return self._append(row, None)
+
+    def _append(self, row: tuple, meta: dict[str, str] | None) -> int:
         with self._lock:
             try:
                 self._db.execute('BEGIN IMMEDIATE')
@@ -278,45 +281,13 @@ class CorrectionStore:
             pack(window_to_array(window)),
         )
         with self._lock:
-            self._db.execute('PRAGMA synchronous=NORMAL')
-            try:
-                self._db.execute('BEGIN IMMEDIATE')
-                self._db.execute(
-                    'INSERT OR REPLACE INTO windows (window_id, skill, model_version, features, samples) '
-                    'VALUES (?,?,?,?,?)',
-                    row,
-                )
-                self._db.execute(
-                    'DELETE FROM windows WHERE seq NOT IN '
-                    '(SELECT seq FROM windows ORDER BY seq DESC LIMIT ?)',
-                    (int(keep),),
-                )
-                self._db.execute('COMMIT')
-            except BaseException:
-                if self._db.in_transaction:
-                    self._db.execute('ROLLBACK')
-                raise
-            finally:
-                self._db.execute('PRAGMA synchronous=FULL')
+            keep_window(self._db, row, keep)
 
     def remembered_windows(self, last: int) -> list[tuple[int, Samples, np.ndarray, str, int]]:
         """The last `last` windows kept by remember_window, oldest first:
         (window_id, window, features, skill, model_version)."""
         with self._lock:
-            rows = self._db.execute(
-                'SELECT window_id, samples, features, skill, model_version FROM windows '
-                'ORDER BY seq DESC LIMIT ?',
-                (int(last),),
-            ).fetchall()
-        out = []
-        for r in reversed(rows):
-            try:  # a kept window that cannot be read is only no longer correctable
-                out.append(
-                    (int(r[0]), window_of(r[1]), features_of(r[2]), skill_of(r[3]), int(r[4]))
-                )
-            except (DamagedRow, TypeError, ValueError):
-                continue
-        return out
+            return kept_windows(self._db, last)
 
     def set_meta(self, key: str, value) -> None:
         with self._lock:
@@ -329,8 +300,16 @@ class CorrectionStore:
 
     # -- reading ----------------------------------------------------------------------
     def __len__(self) -> int:
+        """How many rows the store holds (every verdict and withdrawal)."""
         with self._lock:
             return int(self._db.execute('SELECT COUNT(*) FROM corrections').fetchone()[0])
+
+    def n_counted(self) -> int:
+        """How many corrections training uses (the latest verdict per window, none
+        withdrawn or rolled back), damaged ones included."""
+        with self._lock:
+            sql = f'SELECT COUNT(*) FROM ({self._counted_sql(None)})'
+            return int(self._db.execute(sql).fetchone()[0])
 
     def last_id(self) -> int:
         with self._lock:
@@ -340,16 +319,14 @@ class CorrectionStore:
 
     def training_set(self, up_to_id: int | None = None) -> tuple[np.ndarray, list[str]]:
         """(features (n, 30), skills) to retrain on: the latest verdict on each window (a
-        window corrected twice counts once, as the teacher last said), rows <= up_to_id.
-        A damaged latest verdict is left out (never replaced by the verdict it overrode)
-        and recorded in `damaged`."""
-        limit = up_to_id if up_to_id is not None else 2**62
+        window corrected twice counts once, as the teacher last said), rows <= up_to_id,
+        leaving out a window whose latest row is a withdrawal and the rows a rollback
+        excluded (`excluded`). A damaged latest verdict is left out (never replaced by the
+        verdict it overrode) and recorded in `damaged`."""
         with self._lock:
             rows = self._db.execute(
                 'SELECT id, features, skill FROM corrections WHERE id IN ('
-                ' SELECT MAX(id) FROM corrections WHERE id <= ?'
-                ' GROUP BY window_id, window_start_ns) ORDER BY id',
-                (limit,),
+                f'{self._counted_sql(up_to_id)}) ORDER BY id'
             ).fetchall()
         Z, skills = [], []
         for row_id, f, skill in rows:
@@ -362,14 +339,24 @@ class CorrectionStore:
             skills.append(sk)
         return (np.array(Z) if Z else np.empty((0, N_FEATURES))), skills
 
-    def corrections(self, with_windows: bool = True) -> Iterator[StoredCorrection]:
-        """Every readable correction in the order stored; damaged rows are skipped and
+    def corrections(
+        self, with_windows: bool = True, counted: bool = False
+    ) -> Iterator[StoredCorrection]:
+        """Every readable verdict in the order stored (withdrawals are not verdicts), or with
+        `counted` only those training uses (training_set); damaged rows are skipped and
         recorded in `damaged`."""
         cols = 'id, window_id, stamp_ns, skill, predicted, confirmed, model_version, received'
+        which = f'id IN ({self._counted_sql(None)})' if counted else 'NOT withdrawn'
         with self._lock:
+            extra = self._columns()
+            which = (
+                f'id IN ({self._counted_sql(None)})'
+                if counted
+                else ('NOT withdrawn' if extra != "'', 0" else '1')
+            )
             rows = self._db.execute(
-                f'SELECT {cols}, features, {"samples" if with_windows else "NULL"} '
-                'FROM corrections ORDER BY id'
+                f'SELECT {cols}, features, {"samples" if with_windows else "NULL"}, {extra} '
+                f'FROM corrections WHERE {which} ORDER BY id'
             ).fetchall()
         for r in rows:
             try:
@@ -384,11 +371,40 @@ class CorrectionStore:
                     float(r[7]),
                     features_of(r[8]),
                     window_of(r[9]) if with_windows else None,
+                    str(r[10]),
                 )
             except (DamagedRow, TypeError, ValueError) as e:
                 self._damaged(r[0], e)
                 continue
             yield c
+
+    # -- versions and rollbacks (core/recognition/store_versions.py) -------------------
+    def _counted_sql(self, up_to_id: int | None) -> str:
+        return store_versions.counted_sql(self._db, up_to_id, self._columns() != "'', 0")
+
+    def excluded(self) -> list[tuple[int, int]]:
+        """The row-id ranges (lo, hi] that rollbacks left out."""
+        with self._lock:
+            return store_versions.excluded(self._db)
+
+    def record_version(self, version: int, up_to_id: int) -> None:
+        """Note what a new model version was trained on (rows up to `up_to_id`, less the
+        ranges excluded now) and keep it as the versions' high-water mark, durably and
+        before anyone sees the version."""
+        with self._lock:
+            store_versions.record_version(self._db, version, up_to_id)
+
+    def versions(self) -> list[int]:
+        """The model versions retrainings made on this store, oldest first."""
+        with self._lock:
+            return store_versions.versions(self._db)
+
+    def roll_back_to(self, version: int) -> int:
+        """Make the training set that of `version` again (0: no correction at all), durably;
+        rows are kept, never deleted. Returns the last row id the rollback covers. KeyError
+        for a version this store never made."""
+        with self._lock:
+            return store_versions.roll_back_to(self._db, version)
 
     def _damaged(self, row_id, e: Exception) -> None:
         self.damaged[int(row_id)] = str(e) if isinstance(e, DamagedRow) else f'unreadable ({e})'
@@ -400,34 +416,12 @@ class CorrectionStore:
         return new
 
     def export(self, path: str | os.PathLike) -> int:
-        """Write every correction as a KROCO-layout dataset (50 Hz rows, through the one
-        resampler), atomically. Returns the number of entries."""
-        from .dataset import Interaction, write_dataset
+        """Write the corrections training uses (the latest verdict per window, none withdrawn
+        or rolled back) as a KROCO-layout dataset (50 Hz rows, through the one resampler),
+        atomically. Returns the number of entries."""
+        from .store_io import export_corrections
 
-        items: list[Interaction] = []
-        for c in self.corrections():
-            assert c.window is not None  # asked for with its window
-            items.append(
-                Interaction(
-                    key=str(len(items)),
-                    skill=c.skill,
-                    samples=resample(c.window, KROCO_RATE_HZ),
-                    tool='',
-                    environment='',
-                    attrs={
-                        'source': 'correction',
-                        'window_id': c.window_id,
-                        'predicted': c.predicted,
-                        'confirmed': int(c.confirmed),
-                        'model_version': c.model_version,
-                        'correction_stamp_ns': c.stamp_ns,
-                        'duration': float(c.window.duration),
-                        'features': json.dumps(c.features.tolist()),
-                    },
-                )
-            )
-        write_dataset(path, items, attrs={'kind': 'kroco_ros corrections'})
-        return len(items)
+        return export_corrections(self.corrections(counted=True), path)
 
     def close(self) -> None:
         with self._lock:

@@ -108,8 +108,9 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         self.extra_metadata = extra_metadata
 
     # -- learning -----------------------------------------------------------------------
-    def fit(self, X, y) -> SkillModel:
-        """Learn from training windows: X (n, 30) Table I features, y their n skills."""
+    def fit(self, X, y, groups=None) -> SkillModel:
+        """Learn from training windows: X (n, 30) Table I features, y their n skills, and
+        optionally the group of each (kept for held-out-group calibration, in the file)."""
         Z = np.array(X, dtype=np.float64)  # a copy: the model keeps its training rows
         if Z.ndim != 2 or Z.shape[1] != N_FEATURES:
             raise ValueError(f'training features must be (n, {N_FEATURES}), got {Z.shape}')
@@ -138,6 +139,9 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         Z.setflags(write=False)
         self.training_features_ = Z
         self.training_skills_ = labels
+        self.training_groups_ = None if groups is None else [str(g) for g in groups]
+        if self.training_groups_ is not None and len(self.training_groups_) != len(labels):
+            raise ValueError(f'{len(labels)} training windows but {len(groups)} groups')
         self.n_training_windows_ = len(Z)
         self.pipeline_ = None
         self.fast_path_: FastSvm | None = None
@@ -180,7 +184,20 @@ class SkillModel(ClassifierMixin, BaseEstimator):
             model_version=self.model_version + 1,
             trained_on=f'{base} + {n_extra} corrections',
             extra_metadata=dict(provenance, n_corrections=n_extra),
-        ).fit(np.vstack([self.training_features_, extra]), self.training_skills_ + extra_skills)
+        ).fit(
+            np.vstack([self.training_features_, extra]),
+            self.training_skills_ + extra_skills,
+            None
+            if self.training_groups_ is None
+            else self.training_groups_ + ['correction'] * len(extra_skills),
+        )
+
+    @property
+    def ask_below(self) -> float:
+        """The confidence under which a label is a question to the teacher (`kroco train`
+        chooses it on held-out groups, core/recognition/training.py ask_threshold; 0 when
+        the model file has none)."""
+        return float(self._extra_metadata().get('ask_below', 0.0))
 
     # -- use ----------------------------------------------------------------------------
     def predict_proba(self, X) -> np.ndarray:
@@ -299,14 +316,18 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         """Write the model file (model_file.py) atomically: `path` holds the old file or
         the complete new one."""
         return model_file.write(
-            path, self.metadata(), self.training_features_, self.training_skills_
+            path,
+            self.metadata(),
+            self.training_features_,
+            self.training_skills_,
+            self.training_groups_,
         )
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> SkillModel:
         """Read a model file and re-fit the model on its training windows; ModelError
         (one line) if the file is missing, corrupt or incompatible."""
-        meta, Z, labels = model_file.read(path)
+        meta, Z, labels, groups = model_file.read(path)
         path = Path(path)
         hp = meta.get('hyperparameters', {})
         try:
@@ -316,7 +337,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
                 trained_on=str(meta.get('trained_on', '')),
                 model_version=int(meta.get('model_version', 1)),
                 extra_metadata={k: v for k, v in meta.items() if k not in RESERVED_FIELDS},
-            ).fit(Z, labels)
+            ).fit(Z, labels, groups)
         except UnknownSkillError as e:
             raise ModelError(f'{path}: incompatible: {e}') from None
         except ValueError as e:

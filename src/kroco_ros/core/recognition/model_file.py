@@ -5,6 +5,10 @@ skill of each window; `metadata`, a JSON record: format and format version, the 
 features and scikit-learn versions, the resampling rate and feature names, the skills,
 what the model was trained on, its model version, its hyper-parameters and novelty
 measure, and whatever else the model carries (the C search, the number of corrections).
+Format 3 adds an optional fourth array, `groups`: the group of each training window (its
+environment, or `correction`), which held-out-group calibration holds out whole, and the
+metadata field `ask_below`, the confidence under which a label is a question to the
+teacher (chosen on held-out groups by `kroco train`; 0 when never chosen).
 Loading re-fits the model on those arrays (SkillModel.load), so a file does not depend on
 scikit-learn's pickle format, and retraining on the teacher's corrections is just
 re-fitting on more rows.
@@ -47,11 +51,11 @@ from ..validation import (
 from .features import FEATURE_NAMES, FEATURES_VERSION, N_FEATURES, RESAMPLE_HZ
 
 FORMAT = 'kroco_ros skill model'
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 #: Older format versions this kroco_ros still reads. A file holds the training features and
 #: skills, and loading re-fits the model on them, so a version 1 file (probabilities from
 #: libsvm's internal Platt scaling) loads and gets this version's calibration and novelty.
-READS_FORMAT_VERSIONS = (1, 2)
+READS_FORMAT_VERSIONS = (1, 2, 3)
 #: The metadata fields SkillModel.metadata writes from the model itself; any other field
 #: of a file is the model's extra metadata, kept through a load and the next save.
 RESERVED_FIELDS = frozenset(
@@ -176,6 +180,8 @@ METADATA_FIELDS: tuple[Field, ...] = (
     Field('n_corrections', integer(0)),
     Field('c_search', record((Field('grid', list_of(number(above=0.0))),))),
     Field('novelty', record(())),  # what the novelty was fitted with; refitted on load
+    Field('ask_below', number(0.0, 1.0)),
+    Field('ask_calibration', record(())),  # how ask_below was chosen, with its figures
 )
 
 
@@ -183,25 +189,32 @@ METADATA_FIELDS: tuple[Field, ...] = (
 
 
 def write(
-    path: str | os.PathLike, metadata: dict, features: np.ndarray, skills: Sequence[str]
+    path: str | os.PathLike,
+    metadata: dict,
+    features: np.ndarray,
+    skills: Sequence[str],
+    groups: Sequence[str] | None = None,
 ) -> Path:
     """Write a model file atomically: `path` holds the old file or the complete new one."""
     path = Path(path)
     buf = io.BytesIO()
-    np.savez_compressed(
-        buf,
-        metadata=np.array(json.dumps(metadata, indent=1)),
-        features=features,
-        skills=np.array(skills, dtype='U32'),
-    )
+    arrays: dict[str, np.ndarray] = {
+        'metadata': np.array(json.dumps(metadata, indent=1)),
+        'features': features,
+        'skills': np.array(skills, dtype='U32'),
+    }
+    if groups is not None:
+        arrays['groups'] = np.array(list(groups), dtype=str)
+    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
     with atomic_path(path) as tmp:
         tmp.write_bytes(buf.getvalue())
     return path
 
 
-def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str]]:
-    """The checked metadata record, training features (n, 30) and skills (n names) of a
-    model file; ModelError (one line) if it is missing, corrupt or incompatible."""
+def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str], list[str] | None]:
+    """The checked metadata record, training features (n, 30), skills (n names) and groups
+    (n names, or None when the file has none) of a model file; ModelError (one line) if it
+    is missing, corrupt or incompatible."""
     path = Path(path)
     if not path.exists():
         raise ModelError(f'{path}: no such model file')
@@ -209,7 +222,9 @@ def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str]]:
         raise ModelError(f'{path}: is a directory, not a model file')
     try:
         with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in ('metadata', 'features', 'skills') if k in npz.files}
+            arrays = {
+                k: npz[k] for k in ('metadata', 'features', 'skills', 'groups') if k in npz.files
+            }
     except Exception as e:  # zipfile.BadZipFile, ValueError, OSError, EOFError, ...
         raise ModelError(
             f'{path}: not a kroco_ros model file or corrupt ({type(e).__name__}: {e})'
@@ -242,7 +257,15 @@ def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str]]:
         )
     if not np.isfinite(Z).all():
         raise ModelError(f'{path}: corrupt: training features contain NaN or infinite values')
-    return meta, Z, labels
+    groups = arrays.get('groups')
+    if groups is not None:
+        if groups.dtype.kind not in 'US' or groups.shape != (len(Z),):
+            raise ModelError(
+                f'{path}: corrupt: groups of type {groups.dtype} {groups.shape} for '
+                f'{len(Z)} training windows (written as a list of names)'
+            )
+        return meta, Z, labels, [str(g) for g in groups.tolist()]
+    return meta, Z, labels, None
 
 
 def _check_metadata(path: Path, meta: object) -> dict:

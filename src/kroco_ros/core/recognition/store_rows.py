@@ -10,6 +10,7 @@ import io
 import os
 import sqlite3
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,11 @@ from ..samples import KROCO_COLUMNS, Samples
 from ..skills import skill_id
 from .features import N_FEATURES
 
-SCHEMA_VERSION = 1
+#: 1: corrections, windows, meta. 2: who judged (`teacher`), withdrawals (`withdrawn`: the
+#: row takes back the window's earlier verdict; it holds no features or samples), and the
+#: `versions` each retraining made (what rows they hold) for a rollback. A store of an
+#: older version is migrated in place when opened (columns added, nothing rewritten).
+SCHEMA_VERSION = 2
 
 
 class StoreError(Exception):
@@ -46,7 +51,9 @@ CREATE TABLE IF NOT EXISTS corrections (
     model_version INTEGER NOT NULL,
     received REAL NOT NULL,
     features BLOB NOT NULL,
-    samples BLOB NOT NULL
+    samples BLOB NOT NULL,
+    teacher TEXT NOT NULL DEFAULT '',
+    withdrawn INTEGER NOT NULL DEFAULT 0
 );
 CREATE TABLE IF NOT EXISTS windows (
     seq INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -56,7 +63,43 @@ CREATE TABLE IF NOT EXISTS windows (
     features BLOB NOT NULL,
     samples BLOB NOT NULL
 );
+CREATE TABLE IF NOT EXISTS versions (
+    version INTEGER PRIMARY KEY,
+    up_to INTEGER NOT NULL,
+    excluded TEXT NOT NULL,
+    made REAL NOT NULL
+);
 """
+
+#: What turns a store of each older schema version into the next one.
+MIGRATIONS = {
+    1: (
+        "ALTER TABLE corrections ADD COLUMN teacher TEXT NOT NULL DEFAULT ''",
+        'ALTER TABLE corrections ADD COLUMN withdrawn INTEGER NOT NULL DEFAULT 0',
+    ),
+}
+
+
+def migrate(db: sqlite3.Connection, version: int) -> None:
+    """Bring a store of schema `version` to SCHEMA_VERSION in one transaction (the
+    tables SCHEMA adds are made by its CREATE ... IF NOT EXISTS); StoreError for a
+    store made by a newer kroco_ros, which is left as it is."""
+    if version > SCHEMA_VERSION:
+        raise StoreError(
+            f'a corrections store of schema version {version}, made by a newer kroco_ros '
+            f'(this one reads up to {SCHEMA_VERSION})'
+        )
+    db.execute('BEGIN IMMEDIATE')
+    try:
+        for v in range(version, SCHEMA_VERSION):
+            for statement in MIGRATIONS[v]:
+                db.execute(statement)
+        db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+        db.execute('COMMIT')
+    except BaseException:
+        if db.in_transaction:
+            db.execute('ROLLBACK')
+        raise
 
 
 def pack(a: np.ndarray) -> bytes:
@@ -92,6 +135,21 @@ def checked(
     return a
 
 
+@dataclass(frozen=True)
+class StoredCorrection:
+    id: int  # row id: the order corrections were stored in
+    window_id: int
+    stamp_ns: int  # the correction's header stamp
+    skill: str
+    predicted: str  # the label the teacher judged
+    confirmed: bool  # the same skill as the label
+    model_version: int  # the model version that labelled the window
+    received: float  # wall clock [s] when stored
+    features: np.ndarray  # (30,) as labelled
+    window: Samples | None  # None when only features were asked for
+    teacher: str = ''  # who judged ('' when nobody was named)
+
+
 _WIDTH = 1 + KROCO_COLUMNS.index('gripper_width')  # after the time column
 
 
@@ -123,7 +181,7 @@ def array_to_window(a: np.ndarray) -> Samples:
 
 
 _SQLITE_MAGIC = b'SQLite format 3\x00'
-_OUR_TABLES = {'meta', 'corrections', 'windows', 'sqlite_sequence'}
+_OUR_TABLES = {'meta', 'corrections', 'windows', 'versions', 'sqlite_sequence'}
 
 
 def not_a_store(path: Path) -> str:
@@ -151,7 +209,8 @@ def check_tables(db: sqlite3.Connection) -> None:
 
 INSERT = (
     'INSERT INTO corrections (window_id, window_start_ns, stamp_ns, skill, predicted, '
-    'confirmed, model_version, received, features, samples) VALUES (?,?,?,?,?,?,?,?,?,?)'
+    'confirmed, model_version, received, features, samples, teacher, withdrawn) '
+    'VALUES (?,?,?,?,?,?,?,?,?,?,?,?)'
 )
 
 
@@ -182,3 +241,47 @@ def damaged_text(damaged: dict[int, str], what: str, first: int = 5) -> str:
         f'{n} stored correction{"s" if n != 1 else ""} cannot be read, kept in the store '
         f'and {what} ({listed}{more})'
     )
+
+
+def keep_window(db: sqlite3.Connection, row: tuple, keep: int) -> None:
+    """Insert a labelled window's row (window_id, skill, model_version, features, samples)
+    into the windows table and keep only the last `keep`; committed without an fsync."""
+    db.execute('PRAGMA synchronous=NORMAL')
+    try:
+        db.execute('BEGIN IMMEDIATE')
+        db.execute(
+            'INSERT OR REPLACE INTO windows (window_id, skill, model_version, features, samples) '
+            'VALUES (?,?,?,?,?)',
+            row,
+        )
+        db.execute(
+            'DELETE FROM windows WHERE seq NOT IN '
+            '(SELECT seq FROM windows ORDER BY seq DESC LIMIT ?)',
+            (int(keep),),
+        )
+        db.execute('COMMIT')
+    except BaseException:
+        if db.in_transaction:
+            db.execute('ROLLBACK')
+        raise
+    finally:
+        db.execute('PRAGMA synchronous=FULL')
+
+
+def kept_windows(
+    db: sqlite3.Connection, last: int
+) -> list[tuple[int, Samples, np.ndarray, str, int]]:
+    """The last `last` kept windows, oldest first; one that cannot be read is left out (it
+    is only no longer correctable)."""
+    rows = db.execute(
+        'SELECT window_id, samples, features, skill, model_version FROM windows '
+        'ORDER BY seq DESC LIMIT ?',
+        (int(last),),
+    ).fetchall()
+    out = []
+    for r in reversed(rows):
+        try:
+            out.append((int(r[0]), window_of(r[1]), features_of(r[2]), skill_of(r[3]), int(r[4])))
+        except (DamagedRow, TypeError, ValueError):
+            continue
+    return out
