@@ -4,20 +4,20 @@ rosbag2_bagfile_information:
   custom_data:
     writer: kroco_ros
   duration:
-    nanoseconds: 54669770092
+    nanoseconds: 54691181950
   files:
   - duration:
-      nanoseconds: 54669770092
+      nanoseconds: 54691181950
     message_count: 35560
     path: teaching_session.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797772924914257127
+      nanoseconds_since_epoch: 1798168559188575270
   message_count: 35560
   relative_file_paths:
   - teaching_session.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1797772924914257127
+    nanoseconds_since_epoch: 1798168559188575270
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 10934
@@ -134,7 +134,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: kroco_msgs/msg/ContactWindow
       type_description_hash: 
-        RIHS01_8a5ad359c038ead4774e043b34dd4f3440b39e7a8db256c6220be8c3799f2eea
+        RIHS01_e0117394a25af5e502deedd642539b237a2dfa8fa6a6474c9e3d357a20099ed2
   - message_count: 8
     topic_metadata:
       name: /skill_labels
@@ -157,7 +157,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: kroco_msgs/msg/SkillLabel
       type_description_hash: 
-        RIHS01_0c1aea7cffe8fd42fa90579e2e83095052125eff974d201adfe8e4a764119da6
+        RIHS01_c110bfea5eea718455caadad52589b9bb4f3fe4554bb0f9be384c5bad037df5b
   - message_count: 8
     topic_metadata:
       name: /annotations
