@@ -68,6 +68,17 @@ def test_the_teacher_accepts_and_corrects_with_single_keys():
             # Having moved up, the cursor stays where the teacher put it.
             await pilot.press('enter')
             assert sent[-1] == (11, 'press')
+            # The classifier says its model's ask threshold: labels below it are questions;
+            # an unfamiliar window is marked new, not asked by that alone.
+            app.set_ask_below(0.95)
+            app.add_label(_row(14, 'press', 0.94, start=120.0))
+            unfamiliar = _row(15, 'press', 0.97, start=125.0)
+            unfamiliar.unfamiliar = True
+            app.add_label(unfamiliar)
+            await pilot.pause()
+            assert '?' in _cell(app, 14, 'conf') and 'new' not in _cell(app, 14, 'conf')
+            assert '?' not in _cell(app, 15, 'conf') and 'new' in _cell(app, 15, 'conf')
+            assert app.ask_below == 0.95
 
     asyncio.run(drive())
 

@@ -31,7 +31,8 @@ from ..core.recognition.receipt import IN_MODEL, RETRAIN_FAILED, Receipt
 from ..core.recognition.scoring import Annotation, most_overlapping, overlap
 from ..core.skills import SKILLS
 
-#: Labels below this confidence are marked for the teacher's attention.
+#: Labels below this confidence are questions to the teacher until the classifier says
+#: its model's own threshold (GetModelInfo.ask_below), unless `--low` sets one.
 LOW_CONFIDENCE = 0.6
 
 
@@ -81,14 +82,15 @@ class ConsoleApp(App):
     def __init__(
         self,
         send: Callable[[int, str], int],
-        low_confidence: float = LOW_CONFIDENCE,
+        low_confidence: float | None = None,
         on_ready: Callable[[ConsoleApp], None] | None = None,
         clock: Callable[[float], str] = lambda t: time.strftime('%H:%M:%S', time.localtime(t)),
     ):
         super().__init__()
         self.send = send
         self.on_ready = on_ready
-        self.low_confidence = low_confidence
+        self.low_confidence = low_confidence  # the teacher's own threshold, if given
+        self.ask_below = LOW_CONFIDENCE if low_confidence is None else low_confidence
         self.clock = clock
         self.labels: dict[int, LabelRow] = {}
         self.receipts: list[Receipt] = []
@@ -120,8 +122,10 @@ class ConsoleApp(App):
         table = self.query_one(DataTable)
         self.labels[row.window_id] = row
         self.model_version = max(self.model_version, row.model_version)
-        low = row.confidence < self.low_confidence or row.unfamiliar
-        conf = f'{row.confidence:.2f}' + (' ?' if low else '')
+        # A question (the model is unsure): below the ask threshold. Unfamiliar windows
+        # (unlike any training window) are marked too: `new`.
+        low = row.confidence < self.ask_below
+        conf = f'{row.confidence:.2f}' + (' ?' if low else '') + (' new' if row.unfamiliar else '')
         nxt = ', '.join(f'{s} {p:.2f}' for s, p in row.candidates[1:3])
         key = str(row.window_id)
         cells = (
@@ -141,6 +145,13 @@ class ConsoleApp(App):
         if self.follow:
             table.move_cursor(row=table.row_count - 1)
         self._title()
+
+    def set_ask_below(self, threshold: float) -> None:
+        """The model's ask threshold, as the classifier says it; the teacher's `--low`
+        stays if given. A model without one (0) keeps the default."""
+        if self.low_confidence is None and threshold > 0.0:
+            self.ask_below = threshold
+            self.query_one(RichLog).write(f'labels below confidence {threshold:.2f} are questions')
 
     def add_annotation(self, start: float, end: float, skill: str) -> None:
         ann = Annotation(-1, skill, start, end)  # the console shows no demo ids
@@ -250,6 +261,9 @@ class RosBridge:
         self.node.create_subscription(
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, self._on_receipt, ALL_KEPT
         )
+        from .model_info import ask_when_known
+
+        ask_when_known(self.node, lambda t: self.app.call_from_thread(self.app.set_ask_below, t))
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)

@@ -3,6 +3,9 @@
 Subscribes to `skill_labels` and `annotations`; prints one line per demonstration once
 its label is in (or once it is clearly missed), and scores the session at the end with
 core.recognition.scoring, the same matching the offline labeller and the benchmarks use.
+A label less confident than the model's ask threshold (asked of the classifier,
+GetModelInfo.ask_below) is a question to the teacher: marked `?`, and counted at the end
+beside the accuracy of the labels told.
 """
 
 from __future__ import annotations
@@ -42,6 +45,13 @@ class Watcher(Node):
         self.create_subscription(SkillLabel, SKILL_LABELS, self._on_label, BURST_QOS)
         self.create_subscription(SkillAnnotation, ANNOTATIONS, self._on_annotation, 50)
         self.create_timer(0.1, self._report)
+        self.ask_below = 0.0  # until the classifier says its model's
+        from .model_info import ask_when_known
+
+        ask_when_known(self, self._set_ask_below)
+
+    def _set_ask_below(self, threshold: float) -> None:
+        self.ask_below = threshold
 
     def _rel(self, t: float) -> float:
         if self.t0 is None:
@@ -64,9 +74,10 @@ class Watcher(Node):
             if lb is not None:
                 self._shown.add(lb.key)
                 mark = 'ok' if lb.skill == tr.skill else 'WRONG'
+                asked = '?' if lb.confidence < self.ask_below else ' '
                 self.say(
                     f'demo {tr.demo_id:3d} at {self._rel(tr.start):7.2f} s  truth {tr.skill:16s} '
-                    f'recognised {lb.skill:16s} {lb.confidence:4.2f}  {mark}'
+                    f'recognised {lb.skill:16s} {lb.confidence:4.2f} {asked} {mark}'
                 )
             elif final or now - received > self.wait_label_s:
                 self.say(
@@ -84,5 +95,13 @@ class Watcher(Node):
             self.say(
                 f'window {lb.key} at {self._rel(lb.start):7.2f} s recognised {lb.skill} '
                 'outside any demonstration'
+            )
+        found = [(tr, lb) for tr, lb in pairs if lb is not None]
+        if self.ask_below > 0.0 and found:
+            told = [(tr, lb) for tr, lb in found if lb.confidence >= self.ask_below]
+            right = sum(tr.skill == lb.skill for tr, lb in told)
+            self.say(
+                f'asked {len(found) - len(told)} of {len(found)} labels (confidence below '
+                f'{self.ask_below:.2f}); of the {len(told)} told, {right} right'
             )
         return score(pairs, spurious)
