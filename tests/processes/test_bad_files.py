@@ -25,7 +25,7 @@ from kroco_ros.bags.reader import BagReader
 from kroco_ros.core.recognition.dataset import DatasetError, read_dataset
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.model_file import ModelError
-from support.processes import KROCO, executable
+from support.processes import KROCO, executable, own_lines
 
 # Derandomized: each test asserts it saw both outcomes (read / refused), which depends on
 # the examples drawn; a fixed sequence keeps that from flaking (as tests/test_stream_robustness).
@@ -56,7 +56,7 @@ def _model_with(path: Path, **changes) -> Path:
 
 def _one_line(cmd, *words):
     r = subprocess.run([KROCO, *map(str, cmd)], capture_output=True, text=True, timeout=120)
-    err = r.stderr.strip().splitlines()
+    err = own_lines(r.stderr)
     assert r.returncode != 0, r.stdout
     assert len(err) == 1 and 'Traceback' not in r.stderr, r.stderr
     for w in words:
@@ -115,7 +115,7 @@ def test_classifier_node_refuses_a_bad_model_path_in_one_line(tmp_path):
         env=ros_env(),
     )
     assert r.returncode == 2
-    out = (r.stdout + r.stderr).strip().splitlines()
+    out = own_lines(r.stdout + r.stderr)
     assert len(out) == 1 and 'n_training_windows' in out[0] and str(path) in out[0], out
 
 
@@ -139,7 +139,7 @@ def test_a_node_refuses_a_bad_params_file_in_one_line(tmp_path, text, says):
         env=ros_env(),
     )
     assert r.returncode == 2
-    (line,) = (r.stdout + r.stderr).strip().splitlines()
+    (line,) = own_lines(r.stdout + r.stderr)
     assert line.startswith('kroco-segmenter: error: ') and says in line, line
 
 

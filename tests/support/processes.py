@@ -3,6 +3,7 @@ whose output lines are collected as they come."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import threading
@@ -20,6 +21,16 @@ def executable(name: str) -> str:
 
 
 KROCO = executable('kroco')
+
+#: A line the middleware (eProsima Fast DDS) logs on its own, e.g. under load when another
+#: process holds a shared-memory port's lock: `2026-12-20 10:00:00.123 [RTPS_TRANSPORT_SHM
+#: Error] Failed init_port ...`. Not kroco_ros's output, and no sign of what a test checks.
+_DDS_LOG = re.compile(r'^\d{4}-\d{2}-\d{2} [\d:.]+ \[RTPS_[A-Z_]+ (Error|Warning)\]')
+
+
+def own_lines(text: str) -> list[str]:
+    """The non-empty lines of a child's output, less the middleware's own log lines."""
+    return [line for line in text.strip().splitlines() if not _DDS_LOG.match(line)]
 
 
 class Proc:
