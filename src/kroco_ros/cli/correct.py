@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 
 from kroco_ros.cli import CliError
+from kroco_ros.cli.options import one_shot_node
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -43,10 +44,6 @@ def run(args) -> int:
     import threading
     import time
 
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
     from kroco_msgs.msg import SkillCorrection, SkillCorrectionReceipt
     from kroco_ros.core.recognition.receipt import IN_MODEL, RETRAIN_FAILED
     from kroco_ros.messages.qos import ALL_KEPT
@@ -57,12 +54,7 @@ def run(args) -> int:
     if not args.skill and not args.withdraw:
         raise CliError('name the skill the window really is, or give --withdraw')
     # The skill goes as typed: the classifier decides and says why in its receipt.
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        node = rclpy.create_node('kroco_correct', context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+    with one_shot_node('kroco_correct') as (node, ex):
         msg = SkillCorrection(
             window_id=args.window_id,
             skill=args.skill,
@@ -124,8 +116,4 @@ def run(args) -> int:
                     f'{args.wait:g} s'
                 )
             print(f'window {args.window_id}: in model version {last.model_version}')
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        ctx.try_shutdown()
     return 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 
 from kroco_ros.cli import CliError
+from kroco_ros.cli.options import one_shot_node
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -60,20 +61,11 @@ def _info_text(r) -> str:
 
 
 def run(args) -> int:
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
     from kroco_msgs.srv import GetModelInfo, RollbackModel
 
     if args.action == 'rollback' and not 0 <= args.version <= 0xFFFFFFFF:
         raise CliError(f'version {args.version} is not a uint32')
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        node = rclpy.create_node('kroco_model', context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+    with one_shot_node('kroco_model') as (node, ex):
         base = f'/{args.node.strip("/")}'
         if args.action == 'info':
             r = _call(
@@ -88,5 +80,3 @@ def run(args) -> int:
             return 1
         print(f'rolled back to version {args.version}: model version {r.model_version} now labels')
         return 0
-    finally:
-        ctx.try_shutdown()

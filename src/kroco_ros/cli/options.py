@@ -2,13 +2,15 @@
 
 `--profile` (a sensor profile of config/profiles/, or a path) is declared here once and
 read into the segmenter's sensor configuration here; so are the signal conditioning flags
-(docs/conditioning.md) and how a training dataset is read (`kroco train` and `kroco
-evaluate`). The subcommands import this module; it imports none of them.
+(docs/conditioning.md), how a training dataset is read (`kroco train` and `kroco
+evaluate`), and the short-lived node of a command that asks a running graph once (`kroco
+correct`, `kroco model`). The subcommands import this module; it imports none of them.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 from . import CliError
 
@@ -120,3 +122,26 @@ def load_windows(path: str, rate: float, skip_bad: bool, quiet: bool = False):
             f'a classifier needs at least two'
         )
     return tw
+
+
+@contextlib.contextmanager
+def one_shot_node(name: str):
+    """(node, executor) of a rclpy context of its own, for a command that asks a running
+    graph something and ends; everything is shut down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node(name, context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        try:
+            yield node, ex
+        finally:
+            ex.shutdown()
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()
