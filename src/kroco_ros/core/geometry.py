@@ -4,7 +4,9 @@ rotation matrices and rotation vectors.
 Two forms of the same maths:
 - the array functions take numpy arrays, one rotation (4,) or many (..., 4) at once;
 - the `_f` functions take and return plain tuples of floats, for the per-sample loops of
-  the stream join, where one numpy call costs more than the arithmetic it does.
+  the stream join and the simulator's physics steps, where one numpy call costs more than
+  the arithmetic it does. `rotvec_between` and `slerp` hand plain floats to them too:
+  numpy's scalars hold the same values and give the same bits, only slower.
 tests/core/test_geometry.py holds the two forms equal, and each to an independent
 construction (Rodrigues' formula, SciPy's Rotation).
 """
@@ -101,12 +103,18 @@ def matrix_to_rotvec(R) -> np.ndarray:
 def rotvec_between(q0, q1) -> np.ndarray:
     """The rotation vector (3,) that turns orientation q0 into q1 (world frame), the short
     way round."""
-    return np.array(rotvec_between_f(tuple(q0), tuple(q1)))
+    return np.array(rotvec_between_f(_floats(q0), _floats(q1)))
 
 
 def slerp(q0, q1, s: float) -> np.ndarray:
     """Spherical linear interpolation of unit quaternions (4,), the short way round."""
-    return np.array(slerp_f(tuple(q0), tuple(q1), s))
+    return np.array(slerp_f(_floats(q0), _floats(q1), float(s)))
+
+
+def _floats(q) -> tuple[float, ...]:
+    """One quaternion as plain floats for the `_f` functions: the same values (and so the
+    same arithmetic) as numpy's scalars, at a fraction of their cost per operation."""
+    return tuple(np.asarray(q, dtype=float).tolist())
 
 
 # --------------------------------------------------------------- tuples of floats
