@@ -46,6 +46,7 @@ JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
 
 # A comfortable posture above the table, gripper pointing down: the null-space target.
 Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
+_DIAG6 = np.diag_indices(6)  # of J J^T, damped in every control step
 
 
 #: How far (m) the tool centre point may end from the pose `reset_pose` asks for before it
@@ -162,7 +163,8 @@ class Panda:
         self.base_yaw = float(base_yaw)
         self.base_orn = np.array(pb.getQuaternionFromEuler((0.0, 0.0, self.base_yaw)))
         self.R_base = np.array(quat_to_matrix_f(self.base_orn))  # world <- base
-        self._base_inv = tuple(quat_conj(self.base_orn))  # base <- world
+        self._RT = self.R_base.T  # base <- world (the same transposed view every step)
+        self._base_inv = tuple(quat_conj(self.base_orn).tolist())  # base <- world, floats
         # The base stands on a pedestal above (or below) the table top.
         self.base_pos = np.array([0.0, 0.0, float(base_height)])
         # Where the moments are measured about, along the hand's z axis from the flange
@@ -224,30 +226,35 @@ class Panda:
     # ------------------------------------------------------------------ state
     def to_base(self, v_world) -> np.ndarray:
         """A vector (force, moment, direction) in the base frame."""
-        return self.R_base.T @ np.asarray(v_world)
+        return self._RT @ np.asarray(v_world)
 
     def point_to_base(self, p_world) -> np.ndarray:
-        return self.R_base.T @ (np.asarray(p_world) - self.base_pos)
+        return self._RT @ (np.asarray(p_world) - self.base_pos)
 
     def orn_to_base(self, q_world) -> np.ndarray:
-        return np.array(quat_mul_f(self._base_inv, q_world))
+        # Plain floats: the same arithmetic as on numpy's scalars, a fraction of the cost.
+        return np.array(quat_mul_f(self._base_inv, np.asarray(q_world, dtype=float).tolist()))
 
     def update_state(self) -> None:
+        """Joints, hand, TCP pose, Jacobian and twist, read every physics step (quaternion
+        maths on PyBullet's plain floats: numpy's scalars give the same bits, slower)."""
         js = self._joint_states(self.id, self.movable)
-        self.q = np.array([s[0] for s in js])
-        self.qd = np.array([s[1] for s in js])
+        q = [s[0] for s in js]
+        qd = [s[1] for s in js]
+        self.q, self.qd = np.array(q), np.array(qd)
         ls = self._link_state(self.id, HAND_LINK)
+        orn = ls[5]
         self.hand_pos_w = np.array(ls[4])
-        self.hand_orn_w = np.array(ls[5])
-        R = np.array(quat_to_matrix_f(self.hand_orn_w))
+        self.hand_orn_w = np.array(orn)
+        R = np.array(quat_to_matrix_f(orn))
         self.hand_R_w = R
         self.tcp_pos_w = self.hand_pos_w + R[:, 2] * self.tool.tcp_offset
-        self.tcp_pos = self.point_to_base(self.tcp_pos_w)
-        self.tcp_orn = self.orn_to_base(self.hand_orn_w)
-        q, qd = self.q.tolist(), self.qd.tolist()
+        self.tcp_pos = self._RT @ (self.tcp_pos_w - self.base_pos)
+        self.tcp_orn = np.array(quat_mul_f(self._base_inv, orn))
         jl, ja = self._jacobian(self.id, HAND_LINK, self._tcp_in_com, q, qd, self.zeros9)
-        self.J = np.vstack([np.asarray(jl)[:, :7], np.asarray(ja)[:, :7]])  # base frame
-        v = self.J @ self.qd[:7]
+        # The arm's 7 columns (not the fingers'), one C-ordered (6, 7) array: base frame.
+        self.J = J = np.array(jl + ja)[:, :7].copy()
+        v = J @ self.qd[:7]
         self.tcp_vel, self.tcp_omega = v[:3], v[3:]
         self._q_list, self._qd_list = q, qd
 
@@ -265,7 +272,7 @@ class Panda:
 
     def target_to_base(self, t: Target) -> Target:
         """A target given in the world (table) frame, in the base frame."""
-        RT = self.R_base.T
+        RT = self._RT
         return Target(
             RT @ (t.position - self.base_pos),
             self.orn_to_base(t.orientation),
@@ -366,7 +373,7 @@ class Panda:
         # (I - J^T (J J^T)^-1 J) tau_null, damped a little near singularities.
         tau_null = g.k_null * (Q_REST - self.q[:7]) - g.d_null * self.qd[:7]
         JJt = J @ J.T
-        JJt[np.diag_indices(6)] += 1e-6
+        JJt[_DIAG6] += 1e-6
         tau = tau + tau_null - J.T @ np.linalg.solve(JJt, J @ tau_null)
         # Gravity and Coriolis of the arm with its tool, from the simulator's own model.
         comp = self._inverse_dynamics(self.id, self._q_list, self._qd_list, self.zeros9)
