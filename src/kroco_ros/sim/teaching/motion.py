@@ -17,6 +17,7 @@ import pybullet as pb
 from kroco_ros.core.geometry import (
     axis_angle_quat,
     quat_mul,
+    quat_mul_f,
     quat_to_matrix,
     rotvec_between,
     slerp,
@@ -122,6 +123,7 @@ class Frame:
 
     def __post_init__(self) -> None:
         self.R = quat_to_matrix(self.quat)
+        self._quat = tuple(np.asarray(self.quat, dtype=float).tolist())  # for quat_mul_f
 
     def point(self, p) -> np.ndarray:
         return self.to + self.R @ (np.asarray(p, dtype=float) - self.origin)
@@ -130,7 +132,7 @@ class Frame:
         R = self.R
         return Target(
             self.point(t.position),
-            quat_mul(self.quat, t.orientation),
+            np.array(quat_mul_f(self._quat, np.asarray(t.orientation, dtype=float).tolist())),
             R @ t.velocity,
             R @ t.angular_velocity,
             None if t.push_dir is None else R @ t.push_dir,
@@ -159,13 +161,13 @@ class Tremor:
         self.freq = 2 * np.pi * rng.uniform(0.7, 3.0, n)
         self.amp = scale * rng.uniform(*amplitude, (n, 3)) / np.sqrt(n)
         self.phase = rng.uniform(0, 2 * np.pi, (n, 3))
+        # Asked every physics step: the factors that do not depend on time, once.
+        self._freq = self.freq[:, None]
+        self._amp_freq = self.amp * self._freq
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        arg = self.freq[:, None] * t + self.phase
-        return (
-            (self.amp * np.sin(arg)).sum(axis=0),
-            (self.amp * self.freq[:, None] * np.cos(arg)).sum(axis=0),
-        )
+        arg = self._freq * t + self.phase
+        return (self.amp * np.sin(arg)).sum(axis=0), (self._amp_freq * np.cos(arg)).sum(axis=0)
 
 
 class Coupling(Protocol):
@@ -214,9 +216,9 @@ class Plan:
         return self.real_time(float(self.ends[i - 1]) if i > 0 else 0.0)
 
     def _phase_at(self, tau: float) -> tuple[int, float]:
-        i = int(np.searchsorted(self.ends, tau, side='right'))
-        i = min(i, len(self.phases) - 1)
-        start = self.ends[i - 1] if i > 0 else 0.0
+        ends = self.ends
+        i = min(int(ends.searchsorted(tau, side='right')), len(self.phases) - 1)
+        start = float(ends[i - 1]) if i > 0 else 0.0
         return i, tau - start
 
     def phase_at(self, t: float) -> tuple[int, float]:
@@ -226,7 +228,8 @@ class Plan:
     def target(self, t: float) -> Target:
         tau, rate = self.plan_time(t)
         i, tl = self._phase_at(tau)
-        target = self.phases[i].target(min(tl, self.phases[i].duration))
+        phase = self.phases[i]
+        target = phase.target(min(tl, phase.duration))
         if rate != 1.0:
             target.velocity = target.velocity * rate
             target.angular_velocity = target.angular_velocity * rate
