@@ -215,6 +215,8 @@ class Demonstration:
         link = TOOL_LINK if r.has_tool_link else HAND_LINK
         coupling = self.plan.coupling
         part = self.part
+        # Looked up once: the client's wrapper builds a new callable on every lookup.
+        target, push, step = self.plan.target, c.applyExternalForce, c.stepSimulation
         for i in range(self.substeps):
             t = self.t_start + (base + i) * dt
             if coupling is not None:
@@ -222,10 +224,10 @@ class Demonstration:
             if part is not None:
                 part.update(t)
                 r.payload = part.payload_base()  # the controller carries a held part
-            r.control(r.target_to_base(self.plan.target(t)))
+            r.control(r.target_to_base(target(t)))
             for f, p in self._external(t):
-                c.applyExternalForce(r.id, link, f.tolist(), p.tolist(), 1)  # WORLD_FRAME
-            c.stepSimulation()
+                push(r.id, link, f.tolist(), p.tolist(), 1)  # WORLD_FRAME
+            step()
             r.update_state()
         self.k += 1
         t_local = self.t_start + self.k / self.rate_hz
