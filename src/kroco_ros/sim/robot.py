@@ -46,7 +46,6 @@ JOINT_NAMES = tuple(f'panda_joint{i}' for i in range(1, 8)) + (
 
 # A comfortable posture above the table, gripper pointing down: the null-space target.
 Q_REST = np.array([0.0, 0.1, 0.0, -2.2, 0.0, 2.3, 0.785])
-_DIAG6 = np.diag_indices(6)  # of J J^T, damped in every control step
 
 
 #: How far (m) the tool centre point may end from the pose `reset_pose` asks for before it
@@ -373,7 +372,7 @@ class Panda:
         # (I - J^T (J J^T)^-1 J) tau_null, damped a little near singularities.
         tau_null = g.k_null * (Q_REST - self.q[:7]) - g.d_null * self.qd[:7]
         JJt = J @ J.T
-        JJt[_DIAG6] += 1e-6
+        JJt.flat[::7] += 1e-6  # its diagonal (a slice: a fraction of fancy indexing's cost)
         tau = tau + tau_null - J.T @ np.linalg.solve(JJt, J @ tau_null)
         # Gravity and Coriolis of the arm with its tool, from the simulator's own model.
         comp = self._inverse_dynamics(self.id, self._q_list, self._qd_list, self.zeros9)
