@@ -72,3 +72,15 @@ def test_slerp_interpolates_the_rotation_angle_linearly():
     # q and -q are one rotation: the short way round
     q = G.slerp_f(yaw(0.2), tuple(-x for x in yaw(0.6)), 0.5)
     assert abs(q[3]) == pytest.approx(math.cos(0.2), abs=1e-12)
+
+
+def test_cross_f_is_np_cross_bit_for_bit():
+    # The simulator's moment arms (sim/teaching/parts.py, sensor.py) rely on it: the
+    # shipped dataset is reproduced bit for bit.
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(2000, 3)) * 10.0 ** rng.uniform(-8, 3, (2000, 3))
+    b = rng.normal(size=(2000, 3)) * 10.0 ** rng.uniform(-8, 3, (2000, 3))
+    b[::3, :2] = -0.0  # a weight: signed zeros across it
+    a[::5, 1] = 0.0
+    for x, y in zip(a, b):
+        assert np.array(G.cross_f(x.tolist(), y.tolist())).tobytes() == np.cross(x, y).tobytes()

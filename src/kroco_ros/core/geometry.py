@@ -8,7 +8,8 @@ Two forms of the same maths:
   the arithmetic it does. `rotvec_between` and `slerp` hand plain floats to them too:
   numpy's scalars hold the same values and give the same bits, only slower.
 tests/core/test_geometry.py holds the two forms equal, and each to an independent
-construction (Rodrigues' formula, SciPy's Rotation).
+construction (Rodrigues' formula, SciPy's Rotation). `cross_f`, the moment arm's cross
+product in plain floats, is bit-equal to np.cross (the same products in its order).
 """
 
 from __future__ import annotations
@@ -187,3 +188,11 @@ def slerp_f(q0, q1, a: float) -> tuple[float, float, float, float]:
         q = [w0 * q0[i] + w1 * q1[i] for i in range(4)]
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def cross_f(a, b) -> tuple[float, float, float]:
+    """np.cross of two 3-vectors given as 3 floats each: the products and differences
+    numpy's cross computes, in its order (the same bits), without its cost per call."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)

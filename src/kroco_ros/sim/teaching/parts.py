@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 import pybullet as pb
 
+from kroco_ros.core.geometry import cross_f
+
 from ..robot import FINGER_JOINTS, Panda
 from ..tools import Tool
 from ..world import GRAVITY
@@ -106,7 +108,7 @@ class HeldPart:
         r = self.robot
         w, com = self.weight_w()
         f = -w
-        m = _cross(com - r.tcp_pos_w, f)  # asked every physics step
+        m = np.array(cross_f((com - r.tcp_pos_w).tolist(), f.tolist()))  # np.cross's bits
         return np.concatenate([r.to_base(f), r.to_base(m)])
 
     def compensation_w(self, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -127,14 +129,6 @@ class HeldPart:
         """The body whose contacts with the robot are no contacts with the environment:
         the part while it is held."""
         return self.id if self.held else None
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """np.cross of two 3-vectors in plain floats: the products and differences numpy's
-    cross computes, in its order (the same bits), at a fraction of its cost per call."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def grip_handles(robot: Panda, force: float, max_force: float = 100.0) -> int:

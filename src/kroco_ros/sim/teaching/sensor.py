@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
-from kroco_ros.core.geometry import quat_mul
+from kroco_ros.core.geometry import cross_f, quat_mul
 
 from ..robot import FINGER_JOINTS, HAND_LINK, Q_REST, TOOL_LINK, Panda, Target
 from ..world import GRAVITY, new_client, physics_rate
@@ -54,11 +54,11 @@ class WristLoad:
                 mass = _mass(robot, link)
                 com = np.asarray(c.getLinkState(rid, link)[0])
                 f += mass * g
-                m += np.cross(com - origin, mass * g)
+                m += _cross(com - origin, mass * g)
         if self.extra_mass:
             w = self.extra_mass * g
             f += w
-            m += np.cross(R @ np.asarray(self.extra_com), w)
+            m += _cross(R @ np.asarray(self.extra_com), w)
         f += R @ np.asarray(self.force_bias)
         m += R @ np.asarray(self.torque_bias)
         if self.force_noise:
@@ -66,6 +66,12 @@ class WristLoad:
         if self.torque_noise:
             m += rng.normal(0.0, self.torque_noise, 3)
         return robot.to_base(f), robot.to_base(m)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.cross of two 3-vectors, bit for bit, at a fraction of its cost (once a sample
+    per link: cross_f)."""
+    return np.array(cross_f(a.tolist(), b.tolist()))
 
 
 def _mass(robot: Panda, link: int) -> float:
