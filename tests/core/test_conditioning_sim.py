@@ -29,6 +29,10 @@ from kroco_ros.sim.teaching.session import Demonstration
 from kroco_ros.sim.tools import load_tools
 from kroco_ros.sim.world import GRAVITY
 
+# One worker for the whole module (pytest.ini): both cutoffs of the loaded-stream test
+# share _run_cached's eight demonstrations.
+pytestmark = pytest.mark.xdist_group('conditioning_sim')
+
 RATE = 250.0
 BIAS = dict(force_bias=(0.5, -0.3, 0.4), torque_bias=(0.03, -0.02, 0.01))
 NOISE = dict(

@@ -42,6 +42,10 @@ from kroco_ros.sim.teaching.session import Demonstration
 from kroco_ros.sim.tools import load_tools
 from kroco_ros.sim.world import GRAVITY, new_client
 
+# One worker for the whole module (pytest.ini): _audit simulates each case once for all
+# the tests that check it.
+pytestmark = pytest.mark.xdist_group('sim_audit')
+
 SIM = Path(__file__).resolve().parents[2] / 'src' / 'kroco_ros' / 'sim'
 
 # ------------------------------------------------------------------------------------
