@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip --disable-pip-version-check -q
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: setup run test test-fast lint bench clean data dataset model figures sample-bag
+.PHONY: setup run test test-fast test-sim lint bench clean data dataset model figures sample-bag
 DATA   := src/kroco_ros/data
 KROCO  := $(VENV)/bin/kroco
 setup: $(VENV)/.kroco-installed
@@ -30,14 +30,18 @@ $(VENV)/.kroco-installed: $(VENV)/.msgs-built setup.py package.xml
 run: setup
 	$(VENV)/bin/kroco demo --params-file config/demo.yaml
 
-# Every tier (tests/{core,lint,ros,processes}), in parallel on every core (pytest-xdist;
+# Every tier (tests/{core,sim,lint,ros,processes}), in parallel on every core (pytest-xdist;
 # each worker on a ROS domain of its own, tests/conftest.py). What .ci/run calls.
 test: setup
 	$(PY) -m pytest -n auto
 
-# The quick check while working: the pure core, the simulator and the static checks.
+# The quick check while working: the pure core and the static checks.
 test-fast: setup
 	$(PY) -m pytest -n auto tests/core tests/lint
+
+# The simulator's physics and teaching, for work on sim/ (also part of `make test`).
+test-sim: setup
+	$(PY) -m pytest -n auto tests/sim
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -22,7 +22,7 @@ os.environ['ROS_DOMAIN_ID'] = str(
 
 import pytest
 
-TIERS = ('core', 'lint', 'ros', 'processes')
+TIERS = ('core', 'sim', 'lint', 'ros', 'processes')
 
 
 def pytest_collection_modifyitems(items):

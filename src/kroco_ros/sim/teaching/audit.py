@@ -16,7 +16,7 @@ positive. The normal force stores energy in a contact's give and returns it at a
 more than it took, so the work it has done on the robot is never above zero. A person's
 hand (hand-over) is not passive.
 
-Used by tests/core/test_sim_audit.py and bench/sim_physics_table.py.
+Used by tests/sim/test_sim_audit.py and bench/sim_physics_table.py.
 """
 
 from __future__ import annotations

@@ -89,7 +89,7 @@ class KeyDrive:
         if self.cid is None:
             return np.zeros(3)
         # The torque the constraint applied in the last physics step, on the head about +z
-        # (its sign and size against the spindle's friction: tests/core/test_sim_physics.py).
+        # (its sign and size against the spindle's friction: tests/sim/test_sim_physics.py).
         tau = float(self.c.getConstraintState(self.cid)[0])
         return np.array([0.0, 0.0, -tau])
 
