@@ -222,6 +222,9 @@ def test_a_burst_is_coalesced_and_a_new_skill_becomes_a_class(base_model, tmp_pa
     # Each correction is told once which version contains it; the last has them all.
     in_model = {r.stamp_ns: r.model_version for r in every if r.status == IN_MODEL}
     assert sorted(in_model) == list(range(300)) and len(every) == 600
+    # ... and always after its first receipt, also when its retraining ends first.
+    first_at = {r.stamp_ns: i for i, r in enumerate(every) if r.status == STORED}
+    assert all(first_at[r.stamp_ns] < i for i, r in enumerate(every) if r.status == IN_MODEL)
     assert max(in_model.values()) == c.model.model_version and min(in_model.values()) >= 2
     assert c.model.n_training_windows_ == 20 + 300
     c.close()

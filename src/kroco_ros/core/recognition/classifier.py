@@ -8,20 +8,17 @@ corrects it, the correction retrains the classifier):
   model's skills and the model version; the window and its Table I features are kept
   (the last `cache_size`) so the teacher can still judge it.
 - `submit(window_id, skill, stamp_ns, reply, teacher=, withdraw=)`: returns at once; a
-  worker thread checks the correction (or the withdrawal of a window's latest verdict),
-  appends it durably to the store (core.recognition.corrections) and only then calls
-  `reply(Receipt)` (STORED, model version 0: no model contains it yet); refusals (empty or
-  unknown skill, unknown window, a disk that refuses) get a REFUSED receipt with the
-  reason. Once a retraining that contains it succeeds, `reply` gets a second receipt,
-  IN_MODEL with that model's version; if it fails, RETRAIN_FAILED with the error (once),
-  and the failure is counted (`retrain_failures`, `last_retrain_error`).
+  worker checks the correction (or withdrawal), appends it durably to the store
+  (core.recognition.corrections) and only then calls `reply(Receipt)`: STORED (model
+  version 0: none has it yet) or REFUSED with the reason. When the retraining meant to
+  contain it ends, `reply` gets IN_MODEL with that version, or RETRAIN_FAILED once
+  (counted in `retrain_failures`, `last_retrain_error`).
 - retraining on a second worker: a burst of corrections is coalesced into one retraining
   on the base model's training set plus the latest verdict on every stored window; the new
   model replaces the old one in one assignment (labels never wait for it), then is saved
   atomically beside the store. `model_version` grows by one per retraining and never goes
-  back: its high-water mark is kept in the store, so also not across restarts or when the
-  model file changes. `rollback(version)` returns to an earlier version's training set as
-  a new version (core/recognition/store_versions.py).
+  back (its high-water mark is kept in the store); `rollback(version)` returns to an
+  earlier version's training set as a new version (store_versions.py).
 """
 
 from __future__ import annotations
@@ -111,8 +108,7 @@ class SkillClassifier:
         self.retrainings = 0
         self.retrain_failures = 0
         self.last_retrain_error = ''
-        # Corrections stored in this run that no model contains yet: row id -> (receipt,
-        # where to send the next one, whether a failure was already told).
+        # Stored in this run, in no model yet: row -> (receipt, reply, failure told).
         self._awaiting: dict[int, tuple[Receipt, Callable[[Receipt], None] | None, bool]] = {}
         if store is not None:
             # Windows labelled before a restart can still be corrected.
@@ -286,10 +282,13 @@ class SkillClassifier:
             if len(item) == 2:
                 self._keep_window(*item)
                 continue
-            window_id, skill, stamp_ns, reply, teacher, withdraw = item
-            receipt = self.correct(
-                window_id, skill, stamp_ns, teacher=teacher, withdraw=withdraw, reply=reply
-            )
+            if len(item) == 3:  # a later receipt: after its correction's first, always
+                _, receipt, reply = item
+            else:
+                window_id, skill, stamp_ns, reply, teacher, withdraw = item
+                receipt = self.correct(
+                    window_id, skill, stamp_ns, teacher=teacher, withdraw=withdraw, reply=reply
+                )
             try:
                 reply(receipt)
             finally:
@@ -364,8 +363,16 @@ class SkillClassifier:
             for k in done:
                 del self._awaiting[k]
         for receipt, reply, _ in done.values():
-            if reply is not None:
-                reply(receipt.later(IN_MODEL, version))
+            self._later(reply, receipt.later(IN_MODEL, version))
+
+    def _later(self, reply, receipt: Receipt) -> None:
+        """Send a later receipt through the correction worker's queue: so it always follows
+        its correction's first receipt, and wait_idle waits for it too."""
+        if reply is None:
+            return
+        with self._lock:
+            self._pending += 1
+        self._queue.put(('later', receipt, reply))
 
     def _failed(self, up_to: int, error: str) -> None:
         """Count a failed retraining and tell the corrections it was to contain, once each
@@ -377,8 +384,7 @@ class SkillClassifier:
             for k, (receipt, reply, _) in tell:
                 self._awaiting[k] = (receipt, reply, True)
         for _, (receipt, reply, _) in tell:
-            if reply is not None:
-                reply(receipt.later(RETRAIN_FAILED, 0, f'retraining failed: {error}'))
+            self._later(reply, receipt.later(RETRAIN_FAILED, 0, f'retraining failed: {error}'))
 
     def rollback(self, version: int, timeout: float = 60.0) -> tuple[bool, str, int]:
         """Return to the training set of an earlier version (0: the model file without any
@@ -421,22 +427,23 @@ class SkillClassifier:
 
     # -- control ------------------------------------------------------------------------
     def wait_idle(self, timeout: float | None = None) -> bool:
-        """Wait until every submitted correction is answered and no retraining is wanted
-        or running. True when idle."""
+        """Wait until every submitted correction is answered (its later receipt too) and
+        no retraining is wanted or running. True when idle."""
         with self._lock:
-            return self._idle.wait_for(
-                lambda: (
-                    self._pending == 0 and not self._retrain_wanted and not self._retraining_version
-                ),
-                timeout,
-            )
+            return self._idle.wait_for(self._is_idle, timeout)
+
+    def _is_idle(self) -> bool:
+        return self._pending == 0 and not self._retrain_wanted and not self._retraining_version
 
     def close(self, timeout: float = 10.0) -> None:
-        """Answer the corrections already submitted, let a running retraining finish, stop."""
-        if self.store is not None:
-            self._queue.put(None)
+        """Let a running retraining finish (its receipts are still sent), answer the
+        corrections already submitted, stop."""
         with self._lock:
             self._stopping = True
             self._idle.notify_all()
-        for t in self._threads:
+        for t in self._threads[1:]:  # the retraining worker first: it queues receipts
+            t.join(timeout)
+        if self.store is not None:
+            self._queue.put(None)
+        for t in self._threads[:1]:
             t.join(timeout)
