@@ -73,6 +73,11 @@ def default_store_path(environ: Mapping[str, str] | None = None) -> Path:
     return default_data_dir(environ) / 'corrections.sqlite'
 
 
+#: What a store of schema 1, read as it is (read-only), has for the teacher and withdrawn
+#: columns: nobody named, no withdrawals.
+_SCHEMA_1_COLUMNS = "'', 0"
+
+
 class CorrectionStore:
     """The corrections of one classifier. Thread-safe; every method is a short transaction."""
 
@@ -182,7 +187,7 @@ class CorrectionStore:
         """The select list of the schema 2 columns: theirs, or their defaults in a store of
         schema 1 opened read-only (which cannot be migrated)."""
         names = {r[1] for r in self._db.execute('PRAGMA table_info(corrections)')}
-        return 'teacher, withdrawn' if 'teacher' in names else "'', 0"
+        return 'teacher, withdrawn' if 'teacher' in names else _SCHEMA_1_COLUMNS
 
     # -- writing ----------------------------------------------------------------------
     def add(
@@ -346,13 +351,12 @@ class CorrectionStore:
         `counted` only those training uses (training_set); damaged rows are skipped and
         recorded in `damaged`."""
         cols = 'id, window_id, stamp_ns, skill, predicted, confirmed, model_version, received'
-        which = f'id IN ({self._counted_sql(None)})' if counted else 'NOT withdrawn'
         with self._lock:
             extra = self._columns()
             which = (
                 f'id IN ({self._counted_sql(None)})'
                 if counted
-                else ('NOT withdrawn' if extra != "'', 0" else '1')
+                else ('NOT withdrawn' if extra != _SCHEMA_1_COLUMNS else '1')
             )
             rows = self._db.execute(
                 f'SELECT {cols}, features, {"samples" if with_windows else "NULL"}, {extra} '
@@ -380,7 +384,8 @@ class CorrectionStore:
 
     # -- versions and rollbacks (core/recognition/store_versions.py) -------------------
     def _counted_sql(self, up_to_id: int | None) -> str:
-        return store_versions.counted_sql(self._db, up_to_id, self._columns() != "'', 0")
+        withdrawals = self._columns() != _SCHEMA_1_COLUMNS
+        return store_versions.counted_sql(self._db, up_to_id, withdrawals)
 
     def excluded(self) -> list[tuple[int, int]]:
         """The row-id ranges (lo, hi] that rollbacks left out."""
