@@ -25,6 +25,7 @@ kroco_segmenter:
     min_samples: 3
     max_window_s: 60.0          # a longer contact is closed, a new window started (warning)
     max_window_samples: 100000  # the same in samples (2..1000000)
+    open_update_s: 0.25         # an open contact's samples so far, this often (0: none)
     frame_id: base
     # Time and value rules (docs/robustness.md).
     clock_jump_s: 1.0           # a wrench stamp farther than this from the stream: other clock

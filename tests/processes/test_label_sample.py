@@ -57,7 +57,8 @@ def test_offline_windows_and_labels_are_the_recorded_live_ones(offline):
     live = {}
     for _tp, _t, data in reader.messages(['/skill_labels']):
         m = reader.deserialize(data, 'kroco_msgs/msg/SkillLabel')
-        live[int(m.window_id)] = m
+        if not m.provisional:
+            live[int(m.window_id)] = m
     for w in res.windows:
         assert w.novelty == pytest.approx(live[w.live_id].novelty, abs=1e-5)
         assert w.unfamiliar == live[w.live_id].unfamiliar
@@ -99,6 +100,7 @@ def test_replay_through_segmenter_and_classifier_gives_the_same_answer(
         ros_context,
         'replay_watcher',
         {'contact_windows': ContactWindow, 'skill_labels': SkillLabel},
+        final_only=True,
     )
     node, ex = listener.node, listener.executor
     windows, labels = listener.got['contact_windows'], listener.got['skill_labels']

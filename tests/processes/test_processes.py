@@ -61,7 +61,10 @@ def test_graph_labels_a_scripted_demonstration_and_stops_on_sigterm(ros_context,
     from kroco_msgs.msg import SkillAnnotation, SkillLabel
 
     listener = Listener(
-        ros_context, 'observer', {'skill_labels': SkillLabel, 'annotations': SkillAnnotation}
+        ros_context,
+        'observer',
+        {'skill_labels': SkillLabel, 'annotations': SkillAnnotation},
+        final_only=True,
     )
     ex = listener.executor
     labels, annotations = listener.got['skill_labels'], listener.got['annotations']

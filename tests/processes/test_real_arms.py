@@ -135,7 +135,10 @@ def test_replaying_a_real_arm_recording_through_the_graph_gives_the_clean_labels
 
     _, clean, clean_skills, real = recordings
     listener = Listener(
-        ros_context, 'real_watcher', {'contact_windows': ContactWindow, 'skill_labels': SkillLabel}
+        ros_context,
+        'real_watcher',
+        {'contact_windows': ContactWindow, 'skill_labels': SkillLabel},
+        final_only=True,
     )
     node, ex = listener.node, listener.executor
     windows, labels = listener.got['contact_windows'], listener.got['skill_labels']
@@ -196,7 +199,7 @@ def test_launch_profile_subscribes_to_the_drivers_topics_with_their_qos(
     from conftest import ros_env
     from kroco_msgs.msg import ContactWindow
     from kroco_ros.messages.convert import ns_to_time
-    from support.rosutil import spin_until
+    from support.rosutil import final_only, spin_until
 
     node = rclpy.create_node('fake_driver', context=ros_context)
     from rclpy.executors import SingleThreadedExecutor
@@ -208,7 +211,7 @@ def test_launch_profile_subscribes_to_the_drivers_topics_with_their_qos(
     pubs = {kind: node.create_publisher(kinds[kind], t, qos) for t, (kind, _) in topics.items()}
     frames = {kind: frame for _, (kind, frame) in topics.items()}
     windows = []
-    node.create_subscription(ContactWindow, 'contact_windows', windows.append, 10)
+    node.create_subscription(ContactWindow, 'contact_windows', final_only(windows.append), 100)
     graph = subprocess.Popen(
         [KROCO, 'launch', '--profile', profile, '--no-driver'],
         stdout=subprocess.PIPE,
@@ -303,17 +306,12 @@ def test_best_effort_sensors_are_matched_by_the_best_effort_option(ros_context, 
 
 
 def _recorded_label_skills(reader):
-    """window id -> skill of the recorded skill_labels, read from the CDR bytes (the
-    shipped session predates contract 0.2's SkillLabel fields, which come after these)."""
-    import struct
-
+    """window id -> skill of the recorded final skill_labels."""
     out = {}
     for _tp, _t, buf in reader.messages(['/skill_labels']):
-        n = struct.unpack_from('<I', buf, 12)[0]  # header frame_id length
-        off = 4 + ((12 + n + 3) & ~3)
-        window_id = struct.unpack_from('<I', buf, off)[0]
-        ln = struct.unpack_from('<I', buf, off + 20)[0]  # after start and end
-        out[window_id] = buf[off + 24 : off + 24 + ln - 1].decode()
+        m = reader.deserialize(buf, 'kroco_msgs/msg/SkillLabel')
+        if not m.provisional:
+            out[int(m.window_id)] = m.skill
     return out
 
 
@@ -328,6 +326,7 @@ def test_the_exact_stamp_recording_gives_the_live_windows_and_labels(recordings)
         reader.deserialize(d, 'kroco_msgs/msg/ContactWindow')
         for _tp, _t, d in reader.messages(['/contact_windows'])
     ]
+    msgs = [m for m in msgs if not m.open]  # the closed windows (their updates came before)
     live = [msg_to_window(m) for m in msgs]
     assert len(live) == len(clean) == 8
     for a, b in zip(live, clean):

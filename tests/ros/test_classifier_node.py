@@ -234,3 +234,42 @@ def test_windows_a_full_inbox_refuses_are_counted_and_warned_about_once(graph):
     assert spin_until(ex, lambda: node.core.labelled + small.dropped == 41, 30)
     assert small.dropped == 35 and len(said) == 1 and 'window 3006 dropped' in said[0]
     assert spin_until(ex, lambda: len(labels) == node.core.labelled == 6, 30)
+
+
+def test_an_open_window_gets_provisional_labels_and_then_its_final_one(
+    ros_context, tmp_path_factory, tmp_path
+):
+    """Issue 22: updates of a window still open get provisional labels under its id, with
+    how far the contact is; the closed window's final label is the one it gets without
+    any update."""
+    from kroco_ros.core.recognition.prefix import prefix
+
+    path = save_press_slide_model(tmp_path_factory.mktemp('m') / 'model.npz', prefixes=True)
+    with classifier_graph(ros_context, path, tmp_path / 'corrections.sqlite') as g:
+        node, _peer, pub, _corr, labels, warnings, ex = g
+        assert spin_until(ex, lambda: node.model.prefixes_.fitted is not None, 30)
+        w = synthetic_window('press_and_slide', np.random.default_rng(11), dur=1.6)
+        start, sent = w.t[0], 0
+        for s in (0.4, 0.8, 1.2):
+            so_far = prefix(w, s)
+            part = so_far.slice(sent, len(so_far))
+            pub.publish(window_to_msg(part, 77, 'base', open_from=(start, sent)))
+            sent = len(so_far)
+        assert spin_until(ex, lambda: len(labels) == 3)
+        pub.publish(window_to_msg(w, 77, 'base'))
+        assert spin_until(ex, lambda: len(labels) == 4)
+        provisional, final = labels[:3], labels[3]
+        assert all(m.provisional and m.window_id == 77 for m in provisional)
+        progress = [m.progress for m in provisional]
+        assert progress == sorted(progress) and progress[0] > 0
+        assert all(m.start == final.start for m in provisional)
+        assert not final.provisional and final.progress == 1.0 and final.window_id == 77
+        alone = node.model.label(w)
+        assert final.skill == alone.skill
+        assert np.allclose(final.probabilities, alone.probabilities, atol=1e-6)
+        assert node.provisional == 3 and node.open_updates == 3 and not warnings
+        # A lost update: no provisional label until the window closes, said once.
+        pub.publish(window_to_msg(w.slice(0, 40), 78, 'base', open_from=(start, 0)))
+        pub.publish(window_to_msg(w.slice(60, 80), 78, 'base', open_from=(start, 60)))
+        assert spin_until(ex, lambda: node.open_updates == 5 and len(warnings) == 1)
+        assert 'window 78: an update was lost' in warnings[0] and len(labels) == 5

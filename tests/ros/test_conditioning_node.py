@@ -15,7 +15,7 @@ from kroco_msgs.msg import ContactWindow, GripperState
 from kroco_ros.core.conditioning import Payload, PayloadError
 from kroco_ros.messages.convert import msg_to_window, ns_to_time
 from kroco_ros.nodes.segmenter import Segmenter
-from support.rosutil import spin_until, wait_for_subscribers
+from support.rosutil import final_only, spin_until, wait_for_subscribers
 
 T0 = 1_765_000_000 * 10**9
 RATE = 200.0
@@ -43,7 +43,7 @@ def test_the_segmenter_subtracts_the_payload_of_its_file_while_the_tool_turns(
         'gripper': node.create_publisher(GripperState, 'gripper', 1000),
     }
     windows = []
-    node.create_subscription(ContactWindow, 'contact_windows', windows.append, 10)
+    node.create_subscription(ContactWindow, 'contact_windows', final_only(windows.append), 100)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(seg)
     ex.add_node(node)

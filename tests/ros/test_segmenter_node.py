@@ -27,8 +27,12 @@ class Feeder:
         self.wrench = self.node.create_publisher(WrenchStamped, 'wrench', 1000)
         self.pose = self.node.create_publisher(PoseStamped, 'pose', 1000)
         self.gripper = self.node.create_publisher(GripperState, 'gripper', 1000)
-        self.windows = []
-        self.node.create_subscription(ContactWindow, 'contact_windows', self.windows.append, 10)
+        self.windows = []  # closed windows
+        self.updates = []  # open windows' updates
+        self.node.create_subscription(ContactWindow, 'contact_windows', self._on_window, 100)
+
+    def _on_window(self, m) -> None:
+        (self.updates if m.open else self.windows).append(m)
 
     def sample(self, ns, fz, parts=('wrench', 'pose', 'gripper'), x=0.0):
         stamp = ns_to_time(ns)
@@ -91,6 +95,15 @@ def test_two_contacts_give_two_windows(graph):
     assert feeder.windows[1].id == feeder.windows[0].id + 1
     assert feeder.windows[0].header.frame_id == 'base'
     assert len(w0) == len(w0.t) and np.all(np.diff(w0.t) > 0)
+    # While each contact was open (open_update_s 0.25 s): updates under the id its closed
+    # window carries, each the samples since the last, their times counted from its start.
+    first = [m for m in feeder.updates if m.id == feeder.windows[0].id]
+    assert len(first) >= 2 and {m.id for m in feeder.updates} <= {m.id for m in feeder.windows}
+    assert [m.first_sample for m in first] == list(np.cumsum([0] + [len(m.t) for m in first[:-1]]))
+    assert all(m.start == feeder.windows[0].start for m in first)
+    parts = np.concatenate([np.frombuffer(m.t) for m in first])
+    assert np.array_equal(parts, np.frombuffer(feeder.windows[0].t)[: len(parts)])
+    assert seg.open_updates == len(feeder.updates)
 
 
 def test_bad_samples_are_dropped_and_the_node_keeps_working(graph):

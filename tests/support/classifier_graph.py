@@ -11,17 +11,20 @@ import numpy as np
 
 from kroco_ros.core.recognition.features import extract_many
 from kroco_ros.core.recognition.model import SkillModel
+from kroco_ros.core.recognition.prefix import Prefixes
 from support.rosutil import spin_until, wait_for_subscribers
 from support.windows import synthetic_window
 
 
-def save_press_slide_model(path: Path) -> Path:
-    """A model of 20 synthetic presses and 20 slides, saved at `path`."""
+def save_press_slide_model(path: Path, prefixes: bool = False) -> Path:
+    """A model of 20 synthetic presses and 20 slides, saved at `path` (with `prefixes`,
+    also early recognition's, core/recognition/prefix.py)."""
     rng = np.random.default_rng(0)
     kinds = ['press', 'press_and_slide'] * 20
-    model = SkillModel(C=100, trained_on='test windows').fit(
-        extract_many([synthetic_window(k, rng) for k in kinds]), kinds
-    )
+    windows = [synthetic_window(k, rng) for k in kinds]
+    model = SkillModel(C=100, trained_on='test windows').fit(extract_many(windows), kinds)
+    if prefixes:
+        model._with_prefixes(Prefixes.of(windows, kinds))
     model.save(path)
     return path
 

@@ -20,18 +20,33 @@ def wait_for_subscribers(executor, publishers, timeout_s: float = 5.0) -> bool:
     )
 
 
+def final_only(keep):
+    """A callback that passes on closed windows and final labels only: an open window's
+    updates and provisional labels (docs/contract.md, early recognition) are left out."""
+
+    def on_message(m) -> None:
+        if not (getattr(m, 'open', False) or getattr(m, 'provisional', False)):
+            keep(m)
+
+    return on_message
+
+
 class Listener:
     """A node in `context` that keeps every message of the given topics, with its own
-    executor: `listener.got[topic]` is the list, `close()` tears both down."""
+    executor: `listener.got[topic]` is the list, `close()` tears both down. With
+    `final_only`, open windows' updates and provisional labels are not kept."""
 
-    def __init__(self, context, name: str, topics: dict, depth: int = 100):
+    def __init__(
+        self, context, name: str, topics: dict, depth: int = 100, final_only: bool = False
+    ):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
         self.node = rclpy.create_node(name, context=context)
         self.got = {topic: [] for topic in topics}
+        wrap = globals()['final_only'] if final_only else (lambda keep: keep)
         for topic, msg_type in topics.items():
-            self.node.create_subscription(msg_type, topic, self.got[topic].append, depth)
+            self.node.create_subscription(msg_type, topic, wrap(self.got[topic].append), depth)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from kroco_ros.core.recognition.features import extract_many
 from kroco_ros.core.recognition.model import SkillModel
+from kroco_ros.core.recognition.prefix import Prefixes
 from kroco_ros.core.recognition.receipt import REFUSED, STORED
 from kroco_ros.core.samples import Samples
 
@@ -38,12 +39,15 @@ def synthetic_window(kind: str, rng, t0=T0, rate=200.0, dur=None):
     )
 
 
-def press_slide_model(rng, pairs: int, **kw) -> SkillModel:
-    """A small model for the tests: `pairs` presses and as many slides drawn from `rng`."""
+def press_slide_model(rng, pairs: int, prefixes: bool = False, **kw) -> SkillModel:
+    """A small model for the tests: `pairs` presses and as many slides drawn from `rng`;
+    with `prefixes`, also early recognition's (core/recognition/prefix.py)."""
     kinds = ['press', 'press_and_slide'] * pairs
-    return SkillModel(C=100, **kw).fit(
-        extract_many([synthetic_window(k, rng) for k in kinds]), kinds
-    )
+    windows = [synthetic_window(k, rng) for k in kinds]
+    model = SkillModel(C=100, **kw).fit(extract_many(windows), kinds)
+    if prefixes:
+        model._with_prefixes(Prefixes.of(windows, kinds))
+    return model
 
 
 def receipts(c, items, every=None):

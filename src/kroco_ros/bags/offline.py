@@ -136,15 +136,18 @@ def read_annotations(reader: BagReader, namespace: str = '') -> list[Annotation]
 def read_recorded(
     reader: BagReader, namespace: str = ''
 ) -> tuple[list[tuple[int, float, float]], dict[int, tuple[str, float]]]:
-    """The live graph's own windows and labels, if the recording has them."""
+    """The live graph's own closed windows and final labels, if the recording has them
+    (open windows' updates and provisional labels are left out)."""
     windows = []
     for _tp, _t, data in reader.messages([_topic(namespace, CONTACT_WINDOWS)]):
         m = reader.deserialize(data, 'kroco_msgs/msg/ContactWindow')
-        windows.append((int(m.id), _sec(m.start), _sec(m.end)))
+        if not getattr(m, 'open', False):
+            windows.append((int(m.id), _sec(m.start), _sec(m.end)))
     labels = {}
     for _tp, _t, data in reader.messages([_topic(namespace, SKILL_LABELS)]):
         m = reader.deserialize(data, 'kroco_msgs/msg/SkillLabel')
-        labels[int(m.window_id)] = (m.skill, float(m.confidence))
+        if not getattr(m, 'provisional', False):
+            labels[int(m.window_id)] = (m.skill, float(m.confidence))
     return windows, labels
 
 

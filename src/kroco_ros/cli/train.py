@@ -80,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
     ).fit(Z, skills, groups)
     elapsed = time.perf_counter() - t0
     asking = _ask_calibration(model, groups)
+    from ..core.recognition.prefix import Prefixes
+
+    # Early recognition's training prefixes, from the dataset's windows (core/recognition/prefix.py).
+    model._with_prefixes(Prefixes.of(tw.windows, tw.skills))
     try:
         model.save(args.output)
     except OSError as e:
@@ -100,6 +104,11 @@ def run(args: argparse.Namespace) -> int:
                 f'catches {asking["wrong_caught"]:.0%} of the wrong labels and asks '
                 f'{asking["right_asked"]:.0%} of the right ones'
             )
+        assert model.prefixes_ is not None
+        print(
+            f'early recognition: {len(model.prefixes_.skills)} prefixes of the '
+            f'{len(tw.skills)} dataset windows'
+        )
         print(f'wrote {args.output}')
     return 0
 

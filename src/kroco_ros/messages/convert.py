@@ -126,11 +126,20 @@ def _doubles(a: np.ndarray) -> array.array:
     return out
 
 
-def window_to_msg(window: Samples, window_id: int, frame_id: str, epoch_ns: int = 0):
-    """A core window (times in s since `epoch_ns`) -> kroco_msgs/ContactWindow."""
+def window_to_msg(
+    window: Samples,
+    window_id: int,
+    frame_id: str,
+    epoch_ns: int = 0,
+    open_from: tuple[float, int] | None = None,
+):
+    """A core window (times in s since `epoch_ns`) -> kroco_msgs/ContactWindow; with
+    `open_from` = (the whole window's start [s], index of the part's first sample), an
+    open window's update holding the part `window`."""
     from kroco_msgs.msg import ContactWindow
 
-    start_ns = epoch_ns + int(round(window.t[0] * 1e9))
+    start = window.t[0] if open_from is None else open_from[0]
+    start_ns = epoch_ns + int(round(start * 1e9))
     end_ns = epoch_ns + int(round(window.t[-1] * 1e9))
     m = ContactWindow()
     m.header.stamp = ns_to_time(end_ns)
@@ -138,7 +147,9 @@ def window_to_msg(window: Samples, window_id: int, frame_id: str, epoch_ns: int 
     m.id = int(window_id)
     m.start = ns_to_time(start_ns)
     m.end = ns_to_time(end_ns)
-    m.t = _doubles(window.t - window.t[0])
+    m.t = _doubles(window.t - start)
+    if open_from is not None:
+        m.open, m.first_sample = True, int(open_from[1])
     m.position = _doubles(window.position.ravel())
     m.orientation = _doubles(window.orientation.ravel())
     m.force = _doubles(window.force.ravel())

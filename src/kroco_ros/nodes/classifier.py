@@ -29,7 +29,9 @@ from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore, StoreError, default_store_path
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.model_file import ModelError
+from kroco_ros.core.recognition.open_windows import OpenWindows
 from kroco_ros.core.recognition.receipt import Receipt
+from kroco_ros.core.recognition.window_checks import check_window
 from kroco_ros.messages.convert import (
     WindowFormatError,
     msg_to_window,
@@ -81,6 +83,9 @@ class Classifier(Node):
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, ALL_KEPT
         )
         model.label(still_window())  # first-call costs before the first window
+        # The prefix model is fitted on first use (a second or two): in the background, so
+        # the first open window does not wait for it.
+        threading.Thread(target=model.prefix_model, daemon=True).start()
         warm_up_serialization(SkillLabel(skills=list(model.classes_)))
         self.inbox: Inbox[ContactWindow] = Inbox(WINDOW_INBOX, WINDOW_INBOX_BYTES)
         self._labelling = threading.Thread(target=self._label_loop, daemon=True)
@@ -89,7 +94,9 @@ class Classifier(Node):
         self.create_subscription(SkillCorrection, SKILL_CORRECTIONS, self._on_correction, ALL_KEPT)
         self.create_service(GetModelInfo, '~/get_model_info', self._on_model_info)
         self.create_service(RollbackModel, '~/rollback_model', self._on_rollback)
-        self.open_updates = 0  # open windows' updates received (labelled when closed)
+        self.open_updates = 0  # open windows' updates received
+        self.provisional = 0  # provisional labels published
+        self.open = OpenWindows()
 
     @property
     def model(self) -> SkillModel:
@@ -113,10 +120,9 @@ class Classifier(Node):
 
     def _label(self, msg: ContactWindow) -> None:
         if msg.open:
-            # An open window's update (docs/contract.md): its final label comes with the
-            # closed window, which holds every sample.
-            self.open_updates += 1
+            self._label_open(msg)
             return
+        self.open.close(msg.id)
         try:
             label = self.core.label(msg_to_window(msg), msg.id)
         except (WindowFormatError, BadWindow) as e:
@@ -143,6 +149,47 @@ class Classifier(Node):
             else ''
         )
         self.get_logger().info(f'window {msg.id}: {label.skill} ({label.confidence:.2f}){ask}')
+
+    def _label_open(self, msg: ContactWindow) -> None:
+        """A provisional label of an open window's samples so far, by the model's prefix
+        model (core/recognition/prefix.py); its final label comes with the closed window,
+        which holds every sample, from the final model as always."""
+        self.open_updates += 1
+        try:
+            so_far = self.open.update(msg.id, msg.first_sample, msg_to_window(msg))
+        except WindowFormatError as e:
+            self.limiter.warn('format', f'window {msg.id} update dropped: {e}')
+            return
+        if so_far is None:
+            self.limiter.warn(
+                'open', f'window {msg.id}: an update was lost; no provisional label until it closes'
+            )
+            return
+        model = self.core.model
+        try:
+            check_window(so_far)
+            got = model.label_prefix(so_far)
+        except ValueError:  # (BadWindow too) too short or damaged so far: the final decides
+            return
+        if got is None:  # no prefixes in the model file, or their model is still being fitted
+            return
+        label, skills, progress = got
+        out = SkillLabel()
+        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.frame_id = msg.header.frame_id
+        out.window_id = msg.id
+        out.start, out.end = msg.start, msg.end
+        out.skill = label.skill
+        out.skills = skills
+        out.probabilities = label.probabilities.tolist()
+        out.confidence = label.confidence
+        out.model_version = model.model_version
+        out.novelty = label.novelty
+        out.unfamiliar = label.unfamiliar
+        out.provisional = True
+        out.progress = progress
+        self.pub.publish(out)
+        self.provisional += 1
 
     def _on_correction(self, msg: SkillCorrection) -> None:
         stamp = msg.header.stamp
@@ -209,7 +256,8 @@ class Classifier(Node):
             f', dropped {self.inbox.dropped} (the inbox was full)' if self.inbox.dropped else ''
         )
         report_logger(self).info(
-            f'labelled {c.labelled} windows{dropped}, stored {c.stored} corrections '
+            f'labelled {c.labelled} windows{dropped} ({self.provisional} provisional labels of '
+            f'{self.open_updates} open updates), stored {c.stored} corrections '
             f'({c.refused} refused), model version {c.model.model_version}'
         )
 

@@ -46,6 +46,7 @@ class LabelRow:
     candidates: list[tuple[str, float]]  # best first, the label's skill included
     model_version: int
     unfamiliar: bool = False
+    provisional: bool = False  # the window is still open: its skill so far
 
 
 # Fixed widths: rows arrive one by one and must not reflow the table (a refusal's whole
@@ -126,6 +127,9 @@ class ConsoleApp(App):
         # (unlike any training window) are marked too: `new`.
         low = row.confidence < self.ask_below
         conf = f'{row.confidence:.2f}' + (' ?' if low else '') + (' new' if row.unfamiliar else '')
+        if row.provisional:  # the skill so far, replaced by the final label on this row
+            conf = f'{row.confidence:.2f} ...'
+            low = False
         nxt = ', '.join(f'{s} {p:.2f}' for s, p in row.candidates[1:3])
         key = str(row.window_id)
         cells = (
@@ -293,6 +297,7 @@ class RosBridge:
             [(m.skills[i], float(probs[i])) for i in order],
             int(m.model_version),
             bool(m.unfamiliar),
+            bool(m.provisional),
         )
         self.app.call_from_thread(self.app.add_label, row)
 

@@ -57,6 +57,8 @@ class Segmenter(Node):
         self.stream = self.sensors.stream
         self.next_id = _first_window_id()
         self.windows = 0
+        self.open_updates = 0
+        self._open: tuple[float, int] | None = None  # (start, id) of the open window
         self.received = dict.fromkeys(self.config.topics, 0)
         self.limiter = WarningLimiter(self.get_logger())
         self.pub = self.create_publisher(ContactWindow, CONTACT_WINDOWS, BURST_QOS)
@@ -94,6 +96,10 @@ class Segmenter(Node):
                 return
             for window in windows:
                 self._publish(window)
+            for start, first, so_far in self.stream.take_updates():
+                if any(w.t[0] == start for w in windows):
+                    continue  # closed in this same message: the whole window is out already
+                self._publish_open(start, first, so_far)
             for kind, text in self.stream.keyed_warnings():
                 self.limiter.warn(kind, text)
             if self.conditioner is not None:
@@ -104,18 +110,36 @@ class Segmenter(Node):
 
     def _publish(self, window) -> None:
         assert self.stream.epoch_ns is not None  # set by the first sample, before any window
-        self.pub.publish(window_to_msg(window, self.next_id, self.frame_id, self.stream.epoch_ns))
+        if self._open is not None and self._open[0] == window.t[0]:
+            wid, self._open = self._open[1], None  # the id its open updates carried
+        else:
+            wid = self._new_id()
+        self.pub.publish(window_to_msg(window, wid, self.frame_id, self.stream.epoch_ns))
         self.windows += 1
-        self.get_logger().info(
-            f'window {self.next_id}: {window.duration:.2f} s, {len(window)} samples'
+        self.get_logger().info(f'window {wid}: {window.duration:.2f} s, {len(window)} samples')
+
+    def _publish_open(self, start: float, first: int, part) -> None:
+        """An open window's update: its samples since the last one, under the id the
+        closed window will carry (docs/contract.md)."""
+        assert self.stream.epoch_ns is not None
+        if self._open is None or self._open[0] != start:
+            self._open = (start, self._new_id())
+        msg = window_to_msg(
+            part, self._open[1], self.frame_id, self.stream.epoch_ns, (start, first)
         )
-        self.next_id = (self.next_id + 1) & 0xFFFFFFFF
+        self.pub.publish(msg)
+        self.open_updates += 1
+
+    def _new_id(self) -> int:
+        wid, self.next_id = self.next_id, (self.next_id + 1) & 0xFFFFFFFF
+        return wid
 
     def close(self) -> None:
         r = ' '.join(f'{k}={v}' for k, v in self.received.items())
         report_logger(self).info(
             f'received {r}; segmented {self.stream.samples} samples, dropped '
-            f'{self.stream.dropped}, published {self.windows} windows'
+            f'{self.stream.dropped}, published {self.windows} windows '
+            f'({self.open_updates} open updates)'
         )
 
 

@@ -46,6 +46,7 @@ class Watcher(Node):
         self.create_subscription(SkillAnnotation, ANNOTATIONS, self._on_annotation, 50)
         self.create_timer(0.1, self._report)
         self.ask_below = 0.0  # until the classifier says its model's
+        self.provisional = 0  # provisional labels seen (not scored)
         from .model_info import ask_when_known
 
         ask_when_known(self, self._set_ask_below)
@@ -59,6 +60,9 @@ class Watcher(Node):
         return t - self.t0
 
     def _on_label(self, m: SkillLabel) -> None:
+        if m.provisional:  # a window still open: its final label is what is scored
+            self.provisional += 1
+            return
         self.labels.append(Interval(m.window_id, m.skill, _s(m.start), _s(m.end), m.confidence))
 
     def _on_annotation(self, m: SkillAnnotation) -> None:

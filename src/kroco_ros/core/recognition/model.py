@@ -32,6 +32,7 @@ from .fast_svm import FastSvm
 from .features import FEATURE_NAMES, FEATURES_VERSION, N_FEATURES, RESAMPLE_HZ, extract
 from .model_file import FORMAT, FORMAT_VERSION, RESERVED_FIELDS, ModelError
 from .novelty import UNFAMILIAR_ABOVE, Novelty
+from .prefix import Prefixes
 from .svm import (
     C_GRID,
     CALIBRATION_FOLDS,
@@ -140,6 +141,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         self.training_features_ = Z
         self.training_skills_ = labels
         self.training_groups_ = None if groups is None else [str(g) for g in groups]
+        self.prefixes_: Prefixes | None = None  # early recognition's (kroco train sets it)
         if self.training_groups_ is not None and len(self.training_groups_) != len(labels):
             raise ValueError(f'{len(labels)} training windows but {len(groups)} groups')
         self.n_training_windows_ = len(Z)
@@ -178,19 +180,52 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         provenance = self._extra_metadata()
         n_extra = len(extra) + int(provenance.get('n_corrections', 0))
         base = self.trained_on.split(' + ')[0]
-        return SkillModel(
-            C=self.C_,
-            gamma=self.gamma,
-            model_version=self.model_version + 1,
-            trained_on=f'{base} + {n_extra} corrections',
-            extra_metadata=dict(provenance, n_corrections=n_extra),
-        ).fit(
-            np.vstack([self.training_features_, extra]),
-            self.training_skills_ + extra_skills,
-            None
-            if self.training_groups_ is None
-            else self.training_groups_ + ['correction'] * len(extra_skills),
+        return (
+            SkillModel(
+                C=self.C_,
+                gamma=self.gamma,
+                model_version=self.model_version + 1,
+                trained_on=f'{base} + {n_extra} corrections',
+                extra_metadata=dict(provenance, n_corrections=n_extra),
+            )
+            .fit(
+                np.vstack([self.training_features_, extra]),
+                self.training_skills_ + extra_skills,
+                None
+                if self.training_groups_ is None
+                else self.training_groups_ + ['correction'] * len(extra_skills),
+            )
+            ._with_prefixes(self.prefixes_)
         )
+
+    def _with_prefixes(self, prefixes: Prefixes | None) -> SkillModel:
+        """This model with early recognition's prefixes (a retraining keeps the same ones,
+        and so their fitted model)."""
+        self.prefixes_ = prefixes
+        return self
+
+    def prefix_model(self) -> SkillModel | None:
+        """The model of open windows (core/recognition/prefix.py), fitted here on first
+        call with this model's C (a second or two: call it off the labelling path); None
+        when the file holds no prefixes."""
+        p = self.prefixes_
+        if p is None:
+            return None
+        if p.fitted is None:
+            p.fitted = SkillModel(C=self.C_, gamma=self.gamma).fit(p.features, p.skills)
+        return p.fitted
+
+    def label_prefix(self, window: Samples) -> tuple[WindowLabel, list[str], float] | None:
+        """The provisional label of an open window's samples so far, by the prefix model,
+        its skills, and how far into a typical window of that skill it is; None when there
+        are no prefixes or their model is not fitted yet (prefix_model). ValueError if the
+        samples are too short to measure."""
+        prefixes = self.prefixes_
+        m = None if prefixes is None else prefixes.fitted
+        if m is None or prefixes is None:
+            return None
+        verdict = m.label(window)
+        return verdict, list(m.classes_), prefixes.progress(verdict.skill, window.duration)
 
     @property
     def ask_below(self) -> float:
@@ -308,6 +343,11 @@ class SkillModel(ClassifierMixin, BaseEstimator):
                 'random_state': RANDOM_STATE,
             },
             'novelty': self.novelty_.describe(),
+            **(
+                {'typical_duration_s': self.prefixes_.typical_duration_s}
+                if self.prefixes_ is not None
+                else {}
+            ),
             'sklearn_version': _sklearn_version(),
             **{k: v for k, v in self._extra_metadata().items() if k not in RESERVED_FIELDS},
         }
@@ -321,13 +361,14 @@ class SkillModel(ClassifierMixin, BaseEstimator):
             self.training_features_,
             self.training_skills_,
             self.training_groups_,
+            None if self.prefixes_ is None else (self.prefixes_.features, self.prefixes_.skills),
         )
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> SkillModel:
         """Read a model file and re-fit the model on its training windows; ModelError
         (one line) if the file is missing, corrupt or incompatible."""
-        meta, Z, labels, groups = model_file.read(path)
+        meta, Z, labels, extra = model_file.read(path)
         path = Path(path)
         hp = meta.get('hyperparameters', {})
         try:
@@ -337,7 +378,11 @@ class SkillModel(ClassifierMixin, BaseEstimator):
                 trained_on=str(meta.get('trained_on', '')),
                 model_version=int(meta.get('model_version', 1)),
                 extra_metadata={k: v for k, v in meta.items() if k not in RESERVED_FIELDS},
-            ).fit(Z, labels, groups)
+            ).fit(Z, labels, extra.get('groups'))
+            if 'prefixes' in extra:
+                P, ps = extra['prefixes']
+                durations = dict(meta.get('typical_duration_s', {}))
+                model._with_prefixes(Prefixes(P, [skill_id(x) for x in ps], durations))
         except UnknownSkillError as e:
             raise ModelError(f'{path}: incompatible: {e}') from None
         except ValueError as e:

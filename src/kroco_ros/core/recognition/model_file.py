@@ -5,8 +5,10 @@ skill of each window; `metadata`, a JSON record: format and format version, the 
 features and scikit-learn versions, the resampling rate and feature names, the skills,
 what the model was trained on, its model version, its hyper-parameters and novelty
 measure, and whatever else the model carries (the C search, the number of corrections).
-Format 3 adds an optional fourth array, `groups`: the group of each training window (its
-environment, or `correction`), which held-out-group calibration holds out whole, and the
+Format 3 adds optional arrays: `groups`, the group of each training window (its
+environment, or `correction`), which held-out-group calibration holds out whole;
+`prefix_features` and `prefix_skills`, the prefixes early recognition is trained on
+(core/recognition/prefix.py), with the metadata record `typical_duration_s`; and the
 metadata field `ask_below`, the confidence under which a label is a question to the
 teacher (chosen on held-out groups by `kroco train`; 0 when never chosen).
 Loading re-fits the model on those arrays (SkillModel.load), so a file does not depend on
@@ -73,6 +75,7 @@ RESERVED_FIELDS = frozenset(
         'hyperparameters',
         'sklearn_version',
         'novelty',
+        'typical_duration_s',
     }
 )
 
@@ -181,6 +184,7 @@ METADATA_FIELDS: tuple[Field, ...] = (
     Field('c_search', record((Field('grid', list_of(number(above=0.0))),))),
     Field('novelty', record(())),  # what the novelty was fitted with; refitted on load
     Field('ask_below', number(0.0, 1.0)),
+    Field('typical_duration_s', record(())),  # skill -> median window duration [s]
     Field('ask_calibration', record(())),  # how ask_below was chosen, with its figures
 )
 
@@ -194,6 +198,7 @@ def write(
     features: np.ndarray,
     skills: Sequence[str],
     groups: Sequence[str] | None = None,
+    prefixes: tuple[np.ndarray, Sequence[str]] | None = None,
 ) -> Path:
     """Write a model file atomically: `path` holds the old file or the complete new one."""
     path = Path(path)
@@ -205,16 +210,19 @@ def write(
     }
     if groups is not None:
         arrays['groups'] = np.array(list(groups), dtype=str)
+    if prefixes is not None:
+        arrays['prefix_features'] = np.asarray(prefixes[0], dtype=np.float64)
+        arrays['prefix_skills'] = np.array(list(prefixes[1]), dtype='U32')
     np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
     with atomic_path(path) as tmp:
         tmp.write_bytes(buf.getvalue())
     return path
 
 
-def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str], list[str] | None]:
-    """The checked metadata record, training features (n, 30), skills (n names) and groups
-    (n names, or None when the file has none) of a model file; ModelError (one line) if it
-    is missing, corrupt or incompatible."""
+def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str], dict]:
+    """The checked metadata record, training features (n, 30), skills (n names) and the
+    optional arrays (`groups`: n names; `prefixes`: (features (m, 30), m skills)) of a
+    model file; ModelError (one line) if it is missing, corrupt or incompatible."""
     path = Path(path)
     if not path.exists():
         raise ModelError(f'{path}: no such model file')
@@ -223,7 +231,9 @@ def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str], list[str
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {
-                k: npz[k] for k in ('metadata', 'features', 'skills', 'groups') if k in npz.files
+                k: npz[k]
+                for k in ('metadata', 'features', 'skills', *OPTIONAL_ARRAYS)
+                if k in npz.files
             }
     except Exception as e:  # zipfile.BadZipFile, ValueError, OSError, EOFError, ...
         raise ModelError(
@@ -257,15 +267,39 @@ def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str], list[str
         )
     if not np.isfinite(Z).all():
         raise ModelError(f'{path}: corrupt: training features contain NaN or infinite values')
-    groups = arrays.get('groups')
-    if groups is not None:
-        if groups.dtype.kind not in 'US' or groups.shape != (len(Z),):
-            raise ModelError(
-                f'{path}: corrupt: groups of type {groups.dtype} {groups.shape} for '
-                f'{len(Z)} training windows (written as a list of names)'
-            )
-        return meta, Z, labels, [str(g) for g in groups.tolist()]
-    return meta, Z, labels, None
+    return meta, Z, labels, _optional(path, arrays, len(Z))
+
+
+#: The arrays a format 3 file may hold beside the three every file has.
+OPTIONAL_ARRAYS = ('groups', 'prefix_features', 'prefix_skills')
+
+
+def _names(path: Path, a: np.ndarray, what: str, n: int) -> list[str]:
+    if a.dtype.kind not in 'US' or a.shape != (n,):
+        raise ModelError(
+            f'{path}: corrupt: {what} of type {a.dtype} {a.shape} for {n} rows '
+            '(written as a list of names)'
+        )
+    return [str(g) for g in a.tolist()]
+
+
+def _optional(path: Path, arrays: dict, n: int) -> dict:
+    """The optional arrays, checked: groups (n names), prefixes (features, skills)."""
+    out: dict = {}
+    if 'groups' in arrays:
+        out['groups'] = _names(path, arrays['groups'], 'groups', n)
+    if ('prefix_features' in arrays) != ('prefix_skills' in arrays):
+        raise ModelError(
+            f'{path}: corrupt: prefix features without their skills, or skills without features'
+        )
+    if 'prefix_features' in arrays:
+        P = arrays['prefix_features']
+        if P.dtype != np.float64 or P.ndim != 2 or P.shape[1] != N_FEATURES or len(P) == 0:
+            raise ModelError(f'{path}: corrupt: prefix features of type {P.dtype} {P.shape}')
+        if not np.isfinite(P).all():
+            raise ModelError(f'{path}: corrupt: prefix features contain NaN or infinite values')
+        out['prefixes'] = (P, _names(path, arrays['prefix_skills'], 'prefix skills', len(P)))
+    return out
 
 
 def _check_metadata(path: Path, meta: object) -> dict:

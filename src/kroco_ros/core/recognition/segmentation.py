@@ -43,6 +43,9 @@ class SegmentationParams:
     min_samples: int = 3
     max_window_s: float = 60.0  # a longer contact is closed and a new window started
     max_window_samples: int = 100_000  # the same in samples (60 s at 1.67 kHz)
+    # While a contact is open, its samples so far are given at most this often (sample
+    # time; OnlineSegmenter.open_update), for provisional labels; 0: only closed windows.
+    open_update_s: float = 0.25
 
     # What each may be (core/parameters.py): the thresholds up to the plausible wrench
     # (join.py MAX_FORCE_N, MAX_TORQUE_NM: a larger reading is refused, so a larger
@@ -56,6 +59,7 @@ class SegmentationParams:
         'min_samples': Integer(1, WINDOW_SAMPLES_CAP),
         'max_window_s': Number(above=0, hi=MAX_WINDOW_S),
         'max_window_samples': Integer(2, WINDOW_SAMPLES_CAP),
+        'open_update_s': Number(lo=0, hi=60),
     }
 
     def __post_init__(self) -> None:
@@ -148,6 +152,8 @@ class OnlineSegmenter:
         self._buf = np.empty((1024, _NCOL))
         self._n = 0  # samples buffered since the segment started
         self._last_contact = -1  # buffer index of the last sample in contact
+        self._sent = 0  # samples of the open window given by open_update
+        self._update_t = 0.0  # sample time of the last update (or of the window's start)
         self.truncated = 0  # windows cut at max_window_s or max_window_samples
 
     @property
@@ -190,6 +196,24 @@ class OnlineSegmenter:
                 return self._close()
         return closed
 
+    def open_update(self) -> tuple[float, int, Samples] | None:
+        """(the window's start time, index of the first sample given, the samples) of the
+        open window's samples in contact not given yet, once `open_update_s` of sample time
+        has passed since the last update (or the window's start) and the window so far is
+        long enough to be published when it closes; else None. The parts given, in order,
+        are the closed window's first samples: it is published whole when it closes."""
+        p = self.params
+        n = self._last_contact + 1
+        if not self.in_segment or p.open_update_s <= 0 or n <= self._sent:
+            return None
+        b = self._buf
+        if b[self._n - 1, 0] - self._update_t < p.open_update_s:
+            return None
+        if not _long_enough(b[0, 0], b[n - 1, 0], n, p):
+            return None
+        first, self._sent, self._update_t = self._sent, n, b[self._n - 1, 0]
+        return float(b[0, 0]), first, _samples(b[first:n].copy())
+
     def flush(self) -> Samples | None:
         """Close the open segment, if any (end of stream)."""
         return self._close() if self.in_segment else None
@@ -199,6 +223,8 @@ class OnlineSegmenter:
         self._last_contact = -1
 
     def _append(self, t, position, orientation, force, torque, width, status) -> None:
+        if self._n == 0:  # a window starts
+            self._sent, self._update_t = 0, t
         if self._n == len(self._buf):
             self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
         row = self._buf[self._n]
@@ -217,16 +243,14 @@ class OnlineSegmenter:
         self.reset()
         if not _long_enough(b[0, 0], b[n - 1, 0], n, self.params):
             return None
-        b = b.copy()
-        return Samples(
-            b[:, 0],
-            b[:, 1:4],
-            b[:, 4:8],
-            b[:, 8:11],
-            b[:, 11:14],
-            b[:, 14],
-            b[:, 15].astype(np.int8),
-        )
+        return _samples(b.copy())
+
+
+def _samples(b: np.ndarray) -> Samples:
+    """Buffer rows (t, position, orientation, force, torque, width, status) as Samples."""
+    return Samples(
+        b[:, 0], b[:, 1:4], b[:, 4:8], b[:, 8:11], b[:, 11:14], b[:, 14], b[:, 15].astype(np.int8)
+    )
 
 
 def _norm3(v) -> float:

@@ -77,6 +77,8 @@ class StreamSegmenter:
         self._prev_pose: tuple | None = None  # (stamp, position) of the last pose received
         self._truncated = 0  # the segmenter's count of windows cut at the maximum, seen
         self.samples = 0  # samples segmented
+        # The open window's updates (start, first sample, samples) since take_updates.
+        self.open_updates: list[tuple[float, int, Samples]] = []
 
     @property
     def dropped(self) -> int:
@@ -183,6 +185,12 @@ class StreamSegmenter:
         """Problems found since the last call."""
         return [text for _, text in self.keyed_warnings()]
 
+    def take_updates(self) -> list[tuple[float, int, Samples]]:
+        """The open window's updates since the last call (OnlineSegmenter.open_update):
+        (the window's start [s], index of the first sample, the samples), in order."""
+        out, self.open_updates = self.open_updates, []
+        return out
+
     def keyed_warnings(self) -> list[tuple[str, str]]:
         """Problems found since the last call, as (kind, text): kinds for rate limiting."""
         out, self.problems.warnings = self.problems.warnings, []
@@ -225,6 +233,9 @@ class StreamSegmenter:
         window = self.segmenter.push(
             (stamp - self.epoch_ns) * 1e-9, position, orientation, force, torque, width, status
         )
+        update = self.segmenter.open_update()
+        if update is not None:
+            self.open_updates.append(update)
         if self.segmenter.truncated != self._truncated:
             self._truncated = self.segmenter.truncated
             s = self.segmenter
