@@ -4,20 +4,20 @@ rosbag2_bagfile_information:
   custom_data:
     writer: kroco_ros
   duration:
-    nanoseconds: 54691181950
+    nanoseconds: 54659815257
   files:
   - duration:
-      nanoseconds: 54691181950
-    message_count: 35560
+      nanoseconds: 54659815257
+    message_count: 35754
     path: teaching_session.mcap
     starting_time:
-      nanoseconds_since_epoch: 1798168559188575270
-  message_count: 35560
+      nanoseconds_since_epoch: 1798172764939412321
+  message_count: 35754
   relative_file_paths:
   - teaching_session.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1798168559188575270
+    nanoseconds_since_epoch: 1798172764939412321
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 10934
@@ -112,7 +112,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 8
+  - message_count: 105
     topic_metadata:
       name: /contact_windows
       offered_qos_profiles:
@@ -135,7 +135,7 @@ rosbag2_bagfile_information:
       type: kroco_msgs/msg/ContactWindow
       type_description_hash: 
         RIHS01_e0117394a25af5e502deedd642539b237a2dfa8fa6a6474c9e3d357a20099ed2
-  - message_count: 8
+  - message_count: 105
     topic_metadata:
       name: /skill_labels
       offered_qos_profiles:
