@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'bench'))
 
 from machine import describe  # noqa: E402
+from plots import finish, pyplot  # noqa: E402
 
 from kroco_ros.core.recognition.asking import ask_threshold, held_out_labels  # noqa: E402
 from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
@@ -72,11 +73,7 @@ def main() -> None:
     asked = conf < r['ask_below']
     print(f'  labels asked {asked.mean():.0%}; the labels told right {right[~asked].mean():.1%}')
     if args.plot:
-        import matplotlib
-
-        matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
-
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(5.5, 3.8))
         for c, label in (
             (curve(right, conf), 'confidence below a threshold'),
@@ -93,11 +90,7 @@ def main() -> None:
         ax.set_xlabel('labels asked [%]')
         ax.set_ylabel('accuracy of the labels told [%]')
         ax.set_title('held-out environments (5 folds), shipped data')
-        ax.grid(alpha=0.3)
-        ax.legend(loc='lower right')
-        fig.tight_layout()
-        fig.savefig(args.plot, dpi=110)
-        print(f'wrote {args.plot}')
+        finish(fig, ax, args.plot)
 
 
 if __name__ == '__main__':

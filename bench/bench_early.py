@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'bench'))
 
 from machine import describe  # noqa: E402
+from plots import finish, pyplot  # noqa: E402
 
 from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.recognition.features import extract  # noqa: E402
@@ -87,11 +88,7 @@ def main() -> None:
     half = float(np.mean(by_fraction[0.5]))
     print(f'with half the contact seen: {half / acc_final:.0%} of the final accuracy (goal 85 %)')
     if args.plot:
-        import matplotlib
-
-        matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
-
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(5.5, 3.6))
         ax.plot(
             [100 * f for f in FRACTIONS],
@@ -104,11 +101,7 @@ def main() -> None:
         ax.set_xlabel('share of the contact seen [%]')
         ax.set_ylabel('accuracy [%]')
         ax.set_ylim(0, 100)
-        ax.grid(alpha=0.3)
-        ax.legend(loc='lower right')
-        fig.tight_layout()
-        fig.savefig(args.plot, dpi=110)
-        print(f'wrote {args.plot}')
+        finish(fig, ax, args.plot)
 
 
 if __name__ == '__main__':

@@ -128,21 +128,9 @@ class Classifier(Node):
         except (WindowFormatError, BadWindow) as e:
             self.limiter.warn(getattr(e, 'kind', 'format'), f'window {msg.id} dropped: {e}')
             return
-        out = SkillLabel()
-        out.header.stamp = self.get_clock().now().to_msg()
-        out.header.frame_id = msg.header.frame_id
-        out.window_id = msg.id
-        out.start, out.end = msg.start, msg.end
-        out.skill = label.skill
-        out.skills = list(label.skills)
-        out.probabilities = label.probabilities.tolist()
-        out.confidence = label.confidence
-        out.model_version = label.model_version
-        out.novelty = label.novelty
-        out.unfamiliar = label.unfamiliar
-        out.provisional = False  # the closed window: the final label
-        out.progress = 1.0
-        self.pub.publish(out)
+        self.pub.publish(
+            self._label_msg(msg, label, list(label.skills), label.model_version, False, 1.0)
+        )
         ask = (
             f', unfamiliar (novelty {label.novelty:.1f}): ask the teacher'
             if label.unfamiliar
@@ -174,6 +162,12 @@ class Classifier(Node):
         if got is None:  # no prefixes in the model file, or their model is still being fitted
             return
         label, skills, progress = got
+        self.pub.publish(self._label_msg(msg, label, skills, model.model_version, True, progress))
+        self.provisional += 1
+
+    def _label_msg(self, msg, label, skills, version: int, provisional: bool, progress: float):
+        """The SkillLabel of window `msg` (a closed window's final label, or an open
+        one's provisional label) from a core label or WindowLabel."""
         out = SkillLabel()
         out.header.stamp = self.get_clock().now().to_msg()
         out.header.frame_id = msg.header.frame_id
@@ -183,13 +177,12 @@ class Classifier(Node):
         out.skills = skills
         out.probabilities = label.probabilities.tolist()
         out.confidence = label.confidence
-        out.model_version = model.model_version
+        out.model_version = int(version)
         out.novelty = label.novelty
         out.unfamiliar = label.unfamiliar
-        out.provisional = True
+        out.provisional = provisional
         out.progress = progress
-        self.pub.publish(out)
-        self.provisional += 1
+        return out
 
     def _on_correction(self, msg: SkillCorrection) -> None:
         stamp = msg.header.stamp
