@@ -224,7 +224,9 @@ def test_crashed_classifier_and_hung_segmenter_are_restarted(tmp_path):
         return ''.join(lines)
 
     try:
-        assert _wait_for(lambda: '[classifier]' in out() and 'window' in out(), 120), out()
+        # A first label: the graph is up and talking (the classifier's start line says
+        # "windows" too, so the label's own form is waited for).
+        assert _wait_for(lambda: '[classifier] [INFO] window ' in out(), 120), out()
         first = _child(proc, 'kroco-classifier')
         first.kill()
         assert _wait_for(lambda: 'classifier exited with -9; restarting it' in out(), 30), out()

@@ -24,13 +24,15 @@ KROCO = executable('kroco')
 
 #: A line the middleware (eProsima Fast DDS) logs on its own, e.g. under load when another
 #: process holds a shared-memory port's lock: `2026-12-20 10:00:00.123 [RTPS_TRANSPORT_SHM
-#: Error] Failed init_port ...`. Not kroco_ros's output, and no sign of what a test checks.
+#: Error] Failed init_port ...`, in colour on a terminal. Not kroco_ros's output, and no
+#: sign of what a test checks.
 _DDS_LOG = re.compile(r'^\d{4}-\d{2}-\d{2} [\d:.]+ \[RTPS_[A-Z_]+ (Error|Warning)\]')
+_COLOUR = re.compile(r'\x1b\[[0-9;]*m')
 
 
 def own_lines(text: str) -> list[str]:
     """The non-empty lines of a child's output, less the middleware's own log lines."""
-    return [line for line in text.strip().splitlines() if not _DDS_LOG.match(line)]
+    return [line for line in text.strip().splitlines() if not _DDS_LOG.match(_COLOUR.sub('', line))]
 
 
 class Proc:
