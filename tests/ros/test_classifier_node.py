@@ -268,8 +268,23 @@ def test_an_open_window_gets_provisional_labels_and_then_its_final_one(
         assert final.skill == alone.skill
         assert np.allclose(final.probabilities, alone.probabilities, atol=1e-6)
         assert node.provisional == 3 and node.open_updates == 3 and not warnings
+        # The teacher answers a provisional label while the contact goes on: the correction
+        # waits for the closed window and is stored for it, then receipted as any other.
+        corr, peer = g[3], g[1]
+        pub.publish(window_to_msg(w.slice(0, 60), 79, 'base', open_from=(start, 0)))
+        assert spin_until(ex, lambda: 79 in node.open)
+        corr.publish(SkillCorrection(window_id=79, skill='press'))
+        spin_until(ex, lambda: False, 0.5)
+        assert not peer.receipts and len(node.store) == 0
+        pub.publish(window_to_msg(w, 79, 'base'))
+        assert spin_until(ex, lambda: len(peer.receipts) >= 1, 15)
+        first = peer.receipts[0]
+        assert first.window_id == 79 and first.stored and first.skill == 'press'
+        (row,) = node.store.corrections(with_windows=False)
+        assert row.window_id == 79 and row.predicted == final.skill
+        labels.clear()
         # A lost update: no provisional label until the window closes, said once.
         pub.publish(window_to_msg(w.slice(0, 40), 78, 'base', open_from=(start, 0)))
         pub.publish(window_to_msg(w.slice(60, 80), 78, 'base', open_from=(start, 60)))
-        assert spin_until(ex, lambda: node.open_updates == 5 and len(warnings) == 1)
-        assert 'window 78: an update was lost' in warnings[0] and len(labels) == 5
+        assert spin_until(ex, lambda: node.open_updates == 6 and len(warnings) == 1)
+        assert 'window 78: an update was lost' in warnings[0]

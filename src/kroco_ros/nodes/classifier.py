@@ -29,7 +29,7 @@ from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore, StoreError, default_store_path
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.model_file import ModelError
-from kroco_ros.core.recognition.open_windows import OpenWindows
+from kroco_ros.core.recognition.open_windows import MAX_OPEN, OpenWindows
 from kroco_ros.core.recognition.receipt import Receipt
 from kroco_ros.core.recognition.window_checks import check_window
 from kroco_ros.messages.convert import (
@@ -97,6 +97,8 @@ class Classifier(Node):
         self.open_updates = 0  # open windows' updates received
         self.provisional = 0  # provisional labels published
         self.open = OpenWindows()
+        self._open_lock = threading.Lock()  # open windows: the labeller's, seen by corrections
+        self._held: dict[int, list[SkillCorrection]] = {}  # open window -> its corrections
 
     @property
     def model(self) -> SkillModel:
@@ -122,12 +124,13 @@ class Classifier(Node):
         if msg.open:
             self._label_open(msg)
             return
-        self.open.close(msg.id)
         try:
             label = self.core.label(msg_to_window(msg), msg.id)
         except (WindowFormatError, BadWindow) as e:
             self.limiter.warn(getattr(e, 'kind', 'format'), f'window {msg.id} dropped: {e}')
+            self._closed(msg.id)  # corrections held for it are refused: unknown window
             return
+        self._closed(msg.id)
         self.pub.publish(
             self._label_msg(msg, label, list(label.skills), label.model_version, False, 1.0)
         )
@@ -144,7 +147,9 @@ class Classifier(Node):
         which holds every sample, from the final model as always."""
         self.open_updates += 1
         try:
-            so_far = self.open.update(msg.id, msg.first_sample, msg_to_window(msg))
+            part = msg_to_window(msg)
+            with self._open_lock:
+                so_far = self.open.update(msg.id, msg.first_sample, part)
         except WindowFormatError as e:
             self.limiter.warn('format', f'window {msg.id} update dropped: {e}')
             return
@@ -184,7 +189,31 @@ class Classifier(Node):
         out.progress = progress
         return out
 
+    def _closed(self, window_id: int) -> None:
+        """The window is closed (and remembered, if it could be labelled): the corrections
+        the teacher sent while it was open go to the core now, in their order."""
+        with self._open_lock:
+            self.open.close(window_id)
+            held = self._held.pop(window_id, [])
+        for m in held:
+            self._submit(m)
+
     def _on_correction(self, msg: SkillCorrection) -> None:
+        # A correction of a window still open (an answer to a provisional label) waits for
+        # its closed form: it applies to the window the final label names (at most
+        # HELD_PER_WINDOW per window; beyond, the oldest goes on and is refused).
+        go = [msg]
+        with self._open_lock:
+            if msg.window_id in self.open and not msg.withdraw:
+                held = self._held.setdefault(msg.window_id, [])
+                held.append(msg)
+                go = [held.pop(0)] if len(held) > HELD_PER_WINDOW else []
+                if len(self._held) > MAX_OPEN:  # a window that never closed: let it go
+                    go += self._held.pop(next(iter(self._held)))
+        for m in go:
+            self._submit(m)
+
+    def _submit(self, msg: SkillCorrection) -> None:
         stamp = msg.header.stamp
         self.core.submit(
             msg.window_id,
@@ -255,6 +284,8 @@ class Classifier(Node):
         )
 
 
+#: Corrections of one open window held until it closes.
+HELD_PER_WINDOW = 100
 #: The longest a rollback waits for the corrections being stored and its retraining.
 ROLLBACK_WAIT_S = 20.0
 #: The labelling inbox: a burst of a thousand windows (a replay at speed, a segmenter

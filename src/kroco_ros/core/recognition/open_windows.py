@@ -56,3 +56,6 @@ class OpenWindows:
 
     def __len__(self) -> int:
         return len(self._held)
+
+    def __contains__(self, window_id: int) -> bool:
+        return window_id in self._held
