@@ -117,6 +117,7 @@ class SoakResult:
     rss_half_mb: dict[str, tuple] = field(default_factory=dict)  # (start, end) medians
     launch_exit: int | None = None
     tracebacks: int = 0
+    first_traceback: str = ''
     clock_warnings: int = 0
     nan_warnings: int = 0
     load: list[float] = field(default_factory=list)  # 1-min load average, sampled
@@ -675,6 +676,9 @@ class Soak:
         r.burst_unaccounted = max(0, r.burst_unaccounted - r.classifier_dropped)
         r.hangs = sum('has not answered its heartbeat' in ln for ln in text)
         r.tracebacks = sum('Traceback' in ln for ln in text)
+        first = next((i for i, ln in enumerate(text) if 'Traceback' in ln), None)
+        if first is not None:  # the first one whole, so a failure says where
+            r.first_traceback = ''.join(text[first : first + 30])
         r.clock_warnings = sum('WARN' in ln and 'refused: an isolated jump' in ln for ln in text)
         r.nan_warnings = sum('WARN' in ln and 'NaN' in ln for ln in text)
         r.failures += check(r)
@@ -691,7 +695,9 @@ def check(r: SoakResult) -> list[str]:
     if r.launch_exit != 0:
         bad.append(f'kroco launch exited with {r.launch_exit}')
     if r.tracebacks:
-        bad.append(f'{r.tracebacks} tracebacks in the graph output')
+        bad.append(
+            f'{r.tracebacks} tracebacks in the graph output; the first:\n{r.first_traceback}'
+        )
     if r.labels_bad_probabilities:
         bad.append(f'{r.labels_bad_probabilities} labels with probabilities not summing to 1')
     if r.burst_unaccounted:

@@ -237,6 +237,10 @@ class Classifier(Node):
         out.status = r.status
         out.teacher = r.teacher
         out.withdraw = r.withdraw
+        if not self.context.ok():
+            # Stopping (SIGINT, SIGTERM): the context is shut before close() lets the last
+            # retraining's receipts out; the corrections are stored, the receipts cannot go.
+            return
         self.receipts.publish(out)
 
     def _on_model_info(self, request, response):

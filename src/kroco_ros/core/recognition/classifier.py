@@ -291,6 +291,8 @@ class SkillClassifier:
                 )
             try:
                 reply(receipt)
+            except Exception as e:  # (a node shut down under it): the worker goes on
+                self._warn('reply', f'receipt for window {receipt.window_id} not sent: {e}')
             finally:
                 with self._lock:
                     self._pending -= 1
@@ -366,8 +368,7 @@ class SkillClassifier:
             self._later(reply, receipt.later(IN_MODEL, version))
 
     def _later(self, reply, receipt: Receipt) -> None:
-        """Send a later receipt through the correction worker's queue: so it always follows
-        its correction's first receipt, and wait_idle waits for it too."""
+        """A later receipt, through the worker's queue: after its first, and waited for."""
         if reply is None:
             return
         with self._lock:
