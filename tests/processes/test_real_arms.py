@@ -206,7 +206,9 @@ def test_launch_profile_subscribes_to_the_drivers_topics_with_their_qos(
 
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    # The stream goes out in a burst, not at 500 Hz: a history of 10 let a loaded machine's
+    # segmenter miss some of it (45 of 600 in one CI run), so the fake driver keeps all.
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     kinds = {'wrench': WrenchStamped, 'pose': PoseStamped, 'fingers': JointState}
     pubs = {kind: node.create_publisher(kinds[kind], t, qos) for t, (kind, _) in topics.items()}
     frames = {kind: frame for _, (kind, frame) in topics.items()}
