@@ -31,6 +31,7 @@ from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.model_file import ModelError
 from kroco_ros.core.recognition.open_windows import MAX_OPEN, OpenWindows
 from kroco_ros.core.recognition.receipt import Receipt
+from kroco_ros.core.recognition.threads import lower_thread_priority
 from kroco_ros.core.recognition.window_checks import check_window
 from kroco_ros.messages.convert import (
     WindowFormatError,
@@ -83,9 +84,10 @@ class Classifier(Node):
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, ALL_KEPT
         )
         model.label(still_window())  # first-call costs before the first window
-        # The prefix model is fitted on first use (a second or two): in the background, so
-        # the first open window does not wait for it.
-        threading.Thread(target=model.prefix_model, daemon=True).start()
+        # The prefix model is fitted on first use (a second or two of CPU): in the
+        # background and at the retraining's lower priority, so neither the first open
+        # window nor the other nodes starting beside this one wait for it.
+        threading.Thread(target=_fit_prefix_model, args=(model,), daemon=True).start()
         warm_up_serialization(SkillLabel(skills=list(model.classes_)))
         self.inbox: Inbox[ContactWindow] = Inbox(WINDOW_INBOX, WINDOW_INBOX_BYTES)
         self._labelling = threading.Thread(target=self._label_loop, daemon=True)
@@ -298,6 +300,11 @@ WINDOW_INBOX = 2000
 WINDOW_INBOX_BYTES = 256 << 20
 # Bytes a window sample holds (t, position, orientation, force, torque, width, status).
 _SAMPLE_BYTES = 8 * (1 + 3 + 4 + 3 + 3 + 1) + 1
+
+
+def _fit_prefix_model(model: SkillModel) -> None:
+    lower_thread_priority()
+    model.prefix_model()
 
 
 def _window_bytes(msg: ContactWindow) -> int:
