@@ -4,6 +4,7 @@ project(kroco_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(geometry_msgs REQUIRED)
 find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
@@ -13,9 +14,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SkillCorrection.msg"
   "msg/SkillCorrectionReceipt.msg"
   "msg/SkillAnnotation.msg"
+  "msg/SkillInstance.msg"
   "srv/GetModelInfo.srv"
   "srv/RollbackModel.srv"
-  DEPENDENCIES builtin_interfaces std_msgs
+  DEPENDENCIES builtin_interfaces geometry_msgs std_msgs
 )
 
 # The pip wheels' exported *__rosidl_generator_py targets carry include directories

@@ -19,6 +19,11 @@ SKILL_CORRECTIONS = 'skill_corrections'
 SKILL_CORRECTION_RECEIPTS = 'skill_correction_receipts'
 JOINT_VELOCITY_COMMANDS = 'joint_velocity_commands'
 CONDITIONED_WRENCH = 'conditioned_wrench'
+SKILL_INSTANCES = 'skill_instances'
+TARGET_FRAME = 'target_frame'
+TARGET_WRENCH = 'target_wrench'
+GRIPPER_COMMAND = 'gripper_command'
+ABORT = 'abort'
 
 #: Contract topics -> message type, in rosbags' type naming (package/msg/Name).
 CONTRACT_TOPICS: dict[str, str] = {
@@ -34,6 +39,15 @@ CONTRACT_TOPICS: dict[str, str] = {
     # The force policy's (docs/policy.md): what the arm is told to do, what the teacher feels.
     JOINT_VELOCITY_COMMANDS: 'std_msgs/msg/Float64MultiArray',
     CONDITIONED_WRENCH: 'geometry_msgs/msg/WrenchStamped',
+    # What a recognised skill is, for doing it again (docs/skills.md).
+    SKILL_INSTANCES: 'kroco_msgs/msg/SkillInstance',
+    # The driver's command interface (docs/contract.md "Commanding the arm"), shared by the
+    # skill executor and teleoperation: the FZI cartesian_controllers' topics, a gripper
+    # position, and the abort every commanding node obeys.
+    TARGET_FRAME: 'geometry_msgs/msg/PoseStamped',
+    TARGET_WRENCH: 'geometry_msgs/msg/WrenchStamped',
+    GRIPPER_COMMAND: 'std_msgs/msg/Float64MultiArray',
+    ABORT: 'std_msgs/msg/String',
 }
 
 #: The sensor topics the segmenter joins (wrench, pose, gripper).
@@ -49,6 +63,11 @@ GRAPH_OUTPUTS: tuple[str, ...] = (
     SKILL_CORRECTION_RECEIPTS,
     JOINT_VELOCITY_COMMANDS,
     CONDITIONED_WRENCH,
+    SKILL_INSTANCES,
+    TARGET_FRAME,
+    TARGET_WRENCH,
+    GRIPPER_COMMAND,
+    ABORT,
 )
 
 #: Not a contract topic: the finger JointStates of the simulated driver publishing like a
