@@ -12,7 +12,7 @@ import pytest
 from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore, StoreBusyError
 from kroco_ros.core.recognition.dataset import Interaction, read_dataset, write_dataset
-from kroco_ros.core.recognition.features import extract, resample_grid
+from kroco_ros.core.recognition.features import N_FEATURES, extract, resample_grid
 from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.core.recognition.receipt import IN_MODEL, REFUSED, STORED
 from kroco_ros.core.samples import KROCO_RATE_HZ, Samples, resample
@@ -411,7 +411,7 @@ def test_the_latest_verdict_on_a_window_is_what_retraining_uses(base_model, tmp_
     Z, skills = store.training_set()
     assert skills == ['press_and_slide', 'press'] and Z.shape == (
         2,
-        30,
+        N_FEATURES,
     )  # window 1 as last said, window 2 once
     assert c.wait_idle(60) and c.model.n_training_windows_ == 22
     c.close()

@@ -43,8 +43,8 @@ def feature_range():
 
 
 def test_thirty_named_features_in_table_order():
-    assert len(FEATURE_NAMES) == N_FEATURES == 30
-    assert len(set(FEATURE_NAMES)) == 30
+    assert len(FEATURE_NAMES) == N_FEATURES == 32
+    assert len(set(FEATURE_NAMES)) == 32
     # Spot checks of Table I's numbering.
     assert IDX['duration'] == 0 and IDX['path_length_p'] == 1 and IDX['path_length_o'] == 2
     assert IDX['work_linear'] == 17 and IDX['zero_power_crossings'] == 21
@@ -204,14 +204,14 @@ def test_two_samples_are_enough():
     z = extract(
         _const_window(np.array([0.0, 0.02]), np.array([[0, 0, 0], [0.001, 0, 0]]), np.ones((2, 3)))
     )
-    assert z.shape == (30,) and np.isfinite(z).all()
+    assert z.shape == (N_FEATURES,) and np.isfinite(z).all()
 
 
 def test_every_feature_finite_on_every_skill():
     Z = extract_many(
         [max(segment(it.samples), key=lambda s: s.duration) for it in make_interactions(2, seed=3)]
     )
-    assert Z.shape == (16, 30) and np.isfinite(Z).all()
+    assert Z.shape == (16, N_FEATURES) and np.isfinite(Z).all()
 
 
 def test_feature_extractor_is_a_pipeline_step():
@@ -221,7 +221,7 @@ def test_feature_extractor_is_a_pipeline_step():
     its = make_interactions(2, seed=4)
     wins = [max(segment(it.samples), key=lambda s: s.duration) for it in its]
     Z = Pipeline([('f', FeatureExtractor()), ('s', MinMaxScaler())]).fit_transform(wins)
-    assert Z.shape == (len(wins), 30) and Z.min() >= -1e-12 and Z.max() <= 1 + 1e-12
+    assert Z.shape == (len(wins), N_FEATURES) and Z.min() >= -1e-12 and Z.max() <= 1 + 1e-12
     np.testing.assert_array_equal(
         FeatureExtractor().transform(extract_many(wins)), extract_many(wins)
     )

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from kroco_ros.core.recognition.classifier import BadWindow, SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore
-from kroco_ros.core.recognition.features import extract
+from kroco_ros.core.recognition.features import N_FEATURES, extract
 from kroco_ros.core.samples import SAMPLE_FIELDS, Samples
 from kroco_ros.core.skills import SKILLS
 from support.windows import press_slide_model, synthetic_window
@@ -96,7 +96,7 @@ def test_any_value_in_a_stored_row_is_used_or_reported_never_raised(store_templa
             finally:
                 store.close()
             assert set(kept) | set(store.damaged) == {1, 2, 3}  # each used or reported
-            assert {1, 3} <= set(kept) and len(skills) >= 2 and Z.shape == (len(skills), 30)
+            assert {1, 3} <= set(kept) and len(skills) >= 2 and Z.shape == (len(skills), N_FEATURES)
             assert n == len(kept) and np.isfinite(Z).all()
             assert all(r == 2 for r in store.damaged)  # and only the row that was hit
             seen['damaged' if store.damaged else 'whole'] += 1

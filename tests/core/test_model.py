@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kroco_ros.core.recognition.features import FEATURE_NAMES, extract, extract_many
+from kroco_ros.core.recognition.features import FEATURE_NAMES, N_FEATURES, extract, extract_many
 from kroco_ros.core.recognition.model import SkillModel, default_model_path
 from kroco_ros.core.recognition.model_file import ModelError
 from kroco_ros.core.recognition.segmentation import segment
@@ -210,7 +210,7 @@ def test_save_replaces_atomically(model, tmp_path, monkeypatch):
 
     monkeypatch.setattr('os.replace', boom)
     with pytest.raises(OSError, match='disk full'):
-        model.retrained(np.zeros((0, 30)), []).save(path)
+        model.retrained(np.zeros((0, N_FEATURES)), []).save(path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ['m.npz']
 
@@ -449,7 +449,7 @@ def test_novelty_of_small_and_one_skill_models(data):
     single = SkillModel().fit(Z[:1], skills[:1])
     assert single.novelty(Z).tolist() == [0.0] * len(Z)
     with pytest.raises(ValueError, match='NaN'):
-        m.novelty(np.full((1, 30), np.nan))
+        m.novelty(np.full((1, N_FEATURES), np.nan))
 
 
 # -- scikit-learn's estimator contract ---------------------------------------------------
@@ -492,7 +492,7 @@ def test_fit_follows_the_estimator_contract(data):
     assert m.fit(Z, skills) is m
     added = set(vars(m)) - before
     assert added and all(a.endswith('_') for a in added), added
-    assert m.get_params(deep=False) == params and m.C == 100 and m.n_features_in_ == 30
+    assert m.get_params(deep=False) == params and m.C == 100 and m.n_features_in_ == N_FEATURES
     p1 = m.predict_proba(Z)
     np.testing.assert_array_equal(m.fit(Z, skills).predict_proba(Z), p1)
     c = clone(m)
@@ -502,5 +502,5 @@ def test_fit_follows_the_estimator_contract(data):
     assert m.score(Z, skills) == np.mean(m.predict(Z) == np.array(skills)) > 0.9
     order = np.random.default_rng(3).permutation(len(Z))
     np.testing.assert_array_equal(m.predict(Z[order]), m.predict(Z)[order])
-    with pytest.raises(ValueError, match=r'\(n, 30\)'):
+    with pytest.raises(ValueError, match=rf'\(n, {N_FEATURES}\)'):
         m.predict(Z[0])  # one window is a batch of one row: Z[:1]

@@ -14,7 +14,7 @@ import pytest
 from kroco_ros.core.recognition.classifier import SkillClassifier
 from kroco_ros.core.recognition.corrections import CorrectionStore, StoreError
 from kroco_ros.core.recognition.dataset import read_dataset
-from kroco_ros.core.recognition.features import extract
+from kroco_ros.core.recognition.features import N_FEATURES, extract
 from kroco_ros.core.recognition.model import SkillModel
 from support.cli import run_kroco
 from support.windows import press_slide_model, receipts, synthetic_window
@@ -30,8 +30,8 @@ def _npy(a) -> bytes:
 DAMAGE = {
     2: ('features', b'overwritten', 'features: not an array'),
     3: ('skill', 'juggle', "skill 'juggle': not a skill"),
-    4: ('features', _npy(np.zeros(3)), 'features: shape (3,), not (30,)'),
-    5: ('features', _npy(np.full(30, np.nan)), 'features: values that are not finite'),
+    4: ('features', _npy(np.zeros(3)), 'features: shape (3,), not (32,)'),
+    5: ('features', _npy(np.full(N_FEATURES, np.nan)), 'features: values that are not finite'),
     6: ('samples', _npy(np.zeros((5, 3), np.float32)), 'window: float32 values'),
 }
 
@@ -58,7 +58,7 @@ def test_damaged_rows_are_kept_reported_once_and_left_out(tmp_path):
     store = CorrectionStore(path)
     Z, skills = store.training_set()
     # Rows 1 and 7 are whole; row 6 only lost its window, which training does not need.
-    assert Z.shape == (3, 30) and skills == ['press'] * 3
+    assert Z.shape == (3, N_FEATURES) and skills == ['press'] * 3
     assert set(store.damaged) == {2, 3, 4, 5}
     for row in (2, 3, 4, 5):
         assert DAMAGE[row][2] in store.damaged[row]
@@ -155,3 +155,36 @@ def test_a_damaged_store_of_ours_is_kept_aside_never_overwritten(tmp_path):
     asides = sorted(tmp_path.glob('c.sqlite.unreadable-*[!lms]'))
     assert len(asides) == 2  # the second did not overwrite the first
     assert {a.read_bytes()[4096] for a in asides} == {0xA5, 0xA6}
+
+
+def test_rows_with_table_i_features_only_are_measured_again_from_their_window(tmp_path):
+    """A store written before features 30-31 existed holds 30 features per row: training,
+    the export's reader and the kept windows measure them again from the stored window
+    (what they came from), and the store's rows stay as they were."""
+    path = tmp_path / 'c.sqlite'
+    rng = np.random.default_rng(8)
+    store = CorrectionStore(path)
+    wins = [synthetic_window(s, rng) for s in ('press', 'press_and_slide', 'press')]
+    for i, w in enumerate(wins, 1):
+        store.add(w, extract(w), 'press', window_id=i, predicted='press_and_slide')
+        store.remember_window(i, w, extract(w), 'press', 1, keep=10)
+    store.close()
+    db = sqlite3.connect(path)
+    for table, key in (('corrections', 'id'), ('windows', 'window_id')):
+        for i, w in enumerate(wins, 1):
+            old = _npy(extract(w)[:30])
+            db.execute(f'UPDATE {table} SET features=? WHERE {key}=?', (old, i))
+    db.commit()
+    raw = db.execute('SELECT * FROM corrections ORDER BY id').fetchall()
+    db.close()
+    store = CorrectionStore(path)
+    Z, _ = store.training_set()
+    assert Z.shape == (3, N_FEATURES) and store.damaged == {}
+    assert np.array_equal(Z, np.array([extract(w) for w in wins]))
+    assert [c.features.shape for c in store.corrections()] == [(N_FEATURES,)] * 3
+    kept = store.remembered_windows(10)
+    assert [k[2].shape for k in kept] == [(N_FEATURES,)] * 3
+    store.close()
+    db = sqlite3.connect(path)
+    assert db.execute('SELECT * FROM corrections ORDER BY id').fetchall() == raw
+    db.close()

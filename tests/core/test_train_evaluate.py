@@ -11,6 +11,7 @@ import pytest
 
 from kroco_ros.cli import main
 from kroco_ros.core.recognition.dataset import Interaction, read_dataset, write_dataset
+from kroco_ros.core.recognition.features import N_FEATURES
 from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.core.recognition.training import windows_from_dataset
 from kroco_ros.core.samples import Samples
@@ -72,7 +73,7 @@ def test_windows_from_dataset_counts_what_it_leaves_out(tmp_path):
     assert len(tw) == 24 and tw.n_entries == 25
     ((key, why),) = tw.skipped
     assert key == '24' and 'no contact window' in why
-    assert tw.features.shape == (24, 30)
+    assert tw.features.shape == (24, N_FEATURES)
     assert len(tw.tools) == len(tw.environments) == 24
     assert 'skipped' in tw.summary()
 
@@ -140,8 +141,8 @@ def test_train_then_evaluate(dataset, tmp_path, capsys):
     assert r['training_time']['n_windows'] == 48 and r['training_time']['best_s'] > 0
     lat = r['latency_per_window']
     assert 0 < lat['p50_s'] <= lat['p99_s']
-    assert len(r['mutual_information']) == 30
-    assert [d['k'] for d in r['k_best']] == list(range(1, 31))
+    assert len(r['mutual_information']) == N_FEATURES
+    assert [d['k'] for d in r['k_best']] == list(range(1, N_FEATURES + 1))
     assert r['given_model']['accuracy_on_dataset'] > 0.9
     for name in ('confusion.png', 'mutual_information.png', 'k_best.png'):
         assert (figs / name).stat().st_size > 1000

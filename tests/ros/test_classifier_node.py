@@ -8,6 +8,7 @@ pytest.importorskip('rclpy')
 
 from kroco_msgs.msg import ContactWindow, SkillCorrection, SkillCorrectionReceipt
 from kroco_msgs.srv import GetModelInfo, RollbackModel
+from kroco_ros.core.recognition.features import FEATURE_NAMES
 from kroco_ros.core.samples import Samples
 from kroco_ros.messages.convert import window_to_msg
 from support.classifier_graph import classifier_graph, save_press_slide_model
@@ -73,7 +74,8 @@ def test_labels_windows_and_retrains_on_corrections(graph):
     future = client.call_async(GetModelInfo.Request())
     assert spin_until(ex, future.done)
     info = future.result()
-    assert info.model_version == node.model.model_version and len(info.feature_names) == 30
+    assert info.model_version == node.model.model_version
+    assert len(info.feature_names) == len(FEATURE_NAMES)
     assert '2 corrections' in info.trained_on
     assert info.corrections_stored == 2 and info.corrections_in_model == 2
     assert info.damaged_rows == 0 and info.retrain_failures == 0 and not info.last_retrain_error

@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--no-k-best',
         action='store_true',
-        help='skip the k-best-features curve (30 cross-validations)',
+        help='skip the k-best-features curve (one cross-validation per feature)',
     )
 
 

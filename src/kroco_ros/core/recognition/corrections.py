@@ -4,10 +4,9 @@ One SQLite database (the standard library's sqlite3) in WAL mode with synchronou
 adding a correction appends one row and fsyncs the log, so it costs the same with 10 or
 10,000 stored, and a kill at any moment leaves every committed row readable (SQLite's
 own recovery replays or drops the log tail). Each row keeps the window as it was
-labelled (its samples at their own rate, so nothing the teacher judged is lost and an
-export can resample it) and its Table I features as labelled (so retraining does not
-featurise every stored window again, and retrains on exactly the vector the teacher saw
-labelled).
+labelled (its samples at their own rate: nothing the teacher judged is lost, an export
+can resample it) and its features as labelled (retraining does not featurise every
+window again; an earlier definition's features are measured again from the window).
 
 What the path holds is checked before anything is written: a directory, or a file that
 is not a corrections store (a model, another SQLite database), is refused with
@@ -31,6 +30,7 @@ import sqlite3
 import threading
 import time
 from collections.abc import Iterator, Mapping
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -92,6 +92,7 @@ class CorrectionStore:
         self.warning = ''
         self.imported = 0
         self.damaged: dict[int, str] = {}  # row id -> why it cannot be read
+        self._remeasured: dict[int, np.ndarray] = {}  # row id -> its features measured again
         self._reported: set[int] = set()
         self._lock = threading.Lock()
         self._lock_fd = None
@@ -323,7 +324,7 @@ class CorrectionStore:
             )
 
     def training_set(self, up_to_id: int | None = None) -> tuple[np.ndarray, list[str]]:
-        """(features (n, 30), skills) to retrain on: the latest verdict on each window (a
+        """(features (n, 32), skills) to retrain on: the latest verdict on each window (a
         window corrected twice counts once, as the teacher last said), rows <= up_to_id,
         leaving out a window whose latest row is a withdrawal and the rows a rollback
         excluded (`excluded`). A damaged latest verdict is left out (never replaced by the
@@ -336,13 +337,26 @@ class CorrectionStore:
         Z, skills = [], []
         for row_id, f, skill in rows:
             try:
-                z, sk = features_of(f), skill_of(skill)
+                z, sk = self._features(row_id, f), skill_of(skill)
             except DamagedRow as e:
                 self._damaged(row_id, e)
                 continue
             Z.append(z)
             skills.append(sk)
         return (np.array(Z) if Z else np.empty((0, N_FEATURES))), skills
+
+    def _features(self, row_id: int, blob, samples=None) -> np.ndarray:
+        """A row's features (store_rows.features_of: an earlier definition's measured again)."""
+        return features_of(
+            blob, samples or partial(self._samples, row_id), self._remeasured, row_id
+        )
+
+    def _samples(self, row_id: int):
+        with self._lock:
+            got = self._db.execute(
+                'SELECT samples FROM corrections WHERE id=?', (row_id,)
+            ).fetchone()
+        return got[0] if got else None
 
     def corrections(
         self, with_windows: bool = True, counted: bool = False
@@ -373,7 +387,7 @@ class CorrectionStore:
                     bool(r[5]),
                     int(r[6]),
                     float(r[7]),
-                    features_of(r[8]),
+                    self._features(r[0], r[8], r[9] if with_windows else None),
                     window_of(r[9]) if with_windows else None,
                     str(r[10]),
                 )

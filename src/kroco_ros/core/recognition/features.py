@@ -24,9 +24,9 @@ from ..samples import Samples, resample_arrays
 #: Rate of the grid every window is resampled onto before the features are computed [Hz].
 RESAMPLE_HZ = 50.0
 #: Version of the feature definitions; a saved model records it and is refused on a mismatch.
-FEATURES_VERSION = 2  # 2: angular path length with a noise dead band (IDs 2, 4, 27)
+FEATURES_VERSION = 3  # 2: angular path length with a noise dead band (IDs 2, 4, 27); 3: 30-31
 
-#: Feature names, numbered 0-29 in the order of Table I.
+#: Feature names: 0-29 in the order of Table I, then 30-31, the project's own (below).
 FEATURE_NAMES: tuple[str, ...] = (
     'duration',  # 0
     'path_length_p',  # 1
@@ -58,13 +58,20 @@ FEATURE_NAMES: tuple[str, ...] = (
     'relative_spatial_variance_o',  # 27
     'relative_wrench_variance_f',  # 28
     'relative_wrench_variance_m',  # 29
+    'force_along_motion',  # 30  share of |f| along the motion, signed: -1 resists it
+    'force_across_motion',  # 31  share of |f| across the motion: pressing on a surface
 )
+#: The features of Table I (the paper's); the rest are this project's (docs/recognition.md).
+N_TABLE_I = 30
 N_FEATURES = len(FEATURE_NAMES)
 
 # Powers below this are "zero" for the zero-power-crossing count (ID 21): 0.01 W is 1 N
 # at 1 cm/s, well above what sensor noise on a still tool produces after resampling, so
 # a press held still does not count noise flicker as energy-flow reversals.
 ZERO_POWER_W = 0.01
+#: Speed above which the tool counts as moving for features 30-31 [m/s]: a hand's
+#: deliberate motion, above the differentiated noise of a wrist pose at 50 Hz.
+MOVING_M_S = 0.005
 # Peaks of |v| [m/s], |w| [rad/s], |f| [N], |m| [Nm] at or below these are sensor noise, no
 # peak (time to max, IDs 7-10): a few times the noise of a strain-gauge wrist sensor and of
 # velocities differentiated from 50 Hz poses.
@@ -208,7 +215,7 @@ _XY = (np.array([0, 3])[:, None, None] + _B3[:, None], np.array([6, 9])[:, None,
 
 
 def extract(window: Samples) -> np.ndarray:
-    """The 30 features (Table I) of one contact window, in FEATURE_NAMES order.
+    """The features of one contact window (Table I's 30, then 30-31), in FEATURE_NAMES order.
 
     Raises ValueError for a window too short to measure (< 2 samples, zero duration) or
     with non-finite values. The grid is laid out channels first, one signal per row of one
@@ -344,18 +351,35 @@ def _extract(window: Samples) -> np.ndarray:
     m_var = (sq[3] + sq[4] + sq[5]) / k - (m_mean[0] ** 2 + m_mean[1] ** 2 + m_mean[2] ** 2)
     z[28] = math.sqrt(max(f_var, 0.0)) / f_max if f_max > 0 else 0.0
     z[29] = math.sqrt(max(m_var, 0.0)) / m_max if m_max > 0 else 0.0
+
+    # 30-31 (not Table I) How the contact force sits to the motion while the tool moves:
+    # the force-weighted mean of cos and sin of the angle between f and v, i.e. the
+    # shares of |f| along (signed) and across the motion. Friction and an object pushed
+    # resist the motion (-1); a surface pressed while sliding pushes across it (+1 across);
+    # a person pulling the tool drives it (+1). The work (17) says how much, these say
+    # which way, independent of the teacher's force and speed. No motion: 0, 0.
+    v_n = norms[0, :-1]
+    moving = v_n > MOVING_M_S
+    z[30] = z[31] = 0.0
+    if np.count_nonzero(moving) >= 2:
+        f_n = np.sqrt(np.sum(FM_mid[0:3, moving] ** 2, axis=0))
+        along = B[12, :-1][moving] / v_n[moving]
+        total = float(f_n.sum())
+        if total > 0.0:
+            z[30] = float(along.sum()) / total
+            z[31] = float(np.sqrt(np.maximum(f_n * f_n - along * along, 0.0)).sum()) / total
     if not np.isfinite(z).all():  # a NaN or inf anywhere in the window reaches some feature
         raise ValueError('a contact window with NaN or infinite values cannot be measured')
     return z
 
 
 def extract_many(windows: list[Samples]) -> np.ndarray:
-    """Feature matrix (n, 30) of several windows."""
+    """Feature matrix (n, 32) of several windows."""
     return np.array([extract(w) for w in windows], dtype=np.float64).reshape(-1, N_FEATURES)
 
 
 class FeatureExtractor:
-    """Table I features as a scikit-learn transformer: windows in, (n, 30) matrix out.
+    """Table I features as a scikit-learn transformer: windows in, (n, 32) matrix out.
 
     Stateless, so `fit` learns nothing; it lets a Pipeline start from raw windows
     (cross-validation and grid search over windows). A 2-D float array passes through

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..samples import KROCO_COLUMNS, Samples
 from ..skills import skill_id
-from .features import N_FEATURES
+from .features import N_FEATURES, N_TABLE_I
 
 #: 1: corrections, windows, meta. 2: who judged (`teacher`), withdrawals (`withdrawn`: the
 #: row takes back the window's earlier verdict; it holds no features or samples), and the
@@ -145,7 +145,7 @@ class StoredCorrection:
     confirmed: bool  # the same skill as the label
     model_version: int  # the model version that labelled the window
     received: float  # wall clock [s] when stored
-    features: np.ndarray  # (30,) as labelled
+    features: np.ndarray  # (32,) as labelled (an earlier definition's measured again)
     window: Samples | None  # None when only features were asked for
     teacher: str = ''  # who judged ('' when nobody was named)
 
@@ -153,8 +153,37 @@ class StoredCorrection:
 _WIDTH = 1 + KROCO_COLUMNS.index('gripper_width')  # after the time column
 
 
-def features_of(blob) -> np.ndarray:
-    return checked(blob, 'features', (N_FEATURES,))
+def features_of(blob, samples=None, memo: dict | None = None, key=None) -> np.ndarray:
+    """A row's features as labelled. Features of an earlier definition (a finite vector of
+    Table I's 30: stored before features 30-31 were added) are measured again from the row's
+    window, `samples` (its blob, or a callable returning it), which is what they were
+    measured from, and kept in `memo[key]`; without a readable window such a row is damaged."""
+    if memo is not None and key in memo:
+        return memo[key]
+    try:
+        return checked(blob, 'features', (N_FEATURES,))
+    except DamagedRow:
+        if samples is None or not _earlier_features(blob):
+            raise
+    from .features import extract
+
+    window = window_of(samples() if callable(samples) else samples)
+    try:
+        z = extract(window)
+    except ValueError as e:
+        raise DamagedRow(f'features: an earlier definition, not measurable again ({e})') from None
+    if memo is not None:
+        memo[key] = z
+    return z
+
+
+def _earlier_features(blob) -> bool:
+    try:
+        a = unpack(blob)
+    except (TypeError, ValueError, OSError, EOFError):
+        return False
+    ok = a.dtype == np.float64 and a.shape == (N_TABLE_I,)
+    return bool(ok and np.isfinite(a).all())
 
 
 def window_of(blob) -> Samples:
@@ -281,7 +310,8 @@ def kept_windows(
     out = []
     for r in reversed(rows):
         try:
-            out.append((int(r[0]), window_of(r[1]), features_of(r[2]), skill_of(r[3]), int(r[4])))
+            w = window_of(r[1])
+            out.append((int(r[0]), w, features_of(r[2], r[1]), skill_of(r[3]), int(r[4])))
         except (DamagedRow, TypeError, ValueError):
             continue
     return out
