@@ -4,5 +4,22 @@ kroco_ros.messages.instances."""
 
 from .extract import extract
 from .instance import NEEDS, PARAMETERS, SkillInstance
+from .yaml_form import (
+    InstanceFileError,
+    from_yaml_dict,
+    read_instances,
+    to_yaml_dict,
+    write_instances,
+)
 
-__all__ = ['NEEDS', 'PARAMETERS', 'SkillInstance', 'extract']
+__all__ = [
+    'NEEDS',
+    'PARAMETERS',
+    'InstanceFileError',
+    'SkillInstance',
+    'extract',
+    'from_yaml_dict',
+    'read_instances',
+    'to_yaml_dict',
+    'write_instances',
+]
