@@ -35,6 +35,10 @@ _HELP: dict[str, str] = {
     'evaluate': 'cross-validate a model on a KROCO-layout dataset',
     'bag': 'record, play and inspect rosbag2 recordings of the graph',
     'label': 'segment and label a recording offline, without a ROS graph',
+    'instances': (
+        'read the skill instance (task frame, set-points, path) of every window of a '
+        'dataset or a recording into YAML'
+    ),
     'calibrate-payload': (
         "identify a held tool's mass, centre of mass and the sensor bias from still poses"
     ),
