@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from kroco_ros.core.instances import PARAMETERS, SkillInstance
+from kroco_ros.core.instances.instance import SCALARS
 from kroco_ros.core.skills import skill_id
 
 from .convert import ns_to_time, time_to_ns
@@ -39,16 +40,7 @@ def instance_to_msg(inst: SkillInstance, stamp_ns: int | None = None):
     for name in ('contact_normal', 'motion_direction', 'rotation_axis'):
         v = getattr(m, name)
         v.x, v.y, v.z = getattr(inst, name).tolist()
-    for name in (
-        'force',
-        'hold_s',
-        'torque',
-        'threshold',
-        'distance',
-        'angle',
-        'duration_s',
-        'time_limit_s',
-    ):
+    for name in SCALARS:
         setattr(m, name, float(getattr(inst, name)))
     m.path = array.array('d', np.ascontiguousarray(inst.path, dtype=np.float64).ravel().tobytes())
     m.path_t = array.array('d', np.ascontiguousarray(inst.path_t, dtype=np.float64).tobytes())
@@ -82,8 +74,8 @@ def msg_to_instance(m) -> SkillInstance:
         raise InstanceMessageError(str(e)) from None
     p, o = m.task_frame.position, m.task_frame.orientation
 
-    def vec(v) -> list[float]:
-        return [v.x, v.y, v.z]
+    def vec(v) -> np.ndarray:
+        return np.array([v.x, v.y, v.z])
 
     return SkillInstance(
         window_id=m.window_id,
@@ -93,8 +85,8 @@ def msg_to_instance(m) -> SkillInstance:
         corrected=m.corrected,
         model_version=m.model_version,
         frame_id=m.header.frame_id,
-        task_position=[p.x, p.y, p.z],
-        task_orientation=[o.x, o.y, o.z, o.w],
+        task_position=np.array([p.x, p.y, p.z]),
+        task_orientation=np.array([o.x, o.y, o.z, o.w]),
         contact_normal=vec(m.contact_normal),
         motion_direction=vec(m.motion_direction),
         rotation_axis=vec(m.rotation_axis),

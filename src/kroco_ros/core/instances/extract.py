@@ -359,7 +359,8 @@ def _turn(c: _Contact, r: _Reading) -> None:
     crank: lever arm x force), else about the tool's own axis (the wrist moment)."""
     rv = rotvec_between(c.q[0], c.q[-1])
     angle = float(np.linalg.norm(rv))
-    arc = sg.circle(c.p)
+    # Only where the hand moves: a hold would crowd the fit onto one point of any path.
+    arc = sg.circle(c.p[np.linalg.norm(c.v, axis=1) > sg.V_MOVE])
     if angle >= MIN_ROTATION_RAD:
         axis = rv / angle
         turning = c.w > sg.W_TURN

@@ -97,11 +97,13 @@ def plateau(s: np.ndarray, dt: float, floor: float = F_CONTACT) -> tuple[float, 
     return level, hold, a, b
 
 
-#: A circle is read from a path only if it sweeps at least this [rad], the points lie
-#: within this fraction of the radius of it, and the radius is at least MIN_RADIUS_M.
+#: A circle is read from a path only if it sweeps at least this [rad], nine in ten points
+#: lie within this fraction of the radius of it, the radius is at least MIN_RADIUS_M and the
+#: arc at least MIN_ARC_M long (a hand held still jitters round millimetre circles).
 MIN_SWEEP_RAD = 0.2
-CIRCLE_TOL = 0.15
+CIRCLE_TOL = 0.1
 MIN_RADIUS_M = 0.01
+MIN_ARC_M = 0.02
 
 
 def circle(p: np.ndarray) -> tuple[np.ndarray, float, np.ndarray] | None:
@@ -124,11 +126,11 @@ def circle(p: np.ndarray) -> tuple[np.ndarray, float, np.ndarray] | None:
         return None
     radius = float(np.sqrt(radius2))
     off = np.abs(np.hypot(x - cx, y - cy) - radius)
-    if np.median(off) > CIRCLE_TOL * radius:
+    if np.quantile(off, 0.9) > CIRCLE_TOL * radius:
         return None
     turned = np.unwrap(np.arctan2(y - cy, x - cx))
     sweep = float(turned[-1] - turned[0])
-    if abs(sweep) < MIN_SWEEP_RAD:
+    if abs(sweep) < MIN_SWEEP_RAD or abs(sweep) * radius < MIN_ARC_M:
         return None
     axis = np.cross(e1, e2)
     axis = axis / np.linalg.norm(axis)
