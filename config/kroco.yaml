@@ -62,3 +62,4 @@ kroco_classifier:
     corrections_path: ''        # empty: $XDG_DATA_HOME/kroco_ros/corrections.sqlite
     retrained_model_path: ''    # empty: model.npz beside the corrections store
     window_cache_size: 200      # labelled windows kept for corrections (1..100000)
+    publish_instances: true     # a skill_instances message after each final label (docs/skills.md)

@@ -14,14 +14,14 @@ builtin_interfaces/Time end
 # contact_normal, x along motion_direction where there is one (else any x across z).
 geometry_msgs/Pose task_frame
 geometry_msgs/Vector3 contact_normal   # the direction the environment's force on the robot points (pressing, sliding, contour)
-geometry_msgs/Vector3 motion_direction # touch: approach; slide, contour, push: main sliding direction; insert: insertion axis; hand-over: the person's pull
+geometry_msgs/Vector3 motion_direction # touch: approach (unknown when the window starts at the contact); slide, contour, push: main sliding direction; insert: insertion axis; hand-over: the person's pull
 geometry_msgs/Vector3 rotation_axis    # turn: the axis, right-handed with `angle`
 
 # Set-points and thresholds (NaN: not given by this window)
-float64 force                          # [N] the force the robot applies along -contact_normal: press level, normal force while sliding or contouring, push and insertion force
+float64 force                          # [N] the force the robot applies along -contact_normal: press level, normal force while sliding or contouring, push and insertion force; turn: the push along the axis
 float64 hold_s                         # [s] how long the press level was held
 float64 torque                         # [Nm] turn: the torque about rotation_axis while turning
-float64 threshold                      # [N] touch: the contact force at which the approach stopped; hand-over: the pull at which the tool was let go
+float64 threshold                      # [N] touch: the contact force at which the approach stopped; hand-over: the pull at which the tool was let go (not let go in the window: the pull held)
 float64 distance                       # [m] insertion depth, slide length, push displacement
 float64 angle                          # [rad] turn: the angle about rotation_axis
 float64 duration_s                     # [s] the contact's length

@@ -46,6 +46,7 @@ from kroco_ros.messages.topics import (
     SKILL_CORRECTIONS,
     SKILL_LABELS,
 )
+from kroco_ros.nodes.instances import InstancePublishing
 from kroco_ros.nodes.params import ClassifierParams, declare
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
@@ -82,6 +83,11 @@ class Classifier(Node):
         self.pub = self.create_publisher(SkillLabel, SKILL_LABELS, BURST_QOS)
         self.receipts = self.create_publisher(
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, ALL_KEPT
+        )
+        self.instances = (
+            InstancePublishing(self, self.core.remembered, params.window_cache_size)
+            if params.publish_instances
+            else None
         )
         model.label(still_window())  # first-call costs before the first window
         # The prefix model is fitted on first use (a second or two of CPU): in the
@@ -127,7 +133,8 @@ class Classifier(Node):
             self._label_open(msg)
             return
         try:
-            label = self.core.label(msg_to_window(msg), msg.id)
+            window = msg_to_window(msg)
+            label = self.core.label(window, msg.id)
         except (WindowFormatError, BadWindow) as e:
             self.limiter.warn(getattr(e, 'kind', 'format'), f'window {msg.id} dropped: {e}')
             self._closed(msg.id)  # corrections held for it are refused: unknown window
@@ -142,6 +149,8 @@ class Classifier(Node):
             else ''
         )
         self.get_logger().info(f'window {msg.id}: {label.skill} ({label.confidence:.2f}){ask}')
+        if self.instances is not None:  # after the label: it never waits for the instance
+            self.instances.labelled(msg, window, label)
 
     def _label_open(self, msg: ContactWindow) -> None:
         """A provisional label of an open window's samples so far, by the model's prefix
@@ -244,6 +253,8 @@ class Classifier(Node):
             # retraining's receipts out; the corrections are stored, the receipts cannot go.
             return
         self.receipts.publish(out)
+        if self.instances is not None:
+            self.instances.receipt(r)
 
     def _on_model_info(self, request, response):
         m = self.core.model

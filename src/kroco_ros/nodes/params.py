@@ -60,6 +60,7 @@ class ClassifierParams:
     corrections_path: str = ''  # the store; empty: $XDG_DATA_HOME/kroco_ros/corrections.sqlite
     retrained_model_path: str = ''  # the retrained model; empty: model.npz beside the store
     window_cache_size: int = 200  # labelled windows remembered for corrections to name
+    publish_instances: bool = True  # a skill_instances message after each final label
 
     # A window is some 0.35 MB (3 s at 1 kHz): 100000 of them are 35 GB, the most a
     # machine may hold; at least one, or no correction could name a window.

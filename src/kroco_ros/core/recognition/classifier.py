@@ -165,6 +165,12 @@ class SkillClassifier:
             verdict.unfamiliar,
         )
 
+    def remembered(self, window_id: int) -> Samples | None:
+        """The samples of a labelled window still in memory (the last `cache_size`)."""
+        with self._lock:
+            seen = self._windows.get(int(window_id))
+        return None if seen is None else seen.window
+
     # -- corrections --------------------------------------------------------------------
     def submit(
         self,
