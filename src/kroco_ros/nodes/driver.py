@@ -3,7 +3,10 @@
 Steps the PyBullet teaching session (kroco_ros.sim.teaching) in real time and publishes what a
 real wrist-sensed, torque-controlled arm would: `wrench`, `pose` and `gripper` with one
 shared stamp per sample, `joint_states`, and one `annotations` message per demonstrated
-skill (the scripted teacher's ground truth). Its final report (samples published, times it
+skill (the scripted teacher's ground truth). With `teacher:=none` there is no scripted
+teacher: the arm stands in one scene and follows the command interface (`target_frame`,
+`target_wrench`, `gripper_command`, `abort`: nodes/commands.py, sim/teaching/commanded.py),
+publishing the same topics, no annotations. Its final report (samples published, times it
 fell behind real time) is logged by `close()` through `<node>.report` (nodes/runner.py).
 """
 
@@ -29,9 +32,17 @@ from kroco_ros.messages.topics import (
     POSE,
     WRENCH,
 )
-from kroco_ros.nodes.params import DriverSceneParams, TeachingDriverParams, declare
+from kroco_ros.nodes.commands import ALL as COMMAND_TOPICS
+from kroco_ros.nodes.commands import CommandTopics
+from kroco_ros.nodes.params import (
+    COMMAND_LIMITS,
+    DriverSceneParams,
+    TeachingDriverParams,
+    declare,
+)
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.simulation import SimulationThread
+from kroco_ros.nodes.warn import WarningLimiter
 
 
 class Driver(Node):
@@ -65,11 +76,16 @@ class Driver(Node):
 
         self.style = RealArmStyle(seed=seed) if params.sensor_style == 'real_arm' else None
 
-        from kroco_ros.sim.teaching import TeachingSession  # PyBullet import is slow: only here
+        self.commands: CommandTopics | None = None
+        if params.teacher == 'none':
+            # No scripted teacher: the arm follows the command interface (nodes/commands.py).
+            self.session, self.commands = self._commanded(params)
+        else:
+            from kroco_ros.sim.teaching import TeachingSession  # PyBullet import is slow
 
-        self.session = TeachingSession(
-            skills=skills, rate_hz=self.rate_hz, seed=seed, repeat=repeat
-        )
+            self.session = TeachingSession(
+                skills=skills, rate_hz=self.rate_hz, seed=seed, repeat=repeat
+            )
         self.pub_wrench = self.create_publisher(WrenchStamped, WRENCH, 1000)
         self.pub_pose = self.create_publisher(PoseStamped, POSE, 1000)
         self.pub_gripper = self.create_publisher(GripperState, GRIPPER, 1000)
@@ -82,10 +98,31 @@ class Driver(Node):
         self.max_lag_s = 0.0
         self.thread = SimulationThread('teaching', self._teach, self)
         self.thread.start()
+        if self.commands is not None:
+            self.get_logger().info(
+                f'commanded: {params.tool} over {params.environment} at {self.rate_hz:g} Hz, '
+                f'following {", ".join(COMMAND_TOPICS)}'
+            )
+            return
         self.get_logger().info(
             f'teaching {", ".join(skills)} at {self.rate_hz:g} Hz (seed {seed}'
             f'{", repeating" if repeat else ""})'
         )
+
+    def _commanded(self, params: TeachingDriverParams):
+        """The scene the command interface moves (sim/teaching/commanded.py)."""
+        from kroco_ros.core.commanding import CommandLimits, CommandMailbox
+        from kroco_ros.sim.teaching.commanded import CommandedSession
+
+        limits = CommandLimits(**{k: getattr(params, k) for k in COMMAND_LIMITS})
+        mailbox = CommandMailbox(limits)
+        self.limiter = WarningLimiter(self.get_logger())
+        session = CommandedSession(
+            mailbox, params.environment, params.tool, self.rate_hz, params.seed, self.limiter.warn
+        )
+        held = 'refused: the tool is fixed in the simulated hand' if session.tool.held else None
+        topics = CommandTopics(self, mailbox, self.frame_id, self.limiter, gripper_refusal=held)
+        return session, topics
 
     def _wait_for_graph(self) -> None:
         deadline = time.monotonic() + self.wait_for_graph_s
@@ -213,9 +250,16 @@ class Driver(Node):
             return
         self.thread.stop()
         self.session.close()
+        commanded = ''
+        if self.commands is not None:
+            box = self.commands.mailbox
+            commanded = (
+                f'; {self.commands.received} commands received, {box.refused} refused, '
+                f'{box.aborts} aborts'
+            )
         report_logger(self).info(
             f'published {self.published} samples on wrench, pose and gripper; fell behind '
-            f'real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms'
+            f'real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms{commanded}'
         )
 
 

@@ -86,6 +86,29 @@ class DriverSceneParams:
         check_fields(self)
 
 
+#: The environments a commanded arm (teacher none) may be in: sim/scenes.yaml's whose
+#: bodies stand still unless touched (no person's hand, no spindle or lever a plan couples,
+#: no hole sized to a plan's peg, no wall the start pose would be in), and the tools of
+#: sim/tools.yaml (tests/sim/test_commanded.py keeps both so).
+COMMANDED_ENVIRONMENTS = (
+    *('table', 'block', 'foam_pad', 'surface_wood', 'surface_rubber', 'surface_steel'),
+    *('surface_ptfe', 'wooden_form', 'box_edges', 'round_post', 'free_form', 'loose_box'),
+    *('heavy_box', 'can', 'box_on_ptfe', 'box_on_rubber'),
+)
+TOOLS = ('gripper', 'bar', 'cylinder', 'plug')
+#: The command interface's limits (core/commanding.py CommandLimits): a step of a metre or
+#: a half turn at most (beyond, no limit at all), forces and moments a Panda can exert
+#: (its payload is 3 kg; 87 Nm joints), watchdogs from 1 ms to 10 s like the others.
+COMMAND_LIMITS: dict[str, Allowed] = {
+    'max_target_step_m': Number(above=0, hi=1),
+    'max_target_step_rad': Number(above=0, hi=3.15),
+    'max_force_n': Number(lo=0, hi=200),
+    'max_torque_nm': Number(lo=0, hi=50),
+    'command_timeout_s': Number(lo=0.001, hi=10),
+    'abort_hold_s': Number(lo=0, hi=3600),
+}
+
+
 @dataclass(frozen=True)
 class TeachingDriverParams:
     """kroco-driver teaching the skills (scene 'skills', nodes/driver.py)."""
@@ -102,6 +125,17 @@ class TeachingDriverParams:
     exit_when_done: bool = False  # end the process once the demonstrations are done
     max_duration_s: float = 0.0  # stop after this much simulated time [s]; 0: no limit
     sensor_style: str = 'kroco'  # 'real_arm': publish as real drivers do (sim/teaching/real_arm.py)
+    # 'none': no scripted teacher; the arm follows the command interface (docs/contract.md
+    # "Commanding the arm", sim/teaching/commanded.py) in `environment` with `tool`.
+    teacher: str = 'scripted'
+    environment: str = 'table'  # teacher none: the scene (sim/scenes.yaml); skills: unused
+    tool: str = 'gripper'  # teacher none: the tool in the hand (sim/tools.yaml)
+    max_target_step_m: float = 0.05  # a target_frame farther from the tool is moved this close [m]
+    max_target_step_rad: float = 0.3  # the same for its orientation [rad]
+    max_force_n: float = 40.0  # target_wrench's force is limited to this [N]
+    max_torque_nm: float = 4.0  # and its moment to this [Nm]
+    command_timeout_s: float = 0.1  # target_wrench falls to zero when none came for this long [s]
+    abort_hold_s: float = 0.5  # after an abort, every command is ignored for this long [s]
 
     # The teaching session's rates (sim/teaching/session.py: 50 to 1000 Hz; joint states
     # come with a sample, so at most as often); waits up to an hour (time.sleep takes no
@@ -116,6 +150,10 @@ class TeachingDriverParams:
         'wait_for_graph_s': Number(lo=0, hi=3600),
         'max_duration_s': Number(lo=0),
         'sensor_style': OneOf(('kroco', 'real_arm')),
+        'teacher': OneOf(('scripted', 'none')),
+        'environment': OneOf(COMMANDED_ENVIRONMENTS),
+        'tool': OneOf(TOOLS),
+        **COMMAND_LIMITS,
     }
 
     def __post_init__(self) -> None:
@@ -134,6 +172,8 @@ class BallBoxDriverParams:
     frame_id: str = 'base'  # header.frame_id of the messages
     exit_when_done: bool = False  # end the process once the run has ended
     start_delay_s: float = 1.0  # before sample 0, for subscribers to discover us [s]
+    max_target_step_rad: float = 0.3  # a target_frame turned farther is turned this far [rad]
+    abort_hold_s: float = 0.5  # after an abort, every command is ignored for this long [s]
 
     # A command timeout is a watchdog: from a millisecond (the scene steps at 1 kHz or
     # slower) to 10 s (beyond, the arm would run on long after its commands stopped).
@@ -145,6 +185,8 @@ class BallBoxDriverParams:
         'after_out_s': Number(lo=0),
         'frame_id': FRAME_ID,
         'start_delay_s': Number(lo=0, hi=3600),
+        'max_target_step_rad': COMMAND_LIMITS['max_target_step_rad'],
+        'abort_hold_s': COMMAND_LIMITS['abort_hold_s'],
     }
 
     def __post_init__(self) -> None:

@@ -62,8 +62,7 @@ IK_RANDOM_SEEDS = 40
 
 
 def _ik_seeds(yaw: float):
-    """Postures to start the IK from when the rest posture fails: IK_SEEDS turned toward
-    the pose (`yaw`, in the base frame), then a fixed set of random ones."""
+    """IK start postures after the rest one: IK_SEEDS turned to `yaw` (base), then random."""
     for seed in IK_SEEDS:
         yield [yaw, *seed]
     rng = np.random.default_rng(0)  # the same postures every time: reproducible
@@ -112,6 +111,7 @@ class Target:
     push_force: float = 0.0
     feedforward: np.ndarray | None = None  # extra force [N] (base frame)
     opening: float | None = None  # finger distance [m]; None keeps it
+    feedforward_moment: np.ndarray | None = None  # extra moment [Nm] (base frame)
 
 
 @functools.cache
@@ -281,6 +281,7 @@ class Panda:
             t.push_force,
             None if t.feedforward is None else RT @ t.feedforward,
             t.opening,
+            None if t.feedforward_moment is None else RT @ t.feedforward_moment,
         )
 
     def reset_pose(self, tcp_pos_w, orn_w, velocity_w=None, omega_w=None) -> None:
@@ -363,6 +364,8 @@ class Panda:
         f_rot = g.k_rot * rotvec_between(self.tcp_orn, target.orientation) + g.d_rot * (
             target.angular_velocity - self.tcp_omega
         )
+        if target.feedforward_moment is not None:
+            f_rot = f_rot + target.feedforward_moment
         J = self.J
         self.command_wrench = np.concatenate([f_lin, f_rot])
         tau = J.T @ self.command_wrench
@@ -398,8 +401,7 @@ class Panda:
 
     def joint_efforts(self) -> np.ndarray:
         out = self.torque.copy()
-        js = self.c.getJointStates(self.id, FINGER_JOINTS)
-        out[7:] = [s[3] for s in js]
+        out[7:] = [s[3] for s in self.c.getJointStates(self.id, FINGER_JOINTS)]
         return out
 
     # ----------------------------------------------------------------- sensing
