@@ -6,8 +6,13 @@ sensor point and orientation) and `joint_states` every sample. It executes the l
 `joint_velocity_commands` (std_msgs/Float64MultiArray, one velocity per arm joint) within
 the scene's velocity, acceleration and range limits, and stops the arm (zero velocity)
 when no command has arrived for `command_timeout_s`, as ros2_control's velocity
-controllers do. It logs when the ball leaves the box; its final report (where the ball
-is, how long the arm was commanded) goes through `<node>.report` (nodes/runner.py).
+controllers do. Of the command interface (docs/contract.md "Commanding the arm",
+nodes/commands.py) it follows `target_frame`'s orientation, the hand's (the frame `pose`
+reports), tilting the box there through the strategy joints (sim/ballbox/tilt.py) within
+the same limits; the latest command of either kind wins. An `abort` stops the arm (zero
+velocity, the tilt target dropped) and every command is ignored for `abort_hold_s`. It
+logs when the ball leaves the box; its final report (where the ball is, how long the arm
+was commanded) goes through `<node>.report` (nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -20,8 +25,17 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from kroco_ros.core.commanding import CommandLimits, CommandMailbox, clamp_pose
 from kroco_ros.messages.convert import ns_to_time
-from kroco_ros.messages.topics import JOINT_STATES, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
+from kroco_ros.messages.topics import (
+    ABORT,
+    JOINT_STATES,
+    JOINT_VELOCITY_COMMANDS,
+    POSE,
+    TARGET_FRAME,
+    WRENCH,
+)
+from kroco_ros.nodes.commands import CommandTopics
 from kroco_ros.nodes.params import BallBoxDriverParams, declare
 from kroco_ros.nodes.runner import report_logger
 from kroco_ros.nodes.simulation import SimulationThread
@@ -34,6 +48,7 @@ class BallBoxDriving:
     def __init__(self, node):
         from kroco_ros.sim.ballbox.scene import BallBox
         from kroco_ros.sim.ballbox.spec import load_spec
+        from kroco_ros.sim.ballbox.tilt import tilt_velocity
         from kroco_ros.sim.robot import JOINT_NAMES
 
         self.node = node
@@ -56,9 +71,26 @@ class BallBoxDriving:
         self._cmd = np.zeros(7)
         self._cmd_at = -np.inf
         node.create_subscription(Float64MultiArray, JOINT_VELOCITY_COMMANDS, self._on_command, 10)
+        limits = CommandLimits(
+            max_target_step_rad=params.max_target_step_rad,
+            command_timeout_s=params.command_timeout_s,
+            abort_hold_s=params.abort_hold_s,
+        )
+        self.mailbox = CommandMailbox(limits)
+        self.commands = CommandTopics(
+            node,
+            self.mailbox,
+            self.frame_id,
+            self.limiter,
+            topics=(TARGET_FRAME, ABORT),
+            on_abort=self._on_abort,
+        )
+        self.tilted_samples = 0  # samples moved toward a target_frame
         self.ball_out_s: float | None = None
         self.t_s = 0.0  # simulated time of the last sample published
         self.commanded_samples = 0
+        self._tilt: tuple[np.ndarray, float] | None = None  # (orientation, when it came)
+        self._tilt_velocity = tilt_velocity
         node.get_logger().info(
             f'ball in box: ball at {start} (fractions of the free half-width), '
             f'{self.spec.sample_hz:g} Hz'
@@ -73,9 +105,53 @@ class BallBoxDriving:
                 'command', f'joint_velocity_commands needs 7 finite values, got {list(v)}: stop'
             )
             v = np.zeros(7)
+        if self.mailbox.holding():
+            self.limiter.warn('command_hold', 'joint_velocity_commands ignored: aborted')
+            return
         with self._lock:
             self._cmd = v
             self._cmd_at = time.monotonic()
+
+    def _on_abort(self, reason: str) -> None:
+        with self._lock:  # the velocity command dropped; the mailbox dropped the target
+            self._cmd = np.zeros(7)
+            self._cmd_at = -np.inf
+
+    def _velocity(self, sample, seen: list[int]) -> tuple[np.ndarray, bool]:
+        """The joint velocity to execute this sample, and whether it came from a
+        target_frame: the latest command of either kind (`seen`: the target and abort
+        numbers taken; `self._tilt` the orientation being tilted to)."""
+        cmds = self.mailbox.read()
+        if cmds.abort_seq != seen[1]:
+            seen[:] = [cmds.target_seq, cmds.abort_seq]
+            self._tilt = None
+        elif cmds.target_seq != seen[0] and cmds.target is not None:
+            seen[0] = cmds.target_seq
+            pos = np.asarray(sample.position)
+            _, q, clamped = clamp_pose(
+                pos,
+                cmds.target[1],
+                pos,
+                sample.orientation,
+                1.0,
+                self.mailbox.limits.max_target_step_rad,
+            )
+            if clamped:
+                self.limiter.warn(
+                    'target_step',
+                    f'target_frame turned more than {self.mailbox.limits.max_target_step_rad:g} '
+                    'rad from the hand: turned that far',
+                )
+            self._tilt = (q, cmds.target_at)
+        with self._lock:
+            fresh = time.monotonic() - self._cmd_at < self.command_timeout_s
+            cmd = self._cmd.copy() if fresh else np.zeros(7)
+            cmd_at = self._cmd_at
+        if self._tilt is not None and self._tilt[1] > cmd_at:
+            return self._tilt_velocity(
+                self.sim, self._tilt[0], sample.orientation, sample.joint_position
+            ), True
+        return cmd, False
 
     def _drive(self) -> None:
         time.sleep(self.start_delay_s)  # let subscribers discover us before sample 0
@@ -89,6 +165,7 @@ class BallBoxDriving:
         js.name = self.names
         sample = self.sim.read()
         k = 0
+        seen = [0, 0]  # the target and abort numbers taken
         while not self.thread.stopping.is_set() and sample.t < self.time_cap_s:
             stamp = ns_to_time(t0_ns + round(sample.t * 1e9))
             wrench.header.stamp = pose.header.stamp = js.header.stamp = stamp
@@ -110,10 +187,10 @@ class BallBoxDriving:
                 node.get_logger().info(f'the ball is out of the box after {sample.t:.2f} s')
             if self.ball_out_s is not None and sample.t - self.ball_out_s >= self.after_out_s:
                 break
-            with self._lock:
-                fresh = time.monotonic() - self._cmd_at < self.command_timeout_s
-                cmd = self._cmd.copy() if fresh else np.zeros(7)
-            self.commanded_samples += bool(fresh and np.any(cmd != 0))
+            cmd, tilting = self._velocity(sample, seen)
+            moving = bool(np.any(cmd != 0))
+            self.commanded_samples += moving
+            self.tilted_samples += moving and tilting
             sample = self.sim.step(cmd)
             k += 1
             ahead = wall0 + k * dt - time.perf_counter()
@@ -129,5 +206,6 @@ class BallBoxDriving:
             else f'still in the box after {self.t_s:.1f} s'
         )
         report_logger(self.node).info(
-            f'the ball is {where}; {self.commanded_samples} samples moved by a command'
+            f'the ball is {where}; {self.commanded_samples} samples moved by a command '
+            f'({self.tilted_samples} toward a target_frame), {self.mailbox.aborts} aborts'
         )

@@ -111,7 +111,9 @@ COMMAND_LIMITS: dict[str, Allowed] = {
 
 @dataclass(frozen=True)
 class TeachingDriverParams:
-    """kroco-driver teaching the skills (scene 'skills', nodes/driver.py)."""
+    """kroco-driver teaching the skills (scene 'skills', nodes/driver.py), or with teacher
+    'none' the arm in one scene following the command interface (docs/contract.md
+    "Commanding the arm", sim/teaching/commanded.py)."""
 
     rate_hz: float = 250.0  # sample rate of wrench, pose and gripper [Hz]
     joint_state_rate_hz: float = 50.0  # rate of joint_states [Hz]
@@ -125,9 +127,7 @@ class TeachingDriverParams:
     exit_when_done: bool = False  # end the process once the demonstrations are done
     max_duration_s: float = 0.0  # stop after this much simulated time [s]; 0: no limit
     sensor_style: str = 'kroco'  # 'real_arm': publish as real drivers do (sim/teaching/real_arm.py)
-    # 'none': no scripted teacher; the arm follows the command interface (docs/contract.md
-    # "Commanding the arm", sim/teaching/commanded.py) in `environment` with `tool`.
-    teacher: str = 'scripted'
+    teacher: str = 'scripted'  # 'none': the arm follows the command interface instead
     environment: str = 'table'  # teacher none: the scene (sim/scenes.yaml); skills: unused
     tool: str = 'gripper'  # teacher none: the tool in the hand (sim/tools.yaml)
     max_target_step_m: float = 0.05  # a target_frame farther from the tool is moved this close [m]
