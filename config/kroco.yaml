@@ -13,6 +13,17 @@ kroco_driver:
     start_delay_s: 1.0          # 0..3600
     wait_for_graph_s: 30.0      # first wait for segmenter and classifier to subscribe (0..3600)
     exit_when_done: false
+    # teacher none: no scripted teacher, the arm follows target_frame, target_wrench,
+    # gripper_command and abort (docs/simulation.md "Commanding the simulated arm").
+    teacher: scripted           # scripted, none
+    environment: table          # teacher none: the scene (sim/scenes.yaml, docs/robustness.md)
+    tool: gripper               # teacher none: gripper, bar, cylinder, plug
+    max_target_step_m: 0.05     # a farther target_frame is moved this close to the tool
+    max_target_step_rad: 0.3
+    max_force_n: 40.0           # |target_wrench| limits
+    max_torque_nm: 4.0
+    command_timeout_s: 0.1      # target_wrench falls to zero after this long without one
+    abort_hold_s: 0.5           # after an abort every command is ignored this long
 
 kroco_segmenter:
   ros__parameters:

@@ -23,13 +23,20 @@ from kroco_ros.core.geometry import axis_angle_quat, quat_mul, rotvec_between
 from kroco_ros.nodes.driver import Driver
 from support.rosutil import spin_until, wait_for_subscribers
 
+HOLD_S = 1.0
+
 
 class Box:
     def __init__(self, context):
         import rclpy
 
+        # A hold of 1 s: what is checked within it stays within it on a loaded machine too.
         params = dict(
-            scene='ballbox', start_delay_s=0.2, max_duration_s=30.0, ball_start=[0.0, 0.0]
+            scene='ballbox',
+            start_delay_s=0.2,
+            max_duration_s=30.0,
+            ball_start=[0.0, 0.0],
+            abort_hold_s=HOLD_S,
         )
         self.driver = Driver(
             context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]
@@ -62,13 +69,16 @@ class Box:
         return np.array([o.x, o.y, o.z, o.w])
 
     def run(self, seconds: float, velocity=None) -> None:
-        """Spin for `seconds`, sending `velocity` (7,) at 50 Hz if given."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
+        """Spin for `seconds` of simulated time (samples published, not the wall clock: a
+        loaded machine slows the simulation), sending `velocity` (7,) at 50 Hz if given."""
+        n = len(self.joints) + round(seconds * self.driver.ballbox.spec.sample_hz)
+        deadline = time.monotonic() + 10 * seconds + 5
+        while len(self.joints) < n:
+            assert time.monotonic() < deadline
             if velocity is not None:
                 self.pub_v.publish(Float64MultiArray(data=[float(v) for v in velocity]))
             t = time.monotonic() + 0.02
-            while time.monotonic() < t:
+            while time.monotonic() < t and len(self.joints) < n:
                 self.ex.spin_once(timeout_sec=0.005)
 
 
@@ -88,11 +98,15 @@ def test_abort_stops_a_moving_command_and_ignores_the_next_ones(box):
     box.run(0.3, v)
     assert box.q()[5] - q0[5] > 0.05, 'moving'
     box.pub_abort.publish(String(data='test: the ball is about to fall'))
+    aborted = time.monotonic()
     box.run(0.1, v)  # stopping within the acceleration limit (0.4 rad/s in 0.07 s)
     q_stop = box.q()
-    box.run(0.3, v)  # still commanded, still within abort_hold_s (0.5 s)
+    box.run(0.3, v)  # still commanded, still within abort_hold_s
     assert abs(box.q()[5] - q_stop[5]) < 0.005
     assert abs(box.joints[-1].velocity[5]) < 0.02
+    assert time.monotonic() - aborted < HOLD_S
+    while time.monotonic() - aborted < HOLD_S:
+        box.run(0.05, v)
     box.run(0.4, v)  # after the hold the commands move it again
     assert box.q()[5] - q_stop[5] > 0.05
     assert box.driver.ballbox.mailbox.aborts == 1

@@ -22,6 +22,8 @@ from kroco_msgs.msg import GripperState
 from kroco_ros.nodes.driver import Driver
 from support.rosutil import spin_until, wait_for_subscribers
 
+RATE_HZ = 250.0
+
 
 class Arm:
     """A commanded driver and a peer node that commands it and keeps what it publishes."""
@@ -29,7 +31,7 @@ class Arm:
     def __init__(self, context, **params):
         import rclpy
 
-        base = dict(teacher='none', start_delay_s=0.2, rate_hz=250.0)
+        base = dict(teacher='none', start_delay_s=0.2, rate_hz=RATE_HZ)
         base.update(params)
         self.driver = Driver(
             context=context, parameter_overrides=[Parameter(k, value=v) for k, v in base.items()]
@@ -59,9 +61,10 @@ class Arm:
         self.peer.destroy_node()
 
     def spin(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.005)
+        """Spin until `seconds` more of simulated time have been published (a loaded
+        machine slows the simulation down: the samples, not the wall clock, count)."""
+        n = len(self.poses) + round(seconds * RATE_HZ)
+        assert spin_until(self.ex, lambda: len(self.poses) >= n, 10 * seconds + 5)
 
     def tcp(self) -> tuple[np.ndarray, np.ndarray]:
         p = self.poses[-1].pose
@@ -169,8 +172,8 @@ def test_a_pressing_wrench_reads_back_limited_and_falls_to_zero(arm):
     # spring alone presses the little it holds the target below the surface.
     t_stop = time.monotonic()
     arm.spin(0.3)
-    assert time.monotonic() - t_stop >= 0.3
-    assert arm.mean_force(10)[2] < 5.0, arm.mean_force(10)
+    assert time.monotonic() - t_stop >= 0.25  # the timeout is on the wall clock
+    assert arm.mean_force(10)[2] < 2.0, arm.mean_force(10)
 
 
 def test_abort_holds_the_pose_and_ignores_what_comes_right_after(arm):
