@@ -162,8 +162,7 @@ class CommandMailbox:
             if why is None:
                 self._wrench = np.concatenate([f, m])
                 self._wrench_at = now
-            else:
-                self.refused += 1
+        self.refused += why is not None
         if why is None and (f_lim or m_lim):
             return (
                 f'limited to max_force_n {self.limits.max_force_n:g} N and max_torque_nm '
