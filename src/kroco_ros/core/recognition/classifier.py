@@ -4,15 +4,12 @@ What the `kroco-classifier` node and the offline labeller (`kroco label`) both a
 the messages (paper Sec. IV, Fig. 3: the robot suggests a skill, the teacher accepts or
 corrects it, the correction retrains the classifier):
 
-- `label(window, window_id)`: the skill, its confidence, the probabilities over the
-  model's skills and the model version; the window and its Table I features are kept
-  (the last `cache_size`) so the teacher can still judge it.
+- `label(window, window_id)`: the skill, confidence, probabilities and model version; the
+  window and its features are kept (the last `cache_size`, `remembered`) to be judged.
 - `submit(window_id, skill, stamp_ns, reply, teacher=, withdraw=)`: returns at once; a
-  worker checks the correction (or withdrawal), appends it durably to the store
-  (core.recognition.corrections) and only then calls `reply(Receipt)`: STORED (model
-  version 0: none has it yet) or REFUSED with the reason. When the retraining meant to
-  contain it ends, `reply` gets IN_MODEL with that version, or RETRAIN_FAILED once
-  (counted in `retrain_failures`, `last_retrain_error`).
+  worker checks the correction (or withdrawal), stores it durably (corrections.py), then
+  calls `reply(Receipt)`: STORED (model version 0: none has it yet) or REFUSED and why;
+  when its retraining ends, IN_MODEL with that version, or RETRAIN_FAILED once.
 - retraining on a second worker: a burst of corrections is coalesced into one retraining
   on the base model's training set plus the latest verdict on every stored window; the new
   model replaces the old one in one assignment (labels never wait for it), then is saved
