@@ -33,6 +33,7 @@ setup(
             'kroco-segmenter = kroco_ros.nodes.segmenter:main',
             'kroco-classifier = kroco_ros.nodes.classifier:main',
             'kroco-policy = kroco_ros.nodes.policy:main',
+            'kroco-conditioner = kroco_ros.nodes.conditioner:main',
         ],
     },
 )

@@ -50,6 +50,7 @@ NODE_EXECUTABLES = {
     'segmenter': 'kroco-segmenter',
     'classifier': 'kroco-classifier',
     'policy': 'kroco-policy',
+    'conditioner': 'kroco-conditioner',
 }
 
 
@@ -59,6 +60,7 @@ NODE_NAMES = {
     'segmenter': 'kroco_segmenter',
     'classifier': 'kroco_classifier',
     'policy': 'kroco_policy',
+    'conditioner': 'kroco_conditioner',
 }
 #: Exit code of a node that refused its start-up setting (nodes/runner.py): not restarted.
 EXIT_BAD_SETTING = 2

@@ -65,6 +65,19 @@ def decode_wrench_frame(buf: bytes) -> tuple[int, tuple, tuple, str]:
     return ns, v[0:3], v[3:6], buf[16 : 4 + off - 1].decode('utf-8', 'replace')
 
 
+def with_wrench(buf: bytes, values) -> bytes | None:
+    """The geometry_msgs/WrenchStamped CDR `buf` with its six values (force, torque)
+    replaced, its header (stamp, frame_id) kept byte for byte; None unless `buf` is little
+    endian (the caller then builds a message)."""
+    if not _little_endian(buf):
+        return None
+    _, off = _header(buf)
+    at = 4 + ((off + 7) & ~7)
+    out = bytearray(buf[: at + _D6.size])
+    _D6.pack_into(out, at, *values)
+    return bytes(out)
+
+
 def decode_pose(buf: bytes) -> tuple[int, tuple, tuple]:
     """geometry_msgs/PoseStamped CDR -> (stamp_ns, position, orientation xyzw)."""
     if not _little_endian(buf):

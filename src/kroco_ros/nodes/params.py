@@ -193,6 +193,27 @@ class PolicyParams:
         check_fields(self)
 
 
+@dataclass(frozen=True)
+class ConditionerParams:
+    """kroco-conditioner (nodes/conditioner.py); beside these, the segmenter's conditioning
+    parameters (core/conditioning PARAMETERS), or a policy model's conditioning."""
+
+    # The policy file (`kroco policy train`): condition as its PolicyRunner does (its
+    # payload with the inertia, its low-pass); empty: by the conditioning parameters.
+    policy_model_path: str = ''
+    tare: tuple[float, ...] = (0.0,)  # with a policy model: as kroco-policy's `tare`
+    frame_id: str = 'base'  # the frame the wrench must be in (an empty frame_id passes)
+
+    ALLOWED: ClassVar[dict[str, Allowed]] = {
+        'policy_model_path': PATH,
+        'tare': _Tare(),
+        'frame_id': FRAME_ID,
+    }
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
 R = TypeVar('R')
 
 
@@ -321,17 +342,34 @@ def kind_of_default(default: object) -> str:
 def segmenter_tables():
     """The segmenter's two tables, (defaults, make, what each allows): its sensors'
     (messages/sensors.py) and the signal conditioning's (core/conditioning)."""
-    from kroco_ros.core.conditioning import ALLOWED, PARAMETERS, conditioning_params
     from kroco_ros.messages import sensors
 
     return [
         (sensors.PARAMETERS, sensors.SensorConfig.from_parameters, sensors.parameter_constraints()),
-        (
-            PARAMETERS,
-            lambda v: conditioning_params(**v),
-            {name: rule.what for name, rule in ALLOWED.items()},
-        ),
+        conditioning_table(),
     ]
+
+
+def conditioning_table():
+    """The signal conditioning's table (core/conditioning), the segmenter's and the
+    conditioner's alike: (defaults, make, what each allows)."""
+    from kroco_ros.core.conditioning import ALLOWED, PARAMETERS, conditioning_params
+
+    return (
+        PARAMETERS,
+        lambda v: conditioning_params(**v),
+        {name: rule.what for name, rule in ALLOWED.items()},
+    )
+
+
+def conditioner_tables():
+    """The conditioner's two tables: its own (ConditionerParams) and the conditioning's."""
+    own = (
+        parameter_defaults(ConditionerParams()),
+        lambda v: build(ConditionerParams, v),
+        allowed_text(ConditionerParams),
+    )
+    return [own, conditioning_table()]
 
 
 def node_tables(node: str, values: Mapping[str, object]):
@@ -340,6 +378,8 @@ def node_tables(node: str, values: Mapping[str, object]):
     Unknown nodes have none."""
     if node == 'kroco_segmenter':
         return segmenter_tables()
+    if node == 'kroco_conditioner':
+        return conditioner_tables()
     classes: dict[str, tuple[type, ...]] = {
         'kroco_classifier': (ClassifierParams,),
         'kroco_policy': (PolicyParams,),

@@ -3,11 +3,15 @@
 Subscribes to `wrench` and `pose` (the sensor pose, for the payload compensation);
 publishes `joint_velocity_commands` (std_msgs/Float64MultiArray, one velocity per arm
 joint, as ros2_control's velocity controllers take them) within the model's velocity and
-acceleration limits, and `conditioned_wrench` (the interaction only, for the teacher's
-haptic device). It commands zero velocities, with one rate-limited warning saying why,
-while the wrench stream has stopped (`input_timeout_s`), is NaN, is in another frame than
-the model was trained in, or does not fit the model; it resumes on valid input. At the
-end it reports the commands published, at INFO through `<node>.report` (nodes/runner.py).
+acceleration limits. The conditioned wrench the teacher's haptic device renders is
+kroco-conditioner's (nodes/conditioner.py, with this model's conditioning): one
+publisher per topic. It commands zero velocities, with one rate-limited warning saying
+why, while the wrench stream has stopped (`input_timeout_s`), is NaN, is in another frame
+than the model was trained in, or does not fit the model; it resumes on valid input. An
+`abort` (std_msgs/String, the reason; docs/contract.md "Commanding the arm") makes it
+command zero at once, log the reason, and command zero from then on until it is started
+again. At the end it reports the commands published, at INFO through `<node>.report`
+(nodes/runner.py).
 """
 
 from __future__ import annotations
@@ -15,11 +19,11 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError, PolicyRunner
 from kroco_ros.messages.convert import time_to_ns
-from kroco_ros.messages.topics import CONDITIONED_WRENCH, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
+from kroco_ros.messages.topics import ABORT, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
 from kroco_ros.nodes.params import PolicyParams, declare
 from kroco_ros.nodes.runner import report_logger, run_node
 from kroco_ros.nodes.warn import WarningLimiter
@@ -48,8 +52,9 @@ class PolicyNode(Node):
         self.pose: np.ndarray | None = None
         self.last_input_ns: int | None = None
         self.commands = 0
+        self.aborted: str | None = None  # the reason of the abort that stopped it for good
         self.pub_cmd = self.create_publisher(Float64MultiArray, JOINT_VELOCITY_COMMANDS, 10)
-        self.pub_cond = self.create_publisher(WrenchStamped, CONDITIONED_WRENCH, 10)
+        self.create_subscription(String, ABORT, self._on_abort, 10)
         self.create_subscription(PoseStamped, POSE, self._on_pose, 100)
         self.create_subscription(WrenchStamped, WRENCH, self._on_wrench, 100)
         self.create_timer(self.timeout_s / 2, self._watchdog)
@@ -62,7 +67,24 @@ class PolicyNode(Node):
         pp, po = msg.pose.position, msg.pose.orientation
         self.pose = np.array([pp.x, pp.y, pp.z, po.x, po.y, po.z, po.w])
 
+    def _on_abort(self, msg: String) -> None:
+        first = self.aborted is None
+        self.aborted = msg.data
+        if self.runner is not None:
+            self.runner.out[:] = 0.0
+            self.runner.gmr.reset()
+        self._publish(np.zeros(self.policy.n_joints))  # at once, not ramped down
+        if first:
+            self.get_logger().warning(
+                f'abort: {msg.data!r}: commanding zero until restarted'
+            )
+        else:
+            self.get_logger().info(f'abort again: {msg.data!r}')
+
     def _on_wrench(self, msg: WrenchStamped) -> None:
+        if self.aborted is not None:
+            self._publish(np.zeros(self.policy.n_joints))
+            return
         w = msg.wrench
         wrench = np.array([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
         self.last_input_ns = self.get_clock().now().nanoseconds
@@ -85,14 +107,6 @@ class PolicyNode(Node):
         if self.runner.reason:
             self.limiter.warn('input', f'{self.runner.reason}: commanding zero')
         self._publish(v)
-        c = self.runner.cond_last
-        if c is not None:
-            out = WrenchStamped()
-            out.header = msg.header
-            ow = out.wrench
-            ow.force.x, ow.force.y, ow.force.z = (float(x) for x in c[:3])
-            ow.torque.x, ow.torque.y, ow.torque.z = (float(x) for x in c[3:])
-            self.pub_cond.publish(out)
 
     def _watchdog(self) -> None:
         now = self.get_clock().now().nanoseconds
@@ -114,7 +128,8 @@ class PolicyNode(Node):
         self.commands += 1
 
     def close(self) -> None:
-        report_logger(self).info(f'published {self.commands} joint velocity commands')
+        why = f'; stopped by an abort ({self.aborted!r})' if self.aborted is not None else ''
+        report_logger(self).info(f'published {self.commands} joint velocity commands{why}')
 
 
 def main(args=None) -> None:

@@ -50,8 +50,8 @@ class Conditioning:
     rate_hz: float = 120.0
     dynamic: bool = True
 
-    def stream(self, tare, orientation) -> _ConditionStream:
-        return _ConditionStream(self, tare, orientation)
+    def stream(self, tare, orientation) -> ConditionStream:
+        return ConditionStream(self, tare, orientation)
 
     def apply(self, demo: Demonstration) -> np.ndarray:
         """(n, 6) conditioned wrench of a whole demonstration."""
@@ -78,7 +78,7 @@ class Conditioning:
         )
 
 
-class _ConditionStream:
+class ConditionStream:
     """Payload compensation (weight, bias from the tare, inertia), then the low-pass."""
 
     def __init__(self, cond: Conditioning, tare, orientation):
@@ -87,6 +87,11 @@ class _ConditionStream:
             payload = tared(payload, tare[:3], tare[3:], orientation)
         self.comp = PayloadCompensator(payload, cond.inertia, dynamic=cond.dynamic)
         self.lp = LowPassFilter(cond.cutoff_hz, cond.rate_hz)
+
+    def reset(self) -> None:
+        """A new stream from the next sample: differences and filter afresh, the bias kept."""
+        self.comp.reset()
+        self.lp.reset()
 
     def __call__(self, t: float, wrench, pose) -> np.ndarray:
         f, m = self.comp(round(t * 1e9), wrench[:3], wrench[3:], pose[3:], pose[:3])
