@@ -1,5 +1,6 @@
 """kroco-policy drives the simulated arm in the ball-in-box scene (driver scene:=ballbox),
-and stops commanding motion on bad input."""
+stops commanding motion on bad input and for good on an abort; kroco-conditioner with the
+policy's model renders what the policy conditions on."""
 
 import numpy as np
 import pytest
@@ -10,8 +11,10 @@ pytest.importorskip('pybullet')
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
+from kroco_ros.messages.convert import time_to_ns
+from kroco_ros.nodes.conditioner import ConditionerNode
 from kroco_ros.nodes.driver import Driver
 from kroco_ros.nodes.policy import PolicyNode
 from kroco_ros.sim.ballbox import evaluation as pe
@@ -28,7 +31,31 @@ def policy_path(tmp_path_factory):
     return path
 
 
-def test_the_policy_node_gets_the_ball_out_through_the_driver(ros_context, policy_path):
+class RecordingPolicy(PolicyNode):
+    """kroco-policy keeping what its PolicyRunner conditioned, by wrench stamp."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.conditioned: dict[int, np.ndarray] = {}
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        before = None if self.runner is None else self.runner.cond_last
+        super()._on_wrench(msg)
+        c = None if self.runner is None else self.runner.cond_last
+        if c is not None and c is not before:
+            self.conditioned[time_to_ns(msg.header.stamp)] = c.copy()
+
+
+#: How close kroco-conditioner's conditioned wrench is to the policy's own, per component
+#: [N, Nm]: the same code on the same doubles, so the same to rounding.
+SAME_AS_POLICY = 1e-9
+
+
+def test_the_policy_gets_the_ball_out_and_the_conditioner_renders_what_it_conditions_on(
+    ros_context, policy_path
+):
+    import rclpy
+
     driver = Driver(
         context=ros_context,
         parameter_overrides=[
@@ -38,23 +65,50 @@ def test_the_policy_node_gets_the_ball_out_through_the_driver(ros_context, polic
             Parameter('max_duration_s', value=30.0),
         ],
     )
-    policy = PolicyNode(
-        context=ros_context, parameter_overrides=[Parameter('model_path', value=str(policy_path))]
+    model = [Parameter('model_path', value=str(policy_path))]
+    policy = RecordingPolicy(context=ros_context, parameter_overrides=model)
+    conditioner = ConditionerNode(
+        context=ros_context,
+        parameter_overrides=[Parameter('policy_model_path', value=str(policy_path))],
+    )
+    peer = rclpy.create_node('haptic_device', context=ros_context)
+    haptic: list[WrenchStamped] = []
+    wrenches: list[int] = []
+    peer.create_subscription(WrenchStamped, 'conditioned_wrench', haptic.append, 1000)
+    peer.create_subscription(
+        WrenchStamped, 'wrench', lambda m: wrenches.append(time_to_ns(m.header.stamp)), 1000
     )
     ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(driver)
-    ex.add_node(policy)
+    for n in (driver, policy, conditioner, peer):
+        ex.add_node(n)
     try:
         assert spin_until(ex, driver.done.is_set, 90)
+        spin_until(ex, lambda: False, 0.5)  # what is on its way arrives
+        spin_until(ex, lambda: len(haptic) == conditioner.published, 3.0)
     finally:
         driver.close()
         policy.close()
         ex.shutdown()
-        driver.destroy_node()
-        policy.destroy_node()
+        for n in (driver, policy, conditioner, peer):
+            n.destroy_node()
     assert driver.ballbox.ball_out_s is not None, 'the ball stayed in the box'
     assert driver.ballbox.commanded_samples > 10
     assert policy.commands > 100
+    # One conditioned wrench per wrench, with its stamp, in the base frame (the driver
+    # publishes a sample's pose before its wrench, so none waits for a pose); the same
+    # samples as the policy conditioned, and every wrench the device heard among them.
+    stamps = [time_to_ns(m.header.stamp) for m in haptic]
+    assert conditioner.skipped == 0 and conditioner.published == len(haptic) > 100
+    assert stamps == sorted(policy.conditioned) and set(wrenches) <= set(stamps)
+    assert all(m.header.frame_id == 'base' for m in haptic)
+    # The same numbers as the policy's own conditioning, sample by sample.
+    diff = max(np.max(np.abs(_wrench(m) - policy.conditioned[s])) for s, m in zip(stamps, haptic))
+    assert diff < SAME_AS_POLICY, diff
+
+
+def _wrench(m: WrenchStamped) -> np.ndarray:
+    f, t = m.wrench.force, m.wrench.torque
+    return np.array([f.x, f.y, f.z, t.x, t.y, t.z])
 
 
 def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, policy_path):
@@ -63,14 +117,20 @@ def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, polic
     node = PolicyNode(
         context=ros_context, parameter_overrides=[Parameter('model_path', value=str(policy_path))]
     )
+    conditioner = ConditionerNode(
+        context=ros_context,
+        parameter_overrides=[Parameter('policy_model_path', value=str(policy_path))],
+    )
     peer = rclpy.create_node('peer', context=ros_context)
     got, cond = [], []
     peer.create_subscription(Float64MultiArray, 'joint_velocity_commands', got.append, 1000)
     peer.create_subscription(WrenchStamped, 'conditioned_wrench', cond.append, 1000)
     pub_w = peer.create_publisher(WrenchStamped, 'wrench', 100)
     pub_p = peer.create_publisher(PoseStamped, 'pose', 100)
+    pub_abort = peer.create_publisher(String, 'abort', 10)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
+    ex.add_node(conditioner)
     ex.add_node(peer)
     spec = load_spec()
     from kroco_ros.sim.ballbox.scene import BallBox
@@ -100,11 +160,14 @@ def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, polic
             spin_until(ex, lambda: False, 0.008)
 
     try:
-        assert wait_for_subscribers(ex, [pub_w, pub_p])
+        assert wait_for_subscribers(ex, [pub_w, pub_p, pub_abort])
+        assert spin_until(ex, lambda: min(p.get_subscription_count() for p in (pub_w, pub_p)) == 2)
         send(60)
         moving = [np.asarray(m.data) for m in got[-10:]]
         assert any(np.any(v != 0) for v in moving), 'valid input: the policy moves'
-        # The haptic channel: the box's weight compensated, the ball's remains.
+        # The haptic channel (kroco-conditioner with the policy's model): the box's weight
+        # compensated, the ball's remains; the policy itself publishes none.
+        assert node.count_publishers('conditioned_wrench') == 1
         c = cond[-1].wrench
         ball = spec.ball_mass * 9.81
         assert abs(sample.torque[1]) > 1.0, 'the raw wrench holds the box (0.4 kg at 0.22 m)'
@@ -118,7 +181,18 @@ def test_the_policy_stops_on_nan_and_other_frames_and_resumes(ros_context, polic
         n = len(got)
         spin_until(ex, lambda: len(got) > n + 3, 2.0)
         assert np.all(np.asarray(got[-1].data) == 0)
+        # An abort while it moves: zero at once, and zero from then on on valid input.
+        send(60)
+        assert np.any(np.asarray(got[-1].data) != 0)
+        n = len(got)
+        pub_abort.publish(String(data='the teacher pressed stop'))
+        assert spin_until(ex, lambda: node.aborted is not None and len(got) > n, 2.0)
+        assert np.all(np.asarray(got[n].data) == 0), 'the first command after it is zero'
+        send(120)
+        assert len(got) > n + 100 and all(np.all(np.asarray(m.data) == 0) for m in got[n:])
+        assert node.aborted == 'the teacher pressed stop'
     finally:
         ex.shutdown()
         node.destroy_node()
+        conditioner.destroy_node()
         peer.destroy_node()

@@ -101,8 +101,10 @@ class BallBoxDriving:
             po.x, po.y, po.z, po.w = (float(x) for x in sample.orientation)
             js.position = [float(x) for x in sample.joint_position]
             js.velocity = [float(x) for x in sample.joint_velocity]
-            self.pub_wrench.publish(wrench)
+            # The pose first: a node that conditions the wrench on the latest pose (the
+            # policy, the conditioner) then has this sample's, not the one before.
             self.pub_pose.publish(pose)
+            self.pub_wrench.publish(wrench)
             self.pub_joints.publish(js)
             self.t_s = sample.t
             if sample.out and self.ball_out_s is None:
