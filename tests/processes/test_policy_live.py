@@ -22,7 +22,7 @@ from kroco_ros.core.policy.force_policy import ForcePolicy, read_demonstrations
 from kroco_ros.nodes.driver import Driver
 from kroco_ros.sim.ballbox import evaluation as pe
 from kroco_ros.sim.ballbox.spec import load_spec
-from support.processes import KROCO, Proc
+from support.processes import KROCO, Proc, with_node_executables
 from support.rosutil import spin_until
 
 pytestmark = pytest.mark.slow
@@ -32,8 +32,8 @@ pytestmark = pytest.mark.slow
 def procs():
     started = []
 
-    def start(args):
-        started.append(Proc(args))
+    def start(args, env=None):
+        started.append(Proc(args, env=env))
         return started[-1]
 
     yield start
@@ -66,13 +66,16 @@ def test_kroco_launch_policy_gets_the_ball_out_and_the_recorder_keeps_its_topics
         + ['conditioned_wrench']
     )
     rec.wait_line('recording')
+    shims = tmp_path / 'bin'
+    shims.mkdir()
     graph = procs(
         [KROCO, 'launch', '--policy', str(policy_path), '--ball-start', '-0.8', '-0.8']
-        + ['--max-restarts', '0']
+        + ['--max-restarts', '0'],
+        env=with_node_executables(shims),
     )
     assert graph.finish(timeout=180) == 0, ''.join(graph.lines)
     out = ''.join(graph.lines)
-    assert '[driver]' in out and '[policy]' in out, out
+    assert '[driver]' in out and '[policy]' in out and '[conditioner]' in out, out
     assert 'the ball is out of the box after' in out, out
     rec.p.send_signal(signal.SIGINT)
     assert rec.finish() == 0, ''.join(rec.lines)
@@ -81,8 +84,18 @@ def test_kroco_launch_policy_gets_the_ball_out_and_the_recorder_keeps_its_topics
     assert commands.shape[1] == 7 and len(commands) > 50
     moving = np.any(commands != 0, axis=0)
     assert moving[5] and moving[6] and not moving[:5].any(), 'only joints 6 and 7 carry it'
+    # The haptic channel, kroco-conditioner's: one conditioned wrench per wrench, its stamp.
     haptic = _messages(bag, 'conditioned_wrench')
     assert len(haptic) > 50 and all(m.header.frame_id == 'base' for m in haptic)
+    stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in haptic]
+    wrenches = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in _messages(bag, 'wrench')]
+    # (from the first stamp the recorder holds of both: it may have heard either one later)
+    first = max(stamps[0], wrenches[0])
+    stamps, wrenches = [s for s in stamps if s >= first], [s for s in wrenches if s >= first]
+    assert stamps == wrenches[: len(stamps)] and len(stamps) >= len(wrenches) - 1, (
+        len(stamps),
+        len(wrenches),
+    )
 
 
 def _in_order(held: list, sent: list) -> bool:

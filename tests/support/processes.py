@@ -22,6 +22,24 @@ def executable(name: str) -> str:
 
 KROCO = executable('kroco')
 
+
+def with_node_executables(tmp_dir: Path) -> dict[str, str]:
+    """A child's environment whose PATH also finds the node executables setup.py names
+    but this venv does not have yet (an editable install made before the node was added;
+    `make setup` makes them): a shim each in `tmp_dir`, run by this interpreter. The
+    launcher looks beside the interpreter first, then on PATH."""
+    import os
+
+    setup = Path(__file__).resolve().parents[2] / 'setup.py'
+    env = ros_env()
+    for name, module in re.findall(r"'(kroco-[a-z]+) = ([\w.]+):main'", setup.read_text()):
+        if not (BIN / name).exists():
+            shim = tmp_dir / name
+            shim.write_text(f'#!{sys.executable}\nfrom {module} import main\nmain()\n')
+            shim.chmod(0o755)
+    env['PATH'] = f'{tmp_dir}{os.pathsep}{env.get("PATH", "")}'
+    return env
+
 #: A line the middleware (eProsima Fast DDS) logs on its own, e.g. under load when another
 #: process holds a shared-memory port's lock: `2026-12-20 10:00:00.123 [RTPS_TRANSPORT_SHM
 #: Error] Failed init_port ...`, in colour on a terminal. Not kroco_ros's output, and no
@@ -38,9 +56,14 @@ def own_lines(text: str) -> list[str]:
 class Proc:
     """A child process whose output lines are collected as they come."""
 
-    def __init__(self, args, **kw):
+    def __init__(self, args, env=None, **kw):
         self.p = subprocess.Popen(
-            args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=ros_env(), **kw
+            args,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env or ros_env(),
+            **kw,
         )
         self.lines = []
         self._t = threading.Thread(target=lambda: self.lines.extend(self.p.stdout), daemon=True)

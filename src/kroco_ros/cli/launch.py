@@ -1,5 +1,8 @@
-"""`kroco launch` and `kroco demo`: the three nodes as separate processes; `kroco launch
---policy MODEL`: the force-policy graph (the driver in the ball-in-box scene, kroco-policy)."""
+"""`kroco launch` and `kroco demo`: the three nodes as separate processes (`kroco launch
+--conditioned-wrench`: and kroco-conditioner, conditioning as the segmenter does);
+`kroco launch --policy MODEL`: the force-policy graph (the driver in the ball-in-box scene,
+kroco-policy, and kroco-conditioner conditioning as the policy does: the teacher's haptic
+channel)."""
 
 from __future__ import annotations
 
@@ -71,11 +74,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help='start only segmenter and classifier (e.g. to replay a bag into them)',
     )
     p.add_argument(
+        '--conditioned-wrench',
+        action='store_true',
+        help='also start kroco-conditioner: publishes conditioned_wrench (for a haptic '
+        "device) conditioned with the segmenter's conditioning parameters from the same "
+        'files (docs/conditioning.md)',
+    )
+    p.add_argument(
         '--policy',
         metavar='MODEL',
-        help='start the force-policy graph instead: the driver in the ball-in-box scene and '
-        'kroco-policy running MODEL (kroco policy train); it ends once the ball is out or '
-        'the time cap passed (docs/policy.md)',
+        help='start the force-policy graph instead: the driver in the ball-in-box scene, '
+        'kroco-policy running MODEL (kroco policy train) and kroco-conditioner publishing '
+        "conditioned_wrench as MODEL conditions it (the teacher's haptic channel); it ends "
+        'once the ball is out or the time cap passed (docs/policy.md)',
     )
     p.add_argument(
         '--ball-start',
@@ -152,7 +163,12 @@ def _policy_graph(args) -> dict[str, list[str]]:
     driver += ['-p', f'ball_start:=[{float(start[0])}, {float(start[1])}]']
     if args.seed is not None:
         driver += ['-p', f'seed:={args.seed}']
-    return {'driver': driver, 'policy': ['-p', f'model_path:={Path(args.policy).resolve()}']}
+    model = Path(args.policy).resolve()
+    return {
+        'driver': driver,
+        'policy': ['-p', f'model_path:={model}'],
+        'conditioner': ['-p', f'policy_model_path:={model}'],
+    }
 
 
 def _params(args) -> str:
@@ -206,6 +222,9 @@ def _supervised(args, demo: bool, stop) -> int:
     if policy is None and getattr(args, 'ball_start', None) is not None:
         raise CliError('--ball-start needs --policy')
     extra = _policy_graph(args) if policy else _overrides(args)
+    conditioned = not policy and getattr(args, 'conditioned_wrench', False)
+    if conditioned:
+        extra['conditioner'] = []
     if demo:
         extra['driver'] += ['-p', 'exit_when_done:=true', '-p', 'repeat:=false']
         if not args.verbose:
@@ -226,7 +245,11 @@ def _supervised(args, demo: bool, stop) -> int:
             extra[name] += ['-r', f'__ns:=/{args.namespace.strip("/")}']
     nodes = ('segmenter', 'classifier') if no_driver else ('driver', 'segmenter', 'classifier')
     if policy:
-        nodes = ('driver', 'policy')
+        nodes = ('driver', 'policy', 'conditioner')
+    elif conditioned:
+        nodes = (*nodes, 'conditioner')
+        files = [params, *([profile] if args.profile else [])]
+        extra['conditioner'] += _segmenter_conditioning(files, args.namespace)
     _check_parameters([params, *([profile] if args.profile else [])], extra, nodes, args.namespace)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     launcher = Launcher(
@@ -277,6 +300,29 @@ def _supervised(args, demo: bool, stop) -> int:
             )
             code = 1
     return code
+
+
+def _segmenter_conditioning(files: list[str], namespace: str) -> list[str]:
+    """`-p` rules giving the conditioner the conditioning parameters the files give the
+    segmenter (the profile's last: it wins), so the haptic channel renders what
+    recognition conditions on; the same namespace's sections."""
+    import json
+
+    from kroco_ros.core.conditioning import PARAMETERS
+    from kroco_ros.nodes.param_files import ParamFileError, read_param_file, sections
+
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    values: dict[str, object] = {}
+    for path in files:
+        try:
+            given = sections(read_param_file(path), f'{ns}/kroco_segmenter')
+        except ParamFileError as e:
+            raise CliError(f'--params-file {e}') from None
+        values.update({k: v for k, v in given.items() if k in PARAMETERS})
+    rules = []
+    for k, v in values.items():
+        rules += ['-p', f'{k}:={json.dumps(v)}']
+    return rules
 
 
 def _check_parameters(files: list[str], extra: dict[str, list[str]], nodes, namespace) -> None:
