@@ -48,9 +48,7 @@ def test_the_conditioner_gets_the_segmenters_conditioning_parameters(tmp_path):
     assert _segmenter_conditioning([str(params)], 'left') == []  # another namespace's
 
 
-def test_launch_refuses_conditioning_the_conditioner_would_refuse_before_starting(
-    tmp_path, capsys
-):
+def test_launch_refuses_conditioning_the_conditioner_would_refuse_before_starting(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(PARAMS.replace('filter_cutoff_hz: 20.0', 'filter_cutoff_hz: 200.0'))
     assert main(['launch', '--conditioned-wrench', '--params-file', str(bad)]) == 2

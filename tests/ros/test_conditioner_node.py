@@ -101,9 +101,7 @@ def test_with_no_parameters_every_wrench_is_passed_on_unchanged_with_its_stamp(r
         rig.close()
 
 
-def test_the_segmenters_conditioning_live_equals_core_conditioning_offline(
-    ros_context, tmp_path
-):
+def test_the_segmenters_conditioning_live_equals_core_conditioning_offline(ros_context, tmp_path):
     path = tmp_path / 'payload.yaml'
     PAYLOAD.save(path)
     params = {
@@ -167,9 +165,7 @@ def test_bad_input_is_warned_about_and_the_conditioner_carries_on(ros_context, t
         rig.close()
 
 
-def test_a_policy_model_and_the_conditioning_parameters_together_are_refused(
-    ros_context, tmp_path
-):
+def test_a_policy_model_and_the_conditioning_parameters_together_are_refused(ros_context, tmp_path):
     with pytest.raises(ValueError, match='leave the filter'):
         ConditionerNode(
             context=ros_context,

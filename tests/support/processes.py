@@ -40,6 +40,7 @@ def with_node_executables(tmp_dir: Path) -> dict[str, str]:
     env['PATH'] = f'{tmp_dir}{os.pathsep}{env.get("PATH", "")}'
     return env
 
+
 #: A line the middleware (eProsima Fast DDS) logs on its own, e.g. under load when another
 #: process holds a shared-memory port's lock: `2026-12-20 10:00:00.123 [RTPS_TRANSPORT_SHM
 #: Error] Failed init_port ...`, in colour on a terminal. Not kroco_ros's output, and no

@@ -76,7 +76,8 @@ class ConditionerNode(Node):
             what = 'nothing (the wrench passed on unchanged)'
         self.conditioning_params = cp
         self.needs_pose = self.policy is not None or cp.payload is not None or cp.rezero.enabled
-        self._stream: ConditionStream | None = None  # the policy's conditioning stream, from the first pose
+        # The policy's conditioning stream, made at the first pose.
+        self._stream: ConditionStream | None = None
         self.pose: tuple | None = None  # position + orientation (x y z w), the latest
         self.last_ns: int | None = None
         self.received = self.published = self.skipped = self.restarts = 0

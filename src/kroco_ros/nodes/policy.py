@@ -75,9 +75,7 @@ class PolicyNode(Node):
             self.runner.gmr.reset()
         self._publish(np.zeros(self.policy.n_joints))  # at once, not ramped down
         if first:
-            self.get_logger().warning(
-                f'abort: {msg.data!r}: commanding zero until restarted'
-            )
+            self.get_logger().warning(f'abort: {msg.data!r}: commanding zero until restarted')
         else:
             self.get_logger().info(f'abort again: {msg.data!r}')
 
