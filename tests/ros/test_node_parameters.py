@@ -31,6 +31,7 @@ NODES = {
     'driver': (P.DriverSceneParams, P.TeachingDriverParams),
     'driver_ballbox': (P.DriverSceneParams, P.BallBoxDriverParams),
     'policy': (P.PolicyParams,),
+    'conditioner': (P.ConditionerParams,),  # and the conditioning's table (CONDITIONING)
 }
 
 
@@ -162,6 +163,10 @@ def _make(kind: str, context, tmp_path, monkeypatch):
 
         monkeypatch.setenv('XDG_DATA_HOME', str(tmp_path))  # the default corrections store
         return Classifier(context=context), ()
+    if kind == 'conditioner':
+        from kroco_ros.nodes.conditioner import ConditionerNode
+
+        return ConditionerNode(context=context), ()
     if kind == 'policy':
         from kroco_ros.nodes.policy import PolicyNode
 
@@ -187,6 +192,7 @@ GOOD = {
     'driver': ('rate_hz', 500.0),
     'driver_ballbox': ('ball_start', [0.5, 0.5]),
     'policy': ('input_timeout_s', 0.2),
+    'conditioner': ('frame_id', 'world'),
 }
 
 
@@ -201,6 +207,10 @@ def test_the_node_declares_its_dataclass(ros_context, tmp_path, monkeypatch, kin
         node.close()
         node.destroy_node()
     table = _table(*NODES[kind])
+    if kind == 'conditioner':  # the segmenter's conditioning table, shared
+        from kroco_ros.core.conditioning import PARAMETERS
+
+        table.update(PARAMETERS)
     if override:
         name, value = override
         assert declared[name].value == value

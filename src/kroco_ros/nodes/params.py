@@ -198,9 +198,8 @@ class ConditionerParams:
     """kroco-conditioner (nodes/conditioner.py); beside these, the segmenter's conditioning
     parameters (core/conditioning PARAMETERS), or a policy model's conditioning."""
 
-    # The policy file (`kroco policy train`): condition as its PolicyRunner does (its
-    # payload with the inertia, its low-pass); empty: by the conditioning parameters.
-    policy_model_path: str = ''
+    # With a policy file, the conditioning is its PolicyRunner's (payload with inertia, low-pass).
+    policy_model_path: str = ''  # the policy file (`kroco policy train`); empty: the table's
     tare: tuple[float, ...] = (0.0,)  # with a policy model: as kroco-policy's `tare`
     frame_id: str = 'base'  # the frame the wrench must be in (an empty frame_id passes)
 
