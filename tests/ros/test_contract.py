@@ -12,6 +12,8 @@ CONTRACT = Path(__file__).resolve().parents[2] / 'docs' / 'contract.md'
 # rosidl's Python type names for the contract's field types.
 _TYPES = {
     'std_msgs/Header': 'std_msgs/Header',
+    'geometry_msgs/Pose': 'geometry_msgs/Pose',
+    'geometry_msgs/Vector3': 'geometry_msgs/Vector3',
     'builtin_interfaces/Time': 'builtin_interfaces/Time',
     'float32': 'float',
     'float64': 'double',
@@ -40,8 +42,9 @@ def _contract_messages():
     return out
 
 
-def test_contract_lists_the_six_messages():
+def test_contract_lists_the_seven_messages():
     assert set(_contract_messages()) == {
+        'SkillInstance',
         'GripperState',
         'ContactWindow',
         'SkillLabel',
@@ -106,7 +109,7 @@ def test_the_topic_table_is_the_contracts():
 
     text = CONTRACT.read_text().split('## Topics', 1)[1].split('\n## ', 1)[0]
     rows = re.findall(r'^\| `(\w+)` \| ([\w/]+) \|', text, re.M)
-    assert len(rows) == 11
+    assert len(rows) == 16
     assert dict(rows) == CONTRACT_TOPICS
 
 
