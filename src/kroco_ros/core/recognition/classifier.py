@@ -1,8 +1,7 @@
 """The classifier without ROS: labels contact windows and learns from the teacher.
 
-What the `kroco-classifier` node and the offline labeller (`kroco label`) both are, minus
-the messages (paper Sec. IV, Fig. 3: the robot suggests a skill, the teacher accepts or
-corrects it, the correction retrains the classifier):
+The `kroco-classifier` node and `kroco label` without messages (paper Sec. IV, Fig. 3:
+the robot suggests a skill, the teacher accepts or corrects it, which retrains it):
 
 - `label(window, window_id)`: the skill, confidence, probabilities and model version; the
   window and its features are kept (the last `cache_size`, `remembered`) to be judged.
@@ -11,11 +10,10 @@ corrects it, the correction retrains the classifier):
   calls `reply(Receipt)`: STORED (model version 0: none has it yet) or REFUSED and why;
   when its retraining ends, IN_MODEL with that version, or RETRAIN_FAILED once.
 - retraining on a second worker: a burst of corrections is coalesced into one retraining
-  on the base model's training set plus the latest verdict on every stored window; the new
-  model replaces the old one in one assignment (labels never wait for it), then is saved
-  atomically beside the store. `model_version` grows by one per retraining and never goes
-  back (its high-water mark is kept in the store); `rollback(version)` returns to an
-  earlier version's training set as a new version (store_versions.py).
+  on the base training set plus the latest verdict per stored window; the new model
+  replaces the old in one assignment (labels never wait), saved atomically beside the
+  store. `model_version` grows by one per retraining, never back (store_versions.py,
+  also for `rollback(version)`: an earlier version's training set as a new version).
 """
 
 from __future__ import annotations
@@ -165,8 +163,7 @@ class SkillClassifier:
     def remembered(self, window_id: int) -> Samples | None:
         """The samples of a labelled window still in memory (the last `cache_size`)."""
         with self._lock:
-            seen = self._windows.get(int(window_id))
-        return None if seen is None else seen.window
+            return getattr(self._windows.get(int(window_id)), 'window', None)
 
     # -- corrections --------------------------------------------------------------------
     def submit(
