@@ -4,20 +4,20 @@ rosbag2_bagfile_information:
   custom_data:
     writer: kroco_ros
   duration:
-    nanoseconds: 54659815257
+    nanoseconds: 54671499835
   files:
   - duration:
-      nanoseconds: 54659815257
-    message_count: 35754
+      nanoseconds: 54671499835
+    message_count: 35762
     path: teaching_session.mcap
     starting_time:
-      nanoseconds_since_epoch: 1798172764939412321
-  message_count: 35754
+      nanoseconds_since_epoch: 1798179788766152987
+  message_count: 35762
   relative_file_paths:
   - teaching_session.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1798172764939412321
+    nanoseconds_since_epoch: 1798179788766152987
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 10934
@@ -158,6 +158,29 @@ rosbag2_bagfile_information:
       type: kroco_msgs/msg/SkillLabel
       type_description_hash: 
         RIHS01_c110bfea5eea718455caadad52589b9bb4f3fe4554bb0f9be384c5bad037df5b
+  - message_count: 8
+    topic_metadata:
+      name: /skill_instances
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: kroco_msgs/msg/SkillInstance
+      type_description_hash: 
+        RIHS01_16706fa4a3a2f12f1aa5dc28c63f5d3d1b56f3940f1643167801a8fd0aae1655
   - message_count: 8
     topic_metadata:
       name: /annotations
