@@ -157,7 +157,13 @@ def run(args) -> dict:
     rng = np.random.default_rng(args.seed)
     out: dict = {'dataset': str(args.dataset), 'machine': describe(), 'C': C, 'groups': {}}
     per = {
-        s: {'mistakes': [], 'by_position': np.zeros(args.per_group), 'delta': [], 'cost': []}
+        s: {
+            'mistakes': [],
+            'by_position': np.zeros(args.per_group),
+            'delta': [],
+            'cost': [],
+            'second_half_repeats': 0,  # its skill was corrected earlier in the same run
+        }
         for s in args.strategies
     }
     for gi, g in enumerate(names):
@@ -182,9 +188,13 @@ def run(args) -> dict:
                 learner = LEARNERS[s](model)
                 order = rng.permutation(ix)[: args.per_group]
                 wrong = np.zeros(args.per_group)
+                corrected: set[str] = set()
                 for k, i in enumerate(order):
                     if learner.predict(Z[i]) != skills[i]:
                         wrong[k] = 1
+                        if k >= len(order) // 2 and skills[i] in corrected:
+                            per[s]['second_half_repeats'] += 1
+                        corrected.add(skills[i])
                         t0 = time.perf_counter()
                         learner.correct(Z[i], skills[i])
                         per[s]['cost'].append(time.perf_counter() - t0)
@@ -209,6 +219,11 @@ def run(args) -> dict:
             'mean_mistakes': float(m.mean()),
             'mean_second_half': float(second.mean()),
             'runs_with_second_half_mistakes': int((second > 0).sum()),
+            # Second-half mistakes on a skill the teacher had corrected before in the run
+            # (a correction that did not carry over), of all second-half mistakes; the
+            # rest are a skill's first mistake, which no correction had a chance to fix.
+            'second_half_after_a_correction': int(r['second_half_repeats']),
+            'second_half_total': int(second.sum()),
             'runs': runs,
             'by_position': (r['by_position'] / max(1, runs)).tolist(),
             'other_group_delta_mean': float(np.mean(r['delta'])) if r['delta'] else None,
@@ -239,8 +254,10 @@ def main(argv=None) -> int:
         print(
             f'  {s:7s} mistakes per group {x["mean_mistakes"]:.2f} (second half '
             f'{x["mean_second_half"]:.2f}; {x["runs_with_second_half_mistakes"]}/{x["runs"]} '
-            f'runs with one), other group {x["other_group_delta_mean"]:+.3f} '
-            f'(worst {x["other_group_delta_worst"]:+.3f}), update p50 {x["update_ms_p50"]} ms'
+            f'runs with one; {x["second_half_after_a_correction"]} of {x["second_half_total"]} '
+            'after a correction of the same skill), other group '
+            f'{x["other_group_delta_mean"]:+.3f} '
+            f'(worst {x["other_group_delta_worst"]:+.3f}), update p50 {x["update_ms_p50"] or 0:.1f} ms'
         )
     if args.json:
         Path(args.json).write_text(json.dumps(r, indent=1))
