@@ -43,8 +43,8 @@ def feature_range():
 
 
 def test_thirty_named_features_in_table_order():
-    assert len(FEATURE_NAMES) == N_FEATURES == 32
-    assert len(set(FEATURE_NAMES)) == 32
+    assert len(FEATURE_NAMES) == N_FEATURES == 33
+    assert len(set(FEATURE_NAMES)) == 33
     # Spot checks of Table I's numbering.
     assert IDX['duration'] == 0 and IDX['path_length_p'] == 1 and IDX['path_length_o'] == 2
     assert IDX['work_linear'] == 17 and IDX['zero_power_crossings'] == 21

@@ -30,7 +30,7 @@ def _npy(a) -> bytes:
 DAMAGE = {
     2: ('features', b'overwritten', 'features: not an array'),
     3: ('skill', 'juggle', "skill 'juggle': not a skill"),
-    4: ('features', _npy(np.zeros(3)), 'features: shape (3,), not (32,)'),
+    4: ('features', _npy(np.zeros(3)), 'features: shape (3,), not (33,)'),
     5: ('features', _npy(np.full(N_FEATURES, np.nan)), 'features: values that are not finite'),
     6: ('samples', _npy(np.zeros((5, 3), np.float32)), 'window: float32 values'),
 }

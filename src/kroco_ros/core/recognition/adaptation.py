@@ -45,7 +45,7 @@ class CorrectionMemory:
         self.skills += [str(s) for s in skills]
 
     def label(self, X) -> list[str]:
-        """The skill of each feature row (n, 32): a correction's where it is the nearest
+        """The skill of each feature row (n, 33): a correction's where it is the nearest
         known example within reach, else the model's."""
         X = np.atleast_2d(np.asarray(X, dtype=np.float64))
         out = [str(s) for s in self.model.predict(X)]

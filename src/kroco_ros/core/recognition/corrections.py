@@ -324,7 +324,7 @@ class CorrectionStore:
             )
 
     def training_set(self, up_to_id: int | None = None) -> tuple[np.ndarray, list[str]]:
-        """(features (n, 32), skills) to retrain on: the latest verdict on each window (a
+        """(features (n, 33), skills) to retrain on: the latest verdict on each window (a
         window corrected twice counts once, as the teacher last said), rows <= up_to_id,
         leaving out a window whose latest row is a withdrawal and the rows a rollback
         excluded (`excluded`). A damaged latest verdict is left out (never replaced by the

@@ -24,9 +24,9 @@ from ..samples import Samples, resample_arrays
 #: Rate of the grid every window is resampled onto before the features are computed [Hz].
 RESAMPLE_HZ = 50.0
 #: Version of the feature definitions; a saved model records it and is refused on a mismatch.
-FEATURES_VERSION = 3  # 2: angular path length with a noise dead band (IDs 2, 4, 27); 3: 30-31
+FEATURES_VERSION = 3  # 2: angular path length with a noise dead band (IDs 2, 4, 27); 3: 30-32
 
-#: Feature names: 0-29 in the order of Table I, then 30-31, the project's own (below).
+#: Feature names: 0-29 in the order of Table I, then 30-32, the project's own (below).
 FEATURE_NAMES: tuple[str, ...] = (
     'duration',  # 0
     'path_length_p',  # 1
@@ -60,6 +60,7 @@ FEATURE_NAMES: tuple[str, ...] = (
     'relative_wrench_variance_m',  # 29
     'force_along_motion',  # 30  share of |f| along the motion, signed: -1 resists it
     'force_across_motion',  # 31  share of |f| across the motion: pressing on a surface
+    'force_out_of_path_plane',  # 32  share of |f| normal to the plane the path spans
 )
 #: The features of Table I (the paper's); the rest are this project's (docs/recognition.md).
 N_TABLE_I = 30
@@ -72,6 +73,10 @@ ZERO_POWER_W = 0.01
 #: Speed above which the tool counts as moving for features 30-31 [m/s]: a hand's
 #: deliberate motion, above the differentiated noise of a wrist pose at 50 Hz.
 MOVING_M_S = 0.005
+#: A path spans a plane for feature 32 once its second extent (RMS) is PLANE_RATIO of its
+#: first and PLANE_M [m]: a hand's wobble across a slide, not a pose's noise.
+PLANE_RATIO = 0.1
+PLANE_M = 0.003
 # Peaks of |v| [m/s], |w| [rad/s], |f| [N], |m| [Nm] at or below these are sensor noise, no
 # peak (time to max, IDs 7-10): a few times the noise of a strain-gauge wrist sensor and of
 # velocities differentiated from 50 Hz poses.
@@ -215,7 +220,7 @@ _XY = (np.array([0, 3])[:, None, None] + _B3[:, None], np.array([6, 9])[:, None,
 
 
 def extract(window: Samples) -> np.ndarray:
-    """The features of one contact window (Table I's 30, then 30-31), in FEATURE_NAMES order.
+    """The features of one contact window (Table I's 30, then 30-32), in FEATURE_NAMES order.
 
     Raises ValueError for a window too short to measure (< 2 samples, zero duration) or
     with non-finite values. The grid is laid out channels first, one signal per row of one
@@ -321,7 +326,8 @@ def _extract(window: Samples) -> np.ndarray:
     # (tr V - V11 + V22)/tr V, which is no variance ratio; the PCA definitions in the text
     # are used. No motion at all: isotropic (1/3, 2/3).
     pc = P - grid_sum[2:5, None] / k
-    lam = np.linalg.eigvalsh(pc @ pc.T / k).tolist()  # ascending
+    cov = pc @ pc.T / k
+    lam = np.linalg.eigvalsh(cov).tolist()  # ascending
     tr = lam[0] + lam[1] + lam[2]
     if tr > _EPS_LEN_M**2:
         z[24] = lam[2] / tr
@@ -368,18 +374,34 @@ def _extract(window: Samples) -> np.ndarray:
         if total > 0.0:
             z[30] = float(along.sum()) / total
             z[31] = float(np.sqrt(np.maximum(f_n * f_n - along * along, 0.0)).sum()) / total
+    # 32 (not Table I) How much of the force is normal to the plane the path spans (the
+    # normal: the positions' least principal axis), force-weighted |cos|. Pressed and
+    # slid, the surface holds the path in its plane and pushes out of it (1); followed
+    # around a contour, the edge pushes within the path's plane, towards its inside (0).
+    # It tells the two by what the paper defines them as, whatever the surface's
+    # orientation. A path without a plane (a line, a point: its second extent small
+    # beside its first, or beside PLANE_M, or no larger than its third) has a normal that
+    # is the noise's, different at every rate: there the value is pulled to 0.5, "either",
+    # in proportion to how little plane there is.
+    z[32] = 0.5
+    if s_f > 0.0 and lam[1] > 0.0:
+        normal = np.linalg.eigh(cov)[1][:, 0]
+        share = float(np.abs(normal @ FM[0:3]).sum()) / s_f
+        e0, e1, e2 = (math.sqrt(max(v, 0.0)) for v in lam)
+        plane = min(1.0, e1 / (PLANE_RATIO * e2), e1 / PLANE_M) * (1.0 - e0 / e1)
+        z[32] = 0.5 + plane * (share - 0.5)
     if not np.isfinite(z).all():  # a NaN or inf anywhere in the window reaches some feature
         raise ValueError('a contact window with NaN or infinite values cannot be measured')
     return z
 
 
 def extract_many(windows: list[Samples]) -> np.ndarray:
-    """Feature matrix (n, 32) of several windows."""
+    """Feature matrix (n, 33) of several windows."""
     return np.array([extract(w) for w in windows], dtype=np.float64).reshape(-1, N_FEATURES)
 
 
 class FeatureExtractor:
-    """Table I features as a scikit-learn transformer: windows in, (n, 32) matrix out.
+    """Table I features as a scikit-learn transformer: windows in, (n, 33) matrix out.
 
     Stateless, so `fit` learns nothing; it lets a Pipeline start from raw windows
     (cross-validation and grid search over windows). A 2-D float array passes through

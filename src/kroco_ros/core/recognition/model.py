@@ -1,7 +1,7 @@
 """The skill model: Table I features -> min-max scaling to [0, 1] -> RBF SVM (paper Sec. IV-D).
 
 `SkillModel` is what the classifier node, training and bag labelling use: a scikit-learn
-estimator on (n, 32) feature matrices, and `label(window)`, a contact window's skill,
+estimator on (n, 33) feature matrices, and `label(window)`, a contact window's skill,
 probabilities, novelty and unfamiliar flag (`WindowLabel`). It is built from the pieces
 beside it: the SVM with Platt-calibrated probabilities and the choice of C (svm.py,
 calibration.py), the numpy evaluation of one window (fast_svm.py), the novelty measure
@@ -61,13 +61,13 @@ class WindowLabel:
     confidence: float
     novelty: float
     unfamiliar: bool
-    features: np.ndarray  # the window's features (32,), kept for a correction
+    features: np.ndarray  # the window's features (33,), kept for a correction
 
 
 class SkillModel(ClassifierMixin, BaseEstimator):
     """The skill classifier the classifier node, training and bag labelling use, as a
     scikit-learn estimator: parameters in `__init__`, learning in `fit(X, y)`, batch
-    `predict` / `predict_proba` on (n, 32) feature matrices (Table I and two more), and what was learned
+    `predict` / `predict_proba` on (n, 33) feature matrices (Table I and three more), and what was learned
     in attributes ending in `_`. `label(window)` is the one window-level call: a contact
     window's skill, probabilities, novelty and unfamiliar flag (a SkillLabel's content).
 
@@ -87,8 +87,8 @@ class SkillModel(ClassifierMixin, BaseEstimator):
             scaler_: the fitted MinMaxScaler; novelty_: the `Novelty` measure;
             fast_path_: the numpy evaluation of one row (`FastSvm`), None where it
             does not reproduce the Pipeline.
-        training_features_ (n, 32, read-only), training_skills_ (n names),
-        n_training_windows_, n_features_in_ (32).
+        training_features_ (n, 33, read-only), training_skills_ (n names),
+        n_training_windows_, n_features_in_ (33).
     """
 
     #: The Table I feature names, the columns of every X this model takes.
@@ -110,7 +110,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
 
     # -- learning -----------------------------------------------------------------------
     def fit(self, X, y, groups=None) -> SkillModel:
-        """Learn from training windows: X (n, 32) features, y their n skills, and
+        """Learn from training windows: X (n, 33) features, y their n skills, and
         optionally the group of each (kept for held-out-group calibration, in the file)."""
         Z = np.array(X, dtype=np.float64)  # a copy: the model keeps its training rows
         if Z.ndim != 2 or Z.shape[1] != N_FEATURES:
@@ -165,7 +165,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
     def retrained(
         self, extra_windows_features: np.ndarray, extra_skills: Sequence[str]
     ) -> SkillModel:
-        """A new model trained on this model's training set plus k extra (k, 32) feature rows
+        """A new model trained on this model's training set plus k extra (k, 33) feature rows
         with their skills (the teacher's corrections); model_version + 1. A skill the model
         did not know yet becomes a new class. The same C is kept (no new search), so a
         retraining costs one fit."""
@@ -236,7 +236,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
 
     # -- use ----------------------------------------------------------------------------
     def predict_proba(self, X) -> np.ndarray:
-        """Probabilities (n, len(classes_)) of the feature rows X (n, 32). One row takes the
+        """Probabilities (n, len(classes_)) of the feature rows X (n, 33). One row takes the
         numpy path (tens of microseconds), more rows the Pipeline: the same numbers."""
         return self._proba(self._rows(X))
 
@@ -247,7 +247,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         return self.classes_[np.argmax(probs, axis=1)]
 
     def novelty(self, X) -> np.ndarray:
-        """How unlike the training windows each feature row of X (n, 32) is: (n,), >= 0;
+        """How unlike the training windows each feature row of X (n, 33) is: (n,), >= 0;
         0 for a row inside the feature ranges of some skill's training windows, 1 as far
         outside a skill's ranges as its least typical training windows lie outside those
         of the others (`Novelty`). A window with novelty above 1 (`UNFAMILIAR_ABOVE`) is

@@ -1,6 +1,6 @@
 """The skill model's file: an .npz archive without pickles, and the checks of what it holds.
 
-Three arrays: `features`, the training windows' features (n, 32: Table I's 30 and two more); `skills`, the
+Three arrays: `features`, the training windows' features (n, 33: Table I's 30 and three more); `skills`, the
 skill of each window; `metadata`, a JSON record: format and format version, the kroco_ros,
 features and scikit-learn versions, the resampling rate and feature names, the skills,
 what the model was trained on, its model version, its hyper-parameters and novelty
@@ -220,7 +220,7 @@ def write(
 
 
 def read(path: str | os.PathLike) -> tuple[dict, np.ndarray, list[str], dict]:
-    """The checked metadata record, training features (n, 32), skills (n names) and the
+    """The checked metadata record, training features (n, 33), skills (n names) and the
     optional arrays (`groups`: n names; `prefixes`: (features (m, 30), m skills)) of a
     model file; ModelError (one line) if it is missing, corrupt or incompatible."""
     path = Path(path)

@@ -50,7 +50,7 @@ class Novelty:
     distance this replaced). A skill with one training window (just added by a correction)
     gets the median t of the others; when no skill has two windows, novelty is 0.
 
-    X: the scaled training rows (n, 32); y: their class ids; names: the skill of each
+    X: the scaled training rows (n, 33); y: their class ids; names: the skill of each
     class id in sorted order (what `describe` reports the thresholds under).
     """
 
@@ -92,7 +92,7 @@ class Novelty:
         self.width = np.maximum(self.hi - self.lo, min_width)
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
-        """The novelty (n,) of the scaled feature rows X (n, 32)."""
+        """The novelty (n,) of the scaled feature rows X (n, 33)."""
         X = np.asarray(X, dtype=np.float64)
         if self.lo is None:
             return np.zeros(len(X))

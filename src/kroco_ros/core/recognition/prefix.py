@@ -46,7 +46,7 @@ def prefixes(window: Samples) -> list[Samples]:
 def prefix_training_set(
     windows: Sequence[Samples], skills: Sequence[str]
 ) -> tuple[np.ndarray, list[str]]:
-    """(features (n, 32), skills) of every measurable prefix of every window."""
+    """(features (n, 33), skills) of every measurable prefix of every window."""
     Z, out = [], []
     for w, s in zip(windows, skills):
         for p in prefixes(w):
@@ -72,7 +72,7 @@ class Prefixes:
     and the typical duration of each skill; and the model fitted on them, once it is
     (SkillModel.prefix_model), shared by every model retrained from the same file."""
 
-    features: np.ndarray  # (n, 32)
+    features: np.ndarray  # (n, 33)
     skills: list[str]
     typical_duration_s: dict[str, float]
     fitted: Any = field(default=None, compare=False, repr=False)  # a SkillModel

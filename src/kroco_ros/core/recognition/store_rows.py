@@ -145,7 +145,7 @@ class StoredCorrection:
     confirmed: bool  # the same skill as the label
     model_version: int  # the model version that labelled the window
     received: float  # wall clock [s] when stored
-    features: np.ndarray  # (32,) as labelled (an earlier definition's measured again)
+    features: np.ndarray  # (33,) as labelled (an earlier definition's measured again)
     window: Samples | None  # None when only features were asked for
     teacher: str = ''  # who judged ('' when nobody was named)
 
@@ -155,7 +155,7 @@ _WIDTH = 1 + KROCO_COLUMNS.index('gripper_width')  # after the time column
 
 def features_of(blob, samples=None, memo: dict | None = None, key=None) -> np.ndarray:
     """A row's features as labelled. Features of an earlier definition (a finite vector of
-    Table I's 30: stored before features 30-31 were added) are measured again from the row's
+    Table I's 30: stored before features 30-32 were added) are measured again from the row's
     window, `samples` (its blob, or a callable returning it), which is what they were
     measured from, and kept in `memo[key]`; without a readable window such a row is damaged."""
     if memo is not None and key in memo:

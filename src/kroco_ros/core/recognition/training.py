@@ -35,7 +35,7 @@ class TrainingWindows:
     """The labelled contact windows of a dataset, with what was left out and why."""
 
     windows: list[Samples]
-    features: np.ndarray  # (n, 32)
+    features: np.ndarray  # (n, 33)
     skills: list[str]
     keys: list[str]  # /data entry of each window
     tools: list[str]
