@@ -4,23 +4,23 @@ rosbag2_bagfile_information:
   custom_data:
     writer: kroco_ros
   duration:
-    nanoseconds: 54671499835
+    nanoseconds: 54605345371
   files:
   - duration:
-      nanoseconds: 54671499835
-    message_count: 35762
+      nanoseconds: 54605345371
+    message_count: 35729
     path: teaching_session.mcap
     starting_time:
-      nanoseconds_since_epoch: 1798179788766152987
-  message_count: 35762
+      nanoseconds_since_epoch: 1798180792440650328
+  message_count: 35729
   relative_file_paths:
   - teaching_session.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1798179788766152987
+    nanoseconds_since_epoch: 1798180792440650328
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 10934
+  - message_count: 10924
     topic_metadata:
       name: /wrench
       offered_qos_profiles:
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 10934
+  - message_count: 10924
     topic_metadata:
       name: /pose
       offered_qos_profiles:
@@ -66,7 +66,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 10934
+  - message_count: 10924
     topic_metadata:
       name: /gripper
       offered_qos_profiles:
@@ -89,7 +89,7 @@ rosbag2_bagfile_information:
       type: kroco_msgs/msg/GripperState
       type_description_hash: 
         RIHS01_5ff9fa49825b99e10b96a8f978bbe7d8a7db28a24933257bb632c285c7e33b5d
-  - message_count: 2734
+  - message_count: 2731
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:
