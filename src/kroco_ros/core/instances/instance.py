@@ -17,45 +17,17 @@ import numpy as np
 from ..skills import SKILLS
 
 #: The parameters each skill needs: what `unknown` is checked against (docs/skills.md).
+_ALWAYS = ('duration_s', 'time_limit_s')
+_ALONG = ('contact_normal', 'motion_direction', 'force')  # a force held along a motion
 NEEDS: dict[str, tuple[str, ...]] = {
-    'touch': ('contact_normal', 'motion_direction', 'threshold', 'duration_s', 'time_limit_s'),
-    'press': ('contact_normal', 'force', 'hold_s', 'duration_s', 'time_limit_s'),
-    'press_and_slide': (
-        'contact_normal',
-        'motion_direction',
-        'force',
-        'distance',
-        'path',
-        'duration_s',
-        'time_limit_s',
-    ),
-    'contour': (
-        'contact_normal',
-        'motion_direction',
-        'force',
-        'path',
-        'duration_s',
-        'time_limit_s',
-    ),
-    'insert': (
-        'contact_normal',
-        'motion_direction',
-        'force',
-        'distance',
-        'duration_s',
-        'time_limit_s',
-    ),
-    'hand_over': ('motion_direction', 'threshold', 'duration_s', 'time_limit_s'),
-    'turn': ('rotation_axis', 'angle', 'torque', 'duration_s', 'time_limit_s'),
-    'push': (
-        'contact_normal',
-        'motion_direction',
-        'force',
-        'distance',
-        'path',
-        'duration_s',
-        'time_limit_s',
-    ),
+    'touch': ('contact_normal', 'motion_direction', 'threshold', *_ALWAYS),
+    'press': ('contact_normal', 'force', 'hold_s', *_ALWAYS),
+    'press_and_slide': (*_ALONG, 'distance', 'path', *_ALWAYS),
+    'contour': (*_ALONG, 'path', *_ALWAYS),
+    'insert': (*_ALONG, 'distance', *_ALWAYS),
+    'hand_over': ('motion_direction', 'threshold', *_ALWAYS),
+    'turn': ('rotation_axis', 'angle', 'torque', *_ALWAYS),
+    'push': (*_ALONG, 'distance', 'path', *_ALWAYS),
 }
 assert set(NEEDS) == set(SKILLS)
 

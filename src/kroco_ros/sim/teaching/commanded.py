@@ -26,13 +26,13 @@ from ..robot import FINGER_MAX_OPENING, JOINT_NAMES, Q_REST, Panda, Target
 from ..tools import load_tools
 from ..world import new_client, physics_rate
 from .environments import build, check_plain_shapes
+from .grasp import GraspStatus
 from .motion import hand_down
 from .scenes import load_scenes
 from .session import PHYSICS_HZ, Sample
 
 REACH = 0.5  # [m] the work point in front of the base
 START_CLEARANCE = 0.10  # [m] the tool centre point above the environment's highest point
-FINGER_MOVING_SPEED = 0.005  # [m/s] both fingers: slower means they have stopped
 # The translational damping of the commanded arm [Ns/m]: the teacher's 70 (robot.py Gains,
 # a hand on the arm damps it too) lets a 5 cm target step overshoot by 14 mm and ring for
 # 0.7 s; 200 is about critical (measured at 1 kHz: <= 1 mm overshoot, within 2 mm in
@@ -86,8 +86,7 @@ class CommandedSession:
         self.force_noise, self.torque_noise = float(s['force_noise']), float(s['torque_noise'])
         self.noise = np.random.default_rng(rng.integers(2**63))
         self._seen = (0, 0)  # the target and abort numbers taken
-        self._grip_cmd = r.opening_cmd
-        self._grip_status = 1 if self.tool.held else -1
+        self._grasp = GraspStatus(r.opening_cmd, self.tool.held)
         self.k = 0
         self.done = False  # never: it runs until stopped
 
@@ -146,25 +145,12 @@ class CommandedSession:
             f,
             m,
             width,
-            self._grasp_status(),
+            self._grasp.update(r, self.tool.held),
             r.q.copy(),
             r.qd.copy(),
             r.joint_efforts(),
         )
         return sample, None
-
-    def _grasp_status(self) -> int:
-        """As a real gripper's (and session.py Demonstration's): moving (0) from a new finger
-        command until the fingers stop, then holding (1) if something stopped them short of
-        it (or a tool is held), else no object (-1)."""
-        r = self.robot
-        if r.opening_cmd != self._grip_cmd:
-            self._grip_cmd = r.opening_cmd
-            self._grip_status = 0
-        if self._grip_status == 0 and r.finger_speed < FINGER_MOVING_SPEED:
-            blocked = r.opening > r.opening_cmd + 0.002
-            self._grip_status = 1 if (self.tool.held or blocked) else -1
-        return self._grip_status
 
     def close(self) -> None:
         if self.client is not None:

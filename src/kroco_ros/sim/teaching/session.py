@@ -21,6 +21,7 @@ from ..tools import load_tools
 from ..world import new_client, physics_rate
 from . import families
 from .environments import build, check_plain_shapes
+from .grasp import GraspStatus
 from .holes import make_hole
 from .motion import APPROACH, CONTACT, RETREAT, Tremor
 from .parts import HeldPart
@@ -30,7 +31,6 @@ from .style import Style, apply_style, draw_style
 from .teacher import PLANNERS
 
 PHYSICS_HZ = 1000.0
-FINGER_MOVING_SPEED = 0.005  # [m/s] both fingers: slower means they have stopped
 # How long before its first contact phase a plan may touch: a guarded approach reaches
 # the surface before its end [s].
 EARLY_S = 1.0
@@ -179,8 +179,7 @@ class Demonstration:
         )
         self.contact_start: float | None = None
         self.contact_end: float | None = None
-        self._grip_cmd = robot.opening_cmd
-        self._grip_status = 1 if self.tool.held else -1
+        self._grasp = GraspStatus(robot.opening_cmd, self.tool.held)
 
     @property
     def finished(self) -> bool:
@@ -263,25 +262,11 @@ class Demonstration:
             f,
             m,
             float(min(max(1.0 - opening / FINGER_MAX_OPENING, 0.0), 1.0)),
-            self._grasp_status(),
+            self._grasp.update(r, self.tool.held and (self.part is None or self.part.held)),
             r.q.copy(),
             r.qd.copy(),
             r.joint_efforts(),
         )
-
-    def _grasp_status(self) -> int:
-        """Like a real gripper's: moving (0) from a new finger command until the fingers
-        stop, then holding (1) if an object stopped them short of the command (or a tool
-        is held), else no object (-1); unchanged until the next command."""
-        r = self.robot
-        if r.opening_cmd != self._grip_cmd:
-            self._grip_cmd = r.opening_cmd
-            self._grip_status = 0
-        if self._grip_status == 0 and r.finger_speed < FINGER_MOVING_SPEED:
-            blocked = r.opening > r.opening_cmd + 0.002
-            holding = self.tool.held and (self.part is None or self.part.held)
-            self._grip_status = 1 if (holding or blocked) else -1
-        return self._grip_status
 
 
 def _mounting(rng: np.random.Generator, spec: dict, tool) -> dict:
