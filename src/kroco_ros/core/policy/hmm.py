@@ -113,45 +113,61 @@ def fit_hmm(
         covs[i] = (np.cov(Xi.T) if len(Xi) > D else np.cov(X_all.T)) + floor
     A = np.full((n_states, n_states), 1.0 / n_states)  # ergodic: every transition allowed
     pi = np.full(n_states, 1.0 / n_states)
+    hmm = GaussianHMM(pi, A, means, covs)
     history: list[float] = []
     for _ in range(n_iter):
-        g_sum = np.zeros(n_states)
-        xi_sum = np.zeros((n_states, n_states))
-        pi_sum = np.zeros(n_states)
-        mx = np.zeros((n_states, D))
-        mxx = np.zeros((n_states, D, D))
-        ll = 0.0
-        for X in sequences:
-            logB = state_loglik(X, means, covs)
-            alphas = np.empty_like(logB)
-            scales = np.empty(len(X))
-            alpha = None
-            for t in range(len(X)):
-                alpha, scales[t] = forward_step(alpha, A, pi, logB[t])
-                alphas[t] = alpha
-            ll += float(np.sum(scales))
-            beta = _backward(logB, A, scales)
-            gamma = alphas * beta
-            gamma /= gamma.sum(axis=1, keepdims=True)
-            m = np.max(logB[1:], axis=1, keepdims=True)
-            b = np.exp(logB[1:] - m) * beta[1:]
-            xi = alphas[:-1, :, None] * A[None] * b[:, None, :]
-            xi /= xi.sum(axis=(1, 2), keepdims=True)
-            xi_sum += xi.sum(axis=0)
-            pi_sum += gamma[0]
-            g_sum += gamma.sum(axis=0)
-            mx += gamma.T @ X
-            mxx += np.einsum('ti,tj,tk->ijk', gamma, X, X)
+        hmm, ll = em_step(sequences, hmm, floor)
         history.append(ll)
-        pi = pi_sum / pi_sum.sum()
-        A = xi_sum / xi_sum.sum(axis=1, keepdims=True)
-        w = np.maximum(g_sum, 1e-12)
-        means = mx / w[:, None]
-        covs = mxx / w[:, None, None] - np.einsum('ij,ik->ijk', means, means) + floor
-        covs = 0.5 * (covs + covs.transpose(0, 2, 1))
         if len(history) > 1 and abs(history[-1] - history[-2]) < tol * abs(history[-2]):
             break
-    return GaussianHMM(pi, A, means, covs), history
+    return hmm, history
+
+
+def em_step(
+    sequences: list[np.ndarray], hmm: GaussianHMM, floor: np.ndarray | float = 0.0
+) -> tuple[GaussianHMM, float]:
+    """One Baum-Welch iteration (Rabiner's E and M steps, every sequence): the updated
+    model and the log-likelihood of the sequences under `hmm`, the model before the step.
+    `floor` is added to every updated covariance."""
+    pi, A, means, covs = hmm.pi, hmm.A, hmm.means, hmm.covs
+    n_states, D = means.shape
+    g_sum = np.zeros(n_states)
+    xi_sum = np.zeros((n_states, n_states))
+    pi_sum = np.zeros(n_states)
+    mx = np.zeros((n_states, D))
+    mxx = np.zeros((n_states, D, D))
+    ll = 0.0
+    for X in sequences:
+        logB = state_loglik(X, means, covs)
+        alphas = np.empty_like(logB)
+        scales = np.empty(len(X))
+        alpha = None
+        for t in range(len(X)):
+            alpha, scales[t] = forward_step(alpha, A, pi, logB[t])
+            alphas[t] = alpha
+        ll += float(np.sum(scales))
+        beta = _backward(logB, A, scales)
+        gamma = alphas * beta
+        gamma /= gamma.sum(axis=1, keepdims=True)
+        m = np.max(logB[1:], axis=1, keepdims=True)
+        b = np.exp(logB[1:] - m) * beta[1:]
+        xi = alphas[:-1, :, None] * A[None] * b[:, None, :]
+        xi /= xi.sum(axis=(1, 2), keepdims=True)
+        xi_sum += xi.sum(axis=0)
+        pi_sum += gamma[0]
+        g_sum += gamma.sum(axis=0)
+        mx += gamma.T @ X
+        mxx += np.einsum('ti,tj,tk->ijk', gamma, X, X)
+    w = np.maximum(g_sum, 1e-12)
+    new_means = mx / w[:, None]
+    new_covs = mxx / w[:, None, None] - np.einsum('ij,ik->ijk', new_means, new_means) + floor
+    new_covs = 0.5 * (new_covs + new_covs.transpose(0, 2, 1))
+    return (
+        GaussianHMM(
+            pi_sum / pi_sum.sum(), xi_sum / xi_sum.sum(axis=1, keepdims=True), new_means, new_covs
+        ),
+        ll,
+    )
 
 
 def gmr_terms(hmm: GaussianHMM, n_in: int):
