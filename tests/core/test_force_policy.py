@@ -137,7 +137,7 @@ def test_limit_velocity_bounds_speed_and_acceleration_and_stops_on_nan():
     assert np.allclose(out, [0.1, -0.01, 0.0])
 
 
-def _policy(tmp_path):
+def _policy(tmp_path, acceleration_limit=100.0):
     rng = np.random.default_rng(4)
     seqs = []
     for _ in range(3):
@@ -152,7 +152,7 @@ def _policy(tmp_path):
         7,
         Conditioning(pl, np.zeros((3, 3)), 20.0, 100.0, False),
         1.0,
-        100.0,
+        acceleration_limit,
         min_loglik=-20.0,
     )
     path = tmp_path / 'p.npz'
@@ -189,3 +189,21 @@ def test_runner_stops_on_nan_and_unfitting_input_and_resumes(tmp_path):
         t += 0.01
         v = r.step(t, good, pose)
     assert np.all(v[[5, 6]] != 0) and r.reason == ''
+
+
+def test_the_acceleration_limit_holds_whatever_the_stamps_do(tmp_path):
+    """Issue 24 item 7: a gap in the wrench stamps (0.425 s seen at a loaded start-up) let
+    one command jump from 0 to 0.235 rad/s; a gap, a repeat and a step back each allow at
+    most one nominal period's change (5 rad/s^2 at 100 Hz: 0.05 rad/s)."""
+    p = _policy(tmp_path, acceleration_limit=5.0)
+    pose = np.array([0, 0, 0, 0, 0, 0, 1.0])
+    good = np.array([0, 0, 0, 0.05, -0.03, 0])  # asks for about 0.2 and -0.12 rad/s
+    r = PolicyRunner(p, np.zeros(6), pose[3:])
+    step = 5.0 * 0.01 + 1e-12
+    prev = r.step(0.0, good, pose).copy()
+    assert np.abs(prev).max() <= step
+    for t, most in ((0.425, step), (0.425, 0.0), (0.2, 0.0), (0.21, step), (0.22, step)):
+        v = r.step(t, good, pose).copy()
+        assert np.abs(v - prev).max() <= most + 1e-12, (t, v, prev)
+        prev = v
+    assert np.abs(prev).max() > 0.1  # and it did get going: three steps of 0.05

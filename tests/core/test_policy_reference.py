@@ -98,7 +98,7 @@ def test_a_known_mass_on_a_known_lever_is_what_the_hand_calculation_says():
     np.testing.assert_allclose(m, [0.981, 0.0, 0.0], atol=1e-12)
     # Upright, the lever is vertical: no moment. So the compensation of exactly these
     # readings, a contact of 2 N along x added, leaves the contact alone.
-    f0, m0 = p.wrench(_about_x(0))
+    _, m0 = p.wrench(_about_x(0))
     np.testing.assert_allclose(m0, [0.0, 0.0, 0.0], atol=1e-12)
     comp = PayloadCompensator(p, np.zeros((3, 3)), dynamic=False)
     out_f, out_m = comp(0, [2.0, 0.0, -9.81], [0.981, 0.0, 0.0], _about_x(90))

@@ -60,6 +60,7 @@ class BallBoxDriving:
         self.frame_id = params.frame_id
         node.exit_when_done = params.exit_when_done
         self.start_delay_s = params.start_delay_s
+        self.wait_for_graph_s = params.wait_for_graph_s
         self.spec = load_spec()
         self.sim = BallBox(self.spec, self.spec.start_xy(start), seed=params.seed)
         self.names = list(JOINT_NAMES[:7])
@@ -153,7 +154,24 @@ class BallBoxDriving:
             ), True
         return cmd, False
 
+    def _wait_for_commander(self) -> None:
+        """Until a policy or a teleoperation bridge is there (it publishes commands; a
+        policy creates its publisher once its model is loaded), up to wait_for_graph_s: the
+        run's clock starts with it, not before (a policy still loading saw the first 0.4 s
+        of the task as a stamp gap)."""
+        node = self.node
+        deadline = time.monotonic() + self.wait_for_graph_s
+        while time.monotonic() < deadline and not self.thread.stopping.is_set():
+            if any(node.count_publishers(t) for t in (JOINT_VELOCITY_COMMANDS, TARGET_FRAME)):
+                return
+            time.sleep(0.05)
+        if self.wait_for_graph_s > 0 and not self.thread.stopping.is_set():
+            node.get_logger().warning(
+                f'nothing commands the arm after {self.wait_for_graph_s:g} s; starting anyway'
+            )
+
     def _drive(self) -> None:
+        self._wait_for_commander()
         time.sleep(self.start_delay_s)  # let subscribers discover us before sample 0
         node = self.node
         dt = self.sim.dt

@@ -173,6 +173,8 @@ class BallBoxDriverParams:
     frame_id: str = 'base'  # header.frame_id of the messages
     exit_when_done: bool = False  # end the process once the run has ended
     start_delay_s: float = 1.0  # before sample 0, for subscribers to discover us [s]
+    # The run's clock starts once something commands the arm (a policy, teleoperation).
+    wait_for_graph_s: float = 10.0  # waiting for it at most this long [s]; 0: no wait
     max_target_step_rad: float = 0.3  # a target_frame turned farther is turned this far [rad]
     abort_hold_s: float = 0.5  # after an abort, every command is ignored for this long [s]
 
@@ -186,6 +188,7 @@ class BallBoxDriverParams:
         'after_out_s': Number(lo=0),
         'frame_id': FRAME_ID,
         'start_delay_s': Number(lo=0, hi=3600),
+        'wait_for_graph_s': Number(lo=0, hi=3600),
         'max_target_step_rad': COMMAND_LIMITS['max_target_step_rad'],
         'abort_hold_s': COMMAND_LIMITS['abort_hold_s'],
     }

@@ -251,7 +251,12 @@ class PolicyRunner:
 
     def step(self, t: float, wrench, pose) -> np.ndarray:
         p = self.policy
-        dt = 1.0 / p.conditioning.rate_hz if self._t is None else max(t - self._t, 1e-6)
+        # The acceleration limit bounds the change from one command to the next, as the
+        # arm executes them: by at most one nominal period's worth, whatever the stamps
+        # do. A gap (a loaded machine, a late start) must not allow a jump; a repeated or
+        # earlier stamp allows no change (and the next counts from it).
+        period = 1.0 / p.conditioning.rate_hz
+        dt = period if self._t is None else min(max(t - self._t, 0.0), period)
         self._t = t
         want = np.zeros(p.n_joints)
         wrench, pose = np.asarray(wrench, float), np.asarray(pose, float)
