@@ -44,9 +44,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.set_defaults(policy_step=_train)
     p.add_argument('demonstrations')
     p.add_argument('-o', '--output', required=True, help='policy file to write (.npz)')
-    p.add_argument('--inputs', default='torque.x,torque.y', help='wrench components to use')
+    p.add_argument(
+        '--inputs',
+        default='auto',
+        help="wrench components to use, e.g. torque.x,torque.y; 'auto' (default): the --top-k "
+        'most informative by mutual information while the teacher acts (docs/policy.md)',
+    )
+    p.add_argument('--top-k', type=int, default=2, help="inputs 'auto' chooses (default 2)")
     p.add_argument('--joints', default='', help='joints it commands (default: those that moved)')
-    p.add_argument('--states', type=int, default=4, help='HMM states')
+    p.add_argument(
+        '--states',
+        default='auto',
+        help="HMM states; 'auto' (default): the number from 2 to 8 of least BIC",
+    )
     p.add_argument('--figure', help='write the states (Fig. 4-like) to this .png')
     p = sub.add_parser('run', help='run a policy once in the simulated scene, in-process')
     p.set_defaults(policy_step=_run)
@@ -212,10 +222,22 @@ def _train(args) -> int:
     from ..core.policy.ranking import WRENCH_NAMES
 
     demos, _, meta = _read(args.demonstrations)
-    inputs = tuple(s.strip() for s in args.inputs.split(',') if s.strip())
-    bad = [s for s in inputs if s not in WRENCH_NAMES]
-    if bad or not inputs:
-        raise CliError(f'--inputs: unknown {bad or inputs}; choose from {", ".join(WRENCH_NAMES)}')
+    inputs: tuple[str, ...] | int
+    if args.inputs == 'auto':
+        if not 1 <= args.top_k <= len(WRENCH_NAMES):
+            raise CliError(f'--top-k must be 1 to {len(WRENCH_NAMES)}, got {args.top_k}')
+        inputs = args.top_k
+    else:
+        inputs = tuple(s.strip() for s in args.inputs.split(',') if s.strip())
+        bad = [s for s in inputs if s not in WRENCH_NAMES]
+        if bad or not inputs:
+            names = ', '.join(WRENCH_NAMES)
+            raise CliError(f"--inputs: unknown {bad or inputs}; 'auto' or some of {names}")
+    states: int | range
+    try:
+        states = range(2, 9) if args.states == 'auto' else int(args.states)
+    except ValueError:
+        raise CliError(f"--states: 'auto' or a number, got {args.states!r}") from None
     n_joints = demos[0].command.shape[1]
     if args.joints:
         try:
@@ -229,7 +251,7 @@ def _train(args) -> int:
         joints = tuple(int(j) for j in np.flatnonzero(np.any(cmd != 0, axis=0)))
         if not joints:
             raise CliError('no joint was commanded in the demonstrations')
-    if args.states < 1:
+    if isinstance(states, int) and states < 1:
         raise CliError('--states must be at least 1')
     spec = _spec()
     policy = train(
@@ -237,14 +259,23 @@ def _train(args) -> int:
         _conditioning(meta),
         inputs,
         joints,
-        n_states=args.states,
+        n_states=states,
         velocity_limit=spec.velocity_limit,
         acceleration_limit=spec.acceleration_limit,
     )
     policy.save(args.output)
     m = policy.meta
+    if 'input_ranking' in m:
+        ranked = sorted(m['input_ranking'].items(), key=lambda x: -x[1])
+        print(
+            'inputs by mutual information while the teacher acts: '
+            + ', '.join(f'{n} {v:.3f}' for n, v in ranked)
+        )
+    if 'states_bic' in m:
+        print('states by BIC: ' + ', '.join(f'{k}: {v:.0f}' for k, v in m['states_bic'].items()))
     print(
-        f'policy written to {args.output}: {args.states} states, inputs {", ".join(inputs)}, '
+        f'policy written to {args.output}: {m["n_states"]} states, inputs '
+        f'{", ".join(policy.inputs)}, '
         f'joints {list(joints)}, {m["demonstrations"]} demonstrations, {m["samples"]} samples, '
         f'{m["baum_welch_iterations"]} Baum-Welch iterations'
     )

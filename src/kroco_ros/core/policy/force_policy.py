@@ -189,16 +189,29 @@ class ForcePolicy:
 def train(
     demos: list[Demonstration],
     conditioning: Conditioning,
-    inputs: tuple[str, ...],
+    inputs: tuple[str, ...] | int,
     joints: tuple[int, ...],
-    n_states: int = 4,
+    n_states: int | range = 4,
     velocity_limit: float = 0.8,
     acceleration_limit: float = 6.0,
     seed: int = 0,
 ) -> ForcePolicy:
-    """Fit the ergodic HMM with Baum-Welch on (selected torques, joint velocity commands)."""
+    """Fit the ergodic HMM with Baum-Welch on (selected wrench components, joint velocity
+    commands). `inputs` as names, or a number k: the top k by mutual information while the
+    teacher acts; `n_states` a number, or candidates to choose from by BIC (selection.py).
+    What was chosen, and the scores it was chosen by, go into the policy's metadata."""
+    from .selection import choose_states, rank_while_acting, top_inputs
+
+    conditioned = [conditioning.apply(d) for d in demos]
+    chosen: dict = {}
+    if isinstance(inputs, int):
+        mi = rank_while_acting(conditioned, demos)
+        inputs = top_inputs(mi, inputs)
+        chosen['input_ranking'] = mi
     idx = [WRENCH_NAMES.index(n) for n in inputs]
-    seqs = [np.hstack([conditioning.apply(d)[:, idx], d.command[:, list(joints)]]) for d in demos]
+    seqs = [np.hstack([c[:, idx], d.command[:, list(joints)]]) for c, d in zip(conditioned, demos)]
+    if not isinstance(n_states, int):
+        n_states, chosen['states_bic'] = choose_states(seqs, n_states, seed=seed)
     hmm, history = fit_hmm(seqs, n_states, seed=seed)
     n_in = len(inputs)
     # The fit threshold: well below the least likely training input (a margin of 10 nats,
@@ -225,6 +238,7 @@ def train(
             'demonstrations': len(demos),
             'samples': int(sum(len(s) for s in seqs)),
             'n_states': n_states,
+            **chosen,
             'baum_welch_iterations': len(history),
             'loglik': history[-1],
         },
