@@ -25,7 +25,7 @@ from support.processes import KROCO
 SEED = 90210  # neither the shipped dataset's (0) nor the sample session's (1)
 PER_SKILL = 2
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group('heldback')]  # one simulation
 
 
 def _run(args, timeout=900):
