@@ -94,7 +94,12 @@ def main() -> int:
     arrivals = {}  # wrench stamp [ns] -> when it reached this process [ns]
     clock = node.get_clock()
 
+    provisional = [0]  # open windows' labels: no closing sample, not timed
+
     def on_label(m: SkillLabel):
+        if m.provisional:
+            provisional[0] += 1
+            return
         labels.append((time_to_ns(m.header.stamp), time_to_ns(m.end)))
 
     def on_wrench(buf: bytes):
@@ -137,7 +142,7 @@ def main() -> int:
     text = ''.join(lines)
     pub = re.search(r'published (\d+) samples', text)
     rec = re.search(r'received wrench=(\d+) pose=(\d+) gripper=(\d+)', text)
-    late = re.search(r'fell behind real time (\d+) times, at most by (\d+) ms', text)
+    late = re.search(r'fell behind real time (\d+) times, at most by ([\d.]+) ms', text)
     published = int(pub.group(1)) if pub else -1
     print(
         f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
@@ -176,7 +181,8 @@ def main() -> int:
     if labels and total and extra:
         tot, ext = np.asarray(total) * 1e-6, np.asarray(extra) * 1e-6
         print(
-            f'  labels: {len(labels)}; last sample -> label: p50 {np.percentile(tot, 50):.1f} ms, '
+            f'  labels: {len(labels)} final ({provisional[0]} provisional); last sample -> '
+            f'label: p50 {np.percentile(tot, 50):.1f} ms, '
             f'p99 {np.percentile(tot, 99):.1f} ms; on top of the 250 ms gap: '
             f'p50 {np.percentile(ext, 50):.1f} ms, p99 {np.percentile(ext, 99):.1f} ms, '
             f'max {ext.max():.1f} ms'

@@ -145,3 +145,29 @@ def test_any_window_message_decodes_or_is_refused_in_one_line():
 
     check()
     assert seen['read'] > 10 and seen['refused'] > 10, seen
+
+
+@pytest.mark.parametrize('frame_id', ['', 'b', 'base', 'base_link', 'a' * 17])
+def test_driver_encoding_is_what_rclpy_reads(frame_id):
+    from kroco_ros.messages.convert import SensorEncoder
+
+    enc = SensorEncoder(frame_id)
+    ns = 1_765_000_000_123_456_789
+    f, m = (1.5, -2.25, 3e-7), (-0.1, 0.2, 1e3)
+    w = deserialize_message(enc.wrench(ns, f, m), WrenchStamped)
+    assert (w.header.stamp.sec, w.header.stamp.nanosec) == (1_765_000_000, 123_456_789)
+    assert w.header.frame_id == frame_id
+    got = w.wrench
+    assert (got.force.x, got.force.y, got.force.z) == f
+    assert (got.torque.x, got.torque.y, got.torque.z) == m
+    p, q = (0.4, -0.5, 0.6), (0.0, 0.6, 0.0, 0.8)
+    pose = deserialize_message(enc.pose(ns + 1, p, q), PoseStamped)
+    assert pose.header.stamp.nanosec == 123_456_790 and pose.header.frame_id == frame_id
+    pp, po = pose.pose.position, pose.pose.orientation
+    assert (pp.x, pp.y, pp.z, po.x, po.y, po.z, po.w) == p + q
+    g = deserialize_message(enc.gripper(ns, 0.0625, -2), GripperState)
+    assert (g.width, g.grasp_status, g.header.frame_id) == (0.0625, -2, frame_id)
+    # and what the segmenter's fast decoders read from them
+    assert decode_wrench(enc.wrench(ns, f, m)) == (ns, f, m)
+    assert decode_pose(enc.pose(ns, p, q)) == (ns, p, q)
+    assert decode_gripper(enc.gripper(ns, 0.0625, 1)) == (ns, 0.0625, 1)

@@ -106,6 +106,40 @@ def decode_joint_state(buf: bytes) -> tuple[int, list, list, list]:
     return time_to_ns(m.header.stamp), list(m.name), list(m.position), list(m.effort)
 
 
+class SensorEncoder:
+    """Our driver's sensor messages as CDR bytes, packed with one `struct` each, for
+    `publish(bytes)`: about 3 us a message against 16 us for filling and publishing a
+    typed message here (docs/performance.md). The layouts the decoders above read (XCDR1
+    little endian, the header's frame_id `frame_id`); padding bytes are zeros."""
+
+    def __init__(self, frame_id: str):
+        name = frame_id.encode('utf-8') + b'\0'
+        n = len(name)
+        self._name = name
+        off = 12 + n  # the payload's offset after the header, as `_header` gives it
+        head = f'<4siII{n}s'
+        self._wrench = struct.Struct(f'{head}{4 + ((off + 7) & ~7) - 16 - n}x6d')
+        self._pose = struct.Struct(f'{head}{4 + ((off + 7) & ~7) - 16 - n}x7d')
+        self._gripper = struct.Struct(f'{head}{4 + ((off + 3) & ~3) - 16 - n}xfb')
+
+    def wrench(self, ns: int, force, torque) -> bytes:
+        sec, nsec = divmod(int(ns), 1_000_000_000)
+        return self._wrench.pack(_CDR_LE, sec, nsec, len(self._name), self._name, *force, *torque)
+
+    def pose(self, ns: int, position, orientation) -> bytes:
+        sec, nsec = divmod(int(ns), 1_000_000_000)
+        n = len(self._name)
+        return self._pose.pack(_CDR_LE, sec, nsec, n, self._name, *position, *orientation)
+
+    def gripper(self, ns: int, width: float, grasp_status: int) -> bytes:
+        sec, nsec = divmod(int(ns), 1_000_000_000)
+        n = len(self._name)
+        return self._gripper.pack(_CDR_LE, sec, nsec, n, self._name, width, grasp_status)
+
+
+_CDR_LE = b'\x00\x01\x00\x00'  # the encapsulation header: XCDR1, little endian
+
+
 def _slow_wrench(buf):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import deserialize_message

@@ -36,7 +36,7 @@ from kroco_ros.messages.convert import decode_pose, decode_wrench_frame, with_wr
 from kroco_ros.messages.qos import sensor_qos
 from kroco_ros.messages.topics import CONDITIONED_WRENCH, POSE, WRENCH
 from kroco_ros.nodes.params import conditioner_tables, declare_checked
-from kroco_ros.nodes.runner import STOP_CHECK_S, report_logger, run_node
+from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -193,23 +193,8 @@ def _message(buf: bytes, values) -> WrenchStamped:
     return msg
 
 
-def _spin(node: Node) -> None:
-    """rclpy's EventsExecutor, spun in a loop (docs/ros_wheels.md): about a third of the
-    SingleThreadedExecutor's CPU per raw message, which at 1 kHz of wrench and pose is
-    most of what the node costs (bench/bench_conditioner.py)."""
-    from rclpy.experimental import EventsExecutor
-
-    executor = EventsExecutor(context=node.context)
-    executor.add_node(node)
-    try:
-        while node.context.ok():
-            executor.spin_once(timeout_sec=STOP_CHECK_S)
-    finally:
-        executor.shutdown()
-
-
 def main(args=None) -> None:
-    run_node('kroco-conditioner', ConditionerNode, args=args, spin=_spin)
+    run_node('kroco-conditioner', ConditionerNode, args=args, spin=spin_events)
 
 
 if __name__ == '__main__':

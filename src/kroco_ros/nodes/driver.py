@@ -12,6 +12,8 @@ fell behind real time) is logged by `close()` through `<node>.report` (nodes/run
 
 from __future__ import annotations
 
+import math
+import os
 import threading
 import time
 
@@ -22,7 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kroco_msgs.msg import GripperState, SkillAnnotation
-from kroco_ros.messages.convert import ns_to_time
+from kroco_ros.messages.convert import SensorEncoder, ns_to_time
 from kroco_ros.messages.topics import (
     ANNOTATIONS,
     CONTACT_WINDOWS,
@@ -96,6 +98,8 @@ class Driver(Node):
         self.published = 0
         self.stalls = 0  # times the simulation fell more than one period behind
         self.max_lag_s = 0.0
+        self.paused_s = 0.0  # simulated clock paused while a demonstration's scene was built
+        self.priority = 'not real time'
         self.thread = SimulationThread('teaching', self._teach, self)
         self.thread.start()
         if self.commands is not None:
@@ -142,14 +146,19 @@ class Driver(Node):
     def _teach(self) -> None:
         self._wait_for_graph()
         time.sleep(self.start_delay_s)  # let subscribers discover us before sample 0
+        if self.realtime:
+            self.priority = realtime_priority()
+            self.get_logger().info(f'simulation thread: {self.priority}')
         dt = 1.0 / self.rate_hz
+        dt_ns = round(dt * 1e9)
         js_every = max(1, round(self.rate_hz / max(self.joint_state_rate_hz, 1e-9)))
         t0_ns = self.get_clock().now().nanoseconds
         wall0 = time.perf_counter()
-        wrench, pose, grip, js = WrenchStamped(), PoseStamped(), GripperState(), JointState()
-        for m in (wrench, pose, grip, js):
+        wrench, pose, js = WrenchStamped(), PoseStamped(), JointState()
+        for m in (wrench, pose, js):
             m.header.frame_id = self.frame_id
         js.name = list(self.session.joint_names)
+        raw = SensorEncoder(self.frame_id)  # our own stream: CDR bytes, no message objects
         k = 0
         behind = False
         last_step = wall0
@@ -158,28 +167,24 @@ class Driver(Node):
             sample, annotation = self.session.step()
             if sample.t > limit:
                 break
-            stamp = ns_to_time(t0_ns + round(sample.t * 1e9))
-            f, m = sample.force, sample.torque
-            wrench.header.stamp = stamp
-            w = wrench.wrench
-            w.force.x, w.force.y, w.force.z = float(f[0]), float(f[1]), float(f[2])
-            w.torque.x, w.torque.y, w.torque.z = float(m[0]), float(m[1]), float(m[2])
-            pose.header.stamp = stamp
-            pp, po = pose.pose.position, pose.pose.orientation
-            x, o = sample.position, sample.orientation
-            pp.x, pp.y, pp.z = float(x[0]), float(x[1]), float(x[2])
-            po.x, po.y, po.z, po.w = float(o[0]), float(o[1]), float(o[2]), float(o[3])
-            grip.header.stamp = stamp
-            grip.width = float(sample.gripper_width)
-            grip.grasp_status = int(sample.grasp_status)
+            stamp_ns = t0_ns + round(sample.t * 1e9)
             if self.style is None:
-                self.pub_wrench.publish(wrench)
-                self.pub_gripper.publish(grip)
-                self.pub_pose.publish(pose)
+                x, o = sample.position, sample.orientation
+                self.pub_wrench.publish(raw.wrench(stamp_ns, sample.force, sample.torque))
+                self.pub_gripper.publish(
+                    raw.gripper(stamp_ns, float(sample.gripper_width), int(sample.grasp_status))
+                )
+                self.pub_pose.publish(raw.pose(stamp_ns, x, o))
             else:
-                self._publish_like_real_arm(k, t0_ns + round(sample.t * 1e9), sample, wrench, pose)
+                stamp = ns_to_time(stamp_ns)
+                wrench.header.stamp = pose.header.stamp = stamp
+                pp, po = pose.pose.position, pose.pose.orientation
+                x, o = sample.position, sample.orientation
+                pp.x, pp.y, pp.z = float(x[0]), float(x[1]), float(x[2])
+                po.x, po.y, po.z, po.w = float(o[0]), float(o[1]), float(o[2]), float(o[3])
+                self._publish_like_real_arm(k, stamp_ns, sample, wrench, pose)
             if k % js_every == 0:
-                js.header.stamp = stamp
+                js.header.stamp = ns_to_time(stamp_ns)
                 js.position = [float(v) for v in sample.joint_position]
                 js.velocity = [float(v) for v in sample.joint_velocity]
                 js.effort = [float(v) for v in sample.joint_effort]
@@ -188,24 +193,34 @@ class Driver(Node):
                 self._annotate(annotation, t0_ns)
             k += 1
             self.published = k
-            if self.realtime:
-                # Behind after a stall (a scene rebuilt between demonstrations, a busy
-                # core): catch up so stamps stay on the wall clock, but at most at twice
-                # the rate, so the subscribers get no burst they cannot take.
-                now = time.perf_counter()
-                ahead = (wall0 + k * dt) - now
-                if ahead > 0:
-                    time.sleep(ahead)
-                    behind = False
-                else:
-                    if ahead < -dt:
-                        self.stalls += not behind
-                        behind = True
-                        self.max_lag_s = max(self.max_lag_s, -ahead)
-                    pause = last_step + dt / 2 - now
-                    if pause > 0:
-                        time.sleep(pause)
-                last_step = time.perf_counter()
+            if not self.realtime:
+                continue
+            now = time.perf_counter()
+            ahead = (wall0 + k * dt) - now
+            if annotation is not None and ahead < -dt:
+                # The step that ended a demonstration built the next one's scene (60-80
+                # ms of PyBullet here): the simulated clock pauses for it, whole periods,
+                # and the stamps go on from the wall clock. Nothing was being touched.
+                skip = math.ceil(-ahead / dt)
+                t0_ns += skip * dt_ns
+                wall0 += skip * dt
+                self.paused_s += skip * dt
+                ahead += skip * dt
+            # Behind after a stall (a busy core): catch up so stamps stay on the wall
+            # clock, but at most at twice the rate, so the subscribers get no burst they
+            # cannot take.
+            if ahead > 0:
+                time.sleep(ahead)
+                behind = False
+            else:
+                self.max_lag_s = max(self.max_lag_s, -ahead)
+                if ahead < -dt:
+                    self.stalls += not behind
+                    behind = True
+                pause = last_step + dt / 2 - now
+                if pause > 0:
+                    time.sleep(pause)
+            last_step = time.perf_counter()
         self.get_logger().info('teaching finished')
 
     def _publish_like_real_arm(self, k, stamp_ns, sample, wrench, pose) -> None:
@@ -259,8 +274,25 @@ class Driver(Node):
             )
         report_logger(self).info(
             f'published {self.published} samples on wrench, pose and gripper; fell behind '
-            f'real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.0f} ms{commanded}'
+            f'real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.1f} ms; paused '
+            f'{self.paused_s:.2f} s for new scenes; {self.priority}{commanded}'
         )
+
+
+#: SCHED_FIFO priority of the simulation thread where the machine allows it (1-99; low:
+#: above every ordinary process, below the kernel's own real-time threads).
+FIFO_PRIORITY = 10
+
+
+def realtime_priority() -> str:
+    """Put the calling thread on SCHED_FIFO (Linux: pid 0 is the calling thread); what
+    it got, for the log. Refused (no CAP_SYS_NICE, RLIMIT_RTPRIO 0, not Linux): as it
+    was, an ordinary thread that keeps its clock by sleeping to each period."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+    except (AttributeError, OSError) as e:
+        return f'ordinary priority (SCHED_FIFO refused: {e})'
+    return f'SCHED_FIFO priority {FIFO_PRIORITY}'
 
 
 def _spin(node: Driver) -> None:

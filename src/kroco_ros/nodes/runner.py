@@ -93,6 +93,23 @@ def run_node(
     raise SystemExit(code)
 
 
+def spin_events(node: Node) -> None:
+    """Spin `node` on rclpy's EventsExecutor, `spin_once` in a loop until its context is
+    shut (docs/ros_wheels.md). For the nodes that take the sensor topics at 1 kHz as raw
+    CDR (segmenter, conditioner): about a third of the SingleThreadedExecutor's CPU per
+    message, which is most of what such a node costs (docs/performance.md). It runs the
+    callbacks in the order the messages arrived, across subscriptions."""
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=STOP_CHECK_S)
+    finally:
+        executor.shutdown()
+
+
 def _init(prog: str, args) -> None:
     """rclpy.init, or one line and exit 2 for command-line arguments it cannot parse."""
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy

@@ -24,7 +24,7 @@ from kroco_ros.messages.qos import BURST_QOS, sensor_qos
 from kroco_ros.messages.sensors import SensorInput
 from kroco_ros.messages.topics import CONTACT_WINDOWS
 from kroco_ros.nodes.params import declare_checked, segmenter_tables
-from kroco_ros.nodes.runner import report_logger, run_node
+from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -64,8 +64,9 @@ class Segmenter(Node):
         self.pub = self.create_publisher(ContactWindow, CONTACT_WINDOWS, BURST_QOS)
         warm_up_serialization(window_to_msg(still_window(), 0, self.frame_id))
         qos = sensor_qos(self.config.qos)
-        # The gripper first: when messages of one stamp are ready together, the executor
-        # takes them in this order, so a sample finds its own gripper state already held.
+        # The EventsExecutor (nodes/runner.spin_events) takes the messages in the order they
+        # arrived; a wait-set executor (a test's) takes those ready together in this order,
+        # the gripper first, so a sample finds its own gripper state already held.
         for part in ('gripper', 'wrench', 'pose'):
             if part in self.config.topics:
                 self.create_subscription(
@@ -144,7 +145,7 @@ class Segmenter(Node):
 
 
 def main(args=None) -> None:
-    run_node('kroco-segmenter', Segmenter, args=args)
+    run_node('kroco-segmenter', Segmenter, args=args, spin=spin_events)
 
 
 if __name__ == '__main__':
