@@ -162,6 +162,16 @@ def main() -> int:
     print('  CPU share (CPU s / wall s):')
     for n in procs:
         print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')
+    busy = re.search(r'callbacks took ([\d.]+) s, publishing windows ([\d.]+) s', text)
+    if busy and rec and 'segmenter' in procs:
+        n_msgs = sum(int(g) for g in rec.groups())
+        cpu = cpu_last['segmenter'] - cpu0['segmenter']
+        cb, pub_s = float(busy.group(1)), float(busy.group(2))
+        print(
+            f'  segmenter per message: {cpu / n_msgs * 1e6:.1f} us CPU, of which callbacks '
+            f'{cb / n_msgs * 1e6:.1f} us wall (publishing windows {pub_s / n_msgs * 1e6:.1f} '
+            f'us); executor and middleware about {(cpu - cb) / n_msgs * 1e6:.1f} us'
+        )
     # A label's latency counts from when its window's last sample was published (seen
     # arriving here, like at the segmenter), so a driver behind real time does not
     # inflate it. On top of the gap: from the arrival of the first sample at least

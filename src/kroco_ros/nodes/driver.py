@@ -12,6 +12,7 @@ fell behind real time) is logged by `close()` through `<node>.report` (nodes/run
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import threading
@@ -149,6 +150,7 @@ class Driver(Node):
         if self.realtime:
             self.priority = realtime_priority()
             self.get_logger().info(f'simulation thread: {self.priority}')
+            gc.freeze()  # what the scene made: no pauses of the collector going through it
         dt = 1.0 / self.rate_hz
         dt_ns = round(dt * 1e9)
         js_every = max(1, round(self.rate_hz / max(self.joint_state_rate_hz, 1e-9)))
@@ -296,6 +298,11 @@ def realtime_priority() -> str:
 
 
 def _spin(node: Driver) -> None:
+    if getattr(node, 'realtime', False):
+        # This thread holds the GIL whenever its executor runs Python (a timer, a
+        # parameter service); preempted by another process meanwhile, it would hold up
+        # the simulation thread too (priority inversion): the same priority for both.
+        realtime_priority()
     while rclpy.ok() and not (node.exit_when_done and node.done.is_set()):
         rclpy.spin_once(node, timeout_sec=0.1)
     if node.exit_when_done:

@@ -60,6 +60,10 @@ class Segmenter(Node):
         self.open_updates = 0
         self._open: tuple[float, int] | None = None  # (start, id) of the open window
         self.received = dict.fromkeys(self.config.topics, 0)
+        # Where its time goes (docs/performance.md): in the callbacks (decoding, joining,
+        # segmenting, publishing) and of that in publishing windows; the rest of the
+        # process's CPU is the executor's and the middleware's.
+        self.busy_ns = self.publish_ns = self.publish_max_ns = 0
         self.limiter = WarningLimiter(self.get_logger())
         self.pub = self.create_publisher(ContactWindow, CONTACT_WINDOWS, BURST_QOS)
         warm_up_serialization(window_to_msg(still_window(), 0, self.frame_id))
@@ -89,25 +93,32 @@ class Segmenter(Node):
 
     def _callback(self, part: str):
         def on_message(buf: bytes) -> None:
+            began = time.perf_counter_ns()
             self.received[part] += 1
             try:
-                windows = self.sensors.handle(part, buf)
-            except Exception as e:  # undecodable, or a JointState without the fingers
-                self.limiter.warn(f'decode {part}', f'{part} message dropped: {e}')
-                return
-            for window in windows:
-                self._publish(window)
-            for start, first, so_far in self.stream.take_updates():
-                if any(w.t[0] == start for w in windows):
-                    continue  # closed in this same message: the whole window is out already
-                self._publish_open(start, first, so_far)
-            for kind, text in self.stream.keyed_warnings():
-                self.limiter.warn(kind, text)
-            if self.conditioner is not None:
-                for text in self.conditioner.warnings():
-                    self.limiter.warn('conditioning', text)
+                self._on_message(part, buf)
+            finally:
+                self.busy_ns += time.perf_counter_ns() - began
 
         return on_message
+
+    def _on_message(self, part: str, buf: bytes) -> None:
+        try:
+            windows = self.sensors.handle(part, buf)
+        except Exception as e:  # undecodable, or a JointState without the fingers
+            self.limiter.warn(f'decode {part}', f'{part} message dropped: {e}')
+            return
+        for window in windows:
+            self._publish(window)
+        for start, first, so_far in self.stream.take_updates():
+            if any(w.t[0] == start for w in windows):
+                continue  # closed in this same message: the whole window is out already
+            self._publish_open(start, first, so_far)
+        for kind, text in self.stream.keyed_warnings():
+            self.limiter.warn(kind, text)
+        if self.conditioner is not None:
+            for text in self.conditioner.warnings():
+                self.limiter.warn('conditioning', text)
 
     def _publish(self, window) -> None:
         assert self.stream.epoch_ns is not None  # set by the first sample, before any window
@@ -115,7 +126,11 @@ class Segmenter(Node):
             wid, self._open = self._open[1], None  # the id its open updates carried
         else:
             wid = self._new_id()
+        began = time.perf_counter_ns()
         self.pub.publish(window_to_msg(window, wid, self.frame_id, self.stream.epoch_ns))
+        took = time.perf_counter_ns() - began
+        self.publish_ns += took
+        self.publish_max_ns = max(self.publish_max_ns, took)
         self.windows += 1
         self.get_logger().info(f'window {wid}: {window.duration:.2f} s, {len(window)} samples')
 
@@ -125,10 +140,12 @@ class Segmenter(Node):
         assert self.stream.epoch_ns is not None
         if self._open is None or self._open[0] != start:
             self._open = (start, self._new_id())
+        began = time.perf_counter_ns()
         msg = window_to_msg(
             part, self._open[1], self.frame_id, self.stream.epoch_ns, (start, first)
         )
         self.pub.publish(msg)
+        self.publish_ns += time.perf_counter_ns() - began
         self.open_updates += 1
 
     def _new_id(self) -> int:
@@ -140,7 +157,9 @@ class Segmenter(Node):
         report_logger(self).info(
             f'received {r}; segmented {self.stream.samples} samples, dropped '
             f'{self.stream.dropped}, published {self.windows} windows '
-            f'({self.open_updates} open updates)'
+            f'({self.open_updates} open updates); callbacks took {self.busy_ns * 1e-9:.2f} s, '
+            f'publishing windows {self.publish_ns * 1e-9:.2f} s (at most '
+            f'{self.publish_max_ns * 1e-6:.1f} ms a closed window)'
         )
 
 
