@@ -39,6 +39,9 @@ class _NoSegmentation:
     def push(self, *args):
         return None
 
+    def open_update(self):  # read by StreamSegmenter after every sample (open windows)
+        return None
+
     def flush(self):
         return None
 
