@@ -94,7 +94,12 @@ def main() -> int:
     arrivals = {}  # wrench stamp [ns] -> when it reached this process [ns]
     clock = node.get_clock()
 
+    provisional = [0]  # open windows' labels: no closing sample, not timed
+
     def on_label(m: SkillLabel):
+        if m.provisional:
+            provisional[0] += 1
+            return
         labels.append((time_to_ns(m.header.stamp), time_to_ns(m.end)))
 
     def on_wrench(buf: bytes):
@@ -137,7 +142,7 @@ def main() -> int:
     text = ''.join(lines)
     pub = re.search(r'published (\d+) samples', text)
     rec = re.search(r'received wrench=(\d+) pose=(\d+) gripper=(\d+)', text)
-    late = re.search(r'fell behind real time (\d+) times, at most by (\d+) ms', text)
+    late = re.search(r'fell behind real time (\d+) times, at most by ([\d.]+) ms', text)
     published = int(pub.group(1)) if pub else -1
     print(
         f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
@@ -157,6 +162,16 @@ def main() -> int:
     print('  CPU share (CPU s / wall s):')
     for n in procs:
         print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')
+    busy = re.search(r'callbacks took ([\d.]+) s, publishing windows ([\d.]+) s', text)
+    if busy and rec and 'segmenter' in procs:
+        n_msgs = sum(int(g) for g in rec.groups())
+        cpu = cpu_last['segmenter'] - cpu0['segmenter']
+        cb, pub_s = float(busy.group(1)), float(busy.group(2))
+        print(
+            f'  segmenter per message: {cpu / n_msgs * 1e6:.1f} us CPU, of which callbacks '
+            f'{cb / n_msgs * 1e6:.1f} us wall (publishing windows {pub_s / n_msgs * 1e6:.1f} '
+            f'us); executor and middleware about {(cpu - cb) / n_msgs * 1e6:.1f} us'
+        )
     # A label's latency counts from when its window's last sample was published (seen
     # arriving here, like at the segmenter), so a driver behind real time does not
     # inflate it. On top of the gap: from the arrival of the first sample at least
@@ -176,7 +191,8 @@ def main() -> int:
     if labels and total and extra:
         tot, ext = np.asarray(total) * 1e-6, np.asarray(extra) * 1e-6
         print(
-            f'  labels: {len(labels)}; last sample -> label: p50 {np.percentile(tot, 50):.1f} ms, '
+            f'  labels: {len(labels)} final ({provisional[0]} provisional); last sample -> '
+            f'label: p50 {np.percentile(tot, 50):.1f} ms, '
             f'p99 {np.percentile(tot, 99):.1f} ms; on top of the 250 ms gap: '
             f'p50 {np.percentile(ext, 50):.1f} ms, p99 {np.percentile(ext, 99):.1f} ms, '
             f'max {ext.max():.1f} ms'
