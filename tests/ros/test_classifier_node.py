@@ -290,3 +290,47 @@ def test_an_open_window_gets_provisional_labels_and_then_its_final_one(
         pub.publish(window_to_msg(w.slice(60, 80), 78, 'base', open_from=(start, 60)))
         assert spin_until(ex, lambda: node.open_updates == 6 and len(warnings) == 1)
         assert 'window 78: an update was lost' in warnings[0]
+
+
+def test_updates_still_queued_when_their_closed_window_comes_are_skipped(
+    ros_context, tmp_path_factory, tmp_path
+):
+    """A classifier behind (issue 21: each final label waited behind some 22 provisional
+    ones): an open window's updates still in the inbox when its closed window arrives get
+    no provisional label, so the final one comes sooner; they are still counted."""
+    import threading
+
+    from kroco_ros.core.recognition.prefix import prefix
+
+    path = save_press_slide_model(tmp_path_factory.mktemp('m') / 'model.npz', prefixes=True)
+    with classifier_graph(ros_context, path, tmp_path / 'corrections.sqlite') as g:
+        node, _peer, pub, _corr, labels, warnings, ex = g
+        assert spin_until(ex, lambda: node.model.prefixes_.fitted is not None, 30)
+        gate, held = threading.Event(), threading.Event()
+        label = node.core.label
+
+        def held_up(*a):
+            held.set()
+            gate.wait(30)
+            return label(*a)
+
+        node.core.label = held_up
+        rng = np.random.default_rng(12)
+        pub.publish(window_to_msg(synthetic_window('press', rng, t0=T0), 90, 'base'))
+        assert spin_until(ex, held.is_set, 30)  # the labeller is busy with window 90
+        node.core.label = label
+        w = synthetic_window('press_and_slide', rng, t0=T0 + 10, dur=1.6)
+        start, sent = w.t[0], 0
+        for s in (0.4, 0.8, 1.2):
+            so_far = prefix(w, s)
+            pub.publish(
+                window_to_msg(so_far.slice(sent, len(so_far)), 91, 'base', open_from=(start, sent))
+            )
+            sent = len(so_far)
+        pub.publish(window_to_msg(w, 91, 'base'))
+        assert spin_until(ex, lambda: len(node.inbox) == 4)
+        gate.set()
+        assert spin_until(ex, lambda: len(labels) == 2)
+        assert [(m.window_id, m.provisional) for m in labels] == [(90, False), (91, False)]
+        assert node.open_updates == 3 and node.provisional == 0 and not warnings
+        assert node._closing == {}

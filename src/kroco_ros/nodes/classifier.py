@@ -107,13 +107,19 @@ class Classifier(Node):
         self.open = OpenWindows()
         self._open_lock = threading.Lock()  # open windows: the labeller's, seen by corrections
         self._held: dict[int, list[SkillCorrection]] = {}  # open window -> its corrections
+        self._closing: dict[int, int] = {}  # closed windows queued, not yet labelled
 
     @property
     def model(self) -> SkillModel:
         return self.core.model
 
     def _on_window(self, msg: ContactWindow) -> None:
-        _, first = self.inbox.put(msg, _window_bytes(msg))
+        if not msg.open:
+            with self._open_lock:  # its updates still queued are skipped: the final is here
+                self._closing[msg.id] = self._closing.get(msg.id, 0) + 1
+        queued, first = self.inbox.put(msg, _window_bytes(msg))
+        if not queued and not msg.open:
+            self._closed_done(msg.id)
         if first:
             self.get_logger().warning(
                 f'window {msg.id} dropped: {len(self.inbox)} windows wait to be labelled, '
@@ -130,8 +136,13 @@ class Classifier(Node):
 
     def _label(self, msg: ContactWindow) -> None:
         if msg.open:
-            self._label_open(msg)
+            self.open_updates += 1
+            with self._open_lock:
+                behind = msg.id in self._closing
+            if not behind:  # a provisional label after its final one would say nothing
+                self._label_open(msg)
             return
+        self._closed_done(msg.id)
         try:
             window = msg_to_window(msg)
             label = self.core.label(window, msg.id)
@@ -152,11 +163,16 @@ class Classifier(Node):
         if self.instances is not None:  # after the label: it never waits for the instance
             self.instances.labelled(msg, window, label)
 
+    def _closed_done(self, window_id: int) -> None:
+        with self._open_lock:
+            left = self._closing.pop(window_id, 1) - 1
+            if left > 0:
+                self._closing[window_id] = left
+
     def _label_open(self, msg: ContactWindow) -> None:
         """A provisional label of an open window's samples so far, by the model's prefix
         model (core/recognition/prefix.py); its final label comes with the closed window,
         which holds every sample, from the final model as always."""
-        self.open_updates += 1
         try:
             part = msg_to_window(msg)
             with self._open_lock:
