@@ -29,11 +29,14 @@ def test_the_whole_loop_from_the_command_line(tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'torque.x' in out and (tmp_path / 't.png').stat().st_size > 0
     states = tmp_path / 'states.png'
-    assert main(['policy', 'train', str(demos), '-o', str(model), '--figure', str(states)]) == 0
+    train = ['policy', 'train', str(demos), '-o', str(model), '--figure', str(states)]
+    assert main([*train, '--states', '4']) == 0  # the inputs by the ranking (BIC: its own test)
     assert states.stat().st_size > 0, 'the Fig. 4-like states picture'
     p = ForcePolicy.load(model)
     assert p.joints == (5, 6), 'the joints that moved: panda_joint6 and panda_joint7'
-    assert p.inputs == ('torque.x', 'torque.y')
+    ranked = sorted(p.meta['input_ranking'], key=lambda n: -p.meta['input_ranking'][n])
+    assert set(p.inputs) == set(ranked[:2]) and all(n.startswith('torque') for n in p.inputs)
+    assert 'inputs by mutual information while the teacher acts' in capsys.readouterr().out
     assert main(['policy', 'run', str(model), '--start', '0.3', '-0.5', '--cap', '30']) == 0
     assert 'the ball is out' in capsys.readouterr().out
     assert main(['policy', 'evaluate', str(model), '--random', '0', '--cap', '6']) == 0

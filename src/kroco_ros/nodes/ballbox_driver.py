@@ -65,9 +65,9 @@ class BallBoxDriving:
         self.sim = BallBox(self.spec, self.spec.start_xy(start), seed=params.seed)
         self.names = list(JOINT_NAMES[:7])
         self.limiter = WarningLimiter(node.get_logger())
-        self.pub_wrench = node.create_publisher(WrenchStamped, WRENCH, 100)
-        self.pub_pose = node.create_publisher(PoseStamped, POSE, 100)
-        self.pub_joints = node.create_publisher(JointState, JOINT_STATES, 100)
+        self.pub_wrench = node.create_publisher(WrenchStamped, WRENCH, 1000)
+        self.pub_pose = node.create_publisher(PoseStamped, POSE, 1000)
+        self.pub_joints = node.create_publisher(JointState, JOINT_STATES, 1000)
         self._lock = threading.Lock()
         self._cmd = np.zeros(7)
         self._cmd_at = -np.inf

@@ -55,8 +55,10 @@ class PolicyNode(Node):
         self.aborted: str | None = None  # the reason of the abort that stopped it for good
         self.pub_cmd = self.create_publisher(Float64MultiArray, JOINT_VELOCITY_COMMANDS, 10)
         self.create_subscription(String, ABORT, self._on_abort, 10)
-        self.create_subscription(PoseStamped, POSE, self._on_pose, 100)
-        self.create_subscription(WrenchStamped, WRENCH, self._on_wrench, 100)
+        # Deep queues, as the segmenter's: a node behind (a loaded machine) catches up on
+        # every sample instead of conditioning a stream with holes in it.
+        self.create_subscription(PoseStamped, POSE, self._on_pose, 1000)
+        self.create_subscription(WrenchStamped, WRENCH, self._on_wrench, 1000)
         self.create_timer(self.timeout_s / 2, self._watchdog)
         self.get_logger().info(
             f'policy {path}: inputs {", ".join(self.policy.inputs)}, joints '
