@@ -27,11 +27,13 @@ from __future__ import annotations
 import ipaddress
 import threading
 import time
+from collections.abc import Callable
+from typing import Any
 
 import foxglove
 from foxglove.channels import PoseInFrameChannel
 from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
-from foxglove.websocket import Capability, ChannelView, Client, ClientChannel
+from foxglove.websocket import Capability, ChannelView, Client, ClientChannel, ServerListener
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -146,19 +148,14 @@ class FoxgloveBridge(Node):
             (SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, 'receipts', fc.receipt_json),
             (SkillInstance, SKILL_INSTANCES, 'instances', fc.instance_json),
         ):
-            self.create_subscription(
-                msg,
-                topic,
-                lambda m, key=key, convert=convert: self._show(key, convert(m)),
-                EVENT_VIEW_QOS,
-            )
+            self.create_subscription(msg, topic, self._viewer(key, convert), EVENT_VIEW_QOS)
         self.server = foxglove.start_server(
             name='kroco_ros',
             host=self.host,
             port=port,
             capabilities=[Capability.ClientPublish],
             supported_encodings=['json'],
-            server_listener=self,
+            server_listener=_Listener(self),
             context=self.ctx,
         )
         self.port = int(self.server.port)
@@ -167,6 +164,9 @@ class FoxgloveBridge(Node):
             f'(wrench and pose at {hz:g} Hz; corrections on {CORRECTIONS_CHANNEL}'
             f'{", with the token" if self.token else ""})'
         )
+
+    def _viewer(self, key: str, convert: Callable[[Any], dict]) -> Callable[[Any], None]:
+        return lambda m: self._show(key, convert(m))
 
     def _param(self, name: str, default, what: str):
         return self.declare_parameter(
@@ -236,9 +236,6 @@ class FoxgloveBridge(Node):
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         self.get_logger().info(f'client {client.id} subscribed to {channel.topic}')
 
-    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
-        pass
-
     def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
         with self._lock:
             self._client_topics[(client.id, channel.id)] = channel.topic
@@ -278,6 +275,25 @@ class FoxgloveBridge(Node):
             f'showed {self.counts["shown"]} messages; published {self.counts["corrections"]} '
             f'corrections from clients, refused {self.counts["refused"]}'
         )
+
+
+class _Listener(ServerListener):
+    """The server's callbacks (on its own threads), passed on to the bridge."""
+
+    def __init__(self, bridge: FoxgloveBridge):
+        self.bridge = bridge
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        self.bridge.on_subscribe(client, channel)
+
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
+        self.bridge.on_client_advertise(client, channel)
+
+    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
+        self.bridge.on_client_unadvertise(client, client_channel_id)
+
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
+        self.bridge.on_message_data(client, client_channel_id, data)
 
 
 def main(args=None) -> None:

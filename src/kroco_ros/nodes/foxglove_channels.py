@@ -154,9 +154,7 @@ def window_json(m) -> dict:
     start_ns = m.start.sec * 10**9 + m.start.nanosec
     end_ns = m.end.sec * 10**9 + m.end.nanosec
     force = list(m.force)
-    peak = max(
-        (math.hypot(*force[i : i + 3]) for i in range(0, len(force) - 2, 3)), default=0.0
-    )
+    peak = max((math.hypot(*force[i : i + 3]) for i in range(0, len(force) - 2, 3)), default=0.0)
     return {
         'timestamp': _t(m.header.stamp),
         'id': int(m.id),
@@ -183,9 +181,7 @@ def label_json(m) -> dict:
         'provisional': bool(m.provisional),
         'progress': _num(m.progress),
         'model_version': int(m.model_version),
-        'probabilities': {
-            s: _num(p) for s, p in zip(m.skills, m.probabilities, strict=False)
-        },
+        'probabilities': {s: _num(p) for s, p in zip(m.skills, m.probabilities, strict=False)},
     }
 
 
