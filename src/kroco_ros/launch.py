@@ -51,17 +51,13 @@ NODE_EXECUTABLES = {
     'classifier': 'kroco-classifier',
     'policy': 'kroco-policy',
     'conditioner': 'kroco-conditioner',
+    'foxglove': 'kroco-foxglove',
 }
 
 
-#: The ROS node name of each executable (its parameter services are the heartbeat).
-NODE_NAMES = {
-    'driver': 'kroco_driver',
-    'segmenter': 'kroco_segmenter',
-    'classifier': 'kroco_classifier',
-    'policy': 'kroco_policy',
-    'conditioner': 'kroco_conditioner',
-}
+#: The ROS node name of each executable (its parameter services are the heartbeat): its
+#: executable's name with underscores (kroco-driver: kroco_driver).
+NODE_NAMES = {name: exe.replace('-', '_') for name, exe in NODE_EXECUTABLES.items()}
 #: Exit code of a node that refused its start-up setting (nodes/runner.py): not restarted.
 EXIT_BAD_SETTING = 2
 

@@ -1,5 +1,6 @@
 """`kroco launch` and `kroco demo`: the three nodes as separate processes (`kroco launch
---conditioned-wrench`: and kroco-conditioner, conditioning as the segmenter does);
+--conditioned-wrench`: and kroco-conditioner, conditioning as the segmenter does; `--foxglove`:
+and kroco-foxglove, the graph live in Foxglove);
 `kroco launch --policy MODEL`: the force-policy graph (the driver in the ball-in-box scene,
 kroco-policy, and kroco-conditioner conditioning as the policy does: the teacher's haptic
 channel)."""
@@ -79,6 +80,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help='also start kroco-conditioner: publishes conditioned_wrench (for a haptic '
         "device) conditioned with the segmenter's conditioning parameters from the same "
         'files (docs/conditioning.md)',
+    )
+    p.add_argument(
+        '--foxglove',
+        action='store_true',
+        help='also start kroco-foxglove: the graph live in Foxglove (ws://127.0.0.1:8765 by '
+        'default; its parameters in the kroco_foxglove section), corrections from it to the '
+        'classifier (docs/live_view.md)',
     )
     p.add_argument(
         '--policy',
@@ -225,6 +233,9 @@ def _supervised(args, demo: bool, stop) -> int:
     conditioned = not policy and getattr(args, 'conditioned_wrench', False)
     if conditioned:
         extra['conditioner'] = []
+    foxglove = getattr(args, 'foxglove', False)
+    if foxglove:
+        extra['foxglove'] = []
     if demo:
         extra['driver'] += ['-p', 'exit_when_done:=true', '-p', 'repeat:=false']
         if not args.verbose:
@@ -250,6 +261,8 @@ def _supervised(args, demo: bool, stop) -> int:
         nodes = (*nodes, 'conditioner')
         files = [params, *([profile] if args.profile else [])]
         extra['conditioner'] += _segmenter_conditioning(files, args.namespace)
+    if foxglove:
+        nodes = (*nodes, 'foxglove')
     _check_parameters([params, *([profile] if args.profile else [])], extra, nodes, args.namespace)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     launcher = Launcher(
