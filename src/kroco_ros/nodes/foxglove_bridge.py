@@ -166,7 +166,13 @@ class FoxgloveBridge(Node):
         )
 
     def _viewer(self, key: str, convert: Callable[[Any], dict]) -> Callable[[Any], None]:
-        return lambda m: self._show(key, convert(m))
+        channel = self.channels[key]
+
+        def show(m) -> None:
+            if channel.has_sinks():  # nobody looking: not even converted
+                self._show(key, convert(m))
+
+        return show
 
     def _param(self, name: str, default, what: str):
         return self.declare_parameter(
