@@ -9,7 +9,11 @@ seconds, from psutil); and the latency from the arrival of a window's last sampl
 its label, whose floor is the 250 ms gap the segmenter must wait to know a contact has
 ended, and what comes on top of that gap. Asserts nothing about time.
 
-    .venv/bin/python bench/bench_graph.py [--rate 1000] [--duration 60]
+    .venv/bin/python bench/bench_graph.py [--rate 1000] [--duration 60] [--foxglove]
+
+With --foxglove, kroco-foxglove runs beside the graph (as `kroco launch --foxglove`) on
+127.0.0.1 and a Foxglove protocol client here subscribes to every channel it serves: the
+graph's figures with a viewer looking, to set beside a run without.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ def main() -> int:
     ap.add_argument('--rate', type=float, default=1000.0)
     ap.add_argument('--duration', type=float, default=60.0, help='simulated seconds')
     ap.add_argument('--skills', nargs='+', default=None)
+    ap.add_argument('--foxglove', action='store_true', help='with the bridge and a viewer')
     args = ap.parse_args()
     # The classifier's corrections store of this run only: the user's own would make it
     # retrain on whatever corrections are there before the first label.
@@ -85,7 +90,11 @@ def main() -> int:
         ]
     }
     config = os.path.join(os.path.dirname(__file__), '..', 'config', 'kroco.yaml')
-    launcher = Launcher(graph_specs(os.path.abspath(config), extra), out=out)
+    nodes = ('driver', 'segmenter', 'classifier')
+    if args.foxglove:
+        nodes = (*nodes, 'foxglove')
+        extra['foxglove'] = ['-p', 'port:=0']
+    launcher = Launcher(graph_specs(os.path.abspath(config), extra, nodes), out=out)
 
     ctx = Context()
     rclpy.init(context=ctx)
@@ -119,6 +128,9 @@ def main() -> int:
     threading.Thread(target=ex.spin, daemon=True).start()
 
     launcher.start()
+    viewer = {'messages': 0}
+    if args.foxglove:
+        threading.Thread(target=_view, args=(lines, lock, viewer), daemon=True).start()
     procs = {n: psutil.Process(p.pid) for n, p in launcher.procs.items()}
     cpu0 = {n: sum(p.cpu_times()[:2]) for n, p in procs.items()}
     wall0 = time.monotonic()
@@ -207,10 +219,38 @@ def main() -> int:
         print(f'  this process received {len(arrivals)} wrench samples')
     else:
         print(f'  labels: {len(labels)} (no latency figures)')
+    if args.foxglove:
+        print(f'  the Foxglove viewer received {viewer["messages"]} messages')
     errors = [ln for ln in text.splitlines() if 'ERROR' in ln or 'Traceback' in ln]
     for ln in errors[:10]:
         print('  ' + ln)
     return 0
+
+
+def _view(lines: list[str], lock, viewer: dict) -> None:
+    """A Foxglove client: finds the bridge's port in its start-up line, subscribes to
+    every channel and counts what comes, until the bridge goes."""
+    import json
+
+    from websockets.sync.client import connect
+
+    port = None
+    while port is None:
+        with lock:
+            found = [re.search(r'ws://127\.0\.0\.1:(\d+)', ln) for ln in lines]
+        port = next((int(m.group(1)) for m in found if m), None)
+        time.sleep(0.1)
+    url = f'ws://127.0.0.1:{port}'
+    with contextlib.suppress(Exception), connect(url, subprotocols=['foxglove.sdk.v1']) as ws:
+        while True:
+            frame = ws.recv()
+            if isinstance(frame, str):
+                m = json.loads(frame)
+                if m.get('op') == 'advertise':
+                    subs = [{'id': c['id'], 'channelId': c['id']} for c in m['channels']]
+                    ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+            else:
+                viewer['messages'] += 1
 
 
 if __name__ == '__main__':
