@@ -201,3 +201,39 @@ def test_with_a_token_a_correction_without_it_is_refused(ros_context):
         ex.shutdown()
         bridge.destroy_node()
         peer.destroy_node()
+
+
+def test_the_sensor_topics_are_subscribed_only_while_a_client_looks(ros_context):
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
+
+    peer = rclpy.create_node('driver_like', context=ros_context)
+    pub = peer.create_publisher(WrenchStamped, 'wrench', 1000)  # reliable, as the driver's
+    bridge = _bridge(ros_context, decimate_hz=0.0)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(bridge)
+    ex.add_node(peer)
+    client = Client(bridge.port, ex)
+    try:
+        assert client.pump(lambda: '/wrench' in client.channels())
+        spin_until(ex, lambda: False, 0.5)
+        assert pub.get_subscription_count() == 0 and not bridge.sensor_subs
+        client.subscribe(wrench=9)
+        assert spin_until(ex, lambda: pub.get_subscription_count() == 1, 5.0)
+        w = WrenchStamped()
+        w.header.frame_id, w.header.stamp.sec = 'base', 12
+        w.wrench.force.z, w.wrench.torque.x = 4.5, -0.25
+        assert client.pump(lambda: pub.publish(w) or any(s == 9 for s, _ in client.data), 5.0)
+        shown = next(m for s, m in client.data if s == 9)
+        assert shown['force'] == {'x': 0.0, 'y': 0.0, 'z': 4.5}
+        assert shown['torque']['x'] == -0.25 and shown['frame_id'] == 'base'
+        assert shown['timestamp'] == {'sec': 12, 'nsec': 0}
+        client.send({'op': 'unsubscribe', 'subscriptionIds': [9]})
+        assert spin_until(ex, lambda: pub.get_subscription_count() == 0, 5.0)
+    finally:
+        client.close()
+        bridge.close()
+        ex.shutdown()
+        bridge.destroy_node()
+        peer.destroy_node()

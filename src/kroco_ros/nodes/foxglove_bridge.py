@@ -10,7 +10,8 @@ plugin (nodes/foxglove_channels.py): `/wrench` (JSON, decimated to `decimate_hz`
 It never slows the graph: every subscription is best effort (a reliable publisher serves
 a best-effort subscriber and never waits for it) with a queue of one for the sensor
 topics, deeper for the rare labels and receipts; the 1 kHz wrench and pose are taken as
-raw CDR and decoded only when a sample is due for the viewer. What a slow viewer cannot
+raw CDR and decoded only when a sample is due for the viewer, and the sensor topics are
+subscribed at all only while a client subscribes to their channel. What a slow viewer cannot
 take is dropped by the server (its per-client backlog), not by the graph.
 
 Client publishing (the ClientPublish capability): a client that advertises a channel
@@ -73,6 +74,9 @@ EVENT_VIEW_QOS = QoSProfile(
 )
 #: The client channel whose messages become SkillCorrections.
 CORRECTIONS_CHANNEL = '/' + SKILL_CORRECTIONS
+#: How soon a sensor topic is subscribed once a client looks at its channel (and dropped
+#: once none does).
+SENSOR_CHECK_S = 0.2
 #: The gripper's message rate is low (tens of Hz): shown at most this often.
 GRIPPER_HZ = 20.0
 
@@ -136,12 +140,15 @@ class FoxgloveBridge(Node):
         self.pose_channel = PoseInFrameChannel('/' + POSE, context=self.ctx)
         self._wrench_due, self._pose_due, self._grip_due = _Due(hz), _Due(hz), _Due(GRIPPER_HZ)
         self.pub = self.create_publisher(SkillCorrection, SKILL_CORRECTIONS, ALL_KEPT)
-        for msg, topic, callback in (
-            (WrenchStamped, WRENCH, self._on_wrench),
-            (PoseStamped, POSE, self._on_pose),
-            (GripperState, GRIPPER, self._on_gripper),
-        ):
-            self.create_subscription(msg, topic, callback, SENSOR_VIEW_QOS, raw=True)
+        # The sensor topics are subscribed only while a client looks at their channel:
+        # 1 kHz reaching a reader costs a tenth of a core even when nothing is decoded.
+        self._sensors = (
+            (WrenchStamped, WRENCH, self._on_wrench, self.channels['wrench']),
+            (PoseStamped, POSE, self._on_pose, self.pose_channel),
+            (GripperState, GRIPPER, self._on_gripper, self.channels['gripper']),
+        )
+        self.sensor_subs: dict[str, Any] = {}
+        self.create_timer(SENSOR_CHECK_S, self._follow_viewers)
         for msg, topic, key, convert in (
             (ContactWindow, CONTACT_WINDOWS, 'windows', fc.window_json),
             (SkillLabel, SKILL_LABELS, 'labels', fc.label_json),
@@ -188,6 +195,16 @@ class FoxgloveBridge(Node):
             ),
             context=self.ctx,
         )
+
+    def _follow_viewers(self) -> None:
+        for msg, topic, callback, channel in self._sensors:
+            looked_at = channel.has_sinks()
+            if looked_at and topic not in self.sensor_subs:
+                self.sensor_subs[topic] = self.create_subscription(
+                    msg, topic, callback, SENSOR_VIEW_QOS, raw=True
+                )
+            elif not looked_at and topic in self.sensor_subs:
+                self.destroy_subscription(self.sensor_subs.pop(topic))
 
     # -- the graph -> the viewer ---------------------------------------------------------
 
