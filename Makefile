@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip --disable-pip-version-check -q
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: setup run test test-fast test-sim lint bench clean data dataset model figures sample-bag
+.PHONY: setup run test test-fast test-sim lint bench bench-deps clean data dataset model figures sample-bag
 DATA   := src/kroco_ros/data
 KROCO  := $(VENV)/bin/kroco
 setup: $(VENV)/.kroco-installed
@@ -67,13 +67,22 @@ sample-bag: setup
 	rm -rf bags/teaching_session bags/teaching_session_model.npz
 	scripts/record_sample_bag.sh
 
+# The benchmarks' peers (requirements-bench.txt: tslearn for bench_early.py), apart from
+# `make setup` so the tests do not install them.
+bench-deps: $(VENV)/.bench-deps-installed
+
+$(VENV)/.bench-deps-installed: $(VENV)/.kroco-installed requirements-bench.txt constraints.txt
+	$(PIP) install -r requirements.txt -r requirements-bench.txt -c constraints.txt
+	touch $@
+
 # Benchmarks print figures (they assert nothing about time); docs/benchmarks.md quotes them.
-bench: setup
+bench: setup bench-deps
 	$(PY) bench/bench_graph.py --rate 1000 --duration 60
 	$(PY) bench/bench_sim.py
 	$(PY) bench/bench_recognition.py
 	$(PY) bench/bench_replay.py
 	$(PY) bench/bench_policy.py --random 50
+	$(PY) bench/bench_early.py --plot docs/images/early_recognition.png
 
 clean:
 	rm -rf build $(VENV) .pytest_cache
