@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from textual.widgets import RichLog
+from textual.widgets import DataTable, RichLog
 
 from kroco_ros.core.recognition.receipt import IN_MODEL, REFUSED, STORED, Receipt
 from kroco_ros.core.skills import SKILLS
@@ -23,8 +23,6 @@ def _row(wid, skill, conf, version=1, start=100.0):
 
 
 def _cell(app, wid, column):
-    from textual.widgets import DataTable
-
     return str(app.query_one(DataTable).get_cell(str(wid), column))
 
 
@@ -79,6 +77,45 @@ def test_the_teacher_accepts_and_corrects_with_single_keys():
             assert '?' in _cell(app, 14, 'conf') and 'new' not in _cell(app, 14, 'conf')
             assert '?' not in _cell(app, 15, 'conf') and 'new' in _cell(app, 15, 'conf')
             assert app.ask_below == 0.95
+
+    asyncio.run(drive())
+
+
+def test_the_skill_so_far_evolves_in_place_and_the_teacher_may_answer_it():
+    """Issue 22: provisional labels update one row (the skill so far and how far into a
+    typical window of it), the final label replaces them there; an answer sent while the
+    contact goes on is sent for that window and stays shown until its receipt."""
+    sent = []
+    app = ConsoleApp(send=lambda w, s: sent.append((w, s)) or len(sent))
+
+    def so_far(skill, conf, progress):
+        row = _row(21, skill, conf, start=200.0)
+        row.provisional, row.progress = True, progress
+        return row
+
+    async def drive():
+        async with app.run_test(size=(140, 30)) as pilot:
+            app.set_ask_below(0.8)
+            app.add_label(so_far('press', 0.45, 0.2))
+            await pilot.pause()
+            assert 'press? 20 %' in _cell(app, 21, 'skill') and '...' in _cell(app, 21, 'conf')
+            assert '?' not in _cell(app, 21, 'conf')  # not a question yet: still being shown
+            app.add_label(so_far('touch', 0.55, 0.4))
+            await pilot.pause()
+            assert 'touch? 40 %' in _cell(app, 21, 'skill') and len(app.labels) == 1
+            await pilot.press('1')  # the teacher, while pressing: it is a touch
+            assert sent == [(21, SKILLS[0])]
+            assert 'sent, held' in _cell(app, 21, 'receipt')
+            log = ' '.join(line.text for line in app.query_one(RichLog).lines)
+            assert 'sent while the contact goes on' in log
+            app.add_label(_row(21, 'touch', 0.9, start=200.0))
+            await pilot.pause()
+            assert _cell(app, 21, 'skill') == 'touch' and _cell(app, 21, 'conf') == '0.90'
+            assert 'sent, held' in _cell(app, 21, 'receipt')  # the answer stays shown
+            app.add_receipt(Receipt(21, 1, 'touch', True, True, '', 0, STORED))
+            await pilot.pause()
+            assert 'accepted: stored' in _cell(app, 21, 'receipt')
+            assert len(app.query_one(DataTable).rows) == 1
 
     asyncio.run(drive())
 

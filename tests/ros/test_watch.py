@@ -50,3 +50,62 @@ def test_labels_below_the_models_threshold_are_questions(ros_context):
     ex.shutdown()
     watcher.destroy_node()
     peer.destroy_node()
+
+
+def test_the_skill_so_far_is_shown_as_it_evolves_then_the_final_one(ros_context):
+    """Issue 22: provisional labels are shown (a line when a window's skill so far is first
+    said or changes, or one status line rewritten in place on a terminal), never scored."""
+    import io
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from kroco_msgs.msg import SkillAnnotation, SkillLabel
+    from kroco_ros.messages.qos import BURST_QOS
+    from kroco_ros.nodes.watch import StatusLine, Watcher
+    from support.rosutil import spin_until
+
+    said, out = [], io.StringIO()
+    line = StatusLine(out)
+    shown = []
+    logged = Watcher(say=said.append, wait_label_s=5.0, context=ros_context)
+    live = Watcher(
+        say=line.say,
+        status=lambda t: (shown.append(t), line.show(t)),
+        wait_label_s=5.0,
+        context=ros_context,
+    )
+    peer = rclpy.create_node('label_source', context=ros_context)
+    labels = peer.create_publisher(SkillLabel, 'skill_labels', BURST_QOS)
+    truth = peer.create_publisher(SkillAnnotation, 'annotations', 50)
+    ex = SingleThreadedExecutor(context=ros_context)
+    for n in (logged, live, peer):
+        ex.add_node(n)
+    assert spin_until(ex, lambda: min(p.get_subscription_count() for p in (labels, truth)) >= 2, 10)
+    for skill, conf, progress in [('press', 0.4, 0.2), ('press', 0.6, 0.4), ('touch', 0.5, 0.7)]:
+        m = SkillLabel(window_id=7, skill=skill, confidence=conf, provisional=True)
+        m.progress = progress
+        m.start.sec = 1
+        labels.publish(m)
+    final = SkillLabel(window_id=7, skill='press', confidence=0.9, progress=1.0)
+    final.start.sec, final.end.sec = 1, 3
+    labels.publish(final)
+    a = SkillAnnotation(demo_id=0, skill='press')
+    a.start.sec, a.end.sec = 1, 3
+    truth.publish(a)
+    assert spin_until(ex, lambda: len(said) == 3 and 'ok\n' in out.getvalue(), 10), said
+    assert said[:2] == ['window 7: press? 20 % (0.40)', 'window 7: touch? 70 % (0.50)']
+    assert said[2].split()[-2:] == ['0.90', 'ok'] and 'recognised press' in said[2]
+    assert shown == [
+        'window 7: press? 20 % (0.40)',
+        'window 7: press? 40 % (0.60)',
+        'window 7: touch? 70 % (0.50)',
+        'window 7: press (0.90)',
+    ]
+    # The demo line went above the status line, which stays the window's final label.
+    assert out.getvalue().endswith('ok\nwindow 7: press (0.90)')
+    assert logged.provisional == live.provisional == 3
+    assert logged.finish().correct == 1 and len(logged.labels) == 1
+    ex.shutdown()
+    for n in (logged, live, peer):
+        n.destroy_node()

@@ -4,7 +4,11 @@ Every skill label appears as a row as it arrives (time, window, skill, confidenc
 next two candidates, the truth when annotations are published, the receipt); a label the
 model is unsure of is marked. The teacher moves with the arrow keys and answers with one
 key: `a` (or Enter) accepts the label, `1`..`8` pick the right skill (in the contract's
-order, shown on screen). Each answer is a SkillCorrection; the classifier's receipt
+order, shown on screen). While a contact goes on its row shows the skill so far, as the
+classifier's provisional labels say it (`press? 40 %`: how far into a typical press the
+contact is), updated in place until the final label replaces it; the teacher may answer
+it then already (the classifier holds the answer until the window closes and receipts it
+for the closed window). Each answer is a SkillCorrection; the classifier's receipt
 (stored, refused and why, the first model version that includes it) shows in the row and
 in the log, and the header shows the model version of the latest label.
 
@@ -47,6 +51,7 @@ class LabelRow:
     model_version: int
     unfamiliar: bool = False
     provisional: bool = False  # the window is still open: its skill so far
+    progress: float = 1.0  # how far into a typical window of the skill (1: a final label)
 
 
 # Fixed widths: rows arrive one by one and must not reflow the table (a refusal's whole
@@ -54,9 +59,9 @@ class LabelRow:
 _WIDTHS = {
     'time': 8,
     'window': 10,
-    'skill': 16,
-    'conf': 6,
-    'next candidates': 34,
+    'skill': 22,
+    'conf': 8,
+    'next candidates': 28,
     'truth': 16,
     'receipt': 32,
 }
@@ -127,22 +132,17 @@ class ConsoleApp(App):
         # (unlike any training window) are marked too: `new`.
         low = row.confidence < self.ask_below
         conf = f'{row.confidence:.2f}' + (' ?' if low else '') + (' new' if row.unfamiliar else '')
+        skill = f'[b red]{row.skill}[/]' if low else row.skill
         if row.provisional:  # the skill so far, replaced by the final label on this row
-            conf = f'{row.confidence:.2f} ...'
-            low = False
+            conf = f'[dim]{row.confidence:.2f} ...[/]'
+            skill = f'[i]{row.skill}? {round(100 * row.progress)} %[/]'
+        elif low:
+            conf = f'[red]{conf}[/]'
         nxt = ', '.join(f'{s} {p:.2f}' for s, p in row.candidates[1:3])
         key = str(row.window_id)
-        cells = (
-            self.clock(row.start),
-            key,
-            f'[b red]{row.skill}[/]' if low else row.skill,
-            f'[red]{conf}[/]' if low else conf,
-            nxt,
-            self._truth(row),
-            '',
-        )
-        if key in table.rows:
-            for c, v in zip(_COLUMNS, cells):
+        cells = (self.clock(row.start), key, skill, conf, nxt, self._truth(row), '')
+        if key in table.rows:  # the same window again: in place, an answer sent stays shown
+            for c, v in zip(_COLUMNS[:-1], cells[:-1]):
                 table.update_cell(key, c, v)
         else:
             table.add_row(*cells, key=key)
@@ -216,7 +216,13 @@ class ConsoleApp(App):
 
     def _answer(self, row: LabelRow, skill: str) -> None:
         self.send(row.window_id, skill)
-        self.query_one(DataTable).update_cell(str(row.window_id), 'receipt', f'{skill}: sent')
+        held = ', held' if row.provisional else ''
+        self.query_one(DataTable).update_cell(str(row.window_id), 'receipt', f'{skill}: sent{held}')
+        if held:
+            self.query_one(RichLog).write(
+                f'window {row.window_id}: {skill}: sent while the contact goes on; '
+                'the classifier answers once it closes'
+            )
 
     # -- helpers ------------------------------------------------------------------------
     def _truth(self, row: LabelRow) -> str:
@@ -298,6 +304,7 @@ class RosBridge:
             int(m.model_version),
             bool(m.unfamiliar),
             bool(m.provisional),
+            float(m.progress),
         )
         self.app.call_from_thread(self.app.add_label, row)
 

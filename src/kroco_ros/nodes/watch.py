@@ -6,11 +6,19 @@ core.recognition.scoring, the same matching the offline labeller and the benchma
 A label less confident than the model's ask threshold (asked of the classifier,
 GetModelInfo.ask_below) is a question to the teacher: marked `?`, and counted at the end
 beside the accuracy of the labels told.
+
+While a contact goes on, the classifier's provisional labels say the skill so far
+(`window 12: press? 40 %`: how far into a typical press the contact is). With a status
+line (`kroco watch` on a terminal, StatusLine) they are written over each other in place,
+then the window's final label; without one (`kroco demo`, a log) a line is printed when a
+window's provisional skill is first said or changes. They are never scored.
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from collections.abc import Callable
 
 from rclpy.node import Node
 
@@ -32,10 +40,41 @@ def _s(t) -> float:
     return time_to_ns(t) * 1e-9
 
 
+class StatusLine:
+    """One line of a terminal rewritten in place (`show`), kept below the lines printed
+    (`say`) meanwhile."""
+
+    def __init__(self, out=None):
+        self.out = out if out is not None else sys.stdout
+        self.text = ''
+
+    def show(self, text: str) -> None:
+        self.text = text
+        self.out.write('\r\x1b[K' + text)
+        self.out.flush()
+
+    def say(self, line: str) -> None:
+        self.out.write('\r\x1b[K' + line + '\n' + self.text)
+        self.out.flush()
+
+
+def so_far(m) -> str:
+    """A provisional label as the teacher reads it: `window 12: press? 40 % (0.62)`."""
+    return f'window {m.window_id}: {m.skill}? {round(100 * m.progress)} % ({m.confidence:.2f})'
+
+
 class Watcher(Node):
-    def __init__(self, say=print, wait_label_s: float = 3.0, **kwargs):
+    def __init__(
+        self,
+        say=print,
+        wait_label_s: float = 3.0,
+        status: Callable[[str], None] | None = None,
+        **kwargs,
+    ):
         super().__init__('kroco_watch', **kwargs)
         self.say = say
+        self.status = status  # a line rewritten in place, or None: provisional lines printed
+        self._so_far: dict[int, str] = {}  # window id -> provisional skill last printed
         self.wait_label_s = wait_label_s
         self.truth: list[Annotation] = []
         self.labels: list[Interval] = []
@@ -62,7 +101,16 @@ class Watcher(Node):
     def _on_label(self, m: SkillLabel) -> None:
         if m.provisional:  # a window still open: its final label is what is scored
             self.provisional += 1
+            if self.status is not None:
+                self.status(so_far(m))
+            elif self._so_far.get(m.window_id) != m.skill:
+                self._so_far[m.window_id] = m.skill
+                self.say(so_far(m))
             return
+        self._so_far.pop(m.window_id, None)
+        if self.status is not None:
+            asked = ' ?' if m.confidence < self.ask_below else ''
+            self.status(f'window {m.window_id}: {m.skill} ({m.confidence:.2f}){asked}')
         self.labels.append(Interval(m.window_id, m.skill, _s(m.start), _s(m.end), m.confidence))
 
     def _on_annotation(self, m: SkillAnnotation) -> None:
