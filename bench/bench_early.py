@@ -3,7 +3,7 @@ against seconds since its start, beside tslearn's non-myopic early classifier, b
 cross-validation over the windows and on environments held out whole.
 
     .venv/bin/python bench/bench_early.py [DATASET] [--folds 5] [--plot OUT.png]
-        [--no-peer] [--split cv|groups|both]
+        [--no-peer] [--split cv|groups|both] [--calibration]
 
 In each fold, a prefix model (core/recognition/prefix.py: the training windows' prefixes,
 fitted as the classifier fits it, SkillModel.prefix_model) and the final model are fitted
@@ -92,7 +92,42 @@ def ece(conf: np.ndarray, right: np.ndarray, bins: int = 10) -> tuple[float, lis
     return float(err), rows
 
 
-def run_split(tw, folds, C, ask_below, peer: bool) -> dict:
+class GroupCalibrated:
+    """The prefix model with its Platt sigmoids fitted to decision values out of folds of
+    whole environments (asking.py group_folds over the training prefixes' environments)
+    instead of stratified folds of prefix rows: what a held-out-group calibration of the
+    provisional confidence would give (`--calibration`). The model file keeps no
+    environment per prefix row, so the classifier cannot do this yet."""
+
+    def __init__(self, windows, skills, groups, C: float):
+        from sklearn.preprocessing import MinMaxScaler
+
+        from kroco_ros.core.recognition.prefix import prefix_training_set
+        from kroco_ros.core.recognition.svm import _fold_jobs, _run, make_pipeline
+        from kroco_ros.core.skills import SKILLS
+
+        Z, ys, gs = [], [], []
+        for w, sk, g in zip(windows, skills, groups):
+            z, s = prefix_training_set([w], [sk])
+            Z += list(z)
+            ys += s
+            gs += [g] * len(s)
+        Z = np.array(Z)
+        ids = np.array([SKILLS.index(x) for x in ys])
+        X = MinMaxScaler().fit_transform(Z)
+        everything = np.arange(len(ids))
+        folds = [(np.setdiff1d(everything, te), te) for te in group_folds(gs)]
+        k = len(np.unique(ids))
+        dec = np.zeros((len(ids), k * (k - 1) // 2))
+        _run(_fold_jobs(X, ids, C, 'scale', folds, dec))
+        self.pipe = make_pipeline(C, 'scale').fit(Z, ids, svm__oof_decision=dec)
+        self.classes_ = np.array([SKILLS[i] for i in np.unique(ids)], dtype=object)
+
+    def predict_proba(self, Z):
+        return self.pipe.predict_proba(Z)
+
+
+def run_split(tw, folds, C, ask_below, peer: bool, calibration: bool = False) -> dict:
     y, W = np.array(tw.skills), tw.windows
     out: dict = {
         'fraction': {f: [] for f in FRACTIONS},
@@ -106,6 +141,8 @@ def run_split(tw, folds, C, ask_below, peer: bool) -> dict:
         'early_right': [],
         'peer_earliness': [],
         'peer_early_right': [],
+        'gc_conf': [],
+        'gc_right': [],
     }
     for test in folds:
         train = np.setdiff1d(np.arange(len(y)), test)
@@ -113,6 +150,9 @@ def run_split(tw, folds, C, ask_below, peer: bool) -> dict:
         early = SkillModel(C=C).fit(p.features, p.skills)
         whole = SkillModel(C=C).fit(tw.features[train], y[train].tolist())
         out['final'] += list(whole.predict(tw.features[test]) == y[test])
+        if calibration:
+            env = np.asarray(tw.environments)
+            gc = GroupCalibrated([W[i] for i in train], y[train].tolist(), env[train], C)
         if peer:
             from peers.early import TslearnEarly
 
@@ -130,6 +170,11 @@ def run_split(tw, folds, C, ask_below, peer: bool) -> dict:
                 out['seconds'][s].append(right[len(FRACTIONS) + k])
             out['conf'] += list(conf[[z is not None for z in labels]])
             out['right'] += list(right[[z is not None for z in labels]])
+            if calibration:
+                gl, gconf = _read(gc, cuts)
+                ok = [z is not None for z in gl]
+                out['gc_conf'] += list(gconf[ok])
+                out['gc_right'] += [lab == y[i] for lab, o in zip(gl, ok) if o]
             # Committed: the first confident provisional label, else the final one.
             ticks = np.arange(CADENCE_S, w.duration, CADENCE_S)
             tl, tc = _read(early, [prefix(w, t) for t in ticks])
@@ -184,6 +229,17 @@ def report(name: str, r: dict, y: np.ndarray, peer: bool) -> None:
         )
     e, rows = ece(np.array(r['conf']), np.array(r['right'], bool))
     print(f'provisional confidence on held-out cuts: ECE {e:.3f} ({len(r["conf"])} cuts)')
+    _bins(rows)
+    if r['gc_conf']:
+        e, rows = ece(np.array(r['gc_conf']), np.array(r['gc_right'], bool))
+        print(
+            f'calibrated on folds of whole environments instead: ECE {e:.3f}, accuracy '
+            f'{np.mean(r["gc_right"]):.1%} of the cuts (as shipped: {np.mean(r["right"]):.1%})'
+        )
+        _bins(rows)
+
+
+def _bins(rows) -> None:
     for lo, hi, n, c, a in rows:
         print(
             f'  confidence {lo:.1f}-{hi:.1f}: {n:5d} cuts, mean confidence {c:.2f}, accuracy {a:.2f}'
@@ -197,6 +253,11 @@ def main() -> None:
     ap.add_argument('--plot', default=None)
     ap.add_argument('--no-peer', action='store_true')
     ap.add_argument('--split', choices=('cv', 'groups', 'both'), default='both')
+    ap.add_argument(
+        '--calibration',
+        action='store_true',
+        help='also a prefix model calibrated on folds of whole environments (ECE beside)',
+    )
     args = ap.parse_args()
     tw = windows_from_dataset(read_dataset(args.dataset))
     y = np.array(tw.skills)
@@ -216,7 +277,7 @@ def main() -> None:
     results = {}
     for name, folds in splits.items():
         t0 = time.perf_counter()
-        results[name] = run_split(tw, folds, C, ask_below, peer)
+        results[name] = run_split(tw, folds, C, ask_below, peer, args.calibration)
         report(name, results[name], y, peer)
         print(f'({time.perf_counter() - t0:.0f} s; load now {describe().rsplit(" ", 1)[1]})')
     if args.plot:

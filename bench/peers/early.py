@@ -110,7 +110,8 @@ class TslearnEarly:
 
     def _costs(self, x: np.ndarray) -> np.ndarray:
         t = len(x)
-        probs = self.peer_.get_cluster_probas(x)
+        with np.errstate(over='ignore'):  # tslearn's sigmoid of lamb * delta saturates
+            probs = self.peer_.get_cluster_probas(x)
         m = self.peer_.min_t
         return self.future_[t - m :] @ probs + self.cost_time_parameter * np.arange(
             t, self.length_ + 1
