@@ -264,6 +264,11 @@ def main() -> None:
     shipped = SkillModel.load(default_model_path())
     C, ask_below = shipped.C_, shipped.ask_below
     peer = not args.no_peer
+    if peer:
+        import importlib.util
+
+        if importlib.util.find_spec('tslearn') is None:
+            sys.exit('bench_early: the peer needs tslearn (make bench-deps), or pass --no-peer')
     splits = {}
     if args.split in ('cv', 'both'):
         order = np.random.default_rng(0).permutation(len(y))
