@@ -357,7 +357,6 @@ class SkillClassifier:
                 new.save(self.retrained_model_path)
             except OSError as e:
                 self._warn('save', f'retrained model not saved to {self.retrained_model_path}: {e}')
-        new.prefix_model()  # the provisional labels' (the previous one serves till it is fitted)
 
     def _in_model(self, up_to: int, version: int) -> None:
         """Tell each correction the new model contains that it does."""
@@ -438,7 +437,8 @@ class SkillClassifier:
         return self._pending == 0 and not self._retrain_wanted and not self._retraining_version
 
     def close(self, timeout: float = 10.0) -> None:
-        """Let a running retraining end (receipts sent), answer submitted corrections, stop."""
+        """Let a running retraining finish (its receipts are still sent), answer the
+        corrections already submitted, stop."""
         with self._lock:
             self._stopping = True
             self._idle.notify_all()

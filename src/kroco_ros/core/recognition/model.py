@@ -172,8 +172,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         with their skills (the teacher's corrections); model_version + 1. A skill the model
         did not know yet becomes a new class. The same C is kept (no new search), so a
         retraining costs one fit; with `extra_windows` (the k corrected windows, None where
-        not kept) and prefixes, their prefixes join the prefix model's, which is fitted
-        again by the next prefix_model() (the previous prefix model labels till then)."""
+        not kept) and prefixes, their prefixes join the prefix model's, fitted here too."""
         extra = (
             np.asarray(extra_windows_features, dtype=np.float64).reshape(-1, N_FEATURES)
             if np.size(extra_windows_features)
@@ -205,6 +204,8 @@ class SkillModel(ClassifierMixin, BaseEstimator):
             )
             ._with_prefixes(prefixes)
         )
+        if prefixes is not self.prefixes_:
+            new.prefix_model()
         return new
 
     def _with_prefixes(self, prefixes: Prefixes | None) -> SkillModel:
@@ -220,13 +221,8 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         p = self.prefixes_
         if p is None:
             return None
-        if p.fitted is None or p.stale:
-            try:
-                p.fitted = SkillModel(C=self.C_, gamma=self.gamma).fit(p.features, p.skills)
-            except ValueError:
-                if p.fitted is None:
-                    raise
-            p.stale = False  # a refit that failed leaves the previous prefix model
+        if p.fitted is None:
+            p.fitted = SkillModel(C=self.C_, gamma=self.gamma).fit(p.features, p.skills)
         return p.fitted
 
     def label_prefix(self, window: Samples) -> tuple[WindowLabel, list[str], float] | None:

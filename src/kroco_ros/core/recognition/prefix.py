@@ -7,9 +7,8 @@ calibrated on prefixes (the same Platt fit as the final model's, on these rows),
 provisional label's confidence says how little a short prefix tells; its novelty is
 measured against prefixes too. The final label of a closed window stays the final
 model's: the prefix model never changes it. A retraining on the teacher's corrections
-adds the corrected windows' prefixes (with the teacher's skill); the retraining thread
-fits the prefix model again once the final one is in use and receipted, the previous
-prefix model labelling meanwhile (SkillModel.retrained, prefix_model).
+adds the corrected windows' prefixes (with the teacher's skill) and fits the prefix model
+again (SkillModel.retrained).
 
 `progress` says how far into a typical window of the provisional skill the contact is:
 its duration so far over the median training window duration of that skill.
@@ -79,7 +78,6 @@ class Prefixes:
     skills: list[str]
     typical_duration_s: dict[str, float]
     fitted: Any = field(default=None, compare=False, repr=False)  # a SkillModel
-    stale: bool = field(default=False, compare=False, repr=False)  # fitted on fewer rows
 
     @classmethod
     def of(cls, windows: Sequence[Samples], skills: Sequence[str]) -> Prefixes:
@@ -89,18 +87,13 @@ class Prefixes:
     def with_windows(self, windows: Sequence[Samples | None], skills: Sequence[str]) -> Prefixes:
         """These prefixes and those of `windows` (the teacher's corrected windows, each with
         the skill the teacher gave; None where its samples are not kept): a retraining's
-        (SkillModel.retrained), stale until fitted again; this object, with its fitted
-        model, when none adds a row."""
+        (SkillModel.retrained). This object, with its fitted model, when none adds a row."""
         kept = [(w, s) for w, s in zip(windows, skills) if w is not None]
         Z, s = prefix_training_set([w for w, _ in kept], [s for _, s in kept])
         if not s:
             return self
         return Prefixes(
-            np.vstack([self.features, Z]),
-            self.skills + s,
-            dict(self.typical_duration_s),
-            fitted=self.fitted,  # labels until prefix_model() fits these (stale)
-            stale=True,
+            np.vstack([self.features, Z]), self.skills + s, dict(self.typical_duration_s)
         )
 
     def progress(self, skill: str, duration_s: float) -> float:
