@@ -8,15 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kroco_ros.core.recognition.classifier import SkillClassifier
-from kroco_ros.core.recognition.corrections import CorrectionStore
 from kroco_ros.core.recognition.model import SkillModel
 from kroco_ros.core.recognition.model_file import ModelError
 from kroco_ros.core.recognition.open_windows import OpenWindows
 from kroco_ros.core.recognition.prefix import prefix, prefixes
 from kroco_ros.core.recognition.segmentation import OnlineSegmenter, SegmentationParams
 from kroco_ros.core.samples import SAMPLE_FIELDS
-from support.windows import press_slide_model, receipts, synthetic_window
+from support.windows import press_slide_model, synthetic_window
 
 
 def _stream(seg, w, free_after=0.5, rate=200.0):
@@ -99,31 +97,6 @@ def test_a_prefix_model_labels_a_window_so_far_and_says_how_far_it_is(tmp_path):
     assert np.array_equal(again.prefixes_.features, model.prefixes_.features)
     retrained = model.retrained(model.training_features_[:2], ['press', 'press'])
     assert retrained.prefixes_.fitted is model.prefixes_.fitted
-
-
-def test_a_retraining_cuts_the_corrected_windows_into_the_prefix_model(tmp_path):
-    rng = np.random.default_rng(7)
-    model = press_slide_model(rng, 10, prefixes=True)
-    model.prefix_model()
-    store = CorrectionStore(tmp_path / 'corrections.sqlite')
-    c = SkillClassifier(model, store, warn=lambda k, t: None)
-    slide = synthetic_window('press_and_slide', rng, dur=1.6)
-    cuts = prefixes(slide)
-    before = [model.label_prefix(p)[0].skill for p in cuts]
-    assert before.count('press_and_slide') >= len(cuts) - 1  # read as what it looks like
-    c.label(slide, 1)
-    (got,) = receipts(c, [(1, 'press', 1)])  # the teacher: it was a press
-    assert got.stored and c.wait_idle(60) and c.model.model_version == model.model_version + 1
-    new = c.model
-    assert new.prefixes_.skills == model.prefixes_.skills + ['press'] * len(cuts)
-    assert new.prefixes_.fitted is not None  # fitted by the retraining, not while labelling
-    after = [new.label_prefix(p)[0].skill for p in cuts]
-    assert after.count('press') > before.count('press') and after.count('press') >= len(cuts) - 1
-    # Without the corrected window's samples the prefix model stays the one it was.
-    again = model.retrained(new.training_features_[-1:], ['press'])
-    assert again.prefixes_ is model.prefixes_
-    c.close()
-    store.close()
 
 
 def test_prefixes_are_cut_at_fractions_and_seconds():

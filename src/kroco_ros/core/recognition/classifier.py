@@ -34,7 +34,7 @@ from .corrections import CorrectionStore
 from .model import SkillModel
 from .model_file import ModelError
 from .receipt import IN_MODEL, MAX_TEACHER, REFUSED, RETRAIN_FAILED, STORED, Receipt
-from .store_rows import damaged_text, training_windows
+from .store_rows import damaged_text
 from .threads import lower_thread_priority, one_blas_thread
 from .window_checks import BadWindow, check_window
 
@@ -336,9 +336,9 @@ class SkillClassifier:
     def _retrain(self, up_to: int, version: int) -> None:
         assert self.store is not None  # called by the retraining thread only
         try:
-            Z, skills, windows = training_windows(self.store, up_to)
+            Z, skills = self.store.training_set(up_to)
             self._report_damaged()
-            new = self.base.retrained(Z, skills, windows)
+            new = self.base.retrained(Z, skills)
         except (ValueError, ModelError) as e:
             self._warn('retrain', f'retraining failed, the current model stays: {e}')
             self._failed(up_to, str(e))

@@ -163,16 +163,12 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         return self
 
     def retrained(
-        self,
-        extra_windows_features: np.ndarray,
-        extra_skills: Sequence[str],
-        extra_windows: Sequence[Samples | None] | None = None,
+        self, extra_windows_features: np.ndarray, extra_skills: Sequence[str]
     ) -> SkillModel:
         """A new model trained on this model's training set plus k extra (k, 33) feature rows
         with their skills (the teacher's corrections); model_version + 1. A skill the model
         did not know yet becomes a new class. The same C is kept (no new search), so a
-        retraining costs one fit; with `extra_windows` (the k corrected windows, None where
-        not kept) and prefixes, their prefixes join the prefix model's, fitted here too."""
+        retraining costs one fit."""
         extra = (
             np.asarray(extra_windows_features, dtype=np.float64).reshape(-1, N_FEATURES)
             if np.size(extra_windows_features)
@@ -184,10 +180,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         provenance = self._extra_metadata()
         n_extra = len(extra) + int(provenance.get('n_corrections', 0))
         base = self.trained_on.split(' + ')[0]
-        prefixes = self.prefixes_
-        if prefixes is not None and extra_windows:
-            prefixes = prefixes.with_windows(extra_windows, extra_skills)
-        new = (
+        return (
             SkillModel(
                 C=self.C_,
                 gamma=self.gamma,
@@ -202,11 +195,8 @@ class SkillModel(ClassifierMixin, BaseEstimator):
                 if self.training_groups_ is None
                 else self.training_groups_ + ['correction'] * len(extra_skills),
             )
-            ._with_prefixes(prefixes)
+            ._with_prefixes(self.prefixes_)
         )
-        if prefixes is not self.prefixes_:
-            new.prefix_model()
-        return new
 
     def _with_prefixes(self, prefixes: Prefixes | None) -> SkillModel:
         """This model with early recognition's prefixes (a retraining keeps the same ones,

@@ -6,9 +6,7 @@ than it), each prefix labelled with its window's skill. Its probabilities are th
 calibrated on prefixes (the same Platt fit as the final model's, on these rows), so a
 provisional label's confidence says how little a short prefix tells; its novelty is
 measured against prefixes too. The final label of a closed window stays the final
-model's: the prefix model never changes it. A retraining on the teacher's corrections
-adds the corrected windows' prefixes (with the teacher's skill) and fits the prefix model
-again (SkillModel.retrained).
+model's: the prefix model never changes it.
 
 `progress` says how far into a typical window of the provisional skill the contact is:
 its duration so far over the median training window duration of that skill.
@@ -83,18 +81,6 @@ class Prefixes:
     def of(cls, windows: Sequence[Samples], skills: Sequence[str]) -> Prefixes:
         Z, s = prefix_training_set(windows, skills)
         return cls(Z, s, typical_durations(windows, skills))
-
-    def with_windows(self, windows: Sequence[Samples | None], skills: Sequence[str]) -> Prefixes:
-        """These prefixes and those of `windows` (the teacher's corrected windows, each with
-        the skill the teacher gave; None where its samples are not kept): a retraining's
-        (SkillModel.retrained). This object, with its fitted model, when none adds a row."""
-        kept = [(w, s) for w, s in zip(windows, skills) if w is not None]
-        Z, s = prefix_training_set([w for w, _ in kept], [s for _, s in kept])
-        if not s:
-            return self
-        return Prefixes(
-            np.vstack([self.features, Z]), self.skills + s, dict(self.typical_duration_s)
-        )
 
     def progress(self, skill: str, duration_s: float) -> float:
         """How far into a typical window of `skill` a contact of `duration_s` is."""

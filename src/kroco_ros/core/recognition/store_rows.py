@@ -315,30 +315,3 @@ def kept_windows(
         except (DamagedRow, TypeError, ValueError):
             continue
     return out
-
-
-def training_windows(store, up_to_id: int | None = None) -> tuple[np.ndarray, list[str], list]:
-    """A CorrectionStore's training_set(up_to_id) with each row's window beside its
-    features (None when the stored samples cannot be read: the features still count), for
-    a retraining that also cuts the corrected windows into early recognition's prefixes
-    (issue 22). The rows are training_set's, damaged verdicts left out and recorded."""
-    with store._lock:
-        rows = store._db.execute(
-            'SELECT id, features, skill, samples FROM corrections WHERE id IN ('
-            f'{store._counted_sql(up_to_id)}) ORDER BY id'
-        ).fetchall()
-    Z, skills, windows = [], [], []
-    for row_id, f, skill, blob in rows:
-        try:
-            z, sk = store._features(row_id, f, blob), skill_of(skill)
-        except DamagedRow as e:
-            store._damaged(row_id, e)
-            continue
-        try:
-            w = window_of(blob) if blob is not None else None
-        except (DamagedRow, TypeError, ValueError):
-            w = None
-        Z.append(z)
-        skills.append(sk)
-        windows.append(w)
-    return (np.array(Z) if Z else np.empty((0, N_FEATURES))), skills, windows
