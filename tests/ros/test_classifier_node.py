@@ -204,20 +204,11 @@ def test_a_burst_of_a_thousand_windows_is_labelled_whole(graph):
 
 
 def test_windows_a_full_inbox_refuses_are_counted_and_warned_about_once(graph):
-    import threading
 
     node, _peer, pub, _corr, labels, _warnings, ex = graph
     # The labelling thread held up (a retraining hogging the core, a slow disk) with an
     # inbox of five: the burst beyond it is refused, counted, and said once.
-    gate, held = threading.Event(), threading.Event()
-    label = node.core.label
-
-    def held_up(*a):
-        held.set()
-        gate.wait(30)
-        return label(*a)
-
-    node.core.label = held_up
+    gate, held, _ = _hold_labeller(node)
     small = node.inbox
     small.max_items = 5
     said = []
@@ -298,7 +289,6 @@ def test_updates_still_queued_when_their_closed_window_comes_are_skipped(
     """A classifier behind (issue 21: each final label waited behind some 22 provisional
     ones): an open window's updates still in the inbox when its closed window arrives get
     no provisional label, so the final one comes sooner; they are still counted."""
-    import threading
 
     from kroco_ros.core.recognition.prefix import prefix
 
@@ -306,15 +296,7 @@ def test_updates_still_queued_when_their_closed_window_comes_are_skipped(
     with classifier_graph(ros_context, path, tmp_path / 'corrections.sqlite') as g:
         node, _peer, pub, _corr, labels, warnings, ex = g
         assert spin_until(ex, lambda: node.model.prefixes_.fitted is not None, 30)
-        gate, held = threading.Event(), threading.Event()
-        label = node.core.label
-
-        def held_up(*a):
-            held.set()
-            gate.wait(30)
-            return label(*a)
-
-        node.core.label = held_up
+        gate, held, label = _hold_labeller(node)
         rng = np.random.default_rng(12)
         pub.publish(window_to_msg(synthetic_window('press', rng, t0=T0), 90, 'base'))
         assert spin_until(ex, held.is_set, 30)  # the labeller is busy with window 90
@@ -334,3 +316,20 @@ def test_updates_still_queued_when_their_closed_window_comes_are_skipped(
         assert [(m.window_id, m.provisional) for m in labels] == [(90, False), (91, False)]
         assert node.open_updates == 3 and node.provisional == 0 and not warnings
         assert node._closing == {}
+
+
+def _hold_labeller(node):
+    """The labelling thread held up at its next window until the returned gate is set
+    (a retraining hogging the core, a slow disk): (gate, held, the real label)."""
+    import threading
+
+    gate, held = threading.Event(), threading.Event()
+    label = node.core.label
+
+    def held_up(*a):
+        held.set()
+        gate.wait(30)
+        return label(*a)
+
+    node.core.label = held_up
+    return gate, held, label
