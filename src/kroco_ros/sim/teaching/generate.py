@@ -207,8 +207,11 @@ def generate(
         for w in work:
             take(_worker(w))
         return out
-    # Each worker process makes its own PyBullet clients; imap keeps the order.
-    with multiprocessing.get_context('fork').Pool(jobs) as pool:
+    # Each worker process makes its own PyBullet clients; imap keeps the order. Forked from a
+    # fresh server process, not from this one: a fork of a process with threads (an rclpy
+    # executor, a test run's leftovers) can copy a held lock into the child and hang it
+    # (a CI run's `--jobs 2` did, for 600 s).
+    with multiprocessing.get_context('forkserver').Pool(jobs) as pool:
         for result in pool.imap(_worker, work, chunksize=1):
             take(result)
     return out
