@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import quat_conj, quat_mul, rotvec_between
+from ..geometry import matrix_to_quat, quat_conj, quat_mul, rotvec_between
 from ..samples import GRASP_UNKNOWN, Samples, resample_arrays
 from ..skills import skill_id
 from . import signals as sg
@@ -175,7 +175,7 @@ def _assemble(head: dict, c: _Contact, r: _Reading) -> SkillInstance:
     return SkillInstance(
         **head,
         task_position=c.p[0],
-        task_orientation=sg.matrix_to_quat(R),
+        task_orientation=matrix_to_quat(R),
         **scalars,
         **extra,
         unknown=r.unknown,

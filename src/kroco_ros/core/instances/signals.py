@@ -183,33 +183,6 @@ def frame(z: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """The unit quaternion (x y z w, w >= 0) of a rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=np.float64)
-    tr = float(np.trace(R))
-    diag = [tr, R[0, 0], R[1, 1], R[2, 2]]
-    k = int(np.argmax(diag))
-    if k == 0:
-        w = 0.5 * np.sqrt(1.0 + tr)
-        q = [
-            (R[2, 1] - R[1, 2]) / (4 * w),
-            (R[0, 2] - R[2, 0]) / (4 * w),
-            (R[1, 0] - R[0, 1]) / (4 * w),
-            w,
-        ]
-    else:
-        i = k - 1
-        j, m = (i + 1) % 3, (i + 2) % 3
-        r = 0.5 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[m, m])
-        q = [0.0, 0.0, 0.0, (R[m, j] - R[j, m]) / (4 * r)]
-        q[i] = r
-        q[j] = (R[j, i] + R[i, j]) / (4 * r)
-        q[m] = (R[m, i] + R[i, m]) / (4 * r)
-    out = np.array(q, dtype=np.float64)
-    out /= np.linalg.norm(out)
-    return -out if out[3] < 0 else out
-
-
 def thin(n: int, most: int) -> np.ndarray:
     """At most `most` indices of range(n), evenly spread, first and last kept."""
     if n <= most:
