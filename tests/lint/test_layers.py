@@ -125,3 +125,40 @@ def test_the_walk_sees_imports():
     assert _part('kroco_ros.core.samples') == 'core'
     assert _part('kroco_ros.sim.ballbox.task') == 'sim.ballbox'
     assert _part('kroco_ros.launch') == 'launch'
+
+
+#: The executor knows only what a real robot would (issue 25): the skill instance, the
+#: measured wrench and pose; never the simulator's scene or the scripted teacher's plans.
+EXECUTOR = PACKAGE / 'core' / 'execution'
+EXECUTOR_NEVER = ('kroco_ros.sim', 'pybullet', 'pybullet_data', 'pybullet_utils', 'rclpy')
+
+
+def _all_imports(path: Path) -> list[tuple[int, str]]:
+    """(line, module) of every import in the file, third-party ones too."""
+    out = _imports(path) if path.is_relative_to(PACKAGE) else []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.append((node.lineno, node.module))
+    return out
+
+
+@pytest.mark.parametrize(
+    'path', sorted(EXECUTOR.rglob('*.py')), ids=lambda p: str(p.relative_to(PACKAGE))
+)
+def test_the_executor_never_imports_the_simulator(path: Path):
+    bad = [
+        f'line {line}: {mod}'
+        for line, mod in _all_imports(path)
+        if any(mod == n or mod.startswith(n + '.') for n in EXECUTOR_NEVER)
+    ]
+    assert not bad, 'the executor imports the simulator: ' + '; '.join(bad)
+
+
+def test_the_executor_rule_sees_a_simulator_import(tmp_path):
+    f = PACKAGE / 'core' / 'execution' / '__init__.py'
+    assert f.exists(), 'the rule above must have files to check'
+    probe = tmp_path / 'probe.py'
+    probe.write_text('import pybullet as p\nfrom pybullet_utils import bullet_client\n')
+    assert {m for _, m in _all_imports(probe)} >= {'pybullet', 'pybullet_utils'}
