@@ -38,12 +38,13 @@ class ExecutionLimits:
 
     max_force_n: float = 35.0  # any measured force above this: fail at once
     force_margin: float = 1.6  # a skill's force above margin x its set-point + 3 N: fail
-    approach_speed: float = 0.015  # [m/s] guarded approach of the force skills
+    approach_speed: float = 0.01  # [m/s] guarded approach of the force skills
     touch_speed: float = 0.01  # [m/s] a touch's guarded approach
     max_speed: float = 0.10  # [m/s] free motions and retreats; a taught path is slowed to it
     contact_n: float = 2.0  # [N] contact: the tared force against the approach above this
-    search_m: float = 0.10  # the guarded approach gives up after this far
-    clearance_m: float = 0.03  # the approach starts and the retreat ends this far off
+    search_m: float = 0.12  # the guarded approach gives up after this far
+    clearance_m: float = 0.06  # the approach starts and the retreat ends this far off (a
+    # program's moves end there: more than an object moved by 5 cm)
     tare_s: float = 0.1  # the force is tared over this long, standing still, at the start
     ramp_s: float = 0.4  # the force set-point ramps up over this long after contact
     force_ki: float = 2.0  # [1/s] integral gain on the force error
@@ -170,11 +171,14 @@ class SkillController:
         self.trace.append((m.t, self.phase, f_along, self.f_cmd))
         if f_tared > lim.max_force_n:
             return self.fail(f'force {f_tared:.1f} N above max_force_n {lim.max_force_n:g}', m)
-        if math.isfinite(self.set_force) and self.phase in (CONTACT, SKILL):
+        if math.isfinite(self.set_force) and self.phase == SKILL:
             cap = lim.force_margin * self.set_force + 3.0
             if f_along > cap:
                 return self.fail(f'force {f_along:.1f} N above {cap:.1f} N (set-point margin)', m)
-        if m.t - self.t0 > self.time_limit:
+        # The instance's limit covers the search for a moved object and the skill; the
+        # approach from the program's clearance comes on top.
+        allowance = lim.tare_s + lim.clearance_m / self.speed
+        if m.t - self.t0 > self.time_limit + allowance:
             return self.fail(f'time limit {self.time_limit:.1f} s in phase {self.phase}', m)
         if self.phase == APPROACH:
             return self._approach(m)
@@ -200,7 +204,7 @@ class SkillController:
         lim = self.limits
         if m.t - self.t0 <= lim.tare_s:
             return Command(self.start_p.copy(), self.q.copy(), np.zeros(3), np.zeros(3))
-        if self.pressing(m) > self.contact_threshold:
+        if self.contact_reached(m):
             self.contact_p = m.position.copy()
             self.f_contact = self.f_cmd = max(self.pressing(m), 0.0)
             self._enter(CONTACT, m)
@@ -211,6 +215,9 @@ class SkillController:
         s = self.speed * (m.t - self.t0 - lim.tare_s)
         self.target = self.start_p + s * self.approach_dir
         return Command(self.target.copy(), self.q.copy(), np.zeros(3), np.zeros(3))
+
+    def contact_reached(self, m: Measured) -> bool:
+        return self.pressing(m) > self.contact_threshold
 
     def _on_contact(self, m: Measured) -> Command:
         return self._contact(m)

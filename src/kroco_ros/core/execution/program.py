@@ -28,9 +28,9 @@ from ..commanding import unit_quaternion
 from ..instances.instance import SkillInstance
 from ..instances.yaml_form import InstanceFileError, _Dumper, from_yaml_dict, to_yaml_dict
 from ..samples import Samples
+from .controllers import ExecutionLimits
 
 VERSION = 1
-CLEARANCE_M = 0.03  # a program's move ends this far off the taught contact
 
 
 class ProgramError(ValueError):
@@ -205,7 +205,7 @@ def _pose_at(window: Samples, p: np.ndarray) -> np.ndarray:
     return np.asarray(window.orientation[k], dtype=float)
 
 
-def approach_pose(inst: SkillInstance, window: Samples) -> Move:
+def approach_pose(inst: SkillInstance, window: Samples, clearance_m: float) -> Move:
     """Where a skill's approach starts: clearance_m off the taught first contact, back
     along the approach (the touch's approach, else the normal), with the tool's taught
     orientation there."""
@@ -213,7 +213,7 @@ def approach_pose(inst: SkillInstance, window: Samples) -> Move:
     back = -d if d.any() else np.asarray(inst.contact_normal)
     if not back.any():
         back = np.array([0.0, 0.0, 1.0])
-    p = inst.task_position + CLEARANCE_M * back / np.linalg.norm(back)
+    p = inst.task_position + clearance_m * back / np.linalg.norm(back)
     return Move(p, _pose_at(window, inst.task_position))
 
 
@@ -221,6 +221,7 @@ def program_from_session(
     taught: list[tuple[SkillInstance, Samples]],
     frame_id: str = '',
     scene: dict[str, str] | None = None,
+    clearance_m: float = ExecutionLimits().clearance_m,
 ) -> Program:
     """The program of a taught session: per window, a move to its approach pose, a
     gripper command where the finger width changed since the window before, the skill."""
@@ -228,7 +229,7 @@ def program_from_session(
     width = math.nan
     for inst, window in taught:
         w0 = float(window.gripper_width[0]) if len(window) else math.nan
-        steps.append(approach_pose(inst, window))
+        steps.append(approach_pose(inst, window, clearance_m))
         if math.isfinite(w0) and not (abs(w0 - width) < 0.2):
             steps.append(Gripper(round(min(max(w0, 0.0), 1.0), 3)))
         steps.append(inst)

@@ -10,6 +10,7 @@ import numpy as np
 from ..geometry import quat_to_matrix
 from ..instances.instance import SkillInstance
 from .controllers import (
+    APPROACH,
     SKILL,
     Command,
     ExecutionLimits,
@@ -18,6 +19,7 @@ from .controllers import (
     unit,
 )
 
+STOP_LATENCY_S = 0.02  # [s] a touch stops this long after it decides to
 SETTLE_S = 0.2  # [s] a slide or a push stands this long at its path's end
 
 
@@ -44,6 +46,15 @@ class Touch(SkillController):
         if not math.isfinite(self.inst.threshold) or self.inst.threshold <= 0:
             return 'no threshold'
         return ''
+
+    def contact_reached(self, m: Measured) -> bool:
+        """The force, extrapolated over the latency of a stop, at the threshold."""
+        f = self.pressing(m)
+        recent = [(t, x) for t, p, x, _ in self.trace[-6:] if p == APPROACH]
+        rate = 0.0
+        if len(recent) >= 2 and recent[-1][0] > recent[0][0]:
+            rate = max((recent[-1][1] - recent[0][1]) / (recent[-1][0] - recent[0][0]), 0.0)
+        return f + rate * STOP_LATENCY_S >= self.contact_threshold
 
     def _on_contact(self, m: Measured) -> Command:
         return self._start_retreat(m)
