@@ -20,10 +20,9 @@ def taught_press():
 @pytest.mark.parametrize(
     'change',
     [
-        SceneChange((0.02, -0.01, 0.035), yaw_deg=10.0),
         SceneChange((-0.02, 0.02, -0.04), yaw_deg=-15.0, stiffness=30000.0),
     ],
-    ids=['up', 'down-soft'],
+    ids=['down-soft'],
 )
 def test_a_press_on_a_moved_block_reaches_and_holds_its_force(taught_press, change):
     inst, samples, program = taught_press
@@ -53,3 +52,19 @@ def test_a_touch_on_a_lowered_block_stops_within_1_n_of_its_threshold():
     (touch,) = [r.controller for r in run.runner.results if r.kind == 'touch']
     peak = max(touch.phase_forces('approach').max(), touch.phase_forces('retreat').max())
     assert abs(peak - inst.threshold) < 1.0, (peak, inst.threshold)
+
+
+def test_kroco_execute_runs_a_program_file_on_a_moved_scene(taught_press, tmp_path, capsys):
+    from kroco_ros.cli import main
+    from kroco_ros.core.execution import write_program
+
+    path = tmp_path / 'press.yaml'
+    write_program(path, taught_press[2])
+    rc = main(['execute', str(path), '--move', '0.02', '-0.01', '0.035', '--yaw', '10', '--seed', '1'])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert 'step 3 press: done' in out and out.strip().endswith('done')
+    bad = path.read_text().replace('skill: press', 'skill: squeeze')
+    (tmp_path / 'bad.yaml').write_text(bad)
+    assert main(['execute', str(tmp_path / 'bad.yaml')]) == 2
+    assert 'step 3: skill:' in capsys.readouterr().err

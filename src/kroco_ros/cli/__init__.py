@@ -39,6 +39,10 @@ _HELP: dict[str, str] = {
         'read the skill instance (task frame, set-points, path) of every window of a '
         'dataset or a recording into YAML'
     ),
+    'execute': (
+        'run a task program (from `kroco instances --program`) in the simulator, the '
+        'scene changed from where it was taught'
+    ),
     'calibrate-payload': (
         "identify a held tool's mass, centre of mass and the sensor bias from still poses"
     ),

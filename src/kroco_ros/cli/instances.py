@@ -1,5 +1,7 @@
 """`kroco instances SOURCE -o FILE.yaml`: the skill instance of every contact window of a
-dataset or a recording, as YAML (docs/skills.md).
+dataset or a recording, as YAML (docs/skills.md); with `--program`, the task program of
+the taught session instead (docs/execution.md: the windows in order, a move to each one's
+approach and the gripper's changes between them), for `kroco execute`.
 
 A dataset (.h5, KROCO layout): every entry is a window, its skill the entry's label, its
 window id the entry's index. A recording (a rosbag2 directory): the windows `kroco label`
@@ -35,6 +37,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--namespace', default='', help='a recording: the namespace the graph ran in'
     )
+    parser.add_argument(
+        '--program',
+        action='store_true',
+        help='write a task program (docs/execution.md) for `kroco execute` instead',
+    )
+    parser.add_argument(
+        '--entry',
+        metavar='KEY',
+        help='a dataset: only this entry (its key under /data; a program needs one)',
+    )
     add_profile_argument(
         parser,
         help="a recording: the segmenter's sensor profile it was made with (default: the "
@@ -48,22 +60,36 @@ def run(args: argparse.Namespace) -> int:
     source = Path(args.source)
     if not source.exists():
         raise CliError(f'{source}: no such file or directory')
-    windows = _from_bag(args, source) if source.is_dir() else _from_dataset(args, source)
-    instances = []
+    scene: dict[str, str] = {}
+    if source.is_dir():
+        windows = _from_bag(args, source)
+    else:
+        windows = _from_dataset(args, source, scene)
+    if args.program and not source.is_dir() and args.entry is None:
+        raise CliError('a program from a dataset needs --entry KEY (one taught session)')
+    instances, taught = [], []
     for window_id, skill, samples, version in windows:
         try:
             instances.append(extract(samples, skill, window_id, model_version=version))
         except ValueError as e:
             raise CliError(f'{source}: window {window_id}: {e}') from None
+        taught.append((instances[-1], samples))
     try:
-        write_instances(args.output, instances)
+        if args.program:
+            from kroco_ros.core.execution import program_from_session, write_program
+
+            write_program(args.output, program_from_session(taught, scene=scene))
+        else:
+            write_instances(args.output, instances)
     except OSError as e:
         raise CliError(f'cannot write {args.output}: {e.strerror or e}') from None
+    if args.program:
+        print(f'a program of {len(instances)} skills written to {args.output}')
     _summary(instances, args.output)
     return 0
 
 
-def _from_dataset(args, source: Path):
+def _from_dataset(args, source: Path, scene: dict[str, str]):
     from kroco_ros.core.recognition.dataset import DatasetError, read_dataset
 
     try:
@@ -72,6 +98,12 @@ def _from_dataset(args, source: Path):
         raise CliError(str(e)) from None
     for key, why in ds.skipped:
         print(f'warning: skipped {source}: /data/{key}: {why}', file=sys.stderr)
+    if args.entry is not None:
+        chosen = [it for it in ds.interactions if it.key == str(args.entry)]
+        if not chosen:
+            raise CliError(f'{source}: no entry {args.entry!r} under /data')
+        scene.update(environment=chosen[0].environment, tool=chosen[0].tool)
+        return [(int(it.key) if it.key.isdigit() else 0, it.skill, it.samples, 0) for it in chosen]
     return [
         (int(it.key) if it.key.isdigit() else k, it.skill, it.samples, 0)
         for k, it in enumerate(ds.interactions)
