@@ -5,6 +5,7 @@ say, since it was moved."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -195,3 +196,41 @@ def test_a_program_round_trips_and_a_bad_field_names_its_line():
         loads(bad)
     with pytest.raises(ProgramError, match=r'step 1: move\.speed'):
         loads(text.replace('speed: 0.05', 'speed: -1'))
+
+
+def test_a_program_from_a_session_keeps_the_taught_free_path_round_the_object():
+    from kroco_ros.core.execution import Gripper, program_from_session
+    from kroco_ros.core.samples import Samples
+
+    # Back 10 cm, down 8 cm, forward to the contact 1 cm before the box's face, push 5 cm.
+    legs = [[0.5, 0, 0.1], [0.4, 0, 0.1], [0.4, 0, 0.02], [0.49, 0, 0.02], [0.54, 0, 0.02]]
+    p = np.concatenate([np.linspace(a, b, 50, endpoint=False) for a, b in itertools.pairwise(legs)])
+    n = len(p)
+    window = Samples(
+        np.arange(n) / 50.0,
+        p,
+        np.tile(DOWN_Q, (n, 1)),
+        np.zeros((n, 3)),
+        np.zeros((n, 3)),
+        np.full(n, 0.2),
+        np.full(n, -1, dtype=np.int8),
+    )
+    inst = SkillInstance(1, 'push', task_position=p[150], contact_normal=[-1, 0, 0])
+    prog = program_from_session([(inst, window)])
+    moves = [s.position for s in prog.steps if isinstance(s, Move)]
+    assert isinstance(prog.steps[-2], Gripper) and prog.steps[-1] is inst
+    # The corners are kept (within 5 mm), the approach ends 6 cm before the contact.
+    for corner in legs[1:3]:
+        assert min(np.linalg.norm(m - corner) for m in moves) < 0.005
+    assert np.allclose(moves[-1], [0.43, 0.0, 0.02])
+    assert all(m[0] <= 0.5 for m in moves[1:])  # never through the box
+
+
+def test_a_free_move_that_hits_something_fails():
+    prog = Program([Move(np.array([0.5, 0.0, -0.05]), DOWN_Q), press(5.0)])
+    runner = ProgramRunner(prog)
+    plant = Plant(height=0.0, start=0.03)
+    while plant.t < 10.0 and not runner.ended:
+        plant.run(runner.step(plant.measured()))
+    assert runner.outcome == 'failed' and 'in a free move' in runner.reason
+    assert plant.p[2] > -0.002  # stopped within 2 mm of the surface, not 5 cm into it

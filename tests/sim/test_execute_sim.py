@@ -60,11 +60,14 @@ def test_kroco_execute_runs_a_program_file_on_a_moved_scene(taught_press, tmp_pa
 
     path = tmp_path / 'press.yaml'
     write_program(path, taught_press[2])
-    rc = main(['execute', str(path), '--move', '0.02', '-0.01', '0.035', '--yaw', '10', '--seed', '1'])
+    rc = main(
+        ['execute', str(path), '--move', '0.02', '-0.01', '0.035', '--yaw', '10', '--seed', '1']
+    )
     out = capsys.readouterr().out
     assert rc == 0, out
-    assert 'step 3 press: done' in out and out.strip().endswith('done')
+    assert 'press: done' in out and out.strip().endswith('done')
     bad = path.read_text().replace('skill: press', 'skill: squeeze')
     (tmp_path / 'bad.yaml').write_text(bad)
     assert main(['execute', str(tmp_path / 'bad.yaml')]) == 2
-    assert 'step 3: skill:' in capsys.readouterr().err
+    line = next(k + 1 for k, t in enumerate(bad.splitlines()) if t.startswith('- skill'))
+    assert f"line {line}: step 4: skill: unknown skill 'squeeze'" in capsys.readouterr().err

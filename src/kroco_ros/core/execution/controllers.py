@@ -30,6 +30,7 @@ from ..instances.instance import SkillInstance
 APPROACH, CONTACT, SKILL, RETREAT = 'approach', 'contact', 'skill', 'retreat'
 DONE, FAILED, ABORTED = 'done', 'failed', 'aborted'
 ENDED = (DONE, FAILED, ABORTED)
+MOVED_M = 0.05  # an object may have moved this far: its search's time comes on top
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,7 @@ class ExecutionLimits:
     max_force_n: float = 35.0  # any measured force above this: fail at once
     force_margin: float = 1.6  # a skill's force above margin x its set-point + 3 N: fail
     approach_speed: float = 0.01  # [m/s] guarded approach of the force skills
-    touch_speed: float = 0.01  # [m/s] a touch's guarded approach
+    touch_speed: float = 0.005  # [m/s] a touch's guarded approach (its impact: about 1 N)
     max_speed: float = 0.10  # [m/s] free motions and retreats; a taught path is slowed to it
     contact_n: float = 2.0  # [N] contact: the tared force against the approach above this
     search_m: float = 0.12  # the guarded approach gives up after this far
@@ -47,7 +48,7 @@ class ExecutionLimits:
     # program's moves end there: more than an object moved by 5 cm)
     tare_s: float = 0.1  # the force is tared over this long, standing still, at the start
     ramp_s: float = 0.4  # the force set-point ramps up over this long after contact
-    force_ki: float = 2.0  # [1/s] integral gain on the force error
+    force_ki: float = 5.0  # [1/s] integral gain on the force error
     default_hold_s: float = 1.0  # a press's hold when the instance does not give it
     default_time_limit_s: float = 30.0
     max_depth_m: float = 0.03  # in contact, the tool going this far past the contact: fail
@@ -117,6 +118,7 @@ class SkillController:
         self.target = np.zeros(3)
         self.f_cmd = self.f_contact = 0.0
         self._integral = 0.0
+        self._t_force = math.nan  # the last force-control step's time
         self.peak = 0.0  # the largest tared force magnitude measured
         self.trace: list[tuple[float, str, float, float]] = []  # t, phase, force, set-point
 
@@ -146,7 +148,8 @@ class SkillController:
         """Force `f_ref` along the approach, the position across it at `lateral`."""
         a = self.approach_dir
         f = self.pressing(m)
-        dt = 1.0 / 250.0 if not self.trace else max(m.t - self.trace[-1][0], 1e-4)
+        dt = min(max(m.t - self._t_force, 0.0), 0.05) if math.isfinite(self._t_force) else 0.0
+        self._t_force = m.t
         self._integral = float(np.clip(self._integral + (f_ref - f) * dt, -10.0, 10.0))
         self.f_cmd = max(f_ref + self.limits.force_ki * self._integral, 0.0)
         along = float((m.position - lateral) @ a)
@@ -172,12 +175,12 @@ class SkillController:
         if f_tared > lim.max_force_n:
             return self.fail(f'force {f_tared:.1f} N above max_force_n {lim.max_force_n:g}', m)
         if math.isfinite(self.set_force) and self.phase == SKILL:
-            cap = lim.force_margin * self.set_force + 3.0
+            cap = self.force_cap()
             if f_along > cap:
                 return self.fail(f'force {f_along:.1f} N above {cap:.1f} N (set-point margin)', m)
         # The instance's limit covers the search for a moved object and the skill; the
         # approach from the program's clearance comes on top.
-        allowance = lim.tare_s + lim.clearance_m / self.speed
+        allowance = lim.tare_s + (lim.clearance_m + MOVED_M) / self.speed
         if m.t - self.t0 > self.time_limit + allowance:
             return self.fail(f'time limit {self.time_limit:.1f} s in phase {self.phase}', m)
         if self.phase == APPROACH:
@@ -191,6 +194,10 @@ class SkillController:
 
     def _depth_allowance(self) -> float:
         return 0.0
+
+    def force_cap(self) -> float:
+        """In the skill phase, a force against the approach above this fails."""
+        return self.limits.force_margin * self.set_force + 3.0
 
     def _tare_open(self, m: Measured) -> bool:
         """Tare the bias over the first tare_s (standing still); True while it does."""

@@ -33,6 +33,9 @@ from .controllers import ExecutionLimits
 VERSION = 1
 
 
+VIA_TOL_M = 0.005  # a program's free motion keeps within this of the taught one
+
+
 class ProgramError(ValueError):
     """A program file that cannot be read: one line, naming the line and the field."""
 
@@ -217,18 +220,61 @@ def approach_pose(inst: SkillInstance, window: Samples, clearance_m: float) -> M
     return Move(p, _pose_at(window, inst.task_position))
 
 
+def _simplified(points: np.ndarray, tol: float) -> list[int]:
+    """The indices of `points` a polyline through them keeps within `tol` (Ramer, Douglas
+    and Peucker), the first and the last always."""
+    keep = {0, len(points) - 1}
+    stack = [(0, len(points) - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        seg = points[b] - points[a]
+        n = float(np.linalg.norm(seg))
+        rel = points[a + 1 : b] - points[a]
+        if n > 1e-9:
+            rel = rel - np.outer(rel @ seg / n**2, seg)
+        d = np.linalg.norm(rel, axis=1)
+        k = int(np.argmax(d))
+        if d[k] > tol:
+            keep.add(a + 1 + k)
+            stack += [(a, a + 1 + k), (a + 1 + k, b)]
+    return sorted(keep)
+
+
+def free_path(inst: SkillInstance, window: Samples, clearance_m: float) -> list[Move]:
+    """The taught free motion before the first contact, as via poses (kept within 5 mm),
+    up to where it comes within 1.5 x clearance_m of the contact: a straight move from
+    elsewhere could pass through the object (round a box to its far side)."""
+    if not len(window):
+        return []
+    d = np.linalg.norm(window.position - inst.task_position, axis=1)
+    at = np.flatnonzero(d < 0.001)
+    if not len(at):
+        return []
+    p = np.asarray(window.position[: at[0] + 1], dtype=float)
+    far = np.flatnonzero(d[: at[0] + 1] > 1.5 * clearance_m)
+    if not len(far):
+        return []
+    p = p[: far[-1] + 1]
+    keep = _simplified(p, VIA_TOL_M)[1:]  # the first: where the tool already was
+    return [Move(p[k], np.asarray(window.orientation[k], dtype=float)) for k in keep]
+
+
 def program_from_session(
     taught: list[tuple[SkillInstance, Samples]],
     frame_id: str = '',
     scene: dict[str, str] | None = None,
     clearance_m: float = ExecutionLimits().clearance_m,
 ) -> Program:
-    """The program of a taught session: per window, a move to its approach pose, a
-    gripper command where the finger width changed since the window before, the skill."""
+    """The program of a taught session: per window, moves along its taught free motion
+    (what the window holds of it) to its approach pose, a gripper command where the
+    finger width changed since the window before, the skill."""
     steps: list[Step] = []
     width = math.nan
     for inst, window in taught:
         w0 = float(window.gripper_width[0]) if len(window) else math.nan
+        steps += free_path(inst, window, clearance_m)
         steps.append(approach_pose(inst, window, clearance_m))
         if math.isfinite(w0) and not (abs(w0 - width) < 0.2):
             steps.append(Gripper(round(min(max(w0, 0.0), 1.0), 3)))

@@ -29,6 +29,7 @@ MOVE_TOL_M = 0.003  # a move is done within this of its pose
 MOVE_TOL_RAD = 0.03
 GRIPPER_S = 1.0  # [s] a gripper command is given this long
 MOVE_SLACK_S = 3.0  # a move may take this much longer than at its speed
+MOVE_FORCE_N = 10.0  # a free move measuring more (tared at its start): a collision, fails
 
 
 @dataclass
@@ -42,7 +43,7 @@ class StepResult:
     t_start: float = 0.0
     t_end: float = 0.0
     peak_force: float = 0.0
-    controller: object = field(default=None, repr=False)
+    controller: SkillController | None = field(default=None, repr=False)
 
 
 class ProgramRunner:
@@ -57,6 +58,7 @@ class ProgramRunner:
         self._t_step = math.nan
         self._from: tuple[np.ndarray, np.ndarray] | None = None
         self._abort = ''
+        self._tare = np.zeros(3)
 
     @property
     def ended(self) -> bool:
@@ -91,6 +93,7 @@ class ProgramRunner:
         if math.isnan(self._t_step):
             self._t_step = m.t
             self._from = (m.position.copy(), m.orientation.copy())
+            self._tare = m.force.copy()
             if isinstance(step, SkillInstance):
                 try:
                     self._ctl = make_controller(step, self.limits)
@@ -122,6 +125,10 @@ class ProgramRunner:
         cmd = Command(
             p0 + s * (step.position - p0), slerp(q0, step.orientation, s), np.zeros(3), np.zeros(3)
         )
+        f = float(np.linalg.norm(m.force - self._tare))
+        if f > MOVE_FORCE_N:
+            self._finish(m, FAILED, f'{f:.1f} N in a free move (above {MOVE_FORCE_N:g} N)')
+            return hold(m)
         near = np.linalg.norm(m.position - step.position) < MOVE_TOL_M
         turned = np.linalg.norm(rotvec_between(m.orientation, step.orientation)) < MOVE_TOL_RAD
         if t >= span and near and turned:

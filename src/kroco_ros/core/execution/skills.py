@@ -20,7 +20,11 @@ from .controllers import (
 )
 
 STOP_LATENCY_S = 0.02  # [s] a touch stops this long after it decides to
+STOP_AHEAD_N = 0.5  # [N] and looks at most this far ahead
 SETTLE_S = 0.2  # [s] a slide or a push stands this long at its path's end
+PUSH_TOL_M = 0.002  # a push is done this close to its distance
+PUSH_FORCE_MARGIN = 2.5  # a push fails above this x its taught force + 5 N
+PUSH_EXTRA_S = 1.5  # [s] a push may go on this long after its path to reach its distance
 
 
 class Touch(SkillController):
@@ -48,13 +52,16 @@ class Touch(SkillController):
         return ''
 
     def contact_reached(self, m: Measured) -> bool:
-        """The force, extrapolated over the latency of a stop, at the threshold."""
+        """The force, extrapolated over the latency of a stop (at most STOP_AHEAD_N, and
+        only once in contact for a few samples: an impact's first step is no trend), at
+        the threshold."""
         f = self.pressing(m)
-        recent = [(t, x) for t, p, x, _ in self.trace[-6:] if p == APPROACH]
-        rate = 0.0
-        if len(recent) >= 2 and recent[-1][0] > recent[0][0]:
-            rate = max((recent[-1][1] - recent[0][1]) / (recent[-1][0] - recent[0][0]), 0.0)
-        return f + rate * STOP_LATENCY_S >= self.contact_threshold
+        recent = [(t, x) for t, p, x, _ in self.trace[-4:] if p == APPROACH]
+        ahead = 0.0
+        if len(recent) == 4 and min(x for _, x in recent) > self.limits.contact_n:
+            rate = (recent[-1][1] - recent[0][1]) / max(recent[-1][0] - recent[0][0], 1e-3)
+            ahead = min(max(rate * STOP_LATENCY_S, 0.0), STOP_AHEAD_N)
+        return f + ahead >= self.contact_threshold
 
     def _on_contact(self, m: Measured) -> Command:
         return self._start_retreat(m)
@@ -155,14 +162,25 @@ class Push(_PathSkill):
     def _depth_allowance(self) -> float:
         return float(np.max(np.abs(self.path @ self.approach_dir))) if len(self.path) else 0.0
 
+    def force_cap(self) -> float:
+        """An object may be harder to push than taught (another ground, heavier): the
+        cap is wider than a press's, still under max_force_n."""
+        return PUSH_FORCE_MARGIN * self.set_force + 5.0
+
     def _on_contact(self, m: Measured) -> Command:
         self._enter(SKILL, m)
         return self._skill(m)
 
     def _skill(self, m: Measured) -> Command:
         t = m.t - self.t_phase
-        if t >= self.path_end_s + SETTLE_S:
-            return self._start_retreat(m)
+        end = self.path_end_s
+        if t >= end + SETTLE_S:
+            # On until the tool has gone the taught distance (the object's friction holds
+            # it back against the spring), at most PUSH_EXTRA_S.
+            gone = float((m.position - self.contact_p) @ self.d)
+            want = float(self.path[-1] @ self.d)
+            if gone >= want - PUSH_TOL_M or t >= end + PUSH_EXTRA_S:
+                return self._start_retreat(m)
         f = self.set_force if math.isfinite(self.set_force) else 0.0
         ramp = min(t / self.limits.ramp_s, 1.0)
         return Command(

@@ -44,10 +44,16 @@ class SceneChange:
 
     @classmethod
     def random(
-        cls, rng: np.random.Generator, max_m: float = 0.05, max_deg: float = 15.0, tilt=False
+        cls,
+        rng: np.random.Generator,
+        max_m: float = 0.05,
+        max_deg: float = 15.0,
+        tilt: bool = False,
+        vertical: bool = True,
     ) -> SceneChange:
-        """Moved by up to `max_m` (a point in a ball) and turned by up to `max_deg`."""
-        d = rng.normal(size=3)
+        """Moved by up to `max_m` (a point in a ball; in a disc without `vertical`, for
+        objects resting on the table) and turned by up to `max_deg`."""
+        d = rng.normal(size=3) * [1.0, 1.0, 1.0 if vertical else 0.0]
         d *= max_m * rng.uniform() ** (1 / 3) / np.linalg.norm(d)
         yaw = float(rng.uniform(-max_deg, max_deg))
         return cls(tuple(float(v) for v in d), yaw, yaw if tilt else 0.0)  # type: ignore[arg-type]

@@ -1,0 +1,158 @@
+"""Per skill: how often the executor does a taught skill on a scene changed from where it
+was taught, beside replaying the taught trajectory in position control (the baseline),
+with both peak forces (docs/execution.md "Measured").
+
+    PYTHONPATH=src python bench/bench_execute.py [--scenes N] [--skills press,touch]
+
+Each scene: the simulated teacher demonstrates the skill in the commanded scene drawn
+from seed k (sim/teaching/execute.py `teach`), its window becomes an instance and a
+program; then the environment is moved (up to 5 cm, in the table's plane for a loose
+box), turned about the vertical (up to 15 degrees) and re-materialed, and the program is
+executed there and the taught poses replayed there. One criterion per skill, the same
+for both (measured from the run's samples and, for a push, the box):
+- press: the force along the taught normal within 10 % of the taught level for a stretch
+  of at least 0.8 x the taught hold;
+- touch: the peak force against the approach within 1 N of the taught threshold;
+- press_and_slide: while sliding (in contact, moving along the taught direction faster
+  than 5 mm/s), 90 % of the samples within 20 % of the taught normal force, and at
+  least 90 % of the taught distance slid;
+- push: the box moved by the taught distance, within 1 cm, along the taught direction.
+The forces are tared over the first 0.1 s of the run (the tool in free space).
+Friction: every environment body's coefficient (Bullet multiplies the two bodies' at a
+contact: a box on the table 0.55^2..0.8^2 = 0.3..0.64, taught with 0.4..0.6); stiffness:
+the press's pad or block, log-uniform 2e4..2e5 N/m on every other scene.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import describe
+
+from kroco_ros.core.execution import ExecutionLimits
+from kroco_ros.sim.teaching.execute import (
+    RATE_HZ,
+    SceneChange,
+    replay,
+    run_program,
+    teach,
+)
+
+#: skill -> (environments taught on, the object rests on the table: moved in its plane)
+SCENES = {
+    'press': (('block', 'foam_pad'), False),
+    'touch': (('block',), False),
+    'press_and_slide': (('surface_wood', 'surface_rubber'), False),
+    'push': (('loose_box',), True),
+}
+
+
+def _longest(mask: np.ndarray) -> int:
+    best = run = 0
+    for v in mask:
+        run = run + 1 if v else 0
+        best = max(best, run)
+    return best
+
+
+def success(skill: str, inst, run) -> bool:
+    if len(run.force) < 50:
+        return False
+    # The force tared as the executor tares it: over the first 0.1 s, in free space.
+    f, p = run.force - run.force[:25].mean(axis=0), run.position
+    if skill == 'press':
+        fn = f @ inst.contact_normal
+        ok = np.abs(fn - inst.force) <= 0.1 * inst.force
+        return _longest(ok) >= 0.8 * inst.hold_s * RATE_HZ
+    if skill == 'touch':
+        d = inst.motion_direction if inst.motion_direction.any() else -inst.contact_normal
+        return abs(float(np.max(-(f @ d))) - inst.threshold) <= 1.0
+    if skill == 'press_and_slide':
+        fn = f @ inst.contact_normal
+        v = np.gradient(p @ inst.motion_direction) * RATE_HZ
+        sliding = (fn > 0.5 * inst.force) & (v > 0.005)
+        if sliding.sum() < 10:
+            return False
+        within = np.abs(fn[sliding] - inst.force) <= 0.2 * inst.force
+        slid = float(np.sum(v[sliding])) / RATE_HZ
+        return within.mean() >= 0.9 and slid >= 0.9 * inst.distance
+    if skill == 'push':
+        moved = float(run.moved['box'] @ inst.motion_direction)
+        return abs(moved - inst.distance) <= 0.01
+    raise ValueError(skill)
+
+
+def change_for(skill: str, k: int, on_table: bool) -> SceneChange:
+    rng = np.random.default_rng(10_000 + k)
+    c = SceneChange.random(rng, vertical=not on_table)
+    if skill == 'press' and k % 2:
+        c = SceneChange(
+            c.offset, c.yaw_deg, stiffness=float(np.exp(rng.uniform(*np.log([2e4, 2e5]))))
+        )
+    elif skill == 'press_and_slide':
+        c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.25, 0.9)))
+    elif skill == 'push':
+        c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.55, 0.8)))
+    return c
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--scenes', type=int, default=10)
+    ap.add_argument('--skills', default=','.join(SCENES))
+    args = ap.parse_args()
+    print(describe())
+    limit = ExecutionLimits().max_force_n
+    rows = []
+    t_start = time.time()
+    for skill in args.skills.split(','):
+        envs, on_table = SCENES[skill]
+        ex_ok = base_ok = 0
+        ex_peak, base_peak, fails = [], [], []
+        for k in range(args.scenes):
+            env = envs[k % len(envs)]
+            inst, samples, program = teach(skill, env, seed=k)
+            if inst.unknown:
+                fails.append(f'scene {k}: taught window lacks {sorted(inst.unknown)}')
+                continue
+            change = change_for(skill, k, on_table)
+            run = run_program(program, env, 'gripper', change, seed=k)
+            ok = run.runner.outcome == 'done' and success(skill, inst, run)
+            ex_ok += ok
+            if not ok:
+                why = run.runner.reason or 'criterion not met'
+                fails.append(f'scene {k} {env} ({change.describe()}): {why}')
+            base = replay(samples, env, 'gripper', change, seed=k)
+            base_ok += success(skill, inst, base)
+            ex_peak.append(run.peak_force)
+            base_peak.append(base.peak_force)
+        n = len(ex_peak)
+        rows.append((skill, n, ex_ok, base_ok, ex_peak, base_peak))
+        print(f'{skill}: executor {ex_ok}/{n}, baseline {base_ok}/{n}', flush=True)
+        for f in fails[:10]:
+            print(f'  {f}')
+    print(f'\n{time.time() - t_start:.0f} s wall')
+    print(
+        '\n| skill | scenes | executor | baseline | executor peak force median / max [N] '
+        f'| baseline peak force median / max [N] | baseline runs above {limit:g} N |'
+    )
+    print('|---|---|---|---|---|---|---|')
+    for skill, n, e, b, ep, bp in rows:
+        if not n:
+            continue
+        above = sum(p > limit for p in bp)
+        print(
+            f'| {skill} | {n} | {e / n:.0%} | {b / n:.0%} | {np.median(ep):.1f} / {max(ep):.1f} '
+            f'| {np.median(bp):.1f} / {max(bp):.1f} | {above} |'
+        )
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
