@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -102,11 +103,55 @@ def change_for(skill: str, k: int, on_table: bool) -> SceneChange:
     return c
 
 
+def _along(inst, run) -> tuple[np.ndarray, np.ndarray]:
+    """Time from the first contact and the tared force against the approach."""
+    d = inst.motion_direction if inst.skill == 'touch' else -inst.contact_normal
+    f = -(run.force - run.force[:25].mean(axis=0)) @ d
+    hit = np.flatnonzero(f > 2.0)
+    t0 = run.t[hit[0]] if len(hit) else run.t[0]
+    return run.t - t0, f
+
+
+def plot(path: str) -> None:
+    """Per skill, scene 0: the taught force, the executed one on a moved scene, the replay."""
+    from plots import pyplot
+
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5))
+    for ax, skill in zip(axes.flat, SCENES, strict=True):
+        envs, on_table = SCENES[skill]
+        inst, samples, program = teach(skill, envs[0], seed=0)
+        change = change_for(skill, 0, on_table)
+        run = run_program(program, envs[0], 'gripper', change, seed=0)
+        base = replay(samples, envs[0], 'gripper', change, seed=0)
+        taught = replace(run, t=samples.t, force=samples.force)
+        for r, style, label in (
+            (taught, 'k-', 'taught'),
+            (run, 'b-', f'executed ({run.runner.outcome})'),
+            (base, 'r--', 'replayed poses'),
+        ):
+            t, f = _along(inst, r)
+            ax.plot(t, f, style, lw=1, label=label)
+        ax.set_xlim(-1.0, 8.0)
+        ax.set_title(f'{skill} on {envs[0]}:\n{change.describe()}', fontsize=8)
+        ax.set_xlabel('time from the first contact [s]')
+        ax.set_ylabel('force against the approach [N]')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc='upper right')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    print(f'wrote {path}')
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--scenes', type=int, default=10)
     ap.add_argument('--skills', default=','.join(SCENES))
+    ap.add_argument('--plot', metavar='PNG', help='only the figure of scene 0 per skill')
     args = ap.parse_args()
+    if args.plot:
+        plot(args.plot)
+        return 0
     print(describe())
     limit = ExecutionLimits().max_force_n
     rows = []

@@ -133,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
                     f', force {np.median(held):.2f} N (set {ctl.set_force:.2f}, '
                     f'{held.min():.2f}..{held.max():.2f})'
                 )
+            if r.kind == 'touch' and r.outcome == 'done':
+                stop = max(ctl.phase_forces('approach').max(), ctl.phase_forces('retreat').max())
+                line += f', stopped at {stop:.2f} N (threshold {ctl.contact_threshold:.2f})'
             line += f', peak {r.peak_force:.1f} N'
         if r.reason:
             line += f': {r.reason}'

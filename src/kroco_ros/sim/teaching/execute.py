@@ -64,9 +64,9 @@ class SceneChange:
         if self.tilt_deg:
             out += f', tilt {self.tilt_deg:+.1f} deg'
         if self.friction is not None:
-            out += f', friction {self.friction:g}'
+            out += f', friction {self.friction:.2f}'
         if self.stiffness is not None:
-            out += f', stiffness {self.stiffness:g} N/m'
+            out += f', stiffness {self.stiffness:.0f} N/m'
         return out
 
 
