@@ -37,6 +37,10 @@ class WrenchFrame:
         self._sign = join.wrench_sign
         self._move = any(x != 0.0 for x in join.moment_point)
         self.needed = self._sensor or self._sign != 1.0 or self._move
+        so = tuple(join.sensor_orientation)
+        # The sensor's mounting rotation, None where it is the TCP's own (the common case):
+        # then a sample costs two rotations, not three and a quaternion product.
+        self._mount = None if so == (0.0, 0.0, 0.0, 1.0) else so
 
     def to_base(self, force, torque, orientation) -> tuple[tuple, tuple]:
         """(force, torque) in the base frame about the moment point; `orientation` is the
@@ -46,10 +50,12 @@ class WrenchFrame:
         m = (s * torque[0], s * torque[1], s * torque[2])
         j = self.join
         if self._sensor:
-            q = quat_mul_f(orientation, j.sensor_orientation)
-            f = rotate_f(q, f)
-            m = rotate_f(q, m)
-            m = _add_cross(m, rotate_f(orientation, j.sensor_position), f, 1.0)  # to the TCP
+            # In the TCP frame first (the mounting rotation, then the moment moved from the
+            # sensor point to the TCP), then one rotation of each into the base frame.
+            if self._mount is not None:
+                f, m = rotate_f(self._mount, f), rotate_f(self._mount, m)
+            m = _add_cross(m, j.sensor_position, f, 1.0)
+            f, m = rotate_f(orientation, f), rotate_f(orientation, m)
         if self._move:
             m = _add_cross(m, rotate_f(orientation, j.moment_point), f, -1.0)  # to the point
         return f, m
