@@ -1,9 +1,14 @@
-"""Why a teaching-style family fails when held out (issue 19 item 2): for each family
-named, a model trained without it labels its windows, and the features where its windows
-lie farthest from the training windows of their own skill are printed, in standard
-deviations of those.
+"""Why a teaching-style family fails when held out (issue 19 item 2), and how many
+corrections it takes (item 3): for each family named, a model trained without it labels
+its windows, and the features where its windows lie farthest from the training windows of
+their own skill are printed, in standard deviations of those. Then a teacher of that
+family streams its windows in random order (`--streams` orders) and corrects the first k
+the model gets wrong, the model retrained after each as the classifier does
+(`SkillModel.retrained`); the accuracy on the family's windows after the last correction
+(those not yet streamed) is printed per k.
 
     .venv/bin/python bench/bench_family_shift.py [DATASET] [--families crank,search,let_go]
+        [--corrections 0,1,2,3,5] [--streams 10]
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ def main() -> None:
     ap.add_argument('dataset', nargs='?', default=str(DATASET))
     ap.add_argument('--families', default='crank,search,let_go')
     ap.add_argument('--top', type=int, default=5, help='features shown per skill')
+    ap.add_argument('--corrections', default='0,1,2,3,5', help='corrections per stream (k)')
+    ap.add_argument('--streams', type=int, default=10, help='random orders per k')
     args = ap.parse_args()
     tw = windows_from_dataset(read_dataset(args.dataset))
     Z, y, fam = tw.features, np.array(tw.skills), [f.split('+') for f in tw.families]
@@ -59,6 +66,31 @@ def main() -> None:
             d = (them.mean(0) - own.mean(0)) / (own.std(0) + 1e-12)
             top = np.argsort(-np.abs(d))[: args.top]
             print(f'  {skill}: ' + ', '.join(f'{FEATURE_NAMES[i]} {d[i]:+.1f} sd' for i in top))
+        curve = []
+        for k in (int(v) for v in args.corrections.split(',')):
+            acc = [
+                _after_corrections(m, Z, y, np.flatnonzero(held), k, seed)
+                for seed in range(args.streams)
+            ]
+            acc = [a for a in acc if a is not None]
+            curve.append(f'{k}: {np.mean(acc):.1%}' if acc else f'{k}: (no window left)')
+        print('  after k corrections, the rest of the family: ' + ', '.join(curve))
+
+
+def _after_corrections(base, Z, y, family, k: int, seed: int) -> float | None:
+    """Accuracy on the family's windows not yet streamed once the teacher has corrected
+    the first k wrong labels of one random order (None when none is left)."""
+    order = np.random.default_rng(seed).permutation(family)
+    model, corrected, seen = base, [], 0
+    for i in order:
+        if len(corrected) >= k:
+            break
+        seen += 1
+        if model.predict(Z[i : i + 1])[0] != y[i]:
+            corrected.append(i)
+            model = base.retrained(Z[corrected], y[corrected].tolist())
+    rest = order[seen:]
+    return float(np.mean(model.predict(Z[rest]) == y[rest])) if len(rest) else None
 
 
 if __name__ == '__main__':
