@@ -150,7 +150,7 @@ def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
     # CPU shares over the span the player was publishing (its own start-up excluded).
     pm = re.search(r'published (\d+) messages in ([\d.]+) s', played)
     span = float(pm.group(2)) if pm else wall
-    by_id = {lab.window_id: lab for lab in labels}
+    by_id = {lab.window_id: lab for lab in labels if not lab.provisional}  # final labels
     return {
         'rate': rate,
         'wall': wall,
@@ -164,10 +164,15 @@ def run_rate(bag: Path, model: Path, rate: float, node, ex, xdg: str) -> dict:
         'segmented': int(m.group(4)) if m else None,
         'dropped': int(m.group(5)) if m else None,
         'warnings': [x.strip() for x in seg.lines if 'WARN' in x][:3],
+        # Closed windows only: an open one (early recognition's update of a contact so
+        # far, `open` true) is followed by its closed window under the same id.
         'windows': [
-            (time_to_ns(w.start) * 1e-9, time_to_ns(w.end) * 1e-9, len(w.t)) for w in windows
+            (time_to_ns(w.start) * 1e-9, time_to_ns(w.end) * 1e-9, len(w.t))
+            for w in windows
+            if not w.open
         ],
-        'labels': [by_id[w.id].skill if w.id in by_id else '?' for w in windows],
+        'open_updates': sum(1 for w in windows if w.open),
+        'labels': [by_id[w.id].skill if w.id in by_id else '?' for w in windows if not w.open],
         'play_rc': play.p.returncode,
     }
 
