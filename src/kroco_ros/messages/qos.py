@@ -11,6 +11,15 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 
+#: History of the sensor topics' subscriptions and of a bag's player and recorder:
+#: 10 s of a 1 kHz wrench, 1.3 s of a 1 kHz recording replayed at 5x (7,650 messages/s).
+#: A process waits for a core longer than 1,000 messages now and then on a loaded
+#: machine, and a reliable KEEP_LAST history drops the oldest then, on the writer's side
+#: as on the reader's (bench/bench_rates.py at load 8-10, 1 kHz replayed at 5x: 41 % of
+#: the wrenches received with 1,000, all with 10,000; docs/performance.md).
+SENSOR_DEPTH = 10_000
+
+
 def sensor_qos(choice: str) -> QoSProfile:
     """The segmenter's sensor subscriptions (`sensor_qos`: 'reliable' or 'best_effort').
     Deep queues absorb bursts; best effort matches sensors that publish best effort,
@@ -20,7 +29,7 @@ def sensor_qos(choice: str) -> QoSProfile:
     )
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=1000,
+        depth=SENSOR_DEPTH,
         reliability=reliability,
         durability=DurabilityPolicy.VOLATILE,
     )
@@ -40,9 +49,15 @@ BURST_QOS = QoSProfile(
 #: burst faster than the callback runs, and none may be dropped by a queue depth.
 ALL_KEPT = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
-#: A bag's recorder and player: contract publishers are reliable and volatile; the same
-#: deep queue lets a recorder or a fast replay absorb bursts instead of dropping.
-BAG_QOS = BURST_QOS
+#: A bag's recorder and player: contract publishers are reliable and volatile; a queue as
+#: deep as the segmenter's sensor subscriptions lets a recorder or a fast replay absorb
+#: bursts instead of dropping.
+BAG_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=SENSOR_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 #: The player's /clock: only the latest time matters.
 CLOCK_QOS = QoSProfile(
