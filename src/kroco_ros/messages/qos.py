@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-
 #: History of the sensor topics' subscriptions and of a bag's player and recorder:
 #: 10 s of a 1 kHz wrench, 1.3 s of a 1 kHz recording replayed at 5x (7,650 messages/s).
 #: A process waits for a core longer than 1,000 messages now and then on a loaded
