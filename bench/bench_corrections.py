@@ -33,6 +33,7 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 import numpy as np  # noqa: E402
 
 from kroco_ros.core.recognition import corrections as corr  # noqa: E402
+from kroco_ros.core.recognition import store_rows as rows  # noqa: E402
 from kroco_ros.core.recognition.classifier import SkillClassifier  # noqa: E402
 from kroco_ros.core.recognition.dataset import read_dataset  # noqa: E402
 from kroco_ros.core.recognition.features import extract  # noqa: E402
@@ -169,24 +170,24 @@ def bench_label_while_retraining(model: SkillModel, windows: list[Samples], tmp:
 def _row(w: Samples, z: np.ndarray, k: int, window_id: int = 0, start_ns: int = 0) -> tuple:
     """One stored correction (press for touch) of window w with features z, as the store's
     insert takes it."""
-    blobs = corr._pack(z), corr._pack(corr._window_to_array(w))
-    return (window_id, start_ns, k, 'press', 'touch', 0, 1, 0.0, *blobs)
+    blobs = rows.pack(z), rows.pack(rows.window_to_array(w))
+    return (window_id, start_ns, k, 'press', 'touch', 0, 1, 0.0, *blobs, '', 0, None)
 
 
-def _bulk_insert(store: corr.CorrectionStore, rows: list[tuple]) -> None:
+def _bulk_insert(store: corr.CorrectionStore, items: list[tuple]) -> None:
     """Rows into the store in one transaction (a bench shortcut, not the add path)."""
     store._db.execute('BEGIN')
-    store._db.executemany(corr._INSERT, rows)
+    store._db.executemany(rows.INSERT, items)
     store._db.execute('COMMIT')
 
 
 def _fill(store: corr.CorrectionStore, windows: list[Samples], n: int) -> None:
     """n stored corrections of the windows, in one transaction."""
-    rows = []
+    items = []
     for k in range(n):
         w = windows[k % len(windows)]
-        rows.append(_row(w, extract(w), k, 100_000 + k, int(w.t[0] * 1e9) + k))
-    _bulk_insert(store, rows)
+        items.append(_row(w, extract(w), k, 100_000 + k, int(w.t[0] * 1e9) + k))
+    _bulk_insert(store, items)
 
 
 def main() -> None:

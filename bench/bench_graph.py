@@ -43,7 +43,29 @@ def main() -> int:
     ap.add_argument('--duration', type=float, default=60.0, help='simulated seconds')
     ap.add_argument('--skills', nargs='+', default=None)
     ap.add_argument('--foxglove', action='store_true', help='with the bridge and a viewer')
+    ap.add_argument(
+        '--open-update-s',
+        type=float,
+        nargs='+',
+        default=[None],
+        help="the segmenter's open_update_s, one run each (0: no provisional labels; "
+        "default: the parameter file's)",
+    )
     args = ap.parse_args()
+    runs = [(v, _run(args, v)) for v in args.open_update_s]
+    if len(runs) > 1:
+        print('bench_graph: the runs side by side (CPU share of one core, %)')
+        for v, r in runs:
+            cpu = ', '.join(f'{n} {c:.1f}' for n, c in r['cpu'].items())
+            print(
+                f'  open_update_s {"file" if v is None else f"{v:g}"}: {cpu}; lost {r["lost"]}; '
+                f'final label on top of the gap p50 {r["extra_p50"]:.1f} ms p99 '
+                f'{r["extra_p99"]:.1f} ms; load average {r["load"]:.2f}'
+            )
+    return 0
+
+
+def _run(args, open_update_s: float | None) -> dict:
     # The classifier's corrections store of this run only: the user's own would make it
     # retrain on whatever corrections are there before the first label.
     os.environ['XDG_DATA_HOME'] = tempfile.mkdtemp(prefix='kroco_bench_graph_')
@@ -89,6 +111,8 @@ def main() -> int:
             'start_delay_s:=3.0',
         ]
     }
+    if open_update_s is not None:
+        extra['segmenter'] = ['-p', f'open_update_s:={float(open_update_s)}']
     config = os.path.join(os.path.dirname(__file__), '..', 'config', 'kroco.yaml')
     nodes = ('driver', 'segmenter', 'classifier')
     if args.foxglove:
@@ -103,13 +127,18 @@ def main() -> int:
     arrivals = {}  # wrench stamp [ns] -> when it reached this process [ns]
     clock = node.get_clock()
 
-    provisional = [0]  # open windows' labels: no closing sample, not timed
+    provisional = [0]  # open windows' labels
+    durations = {}  # window id -> its final window's duration [s]
+    first_provisional = {}  # window id -> (its first provisional's arrival [ns], start [ns])
 
     def on_label(m: SkillLabel):
         if m.provisional:
             provisional[0] += 1
+            if m.window_id not in first_provisional:
+                first_provisional[m.window_id] = (clock.now().nanoseconds, time_to_ns(m.start))
             return
         labels.append((time_to_ns(m.header.stamp), time_to_ns(m.end)))
+        durations[m.window_id] = (time_to_ns(m.end) - time_to_ns(m.start)) * 1e-9
 
     def on_wrench(buf: bytes):
         arrivals[decode_wrench(buf)[0]] = clock.now().nanoseconds
@@ -158,12 +187,17 @@ def main() -> int:
     published = int(pub.group(1)) if pub else -1
     print(
         f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
-        f'{describe()}, {wall:.1f} s wall (incl. start-up)'
+        f'{describe()}, {wall:.1f} s wall (incl. start-up), open_update_s '
+        + ('of the parameter file' if open_update_s is None else f'{open_update_s:g}')
     )
+    result: dict = {'cpu': {}, 'lost': -1, 'extra_p50': np.nan, 'extra_p99': np.nan}
+    result['load'] = os.getloadavg()[0]
     print(f'  {"topic":10s} {"published":>10s} {"received":>10s} {"lost":>6s}')
     if rec:
+        result['lost'] = 0
         for i, topic in enumerate(SENSOR_TOPICS):
             got = int(rec.group(i + 1))
+            result['lost'] += published - got
             print(f'  {topic:10s} {published:10d} {got:10d} {published - got:6d}')
     else:
         print('  (segmenter report missing)')
@@ -173,7 +207,8 @@ def main() -> int:
     )
     print('  CPU share (CPU s / wall s):')
     for n in procs:
-        print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')
+        result['cpu'][n] = (cpu_last[n] - cpu0[n]) / wall * 100
+        print(f'    {n:10s} {result["cpu"][n]:5.1f} %')
     busy = re.search(r'callbacks took ([\d.]+) s, publishing windows ([\d.]+) s', text)
     if busy and rec and 'segmenter' in procs:
         n_msgs = sum(int(g) for g in rec.groups())
@@ -202,6 +237,7 @@ def main() -> int:
                 cls_stage.append(done_ns - windows[end_ns])
     if labels and total and extra:
         tot, ext = np.asarray(total) * 1e-6, np.asarray(extra) * 1e-6
+        result['extra_p50'], result['extra_p99'] = np.percentile(ext, [50, 99])
         print(
             f'  labels: {len(labels)} final ({provisional[0]} provisional); last sample -> '
             f'label: p50 {np.percentile(tot, 50):.1f} ms, '
@@ -219,12 +255,35 @@ def main() -> int:
         print(f'  this process received {len(arrivals)} wrench samples')
     else:
         print(f'  labels: {len(labels)} (no latency figures)')
+    # The first provisional label of a contact, from the arrival here of its first sample
+    # (as the segmenter sees it): the open update's cadence, then the classifier's reply.
+    firsts = [
+        done - arrivals[start] for done, start in first_provisional.values() if start in arrivals
+    ]
+    if firsts:
+        f = np.asarray(firsts) * 1e-6
+        print(
+            f'  first provisional label of {len(f)} contacts after its first sample: p50 '
+            f'{np.percentile(f, 50):.1f} ms, p99 {np.percentile(f, 99):.1f} ms, max {f.max():.1f} '
+            f'ms; within 300 ms: {np.mean(f <= 300) * 100:.1f} %'
+        )
+    long = [w for w, d in durations.items() if d >= 0.3]
+    if long:
+        said = sum(
+            w in first_provisional
+            and first_provisional[w][1] in arrivals
+            and first_provisional[w][0] - arrivals[first_provisional[w][1]] <= 300_000_000
+            for w in long
+        )
+        print(
+            f'  contacts of 0.3 s or more with a provisional label within 300 ms: {said} of {len(long)}'
+        )
     if args.foxglove:
         print(f'  the Foxglove viewer received {viewer["messages"]} messages')
     errors = [ln for ln in text.splitlines() if 'ERROR' in ln or 'Traceback' in ln]
     for ln in errors[:10]:
         print('  ' + ln)
-    return 0
+    return result
 
 
 def _view(lines: list[str], lock, viewer: dict) -> None:

@@ -23,47 +23,23 @@ import functools
 import queue
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from ..samples import Samples
 from ..skills import MAX_SKILL_NAME, SKILLS, UnknownSkillError, shown, skill_id
 from .corrections import CorrectionStore
+from .labels import Label, Remembered
 from .model import SkillModel
 from .model_file import ModelError
+from .prefix import prefix_rows
+from .prefix_refit import PrefixRefits
 from .receipt import IN_MODEL, MAX_TEACHER, REFUSED, RETRAIN_FAILED, STORED, Receipt
+from .store_prefixes import prefix_set
 from .store_rows import damaged_text
 from .threads import lower_thread_priority, one_blas_thread
 from .window_checks import BadWindow, check_window
 
 _VERSION_KEY = 'model_version'  # the versions' high-water mark (store_versions.py)
-
-
-@dataclass(frozen=True)
-class Label:
-    window_id: int
-    skill: str
-    confidence: float
-    skills: tuple[str, ...]
-    probabilities: np.ndarray
-    model_version: int
-    novelty: float
-    unfamiliar: bool
-
-    def candidates(self, n: int = 3) -> list[tuple[str, float]]:
-        """The n most probable skills with their probabilities, best first."""
-        order = np.argsort(-self.probabilities)[:n]
-        return [(self.skills[i], float(self.probabilities[i])) for i in order]
-
-
-@dataclass(frozen=True)
-class _Remembered:
-    window: Samples
-    features: np.ndarray
-    skill: str
-    model_version: int
 
 
 class SkillClassifier:
@@ -89,7 +65,7 @@ class SkillClassifier:
         )
         self._warn, self._info = warn, info
         one_blas_thread()
-        self._windows: collections.OrderedDict[int, _Remembered] = collections.OrderedDict()
+        self._windows: collections.OrderedDict[int, Remembered] = collections.OrderedDict()
         self._lock = threading.Lock()
         self._idle = threading.Condition(self._lock)
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
@@ -108,7 +84,7 @@ class SkillClassifier:
         if store is not None:
             # Windows labelled before a restart can still be corrected.
             for wid, w, z, skill, version in store.remembered_windows(self.cache_size):
-                self._windows[wid] = _Remembered(w, z, skill, version)
+                self._windows[wid] = Remembered(w, z, skill, version)
             if self.retrained_model_path is not None:
                 # Left by a kill in the middle of a save (atomic_path could not clean up);
                 # the store's lock makes this classifier the only writer here.
@@ -120,6 +96,8 @@ class SkillClassifier:
         model.model_version = max(model.model_version, high)
         self.model = model  # replaced in one assignment by each retraining
         self._threads = []
+        # A retrained model's prefix model is fitted on a thread of its own (prefix_refit.py).
+        self._prefix_fits = PrefixRefits(warn) if self.retrain_enabled else None
         if store is not None:
             self._threads.append(threading.Thread(target=self._correction_loop, daemon=True))
         if self.retrain_enabled and store is not None:  # (enabled only with a store)
@@ -140,7 +118,7 @@ class SkillClassifier:
                 raise BadWindow('nan', 'NaN or infinite values') from None
             raise BadWindow('measure', str(e)) from None
         skill, z = verdict.skill, verdict.features
-        seen = _Remembered(window, z, skill, model.model_version)
+        seen = Remembered(window, z, skill, model.model_version)
         with self._lock:
             self._windows[int(window_id)] = seen
             self._windows.move_to_end(int(window_id))
@@ -226,6 +204,7 @@ class SkillClassifier:
                 predicted=seen.skill,
                 model_version=seen.model_version,
                 teacher=teacher,
+                prefixes=prefix_rows(seen.window),  # cut once, for early recognition's model
             )
         except Exception as e:  # OSError, sqlite3.Error: a full disk, a read-only store
             self._warn('store', f'correction of window {window_id} could not be stored: {e}')
@@ -298,7 +277,7 @@ class SkillClassifier:
                     self._pending -= 1
                     self._idle.notify_all()
 
-    def _keep_window(self, window_id: int, seen: _Remembered) -> None:
+    def _keep_window(self, window_id: int, seen: Remembered) -> None:
         assert self.store is not None  # queued only when there is a store
         try:
             self.store.remember_window(
@@ -338,7 +317,8 @@ class SkillClassifier:
         try:
             Z, skills = self.store.training_set(up_to)
             self._report_damaged()
-            new = self.base.retrained(Z, skills)
+            P = prefix_set(self.store, up_to) if self.base.prefixes_ is not None else None
+            new = self.base.retrained(Z, skills, P, standby=self.model.prefix_labeller())
         except (ValueError, ModelError) as e:
             self._warn('retrain', f'retraining failed, the current model stays: {e}')
             self._failed(up_to, str(e))
@@ -352,6 +332,9 @@ class SkillClassifier:
         self.retrainings += 1
         self._info(f'retrained on {len(skills)} corrections: model version {version}')
         self._in_model(up_to, version)
+        p = new.prefixes_  # the file's own are fitted once, at start (the node's thread)
+        if self._prefix_fits is not None and p is not None and p is not self.base.prefixes_:
+            self._prefix_fits.want(new)  # after the receipts: the final model comes first
         if self.retrained_model_path is not None:
             try:
                 new.save(self.retrained_model_path)
@@ -429,9 +412,12 @@ class SkillClassifier:
     # -- control ------------------------------------------------------------------------
     def wait_idle(self, timeout: float | None = None) -> bool:
         """Wait until every submitted correction is answered (its later receipt too) and
-        no retraining is wanted or running. True when idle."""
+        no retraining is wanted or running, nor the fit of a retrained model's prefix
+        model (prefix_refit.py). True when idle."""
         with self._lock:
-            return self._idle.wait_for(self._is_idle, timeout)
+            if not self._idle.wait_for(self._is_idle, timeout):
+                return False
+        return self._prefix_fits is None or self._prefix_fits.wait(timeout)
 
     def _is_idle(self) -> bool:
         return self._pending == 0 and not self._retrain_wanted and not self._retraining_version
@@ -444,6 +430,8 @@ class SkillClassifier:
             self._idle.notify_all()
         for t in self._threads[1:]:  # the retraining worker first: it queues receipts
             t.join(timeout)
+        if self._prefix_fits is not None:
+            self._prefix_fits.close(timeout)
         if self.store is not None:
             self._queue.put(None)
         for t in self._threads[:1]:

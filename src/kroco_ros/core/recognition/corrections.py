@@ -93,6 +93,7 @@ class CorrectionStore:
         self.imported = 0
         self.damaged: dict[int, str] = {}  # row id -> why it cannot be read
         self._remeasured: dict[int, np.ndarray] = {}  # row id -> its features measured again
+        self._prefix_memo: dict[int, np.ndarray] = {}  # row id -> prefixes (store_prefixes)
         self._reported: set[int] = set()
         self._lock = threading.Lock()
         self._lock_fd = None
@@ -142,7 +143,9 @@ class CorrectionStore:
             self._db = self._open()
         legacy = Path(legacy_h5) if legacy_h5 else self.path.with_name('corrections.h5')
         if legacy.exists():
-            self._import_legacy(legacy)
+            from .store_io import import_legacy
+
+            import_legacy(self, legacy)
 
     # -- opening ----------------------------------------------------------------------
     def _open(self) -> sqlite3.Connection:
@@ -166,24 +169,6 @@ class CorrectionStore:
             raise
         return db
 
-    def _import_legacy(self, legacy: Path) -> None:
-        from .store_io import legacy_rows
-
-        st = legacy.stat()
-        key = f'imported:{legacy.name}:{st.st_size}:{int(st.st_mtime)}'
-        if self.meta(key) is not None:
-            return
-        rows, problem = legacy_rows(legacy)
-        if problem:
-            self.warning = (self.warning + '; ' if self.warning else '') + problem
-            return
-        with self._lock:
-            self._db.execute('BEGIN IMMEDIATE')
-            self._db.executemany(INSERT, rows)
-            self._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, str(len(rows))))
-            self._db.execute('COMMIT')
-        self.imported = len(rows)
-
     def _columns(self) -> str:
         """The select list of the schema 2 columns: theirs, or their defaults in a store of
         schema 1 opened read-only (which cannot be migrated)."""
@@ -203,9 +188,12 @@ class CorrectionStore:
         model_version: int = 0,
         meta: dict[str, str] | None = None,
         teacher: str = '',
+        prefixes: np.ndarray | None = None,
     ) -> int:
         """Append one correction and make it durable (committed and fsynced) before
-        returning its row id. `meta` entries are written in the same transaction.
+        returning its row id. `meta` entries are written in the same transaction;
+        `prefixes`, the window's prefix features (prefix.prefix_rows), beside it (None:
+        cut when a retraining first needs them, store_prefixes.py).
         Raises OSError / sqlite3.Error when the disk refuses; nothing is half-written."""
         skill = skill_id(skill)
         row = (
@@ -221,6 +209,7 @@ class CorrectionStore:
             pack(window_to_array(window)),
             str(teacher),
             0,
+            None if prefixes is None else pack(np.asarray(prefixes, dtype=np.float64)),
         )
         return self._append(row, meta)
 
@@ -248,6 +237,7 @@ class CorrectionStore:
             b'',
             str(teacher),
             1,
+            None,
         )
         return self._append(row, None)
 

@@ -163,12 +163,19 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         return self
 
     def retrained(
-        self, extra_windows_features: np.ndarray, extra_skills: Sequence[str]
+        self,
+        extra_windows_features: np.ndarray,
+        extra_skills: Sequence[str],
+        extra_prefixes: tuple[np.ndarray, Sequence[str]] | None = None,
+        standby: SkillModel | None = None,
     ) -> SkillModel:
         """A new model trained on this model's training set plus k extra (k, 33) feature rows
         with their skills (the teacher's corrections); model_version + 1. A skill the model
         did not know yet becomes a new class. The same C is kept (no new search), so a
-        retraining costs one fit."""
+        retraining costs one fit. `extra_prefixes`, the corrections' prefix rows with their
+        skills (store_prefixes.py), join this model's prefixes, their model not fitted here
+        (prefix_model, later: prefix_refit.py) and `standby` labelling open windows till
+        then; without any, the new model shares this one's prefixes and their model."""
         extra = (
             np.asarray(extra_windows_features, dtype=np.float64).reshape(-1, N_FEATURES)
             if np.size(extra_windows_features)
@@ -195,7 +202,11 @@ class SkillModel(ClassifierMixin, BaseEstimator):
                 if self.training_groups_ is None
                 else self.training_groups_ + ['correction'] * len(extra_skills),
             )
-            ._with_prefixes(self.prefixes_)
+            ._with_prefixes(
+                self.prefixes_
+                if self.prefixes_ is None or extra_prefixes is None
+                else self.prefixes_.with_rows(*extra_prefixes, standby)
+            )
         )
 
     def _with_prefixes(self, prefixes: Prefixes | None) -> SkillModel:
@@ -213,15 +224,21 @@ class SkillModel(ClassifierMixin, BaseEstimator):
             return None
         if p.fitted is None:
             p.fitted = SkillModel(C=self.C_, gamma=self.gamma).fit(p.features, p.skills)
+            p.standby = None  # after `fitted` is set (Prefixes.current)
         return p.fitted
+
+    def prefix_labeller(self) -> SkillModel | None:
+        """The prefix model labelling this model's open windows now (fitted, or the
+        standby of a retraining till then); None when there is none yet."""
+        return None if self.prefixes_ is None else self.prefixes_.current()
 
     def label_prefix(self, window: Samples) -> tuple[WindowLabel, list[str], float] | None:
         """The provisional label of an open window's samples so far, by the prefix model,
         its skills, and how far into a typical window of that skill it is; None when there
-        are no prefixes or their model is not fitted yet (prefix_model). ValueError if the
+        are no prefixes or no model of them is fitted yet (prefix_model). ValueError if the
         samples are too short to measure."""
         prefixes = self.prefixes_
-        m = None if prefixes is None else prefixes.fitted
+        m = None if prefixes is None else prefixes.current()
         if m is None or prefixes is None:
             return None
         verdict = m.label(window)

@@ -8,6 +8,13 @@ provisional label's confidence says how little a short prefix tells; its novelty
 measured against prefixes too. The final label of a closed window stays the final
 model's: the prefix model never changes it.
 
+A teacher's correction is cut into the same prefixes once, when it is stored
+(`prefix_rows`, kept beside it in the corrections store: store_prefixes.py), and a
+retraining stacks those rows, with the teacher's skill, under the training prefixes
+(`with_rows`) without reading a window back; the new prefix model is fitted after the
+final model is in use (prefix_refit.py), the one before labelling open windows till then
+(`standby`).
+
 `progress` says how far into a typical window of the provisional skill the contact is:
 its duration so far over the median training window duration of that skill.
 """
@@ -21,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..samples import Samples
-from .features import extract
+from .features import N_FEATURES, extract
 
 #: Where each training window is cut: fractions of its duration, and seconds from its start.
 PREFIX_FRACTIONS = (0.25, 0.5, 0.75)
@@ -46,16 +53,25 @@ def prefixes(window: Samples) -> list[Samples]:
 def prefix_training_set(
     windows: Sequence[Samples], skills: Sequence[str]
 ) -> tuple[np.ndarray, list[str]]:
-    """(features (n, 33), skills) of every measurable prefix of every window."""
+    """(features (n, N_FEATURES), skills) of every measurable prefix of every window."""
     Z, out = [], []
     for w, s in zip(windows, skills):
-        for p in prefixes(w):
-            try:
-                Z.append(extract(p))
-            except ValueError:  # too short to measure on the 50 Hz grid
-                continue
-            out.append(s)
-    return (np.array(Z) if Z else np.empty((0, 30))), out
+        rows = prefix_rows(w)
+        Z.append(rows)
+        out += [s] * len(rows)
+    return (np.vstack(Z) if Z else np.empty((0, N_FEATURES))), out
+
+
+def prefix_rows(window: Samples) -> np.ndarray:
+    """The features (k, N_FEATURES) of the window's measurable training prefixes (k may
+    be 0: a window too short for any)."""
+    Z = []
+    for p in prefixes(window):
+        try:
+            Z.append(extract(p))
+        except ValueError:  # too short to measure on the 50 Hz grid
+            continue
+    return np.array(Z) if Z else np.empty((0, N_FEATURES))
 
 
 def typical_durations(windows: Sequence[Samples], skills: Sequence[str]) -> dict[str, float]:
@@ -72,15 +88,38 @@ class Prefixes:
     and the typical duration of each skill; and the model fitted on them, once it is
     (SkillModel.prefix_model), shared by every model retrained from the same file."""
 
-    features: np.ndarray  # (n, 33)
+    features: np.ndarray  # (n, N_FEATURES)
     skills: list[str]
     typical_duration_s: dict[str, float]
     fitted: Any = field(default=None, compare=False, repr=False)  # a SkillModel
+    # The prefix model that labels until this one is fitted (a retraining's: the one
+    # labelling before it); let go once `fitted` is set.
+    standby: Any = field(default=None, compare=False, repr=False)
 
     @classmethod
     def of(cls, windows: Sequence[Samples], skills: Sequence[str]) -> Prefixes:
         Z, s = prefix_training_set(windows, skills)
         return cls(Z, s, typical_durations(windows, skills))
+
+    def with_rows(self, features: np.ndarray, skills: Sequence[str], standby: Any) -> Prefixes:
+        """These prefixes and more rows (the teacher's corrections' prefixes, each with the
+        skill the teacher gave), unfitted, `standby` labelling till they are; this object,
+        fitted model and all, when there is no row to add."""
+        if not len(skills):
+            return self
+        return Prefixes(
+            np.vstack([self.features, np.asarray(features, dtype=np.float64)]),
+            self.skills + list(skills),
+            dict(self.typical_duration_s),
+            standby=standby,
+        )
+
+    def current(self) -> Any:
+        """The prefix model labelling now: the fitted one, else the standby (None: none
+        yet). Read standby first: a fit sets `fitted` before it lets the standby go."""
+        standby = self.standby
+        fitted = self.fitted
+        return fitted if fitted is not None else standby
 
     def progress(self, skill: str, duration_s: float) -> float:
         """How far into a typical window of `skill` a contact of `duration_s` is."""

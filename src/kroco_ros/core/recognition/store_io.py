@@ -10,7 +10,26 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..samples import KROCO_RATE_HZ, resample
-from .store_rows import StoredCorrection, pack, window_to_array
+from .store_rows import INSERT, StoredCorrection, pack, window_to_array
+
+
+def import_legacy(store, legacy: Path) -> None:
+    """Import an earlier format's dataset into a CorrectionStore once (a meta key records
+    the file's size and time); a problem is added to the store's `warning`."""
+    st = legacy.stat()
+    key = f'imported:{legacy.name}:{st.st_size}:{int(st.st_mtime)}'
+    if store.meta(key) is not None:
+        return
+    rows, problem = legacy_rows(legacy)
+    if problem:
+        store.warning = (store.warning + '; ' if store.warning else '') + problem
+        return
+    with store._lock:
+        store._db.execute('BEGIN IMMEDIATE')
+        store._db.executemany(INSERT, rows)
+        store._db.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, str(len(rows))))
+        store._db.execute('COMMIT')
+    store.imported = len(rows)
 
 
 def legacy_rows(legacy: Path) -> tuple[list[tuple], str]:
@@ -46,6 +65,7 @@ def legacy_rows(legacy: Path) -> tuple[list[tuple], str]:
                 pack(window_to_array(w)),
                 '',
                 0,
+                None,  # prefixes: cut when a retraining first needs them
             )
         )
     return rows, ''

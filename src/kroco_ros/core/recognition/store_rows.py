@@ -21,9 +21,12 @@ from .features import N_FEATURES, N_TABLE_I
 
 #: 1: corrections, windows, meta. 2: who judged (`teacher`), withdrawals (`withdrawn`: the
 #: row takes back the window's earlier verdict; it holds no features or samples), and the
-#: `versions` each retraining made (what rows they hold) for a rollback. A store of an
+#: `versions` each retraining made (what rows they hold) for a rollback. 3: `prefixes`,
+#: the features of the corrected window's early-recognition prefixes, cut once when the
+#: correction is stored (NULL: not cut yet, as in every row stored before; cut when a
+#: retraining first needs them and written back: store_prefixes.py). A store of an
 #: older version is migrated in place when opened (columns added, nothing rewritten).
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 
 class StoreError(Exception):
@@ -53,7 +56,8 @@ CREATE TABLE IF NOT EXISTS corrections (
     features BLOB NOT NULL,
     samples BLOB NOT NULL,
     teacher TEXT NOT NULL DEFAULT '',
-    withdrawn INTEGER NOT NULL DEFAULT 0
+    withdrawn INTEGER NOT NULL DEFAULT 0,
+    prefixes BLOB
 );
 CREATE TABLE IF NOT EXISTS windows (
     seq INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -77,6 +81,7 @@ MIGRATIONS = {
         "ALTER TABLE corrections ADD COLUMN teacher TEXT NOT NULL DEFAULT ''",
         'ALTER TABLE corrections ADD COLUMN withdrawn INTEGER NOT NULL DEFAULT 0',
     ),
+    2: ('ALTER TABLE corrections ADD COLUMN prefixes BLOB',),
 }
 
 
@@ -238,8 +243,8 @@ def check_tables(db: sqlite3.Connection) -> None:
 
 INSERT = (
     'INSERT INTO corrections (window_id, window_start_ns, stamp_ns, skill, predicted, '
-    'confirmed, model_version, received, features, samples, teacher, withdrawn) '
-    'VALUES (?,?,?,?,?,?,?,?,?,?,?,?)'
+    'confirmed, model_version, received, features, samples, teacher, withdrawn, prefixes) '
+    'VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)'
 )
 
 
