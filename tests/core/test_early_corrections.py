@@ -77,6 +77,13 @@ def test_the_prefix_model_before_labels_until_the_retrained_one_is_fitted():
     fitted = new.prefix_model()
     assert fitted is not old and new.prefix_labeller() is fitted
     assert model.prefixes_.fitted is old  # the file's prefixes are not changed
+    # At start the file's prefix model may still be being fitted: it labels once it is.
+    fresh = press_slide_model(np.random.default_rng(8), 6, prefixes=True)
+    early = fresh.retrained(extract(w)[None, :], ['press'], (prefix_rows(w), ['press'] * 6))
+    early.prefixes_.standby = fresh.prefixes_  # as the classifier gives it
+    assert early.prefix_labeller() is None and early.label_prefix(w) is None
+    fitted = fresh.prefix_model()
+    assert early.prefix_labeller() is fitted and early.prefixes_.fitted is None
 
 
 def _schema_2_store(path, windows):

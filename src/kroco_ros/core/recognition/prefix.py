@@ -93,7 +93,8 @@ class Prefixes:
     typical_duration_s: dict[str, float]
     fitted: Any = field(default=None, compare=False, repr=False)  # a SkillModel
     # The prefix model that labels until this one is fitted (a retraining's: the one
-    # labelling before it); let go once `fitted` is set.
+    # labelling before it), or the model file's Prefixes while theirs is being fitted
+    # (at start); let go once `fitted` is set.
     standby: Any = field(default=None, compare=False, repr=False)
 
     @classmethod
@@ -119,7 +120,9 @@ class Prefixes:
         yet). Read standby first: a fit sets `fitted` before it lets the standby go."""
         standby = self.standby
         fitted = self.fitted
-        return fitted if fitted is not None else standby
+        if fitted is not None:
+            return fitted
+        return standby.fitted if isinstance(standby, Prefixes) else standby
 
     def progress(self, skill: str, duration_s: float) -> float:
         """How far into a typical window of `skill` a contact of `duration_s` is."""
