@@ -318,9 +318,10 @@ class SkillClassifier:
             Z, skills = self.store.training_set(up_to)
             self._report_damaged()
             P = prefix_set(self.store, up_to) if self.base.prefixes_ is not None else None
-            standby = self.model.prefix_labeller()  # (at start: the file's, once fitted)
-            standby = self.base.prefixes_ if standby is None else standby
-            new = self.base.retrained(Z, skills, P, standby=standby)
+            now = self.model.prefix_labeller()  # None at start: the file's, once fitted
+            new = self.base.retrained(
+                Z, skills, P, standby=self.base.prefixes_ if now is None else now
+            )
         except (ValueError, ModelError) as e:
             self._warn('retrain', f'retraining failed, the current model stays: {e}')
             self._failed(up_to, str(e))

@@ -167,7 +167,7 @@ class SkillModel(ClassifierMixin, BaseEstimator):
         extra_windows_features: np.ndarray,
         extra_skills: Sequence[str],
         extra_prefixes: tuple[np.ndarray, Sequence[str]] | None = None,
-        standby: SkillModel | None = None,
+        standby: SkillModel | Prefixes | None = None,
     ) -> SkillModel:
         """A new model trained on this model's training set plus k extra (k, 33) feature rows
         with their skills (the teacher's corrections); model_version + 1. A skill the model
