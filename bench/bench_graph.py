@@ -60,7 +60,8 @@ def main() -> int:
             print(
                 f'  open_update_s {"file" if v is None else f"{v:g}"}: {cpu}; lost {r["lost"]}; '
                 f'final label on top of the gap p50 {r["extra_p50"]:.1f} ms p99 '
-                f'{r["extra_p99"]:.1f} ms; load average {r["load"]:.2f}'
+                f'{r["extra_p99"]:.1f} ms; {r["provisional"]} provisional labels; load average '
+                f'{r["load"]:.2f}'
             )
     return 0
 
@@ -128,7 +129,7 @@ def _run(args, open_update_s: float | None) -> dict:
     clock = node.get_clock()
 
     provisional = [0]  # open windows' labels
-    durations = {}  # window id -> its final window's duration [s]
+    durations = {}  # window id -> its final window's (start stamp, duration) [ns]
     first_provisional = {}  # window id -> (its first provisional's arrival [ns], start [ns])
 
     def on_label(m: SkillLabel):
@@ -138,7 +139,7 @@ def _run(args, open_update_s: float | None) -> dict:
                 first_provisional[m.window_id] = (clock.now().nanoseconds, time_to_ns(m.start))
             return
         labels.append((time_to_ns(m.header.stamp), time_to_ns(m.end)))
-        durations[m.window_id] = (time_to_ns(m.end) - time_to_ns(m.start)) * 1e-9
+        durations[m.window_id] = (time_to_ns(m.start), time_to_ns(m.end) - time_to_ns(m.start))
 
     def on_wrench(buf: bytes):
         arrivals[decode_wrench(buf)[0]] = clock.now().nanoseconds
@@ -192,6 +193,7 @@ def _run(args, open_update_s: float | None) -> dict:
     )
     result: dict = {'cpu': {}, 'lost': -1, 'extra_p50': np.nan, 'extra_p99': np.nan}
     result['load'] = os.getloadavg()[0]
+    result['provisional'] = provisional[0]
     print(f'  {"topic":10s} {"published":>10s} {"received":>10s} {"lost":>6s}')
     if rec:
         result['lost'] = 0
@@ -267,16 +269,23 @@ def _run(args, open_update_s: float | None) -> dict:
             f'{np.percentile(f, 50):.1f} ms, p99 {np.percentile(f, 99):.1f} ms, max {f.max():.1f} '
             f'ms; within 300 ms: {np.mean(f <= 300) * 100:.1f} %'
         )
-    long = [w for w, d in durations.items() if d >= 0.3]
+    # Which contacts of 0.3 s or more had one within 300 ms, among those that began once
+    # the classifier's prefix model was ready (its first provisional label of the run).
+    ready = min((done for done, _ in first_provisional.values()), default=None)
+    long = [
+        w
+        for w, (start, d) in durations.items()
+        if d >= 300_000_000 and ready is not None and arrivals.get(start, 0) > ready
+    ]
     if long:
         said = sum(
-            w in first_provisional
-            and first_provisional[w][1] in arrivals
-            and first_provisional[w][0] - arrivals[first_provisional[w][1]] <= 300_000_000
+            w in first_provisional and first_provisional[w][0] - arrivals[durations[w][0]] <= 3e8
             for w in long
         )
         print(
-            f'  contacts of 0.3 s or more with a provisional label within 300 ms: {said} of {len(long)}'
+            f'  contacts of 0.3 s or more begun once the prefix model was ready: {len(long)} of '
+            f'{sum(d >= 3e8 for _, d in durations.values())}; with a provisional label within '
+            f'300 ms: {said}'
         )
     if args.foxglove:
         print(f'  the Foxglove viewer received {viewer["messages"]} messages')
