@@ -44,6 +44,13 @@ def main() -> int:
     ap.add_argument('--skills', nargs='+', default=None)
     ap.add_argument('--foxglove', action='store_true', help='with the bridge and a viewer')
     ap.add_argument(
+        '--start-delay-s',
+        type=float,
+        default=3.0,
+        help="the driver's start_delay_s: longer lets the classifier's prefix model be ready "
+        'before the first contact on a loaded machine',
+    )
+    ap.add_argument(
         '--open-update-s',
         type=float,
         nargs='+',
@@ -54,7 +61,7 @@ def main() -> int:
     args = ap.parse_args()
     runs = [(v, _run(args, v)) for v in args.open_update_s]
     if len(runs) > 1:
-        print('bench_graph: the runs side by side (CPU share of one core, %)')
+        print('bench_graph: the runs side by side (CPU share of one core from the first sample, %)')
         for v, r in runs:
             cpu = ', '.join(f'{n} {c:.1f}' for n, c in r['cpu'].items())
             print(
@@ -109,7 +116,7 @@ def _run(args, open_update_s: float | None) -> dict:
             '-p',
             'exit_when_done:=true',
             '-p',
-            'start_delay_s:=3.0',
+            f'start_delay_s:={args.start_delay_s}',
         ]
     }
     if open_update_s is not None:
@@ -165,16 +172,20 @@ def _run(args, open_update_s: float | None) -> dict:
     cpu0 = {n: sum(p.cpu_times()[:2]) for n, p in procs.items()}
     wall0 = time.monotonic()
     cpu_last = dict(cpu0)
+    cpu_first, wall_first = None, wall0  # at the first sample: the start-up left out
     stop = threading.Event()
     while not stop.is_set():
         done = launcher.exited()
         for n, p in procs.items():
             with contextlib.suppress(psutil.NoSuchProcess):
                 cpu_last[n] = sum(p.cpu_times()[:2])
+        if cpu_first is None and arrivals:
+            cpu_first, wall_first = dict(cpu_last), time.monotonic()
         if done:
             break
         time.sleep(0.2)
     wall = time.monotonic() - wall0
+    streaming = time.monotonic() - wall_first
     time.sleep(1.5)  # the last window's gap and label
     launcher.stop()
     ex.shutdown()
@@ -209,8 +220,11 @@ def _run(args, open_update_s: float | None) -> dict:
     )
     print('  CPU share (CPU s / wall s):')
     for n in procs:
-        result['cpu'][n] = (cpu_last[n] - cpu0[n]) / wall * 100
-        print(f'    {n:10s} {result["cpu"][n]:5.1f} %')
+        result['cpu'][n] = (cpu_last[n] - (cpu_first or cpu0)[n]) / streaming * 100
+        print(
+            f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %  (from the first sample '
+            f'on: {result["cpu"][n]:5.1f} %)'
+        )
     busy = re.search(r'callbacks took ([\d.]+) s, publishing windows ([\d.]+) s', text)
     if busy and rec and 'segmenter' in procs:
         n_msgs = sum(int(g) for g in rec.groups())
