@@ -97,7 +97,7 @@ class SkillClassifier:
         self.model = model  # replaced in one assignment by each retraining
         self._threads = []
         # A retrained model's prefix model is fitted on a thread of its own (prefix_refit.py).
-        self._prefix_fits = PrefixRefits(warn) if self.retrain_enabled else None
+        self._prefix_fits = PrefixRefits(warn, info) if self.retrain_enabled else None
         if store is not None:
             self._threads.append(threading.Thread(target=self._correction_loop, daemon=True))
         if self.retrain_enabled and store is not None:  # (enabled only with a store)
@@ -384,7 +384,7 @@ class SkillClassifier:
             with self._lock:
                 self._retrain_wanted = True
                 self._idle.notify_all()
-            if not self.wait_idle(timeout) or self.model.model_version == before:
+            if not self.wait_idle(timeout, False) or self.model.model_version == before:
                 why = f'the retraining did not finish: {self.last_retrain_error or "timeout"}'
         v = self.model.model_version
         if not why:
@@ -398,7 +398,7 @@ class SkillClassifier:
         known = self.store.versions()
         if version != 0 and version not in known:
             return f'no model version {version} to return to (0 or one of {shown(str(known))})'
-        if not self.wait_idle(timeout):
+        if not self.wait_idle(timeout, False):
             return 'corrections are still being stored or learnt; try again'
         try:
             self.store.roll_back_to(version)
@@ -413,14 +413,15 @@ class SkillClassifier:
             self._warn('damaged', damaged_text(new, 'left out of training'))
 
     # -- control ------------------------------------------------------------------------
-    def wait_idle(self, timeout: float | None = None) -> bool:
+    def wait_idle(self, timeout: float | None = None, prefixes: bool = True) -> bool:
         """Wait until every submitted correction is answered (its later receipt too) and
-        no retraining is wanted or running, nor the fit of a retrained model's prefix
-        model (prefix_refit.py). True when idle."""
+        no retraining is wanted or running, nor (with `prefixes`) the fit of a retrained
+        model's prefix model (prefix_refit.py; a rollback does not wait for it). True
+        when idle."""
         with self._lock:
             if not self._idle.wait_for(self._is_idle, timeout):
                 return False
-        return self._prefix_fits is None or self._prefix_fits.wait(timeout)
+        return not prefixes or self._prefix_fits is None or self._prefix_fits.wait(timeout)
 
     def _is_idle(self) -> bool:
         return self._pending == 0 and not self._retrain_wanted and not self._retraining_version

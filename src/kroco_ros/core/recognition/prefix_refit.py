@@ -21,8 +21,12 @@ from .threads import lower_thread_priority
 
 
 class PrefixRefits:
-    def __init__(self, warn: Callable[[str, str], None] = lambda kind, text: None):
-        self._warn = warn
+    def __init__(
+        self,
+        warn: Callable[[str, str], None] = lambda kind, text: None,
+        info: Callable[[str], None] = lambda text: None,
+    ):
+        self._warn, self._info = warn, info
         self._cv = threading.Condition()
         self._wanted: Any = None  # the latest model (a SkillModel) whose prefix model to fit
         self._busy = False
@@ -66,6 +70,10 @@ class PrefixRefits:
                 model.prefix_model()
                 self.fits += 1
                 self.last_fit_s = time.perf_counter() - t0
+                self._info(
+                    f'model version {model.model_version}: prefix model fitted on '
+                    f'{len(model.prefixes_.skills)} prefixes in {self.last_fit_s:.1f} s'
+                )
             except Exception as e:  # the model before goes on labelling open windows
                 self._warn(
                     'retrain',
