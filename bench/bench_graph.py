@@ -137,13 +137,18 @@ def _run(args, open_update_s: float | None) -> dict:
 
     provisional = [0]  # open windows' labels
     durations = {}  # window id -> its final window's (start stamp, duration) [ns]
-    first_provisional = {}  # window id -> (its first provisional's arrival [ns], start [ns])
+    # window id -> its first provisional label's (arrival here, window start, computed) [ns]
+    first_provisional = {}
 
     def on_label(m: SkillLabel):
         if m.provisional:
             provisional[0] += 1
             if m.window_id not in first_provisional:
-                first_provisional[m.window_id] = (clock.now().nanoseconds, time_to_ns(m.start))
+                first_provisional[m.window_id] = (
+                    clock.now().nanoseconds,
+                    time_to_ns(m.start),
+                    time_to_ns(m.header.stamp),
+                )
             return
         labels.append((time_to_ns(m.header.stamp), time_to_ns(m.end)))
         durations[m.window_id] = (time_to_ns(m.start), time_to_ns(m.end) - time_to_ns(m.start))
@@ -274,7 +279,7 @@ def _run(args, open_update_s: float | None) -> dict:
     # The first provisional label of a contact, from the arrival here of its first sample
     # (as the segmenter sees it): the open update's cadence, then the classifier's reply.
     firsts = [
-        done - arrivals[start] for done, start in first_provisional.values() if start in arrivals
+        done - arrivals[start] for done, start, _ in first_provisional.values() if start in arrivals
     ]
     if firsts:
         f = np.asarray(firsts) * 1e-6
@@ -285,7 +290,15 @@ def _run(args, open_update_s: float | None) -> dict:
         )
     # Which contacts of 0.3 s or more had one within 300 ms, among those that began once
     # the classifier's prefix model was ready (its first provisional label of the run).
-    ready = min((done for done, _ in first_provisional.values()), default=None)
+    ready = min((done for done, _, _ in first_provisional.values()), default=None)
+    # The same from the first sample's stamp to the label's own (when the classifier
+    # computed it): no listener in between, but a driver behind real time adds to it.
+    computed = [(made - start) * 1e-6 for _, start, made in first_provisional.values()]
+    if computed:
+        print(
+            f'  first sample stamp -> first provisional label computed: p50 '
+            f'{np.percentile(computed, 50):.1f} ms, max {max(computed):.1f} ms'
+        )
     long = [
         w
         for w, (start, d) in durations.items()
