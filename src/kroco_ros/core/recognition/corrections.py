@@ -6,7 +6,8 @@ adding a correction appends one row and fsyncs the log, so it costs the same wit
 own recovery replays or drops the log tail). Each row keeps the window as it was
 labelled (its samples at their own rate: nothing the teacher judged is lost, an export
 can resample it) and its features as labelled (retraining does not featurise every
-window again; an earlier definition's features are measured again from the window).
+window again; an earlier definition's features are measured again from the window), and
+the features of its early-recognition prefixes, cut once (store_prefixes.py, schema 3).
 
 What the path holds is checked before anything is written: a directory, or a file that
 is not a corrections store (a model, another SQLite database), is refused with
