@@ -43,7 +43,37 @@ def main() -> int:
     ap.add_argument('--duration', type=float, default=60.0, help='simulated seconds')
     ap.add_argument('--skills', nargs='+', default=None)
     ap.add_argument('--foxglove', action='store_true', help='with the bridge and a viewer')
+    ap.add_argument(
+        '--start-delay-s',
+        type=float,
+        default=3.0,
+        help="the driver's start_delay_s: longer lets the classifier's prefix model be ready "
+        'before the first contact on a loaded machine',
+    )
+    ap.add_argument(
+        '--open-update-s',
+        type=float,
+        nargs='+',
+        default=[None],
+        help="the segmenter's open_update_s, one run each (0: no provisional labels; "
+        "default: the parameter file's)",
+    )
     args = ap.parse_args()
+    runs = [(v, _run(args, v)) for v in args.open_update_s]
+    if len(runs) > 1:
+        print('bench_graph: the runs side by side (CPU share of one core from the first sample, %)')
+        for v, r in runs:
+            cpu = ', '.join(f'{n} {c:.1f}' for n, c in r['cpu'].items())
+            print(
+                f'  open_update_s {"file" if v is None else f"{v:g}"}: {cpu}; lost {r["lost"]}; '
+                f'final label on top of the gap p50 {r["extra_p50"]:.1f} ms p99 '
+                f'{r["extra_p99"]:.1f} ms; {r["provisional"]} provisional labels; load average '
+                f'{r["load"]:.2f}'
+            )
+    return 0
+
+
+def _run(args, open_update_s: float | None) -> dict:
     # The classifier's corrections store of this run only: the user's own would make it
     # retrain on whatever corrections are there before the first label.
     os.environ['XDG_DATA_HOME'] = tempfile.mkdtemp(prefix='kroco_bench_graph_')
@@ -86,9 +116,11 @@ def main() -> int:
             '-p',
             'exit_when_done:=true',
             '-p',
-            'start_delay_s:=3.0',
+            f'start_delay_s:={args.start_delay_s}',
         ]
     }
+    if open_update_s is not None:
+        extra['segmenter'] = ['-p', f'open_update_s:={float(open_update_s)}']
     config = os.path.join(os.path.dirname(__file__), '..', 'config', 'kroco.yaml')
     nodes = ('driver', 'segmenter', 'classifier')
     if args.foxglove:
@@ -103,13 +135,23 @@ def main() -> int:
     arrivals = {}  # wrench stamp [ns] -> when it reached this process [ns]
     clock = node.get_clock()
 
-    provisional = [0]  # open windows' labels: no closing sample, not timed
+    provisional = [0]  # open windows' labels
+    durations = {}  # window id -> its final window's (start stamp, duration) [ns]
+    # window id -> its first provisional label's (arrival here, window start, computed) [ns]
+    first_provisional = {}
 
     def on_label(m: SkillLabel):
         if m.provisional:
             provisional[0] += 1
+            if m.window_id not in first_provisional:
+                first_provisional[m.window_id] = (
+                    clock.now().nanoseconds,
+                    time_to_ns(m.start),
+                    time_to_ns(m.header.stamp),
+                )
             return
         labels.append((time_to_ns(m.header.stamp), time_to_ns(m.end)))
+        durations[m.window_id] = (time_to_ns(m.start), time_to_ns(m.end) - time_to_ns(m.start))
 
     def on_wrench(buf: bytes):
         arrivals[decode_wrench(buf)[0]] = clock.now().nanoseconds
@@ -135,16 +177,20 @@ def main() -> int:
     cpu0 = {n: sum(p.cpu_times()[:2]) for n, p in procs.items()}
     wall0 = time.monotonic()
     cpu_last = dict(cpu0)
+    cpu_first, wall_first = None, wall0  # at the first sample: the start-up left out
     stop = threading.Event()
     while not stop.is_set():
         done = launcher.exited()
         for n, p in procs.items():
             with contextlib.suppress(psutil.NoSuchProcess):
                 cpu_last[n] = sum(p.cpu_times()[:2])
+        if cpu_first is None and arrivals:
+            cpu_first, wall_first = dict(cpu_last), time.monotonic()
         if done:
             break
         time.sleep(0.2)
     wall = time.monotonic() - wall0
+    streaming = time.monotonic() - wall_first
     time.sleep(1.5)  # the last window's gap and label
     launcher.stop()
     ex.shutdown()
@@ -158,12 +204,18 @@ def main() -> int:
     published = int(pub.group(1)) if pub else -1
     print(
         f'bench_graph: driver at {args.rate:g} Hz for {args.duration:g} s simulated, '
-        f'{describe()}, {wall:.1f} s wall (incl. start-up)'
+        f'{describe()}, {wall:.1f} s wall (incl. start-up), open_update_s '
+        + ('of the parameter file' if open_update_s is None else f'{open_update_s:g}')
     )
+    result: dict = {'cpu': {}, 'lost': -1, 'extra_p50': np.nan, 'extra_p99': np.nan}
+    result['load'] = os.getloadavg()[0]
+    result['provisional'] = provisional[0]
     print(f'  {"topic":10s} {"published":>10s} {"received":>10s} {"lost":>6s}')
     if rec:
+        result['lost'] = 0
         for i, topic in enumerate(SENSOR_TOPICS):
             got = int(rec.group(i + 1))
+            result['lost'] += published - got
             print(f'  {topic:10s} {published:10d} {got:10d} {published - got:6d}')
     else:
         print('  (segmenter report missing)')
@@ -173,7 +225,11 @@ def main() -> int:
     )
     print('  CPU share (CPU s / wall s):')
     for n in procs:
-        print(f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %')
+        result['cpu'][n] = (cpu_last[n] - (cpu_first or cpu0)[n]) / streaming * 100
+        print(
+            f'    {n:10s} {(cpu_last[n] - cpu0[n]) / wall * 100:5.1f} %  (from the first sample '
+            f'on: {result["cpu"][n]:5.1f} %)'
+        )
     busy = re.search(r'callbacks took ([\d.]+) s, publishing windows ([\d.]+) s', text)
     if busy and rec and 'segmenter' in procs:
         n_msgs = sum(int(g) for g in rec.groups())
@@ -202,6 +258,7 @@ def main() -> int:
                 cls_stage.append(done_ns - windows[end_ns])
     if labels and total and extra:
         tot, ext = np.asarray(total) * 1e-6, np.asarray(extra) * 1e-6
+        result['extra_p50'], result['extra_p99'] = np.percentile(ext, [50, 99])
         print(
             f'  labels: {len(labels)} final ({provisional[0]} provisional); last sample -> '
             f'label: p50 {np.percentile(tot, 50):.1f} ms, '
@@ -219,12 +276,50 @@ def main() -> int:
         print(f'  this process received {len(arrivals)} wrench samples')
     else:
         print(f'  labels: {len(labels)} (no latency figures)')
+    # The first provisional label of a contact, from the arrival here of its first sample
+    # (as the segmenter sees it): the open update's cadence, then the classifier's reply.
+    firsts = [
+        done - arrivals[start] for done, start, _ in first_provisional.values() if start in arrivals
+    ]
+    if firsts:
+        f = np.asarray(firsts) * 1e-6
+        print(
+            f'  first provisional label of {len(f)} contacts after its first sample: p50 '
+            f'{np.percentile(f, 50):.1f} ms, p99 {np.percentile(f, 99):.1f} ms, max {f.max():.1f} '
+            f'ms; within 300 ms: {np.mean(f <= 300) * 100:.1f} %'
+        )
+    # Which contacts of 0.3 s or more had one within 300 ms, among those that began once
+    # the classifier's prefix model was ready (its first provisional label of the run).
+    ready = min((done for done, _, _ in first_provisional.values()), default=None)
+    # The same from the first sample's stamp to the label's own (when the classifier
+    # computed it): no listener in between, but a driver behind real time adds to it.
+    computed = [(made - start) * 1e-6 for _, start, made in first_provisional.values()]
+    if computed:
+        print(
+            f'  first sample stamp -> first provisional label computed: p50 '
+            f'{np.percentile(computed, 50):.1f} ms, max {max(computed):.1f} ms'
+        )
+    long = [
+        w
+        for w, (start, d) in durations.items()
+        if d >= 300_000_000 and ready is not None and arrivals.get(start, 0) > ready
+    ]
+    if long:
+        said = sum(
+            w in first_provisional and first_provisional[w][0] - arrivals[durations[w][0]] <= 3e8
+            for w in long
+        )
+        print(
+            f'  contacts of 0.3 s or more begun once the prefix model was ready: {len(long)} of '
+            f'{sum(d >= 3e8 for _, d in durations.values())}; with a provisional label within '
+            f'300 ms: {said}'
+        )
     if args.foxglove:
         print(f'  the Foxglove viewer received {viewer["messages"]} messages')
     errors = [ln for ln in text.splitlines() if 'ERROR' in ln or 'Traceback' in ln]
     for ln in errors[:10]:
         print('  ' + ln)
-    return 0
+    return result
 
 
 def _view(lines: list[str], lock, viewer: dict) -> None:
