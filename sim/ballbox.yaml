@@ -18,6 +18,13 @@ arm:
   range: 0.45                  # strategy joints may move this far from home [rad]
   velocity_limit: 0.8          # [rad/s]
   acceleration_limit: 6.0      # [rad/s^2]
+# The task: 'corner' (the paper's box above) or 'walls' (docs/policy.md: the hole in the
+# middle of one of the four walls, which one varies per scene, the floor a ramp down to it).
+task: corner
+walls:
+  slope: 0.06                  # the floor's slope down to the hole's wall [rad]
+  hole_width: 0.06             # the hole, in the wall's middle, the box's full height
+  mount: 0.32                  # box centre from the sensor: a hole facing the hand clears the fingers
 physics_hz: 240
 sample_hz: 120
 sensor:                        # strain-gauge wrist sensor (docs/simulation.md): per-run bias, white noise

@@ -207,3 +207,30 @@ def test_the_acceleration_limit_holds_whatever_the_stamps_do(tmp_path):
         assert np.abs(v - prev).max() <= most + 1e-12, (t, v, prev)
         prev = v
     assert np.abs(prev).max() > 0.1  # and it did get going: three steps of 0.05
+
+
+def test_a_replaced_input_is_what_the_model_sees(tmp_path):
+    """The blind baselines (issue 24 item 2): with `replace_input` the model sees the
+    replacement whatever the wrench says, so two different wrench streams command alike,
+    and as a runner fed the replacement itself."""
+    p = _policy(tmp_path)
+    pose = np.array([0, 0, 0, 0, 0, 0, 1.0])
+    seen = []
+    fixed = np.array([0.04, -0.02])
+
+    def replace(t, x):
+        seen.append(x.copy())
+        return fixed
+
+    outs = []
+    for torque in ([0.05, -0.03], [-0.06, 0.04]):
+        r = PolicyRunner(p, np.zeros(6), pose[3:], replace_input=replace)
+        w = np.array([0, 0, 0, *torque, 0])
+        outs.append(np.array([r.step(0.01 * (k + 1), w, pose) for k in range(40)]))
+    assert np.array_equal(outs[0], outs[1]) and np.any(outs[0][:, 5] != 0)
+    assert not np.allclose(seen[0], seen[-1])  # it was given the real inputs, and ignored them
+    plain = PolicyRunner(p, np.zeros(6), pose[3:])
+    w = np.array([0, 0, 0, *fixed, 0])
+    direct = np.array([plain.step(0.01 * (k + 1), w, pose) for k in range(40)])
+    # The same input from the third sample on (the 20 Hz low-pass starts from the first).
+    assert np.abs(direct[-1] - outs[0][-1]).max() < 0.05 * np.abs(direct[-1]).max()

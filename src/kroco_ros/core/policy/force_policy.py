@@ -250,10 +250,13 @@ class PolicyRunner:
 
     It commands zero (and says why in `reason`) while the input is NaN or does not fit the
     model, and resumes on valid input; the forward variable restarts after such a gap.
+    `replace_input(t, x) -> x'`, if given, replaces the conditioned input before the model
+    sees it (the blind baselines of the evaluation: zeros, or another run's recording).
     """
 
-    def __init__(self, policy: ForcePolicy, tare=None, orientation=None):
+    def __init__(self, policy: ForcePolicy, tare=None, orientation=None, replace_input=None):
         self.policy = policy
+        self.replace_input = replace_input
         tare = None if tare is None else np.asarray(tare, float)
         self.cond = policy.conditioning.stream(tare, orientation)
         self.cond_last: np.ndarray | None = None  # the last conditioned wrench
@@ -280,6 +283,8 @@ class PolicyRunner:
         else:
             self.cond_last = self.cond(t, wrench, pose)
             x = self.cond_last[self.idx]
+            if self.replace_input is not None:
+                x = np.asarray(self.replace_input(t, x), float)
             if np.max(self.gmr.input_loglik(x)) < p.min_loglik:
                 self.reason = f'the input {np.round(x, 4).tolist()} fits no state of the model'
                 self.gmr.reset()

@@ -136,11 +136,13 @@ def trajectory_mse(a: Run, b: Run, joints, n: int = 100) -> float:
     return float(np.mean((norm(a) - norm(b)) ** 2))
 
 
-def train_policy(spec: BallBoxSpec, runs: list[Run], n_states: int = 4, seed: int = 0):
+def train_policy(
+    spec: BallBoxSpec, runs: list[Run], n_states: int = 4, seed: int = 0, inputs=INPUTS
+):
     return train(
         [as_demonstration(r) for r in runs],
         conditioning_of(spec),
-        INPUTS,
+        inputs,
         spec.strategy_joints,
         n_states=n_states,
         velocity_limit=spec.velocity_limit,

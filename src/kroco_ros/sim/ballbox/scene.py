@@ -33,6 +33,7 @@ from kroco_ros.core.policy.limits import limit_velocity
 
 from ..robot import ARM_JOINTS, HAND_LINK, panda_urdf
 from ..world import GRAVITY, new_client, quiet_stdout
+from . import walls
 from .spec import BallBoxSpec
 
 BOX_JOINT = 12  # the box link, after hand (8), fingers (9, 10) and grasp target (11)
@@ -52,23 +53,12 @@ def _rpy(R: np.ndarray) -> tuple[float, float, float]:
 
 
 def box_urdf(spec: BallBoxSpec) -> str:
-    """URDF text of the box as a link fixed to the hand: five plates and a wall with a hole."""
-    lx, ly, lz = (v / 2 for v in spec.inner)
-    t = spec.wall
-    hw = spec.hole_width
-    plates = [  # (centre, half-size) in the box frame
-        ((0, 0, -lz - t / 2), (lx + t, ly + t, t / 2)),  # bottom
-        ((0, 0, lz + t / 2), (lx + t, ly + t, t / 2)),  # lid
-        ((-lx - t / 2, 0, 0), (t / 2, ly + t, lz)),  # -x wall
-        ((0, -ly - t / 2, 0), (lx, t / 2, lz)),  # -y wall
-        ((0, ly + t / 2, 0), (lx, t / 2, lz)),  # +y wall, next to the hole
-        # +x wall from -y up to the hole, which spans y in [ly - hw, ly].
-        ((lx + t / 2, (-ly + ly - hw) / 2, 0), (t / 2, (2 * ly - hw) / 2, lz)),
-    ]
+    """URDF text of the box as a link fixed to the hand: its plates, a wall with a hole
+    (the `walls` task: sim/ballbox/walls.py, with a ramp)."""
     shapes = []
-    for (cx, cy, cz), (hx, hy, hz) in plates:
+    for (cx, cy, cz), (hx, hy, hz), (rr, rp, ry) in _plates(spec):
         geom = f'<geometry><box size="{2 * hx} {2 * hy} {2 * hz}"/></geometry>'
-        origin = f'<origin xyz="{cx} {cy} {cz}"/>'
+        origin = f'<origin xyz="{cx} {cy} {cz}" rpy="{rr} {rp} {ry}"/>'
         shapes.append(f'<collision>{origin}{geom}</collision>')
         shapes.append(
             f'<visual>{origin}{geom}<material name="box_plastic">'
@@ -87,6 +77,27 @@ def box_urdf(spec: BallBoxSpec) -> str:
     <parent link="panda_hand"/><child link="kroco_ballbox"/>
     <origin xyz="0 0 {spec.mount}" rpy="{r} {p} {y}"/>
   </joint>"""
+
+
+def _plates(spec: BallBoxSpec) -> list:
+    """(centre, half-size, rpy) of the box's plates in the box frame."""
+    if spec.task == 'walls':
+        return walls.plates(spec)
+    if spec.task != 'corner':
+        raise ValueError(f"task {spec.task!r}: 'corner' or 'walls'")
+    lx, ly, lz = (v / 2 for v in spec.inner)
+    t = spec.wall
+    hw = spec.hole_width
+    plates = [  # (centre, half-size) in the box frame
+        ((0, 0, -lz - t / 2), (lx + t, ly + t, t / 2)),  # bottom
+        ((0, 0, lz + t / 2), (lx + t, ly + t, t / 2)),  # lid
+        ((-lx - t / 2, 0, 0), (t / 2, ly + t, lz)),  # -x wall
+        ((0, -ly - t / 2, 0), (lx, t / 2, lz)),  # -y wall
+        ((0, ly + t / 2, 0), (lx, t / 2, lz)),  # +y wall, next to the hole
+        # +x wall from -y up to the hole, which spans y in [ly - hw, ly].
+        ((lx + t / 2, (-ly + ly - hw) / 2, 0), (t / 2, (2 * ly - hw) / 2, lz)),
+    ]
+    return [(c, h, (0.0, 0.0, 0.0)) for c, h in plates]
 
 
 @dataclass
@@ -136,7 +147,8 @@ class BallBox:
         r = spec.ball_radius
         col = c.createCollisionShape(pb.GEOM_SPHERE, radius=r)
         vis = c.createVisualShape(pb.GEOM_SPHERE, radius=r, rgbaColor=[0.6, 0.6, 0.65, 1])
-        p0 = self.box_to_world(np.array([ball_xy[0], ball_xy[1], -spec.inner[2] / 2 + r + 1e-4]))
+        z0 = walls.rest_height(spec, ball_xy) if spec.task == 'walls' else -spec.inner[2] / 2 + r
+        p0 = self.box_to_world(np.array([ball_xy[0], ball_xy[1], z0 + 1e-4]))
         self.ball_id = c.createMultiBody(spec.ball_mass, col, vis, p0.tolist())
         c.changeDynamics(
             self.ball_id,
@@ -164,8 +176,8 @@ class BallBox:
         self.t = 0.0
         self._vel: tuple[np.ndarray, np.ndarray] | None = None  # (linear, angular)
         self._prev_vel: tuple[np.ndarray, np.ndarray] | None = None
-        # Let the ball settle before the first sample.
-        self._physics(round(0.2 * spec.physics_hz))
+        # Let the ball settle before the first sample (on the ramp: roll down to its wall).
+        self._physics(round((1.5 if spec.task == 'walls' else 0.2) * spec.physics_hz))
 
     # ------------------------------------------------------------------ frames
     def _box_frame(self) -> tuple[np.ndarray, np.ndarray]:

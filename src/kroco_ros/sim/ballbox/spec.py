@@ -40,6 +40,14 @@ class BallBoxSpec:
     force_noise: float
     torque_noise: float
     trained_starts: tuple[tuple[float, float], ...]
+    #: 'corner': the paper's box, the hole in the +x wall next to the +y wall (the live
+    #: scene's default); 'walls': the hole in the middle of the wall `hole_wall`, the floor
+    #: a ramp down to it, so only where the ball rests says where the hole is (docs/policy.md)
+    task: str = 'corner'
+    hole_wall: int = 0  # 'walls': 0 +x, 1 +y, 2 -x, 3 -y
+    walls_slope: float = 0.06  # [rad] 'walls': the floor's slope down to the hole's wall
+    walls_hole_width: float = 0.06  # 'walls': the hole's width (its height: the box's)
+    walls_mount: float = 0.32  # 'walls': box centre from the sensor (the hole clears the hand)
 
     @property
     def free_half(self) -> np.ndarray:
@@ -100,5 +108,6 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
         **arm,
         'joint_range': arm['range'],
         **d['sensor'],
+        **{f'walls_{k}': v for k, v in d.get('walls', {}).items()},
     }
     return typed_record(BallBoxSpec, flat)
