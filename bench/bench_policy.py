@@ -1,4 +1,6 @@
-"""Fig. 3- and Fig. 6-like measures of the force policy in the ball-in-box scene.
+"""Fig. 3- and Fig. 6-like measures of the force policy in the ball-in-box scene's
+`corner` task (the paper's box). The evaluation's default task, where the forces are
+needed, is `walls`: bench/bench_policy_walls.py (docs/policy.md).
 
 Teaches (scripted teacher, 3 demonstrations from each trained start), ranks the wrench
 components by mutual information with the joint positions, trains the ergodic HMM, then

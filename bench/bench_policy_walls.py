@@ -48,7 +48,7 @@ def main() -> None:
     ap.add_argument('--per-scene', type=int, default=3, help='demonstrations per trained scene')
     ap.add_argument('--states', type=int, default=16)
     ap.add_argument('--search', type=int, nargs=2, default=(40, 30), metavar=('RANDOM', 'LOCAL'))
-    ap.add_argument('--cap', type=float, default=6.0, help='[s] a run ends unsolved after it')
+    ap.add_argument('--cap', type=float, default=4.0, help='[s] a run ends unsolved after it')
     ap.add_argument('--jobs', type=int, default=1)
     ap.add_argument('--seed', type=int, default=3)
     ap.add_argument('--figures', default='docs/images', help="'' writes none")
@@ -63,16 +63,17 @@ def main() -> None:
     t0 = time.perf_counter()
     runs = tr.teach(spec, per_scene=a.per_scene)
     n_tr = len(walls.TRAINED)
-    t_teach = {
-        i: float(np.median([r.time_out for r in runs[i * a.per_scene : (i + 1) * a.per_scene]]))
+    t_teach = {  # the teacher's median time in each trained scene, for the open-loop search
+        i: float(np.nanmedian([r.time_out for r in runs[i * a.per_scene : (i + 1) * a.per_scene]]))
         for i in range(n_tr)
     }
+    demos = [r for r in runs if r.success]  # a failed demonstration is not taught from
     print(
-        f'{len(runs)} demonstrations, {sum(r.success for r in runs)} out, median '
-        f'{np.median([r.time_out for r in runs]):.2f} s ({time.perf_counter() - t0:.0f} s)'
+        f'{len(runs)} demonstrations, {len(demos)} out, median '
+        f'{np.median([r.time_out for r in demos]):.2f} s ({time.perf_counter() - t0:.0f} s)'
     )
     t1 = time.perf_counter()
-    policy = tr.train(spec, runs, n_states=a.states)
+    policy = tr.train(spec, demos, n_states=a.states)
     print(f'trained {a.states}-state HMM on {policy.inputs} ({time.perf_counter() - t1:.0f} s)')
     t2 = time.perf_counter()
     open_loop, (hits, mean_t) = tr.search_open_loop(spec, t_teach, *a.search, seed=a.seed)

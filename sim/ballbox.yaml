@@ -19,7 +19,8 @@ arm:
   velocity_limit: 0.8          # [rad/s]
   acceleration_limit: 6.0      # [rad/s^2]
 # The task: 'corner' (the paper's box above) or 'walls' (docs/policy.md: the hole in the
-# middle of one of the four walls, which one varies per scene, the floor a ramp down to it).
+# middle of one of the four walls, which one varies per scene, the floor a ramp down to it;
+# `hole_wall: 0..3` picks the wall, +x, +y, -x, -y, for the live driver).
 task: corner
 walls:
   slope: 0.06                  # the floor's slope down to the hole's wall [rad]

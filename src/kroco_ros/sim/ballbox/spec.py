@@ -3,6 +3,7 @@ limits and strategy joints, the rates and the sensor's bias and noise."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,4 +111,7 @@ def load_spec(path: str | None = None) -> BallBoxSpec:
         **d['sensor'],
         **{f'walls_{k}': v for k, v in d.get('walls', {}).items()},
     }
-    return typed_record(BallBoxSpec, flat)
+    spec = typed_record(BallBoxSpec, flat)
+    if spec.task == 'walls':  # its own hole and mount (sim/ballbox/walls.py: scene)
+        spec = dataclasses.replace(spec, hole_width=spec.walls_hole_width, mount=spec.walls_mount)
+    return spec
