@@ -28,12 +28,14 @@ from typing import ClassVar
 
 from textual.app import App, ComposeResult
 from textual.binding import Binding, BindingType
+from textual.containers import Grid, Horizontal
 from textual.coordinate import Coordinate
-from textual.widgets import DataTable, Footer, Header, RichLog, Static
+from textual.widgets import Button, DataTable, Footer, Header, RichLog, Static
 
 from ..core.recognition.receipt import IN_MODEL, RETRAIN_FAILED, Receipt
 from ..core.recognition.scoring import Annotation, most_overlapping, overlap
 from ..core.skills import SKILLS
+from .console_force import ForcePanel, ForceTraces
 
 #: Labels below this confidence are questions to the teacher until the classifier says
 #: its model's own threshold (GetModelInfo.ask_below), unless `--low` sets one.
@@ -61,9 +63,9 @@ _WIDTHS = {
     'window': 10,
     'skill': 22,
     'conf': 8,
+    'receipt': 32,
     'next candidates': 28,
     'truth': 16,
-    'receipt': 32,
 }
 _COLUMNS = tuple(_WIDTHS)
 
@@ -71,8 +73,11 @@ _COLUMNS = tuple(_WIDTHS)
 class ConsoleApp(App):
     TITLE = 'kroco console'
     CSS = """
-    DataTable { height: 1fr; }
+    #main { height: 1fr; }
+    DataTable { height: 1fr; width: 1fr; }
     #keys { height: 1; color: $text-muted; }
+    #answers { grid-size: 5; grid-gutter: 0 1; height: 6; padding: 0 1; }
+    #answers Button { width: 1fr; min-width: 6; }
     RichLog { height: 7; border-top: solid $primary; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
@@ -103,6 +108,7 @@ class ConsoleApp(App):
         self.annotations: list[Annotation] = []
         self.model_version = 0
         self.follow = True  # the cursor stays on the newest label until the teacher moves
+        self.traces = ForceTraces()
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -111,7 +117,18 @@ class ConsoleApp(App):
             id='keys',
         )
         table: DataTable[str] = DataTable(cursor_type='row', zebra_stripes=True)
-        yield table
+        with Horizontal(id='main'):
+            yield table
+            yield ForcePanel()
+        # One tap answers the highlighted label (a tablet's touch is a click): accept it,
+        # or the right skill. They take no focus: the keys keep working after a tap.
+        with Grid(id='answers'):
+            for b in (
+                Button('accept', id='accept', variant='success'),
+                *[Button(f'{i + 1} {s}', id=f'pick-{i}') for i, s in enumerate(SKILLS)],
+            ):
+                b.can_focus = False
+                yield b
         yield RichLog(markup=True, wrap=True)
         yield Footer()
 
@@ -119,6 +136,7 @@ class ConsoleApp(App):
         table = self.query_one(DataTable)
         for c in _COLUMNS:
             table.add_column(c, key=c, width=_WIDTHS[c])
+        table.focus()  # the arrow keys move through the labels
         self._title()
         if self.on_ready is not None:
             self.on_ready(self)  # e.g. connect to the graph once rows can be shown
@@ -140,15 +158,31 @@ class ConsoleApp(App):
             conf = f'[red]{conf}[/]'
         nxt = ', '.join(f'{s} {p:.2f}' for s, p in row.candidates[1:3])
         key = str(row.window_id)
-        cells = (self.clock(row.start), key, skill, conf, nxt, self._truth(row), '')
+        cells = dict(zip(_COLUMNS, (self.clock(row.start), key, skill, conf, '')))
+        cells.update({'next candidates': nxt, 'truth': self._truth(row)})
         if key in table.rows:  # the same window again: in place, an answer sent stays shown
-            for c, v in zip(_COLUMNS[:-1], cells[:-1]):
-                table.update_cell(key, c, v)
+            for c, v in cells.items():
+                if c != 'receipt':
+                    table.update_cell(key, c, v)
         else:
-            table.add_row(*cells, key=key)
+            table.add_row(*(cells[c] for c in _COLUMNS), key=key)
         if self.follow:
             table.move_cursor(row=table.row_count - 1)
         self._title()
+
+    def add_window_force(
+        self, window_id: int, first: int, force, t_last: float, is_open: bool
+    ) -> None:
+        """A contact window's message (an open update or the closed window): its forces
+        extend the window's |F| trace in the force panel."""
+        self.traces.add(window_id, first, force, t_last, is_open)
+        self._show_force()
+
+    def _show_force(self) -> None:
+        # The newest contact while the cursor follows it; the highlighted label's otherwise.
+        row = None if self.follow else self._selected()
+        wid = self.traces.latest if row is None else row.window_id
+        self.query_one(ForcePanel).show(wid, self.traces.get(wid))
 
     def set_ask_below(self, threshold: float) -> None:
         """The model's ask threshold, as the classifier says it; the teacher's `--low`
@@ -196,6 +230,13 @@ class ConsoleApp(App):
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         table = self.query_one(DataTable)
         self.follow = event.cursor_row >= table.row_count - 1
+        self._show_force()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == 'accept':
+            self.action_accept()
+        elif event.button.id is not None and event.button.id.startswith('pick-'):
+            self.action_pick(int(event.button.id.removeprefix('pick-')))
 
     def _selected(self) -> LabelRow | None:
         table = self.query_one(DataTable)
@@ -245,7 +286,10 @@ class RosBridge:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         from kroco_msgs.msg import (
+            ContactWindow,
             SkillAnnotation,
             SkillCorrection,
             SkillCorrectionReceipt,
@@ -255,6 +299,7 @@ class RosBridge:
         from ..messages.qos import ALL_KEPT, BURST_QOS
         from ..messages.topics import (
             ANNOTATIONS,
+            CONTACT_WINDOWS,
             SKILL_CORRECTION_RECEIPTS,
             SKILL_CORRECTIONS,
             SKILL_LABELS,
@@ -271,6 +316,11 @@ class RosBridge:
         self.node.create_subscription(
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, self._on_receipt, ALL_KEPT
         )
+        # The force panel's trace: best effort, so the segmenter never waits for the view.
+        view = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT
+        )
+        self.node.create_subscription(ContactWindow, CONTACT_WINDOWS, self._on_window, view)
         from .model_info import ask_when_known
 
         ask_when_known(self.node, lambda t: self.app.call_from_thread(self.app.set_ask_below, t))
@@ -307,6 +357,17 @@ class RosBridge:
             float(m.progress),
         )
         self.app.call_from_thread(self.app.add_label, row)
+
+    def _on_window(self, m) -> None:
+        t_last = float(m.t[-1]) if len(m.t) else 0.0
+        self.app.call_from_thread(
+            self.app.add_window_force,
+            int(m.id),
+            int(m.first_sample),
+            m.force,
+            t_last,
+            bool(m.open),
+        )
 
     def _on_annotation(self, m) -> None:
         self.app.call_from_thread(self.app.add_annotation, _sec(m.start), _sec(m.end), m.skill)

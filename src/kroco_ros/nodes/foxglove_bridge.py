@@ -25,7 +25,6 @@ token is required: the node refuses to start without one.
 
 from __future__ import annotations
 
-import ipaddress
 import threading
 import time
 from collections.abc import Callable
@@ -61,6 +60,7 @@ from kroco_ros.messages.topics import (
     WRENCH,
 )
 from kroco_ros.nodes import foxglove_channels as fc
+from kroco_ros.nodes.loopback import is_loopback
 from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -79,15 +79,6 @@ CORRECTIONS_CHANNEL = '/' + SKILL_CORRECTIONS
 SENSOR_CHECK_S = 0.2
 #: The gripper's message rate is low (tens of Hz): shown at most this often.
 GRIPPER_HZ = 20.0
-
-
-def is_loopback(host: str) -> bool:
-    if host.strip().lower() == 'localhost':
-        return True
-    try:
-        return ipaddress.ip_address(host.strip()).is_loopback
-    except ValueError:
-        return False  # a name other than localhost: it may resolve anywhere
 
 
 class _Due:
