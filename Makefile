@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip --disable-pip-version-check -q
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: setup run test test-fast test-sim lint bench bench-deps clean data dataset model figures sample-bag
+.PHONY: setup browser run test test-fast test-sim lint bench bench-deps clean data dataset model figures sample-bag
 DATA   := src/kroco_ros/data
 KROCO  := $(VENV)/bin/kroco
 setup: $(VENV)/.kroco-installed
@@ -27,12 +27,22 @@ $(VENV)/.kroco-installed: $(VENV)/.msgs-built setup.py package.xml
 	$(PIP) install --no-deps --no-build-isolation -e .
 	touch $@
 
+# The browser test's (tests/processes/test_console_web.py) Chromium and chromedriver, Debian's
+# packages, installed where missing: as root (CI, a fresh machine) or through sudo.
+browser:
+	@if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then \
+	  sudo=$$(test "$$(id -u)" = 0 || echo sudo); \
+	  command -v apt-get >/dev/null || { echo 'make browser: no apt-get: install Chromium and chromedriver (/usr/bin/chromium, /usr/bin/chromedriver)' >&2; exit 1; }; \
+	  $$sudo apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq --no-install-recommends chromium chromium-driver; \
+	fi
+
 run: setup
 	$(VENV)/bin/kroco demo --params-file config/demo.yaml
 
 # Every tier (tests/{core,sim,lint,ros,processes}), in parallel on every core (pytest-xdist;
 # each worker on a ROS domain of its own, tests/conftest.py). What .ci/run calls.
-test: setup
+test: setup browser
 	$(PY) -m pytest -n auto
 
 # The quick check while working: the pure core and the static checks.

@@ -120,6 +120,55 @@ def test_the_skill_so_far_evolves_in_place_and_the_teacher_may_answer_it():
     asyncio.run(drive())
 
 
+def test_one_tap_answers_and_the_contact_force_shows_beside_the_labels():
+    """Issue 23: buttons answer the highlighted label (a tablet's tap), questions stand
+    out on the row and are counted until answered, and the force panel shows |F| of the
+    newest contact as its open updates come, or of the highlighted label's window."""
+    from textual.widgets import Sparkline, Static
+
+    sent = []
+    app = ConsoleApp(send=lambda w, s: sent.append((w, s)) or len(sent))
+    f1 = np.zeros((30, 3))
+    f1[:, 2] = np.linspace(1.0, 12.0, 30)  # the first contact: up to 12 N
+    f2 = np.zeros((40, 3))
+    f2[:, 0] = 3.0
+    f2[:, 2] = 4.0  # the second: a steady 5 N
+
+    def title():
+        return str(app.query_one('#force-title', Static).render())
+
+    async def drive():
+        async with app.run_test(size=(140, 30)) as pilot:
+            app.add_window_force(31, 0, f1.ravel(), 0.3, False)
+            app.add_label(_row(31, 'press', 0.95, start=300.0))
+            app.add_window_force(32, 0, f2[:20].ravel(), 0.2, True)  # open: 20 so far
+            await pilot.pause()
+            assert 'window 32 live' in title() and 'peak 5.0 N' in title()
+            assert len(app.query_one(Sparkline).data) == 20
+            app.add_window_force(32, 20, f2[20:].ravel(), 0.4, True)  # the next update
+            await pilot.pause()
+            assert len(app.query_one(Sparkline).data) == 40
+            app.add_window_force(32, 0, f2.ravel(), 0.4, False)  # closed: the whole window
+            unsure = _row(32, 'touch', 0.3, start=303.0)
+            app.add_label(unsure)
+            await pilot.pause()
+            assert 'live' not in title() and len(app.query_one(Sparkline).data) == 40
+            assert '? touch' in _cell(app, 32, 'skill')
+            assert '1 question open' in app.sub_title
+            await pilot.click('#pick-3')  # "4 contour", for the highlighted (newest) row
+            assert sent == [(32, 'contour')] and 'contour: sent' in _cell(app, 32, 'receipt')
+            assert 'question' not in app.sub_title
+            await pilot.press('up')  # the teacher goes to the first label: its contact
+            await pilot.pause()
+            assert 'window 31' in title() and 'peak 12.0 N' in title()
+            await pilot.click('#accept')
+            assert sent[-1] == (31, 'press')
+            await pilot.press('down', '2')  # the keys still work after a tap
+            assert sent[-1] == (32, 'press')
+
+    asyncio.run(drive())
+
+
 def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context, tmp_path):
     pytest.importorskip('rclpy')
     import rclpy

@@ -62,9 +62,9 @@ _WIDTHS = {
     'time': 8,
     'window': 10,
     'skill': 22,
-    'conf': 8,
+    'conf': 11,
     'receipt': 32,
-    'next candidates': 28,
+    'next candidates': 24,
     'truth': 16,
 }
 _COLUMNS = tuple(_WIDTHS)
@@ -109,6 +109,8 @@ class ConsoleApp(App):
         self.model_version = 0
         self.follow = True  # the cursor stays on the newest label until the teacher moves
         self.traces = ForceTraces()
+        self.asked: set[int] = set()  # windows whose final label is a question
+        self.answered: set[int] = set()  # windows the teacher answered
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -150,7 +152,17 @@ class ConsoleApp(App):
         # (unlike any training window) are marked too: `new`.
         low = row.confidence < self.ask_below
         conf = f'{row.confidence:.2f}' + (' ?' if low else '') + (' new' if row.unfamiliar else '')
-        skill = f'[b red]{row.skill}[/]' if low else row.skill
+        # A question stands out also on the highlighted row (whose colours are the cursor's):
+        # `? skill` for a low confidence, `* skill` for an unfamiliar window.
+        skill = (
+            f'[b red]? {row.skill}[/]'
+            if low
+            else (f'[b yellow]* {row.skill}[/]' if row.unfamiliar else row.skill)
+        )
+        if (low or row.unfamiliar) and not row.provisional:
+            self.asked.add(row.window_id)
+        else:
+            self.asked.discard(row.window_id)
         if row.provisional:  # the skill so far, replaced by the final label on this row
             conf = f'[dim]{row.confidence:.2f} ...[/]'
             skill = f'[i]{row.skill}? {round(100 * row.progress)} %[/]'
@@ -257,6 +269,8 @@ class ConsoleApp(App):
 
     def _answer(self, row: LabelRow, skill: str) -> None:
         self.send(row.window_id, skill)
+        self.answered.add(row.window_id)
+        self._title()
         held = ', held' if row.provisional else ''
         self.query_one(DataTable).update_cell(str(row.window_id), 'receipt', f'{skill}: sent{held}')
         if held:
@@ -273,7 +287,9 @@ class ConsoleApp(App):
         return ann.skill if ann.skill == row.skill else f'[yellow]{ann.skill}[/]'
 
     def _title(self) -> None:
-        self.sub_title = f'model version {self.model_version}   {len(self.labels)} labels'
+        n = len(self.asked - self.answered)
+        asked = f'   {n} question{"s" * (n != 1)} open' if n else ''
+        self.sub_title = f'model version {self.model_version}   {len(self.labels)} labels{asked}'
 
 
 class RosBridge:
@@ -285,7 +301,6 @@ class RosBridge:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         from kroco_msgs.msg import (

@@ -97,7 +97,7 @@ class ConsoleServer(Server):
             raise web.HTTPForbidden(text='kroco console: not from a page of another site\n')
         return await handler(request)
 
-    async def handle_index(self, request: web.Request) -> web.Response:  # type: ignore[override]
+    async def handle_index(self, request: web.Request) -> web.Response:
         scheme = 'wss' if request.secure else 'ws'
         context: dict[str, Any] = {
             'static_url': '/static/',
