@@ -174,6 +174,13 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
             with pytest.raises(urllib.error.HTTPError) as refused:
                 urllib.request.urlopen(bare, timeout=5)
             assert refused.value.code == 403
+        # With it, the WebSocket is still refused to a page of another site.
+        elsewhere = urllib.request.Request(
+            url.replace('/?', '/ws?'), headers={'Origin': 'http://elsewhere.example'}
+        )
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(elsewhere, timeout=5)
+        assert refused.value.code == 403 and b'another site' in refused.value.read()
         driver = _browser(tmp_path)
         driver.get(url)
         size = _until(lambda: _terminal_size(driver), 20, 'the page to ask for a terminal')
@@ -188,9 +195,14 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
             'the served console to join the graph',
         )
         time.sleep(0.5)  # discovered is not yet matched: the correction must not be lost
+        # Two contacts before, then a contour: the newest label is the one highlighted.
+        for i, kind in enumerate(('press', 'press_and_slide')):
+            before = synthetic_window(kind, np.random.default_rng(i), t0=1e9 - 10 * (2 - i))
+            pub.publish(window_to_msg(before, WINDOW_ID - 2 + i, 'base'))
         window = synthetic_window('contour', np.random.default_rng(7), t0=1e9)
         pub.publish(window_to_msg(window, WINDOW_ID, 'base'))
-        _until(lambda: str(WINDOW_ID) in _screen_text(driver), 20, 'the label in the page')
+        for wid in range(WINDOW_ID - 2, WINDOW_ID + 1):
+            _until(lambda w=wid: str(w) in _screen_text(driver), 20, f'label {wid} in the page')
         label = _until(lambda: [m for m in labels if m.window_id == WINDOW_ID], 5, 'the label')
         assert label[-1].skill != 'contour'  # the model has never seen one: a wrong label
         # The force panel shows the contact's |F|: its peak and a sparkline.
@@ -212,6 +224,12 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
         )
         assert stored[0].stored and stored[0].skill == 'contour' and not stored[0].confirmed
         _until(lambda: 'contour: stored' in _screen_text(driver), 10, 'the receipt in the page')
+        # Everything the page loaded came from the console's server: no CDN, no font site.
+        origin = url.split('/?')[0]
+        loaded = driver.execute_script(
+            "return performance.getEntriesByType('resource').map(e => e.name)"
+        )
+        assert loaded and all(u.startswith(origin + '/') for u in loaded), loaded
         if shot := os.environ.get('KROCO_WEB_SCREENSHOT'):
             time.sleep(1.0)
             driver.save_screenshot(shot)

@@ -260,3 +260,23 @@ def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context
         ex.shutdown()
         node.destroy_node()
         peer.destroy_node()
+
+
+def test_the_web_options_and_the_token_rule(capsys):
+    """`--web` serves beyond loopback only with a token (a random one unless given); the
+    web options without `--web` are refused in one line."""
+    from kroco_ros.cli import main
+    from kroco_ros.nodes.console_web import console_command, token_for
+
+    assert token_for('127.0.0.1', None) == '' and token_for('localhost', None) == ''
+    assert token_for('::1', 'mine') == 'mine' and token_for('0.0.0.0', 'mine') == 'mine'
+    made = {token_for('0.0.0.0', None), token_for('192.168.1.20', None)}
+    assert len(made) == 2 and all(len(t) >= 16 for t in made)
+    assert token_for('robot-pc.local', None) != ''  # a name may resolve anywhere
+    assert console_command(['--low', '0.7']).endswith('console --low 0.7')
+    assert main(['console', '--token', 'x']) == 2
+    assert capsys.readouterr().err.strip() == (
+        'kroco console: error: --host, --port and --token are options of --web'
+    )
+    assert main(['console', '--web', '--port', '70000']) == 2
+    assert '--port 70000' in capsys.readouterr().err
