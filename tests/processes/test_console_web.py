@@ -92,11 +92,12 @@ def _screen_text(driver) -> str:
 def _terminal_size(driver) -> tuple[int, int] | None:
     import json
 
+    size = None  # the last one the page asked for (it refits once the font is in)
     for m in driver.execute_script('return window.__kroco.sent'):
         kind, *data = json.loads(m)
         if kind == 'resize':
-            return int(data[0]['width']), int(data[0]['height'])
-    return None
+            size = int(data[0]['width']), int(data[0]['height'])
+    return size
 
 
 def _button_cell(button_id: str, size: tuple[int, int]) -> tuple[int, int]:
@@ -185,10 +186,13 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
         driver.get(url)
         size = _until(lambda: _terminal_size(driver), 20, 'the page to ask for a terminal')
         _until(lambda: 'kroco console' in _screen_text(driver), 20, 'the console to show')
-        # The page's console joined the graph: its labels reader and corrections writer.
+        # The page's console joined the graph (readers of windows, labels and receipts
+        # beside the classifier's and this test's; its corrections writer).
         _until(
             lambda: (
-                node.pub.get_subscription_count() >= 2  # and this test's
+                pub.get_subscription_count() >= 2
+                and node.pub.get_subscription_count() >= 2
+                and node.receipts.get_subscription_count() >= 2
                 and node.count_publishers('skill_corrections') >= 1
             ),
             20,
@@ -211,6 +215,8 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
         assert re.search('[▁▂▃▄▅▆▇█]{5}', _screen_text(driver))
 
         # The teacher taps "4 contour" (the highlighted row is the newest label).
+        size = _terminal_size(driver)
+        assert size is not None
         col, row = _button_cell(f'pick-{SKILLS.index("contour")}', size)
         screen = driver.find_element(By.CSS_SELECTOR, '.xterm-screen')
         w, h = screen.size['width'], screen.size['height']

@@ -273,6 +273,7 @@ def test_the_web_options_and_the_token_rule(capsys):
     made = {token_for('0.0.0.0', None), token_for('192.168.1.20', None)}
     assert len(made) == 2 and all(len(t) >= 16 for t in made)
     assert token_for('robot-pc.local', None) != ''  # a name may resolve anywhere
+    assert console_command(['--low', '0.7']).startswith('exec ')
     assert console_command(['--low', '0.7']).endswith('console --low 0.7')
     assert main(['console', '--token', 'x']) == 2
     assert capsys.readouterr().err.strip() == (

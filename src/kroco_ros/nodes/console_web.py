@@ -57,9 +57,15 @@ def token_for(host: str, token: str | None) -> str:
 
 def console_command(argv: list[str]) -> str:
     """The shell command textual-serve runs for each page: this interpreter's `kroco
-    console` with `argv` (its options less the web ones)."""
-    code = 'import sys; from kroco_ros.cli import main; sys.exit(main())'
-    return shlex.join([sys.executable, '-c', code, 'console', *argv])
+    console` with `argv` (its options less the web ones), in place of the shell (`exec`),
+    killed when the server dies, even by SIGKILL (PR_SET_PDEATHSIG, as `kroco launch`'s
+    nodes): no console is left behind."""
+    code = (
+        'import ctypes, signal, sys; '
+        "ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGKILL); "
+        'from kroco_ros.cli import main; sys.exit(main())'
+    )
+    return 'exec ' + shlex.join([sys.executable, '-c', code, 'console', *argv])
 
 
 class ConsoleServer(Server):
@@ -70,6 +76,7 @@ class ConsoleServer(Server):
         self.token = token
         self.statics_path = STATIC
         self.url = ''  # set once serving
+        self.pages: set[asyncio.Task] = set()  # the consoles' WebSocket handlers
 
     async def _make_app(self) -> web.Application:
         app = web.Application(middlewares=[self._guard])
@@ -77,11 +84,20 @@ class ConsoleServer(Server):
         app.add_routes(
             [
                 web.get('/', self.handle_index, name='index'),
-                web.get('/ws', self.handle_websocket, name='websocket'),
+                web.get('/ws', self._page, name='websocket'),
                 web.static('/static', self.statics_path, name='static'),
             ]
         )
         return app
+
+    async def _page(self, request: web.Request) -> web.StreamResponse:
+        task = asyncio.current_task()
+        assert task is not None
+        self.pages.add(task)
+        try:
+            return await self.handle_websocket(request)
+        finally:
+            self.pages.discard(task)
 
     @web.middleware
     async def _guard(self, request: web.Request, handler) -> web.StreamResponse:
@@ -135,6 +151,12 @@ class ConsoleServer(Server):
                 loop.add_signal_handler(sig, stop.set)
             await stop.wait()
         finally:
+            # Each page's console is told to quit (textual-serve's handler does that when
+            # cancelled), then the server stops.
+            for task in list(self.pages):
+                task.cancel()
+            if self.pages:
+                await asyncio.wait(list(self.pages), timeout=SHUTDOWN_S)
             await runner.cleanup()
 
 
