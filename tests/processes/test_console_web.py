@@ -30,8 +30,6 @@ import numpy as np
 import pytest
 from selenium import webdriver
 from selenium.webdriver.chrome.service import Service
-from selenium.webdriver.common.action_chains import ActionChains
-from selenium.webdriver.common.by import By
 
 from kroco_ros.core.recognition.receipt import STORED
 from kroco_ros.core.skills import SKILLS
@@ -82,6 +80,7 @@ def _browser(tmp_path) -> webdriver.Chrome:
         opts.add_argument(flag)
     driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
     driver.execute_cdp_cmd('Page.addScriptToEvaluateOnNewDocument', {'source': TAP})
+    driver.execute_cdp_cmd('Emulation.setTouchEmulationEnabled', {'enabled': True})  # a tablet
     return driver
 
 
@@ -115,6 +114,18 @@ def _button_cell(button_id: str, size: tuple[int, int]) -> tuple[int, int]:
     return asyncio.run(lay_out())
 
 
+def _tap(driver, cell: tuple[int, int], size: tuple[int, int]) -> None:
+    """A finger's tap on that cell of the terminal: touch events, as a tablet sends them
+    (the page turns a tap into the mouse press and release the console takes)."""
+    x, y, w, h = driver.execute_script(
+        "const r = document.querySelector('.xterm-screen').getBoundingClientRect();"
+        'return [r.x, r.y, r.width, r.height];'
+    )
+    at = {'x': x + (cell[0] + 0.5) * w / size[0], 'y': y + (cell[1] + 0.5) * h / size[1]}
+    driver.execute_cdp_cmd('Input.dispatchTouchEvent', {'type': 'touchStart', 'touchPoints': [at]})
+    driver.execute_cdp_cmd('Input.dispatchTouchEvent', {'type': 'touchEnd', 'touchPoints': []})
+
+
 def _until(cond, timeout: float, what: str):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -137,16 +148,20 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
     from support.processes import Proc
     from support.windows import press_slide_model, synthetic_window
 
+    # A namespace of this test's own: a console an earlier run left in the graph (a
+    # killed one's endpoints stay until their lease ends) is not counted as this one.
+    ns = f'/web{os.getpid()}'
     model_path = tmp_path / 'model.npz'
     press_slide_model(np.random.default_rng(0), 20).save(model_path)
     node = Classifier(
+        namespace=ns,
         context=ros_context,
         parameter_overrides=[
             Parameter('model_path', value=str(model_path)),
             Parameter('corrections_path', value=str(tmp_path / 'store' / 'c.sqlite')),
         ],
     )
-    peer = rclpy.create_node('window_source', context=ros_context)
+    peer = rclpy.create_node('window_source', namespace=ns, context=ros_context)
     pub = peer.create_publisher(ContactWindow, 'contact_windows', 10)
     receipts: list = []
     labels: list = []
@@ -162,7 +177,7 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
     token = 'a-token-for-this-test'
     server = Proc(
         [sys.executable, '-c', 'import sys; from kroco_ros.cli import main; sys.exit(main())']
-        + ['console', '--web', '--port', '0', '--token', token],
+        + ['console', '--web', '--port', '0', '--token', token, '--namespace', ns],
         env=ros_env(),
     )
     driver = None
@@ -217,11 +232,7 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
         # The teacher taps "4 contour" (the highlighted row is the newest label).
         size = _terminal_size(driver)
         assert size is not None
-        col, row = _button_cell(f'pick-{SKILLS.index("contour")}', size)
-        screen = driver.find_element(By.CSS_SELECTOR, '.xterm-screen')
-        w, h = screen.size['width'], screen.size['height']
-        dx, dy = (col + 0.5) * w / size[0] - w / 2, (row + 0.5) * h / size[1] - h / 2
-        ActionChains(driver).move_to_element_with_offset(screen, dx, dy).click().perform()
+        _tap(driver, _button_cell(f'pick-{SKILLS.index("contour")}', size), size)
 
         stored = _until(
             lambda: [r for r in receipts if r.window_id == WINDOW_ID and r.status == STORED],
