@@ -169,6 +169,26 @@ def test_one_tap_answers_and_the_contact_force_shows_beside_the_labels():
     asyncio.run(drive())
 
 
+def test_a_tablet_held_upright_gets_the_force_under_the_table_and_whole_buttons():
+    from textual.widgets import Button
+
+    from kroco_ros.nodes.console_force import ForcePanel
+
+    async def lay_out(size):
+        app = ConsoleApp(send=lambda w, s: 0)
+        async with app.run_test(size=size) as pilot:
+            await pilot.pause()
+            table, panel = app.query_one(DataTable).region, app.query_one(ForcePanel).region
+            buttons = [(b.region.width, len(str(b.label))) for b in app.query(Button)]
+            return table, panel, buttons
+
+    table, panel, buttons = asyncio.run(lay_out((88, 45)))  # 800 px wide, upright
+    assert panel.y >= table.bottom and panel.width > 80
+    assert len(buttons) == 9 and all(width >= text + 2 for width, text in buttons)
+    table, panel, _ = asyncio.run(lay_out((142, 31)))  # 1280 px wide
+    assert panel.x >= table.right and panel.y == table.y
+
+
 def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context, tmp_path):
     pytest.importorskip('rclpy')
     import rclpy

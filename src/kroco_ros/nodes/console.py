@@ -79,7 +79,18 @@ class ConsoleApp(App):
     #answers { grid-size: 5; grid-gutter: 0 1; height: 6; padding: 0 1; }
     #answers Button { width: 1fr; min-width: 6; }
     RichLog { height: 7; border-top: solid $primary; }
+    Screen.-narrow #main { layout: vertical; }
+    Screen.-narrow ForcePanel {
+        width: 1fr; height: 7; border-left: none; border-top: solid $primary;
+    }
+    Screen.-narrow #answers { grid-size: 3; height: 9; }
     """
+    #: A tablet held upright (fewer than 120 cells): the force panel under the table, the
+    #: buttons in three rows, so that every skill's name fits on its button.
+    HORIZONTAL_BREAKPOINTS: ClassVar[list[tuple[int, str]] | None] = [
+        (0, '-narrow'),
+        (120, '-wide'),
+    ]
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding('a', 'accept', 'accept'),
         Binding('enter', 'accept', 'accept', show=False),
