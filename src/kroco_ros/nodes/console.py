@@ -87,10 +87,7 @@ class ConsoleApp(App):
     """
     #: A tablet held upright (fewer than 120 cells): the force panel under the table, the
     #: buttons in three rows, so that every skill's name fits on its button.
-    HORIZONTAL_BREAKPOINTS: ClassVar[list[tuple[int, str]] | None] = [
-        (0, '-narrow'),
-        (120, '-wide'),
-    ]
+    HORIZONTAL_BREAKPOINTS = [(0, '-narrow'), (120, '-wide')]  # noqa: RUF012 (textual's)
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding('a', 'accept', 'accept'),
         Binding('enter', 'accept', 'accept', show=False),
