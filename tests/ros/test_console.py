@@ -165,6 +165,16 @@ def test_one_tap_answers_and_the_contact_force_shows_beside_the_labels():
             assert sent[-1] == (31, 'press')
             await pilot.press('down', '2')  # the keys still work after a tap
             assert sent[-1] == (32, 'press')
+            # The graph's thread adds to the traces directly; the screen takes it on its
+            # timer. A long contact (10 s at 1 kHz) is shown as the peaks of its stretches.
+            long = np.zeros((10_000, 3))
+            long[:, 2] = 2.0
+            long[6_543, 2] = 40.0
+            app.traces.add(33, 0, long.ravel(), 10.0, True)
+            await pilot.pause(0.5)
+            assert 'window 33 live' in title() and 'peak 40.0 N, 10.0 s' in title()
+            shown = app.query_one(Sparkline).data
+            assert len(shown) == 240 and max(shown) == 40.0 and min(shown) == 2.0
 
     asyncio.run(drive())
 

@@ -40,6 +40,8 @@ from .console_force import ForcePanel, ForceTraces
 #: Labels below this confidence are questions to the teacher until the classifier says
 #: its model's own threshold (GetModelInfo.ask_below), unless `--low` sets one.
 LOW_CONFIDENCE = 0.6
+#: How often the force panel takes what the graph added [s].
+FORCE_REFRESH_S = 0.2
 
 
 @dataclass
@@ -117,6 +119,7 @@ class ConsoleApp(App):
         self.model_version = 0
         self.follow = True  # the cursor stays on the newest label until the teacher moves
         self.traces = ForceTraces()
+        self._force_shown = -1  # the traces' version on screen
         self.asked: set[int] = set()  # windows whose final label is a question
         self.answered: set[int] = set()  # windows the teacher answered
 
@@ -147,6 +150,7 @@ class ConsoleApp(App):
         for c in _COLUMNS:
             table.add_column(c, key=c, width=_WIDTHS[c])
         table.focus()  # the arrow keys move through the labels
+        self.set_interval(FORCE_REFRESH_S, self._follow_force)
         self._title()
         if self.on_ready is not None:
             self.on_ready(self)  # e.g. connect to the graph once rows can be shown
@@ -202,7 +206,14 @@ class ConsoleApp(App):
         # The newest contact while the cursor follows it; the highlighted label's otherwise.
         row = None if self.follow else self._selected()
         wid = self.traces.latest if row is None else row.window_id
+        self._force_shown = self.traces.version
         self.query_one(ForcePanel).show(wid, self.traces.get(wid))
+
+    def _follow_force(self) -> None:
+        """What the graph's thread added to `traces` (RosBridge), shown a few times a
+        second: a window's updates never wait for the screen."""
+        if self.traces.version != self._force_shown:
+            self._show_force()
 
     def set_ask_below(self, threshold: float) -> None:
         """The model's ask threshold, as the classifier says it; the teacher's `--low`
@@ -382,15 +393,10 @@ class RosBridge:
         self.app.call_from_thread(self.app.add_label, row)
 
     def _on_window(self, m) -> None:
+        # Straight into the traces (thread-safe), not through the screen's loop: a window's
+        # updates arrive several times a second, the screen takes them on its own timer.
         t_last = float(m.t[-1]) if len(m.t) else 0.0
-        self.app.call_from_thread(
-            self.app.add_window_force,
-            int(m.id),
-            int(m.first_sample),
-            m.force,
-            t_last,
-            bool(m.open),
-        )
+        self.app.traces.add(int(m.id), int(m.first_sample), m.force, t_last, bool(m.open))
 
     def _on_annotation(self, m) -> None:
         self.app.call_from_thread(self.app.add_annotation, _sec(m.start), _sec(m.end), m.skill)
