@@ -135,6 +135,7 @@ def _until(cond, timeout: float, what: str):
     raise AssertionError(f'timed out waiting for {what}')
 
 
+@pytest.mark.slow
 def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context, tmp_path):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
