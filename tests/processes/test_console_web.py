@@ -200,7 +200,7 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
         assert refused.value.code == 403 and b'another site' in refused.value.read()
         driver = _browser(tmp_path)
         driver.get(url)
-        size = _until(lambda: _terminal_size(driver), 20, 'the page to ask for a terminal')
+        _until(lambda: _terminal_size(driver), 20, 'the page to ask for a terminal')
         _until(lambda: 'kroco console' in _screen_text(driver), 20, 'the console to show')
         # The page's console joined the graph (readers of windows, labels and receipts
         # beside the classifier's and this test's; its corrections writer).
@@ -241,7 +241,9 @@ def test_a_tap_in_the_browser_corrects_a_label_and_shows_its_receipt(ros_context
             'the STORED receipt',
         )
         assert stored[0].stored and stored[0].skill == 'contour' and not stored[0].confirmed
-        _until(lambda: 'contour: stored' in _screen_text(driver), 10, 'the receipt in the page')
+        # In the page: the log's line (it stays; the row's cell may be "in model" already).
+        said = f'window {WINDOW_ID}: corrected to contour: stored'
+        _until(lambda: said in _screen_text(driver), 10, 'the receipt in the page')
         # Everything the page loaded came from the console's server: no CDN, no font site.
         origin = url.split('/?')[0]
         loaded = driver.execute_script(
