@@ -295,8 +295,10 @@ def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context
 def test_the_web_options_and_the_token_rule(capsys):
     """`--web` serves beyond loopback only with a token (a random one unless given); the
     web options without `--web` are refused in one line."""
+    import socket
+
     from kroco_ros.cli import main
-    from kroco_ros.nodes.console_web import console_command, token_for
+    from kroco_ros.nodes.console_web import console_command, page_urls, token_for
 
     assert token_for('127.0.0.1', None) == '' and token_for('localhost', None) == ''
     assert token_for('::1', 'mine') == 'mine' and token_for('0.0.0.0', 'mine') == 'mine'
@@ -305,6 +307,11 @@ def test_the_web_options_and_the_token_rule(capsys):
     assert token_for('robot-pc.local', None) != ''  # a name may resolve anywhere
     assert console_command(['--low', '0.7']).startswith('exec ')
     assert console_command(['--low', '0.7']).endswith('console --low 0.7')
+    assert page_urls('127.0.0.1', 8000, '') == ['http://127.0.0.1:8000/']
+    assert page_urls('::1', 8001, 't') == ['http://[::1]:8001/?token=t']
+    everywhere = page_urls('0.0.0.0', 8002, 't')  # the name first, then the addresses
+    assert everywhere[0] == f'http://{socket.gethostname()}:8002/?token=t'
+    assert all(u.endswith(':8002/?token=t') and '127.' not in u for u in everywhere)
     assert main(['console', '--token', 'x']) == 2
     assert capsys.readouterr().err.strip() == (
         'kroco console: error: --host, --port and --token are options of --web'

@@ -139,11 +139,11 @@ class ConsoleServer(Server):
         site = web.TCPSite(runner, self.host, self.port)
         try:
             await site.start()
-            port = runner.addresses[0][1]
-            shown = socket.gethostname() if self.host in ('0.0.0.0', '::', '') else self.host
-            shown = f'[{shown}]' if ':' in shown else shown
-            self.url = f'http://{shown}:{port}/' + (f'?token={self.token}' if self.token else '')
+            urls = page_urls(self.host, runner.addresses[0][1], self.token)
+            self.url = urls[0]
             print(f'kroco console: serving the teaching console on {self.url}', flush=True)
+            for other in urls[1:]:
+                print(f'kroco console: or {other}', flush=True)
             print('kroco console: Ctrl-C stops it', flush=True)
             stop = asyncio.Event()
             loop = asyncio.get_running_loop()
@@ -158,6 +158,24 @@ class ConsoleServer(Server):
             if self.pages:
                 await asyncio.wait(list(self.pages), timeout=SHUTDOWN_S)
             await runner.cleanup()
+
+
+def page_urls(host: str, port: int, token: str) -> list[str]:
+    """The addresses to open: served on every interface (0.0.0.0, ::), this machine's
+    name first, then each of its IPv4 addresses but loopback (a tablet that cannot
+    resolve the name takes one of those); otherwise the host served on."""
+    query = f'?token={token}' if token else ''
+    if host not in ('0.0.0.0', '::', ''):
+        return [f'http://{f"[{host}]" if ":" in host else host}:{port}/{query}']
+    import psutil
+
+    names = [socket.gethostname()] + sorted(
+        a.address
+        for addresses in psutil.net_if_addrs().values()
+        for a in addresses
+        if a.family == socket.AF_INET and not a.address.startswith('127.')
+    )
+    return [f'http://{name}:{port}/{query}' for name in names]
 
 
 def _int(text: str, default: int) -> int:
