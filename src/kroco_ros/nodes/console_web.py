@@ -167,7 +167,7 @@ def page_urls(host: str, port: int, token: str) -> list[str]:
     query = f'?token={token}' if token else ''
     if host not in ('0.0.0.0', '::', ''):
         return [f'http://{f"[{host}]" if ":" in host else host}:{port}/{query}']
-    import psutil
+    import psutil  # type: ignore[import-untyped]  # (no stubs pinned)
 
     names = [socket.gethostname()] + sorted(
         a.address
