@@ -120,6 +120,85 @@ def test_the_skill_so_far_evolves_in_place_and_the_teacher_may_answer_it():
     asyncio.run(drive())
 
 
+def test_one_tap_answers_and_the_contact_force_shows_beside_the_labels():
+    """Issue 23: buttons answer the highlighted label (a tablet's tap), questions stand
+    out on the row and are counted until answered, and the force panel shows |F| of the
+    newest contact as its open updates come, or of the highlighted label's window."""
+    from textual.widgets import Sparkline, Static
+
+    sent = []
+    app = ConsoleApp(send=lambda w, s: sent.append((w, s)) or len(sent))
+    f1 = np.zeros((30, 3))
+    f1[:, 2] = np.linspace(1.0, 12.0, 30)  # the first contact: up to 12 N
+    f2 = np.zeros((40, 3))
+    f2[:, 0] = 3.0
+    f2[:, 2] = 4.0  # the second: a steady 5 N
+
+    def title():
+        return str(app.query_one('#force-title', Static).render())
+
+    async def drive():
+        async with app.run_test(size=(140, 30)) as pilot:
+            app.add_window_force(31, 0, f1.ravel(), 0.3, False)
+            app.add_label(_row(31, 'press', 0.95, start=300.0))
+            app.add_window_force(32, 0, f2[:20].ravel(), 0.2, True)  # open: 20 so far
+            await pilot.pause()
+            assert 'window 32 live' in title() and 'peak 5.0 N' in title()
+            assert len(app.query_one(Sparkline).data) == 20
+            app.add_window_force(32, 20, f2[20:].ravel(), 0.4, True)  # the next update
+            await pilot.pause()
+            assert len(app.query_one(Sparkline).data) == 40
+            app.add_window_force(32, 0, f2.ravel(), 0.4, False)  # closed: the whole window
+            unsure = _row(32, 'touch', 0.3, start=303.0)
+            app.add_label(unsure)
+            await pilot.pause()
+            assert 'live' not in title() and len(app.query_one(Sparkline).data) == 40
+            assert '? touch' in _cell(app, 32, 'skill')
+            assert '1 question open' in app.sub_title
+            await pilot.click('#pick-3')  # "4 contour", for the highlighted (newest) row
+            assert sent == [(32, 'contour')] and 'contour: sent' in _cell(app, 32, 'receipt')
+            assert 'question' not in app.sub_title
+            await pilot.press('up')  # the teacher goes to the first label: its contact
+            await pilot.pause()
+            assert 'window 31' in title() and 'peak 12.0 N' in title()
+            await pilot.click('#accept')
+            assert sent[-1] == (31, 'press')
+            await pilot.press('down', '2')  # the keys still work after a tap
+            assert sent[-1] == (32, 'press')
+            # The graph's thread adds to the traces directly; the screen takes it on its
+            # timer. A long contact (10 s at 1 kHz) is shown as the peaks of its stretches.
+            long = np.zeros((10_000, 3))
+            long[:, 2] = 2.0
+            long[6_543, 2] = 40.0
+            app.traces.add(33, 0, long.ravel(), 10.0, True)
+            await pilot.pause(0.5)
+            assert 'window 33 live' in title() and 'peak 40.0 N, 10.0 s' in title()
+            shown = app.query_one(Sparkline).data
+            assert len(shown) == 240 and max(shown) == 40.0 and min(shown) == 2.0
+
+    asyncio.run(drive())
+
+
+def test_a_tablet_held_upright_gets_the_force_under_the_table_and_whole_buttons():
+    from textual.widgets import Button
+
+    from kroco_ros.nodes.console_force import ForcePanel
+
+    async def lay_out(size):
+        app = ConsoleApp(send=lambda w, s: 0)
+        async with app.run_test(size=size) as pilot:
+            await pilot.pause()
+            table, panel = app.query_one(DataTable).region, app.query_one(ForcePanel).region
+            buttons = [(b.region.width, len(str(b.label))) for b in app.query(Button)]
+            return table, panel, buttons
+
+    table, panel, buttons = asyncio.run(lay_out((88, 45)))  # 800 px wide, upright
+    assert panel.y >= table.bottom and panel.width > 80
+    assert len(buttons) == 9 and all(width >= text + 2 for width, text in buttons)
+    table, panel, _ = asyncio.run(lay_out((142, 31)))  # 1280 px wide
+    assert panel.x >= table.right and panel.y == table.y
+
+
 def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context, tmp_path):
     pytest.importorskip('rclpy')
     import rclpy
@@ -211,3 +290,31 @@ def test_a_correction_in_the_console_retrains_the_running_classifier(ros_context
         ex.shutdown()
         node.destroy_node()
         peer.destroy_node()
+
+
+def test_the_web_options_and_the_token_rule(capsys):
+    """`--web` serves beyond loopback only with a token (a random one unless given); the
+    web options without `--web` are refused in one line."""
+    import socket
+
+    from kroco_ros.cli import main
+    from kroco_ros.nodes.console_web import console_command, page_urls, token_for
+
+    assert token_for('127.0.0.1', None) == '' and token_for('localhost', None) == ''
+    assert token_for('::1', 'mine') == 'mine' and token_for('0.0.0.0', 'mine') == 'mine'
+    made = {token_for('0.0.0.0', None), token_for('192.168.1.20', None)}
+    assert len(made) == 2 and all(len(t) >= 16 for t in made)
+    assert token_for('robot-pc.local', None) != ''  # a name may resolve anywhere
+    assert console_command(['--low', '0.7']).startswith('exec ')
+    assert console_command(['--low', '0.7']).endswith('console --low 0.7')
+    assert page_urls('127.0.0.1', 8000, '') == ['http://127.0.0.1:8000/']
+    assert page_urls('::1', 8001, 't') == ['http://[::1]:8001/?token=t']
+    everywhere = page_urls('0.0.0.0', 8002, 't')  # the name first, then the addresses
+    assert everywhere[0] == f'http://{socket.gethostname()}:8002/?token=t'
+    assert all(u.endswith(':8002/?token=t') and '127.' not in u for u in everywhere)
+    assert main(['console', '--token', 'x']) == 2
+    assert capsys.readouterr().err.strip() == (
+        'kroco console: error: --host, --port and --token are options of --web'
+    )
+    assert main(['console', '--web', '--port', '70000']) == 2
+    assert '--port 70000' in capsys.readouterr().err

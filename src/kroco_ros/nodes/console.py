@@ -28,16 +28,20 @@ from typing import ClassVar
 
 from textual.app import App, ComposeResult
 from textual.binding import Binding, BindingType
+from textual.containers import Grid, Horizontal
 from textual.coordinate import Coordinate
-from textual.widgets import DataTable, Footer, Header, RichLog, Static
+from textual.widgets import Button, DataTable, Footer, Header, RichLog, Static
 
 from ..core.recognition.receipt import IN_MODEL, RETRAIN_FAILED, Receipt
 from ..core.recognition.scoring import Annotation, most_overlapping, overlap
 from ..core.skills import SKILLS
+from .console_force import ForcePanel, ForceTraces
 
 #: Labels below this confidence are questions to the teacher until the classifier says
 #: its model's own threshold (GetModelInfo.ask_below), unless `--low` sets one.
 LOW_CONFIDENCE = 0.6
+#: How often the force panel takes what the graph added [s].
+FORCE_REFRESH_S = 0.2
 
 
 @dataclass
@@ -60,10 +64,10 @@ _WIDTHS = {
     'time': 8,
     'window': 10,
     'skill': 22,
-    'conf': 8,
-    'next candidates': 28,
-    'truth': 16,
+    'conf': 11,
     'receipt': 32,
+    'next candidates': 24,
+    'truth': 16,
 }
 _COLUMNS = tuple(_WIDTHS)
 
@@ -71,10 +75,21 @@ _COLUMNS = tuple(_WIDTHS)
 class ConsoleApp(App):
     TITLE = 'kroco console'
     CSS = """
-    DataTable { height: 1fr; }
+    #main { height: 1fr; }
+    DataTable { height: 1fr; width: 1fr; }
     #keys { height: 1; color: $text-muted; }
+    #answers { grid-size: 5; grid-gutter: 0 1; height: 6; padding: 0 1; }
+    #answers Button { width: 1fr; min-width: 6; }
     RichLog { height: 7; border-top: solid $primary; }
+    Screen.-narrow #main { layout: vertical; }
+    Screen.-narrow ForcePanel {
+        width: 1fr; height: 7; border-left: none; border-top: solid $primary;
+    }
+    Screen.-narrow #answers { grid-size: 3; height: 9; }
     """
+    #: A tablet held upright (fewer than 120 cells): the force panel under the table, the
+    #: buttons in three rows, so that every skill's name fits on its button.
+    HORIZONTAL_BREAKPOINTS = [(0, '-narrow'), (120, '-wide')]  # noqa: RUF012 (textual's)
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding('a', 'accept', 'accept'),
         Binding('enter', 'accept', 'accept', show=False),
@@ -103,6 +118,10 @@ class ConsoleApp(App):
         self.annotations: list[Annotation] = []
         self.model_version = 0
         self.follow = True  # the cursor stays on the newest label until the teacher moves
+        self.traces = ForceTraces()
+        self._force_shown = -1  # the traces' version on screen
+        self.asked: set[int] = set()  # windows whose final label is a question
+        self.answered: set[int] = set()  # windows the teacher answered
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -111,7 +130,18 @@ class ConsoleApp(App):
             id='keys',
         )
         table: DataTable[str] = DataTable(cursor_type='row', zebra_stripes=True)
-        yield table
+        with Horizontal(id='main'):
+            yield table
+            yield ForcePanel()
+        # One tap answers the highlighted label (a tablet's touch is a click): accept it,
+        # or the right skill. They take no focus: the keys keep working after a tap.
+        with Grid(id='answers'):
+            for b in (
+                Button('accept', id='accept', variant='success'),
+                *[Button(f'{i + 1} {s}', id=f'pick-{i}') for i, s in enumerate(SKILLS)],
+            ):
+                b.can_focus = False
+                yield b
         yield RichLog(markup=True, wrap=True)
         yield Footer()
 
@@ -119,6 +149,8 @@ class ConsoleApp(App):
         table = self.query_one(DataTable)
         for c in _COLUMNS:
             table.add_column(c, key=c, width=_WIDTHS[c])
+        table.focus()  # the arrow keys move through the labels
+        self.set_interval(FORCE_REFRESH_S, self._follow_force)
         self._title()
         if self.on_ready is not None:
             self.on_ready(self)  # e.g. connect to the graph once rows can be shown
@@ -132,7 +164,17 @@ class ConsoleApp(App):
         # (unlike any training window) are marked too: `new`.
         low = row.confidence < self.ask_below
         conf = f'{row.confidence:.2f}' + (' ?' if low else '') + (' new' if row.unfamiliar else '')
-        skill = f'[b red]{row.skill}[/]' if low else row.skill
+        # A question stands out also on the highlighted row (whose colours are the cursor's):
+        # `? skill` for a low confidence, `* skill` for an unfamiliar window.
+        skill = (
+            f'[b red]? {row.skill}[/]'
+            if low
+            else (f'[b yellow]* {row.skill}[/]' if row.unfamiliar else row.skill)
+        )
+        if (low or row.unfamiliar) and not row.provisional:
+            self.asked.add(row.window_id)
+        else:
+            self.asked.discard(row.window_id)
         if row.provisional:  # the skill so far, replaced by the final label on this row
             conf = f'[dim]{row.confidence:.2f} ...[/]'
             skill = f'[i]{row.skill}? {round(100 * row.progress)} %[/]'
@@ -140,15 +182,38 @@ class ConsoleApp(App):
             conf = f'[red]{conf}[/]'
         nxt = ', '.join(f'{s} {p:.2f}' for s, p in row.candidates[1:3])
         key = str(row.window_id)
-        cells = (self.clock(row.start), key, skill, conf, nxt, self._truth(row), '')
+        cells = dict(zip(_COLUMNS, (self.clock(row.start), key, skill, conf, '')))
+        cells.update({'next candidates': nxt, 'truth': self._truth(row)})
         if key in table.rows:  # the same window again: in place, an answer sent stays shown
-            for c, v in zip(_COLUMNS[:-1], cells[:-1]):
-                table.update_cell(key, c, v)
+            for c, v in cells.items():
+                if c != 'receipt':
+                    table.update_cell(key, c, v)
         else:
-            table.add_row(*cells, key=key)
+            table.add_row(*(cells[c] for c in _COLUMNS), key=key)
         if self.follow:
             table.move_cursor(row=table.row_count - 1)
         self._title()
+
+    def add_window_force(
+        self, window_id: int, first: int, force, t_last: float, is_open: bool
+    ) -> None:
+        """A contact window's message (an open update or the closed window): its forces
+        extend the window's |F| trace in the force panel."""
+        self.traces.add(window_id, first, force, t_last, is_open)
+        self._show_force()
+
+    def _show_force(self) -> None:
+        # The newest contact while the cursor follows it; the highlighted label's otherwise.
+        row = None if self.follow else self._selected()
+        wid = self.traces.latest if row is None else row.window_id
+        self._force_shown = self.traces.version
+        self.query_one(ForcePanel).show(wid, self.traces.get(wid))
+
+    def _follow_force(self) -> None:
+        """What the graph's thread added to `traces` (RosBridge), shown a few times a
+        second: a window's updates never wait for the screen."""
+        if self.traces.version != self._force_shown:
+            self._show_force()
 
     def set_ask_below(self, threshold: float) -> None:
         """The model's ask threshold, as the classifier says it; the teacher's `--low`
@@ -196,6 +261,13 @@ class ConsoleApp(App):
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         table = self.query_one(DataTable)
         self.follow = event.cursor_row >= table.row_count - 1
+        self._show_force()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == 'accept':
+            self.action_accept()
+        elif event.button.id is not None and event.button.id.startswith('pick-'):
+            self.action_pick(int(event.button.id.removeprefix('pick-')))
 
     def _selected(self) -> LabelRow | None:
         table = self.query_one(DataTable)
@@ -216,6 +288,8 @@ class ConsoleApp(App):
 
     def _answer(self, row: LabelRow, skill: str) -> None:
         self.send(row.window_id, skill)
+        self.answered.add(row.window_id)
+        self._title()
         held = ', held' if row.provisional else ''
         self.query_one(DataTable).update_cell(str(row.window_id), 'receipt', f'{skill}: sent{held}')
         if held:
@@ -232,7 +306,9 @@ class ConsoleApp(App):
         return ann.skill if ann.skill == row.skill else f'[yellow]{ann.skill}[/]'
 
     def _title(self) -> None:
-        self.sub_title = f'model version {self.model_version}   {len(self.labels)} labels'
+        n = len(self.asked - self.answered)
+        asked = f'   {n} question{"s" * (n != 1)} open' if n else ''
+        self.sub_title = f'model version {self.model_version}   {len(self.labels)} labels{asked}'
 
 
 class RosBridge:
@@ -244,8 +320,10 @@ class RosBridge:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         from kroco_msgs.msg import (
+            ContactWindow,
             SkillAnnotation,
             SkillCorrection,
             SkillCorrectionReceipt,
@@ -255,6 +333,7 @@ class RosBridge:
         from ..messages.qos import ALL_KEPT, BURST_QOS
         from ..messages.topics import (
             ANNOTATIONS,
+            CONTACT_WINDOWS,
             SKILL_CORRECTION_RECEIPTS,
             SKILL_CORRECTIONS,
             SKILL_LABELS,
@@ -271,6 +350,11 @@ class RosBridge:
         self.node.create_subscription(
             SkillCorrectionReceipt, SKILL_CORRECTION_RECEIPTS, self._on_receipt, ALL_KEPT
         )
+        # The force panel's trace: best effort, so the segmenter never waits for the view.
+        view = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT
+        )
+        self.node.create_subscription(ContactWindow, CONTACT_WINDOWS, self._on_window, view)
         from .model_info import ask_when_known
 
         ask_when_known(self.node, lambda t: self.app.call_from_thread(self.app.set_ask_below, t))
@@ -307,6 +391,12 @@ class RosBridge:
             float(m.progress),
         )
         self.app.call_from_thread(self.app.add_label, row)
+
+    def _on_window(self, m) -> None:
+        # Straight into the traces (thread-safe), not through the screen's loop: a window's
+        # updates arrive several times a second, the screen takes them on its own timer.
+        t_last = float(m.t[-1]) if len(m.t) else 0.0
+        self.app.traces.add(int(m.id), int(m.first_sample), m.force, t_last, bool(m.open))
 
     def _on_annotation(self, m) -> None:
         self.app.call_from_thread(self.app.add_annotation, _sec(m.start), _sec(m.end), m.skill)
