@@ -170,9 +170,12 @@ def test_a_pressing_wrench_reads_back_limited_and_falls_to_zero(arm):
     assert f[2] == pytest.approx(40.0, rel=0.1), f
     # Nothing more sent: after command_timeout_s (0.1 s) the target wrench is gone; the
     # spring alone presses the little it holds the target below the surface.
+    # The timeout is on the wall clock, and a driver catching up after falling behind
+    # publishes 0.3 s of samples in less (seen in CI: 0.2499 s): spin on until both passed.
     t_stop = time.monotonic()
     arm.spin(0.3)
-    assert time.monotonic() - t_stop >= 0.25  # the timeout is on the wall clock
+    while time.monotonic() - t_stop < 0.3:
+        arm.spin(0.05)
     assert arm.mean_force(10)[2] < 2.0, arm.mean_force(10)
 
 
