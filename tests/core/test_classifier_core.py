@@ -231,6 +231,27 @@ def test_a_burst_is_coalesced_and_a_new_skill_becomes_a_class(base_model, tmp_pa
     store.close()
 
 
+def test_a_wish_for_rows_the_model_already_has_makes_no_new_version(base_model, tmp_path):
+    # A correction stored just as a retraining reads the store is in that retraining; its
+    # own wish for one must not make a version that contains nothing new (a CI flake).
+    rng = np.random.default_rng(7)
+    c, store, _ = _classifier(base_model, tmp_path)
+    c.label(synthetic_window('press', rng), 1)
+    receipts(c, [(1, 'contour', 1)])
+    assert c.wait_idle(60)
+    v, n = c.model.model_version, c.retrainings
+    with c._lock:  # the late wish of the row the last retraining took
+        c._retrain_wanted = True
+        c._idle.notify_all()
+    assert c.wait_idle(60)
+    assert (c.model.model_version, c.retrainings) == (v, n)
+    ok, why, now = c.rollback(v)  # the same rows, asked for again on purpose, retrain
+    assert ok, why
+    assert now == v + 1 and c.retrainings == n + 1
+    c.close()
+    store.close()
+
+
 def test_model_version_never_goes_back_across_restarts_and_model_files(base_model, tmp_path):
     rng = np.random.default_rng(6)
     c, store, _ = _classifier(base_model, tmp_path)

@@ -72,6 +72,8 @@ class SkillClassifier:
         self._pending = 0  # corrections submitted, not yet answered
         self._retrain_wanted = False
         self._retraining_version = 0  # the version a running retraining will produce
+        self._trained_up_to = -1  # the last store row the labelling model contains
+        self._rollback_wanted = False  # a rollback retrains the same rows on another set
         self._stopping = False
         self.labelled = 0
         self.stored = 0
@@ -303,6 +305,10 @@ class SkillClassifier:
                     return
                 self._retrain_wanted = False
                 up_to = self.store.last_id()  # everything stored so far, coalesced
+                if up_to == self._trained_up_to and not self._rollback_wanted:
+                    self._idle.notify_all()  # a row stored as the last retraining began:
+                    continue  # that model has it already
+                self._rollback_wanted = False
                 version = self.model.model_version + 1
                 self._retraining_version = version
             try:
@@ -332,6 +338,7 @@ class SkillClassifier:
         except Exception as e:
             self._warn('version', f'model version {version} could not be recorded: {e}')
         self.model = new
+        self._trained_up_to = up_to
         self.retrainings += 1
         self._info(f'retrained on {len(skills)} corrections: model version {version}')
         self._in_model(up_to, version)
@@ -382,7 +389,7 @@ class SkillClassifier:
         if not why:
             before = self.model.model_version
             with self._lock:
-                self._retrain_wanted = True
+                self._retrain_wanted = self._rollback_wanted = True
                 self._idle.notify_all()
             if not self.wait_idle(timeout, False) or self.model.model_version == before:
                 why = f'the retraining did not finish: {self.last_retrain_error or "timeout"}'
