@@ -1,9 +1,10 @@
 """The `kroco` command line: one subcommand a module in this package.
 
 Each subcommand module defines `add_arguments(parser)` and `run(args) -> int`; they do
-not import one another. What several share is in two modules that are no subcommand:
-`options` (`--profile`, the signal conditioning flags, how a dataset is read) and
-`calibration_input` (the sensor samples both calibrations read). Heavy imports wait
+not import one another. What several share is in modules that are no subcommand:
+`options` (`--profile`, the signal conditioning flags, how a dataset is read),
+`calibration_input` (the sensor samples both calibrations read), `scene_change` (the
+scene options of `kroco execute` and `kroco launch --execute`). Heavy imports wait
 inside `run`, so `kroco --help` is fast and lists every subcommand.
 """
 

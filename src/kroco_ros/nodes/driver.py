@@ -125,6 +125,12 @@ class Driver(Node):
         session = CommandedSession(
             mailbox, params.environment, params.tool, self.rate_hz, params.seed, self.limiter.warn
         )
+        change = _scene_change(params)
+        if change is not None:
+            from kroco_ros.sim.teaching.execute import change_scene
+
+            change_scene(session, change)
+            self.get_logger().info(f'the environment {change.describe()}')
         held = 'refused: the tool is fixed in the simulated hand' if session.tool.held else None
         topics = CommandTopics(self, mailbox, self.frame_id, self.limiter, gripper_refusal=held)
         return session, topics
@@ -279,6 +285,21 @@ class Driver(Node):
             f'real time {self.stalls} times, at most by {self.max_lag_s * 1e3:.1f} ms; paused '
             f'{self.paused_s:.2f} s for new scenes; {self.priority}{commanded}'
         )
+
+
+def _scene_change(params: TeachingDriverParams):
+    """The environment_* parameters as a SceneChange (sim/teaching/execute.py); None when
+    they leave the scene as it is."""
+    from kroco_ros.sim.teaching.execute import SceneChange
+
+    change = SceneChange(
+        tuple(params.environment_offset),  # type: ignore[arg-type]
+        params.environment_yaw_deg,
+        params.environment_tilt_deg,
+        params.environment_friction or None,
+        params.environment_stiffness or None,
+    )
+    return None if change == SceneChange() else change
 
 
 #: SCHED_FIFO priority of the simulation thread where the machine allows it (1-99; low:

@@ -153,6 +153,13 @@ class TeachingDriverParams:
     max_torque_nm: float = 4.0  # and its moment to this [Nm]
     command_timeout_s: float = 0.1  # target_wrench falls to zero when none came for this long [s]
     abort_hold_s: float = 0.5  # after an abort, every command is ignored for this long [s]
+    # Teacher none: the environment changed from where a program was taught (as `kroco
+    # execute --move ...`, sim/teaching/execute.py SceneChange), for `kroco launch --execute`.
+    environment_offset: tuple[float, ...] = (0.0, 0.0, 0.0)  # every body moved by x y z [m]
+    environment_yaw_deg: float = 0.0  # and turned about the vertical through the work point
+    environment_tilt_deg: float = 0.0  # and tilted about the x axis through it [deg]
+    environment_friction: float = 0.0  # every body's friction coefficient; 0: the scene's
+    environment_stiffness: float = 0.0  # every body's contact stiffness [N/m]; 0: the scene's
 
     # The teaching session's rates (sim/teaching/session.py: 50 to 1000 Hz; joint states
     # come with a sample, so at most as often); waits up to an hour (time.sleep takes no
@@ -171,6 +178,12 @@ class TeachingDriverParams:
         'environment': OneOf(COMMANDED_ENVIRONMENTS),
         'tool': OneOf(TOOLS),
         **COMMAND_LIMITS,
+        # Moved within the table's reach, turned any way, tilted so that it still stands.
+        'environment_offset': Items(Number(lo=-0.2, hi=0.2), 3, 3),
+        'environment_yaw_deg': Number(lo=-180, hi=180),
+        'environment_tilt_deg': Number(lo=-30, hi=30),
+        'environment_friction': Number(lo=0, hi=10),
+        'environment_stiffness': Number(lo=0, hi=1e7),
     }
 
     def __post_init__(self) -> None:
