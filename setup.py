@@ -35,6 +35,7 @@ setup(
             'kroco-policy = kroco_ros.nodes.policy:main',
             'kroco-conditioner = kroco_ros.nodes.conditioner:main',
             'kroco-foxglove = kroco_ros.nodes.foxglove_bridge:main',
+            'kroco-executor = kroco_ros.nodes.executor:main',
         ],
     },
 )

@@ -24,6 +24,12 @@ kroco_driver:
     max_torque_nm: 4.0
     command_timeout_s: 0.1      # target_wrench falls to zero after this long without one
     abort_hold_s: 0.5           # after an abort every command is ignored this long
+    # teacher none: the environment moved, turned, re-materialed (kroco launch --execute)
+    environment_offset: [0.0, 0.0, 0.0]   # [m]
+    environment_yaw_deg: 0.0
+    environment_tilt_deg: 0.0
+    environment_friction: 0.0   # 0: the scene's
+    environment_stiffness: 0.0  # [N/m]; 0: the scene's
 
 kroco_segmenter:
   ros__parameters:
@@ -74,3 +80,22 @@ kroco_classifier:
     retrained_model_path: ''    # empty: model.npz beside the corrections store
     window_cache_size: 200      # labelled windows kept for corrections (1..100000)
     publish_instances: true     # a skill_instances message after each final label (docs/skills.md)
+
+kroco_executor:
+  ros__parameters:
+    # A task program against the driver's command interface (docs/execution.md
+    # "The executor node"); `kroco launch --execute PROGRAM` sets program_path.
+    program_path: ''            # needed
+    frame_id: base              # wrench and pose in it; the commands go in it
+    input_timeout_s: 0.1        # hold, no wrench, when no wrench or pose came this long
+    exit_when_done: true        # end with the program: 0 done, 1 failed or aborted
+    realtime: true              # SCHED_FIFO where the machine allows it
+    # Limits (core/execution ExecutionLimits): the defaults, written out to be changed here.
+    max_force_n: 35.0           # any measured force above this fails at once
+    force_margin: 1.6           # a skill's force above this x its set-point + 3 N fails
+    max_speed: 0.1              # free moves and retreats [m/s]; a taught path is slowed to it
+    approach_speed: 0.01        # the guarded approach [m/s]
+    touch_speed: 0.005          # a touch's guarded approach [m/s]
+    contact_n: 2.0              # contact: the force against the approach above this [N]
+    search_m: 0.12              # an approach finding no contact this far fails [m]
+    default_time_limit_s: 30.0  # a skill's time limit when its instance gives none [s]

@@ -52,6 +52,7 @@ NODE_EXECUTABLES = {
     'policy': 'kroco-policy',
     'conditioner': 'kroco-conditioner',
     'foxglove': 'kroco-foxglove',
+    'executor': 'kroco-executor',
 }
 
 

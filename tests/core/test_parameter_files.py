@@ -32,6 +32,7 @@ NODES = {
     'kroco_segmenter': SENSORS | CONDITIONING,
     'kroco_classifier': _defaults(P.ClassifierParams),
     'kroco_policy': _defaults(P.PolicyParams),
+    'kroco_executor': _defaults(P.ExecutorParams),
 }
 
 

@@ -43,6 +43,7 @@ NODES = [
     ('kroco_driver', 'skills'),
     ('kroco_driver', 'ballbox'),
     ('kroco_policy', None),
+    ('kroco_executor', None),
     ('kroco_segmenter', None),
 ]
 

@@ -16,7 +16,7 @@ from kroco_ros.nodes import params as P
 from kroco_ros.nodes.param_files import ParamFileError, check_node, read_param_file, sections
 
 ROOT = Path(__file__).resolve().parents[2]
-NODES = ['kroco_classifier', 'kroco_driver', 'kroco_policy', 'kroco_segmenter']
+NODES = ['kroco_classifier', 'kroco_driver', 'kroco_executor', 'kroco_policy', 'kroco_segmenter']
 FILES = sorted([*(ROOT / 'config').glob('*.yaml'), *(ROOT / 'config').glob('profiles/*.yaml')])
 
 
@@ -83,6 +83,9 @@ def test_the_reported_failures_are_one_line_each():
         ('kroco_driver', {'start_delay_s': 1e300}, 'start_delay_s = 1e+300: must be a number from 0 to 3600'),
         ('kroco_driver', {'scene': 'ballbox', 'command_timeout_s': 0.0}, 'command_timeout_s = 0.0: must be a number from 0.001 to 10'),
         ('kroco_driver', {'scene': 'ballbox', 'ball_start': [0.0]}, 'ball_start = [0.0]: must be a list of 2 items, each a number from -1 to 1'),
+        ('kroco_driver', {'environment_offset': [0.0, 0.3, 0.0]}, 'environment_offset = [0.0, 0.3, 0.0]: must be a list of 3 items, each a number from -0.2 to 0.2'),
+        ('kroco_executor', {'max_force_n': 0.0}, 'max_force_n = 0.0: must be a number above 0'),
+        ('kroco_executor', {'input_timeout_s': 0.0}, 'input_timeout_s = 0.0: must be a number from 0.001 to 10'),
         ('kroco_policy', {'tare': [1.0]}, 'tare = [1.0]: must be six numbers'),
         ('kroco_policy', {'input_timeout_s': -0.1}, 'input_timeout_s = -0.1: must be a number from 0.001 to 10'),
         ('kroco_classifier', {'model_path': 'x' * 5000}, "model_path = 'xxxxxxxxxxxxxxxxxxxx'... (5000 characters): must be a path of at most 4096 characters"),

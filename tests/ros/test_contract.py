@@ -109,7 +109,7 @@ def test_the_topic_table_is_the_contracts():
 
     text = CONTRACT.read_text().split('## Topics', 1)[1].split('\n## ', 1)[0]
     rows = re.findall(r'^\| `(\w+)` \| ([\w/]+) \|', text, re.M)
-    assert len(rows) == 16
+    assert len(rows) == 17
     assert dict(rows) == CONTRACT_TOPICS
 
 

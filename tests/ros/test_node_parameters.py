@@ -32,6 +32,7 @@ NODES = {
     'driver_ballbox': (P.DriverSceneParams, P.BallBoxDriverParams),
     'policy': (P.PolicyParams,),
     'conditioner': (P.ConditionerParams,),  # and the conditioning's table (CONDITIONING)
+    'executor': (P.ExecutorParams,),
 }
 
 
@@ -167,6 +168,16 @@ def _make(kind: str, context, tmp_path, monkeypatch):
         from kroco_ros.nodes.conditioner import ConditionerNode
 
         return ConditionerNode(context=context), ()
+    if kind == 'executor':
+        from kroco_ros.core.execution import Move, Program, write_program
+        from kroco_ros.nodes.executor import ExecutorNode
+
+        path = tmp_path / 'move.yaml'
+        write_program(path, Program([Move(np.array([0.5, 0.0, 0.1]), np.array([1.0, 0, 0, 0]))]))
+        # program_path has no usable default: the one override, checked below.
+        return ExecutorNode(
+            context=context, parameter_overrides=[Parameter('program_path', value=str(path))]
+        ), ('program_path', str(path))
     if kind == 'policy':
         from kroco_ros.nodes.policy import PolicyNode
 
@@ -193,6 +204,7 @@ GOOD = {
     'driver_ballbox': ('ball_start', [0.5, 0.5]),
     'policy': ('input_timeout_s', 0.2),
     'conditioner': ('frame_id', 'world'),
+    'executor': ('max_force_n', 30.0),
 }
 
 

@@ -24,6 +24,7 @@ TARGET_FRAME = 'target_frame'
 TARGET_WRENCH = 'target_wrench'
 GRIPPER_COMMAND = 'gripper_command'
 ABORT = 'abort'
+EXECUTION_STATUS = 'execution_status'
 
 #: Contract topics -> message type, in rosbags' type naming (package/msg/Name).
 CONTRACT_TOPICS: dict[str, str] = {
@@ -48,6 +49,8 @@ CONTRACT_TOPICS: dict[str, str] = {
     TARGET_WRENCH: 'geometry_msgs/msg/WrenchStamped',
     GRIPPER_COMMAND: 'std_msgs/msg/Float64MultiArray',
     ABORT: 'std_msgs/msg/String',
+    # kroco-executor's progress: the step, its phase, the outcome (docs/execution.md).
+    EXECUTION_STATUS: 'std_msgs/msg/String',
 }
 
 #: The sensor topics the segmenter joins (wrench, pose, gripper).
@@ -68,6 +71,7 @@ GRAPH_OUTPUTS: tuple[str, ...] = (
     TARGET_WRENCH,
     GRIPPER_COMMAND,
     ABORT,
+    EXECUTION_STATUS,
 )
 
 #: Not a contract topic: the finger JointStates of the simulated driver publishing like a

@@ -28,9 +28,10 @@ No rclpy at import: `kroco launch` reads defaults from here without loading ROS.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import ClassVar
 
+from kroco_ros.core.execution.controllers import ExecutionLimits
 from kroco_ros.core.parameters import (
     FRAME_ID,
     PATH,
@@ -288,6 +289,53 @@ class ConditionerParams:
         check_fields(self)
 
 
+_LIMITS = ExecutionLimits()
+
+
+@dataclass(frozen=True)
+class ExecutorParams:
+    """kroco-executor (nodes/executor.py): a task program against the driver's command
+    interface. The limits' defaults are core/execution ExecutionLimits' (docs/execution.md)."""
+
+    program_path: str = ''  # the task program (`kroco instances --program`); needed
+    frame_id: str = 'base'  # wrench and pose must be in it (empty passes); commands go in it
+    input_timeout_s: float = 0.1  # hold with no wrench when no wrench or pose came this long [s]
+    exit_when_done: bool = True  # end the process with the program: 0 done, 1 failed or aborted
+    realtime: bool = True  # spin at SCHED_FIFO priority where allowed (as the driver's thread)
+    max_force_n: float = _LIMITS.max_force_n  # any measured force above this fails at once [N]
+    force_margin: float = _LIMITS.force_margin  # a skill's force above this x set-point + 3 N fails
+    max_speed: float = _LIMITS.max_speed  # free moves, retreats; a taught path slowed to it [m/s]
+    approach_speed: float = _LIMITS.approach_speed  # the force skills' guarded approach [m/s]
+    touch_speed: float = _LIMITS.touch_speed  # a touch's guarded approach [m/s]
+    contact_n: float = _LIMITS.contact_n  # contact: the force against the approach above this [N]
+    search_m: float = _LIMITS.search_m  # a guarded approach finding no contact this far fails [m]
+    default_time_limit_s: float = _LIMITS.default_time_limit_s  # a skill's if its instance has none
+
+    # Forces within what the driver may exert (its max_force_n is at most 200), speeds a
+    # Panda reaches (1.7 m/s; approaches slow enough to stop), times up to an hour.
+    ALLOWED: ClassVar[dict[str, Allowed]] = {
+        'program_path': PATH,
+        'frame_id': FRAME_ID,
+        'input_timeout_s': Number(lo=0.001, hi=10),
+        'max_force_n': Number(above=0, hi=200),
+        'force_margin': Number(lo=1, hi=10),
+        'max_speed': Number(above=0, hi=1),
+        'approach_speed': Number(above=0, hi=0.1),
+        'touch_speed': Number(above=0, hi=0.1),
+        'contact_n': Number(above=0, hi=50),
+        'search_m': Number(above=0, hi=1),
+        'default_time_limit_s': Number(above=0, hi=3600),
+    }
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+    def limits(self) -> ExecutionLimits:
+        """The runner's limits: these, the rest ExecutionLimits' defaults."""
+        names = {f.name for f in fields(ExecutionLimits)}
+        return replace(_LIMITS, **{k: getattr(self, k) for k in self.ALLOWED if k in names})
+
+
 def segmenter_tables():
     """The segmenter's two tables, (defaults, make, what each allows): its sensors'
     (messages/sensors.py) and the signal conditioning's (core/conditioning)."""
@@ -332,6 +380,7 @@ def node_tables(node: str, values: Mapping[str, object]):
     classes: dict[str, tuple[type, ...]] = {
         'kroco_classifier': (ClassifierParams,),
         'kroco_policy': (PolicyParams,),
+        'kroco_executor': (ExecutorParams,),
         'kroco_driver': (
             DriverSceneParams,
             BallBoxDriverParams if values.get('scene') == 'ballbox' else TeachingDriverParams,

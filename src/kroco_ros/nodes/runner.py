@@ -7,7 +7,8 @@ lost). A bad start-up setting (an unknown skill, a model that does not load, a p
 out of its range) is one readable line and exit 2, not a traceback; so are arguments that
 rclpy cannot parse (a `--params-file` that is no YAML or does not exist, a broken `-p`
 rule): rcl's own log line about them is held back, and the line names the file and what
-the parser said.
+the parser said. A node whose spin ends by itself, its work done (kroco-executor at the
+end of its program), exits with its `exit_code`.
 
 Final reports: a node's `close()` does its clean-up and logs what it did (messages
 received, windows published, corrections stored, ...) at INFO through `report_logger`,
@@ -72,6 +73,7 @@ def run_node(
         node = make_node()
         wake_to_stop(node)
         spin(node)
+        code = int(getattr(node, 'exit_code', 0))  # a node that ended its own work
     except startup_errors as e:
         print(f'{prog}: error: {e}', flush=True)
         code = 2
@@ -93,9 +95,9 @@ def run_node(
     raise SystemExit(code)
 
 
-def spin_events(node: Node) -> None:
+def spin_events(node: Node, until: Callable[[], bool] = lambda: False) -> None:
     """Spin `node` on rclpy's EventsExecutor, `spin_once` in a loop until its context is
-    shut (docs/ros_wheels.md). For the nodes that take the sensor topics at 1 kHz as raw
+    shut or `until()` (docs/ros_wheels.md). For the nodes that take the sensor topics at 1 kHz as raw
     CDR (segmenter, conditioner): about a third of the SingleThreadedExecutor's CPU per
     message, which is most of what such a node costs (docs/performance.md). It runs the
     callbacks in the order the messages arrived, across subscriptions."""
@@ -104,7 +106,7 @@ def spin_events(node: Node) -> None:
     executor = EventsExecutor(context=node.context)
     executor.add_node(node)
     try:
-        while node.context.ok():
+        while node.context.ok() and not until():
             executor.spin_once(timeout_sec=STOP_CHECK_S)
     finally:
         executor.shutdown()

@@ -64,6 +64,11 @@ class ProgramRunner:
     def ended(self) -> bool:
         return bool(self.outcome)
 
+    @property
+    def phase(self) -> str:
+        """The current skill's phase (approach, contact, skill, retreat); '' otherwise."""
+        return self._ctl.phase if self._ctl is not None else ''
+
     def abort(self, reason: str) -> None:
         """Stop at once: the next step holds the pose, and the program ends."""
         self._abort = reason or 'aborted'
