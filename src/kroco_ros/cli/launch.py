@@ -3,7 +3,8 @@
 and kroco-foxglove, the graph live in Foxglove);
 `kroco launch --policy MODEL`: the force-policy graph (the driver in the ball-in-box scene,
 kroco-policy, and kroco-conditioner conditioning as the policy does: the teacher's haptic
-channel)."""
+channel); `kroco launch --execute PROGRAM`: the execution graph (the driver commanded,
+kroco-executor running the task program: cli/launch_execute.py)."""
 
 from __future__ import annotations
 
@@ -11,10 +12,12 @@ import argparse
 import itertools
 import os
 import re
+import tempfile
 from pathlib import Path
 
 from kroco_ros.cli import CliError
 from kroco_ros.cli.options import add_profile_argument
+from kroco_ros.cli.scene_change import add_scene_arguments
 
 
 def _default_params() -> str:
@@ -104,6 +107,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help='with --policy: the initial ball position, fractions of the free half-width '
         '(default -0.8 -0.8)',
     )
+    p.add_argument(
+        '--execute',
+        metavar='PROGRAM',
+        help='start the execution graph instead: the driver commanded (teacher none) in the '
+        "program's scene, changed by the options below, and kroco-executor running PROGRAM "
+        '(kroco instances --program) against it; it ends when the program ends, 0 when every '
+        'step was done (docs/execution.md)',
+    )
+    add_scene_arguments(p.add_argument_group('with --execute: the scene'))
 
 
 def add_demo_arguments(p: argparse.ArgumentParser) -> None:
@@ -216,11 +228,11 @@ def _run_graph(args, demo: bool) -> int:
     from kroco_ros.launch import StopOnSignal
 
     # Ctrl-C from here on, also during start-up, is a normal stop (exit 0).
-    with StopOnSignal() as stop:
-        return _supervised(args, demo, stop)
+    with StopOnSignal() as stop, tempfile.TemporaryDirectory(prefix='kroco-launch-') as tmp:
+        return _supervised(args, demo, stop, tmp)
 
 
-def _supervised(args, demo: bool, stop) -> int:
+def _supervised(args, demo: bool, stop, workdir: str) -> int:
     from kroco_ros.launch import Launcher, RestartPolicy, graph_specs
 
     if args.max_restarts < 0 or not args.hang_timeout >= 0:
@@ -229,8 +241,18 @@ def _supervised(args, demo: bool, stop) -> int:
     policy = getattr(args, 'policy', None)
     if policy is None and getattr(args, 'ball_start', None) is not None:
         raise CliError('--ball-start needs --policy')
-    extra = _policy_graph(args) if policy else _overrides(args)
-    conditioned = not policy and getattr(args, 'conditioned_wrench', False)
+    execute = getattr(args, 'execute', None)
+    note = ''
+    if execute:
+        from kroco_ros.cli.launch_execute import execute_graph
+
+        extra, note = execute_graph(args, workdir)
+    else:
+        from kroco_ros.cli.launch_execute import refuse_scene_options
+
+        refuse_scene_options(args)
+        extra = _policy_graph(args) if policy else _overrides(args)
+    conditioned = not (policy or execute) and getattr(args, 'conditioned_wrench', False)
     if conditioned:
         extra['conditioner'] = []
     foxglove = getattr(args, 'foxglove', False)
@@ -257,6 +279,8 @@ def _supervised(args, demo: bool, stop) -> int:
     nodes = ('segmenter', 'classifier') if no_driver else ('driver', 'segmenter', 'classifier')
     if policy:
         nodes = ('driver', 'policy', 'conditioner')
+    elif execute:
+        nodes = ('driver', 'executor')
     elif conditioned:
         nodes = (*nodes, 'conditioner')
         files = [params, *([profile] if args.profile else [])]
@@ -267,7 +291,8 @@ def _supervised(args, demo: bool, stop) -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     launcher = Launcher(
         graph_specs(params, extra, nodes, args.namespace),
-        policy=RestartPolicy(max_restarts=args.max_restarts),
+        # A program is not run again from its start, nor a scene rebuilt under it.
+        policy=RestartPolicy(max_restarts=0 if execute else args.max_restarts),
         hang_timeout_s=args.hang_timeout,
     )
     watch = demo or getattr(args, 'watch', False)
@@ -275,6 +300,8 @@ def _supervised(args, demo: bool, stop) -> int:
     code = 0
     try:
         watcher = _start_watcher(launcher.say, args.namespace) if watch else None
+        if note:
+            launcher.say(note)
         launcher.start(stop.event)
         if not stop.event.is_set():
             with_profile = f' and profile {args.profile}' if args.profile else ''
@@ -283,7 +310,8 @@ def _supervised(args, demo: bool, stop) -> int:
             )
         done = launcher.supervise(stop.event)
         if done and not stop.event.is_set():
-            clean = (demo or policy) and done.get('driver') == 0 and len(done) == 1
+            ends = 'executor' if execute else 'driver'  # the node whose end is the graph's
+            clean = (demo or policy or execute) and done.get(ends) == 0 and len(done) == 1
             if clean and demo:
                 # The teacher is done: give the last window its 250 ms gap and label.
                 stop.event.wait(2.0)

@@ -16,7 +16,7 @@ MAX_MOVE_M = 0.05  # the executor's clearance (6 cm) covers an object moved this
 MAX_TURN_DEG = 15.0
 
 
-def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
+def add_scene_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     parser.add_argument(
         '--environment', help="the scene (default: the program's scene, else table)"
     )
