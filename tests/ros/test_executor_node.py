@@ -160,23 +160,32 @@ def test_a_press_program_succeeds_and_holds_its_force_within_10_percent(graph, p
 def test_an_abort_mid_press_holds_with_no_wrench_at_once_and_for_good(graph, press_program):
     ctx, ex, driver, peer = graph
     path, force = press_program
+    base = len(peer.wrenches)  # the module's earlier tests' commands
     node = _executor(ctx, path)
     ex.add_node(node)
     try:
         assert spin_until(ex, lambda: node.live.runner.phase == 'skill', 30), node.live.status()
         spin_until(ex, lambda: False, 0.2)  # well into the press: the force commanded
         assert np.linalg.norm(peer.commanded_force(-1)) > 0.5 * force
-        n_before = len(peer.wrenches)
+        at_abort = []  # the executor's count of commands and its latest pose then
+        abort = node.live.abort
+
+        def spied(reason):
+            at_abort.append((node.published, node.live.pose[0].copy()))
+            return abort(reason)
+
+        node.live.abort = spied
         peer.pub_abort.publish(String(data='test: stop'))
         assert spin_until(ex, node.done.is_set, 2)
-        where = node.live.pose[0].copy()
+        ((published, where),) = at_abort
         assert node.live.outcome == 'aborted' and 'test: stop' in node.live.reason
         assert node.exit_code == 1
         spin_until(ex, lambda: False, 0.6)  # past the driver's abort hold
-        zero = [k for k in range(n_before, len(peer.wrenches)) if not peer.commanded_force(k).any()]
-        assert zero and zero[0] - n_before <= 3  # the hold, at once (samples in flight before it)
-        assert len(peer.wrenches) == zero[0] + 1  # and nothing after it: it stays stopped
-        assert np.linalg.norm(peer.target(-1) - where) < 1e-9
+        # One command in the abort's callback, none after it: it stays stopped.
+        assert node.published == published + 1
+        assert len(peer.wrenches) - base == node.published  # all of them came
+        assert not peer.commanded_force(-1).any()  # a hold: no wrench ...
+        assert np.linalg.norm(peer.target(-1) - where) < 1e-9  # ... where the tool is
         assert driver.commands.mailbox.aborts == 1
         measured = np.mean([peer.measured_force(k)[2] for k in range(-25, 0)])
         assert abs(measured) < 0.25 * force  # the force it pressed with is gone
@@ -221,23 +230,36 @@ def test_bad_or_missing_input_holds_with_no_wrench_and_it_carries_on(ros_context
             pub_w.publish(w)
             spin_until(ex, lambda: False, 0.004)
 
+    def settled() -> int:
+        """The commands received once those in flight have come (the process is loaded:
+        the test, the executor and the peer share it)."""
+        n = -1
+        while n != len(peer.wrenches):
+            n = len(peer.wrenches)
+            spin_until(ex, lambda: False, 0.15)
+        return n
+
     try:
         assert wait_for_subscribers(ex, [pub_w, pub_p])
         publish(0.5)
         assert node.live.started and node.live.status()['state'] == 'running'
         assert peer.target(-1)[2] < pose[2]  # moving down
-        n = len(peer.wrenches)
         publish(0.05, force=(math.nan, 0.0, 0.0))
         assert node.live.status()['state'] == 'holding'
-        assert all(not peer.commanded_force(k).any() for k in range(n, len(peer.wrenches)))
-        assert peer.target(-1)[2] == pytest.approx(pose[2])
+        settled()
+        assert peer.target(-1)[2] == pytest.approx(pose[2])  # where the tool is
+        assert not peer.commanded_force(-1).any()
+        k = node.live.samples
         publish(0.2)
-        assert node.live.status()['state'] == 'running'
-        n = len(peer.wrenches)
-        spin_until(ex, lambda: False, 0.3)  # the stream stops
-        assert len(peer.wrenches) == n + 1  # one hold, no wrench
+        assert node.live.status()['state'] == 'running' and node.live.samples > k  # on
+        # The stream stops: one hold after input_timeout_s, nothing after it.
+        assert spin_until(ex, lambda: node.live.status()['state'] == 'holding', 2)
+        n = settled()
+        assert peer.target(-1)[2] == pytest.approx(pose[2])
         assert not peer.commanded_force(-1).any()
         assert node.live.status()['reason'] == 'no wrench for 0.1 s'
+        spin_until(ex, lambda: False, 0.3)
+        assert len(peer.wrenches) == n
         publish(0.2)
         assert node.live.status()['state'] == 'running' and not node.live.ended
         assert node.limiter.total >= 2

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from kroco_ros.cli import CliError
 from kroco_ros.cli.scene_change import add_scene_arguments, placed, program_scene, scene_change
 
@@ -27,6 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from kroco_ros.core.execution import ProgramError, read_program
+    from kroco_ros.core.execution.live import step_line
     from kroco_ros.sim.teaching.execute import run_program
 
     try:
@@ -43,22 +42,7 @@ def run(args: argparse.Namespace) -> int:
     runner = result.runner
     assert runner is not None
     for r in runner.results:
-        line = f'  step {r.index + 1} {r.kind}: {r.outcome} ({r.t_end - r.t_start:.1f} s)'
-        ctl = r.controller
-        if ctl is not None:
-            held = ctl.phase_forces('skill', settle_s=0.2)
-            if len(held) and np.isfinite(ctl.set_force):
-                line += (
-                    f', force {np.median(held):.2f} N (set {ctl.set_force:.2f}, '
-                    f'{held.min():.2f}..{held.max():.2f})'
-                )
-            if r.kind == 'touch' and r.outcome == 'done':
-                stop = max(ctl.phase_forces('approach').max(), ctl.phase_forces('retreat').max())
-                line += f', stopped at {stop:.2f} N (threshold {ctl.contact_threshold:.2f})'
-            line += f', peak {r.peak_force:.1f} N'
-        if r.reason:
-            line += f': {r.reason}'
-        print(line)
+        print('  ' + step_line(r, len(program.steps)))
     if not runner.ended:
         print(f'stopped after --max-s {args.max_s:g} s at step {runner.index + 1}')
         return 1

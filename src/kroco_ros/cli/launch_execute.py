@@ -24,7 +24,9 @@ def refuse_scene_options(args) -> None:
         if getattr(args, k, default) != default
     ]
     if given:
-        raise CliError(f'{", ".join(given)} need --execute PROGRAM')
+        raise CliError(
+            f'{", ".join(given)} {"needs" if len(given) == 1 else "need"} --execute PROGRAM'
+        )
 
 
 def execute_graph(args, workdir: str) -> tuple[dict[str, list[str]], str]:

@@ -80,9 +80,9 @@ def program_scene(program, args) -> tuple[str, str]:
 
 def scene_change(args, seed: int = 0):
     """The SceneChange the options ask for (sim/teaching/execute.py), checked."""
-    from kroco_ros.sim.teaching.execute import SceneChange
-
     if args.random_change:
+        from kroco_ros.sim.teaching.execute import SceneChange
+
         return SceneChange.random(np.random.default_rng(seed))
     move = np.asarray(args.move, dtype=float)
     if not np.all(np.isfinite(move)) or np.linalg.norm(move) > MAX_MOVE_M + 1e-9:
@@ -95,6 +95,8 @@ def scene_change(args, seed: int = 0):
         v = getattr(args, name)
         if v is not None and not v > 0:
             raise CliError(f'--{name} must be positive, got {v:g}')
+    from kroco_ros.sim.teaching.execute import SceneChange  # PyBullet: after the checks
+
     return SceneChange(tuple(move.tolist()), args.yaw, args.tilt, args.friction, args.stiffness)
 
 

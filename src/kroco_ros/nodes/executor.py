@@ -213,15 +213,16 @@ class ExecutorNode(Node):
         behind = ''
         if lag:
             behind = (
-                f"; commands made {lag['median_ms']:g} ms after their sample's stamp "
-                f'(median; {lag["min_ms"]:g} .. {lag["max_ms"]:g} ms'
-                + (
-                    f', at most {lag["max_behind_samples"]:g} samples behind the quickest'
-                    if 'max_behind_samples' in lag
-                    else ''
-                )
-                + ')'
+                f"; commands made {lag['median_ms']:g} ms after their sample's stamp (median; "
+                f'99 % within {lag["p99_ms"]:g}, all within {lag["min_ms"]:g} .. '
+                f'{lag["max_ms"]:g} ms'
             )
+            if 'max_behind_samples' in lag:
+                behind += (
+                    f'; behind the quickest: 99 % within {lag["p99_behind_samples"]:g} '
+                    f'samples, all within {lag["max_behind_samples"]:g}'
+                )
+            behind += ')'
         outcome = self.live.outcome or f'not ended ({self.live.status()["state"]})'
         report_logger(self).info(
             f'{outcome}; stepped on {self.live.samples} samples, published {self.published} '

@@ -296,7 +296,8 @@ def program_problems(program: Program, limits: ExecutionLimits | None = None) ->
 
 
 def step_line(r: StepResult, steps: int) -> str:
-    """One line for a step's end: its outcome and time; a skill's force held and peak."""
+    """One line for a step's end (the node's log, `kroco execute`'s output): its outcome
+    and time; a skill's force held (median and range), a touch's stop, the peak."""
     line = f'step {r.index + 1}/{steps} {r.kind}: {r.outcome} ({r.t_end - r.t_start:.1f} s)'
     ctl = r.controller
     if ctl is not None:
@@ -306,5 +307,8 @@ def step_line(r: StepResult, steps: int) -> str:
                 f', force {np.median(held):.2f} N (set {ctl.set_force:.2f}, '
                 f'{held.min():.2f}..{held.max():.2f})'
             )
+        if r.kind == 'touch' and r.outcome == 'done':
+            stop = max(ctl.phase_forces('approach').max(), ctl.phase_forces('retreat').max())
+            line += f', stopped at {stop:.2f} N (threshold {ctl.contact_threshold:.2f})'
         line += f', peak {r.peak_force:.1f} N'
     return line + (f': {r.reason}' if r.reason else '')
