@@ -20,7 +20,7 @@ from kroco_ros.cli.scene_change import placed
 from kroco_ros.core.execution import Move, read_program, write_program
 from support.processes import KROCO, Proc, own_lines, with_node_executables
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group('execute_launch')]  # one program
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -29,6 +29,7 @@ from kroco_ros.messages.convert import decode_pose, decode_wrench
 from support.rosutil import spin_until, wait_for_subscribers
 
 DATASET = 'src/kroco_ros/data/kroco_sim.h5'
+pytestmark = pytest.mark.xdist_group('executor_node')  # one driver, one program
 
 
 @pytest.fixture(scope='module')
@@ -59,10 +60,10 @@ class Peer:
     """The test's node: keeps the executor's commands and status (raw: the test's process
     also runs the driver and the executor, and must keep up), sends aborts."""
 
-    def __init__(self, context, measured: bool = False):
+    def __init__(self, context, measured: bool = False, namespace: str = ''):
         import rclpy
 
-        self.node = n = rclpy.create_node('peer', context=context)
+        self.node = n = rclpy.create_node('peer', context=context, namespace=namespace)
         self.frames: list[bytes] = []
         self.wrenches: list[bytes] = []
         self.status: list[dict] = []
@@ -86,12 +87,14 @@ class Peer:
         return np.array(decode_wrench(self.measured[k])[1])
 
 
-def _executor(context, path, **params):
+def _executor(context, path, namespace: str = '', **params):
     from kroco_ros.nodes.executor import ExecutorNode
 
     values = {'program_path': str(path), **params}
     return ExecutorNode(
-        context=context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()]
+        context=context,
+        namespace=namespace,
+        parameter_overrides=[Parameter(k, value=v) for k, v in values.items()],
     )
 
 
@@ -143,8 +146,11 @@ def test_a_press_program_succeeds_and_holds_its_force_within_10_percent(graph, p
         assert node.exit_code == 0
         spin_until(ex, lambda: peer.status and peer.status[-1]['state'] == 'done', 2)
         (result,) = [r for r in node.live.runner.results if r.kind == 'press']
-        held = result.controller.phase_forces('skill', settle_s=0.2)
-        assert len(held) > 150  # the hold, 1 s at 250 Hz less the settling
+        ctl = result.controller
+        held = ctl.phase_forces('skill', settle_s=0.2)
+        times = [t for t, phase, _, _ in ctl.trace if phase == 'skill']
+        assert times[-1] - times[0] > 0.95  # the hold, 1 s (a loaded process skips samples)
+        assert len(held) > 50
         assert np.all(np.abs(held - force) <= 0.1 * force), (held.min(), held.max(), force)
     finally:
         node.close()
@@ -205,10 +211,11 @@ def test_bad_or_missing_input_holds_with_no_wrench_and_it_carries_on(ros_context
 
     q = np.array([1.0, 0.0, 0.0, 0.0])
     path = tmp_path / 'move.yaml'
-    write_program(path, Program([Move(np.array([0.5, 0.0, 0.05]), q, 0.01)]))  # 5 s
-    node = _executor(ros_context, path, input_timeout_s=0.1)
-    peer = Peer(ros_context)
-    sensor = rclpy.create_node('sensor', context=ros_context)
+    write_program(path, Program([Move(np.array([0.5, 0.0, 0.05]), q, 0.001)]))  # 50 s
+    # A namespace of its own: the module's driver may still publish on the domain.
+    node = _executor(ros_context, path, namespace='fake', input_timeout_s=0.1)
+    peer = Peer(ros_context, namespace='fake')
+    sensor = rclpy.create_node('sensor', context=ros_context, namespace='fake')
     pub_w = sensor.create_publisher(WrenchStamped, 'wrench', 100)
     pub_p = sensor.create_publisher(PoseStamped, 'pose', 100)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -216,9 +223,12 @@ def test_bad_or_missing_input_holds_with_no_wrench_and_it_carries_on(ros_context
         ex.add_node(n)
     pose = np.array([0.5, 0.0, 0.10])
 
-    def publish(seconds: float, force=(0.0, 0.0, 0.0)) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
+    def publish(seconds: float, force=(0.0, 0.0, 0.0), until=lambda: True) -> None:
+        """The stream at about 250 Hz for `seconds`, then on until `until()` (the test,
+        the executor and the peer share one process, on a loaded machine)."""
+        start = time.monotonic()
+        while time.monotonic() - start < seconds or not until():
+            assert time.monotonic() - start < 10.0, node.live.status()
             stamp = sensor.get_clock().now().to_msg()
             p, w = PoseStamped(), WrenchStamped()
             p.header.stamp = w.header.stamp = stamp
@@ -230,39 +240,44 @@ def test_bad_or_missing_input_holds_with_no_wrench_and_it_carries_on(ros_context
             pub_w.publish(w)
             spin_until(ex, lambda: False, 0.004)
 
-    def settled() -> int:
-        """The commands received once those in flight have come (the process is loaded:
-        the test, the executor and the peer share it)."""
-        n = -1
-        while n != len(peer.wrenches):
-            n = len(peer.wrenches)
-            spin_until(ex, lambda: False, 0.15)
-        return n
+    def quiet() -> int:
+        """Nothing published until the executor has sent nothing for 0.3 s and the peer
+        has all it sent; how many it sent."""
+        while True:
+            n = node.published
+            spin_until(ex, lambda: False, 0.3)
+            if node.published == n and len(peer.wrenches) == n:
+                return n
+
+    def state() -> str:
+        return node.live.status()['state']
 
     try:
         assert wait_for_subscribers(ex, [pub_w, pub_p])
-        publish(0.5)
-        assert node.live.started and node.live.status()['state'] == 'running'
+        publish(0.5, until=lambda: state() == 'running' and len(peer.wrenches) > 5)
         assert peer.target(-1)[2] < pose[2]  # moving down
-        publish(0.05, force=(math.nan, 0.0, 0.0))
-        assert node.live.status()['state'] == 'holding'
-        settled()
-        assert peer.target(-1)[2] == pytest.approx(pose[2])  # where the tool is
-        assert not peer.commanded_force(-1).any()
+        publish(0.05, force=(math.nan, 0.0, 0.0), until=lambda: state() == 'holding')
+        quiet()
+        assert peer.target(-1)[2] == pytest.approx(pose[2])  # held where the tool is ...
+        assert not peer.commanded_force(-1).any()  # ... with no wrench
         k = node.live.samples
-        publish(0.2)
-        assert node.live.status()['state'] == 'running' and node.live.samples > k  # on
-        # The stream stops: one hold after input_timeout_s, nothing after it.
-        assert spin_until(ex, lambda: node.live.status()['state'] == 'holding', 2)
-        n = settled()
+        publish(0.2, until=lambda: state() == 'running' and node.live.samples > k)  # on
+        # The stream stops: a hold after input_timeout_s, nothing after it.
+        n = quiet()
+        assert state() == 'holding' and node.live.status()['reason'] in (
+            'no wrench for 0.1 s',
+            'samples handled more than 0.1 s late',  # a starved process: held already
+        )
         assert peer.target(-1)[2] == pytest.approx(pose[2])
         assert not peer.commanded_force(-1).any()
-        assert node.live.status()['reason'] == 'no wrench for 0.1 s'
         spin_until(ex, lambda: False, 0.3)
-        assert len(peer.wrenches) == n
-        publish(0.2)
-        assert node.live.status()['state'] == 'running' and not node.live.ended
-        assert node.limiter.total >= 2
+        assert node.published == n, (
+            node.live.status(),
+            [(peer.target(k)[2], peer.commanded_force(k)) for k in range(n, len(peer.wrenches))],
+            node.live.lag(),
+        )
+        publish(0.2, until=lambda: state() == 'running')
+        assert not node.live.ended and node.limiter.total >= 2
     finally:
         for n in (node, peer.node, sensor):
             ex.remove_node(n)
