@@ -13,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
-from kroco_ros.messages.convert import time_to_ns
+from kroco_ros.messages.convert import decode_stamp, time_to_ns
 from kroco_ros.nodes.conditioner import ConditionerNode
 from kroco_ros.nodes.driver import Driver
 from kroco_ros.nodes.policy import PolicyNode
@@ -38,12 +38,12 @@ class RecordingPolicy(PolicyNode):
         super().__init__(**kwargs)
         self.conditioned: dict[int, np.ndarray] = {}
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
+    def _on_wrench(self, buf: bytes) -> None:
         before = None if self.runner is None else self.runner.cond_last
-        super()._on_wrench(msg)
+        super()._on_wrench(buf)
         c = None if self.runner is None else self.runner.cond_last
         if c is not None and c is not before:
-            self.conditioned[time_to_ns(msg.header.stamp)] = c.copy()
+            self.conditioned[decode_stamp(buf)] = c.copy()
 
 
 #: How close kroco-conditioner's conditioned wrench is to the policy's own, per component

@@ -36,6 +36,7 @@ from kroco_ros.messages.topics import (
     WRENCH,
 )
 from kroco_ros.nodes.commands import CommandTopics
+from kroco_ros.nodes.latency import Latency
 from kroco_ros.nodes.params import BallBoxDriverParams, declare
 from kroco_ros.nodes.runner import report_logger
 from kroco_ros.nodes.simulation import SimulationThread
@@ -71,6 +72,10 @@ class BallBoxDriving:
         self._lock = threading.Lock()
         self._cmd = np.zeros(7)
         self._cmd_at = -np.inf
+        self._sample_at: float | None = None  # when the last sample was published
+        self._published_at: float | None = None  # the last sample's, until a command came
+        self.latency = Latency('first command after a sample')
+        self.answered = self.late = 0  # samples executed with a command sent after / before
         node.create_subscription(Float64MultiArray, JOINT_VELOCITY_COMMANDS, self._on_command, 10)
         limits = CommandLimits(
             max_target_step_rad=params.max_target_step_rad,
@@ -111,7 +116,10 @@ class BallBoxDriving:
             return
         with self._lock:
             self._cmd = v
-            self._cmd_at = time.monotonic()
+            self._cmd_at = now = time.monotonic()
+            if self._published_at is not None:  # the first command since that sample
+                self.latency.add(now - self._published_at)
+                self._published_at = None
 
     def _on_abort(self, reason: str) -> None:
         with self._lock:  # the velocity command dropped; the mailbox dropped the target
@@ -145,9 +153,14 @@ class BallBoxDriving:
                 )
             self._tilt = (q, cmds.target_at)
         with self._lock:
-            fresh = time.monotonic() - self._cmd_at < self.command_timeout_s
+            now = time.monotonic()
+            fresh = now - self._cmd_at < self.command_timeout_s
             cmd = self._cmd.copy() if fresh else np.zeros(7)
             cmd_at = self._cmd_at
+            if fresh and self._sample_at is not None:
+                answered = cmd_at >= self._sample_at
+                self.answered += answered
+                self.late += not answered
         if self._tilt is not None and self._tilt[1] > cmd_at:
             return self._tilt_velocity(
                 self.sim, self._tilt[0], sample.orientation, sample.joint_position
@@ -198,6 +211,8 @@ class BallBoxDriving:
             js.velocity = [float(x) for x in sample.joint_velocity]
             # The pose first: a node that conditions the wrench on the latest pose (the
             # policy, the conditioner) then has this sample's, not the one before.
+            with self._lock:
+                self._sample_at = self._published_at = time.monotonic()
             self.pub_pose.publish(pose)
             self.pub_wrench.publish(wrench)
             self.pub_joints.publish(js)
@@ -207,15 +222,20 @@ class BallBoxDriving:
                 node.get_logger().info(f'the ball is out of the box after {sample.t:.2f} s')
             if self.ball_out_s is not None and sample.t - self.ball_out_s >= self.after_out_s:
                 break
+            # The period out first, then the latest command over the next: a command sent
+            # in answer to this sample is executed from the next step on, as a real arm's
+            # controller (at 1 kHz) takes up a command within a millisecond of its coming.
+            # Reading it right after publishing, as before, executed every command one
+            # sample late by design: the answer to this sample could not be there yet.
+            k += 1
+            ahead = wall0 + k * dt - time.perf_counter()
+            if ahead > 0:
+                time.sleep(ahead)
             cmd, tilting = self._velocity(sample, seen)
             moving = bool(np.any(cmd != 0))
             self.commanded_samples += moving
             self.tilted_samples += moving and tilting
             sample = self.sim.step(cmd)
-            k += 1
-            ahead = wall0 + k * dt - time.perf_counter()
-            if ahead > 0:
-                time.sleep(ahead)
 
     def close(self) -> None:
         self.thread.stop()
@@ -227,5 +247,8 @@ class BallBoxDriving:
         )
         report_logger(self.node).info(
             f'the ball is {where}; {self.commanded_samples} samples moved by a command '
-            f'({self.tilted_samples} toward a target_frame), {self.mailbox.aborts} aborts'
+            f'({self.tilted_samples} toward a target_frame), {self.mailbox.aborts} aborts; '
+            f'{self.answered} steps executed a command sent after the sample before them, '
+            f'{self.late} an older one; {self.latency.summary()}'
         )
+

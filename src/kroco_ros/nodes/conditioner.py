@@ -31,7 +31,12 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 
 from kroco_ros.core.conditioning import BiasRezero, Conditioner
-from kroco_ros.core.policy.force_policy import ConditionStream, ForcePolicy, PolicyError
+from kroco_ros.core.policy.force_policy import (
+    ConditionStream,
+    ForcePolicy,
+    PolicyError,
+    warm_up,
+)
 from kroco_ros.messages.convert import decode_pose, decode_wrench_frame, with_wrench
 from kroco_ros.messages.qos import sensor_qos
 from kroco_ros.messages.topics import CONDITIONED_WRENCH, POSE, WRENCH
@@ -62,6 +67,7 @@ class ConditionerNode(Node):
                 self.policy = ForcePolicy.load(params.policy_model_path)
             except PolicyError as e:
                 raise ValueError(f'parameter policy_model_path: {e}') from None
+            warm_up(self.policy)  # its first wrench conditioned at once, not 0.7 s late
             trained = str(self.policy.meta.get('wrench_frame', 'base'))
             if trained != self.frame:
                 raise ValueError(

@@ -21,11 +21,12 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
-from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError, PolicyRunner
-from kroco_ros.messages.convert import time_to_ns
+from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError, PolicyRunner, warm_up
+from kroco_ros.messages.convert import decode_pose, decode_wrench_frame
 from kroco_ros.messages.topics import ABORT, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
+from kroco_ros.nodes.latency import Latency
 from kroco_ros.nodes.params import PolicyParams, declare
-from kroco_ros.nodes.runner import report_logger, run_node
+from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
 
@@ -46,28 +47,45 @@ class PolicyNode(Node):
             self.policy = ForcePolicy.load(path)
         except PolicyError as e:
             raise ValueError(str(e)) from None
+        # Before the command publisher exists (the ball-in-box driver starts its run once
+        # it sees one): the first wrench is then answered at once, not 0.7 s later.
+        warm_up(self.policy)
         self.frame = str(self.policy.meta.get('wrench_frame', 'base'))
         self.tare = None if len(tare) != 6 else np.asarray(tare, float)
         self.runner: PolicyRunner | None = None
         self.pose: np.ndarray | None = None
         self.last_input_ns: int | None = None
         self.commands = 0
+        # What the report says of the stream: samples missing by the stamps (gaps of more
+        # than one period of the model's rate), and how long after its stamp each wrench
+        # was answered (the node's clock against the driver's: one machine, one clock).
+        self.period_s = 1.0 / self.policy.conditioning.rate_hz
+        self.received = self.skipped = 0
+        self.last_stamp_s: float | None = None
+        self.answer = Latency('command after its wrench stamp')
         self.aborted: str | None = None  # the reason of the abort that stopped it for good
         self.pub_cmd = self.create_publisher(Float64MultiArray, JOINT_VELOCITY_COMMANDS, 10)
         self.create_subscription(String, ABORT, self._on_abort, 10)
         # Deep queues, as the segmenter's: a node behind (a loaded machine) catches up on
-        # every sample instead of conditioning a stream with holes in it.
-        self.create_subscription(PoseStamped, POSE, self._on_pose, 1000)
-        self.create_subscription(WrenchStamped, WRENCH, self._on_wrench, 1000)
+        # every sample instead of conditioning a stream with holes in it. Raw CDR on the
+        # EventsExecutor (main, nodes/runner.py spin_events), as the conditioner: a third
+        # of the SingleThreadedExecutor's cost per message, so less of the cores the
+        # driver's physics needs, and fewer samples answered late.
+        self.create_subscription(PoseStamped, POSE, self._on_pose, 1000, raw=True)
+        self.create_subscription(WrenchStamped, WRENCH, self._on_wrench, 1000, raw=True)
         self.create_timer(self.timeout_s / 2, self._watchdog)
         self.get_logger().info(
             f'policy {path}: inputs {", ".join(self.policy.inputs)}, joints '
             f'{list(self.policy.joints)}, {self.policy.hmm.n_states} states'
         )
 
-    def _on_pose(self, msg: PoseStamped) -> None:
-        pp, po = msg.pose.position, msg.pose.orientation
-        self.pose = np.array([pp.x, pp.y, pp.z, po.x, po.y, po.z, po.w])
+    def _on_pose(self, buf: bytes) -> None:
+        try:
+            _, p, q = decode_pose(buf)
+        except Exception as e:  # undecodable
+            self.limiter.warn('decode pose', f'pose message dropped: {e}')
+            return
+        self.pose = np.array(p + q)
 
     def _on_abort(self, msg: String) -> None:
         first = self.aborted is None
@@ -81,17 +99,21 @@ class PolicyNode(Node):
         else:
             self.get_logger().info(f'abort again: {msg.data!r}')
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
+    def _on_wrench(self, buf: bytes) -> None:
         if self.aborted is not None:
             self._publish(np.zeros(self.policy.n_joints))
             return
-        w = msg.wrench
-        wrench = np.array([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
+        try:
+            ns, f, m, frame = decode_wrench_frame(buf)
+        except Exception as e:  # undecodable: as no wrench (the watchdog stops the arm)
+            self.limiter.warn('decode', f'wrench message dropped: {e}')
+            return
+        wrench = np.array(f + m)
         self.last_input_ns = self.get_clock().now().nanoseconds
-        if msg.header.frame_id and msg.header.frame_id != self.frame:
+        if frame and frame != self.frame:
             self.limiter.warn(
                 'frame',
-                f'wrench in frame {msg.header.frame_id!r}, the model was trained on '
+                f'wrench in frame {frame!r}, the model was trained on '
                 f'{self.frame!r}: commanding zero',
             )
             self._publish(np.zeros(self.policy.n_joints))
@@ -102,11 +124,19 @@ class PolicyNode(Node):
             return
         if self.runner is None:
             self.runner = PolicyRunner(self.policy, self.tare, self.pose[3:])
-        t = time_to_ns(msg.header.stamp) * 1e-9
+        t = ns * 1e-9
+        self._count(t)
         v = self.runner.step(t, wrench, self.pose)
         if self.runner.reason:
             self.limiter.warn('input', f'{self.runner.reason}: commanding zero')
         self._publish(v)
+        self.answer.add(self.get_clock().now().nanoseconds * 1e-9 - t)
+
+    def _count(self, t: float) -> None:
+        self.received += 1
+        if self.last_stamp_s is not None and t - self.last_stamp_s > 1.5 * self.period_s:
+            self.skipped += round((t - self.last_stamp_s) / self.period_s) - 1
+        self.last_stamp_s = t if self.last_stamp_s is None else max(t, self.last_stamp_s)
 
     def _watchdog(self) -> None:
         now = self.get_clock().now().nanoseconds
@@ -129,11 +159,15 @@ class PolicyNode(Node):
 
     def close(self) -> None:
         why = f'; stopped by an abort ({self.aborted!r})' if self.aborted is not None else ''
-        report_logger(self).info(f'published {self.commands} joint velocity commands{why}')
+        report_logger(self).info(
+            f'published {self.commands} joint velocity commands{why}; {self.received} '
+            f'wrenches, {self.skipped} samples missing between their stamps; '
+            f'{self.answer.summary()}'
+        )
 
 
 def main(args=None) -> None:
-    run_node('kroco-policy', PolicyNode, args=args)
+    run_node('kroco-policy', PolicyNode, args=args, spin=spin_events)
 
 
 if __name__ == '__main__':

@@ -300,6 +300,19 @@ class PolicyRunner:
         return self.out
 
 
+def warm_up(policy: ForcePolicy) -> None:
+    """Run `policy`'s online code once on a made-up sample and forget it, so that a node's
+    first real sample does not pay for what the first call does once: the low-pass filter's
+    design imports scipy.signal, 0.7-0.9 s here. Measured live (issue 24 item 7): paid on
+    the first wrench, it held kroco-policy up while the driver's clock ran, every run lost
+    that long before the arm moved, and the queued wrenches then came out as a burst of
+    stale commands."""
+    runner = PolicyRunner(policy, None, np.array([0.0, 0.0, 0.0, 1.0]))
+    pose = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    runner.step(0.0, np.zeros(6), pose)
+    runner.gmr.step(policy.hmm.means[0, : len(policy.inputs)])  # eq. 2 too, whatever fits
+
+
 # ------------------------------------------------------------------ demonstration files
 DEMOS_FORMAT = 'kroco_ros force demonstrations'
 _DEMO_ARRAYS = ('t', 'wrench', 'pose', 'joint_position', 'command')
