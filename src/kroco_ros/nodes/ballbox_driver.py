@@ -251,4 +251,3 @@ class BallBoxDriving:
             f'{self.answered} steps executed a command sent after the sample before them, '
             f'{self.late} an older one; {self.latency.summary()}'
         )
-
