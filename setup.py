@@ -34,6 +34,7 @@ setup(
             'kroco-classifier = kroco_ros.nodes.classifier:main',
             'kroco-policy = kroco_ros.nodes.policy:main',
             'kroco-conditioner = kroco_ros.nodes.conditioner:main',
+            'kroco-teleop = kroco_ros.nodes.teleop:main',
             'kroco-foxglove = kroco_ros.nodes.foxglove_bridge:main',
         ],
     },

@@ -51,6 +51,7 @@ _HELP: dict[str, str] = {
         'learn the ball-in-box task from wrist torques and reproduce it '
         '(simulate, from-bag, rank, train, run, evaluate)'
     ),
+    'teleop': 'tilt the ball-in-box by hand: a joystick (sensor_msgs/Joy) or the keys',
 }
 #: A subcommand lives in the module of its name (with _ for -), except these.
 _MODULES = {'demo': 'launch'}
