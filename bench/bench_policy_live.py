@@ -1,13 +1,20 @@
 """The force policy live against in-process, from the same starts (issue 24 item 7).
 
     .venv/bin/python bench/bench_policy_live.py [--per-start 3] [--starts N] [--repeats 1]
+        [--baseline-src OLD/src]
 
 Trains a policy on the scripted teacher's demonstrations (as `kroco policy train` does),
 then from each trained start runs it in-process (`sim/ballbox/runs.run`, the controller
 called on every sample) and live: `kroco launch --policy` with the driver, kroco-policy
 and kroco-conditioner as separate processes, the driver in real time. Prints, per start,
 the time to get the ball out both ways (the driver's log says the live one) and the
-live / in-process ratio; goal: live within 20 % of in-process.
+live / in-process ratio; goal: live within 20 % of in-process. With `--baseline-src` (the
+`src/` of another checkout, e.g. `git archive main src | tar -x -C /tmp/old`) every live
+run is made twice, the other code first and then this one, so that both see the same
+machine (its speed varies 2x from day to day). The nodes' reports say where the time went:
+the driver's steps executed with the answer to the sample before them (or an older
+command) and its latency from a sample to the first command after it, the policy's
+samples missing between stamps and how long after its stamp a wrench was answered.
 """
 
 from __future__ import annotations
@@ -37,13 +44,29 @@ KROCO = str(Path(sys.executable).with_name('kroco'))
 OUT = re.compile(r'the ball is out of the box after ([0-9.]+) s')
 
 
-def live(policy: Path, start, seed: int) -> float:
-    """Seconds to get the ball out in the live graph (nan if it did not)."""
+REPORTS = (
+    re.compile(
+        r'(\d+ steps executed a command sent after the sample before them, \d+ an older one)'
+    ),
+    re.compile(r'first command after a sample: ([^(]*)'),
+    re.compile(r'(\d+ samples missing between their stamps)'),
+    re.compile(r'command after its wrench stamp: ([^(]*)'),
+    re.compile(r'(no wrench for [0-9.]+ s)'),
+)
+
+
+def live(policy: Path, start, seed: int, src: str | None = None) -> tuple[float, str]:
+    """Seconds to get the ball out in the live graph (nan if it did not), and what the
+    nodes' reports say of the commands' timing; `src`: the code to run (PYTHONPATH)."""
     args = [KROCO, 'launch', '--policy', str(policy), '--ball-start', *map(str, start)]
     args += ['--seed', str(seed), '--max-restarts', '0']
-    p = subprocess.run(args, capture_output=True, text=True, timeout=240)
-    m = OUT.search(p.stdout + p.stderr)
-    return float(m.group(1)) if m else float('nan')
+    env = dict(os.environ, **({'PYTHONPATH': src} if src else {}))
+    p = subprocess.run(args, capture_output=True, text=True, timeout=240, env=env)
+    text = p.stdout + p.stderr
+    m = OUT.search(text)
+    found = [r.search(text) for r in REPORTS]
+    said = '; '.join(f.group(1).strip().rstrip(',') for f in found if f)
+    return (float(m.group(1)) if m else float('nan')), said
 
 
 def main() -> None:
@@ -51,12 +74,15 @@ def main() -> None:
     ap.add_argument('--per-start', type=int, default=3)
     ap.add_argument('--starts', type=int, default=0, help='the first N trained starts (0: all)')
     ap.add_argument('--repeats', type=int, default=1)
+    ap.add_argument('--baseline-src', help="another checkout's src/: its live runs beside these")
     args = ap.parse_args()
     spec = load_spec()
     policy = pe.train_policy(spec, pe.teach(spec, per_start=args.per_start))
     starts = list(spec.trained_starts)[: args.starts or None]
     print(f'bench_policy_live: {len(starts)} starts x {args.repeats}; {describe()}')
-    ratios = []
+    codes = [('baseline', args.baseline_src)] if args.baseline_src else []
+    codes.append(('this code', None))
+    ratios: dict[str, list[float]] = {name: [] for name, _ in codes}
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / 'policy.npz'
         policy.save(path)
@@ -65,21 +91,26 @@ def main() -> None:
                 seed = 11 + rep
                 r = run(spec, spec.start_xy(st), pe.PolicyController(policy), seed=seed)
                 inproc = r.time_out
-                t_live = live(path, st, seed)
-                ratio = t_live / inproc if inproc and np.isfinite(t_live) else float('nan')
-                ratios.append(ratio)
-                print(
-                    f'  start {st}: in-process {inproc:.2f} s, live {t_live:.2f} s, '
-                    f'ratio {ratio:.2f}',
-                    flush=True,
-                )
-    r = np.array(ratios)
-    ok = np.isfinite(r)
-    print(
-        f'live / in-process: median {np.nanmedian(r):.2f}, max {np.nanmax(r):.2f}; '
-        f'{int(ok.sum())} of {len(r)} live runs got the ball out; within 20 %: '
-        f'{int(np.sum(r[ok] <= 1.2))} of {len(r)}; {describe()}'
-    )
+                for name, src in codes:
+                    t_live, said = live(path, st, seed, src)
+                    ok = inproc and np.isfinite(t_live)
+                    ratio = t_live / inproc if ok else float('nan')
+                    ratios[name].append(ratio)
+                    print(
+                        f'  start {st} seed {seed}: in-process {inproc:.2f} s, live ({name}) '
+                        f'{t_live:.2f} s, ratio {ratio:.2f}; load {os.getloadavg()[0]:.1f}\n'
+                        f'    {said}',
+                        flush=True,
+                    )
+    for name, values in ratios.items():
+        r = np.array(values)
+        ok = np.isfinite(r)
+        print(
+            f'{name}: live / in-process median {np.nanmedian(r):.2f}, max {np.nanmax(r):.2f}; '
+            f'{int(ok.sum())} of {len(r)} live runs got the ball out; within 20 %: '
+            f'{int(np.sum(r[ok] <= 1.2))} of {len(r)}'
+        )
+    print(describe())
 
 
 if __name__ == '__main__':

@@ -25,15 +25,6 @@ import numpy as np
 from machine import describe
 from plots import pyplot
 
-LABELS = {
-    'teacher': 'teacher (felt wrench)',
-    'policy': 'learned policy',
-    'open-loop': 'best open-loop (searched)',
-    'zeros': 'policy, zero force input',
-    'replay': "policy, another run's forces",
-    'random': 'random motion',
-}
-
 
 def _trial(job):
     from kroco_ros.sim.ballbox import trials as tr
@@ -84,11 +75,7 @@ def main() -> None:
         + ', '.join(f'({w[0]:+.2f}, {w[1]:+.2f}, {w[2]:.2f})' for w in open_loop)
     )
     scenes = walls.scene_starts(a.scenes, np.random.default_rng([a.seed, 11]))
-    # The replay baseline's recordings: one teacher run in each scene (its own noise).
-    recordings = []
-    for i, sc in enumerate(scenes):
-        s = tr.noisy(spec, sc, np.random.default_rng([a.seed, i, 77]))
-        recordings.append(tr.recording_of(policy, tr.scene_run(s, sc, tr.teacher(s, i), i)))
+    recordings = tr.recordings(spec, policy, scenes, a.seed)
     jobs = [
         (spec, scenes, m, i, k, policy, open_loop, recordings, a.cap, a.seed)
         for m in tr.METHODS
@@ -108,24 +95,8 @@ def main() -> None:
         f'{len(tr.METHODS)} methods), {sim_s:.0f} s simulated in {wall:.0f} s; {describe()}'
     )
     rows = tr.summary(results)
-    head = f'{"method":32s} {"out":>5s} {"<=1x":>5s} {"<=1.5x":>6s} {"<=2x":>5s}'
-    print(head + f' {"time p10/p50/p90 [s]":>21s} {"path [rad]":>10s}')
-    for r in rows:
-        print(
-            f'{LABELS[r["method"]]:32s} {r["success"]:5.0%} {r["within_1x"]:5.0%} '
-            f'{r["within_1.5x"]:6.0%} {r["within_2x"]:5.0%} '
-            f'{r["t10"]:6.2f} {r["t50"]:6.2f} {r["t90"]:6.2f} {r["path"]:10.2f}'
-        )
-    by = {r['method']: r for r in rows}
-    p = by['policy']
-    blind = [by[m]['within_1.5x'] for m in ('open-loop', 'zeros', 'replay', 'random')]
-    print(
-        f'goals: policy >= 95 % within 2x: {p["within_2x"]:.0%} '
-        f'({"met" if p["within_2x"] >= 0.95 else "missed"}); >= 95 % within 1.5x: '
-        f'{p["within_1.5x"]:.0%} ({"met" if p["within_1.5x"] >= 0.95 else "missed"}); '
-        f'open-loop and blind <= 50 % within 1.5x: at most {max(blind):.0%} '
-        f'({"met" if max(blind) <= 0.5 else "missed"})'
-    )
+    for line in tr.report_lines(rows):
+        print(line)
     if a.figures:
         out = Path(a.figures)
         out.mkdir(parents=True, exist_ok=True)
@@ -136,6 +107,8 @@ def plot(results, rows, scenes, path) -> None:
     """Fig. 6 with spread: success within 1x/1.5x/2x the teacher's time per method; each
     method's times relative to the teacher's median in the same scene; path lengths;
     and per scene, the time of every trial of teacher, policy and open-loop."""
+    from kroco_ros.sim.ballbox import trials as tr
+
     plt = pyplot()
     methods = [r['method'] for r in rows]
     t_med = {}
@@ -150,7 +123,7 @@ def plot(results, rows, scenes, path) -> None:
                label=f'within {f:g}x the teacher')  # fmt: skip
     ax.axhline(95, color='k', lw=0.8, ls='--')
     ax.axhline(50, color='0.5', lw=0.8, ls=':')
-    ax.set_xticks(x, [LABELS[m] for m in methods], rotation=20, ha='right', fontsize=7)
+    ax.set_xticks(x, [tr.LABELS[m] for m in methods], rotation=20, ha='right', fontsize=7)
     ax.set_ylabel('trials out [%]')
     ax.legend(fontsize=7)
     ax.set_title("success (dashed: the policy's goal, dotted: the baselines' bound)", fontsize=8)
@@ -160,13 +133,13 @@ def plot(results, rows, scenes, path) -> None:
         for m in methods
     ]
     ax.boxplot(rel, whis=(5, 95))
-    ax.set_xticks(x + 1, [LABELS[m] for m in methods], rotation=20, ha='right', fontsize=7)
+    ax.set_xticks(x + 1, [tr.LABELS[m] for m in methods], rotation=20, ha='right', fontsize=7)
     ax.set_ylim(0, 4.2)
     ax.set_ylabel("time / teacher's median in the scene (4: not out)")
     ax.set_title('time distributions (box: quartiles, whiskers: 5-95 %)', fontsize=8)
     ax = axes[1, 0]
     ax.boxplot([[t.path for t in results if t.method == m] for m in methods], whis=(5, 95))
-    ax.set_xticks(x + 1, [LABELS[m] for m in methods], rotation=20, ha='right', fontsize=7)
+    ax.set_xticks(x + 1, [tr.LABELS[m] for m in methods], rotation=20, ha='right', fontsize=7)
     ax.set_ylabel('strategy-joint path until out [rad]')
     ax.set_title('path length', fontsize=8)
     ax = axes[1, 1]
@@ -175,7 +148,7 @@ def plot(results, rows, scenes, path) -> None:
             ts = [t.time for t in results if t.method == m and t.scene == i and t.success]
             nf = sum(1 for t in results if t.method == m and t.scene == i and not t.success)
             xs = np.full(len(ts), i + (j - 1) * 0.25)
-            ax.plot(xs, ts, '.', color=c, ms=4, label=LABELS[m] if i == 0 else None)
+            ax.plot(xs, ts, '.', color=c, ms=4, label=tr.LABELS[m] if i == 0 else None)
             if nf:
                 ax.plot([i + (j - 1) * 0.25], [0.05], 'x', color=c, ms=5)
     ax.set_xlabel('untrained scene (x at the bottom: trials not out)')

@@ -44,6 +44,29 @@ def test_the_whole_loop_from_the_command_line(tmp_path, capsys):
     assert 'policy   trained' in out and 'MSE' in out
 
 
+def test_the_walls_task_from_the_command_line(tmp_path, capsys):
+    """`--task walls`: the felt-wrench teacher in its trained scenes (two here, to be
+    quick), the task carried from the demonstrations to the policy, and evaluate runs the
+    walls task's trials and table by default for that policy."""
+    demos, model = tmp_path / 'walls.h5', tmp_path / 'walls.npz'
+    sim = ['policy', 'simulate', '--task', 'walls', '-o', str(demos), '--per-start', '1']
+    assert main([*sim, '--scenes', '2']) == 0
+    d, attrs, meta = read_demonstrations(demos)
+    assert meta['task'] == 'walls' and len(d) == 2
+    assert [a['scene'].tolist() for a in attrs] == [[0, -0.8, 0.0], [0, -0.62, 0.0]]
+    train = ['policy', 'train', str(demos), '-o', str(model), '--inputs', 'torque.x,torque.y']
+    assert main([*train, '--states', '2']) == 0
+    assert ForcePolicy.load(model).meta['task'] == 'walls'
+    capsys.readouterr()
+    assert main(['policy', 'evaluate', str(model), '--scenes', '1', '--trials', '1']) == 0
+    out = capsys.readouterr().out
+    assert 'walls task: 1 untrained scenes x 1 trials, cap 4 s' in out
+    for label in ('teacher (felt wrench)', 'learned policy', 'policy, zero force input'):
+        assert label in out
+    assert 'open-loop' not in out.split('goals')[0], 'no search asked for: no open-loop row'
+    assert 'goals: policy >= 95 % within 2x' in out
+
+
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     junk = tmp_path / 'junk.npz'
     junk.write_bytes(b'\x00' * 10)

@@ -21,6 +21,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('--per-start', type=int, default=3, help='demonstrations per start position')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--bag', help='also write them as a rosbag2 recording to this directory')
+    _task_argument(p)
+    p.add_argument(
+        '--scenes',
+        type=int,
+        default=0,
+        help='--task walls: the first N of its 24 trained scenes (default: all)',
+    )
     p = sub.add_parser('from-bag', help='demonstrations from a rosbag2 recording of teaching')
     p.set_defaults(policy_step=_from_bag)
     p.add_argument('bag', help='recording with wrench, pose, joint_states, joint_velocity_commands')
@@ -75,9 +82,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.set_defaults(policy_step=_evaluate)
     p.add_argument('policy')
     p.add_argument('--random', type=int, default=50, help='untrained random start positions')
-    p.add_argument('--cap', type=float, default=60.0, help='time cap [s]')
+    p.add_argument('--cap', type=float, help='time cap [s] (default: 60, --task walls 4)')
     p.add_argument('--seed', type=int, default=7)
     p.add_argument('--figure', help='write the time bars (Fig. 6-like) to this .png')
+    _task_argument(p, "default: the policy's, as its demonstrations were simulated")
+    p.add_argument('--scenes', type=int, default=20, help='--task walls: untrained scenes')
+    p.add_argument('--trials', type=int, default=5, help='--task walls: per scene and method')
+    p.add_argument(
+        '--search',
+        type=int,
+        nargs=2,
+        default=(0, 0),
+        metavar=('RANDOM', 'LOCAL'),
+        help='--task walls: search the best open-loop sequence with this many random and '
+        'local tries on the trained scenes (bench_policy_walls.py: 40 30, a quarter of an '
+        'hour); default 0 0: no open-loop baseline',
+    )
+
+
+TASKS = ('corner', 'walls')
+
+
+def _task_argument(p: argparse.ArgumentParser, default: str = 'default: corner') -> None:
+    p.add_argument(
+        '--task',
+        choices=TASKS,
+        help="the ball-in-box task: 'corner', the paper's box (the hole in a corner), or "
+        "'walls', the hole in an unknown wall, a ramp to it (docs/policy.md); " + default,
+    )
 
 
 def run(args) -> int:
@@ -116,18 +148,25 @@ def _simulate(args) -> int:
     spec = _spec()
     if args.per_start < 1:
         raise CliError('--per-start must be at least 1')
-    runs = pe.teach(spec, per_start=args.per_start, seed=args.seed)
-    attrs = [{'start': r.start, 'success': r.success, 'time_out': r.time_out} for r in runs]
+    task = args.task or 'corner'
+    if task == 'walls':
+        runs, attrs, spec = _teach_walls(spec, args)
+    else:
+        runs = pe.teach(spec, per_start=args.per_start, seed=args.seed)
+        attrs = [{'start': r.start, 'success': r.success, 'time_out': r.time_out} for r in runs]
     meta = {
         'payload': pe.payload_of(spec).to_dict(),
         'inertia': pe.inertia_of(spec).tolist(),
         'rate_hz': spec.sample_hz,
         'joint_names': list(JOINT_NAMES[:7]),
-        'source': 'kroco policy simulate (ball-in-box scene, scripted teacher)',
+        'task': task,
+        'source': f'kroco policy simulate (ball-in-box scene, task {task}, scripted teacher)',
     }
     demos = [pe.as_demonstration(r) for r in runs]
     write_demonstrations(args.output, demos, attrs, meta)
     ok = sum(r.success for r in runs)
+    if not runs:
+        raise CliError('no demonstration got the ball out')
     print(f'{len(runs)} demonstrations ({ok} got the ball out) written to {args.output}')
     if args.bag:
         from ..bags.demonstrations import write_bag_demonstrations
@@ -139,6 +178,29 @@ def _simulate(args) -> int:
             raise CliError(str(e)) from None
         print(f'and as a recording in {args.bag}')
     return 0 if ok == len(runs) else 1
+
+
+def _teach_walls(spec, args):
+    """The felt-wrench teacher in the walls task's trained scenes (the first --scenes);
+    a demonstration that did not get the ball out is left out, as the bench does."""
+    from ..sim.ballbox import trials as tr
+    from ..sim.ballbox import walls
+
+    n = args.scenes or len(walls.TRAINED)
+    if not 1 <= n <= len(walls.TRAINED):
+        raise CliError(f'--scenes: 1 to {len(walls.TRAINED)}')
+    scenes = walls.TRAINED[:n]
+    runs = tr.teach(spec, per_scene=args.per_start, seed=args.seed, scenes=scenes)
+    kept = list(zip(runs, [sc for sc in scenes for _ in range(args.per_start)]))
+    ok = [(r, sc) for r, sc in kept if r.success]
+    if len(ok) < len(kept):
+        print(f'{len(kept) - len(ok)} demonstrations did not get the ball out: left out')
+    attrs = [
+        {'scene': list(sc), 'start': r.start, 'success': True, 'time_out': r.time_out}
+        for r, sc in ok
+    ]
+    # The walls task's box (its mount), whichever wall: the conditioning is the same.
+    return [r for r, _ in ok], attrs, walls.scene(spec, 0)
 
 
 def _from_bag(args) -> int:
@@ -263,6 +325,7 @@ def _train(args) -> int:
         velocity_limit=spec.velocity_limit,
         acceleration_limit=spec.acceleration_limit,
     )
+    policy.meta['task'] = str(meta.get('task', 'corner'))  # what evaluate runs by default
     policy.save(args.output)
     m = policy.meta
     if 'input_ranking' in m:
@@ -314,10 +377,43 @@ def _evaluate(args) -> int:
 
     policy = _load(args.policy)
     spec = _spec()
-    res = pe.evaluate(spec, policy, n_random=args.random, time_cap=args.cap, seed=args.seed)
+    task = args.task or str(policy.meta.get('task', 'corner'))
+    if task == 'walls':
+        return _evaluate_walls(spec, policy, args)
+    cap = 60.0 if args.cap is None else args.cap
+    res = pe.evaluate(spec, policy, n_random=args.random, time_cap=cap, seed=args.seed)
     for line in pe.report(res, spec):
         print(line)
     if args.figure:
         pe.plot_times(res, spec, args.figure)
         print(f'time bars written to {args.figure}')
+    return 0
+
+
+def _evaluate_walls(spec, policy, args) -> int:
+    """The walls task's trials (sim/ballbox/trials.py): every method in untrained scenes,
+    the table and the goals, as bench/bench_policy_walls.py prints them."""
+    import numpy as np
+
+    from ..sim.ballbox import trials as tr
+    from ..sim.ballbox import walls
+
+    if args.scenes < 1 or args.trials < 1:
+        raise CliError('--scenes and --trials must be at least 1')
+    cap = 4.0 if args.cap is None else args.cap
+    open_loop = None
+    if sum(args.search) > 0:
+        demos = [
+            tr.scene_run(s, sc, tr.teacher(s, i), i)
+            for i, sc in enumerate(walls.TRAINED)
+            for s in [tr.noisy(spec, sc, None)]
+        ]
+        times = {i: r.time_out if r.success else cap for i, r in enumerate(demos)}
+        open_loop, (hits, _) = tr.search_open_loop(spec, times, *args.search, seed=args.seed)
+        print(f'open-loop search: best {hits}/{len(walls.TRAINED)} trained scenes within 1.5x')
+    scenes = walls.scene_starts(args.scenes, np.random.default_rng([args.seed, 11]))
+    trials = tr.evaluate(spec, policy, scenes, args.trials, cap, args.seed, open_loop)
+    print(f'walls task: {args.scenes} untrained scenes x {args.trials} trials, cap {cap:g} s')
+    for line in tr.report_lines(tr.summary(trials)):
+        print(line)
     return 0

@@ -45,10 +45,11 @@ def teacher(spec: BallBoxSpec, seed: int) -> FeltTeacher:
     return FeltTeacher(spec, conditioning_of(spec), np.random.default_rng([seed, 1]))
 
 
-def teach(spec: BallBoxSpec, per_scene: int = 2, seed: int = 0) -> list[Run]:
-    """`per_scene` felt-teacher demonstrations in each trained scene (walls.TRAINED)."""
+def teach(spec: BallBoxSpec, per_scene: int = 2, seed: int = 0, scenes=walls.TRAINED) -> list[Run]:
+    """`per_scene` felt-teacher demonstrations in each trained scene (walls.TRAINED), in
+    order: scene by scene."""
     out = []
-    for i, sc in enumerate(walls.TRAINED):
+    for i, sc in enumerate(scenes):
         for k in range(per_scene):
             s = noisy(spec, sc, np.random.default_rng([seed, i, k]))
             out.append(scene_run(s, sc, teacher(s, seed + 1000 * k + i), seed + 1000 * k + i))
@@ -222,3 +223,72 @@ def summary(trials: list[Trial], methods=METHODS) -> list[dict]:
         row.update(t10=q[0], t50=q[1], t90=q[2], path=float(np.median([t.path for t in sel])))
         out.append(row)
     return out
+
+
+def recordings(spec: BallBoxSpec, policy: ForcePolicy, scenes: list[Scene], seed: int) -> list:
+    """The replay baseline's recordings: one teacher run in each scene (its own noise)."""
+    out = []
+    for i, sc in enumerate(scenes):
+        s = noisy(spec, sc, np.random.default_rng([seed, i, 77]))
+        out.append(recording_of(policy, scene_run(s, sc, teacher(s, i), i)))
+    return out
+
+
+def evaluate(
+    spec: BallBoxSpec,
+    policy: ForcePolicy,
+    scenes: list[Scene],
+    trials: int,
+    cap: float,
+    seed: int,
+    open_loop=None,
+    methods=METHODS,
+) -> list[Trial]:
+    """Every method `trials` times in each scene, in this process (the bench runs the same
+    trials in a pool); 'open-loop' only with its waypoints."""
+    methods = [m for m in methods if m != 'open-loop' or open_loop is not None]
+    recs = recordings(spec, policy, scenes, seed) if 'replay' in methods else []
+    return [
+        one_trial(spec, scenes, m, i, k, policy, open_loop, recs, cap, seed)
+        for m in methods
+        for i in range(len(scenes))
+        for k in range(trials)
+    ]
+
+
+LABELS = {
+    'teacher': 'teacher (felt wrench)',
+    'policy': 'learned policy',
+    'open-loop': 'best open-loop (searched)',
+    'zeros': 'policy, zero force input',
+    'replay': "policy, another run's forces",
+    'random': 'random motion',
+}
+
+
+def report_lines(rows: list[dict]) -> list[str]:
+    """The table of `summary`'s rows and the goals (issue 24 item 2)."""
+    head = f'{"method":32s} {"out":>5s} {"<=1x":>5s} {"<=1.5x":>6s} {"<=2x":>5s}'
+    lines = [head + f' {"time p10/p50/p90 [s]":>21s} {"path [rad]":>10s}']
+    for r in rows:
+        lines.append(
+            f'{LABELS[r["method"]]:32s} {r["success"]:5.0%} {r["within_1x"]:5.0%} '
+            f'{r["within_1.5x"]:6.0%} {r["within_2x"]:5.0%} '
+            f'{r["t10"]:6.2f} {r["t50"]:6.2f} {r["t90"]:6.2f} {r["path"]:10.2f}'
+        )
+    by = {r['method']: r for r in rows}
+    p = by.get('policy')
+    blind = [by[m]['within_1.5x'] for m in ('open-loop', 'zeros', 'replay', 'random') if m in by]
+    if p is None or 'teacher' not in by:
+        return lines
+    goal = (
+        f'goals: policy >= 95 % within 2x: {p["within_2x"]:.0%} '
+        f'({"met" if p["within_2x"] >= 0.95 else "missed"}); >= 95 % within 1.5x: '
+        f'{p["within_1.5x"]:.0%} ({"met" if p["within_1.5x"] >= 0.95 else "missed"})'
+    )
+    if blind:
+        goal += (
+            f'; open-loop and blind <= 50 % within 1.5x: at most {max(blind):.0%} '
+            f'({"met" if max(blind) <= 0.5 else "missed"})'
+        )
+    return [*lines, goal]
