@@ -55,11 +55,15 @@ REPORTS = (
 )
 
 
-def live(policy: Path, start, seed: int, src: str | None = None) -> tuple[float, str]:
+def live(
+    policy: Path, start, seed: int, src: str | None = None, hole_wall: int | None = None
+) -> tuple[float, str]:
     """Seconds to get the ball out in the live graph (nan if it did not), and what the
     nodes' reports say of the commands' timing; `src`: the code to run (PYTHONPATH)."""
     args = [KROCO, 'launch', '--policy', str(policy), '--ball-start', *map(str, start)]
     args += ['--seed', str(seed), '--max-restarts', '0']
+    if hole_wall is not None:
+        args += ['--hole-wall', str(hole_wall)]
     env = dict(os.environ, **({'PYTHONPATH': src} if src else {}))
     p = subprocess.run(args, capture_output=True, text=True, timeout=240, env=env)
     text = p.stdout + p.stderr
@@ -75,29 +79,35 @@ def main() -> None:
     ap.add_argument('--starts', type=int, default=0, help='the first N trained starts (0: all)')
     ap.add_argument('--repeats', type=int, default=1)
     ap.add_argument('--baseline-src', help="another checkout's src/: its live runs beside these")
+    ap.add_argument(
+        '--task',
+        choices=('corner', 'walls'),
+        default='corner',
+        help="walls: the felt-wrench teacher's 16-state policy (bench_policy_walls.py) in "
+        '--scenes untrained scenes; the code before issue 24 item 7 cannot run it live',
+    )
+    ap.add_argument('--scenes', type=int, default=4, help='--task walls: untrained scenes')
     args = ap.parse_args()
     spec = load_spec()
-    policy = pe.train_policy(spec, pe.teach(spec, per_start=args.per_start))
-    starts = list(spec.trained_starts)[: args.starts or None]
-    print(f'bench_policy_live: {len(starts)} starts x {args.repeats}; {describe()}')
-    codes = [('baseline', args.baseline_src)] if args.baseline_src else []
+    cases = _walls_cases(spec, args) if args.task == 'walls' else _corner_cases(spec, args)
+    print(f'bench_policy_live: task {args.task}, {len(cases)} cases x {args.repeats}; {describe()}')
+    codes = [('baseline', args.baseline_src)] if args.baseline_src and args.task == 'corner' else []
     codes.append(('this code', None))
     ratios: dict[str, list[float]] = {name: [] for name, _ in codes}
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / 'policy.npz'
-        policy.save(path)
-        for st in starts:
+        cases[0][3].save(path)
+        for label, start, hole_wall, _, in_process in cases:
             for rep in range(args.repeats):
                 seed = 11 + rep
-                r = run(spec, spec.start_xy(st), pe.PolicyController(policy), seed=seed)
-                inproc = r.time_out
+                inproc = in_process(seed)
                 for name, src in codes:
-                    t_live, said = live(path, st, seed, src)
+                    t_live, said = live(path, start, seed, src, hole_wall)
                     ok = inproc and np.isfinite(t_live)
                     ratio = t_live / inproc if ok else float('nan')
                     ratios[name].append(ratio)
                     print(
-                        f'  start {st} seed {seed}: in-process {inproc:.2f} s, live ({name}) '
+                        f'  {label} seed {seed}: in-process {inproc:.2f} s, live ({name}) '
                         f'{t_live:.2f} s, ratio {ratio:.2f}; load {os.getloadavg()[0]:.1f}\n'
                         f'    {said}',
                         flush=True,
@@ -111,6 +121,42 @@ def main() -> None:
             f'{int(np.sum(r[ok] <= 1.2))} of {len(r)}'
         )
     print(describe())
+
+
+def _corner_cases(spec, args) -> list:
+    """(label, start, hole wall, policy, in-process run(seed) -> time) per trained start."""
+    policy = pe.train_policy(spec, pe.teach(spec, per_start=args.per_start))
+
+    def case(st):
+        def in_process(seed: int) -> float:
+            return run(spec, spec.start_xy(st), pe.PolicyController(policy), seed=seed).time_out
+
+        return (f'start {st}', st, None, policy, in_process)
+
+    return [case(st) for st in list(spec.trained_starts)[: args.starts or None]]
+
+
+def _walls_cases(spec, args) -> list:
+    """The same for the walls task: its policy as bench_policy_walls.py trains it, and
+    untrained scenes (the hole's wall, the ball's start as box-frame fractions)."""
+    from kroco_ros.sim.ballbox import trials as tr
+    from kroco_ros.sim.ballbox import walls
+
+    demos = [r for r in tr.teach(spec, per_scene=args.per_start) if r.success]
+    policy = tr.train(spec, demos, n_states=16)
+    policy.meta['task'] = 'walls'
+    cases = []
+    for sc in walls.scene_starts(args.scenes, np.random.default_rng([3, 11])):
+        s = tr.noisy(spec, sc, None)
+        start = [float(v) for v in walls.start_xy(s, sc[1], sc[2]) / s.free_half]
+
+        def in_process(seed: int, s=s, sc=sc) -> float:
+            return tr.scene_run(s, sc, pe.PolicyController(policy), seed).time_out
+
+        cases.append(
+            (f'wall {sc[0]} start {np.round(start, 2).tolist()}', start, sc[0], policy, in_process)
+        )
+    return cases
 
 
 if __name__ == '__main__':

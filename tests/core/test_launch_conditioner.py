@@ -3,6 +3,7 @@ parameters from the same files, and checks them before anything starts; `--polic
 starts it with the policy's model. Nothing is started here."""
 
 import argparse
+from types import SimpleNamespace
 
 import pytest
 
@@ -67,7 +68,15 @@ def test_the_policy_graph_starts_the_conditioner_with_the_policys_model(tmp_path
     add_arguments(p)
     with pytest.raises(CliError, match='no such file'):  # the model is checked first
         _policy_graph(p.parse_args(['--policy', str(tmp_path / 'none.npz')]))
-    monkeypatch.setattr(ForcePolicy, 'load', staticmethod(lambda path: None))
+    meta: dict = {}
+    monkeypatch.setattr(ForcePolicy, 'load', staticmethod(lambda path: SimpleNamespace(meta=meta)))
     extra = _policy_graph(p.parse_args(['--policy', str(tmp_path / 'p.npz')]))
     assert extra['conditioner'] == ['-p', f'policy_model_path:={tmp_path / "p.npz"}']
     assert extra['policy'] == ['-p', f'model_path:={tmp_path / "p.npz"}']
+    assert not any('task:=' in a for a in extra['driver']), 'an older policy: the file decides'
+    with pytest.raises(CliError, match='--hole-wall: the policy was not taught in the walls'):
+        _policy_graph(p.parse_args(['--policy', 'p.npz', '--hole-wall', '2']))
+    # A policy taught in the walls task runs there, the hole in the wall asked for.
+    meta['task'] = 'walls'
+    driver = _policy_graph(p.parse_args(['--policy', 'p.npz', '--hole-wall', '2']))['driver']
+    assert 'task:=walls' in driver and 'hole_wall:=2' in driver

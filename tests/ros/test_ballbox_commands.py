@@ -138,3 +138,17 @@ def test_target_frame_tilts_the_box_and_a_velocity_command_takes_over(box):
     box.run(0.25)
     assert abs(box.q()[5] - q1[5]) < 0.005
     assert box.q()[5] - q0[5] > 0.05
+
+
+def test_the_driver_runs_the_walls_task_with_the_hole_where_asked(ros_context):
+    params = dict(scene='ballbox', task='walls', hole_wall=2, wait_for_graph_s=0.0)
+    driver = Driver(
+        context=ros_context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]
+    )
+    try:
+        spec = driver.ballbox.spec
+        assert (spec.task, spec.hole_wall) == ('walls', 2)
+        assert spec.mount == spec.walls_mount and spec.hole_width == spec.walls_hole_width
+    finally:
+        driver.close()
+        driver.destroy_node()

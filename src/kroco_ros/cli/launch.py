@@ -104,6 +104,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help='with --policy: the initial ball position, fractions of the free half-width '
         '(default -0.8 -0.8)',
     )
+    p.add_argument(
+        '--hole-wall',
+        type=int,
+        choices=range(4),
+        default=0,
+        help='with a --policy taught in the walls task: the wall with the hole, 0 +x, 1 +y, '
+        '2 -x, 3 -y (default 0); the driver runs the task the policy was taught in',
+    )
 
 
 def add_demo_arguments(p: argparse.ArgumentParser) -> None:
@@ -159,9 +167,10 @@ def _policy_graph(args) -> dict[str, list[str]]:
     if clash:
         raise CliError(f'--policy starts the ball-in-box graph: {", ".join(clash)} do not apply')
     try:  # the one line here, not a policy node that fails after the driver is up
-        ForcePolicy.load(args.policy)
+        policy = ForcePolicy.load(args.policy)
     except PolicyError as e:
         raise CliError(f'--policy {e}') from None
+    task = str(policy.meta.get('task', ''))  # the scene it was taught in (kroco policy train)
     from kroco_ros.nodes.params import BallBoxDriverParams
 
     start = args.ball_start if args.ball_start is not None else BallBoxDriverParams().ball_start
@@ -171,6 +180,12 @@ def _policy_graph(args) -> dict[str, list[str]]:
     driver += ['-p', f'ball_start:=[{float(start[0])}, {float(start[1])}]']
     if args.seed is not None:
         driver += ['-p', f'seed:={args.seed}']
+    if task in ('corner', 'walls'):
+        driver += ['-p', f'task:={task}']
+    if task == 'walls':
+        driver += ['-p', f'hole_wall:={args.hole_wall}']
+    elif args.hole_wall:
+        raise CliError('--hole-wall: the policy was not taught in the walls task')
     model = Path(args.policy).resolve()
     return {
         'driver': driver,

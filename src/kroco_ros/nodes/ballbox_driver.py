@@ -63,6 +63,12 @@ class BallBoxDriving:
         self.start_delay_s = params.start_delay_s
         self.wait_for_graph_s = params.wait_for_graph_s
         self.spec = load_spec()
+        if params.task == 'walls':  # otherwise the file's task (and its hole_wall)
+            from kroco_ros.sim.ballbox import walls
+
+            self.spec = walls.scene(self.spec, params.hole_wall)
+        elif params.task == 'corner' and self.spec.task != 'corner':
+            raise ValueError("parameter task = 'corner': sim/ballbox.yaml sets up 'walls'")
         self.sim = BallBox(self.spec, self.spec.start_xy(start), seed=params.seed)
         self.names = list(JOINT_NAMES[:7])
         self.limiter = WarningLimiter(node.get_logger())
@@ -98,8 +104,9 @@ class BallBoxDriving:
         self._tilt: tuple[np.ndarray, float] | None = None  # (orientation, when it came)
         self._tilt_velocity = tilt_velocity
         node.get_logger().info(
-            f'ball in box: ball at {start} (fractions of the free half-width), '
-            f'{self.spec.sample_hz:g} Hz'
+            f'ball in box ({self.spec.task} task'
+            + (f', the hole in wall {self.spec.hole_wall}' if self.spec.task == 'walls' else '')
+            + f'): ball at {start} (fractions of the free half-width), {self.spec.sample_hz:g} Hz'
         )
         self.thread = SimulationThread('ballbox', self._drive, node)
         self.thread.start()

@@ -146,6 +146,8 @@ class ConditionerNode(Node):
         if self._stream is not None:
             # As PolicyRunner.step: seconds, numpy arrays of the wrench and the pose.
             y = self._stream(ns * 1e-9, np.asarray(values, float), np.asarray(pose, float))
+            for text in self._stream.lp.warnings():  # a wrench faster than the model's rate
+                self.limiter.warn('conditioning', text)
             return y.tolist()
         if self.core is None:
             return None

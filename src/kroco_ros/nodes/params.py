@@ -166,6 +166,8 @@ class BallBoxDriverParams:
     """kroco-driver in the ball-in-box task (scene 'ballbox', nodes/ballbox_driver.py)."""
 
     ball_start: tuple[float, ...] = (-0.8, -0.8)  # x, y as fractions of the free half-width
+    task: str = ''  # 'corner' or 'walls' (docs/policy.md); empty: sim/ballbox.yaml's
+    hole_wall: int = 0  # walls: the wall with the hole, 0 +x, 1 +y, 2 -x, 3 -y
     seed: int = 0  # the scene's random seed (sensor noise)
     command_timeout_s: float = 0.1  # the arm stops when no command came for this long [s]
     max_duration_s: float = 60.0  # the run ends after this much simulated time [s]
@@ -182,6 +184,8 @@ class BallBoxDriverParams:
     # slower) to 10 s (beyond, the arm would run on long after its commands stopped).
     ALLOWED: ClassVar[dict[str, Allowed]] = {
         'ball_start': Items(Number(lo=-1, hi=1), 2, 2),
+        'task': OneOf(('', 'corner', 'walls')),
+        'hole_wall': Integer(0, 3),
         'seed': SEED,
         'command_timeout_s': Number(lo=0.001, hi=10),
         'max_duration_s': Number(above=0),
