@@ -51,6 +51,7 @@ REPORTS = (
     re.compile(r'first command after a sample: ([^(]*)'),
     re.compile(r'(\d+ samples missing between their stamps)'),
     re.compile(r'command after its wrench stamp: ([^(]*)'),
+    re.compile(r'(behind real time at most \d+ ms)'),
     re.compile(r'(no wrench for [0-9.]+ s)'),
 )
 

@@ -101,6 +101,7 @@ class BallBoxDriving:
         self.ball_out_s: float | None = None
         self.t_s = 0.0  # simulated time of the last sample published
         self.commanded_samples = 0
+        self.max_lag_s = 0.0  # how far the simulation fell behind real time at most
         self._tilt: tuple[np.ndarray, float] | None = None  # (orientation, when it came)
         self._tilt_velocity = tilt_velocity
         node.get_logger().info(
@@ -220,6 +221,7 @@ class BallBoxDriving:
             # policy, the conditioner) then has this sample's, not the one before.
             with self._lock:
                 self._sample_at = self._published_at = time.monotonic()
+            published = time.perf_counter()
             self.pub_pose.publish(pose)
             self.pub_wrench.publish(wrench)
             self.pub_joints.publish(js)
@@ -234,8 +236,13 @@ class BallBoxDriving:
             # controller (at 1 kHz) takes up a command within a millisecond of its coming.
             # Reading it right after publishing, as before, executed every command one
             # sample late by design: the answer to this sample could not be there yet.
+            # Behind real time (a loaded machine), it catches up at most at twice the
+            # rate: each sample still leaves its commander half a period to answer,
+            # where stepping on at once executed older commands on most steps (load 5-8).
             k += 1
-            ahead = wall0 + k * dt - time.perf_counter()
+            now = time.perf_counter()
+            self.max_lag_s = max(self.max_lag_s, now - (wall0 + k * dt))
+            ahead = max(wall0 + k * dt, published + dt / 2) - now
             if ahead > 0:
                 time.sleep(ahead)
             cmd, tilting = self._velocity(sample, seen)
@@ -256,5 +263,6 @@ class BallBoxDriving:
             f'the ball is {where}; {self.commanded_samples} samples moved by a command '
             f'({self.tilted_samples} toward a target_frame), {self.mailbox.aborts} aborts; '
             f'{self.answered} steps executed a command sent after the sample before them, '
-            f'{self.late} an older one; {self.latency.summary()}'
+            f'{self.late} an older one; {self.latency.summary()}; behind real time at most '
+            f'{max(self.max_lag_s, 0.0) * 1e3:.0f} ms'
         )
