@@ -409,7 +409,8 @@ def _evaluate_walls(spec, policy, args) -> int:
             for s in [tr.noisy(spec, sc, None)]
         ]
         times = {i: r.time_out if r.success else cap for i, r in enumerate(demos)}
-        open_loop, (hits, _) = tr.search_open_loop(spec, times, *args.search, seed=args.seed)
+        n_random, n_local = args.search
+        open_loop, (hits, _) = tr.search_open_loop(spec, times, n_random, n_local, seed=args.seed)
         print(f'open-loop search: best {hits}/{len(walls.TRAINED)} trained scenes within 1.5x')
     scenes = walls.scene_starts(args.scenes, np.random.default_rng([args.seed, 11]))
     trials = tr.evaluate(spec, policy, scenes, args.trials, cap, args.seed, open_loop)
