@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from kroco_ros.cli import main
+from kroco_ros.cli import launch, main
 from kroco_ros.cli.launch import _policy_graph, _segmenter_conditioning, add_arguments
 
 PARAMS = """
@@ -70,9 +70,12 @@ def test_the_policy_graph_starts_the_conditioner_with_the_policys_model(tmp_path
         _policy_graph(p.parse_args(['--policy', str(tmp_path / 'none.npz')]))
     meta: dict = {}
     monkeypatch.setattr(ForcePolicy, 'load', staticmethod(lambda path: SimpleNamespace(meta=meta)))
+    # The simulated sensor's tare (a scene built once: its own test in tests/sim).
+    monkeypatch.setattr(launch, '_sim_tare', lambda args, task, start: [0.5] * 6)
     extra = _policy_graph(p.parse_args(['--policy', str(tmp_path / 'p.npz')]))
-    assert extra['conditioner'] == ['-p', f'policy_model_path:={tmp_path / "p.npz"}']
-    assert extra['policy'] == ['-p', f'model_path:={tmp_path / "p.npz"}']
+    tare = ['-p', 'tare:=[0.5, 0.5, 0.5, 0.5, 0.5, 0.5]']
+    assert extra['conditioner'] == ['-p', f'policy_model_path:={tmp_path / "p.npz"}', *tare]
+    assert extra['policy'] == ['-p', f'model_path:={tmp_path / "p.npz"}', *tare]
     assert not any('task:=' in a for a in extra['driver']), 'an older policy: the file decides'
     with pytest.raises(CliError, match='--hole-wall: the policy was not taught in the walls'):
         _policy_graph(p.parse_args(['--policy', 'p.npz', '--hole-wall', '2']))

@@ -30,3 +30,16 @@ def test_teacher_gets_the_ball_out_with_only_the_strategy_joints():
     others = [j for j in range(7) if j not in spec.strategy_joints]
     assert np.all(r.command[:, others] == 0)
     assert np.ptp(r.joint_position[:, others], axis=0).max() < 1e-3
+
+
+def test_the_graphs_tare_is_the_in_process_runs_tare():
+    """kroco launch --policy tares the simulated sensor as `run` does (cli/launch.py):
+    the same scene and seed give the same reading, bias included."""
+    from kroco_ros.sim.ballbox.runs import run, tare_reading
+
+    spec = load_spec()
+    start = spec.start_xy([0.3, -0.5])
+    r = run(spec, start, lambda s: np.zeros(7), seed=5, time_cap=0.0)
+    tare = tare_reading(spec, start, seed=5)
+    np.testing.assert_array_equal(tare, r.tare)
+    assert abs(tare[2] + spec.box_mass * 9.81) < 1.5, 'the empty box weighs, plus the bias'

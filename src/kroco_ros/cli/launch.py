@@ -187,11 +187,29 @@ def _policy_graph(args) -> dict[str, list[str]]:
     elif args.hole_wall:
         raise CliError('--hole-wall: the policy was not taught in the walls task')
     model = Path(args.policy).resolve()
+    tare = ['-p', f'tare:=[{", ".join(repr(float(v)) for v in _sim_tare(args, task, start))}]']
     return {
         'driver': driver,
-        'policy': ['-p', f'model_path:={model}'],
-        'conditioner': ['-p', f'policy_model_path:={model}'],
+        'policy': ['-p', f'model_path:={model}', *tare],
+        'conditioner': ['-p', f'policy_model_path:={model}', *tare],
     }
+
+
+def _sim_tare(args, task: str, start) -> list[float]:
+    """The simulated sensor's tare, as one tares a real one before the task (the empty
+    box at home) and as the in-process runs do (sim/ballbox/runs.py): without it the
+    policy took the sensor for zeroed with nothing mounted and acted on its bias (0.3 N,
+    0.01 Nm per axis: in the walls task 0.63-0.99 s in-process against 0.65-0.75 s tared,
+    issue 24 item 7). The driver's bias is its seed's; this builds that scene once, here."""
+    from kroco_ros.sim.ballbox import walls
+    from kroco_ros.sim.ballbox.runs import tare_reading
+    from kroco_ros.sim.ballbox.spec import load_spec
+
+    spec = load_spec()
+    if task == 'walls':
+        spec = walls.scene(spec, args.hole_wall)
+    seed = args.seed if args.seed is not None else 0
+    return [float(v) for v in tare_reading(spec, spec.start_xy(start), seed)]
 
 
 def _params(args) -> str:

@@ -71,6 +71,16 @@ def run(
     )
 
 
+def tare_reading(spec: BallBoxSpec, start_xy, seed: int = 0) -> np.ndarray:
+    """The tare of the scene's sensor with `seed` (its bias is the seed's): what `run`
+    tares with, for a graph whose driver runs the same scene (cli/launch.py)."""
+    sim = BallBox(spec, start_xy, seed=seed)
+    try:
+        return _tare(sim)
+    finally:
+        sim.close()
+
+
 def _tare(sim: BallBox) -> np.ndarray:
     """The sensor's mean reading with the ball lifted out of the way (the empty box at
     home), as one tares a real sensor with its payload before the task."""
