@@ -38,3 +38,16 @@ def test_keys_stand_for_full_deflections_and_a_bad_mapping_is_refused():
         TeleopMapping(axes=(1,), joints=(5, 6), scale=(0.5, 0.5))
     with pytest.raises(ValueError, match='indices of the arm joints'):
         TeleopMapping(joints=(5, 7))
+
+
+def test_a_wrench_gets_the_pose_of_its_own_stamp_whatever_came_after():
+    """nodes/poses.py: the pose by the wrench's stamp (a shared-stamp driver), else the
+    latest (a real arm's pose stamps)."""
+    from kroco_ros.nodes.poses import RecentPoses
+
+    poses = RecentPoses(keep=3)
+    assert poses.for_stamp(5) is None
+    for ns in (10, 20, 30, 40):
+        poses.add(ns, f'pose {ns}')
+    assert poses.for_stamp(30) == 'pose 30', 'the next sample taken first: still its own'
+    assert poses.for_stamp(25) == 'pose 40' and poses.for_stamp(10) == 'pose 40', 'else latest'

@@ -54,8 +54,8 @@ class Rig:
         w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = map(float, wrench[3:])
         if self.node.needs_pose:
             self.pub_p.publish(p)
-            n = self.node.pose
-            spin_until(self.ex, lambda: self.node.pose is not n, 2.0)
+            n = self.node.poses.latest
+            spin_until(self.ex, lambda: self.node.poses.latest is not n, 2.0)
         k = self.node.received
         self.pub_w.publish(w)
         assert spin_until(self.ex, lambda: self.node.received > k, 2.0)

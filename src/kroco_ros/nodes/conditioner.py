@@ -41,6 +41,7 @@ from kroco_ros.messages.convert import decode_pose, decode_wrench_frame, with_wr
 from kroco_ros.messages.qos import sensor_qos
 from kroco_ros.messages.topics import CONDITIONED_WRENCH, POSE, WRENCH
 from kroco_ros.nodes.params import conditioner_tables, declare_checked
+from kroco_ros.nodes.poses import RecentPoses
 from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -84,7 +85,8 @@ class ConditionerNode(Node):
         self.needs_pose = self.policy is not None or cp.payload is not None or cp.rezero.enabled
         # The policy's conditioning stream, made at the first pose.
         self._stream: ConditionStream | None = None
-        self.pose: tuple | None = None  # position + orientation (x y z w), the latest
+        # Position + orientation (x y z w): the one of a wrench's own stamp, else the latest.
+        self.poses = RecentPoses()
         self.last_ns: int | None = None
         self.received = self.published = self.skipped = self.restarts = 0
         qos = sensor_qos('reliable')
@@ -96,11 +98,11 @@ class ConditionerNode(Node):
 
     def _on_pose(self, buf: bytes) -> None:
         try:
-            _, p, q = decode_pose(buf)
+            ns, p, q = decode_pose(buf)
         except Exception as e:  # undecodable
             self.limiter.warn('decode pose', f'pose message dropped: {e}')
             return
-        self.pose = p + q
+        self.poses.add(ns, p + q)
 
     def _on_wrench(self, buf: bytes) -> None:
         self.received += 1
@@ -112,7 +114,7 @@ class ConditionerNode(Node):
         if frame and frame != self.frame:
             self._skip('frame', f'wrench in frame {frame!r}, not {self.frame!r}: not conditioned')
             return
-        pose = self.pose
+        pose = self.poses.for_stamp(ns)
         if self.needs_pose:
             if pose is None:
                 self._skip('pose', 'no pose yet (the conditioning needs the orientation)')

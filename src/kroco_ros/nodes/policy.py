@@ -26,6 +26,7 @@ from kroco_ros.messages.convert import decode_pose, decode_wrench_frame
 from kroco_ros.messages.topics import ABORT, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
 from kroco_ros.nodes.latency import Latency
 from kroco_ros.nodes.params import PolicyParams, declare
+from kroco_ros.nodes.poses import RecentPoses
 from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -53,7 +54,8 @@ class PolicyNode(Node):
         self.frame = str(self.policy.meta.get('wrench_frame', 'base'))
         self.tare = None if len(tare) != 6 else np.asarray(tare, float)
         self.runner: PolicyRunner | None = None
-        self.pose: np.ndarray | None = None
+        self.poses = RecentPoses()  # the pose of a wrench's own stamp, else the latest
+        self.pose: np.ndarray | None = None  # the one the last wrench was conditioned on
         self.last_input_ns: int | None = None
         self.commands = 0
         # What the report says of the stream: samples missing by the stamps (gaps of more
@@ -81,11 +83,11 @@ class PolicyNode(Node):
 
     def _on_pose(self, buf: bytes) -> None:
         try:
-            _, p, q = decode_pose(buf)
+            ns, p, q = decode_pose(buf)
         except Exception as e:  # undecodable
             self.limiter.warn('decode pose', f'pose message dropped: {e}')
             return
-        self.pose = np.array(p + q)
+        self.poses.add(ns, np.array(p + q))
 
     def _on_abort(self, msg: String) -> None:
         first = self.aborted is None
@@ -110,6 +112,7 @@ class PolicyNode(Node):
             return
         wrench = np.array(f + m)
         self.last_input_ns = self.get_clock().now().nanoseconds
+        self.pose = self.poses.for_stamp(ns)
         if frame and frame != self.frame:
             self.limiter.warn(
                 'frame',
