@@ -31,11 +31,17 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 
 from kroco_ros.core.conditioning import BiasRezero, Conditioner
-from kroco_ros.core.policy.force_policy import ConditionStream, ForcePolicy, PolicyError
+from kroco_ros.core.policy.force_policy import (
+    ConditionStream,
+    ForcePolicy,
+    PolicyError,
+    warm_up,
+)
 from kroco_ros.messages.convert import decode_pose, decode_wrench_frame, with_wrench
 from kroco_ros.messages.qos import sensor_qos
 from kroco_ros.messages.topics import CONDITIONED_WRENCH, POSE, WRENCH
 from kroco_ros.nodes.params import conditioner_tables, declare_checked
+from kroco_ros.nodes.poses import RecentPoses
 from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -62,6 +68,7 @@ class ConditionerNode(Node):
                 self.policy = ForcePolicy.load(params.policy_model_path)
             except PolicyError as e:
                 raise ValueError(f'parameter policy_model_path: {e}') from None
+            warm_up(self.policy)  # its first wrench conditioned at once, not 0.7 s late
             trained = str(self.policy.meta.get('wrench_frame', 'base'))
             if trained != self.frame:
                 raise ValueError(
@@ -78,7 +85,8 @@ class ConditionerNode(Node):
         self.needs_pose = self.policy is not None or cp.payload is not None or cp.rezero.enabled
         # The policy's conditioning stream, made at the first pose.
         self._stream: ConditionStream | None = None
-        self.pose: tuple | None = None  # position + orientation (x y z w), the latest
+        # Position + orientation (x y z w): the one of a wrench's own stamp, else the latest.
+        self.poses = RecentPoses()
         self.last_ns: int | None = None
         self.received = self.published = self.skipped = self.restarts = 0
         qos = sensor_qos('reliable')
@@ -90,11 +98,11 @@ class ConditionerNode(Node):
 
     def _on_pose(self, buf: bytes) -> None:
         try:
-            _, p, q = decode_pose(buf)
+            ns, p, q = decode_pose(buf)
         except Exception as e:  # undecodable
             self.limiter.warn('decode pose', f'pose message dropped: {e}')
             return
-        self.pose = p + q
+        self.poses.add(ns, p + q)
 
     def _on_wrench(self, buf: bytes) -> None:
         self.received += 1
@@ -106,7 +114,7 @@ class ConditionerNode(Node):
         if frame and frame != self.frame:
             self._skip('frame', f'wrench in frame {frame!r}, not {self.frame!r}: not conditioned')
             return
-        pose = self.pose
+        pose = self.poses.for_stamp(ns)
         if self.needs_pose:
             if pose is None:
                 self._skip('pose', 'no pose yet (the conditioning needs the orientation)')
@@ -140,6 +148,8 @@ class ConditionerNode(Node):
         if self._stream is not None:
             # As PolicyRunner.step: seconds, numpy arrays of the wrench and the pose.
             y = self._stream(ns * 1e-9, np.asarray(values, float), np.asarray(pose, float))
+            for text in self._stream.lp.warnings():  # a wrench faster than the model's rate
+                self.limiter.warn('conditioning', text)
             return y.tolist()
         if self.core is None:
             return None
