@@ -16,8 +16,8 @@ import tempfile
 from pathlib import Path
 
 from kroco_ros.cli import CliError
+from kroco_ros.cli.launch_execute import add_execute_arguments
 from kroco_ros.cli.options import add_profile_argument
-from kroco_ros.cli.scene_change import add_scene_arguments
 
 
 def _default_params() -> str:
@@ -108,14 +108,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         '(default -0.8 -0.8)',
     )
     p.add_argument(
-        '--execute',
-        metavar='PROGRAM',
-        help='start the execution graph instead: the driver commanded (teacher none) in the '
-        "program's scene, changed by the options below, and kroco-executor running PROGRAM "
-        '(kroco instances --program) against it; it ends when the program ends, 0 when every '
-        'step was done (docs/execution.md)',
+        '--hole-wall',
+        type=int,
+        choices=range(4),
+        default=0,
+        help='with a --policy taught in the walls task: the wall with the hole, 0 +x, 1 +y, '
+        '2 -x, 3 -y (default 0); the driver runs the task the policy was taught in',
     )
-    add_scene_arguments(p.add_argument_group('with --execute: the scene'))
+    add_execute_arguments(p)
 
 
 def add_demo_arguments(p: argparse.ArgumentParser) -> None:
@@ -171,9 +171,10 @@ def _policy_graph(args) -> dict[str, list[str]]:
     if clash:
         raise CliError(f'--policy starts the ball-in-box graph: {", ".join(clash)} do not apply')
     try:  # the one line here, not a policy node that fails after the driver is up
-        ForcePolicy.load(args.policy)
+        policy = ForcePolicy.load(args.policy)
     except PolicyError as e:
         raise CliError(f'--policy {e}') from None
+    task = str(policy.meta.get('task', ''))  # the scene it was taught in (kroco policy train)
     from kroco_ros.nodes.params import BallBoxDriverParams
 
     start = args.ball_start if args.ball_start is not None else BallBoxDriverParams().ball_start
@@ -183,12 +184,36 @@ def _policy_graph(args) -> dict[str, list[str]]:
     driver += ['-p', f'ball_start:=[{float(start[0])}, {float(start[1])}]']
     if args.seed is not None:
         driver += ['-p', f'seed:={args.seed}']
+    if task in ('corner', 'walls'):
+        driver += ['-p', f'task:={task}']
+    if task == 'walls':
+        driver += ['-p', f'hole_wall:={args.hole_wall}']
+    elif args.hole_wall:
+        raise CliError('--hole-wall: the policy was not taught in the walls task')
     model = Path(args.policy).resolve()
+    tare = ['-p', f'tare:=[{", ".join(repr(float(v)) for v in _sim_tare(args, task, start))}]']
     return {
         'driver': driver,
-        'policy': ['-p', f'model_path:={model}'],
-        'conditioner': ['-p', f'policy_model_path:={model}'],
+        'policy': ['-p', f'model_path:={model}', *tare],
+        'conditioner': ['-p', f'policy_model_path:={model}', *tare],
     }
+
+
+def _sim_tare(args, task: str, start) -> list[float]:
+    """The simulated sensor's tare, as one tares a real one before the task (the empty
+    box at home) and as the in-process runs do (sim/ballbox/runs.py): without it the
+    policy took the sensor for zeroed with nothing mounted and acted on its bias (0.3 N,
+    0.01 Nm per axis: in the walls task 0.63-0.99 s in-process against 0.65-0.75 s tared,
+    issue 24 item 7). The driver's bias is its seed's; this builds that scene once, here."""
+    from kroco_ros.sim.ballbox import walls
+    from kroco_ros.sim.ballbox.runs import tare_reading
+    from kroco_ros.sim.ballbox.spec import load_spec
+
+    spec = load_spec()
+    if task == 'walls':
+        spec = walls.scene(spec, args.hole_wall)
+    seed = args.seed if args.seed is not None else 0
+    return [float(v) for v in tare_reading(spec, spec.start_xy(start), seed)]
 
 
 def _params(args) -> str:

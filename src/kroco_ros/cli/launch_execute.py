@@ -10,10 +10,29 @@ from __future__ import annotations
 from pathlib import Path
 
 from kroco_ros.cli import CliError
-from kroco_ros.cli.scene_change import SCENE_OPTIONS, placed, program_scene, scene_change
+from kroco_ros.cli.scene_change import (
+    SCENE_OPTIONS,
+    add_scene_arguments,
+    placed,
+    program_scene,
+    scene_change,
+)
 
 #: The launch options that do not apply to the execution graph.
 NOT_WITH_EXECUTE = ('skills', 'rate', 'model', 'profile', 'no_driver', 'watch', 'policy')
+
+
+def add_execute_arguments(p) -> None:
+    """`kroco launch --execute PROGRAM` and the scene options that go with it."""
+    p.add_argument(
+        '--execute',
+        metavar='PROGRAM',
+        help='start the execution graph instead: the driver commanded (teacher none) in the '
+        "program's scene, changed by the options below, and kroco-executor running PROGRAM "
+        '(kroco instances --program) against it; it ends when the program ends, 0 when every '
+        'step was done (docs/execution.md)',
+    )
+    add_scene_arguments(p.add_argument_group('with --execute: the scene'))
 
 
 def refuse_scene_options(args) -> None:
