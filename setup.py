@@ -36,6 +36,7 @@ setup(
             'kroco-conditioner = kroco_ros.nodes.conditioner:main',
             'kroco-teleop = kroco_ros.nodes.teleop:main',
             'kroco-foxglove = kroco_ros.nodes.foxglove_bridge:main',
+            'kroco-executor = kroco_ros.nodes.executor:main',
         ],
     },
 )
