@@ -43,6 +43,10 @@ OPENING = 0.05
 STEADY = 0.5
 #: Insert: the insertion force is read where the peg is at least this deep (of the depth).
 BOTTOM = 0.8
+# Sliding, the friction is taken out of the normal until it no longer turns it (each pass
+# removes the friction along the motion in the plane the last normal gives; two passes
+# left a slide on friction 0.8 leaning 23 degrees), at most this many passes.
+NORMAL_ITERATIONS = 30
 
 
 @dataclass
@@ -197,12 +201,16 @@ def _normal(c: _Contact, sliding: bool = False) -> tuple[np.ndarray, str]:
     n = sg.unit(f.sum(axis=0))
     if sliding:
         v = c.v[on]
-        for _ in range(2):
+        for _ in range(NORMAL_ITERATIONS):
             vp = v - np.outer(v @ n, n)
             moving = np.linalg.norm(vp, axis=1) > sg.V_MOVE
             d = vp / np.maximum(np.linalg.norm(vp, axis=1), 1e-12)[:, None]
             fn = f - np.where(moving[:, None], np.einsum('ij,ij->i', f, d)[:, None] * d, 0.0)
-            n = sg.unit(fn.sum(axis=0))
+            n_new = sg.unit(fn.sum(axis=0))
+            turned = float(np.linalg.norm(n_new - n))
+            n = n_new
+            if turned < 1e-5:
+                break
         f = fn
     steadiness = float(np.linalg.norm(f.mean(axis=0)) / np.linalg.norm(f, axis=1).mean())
     if steadiness < STEADY:
