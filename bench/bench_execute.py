@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from execute_criteria import judge, person_for, replay_person
 from machine import describe
 
 from kroco_ros.core.execution import ExecutionLimits
@@ -51,7 +52,14 @@ SCENES = {
     'touch': (('block',), False),
     'press_and_slide': (('surface_wood', 'surface_rubber'), False),
     'push': (('loose_box',), True),
+    'insert': (('peg_hole',), False),
+    'contour': (('box_edges',), True),
+    'turn': (('valve',), True),
+    'hand_over': (('person',), False),
 }
+NEW = ('insert', 'contour', 'turn', 'hand_over')  # judged by execute_criteria.py
+#: skill -> the tool it is taught and executed with (else the bare gripper)
+TOOLS = {'insert': 'cylinder', 'contour': 'cylinder', 'hand_over': 'cylinder'}
 
 
 def _longest(mask: np.ndarray) -> int:
@@ -100,6 +108,10 @@ def change_for(skill: str, k: int, on_table: bool) -> SceneChange:
         c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.25, 0.9)))
     elif skill == 'push':
         c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.55, 0.8)))
+    elif skill == 'contour':
+        c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.2, 0.5)))
+    elif skill == 'hand_over':
+        c = SceneChange()  # nothing to move: the person differs (execute_criteria.person_for)
     return c
 
 
@@ -148,6 +160,10 @@ def main() -> int:
     ap.add_argument('--scenes', type=int, default=10)
     ap.add_argument('--skills', default=','.join(SCENES))
     ap.add_argument('--plot', metavar='PNG', help='only the figure of scene 0 per skill')
+    ap.add_argument(
+        '--first', type=int, default=0,
+        help='the first scene number (the scene seeds): develop on one, report on another',
+    )
     args = ap.parse_args()
     if args.plot:
         plot(args.plot)
@@ -160,21 +176,31 @@ def main() -> int:
         envs, on_table = SCENES[skill]
         ex_ok = base_ok = 0
         ex_peak, base_peak, fails = [], [], []
-        for k in range(args.scenes):
+        tool = TOOLS.get(skill, 'gripper')
+        for k in range(args.first, args.first + args.scenes):
             env = envs[k % len(envs)]
-            inst, samples, program = teach(skill, env, seed=k)
+            inst, samples, program = teach(skill, env, tool, seed=k)
             if inst.unknown:
                 fails.append(f'scene {k}: taught window lacks {sorted(inst.unknown)}')
                 continue
             change = change_for(skill, k, on_table)
-            run = run_program(program, env, 'gripper', change, seed=k)
-            ok = run.runner.outcome == 'done' and success(skill, inst, run)
+            person, pulls = person_for(k, inst) if skill == 'hand_over' else (None, True)
+            run = run_program(program, env, tool, change, seed=k, person=person)
+            if skill in NEW:
+                done = run.runner.outcome == 'done' or (skill == 'hand_over' and not pulls)
+                ok = done and judge(skill, inst, run, samples, person, pulls)
+            else:
+                ok = run.runner.outcome == 'done' and success(skill, inst, run)
             ex_ok += ok
             if not ok:
                 why = run.runner.reason or 'criterion not met'
                 fails.append(f'scene {k} {env} ({change.describe()}): {why}')
-            base = replay(samples, env, 'gripper', change, seed=k)
-            base_ok += success(skill, inst, base)
+            rp = replay_person(person) if person is not None else None
+            base = replay(samples, env, tool, change, seed=k, person=rp)
+            if skill in NEW:
+                base_ok += judge(skill, inst, base, samples, rp, pulls, replayed=True)
+            else:
+                base_ok += success(skill, inst, base)
             ex_peak.append(run.peak_force)
             base_peak.append(base.peak_force)
         n = len(ex_peak)

@@ -113,7 +113,9 @@ class SkillController:
         self.start_p = np.zeros(3)
         self.q = np.array([0.0, 0.0, 0.0, 1.0])
         self.bias = np.zeros(3)
+        self.torque_bias = np.zeros(3)  # the moment's, tared as the force's
         self._tare: list[np.ndarray] = []
+        self._tare_m: list[np.ndarray] = []
         self.contact_p = np.zeros(3)
         self.target = np.zeros(3)
         self.f_cmd = self.f_contact = 0.0
@@ -180,7 +182,7 @@ class SkillController:
                 return self.fail(f'force {f_along:.1f} N above {cap:.1f} N (set-point margin)', m)
         # The instance's limit covers the search for a moved object and the skill; the
         # approach from the program's clearance comes on top.
-        allowance = lim.tare_s + (lim.clearance_m + MOVED_M) / self.speed
+        allowance = lim.tare_s + (lim.clearance_m + MOVED_M) / self.speed + self.time_allowance()
         if m.t - self.t0 > self.time_limit + allowance:
             return self.fail(f'time limit {self.time_limit:.1f} s in phase {self.phase}', m)
         if self.phase == APPROACH:
@@ -195,6 +197,10 @@ class SkillController:
     def _depth_allowance(self) -> float:
         return 0.0
 
+    def time_allowance(self) -> float:
+        """A skill's own search beyond the guarded approach [s] (an insert's probes)."""
+        return 0.0
+
     def force_cap(self) -> float:
         """In the skill phase, a force against the approach above this fails."""
         return self.limits.force_margin * self.set_force + 3.0
@@ -205,6 +211,8 @@ class SkillController:
             return False
         self._tare.append(m.force.copy())
         self.bias = np.mean(self._tare, axis=0)
+        self._tare_m.append(np.asarray(m.torque, dtype=float).copy())
+        self.torque_bias = np.mean(self._tare_m, axis=0)
         return True
 
     def _approach(self, m: Measured) -> Command:

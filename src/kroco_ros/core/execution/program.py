@@ -211,12 +211,15 @@ def _pose_at(window: Samples, p: np.ndarray) -> np.ndarray:
 def approach_pose(inst: SkillInstance, window: Samples, clearance_m: float) -> Move:
     """Where a skill's approach starts: clearance_m off the taught first contact, back
     along the approach (the touch's approach, else the normal), with the tool's taught
-    orientation there."""
-    d = np.asarray(inst.motion_direction if inst.skill == 'touch' else np.zeros(3))
+    orientation there. An insert's approach is its axis; a hand-over's pose is where it
+    was taught (nothing to run into: the person comes to the tool)."""
+    along = inst.skill in ('touch', 'insert')
+    d = np.asarray(inst.motion_direction if along else np.zeros(3))
     back = -d if d.any() else np.asarray(inst.contact_normal)
     if not back.any():
         back = np.array([0.0, 0.0, 1.0])
-    p = inst.task_position + clearance_m * back / np.linalg.norm(back)
+    clearance = 0.0 if inst.skill == 'hand_over' else clearance_m
+    p = inst.task_position + clearance * back / np.linalg.norm(back)
     return Move(p, _pose_at(window, inst.task_position))
 
 

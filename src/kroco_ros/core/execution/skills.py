@@ -188,11 +188,20 @@ class Push(_PathSkill):
         )
 
 
+from .following import Contour  # noqa: E402  (they build on the classes above)
+from .handing import HandOver  # noqa: E402
+from .inserting import Insert  # noqa: E402
+from .turning import Turn  # noqa: E402
+
 CONTROLLERS: dict[str, type[SkillController]] = {
     'touch': Touch,
     'press': Press,
     'press_and_slide': PressAndSlide,
     'push': Push,
+    'contour': Contour,
+    'insert': Insert,
+    'hand_over': HandOver,
+    'turn': Turn,
 }
 assert all(c.skill == k for k, c in CONTROLLERS.items())
 

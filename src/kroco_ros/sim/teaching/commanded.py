@@ -22,11 +22,12 @@ import numpy as np
 
 from kroco_ros.core.commanding import CommandLimits, CommandMailbox, clamp_pose
 
-from ..robot import FINGER_MAX_OPENING, JOINT_NAMES, Q_REST, Panda, Target
+from ..robot import FINGER_MAX_OPENING, HAND_LINK, JOINT_NAMES, Q_REST, TOOL_LINK, Panda, Target
 from ..tools import load_tools
 from ..world import new_client, physics_rate
 from .environments import build, check_plain_shapes
 from .grasp import GraspStatus
+from .holes import make_hole
 from .motion import hand_down
 from .scenes import load_scenes
 from .session import PHYSICS_HZ, Sample
@@ -70,7 +71,12 @@ class CommandedSession:
         self.robot, self.env = build(
             c, lambda: Panda(c, self.tool, 0.0, Q_REST, self.physics_hz), environment, rng, centre
         )
+        if self.env.kind == 'hole':
+            make_hole(c, self.env, self.tool, 0.0)  # sized to the peg, the base at yaw 0
         check_plain_shapes(c)
+        # Forces applied by script on the tool (a person's hand, hand-over): t [s] -> a
+        # list of (force, point) in the world frame; the wrist senses them.
+        self.external: Callable[[float], list[tuple[np.ndarray, np.ndarray]]] | None = None
         top = max(
             (c.getAABB(b)[1][2] for name, b in self.env.bodies.items() if name != 'table'),
             default=0.0,
@@ -127,13 +133,19 @@ class CommandedSession:
         """Advance one sample period; the sample at its end (and no annotation)."""
         r, c = self.robot, self.client
         step = c.stepSimulation
-        for _ in range(self.substeps):
+        link = TOOL_LINK if r.has_tool_link else HAND_LINK
+        ext: list = []
+        for i in range(self.substeps):
             self._apply()
             r.control(self.target)
+            if self.external is not None:
+                ext = self.external((self.k * self.substeps + i) / self.physics_hz)
+                for fe, pe in ext:
+                    c.applyExternalForce(r.id, link, list(map(float, fe)), list(map(float, pe)), 1)
             step()
             r.update_state()
         self.k += 1
-        f, m, _ = r.contact_wrench()
+        f, m, _ = r.contact_wrench(ext)
         R = r.R_base.T @ r.hand_R_w
         f = f + R @ self.force_bias + self.noise.normal(0.0, self.force_noise, 3)
         m = m + R @ self.torque_bias + self.noise.normal(0.0, self.torque_noise, 3)

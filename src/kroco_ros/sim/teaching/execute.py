@@ -22,10 +22,11 @@ import numpy as np
 from kroco_ros.core.commanding import CommandLimits, CommandMailbox
 from kroco_ros.core.execution import Command, ExecutionLimits, Measured, Program, ProgramRunner
 from kroco_ros.core.execution.program import program_from_session
-from kroco_ros.core.geometry import axis_angle_quat, quat_mul, rotate
+from kroco_ros.core.geometry import axis_angle_quat, quat_mul, rotate, slerp
 from kroco_ros.core.instances import SkillInstance, extract
 from kroco_ros.core.samples import Samples
 
+from . import execute_plans as plans
 from .commanded import CommandedSession
 
 RATE_HZ = 250.0
@@ -99,6 +100,14 @@ class Run:
     runner: ProgramRunner | None = None
     moved: dict[str, np.ndarray] = field(default_factory=dict)  # body -> displacement [m]
     samples: Samples | None = None
+    # Ground truth for the success criteria (never the executor's): each environment
+    # body's pose at the end (position, orientation x y z w), the environment's
+    # parameters, each sample's joint angles of the environment's first joint (a valve)
+    # and the fingers' opening [m].
+    poses: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+    joint: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    opening: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def peak_force(self) -> float:
@@ -114,9 +123,11 @@ def simulate(
     max_s: float = 60.0,
     until: Callable[[], bool] = lambda: False,
     scene_seed: int | None = None,
+    person: Callable | None = None,
 ) -> Run:
     """Step the commanded scene (`seed` the scene's draw, sensor bias and noise), each
-    sample sending `drive(measured)`'s command, until `until()` or `max_s`."""
+    sample sending `drive(measured)`'s command, until `until()` or `max_s`. `person(
+    session, t)`: forces by script on the tool (execute_plans.Person)."""
     box = CommandMailbox(CommandLimits(), clock=lambda: sess.k / RATE_HZ)
     sess = CommandedSession(box, environment, tool, rate_hz=RATE_HZ, seed=seed)
     rows: list = []
@@ -124,11 +135,18 @@ def simulate(
         if change is not None:
             change_scene(sess, change)
         c = sess.client
+        if person is not None:
+            sess.external = lambda t: person(sess, t)
         start = {
             n: np.array(c.getBasePositionAndOrientation(b)[0]) for n, b in sess.env.bodies.items()
         }
+        valve = sess.env.bodies.get('valve')
+        joint, opening = [], []
         sample, _ = sess.step()
         while sess.k / RATE_HZ < max_s and not until():
+            if valve is not None:
+                joint.append(c.getJointState(valve, 0)[0])
+            opening.append(sess.robot.opening)
             m = Measured(
                 sample.t,
                 sample.position,
@@ -144,14 +162,19 @@ def simulate(
                 box.offer_opening(cmd.opening)
             rows.append(sample)
             sample, _ = sess.step()
-        moved = {
-            n: np.array(c.getBasePositionAndOrientation(b)[0]) - start[n]
+        poses = {
+            n: tuple(np.array(v) for v in c.getBasePositionAndOrientation(b))
             for n, b in sess.env.bodies.items()
         }
+        moved = {n: poses[n][0] - start[n] for n in poses}
+        params = dict(sess.env.params, centre=sess.env.centre.copy())
     finally:
         sess.close()
     samples = Samples.of(rows)
-    return Run(samples.t, samples.position, samples.force, None, moved, samples)
+    return Run(
+        samples.t, samples.position, samples.force, None, moved, samples, poses, params,
+        np.array(joint), np.array(opening),
+    )
 
 
 def run_program(
@@ -162,41 +185,73 @@ def run_program(
     seed: int = 0,
     limits: ExecutionLimits | None = None,
     max_s: float = 120.0,
+    person=None,
 ) -> Run:
-    """Execute `program` in the scene, changed by `change`; the run with its runner."""
+    """Execute `program` in the scene, changed by `change`; the run with its runner. A
+    `person` (execute_plans.Person) is started when the program reaches its first skill."""
     runner = ProgramRunner(program, limits)
-    run = simulate(runner.step, environment, tool, change, seed, max_s, lambda: runner.ended)
+    drive = runner.step
+    if person is not None:
+        first = next(i for i, s in enumerate(program.steps) if isinstance(s, SkillInstance))
+
+        def drive(m: Measured) -> Command:
+            if runner.index >= first:
+                person.start(m.t)
+            return runner.step(m)
+
+    run = simulate(drive, environment, tool, change, seed, max_s, lambda: runner.ended, None, person)
     run.runner = runner
     return run
 
 
-def replay(samples: Samples, environment: str, tool: str, change=None, seed: int = 0) -> Run:
-    """The baseline: the taught poses replayed as the targets in position control."""
+def replay(
+    samples: Samples, environment: str, tool: str, change=None, seed: int = 0, person=None
+) -> Run:
+    """The baseline: the taught poses replayed as the targets in position control (and
+    the taught finger widths, where the fingers moved). A `person` pulls from its start."""
     t0 = float(samples.t[0])
+    w = samples.gripper_width
+    fingers = bool(np.isfinite(w).all() and np.ptp(w) > 0.05)
 
     def drive(m: Measured) -> Command:
         k = min(int(round((m.t - t0) * RATE_HZ)), len(samples) - 1)
         k = max(k, 0)
-        return Command(samples.position[k], samples.orientation[k], np.zeros(3), np.zeros(3))
+        opening = float(np.clip(w[k], 0.0, 1.0)) if fingers else None
+        return Command(
+            samples.position[k], samples.orientation[k], np.zeros(3), np.zeros(3), opening
+        )
 
     span = float(samples.t[-1] - t0) + 0.5
-    return simulate(drive, environment, tool, change, seed, span)
+    return simulate(drive, environment, tool, change, seed, span, person=person)
 
 
 # --------------------------------------------------------------------- the teacher
-def _waypoints(legs: list[tuple[float, np.ndarray]], p0, q0) -> Callable[[Measured], Command]:
-    """Targets along straight legs (duration [s], end point), the orientation held."""
-    ends = np.cumsum([d for d, _ in legs])
-    points = [np.asarray(p0, float)] + [np.asarray(p, float) for _, p in legs]
+def _waypoints(legs: list[tuple], p0, q0) -> Callable[[Measured], Command]:
+    """Targets along straight legs (duration [s], end point[, end orientation, opening]),
+    the orientation slerped (None: kept), the fingers' opening (None: kept)."""
+    ends = np.cumsum([leg[0] for leg in legs])
+    points = [np.asarray(p0, float)] + [np.asarray(leg[1], float) for leg in legs]
+    orns = [np.asarray(q0, float)]
+    widths: list[float | None] = [None]
+    for leg in legs:
+        q = leg[2] if len(leg) > 2 and leg[2] is not None else orns[-1]
+        orns.append(np.asarray(q, float))
+        widths.append(leg[3] if len(leg) > 3 and leg[3] is not None else widths[-1])
 
     def drive(m: Measured) -> Command:
         t = m.t
         k = int(np.searchsorted(ends, t))
         if k >= len(legs):
-            return Command(points[-1], q0, np.zeros(3), np.zeros(3))
+            return Command(points[-1], orns[-1], np.zeros(3), np.zeros(3), widths[-1])
         t_in = t - (ends[k - 1] if k else 0.0)
         s = min(max(t_in / legs[k][0], 0.0), 1.0)
-        return Command(points[k] + s * (points[k + 1] - points[k]), q0, np.zeros(3), np.zeros(3))
+        return Command(
+            points[k] + s * (points[k + 1] - points[k]),
+            slerp(orns[k], orns[k + 1], s),
+            np.zeros(3),
+            np.zeros(3),
+            widths[k + 1],
+        )
 
     drive.span = float(ends[-1])  # type: ignore[attr-defined]
     return drive
@@ -236,6 +291,30 @@ def _plan(skill: str, env, start: np.ndarray, force: float) -> list[tuple[float,
     raise ValueError(f'the simulated teacher has no demonstration of {skill}')
 
 
+def _plan_more(skill: str, env, start, q0, force: float, seed: int) -> list[tuple]:
+    rng = np.random.default_rng(50_000 + seed)
+    if skill == 'insert':
+        return plans.plan_insert(env, start, q0, force)
+    if skill == 'contour':
+        return plans.plan_contour(env, start, q0, force)
+    if skill == 'turn':
+        angle = float(rng.uniform(0.6, 1.4)) * (1 if rng.random() < 0.5 else -1)
+        return plans.plan_turn(env, start, q0, angle)
+    if skill == 'hand_over':
+        return plans.plan_hand_over(env, start, q0)
+    return _plan(skill, env, start, force)
+
+
+def teacher_person(seed: int) -> plans.Person:
+    """The person of the teacher's hand-over demonstration: a pull from HANDOVER_PULL_S,
+    away from the robot and down, 6..12 N."""
+    rng = np.random.default_rng(60_000 + seed)
+    el = float(rng.uniform(-0.6, 0.0))
+    az = float(rng.uniform(-0.5, 0.5))
+    d = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
+    return plans.Person(d, float(rng.uniform(6.0, 12.0)), 0.3, plans.HANDOVER_PULL_S)
+
+
 def teach(
     skill: str, environment: str, tool: str = 'gripper', seed: int = 0, force: float = 8.0
 ) -> tuple[SkillInstance, Samples, Program]:
@@ -244,11 +323,12 @@ def teach(
     sess = CommandedSession(box, environment, tool, rate_hz=RATE_HZ, seed=seed)
     try:
         start, q0 = sess.robot.tcp_pos.copy(), sess.robot.tcp_orn.copy()
-        legs = _plan(skill, sess.env, start, force)
+        legs = _plan_more(skill, sess.env, start, q0, force, seed)
     finally:
         sess.close()
     drive = _waypoints(legs, start, q0)
-    run = simulate(drive, environment, tool, None, seed, drive.span + 0.5)  # type: ignore[attr-defined]
+    person = teacher_person(seed) if skill == 'hand_over' else None
+    run = simulate(drive, environment, tool, None, seed, drive.span + 0.5, person=person)  # type: ignore[attr-defined]
     assert run.samples is not None
     inst = extract(run.samples, skill, window_id=1)
     program = program_from_session(
