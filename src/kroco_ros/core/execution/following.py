@@ -27,10 +27,12 @@ from .controllers import (
 V_MOVE = 0.005  # [m/s] faster than this across the normal: sliding, friction along v
 VEL_S = 0.02  # [s] the velocity is the motion over this long
 NORMAL_MIN_N = 0.5  # [N] a weaker force gives no direction: the estimate is kept
-NORMAL_GAIN = 0.2  # per sample: how fast the estimated normal follows the force
+NORMAL_GAIN = 0.05  # per sample: how fast the estimated normal follows the force (80 ms)
 CONTOUR_SPEED = 0.015  # [m/s] at most along an edge (round a corner the normal turns)
-CONTOUR_LEAD_M = 0.012  # the target leads the tool along the edge by at most this
+CONTOUR_LEAD_M = 0.008  # the target leads the tool along the edge by at most this
 SETTLE_S = 0.2
+SLOW_SHARE = 0.25
+CAP_SAMPLES = 5  # the force in contact is the median of this many samples (20 ms)
 
 
 class VelocityEstimate:
@@ -124,6 +126,7 @@ class Contour(SkillController):
         self.t_end = math.nan
         self.height = 0.0
         self.samples_f: list[float] = []
+        self._recent: deque[tuple[float, float]] = deque(maxlen=CAP_SAMPLES)
 
     def check(self) -> str:
         if not math.isfinite(self.set_force) or self.set_force <= 0:
@@ -133,18 +136,26 @@ class Contour(SkillController):
         return super().check()
 
     def pressing(self, m: Measured) -> float:
+        """The force along the estimated normal; in contact, the median of the last
+        CAP_SAMPLES (a sliding cylinder's contact gives single-sample spikes of twice
+        the force in the simulator, which the set-point margin is not for)."""
         if self.phase in (CONTACT, SKILL):
-            return float((m.force - self.bias) @ self.normal.n)
+            f = float((m.force - self.bias) @ self.normal.n)
+            if not self._recent or self._recent[-1][0] != m.t:
+                self._recent.append((m.t, f))
+            return float(np.median([x for _, x in self._recent]))
         return super().pressing(m)
 
     def _depth_allowance(self) -> float:
         return float(np.max(np.linalg.norm(self.path, axis=1))) if len(self.path) else 0.0
 
     def _on_contact(self, m: Measured) -> Command:
+        # The normal the taught path began with (across its first direction, on the
+        # side the force pushes from): the force at contact carries the friction of
+        # an approach that met the surface at a slant. Sliding corrects it.
         f = m.force - self.bias
-        fp = f - (f @ self.plane) * self.plane
-        if np.linalg.norm(fp) > NORMAL_MIN_N:
-            self.normal.n = unit(fp)
+        n0 = unit(np.cross(self.first_dir, self.plane))
+        self.normal.n = n0 if n0 @ f >= 0 else -n0
         self.height = float(m.position @ self.plane)
         self._last, self._t_last = m.position.copy(), m.t
         self.tangent = self._tangent()
@@ -179,7 +190,11 @@ class Contour(SkillController):
 
     def _skill(self, m: Measured) -> Command:
         v = self.vel.update(m)
-        self.normal.update(m.force - self.bias, v)
+        # Only while sliding: standing (a stick), the static friction is in the force
+        # along no measured velocity and would tilt the normal, and the tangent with it.
+        vp = v - (v @ self.plane) * self.plane
+        if float(np.linalg.norm(vp)) > V_MOVE:
+            self.normal.update(m.force - self.bias, v)
         self.tangent = self._tangent()
         step = m.position - self._last
         step -= (step @ self.plane) * self.plane
@@ -193,7 +208,12 @@ class Contour(SkillController):
                 self.approach_dir = -self.normal.n  # retreat off the surface
                 return self._start_retreat(m)
             return self._press(m, self.set_force, 0.0)
-        self.samples_f.append(self.pressing(m))
-        self.lead = min(self.lead + self.along_speed * dt - max(step @ self.tangent, 0.0), CONTOUR_LEAD_M)
+        f = self.pressing(m)
+        self.samples_f.append(f)
+        # The target slows to SLOW_SHARE while the force is off its set-point by more than
+        # a fifth (a stick, a corner taken too fast): the force control catches up.
+        err = abs(f - self.set_force) / self.set_force
+        speed = self.along_speed * max(SLOW_SHARE, 1.0 - max(err - 0.1, 0.0) / 0.1)
+        self.lead = min(self.lead + speed * dt - max(step @ self.tangent, 0.0), CONTOUR_LEAD_M)
         self.lead = max(self.lead, 0.0)
         return self._press(m, self.set_force, self.lead)

@@ -23,8 +23,10 @@ import math
 
 import numpy as np
 
+from ..geometry import quat_mul, rotvec_between, rotvec_to_quat
 from ..instances.instance import SkillInstance
 from .controllers import (
+    APPROACH,
     SKILL,
     Command,
     ExecutionLimits,
@@ -59,6 +61,7 @@ SLOW_LEAD_M = 0.001
 DEPTH_OVER_M = 0.005
 STALL_M = 0.0005  # the descent going less than this in STALL_S, pushing: at the bottom
 STALL_S = 0.3
+BASELINE_PROBES = 3  # the first probes give the reading over the flat part
 EDGE_M = 0.025  # near where the peg went off the part, the centre of pressure is no guide  # past the taught depth: the bottom is held by force
 
 
@@ -106,6 +109,7 @@ class Insert(SkillController):
         self.axial = 0.0  # the target along the axis while pecking
         self._stall_t, self._stall_d = math.nan, 0.0  # the descent's progress
         self.edges: list[np.ndarray] = []  # where the peg went off the part
+        self._trimmed = False
         self.lever = 0.0  # [m] from the sensor's point to the tool centre point (fitted)
         self._cal: list[tuple[np.ndarray, np.ndarray]] = []
         self.cops: list[np.ndarray] = []  # each probe's centre of pressure
@@ -128,7 +132,6 @@ class Insert(SkillController):
     def _on_contact(self, m: Measured) -> Command:
         self.at = m.position.copy()
         self.cursor = m.position.copy()
-        self.q0 = self.q.copy()  # the taught orientation (q is relaxed at each probe)
         return self._contact(m)
 
     def _contact(self, m: Measured) -> Command:
@@ -219,7 +222,6 @@ class Insert(SkillController):
         lateral = m.position - (m.position @ a) * a
         if self.sub in ('press', 'down') and float(m.position @ a) > self.top + DROP_M:
             self.stage, self.t_stage, self.found = 'descend', m.t, m.t
-            self.q = self.q0.copy()
             return self._descend(m)
         if self.sub == 'press':
             if t < PRESS_S:
@@ -230,10 +232,16 @@ class Insert(SkillController):
             cop = np.mean(self.cop_log, axis=0)
             self.cop_log.clear()
             self.cops.append(cop)
+            # Relative to the probes' median: over the flat part the reading is not nil
+            # but about 1 cm off (measured on every scene, the same for a scene; not
+            # understood: the arm's own moment on a flat face), the hole is a change.
+            if len(self.cops) < BASELINE_PROBES:
+                cop = np.zeros(3)
+            else:
+                cop = cop - np.median(np.array(self.cops), axis=0)
             if not self._next(cop):
                 return self.fail(f'no hole within {SEARCH_RADIUS_M * 100:.1f} cm', m)
             self.sub, self.t_stage, self.axial = 'lift', m.t, float(m.position @ a)
-            self.q = self.q0.copy()
         if self.sub == 'lift':
             self.axial -= min(MOVE_SPEED * dt, max(self.axial - (self.top - PECK_UP_M), 0.0))
             if float(m.position @ a) < self.top - 0.6 * PECK_UP_M or t > 0.5:
@@ -253,10 +261,11 @@ class Insert(SkillController):
         elif self.sub == 'down':
             if self.pressing(m) > self.limits.contact_n:
                 self.top = float(m.position @ a)
-                # Relaxed: no lateral spring load nor moment of the orientation spring
-                # held by friction (the arm's moment would shift the centre of pressure).
+                # Relaxed: no lateral spring load held by friction. (Not the orientation:
+                # in the air its spring holds the hand against the arm model's own small
+                # error, 1-2 mrad; relaxed at the touch-down, the contact would take that
+                # moment and the centre of pressure would move about 9 mm.)
                 self.cursor = lateral.copy()
-                self.q = m.orientation.copy()
                 self.sub, self.t_stage = 'press', m.t
                 self._integral = 0.0
                 return self._force_control(m, self.cursor, self.pressing(m))
@@ -321,6 +330,23 @@ class Insert(SkillController):
                 return self.fail(f'no hole within {SEARCH_RADIUS_M * 100:.1f} cm', m)
             self.sub, self.t_stage = 'moving', m.t
         return Command(lateral + self.axial * a, self.q.copy(), np.zeros(3), np.zeros(3))
+
+    def step(self, m: Measured) -> Command:
+        if (
+            not self._trimmed
+            and self.phase == APPROACH
+            and math.isfinite(self.t0)
+            and m.t - self.t0 >= self.limits.tare_s
+        ):
+            # Standing in the air, the hand sits a little off its target orientation
+            # (the spring holds it against the arm model's own error, 1-3 mrad). A flat
+            # face pressed on the part would straighten it and the spring's moment would
+            # move the centre of pressure (3 mrad x 40 Nm/rad / 4 N: 30 mm): aim off by
+            # the error, so that the hand stands at the taught orientation.
+            e = rotvec_between(m.orientation, self.q)
+            self.q = quat_mul(rotvec_to_quat(e), self.q)
+            self._trimmed = True
+        return super().step(m)
 
     def time_allowance(self) -> float:
         return len(self.probes) * PECK_S  # the spiral's probes, each a peck

@@ -59,9 +59,9 @@ def plan_contour(env, start, q0, force: float) -> list[Leg]:
     y0 = c[1] - 0.02
     x_in = x_face - r_tool + inset  # the tool axis pressed into the face
     legs: list[Leg] = [
-        (1.5, np.array([x_face - 0.05, y0, sz + 0.03]), None, None),
-        (1.5, np.array([x_face - 0.05, y0, z]), None, None),
-        (1.2, np.array([x_in, y0, z]), None, None),
+        (1.5, np.array([x_face - 0.08, y0, sz + 0.03]), None, None),
+        (1.5, np.array([x_face - 0.08, y0, z]), None, None),
+        (1.6, np.array([x_in, y0, z]), None, None),
         (0.5, np.array([x_in, y0, z]), None, None),
     ]
     y_corner = c[1] + sy / 2 - rc
