@@ -116,26 +116,38 @@ def change_for(skill: str, k: int, on_table: bool) -> SceneChange:
 
 
 def _along(inst, run) -> tuple[np.ndarray, np.ndarray]:
-    """Time from the first contact and the tared force against the approach."""
-    d = inst.motion_direction if inst.skill == 'touch' else -inst.contact_normal
-    f = -(run.force - run.force[:25].mean(axis=0)) @ d
+    """Time from the first contact and the tared force against the approach (a touch:
+    its approach; a hand-over: the person's pull; a turn: the force's magnitude)."""
+    f = run.force - run.force[:25].mean(axis=0)
+    if inst.skill in ('touch', 'hand_over', 'insert'):
+        d = inst.motion_direction
+        f = (-1.0 if inst.skill != 'hand_over' else 1.0) * (f @ d)
+    elif inst.contact_normal.any():
+        f = f @ inst.contact_normal
+    else:
+        f = np.linalg.norm(f, axis=1)
     hit = np.flatnonzero(f > 2.0)
     t0 = run.t[hit[0]] if len(hit) else run.t[0]
     return run.t - t0, f
 
 
-def plot(path: str) -> None:
-    """Per skill, scene 0: the taught force, the executed one on a moved scene, the replay."""
+def plot(path: str, first: int = 0) -> None:
+    """Per skill, its first scene: the taught force, the executed one on the changed
+    scene, the replay."""
     from plots import pyplot
 
     plt = pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5))
+    fig, axes = plt.subplots(4, 2, figsize=(10, 12))
     for ax, skill in zip(axes.flat, SCENES, strict=True):
         envs, on_table = SCENES[skill]
-        inst, samples, program = teach(skill, envs[0], seed=0)
-        change = change_for(skill, 0, on_table)
-        run = run_program(program, envs[0], 'gripper', change, seed=0)
-        base = replay(samples, envs[0], 'gripper', change, seed=0)
+        tool = TOOLS.get(skill, 'gripper')
+        k = first
+        inst, samples, program = teach(skill, envs[0], tool, seed=k)
+        change = change_for(skill, k, on_table)
+        person, _ = person_for(k, inst) if skill == 'hand_over' else (None, True)
+        run = run_program(program, envs[0], tool, change, seed=k, person=person)
+        rp = replay_person(person) if person is not None else None
+        base = replay(samples, envs[0], tool, change, seed=k, person=rp)
         taught = replace(run, t=samples.t, force=samples.force)
         for r, style, label in (
             (taught, 'k-', 'taught'),
@@ -144,14 +156,14 @@ def plot(path: str) -> None:
         ):
             t, f = _along(inst, r)
             ax.plot(t, f, style, lw=1, label=label)
-        ax.set_xlim(-1.0, 8.0)
-        ax.set_title(f'{skill} on {envs[0]}:\n{change.describe()}', fontsize=8)
+        ax.set_xlim(-1.0, 30.0 if skill in ('insert', 'contour') else 10.0)
+        ax.set_title(f'{skill} on {envs[0]} (scene {k}):\n{change.describe()}', fontsize=8)
         ax.set_xlabel('time from the first contact [s]')
-        ax.set_ylabel('force against the approach [N]')
+        ax.set_ylabel('force [N]')
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc='upper right')
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=90)
     print(f'wrote {path}')
 
 
@@ -161,12 +173,14 @@ def main() -> int:
     ap.add_argument('--skills', default=','.join(SCENES))
     ap.add_argument('--plot', metavar='PNG', help='only the figure of scene 0 per skill')
     ap.add_argument(
-        '--first', type=int, default=0,
+        '--first',
+        type=int,
+        default=0,
         help='the first scene number (the scene seeds): develop on one, report on another',
     )
     args = ap.parse_args()
     if args.plot:
-        plot(args.plot)
+        plot(args.plot, args.first)
         return 0
     print(describe())
     limit = ExecutionLimits().max_force_n

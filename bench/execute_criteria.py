@@ -120,7 +120,9 @@ def person_for(k: int, inst) -> tuple[Person, bool]:
 
 def replay_person(p: Person) -> Person:
     """The same person for the replay: ready when the taught pose was reached."""
-    return Person(p.direction, p.force, p.rise, HANDOVER_MEET_S + p.delay, 0.0, p.threshold, p.along)
+    return Person(
+        p.direction, p.force, p.rise, HANDOVER_MEET_S + p.delay, 0.0, p.threshold, p.along
+    )
 
 
 def judge(skill, inst, run, samples, person=None, pulls=True, replayed=False) -> bool:

@@ -61,8 +61,13 @@ def test_the_friction_along_the_motion_is_not_read_as_normal_force():
 
 def _hand_over(threshold=8.0) -> SkillInstance:
     return SkillInstance(
-        1, 'hand_over', motion_direction=np.array([1.0, 0.0, 0.0]), threshold=threshold,
-        duration_s=1.0, time_limit_s=4.0, task_position=np.array([0.5, 0.0, 0.3]),
+        1,
+        'hand_over',
+        motion_direction=np.array([1.0, 0.0, 0.0]),
+        threshold=threshold,
+        duration_s=1.0,
+        time_limit_s=4.0,
+        task_position=np.array([0.5, 0.0, 0.3]),
     )
 
 
@@ -118,9 +123,15 @@ def _hole_env(centre, top=0.05, depth=0.04, r_peg=0.0125, half=0.0135, k_s=3e4):
 
 def _insert(depth=0.04) -> SkillInstance:
     return SkillInstance(
-        2, 'insert', contact_normal=np.array([0.0, 0.0, 1.0]),
-        motion_direction=np.array([0.0, 0.0, -1.0]), force=8.0, distance=depth,
-        duration_s=3.0, time_limit_s=14.0, task_position=np.array([0.5, 0.0, 0.05]),
+        2,
+        'insert',
+        contact_normal=np.array([0.0, 0.0, 1.0]),
+        motion_direction=np.array([0.0, 0.0, -1.0]),
+        force=8.0,
+        distance=depth,
+        duration_s=3.0,
+        time_limit_s=14.0,
+        task_position=np.array([0.5, 0.0, 0.05]),
     )
 
 
@@ -178,9 +189,15 @@ def test_a_contour_follows_a_moved_round_post_by_its_force():
     a = np.linspace(0.0, np.pi / 2, 40)
     path = np.stack([-r * np.cos(a) + r, r * np.sin(a), 0 * a], 1)  # from the first contact
     inst = SkillInstance(
-        3, 'contour', contact_normal=np.array([-0.7071, 0.7071, 0.0]),
-        motion_direction=np.array([0.7071, 0.7071, 0.0]), force=5.0,
-        path=path, path_t=np.linspace(0.0, 4.0, 40), duration_s=4.0, time_limit_s=17.0,
+        3,
+        'contour',
+        contact_normal=np.array([-0.7071, 0.7071, 0.0]),
+        motion_direction=np.array([0.7071, 0.7071, 0.0]),
+        force=5.0,
+        path=path,
+        path_t=np.linspace(0.0, 4.0, 40),
+        duration_s=4.0,
+        time_limit_s=17.0,
         task_position=np.array([0.5, 0.0, 0.05]),
     )
     centre = (0.56, -0.01)  # moved 1 cm along x and -1 cm along y
@@ -205,8 +222,14 @@ def test_a_contour_follows_a_moved_round_post_by_its_force():
 def test_a_turn_grasps_for_the_handle_and_turns_by_the_measured_angle():
     axis = np.array([0.0, 0.0, 1.0])
     inst = SkillInstance(
-        4, 'turn', rotation_axis=axis, angle=1.0, torque=1.0, duration_s=2.0,
-        time_limit_s=11.0, task_position=np.array([0.5, 0.0, 0.12]),
+        4,
+        'turn',
+        rotation_axis=axis,
+        angle=1.0,
+        torque=1.0,
+        duration_s=2.0,
+        time_limit_s=11.0,
+        task_position=np.array([0.5, 0.0, 0.12]),
     )
     handle = np.array([0.52, 0.015])  # moved: only the second row of the grid reaches it
     plant = Point([0.5, 0.0, 0.18], lambda p, v: (np.zeros(3), np.zeros(3)))

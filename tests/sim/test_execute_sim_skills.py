@@ -13,7 +13,7 @@ from kroco_ros.sim.teaching.execute import SceneChange, replay, run_program, tea
 from kroco_ros.sim.teaching.execute_plans import Person
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'bench'))
-from execute_criteria import judge, replay_person  # noqa: E402
+from execute_criteria import judge, replay_person
 
 
 def test_an_insert_finds_the_hole_moved_beside_the_peg_and_reaches_its_depth():

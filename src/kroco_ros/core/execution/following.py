@@ -198,7 +198,8 @@ class Contour(SkillController):
         self.tangent = self._tangent()
         step = m.position - self._last
         step -= (step @ self.plane) * self.plane
-        self.gone += float(max(step @ self.tangent, 0.0))
+        ahead = max(float(step @ self.tangent), 0.0)
+        self.gone += ahead
         dt = m.t - self._t_last if math.isfinite(self._t_last) else 0.0
         self._last, self._t_last = m.position.copy(), m.t
         if self.gone >= self.length:
@@ -214,6 +215,6 @@ class Contour(SkillController):
         # a fifth (a stick, a corner taken too fast): the force control catches up.
         err = abs(f - self.set_force) / self.set_force
         speed = self.along_speed * max(SLOW_SHARE, 1.0 - max(err - 0.1, 0.0) / 0.1)
-        self.lead = min(self.lead + speed * dt - max(step @ self.tangent, 0.0), CONTOUR_LEAD_M)
+        self.lead = min(self.lead + speed * dt - ahead, CONTOUR_LEAD_M)
         self.lead = max(self.lead, 0.0)
         return self._press(m, self.set_force, self.lead)

@@ -276,10 +276,18 @@ class Insert(SkillController):
     def _next(self, cop: np.ndarray) -> bool:
         """The next point to touch down at: against the centre of pressure, or the next
         probe; False when the probes are used up."""
-        near_edge = any(np.linalg.norm(self.cursor - e - ((self.cursor - e) @ self.approach_dir) * self.approach_dir) < EDGE_M for e in self.edges)
+        near_edge = any(
+            np.linalg.norm(
+                self.cursor - e - ((self.cursor - e) @ self.approach_dir) * self.approach_dir
+            )
+            < EDGE_M
+            for e in self.edges
+        )
         if np.linalg.norm(cop) > COP_FEEL_M and not near_edge:
             self.stage = 'centre'
-            self.at = self.cursor - unit(cop) * min(CENTRE_GAIN * float(np.linalg.norm(cop)), CENTRE_STEP_M)
+            self.at = self.cursor - unit(cop) * min(
+                CENTRE_GAIN * float(np.linalg.norm(cop)), CENTRE_STEP_M
+            )
             return True
         self.stage = 'search'
         self.k += 1

@@ -97,7 +97,13 @@ class Turn(SkillController):
         return math.inf  # the hand goes where the handle's spindle takes it
 
     def _cmd(self, p, q, opening) -> Command:
-        return Command(np.asarray(p, float).copy(), np.asarray(q, float).copy(), np.zeros(3), np.zeros(3), opening)
+        return Command(
+            np.asarray(p, float).copy(),
+            np.asarray(q, float).copy(),
+            np.zeros(3),
+            np.zeros(3),
+            opening,
+        )
 
     def _sub(self, name: str, m: Measured) -> None:
         self.sub, self.t_sub = name, m.t

@@ -162,18 +162,26 @@ def simulate(
                 box.offer_opening(cmd.opening)
             rows.append(sample)
             sample, _ = sess.step()
-        poses = {
-            n: tuple(np.array(v) for v in c.getBasePositionAndOrientation(b))
-            for n, b in sess.env.bodies.items()
-        }
+        poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for n, b in sess.env.bodies.items():
+            p, o = c.getBasePositionAndOrientation(b)
+            poses[n] = (np.array(p), np.array(o))
         moved = {n: poses[n][0] - start[n] for n in poses}
         params = dict(sess.env.params, centre=sess.env.centre.copy())
     finally:
         sess.close()
     samples = Samples.of(rows)
     return Run(
-        samples.t, samples.position, samples.force, None, moved, samples, poses, params,
-        np.array(joint), np.array(opening),
+        samples.t,
+        samples.position,
+        samples.force,
+        None,
+        moved,
+        samples,
+        poses,
+        params,
+        np.array(joint),
+        np.array(opening),
     )
 
 
@@ -199,7 +207,9 @@ def run_program(
                 person.start(m.t)
             return runner.step(m)
 
-    run = simulate(drive, environment, tool, change, seed, max_s, lambda: runner.ended, None, person)
+    run = simulate(
+        drive, environment, tool, change, seed, max_s, lambda: runner.ended, None, person
+    )
     run.runner = runner
     return run
 
@@ -335,3 +345,35 @@ def teach(
         [(inst, run.samples)], scene={'environment': environment, 'tool': tool}
     )
     return inst, run.samples, program
+
+
+def teach_session(
+    environment: str = 'peg_hole', tool: str = 'cylinder', seed: int = 0, force: float = 8.0
+) -> tuple[list[tuple[SkillInstance, Samples]], Program]:
+    """One demonstration of two skills in one scene, a touch on the part's top beside the
+    hole and then the insert (sim/teaching/execute_plans.py), cut into its two windows
+    where the touch's retreat ends; their instances and the session's program."""
+    box = CommandMailbox(CommandLimits())
+    sess = CommandedSession(box, environment, tool, rate_hz=RATE_HZ, seed=seed)
+    try:
+        start, q0 = sess.robot.tcp_pos.copy(), sess.robot.tcp_orn.copy()
+        env = sess.env
+        top = float(env.params['top'])
+        beside = np.array([env.centre[0] + 0.03, env.centre[1] + 0.03, top])
+        touch = [
+            (2.0, beside + [0.0, 0.0, 0.01]),
+            (1.6, beside - [0.0, 0.0, 0.006]),
+            (1.5, beside + [0.0, 0.0, 0.06]),
+        ]
+        legs = touch + plans.plan_insert(env, beside + [0.0, 0.0, 0.06], q0, force)
+    finally:
+        sess.close()
+    drive = _waypoints(legs, start, q0)
+    run = simulate(drive, environment, tool, None, seed, drive.span + 0.5)  # type: ignore[attr-defined]
+    s = run.samples
+    assert s is not None
+    cut = int(np.searchsorted(s.t, sum(leg[0] for leg in touch)))
+    windows = [(s.slice(0, cut), 'touch'), (s.slice(cut, len(s)), 'insert')]
+    taught = [(extract(w, skill, window_id=i + 1), w) for i, (w, skill) in enumerate(windows)]
+    program = program_from_session(taught, scene={'environment': environment, 'tool': tool})
+    return taught, program
