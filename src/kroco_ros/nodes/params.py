@@ -88,13 +88,16 @@ class DriverSceneParams:
 
 
 #: The environments a commanded arm (teacher none) may be in: sim/scenes.yaml's whose
-#: bodies stand still unless touched (no person's hand, no spindle or lever a plan couples,
-#: no hole sized to a plan's peg, no wall the start pose would be in), and the tools of
-#: sim/tools.yaml (tests/sim/test_commanded.py keeps both so).
+#: bodies stand still unless touched (no palm a plan moves, no spindle a key couples, no
+#: lever, no wall the start pose would be in), and the tools of sim/tools.yaml
+#: (tests/sim/test_commanded.py keeps both so). A hole is sized to the tool the session
+#: holds; the valve's handle turns on its spindle when grasped; `person` has no body (its
+#: pull is a force by script, sim/teaching/execute_plans.py Person).
 COMMANDED_ENVIRONMENTS = (
     *('table', 'block', 'foam_pad', 'surface_wood', 'surface_rubber', 'surface_steel'),
     *('surface_ptfe', 'wooden_form', 'box_edges', 'round_post', 'free_form', 'loose_box'),
     *('heavy_box', 'can', 'box_on_ptfe', 'box_on_rubber'),
+    *('peg_hole', 'round_hole', 'valve', 'person'),
 )
 TOOLS = ('gripper', 'bar', 'cylinder', 'plug')
 #: The command interface's limits (core/commanding.py CommandLimits): a step of a metre or
