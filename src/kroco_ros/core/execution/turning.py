@@ -76,6 +76,7 @@ class Turn(SkillController):
         self.q_grasp = np.array([0.0, 0.0, 0.0, 1.0])
         self.turned = 0.0  # [rad] measured, about the axis
         self.t_turned = math.nan
+        self._t_prev = math.nan  # the last approach step's time (the sample rate's own)
 
     def check(self) -> str:
         if not self.axis.any():
@@ -116,7 +117,8 @@ class Turn(SkillController):
             self.over = self.start_p.copy()
             self.target = self.start_p.copy()
             self._sub('open', m)
-        dt = 1.0 / 250.0
+        dt = min(max(m.t - self._t_prev, 0.0), 0.05) if math.isfinite(self._t_prev) else 0.0
+        self._t_prev = m.t
         height = float((self.start_p - self.grasp_p) @ -self.approach_dir)
         if self.sub == 'open':
             if m.t - self.t_sub >= OPEN_S:
