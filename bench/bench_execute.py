@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from execute_criteria import judge, person_for, replay_person
 from machine import describe
 
 from kroco_ros.core.execution import ExecutionLimits
@@ -51,7 +52,14 @@ SCENES = {
     'touch': (('block',), False),
     'press_and_slide': (('surface_wood', 'surface_rubber'), False),
     'push': (('loose_box',), True),
+    'insert': (('peg_hole',), False),
+    'contour': (('box_edges',), True),
+    'turn': (('valve',), True),
+    'hand_over': (('person',), False),
 }
+NEW = ('insert', 'contour', 'turn', 'hand_over')  # judged by execute_criteria.py
+#: skill -> the tool it is taught and executed with (else the bare gripper)
+TOOLS = {'insert': 'cylinder', 'contour': 'cylinder', 'hand_over': 'cylinder'}
 
 
 def _longest(mask: np.ndarray) -> int:
@@ -100,30 +108,46 @@ def change_for(skill: str, k: int, on_table: bool) -> SceneChange:
         c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.25, 0.9)))
     elif skill == 'push':
         c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.55, 0.8)))
+    elif skill == 'contour':
+        c = SceneChange(c.offset, c.yaw_deg, friction=float(rng.uniform(0.2, 0.5)))
+    elif skill == 'hand_over':
+        c = SceneChange()  # nothing to move: the person differs (execute_criteria.person_for)
     return c
 
 
 def _along(inst, run) -> tuple[np.ndarray, np.ndarray]:
-    """Time from the first contact and the tared force against the approach."""
-    d = inst.motion_direction if inst.skill == 'touch' else -inst.contact_normal
-    f = -(run.force - run.force[:25].mean(axis=0)) @ d
+    """Time from the first contact and the tared force against the approach (a touch:
+    its approach; a hand-over: the person's pull; a turn: the force's magnitude)."""
+    f = run.force - run.force[:25].mean(axis=0)
+    if inst.skill in ('touch', 'hand_over', 'insert'):
+        d = inst.motion_direction
+        f = (-1.0 if inst.skill != 'hand_over' else 1.0) * (f @ d)
+    elif inst.contact_normal.any():
+        f = f @ inst.contact_normal
+    else:
+        f = np.linalg.norm(f, axis=1)
     hit = np.flatnonzero(f > 2.0)
     t0 = run.t[hit[0]] if len(hit) else run.t[0]
     return run.t - t0, f
 
 
-def plot(path: str) -> None:
-    """Per skill, scene 0: the taught force, the executed one on a moved scene, the replay."""
+def plot(path: str, first: int = 0) -> None:
+    """Per skill, its first scene: the taught force, the executed one on the changed
+    scene, the replay."""
     from plots import pyplot
 
     plt = pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5))
+    fig, axes = plt.subplots(4, 2, figsize=(10, 12))
     for ax, skill in zip(axes.flat, SCENES, strict=True):
         envs, on_table = SCENES[skill]
-        inst, samples, program = teach(skill, envs[0], seed=0)
-        change = change_for(skill, 0, on_table)
-        run = run_program(program, envs[0], 'gripper', change, seed=0)
-        base = replay(samples, envs[0], 'gripper', change, seed=0)
+        tool = TOOLS.get(skill, 'gripper')
+        k = first
+        inst, samples, program = teach(skill, envs[0], tool, seed=k)
+        change = change_for(skill, k, on_table)
+        person, _ = person_for(k, inst) if skill == 'hand_over' else (None, True)
+        run = run_program(program, envs[0], tool, change, seed=k, person=person)
+        rp = replay_person(person) if person is not None else None
+        base = replay(samples, envs[0], tool, change, seed=k, person=rp)
         taught = replace(run, t=samples.t, force=samples.force)
         for r, style, label in (
             (taught, 'k-', 'taught'),
@@ -132,14 +156,14 @@ def plot(path: str) -> None:
         ):
             t, f = _along(inst, r)
             ax.plot(t, f, style, lw=1, label=label)
-        ax.set_xlim(-1.0, 8.0)
-        ax.set_title(f'{skill} on {envs[0]}:\n{change.describe()}', fontsize=8)
+        ax.set_xlim(-1.0, 30.0 if skill in ('insert', 'contour') else 10.0)
+        ax.set_title(f'{skill} on {envs[0]} (scene {k}):\n{change.describe()}', fontsize=8)
         ax.set_xlabel('time from the first contact [s]')
-        ax.set_ylabel('force against the approach [N]')
+        ax.set_ylabel('force [N]')
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc='upper right')
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=90)
     print(f'wrote {path}')
 
 
@@ -148,9 +172,15 @@ def main() -> int:
     ap.add_argument('--scenes', type=int, default=10)
     ap.add_argument('--skills', default=','.join(SCENES))
     ap.add_argument('--plot', metavar='PNG', help='only the figure of scene 0 per skill')
+    ap.add_argument(
+        '--first',
+        type=int,
+        default=0,
+        help='the first scene number (the scene seeds): develop on one, report on another',
+    )
     args = ap.parse_args()
     if args.plot:
-        plot(args.plot)
+        plot(args.plot, args.first)
         return 0
     print(describe())
     limit = ExecutionLimits().max_force_n
@@ -160,21 +190,31 @@ def main() -> int:
         envs, on_table = SCENES[skill]
         ex_ok = base_ok = 0
         ex_peak, base_peak, fails = [], [], []
-        for k in range(args.scenes):
+        tool = TOOLS.get(skill, 'gripper')
+        for k in range(args.first, args.first + args.scenes):
             env = envs[k % len(envs)]
-            inst, samples, program = teach(skill, env, seed=k)
+            inst, samples, program = teach(skill, env, tool, seed=k)
             if inst.unknown:
                 fails.append(f'scene {k}: taught window lacks {sorted(inst.unknown)}')
                 continue
             change = change_for(skill, k, on_table)
-            run = run_program(program, env, 'gripper', change, seed=k)
-            ok = run.runner.outcome == 'done' and success(skill, inst, run)
+            person, pulls = person_for(k, inst) if skill == 'hand_over' else (None, True)
+            run = run_program(program, env, tool, change, seed=k, person=person)
+            if skill in NEW:
+                done = run.runner.outcome == 'done' or (skill == 'hand_over' and not pulls)
+                ok = done and judge(skill, inst, run, samples, person, pulls)
+            else:
+                ok = run.runner.outcome == 'done' and success(skill, inst, run)
             ex_ok += ok
             if not ok:
                 why = run.runner.reason or 'criterion not met'
                 fails.append(f'scene {k} {env} ({change.describe()}): {why}')
-            base = replay(samples, env, 'gripper', change, seed=k)
-            base_ok += success(skill, inst, base)
+            rp = replay_person(person) if person is not None else None
+            base = replay(samples, env, tool, change, seed=k, person=rp)
+            if skill in NEW:
+                base_ok += judge(skill, inst, base, samples, rp, pulls, replayed=True)
+            else:
+                base_ok += success(skill, inst, base)
             ex_peak.append(run.peak_force)
             base_peak.append(base.peak_force)
         n = len(ex_peak)
