@@ -97,11 +97,10 @@ class ConditionerNode(Node):
         self.get_logger().info(f'conditioning {WRENCH} into {CONDITIONED_WRENCH}: {what}')
 
     def _on_pose(self, buf: bytes) -> None:
-        try:
-            ns, p, q = decode_pose(buf)
-        except Exception as e:  # undecodable
-            self.limiter.warn('decode pose', f'pose message dropped: {e}')
+        got = self.limiter.decoded(decode_pose, buf, 'pose')
+        if got is None:
             return
+        ns, p, q = got
         self.poses.add(ns, p + q)
 
     def _on_wrench(self, buf: bytes) -> None:

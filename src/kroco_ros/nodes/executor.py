@@ -122,27 +122,24 @@ class ExecutorNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _on_pose(self, buf: bytes) -> None:
-        try:
-            _, p, q = decode_pose(buf)
-        except Exception as e:  # undecodable
-            self.limiter.warn('decode pose', f'pose message dropped: {e}')
+        got = self.limiter.decoded(decode_pose, buf, 'pose')
+        if got is None:
             return
+        _, p, q = got
         self._send(self.live.on_pose(self._now(), p, q))
 
     def _on_gripper(self, buf: bytes) -> None:
-        try:
-            _, width, _ = decode_gripper(buf)
-        except Exception as e:
-            self.limiter.warn('decode gripper', f'gripper message dropped: {e}')
+        got = self.limiter.decoded(decode_gripper, buf, 'gripper')
+        if got is None:
             return
+        _, width, _ = got
         self.live.on_gripper(width)
 
     def _on_wrench(self, buf: bytes) -> None:
-        try:
-            ns, f, m, frame = decode_wrench_frame(buf)
-        except Exception as e:
-            self.limiter.warn('decode wrench', f'wrench message dropped: {e}')
+        got = self.limiter.decoded(decode_wrench_frame, buf, 'wrench')
+        if got is None:
             return
+        ns, f, m, frame = got
         now = self._now()
         if frame and frame != self.frame:
             why = f'a wrench in frame {frame!r}, not {self.frame!r}'

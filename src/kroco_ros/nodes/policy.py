@@ -82,11 +82,10 @@ class PolicyNode(Node):
         )
 
     def _on_pose(self, buf: bytes) -> None:
-        try:
-            ns, p, q = decode_pose(buf)
-        except Exception as e:  # undecodable
-            self.limiter.warn('decode pose', f'pose message dropped: {e}')
+        got = self.limiter.decoded(decode_pose, buf, 'pose')
+        if got is None:
             return
+        ns, p, q = got
         self.poses.add(ns, np.array(p + q))
 
     def _on_abort(self, msg: String) -> None:
@@ -105,11 +104,10 @@ class PolicyNode(Node):
         if self.aborted is not None:
             self._publish(np.zeros(self.policy.n_joints))
             return
-        try:
-            ns, f, m, frame = decode_wrench_frame(buf)
-        except Exception as e:  # undecodable: as no wrench (the watchdog stops the arm)
-            self.limiter.warn('decode', f'wrench message dropped: {e}')
+        got = self.limiter.decoded(decode_wrench_frame, buf, 'wrench')
+        if got is None:  # as no wrench (the watchdog stops the arm)
             return
+        ns, f, m, frame = got
         wrench = np.array(f + m)
         self.last_input_ns = self.get_clock().now().nanoseconds
         self.pose = self.poses.for_stamp(ns)

@@ -24,3 +24,12 @@ class WarningLimiter:
         held = self._held.pop(kind, 0)
         self._last[kind] = now
         self.logger.warning(text + (f' (and {held} more like it)' if held else ''))
+
+    def decoded(self, decode, buf: bytes, what: str):
+        """`decode(buf)`, or None, with a warning of this kind (`decode <what>`), for a
+        message that does not decode: dropped, and the node goes on."""
+        try:
+            return decode(buf)
+        except Exception as e:  # undecodable
+            self.warn(f'decode {what}', f'{what} message dropped: {e}')
+            return None
