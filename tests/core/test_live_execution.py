@@ -151,6 +151,23 @@ def test_the_lag_is_counted_in_sample_periods_behind_the_quickest():
     assert lag['min_ms'] == 1.0 and lag['max_ms'] == 13.0 and lag['max_behind_samples'] == 3.0
 
 
+def test_the_lags_kept_are_bounded_and_the_extremes_counted_over_all(monkeypatch):
+    from kroco_ros.core.execution import live as live_module
+
+    monkeypatch.setattr(live_module, 'LAGS_KEPT', 5)  # a node runs for hours at 1 kHz
+    live = LiveExecution(_move_program())
+    s = Stream(live)
+    s.sample()
+    s.ns += PERIOD_NS  # an early sample handled 3 periods late, then 19 on time
+    live.on_pose(s.ns, tuple(s.p), DOWN_Q)
+    live.on_wrench(s.ns + 13_000_000, s.ns, (0.0,) * 3, (0.0,) * 3)
+    for _ in range(19):
+        s.sample()
+    lag = live.lag()
+    assert len(live.lags_ns) == 5 and lag['samples'] == 21
+    assert lag['max_ms'] == 13.0 and lag['median_ms'] == lag['p99_ms'] == 1.0
+
+
 def test_a_program_that_cannot_run_to_its_end_is_found_before_it_starts():
     assert program_problems(Program([])) == ['the program has no steps']
     no_force = SkillInstance(

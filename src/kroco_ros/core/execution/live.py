@@ -29,6 +29,7 @@ nothing to publish).
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Callable
 
@@ -41,6 +42,7 @@ from .runner import ProgramRunner, StepResult
 from .skills import make_controller
 
 WAITING, RUNNING, HOLDING = 'waiting', 'running', 'holding'
+LAGS_KEPT = 100_000  # the lags kept for the percentiles: 100 s at 1 kHz
 ZERO3 = np.zeros(3)
 
 
@@ -77,8 +79,12 @@ class LiveExecution:
         self._logged = 0  # results logged
         self._end_logged = False
         self.samples = 0  # wrenches stepped on
-        self.lags_ns: list[int] = []  # per wrench handled once started: now - stamp
+        # Per wrench handled once started: now - stamp [ns]; the latest LAGS_KEPT for the
+        # percentiles (a node runs for hours at 1 kHz), the count and extremes of all.
+        self.lags_ns: collections.deque[int] = collections.deque(maxlen=LAGS_KEPT)
+        self._lags = 0
         self._quickest: int | None = None  # the least of them [ns]
+        self._slowest: int | None = None  # the most [ns]
 
     # ------------------------------------------------------------------ state
     @property
@@ -160,7 +166,9 @@ class LiveExecution:
             return None
         lag = now_ns - stamp_ns
         self.lags_ns.append(lag)
+        self._lags += 1
         self._quickest = lag if self._quickest is None else min(self._quickest, lag)
+        self._slowest = lag if self._slowest is None else max(self._slowest, lag)
         if lag - self._quickest > self.timeout_ns:
             limit = self.timeout_ns * 1e-9
             return self.hold_for('late', f'samples handled more than {limit:g} s late')
@@ -255,16 +263,16 @@ class LiveExecution:
 
     def lag(self) -> dict:
         """How late the commands were made: the sample's stamp against the node's clock
-        (min, median, 99th percentile, max [ms]), and how many sample periods (the last
+        (min, median, 99th percentile of the last LAGS_KEPT, max [ms]), and how many sample periods (the last
         measured) the 99th percentile and the largest were behind the quickest. The
         simulated driver stamps a sample with the end of its period and runs ahead of
         the wall clock to it, so its quickest lag is about minus one period."""
-        if not self.lags_ns:
+        if not self.lags_ns or self._quickest is None or self._slowest is None:
             return {}
         a = np.asarray(self.lags_ns, dtype=float) * 1e-6
-        lo, p99, hi = float(a.min()), float(np.percentile(a, 99)), float(a.max())
+        lo, p99, hi = self._quickest * 1e-6, float(np.percentile(a, 99)), self._slowest * 1e-6
         out = {
-            'samples': len(a),
+            'samples': self._lags,
             'min_ms': round(lo, 2),
             'median_ms': round(float(np.median(a)), 2),
             'p99_ms': round(p99, 2),
