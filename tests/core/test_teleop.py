@@ -41,9 +41,9 @@ def test_keys_stand_for_full_deflections_and_a_bad_mapping_is_refused():
 
 
 def test_a_wrench_gets_the_pose_of_its_own_stamp_whatever_came_after():
-    """nodes/poses.py: the pose by the wrench's stamp (a shared-stamp driver), else the
+    """core/poses.py: the pose by the wrench's stamp (a shared-stamp driver), else the
     latest (a real arm's pose stamps)."""
-    from kroco_ros.nodes.poses import RecentPoses
+    from kroco_ros.core.poses import RecentPoses
 
     poses = RecentPoses(keep=3)
     assert poses.for_stamp(5) is None

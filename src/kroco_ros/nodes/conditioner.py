@@ -37,11 +37,11 @@ from kroco_ros.core.policy.force_policy import (
     PolicyError,
     warm_up,
 )
+from kroco_ros.core.poses import RecentPoses
 from kroco_ros.messages.convert import decode_pose, decode_wrench_frame, with_wrench
 from kroco_ros.messages.qos import sensor_qos
 from kroco_ros.messages.topics import CONDITIONED_WRENCH, POSE, WRENCH
 from kroco_ros.nodes.params import conditioner_tables, declare_checked
-from kroco_ros.nodes.poses import RecentPoses
 from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 

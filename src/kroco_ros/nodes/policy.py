@@ -22,11 +22,11 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from kroco_ros.core.policy.force_policy import ForcePolicy, PolicyError, PolicyRunner, warm_up
+from kroco_ros.core.poses import RecentPoses
 from kroco_ros.messages.convert import decode_pose, decode_wrench_frame
 from kroco_ros.messages.topics import ABORT, JOINT_VELOCITY_COMMANDS, POSE, WRENCH
 from kroco_ros.nodes.latency import Latency
 from kroco_ros.nodes.params import PolicyParams, declare
-from kroco_ros.nodes.poses import RecentPoses
 from kroco_ros.nodes.runner import report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
