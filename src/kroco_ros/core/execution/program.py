@@ -26,7 +26,13 @@ import yaml
 from ..atomic import atomic_path
 from ..commanding import unit_quaternion
 from ..instances.instance import SkillInstance
-from ..instances.yaml_form import InstanceFileError, _Dumper, from_yaml_dict, to_yaml_dict
+from ..instances.yaml_form import (
+    InstanceFileError,
+    _Dumper,
+    from_yaml_dict,
+    read_text,
+    to_yaml_dict,
+)
 from ..samples import Samples
 from .controllers import ExecutionLimits
 
@@ -193,13 +199,7 @@ def _step_lines(node, n: int) -> list[int]:
 
 def read_program(path: str | os.PathLike) -> Program:
     path = Path(path)
-    try:
-        text = path.read_text(encoding='utf-8')
-    except FileNotFoundError:
-        raise ProgramError(f'{path}: no such file') from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ProgramError(f'{path}: unreadable ({type(e).__name__})') from None
-    return loads(text, str(path))
+    return loads(read_text(path, ProgramError), str(path))
 
 
 # ---------------------------------------------------------------------- from a session

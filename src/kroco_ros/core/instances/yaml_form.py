@@ -187,16 +187,22 @@ def write_instances(path: str | os.PathLike, instances: list[SkillInstance]) -> 
         tmp.write_text(text, encoding='utf-8')
 
 
+def read_text(path: Path, error: type[Exception]) -> str:
+    """The text of a file a person wrote or edits (instances, a task program); `error`,
+    one line, for one that is missing or unreadable."""
+    try:
+        return path.read_text(encoding='utf-8')
+    except FileNotFoundError:
+        raise error(f'{path}: no such file') from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise error(f'{path}: unreadable ({type(e).__name__})') from None
+
+
 def read_instances(path: str | os.PathLike) -> list[SkillInstance]:
     """The instances of a YAML file. InstanceFileError (a ValueError), one line, for a
     file that is missing, unreadable, not YAML or not a list of instances."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding='utf-8')
-    except FileNotFoundError:
-        raise InstanceFileError(f'{path}: no such file') from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InstanceFileError(f'{path}: unreadable ({type(e).__name__})') from None
+    text = read_text(path, InstanceFileError)
     try:
         docs = yaml.safe_load(text)
     except yaml.YAMLError as e:
