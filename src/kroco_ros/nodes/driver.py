@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import gc
 import math
-import os
 import threading
 import time
 
@@ -43,7 +42,7 @@ from kroco_ros.nodes.params import (
     TeachingDriverParams,
     declare,
 )
-from kroco_ros.nodes.runner import report_logger, run_node
+from kroco_ros.nodes.runner import realtime_priority, report_logger, run_node
 from kroco_ros.nodes.simulation import SimulationThread
 from kroco_ros.nodes.warn import WarningLimiter
 
@@ -300,22 +299,6 @@ def _scene_change(params: TeachingDriverParams):
         params.environment_stiffness or None,
     )
     return None if change == SceneChange() else change
-
-
-#: SCHED_FIFO priority of the simulation thread where the machine allows it (1-99; low:
-#: above every ordinary process, below the kernel's own real-time threads).
-FIFO_PRIORITY = 10
-
-
-def realtime_priority() -> str:
-    """Put the calling thread on SCHED_FIFO (Linux: pid 0 is the calling thread); what
-    it got, for the log. Refused (no CAP_SYS_NICE, RLIMIT_RTPRIO 0, not Linux): as it
-    was, an ordinary thread that keeps its clock by sleeping to each period."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
-    except (AttributeError, OSError) as e:
-        return f'ordinary priority (SCHED_FIFO refused: {e})'
-    return f'SCHED_FIFO priority {FIFO_PRIORITY}'
 
 
 def _spin(node: Driver) -> None:

@@ -54,7 +54,7 @@ from kroco_ros.messages.topics import (
     WRENCH,
 )
 from kroco_ros.nodes.params import ExecutorParams, declare
-from kroco_ros.nodes.runner import report_logger, run_node, spin_events
+from kroco_ros.nodes.runner import realtime_priority, report_logger, run_node, spin_events
 from kroco_ros.nodes.warn import WarningLimiter
 
 DEPTH = 10  # the sensor subscriptions' history: behind, the newest samples count
@@ -231,8 +231,6 @@ def _spin(node: ExecutorNode) -> None:
     if node.realtime:
         # A control loop closed over the sensor stream: a core when a sample comes, also
         # on a loaded machine, as the simulated driver's thread has (nodes/driver.py).
-        from kroco_ros.nodes.driver import realtime_priority
-
         node.get_logger().info(f'control loop: {realtime_priority()}')
     spin_events(node, until=node.finished)
     if node.finished():

@@ -240,3 +240,20 @@ class SpinThread:
             with contextlib.suppress(Exception):
                 node.destroy_node()
         self.context.try_shutdown()
+
+
+#: SCHED_FIFO priority of a node's control thread where the machine allows it (the
+#: driver's simulation, the executor's loop; 1-99; low: above every ordinary process,
+#: below the kernel's own real-time threads).
+FIFO_PRIORITY = 10
+
+
+def realtime_priority() -> str:
+    """Put the calling thread on SCHED_FIFO (Linux: pid 0 is the calling thread); what
+    it got, for the log. Refused (no CAP_SYS_NICE, RLIMIT_RTPRIO 0, not Linux): as it
+    was, an ordinary thread that keeps its clock by sleeping to each period."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+    except (AttributeError, OSError) as e:
+        return f'ordinary priority (SCHED_FIFO refused: {e})'
+    return f'SCHED_FIFO priority {FIFO_PRIORITY}'
